@@ -1,0 +1,72 @@
+"""The kit's typed errors, all in one place.
+
+Every error the kit raises on bad input is a subclass of :class:`LabkitError`, which is a
+:class:`ValueError`, so ``except ValueError`` in a student's notebook catches them all. Each
+message says what was wrong and what to do about it.
+
+Examples
+--------
+>>> from labkit import errors
+>>> issubclass(errors.UnreachableError, ValueError)
+True
+>>> try:
+...     raise errors.ShapeError("expected q of shape (..., 6), got (5,)")
+... except ValueError as exc:
+...     print(exc)
+expected q of shape (..., 6), got (5,)
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "LabkitError",
+    "ShapeError",
+    "NonFiniteError",
+    "NotARotationError",
+    "UnreachableError",
+    "JointLimitError",
+    "TrajectoryError",
+    "InvalidImageError",
+    "CalibrationError",
+    "ConfigurationError",
+]
+
+
+class LabkitError(ValueError):
+    """Base class of every error the kit raises on bad input."""
+
+
+class ShapeError(LabkitError):
+    """An array has the wrong shape or dtype."""
+
+
+class NonFiniteError(LabkitError):
+    """An input contains NaN or infinity."""
+
+
+class NotARotationError(LabkitError):
+    """A matrix that should be a rotation (or a homogeneous pose) is not one."""
+
+
+class UnreachableError(LabkitError):
+    """A pose that the arm cannot reach, or cannot reach within its joint limits."""
+
+
+class JointLimitError(LabkitError):
+    """Joint values or limits that are out of range or inconsistent."""
+
+
+class TrajectoryError(LabkitError):
+    """A trajectory that cannot be planned (bad limits, a Cartesian path through a singularity)."""
+
+
+class InvalidImageError(LabkitError):
+    """An image that is None, empty, of the wrong dtype or shape, or contains NaN."""
+
+
+class CalibrationError(LabkitError):
+    """Calibration input that cannot give a result (too few views, degenerate poses)."""
+
+
+class ConfigurationError(LabkitError):
+    """An option or parameter outside its allowed range."""

@@ -1,0 +1,46 @@
+"""Kinematics of the paper's arm: DH table, FK, closed-form and numeric IK, Jacobian, trajectories.
+
+Frame convention (used everywhere in the kit): ``T_AB`` is the pose of frame B expressed in
+frame A, a 4 x 4 homogeneous matrix, so that ``T_AC = T_AB @ T_BC``. ``T_06`` is the flange in
+the base frame (paper eq. 5), ``T_07`` the tool (eq. 7), ``T_BC`` a camera in the robot base.
+Batches lead: joints are ``(..., 6)``, poses ``(..., 4, 4)``.
+
+>>> from labkit.kinematics import SEED_ARM
+>>> import numpy as np
+>>> T_06 = SEED_ARM.fk([0.0, 0.5, 1.5, 0.0, 0.5, 0.0])
+>>> T_06.shape
+(4, 4)
+"""
+
+from labkit.kinematics.arm import Arm, IKSolution
+from labkit.kinematics.closed_form import BRANCH_INDEX, BRANCH_LABELS, SINGULAR_WRIST_EPS
+from labkit.kinematics.dh import (
+    DHTable,
+    inverse_transform,
+    link_transform_modified,
+    link_transform_standard,
+    pose_from_rotation_translation,
+    rot_x,
+    rot_y,
+    rot_z,
+    trans,
+)
+from labkit.kinematics.seed_arm import SEED_ARM
+
+__all__ = [
+    "Arm",
+    "IKSolution",
+    "SEED_ARM",
+    "DHTable",
+    "BRANCH_LABELS",
+    "BRANCH_INDEX",
+    "SINGULAR_WRIST_EPS",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "trans",
+    "link_transform_modified",
+    "link_transform_standard",
+    "inverse_transform",
+    "pose_from_rotation_translation",
+]

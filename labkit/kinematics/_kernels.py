@@ -1,0 +1,128 @@
+"""Compiled kernels: forward kinematics and the geometric Jacobian of a modified-DH chain.
+
+Each kernel is scalar code over one pose inside a ``prange`` loop over the batch, compiled by
+numba, so one pose and 10^5 poses take the same code path and both cores share a batch. The
+readable numpy reference is :meth:`labkit.kinematics.dh.DHTable.fk_reference`; tests hold these
+kernels to it.
+
+The chain product exploits the structure of eq. (2): multiplying a pose ``T`` by
+``{}^{i-1}T_i`` only mixes T's columns,
+
+.. math::
+
+    [t_0\ t_1\ t_2\ t_3]\,{}^{i-1}T_i =
+    [c\theta\, t_0 + s\theta c\alpha\, t_1 + s\theta s\alpha\, t_2,\;
+     -s\theta\, t_0 + c\theta c\alpha\, t_1 + c\theta s\alpha\, t_2,\;
+     -s\alpha\, t_1 + c\alpha\, t_2,\;
+     a\, t_0 - s\alpha d\, t_1 + c\alpha d\, t_2 + t_3]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+#: Batches smaller than this run on one thread (thread start-up costs more than it saves).
+PARALLEL_MIN_BATCH = 512
+
+
+@njit(cache=True, inline="always")
+def _apply_link(T, a, ca, sa, d, ct, st):
+    # T (4x4, last row implicit [0 0 0 1]) <- T @ modified-DH(a, alpha, d, theta), in place.
+    for r in range(3):
+        t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+        T[r, 0] = ct * t0 + st * ca * t1 + st * sa * t2
+        T[r, 1] = -st * t0 + ct * ca * t1 + ct * sa * t2
+        T[r, 2] = -sa * t1 + ca * t2
+        T[r, 3] = a * t0 - sa * d * t1 + ca * d * t2 + t3
+
+
+@njit(cache=True)
+def _fk_one(q, a, ca, sa, d, offset, tool, use_tool, T):
+    for r in range(4):
+        for c in range(4):
+            T[r, c] = 1.0 if r == c else 0.0
+    n = a.shape[0]
+    for j in range(n):
+        th = q[j] + offset[j]
+        _apply_link(T, a[j], ca[j], sa[j], d[j], math.cos(th), math.sin(th))
+    if use_tool:
+        _apply_link(T, tool[0], math.cos(tool[1]), math.sin(tool[1]), tool[2], math.cos(tool[3]), math.sin(tool[3]))
+
+
+@njit(cache=True, parallel=True)
+def _fk_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out):
+    for i in prange(q.shape[0]):
+        _fk_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i])
+
+
+@njit(cache=True)
+def _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
+    for i in range(q.shape[0]):
+        _fk_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i])
+
+
+def fk_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
+    """FK of ``q`` (N, n) into ``out`` (N, 4, 4)."""
+    if q.shape[0] >= PARALLEL_MIN_BATCH:
+        _fk_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out)
+    else:
+        _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)
+
+
+@njit(cache=True)
+def _jacobian_one(q, a, ca, sa, d, offset, tool, use_tool, J, T, Z, O):
+    # Frames of every joint: joint j turns about z of DH frame j (modified convention), whose
+    # origin is O[j]; the end point is the flange (or tool) origin.
+    for r in range(4):
+        for c in range(4):
+            T[r, c] = 1.0 if r == c else 0.0
+    n = a.shape[0]
+    for j in range(n):
+        th = q[j] + offset[j]
+        _apply_link(T, a[j], ca[j], sa[j], d[j], math.cos(th), math.sin(th))
+        for r in range(3):
+            Z[j, r] = T[r, 2]
+            O[j, r] = T[r, 3]
+    if use_tool:
+        _apply_link(T, tool[0], math.cos(tool[1]), math.sin(tool[1]), tool[2], math.cos(tool[3]), math.sin(tool[3]))
+    px, py, pz = T[0, 3], T[1, 3], T[2, 3]
+    for j in range(n):
+        rx, ry, rz = px - O[j, 0], py - O[j, 1], pz - O[j, 2]
+        zx, zy, zz = Z[j, 0], Z[j, 1], Z[j, 2]
+        J[0, j] = zy * rz - zz * ry
+        J[1, j] = zz * rx - zx * rz
+        J[2, j] = zx * ry - zy * rx
+        J[3, j] = zx
+        J[4, j] = zy
+        J[5, j] = zz
+
+
+@njit(cache=True, parallel=True)
+def _jacobian_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out):
+    n = a.shape[0]
+    for i in prange(q.shape[0]):
+        T = np.empty((4, 4))
+        Z = np.empty((n, 3))
+        O = np.empty((n, 3))
+        _jacobian_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i], T, Z, O)
+
+
+@njit(cache=True)
+def _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
+    n = a.shape[0]
+    T = np.empty((4, 4))
+    Z = np.empty((n, 3))
+    O = np.empty((n, 3))
+    for i in range(q.shape[0]):
+        _jacobian_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i], T, Z, O)
+
+
+def jacobian_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
+    """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n)."""
+    if q.shape[0] >= PARALLEL_MIN_BATCH:
+        _jacobian_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out)
+    else:
+        _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)

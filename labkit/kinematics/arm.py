@@ -1,0 +1,396 @@
+r"""The paper's 6-DOF arm: lengths :math:`d_1 \dots d_5`, limits, FK, IK and the Jacobian.
+
+The arm of eq. (3) in the modified DH convention of eq. (2):
+
+=====  ===============  ======================  =========  ===============
+joint  :math:`a_{i-1}`  :math:`\alpha_{i-1}`    :math:`d_i`  theta offset
+=====  ===============  ======================  =========  ===============
+1      0                0                       0          0
+2      :math:`d_1`      :math:`\pi/2`           0          0
+3      :math:`d_2`      0                       0          0
+4      :math:`d_3`      :math:`\pi/2`           :math:`d_4`  :math:`\pi`
+5      0                :math:`\pi/2`           0          :math:`\pi`
+6      0                :math:`\pi/2`           0          0
+tool   0                0                       :math:`d_5`  :math:`\pi/2` (fixed)
+=====  ===============  ======================  =========  ===============
+
+The paper names every length :math:`d`; in Craig's terms :math:`d_1, d_2, d_3` are link
+lengths (:math:`a_1, a_2, a_3`: shoulder offset, upper arm, elbow offset), :math:`d_4` the
+forearm (a true :math:`d_4`) and :math:`d_5` the tool length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from labkit._validate import as_joints, as_poses
+from labkit.errors import JointLimitError, ShapeError, UnreachableError
+from labkit.kinematics import _kernels, closed_form
+from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modified
+
+__all__ = ["Arm", "IKSolution"]
+
+Joints = np.ndarray  # (..., 6) float64, radians
+Poses = np.ndarray  # (..., 4, 4) float64, homogeneous transforms
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """All closed-form IK branches of a batch of poses (eqs. 8-26).
+
+    Attributes
+    ----------
+    q : ndarray, shape (..., 8, 6)
+        Joint values of each branch, radians; branch ``b = 4*shoulder + 2*elbow + wrist``
+        (see :data:`labkit.kinematics.closed_form.BRANCH_LABELS`). Entries of branches that do not
+        exist are 0, never NaN.
+    valid : ndarray of bool, shape (..., 8)
+        The branch exists (the pose is within reach for that shoulder/elbow choice).
+    within_limits : ndarray of bool, shape (..., 8)
+        The branch exists and every joint lies within the arm's limits.
+    """
+
+    q: np.ndarray
+    valid: np.ndarray
+    within_limits: np.ndarray
+
+    labels = closed_form.BRANCH_LABELS
+
+    @property
+    def n_valid(self) -> np.ndarray:
+        """Number of existing branches per pose, shape (...)."""
+        return self.valid.sum(axis=-1)
+
+    def nearest(self, q_ref) -> tuple[np.ndarray, np.ndarray]:
+        """The within-limits branch closest to ``q_ref`` (sum of squared joint differences).
+
+        Returns ``(q, found)`` of shapes (..., 6) and (...); where nothing is found, ``q`` is
+        ``q_ref``. :meth:`Arm.ik_nearest` raises instead.
+        """
+        q_ref = as_joints(q_ref, name="q_ref")
+        q_ref_b = np.broadcast_to(q_ref, self.q.shape[:-2] + (6,))
+        dist = ((self.q - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
+        dist = np.where(self.within_limits, dist, np.inf)
+        best = np.argmin(dist, axis=-1)
+        found = np.take_along_axis(self.within_limits, best[..., None], axis=-1)[..., 0]
+        q = np.take_along_axis(self.q, best[..., None, None], axis=-2)[..., 0, :]
+        return np.where(found[..., None], q, q_ref_b), found
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A 6R arm with the geometry of the paper's eq. (3).
+
+    Parameters
+    ----------
+    d1, d2, d3, d4, d5 : float
+        The paper's lengths in metres (see the module docstring for their meaning).
+    q_min, q_max : array_like, shape (6,)
+        Joint limits, radians.
+    v_max, a_max : array_like, shape (6,)
+        Joint speed (rad/s) and acceleration (rad/s^2) limits, used by the trajectories.
+    name : str
+        Used in URDF and messages.
+    """
+
+    d1: float
+    d2: float
+    d3: float
+    d4: float
+    d5: float
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+    a_max: np.ndarray
+    name: str = "arm"
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        for k in ("d1", "d2", "d3", "d4", "d5"):
+            v = float(getattr(self, k))
+            if not np.isfinite(v) or v < 0:
+                raise JointLimitError(f"{k} must be a finite length >= 0 m, got {v}")
+            object.__setattr__(self, k, v)
+        if self.d2 <= 0 or np.hypot(self.d3, self.d4) <= 0:
+            raise JointLimitError("d2 and hypot(d3, d4) must be > 0 for the arm to have an elbow")
+        for k in ("q_min", "q_max", "v_max", "a_max"):
+            v = np.asarray(getattr(self, k), dtype=np.float64)
+            if v.shape != (6,) or not np.isfinite(v).all():
+                raise JointLimitError(f"{k} must be 6 finite numbers, got {v!r}")
+            v.setflags(write=False)
+            object.__setattr__(self, k, v)
+        if np.any(self.q_min >= self.q_max):
+            j = int(np.argmax(self.q_min >= self.q_max))
+            raise JointLimitError(f"joint {j + 1}: q_min {self.q_min[j]} must be below q_max {self.q_max[j]}")
+        if np.any(self.v_max <= 0) or np.any(self.a_max <= 0):
+            raise JointLimitError("v_max and a_max must be positive for every joint")
+
+    # -- the DH table -----------------------------------------------------------------------
+    @cached_property
+    def dh(self) -> DHTable:
+        """The modified DH table of eq. (3), tool row included (see the module docstring)."""
+        h = np.pi / 2
+        return DHTable(
+            a=[0.0, self.d1, self.d2, self.d3, 0.0, 0.0],
+            alpha=[0.0, h, 0.0, h, h, h],
+            d=[0.0, 0.0, 0.0, self.d4, 0.0, 0.0],
+            offset=[0.0, 0.0, 0.0, np.pi, np.pi, 0.0],
+            tool=[0.0, 0.0, self.d5, h],
+        )
+
+    @cached_property
+    def _kernel_args(self):
+        t = self.dh
+        return (t.a, np.cos(t.alpha), np.sin(t.alpha), t.d, t.offset, t.tool)
+
+    @cached_property
+    def T_67(self) -> np.ndarray:
+        """The fixed tool transform :math:`{}^6T_7` of eq. (3): :math:`R_z(\\pi/2)`, then
+        :math:`d_5` along z."""
+        return link_transform_modified(*self.dh.tool)
+
+    @cached_property
+    def T_76(self) -> np.ndarray:
+        """:math:`({}^6T_7)^{-1}`, the right-hand factor of eq. (8)."""
+        return inverse_transform(self.T_67)
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Minimum and maximum distance (m) from the shoulder (frame 2 origin) to the wrist centre."""
+        L = float(np.hypot(self.d3, self.d4))
+        return abs(self.d2 - L), self.d2 + L
+
+    # -- forward kinematics -------------------------------------------------------------------
+    def _fk(self, q, use_tool: bool) -> np.ndarray:
+        q = as_joints(q)
+        flat = np.ascontiguousarray(q.reshape(-1, 6))
+        out = np.empty((flat.shape[0], 4, 4))
+        _kernels.fk_batch(flat, *self._kernel_args, use_tool, out)
+        return out.reshape(q.shape[:-1] + (4, 4))
+
+    def fk(self, q) -> Poses:
+        r"""Flange pose :math:`T_{06} = {}^0T_1 \cdots {}^5T_6`, paper eqs. (5)-(6).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 6)
+            Joint values, radians.
+
+        Returns
+        -------
+        T_06 : ndarray, shape (..., 4, 4)
+
+        Examples
+        --------
+        At zero the upper arm points along x and the forearm hangs down (eq. 6 with
+        :math:`\theta = 0`: :math:`p = (d_1 + d_2 + d_3, 0, -d_4)`):
+
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> p = arm.fk(np.zeros(6))[:3, 3]
+        >>> np.allclose(p, [arm.d1 + arm.d2 + arm.d3, 0.0, -arm.d4])
+        True
+        >>> arm.fk(np.zeros((2, 3, 6))).shape
+        (2, 3, 4, 4)
+        """
+        return self._fk(q, False)
+
+    def fk_tool(self, q) -> Poses:
+        r"""Tool pose :math:`T_{07} = T_{06}\,{}^6T_7`, paper eq. (7); shape (..., 4, 4).
+
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> q = np.array([0.1, 0.5, 1.2, -0.3, 0.8, 0.2])
+        >>> np.allclose(arm.fk_tool(q), arm.fk(q) @ arm.T_67)
+        True
+        """
+        return self._fk(q, True)
+
+    # -- inverse kinematics -------------------------------------------------------------------
+    def ik(self, T_06) -> IKSolution:
+        r"""All closed-form solutions for flange pose(s) :math:`T_{06}`, eqs. (9)-(26).
+
+        Parameters
+        ----------
+        T_06 : array_like, shape (..., 4, 4)
+
+        Returns
+        -------
+        IKSolution
+            ``q`` (..., 8, 6), ``valid`` (..., 8) and ``within_limits`` (..., 8).
+
+        Raises
+        ------
+        labkit.errors.ShapeError, labkit.errors.NonFiniteError, labkit.errors.NotARotationError
+            For input that is not a batch of rigid transforms.
+
+        Examples
+        --------
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
+        >>> sol = arm.ik(arm.fk(q))
+        >>> int(sol.n_valid), bool(np.allclose(arm.fk(sol.q[sol.valid]), arm.fk(q)))
+        (8, True)
+        >>> bool(np.any(np.all(np.isclose(sol.q, q), axis=-1)))
+        True
+        """
+        T = _as_pose_fast(T_06)
+        flat = np.ascontiguousarray(T.reshape(-1, 4, 4))
+        q, valid, within, err = closed_form.ik_batch(
+            flat, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max
+        )
+        if err.any():
+            as_poses(T, "T_06")  # raises with a precise message
+        lead = T.shape[:-2]
+        return IKSolution(
+            q.reshape(lead + (8, 6)), valid.reshape(lead + (8,)), within.reshape(lead + (8,))
+        )
+
+    def ik_tool(self, T_07) -> IKSolution:
+        r"""All closed-form solutions for tool pose(s) :math:`T_{07}`: eq. (8),
+        :math:`T_{06} = T_{07}\,({}^6T_7)^{-1}`, then :meth:`ik`.
+
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> q = np.array([-0.4, 0.9, 1.5, 0.2, 0.9, -0.5])
+        >>> sol = arm.ik_tool(arm.fk_tool(q))
+        >>> bool(np.allclose(arm.fk_tool(sol.q[sol.valid]), arm.fk_tool(q)))
+        True
+        """
+        T = _as_pose_fast(T_07, "T_07")
+        return self.ik(T @ self.T_76)
+
+    def ik_nearest(self, T_06, q_ref, *, tool: bool = False) -> Joints:
+        """The valid, within-limits IK branch closest to ``q_ref``; shape (..., 6).
+
+        Parameters
+        ----------
+        T_06 : array_like, shape (..., 4, 4)
+            Flange pose(s), or tool pose(s) :math:`T_{07}` with ``tool=True``.
+        q_ref : array_like, shape (..., 6)
+            Reference joints (usually the current ones); broadcast against the poses.
+
+        Raises
+        ------
+        labkit.errors.UnreachableError
+            If some pose has no branch within limits; the message says which pose, why, and by
+            how much (beyond reach, inside the minimum reach, or which joint limit).
+
+        Examples
+        --------
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> q = np.array([0.2, 0.7, 1.6, 0.1, 0.6, 0.3])
+        >>> np.allclose(arm.ik_nearest(arm.fk(q), q + 0.01), q)
+        True
+        >>> far = arm.fk(q); far[:3, 3] = [2.0, 0.0, 0.0]
+        >>> arm.ik_nearest(far, q)
+        Traceback (most recent call last):
+        ...
+        labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.45 m from the shoulder, 0.87 m beyond the arm's reach of 0.578 m
+        """
+        sol = self.ik_tool(T_06) if tool else self.ik(T_06)
+        q, found = sol.nearest(q_ref)
+        if not np.all(found):
+            T = _as_pose_fast(T_06)
+            T6 = T @ self.T_76 if tool else T
+            flat_found = np.ravel(found)
+            i = int(np.argmin(flat_found))
+            idx = np.unravel_index(i, found.shape) if found.ndim else ()
+            Ti = T6.reshape(-1, 4, 4)[i]
+            sol_i = IKSolution(sol.q.reshape(-1, 8, 6)[i], sol.valid.reshape(-1, 8)[i], sol.within_limits.reshape(-1, 8)[i])
+            where = f"pose {tuple(int(j) for j in idx)} " if idx else "pose "
+            n_bad = int(flat_found.size - flat_found.sum())
+            more = f" ({n_bad} of {flat_found.size} poses unreachable)" if flat_found.size > 1 else ""
+            raise UnreachableError(where + self.why_unreachable(Ti, sol_i) + more)
+        return q
+
+    def why_unreachable(self, T_06, sol: IKSolution | None = None) -> str:
+        """A student-readable reason why a single flange pose has no usable IK branch."""
+        T = as_poses(T_06, "T_06")
+        sol = self.ik(T) if sol is None else sol
+        lo, hi = self.reach
+        px, py, pz = T[:3, 3]
+        dist = float(np.hypot(np.hypot(px, py) - self.d1, pz))
+        if not sol.valid.any():
+            if dist > hi:
+                return (
+                    f"is out of reach: the wrist centre is {dist:.3g} m from the shoulder, "
+                    f"{dist - hi:.3g} m beyond the arm's reach of {hi:.3g} m"
+                )
+            return (
+                f"is too close: the wrist centre is {dist:.3g} m from the shoulder, "
+                f"{lo - dist:.3g} m inside the arm's minimum reach of {lo:.3g} m"
+            )
+        # reachable, but every branch breaks a limit: report the smallest violation
+        q = sol.q[sol.valid]
+        over = np.maximum(self.q_min - q, 0) + np.maximum(q - self.q_max, 0)
+        b = int(np.argmin(over.sum(axis=-1)))
+        j = int(np.argmax(over[b]))
+        label = closed_form.BRANCH_LABELS[int(np.flatnonzero(sol.valid)[b])]
+        return (
+            f"is within reach but no IK branch respects the joint limits: the closest ({label}) "
+            f"puts joint {j + 1} at {np.degrees(q[b, j]):.1f} deg, {np.degrees(over[b, j]):.2f} deg "
+            f"outside [{np.degrees(self.q_min[j]):.0f}, {np.degrees(self.q_max[j]):.0f}] deg"
+        )
+
+    # -- differential kinematics ----------------------------------------------------------------
+    def jacobian(self, q, *, tool: bool = False) -> np.ndarray:
+        r"""Geometric Jacobian in the base frame, shape (..., 6, 6).
+
+        Rows are :math:`(v_x, v_y, v_z, \omega_x, \omega_y, \omega_z)` of the flange origin (or
+        the tool point with ``tool=True``); column :math:`j` is
+        :math:`[z_j \times (p - o_j);\ z_j]` for joint :math:`j` turning about :math:`z_j` of DH
+        frame :math:`j` (modified convention).
+
+        References
+        ----------
+        B. Siciliano et al., *Robotics: Modelling, Planning and Control*, eq. (3.30).
+
+        Examples
+        --------
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> import numpy as np
+        >>> J = arm.jacobian(np.zeros(6))
+        >>> J.shape, np.allclose(J[3:, 0], [0, 0, 1])
+        ((6, 6), True)
+        """
+        q = as_joints(q)
+        flat = np.ascontiguousarray(q.reshape(-1, 6))
+        out = np.empty((flat.shape[0], 6, 6))
+        _kernels.jacobian_batch(flat, *self._kernel_args, tool, out)
+        return out.reshape(q.shape[:-1] + (6, 6))
+
+    def ik_numeric(self, T, q0=None, **kwargs):
+        """Numeric IK by damped least squares; see :func:`labkit.kinematics.numeric.ik_numeric`."""
+        from labkit.kinematics.numeric import ik_numeric
+
+        return ik_numeric(self, T, q0, **kwargs)
+
+    # -- limits ----------------------------------------------------------------------------------
+    def within_limits(self, q, tol: float = closed_form.LIMIT_TOL) -> np.ndarray:
+        """True where every joint of ``q`` (..., 6) lies within ``[q_min, q_max]``; shape (...)."""
+        q = as_joints(q)
+        return np.all((q >= self.q_min - tol) & (q <= self.q_max + tol), axis=-1)
+
+    def random_joints(self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0) -> Joints:
+        """``n`` joint vectors uniform within the limits (shrunk by ``margin`` rad), seeded."""
+        rng = np.random.default_rng(seed)
+        return rng.uniform(self.q_min + margin, self.q_max - margin, size=(int(n), 6))
+
+
+def _as_pose_fast(T, name: str = "T_06") -> np.ndarray:
+    """Shape/dtype check only (the IK kernel checks rigidity); raises a typed error."""
+    if T is None:
+        raise ShapeError(f"expected {name} of shape (..., 4, 4), got None")
+    try:
+        arr = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be a numeric array of shape (..., 4, 4): {exc}") from None
+    if arr.ndim < 2 or arr.shape[-2:] != (4, 4):
+        raise ShapeError(f"expected {name} of shape (..., 4, 4), got {arr.shape}")
+    return arr

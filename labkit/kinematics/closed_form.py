@@ -1,0 +1,209 @@
+r"""Closed-form inverse kinematics of the paper's arm, eqs. (8)-(26), written out by the kit.
+
+The kit writes this solver itself, to teach it: each line below carries the paper's equation
+number. It is compiled (numba) scalar code looping over a batch, so a single pose and 10^5 poses
+take the same path. Tests hold it to :meth:`Arm.fk` (round trips), to a numpy transcription of
+the same equations, and (via :mod:`labkit.symbolic`) to the sympy derivation.
+
+Branches
+--------
+Every pose has up to 8 solutions, indexed ``b = 4*shoulder + 2*elbow + wrist``:
+
+``shoulder``
+    0: :math:`\theta_1 = \operatorname{atan2}(p_y, p_x)` (the arm faces the wrist, "front");
+    1: :math:`\theta_1 = \operatorname{atan2}(p_y, p_x) - \pi` (it reaches over its back), eq. (11).
+``elbow``
+    0: the :math:`+\sqrt{1-k^2}` root of eq. (13); 1: the :math:`-\sqrt{1-k^2}` root.
+``wrist``
+    0: :math:`\theta_4` from eq. (18), so :math:`\sin\theta_5 \ge 0`; 1: the flip of eq. (25),
+    :math:`(\theta_4 + \pi, -\theta_5, \theta_6 + \pi)`.
+
+The shoulder offset :math:`d_1` makes the back-reach branches shorter than the front ones
+(the wrist is :math:`\rho + d_1` from the shoulder instead of :math:`\rho - d_1`), so far
+poses have only the 4 front solutions.
+
+Two deliberate departures from the printed text, both documented in the errata:
+
+* :math:`\theta_6` is taken from row 2 of eq. (21), :math:`(-s_6, -c_6)`, rather than from eq.
+  (20), which silently divides by :math:`\sin\theta_5`. The two agree whenever
+  :math:`\sin\theta_5 > 0`; eq. (21) stays right at the singular wrist.
+* At the singular wrist (:math:`\sin\theta_5 = 0`, the text after eq. 18) only
+  :math:`\theta_4 + \theta_6` is determined; the kit chooses :math:`\theta_4 = 0` (``pi`` on the
+  flipped branch) and solves :math:`\theta_6` for it, so the joints are finite and exact.
+
+Angles are returned in :math:`(-\pi, \pi]`, shifted by :math:`2\pi` into the joint range where
+an equivalent angle lies inside it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH
+
+#: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
+#: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
+SINGULAR_WRIST_EPS = 1e-10
+
+#: How far beyond :math:`|k| = 1` (eq. 13) rounding may push a pose on the boundary of the
+#: workspace before it counts as out of reach.
+K_TOL = 1e-12
+
+#: Joint-limit tolerance (rad) when deciding ``within_limits``.
+LIMIT_TOL = 1e-9
+
+#: Tolerance of the in-kernel rigid-transform check (same as labkit._validate.ROTATION_TOL).
+_RIGID_TOL = 1e-6
+
+N_BRANCHES = 8
+#: Branch labels, in index order ``4*shoulder + 2*elbow + wrist``.
+BRANCH_LABELS = tuple(
+    f"{s}/{e}/{w}" for s in ("front", "back") for e in ("elbow+", "elbow-") for w in ("noflip", "flip")
+)
+#: ``BRANCH_INDEX[b] = (shoulder, elbow, wrist)``.
+BRANCH_INDEX = np.array([(b >> 2, (b >> 1) & 1, b & 1) for b in range(N_BRANCHES)], dtype=np.int8)
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def _wrap(x):
+    y = x % _TWO_PI
+    if y > math.pi:
+        y -= _TWO_PI
+    return y
+
+
+@njit(cache=True)
+def _rigid_error(T):
+    """0 if T is a finite rigid transform, 1 if non-finite, 2 if not rigid."""
+    for r in range(4):
+        for c in range(4):
+            if not math.isfinite(T[r, c]):
+                return 1
+    if abs(T[3, 0]) > _RIGID_TOL or abs(T[3, 1]) > _RIGID_TOL or abs(T[3, 2]) > _RIGID_TOL or abs(T[3, 3] - 1.0) > _RIGID_TOL:
+        return 2
+    for i in range(3):
+        for j in range(3):
+            s = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
+            if abs(s - (1.0 if i == j else 0.0)) > _RIGID_TOL:
+                return 2
+    det = (
+        T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+        - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+        + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
+    )
+    if det < 0.0:
+        return 2
+    return 0
+
+
+@njit(cache=True)
+def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
+    r11, r12, r13 = T[0, 0], T[0, 1], T[0, 2]
+    r21, r22, r23 = T[1, 0], T[1, 1], T[1, 2]
+    r31, r32, r33 = T[2, 0], T[2, 1], T[2, 2]
+    px, py, pz = T[0, 3], T[1, 3], T[2, 3]
+    L = math.sqrt(d3 * d3 + d4 * d4)
+    phi3 = math.atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
+    phi1 = math.atan2(py, px)  # eq. (11); atan2(0, 0) = 0 on the z0 axis (theta1 then free)
+    for s in range(2):
+        th1 = phi1 if s == 0 else _wrap(phi1 - math.pi)  # eq. (11)
+        c1, s1 = math.cos(th1), math.sin(th1)
+        A = c1 * px + s1 * py - d1  # eq. (15): a = c1 px + s1 py - d1
+        B = pz  # eq. (15): b = pz
+        k = (A * A + B * B - d2 * d2 - d3 * d3 - d4 * d4) / (2.0 * d2 * L)  # eq. (13)
+        reachable = abs(k) <= 1.0 + K_TOL
+        if k > 1.0:
+            k = 1.0
+        elif k < -1.0:
+            k = -1.0
+        root = math.sqrt(1.0 - k * k)
+        for e in range(2):
+            b0 = 4 * s + 2 * e
+            if not reachable:
+                for w in range(2):
+                    valid[b0 + w] = False
+                    within[b0 + w] = False
+                    for j in range(6):
+                        q[b0 + w, j] = 0.0
+                continue
+            th3 = math.atan2(k, root if e == 0 else -root) - phi3  # eq. (13)
+            c3, s3 = math.cos(th3), math.sin(th3)
+            u = d3 + d2 * c3
+            v = d4 + d2 * s3
+            # eq. (15): c23, s23 share the positive denominator a^2 + b^2, which atan2 ignores
+            th23 = math.atan2(B * u + A * v, A * u - B * v)
+            th2 = th23 - th3  # eq. (15)
+            c23, s23 = math.cos(th23), math.sin(th23)
+            X = c1 * c23 * r13 + s1 * c23 * r23 + s23 * r33  # eq. (17): c4 s5
+            Y = s1 * r13 - c1 * r23  # eq. (17): s4 s5
+            if X * X + Y * Y > SINGULAR_WRIST_EPS * SINGULAR_WRIST_EPS:
+                th4 = math.atan2(Y, X)  # eq. (18)
+            else:
+                th4 = 0.0  # singular wrist: theta4 chosen, theta6 follows (text after eq. 18)
+            c4, s4 = math.cos(th4), math.sin(th4)
+            s5 = (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33  # eq. (23)
+            c5 = c1 * s23 * r13 + s1 * s23 * r23 - c23 * r33  # eq. (23)
+            th5 = math.atan2(s5, c5)  # eq. (24)
+            m1 = c1 * c23 * s4 - s1 * c4  # row 2 of (0T4)^-1, eq. (22)
+            m2 = s1 * c23 * s4 + c1 * c4
+            m3 = s23 * s4
+            ns6 = m1 * r11 + m2 * r21 + m3 * r31  # eq. (21) element (2,1) = -s6
+            nc6 = m1 * r12 + m2 * r22 + m3 * r32  # eq. (21) element (2,2) = -c6
+            th6 = math.atan2(-ns6, -nc6)
+            for w in range(2):
+                b = b0 + w
+                q[b, 0] = th1
+                q[b, 1] = _wrap(th2)
+                q[b, 2] = _wrap(th3)
+                if w == 0:
+                    q[b, 3] = th4
+                    q[b, 4] = th5
+                    q[b, 5] = th6
+                else:  # eq. (25): the wrist flip
+                    q[b, 3] = _wrap(th4 + math.pi)
+                    q[b, 4] = _wrap(-th5)
+                    q[b, 5] = _wrap(th6 + math.pi)
+                valid[b] = True
+                ok = True
+                for j in range(6):
+                    x = q[b, j]
+                    if x < lo[j] and x + _TWO_PI <= hi[j] + LIMIT_TOL:
+                        x += _TWO_PI
+                    elif x > hi[j] and x - _TWO_PI >= lo[j] - LIMIT_TOL:
+                        x -= _TWO_PI
+                    q[b, j] = x
+                    if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
+                        ok = False
+                within[b] = ok
+
+
+@njit(cache=True, parallel=True)
+def _ik_batch_parallel(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
+    for i in prange(T.shape[0]):
+        err[i] = _rigid_error(T[i])
+        _ik_one(T[i], d1, d2, d3, d4, lo, hi, q[i], valid[i], within[i])
+
+
+@njit(cache=True)
+def _ik_batch_serial(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
+    for i in range(T.shape[0]):
+        err[i] = _rigid_error(T[i])
+        _ik_one(T[i], d1, d2, d3, d4, lo, hi, q[i], valid[i], within[i])
+
+
+def ik_batch(T, d1, d2, d3, d4, lo, hi):
+    """Raw kernel call: ``T`` (N, 4, 4) -> ``q`` (N, 8, 6), ``valid``, ``within`` (N, 8) and
+    ``err`` (N,), 0 for a good pose, 1 non-finite, 2 not rigid."""
+    n = T.shape[0]
+    q = np.empty((n, N_BRANCHES, 6))
+    valid = np.empty((n, N_BRANCHES), dtype=np.bool_)
+    within = np.empty((n, N_BRANCHES), dtype=np.bool_)
+    err = np.empty(n, dtype=np.int8)
+    kernel = _ik_batch_parallel if n >= PARALLEL_MIN_BATCH else _ik_batch_serial
+    kernel(T, d1, d2, d3, d4, lo, hi, q, valid, within, err)
+    return q, valid, within, err
