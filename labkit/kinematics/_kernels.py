@@ -1,4 +1,4 @@
-"""Compiled kernels: forward kinematics and the geometric Jacobian of a modified-DH chain.
+r"""Compiled kernels: forward kinematics and the geometric Jacobian of a modified-DH chain.
 
 Each kernel is scalar code over one pose inside a ``prange`` loop over the batch, compiled by
 numba, so one pose and 10^5 poses take the same code path and both cores share a batch. The

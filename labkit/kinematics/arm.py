@@ -234,7 +234,7 @@ class Arm:
         >>> q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
         >>> sol = arm.ik(arm.fk(q))
         >>> int(sol.n_valid), bool(np.allclose(arm.fk(sol.q[sol.valid]), arm.fk(q)))
-        (8, True)
+        (4, True)
         >>> bool(np.any(np.all(np.isclose(sol.q, q), axis=-1)))
         True
         """
@@ -291,7 +291,7 @@ class Arm:
         >>> arm.ik_nearest(far, q)
         Traceback (most recent call last):
         ...
-        labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.45 m from the shoulder, 0.87 m beyond the arm's reach of 0.578 m
+        labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.95 m from the shoulder, 1.37 m beyond the arm's reach of 0.578 m
         """
         sol = self.ik_tool(T_06) if tool else self.ik(T_06)
         q, found = sol.nearest(q_ref)

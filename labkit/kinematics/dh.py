@@ -205,8 +205,10 @@ class DHTable:
     >>> planar = DHTable(a=[0.0, 1.0], alpha=[0.0, 0.0], d=[0.0, 0.0], offset=[0.0, 0.0])
     >>> planar.n_joints
     2
-    >>> np.round(planar.link_transforms([0.0, np.pi / 2])[1][:3, 3], 12)
-    array([1., 0., 0.])
+    >>> np.round(planar.fk_reference([0.0, np.pi / 2])[:3, :2], 12) + 0.0
+    array([[ 0., -1.],
+           [ 1.,  0.],
+           [ 0.,  0.]])
     """
 
     a: np.ndarray
