@@ -101,21 +101,42 @@ def _rigid_error(T):
     return 0
 
 
+@njit(cache=True, inline="always")
+def _wrap_once(x):
+    # x in (-3 pi, 3 pi] -> (-pi, pi]; enough for sums and differences of atan2 results
+    if x > math.pi:
+        return x - _TWO_PI
+    if x <= -math.pi:
+        return x + _TWO_PI
+    return x
+
+
 @njit(cache=True)
 def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
+    # Cosines and sines are taken from the quantities at hand (c1 = px / rho, eq. 15's fractions
+    # for c23 and s23, ...) rather than from cos(atan2(...)): same values, a third of the cost.
     r11, r12, r13 = T[0, 0], T[0, 1], T[0, 2]
     r21, r22, r23 = T[1, 0], T[1, 1], T[1, 2]
     r31, r32, r33 = T[2, 0], T[2, 1], T[2, 2]
     px, py, pz = T[0, 3], T[1, 3], T[2, 3]
     L = math.sqrt(d3 * d3 + d4 * d4)
     phi3 = math.atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
+    cphi3, sphi3 = d4 / L, d3 / L
     phi1 = math.atan2(py, px)  # eq. (11); atan2(0, 0) = 0 on the z0 axis (theta1 then free)
+    rho = math.sqrt(px * px + py * py)  # eq. (11)
+    if rho > 0.0:
+        cphi1, sphi1 = px / rho, py / rho
+    else:
+        cphi1, sphi1 = 1.0, 0.0
     for s in range(2):
-        th1 = phi1 if s == 0 else _wrap(phi1 - math.pi)  # eq. (11)
-        c1, s1 = math.cos(th1), math.sin(th1)
+        if s == 0:  # eq. (11): theta1 = phi
+            th1, c1, s1 = phi1, cphi1, sphi1
+        else:  # eq. (11): theta1 = phi - pi
+            th1, c1, s1 = _wrap_once(phi1 - math.pi), -cphi1, -sphi1
         A = c1 * px + s1 * py - d1  # eq. (15): a = c1 px + s1 py - d1
         B = pz  # eq. (15): b = pz
-        k = (A * A + B * B - d2 * d2 - d3 * d3 - d4 * d4) / (2.0 * d2 * L)  # eq. (13)
+        AB2 = A * A + B * B
+        k = (AB2 - d2 * d2 - d3 * d3 - d4 * d4) / (2.0 * d2 * L)  # eq. (13)
         reachable = abs(k) <= 1.0 + K_TOL
         if k > 1.0:
             k = 1.0
@@ -131,21 +152,24 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
                     for j in range(6):
                         q[b0 + w, j] = 0.0
                 continue
-            th3 = math.atan2(k, root if e == 0 else -root) - phi3  # eq. (13)
-            c3, s3 = math.cos(th3), math.sin(th3)
+            ck = root if e == 0 else -root  # cos of (phi + theta3), the +-sqrt of eq. (13)
+            th3 = math.atan2(k, ck) - phi3  # eq. (13)
+            c3 = ck * cphi3 + k * sphi3
+            s3 = k * cphi3 - ck * sphi3
             u = d3 + d2 * c3
             v = d4 + d2 * s3
-            # eq. (15): c23, s23 share the positive denominator a^2 + b^2, which atan2 ignores
-            th23 = math.atan2(B * u + A * v, A * u - B * v)
+            c23 = (A * u - B * v) / AB2  # eq. (15)
+            s23 = (B * u + A * v) / AB2  # eq. (15)
+            th23 = math.atan2(s23, c23)
             th2 = th23 - th3  # eq. (15)
-            c23, s23 = math.cos(th23), math.sin(th23)
             X = c1 * c23 * r13 + s1 * c23 * r23 + s23 * r33  # eq. (17): c4 s5
             Y = s1 * r13 - c1 * r23  # eq. (17): s4 s5
-            if X * X + Y * Y > SINGULAR_WRIST_EPS * SINGULAR_WRIST_EPS:
+            n45 = math.sqrt(X * X + Y * Y)  # |s5|
+            if n45 > SINGULAR_WRIST_EPS:
                 th4 = math.atan2(Y, X)  # eq. (18)
+                c4, s4 = X / n45, Y / n45
             else:
-                th4 = 0.0  # singular wrist: theta4 chosen, theta6 follows (text after eq. 18)
-            c4, s4 = math.cos(th4), math.sin(th4)
+                th4, c4, s4 = 0.0, 1.0, 0.0  # singular wrist: theta4 chosen (text after eq. 18)
             s5 = (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33  # eq. (23)
             c5 = c1 * s23 * r13 + s1 * s23 * r23 - c23 * r33  # eq. (23)
             th5 = math.atan2(s5, c5)  # eq. (24)
@@ -155,19 +179,21 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
             ns6 = m1 * r11 + m2 * r21 + m3 * r31  # eq. (21) element (2,1) = -s6
             nc6 = m1 * r12 + m2 * r22 + m3 * r32  # eq. (21) element (2,2) = -c6
             th6 = math.atan2(-ns6, -nc6)
+            th2 = _wrap_once(th2)
+            th3 = _wrap_once(th3)
             for w in range(2):
                 b = b0 + w
                 q[b, 0] = th1
-                q[b, 1] = _wrap(th2)
-                q[b, 2] = _wrap(th3)
+                q[b, 1] = th2
+                q[b, 2] = th3
                 if w == 0:
                     q[b, 3] = th4
                     q[b, 4] = th5
                     q[b, 5] = th6
                 else:  # eq. (25): the wrist flip
-                    q[b, 3] = _wrap(th4 + math.pi)
-                    q[b, 4] = _wrap(-th5)
-                    q[b, 5] = _wrap(th6 + math.pi)
+                    q[b, 3] = _wrap_once(th4 + math.pi)
+                    q[b, 4] = _wrap_once(-th5)
+                    q[b, 5] = _wrap_once(th6 + math.pi)
                 valid[b] = True
                 ok = True
                 for j in range(6):
