@@ -29,6 +29,7 @@ __all__ = [
     "InvalidImageError",
     "CalibrationError",
     "ConfigurationError",
+    "ProjectionError",
 ]
 
 
@@ -70,3 +71,7 @@ class CalibrationError(LabkitError):
 
 class ConfigurationError(LabkitError):
     """An option or parameter outside its allowed range."""
+
+
+class ProjectionError(LabkitError):
+    """A point that a camera cannot see (behind it), or a ray that misses a plane."""

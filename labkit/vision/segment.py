@@ -1,0 +1,129 @@
+"""Multi-object segmentation: connected components, and splitting objects that touch.
+
+After smoothing and binarisation the paper "divides the image into blocks, one per
+workpiece" (multi-object segmentation, before eq. 27). Separate objects are the connected
+components of the mask. Two peppers that touch form one component; :func:`split_touching`
+separates them with the classic rule a student can check by hand:
+
+1. the distance transform gives each foreground pixel its distance to the background, so
+   each object's centre is a ridge top whose height is the object's inscribed radius r;
+2. the "sure" seeds are the pixels whose distance is at least ``seed_ratio`` times the
+   largest distance in their component; two objects joined by a neck narrower than
+   ``2 * seed_ratio * r`` give two seeds;
+3. a watershed grows the seeds back out over the rest of the component.
+
+Touching objects of similar size joined by a neck narrower than their radius are split with
+the default ``seed_ratio = 0.6``; a component with one seed is left whole.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from labkit.errors import ConfigurationError
+from labkit.vision._image import as_mask
+
+__all__ = ["DEFAULT_SEED_RATIO", "label_components", "split_touching"]
+
+#: Fraction of a component's largest inscribed radius above which a pixel seeds the watershed.
+DEFAULT_SEED_RATIO = 0.6
+
+
+def _connectivity(connectivity: int) -> int:
+    if connectivity not in (4, 8):
+        raise ConfigurationError(f"connectivity must be 4 or 8, got {connectivity!r}")
+    return int(connectivity)
+
+
+def label_components(mask, connectivity: int = 8) -> tuple[int, np.ndarray]:
+    """Label the connected components of a binary mask.
+
+    Parameters
+    ----------
+    mask : array_like, (H, W) uint8 or bool; any non-zero pixel is foreground
+    connectivity : {4, 8}
+        Whether diagonal neighbours belong to the same component.
+
+    Returns
+    -------
+    n : int
+        Number of components, not counting the background.
+    labels : ndarray, (H, W) int32
+        0 for background, 1..n for the components.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 0]], np.uint8)
+    >>> label_components(m, 8)[0], label_components(m, 4)[0]
+    (1, 2)
+    """
+    m = as_mask(mask)
+    n, labels = cv2.connectedComponents(m, connectivity=_connectivity(connectivity), ltype=cv2.CV_32S)
+    return int(n - 1), labels
+
+
+def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: int = 8) -> tuple[int, np.ndarray]:
+    """Label a mask's objects, splitting touching ones by distance transform and watershed.
+
+    Parameters
+    ----------
+    mask : array_like, (H, W) uint8 or bool
+    seed_ratio : float in (0, 1)
+        Seeds are the pixels at least ``seed_ratio`` times their component's inscribed
+        radius from the background. Smaller values split less, larger values split more
+        (and may cut one elongated object into pieces).
+    connectivity : {4, 8}
+
+    Returns
+    -------
+    n : int
+        Number of objects.
+    labels : ndarray, (H, W) int32
+        0 for background, 1..n for the objects. Every foreground pixel gets a label (the
+        watershed's boundary pixels join their largest-labelled neighbour).
+
+    Examples
+    --------
+    Two discs of radius 20 whose centres are 34 px apart touch; the components say one
+    object, the split says two:
+
+    >>> import numpy as np, cv2
+    >>> m = np.zeros((60, 100), np.uint8)
+    >>> _ = cv2.circle(m, (33, 30), 20, 255, -1); _ = cv2.circle(m, (67, 30), 20, 255, -1)
+    >>> label_components(m)[0], split_touching(m)[0]
+    (1, 2)
+    """
+    m = as_mask(mask)
+    if not 0.0 < float(seed_ratio) < 1.0:
+        raise ConfigurationError(f"seed_ratio must be in (0, 1), got {seed_ratio!r}")
+    conn = _connectivity(connectivity)
+    m255 = m * np.uint8(255) if m.max(initial=0) == 1 else m
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(m255, connectivity=conn, ltype=cv2.CV_32S)
+    if n <= 1:
+        return 0, np.zeros(m.shape, np.int32)
+    dist = cv2.distanceTransform(m255, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    # Largest inscribed radius of each component (OpenCV loops over each bounding box).
+    radius = np.zeros(n, np.float32)
+    for i in range(1, n):
+        x, y, w, h = stats[i, :4]
+        roi = comp[y : y + h, x : x + w] == i
+        radius[i] = dist[y : y + h, x : x + w][roi].max()
+    seeds = ((dist >= float(seed_ratio) * radius[comp]) & (comp > 0)).view(np.uint8)
+    _, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=cv2.CV_32S)
+    # Flood from the seeds over the inverted distance (ridge tops are basins).
+    relief = cv2.normalize(-dist, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    cv2.watershed(cv2.cvtColor(relief, cv2.COLOR_GRAY2BGR), markers)
+    markers[m == 0] = 0
+    boundary = markers < 0
+    if boundary.any():
+        markers[boundary] = 0
+        grown = cv2.dilate(markers.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int32)
+        markers[boundary] = grown[boundary]
+    # Renumber 1..n in case a seed was lost.
+    present = np.unique(markers)
+    present = present[present > 0]
+    lut = np.zeros(int(markers.max()) + 1, np.int32)
+    lut[present] = np.arange(1, present.size + 1, dtype=np.int32)
+    return int(present.size), lut[markers]

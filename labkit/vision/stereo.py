@@ -1,0 +1,194 @@
+"""Parallel (rectified) stereo: disparity, depth, triangulation and the depth-error model.
+
+The paper's sweet-pepper robot places "two cameras in parallel" and finds the pepper's
+position by stereo vision. With two identical cameras whose optical axes are parallel and
+whose centres are ``b`` metres apart along the x axis (a rectified pair), a point at depth Z
+appears ``d = u_L - u_R`` pixels further right in the left image than in the right one:
+
+.. math::
+
+    Z = \\frac{f\\,b}{d}, \\qquad X = \\frac{(u_L - c_x) Z}{f}, \\qquad Y = \\frac{(v - c_y) Z}{f_y}
+
+and an error ``dd`` in the disparity becomes a depth error that grows with the square of the
+depth,
+
+.. math:: \\delta Z = \\left|\\frac{\\partial Z}{\\partial d}\\right| \\delta d = \\frac{Z^2}{f\\,b}\\,\\delta d
+
+which is why a stereo rig is accurate only near the cameras, and why a wider baseline helps.
+Points are returned in the left camera's frame (OpenCV: x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from labkit._validate import as_float_array
+from labkit.errors import ConfigurationError, ProjectionError
+from labkit.vision._image import as_grey
+from labkit.vision.camera import _as_K
+
+__all__ = ["MIN_DISPARITY", "depth_from_disparity", "disparity_from_depth", "depth_error", "StereoPair"]
+
+#: Disparities at or below this (pixels) have no finite depth.
+MIN_DISPARITY = 1e-9
+
+
+def depth_from_disparity(disparity, f: float, baseline: float, invalid: float | None = None) -> np.ndarray:
+    """Depth Z = f b / d of disparities d (pixels), vectorised.
+
+    Parameters
+    ----------
+    disparity : array_like
+        ``u_L - u_R`` in pixels; positive for points in front of a rectified pair.
+    f : float
+        Focal length in pixels.
+    baseline : float
+        Distance between the camera centres, metres.
+    invalid : float, optional
+        Value to give pixels whose disparity is <= 0 (no match). By default such a
+        disparity raises :class:`~labkit.errors.ProjectionError`, so no infinity or NaN is
+        returned silently; pass e.g. ``invalid=0.0`` for a disparity map with holes.
+
+    Examples
+    --------
+    >>> depth_from_disparity([50.0, 25.0], f=500.0, baseline=0.1)
+    array([1., 2.])
+    >>> depth_from_disparity([0.0, 10.0], 500.0, 0.1, invalid=0.0)
+    array([0., 5.])
+    """
+    d = np.asarray(disparity, np.float64)
+    _check_fb(f, baseline)
+    bad = ~(d > MIN_DISPARITY)          # also catches NaN
+    if bad.any():
+        if invalid is None:
+            raise ProjectionError(
+                f"{int(bad.sum())} disparities are <= 0 or NaN (no match); pass invalid=<value> to fill them"
+            )
+        out = np.full(d.shape, float(invalid))
+        out[~bad] = f * baseline / d[~bad]
+        return out
+    return f * baseline / d
+
+
+def disparity_from_depth(Z, f: float, baseline: float) -> np.ndarray:
+    """Disparity d = f b / Z (pixels) of depths Z (metres), Z > 0.
+
+    >>> disparity_from_depth([2.0, 4.0], 500.0, 0.1)
+    array([25. , 12.5])
+    """
+    _check_fb(f, baseline)
+    Z = as_float_array(Z, "Z", ())
+    if np.any(Z <= 0):
+        raise ProjectionError("depths must be > 0 (in front of the cameras)")
+    return f * baseline / Z
+
+
+def depth_error(Z, f: float, baseline: float, disparity_error=1.0) -> np.ndarray:
+    """First-order depth error dZ = Z^2 / (f b) * dd of a disparity error dd (pixels).
+
+    >>> float(depth_error(1.0, f=500.0, baseline=0.1, disparity_error=0.5))
+    0.01
+    """
+    _check_fb(f, baseline)
+    Z = as_float_array(Z, "Z", ())
+    return Z**2 / (f * baseline) * np.asarray(disparity_error, np.float64)
+
+
+def _check_fb(f, baseline):
+    if not (np.isfinite(f) and f > 0 and np.isfinite(baseline) and baseline > 0):
+        raise ConfigurationError(f"focal length and baseline must be positive, got f={f}, baseline={baseline}")
+
+
+@dataclass(frozen=True)
+class StereoPair:
+    """A rectified parallel stereo pair: two cameras with the same K, ``baseline`` apart in x.
+
+    The right camera's centre is at ``(baseline, 0, 0)`` in the left camera's frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pair = StereoPair(np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]]), baseline=0.12)
+    >>> uv_l, uv_r = pair.project([0.1, 0.05, 1.5])
+    >>> uv_l, uv_r
+    (array([353.33333333, 256.66666667]), array([313.33333333, 256.66666667]))
+    >>> pair.triangulate(uv_l, uv_r)
+    array([0.1 , 0.05, 1.5 ])
+    """
+
+    K: np.ndarray
+    baseline: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "K", _as_K(self.K))
+        _check_fb(self.K[0, 0], self.baseline)
+
+    @property
+    def f(self) -> float:
+        return float(self.K[0, 0])
+
+    @property
+    def T_LR(self) -> np.ndarray:
+        """Pose of the right camera in the left camera's frame."""
+        T = np.eye(4)
+        T[0, 3] = self.baseline
+        return T
+
+    def project(self, P_L) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (..., 2) in the left and right images of points (..., 3) in the left frame."""
+        P = as_float_array(P_L, "P_L", (3,))
+        if np.any(P[..., 2] <= 0):
+            raise ProjectionError("points must be in front of the cameras (Z > 0)")
+        K = self.K
+        v = K[1, 1] * P[..., 1] / P[..., 2] + K[1, 2]
+        uL = K[0, 0] * P[..., 0] / P[..., 2] + K[0, 2]
+        uR = K[0, 0] * (P[..., 0] - self.baseline) / P[..., 2] + K[0, 2]
+        return np.stack([uL, v], -1), np.stack([uR, v], -1)
+
+    def triangulate(self, uv_left, uv_right) -> np.ndarray:
+        """Points (..., 3) in the left frame from matched pixels (..., 2) of a rectified pair.
+
+        Z from the disparity ``u_L - u_R`` (Z = f b / d), then X and Y by back-projecting
+        the left pixel; v is averaged over the two images (they differ only by noise).
+        """
+        L = as_float_array(uv_left, "uv_left", (2,))
+        R = as_float_array(uv_right, "uv_right", (2,))
+        Z = depth_from_disparity(L[..., 0] - R[..., 0], self.f, self.baseline)
+        K = self.K
+        v = 0.5 * (L[..., 1] + R[..., 1])
+        Y = (v - K[1, 2]) * Z / K[1, 1]
+        X = (L[..., 0] - K[0, 2] - K[0, 1] * Y / Z) * Z / K[0, 0]
+        return np.stack([X, Y, Z], -1)
+
+    def depth_error(self, Z, disparity_error=1.0) -> np.ndarray:
+        """dZ = Z^2 / (f b) * dd for this pair (see :func:`depth_error`)."""
+        return depth_error(Z, self.f, self.baseline, disparity_error)
+
+    def disparity_map(self, left, right, max_disparity: int = 64, block: int = 5) -> np.ndarray:
+        """Dense disparity (pixels, float32) of a rectified grey pair by semi-global matching.
+
+        Pixels without a match are 0 (use ``depth_from_disparity(d, invalid=0.0)``).
+        ``max_disparity`` is rounded up to a multiple of 16, as :class:`cv2.StereoSGBM` needs.
+
+        >>> import numpy as np
+        >>> rng = np.random.default_rng(0)
+        >>> right = (rng.random((60, 160)) * 255).astype(np.uint8)
+        >>> left = np.roll(right, 12, axis=1)            # everything 12 px to the right
+        >>> pair = StereoPair(np.array([[500.0, 0, 80], [0, 500, 30], [0, 0, 1]]), 0.1)
+        >>> d = pair.disparity_map(left, right, max_disparity=32)
+        >>> float(np.median(d[10:50, 50:150]))
+        12.0
+        """
+        L = as_grey(left, "left")
+        R = as_grey(right, "right")
+        if L.shape != R.shape:
+            raise ConfigurationError(f"left and right images differ in size: {L.shape} vs {R.shape}")
+        n = int(np.ceil(max_disparity / 16.0)) * 16
+        sgbm = cv2.StereoSGBM.create(minDisparity=0, numDisparities=n, blockSize=int(block),
+                                     P1=8 * block * block, P2=32 * block * block, uniquenessRatio=5)
+        d = sgbm.compute(L, R).astype(np.float32) / 16.0
+        d[d < 0] = 0.0
+        return d
