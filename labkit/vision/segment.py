@@ -10,7 +10,11 @@ separates them with the classic rule a student can check by hand:
 2. the "sure" seeds are the pixels whose distance is at least ``seed_ratio`` times the
    largest distance in their component; two objects joined by a neck narrower than
    ``2 * seed_ratio * r`` give two seeds;
-3. a watershed grows the seeds back out over the rest of the component.
+3. the seeds grow back over the rest of their component, each pixel joining the seed
+   nearest to it (a Voronoi split of the component; for objects of similar size it cuts
+   along the neck, as a watershed of the distance map would). OpenCV's
+   :func:`cv2.watershed` floods by colour differences, not by height, and on a distance
+   map it leaks round the objects, so the kit does not use it here.
 
 Touching objects of similar size joined by a neck narrower than their radius are split with
 the default ``seed_ratio = 0.6``; a component with one seed is left whole.
@@ -26,7 +30,7 @@ from labkit.vision._image import as_mask
 
 __all__ = ["DEFAULT_SEED_RATIO", "label_components", "split_touching"]
 
-#: Fraction of a component's largest inscribed radius above which a pixel seeds the watershed.
+#: Fraction of a component's largest inscribed radius above which a pixel is a seed.
 DEFAULT_SEED_RATIO = 0.6
 
 
@@ -65,7 +69,7 @@ def label_components(mask, connectivity: int = 8) -> tuple[int, np.ndarray]:
 
 
 def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: int = 8) -> tuple[int, np.ndarray]:
-    """Label a mask's objects, splitting touching ones by distance transform and watershed.
+    """Label a mask's objects, splitting touching ones at the necks of the distance transform.
 
     Parameters
     ----------
@@ -81,8 +85,7 @@ def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: i
     n : int
         Number of objects.
     labels : ndarray, (H, W) int32
-        0 for background, 1..n for the objects. Every foreground pixel gets a label (the
-        watershed's boundary pixels join their largest-labelled neighbour).
+        0 for background, 1..n for the objects. Every foreground pixel gets a label.
 
     Examples
     --------
@@ -111,16 +114,27 @@ def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: i
         roi = comp[y : y + h, x : x + w] == i
         radius[i] = dist[y : y + h, x : x + w][roi].max()
     seeds = ((dist >= float(seed_ratio) * radius[comp]) & (comp > 0)).view(np.uint8)
-    _, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=cv2.CV_32S)
-    # Flood from the seeds over the inverted distance (ridge tops are basins).
-    relief = cv2.normalize(-dist, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
-    cv2.watershed(cv2.cvtColor(relief, cv2.COLOR_GRAY2BGR), markers)
-    markers[m == 0] = 0
-    boundary = markers < 0
-    if boundary.any():
-        markers[boundary] = 0
-        grown = cv2.dilate(markers.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int32)
-        markers[boundary] = grown[boundary]
+    n_seeds, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=cv2.CV_32S)
+    # Grow the seeds back over their own component: each pixel joins the nearest seed
+    # (cv2.distanceTransformWithLabels gives every pixel the label of its nearest zero pixel).
+    out = np.zeros(m.shape, np.int32)
+    for i in range(1, n):
+        x, y, w, h = stats[i, :4]
+        inside = comp[y : y + h, x : x + w] == i
+        mk = markers[y : y + h, x : x + w] * inside
+        ids = np.unique(mk[mk > 0])
+        if ids.size <= 1:
+            out[y : y + h, x : x + w][inside] = ids[0] if ids.size else 0
+            continue
+        src = np.where(mk > 0, 0, 255).astype(np.uint8)
+        _, nearest = cv2.distanceTransformWithLabels(src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE,
+                                                     labelType=cv2.DIST_LABEL_PIXEL)
+        # nearest[] numbers the zero (seed) pixels in scan order; map back to seed labels
+        seed_rc = np.flatnonzero(src.ravel() == 0)
+        lut = np.zeros(int(nearest.max()) + 1, np.int32)
+        lut[nearest.ravel()[seed_rc]] = mk.ravel()[seed_rc]
+        out[y : y + h, x : x + w][inside] = lut[nearest[inside]]
+    markers = out
     # Renumber 1..n in case a seed was lost.
     present = np.unique(markers)
     present = present[present > 0]

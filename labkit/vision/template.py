@@ -10,7 +10,8 @@ of two ways:
     long axis to horizontal and scale its major axis to a fixed length -- then correlate the
     patch with each class's mean patch (:func:`cv2.matchTemplate`, ``TM_CCOEFF_NORMED``; 1 is
     a perfect match). The long axis has no head or tail, so the patch is also tried turned by
-    180 degrees and mirrored, and the best score is kept.
+    180 degrees and mirrored, and the best score is kept. A blob with no long axis (a
+    square, a disc) is also tried turned in small steps.
 ``"hu"``
     Compare the seven Hu invariants (:func:`labkit.vision.hu_moments`) on a log scale,
     ``score = -sum_i |log10|h_i| - log10|t_i||`` (invariants below :data:`HU_EPS` count as
@@ -40,6 +41,8 @@ __all__ = [
     "PATCH_SIZE",
     "MAJOR_AXIS_FRACTION",
     "HU_EPS",
+    "ISOTROPIC_ELONGATION",
+    "ISOTROPIC_STEP_DEG",
     "Template",
     "TemplateSet",
     "Recognition",
@@ -52,6 +55,11 @@ __all__ = [
 PATCH_SIZE = 48
 #: The blob's major axis spans this fraction of the patch side.
 MAJOR_AXIS_FRACTION = 0.7
+#: Below this elongation (major / minor axis) a blob has no reliable long axis (a square, a
+#: disc): its patch is then also tried at every :data:`ISOTROPIC_STEP_DEG` turn.
+ISOTROPIC_ELONGATION = 1.15
+#: Rotation step (degrees, over a quarter turn) for blobs without a long axis.
+ISOTROPIC_STEP_DEG = 7.5
 #: Hu invariants smaller in magnitude than this count as zero: pixelisation alone gives a
 #: rotated square invariants of ~1e-6 that an exact square has as 0, and on a log scale
 #: that noise would dominate the comparison.
@@ -147,6 +155,25 @@ def _variants(p: np.ndarray):
     return (p, p[::-1, ::-1], p[::-1, :], p[:, ::-1])
 
 
+def _turns(p: np.ndarray, isotropic: bool):
+    """The patch, and if the blob has no long axis, the patch turned in steps over 90 deg."""
+    if not isotropic:
+        return [p]
+    c = ((p.shape[1] - 1) / 2.0, (p.shape[0] - 1) / 2.0)
+    return [p] + [
+        cv2.warpAffine(p, cv2.getRotationMatrix2D(c, a, 1.0), p.shape[::-1], flags=cv2.INTER_LINEAR)
+        for a in np.arange(ISOTROPIC_STEP_DEG, 90.0, ISOTROPIC_STEP_DEG)
+    ]
+
+
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    return float(cv2.matchTemplate(np.ascontiguousarray(a), np.ascontiguousarray(b), cv2.TM_CCOEFF_NORMED)[0, 0])
+
+
+def _isotropic(blob: Blob) -> bool:
+    return blob.minor_axis <= 0 or blob.major_axis / blob.minor_axis < ISOTROPIC_ELONGATION
+
+
 @dataclass(frozen=True)
 class TemplateSet:
     """Templates of several classes, from :func:`train_templates`.
@@ -171,17 +198,13 @@ class TemplateSet:
     def scores(self, mask, blob: Blob | None = None, method: str = "template") -> dict[str, float]:
         """Score of the blob against every class (higher is better)."""
         if method == "template":
-            patch = np.ascontiguousarray(normalised_patch(mask, blob, self.size))
+            if blob is None:
+                mask, blob = _largest(mask)
+            patch = normalised_patch(mask, blob, self.size)
             if not patch.any():
                 raise InvalidImageError("the blob vanished when normalised; is it a single pixel?")
-            out = {}
-            for t in self.templates:
-                best = -1.0
-                for v in _variants(patch):
-                    r = cv2.matchTemplate(np.ascontiguousarray(v), t.patch, cv2.TM_CCOEFF_NORMED)
-                    best = max(best, float(r[0, 0]))
-                out[t.name] = best
-            return out
+            tries = [v for q in _turns(patch, _isotropic(blob)) for v in _variants(q)]
+            return {t.name: max(_ncc(v, t.patch) for v in tries) for t in self.templates}
         if method == "hu":
             m = as_mask(mask)
             if blob is not None:
@@ -258,7 +281,11 @@ def train_templates(examples: Mapping[str, Sequence], size: int = PATCH_SIZE) ->
         patches, hus = [], []
         for mask in masks:
             m, blob = _largest(mask)
-            patches.append(normalised_patch(m, blob, int(size)))
+            p = normalised_patch(m, blob, int(size))
+            if patches and _isotropic(blob):
+                # no long axis to align on: turn it to best match the class's first example
+                p = max(_turns(p, True), key=lambda q: _ncc(q, patches[0]))
+            patches.append(p)
             x, y, w, h = blob.bbox
             hus.append(log_hu(m[y : y + h, x : x + w]))
         # average over the four symmetric variants as well, so the template has no head/tail
