@@ -16,6 +16,7 @@ from labkit.errors import LabkitError
 #: Modules whose ``register(subparsers)`` adds sub-commands, in the order ``--help`` lists them.
 COMMAND_MODULES = [
     "labkit.kinematics.cli",
+    "labkit.symbolic.cli",
 ]
 
 

@@ -1,0 +1,720 @@
+r"""The check of the printed paper (:mod:`labkit.symbolic.printed`) against the derivation.
+
+Every printed item gets a :class:`Verdict`:
+
+``holds``
+    sympy proves it (polynomial identity in :math:`c_i, s_i` modulo :math:`c_i^2 + s_i^2 = 1`),
+    or, where sympy cannot decide (``atan2``, square roots, angles modulo :math:`2\pi`), it holds
+    at every one of :data:`N_POINTS` seeded random points to :data:`TOL`.
+``erratum``
+    It fails; ``corrected`` is the printed text with the smallest edit that makes it hold (one
+    symbol replaced, one sign flipped, one factor deleted, one term inserted, or two such edits),
+    and ``note`` says what changed, e.g. ``"-s1*c4*c6 should be -c4*c6"``.
+``unverifiable``
+    Prose or a bare definition: nothing to check, and the note says why.
+
+Equations of the inverse kinematics hold "on the arm": the pose symbols :math:`r_{ij}, p`
+are the derived forward kinematics (eq. 6) of random joint values, and the joint symbols are
+those joint values. Everything is seeded (``numpy.random.default_rng(SEED)``), so the verdicts
+are the same on every run.
+
+Examples
+--------
+>>> from labkit.symbolic.check import check_paper
+>>> v = {x.key: x for x in check_paper()}
+>>> v["6:r12"].status, v["6:r12"].note
+('erratum', '-s1*c4*c6 should be -c4*c6')
+>>> v["6:r11"].status, v["6:r11"].method
+('holds', 'symbolic')
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from sympy.parsing.sympy_parser import parse_expr
+
+from labkit.symbolic import dh
+from labkit.symbolic.derivation import derivation
+from labkit.symbolic.printed import PRINTED, Printed
+
+__all__ = ["Verdict", "check_paper", "check_item", "summary", "N_POINTS", "TOL", "SEED"]
+
+#: Random points per numeric check.
+N_POINTS = 48
+#: Absolute tolerance of a numeric check (all quantities are O(1): lengths in [0.2, 1]).
+TOL = 1e-9
+#: Seed of the random points.
+SEED = 0
+#: Range of the random lengths d1 .. d5.
+LENGTH_RANGE = (0.2, 1.0)
+
+_FUNCS = {"atan2": sp.atan2, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "pi": sp.pi}
+_LOCAL = {**dh.SYMBOLS, **_FUNCS}
+_POSE_NAMES = [["r11", "r12", "r13", "px"], ["r21", "r22", "r23", "py"], ["r31", "r32", "r33", "pz"]]
+_TOOL_NAMES = [[f"{v}{ax}" for v in "noat"] for ax in "xyz"]
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The verdict on one printed item; ``eq`` is the equation number as printed."""
+
+    eq: str
+    item: str
+    place: str
+    kind: str
+    status: str
+    printed: str
+    corrected: str
+    note: str
+    method: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.eq}:{self.item}"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ------------------------------------------------------------------------------------------
+# parsing
+def parse(text: str):
+    """Parse a transcription fragment (sympy syntax, unevaluated, so the printed order stays)."""
+    # keep a printed "-(x + y)" as a negated sum (the parser would distribute the minus)
+    text = re.sub(r"(^|[\[,(=]\s*)-\(", r"\1-1*(", text)
+    return parse_expr(text, local_dict=dict(_LOCAL), evaluate=False)
+
+
+def _split_top(text: str, sep: str) -> list[str]:
+    """Split on ``sep`` outside brackets."""
+    parts, depth, cur, i = [], 0, "", 0
+    while i < len(text):
+        ch = text[i]
+        if ch in "([":
+            depth += 1
+        elif ch in ")]":
+            depth -= 1
+        if depth == 0 and text.startswith(sep, i):
+            parts.append(cur.strip())
+            cur = ""
+            i += len(sep)
+            continue
+        cur += ch
+        i += 1
+    parts.append(cur.strip())
+    return parts
+
+
+def _sstr(e) -> str:
+    s = sp.sstr(e, order="none")
+    return re.sub(r"(^|[\s(\[,=+])\(-(\w+)\)\*", r"\1-\2*", s)
+
+
+# ------------------------------------------------------------------------------------------
+# numeric environment
+class _Env:
+    """Seeded random joints and lengths, and everything derived from them."""
+
+    def __init__(self, domain=(), n=N_POINTS, seed=SEED):
+        rng = np.random.default_rng(seed)
+        th = rng.uniform(-np.pi, np.pi, size=(6, n))
+        for name, lo, hi in domain:
+            i = int(name[-1]) - 1
+            th[i] = rng.uniform(lo, hi, size=n)
+        dd = rng.uniform(*LENGTH_RANGE, size=(5, n))
+        self.n = n
+        self.values = {}
+        v = self.values
+        for i in range(6):
+            v[dh.theta[i]] = th[i]
+            v[dh.c[i + 1]] = np.cos(th[i])
+            v[dh.s[i + 1]] = np.sin(th[i])
+        for i in range(5):
+            v[dh.d[i]] = dd[i]
+        v[dh.c23] = np.cos(th[1] + th[2])
+        v[dh.s23] = np.sin(th[1] + th[2])
+        v[dh.theta23] = th[1] + th[2]
+        # the generic symbols of eqs. (1)-(2)
+        for name in ("theta", "theta_i", "alpha_im1"):
+            v[dh.SYMBOLS[name]] = rng.uniform(-np.pi, np.pi, size=n)
+        for name in ("a_im1", "d_i"):
+            v[dh.SYMBOLS[name]] = rng.uniform(*LENGTH_RANGE, size=n)
+        self.T06 = _fk_numeric(th, dd)
+        for i in range(3):
+            for j in range(4):
+                v[dh.SYMBOLS[_POSE_NAMES[i][j]]] = self.T06[:, i, j]
+        self.T67 = _np_matrix(dh.link_matrices()["T67"], v, n)
+        self.T07 = self.T06 @ self.T67
+        for i in range(3):
+            for j in range(4):
+                v[dh.SYMBOLS[_TOOL_NAMES[i][j]]] = self.T07[:, i, j]
+        self.theta = th
+        self.d = dd
+
+    def with_where(self, where):
+        """Values with the item's own definitions evaluated in order (a copy)."""
+        vals = dict(self.values)
+        for name, text in where:
+            vals[dh.SYMBOLS[name]] = evaluate(parse(text), vals)
+        return vals
+
+
+@lru_cache(maxsize=None)
+def _fk_function():
+    st = derivation()
+    exprs = [st[f"6:{n}"].expr for row in _POSE_NAMES for n in row]
+    args = list(dh.theta) + list(dh.d)
+    trig = {dh.c23: sp.cos(dh.theta[1] + dh.theta[2]), dh.s23: sp.sin(dh.theta[1] + dh.theta[2])}
+    for i in range(1, 7):
+        trig[dh.c[i]] = sp.cos(dh.theta[i - 1])
+        trig[dh.s[i]] = sp.sin(dh.theta[i - 1])
+    return sp.lambdify(args, [e.xreplace(trig) for e in exprs], "numpy")
+
+
+def _fk_numeric(th, dd) -> np.ndarray:
+    """Derived FK (eq. 6) at joints ``th`` (6, n), lengths ``dd`` (5, n) -> (n, 4, 4)."""
+    n = th.shape[1]
+    vals = _fk_function()(*th, *dd)
+    T = np.zeros((n, 4, 4))
+    for k, val in enumerate(vals):
+        T[:, k // 4, k % 4] = val
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def evaluate(e, values, cache=None) -> np.ndarray:
+    """Evaluate a (possibly unevaluated) sympy expression on arrays of values."""
+    if cache is not None and e in cache:
+        return cache[e]
+    if e in values:
+        out = values[e]
+    elif e.is_Number or e is sp.pi or e.is_NumberSymbol:
+        out = float(e)
+    elif e.is_Symbol:
+        raise KeyError(f"no value for symbol {e}")
+    else:
+        args = [evaluate(a, values, cache) for a in e.args]
+        with np.errstate(all="ignore"):
+            if e.is_Add:
+                out = sum(args[1:], args[0])
+            elif e.is_Mul:
+                out = args[0]
+                for a in args[1:]:
+                    out = out * a
+            elif e.is_Pow:
+                out = np.power(np.asarray(args[0], dtype=float), args[1])
+            elif isinstance(e, sp.atan2):
+                out = np.arctan2(args[0], args[1])
+            elif isinstance(e, sp.cos):
+                out = np.cos(args[0])
+            elif isinstance(e, sp.sin):
+                out = np.sin(args[0])
+            elif isinstance(e, sp.atan):
+                out = np.arctan(args[0])
+            else:
+                raise TypeError(f"cannot evaluate {e.func.__name__}")
+    if cache is not None:
+        cache[e] = out
+    return out
+
+
+def _np_matrix(M, values, n) -> np.ndarray:
+    out = np.zeros((n, 4, 4))
+    for i in range(4):
+        for j in range(4):
+            out[:, i, j] = evaluate(sp.sympify(M[i, j]), values)
+    return out
+
+
+def _wrap(x):
+    return np.abs(np.angle(np.exp(1j * x)))
+
+
+# ------------------------------------------------------------------------------------------
+# symbolic decision
+_GENS = [dh.c[i] for i in range(1, 7)] + [dh.s[i] for i in range(1, 7)]
+_IDEAL = [dh.c[i] ** 2 + dh.s[i] ** 2 - 1 for i in range(1, 7)]
+
+
+@lru_cache(maxsize=None)
+def _fk_subs() -> dict:
+    st = derivation()
+    return {dh.SYMBOLS[n]: st[f"6:{n}"].expr for row in _POSE_NAMES for n in row}
+
+
+def symbolic_zero(e, on_arm: bool = False):
+    """True if ``e`` is identically 0, False if it is not, None if sympy cannot decide.
+
+    Polynomials in :math:`c_i, s_i` are reduced modulo :math:`c_i^2 + s_i^2 - 1` (a Groebner
+    basis), which decides them exactly; ``on_arm`` first substitutes the pose by the FK.
+    """
+    e = sp.numer(sp.together(sp.sympify(e)))  # a rational identity is its numerator's
+    if on_arm:
+        e = e.xreplace(_fk_subs())
+    e = dh.shorthand(sp.expand_trig(sp.expand(dh.expand_shorthand(e))))
+    e = sp.expand(dh.expand_shorthand(e))
+    if e == 0:
+        return True
+    num = sp.numer(sp.together(e))
+    if num.has(sp.Function) or num.has(sp.Pow) and any(not (p.exp.is_Integer and p.exp > 0) for p in num.atoms(sp.Pow)):
+        return None
+    gens = [g for g in _GENS if num.has(g)] + sorted(num.free_symbols - set(_GENS), key=str)
+    if not gens:
+        return bool(num == 0)
+    ideal = [g for g, cc in zip(_IDEAL, _GENS[:6]) if cc in gens or dh.s[_GENS.index(cc) + 1] in gens]
+    rem = sp.reduced(sp.expand(num), ideal, *gens)[1] if ideal else num
+    return bool(sp.expand(rem) == 0)
+
+
+# ------------------------------------------------------------------------------------------
+# the smallest edit that makes a failing item hold
+def _get(e, path):
+    for i in path:
+        e = e.args[i]
+    return e
+
+
+def _rebuild(node, args):
+    try:
+        return node.func(*args, evaluate=False)
+    except TypeError:
+        return node.func(*args)
+
+
+def _set(e, path, new):
+    if not path:
+        return new
+    args = list(e.args)
+    args[path[0]] = _set(args[path[0]], path[1:], new)
+    return _rebuild(e, args)
+
+
+def _paths(e, path=()):
+    yield path, e
+    for i, a in enumerate(e.args):
+        yield from _paths(a, path + (i,))
+
+
+_FAMILIES = (
+    [dh.c[i] for i in range(1, 7)] + [dh.c23],
+    [dh.s[i] for i in range(1, 7)] + [dh.s23],
+    list(dh.d),
+    [dh.px, dh.py, dh.pz],
+    [dh.r[i][j] for i in (1, 2, 3) for j in (1, 2, 3)],
+)
+
+
+def _vocab(exprs) -> list:
+    present = set()
+    for e in exprs:
+        present |= sp.sympify(e).free_symbols
+    vocab = set(present)
+    for fam in _FAMILIES:
+        if present & set(fam):
+            vocab |= set(fam)
+    return sorted(vocab, key=str)
+
+
+def _display_path(sides, side, path):
+    """Go up from the edited node to the smallest enclosing term (a product and its sign)."""
+    root = sides[side]
+    while path and _get(root, path[:-1]).is_Mul:
+        path = path[:-1]
+    return path
+
+
+def _candidates(sides, vocab):
+    """Single edits: (side, path of the changed node, new node, label)."""
+    out = []
+    for side, root in enumerate(sides):
+        for path, node in _paths(root):
+            if node.is_Symbol:
+                for v in vocab:
+                    if v != node:
+                        out.append((side, path, v))
+            elif node.is_Number:
+                for v in vocab:
+                    out.append((side, path, v))
+                    out.append((side, path, sp.Mul(-1, v, evaluate=False)))
+            if node.is_Mul and node.args[0] == -1:
+                rest = node.args[1:]
+                out.append((side, path, rest[0] if len(rest) == 1 else _rebuild(node, rest)))
+            elif not node.is_Number:
+                out.append((side, path, sp.Mul(-1, node, evaluate=False)))
+            if (node.is_Mul or node.is_Add) and len(node.args) >= 2:
+                for i in range(len(node.args)):
+                    rest = node.args[:i] + node.args[i + 1:]
+                    out.append((side, path, rest[0] if len(rest) == 1 else _rebuild(node, rest)))
+            if node.is_Add or not path:
+                for v in vocab:
+                    for t in (v, sp.Mul(-1, v, evaluate=False)):
+                        args = (node.args if node.is_Add else (node,)) + (t,)
+                        out.append((side, path, sp.Add(*args, evaluate=False)))
+    return out
+
+
+def _describe(sides, edits) -> tuple[list, str]:
+    new_sides = list(sides)
+    for side, path, new in edits:
+        new_sides[side] = _set(new_sides[side], path, new)
+    notes = []
+    for side, path, new in edits:
+        dpath = _display_path(sides, side, path)
+        before = _get(sides[side], dpath)
+        after = _get(_set(sides[side], path, new), dpath)
+        notes.append(f"{_sstr(before)} should be {_sstr(after)}")
+    return new_sides, "; ".join(notes)
+
+
+def minimal_fix(sides, residual, vocab, signed=None):
+    """The smallest edit of ``sides`` (a list of expressions) that makes ``residual`` vanish.
+
+    ``residual(sides)`` returns the worst absolute residual over the random points;
+    ``signed(sides)``, if given, the signed residual vector, used to search pairs of edits in
+    different terms (whose effects add). Returns ``(new_sides, description)`` or None.
+    """
+    cands = _candidates(sides, vocab)
+    fixes = []
+    vecs = []
+    for k, (side, path, new) in enumerate(cands):
+        trial = list(sides)
+        trial[side] = _set(trial[side], path, new)
+        try:
+            res = residual(trial)
+        except (TypeError, KeyError, ValueError):
+            continue
+        if res < TOL:
+            new_sides, desc = _describe(sides, [(side, path, new)])
+            fixes.append((len(desc), -len(path), k, new_sides, desc))
+        elif signed is not None and np.isfinite(res):
+            vecs.append((k, signed(trial)))
+    if fixes:
+        fixes.sort(key=lambda f: f[:3])  # shortest description, then the deepest edit
+        return fixes[0][3], fixes[0][4]
+    if signed is None or not vecs:
+        return None
+    R0 = signed(list(sides))
+    idx = np.array([k for k, _ in vecs])
+    D = np.array([v for _, v in vecs]) - R0
+    keys = [(cands[k][0], cands[k][1][:1] if sides[cands[k][0]].is_Add else ()) for k in idx]
+    w = np.random.default_rng(SEED).normal(size=D.shape[1])
+    proj = D @ w
+    scale = 1e-6
+    table: dict[int, list[int]] = {}
+    for i, pr in enumerate(proj):
+        table.setdefault(int(np.round(pr / scale)), []).append(i)
+    best = None
+    target = -(R0 @ w)
+    for i, pr in enumerate(proj):
+        want = int(np.round((target - pr) / scale))
+        for key in (want - 1, want, want + 1):
+            for j in table.get(key, ()):
+                if j <= i or keys[i] == keys[j]:
+                    continue
+                if np.max(np.abs(R0 + D[i] + D[j])) < TOL:
+                    e1, e2 = cands[idx[i]], cands[idx[j]]
+                    new_sides, desc = _describe(sides, [e1, e2])
+                    if residual(new_sides) < TOL and (best is None or len(desc) < len(best[1])):
+                        best = (new_sides, desc)
+    return best
+
+
+# ------------------------------------------------------------------------------------------
+# the checks, by kind
+def _verdict(p: Printed, status, corrected="", note="", method="", own_note=True):
+    notes = [x for x in (note, p.note if own_note else "") if x]
+    return Verdict(p.eq, p.item, p.place, p.kind, status, p.printed, corrected, "; ".join(notes), method)
+
+
+@lru_cache(maxsize=None)
+def _env(domain) -> _Env:
+    return _Env(domain)
+
+
+def _check_matrix(p: Printed) -> Verdict:
+    M = parse(p.printed)
+    target = derivation()[p.target].expr
+    env = _env(p.domain)
+    vals = env.values
+    fixes, proved, bad = [], True, []
+    corrected = [list(row) for row in M]
+    for i in range(4):
+        for j in range(4):
+            e, t = sp.sympify(M[i][j]), sp.sympify(target[i, j])
+            res = np.max(np.abs(evaluate(e, vals) - evaluate(t, vals)))
+            if res < TOL:
+                proved = proved and bool(symbolic_zero(e - t))
+                continue
+            bad.append((i, j))
+            fix = minimal_fix(
+                [e], lambda s, t=t: float(np.max(np.abs(evaluate(s[0], vals) - evaluate(t, vals)))),
+                _vocab([e, t]), signed=lambda s, t=t: evaluate(s[0], vals) - evaluate(t, vals) + np.zeros(env.n),
+            )
+            if fix is None:
+                corrected[i][j] = t
+                fixes.append(f"element ({i + 1},{j + 1}): {_sstr(e)} should be {_sstr(t)}")
+            else:
+                corrected[i][j] = fix[0][0]
+                fixes.append(f"element ({i + 1},{j + 1}): {fix[1]}")
+    if not bad:
+        return _verdict(p, "holds", method="symbolic" if proved else f"numeric ({env.n} points)")
+    text = "[" + ", ".join("[" + ", ".join(_sstr(x) for x in row) + "]" for row in corrected) + "]"
+    return _verdict(p, "erratum", text, "; ".join(fixes), f"numeric ({env.n} points), against derivation {p.target}")
+
+
+def _sides_of(text: str) -> list:
+    return [parse(x) for x in _split_top(text, "=")]
+
+
+def _check_equation(p: Printed, text: str | None = None) -> Verdict:
+    text = p.printed if text is None else text
+    sides = _sides_of(text)
+    env = _env(p.domain)
+    vals = env.with_where(p.where)
+    subs = [(dh.SYMBOLS[name], parse(t)) for name, t in p.where]
+
+    def sym(e):
+        for s_, v in reversed(subs):
+            e = e.xreplace({s_: v})
+        return e
+
+    fixes, proved = [], True
+    new_sides = list(sides)
+    for k in range(1, len(sides)):
+        pair = [sides[0], sides[k]]
+
+        def signed(s):
+            cache = {}
+            return evaluate(s[0], vals, cache) - evaluate(s[1], vals, cache) + np.zeros(env.n)
+
+        def residual(s):
+            r_ = signed(s)
+            return float(np.max(np.abs(r_))) if np.all(np.isfinite(r_)) else np.inf
+
+        if residual(pair) < TOL:
+            z = symbolic_zero(sym(pair[0] - pair[1]), on_arm=True)
+            proved = proved and bool(z)
+            continue
+        fix = minimal_fix(pair, residual, _vocab(pair), signed=signed)
+        if fix is None:
+            fixes.append(f"'{_sstr(pair[0])} = {_sstr(pair[1])}' does not hold")
+        else:
+            new_sides[0], new_sides[k] = fix[0]
+            fixes.append(fix[1])
+    if not fixes:
+        return _verdict(p, "holds", method="symbolic" if proved else f"numeric ({env.n} points)")
+    return _verdict(p, "erratum", " = ".join(_sstr(x) for x in new_sides), "; ".join(fixes), f"numeric ({env.n} points)")
+
+
+def _check_angle(p: Printed) -> Verdict:
+    env = _env(p.domain)
+    vals = env.with_where(p.where)
+    pm = dh.SYMBOLS["pm"]
+    alts = [_sides_of(a) for a in _split_top(p.printed, " or ")]
+    best = np.full(env.n, np.inf)
+    for sign in (1.0, -1.0):
+        v = dict(vals)
+        v[pm] = np.full(env.n, sign)
+        for sides in alts:
+            first = evaluate(sides[0], v)
+            worst = np.zeros(env.n)
+            for other in sides[1:]:
+                worst = np.maximum(worst, _wrap(first - evaluate(other, v)))
+            best = np.minimum(best, np.where(np.isfinite(worst), worst, np.inf))
+    what = "an equation between angles, compared modulo 2 pi"
+    if len(alts) > 1 or p.printed.count("pm"):
+        what += ", for the best of its alternatives at each point"
+    if np.max(best) < TOL:
+        return _verdict(p, "holds", note="", method=f"numeric ({env.n} points; {what})")
+    if len(alts) == 1 and "pm" not in p.printed:
+        sides = alts[0]
+        fixes, new_sides = [], list(sides)
+        for k in range(1, len(sides)):
+            pair = [sides[0], sides[k]]
+
+            def residual(s):
+                r_ = _wrap(evaluate(s[0], vals) - evaluate(s[1], vals))
+                return float(np.max(r_)) if np.all(np.isfinite(r_)) else np.inf
+
+            if residual(pair) < TOL:
+                continue
+            fix = minimal_fix(pair, residual, _vocab(pair))
+            if fix is None:
+                fixes.append(f"'{_sstr(pair[0])} = {_sstr(pair[1])}' does not hold")
+            else:
+                new_sides[0], new_sides[k] = fix[0]
+                fixes.append(fix[1])
+        return _verdict(p, "erratum", " = ".join(_sstr(x) for x in new_sides), "; ".join(fixes), f"numeric ({env.n} points)")
+    bad = int(np.sum(best >= TOL))
+    return _verdict(p, "erratum", "", f"no alternative holds at {bad} of {env.n} points", f"numeric ({env.n} points)")
+
+
+@lru_cache(maxsize=None)
+def _named_matrices():
+    L = dh.link_matrices()
+    st = derivation()
+    names = {f"T{i}{i + 1}": L[f"T{i}{i + 1}"] for i in range(7)}
+    names["T13"] = L["T12"] * L["T23"]
+    names["T03"] = L["T01"] * names["T13"]
+    names["T04"] = names["T03"] * L["T34"]
+    names["T36"] = L["T34"] * L["T45"] * L["T56"]
+    names["T46"] = L["T45"] * L["T56"]
+    names["T16"] = names["T13"] * names["T36"]
+    names["T06"] = names["T03"] * names["T36"]
+    names["T07"] = names["T06"] * L["T67"]
+    names["P"] = dh.pose_matrix()
+    names["Q"] = dh.tool_pose_matrix()
+    assert st  # the derivation is built (and cached) before the numeric checks
+    return names
+
+
+def _check_chain(p: Printed) -> Verdict:
+    env = _env(p.domain)
+    named = _named_matrices()
+    mats = {k: _np_matrix(sp.Matrix(v), env.values, env.n) for k, v in named.items()}
+
+    def side(text):
+        out = np.broadcast_to(np.eye(4), (env.n, 4, 4))
+        for tok in _split_top(text, "*"):
+            m = re.fullmatch(r"inv\((\w+)\)|(\w+)", tok.strip())
+            if m is None:
+                raise ValueError(f"cannot read matrix factor {tok!r} in {p.key}")
+            M = mats[m.group(1) or m.group(2)]
+            out = out @ (np.linalg.inv(M) if m.group(1) else M)
+        return out
+
+    parts = _split_top(p.printed, "=")
+    first = side(parts[0])
+    bad = [x for x in parts[1:] if np.max(np.abs(side(x) - first)) >= TOL]
+    if not bad:
+        return _verdict(p, "holds", method=f"numeric ({env.n} points; the product of the derived matrices)")
+    return _verdict(p, "erratum", "", "; ".join(f"{parts[0]} != {x}" for x in bad), f"numeric ({env.n} points)")
+
+
+def _check_flip(p: Printed) -> Verdict:
+    env = _env(p.domain)
+    th = env.theta.copy()
+    vals = env.values
+    for line in _split_top(p.printed, ";"):
+        lhs, rhs = _sides_of(line)
+        j = int(str(lhs)[5]) - 1
+        th[j] = evaluate(rhs, vals) + np.zeros(env.n)
+    T = _fk_numeric(th, env.d)
+    err = float(np.max(np.abs(T - env.T06)))
+    if err < TOL:
+        return _verdict(p, "holds", method=f"numeric ({env.n} points): FK of the flipped joints equals FK of the joints")
+    return _verdict(p, "erratum", "theta4_f = theta4 + 180*deg; theta5_f = -theta5; theta6_f = theta6 + 180*deg",
+                    f"the flipped joints do not reach the same pose (max error {err:.3g})", f"numeric ({env.n} points)")
+
+
+def _check_garbled(p: Printed) -> Verdict:
+    proxies = [Printed(p.eq, p.item, p.place, "equation", line, where=p.where, domain=p.domain) for line in p.reading]
+    sub = [_check_equation(q) for q in proxies]
+    ok = all(v.status == "holds" for v in sub)
+    how = "its intended reading holds" if ok else "even its intended reading fails: " + "; ".join(v.note for v in sub)
+    reading = "; ".join(p.reading)
+    return _verdict(p, "erratum", reading, own_note=False, note=f"garbled ({p.note}); read as '{reading}', {how}",
+                    method="typography; the reading checked: " + ", ".join(v.method for v in sub))
+
+
+def _custom_wrist_origins(p):
+    L = dh.link_matrices()
+    zero = all(L[k][i, 3] == 0 for k in ("T45", "T56") for i in range(3))
+    return _verdict(p, "holds" if zero else "erratum", note="4T5 and 5T6 have zero translation (eq. 3)", method="symbolic")
+
+
+def _custom_singular_wrist(p):
+    T46 = derivation()["21:4T6"].expr
+    z6 = T46[:3, 2].xreplace({dh.s[5]: 0, dh.c[5]: 1})
+    st = derivation()
+    args = [st["17:element (1,3)"].expr.rhs, st["17:element (3,3)"].expr.rhs]
+    vanish = all(sp.sympify(a).xreplace({dh.s[5]: 0}) == 0 for a in args)
+    ok = list(z6) == [0, 0, 1] and vanish
+    return _verdict(p, "holds" if ok else "erratum",
+                    note="at theta5 = 0, z6 = z4 (4T6 of eq. 21) and both arguments c4*s5, s4*s5 of eq. (18) vanish",
+                    method="symbolic")
+
+
+def _custom_four_theta2(p):
+    env = _env(p.domain)
+    v = env.values
+    d1, d2, d3, d4 = (v[dh.d[i]] for i in range(4))
+    px_, py_, pz_ = v[dh.px], v[dh.py], v[dh.pz]
+    phi = np.arctan2(py_, px_)
+    sols = []
+    for th1 in (phi, phi - np.pi):
+        A = np.cos(th1) * px_ + np.sin(th1) * py_ - d1
+        k = (A**2 + pz_**2 - d2**2 - d3**2 - d4**2) / (2 * d2 * np.hypot(d3, d4))
+        with np.errstate(invalid="ignore"):
+            root = np.sqrt(1 - k**2)
+        for sgn in (1, -1):
+            th3 = np.arctan2(k, sgn * root) - np.arctan2(d3, d4)
+            u, w = d3 + d2 * np.cos(th3), d4 + d2 * np.sin(th3)
+            th2 = np.arctan2(pz_ * u + A * w, A * u - pz_ * w) - th3
+            # each (theta1, theta2, theta3) must put the wrist centre where it is (eq. 12)
+            x = d3 * np.cos(th2 + th3) + d4 * np.sin(th2 + th3) + d2 * np.cos(th2) + d1
+            z = d3 * np.sin(th2 + th3) - d4 * np.cos(th2 + th3) + d2 * np.sin(th2)
+            ok = np.isfinite(th2) & (np.abs(x * np.cos(th1) - px_) < 1e-9) & (np.abs(x * np.sin(th1) - py_) < 1e-9) & (np.abs(z - pz_) < 1e-9)
+            sols.append(np.where(ok, th2, np.nan))
+    S = np.array(sols)
+    n_sol = np.sum(np.isfinite(S), axis=0)
+    reach4 = n_sol == 4
+    distinct = np.array([len({round(float(x), 9) for x in S[:, i]}) == 4 for i in np.flatnonzero(reach4)])
+    if reach4.any() and distinct.all() and n_sol.max() <= 4:
+        return _verdict(p, "holds", note=(
+            f"2 theta1 x 2 theta3 give 4 distinct theta2 wherever all four branches are within reach "
+            f"({int(reach4.sum())} of {env.n} random poses); elsewhere fewer (the back-reach branch is shorter when d1 > 0)"),
+            method=f"numeric ({env.n} points)")
+    return _verdict(p, "erratum", note="the branches do not give 4 distinct theta2", method=f"numeric ({env.n} points)")
+
+
+_CUSTOM = {"wrist_origins": _custom_wrist_origins, "singular_wrist": _custom_singular_wrist, "four_theta2": _custom_four_theta2}
+
+
+def check_item(p: Printed) -> Verdict:
+    """The verdict on one printed item."""
+    if p.kind == "matrix":
+        return _check_matrix(p)
+    if p.kind == "equation":
+        return _check_equation(p)
+    if p.kind == "angle":
+        return _check_angle(p)
+    if p.kind == "chain":
+        return _check_chain(p)
+    if p.kind == "flip":
+        return _check_flip(p)
+    if p.kind == "garbled":
+        return _check_garbled(p)
+    if p.kind == "definition":
+        return _verdict(p, "unverifiable", note="a bare definition, nothing to check", method="-")
+    if p.kind == "prose":
+        if p.custom:
+            return _CUSTOM[p.custom](p)
+        return _verdict(p, "unverifiable", note="prose", method="-")
+    raise ValueError(f"unknown kind {p.kind!r} of {p.key}")
+
+
+@lru_cache(maxsize=8)
+def _check_all(records: tuple) -> tuple:
+    return tuple(check_item(p) for p in records)
+
+
+def check_paper(records=None) -> list[Verdict]:
+    """Verdicts on every transcribed item (default: :data:`labkit.symbolic.printed.PRINTED`), in order.
+
+    Cached: the second call with the same records is free.
+    """
+    return list(_check_all(tuple(PRINTED if records is None else records)))
+
+
+def summary(verdicts) -> dict:
+    """Counts by status, e.g. ``{"holds": 80, "erratum": 7, "unverifiable": 7}``."""
+    out = {"holds": 0, "erratum": 0, "unverifiable": 0}
+    for v in verdicts:
+        out[v.status] += 1
+    return out
