@@ -138,7 +138,7 @@ def find_blobs(
     >>> find_blobs(np.zeros((4, 4), np.uint8))
     []
     """
-    m = as_mask(mask)
+    m = as_grey(mask, "mask")  # uint8 or bool view: any non-zero pixel is foreground, no copy
     _check_area(min_area, max_area)
     conn = _connectivity(connectivity)
     if split:
