@@ -72,6 +72,7 @@ class Verdict:
     corrected: str
     note: str
     method: str
+    derived: str = ""
 
     @property
     def key(self) -> str:
@@ -426,9 +427,25 @@ def minimal_fix(sides, residual, vocab, signed=None):
 
 # ------------------------------------------------------------------------------------------
 # the checks, by kind
+def step_text(key: str, item: str = "") -> str:
+    """A derivation step as one line of sympy text (``lhs = rhs``, a matrix as its rows)."""
+    if not key:
+        return ""
+    e = derivation()[key].expr
+    if isinstance(e, sp.Equality):
+        return f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}"
+    if isinstance(e, sp.MatrixBase):
+        return "[" + ", ".join("[" + ", ".join(sp.sstr(x) for x in e.row(i)) + "]" for i in range(e.rows)) + "]"
+    if isinstance(e, tuple):
+        return " or ".join(sp.sstr(x) for x in e)
+    return f"{item} = {sp.sstr(e)}" if item.startswith(("r", "p", "theta")) else sp.sstr(e)
+
+
 def _verdict(p: Printed, status, corrected="", note="", method="", own_note=True):
     notes = [x for x in (note, p.note if own_note else "") if x]
-    return Verdict(p.eq, p.item, p.place, p.kind, status, p.printed, corrected, "; ".join(notes), method)
+    name = p.item.split(" ")[0] if p.kind in ("equation", "angle") else ""
+    return Verdict(p.eq, p.item, p.place, p.kind, status, p.printed, corrected, "; ".join(notes), method,
+                   step_text(p.step, name))
 
 
 @lru_cache(maxsize=None)

@@ -200,6 +200,17 @@ def derivation() -> dict:
     add("15", "c23", sp.Eq(c23, sp.factor_terms(sol[x])))
     add("15", "s23", sp.Eq(s23, sp.factor_terms(sol[y])))
     add("15", "theta2", sp.atan2(s23, c23) - theta[2], "four values: 2 for theta1 x 2 for theta3")
+    # the four values: theta1 = phi makes c1 px + s1 py = +sqrt(px^2 + py^2), theta1 = phi - pi makes it -sqrt
+    four = []
+    for front in (1, -1):
+        a_val = front * sp.sqrt(px**2 + py**2) - d1
+        k_val = (a_val**2 + pz**2 - d2**2 - d3**2 - d4**2) / (2 * rho3)
+        for sign in (1, -1):
+            t3 = sp.atan2(k_val, sign * sp.sqrt(1 - k_val**2)) - sp.atan2(d3, d4, evaluate=False)
+            sub = {a_: a_val, b_: pz, c3: sp.cos(t3), s3: sp.sin(t3)}
+            four.append(sp.atan2(sol[y].xreplace(sub), sol[x].xreplace(sub)) - t3)
+    add("15", "theta2 (four values)", tuple(four),
+        "(theta1 front/back) x (elbow +/-): a = +-sqrt(px^2 + py^2) - d1, then eqs. (13) and (15)")
     # eqs. (16)-(20)
     add("16", "3T6", T36)
     inv34 = rigid_inverse(L["T34"])

@@ -71,6 +71,8 @@ class Printed:
         What the reader should know (a caveat, a notation).
     custom : str
         For ``prose`` claims that can be checked: the name of the check in :mod:`check`.
+    step : str
+        The key of the derivation step this item corresponds to (shown next to an erratum).
     """
 
     eq: str
@@ -84,6 +86,7 @@ class Printed:
     reading: tuple = ()
     note: str = ""
     custom: str = ""
+    step: str = ""
 
     @property
     def key(self) -> str:
@@ -271,6 +274,27 @@ PRINTED: tuple[Printed, ...] = (
        "theta6 = atan2(c1*s23*r12 + s1*s23*r22 - c23*r32, -c1*s23*r11 - s1*s23*r21 + c23*r31)", domain=_S5_POS,
        note="as eq. (20): assumes sin(theta5) > 0; the printed '\\' is a continuation mark"),
 )
+
+
+#: The derivation step that each equation corresponds to (matrices name theirs in ``target``).
+_STEP_OF = {f"6:{n}": f"6:{n}" for n in ("r11", "r12", "r13", "px", "r21", "r22", "r23", "py", "r31", "r32", "r33", "pz")}
+_STEP_OF.update({
+    "4:c23": "4:c23", "4:s23": "4:s23",
+    "12:left, line 1": "12:element (1,4)", "12:left, line 2": "12:element (3,4)",
+    "12:right, line 1": "12:element (1,4)", "12:right, line 2": "12:element (3,4)",
+    "13:sum of squares": "13:sum of squares", "13:sin(phi + theta3) = k": "13:k", "13:theta3": "13:theta3",
+    "15:line before (15), left 1": "15:element (1,4)", "15:line before (15), left 2": "15:element (2,4)",
+    "15:line before (15), right 1": "15:element (1,4)", "15:line before (15), right 2": "15:element (2,4)",
+    "15:c23": "15:c23", "15:s23": "15:s23", "15:theta2": "15:theta2", "15:four theta2": "15:theta2 (four values)",
+    "11:phi = ...": "11:element (2,4)", "11:theta1 (middle)": "11:theta1", "11:theta1 (right)": "11:theta1",
+    "17:line 1": "17:element (1,3)", "17:line 2": "17:element (3,3)", "18:theta4": "18:theta4",
+    "19:line 1": "19:element (2,1)", "19:line 2": "19:element (2,2)", "20:theta6": "20:theta6",
+    "23:s5": "23:s5", "23:c5": "23:c5", "24:theta5": "24:theta5", "25:wrist flip": "25:3T6 flipped",
+    "26:c23": "15:c23", "26:s23": "15:s23", "26:theta1": "11:theta1", "26:theta2": "15:theta2",
+    "26:theta3": "13:theta3", "26:theta4": "18:theta4", "26:theta5": "24:theta5", "26:theta6": "20:theta6",
+})
+_STEP_OF.update({p.key: p.target for p in PRINTED if p.kind == "matrix"})
+PRINTED = tuple(replace(p, step=_STEP_OF.get(p.key, "")) for p in PRINTED)
 
 
 def by_key(records=PRINTED) -> dict:

@@ -3,7 +3,7 @@
 >>> from labkit.symbolic.check import check_paper
 >>> recs = records(check_paper())
 >>> sorted(recs[0])
-['corrected', 'eq', 'item', 'kind', 'method', 'note', 'place', 'printed', 'status']
+['corrected', 'derived', 'eq', 'item', 'kind', 'method', 'note', 'place', 'printed', 'status']
 """
 
 from __future__ import annotations
@@ -88,6 +88,8 @@ def markdown(verdicts) -> str:
             f"*How the derivation found it:* {_HOW.get(v.kind, v.kind)}; {v.method}.",
             "",
         ]
+        if v.derived:
+            out += [f"*The derivation gives:* {_code(v.derived)}", ""]
     caveats = [v for v in verdicts if v.status == "holds" and v.note]
     out += ["## Notes on items that hold", ""]
     for v in caveats:

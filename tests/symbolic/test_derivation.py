@@ -86,3 +86,17 @@ def test_ik_expressions_and_latex():
     assert fk_expressions(as_latex=True)["r13"].startswith("c_{1}")
     st = derivation()["6:r12"]
     assert st.eq == "6" and "c_{1}" in st.latex() and st._repr_latex_().startswith("$")
+
+
+def test_the_four_theta2_values():
+    q = np.array([0.4, 0.5, 1.3, 0.2, 0.7, -0.3])
+    T = SEED_ARM.fk(q)
+    four = derivation()["15:theta2 (four values)"].expr
+    vals = {dh.px: T[0, 3], dh.py: T[1, 3], dh.pz: T[2, 3]}
+    vals.update({dh.d[i]: LENGTHS[i] for i in range(5)})
+    got = [complex(sp.sympify(e).xreplace(vals).evalf()) for e in four]
+    real = [g.real for g in got if abs(g.imag) < 1e-12]
+    assert len(four) == 4 and len(real) >= 2  # the back-reach pair may be out of reach
+    assert min(abs(np.angle(np.exp(1j * (r - q[1])))) for r in real) < 1e-9
+    sol = SEED_ARM.ik(T)
+    assert np.allclose(sorted(np.mod(real, 2 * np.pi)), sorted(np.mod(sol.q[sol.valid][::2, 1], 2 * np.pi)))
