@@ -557,8 +557,11 @@ def cartesian_line(
     labkit.errors.TrajectoryError
         If ``T_start`` is not the pose of ``q_start``; if the line leaves the workspace; if a joint
         would leave its limits; if the joints jump (a singularity on the line); if the line needs
-        joint speeds or accelerations above the arm's limits (the message says by how much and which
-        Cartesian speed would do).
+        joint speeds or accelerations above the arm's limits (the message says by how much, and gives
+        Cartesian limits that slow the same line down enough: joint speeds scale with
+        :math:`1/c` and accelerations with :math:`1/c^2` when the line takes :math:`c` times longer).
+    labkit.errors.JointLimitError
+        If ``q_start`` is outside the joint limits.
 
     Examples
     --------
