@@ -635,6 +635,11 @@ def _check_garbled(p: Printed) -> Verdict:
     ok = all(v.status == "holds" for v in sub)
     how = "its intended reading holds" if ok else "even its intended reading fails: " + "; ".join(v.note for v in sub)
     reading = "; ".join(p.reading)
+    literal = p.printed.rstrip().rstrip("=").rstrip()
+    if "=" in literal:  # what the page says if one ignores the dangling '='
+        lit = _check_equation(Printed(p.eq, p.item, p.place, "equation", literal, where=p.where, domain=p.domain))
+        how += (f"; read literally without the dangling '=', '{literal}' "
+                + ("happens to hold on the arm, because the run-in terms vanish there" if lit.status == "holds" else "does not hold"))
     return _verdict(p, "erratum", reading, own_note=False, note=f"garbled ({p.note}); read as '{reading}', {how}",
                     method="typography; the reading checked: " + ", ".join(v.method for v in sub))
 

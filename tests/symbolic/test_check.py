@@ -1,6 +1,7 @@
 """The check of the printed paper: the known errata, exactly; altered transcriptions; determinism."""
 
 import dataclasses
+import re
 
 import pytest
 
@@ -112,3 +113,17 @@ def test_altered_reports_a_missing_key_or_text():
         altered("6:r99", "x", "y")
     with pytest.raises(KeyError):
         altered("6:r12", "not there", "y")
+
+
+@pytest.mark.parametrize("name", ["r11", "r21", "r22", "r23", "r31", "r32", "r33", "px", "py"])
+def test_any_changed_index_in_eq6_is_found(name):
+    p = by_key()[f"6:{name}"]
+    rhs = p.printed.split("=", 1)[1]
+    # change the index of the last c_i or s_i to the next one (c4 -> c5, s6 -> s1)
+    m = list(re.finditer(r"\b([cs])([1-6])\b", rhs))[-1]
+    new_idx = str(int(m.group(2)) % 6 + 1)
+    text = p.printed.split("=", 1)[0] + "=" + rhs[: m.start()] + m.group(1) + new_idx + rhs[m.end():]
+    v = check_item(dataclasses.replace(p, printed=text))
+    assert v.status == "erratum"
+    assert f"{m.group(1)}{new_idx}" in v.note.split(" should be ")[0]
+    assert check_item(dataclasses.replace(p, printed=v.corrected)).status == "holds"
