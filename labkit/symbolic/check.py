@@ -574,7 +574,6 @@ def _check_angle(p: Printed) -> Verdict:
 @lru_cache(maxsize=None)
 def _named_matrices():
     L = dh.link_matrices()
-    st = derivation()
     names = {f"T{i}{i + 1}": L[f"T{i}{i + 1}"] for i in range(7)}
     names["T13"] = L["T12"] * L["T23"]
     names["T03"] = L["T01"] * names["T13"]
@@ -586,7 +585,6 @@ def _named_matrices():
     names["T07"] = names["T06"] * L["T67"]
     names["P"] = dh.pose_matrix()
     names["Q"] = dh.tool_pose_matrix()
-    assert st  # the derivation is built (and cached) before the numeric checks
     return names
 
 

@@ -114,10 +114,6 @@ def rigid_inverse(T) -> sp.Matrix:
     return simplify_shorthand(inv)
 
 
-def _atan2_angle(y, x):
-    return sp.atan2(y, x)
-
-
 @lru_cache(maxsize=None)
 def derivation() -> dict:
     """Every step of eqs. (1)-(26), keyed ``"<eq>:<name>"``, in the paper's order.

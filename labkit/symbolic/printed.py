@@ -15,7 +15,9 @@ Notation of the transcription (sympy syntax, so it parses):
   alternatives (eq. 26 writes "or"; eq. 11 stacks them in a brace).
 * Implicit products (:math:`c_1 p_x`) are written ``c1*px``; the paper's order of factors and
   terms is kept. ``180*deg`` is the paper's :math:`180^\circ`.
-* A ``chain`` record is a printed product of named matrices; its factors that the paper prints
+* A ``chain`` record is a printed product of named matrices, written with the kit's names
+  (``T03`` for :math:`{}^0T_3`, ``inv(T03)`` for its inverse, ``P`` for the printed
+  :math:`[r_{ij}, p]` matrix, ``Q`` for :math:`[n, o, a, t]`); the factors that the paper prints
   out in full are separate ``matrix`` records, so a wrong element is reported once, where it is.
 
 Examples
