@@ -27,7 +27,7 @@ from functools import lru_cache
 import sympy as sp
 
 from labkit.symbolic import dh
-from labkit.symbolic.dh import c, c23, d, px, py, pz, r, s, s23, theta
+from labkit.symbolic.dh import c, c23, d, px, py, pz, s, s23, theta
 
 __all__ = ["Step", "derivation", "simplify_shorthand", "rigid_inverse", "fk_expressions", "ik_expressions"]
 
