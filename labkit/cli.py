@@ -17,6 +17,8 @@ from labkit.errors import LabkitError
 COMMAND_MODULES = [
     "labkit.kinematics.cli",
     "labkit.symbolic.cli",
+    "labkit.servo.cli",
+    "labkit.sim.cli",
 ]
 
 

@@ -1,0 +1,44 @@
+"""The eye-to-hand position-only point servo: calibration error cancels in the closed loop."""
+
+import numpy as np
+import pytest
+
+from labkit.servo.point import PointScenario, look_then_move_error, simulate_point_servo
+from labkit.servo.sim import Errors
+
+CALIB = Errors(extrinsic_m=0.010, extrinsic_deg=2.0, seed=0)
+
+
+@pytest.fixture(scope="module")
+def sc():
+    return PointScenario.default()
+
+
+@pytest.mark.parametrize("depth", ["plane", "stereo"])
+def test_closed_loop_reaches_the_target_despite_the_extrinsic_error(sc, depth):
+    res = simulate_point_servo(sc, sc.random_starts(20, seed=0), CALIB, depth=depth)
+    assert (res.reason == "converged").all(), res.reason
+    assert res.final("error_m").max() < 2e-3
+    assert np.median(res.error_m[0]) > 0.05  # starts are 5-13 cm away
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_open_loop_is_off_by_about_the_calibration_error(sc, seed):
+    e = Errors(extrinsic_m=0.010, extrinsic_deg=2.0, seed=seed)
+    err = look_then_move_error(sc, e)
+    # 10 mm of translation plus 2 deg seen over ~0.6 m (about 20 mm), directions random
+    assert 0.005 < err < 0.04, err
+    assert look_then_move_error(sc, Errors()) < 1e-9
+
+
+def test_closed_loop_beats_open_loop_by_an_order_of_magnitude(sc):
+    res = simulate_point_servo(sc, sc.random_starts(10, seed=1), CALIB)
+    assert 10 * res.final("error_m").max() < look_then_move_error(sc, CALIB)
+
+
+def test_a_wrong_rotation_in_the_loop_still_converges_but_bends_the_path(sc):
+    q0 = sc.random_starts(3, seed=2)
+    nominal = simulate_point_servo(sc, q0)
+    wrong = simulate_point_servo(sc, q0, Errors(extrinsic_deg=10.0, seed=3))
+    assert (wrong.reason == "converged").all()
+    assert not np.allclose(nominal.uv[5], wrong.uv[5])
