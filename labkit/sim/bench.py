@@ -1,0 +1,333 @@
+"""The bench of section 4.1: a table, the arm on a pedestal, produce, a fixed camera, a bin.
+
+Two objects with different rights:
+
+:class:`BenchWorld`
+    The simulated world. It knows everything (where each pepper really is, where the camera really
+    is) and is used to build scenes and to *score* trials.
+:class:`RigIO`
+    The controller's only window onto it, like a real robot's I/O: a camera image, the arm's joint
+    readings, the finger readings, joint and finger commands, and the clock. No body poses, no
+    camera pose. Everything in :mod:`labkit.sim.coordinator` goes through it.
+
+World frame: the table top is ``z = 0``; the robot's base frame (frame 0, shoulder height) stands
+``PEDESTAL_HEIGHT`` above it at the table's near edge.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from labkit.errors import ConfigurationError
+from labkit.kinematics import SEED_ARM
+from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
+from labkit.sim.client import TIME_STEP, Simulation, pos_quat_from_pose
+from labkit.sim.gripper import FINGER_FORCE, FINGER_JOINTS, FINGER_MAX_OPENING, gripper_urdf_fragment
+from labkit.sim.produce import Placed
+from labkit.vision.camera import camera_from_pybullet, look_at, pybullet_from_camera
+from labkit.vision.camera import PinholeCamera, intrinsics_matrix
+
+__all__ = ["BenchLayout", "BenchWorld", "RigIO", "DEFAULT_LAYOUT"]
+
+#: Joint motor gains and torque limits of the simulated arm's position servos.
+ARM_POSITION_GAIN = 0.3
+ARM_VELOCITY_GAIN = 1.0
+ARM_MAX_TORQUE = (80.0, 80.0, 40.0, 12.0, 12.0, 6.0)
+#: Position gain of the finger servos (stiff enough that a hanging pepper cannot push a finger in).
+FINGER_POSITION_GAIN = 0.5
+#: Constraint-solver iterations per step (PyBullet's default is 50; 30 holds the grasps).
+SOLVER_ITERATIONS = 30
+#: Friction of fingers and produce (rubber pads on waxy skin).
+FINGER_FRICTION = 1.2
+PRODUCE_FRICTION = 0.8
+
+
+@dataclass(frozen=True)
+class BenchLayout:
+    """What the controller is told about the bench (the set-up, not the objects on it).
+
+    All positions in the robot base frame (frame 0). A technician measures these once; the camera's
+    pose is *not* among them: the rig calibrates it.
+    """
+
+    table_z: float = -PEDESTAL_HEIGHT
+    #: (x0, x1, y0, y1) of the area where produce lies.
+    pick_area: tuple[float, float, float, float] = (0.24, 0.52, -0.18, 0.18)
+    #: Centre (x, y) of the bin's opening, its inner half size and wall height.
+    bin_centre: tuple[float, float] = (0.06, 0.40)
+    bin_half: float = 0.10
+    bin_wall: float = 0.07
+    #: Joint values of the home pose: arm raised over its base, clear of the camera's view of the area.
+    home_q: tuple[float, ...] = (0.0, 1.75, 1.9, 0.0, 1.1, 0.0)
+    #: Camera image size and vertical field of view (the "datasheet").
+    image_size: tuple[int, int] = (640, 480)
+    fov_deg: float = 50.0
+
+    @property
+    def home(self) -> np.ndarray:
+        return np.asarray(self.home_q, dtype=np.float64)
+
+    def datasheet_camera(self) -> PinholeCamera:
+        """The camera's intrinsics as its datasheet gives them (ideal pinhole)."""
+        w, h = self.image_size
+        f = 0.5 * h / np.tan(np.radians(self.fov_deg) / 2)
+        return PinholeCamera(intrinsics_matrix(f, f, (w - 1) / 2, (h - 1) / 2), w, h)
+
+
+DEFAULT_LAYOUT = BenchLayout()
+
+#: Where the camera really is, in the base frame: 0.95 m above the table over the pick area,
+#: tilted a little towards the robot (ground truth; the controller must calibrate it).
+TRUE_CAMERA_EYE = (0.42, 0.02, 0.95 - PEDESTAL_HEIGHT)
+TRUE_CAMERA_TARGET = (0.36, 0.06, -PEDESTAL_HEIGHT)
+
+
+@dataclass
+class _Item:
+    placed: Placed
+    body: int
+
+
+@dataclass
+class BenchWorld:
+    """The simulated bench (ground truth). Build once per rig; :meth:`reset` per trial.
+
+    Parameters
+    ----------
+    layout : BenchLayout
+    camera_offset : (4, 4) array, optional
+        An extra transform applied to the true camera pose (for studies of a bumped camera).
+    gui : bool
+        PyBullet window (needs a display).
+    """
+
+    layout: BenchLayout = DEFAULT_LAYOUT
+    camera_offset: np.ndarray | None = None
+    gui: bool = False
+    sim: Simulation = field(init=False)
+    items: list = field(init=False, default_factory=list)
+    after_capture: list = field(init=False, default_factory=list)
+    #: Optional function applied to every camera image (sensor noise for fault studies).
+    image_filter: object = field(init=False, default=None)
+
+    def __post_init__(self):
+        self.sim = Simulation(gui=self.gui)
+        self._urdf_dir = tempfile.TemporaryDirectory(prefix="labkit-rig-")
+        self.urdf_path = Path(self._urdf_dir.name) / "seed_arm_gripper.urdf"
+        self.urdf_path.write_text(urdf_from_arm(SEED_ARM, name="seed_arm_gripper", extra=gripper_urdf_fragment()))
+        T_BC = look_at(TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET, up=(-1.0, 0.0, 0.0))
+        if self.camera_offset is not None:
+            T_BC = T_BC @ np.asarray(self.camera_offset, dtype=np.float64)
+        self.T_WB = np.eye(4)
+        self.T_WB[2, 3] = PEDESTAL_HEIGHT
+        self.T_WC_true = self.T_WB @ T_BC
+        cam = self.layout.datasheet_camera()
+        self._view, self._proj = pybullet_from_camera(cam.K, self.T_WC_true, cam.width, cam.height, near=0.05, far=3.0)
+        self.reset()
+
+    # -- building ------------------------------------------------------------------------------
+    def reset(self, items: list[Placed] | None = None, q: np.ndarray | None = None) -> None:
+        """Rebuild the scene from nothing (so every trial starts from the same state, whatever ran
+        before: the same seed gives the same trial bit for bit) and place ``items``."""
+        p = self.sim.p
+        self.sim.reset()
+        self.after_capture = []
+        self.image_filter = None
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
+        L = self.layout
+        # table: 1.0 x 1.1 m top at z = 0
+        half = [0.5, 0.55, 0.02]
+        self.table = p.createMultiBody(
+            0, p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half),
+            p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.78, 0.76, 0.72, 1]),
+            [0.35, 0.05, -0.02],
+        )
+        self.bin = self._make_bin()
+        self.robot = p.loadURDF(str(self.urdf_path), basePosition=self.T_WB[:3, 3].tolist(), useFixedBase=True,
+                                flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        names = {p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))}
+        links = {p.getJointInfo(self.robot, j)[12].decode(): j for j in range(p.getNumJoints(self.robot))}
+        self.arm_joints = [names[n] for n in JOINT_NAMES[:6]]
+        self.finger_joints = [names[n] for n in FINGER_JOINTS]
+        self.finger_links = [links["finger_left"], links["finger_right"]]
+        self.gripper_links = set(self.finger_links) | {links["palm"]}
+        self.tool_link = links["tool"]
+        for j in self.finger_links:
+            p.changeDynamics(self.robot, j, lateralFriction=FINGER_FRICTION, spinningFriction=0.002)
+        q0 = L.home if q is None else np.asarray(q, dtype=np.float64)
+        for j, v in zip(self.arm_joints, q0):
+            p.resetJointState(self.robot, j, float(v))
+        for j in self.finger_joints:
+            p.resetJointState(self.robot, j, FINGER_MAX_OPENING)
+        self.q_cmd = q0.copy()
+        self.s_cmd = FINGER_MAX_OPENING
+        self.items = []
+        for it in items or []:
+            self.items.append(_Item(it, self._make_produce(it)))
+        self._apply_commands(np.zeros(6))
+
+    def _make_bin(self) -> int:
+        p = self.sim.p
+        L = self.layout
+        cx, cy = L.bin_centre
+        h, w, t = L.bin_half, L.bin_wall, 0.006
+        boxes = [((h + t, t, w / 2), (0, h + t, w / 2)), ((h + t, t, w / 2), (0, -h - t, w / 2)),
+                 ((t, h, w / 2), (h + t, 0, w / 2)), ((t, h, w / 2), (-h - t, 0, w / 2)), ((h, h, t / 2), (0, 0, t / 2))]
+        cols = [p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=e) for e, _ in boxes]
+        vis = [p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.35, 0.45, 0.6, 1]) for e, _ in boxes]
+        base = (self.T_WB @ np.array([cx, cy, L.table_z, 1.0]))[:3]
+        return p.createMultiBody(
+            0, -1, -1, base.tolist(), linkMasses=[0] * 5, linkCollisionShapeIndices=cols, linkVisualShapeIndices=vis,
+            linkPositions=[o for _, o in boxes], linkOrientations=[[0, 0, 0, 1]] * 5,
+            linkInertialFramePositions=[[0, 0, 0]] * 5, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
+            linkParentIndices=[0] * 5, linkJointTypes=[pybullet.JOINT_FIXED] * 5, linkJointAxis=[[0, 0, 1]] * 5,
+        )
+
+    def _make_produce(self, it: Placed) -> int:
+        p = self.sim.p
+        s = it.spec
+        if s.shape == "sphere":
+            col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=it.radius)
+            vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=it.radius, rgbaColor=list(s.rgba))
+            quat = [0, 0, 0, 1]
+        else:
+            col = p.createCollisionShape(pybullet.GEOM_CAPSULE, radius=it.radius, height=it.length)
+            vis = p.createVisualShape(pybullet.GEOM_CAPSULE, radius=it.radius, length=it.length, rgbaColor=list(s.rgba))
+            # lying on its side, long axis along yaw
+            quat = p.getQuaternionFromEuler([0.0, np.pi / 2, 0.0])
+            quat = p.multiplyTransforms([0, 0, 0], p.getQuaternionFromEuler([0, 0, it.yaw]), [0, 0, 0], quat)[1]
+        pos = (self.T_WB @ np.array([it.x, it.y, self.layout.table_z + it.radius, 1.0]))[:3]
+        body = p.createMultiBody(s.mass, col, vis, pos.tolist(), quat)
+        # produce at rest may sleep (it wakes when touched): half the cost of a step otherwise
+        p.changeDynamics(body, -1, lateralFriction=PRODUCE_FRICTION, rollingFriction=0.001, spinningFriction=0.001,
+                         activationState=pybullet.ACTIVATION_STATE_ENABLE_SLEEPING)
+        return body
+
+    # -- commands and readings (used through RigIO) ----------------------------------------------
+    def _apply_commands(self, qd_cmd) -> None:
+        p = self.sim.p
+        p.setJointMotorControlArray(
+            self.robot, self.arm_joints, pybullet.POSITION_CONTROL, targetPositions=self.q_cmd.tolist(),
+            targetVelocities=list(map(float, qd_cmd)), forces=list(ARM_MAX_TORQUE),
+            positionGains=[ARM_POSITION_GAIN] * 6, velocityGains=[ARM_VELOCITY_GAIN] * 6,
+        )
+        p.setJointMotorControlArray(
+            self.robot, self.finger_joints, pybullet.POSITION_CONTROL, targetPositions=[self.s_cmd] * 2,
+            forces=[FINGER_FORCE] * 2, positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2,
+        )
+
+    def joint_readings(self) -> np.ndarray:
+        return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.arm_joints)])
+
+    def finger_readings(self) -> np.ndarray:
+        return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.finger_joints)])
+
+    def render(self) -> np.ndarray:
+        """The fixed camera's RGB image (H, W, 3) uint8, rendered on the CPU (ER_TINY_RENDERER)."""
+        w, h = self.layout.image_size
+        img = self.sim.p.getCameraImage(w, h, self._view, self._proj, renderer=pybullet.ER_TINY_RENDERER,
+                                        flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
+        rgb = np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3])
+        return rgb if self.image_filter is None else self.image_filter(rgb)
+
+    # -- ground truth (scoring and tests only) ---------------------------------------------------
+    def item_position_B(self, i: int) -> np.ndarray:
+        """Where item ``i`` really is, in the base frame."""
+        T = self.sim.body_pose(self.items[i].body)
+        return (np.linalg.inv(self.T_WB) @ T)[:3, 3]
+
+    def true_T_BC(self) -> np.ndarray:
+        return np.linalg.inv(self.T_WB) @ self.T_WC_true
+
+    def true_camera(self) -> tuple[PinholeCamera, np.ndarray]:
+        """The rendering camera's model recovered from PyBullet's matrices, and its pose T_BC."""
+        w, h = self.layout.image_size
+        K, T_WC = camera_from_pybullet(self._view, self._proj, w, h)
+        return PinholeCamera(K, w, h), np.linalg.inv(self.T_WB) @ T_WC
+
+    def in_bin(self, i: int) -> bool:
+        L = self.layout
+        x, y, z = self.item_position_B(i)
+        cx, cy = L.bin_centre
+        return abs(x - cx) < L.bin_half and abs(y - cy) < L.bin_half and z < L.table_z + L.bin_wall
+
+    def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> int:
+        pts = self.sim.p.getContactPoints(bodyA=body_a, bodyB=body_b)
+        return sum(1 for c in pts if link_a is None or c[3] == link_a)
+
+    def close(self) -> None:
+        self.sim.close()
+        self._urdf_dir.cleanup()
+
+
+class RigIO:
+    """The controller's I/O: camera, joint and finger readings, commands and the clock.
+
+    This is all a controller gets. It cannot see body poses or the camera's pose.
+
+    Parameters
+    ----------
+    world : BenchWorld
+    control_substeps : int
+        Physics steps per control tick (1: the controller runs at the physics rate, 240 Hz).
+    """
+
+    def __init__(self, world: BenchWorld, control_substeps: int = 1):
+        if control_substeps < 1:
+            raise ConfigurationError("control_substeps must be >= 1")
+        self._w = world
+        self.control_substeps = int(control_substeps)
+        self.frames = 0
+        #: Functions called after every control tick (the trial recorder uses this).
+        self.tick_hooks: list = []
+
+    @property
+    def dt(self) -> float:
+        return TIME_STEP * self.control_substeps
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the trial started."""
+        return self._w.sim.time
+
+    def capture(self) -> np.ndarray:
+        """Take a picture with the fixed camera (RGB uint8)."""
+        img = self._w.render()
+        self.frames += 1
+        for hook in list(self._w.after_capture):
+            hook()
+        return img
+
+    def joints(self) -> np.ndarray:
+        """The arm's six joint readings (rad)."""
+        return self._w.joint_readings()
+
+    def fingers(self) -> np.ndarray:
+        """The two finger readings (m from the TCP plane; 0 = closed)."""
+        return self._w.finger_readings()
+
+    def command(self, q, qd=None) -> None:
+        """Set the arm's joint targets (and feed-forward velocities) and run one control tick."""
+        self._w.q_cmd = np.asarray(q, dtype=np.float64).copy()
+        self._w._apply_commands(np.zeros(6) if qd is None else qd)
+        self._w.sim.step(self.control_substeps)
+        for hook in self.tick_hooks:
+            hook()
+
+    def grip(self, opening: float) -> None:
+        """Set the fingers' target opening (m each; 0 closes them with the full squeeze force)."""
+        self._w.s_cmd = float(np.clip(opening, 0.0, FINGER_MAX_OPENING))
+
+    def wait(self, seconds: float) -> None:
+        """Hold the current targets for ``seconds`` of simulated time."""
+        n = int(round(seconds / self.dt))
+        for _ in range(n):
+            self._w._apply_commands(np.zeros(6))
+            self._w.sim.step(self.control_substeps)
+            for hook in self.tick_hooks:
+                hook()

@@ -1,0 +1,151 @@
+"""One PyBullet client per rig, headless, with the library's quirks wrapped once.
+
+- Always ``DIRECT`` mode (no window) unless a GUI is asked for and a display exists.
+- An explicit time step and explicit ``stepSimulation()``; never real-time mode.
+- ``BulletClient.__del__`` raises at interpreter exit if the client was never disconnected, so
+  :class:`Simulation` disconnects in ``close()`` / on leaving a ``with`` block.
+- PyBullet returns flat tuples; :meth:`Simulation.link_pose` and friends return numpy poses.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pybullet
+from pybullet_utils import bullet_client
+
+from labkit.errors import ConfigurationError
+
+__all__ = ["Simulation", "TIME_STEP", "pose_from_pos_quat", "pos_quat_from_pose"]
+
+#: Physics time step (s): PyBullet's default 240 Hz, which is also the kit's control rate.
+TIME_STEP = 1.0 / 240.0
+
+
+def pose_from_pos_quat(pos, quat) -> np.ndarray:
+    """4x4 pose from PyBullet's position and (x, y, z, w) quaternion.
+
+    >>> import numpy as np
+    >>> pose_from_pos_quat([1, 2, 3], [0, 0, 0, 1])[:3, 3]
+    array([1., 2., 3.])
+    """
+    x, y, z, w = (float(v) for v in quat)
+    T = np.eye(4)
+    T[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
+    T[:3, 3] = pos
+    return T
+
+
+def pos_quat_from_pose(T) -> tuple[list[float], list[float]]:
+    """PyBullet's (position, (x, y, z, w) quaternion) from a 4x4 pose.
+
+    >>> import numpy as np
+    >>> p, q = pos_quat_from_pose(np.eye(4))
+    >>> p, [round(v, 12) for v in q]
+    ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+    """
+    T = np.asarray(T, dtype=np.float64)
+    R = T[:3, :3]
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(3)
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        w = (R[k, j] - R[j, k]) / s
+        x, y, z = q
+    return [float(v) for v in T[:3, 3]], [float(x), float(y), float(z), float(w)]
+
+
+class Simulation:
+    """A PyBullet physics client, one per rig.
+
+    Parameters
+    ----------
+    gui : bool
+        Open PyBullet's window (only where a display exists; otherwise a clear error).
+    time_step : float
+        Physics step in seconds.
+
+    Examples
+    --------
+    >>> with Simulation() as sim:
+    ...     sim.step(24)
+    ...     round(sim.time, 6)
+    0.1
+    """
+
+    def __init__(self, gui: bool = False, time_step: float = TIME_STEP):
+        if not (0 < time_step <= 0.05):
+            raise ConfigurationError(f"time_step must be in (0, 0.05] s, got {time_step}")
+        if gui and not os.environ.get("DISPLAY"):
+            raise ConfigurationError("--gui needs a display (DISPLAY is not set); run without --gui")
+        mode = pybullet.GUI if gui else pybullet.DIRECT
+        self.p = bullet_client.BulletClient(connection_mode=mode)
+        self.time_step = float(time_step)
+        self.p.setTimeStep(self.time_step)
+        self.p.setRealTimeSimulation(0)
+        self.p.setGravity(0.0, 0.0, -9.81)
+        self.steps = 0
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the client started (or was last reset)."""
+        return self.steps * self.time_step
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(int(n)):
+            self.p.stepSimulation()
+        self.steps += int(n)
+
+    def reset(self) -> None:
+        """Remove every body and start the clock again (same settings)."""
+        self.p.resetSimulation()
+        self.p.setTimeStep(self.time_step)
+        self.p.setGravity(0.0, 0.0, -9.81)
+        self.steps = 0
+
+    def link_pose(self, body: int, link: int) -> np.ndarray:
+        """World pose of a link's URDF frame (``link = -1`` for the base)."""
+        if link < 0:
+            pos, quat = self.p.getBasePositionAndOrientation(body)
+        else:
+            st = self.p.getLinkState(body, link, computeForwardKinematics=True)
+            pos, quat = st[4], st[5]
+        return pose_from_pos_quat(pos, quat)
+
+    def body_pose(self, body: int) -> np.ndarray:
+        return self.link_pose(body, -1)
+
+    def close(self) -> None:
+        if getattr(self, "p", None) is not None:
+            try:
+                self.p.disconnect()
+            except pybullet.error:  # already disconnected
+                pass
+            # BulletClient.__del__ would disconnect again, and fails at interpreter exit
+            self.p._client = -1
+            self.p = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):  # pragma: no cover - safety net; close() is the documented way
+        try:
+            self.close()
+        except Exception:
+            pass

@@ -1,0 +1,163 @@
+"""The arm controller: inverse kinematics, trajectory planning and interpolation (the paper's
+"arm platform process", section 1.2), over the rig's I/O only.
+
+It plans with :mod:`labkit.kinematics` (closed-form IK, synchronised trapezoids, Cartesian
+lines), streams the samples at the control rate, and watches the joint readings: a tracking
+error beyond :data:`TRACKING_LIMIT` means the arm has hit something (a real robot's collision
+detection works the same way, from motor currents or position lag).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.errors import TrajectoryError
+from labkit.kinematics import SEED_ARM
+from labkit.kinematics.trajectory import cartesian_line, trapezoidal
+
+__all__ = ["ArmController", "MoveResult", "TRACKING_LIMIT", "SPEED_SCALE", "down_pose"]
+
+#: Joint tracking error (rad) that counts as a collision.
+TRACKING_LIMIT = 0.12
+#: Fraction of the arm's speed and acceleration limits used for joint moves.
+SPEED_SCALE = 0.8
+#: Tool speed and acceleration limits for straight-line moves (m/s, m/s^2; rad/s, rad/s^2).
+LINE_V, LINE_A, LINE_W, LINE_DW = 0.25, 1.0, 1.5, 5.0
+#: Speed factors tried in turn when a line is too fast for the joints (near a singular wrist).
+LINE_SLOWDOWNS = (1.0, 0.5, 0.25)
+#: Joints are considered settled below this error (rad) ...
+SETTLE_TOL = 2e-3
+#: ... or after this long (s).
+SETTLE_TIMEOUT = 0.4
+
+
+@dataclass(frozen=True)
+class MoveResult:
+    """Outcome of one move: ``ok``; ``collision`` if tracking was lost; the time it took (s) and the
+    largest tracking error seen (rad)."""
+
+    ok: bool
+    collision: bool
+    duration: float
+    max_tracking_error: float
+
+
+class ArmController:
+    """Plans and executes arm motions through a :class:`labkit.sim.bench.RigIO`.
+
+    Parameters
+    ----------
+    io : RigIO
+    arm : Arm
+        The kinematic model the controller believes in (default the seed arm).
+    """
+
+    def __init__(self, io, arm=SEED_ARM):
+        self.io = io
+        self.arm = arm
+        self.rate = 1.0 / io.dt  # the control rate: one trajectory sample per control tick
+
+    # -- planning -------------------------------------------------------------------------------
+    def joints_for(self, T_07, q_ref=None) -> np.ndarray:
+        r"""The within-limits IK branch for tool pose ``T_07`` that is quickest to reach from
+        ``q_ref`` (default: the joints now).
+
+        "Quickest" is the synchronised move's duration, :math:`\max_j |\Delta q_j| / v_j`: the
+        sum of squared joint differences can prefer reaching over the robot's back (a 170 degree
+        turn of the base beats a large elbow change), which then swings the load round.
+
+        Raises :class:`labkit.errors.UnreachableError` with the reason.
+        """
+        q_ref = self.io.joints() if q_ref is None else np.asarray(q_ref, dtype=np.float64)
+        sol = self.arm.ik_tool(T_07)
+        if not sol.within_limits.any():
+            return self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
+        cost = np.where(sol.within_limits, (np.abs(sol.q - q_ref) / self.arm.v_max).max(axis=-1), np.inf)
+        return sol.q[int(np.argmin(cost))]
+
+    def plan_joints(self, q_goal, q_start=None):
+        q_start = self.io.joints() if q_start is None else q_start
+        return trapezoidal(q_start, q_goal, self.arm.v_max * SPEED_SCALE, self.arm.a_max * SPEED_SCALE,
+                           rate=self.rate, arm=self.arm)
+
+    def plan_line(self, T_goal, q_start=None):
+        """A straight tool line to ``T_goal``; near a singular wrist the line needs joint rates
+        beyond the limits, so it is slowed down (:data:`LINE_SLOWDOWNS`) before giving up."""
+        q_start = self.io.joints() if q_start is None else np.asarray(q_start, dtype=np.float64)
+        T_start = self.arm.fk_tool(q_start)
+        err = None
+        for k in LINE_SLOWDOWNS:
+            try:
+                return cartesian_line(self.arm, T_start, T_goal, q_start, LINE_V * k, LINE_A * k * k,
+                                      LINE_W * k, LINE_DW * k * k, rate=self.rate)
+            except TrajectoryError as exc:
+                if "limit of" not in str(exc):  # not a speed problem: slowing down cannot help
+                    raise
+                err = exc
+        raise err
+
+    # -- execution ------------------------------------------------------------------------------
+    def execute(self, traj) -> MoveResult:
+        """Stream a trajectory to the joint servos; stop at once if tracking is lost."""
+        t0 = self.io.time
+        worst = 0.0
+        for q, qd in zip(traj.q, traj.qd):
+            self.io.command(q, qd)
+            err = float(np.abs(self.io.joints() - q).max())
+            worst = max(worst, err)
+            if err > TRACKING_LIMIT:
+                self.io.command(self.io.joints())  # hold where it is
+                return MoveResult(False, True, self.io.time - t0, worst)
+        settled = self.settle(traj.q[-1])
+        worst = max(worst, settled)
+        return MoveResult(settled <= TRACKING_LIMIT, settled > TRACKING_LIMIT, self.io.time - t0, worst)
+
+    def settle(self, q_goal) -> float:
+        """Hold ``q_goal`` until the joints are within :data:`SETTLE_TOL` or the timeout; returns
+        the remaining error (rad)."""
+        n = int(round(SETTLE_TIMEOUT / self.io.dt))
+        err = float(np.abs(self.io.joints() - q_goal).max())
+        for _ in range(n):
+            if err <= SETTLE_TOL:
+                break
+            self.io.command(q_goal)
+            err = float(np.abs(self.io.joints() - q_goal).max())
+        return err
+
+    def move_joints(self, q_goal) -> MoveResult:
+        return self.execute(self.plan_joints(q_goal))
+
+    def move_to_pose(self, T_07) -> MoveResult:
+        """Joint-space move to a tool pose (nearest IK branch)."""
+        return self.move_joints(self.joints_for(T_07))
+
+    def move_line(self, T_07) -> MoveResult:
+        """Straight-line tool move to ``T_07``."""
+        return self.execute(self.plan_line(T_07))
+
+    def tool_pose(self) -> np.ndarray:
+        """Where the controller believes the tool is: FK of the joint readings."""
+        return self.arm.fk_tool(self.io.joints())
+
+
+def down_pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
+    """Tool pose ``T_07`` at (x, y, z) pointing straight down, fingers closing across ``yaw``.
+
+    The tool's z axis points down (-z of the base), its x axis along ``yaw`` (the pepper's long
+    axis), so the fingers (which close along the tool's y) close across it.
+
+    >>> import numpy as np
+    >>> T = down_pose(0.4, 0.0, -0.25, 0.0)
+    >>> T[:3, 2].tolist(), T[:3, 0].tolist()
+    ([0.0, 0.0, -1.0], [1.0, 0.0, 0.0])
+    """
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, 0] = [c, s, 0.0]
+    T[:3, 1] = [s, -c, 0.0]
+    T[:3, 2] = [0.0, 0.0, -1.0]
+    T[:3, 3] = [x, y, z]
+    return T
+

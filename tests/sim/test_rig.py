@@ -1,0 +1,195 @@
+"""The bench rig: frames, camera model, honest grasps, determinism, and no ground truth in the loop."""
+
+import inspect
+import os
+
+import numpy as np
+import pytest
+
+from labkit.kinematics import SEED_ARM
+from labkit.sim import coordinator, controller, perception
+from labkit.sim.bench import BenchWorld, RigIO
+from labkit.sim.coordinator import Coordinator, Failure
+from labkit.sim.perception import Detection
+from labkit.sim.record import Recorder
+from labkit.sim.trial import BenchRig, Faults
+from labkit.vision import find_blobs, hsv_threshold
+
+
+@pytest.fixture(scope="module")
+def rig():
+    r = BenchRig(calibration_poses=12, template_views=3)
+    yield r
+    r.close()
+
+
+def test_rig_urdf_frames_equal_fk():
+    w = BenchWorld()
+    try:
+        p = w.sim.p
+        T_BW = np.linalg.inv(w.T_WB)
+        for q in SEED_ARM.random_joints(20, seed=3):
+            for j, v in zip(w.arm_joints, q):
+                p.resetJointState(w.robot, j, float(v))
+            T_tool = T_BW @ w.sim.link_pose(w.robot, w.tool_link)
+            T_6 = T_BW @ w.sim.link_pose(w.robot, w.arm_joints[5])
+            np.testing.assert_allclose(T_tool, SEED_ARM.fk_tool(q), atol=2e-6)
+            np.testing.assert_allclose(T_6, SEED_ARM.fk(q), atol=2e-6)
+    finally:
+        w.close()
+
+
+def test_camera_model_projects_a_rendered_marker_within_half_a_pixel():
+    import pybullet
+
+    w = BenchWorld()
+    try:
+        p = w.sim.p
+        cam, T_BC = w.true_camera()
+        for P_B in ([0.38, 0.05, -0.25], [0.30, -0.12, -0.28], [0.47, 0.14, -0.20]):
+            w.reset()
+            vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=0.006, rgbaColor=[0.1, 0.2, 0.95, 1])
+            p.createMultiBody(0, -1, vis, (w.T_WB @ np.r_[P_B, 1.0])[:3].tolist())
+            img = w.render()
+            from labkit.sim.gripper import MARKER_HSV
+
+            blobs = find_blobs(hsv_threshold(img, MARKER_HSV, rgb=True), min_area=3)
+            assert blobs, "the marker was not rendered"
+            uv = np.array(max(blobs, key=lambda b: b.area).centroid)
+            np.testing.assert_allclose(uv, cam.project_from_base(np.array(P_B), T_BC), atol=0.5)
+    finally:
+        w.close()
+
+
+def test_calibration_recovers_the_camera_pose(rig):
+    s = rig.setup_result
+    assert s.markers_seen >= 10
+    assert s.T_BC_error_mm < 5.0 and s.T_BC_error_deg < 0.5
+    assert s.reprojection_rms_px < 1.5
+
+
+class _FixedVision:
+    """A vision system that reports one pepper where we say (to test the grasp itself)."""
+
+    def __init__(self, position, yaw):
+        self.det = Detection("pepper", 1.0, "red", (0.0, 0.0), np.asarray(position, float), float(yaw), 0.12, 0.056, 1e3)
+
+    def targets(self, image):
+        return [self.det]
+
+
+def _single_pepper_world(x, y, yaw):
+    from labkit.sim.produce import CATALOGUE, Placed
+
+    w = BenchWorld()
+    spec = CATALOGUE["red_pepper"]
+    w.reset([Placed(spec, x, y, yaw, spec.radius, spec.length)])
+    return w
+
+
+@pytest.mark.parametrize("offset_mm, ok", [(0.0, True), (8.0, True), (40.0, False), (-45.0, False)])
+def test_a_grasp_offset_beyond_the_capture_range_really_fails(offset_mm, ok):
+    x, y, yaw = 0.38, 0.02, 0.4
+    w = _single_pepper_world(x, y, yaw)
+    try:
+        io = RigIO(w)
+        io.wait(0.3)
+        n = np.array([-np.sin(yaw), np.cos(yaw)])  # across the pepper: the fingers' closing direction
+        pos = np.array([x, y, w.layout.table_z + 0.028])
+        pos[:2] += n * offset_mm / 1000.0
+        rep = Coordinator(io, _FixedVision(pos, yaw), w.layout).pick()
+        io.wait(0.5)
+        assert w.in_bin(0) == ok
+        assert rep.success == ok
+        if not ok:
+            assert rep.failure in (Failure.GRASP_MISSED, Failure.COLLISION)
+    finally:
+        w.close()
+
+
+def test_same_seed_same_trial_bit_for_bit(rig):
+    ra, rb = Recorder(), Recorder()
+    a = rig.run_trial(11, recorder=ra)
+    rig.run_trial(12)  # something else in between
+    b = rig.run_trial(11, recorder=rb)
+    assert a == b
+    np.testing.assert_array_equal(np.array(ra.q), np.array(rb.q))
+    np.testing.assert_array_equal(np.array(ra.items), np.array(rb.items))
+
+
+def test_the_pick_follows_the_image_not_the_simulator(rig):
+    """Move the target pepper away right after the picture: the arm must go where it was seen."""
+    w = rig.world
+    items = rig.scene(21)
+    moved = {}
+
+    def move_away():
+        # the controller took its picture; now slide every pepper 10 cm along y
+        for it in w.items:
+            if it.placed.spec.target:
+                T = w.sim.body_pose(it.body)
+                pos = T[:3, 3] + [0.0, 0.10 if T[1, 3] < 0.05 else -0.10, 0.0]
+                w.sim.p.resetBasePositionAndOrientation(it.body, pos.tolist(), w.sim.p.getBasePositionAndOrientation(it.body)[1])
+                moved[it.body] = pos
+        w.after_capture.clear()
+
+    w.reset(items)
+    w.after_capture.append(move_away)
+    io = rig.io
+    io.wait(0.3)
+    before = [np.array([it.x, it.y]) for it in items]
+    rep = Coordinator(io, rig.vision, rig.layout).pick()
+    assert moved, "the hook did not run"
+    assert rep.target is not None
+    # the grasp went to a pepper's position in the image ...
+    d_image = min(np.linalg.norm(rep.target.position[:2] - b) for b in before)
+    assert d_image < 0.01
+    # ... so it closed on nothing (the peppers had moved), and no pepper is in the bin
+    assert not rep.success and rep.failure in (Failure.GRASP_MISSED, Failure.COLLISION)
+    assert not any(w.in_bin(i) for i in range(len(items)))
+
+
+def test_controller_code_never_touches_the_world():
+    """The controller side gets a RigIO; it must not reach through it to the simulator."""
+    for mod in (coordinator, controller, perception):
+        src = inspect.getsource(mod)
+        for forbidden in ("._w", "BenchWorld", "getBasePositionAndOrientation", "item_position", "true_T_BC", "true_camera"):
+            assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
+    src = inspect.getsource(__import__("labkit.sim.calibrate", fromlist=["self_calibrate"]).self_calibrate)
+    assert "world" not in src and "._w" not in src
+
+
+def test_bench_success_rate_over_fresh_seeds(rig):
+    # seeds drawn anew on every run (printed on failure), not a fixed list tuned to pass
+    seeds = [int(s) for s in np.random.default_rng(int.from_bytes(os.urandom(4), "little")).integers(0, 2**31, 30)]
+    results = [rig.run_trial(s) for s in seeds]
+    fails = [(r.seed, r.failure, r.detail) for r in results if not r.success]
+    assert len(fails) <= 3, f"{len(fails)}/30 failed: {fails}"
+    for r in results:
+        assert r.success == (r.failure is None)
+        if r.success:
+            assert 0.5 < r.move_to_target_s < 10 and 0.5 < r.target_to_station_s < 10
+
+
+def test_a_fault_option_changes_what_the_controller_believes():
+    with BenchRig(calibration_poses=8, template_views=2, faults=Faults(calib_mm=30.0)) as bad:
+        err = np.linalg.norm(bad.vision.T_BC[:3, 3] - bad.setup_result.T_BC[:3, 3])
+        assert abs(err - 0.030) < 1e-9
+
+
+def test_cli_pick_json(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    rec = tmp_path / "trial.npz"
+    out = subprocess.run([sys.executable, "-m", "labkit.cli", "pick", "--seed", "3", "--json", "--record", str(rec),
+                          "--calibration-poses", "8"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("success", "failure", "move_to_target_s", "target_to_station_s"):
+        assert key in data
+    from labkit.sim.record import load_recording
+
+    d = load_recording(rec)
+    assert d["q"].shape[1] == 6 and d["items"].shape[0] == d["q"].shape[0]
