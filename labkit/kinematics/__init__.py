@@ -25,7 +25,18 @@ from labkit.kinematics.dh import (
     rot_z,
     trans,
 )
+from labkit.kinematics.rotations import angle_between, matrix_from_rotvec, rotvec_from_matrix
 from labkit.kinematics.seed_arm import SEED_ARM
+from labkit.kinematics.trajectory import (
+    CONTROL_RATE_HZ,
+    JointTrajectory,
+    cartesian_line,
+    concatenate,
+    minimum_duration,
+    quintic,
+    slerp,
+    trapezoidal,
+)
 
 __all__ = [
     "Arm",
@@ -43,4 +54,15 @@ __all__ = [
     "link_transform_standard",
     "inverse_transform",
     "pose_from_rotation_translation",
+    "matrix_from_rotvec",
+    "rotvec_from_matrix",
+    "angle_between",
+    "CONTROL_RATE_HZ",
+    "JointTrajectory",
+    "trapezoidal",
+    "quintic",
+    "minimum_duration",
+    "cartesian_line",
+    "concatenate",
+    "slerp",
 ]

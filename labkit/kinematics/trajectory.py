@@ -54,6 +54,7 @@ import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
 from labkit.errors import ConfigurationError, JointLimitError, TrajectoryError
+from labkit.kinematics.rotations import matrix_from_rotvec, rotvec_from_matrix
 
 __all__ = [
     "CONTROL_RATE_HZ",
@@ -421,43 +422,7 @@ def quintic(q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, ar
     return _from_profile(q0, q1, t, *_quintic_profile(t, T), T, rate)
 
 
-# -- rotations ---------------------------------------------------------------------------------
-def _skew(w: np.ndarray) -> np.ndarray:
-    K = np.zeros(w.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return K
-
-
-def _matrix_from_rotvec(r: np.ndarray) -> np.ndarray:
-    r"""Rodrigues: :math:`\exp([r]_\times) = I + \frac{\sin\theta}{\theta}[r]_\times + \frac{1 - \cos\theta}{\theta^2}[r]_\times^2`."""
-    theta = np.linalg.norm(r, axis=-1)[..., None, None]
-    small = theta < 1e-8
-    th = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(th) / th)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(th)) / th**2)
-    K = _skew(r)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-def _rotvec_from_matrix(R: np.ndarray) -> np.ndarray:
-    """The rotation vector (axis times angle in [0, pi]) of one rotation matrix."""
-    cos = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    theta = float(np.arccos(cos))
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin(theta) axis
-    if theta < 1e-8:
-        return w  # sin(theta) ~ theta
-    if np.pi - theta > 1e-6:
-        return w * (theta / np.sin(theta))
-    # near pi: R + I = 2 u u^T (+ O(pi - theta)); take the largest column, sign from w
-    B = (R + np.eye(3)) / 2.0
-    i = int(np.argmax(np.diag(B)))
-    u = B[:, i] / np.sqrt(B[i, i])
-    if np.dot(u, w) < 0:
-        u = -u
-    return u * theta
-
-
+# -- rotations (the exp/log maps live in labkit.kinematics.rotations) --------------------------
 def slerp(R0, R1, s) -> np.ndarray:
     r"""Rotation(s) a fraction ``s`` of the way from ``R0`` to ``R1`` along the shortest arc.
 
@@ -487,9 +452,9 @@ def slerp(R0, R1, s) -> np.ndarray:
     """
     R0 = as_float_array(R0, "R0", (3, 3))
     R1 = as_float_array(R1, "R1", (3, 3))
-    r = _rotvec_from_matrix(R0.T @ R1)
+    r = rotvec_from_matrix(R0.T @ R1)
     s = np.asarray(s, dtype=np.float64)
-    return R0 @ _matrix_from_rotvec(s[..., None] * r)
+    return R0 @ matrix_from_rotvec(s[..., None] * r)
 
 
 # -- Cartesian lines ---------------------------------------------------------------------------
@@ -602,7 +567,7 @@ def cartesian_line(
     frame = "T_07 (tool)" if tool else "T_06 (flange)"
     T_q = arm.fk_tool(q_start) if tool else arm.fk(q_start)
     dp = float(np.linalg.norm(T_q[:3, 3] - T0[:3, 3]))
-    dr = float(np.linalg.norm(_rotvec_from_matrix(T_q[:3, :3].T @ T0[:3, :3])))
+    dr = float(np.linalg.norm(rotvec_from_matrix(T_q[:3, :3].T @ T0[:3, :3])))
     if dp > START_POSE_TOL or dr > START_POSE_TOL:
         other = "tool=False" if tool else "tool=True"
         raise TrajectoryError(
@@ -613,7 +578,7 @@ def cartesian_line(
 
     p0, p1 = T0[:3, 3], T1[:3, 3]
     R0 = T0[:3, :3]
-    r = _rotvec_from_matrix(R0.T @ T1[:3, :3])
+    r = rotvec_from_matrix(R0.T @ T1[:3, :3])
     L, Theta = float(np.linalg.norm(p1 - p0)), float(np.linalg.norm(r))
     k_v = max(L / lim[0], Theta / lim[2])
     k_a = max(L / lim[1], Theta / lim[3])
@@ -624,7 +589,7 @@ def cartesian_line(
     s, sd, _sdd = _trapezoid_profile(t, T, t_a)
 
     poses = np.zeros((t.shape[0], 4, 4))
-    poses[:, :3, :3] = R0 @ _matrix_from_rotvec(s[:, None] * r)
+    poses[:, :3, :3] = R0 @ matrix_from_rotvec(s[:, None] * r)
     poses[:, :3, 3] = p0 + s[:, None] * (p1 - p0)
     poses[:, 3, 3] = 1.0
     poses[0], poses[-1] = T0, T1
