@@ -42,3 +42,16 @@ def test_a_wrong_rotation_in_the_loop_still_converges_but_bends_the_path(sc):
     wrong = simulate_point_servo(sc, q0, Errors(extrinsic_deg=10.0, seed=3))
     assert (wrong.reason == "converged").all()
     assert not np.allclose(nominal.uv[5], wrong.uv[5])
+
+
+@pytest.mark.parametrize(
+    "depth, errors",
+    [("true", Errors(extrinsic_deg=5.0, seed=1)),      # a rotation error reaches the velocity mapping
+     ("plane", Errors(extrinsic_m=0.02, seed=1))],     # a translation error reaches the plane depths
+)
+def test_the_extrinsic_error_reaches_the_controller(sc, depth, errors):
+    q0 = sc.random_starts(2, seed=3)
+    nominal = simulate_point_servo(sc, q0, depth=depth)
+    wrong = simulate_point_servo(sc, q0, errors, depth=depth)
+    assert np.abs(nominal.uv[3] - wrong.uv[3]).max() > 0.05
+    assert wrong.final("error_m").max() < 2e-3

@@ -156,3 +156,35 @@ def test_bad_starts_are_refused(scenarios):
         make_law("visual-magic", sc)
     with pytest.raises(ConfigurationError):
         Errors(drop_rate=1.0)
+
+
+def test_the_belief_carries_exactly_the_injected_errors(scenarios):
+    from labkit.kinematics.dh import inverse_transform
+    from labkit.kinematics.rotations import angle_between
+
+    sc = scenarios["eye_to_hand"]
+    b = Errors(focal=0.2, principal_point=7.0, depth=1.5, extrinsic_m=0.01, extrinsic_deg=2.0, seed=4).belief(sc)
+    K = sc.camera.K
+    np.testing.assert_allclose(np.diag(b.K)[:2], 1.2 * np.diag(K)[:2])
+    np.testing.assert_allclose(b.K[:2, 2], K[:2, 2] + 7.0)
+    dT = inverse_transform(sc.T_ext) @ b.T_ext
+    assert abs(np.linalg.norm(dT[:3, 3]) - 0.01) < 1e-12
+    assert abs(np.degrees(angle_between(dT[:3, :3], np.eye(3))) - 2.0) < 1e-9
+    assert b.depth == 1.5
+
+
+def test_pbvs_moves_the_camera_on_a_straight_line_even_for_a_large_rotation(scenarios):
+    """C&H's second PBVS choice: v = -lambda R^T t gives a straight camera path to the goal."""
+    from labkit.kinematics.dh import inverse_transform
+
+    sc = scenarios["eye_in_hand"]
+    dT = pose_from_rotation_translation(matrix_from_rotvec(np.radians([-10.0, 10.0, 45.0])), [0.02, 0.0, 0.05])
+    q, ok = _joints_from_perturbation(sc, dT[None])
+    assert ok[0]
+    res = simulate(sc, make_law("pbvs", sc, gain=2.0), q, dt=0.01, max_iter=30)
+    T_SC = inverse_transform(sc.camera_pose(sc.q_goal)) @ sc.camera_pose(res.q[:, 0])  # camera in the goal camera frame
+    t = T_SC[:, :3, 3]
+    off_line = np.linalg.norm(np.cross(t, t[0]), axis=-1) / np.linalg.norm(t[0])
+    assert off_line.max() < 2e-4, off_line.max()  # Euler steps: second order in dt
+    ratio = np.linalg.norm(t[1:], axis=-1) / np.linalg.norm(t[:-1], axis=-1)
+    assert np.all(np.abs(ratio - 0.98) < 5e-4)
