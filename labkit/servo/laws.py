@@ -421,9 +421,10 @@ class DirectMapping:
     name: str = "direct"
 
     def __post_init__(self):
-        self.G = as_float_array(self.G, "G", (self.G.shape[-1],) if np.ndim(self.G) == 2 else (0,))
-        if self.G.ndim != 2 or self.G.shape[0] != 6 or self.G.shape[1] % 2:
-            raise ShapeError(f"G must be 6 x 2N (a twist per pixel error), got {self.G.shape}")
+        G = np.asarray(self.G, np.float64)
+        if G.ndim != 2 or G.shape[0] != 6 or G.shape[1] % 2 or G.shape[1] == 0:
+            raise ShapeError(f"G must be 6 x 2N (a twist per pixel error), got shape {G.shape}")
+        self.G = as_float_array(G, "G", G.shape)
 
     @classmethod
     def from_goal(cls, K, uv_star, Z_star, gain=5.0) -> "DirectMapping":

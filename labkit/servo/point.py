@@ -88,7 +88,7 @@ class PointResult:
         return a[self.iterations, np.arange(a.shape[1])]
 
 
-def _depth(cam_T, ray_uv, K, height, camera):
+def _depth(cam_T, ray_uv, K, height):
     """Camera-frame depth Z of the point where the ray of pixel ``ray_uv`` (believed K) meets z_B = height."""
     xy1 = np.concatenate([(ray_uv - K[:2, 2]) / np.diag(K)[:2], np.ones(ray_uv.shape[:-1] + (1,))], axis=-1)
     R, t = cam_T[:3, :3], cam_T[:3, 3]
@@ -131,7 +131,7 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
     def measure(P_C, p_B_height):
         uv = pix(P_C) + errors.pixel_noise * rng.standard_normal(P_C.shape[:-1] + (2,))
         if depth == "plane":
-            Z = _depth(T_hat, uv, K_hat, p_B_height, scenario.camera)
+            Z = _depth(T_hat, uv, K_hat, p_B_height)
         elif depth == "stereo":
             disp = K[0, 0] * STEREO_BASELINE / P_C[..., 2] + errors.pixel_noise * np.sqrt(2) * rng.standard_normal(P_C.shape[:-1])
             Z = K_hat[0, 0] * STEREO_BASELINE / disp

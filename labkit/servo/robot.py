@@ -61,9 +61,9 @@ __all__ = [
 #: Where the camera is: on the hand (``T_7C``) or fixed above the work area (``T_BC``).
 CONFIGURATIONS = ("eye_in_hand", "eye_to_hand")
 #: Largest damping factor mu (m or rad), reached at a singularity.
-DAMPING = 0.05
+DAMPING = 0.03
 #: Below this smallest singular value of J the damping switches on (Maciejewski & Klein).
-SINGULAR_VALUE_THRESHOLD = 0.08
+SINGULAR_VALUE_THRESHOLD = 0.05
 #: Joints stop this far (rad) from their limits.
 LIMIT_MARGIN = np.radians(2.0)
 

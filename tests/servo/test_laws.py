@@ -211,3 +211,11 @@ def test_every_law_returns_zero_at_the_goal(name):
     sc = Scenario.eye_in_hand()
     law = make_law(name, sc)
     np.testing.assert_allclose(law.twist(sc.uv_star, sc.uv_star, Z=sc.Z_star), 0.0, atol=1e-9)
+
+
+def test_direct_mapping_checks_its_matrix():
+    with pytest.raises(ShapeError, match="6 x 2N"):
+        DirectMapping(np.zeros((6, 7)))
+    law = DirectMapping(np.zeros((6, 8)).tolist())
+    with pytest.raises(ShapeError, match="maps 4 points"):
+        law.twist(np.zeros((3, 2)), np.zeros((3, 2)))
