@@ -6,7 +6,7 @@ import numpy as np
 
 from labkit._validate import as_joints
 
-__all__ = ["joint_positions", "plot_arm"]
+__all__ = ["joint_positions", "plot_arm", "plot_ik_branches", "plot_trajectory", "plot_camera"]
 
 
 def joint_positions(q, arm=None) -> np.ndarray:
@@ -82,4 +82,95 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
     ax.set_ylabel("y0 / m")
     ax.set_zlabel("z0 / m")
     ax.set_box_aspect((1, 1, 1))
+    return ax
+
+
+def _axes3d(ax):
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig = plt.figure(figsize=(5, 5))
+        ax = fig.add_subplot(projection="3d")
+    return ax
+
+
+def plot_ik_branches(T_06, ax=None, arm=None, only_within_limits: bool = False):
+    """Every closed-form IK branch of flange pose ``T_06`` (4, 4) as a line drawing, one colour each,
+    labelled in the legend (the matplotlib version of :func:`labkit.viz.show_ik_branches`).
+
+    Returns ``(ax, sol)`` with the :class:`~labkit.kinematics.IKSolution`.
+
+    >>> import numpy as np, matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from labkit.kinematics import SEED_ARM
+    >>> ax, sol = plot_ik_branches(SEED_ARM.fk([0.2, 0.6, 1.6, 0.3, 0.9, 0.1]))
+    >>> len(ax.get_legend().get_texts()) == int(sol.valid.sum())
+    True
+    """
+    from labkit._validate import as_poses
+    from labkit.errors import ShapeError
+    from labkit.kinematics import SEED_ARM
+
+    arm = SEED_ARM if arm is None else arm
+    T_06 = as_poses(T_06, "T_06")
+    if T_06.shape != (4, 4):
+        raise ShapeError(f"plot_ik_branches draws one pose: expected T_06 of shape (4, 4), got {T_06.shape}")
+    sol = arm.ik(T_06)
+    ax = _axes3d(ax)
+    for b in range(sol.q.shape[-2]):
+        if sol.valid[b] and (sol.within_limits[b] or not only_within_limits):
+            label = sol.labels[b] + ("" if sol.within_limits[b] else " (limits)")
+            plot_arm(sol.q[b], ax=ax, arm=arm, color=f"C{b}", label=label, frames=False, alpha=0.8)
+    ax.legend(fontsize="small", loc="upper left")
+    return ax, sol
+
+
+def plot_trajectory(traj, ax=None, arm=None, n_poses: int = 5):
+    """A joint trajectory (``t`` (M,), ``q`` (M, 6)) as ``n_poses`` arm drawings fading in and the tool path.
+
+    >>> import numpy as np, matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from labkit.kinematics import trapezoidal
+    >>> ax = plot_trajectory(trapezoidal(np.zeros(6), np.array([1.0, 0.5, 1.0, 0.0, 0.8, 0.0])))
+    >>> len(ax.lines) > 5
+    True
+    """
+    from labkit.kinematics import SEED_ARM
+
+    arm = SEED_ARM if arm is None else arm
+    q = as_joints(traj.q)
+    ax = _axes3d(ax)
+    P = joint_positions(q, arm)[:, 7]
+    ax.plot(P[:, 0], P[:, 1], P[:, 2], color="C3", lw=1.5, label="tool path")
+    picks = np.unique(np.linspace(0, len(q) - 1, max(int(n_poses), 2)).round().astype(int))
+    for k, i in enumerate(picks):
+        plot_arm(q[i], ax=ax, arm=arm, color="C0", frames=i == picks[-1], alpha=0.25 + 0.75 * k / max(len(picks) - 1, 1))
+    return ax
+
+
+def plot_camera(K, T_BC, width: int, height: int, ax=None, depth: float = 0.3, color="k"):
+    """A pinhole camera as its frustum ``depth`` m deep (the matplotlib version of
+    :func:`labkit.viz.show_camera`).
+
+    >>> import numpy as np, matplotlib
+    >>> matplotlib.use("Agg")
+    >>> K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+    >>> len(plot_camera(K, np.eye(4), 640, 480).lines)
+    2
+    """
+    from labkit._validate import as_float_array, as_poses
+
+    K = as_float_array(K, "K", (3, 3))
+    T_BC = as_poses(T_BC, "T_BC")
+    w, h = int(width), int(height)
+    uv = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
+    rays = np.linalg.solve(K, np.column_stack([uv, np.ones(4)]).T).T
+    C = depth * rays / rays[:, 2:]
+    P = (T_BC[:3, :3] @ C.T).T + T_BC[:3, 3]
+    o = T_BC[:3, 3]
+    ax = _axes3d(ax)
+    loop = np.vstack([P, P[:1]])
+    ax.plot(loop[:, 0], loop[:, 1], loop[:, 2], color=color, lw=1.5)
+    rays_xyz = np.stack([np.broadcast_to(o, P.shape), P, np.full(P.shape, np.nan)], 1).reshape(-1, 3)
+    ax.plot(rays_xyz[:, 0], rays_xyz[:, 1], rays_xyz[:, 2], color=color, lw=0.8)
     return ax

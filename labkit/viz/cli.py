@@ -1,0 +1,111 @@
+"""``labkit view``: the arm (or its IK branches, a trajectory, a recorded pick) in a meshcat scene.
+
+Without ``--export`` it starts the live viewer on 127.0.0.1, prints its address and serves until
+Ctrl-C (or ``--timeout``); with ``--export PATH.html`` it writes a self-contained page and exits.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+#: The pose ``labkit view`` shows by default (rad): a reach forward over the pick area.
+DEFAULT_Q = (0.0, 0.6, 1.6, 0.0, 0.9, 0.0)
+#: The pose whose IK branches ``labkit view --ik-solutions`` shows without ``--q``: all 8 branches
+#: exist and are within the joint limits.
+DEFAULT_IK_Q = (-0.25, 1.66, -0.57, 0.24, 1.6, 0.38)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("view", help="show the arm in a meshcat 3D scene (live, or exported as HTML)")
+    p.add_argument("--q", nargs=6, type=float, metavar="Q", default=None,
+                   help=f"six joint values (default {' '.join(map(str, DEFAULT_Q))} rad)")
+    p.add_argument("--deg", action="store_true", help="joint values are in degrees")
+    p.add_argument("--ik-solutions", action="store_true",
+                   help="show every closed-form IK branch of the pose of Q as labelled ghost arms")
+    p.add_argument("--to", nargs=6, type=float, metavar="Q", default=None,
+                   help="animate a trapezoidal move from Q to these joint values")
+    p.add_argument("--replay", metavar="PATH", help="replay a recorded pick (`labkit pick --record PATH`)")
+    p.add_argument("--bench", action="store_true", help="draw the table, bin and camera of the rig")
+    p.add_argument("--export", metavar="PATH.html", help="write a self-contained HTML scene and exit")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="live viewer: serve for S seconds, then exit (default: until Ctrl-C)")
+    p.add_argument("--no-browser", action="store_true", help="live viewer: do not open a browser")
+    p.set_defaults(func=_cmd_view)
+
+
+def _cmd_view(args) -> int:
+    from labkit.errors import ConfigurationError
+    from labkit.kinematics import SEED_ARM as arm
+    from labkit.viz import meshcat_views as mv
+    from labkit.viz.static import export_html
+
+    if args.export and not str(args.export).lower().endswith((".html", ".htm")):
+        raise ConfigurationError(f"--export writes an HTML page: give a path ending in .html, got {args.export!r}")
+    if args.replay and (args.ik_solutions or args.to):
+        raise ConfigurationError("--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to")
+    scale = np.radians if args.deg else np.asarray
+    if args.q is not None:
+        q = scale(np.asarray(args.q, dtype=float))
+    else:
+        q = np.asarray(DEFAULT_IK_Q if args.ik_solutions else DEFAULT_Q)
+
+    vis = mv.scene(live=not args.export)
+    try:
+        what = _draw(vis, args, q, scale, arm, mv)
+        if args.export:
+            path = export_html(vis, args.export, title=f"labkit view: {what}")
+            print(f"wrote {what} to {path} (self-contained; open it in any browser)")
+            return 0
+        return _serve(vis, args, what)
+    finally:
+        if not args.export:
+            from labkit.viz.server import shutdown_viewer
+
+            shutdown_viewer()
+
+
+def _draw(vis, args, q, scale, arm, mv) -> str:
+    if args.replay:
+        anim = mv.replay(vis, args.replay)
+        n = max(len(c.tracks["position"].frames) for c in anim.clips.values())
+        return f"the recorded pick {args.replay} ({n} frames)"
+    if args.bench:
+        from labkit.sim.bench import DEFAULT_LAYOUT, TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET
+        from labkit.vision.camera import look_at
+
+        mv.show_bench(vis, DEFAULT_LAYOUT)
+        cam = DEFAULT_LAYOUT.datasheet_camera()
+        T_BC = look_at(TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET, up=(-1.0, 0.0, 0.0))
+        mv.show_camera(vis, cam.K, T_BC, cam.width, cam.height, depth=mv._camera_depth(T_BC, DEFAULT_LAYOUT.table_z))
+    if args.ik_solutions:
+        sol = mv.show_ik_branches(vis, arm.fk(q))
+        return f"{int(sol.valid.sum())} IK branches ({int(sol.within_limits.sum())} within limits)"
+    if args.to is not None:
+        from labkit.kinematics import trapezoidal
+
+        traj = trapezoidal(q, scale(np.asarray(args.to, dtype=float)))
+        mv.animate_trajectory(vis, traj)
+        return f"a {traj.duration:.2f} s trapezoidal move"
+    mv.show_arm(vis, q)
+    return "the arm at q = [" + ", ".join(f"{v:.3f}" for v in q) + "] rad"
+
+
+def _serve(vis, args, what: str) -> int:
+    print(f"showing {what}")
+    print(f"open {vis.url()} in a browser on this machine (Ctrl-C to stop)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        try:
+            webbrowser.open(vis.url(), new=2)
+        except Exception:  # noqa: BLE001 - no browser here is not an error: the address is printed
+            pass
+    deadline = None if args.timeout is None else time.monotonic() + max(args.timeout, 0.0)
+    try:
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
+    return 0

@@ -1,0 +1,276 @@
+r"""Solids of the scene, as meshcat objects: the arm from its DH table, the hand, triads, labels.
+
+The arm's solids are those of its URDF (:mod:`labkit.kinematics.urdf`): a hub along each joint
+axis :math:`z_i` and tubes along each DH segment :math:`a_i` (along :math:`x_i`) and
+:math:`d_{i+1}` (along :math:`R_x(\alpha_i) z`), each fixed in its link's DH frame :math:`i`, so
+that posing the arm is setting frame :math:`i` to :math:`{}^0T_i` (paper eq. 3). The simulated
+rig, the URDF and these views therefore show the same arm.
+
+meshcat draws cylinders along their local y axis (three.js); a URDF cylinder runs along z. One
+quarter turn about x, :func:`meshcat_from_urdf_cylinder`, converts, once.
+
+Examples
+--------
+>>> from labkit.kinematics import SEED_ARM
+>>> parts = arm_parts(SEED_ARM)
+>>> sorted({p.frame for p in parts})
+[0, 1, 2, 3, 4, 5, 6, 7]
+>>> [p.name for p in parts if p.frame == 7]
+['palm', 'marker_stalk', 'marker']
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.errors import ConfigurationError
+from labkit.viz._meshcat import g
+
+__all__ = [
+    "Part",
+    "arm_parts",
+    "finger_offsets",
+    "meshcat_from_urdf_cylinder",
+    "material",
+    "text_label",
+    "colour_from_rgba",
+    "ARM_COLOURS",
+    "TRIAD_SCALE",
+    "N_FRAMES",
+    "quaternion_xyzw_from_matrix",
+    "finger_box_size",
+]
+
+#: Frames 0 (base) .. 6 (flange) and 7 (tool) of paper eq. (3).
+N_FRAMES = 8
+#: Length (m) of the axes of a frame's triad.
+TRIAD_SCALE = 0.06
+#: Colours (0xRRGGBB) of base_link, link1 .. link6 and the hand, as in the URDF.
+ARM_COLOURS = (0x5A5C61, 0xED731F, 0xED731F, 0xED731F, 0x262629, 0xED731F, 0x262629, 0x383A40)
+MARKER_COLOUR = 0x1440F2
+#: A quarter turn about x: takes meshcat's cylinder axis (y) to URDF's (z).
+_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+
+
+@dataclass(frozen=True)
+class Part:
+    """One solid of the arm, fixed in DH frame ``frame`` at pose ``T_frame_part``.
+
+    ``kind`` is ``"cylinder"`` (``size = (length, radius)``, axis along the part's z),
+    ``"box"`` (``size`` = full lengths x, y, z) or ``"sphere"`` (``size = (radius,)``).
+    """
+
+    name: str
+    frame: int
+    kind: str
+    size: tuple
+    T_frame_part: np.ndarray
+    colour: int
+
+    def geometry(self):
+        """The meshcat geometry (in the part's own frame; see :meth:`meshcat_pose`)."""
+        if self.kind == "cylinder":
+            return g.Cylinder(float(self.size[0]), float(self.size[1]))
+        if self.kind == "box":
+            return g.Box([float(s) for s in self.size])
+        return g.Sphere(float(self.size[0]))
+
+    def meshcat_pose(self) -> np.ndarray:
+        """Pose of the meshcat object in its frame (cylinders turned from z to meshcat's y)."""
+        return meshcat_from_urdf_cylinder(self.T_frame_part) if self.kind == "cylinder" else self.T_frame_part
+
+
+def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
+    """The pose to give a meshcat cylinder (axis y) so it lies like a URDF one (axis z) at ``T_frame_cyl``.
+
+    >>> import numpy as np
+    >>> T = meshcat_from_urdf_cylinder(np.eye(4))
+    >>> (T[:3, :3] @ [0.0, 1.0, 0.0]).round(12) + 0.0
+    array([0., 0., 1.])
+    """
+    return np.asarray(T_frame_cyl, dtype=np.float64) @ _Y_TO_Z
+
+
+def _pose(xyz, rpy) -> np.ndarray:
+    from labkit.kinematics.urdf import matrix_from_rpy
+
+    T = np.eye(4)
+    T[:3, :3] = matrix_from_rpy(np.asarray(rpy, dtype=np.float64))
+    T[:3, 3] = xyz
+    return T
+
+
+def _trans(x=0.0, y=0.0, z=0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
+    """The arm's solids, each in its DH frame: pedestal (frame 0), links 1-6, the hand (frame 7).
+
+    Parameters
+    ----------
+    arm : labkit.kinematics.Arm
+    pedestal : bool
+        The pedestal below frame 0 (:data:`labkit.kinematics.urdf.PEDESTAL_HEIGHT` tall).
+    hand : bool
+        The gripper's palm and calibration marker on the tool frame (the fingers move on their own:
+        :func:`finger_offsets`).
+
+    Returns
+    -------
+    list of Part
+    """
+    from labkit.kinematics.urdf import PEDESTAL_HEIGHT, _link_shapes
+
+    out = []
+    for i, shapes in enumerate(_link_shapes(arm, PEDESTAL_HEIGHT)):
+        if i == 0 and not pedestal:
+            continue
+        for k, s in enumerate(shapes):
+            out.append(Part(f"link{i}_{k}" if i else f"pedestal_{k}", i, "cylinder", (s.length, s.radius),
+                            _pose(s.xyz, s.rpy), ARM_COLOURS[i]))
+    if hand:
+        from labkit.sim.gripper import MARKER_IN_TOOL, MARKER_RADIUS, PALM_BEHIND_TCP, PALM_HALF
+
+        c = ARM_COLOURS[7]
+        out.append(Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), _trans(z=-PALM_BEHIND_TCP), c))
+        stalk = MARKER_IN_TOOL[0] - PALM_HALF[0]
+        T_stalk = _trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose([0, 0, 0], [0, math.pi / 2, 0])
+        out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_stalk, c))
+        out.append(Part("marker", 7, "sphere", (MARKER_RADIUS,), _trans(*MARKER_IN_TOOL), MARKER_COLOUR))
+    return out
+
+
+def finger_offsets(openings) -> np.ndarray:
+    """Poses ``T_7F`` of the left (+y) and right finger boxes in the tool frame for finger openings
+    ``s`` (m), shape (..., 2) -> (..., 2, 4, 4), as the rig's gripper URDF places them.
+
+    >>> import numpy as np
+    >>> T = finger_offsets([0.0, 0.0])
+    >>> from labkit.sim.gripper import FINGER_HALF
+    >>> bool(np.isclose(T[0, 1, 3], FINGER_HALF[1])), bool(np.isclose(T[1, 1, 3], -FINGER_HALF[1]))
+    (True, True)
+    """
+    from labkit.sim.gripper import FINGER_HALF, FINGERTIP_BEYOND_TCP, PALM_BEHIND_TCP, PALM_HALF
+
+    s = np.asarray(openings, dtype=np.float64)
+    if s.shape[-1:] != (2,):
+        raise ConfigurationError(f"expected finger openings of shape (..., 2), got {s.shape}")
+    z_from, z_to = -PALM_BEHIND_TCP + PALM_HALF[2], FINGERTIP_BEYOND_TCP
+    T = np.broadcast_to(np.eye(4), s.shape + (4, 4)).copy()
+    T[..., 0, 1, 3] = s[..., 0] + FINGER_HALF[1]
+    T[..., 1, 1, 3] = -(s[..., 1] + FINGER_HALF[1])
+    T[..., 2, 3] = (z_from + z_to) / 2
+    return T
+
+
+def finger_box_size() -> tuple[float, float, float]:
+    """Full x, y, z lengths (m) of a finger box."""
+    from labkit.sim.gripper import FINGER_HALF, FINGERTIP_BEYOND_TCP, PALM_BEHIND_TCP, PALM_HALF
+
+    return (2 * FINGER_HALF[0], 2 * FINGER_HALF[1], FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP - PALM_HALF[2])
+
+
+def colour_from_rgba(rgba) -> tuple[int, float]:
+    """``(0xRRGGBB, opacity)`` from an RGBA tuple of floats in [0, 1].
+
+    >>> colour_from_rgba((1.0, 0.5, 0.0, 1.0)) == (0xFF8000, 1.0)
+    True
+    """
+    r, g, b, a = (float(np.clip(v, 0.0, 1.0)) for v in rgba)
+    return (round(r * 255) << 16) | (round(g * 255) << 8) | round(b * 255), a
+
+
+def material(colour: int, opacity: float = 1.0):
+    """A shaded meshcat material; ``opacity < 1`` makes a ghost."""
+    return g.MeshLambertMaterial(color=int(colour), opacity=float(opacity), transparent=opacity < 1.0)
+
+
+class _SpriteMaterial(g.Material):
+    """A three.js SpriteMaterial (always faces the viewer) showing a texture."""
+
+    def __init__(self, texture, colour: int = 0xFFFFFF):
+        super().__init__()
+        self.texture, self.colour = texture, colour
+
+    def lower(self, object_data):
+        return {"uuid": self.uuid, "type": "SpriteMaterial", "color": self.colour, "transparent": True,
+                "depthTest": False, "map": self.texture.lower_in_object(object_data)}
+
+
+class _Sprite(g.Object):
+    """A three.js Sprite: a unit square facing the viewer, scaled to ``height``."""
+
+    _type = "Sprite"
+
+    def __init__(self, material, height: float):
+        super().__init__(g.Box([1.0, 1.0, 1.0]), material)
+        self.height = float(height)
+
+    def lower(self):
+        data = super().lower()
+        h = self.height
+        data["object"]["matrix"] = [h, 0, 0, 0, 0, h, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
+        return data
+
+
+def text_label(text: str, height: float = 0.08, font_size: int = 48):
+    """A text label, a sprite that always faces the viewer, ``height`` metres tall, for ``set_object``.
+
+    The text is drawn by meshcat's ``_text`` texture (black, centred on a 256 x 256 canvas).
+
+    >>> label = text_label("front/elbow+/noflip")
+    >>> obj = label.lower()["object"]
+    >>> obj["type"], label.lower()["materials"][0]["type"]
+    ('Sprite', 'SpriteMaterial')
+    """
+    tex = g.GenericTexture({"type": "_text", "text": str(text), "font_size": int(font_size), "font_face": "sans-serif"})
+    return _Sprite(_SpriteMaterial(tex), height)
+
+
+def quaternion_xyzw_from_matrix(R) -> np.ndarray:
+    r"""Unit quaternions ``(x, y, z, w)`` (three.js order) of rotation matrices ``R`` (..., 3, 3).
+
+    Shepperd's method: of :math:`4w^2 = 1 + \operatorname{tr} R` and
+    :math:`4x^2 = 1 + r_{00} - r_{11} - r_{22}` (and y, z alike) take the largest, which is at least
+    1/4, and get the other three from the off-diagonal sums and differences, so half turns come out
+    right. The sign is chosen with :math:`w \ge 0`.
+
+    References
+    ----------
+    S. W. Shepperd, "Quaternion from rotation matrix", J. Guidance and Control 1(3), 1978.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from labkit.kinematics import rot_z, rot_x
+    >>> quaternion_xyzw_from_matrix(rot_z(np.pi / 2)[:3, :3]).round(6) + 0.0
+    array([0.      , 0.      , 0.707107, 0.707107])
+    >>> R = (rot_z(-np.pi / 4) @ rot_x(np.pi) @ rot_z(np.pi / 4))[:3, :3]   # a half turn about (1, -1, 0)
+    >>> quaternion_xyzw_from_matrix(R).round(6) + 0.0
+    array([ 0.707107, -0.707107,  0.      ,  0.      ])
+    """
+    R = np.asarray(R, dtype=np.float64)
+    r = [[R[..., i, j] for j in range(3)] for i in range(3)]
+    d = np.stack([r[0][0] + r[1][1] + r[2][2], r[0][0], r[1][1], r[2][2]], axis=-1)
+    k = np.argmax(d, axis=-1)
+    big = np.stack([1 + d[..., 0], 1 + 2 * d[..., 1] - d[..., 0], 1 + 2 * d[..., 2] - d[..., 0],
+                    1 + 2 * d[..., 3] - d[..., 0]], axis=-1)
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(big, k[..., None], axis=-1)[..., 0], 0.25))  # = 4 * largest
+    a, b, c = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]  # 4w(x, y, z)
+    e, f, h = r[0][1] + r[1][0], r[0][2] + r[2][0], r[1][2] + r[2][1]  # 4xy, 4xz, 4yz
+    # rows: (x, y, z, w) * 4 * (w, x, y, z)[k], one row per choice of the largest
+    cand = np.stack([
+        np.stack([a, b, c, s * s / 4], axis=-1),
+        np.stack([s * s / 4, e, f, a], axis=-1),
+        np.stack([e, s * s / 4, h, b], axis=-1),
+        np.stack([f, h, s * s / 4, c], axis=-1),
+    ], axis=-2)
+    quat = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :] / s[..., None]
+    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+    return np.where(quat[..., 3:] < 0, -quat, quat)

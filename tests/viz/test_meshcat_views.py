@@ -1,0 +1,234 @@
+"""The views: IK ghosts, trajectories, cameras, bench, produce and replays (into static scenes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from labkit.errors import ConfigurationError, NotARotationError, ShapeError
+from labkit.kinematics import SEED_ARM, trapezoidal
+from labkit.viz import (
+    animate_trajectory,
+    frame_poses,
+    live_possible,
+    replay,
+    scene,
+    scene_paths,
+    show_arm,
+    show_bench,
+    show_camera,
+    show_ik_branches,
+    static_visualizer,
+)
+from labkit.viz.cli import DEFAULT_IK_Q
+from labkit.viz.geometry import quaternion_xyzw_from_matrix
+from tests.viz.test_static import commands_in, transform_of
+
+
+def test_frame_poses_chain_the_dh_table_for_a_batch():
+    rng = np.random.default_rng(3)
+    q = rng.uniform(SEED_ARM.q_min, SEED_ARM.q_max, (5, 6))
+    T = frame_poses(q)
+    assert T.shape == (5, 8, 4, 4)
+    assert np.allclose(T[:, 6], SEED_ARM.fk(q)) and np.allclose(T[:, 7], SEED_ARM.fk_tool(q))
+    assert np.allclose(T[:, 0], np.eye(4))
+
+
+def test_every_ik_ghost_reaches_the_target():
+    T_06 = SEED_ARM.fk(np.array(DEFAULT_IK_Q))
+    vis = static_visualizer()
+    sol = show_ik_branches(vis, T_06)
+    assert sol.valid.all() and sol.within_limits.all()  # the CLI's example shows all 8
+    cmds = commands_in(vis.static_html())
+    ghosts = sorted({c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")})
+    assert len(ghosts) == 8 and ghosts[0] == "b0_front_elbowp_noflip"
+    for name in ghosts:
+        assert np.allclose(transform_of(cmds, f"/meshcat/ik/{name}/frame6"), T_06, atol=1e-6)
+    labels = [c for c in cmds if c["type"] == "set_object" and c["path"].endswith("/label")]
+    assert len(labels) == 8
+    assert {t["text"] for c in labels for t in c["object"]["textures"]} == set(sol.labels)
+    # distinct branches differ (the ghosts are not eight copies of one arm)
+    elbows = [transform_of(cmds, f"/meshcat/ik/{n}/frame3")[:3, 3] for n in ghosts]
+    assert len({tuple(np.round(e, 4)) for e in elbows}) == 4  # shoulder x elbow; the wrist pair shares one
+
+
+def test_only_within_limits_drops_branches_outside_the_limits():
+    q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
+    sol = SEED_ARM.ik(SEED_ARM.fk(q))
+    vis = static_visualizer()
+    show_ik_branches(vis, SEED_ARM.fk(q), labels=False, only_within_limits=True)
+    ghosts = {p.split("/")[3] for p in scene_paths(vis) if p.startswith("/meshcat/ik/b")}
+    assert len(ghosts) == int(sol.within_limits.sum())
+
+
+def test_trajectory_animation_starts_and_ends_where_the_move_does():
+    q0, q1 = np.zeros(6), np.array([1.0, 0.5, 1.0, 0.0, 0.8, 0.0])
+    traj = trapezoidal(q0, q1)
+    vis = static_visualizer()
+    anim = animate_trajectory(vis, traj)
+    clip = anim.clips[vis["arm"]["frame7"].path]
+    pos, quat = clip.tracks["position"], clip.tracks["quaternion"]
+    assert pos.frames[0] == 0 and pos.frames[-1] == round(traj.duration * 30)
+    assert np.allclose(pos.values[0], SEED_ARM.fk_tool(q0)[:3, 3]) and np.allclose(pos.values[-1], SEED_ARM.fk_tool(q1)[:3, 3])
+    assert np.allclose(quat.values[-1], quaternion_xyzw_from_matrix(SEED_ARM.fk_tool(q1)[:3, :3]))
+    cmds = commands_in(vis.static_html())
+    (set_anim,) = [c for c in cmds if c["type"] == "set_animation"]
+    assert {a["path"] for a in set_anim["animations"]} >= {f"/meshcat/arm/frame{i}" for i in range(8)}
+    assert "/meshcat/arm_path" in scene_paths(vis)
+
+
+def test_trajectory_input_is_checked():
+    with pytest.raises(ConfigurationError, match="trapezoidal"):
+        animate_trajectory(static_visualizer(), np.zeros((5, 6)))
+
+
+def test_camera_frustum_corners_back_project_the_image_corners():
+    K = np.array([[400.0, 0.0, 300.0], [0.0, 400.0, 200.0], [0.0, 0.0, 1.0]])
+    T_BC = np.eye(4)
+    T_BC[:3, 3] = (0.4, 0.0, 0.6)
+    vis = static_visualizer()
+    corners = show_camera(vis, K, T_BC, 640, 480, depth=0.8)
+    # pixel (-0.5, -0.5) at 0.8 m: x = 0.8 * (-0.5 - 300) / 400
+    assert np.allclose(corners[0], [0.8 * -300.5 / 400, 0.8 * -200.5 / 400, 0.8])
+    assert np.allclose(corners[2], [0.8 * 339.5 / 400, 0.8 * 279.5 / 400, 0.8])
+    assert np.allclose(transform_of(commands_in(vis.static_html()), "/meshcat/camera"), T_BC)
+
+
+def test_camera_can_show_its_image():
+    K = np.array([[50.0, 0.0, 15.5], [0.0, 50.0, 11.5], [0.0, 0.0, 1.0]])
+    img = np.zeros((24, 32, 3), np.uint8)
+    img[:4] = 255
+    vis = static_visualizer()
+    show_camera(vis, K, np.eye(4), 32, 24, image=img)
+    assert "data:image/png;base64," in str(commands_in(vis.static_html()))
+    with pytest.raises(ShapeError, match=r"\(24, 32"):
+        show_camera(vis, K, np.eye(4), 32, 24, image=img[:10])
+
+
+def test_camera_input_is_checked():
+    K = np.eye(3)
+    with pytest.raises(NotARotationError):
+        show_camera(static_visualizer(), K, np.diag([1.0, 1.0, -1.0, 1.0]), 10, 10)
+    with pytest.raises(ConfigurationError, match="depth"):
+        show_camera(static_visualizer(), K, np.eye(4), 10, 10, depth=0.0)
+
+
+def test_bench_from_a_layout_and_from_a_recordings_dict():
+    from labkit.sim.bench import DEFAULT_LAYOUT
+
+    vis = static_visualizer()
+    show_bench(vis, DEFAULT_LAYOUT)
+    cmds = commands_in(vis.static_html())
+    top = transform_of(cmds, "/meshcat/bench/table")[2, 3] + 0.02
+    assert np.isclose(top, DEFAULT_LAYOUT.table_z)
+    floor = transform_of(cmds, "/meshcat/bench/bin/floor")[:2, 3]
+    assert np.allclose(floor, DEFAULT_LAYOUT.bin_centre)
+    assert "/meshcat/bench/pick_area" in scene_paths(vis)
+    with pytest.raises(ConfigurationError, match="bin_half"):
+        show_bench(vis, dict(table_z=-0.3))
+
+
+def _recording(n=40, m=2):
+    t = np.arange(n) / 30.0 + 1.25  # recordings start when the recorder is attached, not at 0
+    q = np.linspace([0.0, 1.75, 1.9, 0.0, 1.1, 0.0], [0.3, 0.7, 1.5, 0.1, 0.9, 0.2], n)
+    fingers = np.linspace([0.045, 0.045], [0.02, 0.02], n)
+    items = np.broadcast_to(np.eye(4), (n, m, 4, 4)).copy()
+    items[:, :, 0, 3] = np.linspace(0.3, 0.1, n)[:, None]
+    items[:, -1, 1, 3] = 0.1
+    meta = {
+        "items": [dict(name="red_pepper", radius=0.03, length=0.06, shape="capsule", rgba=[0.8, 0.1, 0.1, 1.0]),
+                  dict(name="orange", radius=0.035, length=0.0, shape="sphere", rgba=[1.0, 0.5, 0.0, 1.0])],
+        "T_BC_true": np.eye(4).tolist(),
+        "layout": dict(table_z=-0.3, bin_centre=[0.06, 0.4], bin_half=0.1, bin_wall=0.07),
+    }
+    meta["T_BC_true"][2][3] = 0.65
+    return dict(t=t, q=q, fingers=fingers, items=items, meta=meta)
+
+
+def test_replay_animates_arm_fingers_and_produce():
+    rec = _recording()
+    vis = static_visualizer()
+    anim = replay(vis, rec)
+    paths = scene_paths(vis)
+    assert "/meshcat/produce/0_red_pepper/cap1" in paths and "/meshcat/produce/1_orange/body" in paths
+    assert "/meshcat/camera/frustum" in paths and "/meshcat/bench/table" in paths
+    item = anim.clips[vis["produce"]["0_red_pepper"].path].tracks["position"]
+    assert item.frames[0] == 0 and item.frames[-1] == 39
+    assert np.allclose(item.values[-1], rec["items"][-1, 0, :3, 3])
+    tool = anim.clips[vis["arm"]["frame7"].path].tracks["position"]
+    assert np.allclose(tool.values[-1], SEED_ARM.fk_tool(rec["q"][-1])[:3, 3])
+    left = anim.clips[vis["arm"]["finger_left"].path].tracks["position"]
+    right = anim.clips[vis["arm"]["finger_right"].path].tracks["position"]
+    gap = np.linalg.norm(np.subtract(left.values, right.values), axis=1)
+    from labkit.sim.gripper import FINGER_HALF
+
+    # the finger boxes' centres: the inner faces s_left + s_right apart, plus two half thicknesses
+    assert np.allclose(gap, rec["fingers"].sum(axis=1) + 2 * FINGER_HALF[1])
+    # the camera's image plane reaches down to the table: 0.65 m above frame 0, table at -0.3
+    frustum = commands_in(vis.static_html())
+    assert np.allclose(transform_of(frustum, "/meshcat/camera")[2, 3], 0.65)
+
+
+def test_replay_rejects_what_is_not_a_recording(tmp_path):
+    with pytest.raises(ConfigurationError, match="labkit pick --record"):
+        replay(static_visualizer(), {"t": np.zeros(3)})
+    rec = _recording()
+    rec["q"] = rec["q"][:-1]
+    with pytest.raises(ShapeError, match="disagree"):
+        replay(static_visualizer(), rec)
+
+
+def test_replay_reads_a_saved_npz(tmp_path):
+    import json
+
+    rec = _recording(n=5, m=1)
+    rec["meta"]["items"] = rec["meta"]["items"][:1]
+    path = tmp_path / "trial.npz"
+    np.savez_compressed(path, t=rec["t"], q=rec["q"], fingers=rec["fingers"], items=rec["items"],
+                        meta=json.dumps(rec["meta"]))
+    vis = static_visualizer()
+    replay(vis, path)
+    assert "/meshcat/produce/0_red_pepper/body" in scene_paths(vis)
+
+
+def test_show_arm_checks_its_input():
+    with pytest.raises(ShapeError, match="one configuration"):
+        show_arm(static_visualizer(), np.zeros((2, 6)))
+
+
+def test_quaternions_match_meshcats_and_survive_half_turns():
+    from labkit.viz._meshcat import meshcat
+
+    tf = meshcat.transformations
+    rng = np.random.default_rng(7)
+    R = np.array([tf.random_rotation_matrix(rng.random(3))[:3, :3] for _ in range(200)])
+    axes = rng.normal(size=(50, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    half = 2 * axes[:, :, None] * axes[:, None, :] - np.eye(3)  # rotation by pi about each axis
+    R = np.concatenate([R, half, np.eye(3)[None]])
+    q = quaternion_xyzw_from_matrix(R)
+    ref = np.array([tf.quaternion_from_matrix(np.pad(r, (0, 1)) + np.diag([0, 0, 0, 1.0])) for r in R])[:, [1, 2, 3, 0]]
+    same = np.minimum(np.abs(q - ref).max(axis=1), np.abs(q + ref).max(axis=1))
+    assert same.max() < 1e-9
+
+
+def test_scene_choice_follows_labkit_viewer(monkeypatch):
+    monkeypatch.setenv("LABKIT_VIEWER", "static")
+    assert live_possible() is False and type(scene().window).__name__ == "StaticWindow"
+    monkeypatch.setenv("LABKIT_VIEWER", "live")
+    assert live_possible() is True
+    monkeypatch.setenv("LABKIT_VIEWER", "sometimes")
+    with pytest.raises(ConfigurationError, match="LABKIT_VIEWER"):
+        live_possible()
+    monkeypatch.delenv("LABKIT_VIEWER")
+    assert live_possible() is False  # under pytest: no browser will come
+
+
+def test_display_inlines_a_static_scene_as_an_iframe():
+    from labkit.viz import display
+
+    vis = static_visualizer()
+    show_arm(vis, np.zeros(6), frames=False)
+    html = display(vis, height=300).data
+    assert html.count("<iframe srcdoc=") == 1 and "height: 300px" in html
+    assert "MeshCat.Viewer" in html and '"' not in html.split('srcdoc="', 1)[1].split('" style', 1)[0]
