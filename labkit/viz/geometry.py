@@ -51,6 +51,8 @@ TRIAD_SCALE = 0.06
 #: Colours (0xRRGGBB) of base_link, link1 .. link6 and the hand, as in the URDF.
 ARM_COLOURS = (0x5A5C61, 0xED731F, 0xED731F, 0xED731F, 0x262629, 0xED731F, 0x262629, 0x383A40)
 MARKER_COLOUR = 0x1440F2
+#: Labels are drawn after everything else (three.js renderOrder), so ghosts do not veil them.
+LABEL_RENDER_ORDER = 10
 #: A quarter turn about x: takes meshcat's cylinder axis (y) to URDF's (z).
 _Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 
@@ -216,6 +218,7 @@ class _Sprite(g.Object):
         data = super().lower()
         h = self.height
         data["object"]["matrix"] = [h, 0, 0, 0, 0, h, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
+        data["object"]["renderOrder"] = LABEL_RENDER_ORDER  # after the (transparent) ghosts: on top
         return data
 
 

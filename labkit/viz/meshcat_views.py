@@ -69,8 +69,8 @@ BRANCH_COLOURS = (0x1F77B4, 0xFF7F0E, 0x2CA02C, 0xD62728, 0x9467BD, 0x8C564B, 0x
 GHOST_OPACITY = 0.35
 #: Size (m) of a label's square sprite; meshcat's text fills its width, about a tenth of its height.
 LABEL_HEIGHT = 0.3
-#: Labels sit this far (m) above the elbow, twice as far for the flipped wrist.
-LABEL_LIFT = 0.045
+#: Labels sit 1 to 4 times this far (m) above the elbow (front/back x noflip/flip).
+LABEL_LIFT = 0.04
 #: Frames per second of exported animations.
 ANIMATION_FPS = 30.0
 #: Where the view camera sits (base frame, m) unless told otherwise, and what it looks at.
@@ -249,7 +249,8 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
         if labels:
             elbow = frame_poses(sol.q[b], arm)[3, :3, 3]
             node["label"].set_object(text_label(name, height=LABEL_HEIGHT))
-            lift = LABEL_LIFT * (1 + (b & 1))  # the two wrist branches share an elbow: one label above the other
+            # wrist pairs share an elbow, and front and back elbows can coincide: stack the labels
+            lift = LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))
             node["label"].set_transform(_translation(elbow + [0.0, 0.0, lift]))
     return sol
 
