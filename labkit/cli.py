@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "labkit.servo.cli",
     "labkit.sim.cli",
     "labkit.viz.cli",
+    "labkit.notebooks.cli",
 ]
 
 

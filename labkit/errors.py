@@ -30,6 +30,7 @@ __all__ = [
     "CalibrationError",
     "ConfigurationError",
     "ProjectionError",
+    "ExerciseFormatError",
 ]
 
 
@@ -75,3 +76,7 @@ class ConfigurationError(LabkitError):
 
 class ProjectionError(LabkitError):
     """A point that a camera cannot see (behind it), or a ray that misses a plane."""
+
+
+class ExerciseFormatError(LabkitError):
+    """A notebook whose solution markers cannot make an exercise (unbalanced, in markdown)."""

@@ -1,0 +1,71 @@
+"""The feedback functions that the exercises call.
+
+Each ``check_<name>(student_function)`` runs the student's function on many seeded cases
+against the kit's reference. When it is wrong it says what is wrong in a student's terms --
+"theta3 is on the other sign branch", "this is standard DH: the modified convention rotates
+about x first" -- by testing the answer against a list of typical mistakes, and otherwise
+shows the first failing case. A check returns a :class:`CheckResult` and raises
+:class:`ExerciseFailed` (an ``AssertionError``) unless every case passes; pass
+``raise_on_fail=False`` to only get the result.
+
+Each result is also written as one JSON line to the file named by ``$LABKIT_CHECK_RESULTS``
+when it is set; ``labkit grade`` uses that to score a notebook.
+
+=====================  =========================================================
+notebook               checks
+=====================  =========================================================
+01 transforms          check_rot_z, check_inverse_pose, check_rotation_angle
+02 DH and FK           check_link_transform, check_fk_seed_arm
+03 closed-form IK      check_theta1, check_theta3, check_wrist_flip
+04 numeric IK          check_central_difference, check_dls_step
+05 moments             check_centroid, check_orientation
+06 camera              check_project, check_table_point
+07 stereo              check_depth_from_pixels, check_depth_error
+=====================  =========================================================
+
+Examples
+--------
+>>> import numpy as np
+>>> from labkit import checks
+>>> def rot_z(theta):                       # a student's answer, rotating the wrong way
+...     c, s = np.cos(theta), np.sin(theta)
+...     return np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+>>> res = checks.check_rot_z(rot_z, raise_on_fail=False)
+>>> res.status, res.hint.split(":")[0]
+('failed', 'rotation sense is clockwise')
+>>> def rot_z(theta):
+...     raise NotImplementedError
+>>> checks.check_rot_z(rot_z, raise_on_fail=False).status
+'not attempted'
+"""
+
+from labkit.checks._core import (
+    EXERCISES,
+    RESULTS_ENV,
+    Case,
+    CheckResult,
+    Exercise,
+    ExerciseFailed,
+    Mistake,
+    exercise_for_check,
+    run_check,
+)
+from labkit.checks.camera import check_project, check_table_point
+from labkit.checks.dh import check_fk_seed_arm, check_link_transform
+from labkit.checks.ik import check_theta1, check_theta3, check_wrist_flip
+from labkit.checks.moments import check_centroid, check_orientation
+from labkit.checks.numeric import check_central_difference, check_dls_step
+from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
+from labkit.checks.transforms import check_inverse_pose, check_rot_z, check_rotation_angle
+
+__all__ = [
+    "EXERCISES", "RESULTS_ENV", "Case", "CheckResult", "Exercise", "ExerciseFailed", "Mistake",
+    "exercise_for_check", "run_check",
+    "check_rot_z", "check_inverse_pose", "check_rotation_angle",
+    "check_link_transform", "check_fk_seed_arm",
+    "check_theta1", "check_theta3", "check_wrist_flip",
+    "check_central_difference", "check_dls_step",
+    "check_centroid", "check_orientation",
+    "check_project", "check_table_point",
+    "check_depth_from_pixels", "check_depth_error",
+]

@@ -1,0 +1,155 @@
+"""The exercise machinery: exercises/ is generated from notebooks/, solutions pass, stubs fail, grading works.
+
+Exercise notebooks are not run by nbval (their stubs raise); they are tested here: every solution
+cell of notebooks/ and every stub cell of exercises/ is executed on its own (after the notebook's
+import cell) and handed to the check its notebook calls.
+"""
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from labkit import checks
+from labkit.errors import ExerciseFormatError
+from labkit.notebooks import SOLUTION_BEGIN, exercises_in, generate, grade_notebook, strip_solutions
+from labkit.notebooks.grade import format_report
+
+ROOT = Path(__file__).resolve().parents[2]
+SOURCES = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if SOLUTION_BEGIN in p.read_text())
+CALL = re.compile(r"checks\.(check_\w+)\((\w+)\)")
+
+
+def _exercise_cells(path):
+    """(import-cell source, [(check name, function name, defining cell source)]) of a notebook."""
+    nb = nbformat.read(path, as_version=4)
+    code = [c.source for c in nb.cells if c.cell_type == "code"]
+    found = []
+    for i, src in enumerate(code):
+        for check, fn in CALL.findall(src):
+            definer = next(s for s in reversed(code[:i]) if re.search(rf"^def {fn}\(", s, re.M))
+            found.append((check, fn, definer))
+    return code[0], found
+
+
+def _run(path, expect):
+    imports, found = _exercise_cells(path)
+    assert found, f"{path.name} calls no checks"
+    for check, fn, definer in found:
+        ns = {}
+        exec(compile(imports, f"{path.name}:imports", "exec"), ns)
+        exec(compile(definer, f"{path.name}:{fn}", "exec"), ns)
+        res = getattr(checks, check)(ns[fn], raise_on_fail=False)
+        assert res.status == expect, f"{path.name} {fn}: {res}"
+
+
+def test_exercises_are_up_to_date():
+    changes = generate(ROOT / "notebooks", ROOT / "exercises", check=True)
+    assert not changes, "exercises/ drifted from notebooks/: run `labkit exercises`\n" + "\n".join(
+        f"{c.path.name}: {c.kind}" for c in changes)
+
+
+def test_cli_check_reports_drift(tmp_path):
+    src, dest = tmp_path / "notebooks", tmp_path / "exercises"
+    src.mkdir()
+    (src / SOURCES[0].name).write_text(SOURCES[0].read_text())
+    run = lambda *a: subprocess.run([sys.executable, "-m", "labkit.cli", "exercises", "--source", str(src),  # noqa: E731
+                                     "--dest", str(dest), *a], capture_output=True, text=True)
+    assert run("--check").returncode == 1                       # nothing generated yet
+    assert run().returncode == 0 and (dest / SOURCES[0].name).exists()
+    assert run("--check").returncode == 0
+    nb = nbformat.read(src / SOURCES[0].name, as_version=4)
+    nb.cells[-1].source += "\nedited"
+    nbformat.write(nb, src / SOURCES[0].name)
+    out = run("--check")
+    assert out.returncode == 1 and "differs" in out.stdout
+    (dest / "99_orphan.ipynb").write_text((dest / SOURCES[0].name).read_text())
+    assert "has no source" in run("--check").stdout
+
+
+def test_every_exercise_is_in_a_notebook():
+    called = set()
+    for path in SOURCES:
+        called |= set(exercises_in(nbformat.read(path, as_version=4)))
+    assert called == set(checks.EXERCISES), set(checks.EXERCISES) ^ called
+
+
+def test_two_to_four_exercises_per_notebook():
+    for path in SOURCES:
+        n = len(exercises_in(nbformat.read(path, as_version=4)))
+        assert 2 <= n <= 4, f"{path.name} has {n} exercises"
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.name)
+def test_solutions_pass(path):
+    _run(path, "passed")
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.name)
+def test_stubs_are_not_attempted(path):
+    _run(ROOT / "exercises" / path.name, "not attempted")
+
+
+def test_strip_solutions_keeps_indentation_and_rejects_bad_markers():
+    src = "x = 1\ndef f():\n    ### BEGIN SOLUTION\n    return 2\n    ### END SOLUTION\ny = 3"
+    out, n = strip_solutions(src)
+    assert n == 1 and out == 'x = 1\ndef f():\n    # YOUR CODE HERE\n    raise NotImplementedError("write your solution here")\ny = 3'
+    for bad in ("### END SOLUTION", "### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION"):
+        with pytest.raises(ExerciseFormatError):
+            strip_solutions(bad)
+
+
+def _student_notebook(path, cells):
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}}
+    nb.cells = [nbformat.v4.new_code_cell(c) for c in cells]
+    nbformat.write(nb, path)
+    return path
+
+
+IMPORTS = "import numpy as np\nfrom labkit import checks"
+GOOD = "def depth_error(Z, f, baseline, dd):\n    return Z**2 * dd / (f * baseline)"
+WRONG = "def depth_from_pixels(u_left, u_right, f, baseline):\n    return f * baseline / (u_right - u_left)"
+
+
+def test_grade_end_to_end(tmp_path):
+    nb = _student_notebook(tmp_path / "student.ipynb", [
+        IMPORTS, WRONG, "checks.check_depth_from_pixels(depth_from_pixels)",
+        GOOD, "checks.check_depth_error(depth_error)",
+        "open('scratch.txt', 'w').write('student code runs in a scratch directory')",
+    ])
+    out = tmp_path / "scores.json"
+    run = subprocess.run([sys.executable, "-m", "labkit.cli", "grade", str(nb), "--json", str(out), "--timeout", "120"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "07.depth_from_pixels" in run.stdout and "the disparity is d = u_left - u_right" in run.stdout
+    rep = json.loads(out.read_text())
+    assert (rep["score"], rep["max_score"]) == (1.0, 2.0)
+    status = {e["exercise"]: e["status"] for e in rep["notebooks"][0]["exercises"]}
+    assert status == {"07.depth_from_pixels": "failed", "07.depth_error": "passed"}
+    assert not (tmp_path / "scratch.txt").exists()
+
+
+def test_grade_time_limit_and_missing_checks(tmp_path):
+    nb = _student_notebook(tmp_path / "slow.ipynb", [
+        IMPORTS, GOOD, "checks.check_depth_error(depth_error)",
+        "while True:\n    pass",
+        WRONG, "checks.check_depth_from_pixels(depth_from_pixels)",
+    ])
+    rep = grade_notebook(nb, timeout=20)
+    assert rep.timed_out and rep.elapsed_s < 20 + 60
+    status = {e["exercise"]: e["status"] for e in rep.exercises}
+    assert status == {"07.depth_error": "passed", "07.depth_from_pixels": "not run"}
+    assert (rep.score, rep.max_score) == (1.0, 2.0)
+    assert "TIMED OUT" in format_report(rep)
+
+
+def test_grade_a_generated_exercise_notebook():
+    rep = grade_notebook(ROOT / "exercises" / "07_stereo_vision_and_depth_error.ipynb", timeout=120)
+    assert not rep.timed_out
+    assert [e["status"] for e in rep.exercises] == ["not attempted", "not attempted"]
+    assert rep.score == 0 and rep.max_score == 2
