@@ -56,6 +56,8 @@ class IKSolution:
     q: np.ndarray
     valid: np.ndarray
     within_limits: np.ndarray
+    q_min: np.ndarray | None = None
+    q_max: np.ndarray | None = None
 
     labels = closed_form.BRANCH_LABELS
 
@@ -72,12 +74,30 @@ class IKSolution:
         """
         q_ref = as_joints(q_ref, name="q_ref")
         q_ref_b = np.broadcast_to(q_ref, self.q.shape[:-2] + (6,))
-        dist = ((self.q - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
+        qs = self.closest_representatives(q_ref_b)
+        dist = ((qs - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
         dist = np.where(self.within_limits, dist, np.inf)
         best = np.argmin(dist, axis=-1)
         found = np.take_along_axis(self.within_limits, best[..., None], axis=-1)[..., 0]
-        q = np.take_along_axis(self.q, best[..., None, None], axis=-2)[..., 0, :]
+        q = np.take_along_axis(qs, best[..., None, None], axis=-2)[..., 0, :]
         return np.where(found[..., None], q, q_ref_b), found
+
+    def closest_representatives(self, q_ref) -> np.ndarray:
+        r"""Every branch with each joint shifted by a multiple of :math:`2\pi`, within the limits,
+        to the value nearest ``q_ref``; shape (..., 8, 6).
+
+        A joint whose range is :math:`2\pi` or more (the seed arm's q6 spans [-180, 180] deg)
+        reaches some angles in two ways; moving to the far one turns the wrist the long way round.
+        """
+        if self.q_min is None:
+            return self.q
+        ref = np.asarray(q_ref, dtype=np.float64)[..., None, :]
+        cand = self.q[..., None] + np.array([-2.0, 0.0, 2.0]) * np.pi  # (..., 8, 6, 3)
+        tol = closed_form.LIMIT_TOL
+        inside = (cand >= self.q_min[:, None] - tol) & (cand <= self.q_max[:, None] + tol)
+        inside[..., 1] |= ~inside.any(axis=-1)  # nothing inside: keep the value as solved
+        d = np.where(inside, np.abs(cand - ref[..., None]), np.inf)
+        return np.take_along_axis(cand, np.argmin(d, axis=-1)[..., None], axis=-1)[..., 0]
 
 
 @dataclass(frozen=True)
@@ -247,7 +267,7 @@ class Arm:
             as_poses(T, "T_06")  # raises with a precise message
         lead = T.shape[:-2]
         return IKSolution(
-            q.reshape(lead + (8, 6)), valid.reshape(lead + (8,)), within.reshape(lead + (8,))
+            q.reshape(lead + (8, 6)), valid.reshape(lead + (8,)), within.reshape(lead + (8,)), self.q_min, self.q_max
         )
 
     def ik_tool(self, T_07) -> IKSolution:
@@ -302,7 +322,8 @@ class Arm:
             i = int(np.argmin(flat_found))
             idx = np.unravel_index(i, found.shape) if found.ndim else ()
             Ti = T6.reshape(-1, 4, 4)[i]
-            sol_i = IKSolution(sol.q.reshape(-1, 8, 6)[i], sol.valid.reshape(-1, 8)[i], sol.within_limits.reshape(-1, 8)[i])
+            sol_i = IKSolution(sol.q.reshape(-1, 8, 6)[i], sol.valid.reshape(-1, 8)[i],
+                               sol.within_limits.reshape(-1, 8)[i], self.q_min, self.q_max)
             where = f"pose {tuple(int(j) for j in idx)} " if idx else "pose "
             n_bad = int(flat_found.size - flat_found.sum())
             more = f" ({n_bad} of {flat_found.size} poses unreachable)" if flat_found.size > 1 else ""

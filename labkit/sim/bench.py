@@ -40,8 +40,11 @@ ARM_VELOCITY_GAIN = 1.0
 ARM_MAX_TORQUE = (80.0, 80.0, 40.0, 12.0, 12.0, 6.0)
 #: Position gain of the finger servos (stiff enough that a hanging pepper cannot push a finger in).
 FINGER_POSITION_GAIN = 0.5
-#: Constraint-solver iterations per step (PyBullet's default is 50; 30 holds the grasps).
-SOLVER_ITERATIONS = 30
+#: Largest force (N) of the finger coupling.
+GEAR_MAX_FORCE = 50.0
+#: Constraint-solver iterations per step (PyBullet default 50). Fewer (30) leave the finger
+#: coupling under-converged: it jams when the hand opens on a pepper.
+SOLVER_ITERATIONS = 60
 #: Friction of fingers and produce (rubber pads on waxy skin).
 FINGER_FRICTION = 1.2
 PRODUCE_FRICTION = 0.8
@@ -159,6 +162,12 @@ class BenchWorld:
         self.tool_link = links["tool"]
         for j in self.finger_links:
             p.changeDynamics(self.robot, j, lateralFriction=FINGER_FRICTION, spinningFriction=0.002)
+        # the fingers are coupled like a rack and pinion: they close symmetrically and centre the
+        # object (gear constraint as in PyBullet's own Panda example; a stiffer one jams on release)
+        gear = p.createConstraint(self.robot, self.finger_joints[0], self.robot, self.finger_joints[1],
+                                  jointType=pybullet.JOINT_GEAR, jointAxis=[0, 1, 0],
+                                  parentFramePosition=[0, 0, 0], childFramePosition=[0, 0, 0])
+        p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=GEAR_MAX_FORCE)
         q0 = L.home if q is None else np.asarray(q, dtype=np.float64)
         for j, v in zip(self.arm_joints, q0):
             p.resetJointState(self.robot, j, float(v))
@@ -220,6 +229,13 @@ class BenchWorld:
             self.robot, self.finger_joints, pybullet.POSITION_CONTROL, targetPositions=[self.s_cmd] * 2,
             forces=[FINGER_FORCE] * 2, positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2,
         )
+
+    def wake_items(self) -> None:
+        """Wake every produce body. Resting produce may sleep (it halves the cost of a step); a
+        sleeping body is not woken when a finger moves *away* from it, and would hang in the air
+        when the hand opens. The world calls this whenever the finger command changes."""
+        for it in self.items:
+            self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_WAKE_UP)
 
     def joint_readings(self) -> np.ndarray:
         return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.arm_joints)])
@@ -321,7 +337,10 @@ class RigIO:
 
     def grip(self, opening: float) -> None:
         """Set the fingers' target opening (m each; 0 closes them with the full squeeze force)."""
-        self._w.s_cmd = float(np.clip(opening, 0.0, FINGER_MAX_OPENING))
+        s = float(np.clip(opening, 0.0, FINGER_MAX_OPENING))
+        if s != self._w.s_cmd:
+            self._w.wake_items()
+        self._w.s_cmd = s
 
     def wait(self, seconds: float) -> None:
         """Hold the current targets for ``seconds`` of simulated time."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.errors import TrajectoryError
+from labkit.errors import TrajectoryError, UnreachableError
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.trajectory import cartesian_line, trapezoidal
 
@@ -27,6 +27,8 @@ SPEED_SCALE = 0.8
 LINE_V, LINE_A, LINE_W, LINE_DW = 0.25, 1.0, 1.5, 5.0
 #: Speed factors tried in turn when a line is too fast for the joints (near a singular wrist).
 LINE_SLOWDOWNS = (1.0, 0.5, 0.25)
+#: A joint-space stand-in for a short line may move no joint further than this (rad).
+MAX_FALLBACK_JOINT_STEP = 0.6
 #: Joints are considered settled below this error (rad) ...
 SETTLE_TOL = 2e-3
 #: ... or after this long (s).
@@ -74,18 +76,57 @@ class ArmController:
         sol = self.arm.ik_tool(T_07)
         if not sol.within_limits.any():
             return self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
-        cost = np.where(sol.within_limits, (np.abs(sol.q - q_ref) / self.arm.v_max).max(axis=-1), np.inf)
-        return sol.q[int(np.argmin(cost))]
+        qs = sol.closest_representatives(q_ref)  # the short way round for joints spanning 2 pi
+        cost = np.where(sol.within_limits, (np.abs(qs - q_ref) / self.arm.v_max).max(axis=-1), np.inf)
+        return qs[int(np.argmin(cost))]
+
+    def joints_along(self, poses, q_ref=None, prefer=None) -> list[np.ndarray]:
+        """Joints for a sequence of tool poses (approach, grasp, lift ...) on *one* IK branch.
+
+        Every pose of the sequence must be reachable within the limits on the same branch (same
+        shoulder, elbow and wrist choice), so the moves between them are small and never
+        reconfigure the arm with a load in the hand. Among such branches the one quickest to reach
+        from ``q_ref`` is taken (``prefer(q_first) -> float`` is added to that cost, in seconds).
+
+        Raises :class:`labkit.errors.UnreachableError` if no branch serves the whole sequence.
+        """
+        q_ref = self.io.joints() if q_ref is None else np.asarray(q_ref, dtype=np.float64)
+        sols = [self.arm.ik_tool(T) for T in poses]
+        ok = np.logical_and.reduce([s.within_limits for s in sols])
+        if not ok.any():
+            for T, s in zip(poses, sols):
+                if not s.within_limits.any():
+                    self.arm.ik_nearest(T, q_ref, tool=True)  # raises with the reason
+            raise UnreachableError("no single IK branch reaches every pose of the pick within the joint limits")
+        best, best_cost = None, np.inf
+        for b in np.flatnonzero(ok):
+            qs, prev = [], q_ref
+            for s in sols:
+                q = s.closest_representatives(prev)[b]
+                qs.append(q)
+                prev = q
+            cost = float((np.abs(qs[0] - q_ref) / self.arm.v_max).max())
+            if prefer is not None:
+                cost += float(prefer(qs[0]))
+            if cost < best_cost:
+                best, best_cost = qs, cost
+        return best
+
+    def _start(self, q_start=None) -> np.ndarray:
+        """Planning starts from the readings, clipped into the limits (a servo may overshoot a
+        limit by a hair)."""
+        q = self.io.joints() if q_start is None else np.asarray(q_start, dtype=np.float64)
+        return np.clip(q, self.arm.q_min, self.arm.q_max)
 
     def plan_joints(self, q_goal, q_start=None):
-        q_start = self.io.joints() if q_start is None else q_start
+        q_start = self._start(q_start)
         return trapezoidal(q_start, q_goal, self.arm.v_max * SPEED_SCALE, self.arm.a_max * SPEED_SCALE,
                            rate=self.rate, arm=self.arm)
 
     def plan_line(self, T_goal, q_start=None):
         """A straight tool line to ``T_goal``; near a singular wrist the line needs joint rates
         beyond the limits, so it is slowed down (:data:`LINE_SLOWDOWNS`) before giving up."""
-        q_start = self.io.joints() if q_start is None else np.asarray(q_start, dtype=np.float64)
+        q_start = self._start(q_start)
         T_start = self.arm.fk_tool(q_start)
         err = None
         for k in LINE_SLOWDOWNS:
@@ -133,9 +174,21 @@ class ArmController:
         """Joint-space move to a tool pose (nearest IK branch)."""
         return self.move_joints(self.joints_for(T_07))
 
-    def move_line(self, T_07) -> MoveResult:
-        """Straight-line tool move to ``T_07``."""
-        return self.execute(self.plan_line(T_07))
+    def move_line(self, T_07, fallback: bool = True) -> MoveResult:
+        """Straight-line tool move to ``T_07``; where no line is feasible (it passes the singular
+        wrist, where joint 4 would have to flip) and ``fallback`` is set, a joint-space move to
+        the same pose, which leaves the line by millimetres over a short move."""
+        try:
+            traj = self.plan_line(T_07)
+        except TrajectoryError:
+            if not fallback:
+                raise
+            q_now = self.io.joints()
+            q_goal = self.joints_for(T_07, q_now)
+            if np.abs(q_goal - q_now).max() > MAX_FALLBACK_JOINT_STEP:
+                raise  # reaching it in joint space would reconfigure the arm: not a short move
+            return self.move_joints(q_goal)
+        return self.execute(traj)
 
     def tool_pose(self) -> np.ndarray:
         """Where the controller believes the tool is: FK of the joint readings."""

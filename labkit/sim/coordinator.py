@@ -18,14 +18,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Protocol
 
 import numpy as np
 
-from labkit.errors import TrajectoryError, UnreachableError
+from labkit.errors import LabkitError, TrajectoryError, UnreachableError
 from labkit.sim.controller import ArmController, down_pose
 from labkit.sim.gripper import FINGER_MAX_OPENING
 
 __all__ = ["State", "Failure", "PickReport", "Coordinator"]
+
+
+class VisionInterface(Protocol):
+    """What the coordinator asks of the vision system (:class:`labkit.sim.perception.VisionSystem`)."""
+
+    def targets(self, image):  # recognised peppers, best first
+        ...
+
+    def finger_clearance(self, image, det, yaw: float, opening: float) -> float:  # 0 = fingers clear
+        ...
 
 
 class State(str, Enum):
@@ -34,6 +45,7 @@ class State(str, Enum):
     DETECT = "detect"
     PLAN = "plan"
     APPROACH = "approach"
+    SERVO = "servo"
     DESCEND = "descend"
     GRASP = "grasp"
     LIFT = "lift"
@@ -63,13 +75,20 @@ APPROACH_HEIGHT = 0.09
 LIFT_HEIGHT = 0.14
 #: TCP height above the table when releasing over the bin (m).
 RELEASE_HEIGHT = 0.20
-#: A finger opening below this after closing (m) means nothing is between the fingers.
-MIN_GRASP_OPENING = 0.008
+#: A gap between the fingers below this after closing (m) means nothing is held.
+MIN_GRASP_GAP = 0.016
+#: Largest fraction of the open fingers' footprint that may fall on other objects.
+MAX_FINGER_OVERLAP = 0.02
 #: After release both fingers must be open to within this (m).
 MAX_RELEASE_GAP = 0.004
 #: Time allowed for the fingers to close and open (s).
 GRIP_TIME = 0.35
 RELEASE_TIME = 0.3
+#: Closed-loop servo: gain (1/s) and step (s), stop below this pixel error, at most this many looks.
+SERVO_GAIN = 1.0
+SERVO_DT = 0.8
+SERVO_TOL_PX = 0.5
+SERVO_MAX_ITER = 6
 #: Budget for the whole task (simulated s).
 TASK_TIMEOUT = 30.0
 
@@ -89,6 +108,7 @@ class PickReport:
     t_lift_start: float | None = None
     t_released: float | None = None
     grasp_opening: float | None = None
+    servo_errors: list = field(default_factory=list)
 
     @property
     def move_to_target_s(self) -> float | None:
@@ -111,16 +131,22 @@ class Coordinator:
     Parameters
     ----------
     io : RigIO
-    vision : VisionSystem
+    vision : VisionInterface
+        Usually :class:`labkit.sim.perception.VisionSystem`.
     layout : BenchLayout
     controller : ArmController, optional
+    closed_loop : bool
+        Look-then-move (False, the paper's section 4.1) or, after the approach, close the loop on
+        the image (:meth:`_servo`): the marker on the gripper is driven to where it must appear
+        when the tool is right above the target, both seen by the same camera.
     """
 
-    def __init__(self, io, vision, layout, controller: ArmController | None = None):
+    def __init__(self, io, vision, layout, controller: ArmController | None = None, closed_loop: bool = False):
         self.io = io
         self.vision = vision
         self.layout = layout
         self.arm = controller if controller is not None else ArmController(io)
+        self.closed_loop = bool(closed_loop)
 
     def _enter(self, rep: PickReport, state: State) -> None:
         rep.states.append((state.value, round(self.io.time, 6)))
@@ -130,7 +156,10 @@ class Coordinator:
     def pick(self) -> PickReport:
         rep = PickReport()
         try:
-            self._pick(rep)
+            try:
+                self._pick(rep)
+            except LabkitError as exc:  # a plan that cannot be made (limits, reach, path)
+                raise _Abort(Failure.UNREACHABLE, f"{type(exc).__name__}: {exc}") from None
             rep.success = True
             self._enter(rep, State.DONE)
         except _Abort as a:
@@ -145,7 +174,7 @@ class Coordinator:
             self.io.grip(FINGER_MAX_OPENING)
             self.io.wait(RELEASE_TIME)
             self.arm.move_joints(self.layout.home)
-        except (UnreachableError, TrajectoryError):
+        except LabkitError:
             pass
 
     def _move(self, result, what: str) -> None:
@@ -166,7 +195,11 @@ class Coordinator:
         self._enter(rep, State.PLAN)
         plan = None
         why = ""
-        for det in targets:  # the first target that the arm can reach
+        # the first target the arm can reach whose fingers come down clear of its neighbours;
+        # failing that, the first it can reach at all
+        clear = [self.vision.finger_clearance(image, d, d.yaw, FINGER_MAX_OPENING) <= MAX_FINGER_OVERLAP
+                 for d in targets]
+        for det in [d for d, ok in zip(targets, clear) if ok] + [d for d, ok in zip(targets, clear) if not ok]:
             try:
                 plan = self._plan(det)
                 rep.target = det
@@ -179,6 +212,9 @@ class Coordinator:
         rep.t_motion_start = io.time
         self._enter(rep, State.APPROACH)
         self._move(self.arm.move_joints(q_pre), "the approach")
+        if self.closed_loop:
+            self._enter(rep, State.SERVO)
+            T_grasp = self._servo(rep, T_grasp)
         self._enter(rep, State.DESCEND)
         try:
             self._move(self.arm.move_line(T_grasp), "the descent")
@@ -187,10 +223,10 @@ class Coordinator:
         self._enter(rep, State.GRASP)
         io.grip(0.0)
         io.wait(GRIP_TIME)
-        opening = float(io.fingers().mean())
-        rep.grasp_opening = opening
-        if opening < MIN_GRASP_OPENING:
-            raise _Abort(Failure.GRASP_MISSED, f"fingers closed to {1000 * opening:.1f} mm: nothing between them")
+        gap = float(io.fingers().sum())  # the distance between the fingers' faces
+        rep.grasp_opening = gap
+        if gap < MIN_GRASP_GAP:
+            raise _Abort(Failure.GRASP_MISSED, f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them")
         rep.t_grasped = io.time
         self._enter(rep, State.LIFT)
         rep.t_lift_start = io.time
@@ -209,29 +245,86 @@ class Coordinator:
         self._enter(rep, State.HOME)
         self._move(self.arm.move_joints(L.home), "the return home")
 
+    def _servo(self, rep: PickReport, T_grasp) -> np.ndarray:
+        """Close the loop on the image at the pre-grasp pose; returns the corrected grasp pose.
+
+        Eye-to-hand point servo (:class:`labkit.servo.PointServo`): the feature is the marker's
+        pixel and depth, the goal the pixel and depth where the marker must be when the tool is
+        :data:`APPROACH_HEIGHT` above the pepper -- the pepper's measured pixel, lifted by the
+        known offset, projected through the *same* believed camera. Both sides share the
+        calibration error, so it cancels (to first order) and the tool ends above the pepper.
+        """
+        from labkit.servo import PointServo
+        from labkit.sim.gripper import MARKER_HSV, MARKER_IN_TOOL
+        from labkit.vision import marker_pixel
+
+        cam, T_BC = self.vision.camera, self.vision.T_BC
+        T_CB = np.linalg.inv(T_BC)
+        law = PointServo(cam.K, gain=SERVO_GAIN)
+        det = rep.target
+        # the pepper's point as this camera sees it, and where the marker belongs above it
+        p_target = det.position
+        for it in range(SERVO_MAX_ITER):
+            T_now = self.arm.tool_pose()
+            m_B_fk = T_now[:3, :3] @ MARKER_IN_TOOL + T_now[:3, 3]
+            goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_now[:3, 3])
+            uv = marker_pixel(self.io.capture(), MARKER_HSV, rgb=True)
+            if uv is None:
+                raise _Abort(Failure.NOT_DETECTED, "servo: the gripper's marker is not visible")
+            goal_C = T_CB[:3, :3] @ goal_B + T_CB[:3, 3]
+            uv_star = cam.project(goal_C)
+            # the marker's depth: its pixel's ray meets the plane at the marker's known height
+            ray_C = cam.ray_from_pixel(np.asarray(uv))
+            ray_B = T_BC[:3, :3] @ ray_C
+            s = (m_B_fk[2] - T_BC[2, 3]) / ray_B[2]
+            Z = float((s * ray_C)[2])
+            err_px = float(np.linalg.norm(np.asarray(uv) - uv_star))
+            rep.servo_errors.append(err_px)
+            if err_px < SERVO_TOL_PX:
+                break
+            V_B = T_BC[:3, :3] @ law.velocity(np.asarray(uv), uv_star, Z, float(goal_C[2]))
+            step = V_B * SERVO_DT
+            step[2] = 0.0  # height is held by the arm's own kinematics
+            T_next = T_now.copy()
+            T_next[:3, 3] += step
+            try:
+                self._move(self.arm.move_to_pose(T_next), "the servo")
+            except UnreachableError as exc:
+                raise _Abort(Failure.UNREACHABLE, f"servo: {exc}") from None
+        T_now = self.arm.tool_pose()
+        T_new = T_grasp.copy()
+        T_new[:2, 3] = T_now[:2, 3]
+        return T_new
+
     def _plan(self, det):
-        """Joint targets for the whole pick of ``det``, checked before moving (raises if any part
-        is out of reach)."""
+        """Joint targets for the whole pick of ``det``, checked before moving: approach, grasp and
+        lift on one IK branch, then the release over the bin (raises if any part is out of reach)."""
         L = self.layout
         x, y, z = det.position
         q_now = self.io.joints()
-        best = None
+        prefer = None
+        if self.closed_loop:
+            from labkit.sim.gripper import MARKER_IN_TOOL
+
+            def prefer(q):  # the servo must see the marker: hold it away from the robot
+                T = self.arm.arm.fk_tool(q)
+                m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
+                return -10.0 * float(m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir)))
+
+        best, why = None, ""
         for yaw in (det.yaw, det.yaw + np.pi):  # the long axis has no head: try both hand turns
-            T_grasp = down_pose(x, y, z, yaw)
-            T_pre = down_pose(x, y, z + APPROACH_HEIGHT, yaw)
+            poses = [down_pose(x, y, z + APPROACH_HEIGHT, yaw), down_pose(x, y, z, yaw), down_pose(x, y, z + LIFT_HEIGHT, yaw)]
             try:
-                q_pre = self.arm.joints_for(T_pre, q_now)
-                q_grasp = self.arm.joints_for(T_grasp, q_pre)
-            except UnreachableError:
+                qs = self.arm.joints_along(poses, q_now, prefer)
+            except UnreachableError as exc:
+                why = str(exc)
                 continue
-            cost = float(np.abs(q_pre - q_now).sum())
+            cost = float((np.abs(qs[0] - q_now) / self.arm.arm.v_max).max()) + (0.0 if prefer is None else prefer(qs[0]))
             if best is None or cost < best[0]:
-                best = (cost, q_pre, q_grasp, T_grasp, yaw)
+                best = (cost, qs, poses)
         if best is None:
-            raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m is out of reach in both hand turns")
-        _, q_pre, q_grasp, T_grasp, yaw = best
-        T_lift = down_pose(x, y, z + LIFT_HEIGHT, yaw)
-        q_lift = self.arm.joints_for(T_lift, q_grasp)
+            raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m: {why}")
+        _, (q_pre, q_grasp, q_lift), (_, T_grasp, T_lift) = best
         cx, cy = L.bin_centre
         T_rel = down_pose(cx, cy, L.table_z + RELEASE_HEIGHT, np.arctan2(cy, cx) + np.pi / 2)
         q_release = self.arm.joints_for(T_rel, q_lift)

@@ -31,19 +31,19 @@ __all__ = [
 ]
 
 #: Largest opening of each finger (m): the hand opens to twice this.
-FINGER_MAX_OPENING = 0.045
+FINGER_MAX_OPENING = 0.06
 #: Squeezing force of each finger (N).
-FINGER_FORCE = 30.0
+FINGER_FORCE = 15.0
 #: Finger speed (m/s).
 FINGER_SPEED = 0.15
 #: Finger half sizes (m): across the finger (x) and its thickness (y); its length runs from the
 #: palm to FINGERTIP_BEYOND_TCP.
-FINGER_HALF = (0.014, 0.005)
+FINGER_HALF = (0.022, 0.008)
 #: Fingertips end this far beyond the TCP (m).
 FINGERTIP_BEYOND_TCP = 0.012
 #: Palm: its centre sits this far behind the TCP (m) and its half sizes.
 PALM_BEHIND_TCP = 0.104
-PALM_HALF = (0.025, 0.056, 0.012)
+PALM_HALF = (0.025, 0.072, 0.012)
 #: Marker sphere centre in the tool frame (m) and radius.
 MARKER_IN_TOOL = np.array([0.055, 0.0, -0.104])
 MARKER_RADIUS = 0.012

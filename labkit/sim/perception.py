@@ -33,6 +33,8 @@ PEPPER_WIDTH_RANGE = (0.040, 0.075)
 PEPPER_AXIS_HEIGHT = 0.028
 #: Smallest region (pixels) considered an object.
 MIN_BLOB_AREA = 150
+#: Saturation (OpenCV 0..255) above which a pixel belongs to an object, not the grey table.
+OBJECT_MIN_SATURATION = 70
 #: Template score (normalised correlation) below which a region is not recognised.
 MIN_TEMPLATE_SCORE = 0.6
 
@@ -148,6 +150,37 @@ class VisionSystem:
                 out.append(Detection(kind, score, colour, (float(cx), float(cy)), pos, yaw, length, width, float(b.area)))
         self.last_time_s = time.perf_counter() - t0
         return out
+
+    def finger_clearance(self, image_rgb, det: Detection, yaw: float, opening: float) -> float:
+        """Fraction of the open fingers' footprint, at the grasp, that falls on other objects.
+
+        The footprints (two rectangles on the table, one per finger, ``opening`` from the pepper's
+        axis) are projected into the image and compared with a mask of everything that is not
+        table (saturated colour). 0 means the fingers can come down without touching anything.
+        """
+        from labkit.sim.gripper import FINGER_HALF
+
+        fx, fy = FINGER_HALF
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        ax, ac = np.array([c, s_]), np.array([s_, -c])  # tool x (along the pepper), tool y (across)
+        z = self.table_z + 0.01
+        hsv = cv2.cvtColor(np.ascontiguousarray(np.asarray(image_rgb)[..., :3]), cv2.COLOR_RGB2HSV)
+        objects = cv2.inRange(hsv, (0, OBJECT_MIN_SATURATION, 30), (179, 255, 255))
+        # the target itself may reach under the fingers' tips: take it out of the mask
+        foot = np.zeros_like(objects)
+        total = 0
+        for side in (1.0, -1.0):
+            centre = det.position[:2] + side * (opening + fy) * ac
+            corners = [centre + sx * fx * ax + sy * fy * ac for sx in (-1, 1) for sy in (-1, 1)]
+            P = np.array([[x, y, z] for x, y in corners])
+            uv = self.camera.project_from_base(P, self.T_BC)
+            hull = cv2.convexHull(np.round(uv).astype(np.int32))
+            cv2.fillConvexPoly(foot, hull, 255)
+        total = int(np.count_nonzero(foot))
+        if total == 0:
+            return 0.0
+        hit = int(np.count_nonzero(cv2.bitwise_and(foot, objects)))
+        return hit / total
 
     def targets(self, image_rgb, q_home_xy=(0.0, 0.0)) -> list[Detection]:
         """Recognised peppers, best first: highest template score, then nearest the robot."""

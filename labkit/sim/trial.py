@@ -47,8 +47,9 @@ class Faults:
         Standard deviation (grey levels) of Gaussian noise added to every camera image.
     calib_mm, calib_deg : float
         Size of an error added to the calibrated camera pose ``T_BC`` (a translation of this many mm
-        and a rotation of this many degrees about seeded random axes), as if the camera had been
-        bumped after calibration.
+        and a rotation of this many degrees about seeded random axes through the camera's centre),
+        as if the camera had been bumped after calibration. At the bench's 0.93 m, 1 degree moves
+        the estimated table position by about 16 mm.
     focal_error : float
         Relative error of the focal length the controller believes (0.02 = 2 % too long).
     n_distractors : int or None
@@ -125,12 +126,15 @@ class BenchRig:
     setup : RigSetup, optional
         Reuse a set-up (every worker of an experiment gets the same one).
     layout : BenchLayout
+    closed_loop : bool
+        Close the loop on the image before the grasp (see :class:`labkit.sim.coordinator.Coordinator`).
     gui : bool
     """
 
     def __init__(self, calibration_poses: int = 16, template_views: int = 4, setup_seed: int = 0,
                  faults: Faults = Faults(), setup: RigSetup | None = None, layout: BenchLayout = DEFAULT_LAYOUT,
-                 gui: bool = False):
+                 closed_loop: bool = False, gui: bool = False):
+        self.closed_loop = bool(closed_loop)
         self.world = BenchWorld(layout=layout, gui=gui)
         self.io = RigIO(self.world)
         self.layout = layout
@@ -180,7 +184,7 @@ class BenchRig:
             E = np.eye(4)
             E[:3, :3] = matrix_from_rotvec(axis_r / np.linalg.norm(axis_r) * np.radians(f.calib_deg))
             E[:3, 3] = axis_t / np.linalg.norm(axis_t) * f.calib_mm / 1000.0
-            T_BC = E @ T_BC
+            T_BC = T_BC @ E  # in the camera's own frame: a camera bumped about its own centre
         return VisionSystem(self.camera, T_BC, self.layout.table_z, self.layout.pick_area, self.setup_result.templates)
 
     # -- trials ---------------------------------------------------------------------------------
@@ -202,7 +206,7 @@ class BenchRig:
             recorder.attach(self.world, self.io)
         self.io.wait(SETTLE_BEFORE_S)
         t0 = self.io.time
-        rep = Coordinator(self.io, self.vision, self.layout).pick()
+        rep = Coordinator(self.io, self.vision, self.layout, closed_loop=self.closed_loop).pick()
         self.io.wait(SETTLE_AFTER_S)
         t_sim = self.io.time - t0
         # -- scoring from the ground truth -------------------------------------------------------

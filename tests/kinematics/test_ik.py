@@ -210,3 +210,27 @@ def test_ik_bad_pose_in_a_batch_is_located():
     T[3, :3, :3] *= 1.1
     with pytest.raises(NotARotationError, match=r"T_06\[3\]"):
         arm.ik(T)
+
+
+def test_nearest_takes_the_short_way_round_a_joint_that_spans_2pi():
+    import dataclasses
+
+    q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, np.radians(179.0)])
+    q_ref = np.r_[q[:5], np.radians(-175.0)]
+
+    def own_branch(sol):
+        return int(np.argmin(np.where(sol.valid, angle_diff(sol.q, q).max(-1), np.inf)))
+
+    # the seed arm's q6 range is exactly [-180, 180] deg: -181 deg is outside, so 179 deg stays
+    sol = arm.ik(arm.fk(q))
+    reps = sol.closest_representatives(q_ref)
+    assert np.isclose(reps[own_branch(sol), 5], np.radians(179.0))
+    assert arm.within_limits(reps[sol.within_limits]).all()
+    # with q6 in [-360, 360] deg both 179 and -181 deg are inside: the one nearer -175 is taken
+    wide = dataclasses.replace(arm, q_min=np.r_[arm.q_min[:5], -2 * np.pi], q_max=np.r_[arm.q_max[:5], 2 * np.pi], _cache={})
+    sol = wide.ik(wide.fk(q))
+    reps = sol.closest_representatives(q_ref)
+    assert np.isclose(reps[own_branch(sol), 5], np.radians(-181.0))
+    got = wide.ik_nearest(wide.fk(q), q_ref)
+    assert np.isclose(got[5], np.radians(-181.0)) and wide.within_limits(got)
+    np.testing.assert_allclose(wide.fk(got), wide.fk(q), atol=1e-9)
