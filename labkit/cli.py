@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "labkit.symbolic.cli",
     "labkit.servo.cli",
     "labkit.sim.cli",
+    "labkit.experiment.cli",
     "labkit.viz.cli",
     "labkit.notebooks.cli",
 ]

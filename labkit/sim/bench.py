@@ -117,6 +117,11 @@ class BenchWorld:
     after_capture: list = field(init=False, default_factory=list)
     #: Optional function applied to every camera image (sensor noise for fault studies).
     image_filter: object = field(init=False, default=None)
+    #: Fault studies: hue shift (degrees) of every produce colour, and the probability that the
+    #: camera delivers no frame, drawn from ``drop_rng``.
+    hue_shift_deg: float = field(init=False, default=0.0)
+    drop_probability: float = field(init=False, default=0.0)
+    drop_rng: object = field(init=False, default=None)
 
     def __post_init__(self):
         self.sim = Simulation(gui=self.gui)
@@ -141,6 +146,7 @@ class BenchWorld:
         self.sim.reset()
         self.after_capture = []
         self.image_filter = None
+        self.drop_probability, self.drop_rng = 0.0, None
         p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
         L = self.layout
         # table: 1.0 x 1.1 m top at z = 0
@@ -200,13 +206,19 @@ class BenchWorld:
     def _make_produce(self, it: Placed) -> int:
         p = self.sim.p
         s = it.spec
+        rgba = list(s.rgba)
+        if self.hue_shift_deg:
+            import colorsys
+
+            h, l_, sat = colorsys.rgb_to_hls(*rgba[:3])
+            rgba[:3] = colorsys.hls_to_rgb((h + self.hue_shift_deg / 360.0) % 1.0, l_, sat)
         if s.shape == "sphere":
             col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=it.radius)
-            vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=it.radius, rgbaColor=list(s.rgba))
+            vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=it.radius, rgbaColor=rgba)
             quat = [0, 0, 0, 1]
         else:
             col = p.createCollisionShape(pybullet.GEOM_CAPSULE, radius=it.radius, height=it.length)
-            vis = p.createVisualShape(pybullet.GEOM_CAPSULE, radius=it.radius, length=it.length, rgbaColor=list(s.rgba))
+            vis = p.createVisualShape(pybullet.GEOM_CAPSULE, radius=it.radius, length=it.length, rgbaColor=rgba)
             # lying on its side, long axis along yaw
             quat = p.getQuaternionFromEuler([0.0, np.pi / 2, 0.0])
             quat = p.multiplyTransforms([0, 0, 0], p.getQuaternionFromEuler([0, 0, it.yaw]), [0, 0, 0], quat)[1]
@@ -311,9 +323,12 @@ class RigIO:
         """Simulated seconds since the trial started."""
         return self._w.sim.time
 
-    def capture(self) -> np.ndarray:
-        """Take a picture with the fixed camera (RGB uint8)."""
-        img = self._w.render()
+    def capture(self) -> np.ndarray | None:
+        """Take a picture with the fixed camera (RGB uint8); ``None`` if the frame was dropped."""
+        w = self._w
+        if w.drop_probability > 0 and w.drop_rng.random() < w.drop_probability:
+            return None
+        img = w.render()
         self.frames += 1
         for hook in list(self._w.after_capture):
             hook()

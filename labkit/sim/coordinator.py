@@ -89,6 +89,9 @@ SERVO_GAIN = 1.0
 SERVO_DT = 0.8
 SERVO_TOL_PX = 0.5
 SERVO_MAX_ITER = 6
+#: A dropped camera frame is asked for again this many times, this long apart (s).
+MAX_LOOKS = 3
+FRAME_RETRY_S = 0.05
 #: Budget for the whole task (simulated s).
 TASK_TIMEOUT = 30.0
 
@@ -177,6 +180,15 @@ class Coordinator:
         except LabkitError:
             pass
 
+    def _look(self, what: str):
+        """A camera frame, asking again up to :data:`MAX_LOOKS` times if frames are dropped."""
+        for _ in range(MAX_LOOKS):
+            image = self.io.capture()
+            if image is not None:
+                return image
+            self.io.wait(FRAME_RETRY_S)
+        raise _Abort(Failure.NOT_DETECTED, f"the camera delivered no frame for {what} ({MAX_LOOKS} tries)")
+
     def _move(self, result, what: str) -> None:
         if not result.ok:
             raise _Abort(Failure.COLLISION, f"tracking lost during {what} ({result.max_tracking_error:.3f} rad)")
@@ -186,7 +198,7 @@ class Coordinator:
         self._enter(rep, State.POWER_ON)
         io.grip(FINGER_MAX_OPENING)
         self._enter(rep, State.LOOK)
-        image = io.capture()
+        image = self._look("the picture of the table")
         self._enter(rep, State.DETECT)
         targets = self.vision.targets(image)
         rep.n_detections = len(targets)
@@ -268,7 +280,7 @@ class Coordinator:
             T_now = self.arm.tool_pose()
             m_B_fk = T_now[:3, :3] @ MARKER_IN_TOOL + T_now[:3, 3]
             goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_now[:3, 3])
-            uv = marker_pixel(self.io.capture(), MARKER_HSV, rgb=True)
+            uv = marker_pixel(self._look("the servo's picture"), MARKER_HSV, rgb=True)
             if uv is None:
                 raise _Abort(Failure.NOT_DETECTED, "servo: the gripper's marker is not visible")
             goal_C = T_CB[:3, :3] @ goal_B + T_CB[:3, 3]

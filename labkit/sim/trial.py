@@ -47,13 +47,18 @@ class Faults:
         Standard deviation (grey levels) of Gaussian noise added to every camera image.
     calib_mm, calib_deg : float
         Size of an error added to the calibrated camera pose ``T_BC`` (a translation of this many mm
-        and a rotation of this many degrees about seeded random axes through the camera's centre),
-        as if the camera had been bumped after calibration. At the bench's 0.93 m, 1 degree moves
-        the estimated table position by about 16 mm.
+        and a tilt of this many degrees about a seeded random axis in the image plane, through the
+        camera's centre), as if the camera had been bumped after calibration. At the bench's
+        0.93 m, 1 degree of tilt moves the estimated table position by about 16 mm.
     focal_error : float
         Relative error of the focal length the controller believes (0.02 = 2 % too long).
     n_distractors : int or None
         Clutter: distractors per scene (default :data:`N_DISTRACTORS`).
+    colour_shift_deg : float
+        Hue shift (degrees) of every produce colour: produce that is not the colour the thresholds
+        were set for (a riper or paler crop, other lighting).
+    dropped_frames : float
+        Probability that a camera frame does not arrive (seeded per trial).
     """
 
     pixel_noise: float = 0.0
@@ -61,6 +66,8 @@ class Faults:
     calib_deg: float = 0.0
     focal_error: float = 0.0
     n_distractors: int | None = None
+    colour_shift_deg: float = 0.0
+    dropped_frames: float = 0.0
 
     def __post_init__(self):
         for k in ("pixel_noise", "calib_mm", "calib_deg"):
@@ -70,6 +77,10 @@ class Faults:
             raise ConfigurationError(f"focal_error must be within +-0.5, got {self.focal_error}")
         if self.n_distractors is not None and not 0 <= self.n_distractors <= 4:
             raise ConfigurationError(f"n_distractors must be 0..4, got {self.n_distractors}")
+        if not 0.0 <= self.dropped_frames < 1.0:
+            raise ConfigurationError(f"dropped_frames is a probability in [0, 1), got {self.dropped_frames}")
+        if not -180.0 <= self.colour_shift_deg <= 180.0:
+            raise ConfigurationError(f"colour_shift_deg must be within +-180, got {self.colour_shift_deg}")
 
 
 @dataclass(frozen=True)
@@ -180,7 +191,7 @@ class BenchRig:
 
             rng = np.random.default_rng([self.setup_seed, 7919])
             axis_t = rng.normal(size=3)
-            axis_r = rng.normal(size=3)
+            axis_r = np.r_[rng.normal(size=2), 0.0]  # a tilt: about an axis in the image plane
             E = np.eye(4)
             E[:3, :3] = matrix_from_rotvec(axis_r / np.linalg.norm(axis_r) * np.radians(f.calib_deg))
             E[:3, 3] = axis_t / np.linalg.norm(axis_t) * f.calib_mm / 1000.0
@@ -197,7 +208,11 @@ class BenchRig:
         """Lay scene ``seed``, pick once, score. The same seed gives the same result bit for bit."""
         t_wall = time.perf_counter()
         items = self.scene(seed)
+        self.world.hue_shift_deg = self.faults.colour_shift_deg
         self.world.reset(items)
+        if self.faults.dropped_frames > 0:
+            self.world.drop_probability = self.faults.dropped_frames
+            self.world.drop_rng = np.random.default_rng([int(seed), 3])
         if self.faults.pixel_noise > 0:
             noise_rng = np.random.default_rng([int(seed), 2])
             sigma = self.faults.pixel_noise

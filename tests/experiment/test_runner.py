@@ -1,0 +1,99 @@
+"""The experiment runner: resumable, worker-count independent, honest about faults."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from labkit.errors import ConfigurationError
+from labkit.experiment.runner import ExperimentConfig, load_trials, run_experiment
+
+SMALL = dict(trials=6, seed=3, calibration_poses=10, template_views=2, table1_trials=0)
+
+
+def _records(out):
+    recs = sorted(load_trials(Path(out) / "trials.jsonl"), key=lambda r: r["trial"])
+    for r in recs:
+        r.pop("wall_time_s")
+    return recs
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref")
+    summary = run_experiment(ExperimentConfig(**SMALL), out, workers=1, progress=False)
+    return out, summary
+
+
+def test_summary_fields_and_files(reference):
+    out, s = reference
+    for key in ("trials", "completed", "success_rate", "wilson_95", "mean_move_to_target_s",
+                "mean_target_to_station_s", "failures", "wall_s"):
+        assert key in s
+    assert s["trials"] == 6 and len(_records(out)) == 6
+    for name in ("trials.jsonl", "summary.json", "report.md", "success.png", "times.png", "failures.png"):
+        assert (out / name).exists(), name
+    assert "| paper (Du & Xu 2020) | 200 | 189 | 94.5%" in (out / "report.md").read_text()
+    rec = _records(out)[0]
+    for key in ("trial", "seed", "success", "failure", "move_to_target_s", "target_to_station_s"):
+        assert key in rec
+
+
+def test_two_workers_give_the_same_trials(reference, tmp_path):
+    out, _ = reference
+    run_experiment(ExperimentConfig(**SMALL), tmp_path, workers=2, progress=False)
+    assert _records(tmp_path) == _records(out)
+
+
+def test_resumes_after_a_kill_with_the_results_of_an_uninterrupted_run(reference, tmp_path):
+    out_ref, _ = reference
+    cmd = [sys.executable, "-m", "labkit.cli", "experiment", "--trials", "6", "--seed", "3", "--calibration-poses", "10",
+           "--table1-trials", "0", "--workers", "1", "--no-progress", "--out", str(tmp_path)]
+    # (template_views is not a CLI option: the CLI uses the default, 4, so the comparison below does too)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    trials = tmp_path / "trials.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and (not trials.exists() or trials.read_text().count("\n") < 2):
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = trials.read_text().count("\n")
+    assert 2 <= partial < 6, f"the run was not interrupted mid-way ({partial} trials)"
+    with open(trials, "a") as fh:  # a torn last line, as a kill mid-write leaves
+        fh.write('{"trial": 5, "seed": 1')
+    cfg = ExperimentConfig(**{**SMALL, "template_views": 4})
+    run_experiment(cfg, tmp_path, workers=1, progress=False)
+    recs = _records(tmp_path)
+    assert [r["trial"] for r in recs] == list(range(6))  # each trial once
+    # and the same as an uninterrupted run of that configuration
+    full = tmp_path.parent / (tmp_path.name + "_full")
+    run_experiment(cfg, full, workers=1, progress=False)
+    assert recs == _records(full)
+
+
+def test_another_configuration_in_the_same_directory_is_refused(reference):
+    out, _ = reference
+    with pytest.raises(ConfigurationError, match="another configuration"):
+        run_experiment(ExperimentConfig(**{**SMALL, "seed": 4}), out, workers=1, progress=False)
+
+
+def test_a_camera_error_lowers_the_success_rate(reference, tmp_path):
+    _, nominal = reference
+    bad = run_experiment(ExperimentConfig(**{**SMALL, "faults": {"calib_deg": 4.0}}), tmp_path, workers=1, progress=False)
+    assert nominal["completed"] >= 5
+    assert bad["completed"] <= nominal["completed"] - 3
+    assert sum(bad["failures"].values()) == bad["trials"] - bad["completed"]
+
+
+def test_bad_configuration():
+    with pytest.raises(ConfigurationError):
+        ExperimentConfig(trials=0)
+    with pytest.raises(ConfigurationError):
+        ExperimentConfig(faults={"calib_deg": -1.0})
+    with pytest.raises(ConfigurationError, match="unknown fault"):
+        ExperimentConfig(faults={"no_such_fault": 1.0})
