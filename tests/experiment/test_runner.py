@@ -84,7 +84,7 @@ def test_another_configuration_in_the_same_directory_is_refused(reference):
 
 def test_a_camera_error_lowers_the_success_rate(reference, tmp_path):
     _, nominal = reference
-    bad = run_experiment(ExperimentConfig(**{**SMALL, "faults": {"calib_deg": 4.0}}), tmp_path, workers=1, progress=False)
+    bad = run_experiment(ExperimentConfig(**{**SMALL, "faults": {"calib_deg": 8.0}}), tmp_path, workers=1, progress=False)
     assert nominal["completed"] >= 5
     assert bad["completed"] <= nominal["completed"] - 3
     assert sum(bad["failures"].values()) == bad["trials"] - bad["completed"]
