@@ -21,6 +21,8 @@ notebook               checks
 05 moments             check_centroid, check_orientation
 06 camera              check_project, check_table_point
 07 stereo              check_depth_from_pixels, check_depth_error
+08 visual servoing     check_interaction_matrix, check_ibvs_velocity, check_adaptive_gain
+09 the picking rig     check_grasp_pose, check_quickest_branch
 =====================  =========================================================
 
 Examples
@@ -55,6 +57,8 @@ from labkit.checks.dh import check_fk_seed_arm, check_link_transform
 from labkit.checks.ik import check_theta1, check_theta3, check_wrist_flip
 from labkit.checks.moments import check_centroid, check_orientation
 from labkit.checks.numeric import check_central_difference, check_dls_step
+from labkit.checks.rig import check_grasp_pose, check_quickest_branch
+from labkit.checks.servo import check_adaptive_gain, check_ibvs_velocity, check_interaction_matrix
 from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
 from labkit.checks.transforms import check_inverse_pose, check_rot_z, check_rotation_angle
 
@@ -68,4 +72,6 @@ __all__ = [
     "check_centroid", "check_orientation",
     "check_project", "check_table_point",
     "check_depth_from_pixels", "check_depth_error",
+    "check_interaction_matrix", "check_ibvs_velocity", "check_adaptive_gain",
+    "check_grasp_pose", "check_quickest_branch",
 ]

@@ -277,6 +277,85 @@ def depth_error_upside_down(Z, f, b, dd):
     return f * b * dd / Z**2
 
 
+# -- 08 ------------------------------------------------------------------------------------------
+def _L(x, y, Z, trans=1.0, inv_z=True, rot_xy=(0, 1)):
+    iz = 1.0 / Z if inv_z else Z
+    a, b = (x, y) if rot_xy == (0, 1) else (y, x)
+    return np.array([[-trans * iz, 0, trans * x * iz, a * b, -(1 + a * a), b],
+                     [0, -trans * iz, trans * y * iz, 1 + b * b, -a * b, -a]])
+
+
+def lx_translation_sign(x, y, Z):
+    return _L(x, y, Z, trans=-1.0)
+
+
+def lx_z_not_inverse(x, y, Z):
+    return _L(x, y, Z, inv_z=False)
+
+
+def lx_rotation_swapped(x, y, Z):
+    return _L(x, y, Z, rot_xy=(1, 0))
+
+
+def ibvs_error_reversed(s, s_star, L, lam):
+    return -lam * np.linalg.pinv(L) @ (np.asarray(s_star) - np.asarray(s)).ravel()
+
+
+def ibvs_transpose(s, s_star, L, lam):
+    return -lam * L.T @ (np.asarray(s) - np.asarray(s_star)).ravel()
+
+
+def ibvs_stacked_by_coordinate(s, s_star, L, lam):
+    e = np.asarray(s) - np.asarray(s_star)
+    return -lam * np.linalg.pinv(L) @ np.concatenate([e[:, 0], e[:, 1]])
+
+
+def gain_no_floor(e, l0, linf, slope):
+    return (l0 - linf) * math.exp(-slope * e / (l0 - linf))
+
+
+def gain_exponent_undivided(e, l0, linf, slope):
+    return (l0 - linf) * math.exp(-slope * e) + linf
+
+
+def gain_prefactor_l0(e, l0, linf, slope):
+    return l0 * math.exp(-slope * e / (l0 - linf)) + linf
+
+
+# -- 09 ------------------------------------------------------------------------------------------
+def _grasp(position, x_axis, y_axis, z_axis):
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x_axis, y_axis, z_axis, position
+    return T
+
+
+def grasp_across(position, yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return _grasp(position, [-s, c, 0], [c, s, 0], [0, 0, -1])
+
+
+def grasp_z_up(position, yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return _grasp(position, [c, s, 0], [-s, c, 0], [0, 0, 1])
+
+
+def grasp_left_handed(position, yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return _grasp(position, [c, s, 0], [-s, c, 0], [0, 0, -1])
+
+
+def branch_sum_of_squares(qs, ok, q_now, v_max):
+    return int(np.argmin(np.where(ok, ((qs - q_now) ** 2).sum(axis=1), np.inf)))
+
+
+def branch_ignores_speeds(qs, ok, q_now, v_max):
+    return int(np.argmin(np.where(ok, np.abs(qs - q_now).max(axis=1), np.inf)))
+
+
+def branch_ignores_limits(qs, ok, q_now, v_max):
+    return int(np.nanargmin((np.abs(qs - q_now) / v_max).max(axis=1)))
+
+
 WRONG = [
     ("check_rot_z", rot_z_clockwise, "rotation sense is clockwise: use [[c, -s], [s, c]]"),
     ("check_rot_z", rot_z_3x3, "you returned the 3x3 rotation"),
@@ -326,6 +405,21 @@ WRONG = [
     ("check_depth_error", depth_error_no_square, "you forgot the square: dZ = Z^2 dd / (f b)"),
     ("check_depth_error", depth_error_no_dd, "you forgot the disparity error"),
     ("check_depth_error", depth_error_upside_down, "upside down"),
+    ("check_interaction_matrix", lx_translation_sign, "the translational block has the wrong sign"),
+    ("check_interaction_matrix", lx_z_not_inverse, "scale with 1/Z, not Z"),
+    ("check_interaction_matrix", lx_rotation_swapped, "x and y are swapped in the rotational block"),
+    ("check_ibvs_velocity", ibvs_error_reversed, "the error is e = s - s*"),
+    ("check_ibvs_velocity", ibvs_transpose, "IBVS uses the pseudo-inverse"),
+    ("check_ibvs_velocity", ibvs_stacked_by_coordinate, "stacked point by point"),
+    ("check_adaptive_gain", gain_no_floor, "you left out the floor lambda_inf"),
+    ("check_adaptive_gain", gain_exponent_undivided, "without the division"),
+    ("check_adaptive_gain", gain_prefactor_l0, "is (l0 - linf), not l0"),
+    ("check_grasp_pose", grasp_across, "yours lies across it"),
+    ("check_grasp_pose", grasp_z_up, "yours points up"),
+    ("check_grasp_pose", grasp_left_handed, "left-handed"),
+    ("check_quickest_branch", branch_sum_of_squares, "the sum of squared joint changes is not the time of the move"),
+    ("check_quickest_branch", branch_ignores_speeds, "each joint has its own speed limit"),
+    ("check_quickest_branch", branch_ignores_limits, "outside the joint limits"),
 ]
 
 
