@@ -41,7 +41,7 @@ ARM_MAX_TORQUE = (80.0, 80.0, 40.0, 12.0, 12.0, 6.0)
 #: Position gain of the finger servos (stiff enough that a hanging pepper cannot push a finger in).
 FINGER_POSITION_GAIN = 0.5
 #: Largest force (N) of the finger coupling.
-GEAR_MAX_FORCE = 50.0
+GEAR_MAX_FORCE = 10.0
 #: Constraint-solver iterations per step (PyBullet default 50). Fewer (30) leave the finger
 #: coupling under-converged: it jams when the hand opens on a pepper.
 SOLVER_ITERATIONS = 60
@@ -168,6 +168,10 @@ class BenchWorld:
         self.tool_link = links["tool"]
         for j in self.finger_links:
             p.changeDynamics(self.robot, j, lateralFriction=FINGER_FRICTION, spinningFriction=0.002)
+        # a robot held still would fall asleep, and a sleeping body ignores its motors (the hand
+        # would not open over the bin): the robot never sleeps
+        for link in range(-1, p.getNumJoints(self.robot)):
+            p.changeDynamics(self.robot, link, activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING)
         # the fingers are coupled like a rack and pinion: they close symmetrically and centre the
         # object (gear constraint as in PyBullet's own Panda example; a stiffer one jams on release)
         gear = p.createConstraint(self.robot, self.finger_joints[0], self.robot, self.finger_joints[1],
@@ -181,6 +185,7 @@ class BenchWorld:
             p.resetJointState(self.robot, j, FINGER_MAX_OPENING)
         self.q_cmd = q0.copy()
         self.s_cmd = FINGER_MAX_OPENING
+        self._s_sent = None
         self.items = []
         for it in items or []:
             self.items.append(_Item(it, self._make_produce(it)))
@@ -237,10 +242,12 @@ class BenchWorld:
             targetVelocities=list(map(float, qd_cmd)), forces=list(ARM_MAX_TORQUE),
             positionGains=[ARM_POSITION_GAIN] * 6, velocityGains=[ARM_VELOCITY_GAIN] * 6,
         )
-        p.setJointMotorControlArray(
-            self.robot, self.finger_joints, pybullet.POSITION_CONTROL, targetPositions=[self.s_cmd] * 2,
-            forces=[FINGER_FORCE] * 2, positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2,
-        )
+        if self.s_cmd != self._s_sent:  # motor targets persist in PyBullet: send only a change
+            p.setJointMotorControlArray(
+                self.robot, self.finger_joints, pybullet.POSITION_CONTROL, targetPositions=[self.s_cmd] * 2,
+                forces=[FINGER_FORCE] * 2, positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2,
+            )
+            self._s_sent = self.s_cmd
 
     def wake_items(self) -> None:
         """Wake every produce body. Resting produce may sleep (it halves the cost of a step); a

@@ -73,12 +73,20 @@ class Failure(str, Enum):
 #: Height of the pre-grasp pose above the grasp (m) and of the lift.
 APPROACH_HEIGHT = 0.09
 LIFT_HEIGHT = 0.14
+#: Hand turns tried for the release over the bin.
+RELEASE_YAWS = 12
 #: TCP height above the table when releasing over the bin (m).
 RELEASE_HEIGHT = 0.20
 #: A gap between the fingers below this after closing (m) means nothing is held.
 MIN_GRASP_GAP = 0.016
+#: In closed loop, holding the marker away from the robot is worth this much reach time (s): it
+#: chooses between the two hand turns, never a reach over the robot's back.
+MARKER_PREFERENCE_S = 0.3
 #: Largest fraction of the open fingers' footprint that may fall on other objects.
 MAX_FINGER_OVERLAP = 0.02
+#: A release that leaves a finger shut is retried this often, nudging the fingers this far (m).
+RELEASE_RETRIES = 2
+RELEASE_NUDGE = 0.005
 #: After release both fingers must be open to within this (m).
 MAX_RELEASE_GAP = 0.004
 #: Time allowed for the fingers to close and open (s).
@@ -251,6 +259,13 @@ class Coordinator:
         self._enter(rep, State.RELEASE)
         io.grip(FINGER_MAX_OPENING)
         io.wait(RELEASE_TIME)
+        for _ in range(RELEASE_RETRIES):  # a finger that did not open: nudge it shut and open again
+            if io.fingers().min() >= FINGER_MAX_OPENING - MAX_RELEASE_GAP:
+                break
+            io.grip(max(0.0, float(io.fingers().min()) - RELEASE_NUDGE))
+            io.wait(0.1)
+            io.grip(FINGER_MAX_OPENING)
+            io.wait(RELEASE_TIME)
         if io.fingers().min() < FINGER_MAX_OPENING - MAX_RELEASE_GAP:
             raise _Abort(Failure.RELEASE_FAILED, f"a finger is stuck at {1000 * io.fingers().min():.1f} mm over the bin")
         rep.t_released = io.time
@@ -318,10 +333,10 @@ class Coordinator:
         if self.closed_loop:
             from labkit.sim.gripper import MARKER_IN_TOOL
 
-            def prefer(q):  # the servo must see the marker: hold it away from the robot
+            def prefer(q):  # the servo must see the marker: hold it away from the robot, other things equal
                 T = self.arm.arm.fk_tool(q)
                 m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
-                return -10.0 * float(m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir)))
+                return -MARKER_PREFERENCE_S * float(m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir)))
 
         best, why = None, ""
         for yaw in (det.yaw, det.yaw + np.pi):  # the long axis has no head: try both hand turns
@@ -337,10 +352,22 @@ class Coordinator:
         if best is None:
             raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m: {why}")
         _, (q_pre, q_grasp, q_lift), (_, T_grasp, T_lift) = best
+        # over the bin the pepper's heading does not matter: take the hand turn quickest to reach from
+        # the lift, so the wrist hardly turns while it carries (a spin swings the pepper crosswise)
         cx, cy = L.bin_centre
-        T_rel = down_pose(cx, cy, L.table_z + RELEASE_HEIGHT, np.arctan2(cy, cx) + np.pi / 2)
-        q_release = self.arm.joints_for(T_rel, q_lift)
-        return q_pre, T_grasp, T_lift, q_release
+        best_rel, why = None, ""
+        for yaw in np.linspace(-np.pi, np.pi, RELEASE_YAWS, endpoint=False):
+            try:
+                q = self.arm.joints_for(down_pose(cx, cy, L.table_z + RELEASE_HEIGHT, yaw), q_lift)
+            except UnreachableError as exc:
+                why = str(exc)
+                continue
+            cost = float((np.abs(q - q_lift) / self.arm.arm.v_max).max())
+            if best_rel is None or cost < best_rel[0]:
+                best_rel = (cost, q)
+        if best_rel is None:
+            raise UnreachableError(f"the bin: {why}")
+        return q_pre, T_grasp, T_lift, best_rel[1]
 
 
 class _Abort(Exception):
