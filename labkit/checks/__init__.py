@@ -23,6 +23,7 @@ notebook               checks
 07 stereo              check_depth_from_pixels, check_depth_error
 08 visual servoing     check_interaction_matrix, check_ibvs_velocity, check_adaptive_gain
 09 the picking rig     check_grasp_pose, check_quickest_branch
+10 the experiment      check_wilson, check_table2
 =====================  =========================================================
 
 Examples
@@ -54,6 +55,7 @@ from labkit.checks._core import (
 )
 from labkit.checks.camera import check_project, check_table_point
 from labkit.checks.dh import check_fk_seed_arm, check_link_transform
+from labkit.checks.experiment import check_table2, check_wilson
 from labkit.checks.ik import check_theta1, check_theta3, check_wrist_flip
 from labkit.checks.moments import check_centroid, check_orientation
 from labkit.checks.numeric import check_central_difference, check_dls_step
@@ -74,4 +76,5 @@ __all__ = [
     "check_depth_from_pixels", "check_depth_error",
     "check_interaction_matrix", "check_ibvs_velocity", "check_adaptive_gain",
     "check_grasp_pose", "check_quickest_branch",
+    "check_wilson", "check_table2",
 ]

@@ -356,7 +356,56 @@ def branch_ignores_limits(qs, ok, q_now, v_max):
     return int(np.nanargmin((np.abs(qs - q_now) / v_max).max(axis=1)))
 
 
+def wilson_wald(k, n):
+    import math
+
+    p = k / n
+    h = 1.96 * math.sqrt(p * (1 - p) / n)
+    return (p - h, p + h)
+
+
+def wilson_90(k, n, z=1.6448536269514722):
+    import math
+
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (c - h, c + h)
+
+
+def wilson_no_quarter(k, n, z=1.959963984540054):
+    import math
+
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n) / d
+    return (c - h, c + h)
+
+
+def table2_all_times(recs):
+    ok = [r for r in recs if r["success"]]
+    return len(ok), len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in recs]))
+
+
+def table2_percent(recs):
+    ok = [r for r in recs if r["success"]]
+    return len(ok), 100.0 * len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in ok]))
+
+
+def table2_all_completed(recs):
+    ok = [r for r in recs if r["success"]]
+    return len(recs), len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in ok]))
+
+
 WRONG = [
+    ("check_wilson", wilson_wald, "this is the normal (Wald) interval"),
+    ("check_wilson", wilson_90, "1.645 gives a 90% interval"),
+    ("check_wilson", wilson_no_quarter, "you left it out"),
+    ("check_table2", table2_all_times, "you also averaged failed trials"),
+    ("check_table2", table2_percent, "not a percentage"),
+    ("check_table2", table2_all_completed, "counts the successful trials"),
     ("check_rot_z", rot_z_clockwise, "rotation sense is clockwise: use [[c, -s], [s, c]]"),
     ("check_rot_z", rot_z_3x3, "you returned the 3x3 rotation"),
     ("check_rot_z", rot_z_degrees, "theta is in radians"),
