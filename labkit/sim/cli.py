@@ -7,7 +7,9 @@ import json
 
 def register(sub) -> None:
     p = sub.add_parser("pick", help="run one pick trial on the simulated rig (section 4.1's bench)")
-    p.add_argument("--scenario", choices=["bench"], default="bench", help="the set-up to simulate")
+    p.add_argument("--scenario", choices=["bench", "greenhouse"], default="bench",
+                   help="the set-up to simulate: section 4.1's bench, or section 3's greenhouse "
+                        "(unfinished: about 70%% of picks succeed; see benchmarks/greenhouse.py)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (the same seed gives the same trial)")
     p.add_argument("--calibration-poses", type=int, default=16, help="marker views for the eye-to-hand calibration")
     p.add_argument("--json", action="store_true", help="print the trial as JSON")
@@ -17,6 +19,8 @@ def register(sub) -> None:
 
 
 def _cmd_pick(args) -> int:
+    if args.scenario == "greenhouse":
+        return _cmd_pick_greenhouse(args)
     from labkit.sim.record import Recorder
     from labkit.sim.trial import BenchRig
 
@@ -43,4 +47,27 @@ def _cmd_pick(args) -> int:
           f"{res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s")
     if args.record:
         print(f"  recorded to {args.record}")
+    return 0
+
+
+def _cmd_pick_greenhouse(args) -> int:
+    from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig
+
+    with GreenhouseRig(gui=args.gui) as rig:
+        rec = GreenhouseRecorder() if args.record else None
+        res = rig.run_trial(args.seed, recorder=rec)
+        if rec is not None:
+            rec.save(args.record, res)
+    out = res.to_json()
+    out.pop("states")
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    verdict = "cut and collected" if res.success else f"FAILED: {res.failure} ({res.detail})"
+    print(f"greenhouse trial seed {res.seed}: {verdict}")
+    if res.move_to_target_s is not None:
+        print(f"  move to target   {res.move_to_target_s:6.3f} s (simulated)")
+    if res.target_to_station_s is not None:
+        print(f"  target to station {res.target_to_station_s:5.3f} s (simulated)")
+    print(f"  {res.n_detections} pepper(s) seen; {res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s")
     return 0

@@ -1,0 +1,613 @@
+"""The greenhouse of section 3: sweet peppers hanging on a plant, a stereo pair on a 3-axis gantry
+and a pruner on an 80 mm forward stroke.
+
+Section 3.1-3.2 of the paper: two parallel colour cameras on a positioning system that follows the
+pepper horizontally, vertically and in depth (working range 230 mm x 180 mm x 180 mm); the picking
+device on the same frame moves forward 80 mm and cuts the pepper's stem with a pruner. As on the
+bench (:mod:`labkit.sim.bench`) two objects have different rights:
+
+:class:`GreenhouseWorld`
+    The simulated greenhouse (ground truth): the plant and its peppers on their stems, leaves, the
+    gantry with the cameras and the cutter, the collection tray. Builds scenes, renders the cameras,
+    cuts stems, and is used to *score* trials.
+:class:`GreenhouseIO`
+    The controller's only window: a stereo image pair, the gantry's axis and stroke readings, axis
+    and stroke set points (one control tick each), the cutter, the tray's load cell and the clock.
+
+Frames. World: the floor is ``z = 0``, x points from the gantry towards the plant (depth), y to the
+left seen from the gantry, z up. The *gantry frame* G is the world translated to the carriage's
+reference point at zero axes (:attr:`GreenhouseLayout.gantry_origin`); axis readings ``(x, y, z)``
+are the carriage's offset in G, so a point fixed on the carriage at ``c`` (carriage frame, same axes
+as G) is at ``axes + c`` in G.
+
+Physics of the cut. Each pepper hangs from its branch point by a point-to-point constraint (the
+peduncle, drawn as a short stem on top of the pepper). Closing the pruner removes that constraint
+*only* if the stem really passes between the jaws at that instant: the true blade point (the notch
+of the jaws, from the cutter link's pose) within :data:`CUT_TOLERANCE` of the peduncle's cuttable
+part. That is the physics of cutting, evaluated by the world; the controller never learns it except
+through what it sees and weighs afterwards.
+
+Colours. Leaves, stems and branches share one desaturated grey-green (saturation about 65/255),
+deliberately *outside* ``PEPPER_HSV["green"]`` (saturation >= 80): a leaf in front of a pepper is
+then an occlusion (part of the pepper's region is missing, its top or its side may be hidden), not
+a false pepper. The controller's vision segments this plant colour too (:data:`PLANT_HSV`) to tell
+a pepper whose top is hidden by a leaf from one that is not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet
+
+from labkit.errors import ConfigurationError
+from labkit.sim.client import TIME_STEP, Simulation, pos_quat_from_pose
+from labkit.sim.produce import CATALOGUE, TARGETS, ProduceSpec
+from labkit.vision.camera import PinholeCamera, intrinsics_matrix, pybullet_from_camera
+from labkit.vision.preprocess import HSVRange
+
+__all__ = [
+    "GreenhouseLayout", "DEFAULT_GREENHOUSE", "HangingPepper", "Leaf", "GreenhouseScene", "sample_scene",
+    "GreenhouseWorld", "GreenhouseIO", "R_GC", "PLANT_HSV", "CUT_TOLERANCE",
+]
+
+#: Rotation of a camera on the carriage (OpenCV frame: x right, y down, z forward) in the gantry
+#: frame: the cameras look along +x (towards the plant) with +z up.
+R_GC = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+#: The plant's colour (leaves, main stem, branches, peduncles): grey-green, saturation ~65/255.
+PLANT_RGBA = (0.36, 0.46, 0.34, 1.0)
+#: What the controller's vision takes for plant (leaf) pixels.
+PLANT_HSV = (HSVRange((35, 25, 30), (95, 79, 230)),)
+#: The pruner cuts the stem if its blade point is within this distance (m) of the cuttable peduncle.
+CUT_TOLERANCE = 0.010
+#: The peduncle is cuttable except this close (m) to the pepper's shoulder or to the branch.
+CUT_END_MARGIN = 0.003
+
+#: Leaf thickness (m).
+LEAF_THICKNESS = 0.005
+#: Motor force limits (N) and position gains of the gantry's axes and of the cutter's stroke.
+AXIS_FORCE = 300.0
+STROKE_FORCE = 40.0
+AXIS_POSITION_GAIN = 0.4
+#: Hanging peppers: damping of their swing, and the constraint's force limit (N).
+PEPPER_DAMPING = 0.6
+STEM_MAX_FORCE = 60.0
+SOLVER_ITERATIONS = 30
+
+
+@dataclass(frozen=True)
+class GreenhouseLayout:
+    """What the controller is told about the picking robot (its drawings and datasheets).
+
+    Lengths in metres, in the gantry frame G (see the module docstring). The plant, its peppers and
+    its leaves are *not* part of the layout: the cameras find them.
+    """
+
+    #: World position of the carriage's reference point at zero axes.
+    gantry_origin: tuple[float, float, float] = (0.0, 0.0, 0.80)
+    #: Axis ranges: depth 180 mm, horizontal 230 mm, vertical 180 mm (section 3.2).
+    x_range: tuple[float, float] = (0.0, 0.18)
+    y_range: tuple[float, float] = (-0.115, 0.115)
+    z_range: tuple[float, float] = (0.0, 0.18)
+    home_axes: tuple[float, float, float] = (0.0, 0.0, 0.09)
+    #: Camera centres on the carriage (left, right): a parallel pair 80 mm apart along y.
+    left_camera: tuple[float, float, float] = (0.0, 0.04, 0.0)
+    baseline: float = 0.08
+    #: The pruner's blade point (the notch of its jaws) on the carriage with the stroke retracted.
+    blade_rest: tuple[float, float, float] = (0.08, 0.0, 0.07)
+    #: The picking device's forward stroke (section 3.2: 80 mm).
+    stroke: float = 0.08
+    #: Camera image size and vertical field of view (the datasheet).
+    image_size: tuple[int, int] = (320, 240)
+    fov_deg: float = 70.0
+    #: Axis speed and acceleration limits (m/s, m/s^2), and the stroke's.
+    axis_v_max: float = 0.15
+    axis_a_max: float = 0.6
+    stroke_v_max: float = 0.12
+    stroke_a_max: float = 0.8
+
+    @property
+    def home(self) -> np.ndarray:
+        return np.asarray(self.home_axes, dtype=np.float64)
+
+    @property
+    def ranges(self) -> np.ndarray:
+        """(3, 2) array of (low, high) per axis x, y, z."""
+        return np.array([self.x_range, self.y_range, self.z_range], dtype=np.float64)
+
+    @property
+    def right_camera(self) -> np.ndarray:
+        return np.asarray(self.left_camera) + R_GC @ np.array([self.baseline, 0.0, 0.0])
+
+    @property
+    def blade_extended(self) -> np.ndarray:
+        """The blade point on the carriage at the end of the forward stroke."""
+        return np.asarray(self.blade_rest, dtype=np.float64) + np.array([self.stroke, 0.0, 0.0])
+
+    def datasheet_camera(self) -> PinholeCamera:
+        """Both cameras' intrinsics (identical, ideal pinhole)."""
+        w, h = self.image_size
+        f = 0.5 * h / np.tan(np.radians(self.fov_deg) / 2)
+        return PinholeCamera(intrinsics_matrix(f, f, (w - 1) / 2, (h - 1) / 2), w, h)
+
+    def in_range(self, axes, margin: float = 0.0) -> bool:
+        a = np.asarray(axes, dtype=np.float64)
+        r = self.ranges
+        return bool(np.all(a >= r[:, 0] - margin) and np.all(a <= r[:, 1] + margin))
+
+
+DEFAULT_GREENHOUSE = GreenhouseLayout()
+
+
+# -- scenes ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HangingPepper:
+    """A pepper as the scenario hangs it (ground truth).
+
+    ``branch`` is the world point where its peduncle meets the plant; the peduncle runs straight
+    down ``peduncle`` metres to the pepper's shoulder, and the pepper (a capsule of ``radius`` and
+    cylinder ``length``, long axis vertical) hangs below it.
+    """
+
+    spec: ProduceSpec
+    branch: tuple[float, float, float]
+    peduncle: float
+    radius: float
+    length: float
+
+    @property
+    def colour(self) -> str:
+        return self.spec.name.split("_")[0]
+
+    @property
+    def centre(self) -> np.ndarray:
+        bx, by, bz = self.branch
+        return np.array([bx, by, bz - self.peduncle - self.radius - 0.5 * self.length])
+
+    @property
+    def half_height(self) -> float:
+        """Centre to the top of the pepper (m)."""
+        return self.radius + 0.5 * self.length
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """A leaf (a thin disc, visual only: leaves are soft, the cutter pushes through them)."""
+
+    centre: tuple[float, float, float]
+    radius: float
+    #: Tilt of the disc's normal away from the x axis (rad): about z, then about y.
+    yaw: float
+    pitch: float
+
+
+@dataclass(frozen=True)
+class GreenhouseScene:
+    """One seeded scene: the plant's position (its main stem at ``(plant_x, 0)``), peppers, leaves."""
+
+    plant_x: float
+    peppers: tuple[HangingPepper, ...]
+    leaves: tuple[Leaf, ...]
+
+
+#: Scene sampling: peppers per plant, leaves per plant.
+N_PEPPERS = (2, 4)
+N_LEAVES = (0, 2)
+#: The peppers hang this far (m) in front of the main stem.
+PEPPER_STANDOFF = (0.045, 0.06)
+PEDUNCLE_LENGTH = (0.025, 0.040)
+#: Two peppers are apart in y by at least this (m) unless one hangs well above the other.
+MIN_SIDE_GAP = 0.08
+MIN_VERTICAL_GAP = 0.19
+
+
+def sample_scene(seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_tries: int = 200) -> GreenhouseScene:
+    """A seeded plant: 2-4 peppers whose stems lie mostly, not always, inside the gantry's reach.
+
+    The cuttable middle of each peduncle is drawn from a box a little larger than the reach of the
+    blade at the end of its stroke (axis ranges plus the blade's offset), so now and then a pepper
+    hangs out of reach; each leaf hangs 1.5-4 cm in front of a random pepper, 2.5-7 cm to one side of its axis (over
+    its flank or beside it), at a random height.
+
+    >>> s = sample_scene(3)
+    >>> 2 <= len(s.peppers) <= 4 and s == sample_scene(3)
+    True
+    """
+    rng = np.random.default_rng([int(seed), 61])
+    L = layout
+    g = np.asarray(L.gantry_origin) + L.blade_extended  # blade point in the world at zero axes
+    reach = L.ranges + g[:, None]
+    n = int(rng.integers(N_PEPPERS[0], N_PEPPERS[1] + 1))
+    standoff = float(rng.uniform(*PEPPER_STANDOFF))
+    # the plant's distance: the peppers' depth lies in the reach +- 1 cm, now and then beyond
+    stem_x = float(rng.uniform(reach[0, 0] - 0.01, reach[0, 1] + 0.012))
+    plant_x = stem_x + standoff
+    peppers: list[HangingPepper] = []
+    for _ in range(max_tries):
+        if len(peppers) == n:
+            break
+        spec = CATALOGUE[TARGETS[int(rng.integers(len(TARGETS)))]]
+        j = 1.0 + spec.size_jitter * rng.uniform(-1.0, 1.0, size=2)
+        r, ln = spec.radius * j[0], spec.length * j[1]
+        ped = float(rng.uniform(*PEDUNCLE_LENGTH))
+        cut_y = float(rng.uniform(reach[1, 0] - 0.02, reach[1, 1] + 0.02))
+        cut_z = float(rng.uniform(reach[2, 0] - 0.012, reach[2, 1] + 0.012))
+        x = stem_x + float(rng.uniform(-0.008, 0.008))
+        branch = (x, cut_y, cut_z + 0.5 * ped)
+        cand = HangingPepper(spec, branch, ped, float(r), float(ln))
+        if all(abs(cand.branch[1] - p.branch[1]) >= MIN_SIDE_GAP or abs(cand.branch[2] - p.branch[2]) >= MIN_VERTICAL_GAP
+               for p in peppers):
+            peppers.append(cand)
+    if not peppers:
+        raise ConfigurationError("could not hang a single pepper; check the layout's ranges")
+    leaves = []
+    for _ in range(int(rng.integers(N_LEAVES[0], N_LEAVES[1] + 1))):
+        p = peppers[int(rng.integers(len(peppers)))]
+        c = p.centre
+        gap = float(rng.uniform(0.015, 0.04))
+        oy = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.025, 0.07))  # mostly beside it, over its flank
+        oz = float(rng.uniform(-0.8, 0.8)) * p.half_height
+        leaves.append(Leaf((c[0] - p.radius - gap, c[1] + oy, c[2] + oz), float(rng.uniform(0.025, 0.04)),
+                           float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5))))
+    return GreenhouseScene(plant_x, tuple(peppers), tuple(leaves))
+
+
+@dataclass
+class _Pepper:
+    hanging: HangingPepper
+    body: int
+    stem: int | None  # the peduncle's constraint id; None once cut
+
+
+def _cylinder_between(a, b) -> tuple[list[float], list[float], float]:
+    """Position, quaternion and length of a cylinder (axis local z) from ``a`` to ``b``."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    n = float(np.linalg.norm(d))
+    z = d / n
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, 0.5 * (a + b)
+    pos, quat = pos_quat_from_pose(T)
+    return pos, quat, n
+
+
+@dataclass
+class GreenhouseWorld:
+    """The simulated greenhouse (ground truth). Build once per rig; :meth:`reset` per trial.
+
+    Parameters
+    ----------
+    layout : GreenhouseLayout
+    gui : bool
+        PyBullet window (needs a display).
+    """
+
+    layout: GreenhouseLayout = DEFAULT_GREENHOUSE
+    gui: bool = False
+    sim: Simulation = field(init=False)
+    peppers: list = field(init=False, default_factory=list)
+    #: Functions called after every stereo capture (tests use this to move things behind the
+    #: controller's back).
+    after_capture: list = field(init=False, default_factory=list)
+    #: Ground truth of the last cut (scoring only): blade point, distance to the nearest stem (m).
+    last_cut: dict | None = field(init=False, default=None)
+
+    def __post_init__(self):
+        self.sim = Simulation(gui=self.gui)
+        self.camera = self.layout.datasheet_camera()
+        self.scene: GreenhouseScene | None = None
+        self.reset()
+
+    # -- building ------------------------------------------------------------------------------
+    def reset(self, scene: GreenhouseScene | None = None, axes=None) -> None:
+        """Rebuild everything from nothing (the same seed gives the same trial bit for bit)."""
+        p = self.sim.p
+        self.sim.reset()
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
+        self.after_capture = []
+        self.last_cut = None
+        self.scene = scene
+        plant_x = 0.42 if scene is None else scene.plant_x
+        self._static_box([1.5, 1.5, 0.01], [0.3, 0.0, -0.01], [0.55, 0.52, 0.48, 1])  # floor
+        self._static_box([0.01, 1.0, 0.9], [plant_x + 0.25, 0.0, 0.9], [0.86, 0.87, 0.84, 1], collide=False)  # backdrop
+        self.tray_bounds = (-0.06, plant_x - 0.018, -0.28, 0.28)
+        self.tray_floor_z = 0.40
+        self.tray = self._make_tray()
+        # the plant: a main stem (it collides) and visual branches
+        stem_pos = [plant_x, 0.0, 0.65]
+        self._static_cylinder(0.009, 1.3, stem_pos, [0, 0, 0, 1], collide=True)
+        self.gantry = self._make_gantry()
+        L = self.layout
+        a0 = L.home if axes is None else np.asarray(axes, dtype=np.float64)
+        for j, v in zip(self.axis_joints, a0):
+            p.resetJointState(self.gantry, j, float(v))
+        p.resetJointState(self.gantry, self.stroke_joint, 0.0)
+        self.axes_cmd = a0.copy()
+        self.stroke_cmd = 0.0
+        self.cutter_closed = False
+        self.peppers = []
+        if scene is not None:
+            for hp in scene.peppers:
+                self.peppers.append(self._hang(hp, plant_x))
+            for leaf in scene.leaves:
+                self._make_leaf(leaf)
+        self._apply_commands()
+
+    def _static_box(self, half, pos, rgba, collide=True) -> int:
+        p = self.sim.p
+        col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half) if collide else -1
+        return p.createMultiBody(0, col, p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=rgba), pos)
+
+    def _static_cylinder(self, radius, length, pos, quat, collide=False, rgba=PLANT_RGBA) -> int:
+        p = self.sim.p
+        col = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=length) if collide else -1
+        vis = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=length, rgbaColor=list(rgba))
+        return p.createMultiBody(0, col, vis, list(pos), list(quat))
+
+    def _make_tray(self) -> int:
+        """The collection tray under the plant: a floor and four low walls (blue-grey)."""
+        p = self.sim.p
+        x0, x1, y0, y1 = self.tray_bounds
+        hx, hy, w, t = 0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.05, 0.006
+        boxes = [((hx + t, t, w / 2), (0, hy + t, w / 2)), ((hx + t, t, w / 2), (0, -hy - t, w / 2)),
+                 ((t, hy, w / 2), (hx + t, 0, w / 2)), ((t, hy, w / 2), (-hx - t, 0, w / 2)), ((hx, hy, t / 2), (0, 0, -t / 2))]
+        cols = [p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=e) for e, _ in boxes]
+        vis = [p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.32, 0.40, 0.58, 1]) for e, _ in boxes]
+        base = [0.5 * (x0 + x1), 0.5 * (y0 + y1), self.tray_floor_z]
+        return p.createMultiBody(
+            0, -1, -1, base, linkMasses=[0] * 5, linkCollisionShapeIndices=cols, linkVisualShapeIndices=vis,
+            linkPositions=[o for _, o in boxes], linkOrientations=[[0, 0, 0, 1]] * 5,
+            linkInertialFramePositions=[[0, 0, 0]] * 5, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
+            linkParentIndices=[0] * 5, linkJointTypes=[pybullet.JOINT_FIXED] * 5, linkJointAxis=[[0, 0, 1]] * 5,
+        )
+
+    def _make_gantry(self) -> int:
+        """Fixed base; prismatic x (depth), y (horizontal), z (vertical) carrying the camera head; a
+        prismatic stroke along x carrying the pruner."""
+        p = self.sim.p
+        L = self.layout
+        tiny = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.005)
+        head_half = [0.025, 0.075, 0.03]
+        head_col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=head_half, collisionFramePosition=[-0.03, 0, 0])
+        head_vis = p.createVisualShapeArray(
+            shapeTypes=[pybullet.GEOM_BOX, pybullet.GEOM_CYLINDER, pybullet.GEOM_CYLINDER],
+            halfExtents=[head_half, [0, 0, 0], [0, 0, 0]], radii=[0, 0.012, 0.012], lengths=[0, 0.01, 0.01],
+            rgbaColors=[[0.15, 0.15, 0.17, 1], [0.05, 0.05, 0.05, 1], [0.05, 0.05, 0.05, 1]],
+            visualFramePositions=[[-0.03, 0, 0], [-0.004, L.left_camera[1], 0], [-0.004, -L.left_camera[1], 0]],
+            visualFrameOrientations=[[0, 0, 0, 1]] + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
+        )
+        # the pruner: a bar from the head to the jaws; the link frame sits at the blade point's height
+        b = np.asarray(L.blade_rest)
+        jaw_half = [0.012, 0.010, 0.004]
+        jaw_col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=jaw_half, collisionFramePosition=[b[0] - 0.022, 0, 0])
+        cut_vis = p.createVisualShapeArray(
+            shapeTypes=[pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX],
+            halfExtents=[[0.5 * (b[0] - 0.034), 0.006, 0.004], jaw_half, [0.011, 0.003, 0.003], [0.011, 0.003, 0.003]],
+            rgbaColors=[[0.45, 0.45, 0.47, 1], [0.30, 0.30, 0.32, 1], [0.75, 0.75, 0.78, 1], [0.75, 0.75, 0.78, 1]],
+            visualFramePositions=[[0.5 * (b[0] - 0.034), 0, 0], [b[0] - 0.022, 0, 0], [b[0] - 0.001, 0.011, 0],
+                                  [b[0] - 0.001, -0.011, 0]],
+        )
+        gantry = p.createMultiBody(
+            0, -1, -1, list(L.gantry_origin),
+            linkMasses=[1.0, 1.0, 0.8, 0.2],
+            linkCollisionShapeIndices=[tiny, tiny, head_col, jaw_col],
+            linkVisualShapeIndices=[-1, -1, head_vis, cut_vis],
+            linkPositions=[[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, b[2]]],
+            linkOrientations=[[0, 0, 0, 1]] * 4,
+            linkInertialFramePositions=[[0, 0, 0]] * 4, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 4,
+            linkParentIndices=[0, 1, 2, 3],
+            linkJointTypes=[pybullet.JOINT_PRISMATIC] * 4,
+            linkJointAxis=[[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 0]],
+        )
+        self.axis_joints = [0, 1, 2]
+        self.stroke_joint = 3
+        self.head_link, self.cutter_link = 2, 3
+        for j in (0, 1):  # the slides are inside the frame: they touch nothing
+            p.setCollisionFilterGroupMask(gantry, j, 0, 0)
+        for j in range(4):
+            p.changeDynamics(gantry, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+            p.setJointMotorControl2(gantry, j, pybullet.VELOCITY_CONTROL, force=0.0)
+        return gantry
+
+    def _hang(self, hp: HangingPepper, plant_x: float) -> _Pepper:
+        p = self.sim.p
+        s = hp.spec
+        top = hp.half_height
+        col = p.createCollisionShape(pybullet.GEOM_CAPSULE, radius=hp.radius, height=hp.length)
+        vis = p.createVisualShapeArray(
+            shapeTypes=[pybullet.GEOM_CAPSULE, pybullet.GEOM_CYLINDER],
+            radii=[hp.radius, 0.004], lengths=[hp.length, hp.peduncle + 0.006],
+            rgbaColors=[list(s.rgba), list(PLANT_RGBA)],
+            visualFramePositions=[[0, 0, 0], [0, 0, top + 0.5 * hp.peduncle - 0.003]],
+        )
+        centre = hp.centre
+        body = p.createMultiBody(s.mass, col, vis, centre.tolist(), [0, 0, 0, 1])
+        p.changeDynamics(body, -1, linearDamping=PEPPER_DAMPING, angularDamping=PEPPER_DAMPING, lateralFriction=0.8,
+                         rollingFriction=0.001, spinningFriction=0.001)
+        bx, by, bz = hp.branch
+        stem = p.createConstraint(body, -1, -1, -1, pybullet.JOINT_POINT2POINT, [0, 0, 0],
+                                  [0, 0, top + hp.peduncle], list(hp.branch))
+        p.changeConstraint(stem, maxForce=STEM_MAX_FORCE)
+        # the branch from the main stem to the peduncle (visual)
+        pos, quat, n = _cylinder_between([plant_x, 0.0, bz + 0.03], [bx, by, bz])
+        self._static_cylinder(0.005, n, pos, quat)
+        return _Pepper(hp, body, stem)
+
+    def _make_leaf(self, leaf: Leaf) -> int:
+        p = self.sim.p
+        q = p.getQuaternionFromEuler([0.0, np.pi / 2 + leaf.pitch, leaf.yaw])
+        vis = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=leaf.radius, length=LEAF_THICKNESS, rgbaColor=list(PLANT_RGBA))
+        return p.createMultiBody(0, -1, vis, list(leaf.centre), q)
+
+    # -- commands, readings and cameras (used through GreenhouseIO) -------------------------------
+    def _apply_commands(self) -> None:
+        p = self.sim.p
+        p.setJointMotorControlArray(
+            self.gantry, self.axis_joints + [self.stroke_joint], pybullet.POSITION_CONTROL,
+            targetPositions=[*map(float, self.axes_cmd), float(self.stroke_cmd)],
+            forces=[AXIS_FORCE] * 3 + [STROKE_FORCE], positionGains=[AXIS_POSITION_GAIN] * 4, velocityGains=[1.0] * 4,
+        )
+
+    def axis_readings(self) -> np.ndarray:
+        return np.array([s[0] for s in self.sim.p.getJointStates(self.gantry, self.axis_joints)])
+
+    def stroke_reading(self) -> float:
+        return float(self.sim.p.getJointState(self.gantry, self.stroke_joint)[0])
+
+    def camera_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """True world poses ``T_WC`` of the left and right cameras (from the head link)."""
+        T_head = self.sim.link_pose(self.gantry, self.head_link)
+        out = []
+        for c in (np.asarray(self.layout.left_camera), self.layout.right_camera):
+            T = np.eye(4)
+            T[:3, :3] = R_GC
+            T[:3, 3] = c
+            out.append(T_head @ T)
+        return out[0], out[1]
+
+    def render_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        """Left and right RGB images (H, W, 3) uint8 (ER_TINY_RENDERER)."""
+        cam = self.camera
+        out = []
+        for T_WC in self.camera_poses():
+            view, proj = pybullet_from_camera(cam.K, T_WC, cam.width, cam.height, near=0.05, far=2.0)
+            img = self.sim.p.getCameraImage(cam.width, cam.height, view, proj, renderer=pybullet.ER_TINY_RENDERER,
+                                            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
+            out.append(np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (cam.height, cam.width, 4))[..., :3]))
+        return out[0], out[1]
+
+    def tray_load(self) -> float:
+        """The tray's load cell: the sum of the contact normal forces on it, in kg (divided by g)."""
+        pts = self.sim.p.getContactPoints(bodyA=self.tray)
+        return float(sum(c[9] for c in pts)) / 9.81
+
+    def close_cutter(self) -> None:
+        """Close the pruner: the stems between its jaws are cut (the physics of cutting)."""
+        self.cutter_closed = True
+        blade = self.blade_point()
+        best = np.inf
+        for pep in self.peppers:
+            d = self.stem_distance(pep, blade)
+            best = min(best, d)
+            if pep.stem is not None and d <= CUT_TOLERANCE:
+                self.sim.p.removeConstraint(pep.stem)
+                pep.stem = None
+        self.last_cut = {"blade": blade, "distance": float(best)}
+
+    def open_cutter(self) -> None:
+        self.cutter_closed = False
+
+    # -- ground truth (the cut's physics, scoring and tests) --------------------------------------
+    def blade_point(self) -> np.ndarray:
+        """The true world position of the pruner's blade point (the jaws' notch)."""
+        T = self.sim.link_pose(self.gantry, self.cutter_link)
+        return (T @ np.r_[self.layout.blade_rest[0], 0.0, 0.0, 1.0])[:3]
+
+    def stem_segment(self, pep: _Pepper) -> tuple[np.ndarray, np.ndarray]:
+        """The cuttable part of a pepper's peduncle now (world): from above the shoulder to below
+        the branch."""
+        hp = pep.hanging
+        T = self.sim.body_pose(pep.body)
+        a = (T @ np.r_[0, 0, hp.half_height + CUT_END_MARGIN, 1.0])[:3]
+        b = (T @ np.r_[0, 0, hp.half_height + hp.peduncle - CUT_END_MARGIN, 1.0])[:3]
+        return a, b
+
+    def stem_distance(self, pep: _Pepper, point) -> float:
+        a, b = self.stem_segment(pep)
+        d = b - a
+        t = float(np.clip((np.asarray(point) - a) @ d / (d @ d), 0.0, 1.0))
+        return float(np.linalg.norm(np.asarray(point) - (a + t * d)))
+
+    def pepper_position(self, i: int) -> np.ndarray:
+        return self.sim.body_pose(self.peppers[i].body)[:3, 3]
+
+    def in_tray(self, i: int, max_speed: float = 0.05) -> bool:
+        """Pepper ``i`` is at rest in the tray (lying, or standing on its end: centre < 9 cm up)."""
+        x, y, z = self.pepper_position(i)
+        x0, x1, y0, y1 = self.tray_bounds
+        v = np.linalg.norm(self.sim.p.getBaseVelocity(self.peppers[i].body)[0])
+        return x0 < x < x1 and y0 < y < y1 and z < self.tray_floor_z + 0.09 and v < max_speed
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+class GreenhouseIO:
+    """The controller's I/O on the greenhouse robot.
+
+    A stereo pair, the gantry's axis readings and stroke reading, set points, the pruner, the
+    tray's load cell and the clock. No body poses, no camera poses, no stem positions.
+
+    Parameters
+    ----------
+    world : GreenhouseWorld
+    control_substeps : int
+        Physics steps per control tick (1: the controller runs at the physics rate, 240 Hz).
+    """
+
+    def __init__(self, world: GreenhouseWorld, control_substeps: int = 1):
+        if control_substeps < 1:
+            raise ConfigurationError("control_substeps must be >= 1")
+        self._w = world
+        self.control_substeps = int(control_substeps)
+        self.frames = 0
+        #: Functions called after every control tick (the trial recorder uses this).
+        self.tick_hooks: list = []
+
+    @property
+    def dt(self) -> float:
+        return TIME_STEP * self.control_substeps
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the trial started."""
+        return self._w.sim.time
+
+    def capture_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        """One picture from each camera (RGB uint8), taken at the same instant."""
+        pair = self._w.render_pair()
+        self.frames += 1
+        for hook in list(self._w.after_capture):
+            hook()
+        return pair
+
+    def axes(self) -> np.ndarray:
+        """The gantry's axis readings (x depth, y horizontal, z vertical; m)."""
+        return self._w.axis_readings()
+
+    def stroke(self) -> float:
+        """The cutter's stroke reading (m; 0 retracted)."""
+        return self._w.stroke_reading()
+
+    def tray_weight(self) -> float:
+        """The collection tray's load cell (kg, unfiltered)."""
+        return self._w.tray_load()
+
+    def command_axes(self, axes, stroke: float | None = None) -> None:
+        """Set the axis targets (and optionally the stroke's) and run one control tick."""
+        self._w.axes_cmd = np.asarray(axes, dtype=np.float64).copy()
+        if stroke is not None:
+            self._w.stroke_cmd = float(stroke)
+        self._tick()
+
+    def cutter(self, close: bool) -> None:
+        """Close (cut) or open the pruner."""
+        if close:
+            self._w.close_cutter()
+        else:
+            self._w.open_cutter()
+
+    def wait(self, seconds: float) -> None:
+        """Hold the current targets for ``seconds`` of simulated time."""
+        for _ in range(int(round(seconds / self.dt))):
+            self._tick()
+
+    def _tick(self) -> None:
+        self._w._apply_commands()
+        self._w.sim.step(self.control_substeps)
+        for hook in self.tick_hooks:
+            hook()

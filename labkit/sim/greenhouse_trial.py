@@ -1,0 +1,208 @@
+"""One pick trial in the greenhouse: hang a seeded plant, pick, score; and its recording.
+
+:class:`GreenhouseRig` owns one :class:`~labkit.sim.greenhouse.GreenhouseWorld` (one PyBullet
+client). :meth:`GreenhouseRig.run_trial` rebuilds the scene of a seed from nothing, lets the
+coordinator pick, then scores the trial from the ground truth (which stems were cut, which peppers
+lie at rest in the tray). The controller never sees the ground truth; the scorer sees nothing else::
+
+    with GreenhouseRig() as rig:
+        result = rig.run_trial(seed=1)
+        result.success, result.move_to_target_s, result.target_to_station_s
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from labkit.errors import CalibrationError
+from labkit.sim.greenhouse import R_GC, DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseLayout, GreenhouseWorld, sample_scene
+from labkit.sim.greenhouse_control import GreenhouseCoordinator, GreenhouseFailure
+from labkit.sim.greenhouse_vision import StereoVision
+from labkit.sim.trial import TrialResult
+
+__all__ = ["GreenhouseRig", "GreenhouseRecorder", "load_greenhouse_recording"]
+
+#: The plant settles this long after being hung, and the tray this long after the pick (s).
+SETTLE_BEFORE_S = 0.3
+SETTLE_AFTER_S = 0.5
+#: Surveyed reference positions of the set-up (stem point in the gantry frame, m) and the axes to
+#: look from: the home pose and the cutting distance.
+REFERENCE_STEMS = (
+    ((0.25, 0.0, 0.16), (0.0, 0.0, 0.09)),
+    ((0.30, 0.03, 0.12), (0.0, 0.0, 0.09)),
+    ((0.25, 0.0, 0.16), (0.09, 0.0, 0.09)),
+    ((0.25, -0.02, 0.18), (0.09, 0.0, 0.11)),
+)
+#: Frames per simulated second in a recording.
+RECORD_RATE_HZ = 30.0
+
+
+class GreenhouseRig:
+    """The greenhouse picking robot: one world, its I/O, the stereo vision and the coordinator.
+
+    Parameters
+    ----------
+    layout : GreenhouseLayout
+    gui : bool
+    """
+
+    def __init__(self, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, gui: bool = False, calibrate: bool = True):
+        self.layout = layout
+        self.world = GreenhouseWorld(layout=layout, gui=gui)
+        self.io = GreenhouseIO(self.world)
+        self.vision = StereoVision(layout.datasheet_camera(), layout.baseline)
+        self.setup_result = self.setup() if calibrate else None
+
+    def setup(self) -> dict:
+        """The set-up phase: measure the stereo offsets of each pepper colour on a reference pepper.
+
+        A technician hangs a reference pepper of each colour from a fixture at surveyed positions
+        (:data:`REFERENCE_STEMS`, in front of the home pose) and the rig looks at it from the home
+        pose and from the cutting distance. The mean difference between the surveyed and the
+        triangulated centroid, then the stem point, becomes the vision's per-colour correction
+        (:attr:`StereoVision.offsets`, :attr:`StereoVision.stem_offsets`). Returns the residuals.
+        """
+        from labkit.sim.greenhouse import GreenhouseScene, HangingPepper
+        from labkit.sim.greenhouse_control import GreenhouseCoordinator
+        from labkit.sim.greenhouse_vision import STEM_ABOVE_TOP
+        from labkit.sim.produce import CATALOGUE
+
+        L, w, io, vis = self.layout, self.world, self.io, self.vision
+        co = GreenhouseCoordinator(io, vis, L)
+        g0 = np.asarray(L.gantry_origin)
+        out = {}
+        for colour in vis.colours:
+            spec = CATALOGUE[f"{colour}_pepper"]
+            for stage in ("offsets", "stem_offsets"):
+                errs = []
+                for stem_G, axes in REFERENCE_STEMS:
+                    stem_W = g0 + np.asarray(stem_G)
+                    hp = HangingPepper(spec, tuple(stem_W + [0, 0, 0.015]), 0.03, spec.radius, spec.length)
+                    w.reset(GreenhouseScene(float(stem_W[0]) + 0.05, (hp,), ()), axes=axes)
+                    io.wait(0.2)
+                    dets = vis.detect(*io.capture_pair())
+                    if len(dets) != 1:
+                        continue
+                    d = dets[0]
+                    centre_C = R_GC.T @ (w.pepper_position(0) - g0 - np.asarray(axes) - co.c_left)
+                    top_W = w.pepper_position(0) + [0, 0, hp.half_height + STEM_ABOVE_TOP]
+                    stem_C = R_GC.T @ (top_W - g0 - np.asarray(axes) - co.c_left)
+                    errs.append(centre_C - d.position if stage == "offsets" else stem_C - d.stem)
+                if len(errs) < 2:
+                    raise CalibrationError(f"the reference {colour} pepper was seen in {len(errs)} of "
+                                           f"{len(REFERENCE_STEMS)} views; check the set-up")
+                getattr(vis, stage)[colour] = getattr(vis, stage)[colour] + np.mean(errs, axis=0)
+                out[(colour, stage)] = float(1000 * np.max(np.linalg.norm(np.asarray(errs) - np.mean(errs, axis=0), axis=1)))
+        w.reset()
+        return {"max_residual_mm": max(out.values()), "sim_s": io.time}
+
+    def scene(self, seed: int):
+        return sample_scene(seed, self.layout)
+
+    def run_trial(self, seed: int, trial: int | None = None, recorder=None) -> TrialResult:
+        """Hang scene ``seed``, pick once, score. The same seed gives the same result bit for bit."""
+        t_wall = time.perf_counter()
+        scene = self.scene(seed)
+        self.world.reset(scene)
+        if recorder is not None:
+            recorder.attach(self.world, self.io)
+        self.io.wait(SETTLE_BEFORE_S)
+        t0 = self.io.time
+        rep = GreenhouseCoordinator(self.io, self.vision, self.layout).pick()
+        self.io.wait(SETTLE_AFTER_S)
+        t_sim = self.io.time - t0
+        # -- scoring from the ground truth -------------------------------------------------------
+        w = self.world
+        cut = [i for i, p in enumerate(w.peppers) if p.stem is None]
+        in_tray = [i for i in range(len(w.peppers)) if w.in_tray(i)]
+        failure = rep.failure.value if rep.failure else None
+        success = rep.success and len(cut) == 1 and in_tray == cut
+        if rep.success and not success:
+            failure = (GreenhouseFailure.DROPPED if cut and not in_tray else GreenhouseFailure.NOT_DELIVERED).value
+        kind = None
+        if rep.target is not None:
+            kind = rep.target.colour + "_pepper"
+        cut_err = None if w.last_cut is None else 1000.0 * w.last_cut["distance"]
+        if recorder is not None:
+            recorder.detach()
+        return TrialResult(
+            trial=int(seed if trial is None else trial), seed=int(seed), success=bool(success), failure=failure,
+            move_to_target_s=rep.move_to_target_s, target_to_station_s=rep.target_to_station_s,
+            detail=rep.detail, n_detections=rep.n_detections, target_kind=kind,
+            position_error_mm=cut_err, sim_time_s=t_sim, wall_time_s=time.perf_counter() - t_wall,
+            states=rep.states,
+        )
+
+    def close(self) -> None:
+        self.world.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class GreenhouseRecorder:
+    """Collects frames of a greenhouse trial: axis and stroke readings, true pepper poses.
+
+    (The bench's :class:`labkit.sim.record.Recorder` reads arm joints and fingers; this one reads
+    the gantry.) A recording is visual data, not controller input.
+    """
+
+    def __init__(self, rate_hz: float = RECORD_RATE_HZ):
+        self.rate_hz = float(rate_hz)
+        self.t, self.axes, self.stroke, self.items = [], [], [], []
+        self._world = self._io = None
+        self._next = 0.0
+
+    def attach(self, world, io) -> None:
+        self._world, self._io = world, io
+        sc = world.scene
+        self.meta = {
+            "scenario": "greenhouse",
+            "items": [dict(name=p.hanging.spec.name, radius=p.hanging.radius, length=p.hanging.length,
+                           shape="capsule", rgba=list(p.hanging.spec.rgba), branch=list(p.hanging.branch))
+                      for p in world.peppers],
+            "plant_x": None if sc is None else sc.plant_x,
+            "leaves": [] if sc is None else [dict(centre=list(lf.centre), radius=lf.radius) for lf in sc.leaves],
+            "gantry_origin": list(world.layout.gantry_origin),
+            "tray_bounds": list(world.tray_bounds), "tray_floor_z": world.tray_floor_z,
+        }
+        io.tick_hooks.append(self._tick)
+        self._next = io.time
+        self._tick()
+
+    def _tick(self) -> None:
+        io, w = self._io, self._world
+        if io.time + 1e-9 < self._next:
+            return
+        self._next += 1.0 / self.rate_hz
+        self.t.append(io.time)
+        self.axes.append(io.axes())
+        self.stroke.append(io.stroke())
+        self.items.append([w.sim.body_pose(p.body) for p in w.peppers])
+
+    def detach(self) -> None:
+        if self._io is not None and self._tick in self._io.tick_hooks:
+            self._io.tick_hooks.remove(self._tick)
+
+    def save(self, path, result=None) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = dict(self.meta, result=None if result is None else result.to_json())
+        np.savez_compressed(path, t=np.array(self.t), axes=np.array(self.axes), stroke=np.array(self.stroke),
+                            items=np.array(self.items), meta=json.dumps(meta))
+        return path
+
+
+def load_greenhouse_recording(path) -> dict:
+    """A recording as a dict: ``t`` (N,), ``axes`` (N, 3), ``stroke`` (N,), ``items`` (N, M, 4, 4), ``meta``."""
+    with np.load(path, allow_pickle=False) as z:
+        out = {k: z[k] for k in ("t", "axes", "stroke", "items")}
+        out["meta"] = json.loads(str(z["meta"]))
+    return out
