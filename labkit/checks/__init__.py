@@ -14,6 +14,7 @@ when it is set; ``labkit grade`` uses that to score a notebook.
 =====================  =========================================================
 notebook               checks
 =====================  =========================================================
+00 tour                check_compose, check_tool_point_at_zero
 01 transforms          check_rot_z, check_inverse_pose, check_rotation_angle
 02 DH and FK           check_link_transform, check_fk_seed_arm
 03 closed-form IK      check_theta1, check_theta3, check_wrist_flip
@@ -62,6 +63,7 @@ from labkit.checks.numeric import check_central_difference, check_dls_step
 from labkit.checks.rig import check_grasp_pose, check_quickest_branch
 from labkit.checks.servo import check_adaptive_gain, check_ibvs_velocity, check_interaction_matrix
 from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
+from labkit.checks.tour import check_compose, check_tool_point_at_zero
 from labkit.checks.transforms import check_inverse_pose, check_rot_z, check_rotation_angle
 
 __all__ = [
@@ -77,4 +79,5 @@ __all__ = [
     "check_interaction_matrix", "check_ibvs_velocity", "check_adaptive_gain",
     "check_grasp_pose", "check_quickest_branch",
     "check_wilson", "check_table2",
+    "check_compose", "check_tool_point_at_zero",
 ]

@@ -399,7 +399,37 @@ def table2_all_completed(recs):
     return len(recs), len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in ok]))
 
 
+def compose_reversed(T_AB, T_BC):
+    return T_BC @ T_AB
+
+
+def compose_elementwise(T_AB, T_BC):
+    return T_AB * T_BC
+
+
+def compose_inverted(T_AB, T_BC):
+    return np.linalg.inv(T_AB) @ T_BC
+
+
+def tool_up(d1, d2, d3, d4, d5):
+    return (d1 + d2 + d3, 0.0, -d4 + d5)
+
+
+def tool_flange(d1, d2, d3, d4, d5):
+    return (d1 + d2 + d3, 0.0, -d4)
+
+
+def tool_no_d3(d1, d2, d3, d4, d5):
+    return (d1 + d2, 0.0, -d4 - d5)
+
+
 WRONG = [
+    ("check_compose", compose_reversed, "you multiplied in the other order"),
+    ("check_compose", compose_elementwise, "not element by element"),
+    ("check_compose", compose_inverted, "you inverted one of them"),
+    ("check_tool_point_at_zero", tool_up, "the tool length d5 goes down"),
+    ("check_tool_point_at_zero", tool_flange, "you stopped at the flange"),
+    ("check_tool_point_at_zero", tool_no_d3, "the elbow offset d3 runs along x"),
     ("check_wilson", wilson_wald, "this is the normal (Wald) interval"),
     ("check_wilson", wilson_90, "1.645 gives a 90% interval"),
     ("check_wilson", wilson_no_quarter, "you left it out"),
