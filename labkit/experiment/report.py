@@ -151,6 +151,14 @@ def write_report(out, summary: dict) -> Path:
         lines += ["", "Replay one with `labkit pick --seed SEED --record trial.npz` and `labkit view --replay trial.npz`."]
     else:
         lines.append("None.")
+    lines += [
+        "",
+        "## Open against closed loop",
+        "",
+        "The paper claims robustness to calibration error for its image-based control. Measure it with "
+        "`labkit sweep --fault calib-deg --levels 0 2 4 6 8 --loop both`, which runs one experiment per level and "
+        "loop and writes `report.md` and `sweep.png` with both curves (the README quotes a run).",
+    ]
     lines += ["", "## Plots", ""] + [f"![{n}]({n})" for n in plots]
     s = summary.get("setup") or {}
     if s:

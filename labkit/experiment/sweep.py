@@ -48,7 +48,35 @@ def run_sweep(fault: str, levels, out, trials: int = 40, seed: int = 0, loops=("
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     plot_sweep(result, out / "sweep.png")
+    write_sweep_report(result, out / "report.md", trials=trials, seed=seed)
     return result
+
+
+def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
+    """``report.md`` of a sweep: success against the fault's level, open and closed loop side by side."""
+    levels = sorted({r["level"] for r in result["rows"]})
+    loops = [lp for lp in ("open", "closed") if any(r["loop"] == lp for r in result["rows"])]
+    name = {"open": "look-then-move (open loop, the paper's section 4.1)", "closed": "closed loop (image point servo before the grasp)"}
+    cell = {(r["loop"], r["level"]): r for r in result["rows"]}
+    lines = [
+        f"# labkit sweep: {result['label']}",
+        "",
+        f"{trials} bench trials per point, seed {seed}; each point is an experiment of its own in this directory "
+        f"(`<loop>_<level>/report.md`). Success with its Wilson 95% interval:",
+        "",
+        "| | " + " | ".join(f"{lv:g}" for lv in levels) + " |",
+        "|---|" + "---:|" * len(levels),
+    ]
+    for lp in loops:
+        row = []
+        for lv in levels:
+            r = cell.get((lp, lv))
+            row.append("" if r is None else f"{r['completed']}/{r['trials']} ({100 * r['wilson_95'][0]:.0f}-{100 * r['wilson_95'][1]:.0f}%)")
+        lines.append(f"| {name[lp]} | " + " | ".join(row) + " |")
+    lines += ["", "![sweep](sweep.png)", "", "Failures by level:", ""]
+    for r in result["rows"]:
+        lines.append(f"- {r['loop']} at {r['level']:g}: {r['failures'] or 'none'}")
+    Path(path).write_text("\n".join(lines) + "\n")
 
 
 def plot_sweep(result: dict, path) -> None:
