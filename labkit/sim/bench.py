@@ -40,6 +40,13 @@ ARM_VELOCITY_GAIN = 1.0
 ARM_MAX_TORQUE = (80.0, 80.0, 40.0, 12.0, 12.0, 6.0)
 #: Position gain of the finger servos (stiff enough that a hanging pepper cannot push a finger in).
 FINGER_POSITION_GAIN = 0.5
+#: Produce moving slower than this (m/s, rad/s) counts as at rest.
+REST_SPEED = 0.002
+REST_SPIN = 0.02
+#: Produce within this distance (m) of the tool is woken when the fingers move, and never put to sleep.
+WAKE_RADIUS = 0.15
+#: How often (simulated s) resting produce away from the hand is put to sleep.
+SLEEP_CHECK_S = 0.25
 #: Largest force (N) of the finger coupling.
 GEAR_MAX_FORCE = 10.0
 #: Constraint-solver iterations per step (PyBullet default 50). Fewer (30) leave the finger
@@ -159,6 +166,11 @@ class BenchWorld:
         self.bin = self._make_bin()
         self.robot = p.loadURDF(str(self.urdf_path), basePosition=self.T_WB[:3, 3].tolist(), useFixedBase=True,
                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        # the pedestal is bolted to the table and the bin stands on it: their resting contacts carry no
+        # information but cost more than half of every step; the arm's links still collide with both
+        p.setCollisionFilterPair(self.robot, self.table, -1, -1, 0)
+        for link in range(-1, p.getNumJoints(self.bin)):
+            p.setCollisionFilterPair(self.bin, self.table, link, -1, 0)
         names = {p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))}
         links = {p.getJointInfo(self.robot, j)[12].decode(): j for j in range(p.getNumJoints(self.robot))}
         self.arm_joints = [names[n] for n in JOINT_NAMES[:6]]
@@ -249,12 +261,34 @@ class BenchWorld:
             )
             self._s_sent = self.s_cmd
 
-    def wake_items(self) -> None:
-        """Wake every produce body. Resting produce may sleep (it halves the cost of a step); a
-        sleeping body is not woken when a finger moves *away* from it, and would hang in the air
-        when the hand opens. The world calls this whenever the finger command changes."""
+    def wake_items(self, radius: float = WAKE_RADIUS) -> None:
+        """Wake the produce near the hand. Resting produce may sleep (an awake item costs as much as
+        the rest of a step); a sleeping body is not woken when a finger moves *away* from it, and
+        would hang in the air when the hand opens. The world calls this whenever the finger command
+        changes; only items within ``radius`` (m) of the palm can be touched by it."""
+        hand = self.sim.link_pose(self.robot, self.tool_link)[:3, 3]
         for it in self.items:
-            self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_WAKE_UP)
+            pos = self.sim.p.getBasePositionAndOrientation(it.body)[0]
+            if np.linalg.norm(np.asarray(pos) - hand) < radius:
+                self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_WAKE_UP)
+
+    def sleep_resting_items(self, v_max: float = REST_SPEED, w_max: float = REST_SPIN, away_from_hand: bool = False) -> int:
+        """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets a
+        body sleep; a new scene's produce would be awake, and costly, through the whole approach).
+        Returns how many items were put to sleep; moving ones (and, with ``away_from_hand``, those the
+        hand could be touching) are left alone. :class:`RigIO` calls it every :data:`SLEEP_CHECK_S`."""
+        n = 0
+        hand = self.sim.link_pose(self.robot, self.tool_link)[:3, 3] if away_from_hand else None
+        for it in self.items:
+            if hand is not None:
+                pos = self.sim.p.getBasePositionAndOrientation(it.body)[0]
+                if np.linalg.norm(np.asarray(pos) - hand) < WAKE_RADIUS:
+                    continue  # the hand may be touching it
+            v, w = self.sim.p.getBaseVelocity(it.body)
+            if np.linalg.norm(v) < v_max and np.linalg.norm(w) < w_max:
+                self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_SLEEP)
+                n += 1
+        return n
 
     def joint_readings(self) -> np.ndarray:
         return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.arm_joints)])
@@ -320,6 +354,7 @@ class RigIO:
         self.frames = 0
         #: Functions called after every control tick (the trial recorder uses this).
         self.tick_hooks: list = []
+        self._next_sleep_check = 0
 
     @property
     def dt(self) -> float:
@@ -329,6 +364,14 @@ class RigIO:
     def time(self) -> float:
         """Simulated seconds since the trial started."""
         return self._w.sim.time
+
+    def _after_tick(self) -> None:
+        w = self._w
+        if w.sim.steps >= self._next_sleep_check:
+            self._next_sleep_check = w.sim.steps + int(round(SLEEP_CHECK_S / TIME_STEP))
+            w.sleep_resting_items(away_from_hand=True)
+        for hook in self.tick_hooks:
+            hook()
 
     def capture(self) -> np.ndarray | None:
         """Take a picture with the fixed camera (RGB uint8); ``None`` if the frame was dropped."""
@@ -354,8 +397,7 @@ class RigIO:
         self._w.q_cmd = np.asarray(q, dtype=np.float64).copy()
         self._w._apply_commands(np.zeros(6) if qd is None else qd)
         self._w.sim.step(self.control_substeps)
-        for hook in self.tick_hooks:
-            hook()
+        self._after_tick()
 
     def grip(self, opening: float) -> None:
         """Set the fingers' target opening (m each; 0 closes them with the full squeeze force)."""
@@ -370,5 +412,4 @@ class RigIO:
         for _ in range(n):
             self._w._apply_commands(np.zeros(6))
             self._w.sim.step(self.control_substeps)
-            for hook in self.tick_hooks:
-                hook()
+            self._after_tick()

@@ -220,6 +220,7 @@ class BenchRig:
         if recorder is not None:
             recorder.attach(self.world, self.io)
         self.io.wait(SETTLE_BEFORE_S)
+        self.world.sleep_resting_items()
         t0 = self.io.time
         rep = Coordinator(self.io, self.vision, self.layout, closed_loop=self.closed_loop).pick()
         self.io.wait(SETTLE_AFTER_S)
