@@ -166,11 +166,9 @@ class BenchWorld:
         self.bin = self._make_bin()
         self.robot = p.loadURDF(str(self.urdf_path), basePosition=self.T_WB[:3, 3].tolist(), useFixedBase=True,
                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
-        # the pedestal is bolted to the table and the bin stands on it: their resting contacts carry no
-        # information but cost more than half of every step; the arm's links still collide with both
-        p.setCollisionFilterPair(self.robot, self.table, -1, -1, 0)
-        for link in range(-1, p.getNumJoints(self.bin)):
-            p.setCollisionFilterPair(self.bin, self.table, link, -1, 0)
+        # (Filtering the resting contacts of the bolted pedestal and the bin with the table would halve
+        # the cost of a resting step, but it changes how the solver resolves the other contacts: two of
+        # the 200 experiment descents then trip the collision limit. Left on until that is understood.)
         names = {p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))}
         links = {p.getJointInfo(self.robot, j)[12].decode(): j for j in range(p.getNumJoints(self.robot))}
         self.arm_joints = [names[n] for n in JOINT_NAMES[:6]]
