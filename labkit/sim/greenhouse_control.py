@@ -87,6 +87,9 @@ MAX_STEP = 0.08
 CONVERGED_PX = 1.5
 CONVERGED_DEPTH = 0.003
 MAX_LOOKS = 10
+#: Converged at the end of the range (the stem within REACH_MARGIN beyond it): the axes this close
+#: (m; x, y, z) to the range's end nearest the stem (about CONVERGED_PX and CONVERGED_DEPTH).
+CONVERGED_AT_EDGE = np.array([0.003, 0.0015, 0.0015])
 #: Looks in a row that may lose the target (not matched) before giving up, and looks in all where
 #: its stem may stay hidden (leaves, image border).
 MAX_LOST_LOOKS = 2
@@ -94,8 +97,14 @@ MAX_UNCLEAN_LOOKS = 3
 #: While its top is hidden, a pepper's stem is guessed this far (m) above its centroid (half a
 #: typical pepper plus the cut point's height above the shoulder).
 ROUGH_STEM_ABOVE_CENTRE = 0.077
-#: Slack (m) on the working range when deciding that a stem is out of reach.
-REACH_MARGIN = 0.002
+#: Slack (m) on the working range when deciding that a stem is out of reach: the gantry stops at
+#: the end of its range and the stem, this close beyond it, is still between the pruner's jaws.
+REACH_MARGIN = 0.006
+#: A stem seen from afar this far (m) beyond the range may still be within REACH_MARGIN: approach
+#: it and judge from close up.
+APPROACH_MARGIN = 0.015
+#: Sideways offset (m) of the second and third views when the tracked pepper was lost.
+LOOK_AROUND = 0.03
 #: A detection is the tracked pepper if its stem is within this distance (m) of the estimate.
 ASSOCIATION_RADIUS = 0.05
 #: ... or of the guess, while the stem was hidden.
@@ -318,17 +327,18 @@ class GreenhouseCoordinator:
             stem_G = self.gantry_from_camera(self.stem_estimate(d), axes)
             goal = self.axes_for_stem(stem_G)
             # reachable first, then the ones whose stem was seen, then the nearest
-            cands.append((not L.in_range(goal, margin=REACH_MARGIN), not d.clean, float(np.linalg.norm(goal - axes)), stem_G, d))
-        cands.sort(key=lambda c: c[:3])
+            cands.append((not L.in_range(goal, margin=APPROACH_MARGIN), not L.in_range(goal, margin=REACH_MARGIN),
+                          not d.clean, float(np.linalg.norm(goal - axes)), stem_G, d))
+        cands.sort(key=lambda c: c[:4])
         if cands[0][0]:
-            d, goal = cands[0][4], self.axes_for_stem(cands[0][3])
+            d, goal = cands[0][5], self.axes_for_stem(cands[0][4])
             raise _Abort(GreenhouseFailure.UNREACHABLE, f"the nearest stem ({d.colour} pepper) needs axes "
                          f"{np.round(1000 * goal).astype(int).tolist()} mm, outside the working range")
         rep.t_motion_start = io.time
         self._enter(rep, S.TRACK)
         why: list[_Abort] = []
         tracked = False
-        for unreachable, _, _, stem_G, det in cands:
+        for unreachable, _, _, _, stem_G, det in cands:
             if unreachable:
                 break
             rep.target = det
@@ -388,6 +398,11 @@ class GreenhouseCoordinator:
                 rep.errors.append(e.tolist())
                 if det.clean and np.all(np.abs(e[:2]) < CONVERGED_PX) and abs(e[2]) < CONVERGED_DEPTH:
                     return stem_G, axes
+                want = self.axes_for_stem(stem_G)
+                edge = np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
+                if (det.clean and not L.in_range(want) and L.in_range(want, margin=REACH_MARGIN)
+                        and np.all(np.abs(edge - axes) < CONVERGED_AT_EDGE)):
+                    return stem_G, axes  # at the end of the range, the stem just beyond it
                 if not det.clean:
                     unclean += 1
                     if unclean > MAX_UNCLEAN_LOOKS:
@@ -395,13 +410,28 @@ class GreenhouseCoordinator:
                     e[2] = 0.0  # a region cut by the border or a leaf: centre it first, hold the depth
                 step = -SERVO_GAIN * R_GC @ (self.G @ e)
                 goal = axes + step * min(1.0, MAX_STEP / max(float(np.linalg.norm(step)), 1e-12))
+                if det.clean and not L.in_range(want):
+                    # the image goal lies beyond the range: go to the range's end nearest the stem
+                    # (in metres: at the end of the range the pixel goal no longer applies), then
+                    # cut there (within REACH_MARGIN) or give up (beyond it)
+                    goal = axes + (edge - axes) * min(1.0, MAX_STEP / max(float(np.linalg.norm(edge - axes)), 1e-12))
             else:
-                goal = self.axes_for_stem(stem_G)  # hold on to the last estimate
-            if not L.in_range(goal, margin=REACH_MARGIN):
-                if det is not None and det.clean:
-                    raise _Abort(GreenhouseFailure.UNREACHABLE, f"the stem needs axes {np.round(1000 * goal).astype(int).tolist()} "
+                # lost (a leaf in front of one camera, say): look from beside the last estimate,
+                # alternately to either side, instead of taking the same picture again
+                side = LOOK_AROUND * (1.0 if lost % 2 else -1.0)
+                goal = self.axes_for_stem(stem_G) + np.array([0.0, side, 0.0])
+                goal = np.clip(goal, L.ranges[:, 0], L.ranges[:, 1])
+            if det is not None and det.clean:
+                want = self.axes_for_stem(stem_G)
+                edge = np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
+                # beyond reach: certain if far beyond, or if seen from as close as the range allows
+                # (stereo depth is coarse from afar: 3-5 mm per pixel at 0.2-0.25 m)
+                if not L.in_range(want, margin=APPROACH_MARGIN) or (
+                        not L.in_range(want, margin=REACH_MARGIN) and np.all(np.abs(edge - axes) < 2 * CONVERGED_AT_EDGE)):
+                    raise _Abort(GreenhouseFailure.UNREACHABLE, f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
                                  "mm, outside the working range")
-                # a guessed stem: get as close as the range allows and look again
+            # a guessed stem, or one seen from afar just beyond reach: get as close as the range
+            # allows and look again
             rough = det is None or not det.clean
             self._check(self.gantry.move_to(goal), "the visual feedback")
             dets, axes = self._look()

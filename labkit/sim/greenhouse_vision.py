@@ -11,7 +11,11 @@ The stem is not segmented (it has the plant's colour, like the leaves): it is ta
 :data:`STEM_ABOVE_TOP` above the top of the pepper's region, on the column of the region's top. A
 pepper whose top may be hidden -- plant-coloured pixels (a leaf) against the upper part of its
 outline, a region too short for a whole pepper, a top off the body's axis, or a region cut by the
-image border -- is flagged: its stem cannot be trusted.
+image border -- is flagged: its stem cannot be trusted. The two cameras look from 80 mm apart: a top
+hidden in the left image but whole in the right one is taken from the right one (shifted by the
+disparity). A pepper whose lower part one camera cannot see (its two regions share their top row and
+width, not their area; or their bottom row) is matched on that end, and its depth taken from that
+end's disparity.
 
 It knows the cameras' intrinsics and baseline (the datasheet and the drawing): nothing of the
 simulated world.
@@ -58,12 +62,29 @@ class _Region:
     centroid: tuple[float, float]
     bbox: tuple[int, int, int, int]
     top: tuple[float, float]      # (u, v) of the region's top (column of its top band, first row)
+    bottom: tuple[float, float]   # (u, v) of its bottom (column of its bottom band, last row)
     axis_u: float                 # column of the body's axis (middle rows)
     width_px: float
     height_px: float
     own: np.ndarray               # the region's mask in its padded box
     origin: tuple[int, int]       # that box's top-left pixel
     on_border: bool
+
+
+#: Rows (pixels) by which the tops of one pepper's two regions may differ.
+TOP_ROW_TOLERANCE = 2.0
+
+
+def _one_side_hidden(a: _Region, b: _Region) -> str:
+    """``"top"`` if two regions share their top row and width (one pepper, its lower part hidden in
+    one image), ``"bottom"`` if they share their bottom row and width (its upper part hidden), else ``""``."""
+    if a.on_border or b.on_border or not (0.8 < a.width_px / b.width_px < 1.25 and 0.3 < a.area / b.area < 3.3):
+        return ""
+    if abs(a.top[1] - b.top[1]) <= TOP_ROW_TOLERANCE:
+        return "top"
+    if abs(a.bottom[1] - b.bottom[1]) <= TOP_ROW_TOLERANCE:
+        return "bottom"
+    return ""
 
 
 @dataclass(frozen=True)
@@ -76,7 +97,8 @@ class StereoPepper:
     pixel_left, pixel_right : (float, float)
         Region centroids (eq. 29).
     top_left : (float, float)
-        The top of the region in the left image.
+        The top of the pepper in the left image (seen there, or in the right one and shifted by
+        the disparity).
     disparity : float
     position : ndarray, (3,)
         Triangulated centroid in the left camera's frame (m).
@@ -185,11 +207,14 @@ class StereoVision:
                 band = max(2, int(round(TOP_BAND * h)))
                 ys, xs = np.nonzero(own[r0 : r0 + band])
                 u_top = float(xs.mean()) + x0
+                r1 = int(rows[-1]) + 1
+                ys, xs = np.nonzero(own[r1 - band : r1])
+                bottom = (float(xs.mean()) + x0, float(y + h - 1))
                 mid = own[r0 + h // 3 : r0 + (2 * h) // 3]
                 my, mx = np.nonzero(mid)
                 axis_u = float(mx.mean()) + x0 if mx.size else u_top
                 border = x <= 0 or y <= 0 or x + w >= W or y + h >= H
-                regs.append(_Region(colour, float(b.area), b.centroid, b.bbox, (u_top, float(y)), axis_u,
+                regs.append(_Region(colour, float(b.area), b.centroid, b.bbox, (u_top, float(y)), bottom, axis_u,
                                     float(w), float(h), own, (x0, y0), bool(border)))
             out[colour] = sorted(regs, key=lambda r: r.centroid[0])
         out["plant"] = plant
@@ -207,9 +232,14 @@ class StereoVision:
         own = reg.own
         h_, w_ = own.shape
         k = max(3, int(round(self.pair.f * LEAF_MIN_WIDTH / Z)) | 1)
-        crop = plant[y0 : y0 + h_, x0 : x0 + w_].astype(np.uint8)
+        # open a crop of the *whole* plant mask k pixels larger than the box on each side (beyond
+        # the image: nothing). Padding the box by replicating its edge would widen a stem that
+        # runs along the edge (the main stem behind a pepper) into a band k wide: a false leaf.
+        H, W = plant.shape
         pad = k
-        big = cv2.copyMakeBorder(crop, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+        big = np.zeros((h_ + 2 * pad, w_ + 2 * pad), np.uint8)
+        ya, yb, xa, xb = max(0, y0 - pad), min(H, y0 + h_ + pad), max(0, x0 - pad), min(W, x0 + w_ + pad)
+        big[ya - (y0 - pad) : yb - (y0 - pad), xa - (x0 - pad) : xb - (x0 - pad)] = plant[ya:yb, xa:xb]
         leaf = cv2.morphologyEx(big, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))[pad:-pad, pad:-pad] > 0
         outer = np.ones((2 * RING_PX + 1, 2 * RING_PX + 1), np.uint8)
         inner = np.ones((2 * RING_GAP + 1, 2 * RING_GAP + 1), np.uint8)
@@ -219,6 +249,19 @@ class StereoVision:
         ring &= vv < y + 0.6 * h
         ring &= ~((np.abs(uu - reg.top[0]) < PEDUNCLE_STRIP * w + RING_PX) & (vv < y + 0.25 * h))
         return float((ring & leaf).sum()) / max(int(ring.sum()), 1)
+
+    def _top_hidden(self, reg: _Region, plant: np.ndarray, Z: float) -> list[str]:
+        """Why the top of one image's region may be hidden (empty if it is seen whole)."""
+        why = []
+        leaf = self.leaf_fraction(reg, plant, Z)
+        if leaf > MAX_PLANT_RING:
+            why.append(f"a leaf against its upper outline ({100 * leaf:.0f} %)")
+        length = reg.height_px * Z / self.pair.f
+        if length < PEPPER_LENGTH[0]:
+            why.append(f"only {1000 * length:.0f} mm of it in view")
+        if abs(reg.top[0] - reg.axis_u) > max(2.0, 0.12 * reg.width_px):
+            why.append("its top is off its axis")
+        return why
 
     # -- the pair ----------------------------------------------------------------------------
     def detect(self, left_rgb, right_rgb) -> list[StereoPepper]:
@@ -235,31 +278,48 @@ class StereoVision:
                 dv = abs(a.centroid[1] - b.centroid[1])
                 d = a.centroid[0] - b.centroid[0]
                 ratio = a.area / b.area
-                if dv > ROW_TOLERANCE or not (self.d_min <= d <= self.d_max) or not (0.6 < ratio < 1.6):
+                if not (self.d_min <= d <= self.d_max):
                     return np.inf
-                return dv + 10.0 * abs(np.log(ratio))
+                if dv <= ROW_TOLERANCE and 0.6 < ratio < 1.6:
+                    return dv + 10.0 * abs(np.log(ratio))
+                if _one_side_hidden(a, b):  # same top and width, its lower part hidden in one image
+                    return 2.0 * ROW_TOLERANCE + 10.0 * abs(np.log(ratio))
+                return np.inf
 
             for i, j in match_rows(ls, rs, cost):
                 a, b = ls[i], rs[j]
-                P = self.pair.triangulate(np.array(a.centroid), np.array(b.centroid)) + self.offsets[colour]
+                side = _one_side_hidden(a, b)
+                if side and (abs(a.centroid[1] - b.centroid[1]) > TOP_ROW_TOLERANCE or not 0.85 < a.area / b.area < 1.18):
+                    # the regions differ below their tops (or above their bottoms): the depth from
+                    # the disparity of the tops (bottoms), the centroid on the left camera's ray
+                    # through the left region's centroid
+                    d = a.top[0] - b.top[0] if side == "top" else a.bottom[0] - b.bottom[0]
+                    Z = f * self.pair.baseline / max(d, 1e-6)
+                    u, v = a.centroid
+                    P = np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z]) + self.offsets[colour]
+                else:
+                    P = self.pair.triangulate(np.array(a.centroid), np.array(b.centroid)) + self.offsets[colour]
+                    d = a.centroid[0] - b.centroid[0]
                 Z = float(P[2])
-                d = a.centroid[0] - b.centroid[0]
-                length, width = a.height_px * Z / f, a.width_px * Z / f
-                # the top: on the top band's column, at the centroid's depth (the pepper's axis)
-                u, v = a.top
+                # the top: seen whole in the left image, else in the right one (the same point,
+                # shifted by the disparity), else hidden in both
+                why_l = self._top_hidden(a, L["plant"], Z)
+                why_r = self._top_hidden(b, R["plant"], Z)
+                if why_l and not why_r:
+                    u, v = b.top[0] + d, b.top[1]
+                    length = b.height_px * Z / f
+                    why = []
+                else:
+                    u, v = a.top
+                    length = a.height_px * Z / f
+                    why = why_l
+                width = a.width_px * Z / f
+                if a.on_border or b.on_border:
+                    why = ["cut by the image border"] + why
+                # at the centroid's depth (the pepper's axis)
                 top = np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z])
                 stem = top + np.array([0.0, -STEM_ABOVE_TOP, 0.0])  # camera y points down
                 stem = stem + self.stem_offsets[colour]
-                why = []
-                if a.on_border or b.on_border:
-                    why.append("cut by the image border")
-                leaf = max(self.leaf_fraction(a, L["plant"], Z), self.leaf_fraction(b, R["plant"], Z))
-                if leaf > MAX_PLANT_RING:
-                    why.append(f"a leaf against its upper outline ({100 * leaf:.0f} %)")
-                if length < PEPPER_LENGTH[0]:
-                    why.append(f"only {1000 * length:.0f} mm of it in view")
-                if abs(a.top[0] - a.axis_u) > max(2.0, 0.12 * a.width_px):
-                    why.append("its top is off its axis")
-                out.append(StereoPepper(colour, a.centroid, b.centroid, a.top, float(d), P, stem, float(length),
+                out.append(StereoPepper(colour, a.centroid, b.centroid, (float(u), float(v)), float(d), P, stem, float(length),
                                         float(width), "; ".join(why)))
         return out
