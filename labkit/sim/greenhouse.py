@@ -65,6 +65,12 @@ CUT_TOLERANCE = 0.010
 #: The peduncle is cuttable except this close (m) to the pepper's shoulder or to the branch.
 CUT_END_MARGIN = 0.003
 
+#: The pruner's bar starts this far (m) in front of the cameras' image plane. It used to start on
+#: that plane: with the stroke retracted (its reading ~1e-9 m) the bar's back corners sat at depth
+#: ~0 from both cameras, and PyBullet's tiny renderer, which divides by the depth before it clips,
+#: looped on the near-infinite triangles; that was the rare hang in getCameraImage (which gantry
+#: poses hung depended on the stroke's residual). Out of view either way (7 cm above the cameras).
+BAR_START = 0.01
 #: Leaf thickness (m).
 LEAF_THICKNESS = 0.005
 #: Motor force limits (N) and position gains of the gantry's axes and of the cutter's stroke.
@@ -380,15 +386,16 @@ class GreenhouseWorld:
             visualFramePositions=[[-0.03, 0, 0], [-0.004, L.left_camera[1], 0], [-0.004, -L.left_camera[1], 0]],
             visualFrameOrientations=[[0, 0, 0, 1]] + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
         )
-        # the pruner: a bar from the head to the jaws; the link frame sits at the blade point's height
+        # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The bar
+        # starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
         b = np.asarray(L.blade_rest)
         jaw_half = [0.012, 0.010, 0.004]
         jaw_col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=jaw_half, collisionFramePosition=[b[0] - 0.022, 0, 0])
         cut_vis = p.createVisualShapeArray(
             shapeTypes=[pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX],
-            halfExtents=[[0.5 * (b[0] - 0.034), 0.006, 0.004], jaw_half, [0.011, 0.003, 0.003], [0.011, 0.003, 0.003]],
+            halfExtents=[[0.5 * (b[0] - 0.034 - BAR_START), 0.006, 0.004], jaw_half, [0.011, 0.003, 0.003], [0.011, 0.003, 0.003]],
             rgbaColors=[[0.45, 0.45, 0.47, 1], [0.30, 0.30, 0.32, 1], [0.75, 0.75, 0.78, 1], [0.75, 0.75, 0.78, 1]],
-            visualFramePositions=[[0.5 * (b[0] - 0.034), 0, 0], [b[0] - 0.022, 0, 0], [b[0] - 0.001, 0.011, 0],
+            visualFramePositions=[[BAR_START + 0.5 * (b[0] - 0.034 - BAR_START), 0, 0], [b[0] - 0.022, 0, 0], [b[0] - 0.001, 0.011, 0],
                                   [b[0] - 0.001, -0.011, 0]],
         )
         gantry = p.createMultiBody(
