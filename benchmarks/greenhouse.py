@@ -3,8 +3,11 @@
     python benchmarks/greenhouse.py --trials 25
 
 Issue 6 asks for >= 85 % of greenhouse picks; this prints what the rig achieves now, trial by trial
-failures included. Each trial runs in a child process with a time limit, because PyBullet's tiny
-renderer has been seen to hang on rare seeds (reported as "timeout").
+failures included (114/120 fresh seeds when written; the failures stems out of reach). Each trial
+runs in a child process with a time limit, a guard kept although the known hang in PyBullet's tiny
+renderer is fixed (:data:`labkit.sim.greenhouse.BAR_START`); an overrun is reported as
+"timeout", with "no result within" in its detail (a failure named "timeout" without it is the
+visual feedback's own).
 """
 
 from __future__ import annotations
