@@ -14,8 +14,6 @@ import argparse
 import os
 import time
 
-import numpy as np
-
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

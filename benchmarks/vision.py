@@ -15,7 +15,6 @@ import math
 import time
 
 import cv2
-import numpy as np
 
 import labkit.vision as lv
 from labkit.vision.synthetic import pepper_scene

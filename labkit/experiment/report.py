@@ -106,7 +106,7 @@ def write_report(out, summary: dict) -> Path:
         f"Bench scenario (section 4.1), {summary['trials']} trials, seed {cfg['seed']}, "
         f"{'closed loop (image servo before the grasp)' if cfg['closed_loop'] else 'look-then-move (open loop, as the paper)'}"
         + (f", faults {cfg['faults']}" if cfg["faults"] else "") + ". "
-        f"Every number below comes from the simulation (`trials.jsonl`); the paper's are quoted beside them.",
+        "Every number below comes from the simulation (`trials.jsonl`); the paper's are quoted beside them.",
         "",
         "## Table 2: the result of the picking tasks",
         "",

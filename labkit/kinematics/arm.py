@@ -21,7 +21,7 @@ forearm (a true :math:`d_4`) and :math:`d_5` the tool length.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -126,7 +126,6 @@ class Arm:
     v_max: np.ndarray
     a_max: np.ndarray
     name: str = "arm"
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
         for k in ("d1", "d2", "d3", "d4", "d5"):

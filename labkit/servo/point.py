@@ -120,7 +120,6 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
     rng = np.random.default_rng([errors.seed, 2])
     K, T_BC = scenario.camera.K, scenario.T_BC
     T_CB = inverse_transform(T_BC)
-    T_hat_CB = inverse_transform(T_hat)
 
     def cam(p):
         return p @ T_CB[:3, :3].T + T_CB[:3, 3]

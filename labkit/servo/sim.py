@@ -34,7 +34,7 @@ start stopped repeat its last value).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 

@@ -26,7 +26,7 @@ import pybullet
 from labkit.errors import ConfigurationError
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
-from labkit.sim.client import TIME_STEP, Simulation, pos_quat_from_pose
+from labkit.sim.client import TIME_STEP, Simulation
 from labkit.sim.gripper import FINGER_FORCE, FINGER_JOINTS, FINGER_MAX_OPENING, gripper_urdf_fragment
 from labkit.sim.produce import Placed
 from labkit.vision.camera import camera_from_pybullet, look_at, pybullet_from_camera

@@ -333,10 +333,12 @@ class Coordinator:
         if self.closed_loop:
             from labkit.sim.gripper import MARKER_IN_TOOL
 
-            def prefer(q):  # the servo must see the marker: hold it away from the robot, other things equal
+            def marker_outward(q):  # the servo must see the marker: hold it away from the robot, other things equal
                 T = self.arm.arm.fk_tool(q)
                 m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
                 return -MARKER_PREFERENCE_S * float(m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir)))
+
+            prefer = marker_outward
 
         best, why = None, ""
         for yaw in (det.yaw, det.yaw + np.pi):  # the long axis has no head: try both hand turns

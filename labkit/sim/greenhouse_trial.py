@@ -12,9 +12,7 @@ lie at rest in the tray). The controller never sees the ground truth; the scorer
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +20,7 @@ from labkit.errors import CalibrationError
 from labkit.sim.greenhouse import R_GC, DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseLayout, GreenhouseWorld, sample_scene
 from labkit.sim.greenhouse_control import GreenhouseCoordinator, GreenhouseFailure
 from labkit.sim.greenhouse_vision import StereoVision
+from labkit.sim.record import Recorder, load_recording
 from labkit.sim.trial import TrialResult
 
 __all__ = ["GreenhouseRig", "GreenhouseRecorder", "load_greenhouse_recording"]
@@ -37,8 +36,6 @@ REFERENCE_STEMS = (
     ((0.25, 0.0, 0.16), (0.09, 0.0, 0.09)),
     ((0.25, -0.02, 0.18), (0.09, 0.0, 0.11)),
 )
-#: Frames per simulated second in a recording.
-RECORD_RATE_HZ = 30.0
 
 
 class GreenhouseRig:
@@ -147,23 +144,18 @@ class GreenhouseRig:
         self.close()
 
 
-class GreenhouseRecorder:
-    """Collects frames of a greenhouse trial: axis and stroke readings, true pepper poses.
+class GreenhouseRecorder(Recorder):
+    """Frames of a greenhouse trial: the gantry's axis and stroke readings, true pepper poses.
 
-    (The bench's :class:`labkit.sim.record.Recorder` reads arm joints and fingers; this one reads
-    the gantry.) A recording is visual data, not controller input.
+    The bench's :class:`labkit.sim.record.Recorder` with the greenhouse's channels; a recording is
+    visual data, not controller input.
     """
 
-    def __init__(self, rate_hz: float = RECORD_RATE_HZ):
-        self.rate_hz = float(rate_hz)
-        self.t, self.axes, self.stroke, self.items = [], [], [], []
-        self._world = self._io = None
-        self._next = 0.0
+    CHANNELS = ("axes", "stroke")
 
-    def attach(self, world, io) -> None:
-        self._world, self._io = world, io
+    def scene_meta(self, world) -> dict:
         sc = world.scene
-        self.meta = {
+        return {
             "scenario": "greenhouse",
             "items": [dict(name=p.hanging.spec.name, radius=p.hanging.radius, length=p.hanging.length,
                            shape="capsule", rgba=list(p.hanging.spec.rgba), branch=list(p.hanging.branch))
@@ -173,36 +165,10 @@ class GreenhouseRecorder:
             "gantry_origin": list(world.layout.gantry_origin),
             "tray_bounds": list(world.tray_bounds), "tray_floor_z": world.tray_floor_z,
         }
-        io.tick_hooks.append(self._tick)
-        self._next = io.time
-        self._tick()
 
-    def _tick(self) -> None:
-        io, w = self._io, self._world
-        if io.time + 1e-9 < self._next:
-            return
-        self._next += 1.0 / self.rate_hz
-        self.t.append(io.time)
-        self.axes.append(io.axes())
-        self.stroke.append(io.stroke())
-        self.items.append([w.sim.body_pose(p.body) for p in w.peppers])
-
-    def detach(self) -> None:
-        if self._io is not None and self._tick in self._io.tick_hooks:
-            self._io.tick_hooks.remove(self._tick)
-
-    def save(self, path, result=None) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        meta = dict(self.meta, result=None if result is None else result.to_json())
-        np.savez_compressed(path, t=np.array(self.t), axes=np.array(self.axes), stroke=np.array(self.stroke),
-                            items=np.array(self.items), meta=json.dumps(meta))
-        return path
+    def frame(self, world, io) -> tuple[dict, list]:
+        return {"axes": io.axes(), "stroke": io.stroke()}, [world.sim.body_pose(p.body) for p in world.peppers]
 
 
-def load_greenhouse_recording(path) -> dict:
-    """A recording as a dict: ``t`` (N,), ``axes`` (N, 3), ``stroke`` (N,), ``items`` (N, M, 4, 4), ``meta``."""
-    with np.load(path, allow_pickle=False) as z:
-        out = {k: z[k] for k in ("t", "axes", "stroke", "items")}
-        out["meta"] = json.loads(str(z["meta"]))
-    return out
+#: Greenhouse recordings load like the bench's: ``t``, ``axes`` (N, 3), ``stroke`` (N,), ``items``, ``meta``.
+load_greenhouse_recording = load_recording

@@ -75,7 +75,7 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
         '<material name="gripper"><color rgba="0.22 0.23 0.25 1"/></material>',
         '<material name="marker"><color rgba="0.08 0.25 0.95 1"/></material>',
         '<link name="palm">',
-        f'  <inertial><mass value="0.25"/><inertia ixx="2e-4" iyy="1e-4" izz="2e-4" ixy="0" ixz="0" iyz="0"/></inertial>',
+        '  <inertial><mass value="0.25"/><inertia ixx="2e-4" iyy="1e-4" izz="2e-4" ixy="0" ixz="0" iyz="0"/></inertial>',
         f'  <visual><geometry><box size="{_f(2 * np.array(PALM_HALF))}"/></geometry><material name="gripper"/></visual>',
         f'  <collision><geometry><box size="{_f(2 * np.array(PALM_HALF))}"/></geometry></collision>',
         f'  <visual><origin xyz="{_f([px + stalk_len / 2, 0, 0])}" rpy="0 1.5707963 0"/>'

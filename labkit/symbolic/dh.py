@@ -29,7 +29,7 @@ import sympy as sp
 
 __all__ = [
     "theta", "d", "c", "s", "c23", "s23", "theta23",
-    "r", "p", "px", "py", "pz", "pose_matrix", "tool_pose_matrix",
+    "r", "px", "py", "pz", "pose_matrix", "tool_pose_matrix",
     "rot_x", "rot_y", "rot_z", "trans", "link_transform_modified",
     "DH_ROWS", "TOOL_ROW", "link_matrices", "shorthand", "expand_shorthand", "SYMBOLS",
 ]

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from labkit.errors import ConfigurationError, InvalidImageError
-from labkit.vision._image import as_grey, as_mask
+from labkit.vision._image import as_grey
 from labkit.vision.moments import M00_EPS
 from labkit.vision.segment import DEFAULT_SEED_RATIO, _connectivity, split_touching
 

@@ -37,7 +37,7 @@ import numpy as np
 from labkit._validate import as_float_array, as_poses
 from labkit.errors import CalibrationError, ShapeError
 from labkit.vision._image import as_any
-from labkit.vision.camera import PinholeCamera, _as_dist, _as_K
+from labkit.vision.camera import PinholeCamera
 
 __all__ = [
     "DEFAULT_PATTERN",

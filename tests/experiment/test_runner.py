@@ -1,6 +1,5 @@
 """The experiment runner: resumable, worker-count independent, honest about faults."""
 
-import json
 import os
 import signal
 import subprocess

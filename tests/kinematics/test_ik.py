@@ -227,7 +227,7 @@ def test_nearest_takes_the_short_way_round_a_joint_that_spans_2pi():
     assert np.isclose(reps[own_branch(sol), 5], np.radians(179.0))
     assert arm.within_limits(reps[sol.within_limits]).all()
     # with q6 in [-360, 360] deg both 179 and -181 deg are inside: the one nearer -175 is taken
-    wide = dataclasses.replace(arm, q_min=np.r_[arm.q_min[:5], -2 * np.pi], q_max=np.r_[arm.q_max[:5], 2 * np.pi], _cache={})
+    wide = dataclasses.replace(arm, q_min=np.r_[arm.q_min[:5], -2 * np.pi], q_max=np.r_[arm.q_max[:5], 2 * np.pi])
     sol = wide.ik(wide.fk(q))
     reps = sol.closest_representatives(q_ref)
     assert np.isclose(reps[own_branch(sol), 5], np.radians(-181.0))
