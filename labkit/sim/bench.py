@@ -52,6 +52,10 @@ GEAR_MAX_FORCE = 10.0
 #: Constraint-solver iterations per step (PyBullet default 50). Fewer (30) leave the finger
 #: coupling under-converged: it jams when the hand opens on a pepper.
 SOLVER_ITERATIONS = 60
+#: ... but stops early once the sum of squared velocity errors of its constraints is below this
+#: ((m/s)^2; PyBullet's default 1e-7). 1e-5 (an rms error of about 3 mm/s) leaves the 200-trial
+#: experiment's outcomes as they were and makes a trial's physics about a fifth cheaper.
+SOLVER_RESIDUAL = 1e-5
 #: Friction of fingers and produce (rubber pads on waxy skin).
 FINGER_FRICTION = 1.2
 PRODUCE_FRICTION = 0.8
@@ -90,11 +94,25 @@ class BenchLayout:
 
 
 DEFAULT_LAYOUT = BenchLayout()
+_ZERO6 = [0.0] * 6
 
 #: Where the camera really is, in the base frame: 0.95 m above the table over the pick area,
 #: tilted a little towards the robot (ground truth; the controller must calibrate it).
 TRUE_CAMERA_EYE = (0.42, 0.02, 0.95 - PEDESTAL_HEIGHT)
 TRUE_CAMERA_TARGET = (0.36, 0.06, -PEDESTAL_HEIGHT)
+
+
+#: The table: 1.0 x 1.1 m, its top at z = 0 in the world frame, and its colour.
+TABLE_HALF = (0.5, 0.55, 0.02)
+TABLE_CENTRE = (0.35, 0.05, -0.02)
+TABLE_RGBA = (0.78, 0.76, 0.72, 1.0)
+
+
+def _make_table(p) -> int:
+    return p.createMultiBody(
+        0, p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF),
+        p.createVisualShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF, rgbaColor=TABLE_RGBA), TABLE_CENTRE,
+    )
 
 
 @dataclass
@@ -143,6 +161,7 @@ class BenchWorld:
         self.T_WC_true = self.T_WB @ T_BC
         cam = self.layout.datasheet_camera()
         self._view, self._proj = pybullet_from_camera(cam.K, self.T_WC_true, cam.width, cam.height, near=0.05, far=3.0)
+        self._bg = None  # the table's image and depth (see render), made on first use
         self.reset()
 
     # -- building ------------------------------------------------------------------------------
@@ -154,15 +173,10 @@ class BenchWorld:
         self.after_capture = []
         self.image_filter = None
         self.drop_probability, self.drop_rng = 0.0, None
-        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, solverResidualThreshold=SOLVER_RESIDUAL,
+                                   deterministicOverlappingPairs=1)
         L = self.layout
-        # table: 1.0 x 1.1 m top at z = 0
-        half = [0.5, 0.55, 0.02]
-        self.table = p.createMultiBody(
-            0, p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half),
-            p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.78, 0.76, 0.72, 1]),
-            [0.35, 0.05, -0.02],
-        )
+        self.table = _make_table(p)
         self.bin = self._make_bin()
         self.robot = p.loadURDF(str(self.urdf_path), basePosition=self.T_WB[:3, 3].tolist(), useFixedBase=True,
                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
@@ -193,13 +207,23 @@ class BenchWorld:
             p.resetJointState(self.robot, j, float(v))
         for j in self.finger_joints:
             p.resetJointState(self.robot, j, FINGER_MAX_OPENING)
+        # the per-tick calls, bound once (constant arguments fixed)
+        bind = self.sim.bind
+        self._arm_servo = bind(pybullet.setJointMotorControlArray, self.robot, self.arm_joints, pybullet.POSITION_CONTROL,
+                               forces=list(ARM_MAX_TORQUE), positionGains=[ARM_POSITION_GAIN] * 6,
+                               velocityGains=[ARM_VELOCITY_GAIN] * 6)
+        self._finger_servo = bind(pybullet.setJointMotorControlArray, self.robot, self.finger_joints,
+                                  pybullet.POSITION_CONTROL, forces=[FINGER_FORCE] * 2,
+                                  positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2)
+        self._arm_states = bind(pybullet.getJointStates, self.robot, self.arm_joints)
+        self._finger_states = bind(pybullet.getJointStates, self.robot, self.finger_joints)
         self.q_cmd = q0.copy()
         self.s_cmd = FINGER_MAX_OPENING
         self._s_sent = None
         self.items = []
         for it in items or []:
             self.items.append(_Item(it, self._make_produce(it)))
-        self._apply_commands(np.zeros(6))
+        self._apply_commands()
 
     def _make_bin(self) -> int:
         p = self.sim.p
@@ -245,18 +269,13 @@ class BenchWorld:
         return body
 
     # -- commands and readings (used through RigIO) ----------------------------------------------
-    def _apply_commands(self, qd_cmd) -> None:
-        p = self.sim.p
-        p.setJointMotorControlArray(
-            self.robot, self.arm_joints, pybullet.POSITION_CONTROL, targetPositions=self.q_cmd.tolist(),
-            targetVelocities=list(map(float, qd_cmd)), forces=list(ARM_MAX_TORQUE),
-            positionGains=[ARM_POSITION_GAIN] * 6, velocityGains=[ARM_VELOCITY_GAIN] * 6,
-        )
+    def _apply_commands(self, qd_cmd=None) -> None:
+        """Send the arm's targets (and feed-forward velocities; ``None``: zero) to its servos, and
+        the fingers' target if it changed."""
+        self._arm_servo(targetPositions=self.q_cmd.tolist(),
+                        targetVelocities=_ZERO6 if qd_cmd is None else np.asarray(qd_cmd, dtype=np.float64).tolist())
         if self.s_cmd != self._s_sent:  # motor targets persist in PyBullet: send only a change
-            p.setJointMotorControlArray(
-                self.robot, self.finger_joints, pybullet.POSITION_CONTROL, targetPositions=[self.s_cmd] * 2,
-                forces=[FINGER_FORCE] * 2, positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2,
-            )
+            self._finger_servo(targetPositions=[self.s_cmd] * 2)
             self._s_sent = self.s_cmd
 
     def wake_items(self, radius: float = WAKE_RADIUS) -> None:
@@ -289,18 +308,50 @@ class BenchWorld:
         return n
 
     def joint_readings(self) -> np.ndarray:
-        return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.arm_joints)])
+        return np.array([s[0] for s in self._arm_states()])
 
     def finger_readings(self) -> np.ndarray:
-        return np.array([s[0] for s in self.sim.p.getJointStates(self.robot, self.finger_joints)])
+        return np.array([s[0] for s in self._finger_states()])
 
     def render(self) -> np.ndarray:
-        """The fixed camera's RGB image (H, W, 3) uint8, rendered on the CPU (ER_TINY_RENDERER)."""
-        w, h = self.layout.image_size
-        img = self.sim.p.getCameraImage(w, h, self._view, self._proj, renderer=pybullet.ER_TINY_RENDERER,
-                                        flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
-        rgb = np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3])
+        """The fixed camera's RGB image (H, W, 3) uint8, rendered on the CPU (ER_TINY_RENDERER).
+
+        The table fills the whole view and costs two thirds of a full render, yet it never moves
+        and, without shadows, nothing that moves changes one of its pixels. So it is rendered once
+        (:meth:`_background`) and every frame renders only the rest, then takes each pixel from
+        whichever is nearer the camera (a depth test, as the renderer's own z-buffer does). The
+        result is the full render's image (tests/sim/test_rig.py holds them equal).
+        """
+        p = self.sim.p
+        if self._bg is None:
+            self._bg = self._background()
+        bg_rgb, bg_depth = self._bg
+        p.changeVisualShape(self.table, -1, rgbaColor=TABLE_RGBA[:3] + (0.0,))  # the renderer skips it
+        try:
+            rgb, depth = self._render_raw(p)
+        finally:
+            p.changeVisualShape(self.table, -1, rgbaColor=TABLE_RGBA)
+        # later draws win depth ties in the renderer, and the table is drawn first: <= keeps that
+        rgb = np.where((depth <= bg_depth)[..., None], rgb, bg_rgb)
         return rgb if self.image_filter is None else self.image_filter(rgb)
+
+    def render_full(self) -> np.ndarray:
+        """The same image rendered in one pass, table included (slower; for tests and studies)."""
+        rgb, _ = self._render_raw(self.sim.p)
+        return rgb if self.image_filter is None else self.image_filter(rgb)
+
+    def _render_raw(self, p) -> tuple[np.ndarray, np.ndarray]:
+        w, h = self.layout.image_size
+        img = p.getCameraImage(w, h, self._view, self._proj, renderer=pybullet.ER_TINY_RENDERER,
+                               flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
+        rgb = np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3])
+        return rgb, np.reshape(np.asarray(img[3], dtype=np.float32), (h, w))
+
+    def _background(self) -> tuple[np.ndarray, np.ndarray]:
+        """The table alone through the camera (image and depth), rendered in a scratch client."""
+        with Simulation() as scratch:
+            _make_table(scratch.p)
+            return self._render_raw(scratch.p)
 
     # -- ground truth (scoring and tests only) ---------------------------------------------------
     def item_position_B(self, i: int) -> np.ndarray:
@@ -393,7 +444,7 @@ class RigIO:
     def command(self, q, qd=None) -> None:
         """Set the arm's joint targets (and feed-forward velocities) and run one control tick."""
         self._w.q_cmd = np.asarray(q, dtype=np.float64).copy()
-        self._w._apply_commands(np.zeros(6) if qd is None else qd)
+        self._w._apply_commands(qd)
         self._w.sim.step(self.control_substeps)
         self._after_tick()
 
@@ -408,6 +459,6 @@ class RigIO:
         """Hold the current targets for ``seconds`` of simulated time."""
         n = int(round(seconds / self.dt))
         for _ in range(n):
-            self._w._apply_commands(np.zeros(6))
+            self._w._apply_commands()
             self._w.sim.step(self.control_substeps)
             self._after_tick()

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -98,6 +99,8 @@ class Simulation:
         self.p.setRealTimeSimulation(0)
         self.p.setGravity(0.0, 0.0, -9.81)
         self.steps = 0
+        #: ``stepSimulation`` bound to this client (the hot path skips BulletClient's per-call lookup).
+        self._step_once = functools.partial(pybullet.stepSimulation, physicsClientId=self.p._client)
 
     @property
     def time(self) -> float:
@@ -105,9 +108,21 @@ class Simulation:
         return self.steps * self.time_step
 
     def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps."""
+        step_once = self._step_once
         for _ in range(int(n)):
-            self.p.stepSimulation()
+            step_once()
         self.steps += int(n)
+
+    def bind(self, fn, *args, **kwargs):
+        """A pybullet function with leading arguments fixed and bound to this client, for calls
+        made every control tick (BulletClient looks each call up and inspects it).
+
+        >>> with Simulation() as sim:
+        ...     sim.bind(pybullet.getNumBodies)()
+        0
+        """
+        return functools.partial(fn, *args, physicsClientId=self.p._client, **kwargs)
 
     def reset(self) -> None:
         """Remove every body and start the clock again (same settings)."""

@@ -164,18 +164,27 @@ class VisionSystem:
         c, s_ = np.cos(yaw), np.sin(yaw)
         ax, ac = np.array([c, s_]), np.array([s_, -c])  # tool x (along the pepper), tool y (across)
         z = self.table_z + 0.01
-        hsv = cv2.cvtColor(np.ascontiguousarray(np.asarray(image_rgb)[..., :3]), cv2.COLOR_RGB2HSV)
-        objects = cv2.inRange(hsv, (0, OBJECT_MIN_SATURATION, 30), (179, 255, 255))
-        # the target itself may reach under the fingers' tips: take it out of the mask
-        foot = np.zeros_like(objects)
-        total = 0
+        # the two footprints as image polygons, and the window of the image that holds them
+        hulls = []
         for side in (1.0, -1.0):
             centre = det.position[:2] + side * (opening + fy) * ac
             corners = [centre + sx * fx * ax + sy * fy * ac for sx in (-1, 1) for sy in (-1, 1)]
             P = np.array([[x, y, z] for x, y in corners])
             uv = self.camera.project_from_base(P, self.T_BC)
-            hull = cv2.convexHull(np.round(uv).astype(np.int32))
-            cv2.fillConvexPoly(foot, hull, 255)
+            hulls.append(cv2.convexHull(np.round(uv).astype(np.int32)))
+        img = np.asarray(image_rgb)
+        H, W = img.shape[:2]
+        pts = np.concatenate(hulls).reshape(-1, 2)
+        u0, v0 = np.clip(pts.min(axis=0), 0, [W, H])
+        u1, v1 = np.clip(pts.max(axis=0) + 1, 0, [W, H])
+        if u1 <= u0 or v1 <= v0:
+            return 0.0  # both footprints are outside the image
+        # only that window is thresholded (a mask of everything that is not table: saturated colour)
+        win = np.ascontiguousarray(img[v0:v1, u0:u1, :3])
+        objects = cv2.inRange(cv2.cvtColor(win, cv2.COLOR_RGB2HSV), (0, OBJECT_MIN_SATURATION, 30), (179, 255, 255))
+        foot = np.zeros_like(objects)
+        for hull in hulls:
+            cv2.fillConvexPoly(foot, hull - np.array([u0, v0], dtype=np.int32), 255)
         total = int(np.count_nonzero(foot))
         if total == 0:
             return 0.0

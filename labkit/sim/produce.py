@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from labkit.errors import ConfigurationError
@@ -100,23 +102,32 @@ class Placed:
 
 
 def _segment_distance(a0, a1, b0, b1) -> float:
-    """Shortest distance between 2-D segments a0-a1 and b0-b1."""
+    """Shortest distance between 2-D segments a0-a1 and b0-b1 (plain floats: a layout calls this
+    thousands of times on 2-vectors, where numpy's per-call cost would dominate).
 
-    def point_seg(p, s0, s1):
-        d = s1 - s0
-        L2 = float(d @ d)
-        t = 0.0 if L2 == 0.0 else float(np.clip((p - s0) @ d / L2, 0.0, 1.0))
-        return float(np.linalg.norm(p - (s0 + t * d)))
+    >>> _segment_distance((0, 0), (1, 0), (0.5, -1), (0.5, 1))  # crossing
+    0.0
+    >>> _segment_distance((0, 0), (1, 0), (2, 1), (2, 3))
+    1.4142135623730951
+    """
+    (ax0, ay0), (ax1, ay1), (bx0, by0), (bx1, by1) = (map(float, v) for v in (a0, a1, b0, b1))
 
-    da, db = a1 - a0, b1 - b0
-    cross = da[0] * db[1] - da[1] * db[0]
+    def point_seg(px, py, sx0, sy0, sx1, sy1):
+        dx, dy = sx1 - sx0, sy1 - sy0
+        L2 = dx * dx + dy * dy
+        t = 0.0 if L2 == 0.0 else min(max(((px - sx0) * dx + (py - sy0) * dy) / L2, 0.0), 1.0)
+        return math.hypot(px - (sx0 + t * dx), py - (sy0 + t * dy))
+
+    dax, day, dbx, dby = ax1 - ax0, ay1 - ay0, bx1 - bx0, by1 - by0
+    cross = dax * dby - day * dbx
     if cross != 0.0:  # proper intersection?
-        w = b0 - a0
-        t = (w[0] * db[1] - w[1] * db[0]) / cross
-        u = (w[0] * da[1] - w[1] * da[0]) / cross
+        wx, wy = bx0 - ax0, by0 - ay0
+        t = (wx * dby - wy * dbx) / cross
+        u = (wx * day - wy * dax) / cross
         if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
             return 0.0
-    return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
+    return min(point_seg(ax0, ay0, bx0, by0, bx1, by1), point_seg(ax1, ay1, bx0, by0, bx1, by1),
+               point_seg(bx0, by0, ax0, ay0, ax1, ay1), point_seg(bx1, by1, ax0, ay0, ax1, ay1))
 
 
 def sample_layout(

@@ -61,6 +61,31 @@ def test_camera_model_projects_a_rendered_marker_within_half_a_pixel():
         w.close()
 
 
+def test_render_with_the_cached_table_equals_a_full_render(rig):
+    """The table is rendered once and composited by depth (BenchWorld.render); the image must be
+    the one-pass render's: produce, bin and the arm in view, over the table and over its edge."""
+    w, io = rig.world, rig.io
+    changed = []
+    try:
+        for k, q in enumerate([None, (0.2, 0.9, 0.6, 0.0, 1.2, 0.3), (-0.5, 1.1, 0.9, 0.4, 0.8, -0.6)]):
+            w.reset(rig.scene(1000 + k))
+            io.wait(0.2)
+            if q is not None:
+                for _ in range(240):
+                    io.command(np.asarray(q))
+            cached, full = w.render(), w.render_full()
+            assert cached.shape == full.shape == (480, 640, 3) and cached.dtype == np.uint8
+            d = np.abs(cached.astype(int) - full).max(axis=-1)
+            # PyBullet's renderer itself flickers by one grey level at the odd pixel between two
+            # renders of the same scene (the arm's overlapping solids); anything more is a bug
+            assert d.max() <= 1 and np.count_nonzero(d) <= 3, (k, np.count_nonzero(d), d.max())
+            changed.append(float(np.abs(cached.astype(int) - w._bg[0]).max(axis=-1).astype(bool).mean()))
+    finally:
+        w.reset()
+    # and the scenes really had things in front of the table (the test compares something)
+    assert min(changed) > 0.01, changed
+
+
 def test_calibration_recovers_the_camera_pose(rig):
     s = rig.setup_result
     assert s.markers_seen >= 10
