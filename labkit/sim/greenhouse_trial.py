@@ -12,6 +12,11 @@ lie at rest in the tray). The controller never sees the ground truth; the scorer
 
 from __future__ import annotations
 
+import json
+import queue
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -23,7 +28,7 @@ from labkit.sim.greenhouse_vision import StereoVision
 from labkit.sim.record import Recorder, load_recording
 from labkit.sim.trial import TrialResult
 
-__all__ = ["GreenhouseRig", "GreenhouseRecorder", "load_greenhouse_recording"]
+__all__ = ["GreenhouseRig", "GreenhouseRecorder", "guarded_trials", "load_greenhouse_recording"]
 
 #: The plant settles this long after being hung, and the tray this long after the pick (s).
 SETTLE_BEFORE_S = 0.3
@@ -172,3 +177,53 @@ class GreenhouseRecorder(Recorder):
 
 #: Greenhouse recordings load like the bench's: ``t``, ``axes`` (N, 3), ``stroke`` (N,), ``items``, ``meta``.
 load_greenhouse_recording = load_recording
+
+
+#: What one child process of :func:`guarded_trials` runs: one rig, set up once, a line per trial.
+_TRIALS_SCRIPT = """
+import json, sys
+from labkit.sim.greenhouse_trial import GreenhouseRig
+with GreenhouseRig() as rig:
+    print(json.dumps({"ready": True}), flush=True)
+    for s in map(int, sys.argv[1:]):
+        r = rig.run_trial(s)
+        print(json.dumps({"seed": s, "success": r.success, "failure": r.failure, "detail": r.detail}), flush=True)
+"""
+
+
+def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
+    """Run the greenhouse trials of ``seeds`` in a child process, each within ``limit`` seconds.
+
+    A trial that overruns is reported as ``{"failure": "timeout", "detail": "no result in ..."}``
+    and the rest go on in a fresh child, so a hang (PyBullet's tiny renderer has been seen to hang
+    on rare gantry poses) costs one seed, never a whole run. Returns one dict per seed, in order:
+    ``seed``, ``success``, ``failure``, ``detail``.
+    """
+    todo, out = [int(s) for s in seeds], []
+    while todo:
+        proc = subprocess.Popen([sys.executable, "-c", _TRIALS_SCRIPT, *map(str, todo)], stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, text=True)
+        lines: queue.Queue = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout] + [lines.put(None)], daemon=True).start()
+        try:
+            while todo:
+                line = lines.get(timeout=limit + 30.0)  # + the rig's set-up
+                if line is None:
+                    out += [{"seed": s, "success": False, "failure": "crashed", "detail": ""} for s in todo]
+                    todo = []
+                    break
+                if not line.startswith("{"):  # PyBullet's own chatter on stdout
+                    continue
+                rec = json.loads(line)
+                if "ready" in rec:
+                    continue
+                out.append(rec)
+                todo.remove(rec["seed"])
+        except queue.Empty:
+            out.append({"seed": todo[0], "success": False, "failure": "timeout", "detail": f"no result in {limit:.0f} s"})
+            todo = todo[1:]
+        finally:
+            proc.kill()
+            proc.wait()
+            proc.stdout.close()
+    return out

@@ -12,7 +12,7 @@ import pytest
 from labkit.sim import greenhouse_control, greenhouse_vision
 from labkit.sim.greenhouse import (DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseScene, GreenhouseWorld, HangingPepper,
                                    R_GC)
-from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig
+from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig, guarded_trials
 from labkit.sim.produce import CATALOGUE
 
 L = DEFAULT_GREENHOUSE
@@ -85,63 +85,21 @@ def test_controller_code_never_touches_the_world():
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
 
 
-#: Trials one child process runs (one rig, set up once) and the time limit (s) per trial: a hang
-#: (PyBullet's tiny renderer has been seen to hang on rare gantry poses) costs one seed, never CI.
-_TRIALS_SCRIPT = """
-import json, sys
-from labkit.sim.greenhouse_trial import GreenhouseRig
-with GreenhouseRig() as rig:
-    print(json.dumps({"ready": True}), flush=True)
-    for s in map(int, sys.argv[1:]):
-        r = rig.run_trial(s)
-        print(json.dumps({"seed": s, "success": r.success, "failure": r.failure, "detail": r.detail}), flush=True)
-"""
-TRIAL_TIME_LIMIT = 60.0
-
-
-def _guarded_trials(seeds, limit=TRIAL_TIME_LIMIT) -> list[dict]:
-    """Run the trials of ``seeds`` in child processes; a trial that overruns ``limit`` seconds is
-    reported as a failure ("timeout") and the rest go on in a fresh child."""
-    import queue
-    import threading
-
-    todo, out = list(seeds), []
-    while todo:
-        proc = subprocess.Popen([sys.executable, "-c", _TRIALS_SCRIPT, *map(str, todo)], stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True)
-        lines: queue.Queue = queue.Queue()
-        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout] + [lines.put(None)], daemon=True).start()
-        try:
-            while todo:
-                line = lines.get(timeout=limit + 30.0)  # + the rig's set-up
-                if line is None:
-                    out += [{"seed": s, "success": False, "failure": "crashed", "detail": ""} for s in todo]
-                    todo = []
-                    break
-                if not line.startswith("{"):  # PyBullet's own chatter on stdout
-                    continue
-                rec = json.loads(line)
-                if "ready" in rec:
-                    continue
-                out.append(rec)
-                todo.remove(rec["seed"])
-        except queue.Empty:
-            out.append({"seed": todo[0], "success": False, "failure": "timeout", "detail": f"no result in {limit:.0f} s"})
-            todo = todo[1:]
-        finally:
-            proc.kill()
-            proc.wait()
-            proc.stdout.close()
-    return out
-
-
 def test_success_rate_over_fresh_seeds():
-    """Issue 6: >= 85 % of greenhouse picks succeed; 25 fresh seeds, at most 5 failures."""
-    seeds = [int.from_bytes(os.urandom(4), "little") % 2**31 for _ in range(25)]
-    res = _guarded_trials(seeds)
+    """Issue 6: >= 85 % of greenhouse picks succeed, over seeds drawn anew on every run.
+
+    The rig achieves about 92 % (``python benchmarks/greenhouse.py --trials 300``); its scenes hang
+    a pepper out of the gantry's reach now and then, on purpose. 40 trials cannot tell 92 % from
+    85 % without failing CI now and then, so this fails a rig that is clearly below the bar: more
+    than 8 failures of 40 (under 80 %), which a 92 % rig shows once in 300 runs and a 70 % rig passes
+    one time in ten.
+    """
+    seeds = [int.from_bytes(os.urandom(4), "little") % 2**31 for _ in range(40)]
+    res = guarded_trials(seeds)
     failed = [(r["seed"], r["failure"], r["detail"]) for r in res if not r["success"]]
     print("failing seeds:", failed)
-    assert len(failed) <= 5, f"{len(failed)} of 25 picks failed: {failed}"
+    assert len(res) == 40
+    assert len(failed) <= 8, f"{len(failed)} of 40 picks failed: {failed}"
 
 
 def test_cli_pick_greenhouse_json(tmp_path):
