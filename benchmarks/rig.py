@@ -5,7 +5,8 @@
 
 Prints the real-time factor over whole trials (scene build, settling, the pick, scoring) and the
 shares of wall time spent in PyBullet's physics steps, in rendering the camera (ER_TINY_RENDERER,
-640 x 480) and in the kit's own code (vision, planning, control, scoring). No assertions.
+640 x 480; the static table is rendered once per rig and composited, see ``BenchWorld.render``) and
+in the kit's own code (scene building, vision, planning, control, scoring). No assertions.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def main(argv=None) -> None:
     print(f"| wall s per trial | {wall / args.trials:.3f} |")
     print(f"| simulated s per trial | {sim / args.trials:.2f} |")
     print(f"| share: physics (stepSimulation) | {100 * spent['physics'] / wall:.0f}% |")
-    print(f"| share: rendering (ER_TINY_RENDERER 640x480) | {100 * spent['render'] / wall:.0f}% |")
+    print(f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {100 * spent['render'] / wall:.0f}% |")
     print(f"| share: the kit's own code | {100 * own / wall:.0f}% |")
     print()
     print(f"{ok}/{args.trials} trials succeeded; set-up (calibration + templates) took {t_setup:.1f} s wall. "
