@@ -323,6 +323,8 @@ class BenchWorld:
         result is the full render's image (tests/sim/test_rig.py holds them equal).
         """
         p = self.sim.p
+        if self.gui:  # hiding the table would make it blink in PyBullet's window
+            return self.render_full()
         if self._bg is None:
             self._bg = self._background()
         bg_rgb, bg_depth = self._bg
