@@ -23,10 +23,9 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
-from labkit.errors import ConfigurationError
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
-from labkit.sim.client import TIME_STEP, Simulation
+from labkit.sim.client import TIME_STEP, SimIO, Simulation
 from labkit.sim.gripper import FINGER_FORCE, FINGER_JOINTS, FINGER_MAX_OPENING, gripper_urdf_fragment
 from labkit.sim.produce import Placed
 from labkit.vision.camera import camera_from_pybullet, look_at, pybullet_from_camera
@@ -385,7 +384,7 @@ class BenchWorld:
         self._urdf_dir.cleanup()
 
 
-class RigIO:
+class RigIO(SimIO):
     """The controller's I/O: camera, joint and finger readings, commands and the clock.
 
     This is all a controller gets. It cannot see body poses or the camera's pose.
@@ -398,23 +397,8 @@ class RigIO:
     """
 
     def __init__(self, world: BenchWorld, control_substeps: int = 1):
-        if control_substeps < 1:
-            raise ConfigurationError("control_substeps must be >= 1")
-        self._w = world
-        self.control_substeps = int(control_substeps)
-        self.frames = 0
-        #: Functions called after every control tick (the trial recorder uses this).
-        self.tick_hooks: list = []
+        super().__init__(world, control_substeps)
         self._next_sleep_check = 0
-
-    @property
-    def dt(self) -> float:
-        return TIME_STEP * self.control_substeps
-
-    @property
-    def time(self) -> float:
-        """Simulated seconds since the trial started."""
-        return self._w.sim.time
 
     def _after_tick(self) -> None:
         w = self._w
@@ -430,9 +414,7 @@ class RigIO:
         if w.drop_probability > 0 and w.drop_rng.random() < w.drop_probability:
             return None
         img = w.render()
-        self.frames += 1
-        for hook in list(self._w.after_capture):
-            hook()
+        self._captured()
         return img
 
     def joints(self) -> np.ndarray:

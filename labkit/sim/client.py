@@ -18,7 +18,7 @@ from pybullet_utils import bullet_client
 
 from labkit.errors import ConfigurationError
 
-__all__ = ["Simulation", "TIME_STEP", "pose_from_pos_quat", "pos_quat_from_pose"]
+__all__ = ["Simulation", "SimIO", "TIME_STEP", "pose_from_pos_quat", "pos_quat_from_pose"]
 
 #: Physics time step (s): PyBullet's default 240 Hz, which is also the kit's control rate.
 TIME_STEP = 1.0 / 240.0
@@ -164,3 +164,44 @@ class Simulation:
             self.close()
         except Exception:
             pass
+
+
+class SimIO:
+    """What every rig's I/O has in common: the world it drives in control ticks, and the clock.
+
+    A rig's I/O (:class:`labkit.sim.bench.RigIO`, :class:`labkit.sim.greenhouse.GreenhouseIO`) is
+    all its controller gets; it adds the rig's sensors and commands to this. ``world`` needs a
+    ``sim`` (:class:`Simulation`) and an ``after_capture`` list of functions.
+
+    Parameters
+    ----------
+    world : the rig's simulated world
+    control_substeps : int
+        Physics steps per control tick (1: the controller runs at the physics rate, 240 Hz).
+    """
+
+    def __init__(self, world, control_substeps: int = 1):
+        if control_substeps < 1:
+            raise ConfigurationError("control_substeps must be >= 1")
+        self._w = world
+        self.control_substeps = int(control_substeps)
+        self.frames = 0
+        #: Functions called after every control tick (the trial recorder uses this).
+        self.tick_hooks: list = []
+
+    @property
+    def dt(self) -> float:
+        """Seconds per control tick."""
+        return self._w.sim.time_step * self.control_substeps
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the trial started."""
+        return self._w.sim.time
+
+    def _captured(self) -> None:
+        """Count a frame and run the world's after-capture hooks (tests use them to change the
+        world behind the camera's back)."""
+        self.frames += 1
+        for hook in list(self._w.after_capture):
+            hook()

@@ -42,7 +42,7 @@ import numpy as np
 import pybullet
 
 from labkit.errors import ConfigurationError
-from labkit.sim.client import TIME_STEP, Simulation, pos_quat_from_pose
+from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose
 from labkit.sim.produce import CATALOGUE, TARGETS, ProduceSpec
 from labkit.vision.camera import PinholeCamera, intrinsics_matrix, pybullet_from_camera
 from labkit.vision.preprocess import HSVRange
@@ -543,7 +543,7 @@ class GreenhouseWorld:
         self.sim.close()
 
 
-class GreenhouseIO:
+class GreenhouseIO(SimIO):
     """The controller's I/O on the greenhouse robot.
 
     A stereo pair, the gantry's axis readings and stroke reading, set points, the pruner, the
@@ -556,30 +556,10 @@ class GreenhouseIO:
         Physics steps per control tick (1: the controller runs at the physics rate, 240 Hz).
     """
 
-    def __init__(self, world: GreenhouseWorld, control_substeps: int = 1):
-        if control_substeps < 1:
-            raise ConfigurationError("control_substeps must be >= 1")
-        self._w = world
-        self.control_substeps = int(control_substeps)
-        self.frames = 0
-        #: Functions called after every control tick (the trial recorder uses this).
-        self.tick_hooks: list = []
-
-    @property
-    def dt(self) -> float:
-        return TIME_STEP * self.control_substeps
-
-    @property
-    def time(self) -> float:
-        """Simulated seconds since the trial started."""
-        return self._w.sim.time
-
     def capture_pair(self) -> tuple[np.ndarray, np.ndarray]:
         """One picture from each camera (RGB uint8), taken at the same instant."""
         pair = self._w.render_pair()
-        self.frames += 1
-        for hook in list(self._w.after_capture):
-            hook()
+        self._captured()
         return pair
 
     def axes(self) -> np.ndarray:
