@@ -55,6 +55,7 @@ __all__ = [
     "show_produce",
     "replay",
     "set_view",
+    "fit_view",
     "scene",
     "display",
     "live_possible",
@@ -76,6 +77,8 @@ ANIMATION_FPS = 30.0
 #: Where the view camera sits (base frame, m) unless told otherwise, and what it looks at.
 DEFAULT_EYE = (1.0, -0.85, 0.45)
 DEFAULT_TARGET = (0.18, 0.05, -0.1)
+#: meshcat's view camera: vertical field of view (deg), three.js's PerspectiveCamera default there.
+VIEW_FOV_DEG = 75.0
 #: Colours of the bench.
 TABLE_COLOUR, BIN_COLOUR, CAMERA_COLOUR, PATH_COLOUR = 0xC7C2B8, 0x5973A0, 0x202020, 0xD62728
 #: Table top size (m) and where its centre is in the base frame (x, y), as the rig builds it.
@@ -608,6 +611,32 @@ def set_view(vis, eye=DEFAULT_EYE, target=DEFAULT_TARGET) -> None:
     d = eye - target
     vis["/Cameras/default"].set_transform(_translation(target))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+
+
+def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarray, np.ndarray]:
+    """Aim the view camera so that all ``points`` (N, 3; base frame, m) are in view and fill it.
+
+    The camera looks at the centre of their bounding box from ``direction`` (default: from
+    :data:`DEFAULT_EYE` towards :data:`DEFAULT_TARGET`'s side), just far enough back that the
+    sphere around them fits the vertical field of view, times ``margin``. Returns (eye, target).
+
+    >>> vis = scene(live=False)
+    >>> eye, target = fit_view(vis, [[0, 0, 0], [0.2, 0, 0]], direction=[1, 0, 0])
+    >>> target.tolist(), round(float(eye[0] - target[0]), 3)
+    ([0.1, 0.0, 0.0], 0.181)
+    """
+    P = as_float_array(points, "points", (3,)).reshape(-1, 3)
+    if P.shape[0] == 0:
+        raise ShapeError("fit_view needs at least one point")
+    d = np.subtract(DEFAULT_EYE, DEFAULT_TARGET) if direction is None else as_float_array(direction, "direction", (3,))
+    n = float(np.linalg.norm(d))
+    if not n > 0:
+        raise ConfigurationError("direction must be a non-zero vector")
+    target = 0.5 * (P.min(axis=0) + P.max(axis=0))
+    radius = max(float(np.linalg.norm(P - target, axis=1).max()), 0.05)
+    eye = target + d / n * margin * radius / np.sin(np.radians(VIEW_FOV_DEG) / 2)
+    set_view(vis, eye, target)
+    return eye, target
 
 
 def live_possible() -> bool:
