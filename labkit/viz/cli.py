@@ -80,11 +80,7 @@ def _draw(vis, args, q, scale, arm, mv) -> str:
         T_BC = look_at(TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET, up=(-1.0, 0.0, 0.0))
         mv.show_camera(vis, cam.K, T_BC, cam.width, cam.height, depth=mv._camera_depth(T_BC, DEFAULT_LAYOUT.table_z))
     if args.ik_solutions:
-        sol = mv.show_ik_branches(vis, arm.fk(q))
-        # frame the ghost arms and their labels (they spread far wider than one arm)
-        P = np.concatenate([mv.frame_poses(sol.q[b], arm)[:, :3, 3] for b in np.flatnonzero(sol.valid)])
-        labels = P.reshape(-1, 8, 3)[:, 3] + [0.0, 0.0, 5 * mv.LABEL_LIFT]  # above each elbow
-        mv.fit_view(vis, np.concatenate([P, labels]), margin=1.3)
+        sol = mv.show_ik_branches(vis, arm.fk(q), frame=True)
         return f"{int(sol.valid.sum())} IK branches ({int(sol.within_limits.sum())} within limits)"
     if args.to is not None:
         from labkit.kinematics import trapezoidal

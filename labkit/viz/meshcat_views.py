@@ -199,7 +199,8 @@ def show_arm(vis, q, arm=None, path: str = "arm", fingers=None, frames: bool = T
     return node
 
 
-def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True, only_within_limits: bool = False):
+def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True, only_within_limits: bool = False,
+                     frame: bool = False):
     """Every closed-form IK branch of flange pose ``T_06`` (eqs. 8-26) as a labelled ghost arm.
 
     Branch ``b`` is drawn under ``vis[path]["b<b>_<label>"]`` in :data:`BRANCH_COLOURS` ``[b]``,
@@ -215,6 +216,9 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
         Label each ghost with its branch name.
     only_within_limits : bool
         Draw only the branches whose joints are all within the limits.
+    frame : bool
+        Aim the view camera at the ghost arms and their labels (:func:`fit_view`): they spread
+        much wider than one arm, past the default view.
 
     Returns
     -------
@@ -255,6 +259,11 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
             # wrist pairs share an elbow, and front and back elbows can coincide: stack the labels
             lift = LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))
             node["label"].set_transform(_translation(elbow + [0.0, 0.0, lift]))
+    drawn = np.flatnonzero(sol.valid & (sol.within_limits | (not only_within_limits)))
+    if frame and drawn.size:
+        P = np.concatenate([frame_poses(sol.q[b], arm)[:, :3, 3] for b in drawn])
+        tops = P.reshape(-1, 8, 3)[:, 3] + [0.0, 0.0, 5 * LABEL_LIFT]  # above each elbow: the labels
+        fit_view(vis, np.concatenate([P, tops]) if labels else P, margin=1.3)
     return sol
 
 
