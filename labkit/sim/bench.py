@@ -51,9 +51,9 @@ GEAR_MAX_FORCE = 10.0
 #: Constraint-solver iterations per step (PyBullet default 50). Fewer (30) leave the finger
 #: coupling under-converged: it jams when the hand opens on a pepper.
 SOLVER_ITERATIONS = 60
-#: ... but stops early once the sum of squared velocity errors of its constraints is below this
-#: ((m/s)^2; PyBullet's default 1e-7). 1e-5 (an rms error of about 3 mm/s) leaves the 200-trial
-#: experiment's outcomes as they were and makes a trial's physics about a fifth cheaper.
+#: ... but stops early once one sweep changes its constraints' velocities by less than this, summed
+#: in squares ((m/s)^2; PyBullet's default 1e-7): 1e-5 is about 3 mm/s in all. It leaves the
+#: 200-trial experiment's outcomes as they were and makes a trial's physics about a fifth cheaper.
 SOLVER_RESIDUAL = 1e-5
 #: Friction of fingers and produce (rubber pads on waxy skin).
 FINGER_FRICTION = 1.2
