@@ -29,6 +29,8 @@ def main(argv=None) -> None:
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per trial")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
+    if args.trials < 1 or args.workers < 1:
+        ap.error("--trials and --workers must be >= 1")
 
     from labkit.experiment.stats import wilson_interval
     from labkit.sim.greenhouse_trial import guarded_trials

@@ -405,8 +405,7 @@ class RigIO(SimIO):
         if w.sim.steps >= self._next_sleep_check:
             self._next_sleep_check = w.sim.steps + int(round(SLEEP_CHECK_S / TIME_STEP))
             w.sleep_resting_items(away_from_hand=True)
-        for hook in self.tick_hooks:
-            hook()
+        super()._after_tick()
 
     def capture(self) -> np.ndarray | None:
         """Take a picture with the fixed camera (RGB uint8); ``None`` if the frame was dropped."""
@@ -428,9 +427,7 @@ class RigIO(SimIO):
     def command(self, q, qd=None) -> None:
         """Set the arm's joint targets (and feed-forward velocities) and run one control tick."""
         self._w.q_cmd = np.asarray(q, dtype=np.float64).copy()
-        self._w._apply_commands(qd)
-        self._w.sim.step(self.control_substeps)
-        self._after_tick()
+        self._tick(qd)
 
     def grip(self, opening: float) -> None:
         """Set the fingers' target opening (m each; 0 closes them with the full squeeze force)."""
@@ -438,11 +435,3 @@ class RigIO(SimIO):
         if s != self._w.s_cmd:
             self._w.wake_items()
         self._w.s_cmd = s
-
-    def wait(self, seconds: float) -> None:
-        """Hold the current targets for ``seconds`` of simulated time."""
-        n = int(round(seconds / self.dt))
-        for _ in range(n):
-            self._w._apply_commands()
-            self._w.sim.step(self.control_substeps)
-            self._after_tick()

@@ -99,8 +99,7 @@ class Simulation:
         self.p.setRealTimeSimulation(0)
         self.p.setGravity(0.0, 0.0, -9.81)
         self.steps = 0
-        #: ``stepSimulation`` bound to this client (the hot path skips BulletClient's per-call lookup).
-        self._step_once = functools.partial(pybullet.stepSimulation, physicsClientId=self.p._client)
+        self._step_once = self.bind(pybullet.stepSimulation)
 
     @property
     def time(self) -> float:
@@ -198,6 +197,22 @@ class SimIO:
     def time(self) -> float:
         """Simulated seconds since the trial started."""
         return self._w.sim.time
+
+    def _tick(self, *command) -> None:
+        """One control tick: send the world's current commands (``command``: what the world's
+        ``_apply_commands`` takes), step the physics, then :meth:`_after_tick`."""
+        self._w._apply_commands(*command)
+        self._w.sim.step(self.control_substeps)
+        self._after_tick()
+
+    def _after_tick(self) -> None:
+        for hook in self.tick_hooks:
+            hook()
+
+    def wait(self, seconds: float) -> None:
+        """Hold the current targets for ``seconds`` of simulated time."""
+        for _ in range(int(round(seconds / self.dt))):
+            self._tick()
 
     def _captured(self) -> None:
         """Count a frame and run the world's after-capture hooks (tests use them to change the

@@ -587,14 +587,3 @@ class GreenhouseIO(SimIO):
             self._w.close_cutter()
         else:
             self._w.open_cutter()
-
-    def wait(self, seconds: float) -> None:
-        """Hold the current targets for ``seconds`` of simulated time."""
-        for _ in range(int(round(seconds / self.dt))):
-            self._tick()
-
-    def _tick(self) -> None:
-        self._w._apply_commands()
-        self._w.sim.step(self.control_substeps)
-        for hook in self.tick_hooks:
-            hook()

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from labkit.errors import CalibrationError
+from labkit.errors import CalibrationError, ConfigurationError
 from labkit.sim.greenhouse import R_GC, DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseLayout, GreenhouseWorld, sample_scene
 from labkit.sim.greenhouse_control import GreenhouseCoordinator, GreenhouseFailure
 from labkit.sim.greenhouse_vision import StereoVision
@@ -199,6 +199,8 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
     on rare gantry poses) costs one seed, never a whole run. Returns one dict per seed, in order:
     ``seed``, ``success``, ``failure``, ``detail``.
     """
+    if not limit > 0:
+        raise ConfigurationError(f"limit is seconds per trial and must be > 0, got {limit}")
     todo, out = [int(s) for s in seeds], []
     while todo:
         proc = subprocess.Popen([sys.executable, "-c", _TRIALS_SCRIPT, *map(str, todo)], stdout=subprocess.PIPE,

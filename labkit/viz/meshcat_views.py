@@ -28,7 +28,7 @@ import sys
 import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
-from labkit.errors import ConfigurationError, ShapeError
+from labkit.errors import ConfigurationError, NonFiniteError, ShapeError
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
     ARM_COLOURS,
@@ -245,9 +245,8 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
     root.delete()
     root["target"].set_object(g.triad(2 * TRIAD_SCALE))
     root["target"].set_transform(T_06)
-    for b in range(sol.q.shape[-2]):
-        if not sol.valid[b] or (only_within_limits and not sol.within_limits[b]):
-            continue
+    drawn = np.flatnonzero(sol.valid & (sol.within_limits | (not only_within_limits)))
+    for b in drawn:
         name = sol.labels[b] + ("" if sol.within_limits[b] else " (limits)")
         node = root[f"b{b}_" + sol.labels[b].replace("/", "_").replace("+", "p").replace("-", "m")]
         draw_arm(node, arm, colour=BRANCH_COLOURS[b % len(BRANCH_COLOURS)], opacity=GHOST_OPACITY, frames=False,
@@ -259,7 +258,6 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
             # wrist pairs share an elbow, and front and back elbows can coincide: stack the labels
             lift = LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))
             node["label"].set_transform(_translation(elbow + [0.0, 0.0, lift]))
-    drawn = np.flatnonzero(sol.valid & (sol.within_limits | (not only_within_limits)))
     if frame and drawn.size:
         P = np.concatenate([frame_poses(sol.q[b], arm)[:, :3, 3] for b in drawn])
         tops = P.reshape(-1, 8, 3)[:, 3] + [0.0, 0.0, 5 * LABEL_LIFT]  # above each elbow: the labels
@@ -637,6 +635,10 @@ def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarr
     P = as_float_array(points, "points", (3,)).reshape(-1, 3)
     if P.shape[0] == 0:
         raise ShapeError("fit_view needs at least one point")
+    if not np.isfinite(P).all():
+        raise NonFiniteError("fit_view: points must be finite")
+    if not margin > 0:
+        raise ConfigurationError(f"margin must be > 0 (1 fits the points exactly), got {margin}")
     d = np.subtract(DEFAULT_EYE, DEFAULT_TARGET) if direction is None else as_float_array(direction, "direction", (3,))
     n = float(np.linalg.norm(d))
     if not n > 0:
