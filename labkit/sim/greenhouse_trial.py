@@ -76,7 +76,7 @@ class GreenhouseRig:
         L, w, io, vis = self.layout, self.world, self.io, self.vision
         co = GreenhouseCoordinator(io, vis, L)
         g0 = np.asarray(L.gantry_origin)
-        out = {}
+        out, sim_s = {}, 0.0
         for colour in vis.colours:
             spec = CATALOGUE[f"{colour}_pepper"]
             for stage in ("offsets", "stem_offsets"):
@@ -86,13 +86,16 @@ class GreenhouseRig:
                     hp = HangingPepper(spec, tuple(stem_W + [0, 0, 0.015]), 0.03, spec.radius, spec.length)
                     w.reset(GreenhouseScene(float(stem_W[0]) + 0.05, (hp,), ()), axes=axes)
                     io.wait(0.2)
+                    sim_s += io.time  # (every reset restarts the clock)
                     dets = vis.detect(*io.capture_pair())
                     if len(dets) != 1:
                         continue
                     d = dets[0]
-                    centre_C = R_GC.T @ (w.pepper_position(0) - g0 - np.asarray(axes) - co.c_left)
-                    top_W = w.pepper_position(0) + [0, 0, hp.half_height + STEM_ABOVE_TOP]
-                    stem_C = R_GC.T @ (top_W - g0 - np.asarray(axes) - co.c_left)
+                    # the surveyed pepper (where the fixture hangs it) seen from the axes' readings
+                    a = io.axes()
+                    centre_C = R_GC.T @ (np.asarray(hp.centre) - g0 - a - co.c_left)
+                    top_W = np.asarray(hp.centre) + [0, 0, hp.half_height + STEM_ABOVE_TOP]
+                    stem_C = R_GC.T @ (top_W - g0 - a - co.c_left)
                     errs.append(centre_C - d.position if stage == "offsets" else stem_C - d.stem)
                 if len(errs) < 2:
                     raise CalibrationError(f"the reference {colour} pepper was seen in {len(errs)} of "
@@ -100,7 +103,7 @@ class GreenhouseRig:
                 getattr(vis, stage)[colour] = getattr(vis, stage)[colour] + np.mean(errs, axis=0)
                 out[(colour, stage)] = float(1000 * np.max(np.linalg.norm(np.asarray(errs) - np.mean(errs, axis=0), axis=1)))
         w.reset()
-        return {"max_residual_mm": max(out.values()), "sim_s": io.time}
+        return {"max_residual_mm": max(out.values()), "sim_s": sim_s}
 
     def scene(self, seed: int):
         return sample_scene(seed, self.layout)
@@ -179,6 +182,8 @@ class GreenhouseRecorder(Recorder):
 load_greenhouse_recording = load_recording
 
 
+#: Seconds a child of :func:`guarded_trials` may take to set its rig up, before its first trial.
+SETUP_TIME_LIMIT = 30.0
 #: What one child process of :func:`guarded_trials` runs: one rig, set up once, a line per trial.
 _TRIALS_SCRIPT = """
 import json, sys
@@ -194,8 +199,8 @@ with GreenhouseRig() as rig:
 def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
     """Run the greenhouse trials of ``seeds`` in a child process, each within ``limit`` seconds.
 
-    A trial that overruns is reported as ``{"failure": "timeout", "detail": "no result in ..."}``
-    and the rest go on in a fresh child, so a hang (PyBullet's tiny renderer has been seen to hang
+    A trial that overruns is reported as ``{"failure": "timeout", "detail": "no result in ..."}``,
+    one whose process dies as ``"crashed"``, and the rest go on in a fresh child, so a hang (PyBullet's tiny renderer has been seen to hang
     on rare gantry poses) costs one seed, never a whole run. Returns one dict per seed, in order:
     ``seed``, ``success``, ``failure``, ``detail``.
     """
@@ -207,17 +212,20 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
                                 stderr=subprocess.DEVNULL, text=True)
         lines: queue.Queue = queue.Queue()
         threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout] + [lines.put(None)], daemon=True).start()
+        ready = False
         try:
             while todo:
-                line = lines.get(timeout=limit + 30.0)  # + the rig's set-up
-                if line is None:
-                    out += [{"seed": s, "success": False, "failure": "crashed", "detail": ""} for s in todo]
-                    todo = []
+                line = lines.get(timeout=limit if ready else limit + SETUP_TIME_LIMIT)
+                if line is None:  # the child died in this trial: it costs this seed, the rest go on
+                    out.append({"seed": todo[0], "success": False, "failure": "crashed",
+                                "detail": f"the trial's process exited with code {proc.wait()}"})
+                    todo = todo[1:]
                     break
                 if not line.startswith("{"):  # PyBullet's own chatter on stdout
                     continue
                 rec = json.loads(line)
                 if "ready" in rec:
+                    ready = True
                     continue
                 out.append(rec)
                 todo.remove(rec["seed"])

@@ -9,6 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from labkit.errors import ConfigurationError
+
 from labkit.sim import greenhouse_control, greenhouse_vision
 from labkit.sim.greenhouse import (DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseScene, GreenhouseWorld, HangingPepper,
                                    R_GC)
@@ -83,6 +85,29 @@ def test_controller_code_never_touches_the_world():
         for forbidden in ("._w", "GreenhouseWorld", "getBasePositionAndOrientation", "pepper_position", "body_pose",
                           "stem_segment", "blade_point", "last_cut", "camera_poses"):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
+
+
+def test_guarded_trials_a_crash_or_a_hang_costs_one_seed(monkeypatch):
+    from labkit.sim import greenhouse_trial
+
+    fake = """
+import json, sys, time
+print(json.dumps({"ready": True}), flush=True)
+for s in map(int, sys.argv[1:]):
+    if s == 1:
+        sys.exit(3)
+    if s == 2:
+        time.sleep(60)
+    print(json.dumps({"seed": s, "success": True, "failure": None, "detail": ""}), flush=True)
+"""
+    monkeypatch.setattr(greenhouse_trial, "_TRIALS_SCRIPT", fake)
+    monkeypatch.setattr(greenhouse_trial, "SETUP_TIME_LIMIT", 10.0)
+    res = guarded_trials([0, 1, 2, 3, 4], limit=1.0)
+    assert [r["seed"] for r in res] == [0, 1, 2, 3, 4]
+    assert [r["failure"] for r in res] == [None, "crashed", "timeout", None, None]
+    assert "code 3" in res[1]["detail"] and "no result in" in res[2]["detail"]
+    with pytest.raises(ConfigurationError, match="limit"):
+        guarded_trials([0], limit=0)
 
 
 def test_success_rate_over_fresh_seeds():
