@@ -112,6 +112,25 @@ def _wrap_once(x):
 
 
 @njit(cache=True)
+def _shift_into_limits(q, lo, hi):
+    """Shift each of the 6 angles of ``q`` (in place) by 2 pi into [lo, hi] where that puts it
+    inside; True if all then lie within the limits (tolerance :data:`LIMIT_TOL`).
+
+    Shared by the closed-form kernel and :mod:`labkit.kinematics.numeric`."""
+    ok = True
+    for j in range(6):
+        x = q[j]
+        if x < lo[j] and x + _TWO_PI <= hi[j] + LIMIT_TOL:
+            x += _TWO_PI
+        elif x > hi[j] and x - _TWO_PI >= lo[j] - LIMIT_TOL:
+            x -= _TWO_PI
+        q[j] = x
+        if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
+            ok = False
+    return ok
+
+
+@njit(cache=True)
 def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
     # Cosines and sines are taken from the quantities at hand (c1 = px / rho, eq. 15's fractions
     # for c23 and s23, ...) rather than from cos(atan2(...)): same values, a third of the cost.
@@ -195,17 +214,7 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
                     q[b, 4] = _wrap_once(-th5)
                     q[b, 5] = _wrap_once(th6 + math.pi)
                 valid[b] = True
-                ok = True
-                for j in range(6):
-                    x = q[b, j]
-                    if x < lo[j] and x + _TWO_PI <= hi[j] + LIMIT_TOL:
-                        x += _TWO_PI
-                    elif x > hi[j] and x - _TWO_PI >= lo[j] - LIMIT_TOL:
-                        x -= _TWO_PI
-                    q[b, j] = x
-                    if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
-                        ok = False
-                within[b] = ok
+                within[b] = _shift_into_limits(q[b], lo, hi)
 
 
 @njit(cache=True, parallel=True)

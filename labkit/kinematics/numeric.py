@@ -38,7 +38,7 @@ from numba import njit, prange
 from labkit._validate import as_joints, as_poses
 from labkit.errors import ConfigurationError
 from labkit.kinematics._kernels import _fk_one, _jacobian_one
-from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, _wrap
+from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, _shift_into_limits, _wrap
 
 __all__ = ["NumericIKResult", "ik_numeric"]
 
@@ -128,22 +128,6 @@ def _pose_error(T, Rt, pt, e):
             nrm = -nrm
         e[3], e[4], e[5] = th * ax / nrm, th * ay / nrm, th * az / nrm
     return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-
-
-@njit(cache=True)
-def _shift_into_limits(q, lo, hi):
-    """Shift each angle by 2 pi into [lo, hi] where possible; True if all then lie within."""
-    ok = True
-    for j in range(6):
-        x = q[j]
-        if x < lo[j] and x + _TWO_PI <= hi[j] + LIMIT_TOL:
-            x += _TWO_PI
-        elif x > hi[j] and x - _TWO_PI >= lo[j] - LIMIT_TOL:
-            x -= _TWO_PI
-        q[j] = x
-        if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
-            ok = False
-    return ok
 
 
 @njit(cache=True)
