@@ -84,3 +84,20 @@ def as_poses(T, name: str = "T") -> np.ndarray:
 
 def _shape_str(trailing: tuple[int, ...]) -> str:
     return "(..., " + ", ".join(map(str, trailing)) + ")"
+
+
+def as_seed(seed, name: str = "seed") -> int:
+    """A random seed as a non-negative int (numpy's generators take no negative seeds).
+
+    >>> as_seed(7)
+    7
+    >>> as_seed(-1)
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: seed must be a non-negative integer, got -1; any of 0, 1, 2, ... will do
+    """
+    from labkit.errors import ConfigurationError
+
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigurationError(f"{name} must be a non-negative integer, got {seed!r}; any of 0, 1, 2, ... will do")
+    return int(seed)
