@@ -38,7 +38,7 @@ import numpy as np
 import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
-from labkit.symbolic import dh
+from labkit.symbolic import codegen, dh
 from labkit.symbolic.derivation import derivation
 from labkit.symbolic.printed import PRINTED, Printed
 
@@ -145,7 +145,7 @@ class _Env:
             v[dh.SYMBOLS[name]] = rng.uniform(-np.pi, np.pi, size=n)
         for name in ("a_im1", "d_i"):
             v[dh.SYMBOLS[name]] = rng.uniform(*LENGTH_RANGE, size=n)
-        self.T06 = _fk_numeric(th, dd)
+        self.T06 = codegen.pose_from_joints(th.T, dd)  # the derived eq. (6)
         for i in range(3):
             for j in range(4):
                 v[dh.SYMBOLS[_POSE_NAMES[i][j]]] = self.T06[:, i, j]
@@ -163,29 +163,6 @@ class _Env:
         for name, text in where:
             vals[dh.SYMBOLS[name]] = evaluate(parse(text), vals)
         return vals
-
-
-@lru_cache(maxsize=None)
-def _fk_function():
-    st = derivation()
-    exprs = [st[f"6:{n}"].expr for row in _POSE_NAMES for n in row]
-    args = list(dh.theta) + list(dh.d)
-    trig = {dh.c23: sp.cos(dh.theta[1] + dh.theta[2]), dh.s23: sp.sin(dh.theta[1] + dh.theta[2])}
-    for i in range(1, 7):
-        trig[dh.c[i]] = sp.cos(dh.theta[i - 1])
-        trig[dh.s[i]] = sp.sin(dh.theta[i - 1])
-    return sp.lambdify(args, [e.xreplace(trig) for e in exprs], "numpy")
-
-
-def _fk_numeric(th, dd) -> np.ndarray:
-    """Derived FK (eq. 6) at joints ``th`` (6, n), lengths ``dd`` (5, n) -> (n, 4, 4)."""
-    n = th.shape[1]
-    vals = _fk_function()(*th, *dd)
-    T = np.zeros((n, 4, 4))
-    for k, val in enumerate(vals):
-        T[:, k // 4, k % 4] = val
-    T[:, 3, 3] = 1.0
-    return T
 
 
 def evaluate(e, values, cache=None) -> np.ndarray:
@@ -619,7 +596,7 @@ def _check_flip(p: Printed) -> Verdict:
         lhs, rhs = _sides_of(line)
         j = int(str(lhs)[5]) - 1
         th[j] = evaluate(rhs, vals) + np.zeros(env.n)
-    T = _fk_numeric(th, env.d)
+    T = codegen.pose_from_joints(th.T, env.d)
     err = float(np.max(np.abs(T - env.T06)))
     if err < TOL:
         return _verdict(p, "holds", method=f"numeric ({env.n} points): FK of the flipped joints equals FK of the joints")
