@@ -4,7 +4,9 @@ A check runs the student's function on many seeded cases and compares each answe
 kit's reference. When an answer is wrong it does not stop at "assertion failed": it asks a list
 of *known mistakes* -- each a function that returns what the mistaken code would return, with a
 hint in a student's terms -- whether one of them explains every failing case, and reports that
-hint. Only when none does, it reports the first failing case and the largest difference.
+hint. A mistake that predicts an answer must also agree with the student on the cases they got
+right, so that an earlier mistake which happens to give the same wrong answers on the failing
+cases does not "explain" a different one. Only when none does, it reports the first failing case and the largest difference.
 
 Every result is also appended, as one JSON line, to the file named by the environment variable
 :data:`RESULTS_ENV` when it is set: that is how ``labkit grade`` collects the scores of a
@@ -271,7 +273,8 @@ def run_check(
         The kit's answer for the same arguments.
     mistakes : sequence of Mistake
         Known wrong answers, tried in order; the first that explains every failing case
-        (at most :data:`MAX_FAILURES_DIAGNOSED`) gives the hint.
+        (at most :data:`MAX_FAILURES_DIAGNOSED`) gives the hint. A mistake with ``predict``
+        must also give the student's answer on every passing case.
     compare : callable, optional
         ``compare(got, expected) -> bool``; :func:`close` by default.
     raise_on_fail : bool
@@ -300,7 +303,7 @@ def run_check(
     if not callable(student):
         res.message = f"expected your function, got {type(student).__name__} {student!r}"
         return finish()
-    failures = []
+    failures, passes = [], []
     for case in cases:
         try:
             got = _call(student, case.args)
@@ -319,6 +322,7 @@ def run_check(
         expected = reference(*case.args)
         if compare(got, expected):
             res.cases_passed += 1
+            passes.append((case, got, expected))
         else:
             failures.append((case, got, expected))
     if not failures:
@@ -328,7 +332,9 @@ def run_check(
     case, got, expected = failures[0]
     tried = failures[:MAX_FAILURES_DIAGNOSED]
     for m in mistakes:
-        if all(m.explains(g, e, c.args, compare) for c, g, e in tried):
+        # a predicted answer must be the student's on every case: failing ones and passing ones
+        checked = tried if m.predict is None else tried + passes
+        if all(m.explains(g, e, c.args, compare) for c, g, e in checked):
             res.hint = m.hint
             break
     res.message = (

@@ -61,6 +61,10 @@ def angle_no_minus_one(R):
     return np.arccos(np.clip(np.trace(R) / 2, -1, 1))
 
 
+def angle_no_half(R):  # on its failing cases the same answers as angle_no_minus_one: 0 or pi
+    return np.arccos(np.clip(np.trace(R) - 1, -1, 1))
+
+
 # -- 02 ------------------------------------------------------------------------------------------
 def link_standard(a, alpha, d, theta):
     return link_transform_standard(a, alpha, d, theta)
@@ -352,6 +356,10 @@ def branch_ignores_speeds(qs, ok, q_now, v_max):
     return int(np.argmin(np.where(ok, np.abs(qs - q_now).max(axis=1), np.inf)))
 
 
+def branch_sum_of_times(qs, ok, q_now, v_max):  # on its failing cases the same branch as the sum of squares
+    return int(np.argmin(np.where(ok, (np.abs(qs - q_now) / v_max).sum(axis=1), np.inf)))
+
+
 def branch_ignores_limits(qs, ok, q_now, v_max):
     return int(np.nanargmin((np.abs(qs - q_now) / v_max).max(axis=1)))
 
@@ -445,6 +453,7 @@ WRONG = [
     ("check_rotation_angle", angle_unclipped, "clip it"),
     ("check_rotation_angle", angle_degrees, "do not convert with np.degrees"),
     ("check_rotation_angle", angle_no_minus_one, "you forgot the - 1"),
+    ("check_rotation_angle", angle_no_half, "you forgot to divide by 2"),
     ("check_link_transform", link_standard, "this is standard DH: the modified convention rotates about x first"),
     ("check_link_transform", link_alpha_sign, "the sign of sin(alpha) is flipped"),
     ("check_link_transform", link_a_d_swapped, "a and d are swapped"),
@@ -499,6 +508,7 @@ WRONG = [
     ("check_quickest_branch", branch_sum_of_squares, "the sum of squared joint changes is not the time of the move"),
     ("check_quickest_branch", branch_ignores_speeds, "each joint has its own speed limit"),
     ("check_quickest_branch", branch_ignores_limits, "outside the joint limits"),
+    ("check_quickest_branch", branch_sum_of_times, "the move takes the largest |dq_j| / v_j, not their sum"),
 ]
 
 
