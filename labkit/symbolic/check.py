@@ -642,22 +642,17 @@ def _custom_four_theta2(p):
     v = env.values
     d1, d2, d3, d4 = (v[dh.d[i]] for i in range(4))
     px_, py_, pz_ = v[dh.px], v[dh.py], v[dh.pz]
-    phi = np.arctan2(py_, px_)
+    # theta1 (eq. 11), theta3 (eq. 13), theta2 (eq. 15) of the 2 x 2 shoulder/elbow branches,
+    # by the lambdified derivation (the wrist choice, the last bit of the branch index, is irrelevant)
+    Q, valid = codegen.joints_from_pose(env.T06, env.d)
     sols = []
-    for th1 in (phi, phi - np.pi):
-        A = np.cos(th1) * px_ + np.sin(th1) * py_ - d1
-        k = (A**2 + pz_**2 - d2**2 - d3**2 - d4**2) / (2 * d2 * np.hypot(d3, d4))
-        with np.errstate(invalid="ignore"):
-            root = np.sqrt(1 - k**2)
-        for sgn in (1, -1):
-            th3 = np.arctan2(k, sgn * root) - np.arctan2(d3, d4)
-            u, w = d3 + d2 * np.cos(th3), d4 + d2 * np.sin(th3)
-            th2 = np.arctan2(pz_ * u + A * w, A * u - pz_ * w) - th3
-            # each (theta1, theta2, theta3) must put the wrist centre where it is (eq. 12)
-            x = d3 * np.cos(th2 + th3) + d4 * np.sin(th2 + th3) + d2 * np.cos(th2) + d1
-            z = d3 * np.sin(th2 + th3) - d4 * np.cos(th2 + th3) + d2 * np.sin(th2)
-            ok = np.isfinite(th2) & (np.abs(x * np.cos(th1) - px_) < 1e-9) & (np.abs(x * np.sin(th1) - py_) < 1e-9) & (np.abs(z - pz_) < 1e-9)
-            sols.append(np.where(ok, th2, np.nan))
+    for b in (0, 2, 4, 6):
+        th1, th2, th3 = Q[:, b, 0], Q[:, b, 1], Q[:, b, 2]
+        # each (theta1, theta2, theta3) must put the wrist centre where it is (eq. 12)
+        x = d3 * np.cos(th2 + th3) + d4 * np.sin(th2 + th3) + d2 * np.cos(th2) + d1
+        z = d3 * np.sin(th2 + th3) - d4 * np.cos(th2 + th3) + d2 * np.sin(th2)
+        ok = valid[:, b] & (np.abs(x * np.cos(th1) - px_) < 1e-9) & (np.abs(x * np.sin(th1) - py_) < 1e-9) & (np.abs(z - pz_) < 1e-9)
+        sols.append(np.where(ok, th2, np.nan))
     S = np.array(sols)
     n_sol = np.sum(np.isfinite(S), axis=0)
     reach4 = n_sol == 4
