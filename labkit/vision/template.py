@@ -107,15 +107,29 @@ def normalised_patch(mask, blob: Blob | None = None, size: int = PATCH_SIZE) -> 
     M[0, 2] += (size - 1) / 2.0 - cx
     M[1, 2] += (size - 1) / 2.0 - cy
     src = np.zeros(m.shape, np.float32)
-    lab = m != 0
-    if blob.label > 0 and blob.bbox:
-        # keep only this object: pixels in its box that are foreground
-        x, y, w, h = blob.bbox
-        keep = np.zeros_like(lab)
-        keep[y : y + h, x : x + w] = lab[y : y + h, x : x + w]
-        lab = keep
-    src[lab] = 1.0
+    x, y, w, h = blob.bbox
+    src[y : y + h, x : x + w] = _own_roi(m, blob)  # only this object, not others in its box
     return cv2.warpAffine(src, M, (size, size), flags=cv2.INTER_LINEAR, borderValue=0)
+
+
+def _own_roi(m: np.ndarray, blob: Blob) -> np.ndarray:
+    """The blob's bounding box of ``m`` as uint8 0/1 holding only the blob's own pixels.
+
+    Other objects that reach into the box are dropped: the blob's pixels are the
+    8-connected component of the box (as :func:`find_blobs` labels it) that spans the whole
+    box and has the blob's area (m00, eq. 28). A blob that is no such component (e.g. a part
+    split off by :func:`~labkit.vision.split_touching`) gets the largest component in its box.
+    """
+    x, y, w, h = blob.bbox
+    roi = np.ascontiguousarray(m[y : y + h, x : x + w] != 0).view(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8, ltype=cv2.CV_32S)
+    if n <= 2:
+        return roi  # at most one object in the box
+    fg = stats[1:]
+    match = np.flatnonzero((fg[:, 0] == 0) & (fg[:, 1] == 0) & (fg[:, 2] == w) & (fg[:, 3] == h)
+                           & (fg[:, 4] == int(round(blob.area))))
+    i = 1 + (int(match[0]) if match.size else int(np.argmax(fg[:, 4])))
+    return (labels == i).view(np.uint8)
 
 
 def log_hu(mask) -> np.ndarray:
@@ -206,11 +220,11 @@ class TemplateSet:
             tries = [v for q in _turns(patch, _isotropic(blob)) for v in _variants(q)]
             return {t.name: max(_ncc(v, t.patch) for v in tries) for t in self.templates}
         if method == "hu":
-            m = as_mask(mask)
-            if blob is not None:
-                x, y, w, h = blob.bbox
-                m = m[y : y + h, x : x + w]
-            lh = log_hu(m)
+            if blob is None:
+                m, blob = _largest(mask)
+            else:
+                m = as_mask(mask)
+            lh = log_hu(_own_roi(m, blob))
             return {t.name: -float(np.abs(lh - t.log_hu).sum()) for t in self.templates}
         raise ConfigurationError(f"method must be 'template' or 'hu', got {method!r}")
 
@@ -286,8 +300,7 @@ def train_templates(examples: Mapping[str, Sequence], size: int = PATCH_SIZE) ->
                 # no long axis to align on: turn it to best match the class's first example
                 p = max(_turns(p, True), key=lambda q: _ncc(q, patches[0]))
             patches.append(p)
-            x, y, w, h = blob.bbox
-            hus.append(log_hu(m[y : y + h, x : x + w]))
+            hus.append(log_hu(_own_roi(m, blob)))
         # average over the four symmetric variants as well, so the template has no head/tail
         stack = np.stack([v for p in patches for v in _variants(p)])
         templates.append(Template(str(name), np.ascontiguousarray(stack.mean(axis=0), np.float32),

@@ -92,3 +92,23 @@ def test_recognise_chosen_blob_in_a_scene_and_reject():
     assert names == ["square", "pepper"]
     r = ts.recognise(shape_mask("triangle"), min_score=0.95)
     assert r.name is None and set(r.scores) == {"pepper", "square"}
+
+
+def test_a_second_object_inside_the_box_does_not_change_the_patch():
+    # a long pepper turned 45 degrees leaves the corners of its box empty: put a square there
+    alone = shape_mask("pepper", (120, 120), centre=(60, 60), size=40, angle=np.pi / 4)
+    [b] = lv.find_blobs(alone)
+    x, y, w, h = b.bbox
+    crowded = alone.copy()
+    crowded[y + 1 : y + 6, x + w - 6 : x + w - 1] = 255
+    assert len(lv.find_blobs(crowded)) == 2 and max(lv.find_blobs(crowded), key=lambda c: c.area) == b
+    ref = lv.normalised_patch(alone)
+    np.testing.assert_array_equal(lv.normalised_patch(crowded), ref)
+    np.testing.assert_array_equal(lv.normalised_patch(crowded, b), ref)
+    ts = lv.train_templates({"pepper": [alone], "square": [shape_mask("square")]})
+    ts2 = lv.train_templates({"pepper": [crowded], "square": [shape_mask("square")]})
+    np.testing.assert_array_equal(ts2.templates[0].patch, ts.templates[0].patch)
+    np.testing.assert_array_equal(ts2.templates[0].log_hu, ts.templates[0].log_hu)
+    for method in ("template", "hu"):
+        assert ts.scores(crowded, b, method) == ts.scores(alone, b, method)
+        assert ts.scores(crowded, method=method) == ts.scores(alone, method=method)
