@@ -109,23 +109,26 @@ class Mistake:
     predict: Callable | None = None
     test: Callable | None = None
 
-    def explains(self, got, expected, args, compare) -> bool:
+    def explains(self, got, expected, args, compare) -> int:
+        """2 if ``got`` shows the mistake, 1 if both are NaN everywhere (consistent, but no evidence), else 0."""
         try:
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 if self.test is not None:
-                    return bool(self.test(got, expected, *args))
+                    return 2 if self.test(got, expected, *args) else 0
                 wrong = self.predict(*args)
                 if not _same_shape(got, wrong):
-                    return False
+                    return 0
                 g, w = _as_answer(got), _as_answer(wrong)
                 nan_g, nan_w = ~np.isfinite(g), ~np.isfinite(w)
-                if np.any(nan_g != nan_w) or np.all(nan_g):
-                    return False
+                if np.any(nan_g != nan_w):
+                    return 0
+                if np.all(nan_g):
+                    return 1
                 # the same mistake gives NaN in the same places (sqrt of a negative, arccos past 1)
-                return bool(compare(np.where(nan_g, 0.0, g), np.where(nan_w, 0.0, w)))
+                return 2 if compare(np.where(nan_g, 0.0, g), np.where(nan_w, 0.0, w)) else 0
         except Exception:  # a mistake model that does not apply to this case explains nothing
-            return False
+            return 0
 
 
 @dataclass
@@ -334,7 +337,10 @@ def run_check(
     for m in mistakes:
         # a predicted answer must be the student's on every case: failing ones and passing ones
         checked = tried if m.predict is None else tried + passes
-        if all(m.explains(g, e, c.args, compare) for c, g, e in checked):
+        # all-NaN answers agree with a mistake that also gives NaN there, but only a case matched on
+        # finite values shows it is this mistake
+        verdicts = [m.explains(g, e, c.args, compare) for c, g, e in checked]
+        if all(verdicts) and max(verdicts) == 2:
             res.hint = m.hint
             break
     res.message = (

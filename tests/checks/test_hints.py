@@ -121,10 +121,10 @@ def theta1_swapped_args(px, py):
     return np.array([phi, phi - math.pi])
 
 
-def _theta3(p, theta1, arm, sign=(1, -1), phi=None, d1=True):
+def _theta3(p, theta1, arm, sign=(1, -1), phi=None, d1=True, two=2):
     c1, s1 = math.cos(theta1), math.sin(theta1)
     a = c1 * p[0] + s1 * p[1] - (arm.d1 if d1 else 0.0)
-    k = (a**2 + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (2 * arm.d2 * math.hypot(arm.d3, arm.d4))
+    k = (a**2 + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (two * arm.d2 * math.hypot(arm.d3, arm.d4))
     phi = math.atan2(arm.d3, arm.d4) if phi is None else phi(arm)
     return np.array([np.arctan2(k, s * np.sqrt(1 - k * k)) - phi for s in sign])
 
@@ -139,6 +139,10 @@ def theta3_atan2_d4_d3(p, theta1, arm):
 
 def theta3_no_d1(p, theta1, arm):
     return _theta3(p, theta1, arm, d1=False)
+
+
+def theta3_no_two(p, theta1, arm):  # k doubles: NaN (both roots) where |k| > 1/2
+    return _theta3(p, theta1, arm, two=1)
 
 
 def flip_no_sign(q):
@@ -467,6 +471,7 @@ WRONG = [
     ("check_theta3", theta3_other_branch, "theta3 is on the other sign branch"),
     ("check_theta3", theta3_atan2_d4_d3, "you used atan2(d4, d3) instead of atan2(d3, d4)"),
     ("check_theta3", theta3_no_d1, "you forgot to subtract the shoulder offset d1"),
+    ("check_theta3", theta3_no_two, "you forgot the factor 2"),
     ("check_wrist_flip", flip_no_sign, "theta5 must change sign"),
     ("check_wrist_flip", flip_no_theta6, "theta6 also turns by pi"),
     ("check_wrist_flip", flip_degrees, "the 180 deg of eq. (25) is pi"),
@@ -556,3 +561,17 @@ def test_results_are_recorded(tmp_path, monkeypatch):
 
     rec = [json.loads(line) for line in path.read_text().splitlines()]
     assert rec[0]["exercise"] == "01.rot_z" and rec[0]["status"] == "failed" and rec[0]["points"] == 0.0
+
+
+def test_all_nan_answers_alone_do_not_name_a_mistake():
+    from labkit.checks._core import Case, Mistake, run_check
+
+    cases = [Case((x,), f"x = {x}") for x in (2.0, 3.0)]
+    mistakes = [Mistake("NaN everywhere, like you", predict=lambda x: math.nan)]
+    res = run_check("01.rot_z", lambda x: math.nan, cases, lambda x: x, mistakes, raise_on_fail=False)
+    assert res.status == "failed" and res.hint is None, res
+    # one case matched on a finite value is enough evidence for the NaN ones
+    cases.append(Case((4.0,), "x = 4.0"))
+    res = run_check("01.rot_z", lambda x: math.nan if x < 4 else -x, cases, lambda x: x,
+                    [Mistake("the sign", predict=lambda x: math.nan if x < 4 else -x)], raise_on_fail=False)
+    assert res.hint == "the sign", res
