@@ -44,17 +44,16 @@ def test_within_limits_means_within_limits():
 
 def test_branch_labels_and_structure():
     assert len(BRANCH_LABELS) == 8 and BRANCH_LABELS[0] == "front/elbow+/noflip"
-    q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
+    q = np.array([0.3, 0.2, 2.4, 0.4, -0.7, 1.1])  # the wrist near the base: all 8 branches exist
     sol = arm.ik(arm.fk(q))
-    assert sol.valid[:4].all()
-    for b in [b for b in range(0, 8, 2) if sol.valid[b]]:  # eq. (25): the flip of each branch
+    assert sol.valid.all()
+    for b in range(0, 8, 2):  # eq. (25): the flip of each branch
         np.testing.assert_allclose(angle_diff(sol.q[b + 1, 3], sol.q[b, 3] + np.pi), 0, atol=1e-12)
         np.testing.assert_allclose(sol.q[b + 1, 4], -sol.q[b, 4], atol=1e-12)
         np.testing.assert_allclose(angle_diff(sol.q[b + 1, 5], sol.q[b, 5] + np.pi), 0, atol=1e-12)
         np.testing.assert_array_equal(sol.q[b + 1, :3], sol.q[b, :3])
     # shoulder: theta1 differs by pi between front and back (eq. 11)
-    if sol.valid[4]:
-        assert angle_diff(sol.q[4, 0], sol.q[0, 0] + np.pi) < 1e-12
+    assert (angle_diff(sol.q[4:, 0], sol.q[:4, 0] + np.pi) < 1e-12).all()
     assert (BRANCH_INDEX[:, 2] == np.arange(8) % 2).all()
 
 
@@ -108,10 +107,9 @@ def test_unreachable_because_of_joint_limits_names_the_joint():
     q = np.array([0.2, 0.8, 1.5, 0.0, np.radians(150), 0.0])
     T = arm.fk(q)
     sol = arm.ik(T)
-    assert sol.valid.any()
-    if not sol.within_limits.any():
-        with pytest.raises(UnreachableError, match="joint limits: .*joint"):
-            arm.ik_nearest(T, q)
+    assert sol.valid.any() and not sol.within_limits.any()
+    with pytest.raises(UnreachableError, match="joint limits: .*joint"):
+        arm.ik_nearest(T, q)
     # a batch reports which pose and how many
     q_ok = np.array([0.2, 0.7, 1.6, 0.1, 0.6, 0.3])
     far = _pose_with_wrist_at([2.0, 0, 0], rot_x(np.pi))
