@@ -21,6 +21,8 @@ def main(argv=None) -> None:
     ap.add_argument("--trials", type=int, default=40)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    if args.trials < 1:
+        ap.error("--trials must be >= 1")
 
     from labkit.experiment.runner import trial_seed
     from labkit.sim import bench, client

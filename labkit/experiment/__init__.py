@@ -21,12 +21,10 @@ def run(trials: int = 20, seed: int = 0, out=None, workers: int = 1, table1_tria
     """
     import tempfile
 
-    from labkit.experiment.runner import load_trials as _load
-
     cfg = ExperimentConfig(trials=trials, seed=seed, table1_trials=table1_trials, **config)
     if out is None:
         out = tempfile.mkdtemp(prefix="labkit-experiment-")
     summary = run_experiment(cfg, out, workers=workers, progress=False)
     from pathlib import Path
 
-    return summary, sorted(_load(Path(out) / "trials.jsonl"), key=lambda r: r["trial"])
+    return summary, sorted(load_trials(Path(out) / "trials.jsonl"), key=lambda r: r["trial"])

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
+
+from labkit.experiment.report import _f
 
 
 def _fault_args(p) -> None:
@@ -21,8 +24,9 @@ def _faults(args) -> dict:
     f = dict(pixel_noise=args.pixel_noise, calib_mm=args.calib_mm, calib_deg=args.calib_deg,
              focal_error=args.focal_error, n_distractors=args.clutter, colour_shift_deg=args.colour_shift,
              dropped_frames=args.dropped_frames)
-    defaults = dict(pixel_noise=0.0, calib_mm=0.0, calib_deg=0.0, focal_error=0.0, n_distractors=None,
-                    colour_shift_deg=0.0, dropped_frames=0.0)
+    from labkit.sim.trial import Faults
+
+    defaults = dataclasses.asdict(Faults())
     return {k: v for k, v in f.items() if v != defaults[k]}
 
 
@@ -75,14 +79,14 @@ def _cmd_experiment(args) -> int:
           f"(Wilson 95%: {100 * lo:.1f}-{100 * hi:.1f}%); paper: 189/200 = 94.5%")
     if s["failures"]:
         print("  failures: " + ", ".join(f"{k} x{v}" for k, v in s["failures"].items()))
-    print(f"  mean move to target {s['mean_move_to_target_s']:.3f} s, target to station "
-          f"{s['mean_target_to_station_s']:.3f} s (simulated; paper about 5.5 and 3.2 s)")
+    print(f"  mean move to target {_f(s['mean_move_to_target_s'])} s, target to station "
+          f"{_f(s['mean_target_to_station_s'])} s (simulated; paper about 5.5 and 3.2 s)")
     if s["table1"]:
         print("Table 1 (training = marker views of the calibration):")
         for row in s["table1"]:
-            print(f"  {row['calibration_poses']:3d} views: T_BC off by {row['T_BC_error_mm']:.1f} mm / "
-                  f"{row['T_BC_error_deg']:.2f} deg, {row['completed']}/{row['trials']} picks, "
-                  f"{row['mean_move_to_target_s']:.3f} s + {row['mean_target_to_station_s']:.3f} s")
+            print(f"  {row['calibration_poses']:3d} views: T_BC off by {_f(row['T_BC_error_mm'], '{:.1f}')} mm / "
+                  f"{_f(row['T_BC_error_deg'], '{:.2f}')} deg, {row['completed']}/{row['trials']} picks, "
+                  f"{_f(row['mean_move_to_target_s'])} s + {_f(row['mean_target_to_station_s'])} s")
     print(f"report: {args.out}/report.md ({s['wall_s']:.1f} s wall)")
     return 0
 

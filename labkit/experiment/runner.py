@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.experiment.stats import wilson_interval
 
@@ -79,6 +80,7 @@ class ExperimentConfig:
 
         if self.scenario != "bench":
             raise ConfigurationError(f"scenario {self.scenario!r}: the experiment runs the bench scenario")
+        as_seed(self.seed)
         if self.trials < 1:
             raise ConfigurationError(f"trials must be >= 1, got {self.trials}")
         if self.table1_trials < 0 or self.table1_trials > self.trials:
@@ -106,7 +108,7 @@ def trial_seed(seed: int, i: int) -> int:
     >>> trial_seed(0, 0) == trial_seed(0, 0), trial_seed(0, 0) != trial_seed(0, 1)
     (True, True)
     """
-    return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1, dtype=np.uint32)[0])
+    return int(np.random.SeedSequence([as_seed(seed), as_seed(i, "i")]).generate_state(1, dtype=np.uint32)[0])
 
 
 # -- the worker side -------------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from labkit.errors import ConfigurationError
@@ -23,24 +24,21 @@ FAULTS = {
 
 
 def run_sweep(fault: str, levels, out, trials: int = 40, seed: int = 0, loops=("open",), workers=None,
-              progress: bool = True, base: ExperimentConfig | None = None) -> dict:
+              progress: bool = True) -> dict:
     """Run one experiment per (loop, level) into ``out/<loop>_<level>/`` (each resumable) and
     write ``sweep.json`` and ``sweep.png``."""
     if fault not in FAULTS:
         raise ConfigurationError(f"unknown fault {fault!r}; choose one of {', '.join(FAULTS)}")
     field, label = FAULTS[fault]
     out = Path(out)
-    base = base or ExperimentConfig(trials=trials, seed=seed, table1_trials=0)
+    base = ExperimentConfig(trials=trials, seed=seed, table1_trials=0)
     rows = []
     for loop in loops:
         if loop not in ("open", "closed"):
             raise ConfigurationError(f"loop must be 'open' or 'closed', got {loop!r}")
         for level in levels:
             value = int(level) if field == "n_distractors" else float(level)
-            cfg = with_faults(base, **{field: value})
-            from dataclasses import replace
-
-            cfg = replace(cfg, closed_loop=(loop == "closed"), trials=trials, seed=seed, table1_trials=0)
+            cfg = replace(with_faults(base, **{field: value}), closed_loop=(loop == "closed"))
             s = run_experiment(cfg, out / f"{loop}_{level}", workers=workers, progress=progress)
             rows.append(dict(loop=loop, level=value, trials=s["trials"], completed=s["completed"],
                              success_rate=s["success_rate"], wilson_95=s["wilson_95"], failures=s["failures"]))

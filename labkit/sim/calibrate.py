@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit.errors import CalibrationError, UnreachableError
+from labkit.kinematics.rotations import matrix_from_rotvec
 from labkit.sim.controller import ArmController, down_pose
 from labkit.sim.gripper import MARKER_HSV, MARKER_IN_TOOL
 from labkit.vision import EyeToHandCalibration, calibrate_eye_to_hand, marker_pixel
@@ -60,9 +61,7 @@ def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
         tilt_axis[2] = 0.0
         tilt_axis /= np.linalg.norm(tilt_axis)
         ang = rng.uniform(0.0, CAL_TILT)
-        K = np.array([[0, -tilt_axis[2], tilt_axis[1]], [tilt_axis[2], 0, -tilt_axis[0]], [-tilt_axis[1], tilt_axis[0], 0]])
-        R = np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
-        T[:3, :3] = R @ T[:3, :3]
+        T[:3, :3] = matrix_from_rotvec(tilt_axis * ang) @ T[:3, :3]
         out.append(T)
     return np.array(out)
 
@@ -121,7 +120,7 @@ def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
     one at a time at random places and yaws in the pick area and photographed. Returns
     ``(TemplateSet, sim_seconds, wall_seconds)``.
     """
-    from labkit.sim.perception import PRODUCE_CLASSES, train_produce_templates
+    from labkit.sim.perception import PRODUCE_CLASSES, _crop, train_produce_templates
     from labkit.sim.produce import CATALOGUE, sample_layout
     from labkit.vision import PEPPER_HSV, clean_mask, find_blobs, hsv_threshold, smooth
 
@@ -145,8 +144,6 @@ def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
             blobs = find_blobs(mask, min_area=100)
             if not blobs:
                 continue
-            b = max(blobs, key=lambda b: b.area)
-            x, y, w, h = b.bbox
-            masks[cls].append(mask[max(0, y - 2) : y + h + 2, max(0, x - 2) : x + w + 2])
+            masks[cls].append(_crop(mask, max(blobs, key=lambda b: b.area).bbox))
     templates, _ = train_produce_templates({c: m for c, m in masks.items() if m})
     return templates, t_sim, time.perf_counter() - t_wall

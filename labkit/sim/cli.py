@@ -9,7 +9,7 @@ def register(sub) -> None:
     p = sub.add_parser("pick", help="run one pick trial on the simulated rig (section 4.1's bench)")
     p.add_argument("--scenario", choices=["bench", "greenhouse"], default="bench",
                    help="the set-up to simulate: section 4.1's bench, or section 3's greenhouse "
-                        "(about 95%% of picks succeed, goal >= 85%%; see benchmarks/greenhouse.py)")
+                        "(about 92%% of picks succeed, goal >= 85%%; see benchmarks/greenhouse.py)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (the same seed gives the same trial)")
     p.add_argument("--calibration-poses", type=int, default=16, help="marker views for the eye-to-hand calibration")
     p.add_argument("--json", action="store_true", help="print the trial as JSON")

@@ -373,6 +373,9 @@ class Coordinator:
 
 
 class _Abort(Exception):
-    def __init__(self, failure: Failure, detail: str):
+    """Ends a pick from deep inside a step: the coordinator turns it into a failed report (the
+    greenhouse's coordinator raises it with its own failures)."""
+
+    def __init__(self, failure: Enum, detail: str):
         super().__init__(detail)
         self.failure, self.detail = failure, detail

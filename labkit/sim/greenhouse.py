@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet
 
+from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose
 from labkit.sim.produce import CATALOGUE, TARGETS, ProduceSpec
@@ -221,7 +222,7 @@ def sample_scene(seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_t
     >>> 2 <= len(s.peppers) <= 4 and s == sample_scene(3)
     True
     """
-    rng = np.random.default_rng([int(seed), 61])
+    rng = np.random.default_rng([as_seed(seed), 61])
     L = layout
     g = np.asarray(L.gantry_origin) + L.blade_extended  # blade point in the world at zero axes
     reach = L.ranges + g[:, None]

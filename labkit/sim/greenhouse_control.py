@@ -39,7 +39,7 @@ import numpy as np
 
 from labkit.errors import ConfigurationError
 from labkit.kinematics.trajectory import trapezoidal
-from labkit.sim.coordinator import Failure
+from labkit.sim.coordinator import _Abort
 from labkit.sim.greenhouse import R_GC
 
 __all__ = ["GreenhouseState", "GreenhouseFailure", "GreenhouseReport", "GantryController", "GantryMove",
@@ -60,7 +60,7 @@ class GreenhouseState(str, Enum):
 
 
 class GreenhouseFailure(str, Enum):
-    """Why a greenhouse pick failed; :attr:`bench` names the bench's :class:`Failure` it matches."""
+    """Why a greenhouse pick failed (the bench's :class:`~labkit.sim.coordinator.Failure` names, and the gantry's own)."""
 
     NOT_DETECTED = "not_detected"  # no pepper seen by both cameras
     OCCLUDED = "occluded"  # peppers seen, but no stem can be trusted (leaves, image border)
@@ -70,14 +70,6 @@ class GreenhouseFailure(str, Enum):
     CUT_MISSED = "cut_missed"  # the pruner closed, the pepper still hangs there
     DROPPED = "dropped"  # the pepper came free but the tray did not receive it
     NOT_DELIVERED = "not_delivered"  # the controller thinks it succeeded, the tray says no (scorer)
-
-    @property
-    def bench(self) -> Failure:
-        return {
-            "not_detected": Failure.NOT_DETECTED, "occluded": Failure.NOT_DETECTED,
-            "unreachable": Failure.UNREACHABLE, "collision": Failure.COLLISION, "timeout": Failure.TIMEOUT,
-            "cut_missed": Failure.GRASP_MISSED, "dropped": Failure.DROPPED, "not_delivered": Failure.NOT_DELIVERED,
-        }[self.value]
 
 
 #: Visual feedback: gain per look, convergence thresholds, looks allowed.
@@ -421,9 +413,7 @@ class GreenhouseCoordinator:
                 side = LOOK_AROUND * (1.0 if lost % 2 else -1.0)
                 goal = self.axes_for_stem(stem_G) + np.array([0.0, side, 0.0])
                 goal = np.clip(goal, L.ranges[:, 0], L.ranges[:, 1])
-            if det is not None and det.clean:
-                want = self.axes_for_stem(stem_G)
-                edge = np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
+            if det is not None and det.clean:  # (want and edge as computed for this look above)
                 # beyond reach: certain if far beyond, or if seen from as close as the range allows
                 # (stereo depth is coarse from afar: 3-5 mm per pixel at 0.2-0.25 m)
                 if not L.in_range(want, margin=APPROACH_MARGIN) or (
@@ -494,7 +484,3 @@ class _LoadCell:
             self.arrived = self.io.time  # confirmed now (it has been steady for WEIGHT_WINDOW)
 
 
-class _Abort(Exception):
-    def __init__(self, failure: GreenhouseFailure, detail: str):
-        super().__init__(detail)
-        self.failure, self.detail = failure, detail

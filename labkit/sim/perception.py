@@ -191,7 +191,7 @@ class VisionSystem:
         hit = int(np.count_nonzero(cv2.bitwise_and(foot, objects)))
         return hit / total
 
-    def targets(self, image_rgb, q_home_xy=(0.0, 0.0)) -> list[Detection]:
+    def targets(self, image_rgb) -> list[Detection]:
         """Recognised peppers, best first: highest template score, then nearest the robot."""
         dets = [d for d in self.detect(image_rgb) if d.is_target]
         return sorted(dets, key=lambda d: (-round(d.score, 3), float(np.hypot(*d.position[:2]))))

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import angle_between
 from labkit.sim.bench import DEFAULT_LAYOUT, BenchLayout, BenchWorld, RigIO
@@ -152,7 +153,7 @@ class BenchRig:
         self.faults = faults
         self.calibration_poses = int(calibration_poses)
         self.template_views = int(template_views)
-        self.setup_seed = int(setup_seed)
+        self.setup_seed = as_seed(setup_seed, "setup_seed")
         self.camera = self._controller_camera()
         self.setup_result = setup if setup is not None else self.setup()
         self.vision = self._vision()
@@ -200,7 +201,7 @@ class BenchRig:
 
     # -- trials ---------------------------------------------------------------------------------
     def scene(self, seed: int):
-        rng = np.random.default_rng([int(seed), 1])
+        rng = np.random.default_rng([as_seed(seed), 1])
         n_d = N_DISTRACTORS if self.faults.n_distractors is None else self.faults.n_distractors
         return sample_layout(rng, self.layout.pick_area, N_TARGETS, n_d)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from labkit.errors import ConfigurationError
-from labkit.experiment.runner import ExperimentConfig, load_trials, run_experiment
+from labkit.experiment.runner import ExperimentConfig, load_trials, run_experiment, trial_seed
 
 SMALL = dict(trials=6, seed=3, calibration_poses=10, template_views=2, table1_trials=0)
 
@@ -96,3 +96,14 @@ def test_bad_configuration():
         ExperimentConfig(faults={"calib_deg": -1.0})
     with pytest.raises(ConfigurationError, match="unknown fault"):
         ExperimentConfig(faults={"no_such_fault": 1.0})
+
+
+@pytest.mark.parametrize("make", [
+    lambda: ExperimentConfig(seed=-1),
+    lambda: trial_seed(-3, 0),
+    lambda: trial_seed(0, 1.5),
+    lambda: __import__("labkit.sim.greenhouse", fromlist=["sample_scene"]).sample_scene(-1),
+])
+def test_negative_or_fractional_seeds_are_refused_with_a_clear_error(make):
+    with pytest.raises(ConfigurationError, match="non-negative integer"):
+        make()

@@ -83,8 +83,13 @@ def test_controller_code_never_touches_the_world():
     for mod in (greenhouse_control, greenhouse_vision):
         src = inspect.getsource(mod)
         for forbidden in ("._w", "GreenhouseWorld", "getBasePositionAndOrientation", "pepper_position", "body_pose",
-                          "stem_segment", "blade_point", "last_cut", "camera_poses"):
+                          "stem_segment", "blade_point", "last_cut", "camera_poses", "pybullet", "sim.p."):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
+    # the set-up builds its reference scene, but measures it as a technician would: surveyed
+    # positions and the axis readings, not the simulator's pepper pose
+    src = inspect.getsource(GreenhouseRig.setup)
+    for forbidden in ("pepper_position", "body_pose", "getBasePositionAndOrientation", "sim.p."):
+        assert forbidden not in src, f"GreenhouseRig.setup uses {forbidden}"
 
 
 def test_guarded_trials_a_crash_or_a_hang_costs_one_seed(monkeypatch):
@@ -133,8 +138,11 @@ def test_cli_pick_greenhouse_json(tmp_path):
                           "--record", str(rec)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout.strip().splitlines()[-1])
-    for key in ("success", "failure", "move_to_target_s", "target_to_station_s"):
-        assert key in data
+    assert data["seed"] == 1 and isinstance(data["success"], bool)
+    assert data["success"] == (data["failure"] is None)
+    if data["success"]:  # Table 1's two columns, in simulated seconds, within the trial's time
+        assert 0 < data["move_to_target_s"] and 0 < data["target_to_station_s"]
+        assert data["move_to_target_s"] + data["target_to_station_s"] <= data["sim_time_s"]
     from labkit.sim.greenhouse_trial import load_greenhouse_recording
 
     d = load_greenhouse_recording(rec)

@@ -183,7 +183,8 @@ def test_controller_code_never_touches_the_world():
     """The controller side gets a RigIO; it must not reach through it to the simulator."""
     for mod in (coordinator, controller, perception):
         src = inspect.getsource(mod)
-        for forbidden in ("._w", "BenchWorld", "getBasePositionAndOrientation", "item_position", "true_T_BC", "true_camera"):
+        for forbidden in ("._w", "BenchWorld", "getBasePositionAndOrientation", "item_position", "true_T_BC", "true_camera",
+                          "pybullet", "sim.p."):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
     src = inspect.getsource(__import__("labkit.sim.calibrate", fromlist=["self_calibrate"]).self_calibrate)
     assert "world" not in src and "._w" not in src
@@ -217,8 +218,11 @@ def test_cli_pick_json(tmp_path):
                           "--calibration-poses", "8"], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout.strip().splitlines()[-1])
-    for key in ("success", "failure", "move_to_target_s", "target_to_station_s"):
-        assert key in data
+    assert data["seed"] == 3 and isinstance(data["success"], bool)
+    assert data["success"] == (data["failure"] is None)
+    if data["success"]:  # Table 1's two columns, in simulated seconds, within the trial's time
+        assert 0 < data["move_to_target_s"] and 0 < data["target_to_station_s"]
+        assert data["move_to_target_s"] + data["target_to_station_s"] <= data["sim_time_s"]
     from labkit.sim.record import load_recording
 
     d = load_recording(rec)
