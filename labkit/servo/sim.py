@@ -407,7 +407,7 @@ def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: floa
         # runs that stopped see their goal, so every law computes a zero twist for them
         uv_in = np.where(active[:, None, None], uv_meas, uv_star)
         Z_in = np.where(active[:, None], Z_meas, Z_star * belief.depth)
-        v_c = law.twist(uv_in, np.broadcast_to(uv_star, uv_in.shape), Z=Z_in)
+        v_c = law.twist(uv_in, uv_star, Z=Z_in)  # (N, 2): every law broadcasts the goal (PBVS solves its PnP once)
         T_BC_hat = scenario.camera_pose(q, belief.T_ext)
         V = tool_twist_from_camera_twist(v_c, T_BC_hat, T07[:, :3, 3], scenario.configuration)
         qd = joint_velocities_from_twist(arm, q, V, dt=dt)
