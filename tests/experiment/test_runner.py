@@ -107,3 +107,17 @@ def test_bad_configuration():
 def test_negative_or_fractional_seeds_are_refused_with_a_clear_error(make):
     with pytest.raises(ConfigurationError, match="non-negative integer"):
         make()
+
+
+def test_cli_summary_when_no_pick_succeeded(monkeypatch, capsys):
+    """With every pick failed the means are None: the tables say n/a instead of crashing."""
+    from labkit.cli import main
+
+    summary = dict(trials=2, completed=0, success_rate=0.0, wilson_95=[0.0, 0.66], failures={"grasp_missed": 2},
+                   mean_move_to_target_s=None, mean_target_to_station_s=None, wall_s=1.0,
+                   table1=[dict(calibration_poses=6, T_BC_error_mm=None, T_BC_error_deg=None, trials=2, completed=0,
+                                mean_move_to_target_s=None, mean_target_to_station_s=None)])
+    monkeypatch.setattr("labkit.experiment.runner.run_experiment", lambda *a, **k: summary)
+    assert main(["experiment", "--trials", "2", "--table1-trials", "2", "--no-progress", "--out", "unused"]) == 0
+    out = capsys.readouterr().out
+    assert "0/2 picks completed" in out and "mean move to target n/a s" in out and "n/a mm" in out
