@@ -42,8 +42,32 @@ def test_within_limits_means_within_limits():
     assert out.size and not arm.within_limits(out).any()
 
 
-def test_branch_labels_and_structure():
-    assert len(BRANCH_LABELS) == 8 and BRANCH_LABELS[0] == "front/elbow+/noflip"
+def test_branch_labels_and_index_describe_the_solutions():
+    # each label (and BRANCH_INDEX row) says what arm.ik put in that branch, on random poses
+    q = arm.random_joints(2000, seed=12)
+    T = arm.fk(q)
+    sol = arm.ik(T)
+    assert sol.q.shape[-2] == len(BRANCH_LABELS) == len(BRANCH_INDEX)
+    phi = np.arctan2(T[:, 1, 3], T[:, 0, 3])
+    phi3 = np.arctan2(arm.d3, arm.d4)
+    for b, label in enumerate(BRANCH_LABELS):
+        shoulder, elbow, wrist = label.split("/")
+        assert shoulder in ("front", "back") and elbow in ("elbow+", "elbow-") and wrist in ("noflip", "flip")
+        assert tuple(BRANCH_INDEX[b]) == (shoulder == "back", elbow == "elbow-", wrist == "flip")
+        v = sol.valid[:, b]
+        assert v.sum() > 100, label
+        qb = sol.q[v, b]
+        # shoulder (eq. 11): back <=> theta1 is pi away from the front solution atan2(py, px)
+        assert angle_diff(qb[:, 0], phi[v] + (np.pi if shoulder == "back" else 0.0)).max() < 1e-12, label
+        # elbow (eq. 13): the sign of the root sqrt(1 - k^2) = cos(theta3 + atan2(d3, d4))
+        root = np.cos(qb[:, 2] + phi3)
+        assert (root >= -1e-12).all() if elbow == "elbow+" else (root <= 1e-12).all(), label
+        # wrist (eqs. 18, 25): noflip has sin(theta5) >= 0, flip the opposite
+        s5 = np.sin(qb[:, 4])
+        assert (s5 >= -1e-12).all() if wrist == "noflip" else (s5 <= 1e-12).all(), label
+
+
+def test_branch_structure():
     q = np.array([0.3, 0.2, 2.4, 0.4, -0.7, 1.1])  # the wrist near the base: all 8 branches exist
     sol = arm.ik(arm.fk(q))
     assert sol.valid.all()
@@ -54,7 +78,6 @@ def test_branch_labels_and_structure():
         np.testing.assert_array_equal(sol.q[b + 1, :3], sol.q[b, :3])
     # shoulder: theta1 differs by pi between front and back (eq. 11)
     assert (angle_diff(sol.q[4:, 0], sol.q[:4, 0] + np.pi) < 1e-12).all()
-    assert (BRANCH_INDEX[:, 2] == np.arange(8) % 2).all()
 
 
 def _pose_with_wrist_at(p, R=None):

@@ -78,9 +78,22 @@ def test_simplify_shorthand_uses_the_sum_angle():
     assert simplify_shorthand(dh.d[0] * (c[1] ** 2 + s[1] ** 2)) == dh.d[0]
 
 
+def test_derived_theta1_pair_is_the_front_and_back_shoulder_of_arm_ik():
+    # eq. (11) evaluated numerically against the kit's solver on random poses
+    front, back = (sp.lambdify([dh.px, dh.py], e, "numpy") for e in ik_expressions()["theta1"])
+    q = SEED_ARM.random_joints(500, seed=3)
+    T = SEED_ARM.fk(q)
+    sol = SEED_ARM.ik(T)
+    px, py = T[:, 0, 3], T[:, 1, 3]
+    for f, branches in ((front, range(4)), (back, range(4, 8))):
+        for b in branches:
+            v = sol.valid[:, b]
+            assert v.sum() > 50
+            gap = np.abs(np.angle(np.exp(1j * (f(px[v], py[v]) - sol.q[v, b, 0]))))
+            assert gap.max() < 1e-12, b
+
+
 def test_ik_expressions_and_latex():
-    ik = ik_expressions()
-    assert ik["theta1"][1] == ik["theta1"][0] - sp.pi
     lx = ik_expressions(as_latex=True)
     assert "operatorname{atan_{2}}" in lx["theta4"] or "atan" in lx["theta4"]
     assert fk_expressions(as_latex=True)["r13"].startswith("c_{1}")
