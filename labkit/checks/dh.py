@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from labkit.checks._core import Case, Mistake, exercise, run_check
-from labkit.kinematics import SEED_ARM, link_transform_modified, link_transform_standard, rot_x, rot_z, trans
+from labkit.kinematics import SEED_ARM, link_transform_modified, link_transform_standard
 
 __all__ = ["check_link_transform", "check_fk_seed_arm"]
 
@@ -27,15 +27,14 @@ def check_link_transform(link_transform_student, raise_on_fail: bool = True):
              for r in rows]
     mistakes = [
         Mistake("this is standard DH: the modified convention rotates about x first, "
-                "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2)", predict=link_transform_standard),
+                "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2); standard DH is the same as "
+                "multiplying the factors right to left, Dz(d) Rz(theta) Dx(a) Rx(alpha)", predict=link_transform_standard),
         Mistake("the sign of sin(alpha) is flipped: row 2 of eq. (2) is (s(theta) c(alpha), c(theta) c(alpha), "
                 "-s(alpha), -s(alpha) d)", predict=lambda a, al, d, th: link_transform_modified(a, -al, d, th)),
         Mistake("a and d are swapped: a_{i-1} is the x translation (row 1, column 4), d_i the translation "
                 "along the new z", predict=lambda a, al, d, th: link_transform_modified(d, al, a, th)),
         Mistake("alpha and theta are swapped: alpha_{i-1} twists about x, theta_i turns about z",
                 predict=lambda a, al, d, th: link_transform_modified(a, th, d, al)),
-        Mistake("you multiplied the factors right to left: Dz(d) Rz(theta) Dx(a) Rx(alpha) is the inverse order",
-                predict=lambda a, al, d, th: trans(z=d) @ rot_z(th) @ trans(a) @ rot_x(al)),
         Mistake("the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating about z, "
                 "or along x before rotating about x -- check the translation column of eq. (2): "
                 "(a, -s(alpha) d, c(alpha) d)",

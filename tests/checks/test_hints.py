@@ -75,6 +75,16 @@ def link_alpha_sign(a, alpha, d, theta):
     return np.array([[ct, -st, 0, a], [st * ca, ct * ca, sa, sa * d], [-st * sa, -ct * sa, ca, ca * d], [0, 0, 0, 1]])
 
 
+def link_right_to_left(a, alpha, d, theta):
+    c, s = np.cos(theta), np.sin(theta)
+    Dz, Rz, Dx = np.eye(4), np.eye(4), np.eye(4)
+    Dz[2, 3], Dx[0, 3] = d, a
+    Rz[:2, :2] = [[c, -s], [s, c]]
+    Rx = np.eye(4)
+    Rx[1:3, 1:3] = [[np.cos(alpha), -np.sin(alpha)], [np.sin(alpha), np.cos(alpha)]]
+    return Dz @ Rz @ Dx @ Rx
+
+
 def link_a_d_swapped(a, alpha, d, theta):
     return link_transform_modified(d, alpha, a, theta)
 
@@ -460,6 +470,7 @@ WRONG = [
     ("check_rotation_angle", angle_no_half, "you forgot to divide by 2"),
     ("check_link_transform", link_standard, "this is standard DH: the modified convention rotates about x first"),
     ("check_link_transform", link_alpha_sign, "the sign of sin(alpha) is flipped"),
+    ("check_link_transform", link_right_to_left, "the same as multiplying the factors right to left"),
     ("check_link_transform", link_a_d_swapped, "a and d are swapped"),
     ("check_fk_seed_arm", fk_no_offsets, "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4"),
     ("check_fk_seed_arm", fk_with_tool, "this is T_07"),
@@ -575,3 +586,38 @@ def test_all_nan_answers_alone_do_not_name_a_mistake():
     res = run_check("01.rot_z", lambda x: math.nan if x < 4 else -x, cases, lambda x: x,
                     [Mistake("the sign", predict=lambda x: math.nan if x < 4 else -x)], raise_on_fail=False)
     assert res.hint == "the sign", res
+
+
+def _captured_checks(monkeypatch):
+    """Every exercise's cases, reference, mistakes, compare and postprocess, as its check passes them to run_check."""
+    import importlib
+
+    from labkit.checks import _core
+
+    captured = {}
+
+    def capture(exercise_id, student, cases, reference, mistakes=(), compare=None, raise_on_fail=True, postprocess=None):
+        captured[exercise_id] = (cases, reference, mistakes, compare, postprocess)
+        return _core.run_check(exercise_id, student, cases[:1], reference, (), compare, False, postprocess)
+
+    for ex in checks.EXERCISES.values():
+        check = getattr(checks, ex.check)
+        monkeypatch.setattr(importlib.import_module(check.__module__), "run_check", capture)
+        check(lambda *args: None, raise_on_fail=False)
+    return captured
+
+
+def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
+    """A student who makes exactly a predicted mistake is told that mistake (none is shadowed by another)."""
+    from labkit.checks._core import run_check
+
+    captured = _captured_checks(monkeypatch)
+    assert set(captured) == set(checks.EXERCISES)
+    shadowed = []
+    for eid, (cases, reference, mistakes, compare, postprocess) in captured.items():
+        for m in mistakes:
+            if m.predict is not None:
+                res = run_check(eid, m.predict, cases, reference, mistakes, compare, False, postprocess)
+                if res.hint != m.hint:
+                    shadowed.append((eid, m.hint[:60], res.hint and res.hint[:60]))
+    assert not shadowed, shadowed
