@@ -19,7 +19,7 @@ import numpy as np
 
 from labkit.errors import ConfigurationError, InvalidImageError
 from labkit.vision._image import as_grey
-from labkit.vision.moments import M00_EPS
+from labkit.vision.moments import axes_from_moments, centroid_from_moments, orientation_from_moments
 from labkit.vision.segment import DEFAULT_SEED_RATIO, _connectivity, split_touching
 
 __all__ = ["Blob", "find_blobs", "blobs_from_labels", "marker_pixel"]
@@ -66,26 +66,22 @@ class Blob:
 
 
 def _blob(label: int, m: dict, x0: int, y0: int, bbox) -> Blob | None:
-    m00 = m["m00"]
-    if m00 <= M00_EPS:
+    """A Blob from the moments ``m`` of its bounding-box ROI at (x0, y0): eqs. (27-29)."""
+    c = centroid_from_moments(m)
+    if c is None:
         return None  # degenerate region: no centroid
-    mu20, mu11, mu02 = m["mu20"], m["mu11"], m["mu02"]
-    theta = 0.5 * math.atan2(2.0 * mu11, mu20 - mu02)
-    if theta <= -math.pi / 2:
-        theta += math.pi
-    a, c = mu20 / m00, mu02 / m00
-    mean, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), mu11 / m00)
+    major, minor = axes_from_moments(m)
     return Blob(
         label=int(label),
-        area=float(m00),
-        centroid=(m["m10"] / m00 + x0, m["m01"] / m00 + y0),
-        orientation=theta,
+        area=float(m["m00"]),
+        centroid=(c[0] + x0, c[1] + y0),
+        orientation=orientation_from_moments(m),
         bbox=tuple(int(v) for v in bbox),
-        major_axis=4.0 * math.sqrt(max(mean + half, 0.0)),
-        minor_axis=4.0 * math.sqrt(max(mean - half, 0.0)),
-        mu20=mu20,
-        mu11=mu11,
-        mu02=mu02,
+        major_axis=major,
+        minor_axis=minor,
+        mu20=m["mu20"],
+        mu11=m["mu11"],
+        mu02=m["mu02"],
     )
 
 
