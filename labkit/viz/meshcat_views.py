@@ -42,6 +42,7 @@ from labkit.viz.geometry import (
     quaternion_xyzw_from_matrix,
     text_label,
 )
+from labkit.viz.mpl import frustum_corners, trajectory_arrays
 
 __all__ = [
     "frame_poses",
@@ -336,16 +337,7 @@ def animate_trajectory(vis, traj, arm=None, path: str = "arm", trace: bool = Tru
     from labkit.sim.gripper import FINGER_MAX_OPENING
 
     arm = _arm(arm)
-    try:
-        t = as_float_array(traj.t, "traj.t", ())
-        q = as_joints(traj.q, name="traj.q")
-    except AttributeError:
-        raise ConfigurationError("animate_trajectory needs a trajectory with t (M,) and q (M, 6), "
-                                 "e.g. labkit.kinematics.trapezoidal(q0, q1)") from None
-    if t.ndim != 1 or q.ndim != 2 or q.shape[0] != t.shape[0] or t.shape[0] < 1:
-        raise ShapeError(f"expected traj.t of shape (M,) and traj.q of shape (M, 6), got {t.shape} and {q.shape}")
-    if np.any(np.diff(t) < 0):
-        raise ConfigurationError("traj.t must not decrease")
+    t, q = trajectory_arrays(traj, "animate_trajectory")
     node = show_arm(vis, q[0], arm, path=path)
     tk, qk = _resample(t, q, ANIMATION_FPS)
     frames = np.round(tk * ANIMATION_FPS)
@@ -391,20 +383,8 @@ def show_camera(vis, K, T_BC, width: int, height: int, path: str = "camera", dep
     >>> scene_paths(vis)
     ['/meshcat/camera/frustum', '/meshcat/camera/image_plane', '/meshcat/camera/triad']
     """
-    K = as_float_array(K, "K", (3, 3))
-    if K.shape != (3, 3):
-        raise ShapeError(f"expected one intrinsics matrix K of shape (3, 3), got {K.shape}")
-    T_BC = as_poses(T_BC, "T_BC")
-    if T_BC.shape != (4, 4):
-        raise ShapeError(f"expected one camera pose T_BC of shape (4, 4), got {T_BC.shape}")
-    if int(width) < 1 or int(height) < 1:
-        raise ConfigurationError(f"image size must be positive, got {width} x {height}")
-    if not depth > 0:
-        raise ConfigurationError(f"depth must be positive (m), got {depth}")
+    T_BC, corners = frustum_corners(K, T_BC, width, height, depth, "show_camera")
     w, h = int(width), int(height)
-    uv = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
-    rays = np.linalg.solve(K, np.column_stack([uv, np.ones(4)]).T).T
-    corners = depth * rays / rays[:, 2:]
     node = vis[path]
     node.delete()
     node.set_transform(T_BC)

@@ -53,8 +53,6 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
     >>> len(ax.lines) >= 1
     True
     """
-    import matplotlib.pyplot as plt
-
     from labkit.kinematics import SEED_ARM
 
     arm = SEED_ARM if arm is None else arm
@@ -63,9 +61,7 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
         from labkit.errors import ShapeError
 
         raise ShapeError(f"plot_arm draws one configuration: expected q of shape (6,), got {q.shape}")
-    if ax is None:
-        fig = plt.figure(figsize=(5, 5))
-        ax = fig.add_subplot(projection="3d")
+    ax = _axes3d(ax)
     P = joint_positions(q, arm)
     ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=color, lw=3, ms=4, label=label, alpha=alpha)
     if frames:
@@ -83,6 +79,68 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
     ax.set_zlabel("z0 / m")
     ax.set_box_aspect((1, 1, 1))
     return ax
+
+
+def trajectory_arrays(traj, who: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(t (M,), q (M, 6))`` of a trajectory, checked; ``who`` names the caller in the error.
+
+    >>> from labkit.kinematics import trapezoidal
+    >>> t, q = trajectory_arrays(trapezoidal(np.zeros(6), np.ones(6)), "plot_trajectory")
+    >>> t.shape[0] == q.shape[0], q.shape[1]
+    (True, 6)
+    >>> trajectory_arrays(np.zeros((5, 6)), "plot_trajectory")
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: plot_trajectory needs a trajectory with t (M,) and q (M, 6), e.g. labkit.kinematics.trapezoidal(q0, q1); got ndarray
+    """
+    from labkit._validate import as_float_array
+    from labkit.errors import ConfigurationError, ShapeError
+
+    try:
+        t, q = traj.t, traj.q
+    except AttributeError:
+        raise ConfigurationError(f"{who} needs a trajectory with t (M,) and q (M, 6), "
+                                 f"e.g. labkit.kinematics.trapezoidal(q0, q1); got {type(traj).__name__}") from None
+    t = as_float_array(t, "traj.t", ())
+    q = as_joints(q, name="traj.q")
+    if t.ndim != 1 or q.ndim != 2 or q.shape[0] != t.shape[0] or t.shape[0] < 1:
+        raise ShapeError(f"{who}: expected traj.t of shape (M,) and traj.q of shape (M, 6) with M >= 1, "
+                         f"got {t.shape} and {q.shape}")
+    if np.any(np.diff(t) < 0):
+        raise ConfigurationError(f"{who}: traj.t must not decrease (sort the samples by time)")
+    return t, q
+
+
+def frustum_corners(K, T_BC, width, height, depth, who: str) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(T_BC (4, 4), corners (4, 3))``: the image corners, pixels :math:`(-\tfrac12, -\tfrac12)` to
+    :math:`(w - \tfrac12, h - \tfrac12)`, back-projected to ``depth`` m in the camera frame, after
+    checking the inputs (``who`` names the caller in the error).
+
+    >>> K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+    >>> frustum_corners(K, np.eye(4), 640, 480, 1.0, "plot_camera")[1][0].round(3) + 0.0
+    array([-0.64, -0.48,  1.  ])
+    """
+    from labkit._validate import as_float_array, as_poses
+    from labkit.errors import ConfigurationError, ShapeError
+
+    K = as_float_array(K, "K", (3, 3))
+    if K.shape != (3, 3):
+        raise ShapeError(f"{who}: expected one intrinsics matrix K of shape (3, 3), got {K.shape}")
+    T_BC = as_poses(T_BC, "T_BC")
+    if T_BC.shape != (4, 4):
+        raise ShapeError(f"{who}: expected one camera pose T_BC of shape (4, 4), got {T_BC.shape}")
+    try:
+        w, h, depth = int(width), int(height), float(depth)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{who}: width and height must be whole numbers of pixels and depth a "
+                                 f"number (m), got {width!r}, {height!r}, {depth!r}") from None
+    if w < 1 or h < 1:
+        raise ConfigurationError(f"{who}: image size must be positive, got {width} x {height} pixels")
+    if not depth > 0 or not np.isfinite(depth):
+        raise ConfigurationError(f"{who}: depth must be a positive distance (m) along the optical axis, got {depth}")
+    uv = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
+    rays = np.linalg.solve(K, np.column_stack([uv, np.ones(4)]).T).T
+    return T_BC, depth * rays / rays[:, 2:]
 
 
 def _axes3d(ax):
@@ -138,7 +196,7 @@ def plot_trajectory(traj, ax=None, arm=None, n_poses: int = 5):
     from labkit.kinematics import SEED_ARM
 
     arm = SEED_ARM if arm is None else arm
-    q = as_joints(traj.q)
+    _, q = trajectory_arrays(traj, "plot_trajectory")
     ax = _axes3d(ax)
     P = joint_positions(q, arm)[:, 7]
     ax.plot(P[:, 0], P[:, 1], P[:, 2], color="C3", lw=1.5, label="tool path")
@@ -158,14 +216,7 @@ def plot_camera(K, T_BC, width: int, height: int, ax=None, depth: float = 0.3, c
     >>> len(plot_camera(K, np.eye(4), 640, 480).lines)
     2
     """
-    from labkit._validate import as_float_array, as_poses
-
-    K = as_float_array(K, "K", (3, 3))
-    T_BC = as_poses(T_BC, "T_BC")
-    w, h = int(width), int(height)
-    uv = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
-    rays = np.linalg.solve(K, np.column_stack([uv, np.ones(4)]).T).T
-    C = depth * rays / rays[:, 2:]
+    T_BC, C = frustum_corners(K, T_BC, width, height, depth, "plot_camera")
     P = (T_BC[:3, :3] @ C.T).T + T_BC[:3, 3]
     o = T_BC[:3, 3]
     ax = _axes3d(ax)

@@ -6,11 +6,25 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from types import SimpleNamespace  # noqa: E402
+
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from labkit.errors import ConfigurationError, ShapeError  # noqa: E402
 
 from labkit.kinematics import SEED_ARM, trapezoidal  # noqa: E402
-from labkit.viz import joint_positions, plot_arm, plot_camera, plot_ik_branches, plot_trajectory  # noqa: E402
+from labkit.viz import (  # noqa: E402
+    animate_trajectory,
+    joint_positions,
+    plot_arm,
+    plot_camera,
+    plot_ik_branches,
+    plot_trajectory,
+    show_camera,
+    static_visualizer,
+)
 from labkit.viz.cli import DEFAULT_IK_Q  # noqa: E402
 
 
@@ -40,4 +54,44 @@ def test_trajectory_and_camera_figures():
     ax = plot_camera(K, np.eye(4), 640, 480, depth=1.0)
     xs, ys, zs = ax.lines[0].get_data_3d()
     assert np.allclose([xs[0], ys[0], zs[0]], [-0.64, -0.48, 1.0])
+    plt.close("all")
+
+
+K_VGA = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(depth=-0.1), ConfigurationError, "depth must be a positive distance"),
+    (dict(depth=0.0), ConfigurationError, "depth must be a positive distance"),
+    (dict(width=0), ConfigurationError, "image size must be positive"),
+    (dict(height=-480), ConfigurationError, "image size must be positive"),
+    (dict(width="wide"), ConfigurationError, "whole numbers of pixels"),
+    (dict(K=np.stack([K_VGA, K_VGA])), ShapeError, "one intrinsics matrix K"),
+    (dict(T_BC=np.stack([np.eye(4)] * 2)), ShapeError, "one camera pose T_BC"),
+], ids=["negative depth", "zero depth", "zero width", "negative height", "text width", "batch K", "batch T_BC"])
+@pytest.mark.parametrize("draw", ["plot_camera", "show_camera"])
+def test_camera_views_check_their_input(draw, kwargs, error, match):
+    args = dict(K=K_VGA, T_BC=np.eye(4), width=640, height=480, depth=0.3) | kwargs
+    with pytest.raises(error, match=f"{draw}: .*{match}"):
+        if draw == "plot_camera":
+            plot_camera(**args)
+        else:
+            show_camera(static_visualizer(), **args)
+    plt.close("all")
+
+
+@pytest.mark.parametrize("traj, error, match", [
+    (np.zeros((5, 6)), ConfigurationError, "needs a trajectory with t"),
+    (SimpleNamespace(t=np.zeros(1), q=np.zeros(6)), ShapeError, r"traj.q of shape \(M, 6\)"),
+    (SimpleNamespace(t=np.zeros(3), q=np.zeros((4, 6))), ShapeError, r"got \(3,\) and \(4, 6\)"),
+    (SimpleNamespace(t=np.zeros(0), q=np.zeros((0, 6))), ShapeError, "M >= 1"),
+    (SimpleNamespace(t=np.array([0.0, 2.0, 1.0]), q=np.zeros((3, 6))), ConfigurationError, "must not decrease"),
+], ids=["array", "one q", "lengths", "empty", "decreasing"])
+@pytest.mark.parametrize("draw", ["plot_trajectory", "animate_trajectory"])
+def test_trajectory_views_check_their_input(draw, traj, error, match):
+    with pytest.raises(error, match=f"{draw}.*{match}"):
+        if draw == "plot_trajectory":
+            plot_trajectory(traj)
+        else:
+            animate_trajectory(static_visualizer(), traj)
     plt.close("all")
