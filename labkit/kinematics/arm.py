@@ -399,6 +399,13 @@ class Arm:
 
     def random_joints(self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0) -> Joints:
         """``n`` joint vectors uniform within the limits (shrunk by ``margin`` rad), seeded."""
+        half = (self.q_max - self.q_min) / 2.0
+        if np.any(margin > half):
+            j = int(np.argmax(margin > half))
+            raise JointLimitError(
+                f"margin {float(margin):.4g} rad is more than half of joint {j + 1}'s range "
+                f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}] rad; use a margin of at most {float(np.min(half)):.4g} rad"
+            )
         rng = np.random.default_rng(seed)
         return rng.uniform(self.q_min + margin, self.q_max - margin, size=(int(n), 6))
 

@@ -157,7 +157,7 @@ def inverse_transform(T) -> np.ndarray:
     >>> np.allclose(inverse_transform(T) @ T, np.eye(4))
     True
     """
-    T = np.asarray(T, dtype=np.float64)
+    T = as_float_array(T, "T", (4, 4))
     Ti = np.zeros_like(T)
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
     Ti[..., :3, :3] = Rt

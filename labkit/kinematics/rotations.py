@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from labkit._validate import as_float_array
+from labkit.errors import ShapeError
 
 __all__ = ["matrix_from_rotvec", "rotvec_from_matrix", "angle_between"]
 
@@ -51,7 +52,7 @@ def rotvec_from_matrix(R) -> np.ndarray:
     >>> np.allclose(np.abs(rotvec_from_matrix(matrix_from_rotvec([np.pi, 0, 0]))), [np.pi, 0, 0])
     True
     """
-    R = np.asarray(R, dtype=np.float64)
+    R = as_float_array(R, "R", (3, 3))
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
     # atan2 of (sin, cos) keeps full precision near 0, where arccos(trace) loses half the digits
@@ -83,7 +84,14 @@ def angle_between(R_a, R_b) -> np.ndarray:
     >>> float(np.round(angle_between(rot_z(0.1)[:3, :3], rot_z(0.4)[:3, :3]), 12))
     0.3
     """
-    R_a, R_b = np.asarray(R_a, dtype=np.float64), np.asarray(R_b, dtype=np.float64)
+    R_a, R_b = as_float_array(R_a, "R_a", (3, 3)), as_float_array(R_b, "R_b", (3, 3))
+    try:
+        np.broadcast_shapes(R_a.shape[:-2], R_b.shape[:-2])
+    except ValueError:
+        raise ShapeError(
+            f"R_a of shape {R_a.shape} and R_b of shape {R_b.shape} do not broadcast: pass one rotation "
+            "against a batch, or two batches of the same length"
+        ) from None
     R = np.swapaxes(R_a, -1, -2) @ R_b
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)

@@ -32,6 +32,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from labkit._validate import as_joints, as_poses
+from labkit.errors import NonFiniteError, ShapeError
 from labkit.symbolic import dh
 from labkit.symbolic.derivation import fk_expressions, ik_expressions
 
@@ -58,12 +60,29 @@ def fk_source() -> str:
     return inspect.getsource(_fk())
 
 
+def _as_lengths(lengths) -> np.ndarray:
+    """``(d1, d2, d3, d4[, d5])`` as a float64 array of shape (4 or 5, ...) (one set per point allowed)."""
+    what = "lengths (d1, d2, d3, d4, d5), e.g. (arm.d1, arm.d2, arm.d3, arm.d4, arm.d5)"
+    if lengths is None:
+        raise ShapeError(f"expected {what}, got None")
+    try:
+        arr = np.asarray(lengths, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"expected numeric {what}: {exc}") from None
+    if arr.ndim == 0 or arr.shape[0] not in (4, 5):
+        raise ShapeError(f"expected {what}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteError(f"lengths contain NaN or infinity: {lengths!r}; pass the arm's finite d1 .. d5")
+    return arr
+
+
 def pose_from_joints(q, lengths) -> np.ndarray:
     """Flange pose(s) ``(..., 4, 4)`` from joints ``(..., 6)`` by the lambdified derived eq. (6).
 
     ``lengths`` is ``(d1, d2, d3, d4, d5)`` (``d5`` is unused: it belongs to the tool, eq. 7).
     """
-    q = np.asarray(q, dtype=np.float64)
+    q = as_joints(q)
+    lengths = _as_lengths(lengths)
     c, s = np.cos(q), np.sin(q)
     c23, s23 = np.cos(q[..., 1] + q[..., 2]), np.sin(q[..., 1] + q[..., 2])
     vals = _fk()(*np.moveaxis(c, -1, 0), *np.moveaxis(s, -1, 0), c23, s23, *lengths[:4])
@@ -101,7 +120,8 @@ def joints_from_pose(T, lengths) -> tuple[np.ndarray, np.ndarray]:
     Returns ``q`` ``(..., 8, 6)`` (branch ``b = 4*shoulder + 2*elbow + wrist``) and ``valid``
     ``(..., 8)``, False where :math:`|k| > 1` (out of reach); invalid rows are 0.
     """
-    T = np.asarray(T, dtype=np.float64)
+    T = as_poses(T)
+    lengths = _as_lengths(lengths)
     f = _ik()
     d1, d2, d3, d4 = lengths[:4]
     R = [T[..., i, j] for i in range(3) for j in range(3)]

@@ -32,6 +32,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from labkit.errors import ConfigurationError
+
 __all__ = ["Printed", "PRINTED", "by_key", "altered"]
 
 #: The sum of squares that eqs. (13) and (26) divide by 2 or 2 rho.
@@ -303,7 +305,14 @@ def by_key(records=PRINTED) -> dict:
     """The records keyed ``"<eq>:<item>"`` (unique)."""
     out = {p.key: p for p in records}
     if len(out) != len(records):
-        raise AssertionError("duplicate transcription keys")
+        seen, dup = set(), []
+        for p in records:
+            if p.key in seen and p.key not in dup:
+                dup.append(p.key)
+            seen.add(p.key)
+        raise ConfigurationError(
+            f"duplicate transcription keys {dup}: give each record a distinct (eq, item) pair"
+        )
     return out
 
 
@@ -319,10 +328,16 @@ def altered(key: str, old: str, new: str, records=PRINTED) -> tuple:
     for p in records:
         if p.key == key:
             if old not in p.printed:
-                raise KeyError(f"{old!r} is not in the transcription of {key}: {p.printed!r}")
+                raise ConfigurationError(
+                    f"{old!r} is not in the transcription of {key}: {p.printed!r}; "
+                    "pass a piece of that text, exactly as written"
+                )
             p = replace(p, printed=p.printed.replace(old, new, 1))
             found = True
         out.append(p)
     if not found:
-        raise KeyError(f"no transcribed item {key!r}")
+        keys = [p.key for p in records]
+        same_eq = [k for k in keys if k.split(":")[0] == key.split(":")[0]]
+        listed = f"items of eq. {key.split(':')[0]}: {', '.join(same_eq)}" if same_eq else f"valid keys: {', '.join(keys)}"
+        raise ConfigurationError(f"no transcribed item {key!r}; keys are '<eq>:<item>', {listed}")
     return tuple(out)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from labkit.errors import NonFiniteError, ShapeError
+from labkit.errors import JointLimitError, NonFiniteError, ShapeError
 from labkit.kinematics import SEED_ARM as arm
-from labkit.kinematics import link_transform_modified, rot_x, rot_z, trans
+from labkit.kinematics import angle_between, inverse_transform, link_transform_modified, rot_x, rot_z, rotvec_from_matrix, trans
 
 d1, d2, d3, d4, d5 = arm.d1, arm.d2, arm.d3, arm.d4, arm.d5
 
@@ -81,3 +81,27 @@ def test_modified_dh_is_rx_tx_rz_tz():
 def test_fk_bad_input(q, err, msg):
     with pytest.raises(err, match=msg):
         arm.fk(q)
+
+
+@pytest.mark.parametrize(
+    "call, err, msg",
+    [
+        (lambda: rotvec_from_matrix(np.eye(4)), ShapeError, r"expected R of shape \(\.\.\., 3, 3\), got \(4, 4\)"),
+        (lambda: rotvec_from_matrix(np.full((3, 3), np.nan)), NonFiniteError, "R contains NaN"),
+        (lambda: angle_between(np.eye(3), np.zeros(3)), ShapeError, r"expected R_b of shape \(\.\.\., 3, 3\)"),
+        (lambda: angle_between(np.zeros((2, 3, 3)), np.zeros((5, 3, 3))), ShapeError, "do not broadcast: pass one rotation"),
+        (lambda: inverse_transform(np.eye(3)), ShapeError, r"expected T of shape \(\.\.\., 4, 4\), got \(3, 3\)"),
+        (lambda: inverse_transform(None), ShapeError, "got None"),
+    ],
+)
+def test_rotation_and_transform_helpers_bad_input(call, err, msg):
+    with pytest.raises(err, match=msg):
+        call()
+
+
+def test_random_joints_rejects_a_margin_wider_than_a_joint():
+    half = (arm.q_max - arm.q_min) / 2
+    j = int(np.argmin(half))
+    assert arm.random_joints(10, margin=half[j]).shape == (10, 6)  # the largest margin allowed
+    with pytest.raises(JointLimitError, match=rf"more than half of joint {j + 1}'s range.*at most"):
+        arm.random_joints(10, margin=half[j] + 1e-6)

@@ -5,6 +5,7 @@ import re
 
 import pytest
 
+from labkit.errors import ConfigurationError
 from labkit.symbolic import check
 from labkit.symbolic.check import check_item, check_paper, summary
 from labkit.symbolic.printed import PRINTED, altered, by_key
@@ -109,10 +110,17 @@ def test_summary_counts(verdicts):
 
 
 def test_altered_reports_a_missing_key_or_text():
-    with pytest.raises(KeyError):
+    with pytest.raises(ConfigurationError, match=r"no transcribed item '6:r99'.*items of eq\. 6: 6:r11, 6:r12"):
         altered("6:r99", "x", "y")
-    with pytest.raises(KeyError):
+    with pytest.raises(ConfigurationError, match=r"no transcribed item '99:x'.*valid keys: 1:T\(x,theta\)"):
+        altered("99:x", "x", "y")
+    with pytest.raises(ConfigurationError, match="'not there' is not in the transcription of 6:r12: .*exactly as written"):
         altered("6:r12", "not there", "y")
+
+
+def test_by_key_rejects_duplicate_keys():
+    with pytest.raises(ConfigurationError, match=r"duplicate transcription keys \['6:r12'\]: give each record"):
+        by_key(PRINTED + (by_key()["6:r12"],))
 
 
 @pytest.mark.parametrize("name", ["r11", "r21", "r22", "r23", "r31", "r32", "r33", "px", "py"])
