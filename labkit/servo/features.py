@@ -33,6 +33,7 @@ import numpy as np
 
 from labkit._validate import as_float_array
 from labkit.errors import ConfigurationError, ProjectionError, ShapeError
+from labkit.vision.camera import normalised_from_pixel, pixel_from_normalised  # one K map for the kit, skew included
 
 __all__ = [
     "interaction_matrix",
@@ -121,34 +122,6 @@ def pixel_interaction_matrix(uv, Z, K) -> np.ndarray:
     Lr = L.reshape(shape[:-2] + (shape[-2] // 2, 2, 6))
     A = K[:2, :2]
     return np.einsum("ij,...jk->...ik", A, Lr).reshape(shape)
-
-
-def normalised_from_pixel(uv, K) -> np.ndarray:
-    """Normalised coordinates (..., 2) of undistorted pixels (..., 2) through intrinsics K.
-
-    >>> import numpy as np
-    >>> K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
-    >>> normalised_from_pixel([370.0, 215.0], K)
-    array([ 0.1 , -0.05])
-    """
-    uv = as_float_array(uv, "uv", (2,))
-    K = as_float_array(K, "K", (3, 3))
-    y = (uv[..., 1] - K[1, 2]) / K[1, 1]
-    x = (uv[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
-    return np.stack([x, y], axis=-1)
-
-
-def pixel_from_normalised(xy, K) -> np.ndarray:
-    """Pixels (..., 2) of normalised coordinates (..., 2); the inverse of :func:`normalised_from_pixel`.
-
-    >>> import numpy as np
-    >>> K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
-    >>> pixel_from_normalised([0.1, -0.05], K)
-    array([370., 215.])
-    """
-    xy = as_float_array(xy, "xy", (2,))
-    K = np.asarray(K, np.float64)
-    return np.stack([K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2], K[1, 1] * xy[..., 1] + K[1, 2]], axis=-1)
 
 
 def square_target(side: float = 0.05) -> np.ndarray:

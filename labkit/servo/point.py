@@ -26,7 +26,7 @@ from labkit.kinematics.dh import inverse_transform, pose_from_rotation_translati
 from labkit.servo.laws import AdaptiveGain, PointServo
 from labkit.servo.robot import joint_velocities_from_twist, orientation_hold
 from labkit.servo.sim import DT, STEREO_BASELINE, Errors
-from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at
+from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at, normalised_from_pixel, pixel_from_normalised
 
 __all__ = ["PointScenario", "PointResult", "simulate_point_servo", "look_then_move_error", "POINT_DEPTH_MODES"]
 
@@ -90,7 +90,7 @@ class PointResult:
 
 def _depth(cam_T, ray_uv, K, height):
     """Camera-frame depth Z of the point where the ray of pixel ``ray_uv`` (believed K) meets z_B = height."""
-    xy1 = np.concatenate([(ray_uv - K[:2, 2]) / np.diag(K)[:2], np.ones(ray_uv.shape[:-1] + (1,))], axis=-1)
+    xy1 = np.concatenate([normalised_from_pixel(ray_uv, K), np.ones(ray_uv.shape[:-1] + (1,))], axis=-1)
     R, t = cam_T[:3, :3], cam_T[:3, 3]
     d_B = xy1 @ R.T  # direction with Z_C = 1
     lam = (height - t[2]) / d_B[..., 2]
@@ -125,7 +125,7 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
         return p @ T_CB[:3, :3].T + T_CB[:3, 3]
 
     def pix(P):
-        return np.stack([K[0, 0] * P[..., 0] / P[..., 2] + K[0, 2], K[1, 1] * P[..., 1] / P[..., 2] + K[1, 2]], axis=-1)
+        return pixel_from_normalised(P[..., :2] / P[..., 2:], K)
 
     def measure(P_C, p_B_height):
         uv = pix(P_C) + errors.pixel_noise * rng.standard_normal(P_C.shape[:-1] + (2,))

@@ -58,7 +58,7 @@ from labkit.servo.robot import (
     joint_velocities_from_twist,
     tool_twist_from_camera_twist,
 )
-from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at
+from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at, pixel_from_normalised
 
 __all__ = [
     "DT", "MAX_ITER", "TOL_PX", "TOL_M", "TOL_DEG", "STALL_WINDOW", "STALL_FRACTION", "DIVERGED_M",
@@ -169,7 +169,7 @@ class Scenario:
         K = self.camera.K if K is None else K
         Z = np.maximum(P_C[..., 2], _MIN_Z)
         x, y = P_C[..., 0] / Z, P_C[..., 1] / Z
-        return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+        return pixel_from_normalised(np.stack([x, y], axis=-1), K)
 
     def visible(self, P_C, uv, margin: float = 0.0) -> np.ndarray:
         """True where a point is in front of the camera and inside the image (..., N)."""

@@ -38,6 +38,8 @@ from labkit.vision.camera import (
     camera_from_pybullet,
     intrinsics_matrix,
     look_at,
+    normalised_from_pixel,
+    pixel_from_normalised,
     pybullet_from_camera,
 )
 from labkit.vision.moments import (
@@ -59,6 +61,7 @@ __all__ = [
     "calibrate_eye_to_hand_from_poses", "checkerboard_points", "find_checkerboard",
     "table_homography", "table_from_pixel", "homography_from_correspondences",
     "PinholeCamera", "camera_from_pybullet", "pybullet_from_camera", "intrinsics_matrix", "look_at",
+    "normalised_from_pixel", "pixel_from_normalised",
     "moments", "hu_moments", "centroid_from_moments", "orientation_from_moments", "axes_from_moments",
     "PEPPER_HSV", "HSVRange", "smooth", "hsv_threshold", "pepper_mask", "otsu_threshold", "clean_mask",
     "label_components", "split_touching",

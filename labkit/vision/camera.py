@@ -43,6 +43,8 @@ __all__ = [
     "R_EC",
     "PinholeCamera",
     "intrinsics_matrix",
+    "normalised_from_pixel",
+    "pixel_from_normalised",
     "look_at",
     "camera_from_pybullet",
     "pybullet_from_camera",
@@ -68,6 +70,40 @@ def intrinsics_matrix(fx: float, fy: float, cx: float, cy: float, skew: float = 
     if fx <= 0 or fy <= 0:
         raise ConfigurationError(f"focal lengths must be positive pixels, got fx={fx}, fy={fy}")
     return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], np.float64)
+
+
+def pixel_from_normalised(xy, K) -> np.ndarray:
+    r"""Pixels (..., 2) of normalised coordinates (x, y) = (X/Z, Y/Z) (..., 2), no distortion.
+
+    .. math:: u = f_x x + s y + c_x, \qquad v = f_y y + c_y
+
+    (the module's projection with its skew s = K[0, 1]; Hartley & Zisserman eq. 6.4).
+
+    >>> K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+    >>> pixel_from_normalised([0.1, -0.05], K)
+    array([370., 215.])
+    """
+    xy = as_float_array(xy, "xy", (2,))
+    K = as_float_array(K, "K", (3, 3))
+    return np.stack([K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2], K[1, 1] * xy[..., 1] + K[1, 2]], axis=-1)
+
+
+def normalised_from_pixel(uv, K) -> np.ndarray:
+    """Normalised coordinates (..., 2) of undistorted pixels (..., 2): the inverse of
+    :func:`pixel_from_normalised`, skew included.
+
+    >>> K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+    >>> normalised_from_pixel([370.0, 215.0], K)
+    array([ 0.1 , -0.05])
+    >>> Ks = np.array([[500.0, 50.0, 320], [0, 500.0, 240], [0, 0, 1]])   # with skew
+    >>> normalised_from_pixel(pixel_from_normalised([0.1, -0.05], Ks), Ks)
+    array([ 0.1 , -0.05])
+    """
+    uv = as_float_array(uv, "uv", (2,))
+    K = as_float_array(K, "K", (3, 3))
+    y = (uv[..., 1] - K[1, 2]) / K[1, 1]
+    x = (uv[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+    return np.stack([x, y], axis=-1)
 
 
 def _as_K(K) -> np.ndarray:
@@ -163,8 +199,7 @@ class PinholeCamera:
                 x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
                 y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
             )
-        K = self.K
-        return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+        return pixel_from_normalised(np.stack([x, y], axis=-1), self.K)
 
     def project_from_base(self, P_B, T_BC) -> np.ndarray:
         """Pixels (..., 2) of points (..., 3) given in the base frame, camera pose ``T_BC``."""
@@ -182,10 +217,7 @@ class PinholeCamera:
                 flat, self.K, self.dist, None, None, None, UNDISTORT_CRITERIA
             ).reshape(uv.shape)
             return xy
-        K = self.K
-        y = (uv[..., 1] - K[1, 2]) / K[1, 1]
-        x = (uv[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
-        return np.stack([x, y], axis=-1)
+        return normalised_from_pixel(uv, self.K)
 
     def ray_from_pixel(self, uv) -> np.ndarray:
         """Unit direction (..., 3) in the camera frame of the ray through pixels (..., 2)."""

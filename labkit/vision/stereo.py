@@ -28,7 +28,7 @@ import numpy as np
 from labkit._validate import as_float_array
 from labkit.errors import ConfigurationError, ProjectionError
 from labkit.vision._image import as_grey
-from labkit.vision.camera import _as_K
+from labkit.vision.camera import _as_K, pixel_from_normalised
 
 __all__ = ["MIN_DISPARITY", "depth_from_disparity", "disparity_from_depth", "depth_error", "StereoPair"]
 
@@ -142,11 +142,9 @@ class StereoPair:
         P = as_float_array(P_L, "P_L", (3,))
         if np.any(P[..., 2] <= 0):
             raise ProjectionError("points must be in front of the cameras (Z > 0)")
-        K = self.K
-        v = K[1, 1] * P[..., 1] / P[..., 2] + K[1, 2]
-        uL = K[0, 0] * P[..., 0] / P[..., 2] + K[0, 2]
-        uR = K[0, 0] * (P[..., 0] - self.baseline) / P[..., 2] + K[0, 2]
-        return np.stack([uL, v], -1), np.stack([uR, v], -1)
+        Z = P[..., 2:]
+        P_R = P - np.array([self.baseline, 0.0, 0.0])  # the right camera sits at (b, 0, 0)
+        return pixel_from_normalised(P[..., :2] / Z, self.K), pixel_from_normalised(P_R[..., :2] / Z, self.K)
 
     def triangulate(self, uv_left, uv_right) -> np.ndarray:
         """Points (..., 3) in the left frame from matched pixels (..., 2) of a rectified pair.

@@ -112,3 +112,14 @@ def test_a_second_object_inside_the_box_does_not_change_the_patch():
     for method in ("template", "hu"):
         assert ts.scores(crowded, b, method) == ts.scores(alone, b, method)
         assert ts.scores(crowded, method=method) == ts.scores(alone, method=method)
+
+
+def test_stereo_projection_keeps_the_skew_and_round_trips():
+    Ks = lv.intrinsics_matrix(700.0, 690.0, 320.0, 240.0, skew=35.0)
+    pair = lv.StereoPair(Ks, baseline=0.12)
+    P = np.c_[np.random.default_rng(5).uniform(-0.3, 0.3, (20, 2)), np.linspace(0.5, 3.0, 20)]
+    uv_l, uv_r = pair.project(P)
+    cam = lv.PinholeCamera(Ks, 640, 480)
+    np.testing.assert_allclose(uv_l, cam.project(P), atol=1e-9)
+    np.testing.assert_allclose(uv_r, cam.project(P - [0.12, 0.0, 0.0]), atol=1e-9)
+    np.testing.assert_allclose(pair.triangulate(uv_l, uv_r), P, atol=1e-9)
