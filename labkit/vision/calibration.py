@@ -36,6 +36,7 @@ import numpy as np
 
 from labkit._validate import as_float_array, as_poses
 from labkit.errors import CalibrationError, ShapeError
+from labkit.kinematics.dh import inverse_transform, pose_from_rotation_translation
 from labkit.vision._image import as_any
 from labkit.vision.camera import PinholeCamera
 
@@ -62,21 +63,6 @@ MIN_EYE_TO_HAND_POINTS = 6
 #: Sub-pixel corner refinement: window half-size and stopping rule.
 SUBPIX_WINDOW = (5, 5)
 SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
-
-
-def _pose(R, t) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, np.ravel(t)
-    return T
-
-
-def _inv(T) -> np.ndarray:
-    R, t = T[..., :3, :3], T[..., :3, 3]
-    out = np.zeros_like(T)
-    out[..., :3, :3] = np.swapaxes(R, -1, -2)
-    out[..., :3, 3] = -np.einsum("...ji,...j->...i", R, t)
-    out[..., 3, 3] = 1.0
-    return out
 
 
 def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> np.ndarray:
@@ -215,7 +201,7 @@ def calibrate_intrinsics(
             f"images; need at least {min_views}: check pattern_size (inner corners) and that the whole board is in view"
         )
     rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj_pts, img_pts, size, None, None, flags=flags)
-    T_CB = np.stack([_pose(cv2.Rodrigues(r)[0], t) for r, t in zip(rvecs, tvecs)])
+    T_CB = np.stack([pose_from_rotation_translation(cv2.Rodrigues(r)[0], np.ravel(t)) for r, t in zip(rvecs, tvecs)])
     per_view = []
     for o, p, r, t in zip(obj_pts, img_pts, rvecs, tvecs):
         proj = cv2.projectPoints(o, r, t, K, dist)[0]
@@ -336,8 +322,8 @@ def calibrate_eye_to_hand(T_BG, marker_pixels, marker_points_G, camera: PinholeC
         raise CalibrationError("PnP failed on the marker observations; check the pixels and T_BG match view by view")
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, dist, rvec, tvec,
                                       (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12))
-    T_CB = _pose(cv2.Rodrigues(rvec)[0], tvec)
-    T_BC = _inv(T_CB)
+    T_CB = pose_from_rotation_translation(cv2.Rodrigues(rvec)[0], np.ravel(tvec))
+    T_BC = inverse_transform(T_CB)
     res = uv - camera.project_from_base(P_B, T_BC)
     err = np.linalg.norm(res, axis=-1)
     rays_B = camera.ray_from_pixel(uv) @ T_BC[:3, :3].T
@@ -397,8 +383,8 @@ def calibrate_eye_to_hand_from_poses(T_BG, T_CM, method: int = cv2.CALIB_ROBOT_W
     R_mg, t_mg, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
         list(A[:, :3, :3]), list(A[:, :3, 3:]), list(B[:, :3, :3]), list(B[:, :3, 3:]), method=method
     )
-    T_BC = _inv(_pose(R_cb, t_cb))
-    T_GM = _inv(_pose(R_mg, t_mg))
+    T_BC = inverse_transform(pose_from_rotation_translation(R_cb, np.ravel(t_cb)))
+    T_GM = inverse_transform(pose_from_rotation_translation(R_mg, np.ravel(t_mg)))
     return T_BC, T_GM
 
 
@@ -434,7 +420,7 @@ def table_homography(camera: PinholeCamera, T_BC, z: float = 0.0) -> np.ndarray:
     [0.3, 0.0]
     """
     T = as_poses(T_BC, "T_BC")
-    T_CB = _inv(T)
+    T_CB = inverse_transform(T)
     R, t = T_CB[:3, :3], T_CB[:3, 3]
     G = camera.K @ np.column_stack([R[:, 0], R[:, 1], float(z) * R[:, 2] + t])
     if abs(np.linalg.det(G)) < 1e-12 * np.abs(G).max() ** 3:
