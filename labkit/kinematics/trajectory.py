@@ -54,7 +54,8 @@ import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
 from labkit.errors import ConfigurationError, JointLimitError, TrajectoryError
-from labkit.kinematics.rotations import matrix_from_rotvec, rotvec_from_matrix
+from labkit.kinematics.closed_form import LIMIT_TOL
+from labkit.kinematics.rotations import angle_between, matrix_from_rotvec, rotvec_from_matrix
 
 __all__ = [
     "CONTROL_RATE_HZ",
@@ -240,6 +241,18 @@ def _quintic_profile(t: np.ndarray, T: float):
     return s, sd, sdd
 
 
+def _check_within_limits(arm, name: str, q) -> None:
+    """Raise :class:`JointLimitError` naming the first joint of ``q`` (n,) outside ``arm``'s
+    limits by more than :data:`labkit.kinematics.closed_form.LIMIT_TOL`."""
+    out = (q < arm.q_min - LIMIT_TOL) | (q > arm.q_max + LIMIT_TOL)
+    if out.any():
+        j = int(np.argmax(out))
+        raise JointLimitError(
+            f"{name}: joint {j + 1} is at {np.degrees(q[j]):.1f} deg, outside its limits "
+            f"[{np.degrees(arm.q_min[j]):.0f}, {np.degrees(arm.q_max[j]):.0f}] deg"
+        )
+
+
 def _joint_move(q0, q1, v_max, a_max, arm):
     """Validated ``(q0, q1, delta, k_v, k_a)`` of a synchronised joint move."""
     if np.ndim(q0) != 1:
@@ -251,14 +264,8 @@ def _joint_move(q0, q1, v_max, a_max, arm):
         raise TrajectoryError(f"q1 must be one joint vector of shape ({n},), got {q1.shape}")
     arm = _default_arm(arm)
     if n == arm.q_min.shape[0]:
-        for name, q in (("q0", q0), ("q1", q1)):
-            out = (q < arm.q_min - 1e-9) | (q > arm.q_max + 1e-9)
-            if out.any():
-                j = int(np.argmax(out))
-                raise JointLimitError(
-                    f"{name}: joint {j + 1} is at {np.degrees(q[j]):.1f} deg, outside its limits "
-                    f"[{np.degrees(arm.q_min[j]):.0f}, {np.degrees(arm.q_max[j]):.0f}] deg"
-                )
+        _check_within_limits(arm, "q0", q0)
+        _check_within_limits(arm, "q1", q1)
         v_max = arm.v_max if v_max is None else v_max
         a_max = arm.a_max if a_max is None else a_max
     elif v_max is None or a_max is None:
@@ -558,16 +565,11 @@ def cartesian_line(
         raise ConfigurationError(f"max_step must be a number of radians, got {max_step!r}") from None
     if not max_step > 0:
         raise ConfigurationError(f"max_step must be > 0 rad, got {max_step}")
-    if not arm.within_limits(q_start):
-        j = int(np.argmax((q_start < arm.q_min) | (q_start > arm.q_max)))
-        raise JointLimitError(
-            f"q_start: joint {j + 1} is at {np.degrees(q_start[j]):.1f} deg, outside its limits "
-            f"[{np.degrees(arm.q_min[j]):.0f}, {np.degrees(arm.q_max[j]):.0f}] deg"
-        )
+    _check_within_limits(arm, "q_start", q_start)
     frame = "T_07 (tool)" if tool else "T_06 (flange)"
     T_q = arm.fk_tool(q_start) if tool else arm.fk(q_start)
     dp = float(np.linalg.norm(T_q[:3, 3] - T0[:3, 3]))
-    dr = float(np.linalg.norm(rotvec_from_matrix(T_q[:3, :3].T @ T0[:3, :3])))
+    dr = float(angle_between(T_q[:3, :3], T0[:3, :3]))
     if dp > START_POSE_TOL or dr > START_POSE_TOL:
         other = "tool=False" if tool else "tool=True"
         raise TrajectoryError(
@@ -589,7 +591,7 @@ def cartesian_line(
     s, sd, _sdd = _trapezoid_profile(t, T, t_a)
 
     poses = np.zeros((t.shape[0], 4, 4))
-    poses[:, :3, :3] = R0 @ matrix_from_rotvec(s[:, None] * r)
+    poses[:, :3, :3] = slerp(R0, T1[:3, :3], s)
     poses[:, :3, 3] = p0 + s[:, None] * (p1 - p0)
     poses[:, 3, 3] = 1.0
     poses[0], poses[-1] = T0, T1

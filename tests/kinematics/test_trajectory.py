@@ -10,6 +10,7 @@ import pytest
 from labkit.errors import ConfigurationError, JointLimitError, ShapeError, TrajectoryError
 from labkit.kinematics import SEED_ARM as ARM
 from labkit.kinematics import rot_x, rot_z
+from labkit.kinematics.closed_form import LIMIT_TOL
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
     JointTrajectory,
@@ -400,3 +401,29 @@ def test_cartesian_line_bad_input():
         cartesian_line(ARM, T0, T0, Q_FRONT + [0, 0, 0, 0, 3.0, 0])
     with pytest.raises(ValueError, match="not a rigid transform"):
         cartesian_line(ARM, T0, np.diag([1.0, 1.0, -1.0, 1.0]), Q_FRONT)
+
+
+@pytest.mark.parametrize("beyond, ok", [(0.5 * LIMIT_TOL, True), (2.0 * LIMIT_TOL, False)])
+def test_joint_moves_and_lines_share_the_limit_tolerance(beyond, ok):
+    # joint 5 just above its upper limit: within LIMIT_TOL it counts as inside, for every planner
+    q = Q_FRONT.copy()
+    q[4] = ARM.q_max[4] + beyond
+    T0 = ARM.fk_tool(q)
+    calls = {
+        "q0": lambda: trapezoidal(q, Q_FRONT),
+        "q1": lambda: quintic(Q_FRONT, q),
+        "q_start": lambda: cartesian_line(ARM, T0, T0, q),
+    }
+    for name, call in calls.items():
+        if ok:
+            call()
+        else:
+            with pytest.raises(JointLimitError, match=rf"^{name}: joint 5 is at 120\.0 deg, outside its limits \[-120, 120\] deg$"):
+                call()
+
+
+def test_cartesian_line_rejects_a_start_pose_that_is_only_turned():
+    T0 = ARM.fk_tool(Q_FRONT)
+    with pytest.raises(TrajectoryError, match=r"not the T_07 \(tool\) pose of q_start: it is 0 m and 0\.00573 deg away"):
+        cartesian_line(ARM, T0 @ rot_z(1e-4), T0, Q_FRONT)
+    cartesian_line(ARM, T0 @ rot_z(1e-7), T0, Q_FRONT)  # within START_POSE_TOL = 1e-6 rad
