@@ -65,7 +65,8 @@ def _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
 
 
 def fk_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
-    """FK of ``q`` (N, n) into ``out`` (N, 4, 4)."""
+    """FK of ``q`` (N, n) into ``out`` (N, 4, 4): the chain product of eq. (5), whose elements
+    are eq. (6), times the tool matrix 6T7 when ``use_tool`` (eq. 7); each link is eq. (2)."""
     if q.shape[0] >= PARALLEL_MIN_BATCH:
         _fk_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out)
     else:
@@ -121,7 +122,9 @@ def _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
 
 
 def jacobian_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
-    """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n)."""
+    """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n), from the frames of the chain
+    product of eqs. (5)-(7) (the flange of eq. 6, or the tool of eq. 7 when ``use_tool``):
+    column j is ``(z_j x (o_n - o_j), z_j)`` for the revolute joint j."""
     if q.shape[0] >= PARALLEL_MIN_BATCH:
         _jacobian_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out)
     else:

@@ -232,8 +232,13 @@ def _ik_batch_serial(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
 
 
 def ik_batch(T, d1, d2, d3, d4, lo, hi):
-    """Raw kernel call: ``T`` (N, 4, 4) -> ``q`` (N, 8, 6), ``valid``, ``within`` (N, 8) and
-    ``err`` (N,), 0 for a good pose, 1 non-finite, 2 not rigid."""
+    """Raw kernel call of the closed-form IK, eqs. (8)-(26): ``T`` (N, 4, 4) flange poses (eq. 9)
+    -> ``q`` (N, 8, 6), ``valid``, ``within`` (N, 8) and ``err`` (N,), 0 for a good pose,
+    1 non-finite, 2 not rigid.
+
+    Per branch (module docstring): theta1 from eq. (11), theta3 from eq. (13), theta2 from
+    eq. (15), theta4 from eq. (18), theta5 from eqs. (23)-(24), theta6 from row 2 of eq. (21)
+    (instead of eq. 20), the wrist flip of eq. (25); eq. (26) collects them."""
     n = T.shape[0]
     q = np.empty((n, N_BRANCHES, 6))
     valid = np.empty((n, N_BRANCHES), dtype=np.bool_)

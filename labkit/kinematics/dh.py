@@ -152,6 +152,11 @@ def link_transform_standard(a, alpha, d, theta) -> np.ndarray:
 def inverse_transform(T) -> np.ndarray:
     r"""Inverse of rigid transform(s) ``(..., 4, 4)``: :math:`T^{-1} = [R^T, -R^T p]`.
 
+    The numeric counterpart of :func:`labkit.symbolic.derivation.rigid_inverse`: the inverses
+    the IK is built from are :math:`({}^6T_7)^{-1}` (eq. 8, :attr:`Arm.T_76`),
+    :math:`({}^0T_1)^{-1}` (eq. 10), :math:`({}^0T_3)^{-1}` (eq. 14), :math:`({}^3T_4)^{-1}`
+    (eq. 16) and :math:`({}^0T_4)^{-1}` (eq. 22).
+
     >>> import numpy as np
     >>> T = rot_z(0.3) @ trans(1.0, 2.0, 3.0)
     >>> np.allclose(inverse_transform(T) @ T, np.eye(4))

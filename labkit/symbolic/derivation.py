@@ -106,7 +106,12 @@ def _nest(e, groups):
 
 
 def rigid_inverse(T) -> sp.Matrix:
-    r""":math:`T^{-1} = [R^T, -R^T p]` of a symbolic rigid transform, simplified in shorthand."""
+    r""":math:`T^{-1} = [R^T, -R^T p]` of a symbolic rigid transform, simplified in shorthand.
+
+    The inverses of the inverse kinematics: :math:`({}^6T_7)^{-1}` of eq. (8),
+    :math:`({}^0T_1)^{-1}` of eq. (10), :math:`({}^0T_3)^{-1}` of eq. (14),
+    :math:`({}^3T_4)^{-1}` of eq. (16), and their product :math:`({}^0T_4)^{-1}` of eq. (22).
+    """
     R, p = T[:3, :3], T[:3, 3]
     inv = sp.eye(4)
     inv[:3, :3] = R.T
