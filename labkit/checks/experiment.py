@@ -63,10 +63,9 @@ def _records(rng, n):
     for i in range(n):
         ok = bool(rng.random() < 0.9)
         recs.append(dict(trial=i, success=ok, failure=None if ok else str(rng.choice(["grasp_missed", "collision"])),
-                         move_to_target_s=float(rng.uniform(2.0, 3.0)) if ok or rng.random() < 0.5 else None,
+                         # a failed trial still got to the target: its time must be left out of the mean
+                         move_to_target_s=float(rng.uniform(2.0, 3.0)),
                          target_to_station_s=float(rng.uniform(1.8, 2.6)) if ok else None))
-        if not ok and recs[-1]["move_to_target_s"] is None:
-            recs[-1]["move_to_target_s"] = float(rng.uniform(2.0, 3.0))  # a failed trial that still got to the target
     return recs
 
 

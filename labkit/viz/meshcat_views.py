@@ -28,7 +28,7 @@ import sys
 import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
-from labkit.errors import ConfigurationError, NonFiniteError, ShapeError
+from labkit.errors import ConfigurationError, ShapeError
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
     ARM_COLOURS,
@@ -247,22 +247,23 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
     root["target"].set_object(g.triad(2 * TRIAD_SCALE))
     root["target"].set_transform(T_06)
     drawn = np.flatnonzero(sol.valid & (sol.within_limits | (not only_within_limits)))
-    for b in drawn:
+    P = frame_poses(sol.q[drawn], arm)[:, :, :3, 3]  # (drawn, 8, 3): the frame origins of each drawn branch
+    for k, b in enumerate(drawn):
         name = sol.labels[b] + ("" if sol.within_limits[b] else " (limits)")
         node = root[f"b{b}_" + sol.labels[b].replace("/", "_").replace("+", "p").replace("-", "m")]
         draw_arm(node, arm, colour=BRANCH_COLOURS[b % len(BRANCH_COLOURS)], opacity=GHOST_OPACITY, frames=False,
                  pedestal=False)
         pose_arm(node, sol.q[b], arm)
         if labels:
-            elbow = frame_poses(sol.q[b], arm)[3, :3, 3]
+            elbow = P[k, 3]
             node["label"].set_object(text_label(name, height=LABEL_HEIGHT))
             # wrist pairs share an elbow, and front and back elbows can coincide: stack the labels
             lift = LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))
             node["label"].set_transform(_translation(elbow + [0.0, 0.0, lift]))
     if frame and drawn.size:
-        P = np.concatenate([frame_poses(sol.q[b], arm)[:, :3, 3] for b in drawn])
-        tops = P.reshape(-1, 8, 3)[:, 3] + [0.0, 0.0, 5 * LABEL_LIFT]  # above each elbow: the labels
-        fit_view(vis, np.concatenate([P, tops]) if labels else P, margin=1.3)
+        tops = P[:, 3] + [0.0, 0.0, 5 * LABEL_LIFT]  # above each elbow: the labels
+        points = P.reshape(-1, 3)
+        fit_view(vis, np.concatenate([points, tops]) if labels else points, margin=1.3)
     return sol
 
 
@@ -615,8 +616,6 @@ def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarr
     P = as_float_array(points, "points", (3,)).reshape(-1, 3)
     if P.shape[0] == 0:
         raise ShapeError("fit_view needs at least one point")
-    if not np.isfinite(P).all():
-        raise NonFiniteError("fit_view: points must be finite")
     if not margin > 0:
         raise ConfigurationError(f"margin must be > 0 (1 fits the points exactly), got {margin}")
     d = np.subtract(DEFAULT_EYE, DEFAULT_TARGET) if direction is None else as_float_array(direction, "direction", (3,))

@@ -52,6 +52,27 @@ def test_every_ik_ghost_reaches_the_target():
     assert len({tuple(np.round(e, 4)) for e in elbows}) == 4  # shoulder x elbow; the wrist pair shares one
 
 
+def test_ghost_labels_sit_above_their_elbows_and_the_view_frames_them():
+    from labkit.viz.meshcat_views import LABEL_LIFT, fit_view
+
+    T_06 = SEED_ARM.fk(np.array(DEFAULT_IK_Q))
+    vis = static_visualizer()
+    sol = show_ik_branches(vis, T_06, frame=True)
+    cmds = commands_in(vis.static_html())
+    ghosts = sorted({c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")})
+    P = frame_poses(sol.q)[:, :, :3, 3]  # (8, 8, 3): every branch is drawn here
+    tops = []
+    for b, name in enumerate(ghosts):
+        label = transform_of(cmds, f"/meshcat/ik/{name}/label")[:3, 3]
+        assert np.allclose(label, P[b, 3] + [0.0, 0.0, LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))])
+        tops.append(P[b, 3] + [0.0, 0.0, 5 * LABEL_LIFT])
+    # the view is the one fit_view gives for every frame origin of the ghosts and the space over their labels
+    ref = static_visualizer()
+    fit_view(ref, np.concatenate([P.reshape(-1, 3), tops]), margin=1.3)
+    camera = [c for c in cmds if c["path"].startswith("/Cameras/default")]
+    assert camera and camera == [c for c in commands_in(ref.static_html()) if c["path"].startswith("/Cameras/default")]
+
+
 def test_only_within_limits_drops_branches_outside_the_limits():
     q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
     sol = SEED_ARM.ik(SEED_ARM.fk(q))
@@ -232,3 +253,15 @@ def test_display_inlines_a_static_scene_as_an_iframe():
     html = display(vis, height=300).data
     assert html.count("<iframe srcdoc=") == 1 and "height: 300px" in html
     assert "MeshCat.Viewer" in html and '"' not in html.split('srcdoc="', 1)[1].split('" style', 1)[0]
+
+
+def test_fit_view_rejects_points_it_cannot_frame():
+    from labkit.errors import NonFiniteError
+    from labkit.viz.meshcat_views import fit_view
+
+    with pytest.raises(NonFiniteError, match="points contains NaN"):
+        fit_view(static_visualizer(), [[0.0, 0.0, 0.0], [0.1, np.nan, 0.0]])
+    with pytest.raises(ShapeError, match="at least one point"):
+        fit_view(static_visualizer(), np.zeros((0, 3)))
+    with pytest.raises(ConfigurationError, match="margin"):
+        fit_view(static_visualizer(), [[0.0, 0.0, 0.0]], margin=0.0)
