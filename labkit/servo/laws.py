@@ -75,7 +75,8 @@ def pixel_error(uv, uv_star) -> np.ndarray:
     >>> float(pixel_error([[0.0, 0.0], [3.0, 4.0]], [[0.0, 1.0], [0.0, 0.0]]))
     5.0
     """
-    d = np.asarray(uv, np.float64) - np.asarray(uv_star, np.float64)
+    uv, uv_star = _check_features(uv, uv_star)
+    d = uv - uv_star
     return np.sqrt((d * d).sum(axis=-1)).max(axis=-1)
 
 
@@ -140,9 +141,21 @@ def _gain(gain, e_px) -> np.ndarray:
 def _check_features(uv, uv_star):
     uv = as_float_array(uv, "uv", (2,))
     uv_star = as_float_array(uv_star, "uv_star", (2,))
-    if uv.ndim < 2 or uv.shape[-2:] != uv_star.shape[-2:]:
-        raise ShapeError(f"uv {uv.shape} and uv_star {uv_star.shape} must both be (..., N, 2) with the same N")
+    _check_same_points(uv, uv_star, "uv", "uv_star")
     return uv, uv_star
+
+
+def _check_same_points(a, b, na, nb) -> None:
+    """``a`` and ``b`` are both (..., N, 2) with the same N and broadcastable leading axes."""
+    if a.ndim < 2 or b.ndim < 2 or a.shape[-2:] != b.shape[-2:]:
+        raise ShapeError(f"{na} {a.shape} and {nb} {b.shape} must both be (..., N, 2) with the same N")
+    try:
+        np.broadcast_shapes(a.shape, b.shape)
+    except ValueError:
+        raise ShapeError(
+            f"{na} {a.shape} and {nb} {b.shape} have leading axes that do not broadcast; "
+            f"pass one {nb} (N, 2) for all, or one per {na}"
+        ) from None
 
 
 def _pinv(L) -> np.ndarray:
@@ -171,8 +184,11 @@ def depth_from_area(xy, xy_star, Z_star) -> np.ndarray:
     >>> depth_from_area(sq / 2, sq, 0.3)  # half as large: twice as far
     array([0.6, 0.6, 0.6, 0.6])
     """
-    a = _quad_area(np.asarray(xy, np.float64))
-    a_star = _quad_area(np.asarray(xy_star, np.float64))
+    xy = as_float_array(xy, "xy", (2,))
+    xy_star = as_float_array(xy_star, "xy_star", (2,))
+    _check_same_points(xy, xy_star, "xy", "xy_star")
+    a = _quad_area(xy)
+    a_star = _quad_area(xy_star)
     if np.any(a <= 1e-12):
         raise ProjectionError("the target's image has no area (points collinear); cannot estimate its depth")
     Zs = np.mean(np.broadcast_to(np.asarray(Z_star, np.float64), np.shape(xy)[:-1]), axis=-1)
@@ -591,6 +607,12 @@ class PointServo:
         Z = np.asarray(Z, np.float64)
         if not np.isfinite(Z).all() or np.any(Z <= 0):
             raise ProjectionError("the marker's depth must be finite and > 0 (in front of the camera)")
+        Z_star = np.asarray(Z_star, np.float64)
+        if not np.isfinite(Z_star).all() or np.any(Z_star <= 0):
+            raise ProjectionError(
+                f"the target's depth Z_star must be finite and > 0 (in front of the camera), got {Z_star}; "
+                "measure it the same way as Z (table plane or stereo)"
+            )
         e = self.error(uv, uv_star, Z, Z_star)
         xy = normalised_from_pixel(uv, self.K)
         lam = _gain(self.gain, np.linalg.norm(uv - uv_star, axis=-1))[..., None]

@@ -219,3 +219,41 @@ def test_direct_mapping_checks_its_matrix():
     law = DirectMapping(np.zeros((6, 8)).tolist())
     with pytest.raises(ShapeError, match="maps 4 points"):
         law.twist(np.zeros((3, 2)), np.zeros((3, 2)))
+
+
+def test_point_servo_rejects_a_bad_target_depth():
+    from labkit.errors import ProjectionError
+    from labkit.servo.laws import PointServo
+
+    law = PointServo(np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]]))
+    for bad in (np.nan, -0.6, 0.0, np.inf):
+        with pytest.raises(ProjectionError, match="Z_star must be finite and > 0"):
+            law.velocity([380.0, 240.0], [320.0, 240.0], Z=0.6, Z_star=bad)
+    with pytest.raises(ProjectionError, match="Z_star"):
+        law.velocity([[380.0, 240.0]] * 2, [320.0, 240.0], Z=[0.6, 0.6], Z_star=[0.6, -0.1])
+
+
+def test_pixel_error_checks_its_inputs():
+    from labkit.errors import NonFiniteError
+    from labkit.servo.laws import pixel_error
+
+    assert float(pixel_error([[[0.0, 0.0], [3.0, 4.0]]] * 3, [[0.0, 1.0], [0.0, 0.0]])[2]) == 5.0  # goal broadcast
+    with pytest.raises(ShapeError, match="same N"):
+        pixel_error(np.zeros((4, 2)), np.zeros((3, 2)))
+    with pytest.raises(ShapeError, match=r"\(\.\.\., 2\)"):
+        pixel_error(np.zeros((4, 3)), np.zeros((4, 3)))
+    with pytest.raises(ShapeError, match="do not broadcast"):
+        pixel_error(np.zeros((3, 4, 2)), np.zeros((2, 4, 2)))
+    with pytest.raises(NonFiniteError):
+        pixel_error([[np.nan, 0.0]], [[0.0, 0.0]])
+
+
+def test_depth_from_area_rejects_mismatched_shapes():
+    sq = square_target(0.05)[:, :2] / 0.3
+    with pytest.raises(ShapeError, match="same N"):
+        depth_from_area(sq, sq[:3], 0.3)
+    with pytest.raises(ShapeError, match="do not broadcast"):
+        depth_from_area(np.stack([sq] * 3), np.stack([sq] * 2), 0.3)
+    with pytest.raises(ShapeError, match=r"\(\.\.\., 2\)"):
+        depth_from_area(np.zeros((4, 3)), np.zeros((4, 3)), 0.3)
+    np.testing.assert_allclose(depth_from_area(np.stack([sq / 2] * 3), sq, 0.3), 0.6)  # one goal for a batch
