@@ -119,10 +119,11 @@ def _sstr(e) -> str:
 # ------------------------------------------------------------------------------------------
 # numeric environment
 class _Env:
-    """Seeded random joints and lengths, and everything derived from them."""
+    """:data:`N_POINTS` seeded (:data:`SEED`) random joints and lengths, and everything derived from them."""
 
-    def __init__(self, domain=(), n=N_POINTS, seed=SEED):
-        rng = np.random.default_rng(seed)
+    def __init__(self, domain=()):
+        n = N_POINTS
+        rng = np.random.default_rng(SEED)
         th = rng.uniform(-np.pi, np.pi, size=(6, n))
         for name, lo, hi in domain:
             i = int(name[-1]) - 1
