@@ -34,7 +34,7 @@ start stopped repeat its last value).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -307,7 +307,6 @@ class ServoResult:
     qdot: np.ndarray
     q: np.ndarray
     uv_star: np.ndarray
-    extra: dict = field(default_factory=dict)
 
     @property
     def converged(self) -> np.ndarray:

@@ -102,7 +102,7 @@ def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: i
     if not 0.0 < float(seed_ratio) < 1.0:
         raise ConfigurationError(f"seed_ratio must be in (0, 1), got {seed_ratio!r}")
     conn = _connectivity(connectivity)
-    m255 = m * np.uint8(255) if m.max(initial=0) == 1 else m
+    m255 = m * np.uint8(255)  # as_mask gives 0/1
     n, comp, stats, _ = cv2.connectedComponentsWithStats(m255, connectivity=conn, ltype=cv2.CV_32S)
     if n <= 1:
         return 0, np.zeros(m.shape, np.int32)
@@ -114,7 +114,7 @@ def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: i
         roi = comp[y : y + h, x : x + w] == i
         radius[i] = dist[y : y + h, x : x + w][roi].max()
     seeds = ((dist >= float(seed_ratio) * radius[comp]) & (comp > 0)).view(np.uint8)
-    n_seeds, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=cv2.CV_32S)
+    _, markers = cv2.connectedComponents(seeds, connectivity=8, ltype=cv2.CV_32S)
     # Grow the seeds back over their own component: each pixel joins the nearest seed
     # (cv2.distanceTransformWithLabels gives every pixel the label of its nearest zero pixel).
     out = np.zeros(m.shape, np.int32)

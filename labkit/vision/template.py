@@ -35,7 +35,7 @@ import numpy as np
 from labkit.errors import ConfigurationError, InvalidImageError
 from labkit.vision._image import as_mask
 from labkit.vision.blobs import Blob, find_blobs
-from labkit.vision.moments import hu_moments
+from labkit.vision.moments import hu_moments, moments
 
 __all__ = [
     "PATCH_SIZE",
@@ -136,12 +136,9 @@ def log_hu(mask) -> np.ndarray:
     """Signed log10 of the Hu invariants of a mask, shape (7,): ``sign(h) log10|h|``.
 
     >>> from labkit.vision.synthetic import shape_mask
-    >>> from labkit.vision.moments import moments
     >>> np.round(log_hu(shape_mask("disc"))[:2], 2).tolist()   # a disc: h1 = 1/(2 pi), h2 = 0
     [-0.8, -5.0]
     """
-    from labkit.vision.moments import moments
-
     h = hu_moments(moments(as_mask(mask), binary=True))
     return np.where(np.abs(h) < HU_EPS, np.log10(HU_EPS), np.sign(h) * np.log10(np.maximum(np.abs(h), HU_EPS)))
 

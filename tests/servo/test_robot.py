@@ -49,7 +49,6 @@ def test_speed_limits_scale_the_whole_vector_and_keep_its_direction():
 def test_a_joint_at_its_limit_stops_and_does_not_cross_it():
     q = np.radians([0, 30, 120, 0, 60, 0])
     q[5] = arm.q_max[5] - LIMIT_MARGIN
-    qd = joint_velocities_from_twist(arm, q, [0, 0, 0, 0, 0, 0.0], dt=0.04)
     J = arm.jacobian(q, tool=True)
     V = J @ np.array([0, 0, 0, 0, 0, 1.0])  # the twist joint 6 would make alone
     qd = joint_velocities_from_twist(arm, q, V, dt=0.04)
