@@ -551,15 +551,18 @@ def _check_angle(p: Printed) -> Verdict:
 
 @lru_cache(maxsize=None)
 def _named_matrices():
+    """The matrices a printed chain may name: the links (eq. 3), the products the derivation
+    already made (eqs. 5, 10, 21), and the pose matrices P (eq. 5) and Q (eq. 7)."""
     L = dh.link_matrices()
+    st = derivation()
     names = {f"T{i}{i + 1}": L[f"T{i}{i + 1}"] for i in range(7)}
-    names["T13"] = L["T12"] * L["T23"]
-    names["T03"] = L["T01"] * names["T13"]
-    names["T04"] = names["T03"] * L["T34"]
-    names["T36"] = L["T34"] * L["T45"] * L["T56"]
-    names["T46"] = L["T45"] * L["T56"]
-    names["T16"] = names["T13"] * names["T36"]
-    names["T06"] = names["T03"] * names["T36"]
+    names["T13"] = st["5:T13"].expr
+    names["T03"] = st["5:T03"].expr
+    names["T36"] = st["5:T36"].expr
+    names["T06"] = st["5:T06"].expr
+    names["T16"] = st["10:1T6"].expr
+    names["T46"] = st["21:4T6"].expr
+    names["T04"] = names["T03"] * L["T34"]  # not a step of the derivation
     names["T07"] = names["T06"] * L["T67"]
     names["P"] = dh.pose_matrix()
     names["Q"] = dh.tool_pose_matrix()
