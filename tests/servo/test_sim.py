@@ -30,16 +30,43 @@ def scenarios():
     return {"eye_in_hand": Scenario.eye_in_hand(), "eye_to_hand": Scenario.eye_to_hand()}
 
 
+def _true_errors(sc, q):
+    """Largest pixel error, tool position error (m) and tool angle error (deg) at joints q (B, 6)."""
+    T7, T7_goal = sc.arm.fk_tool(q), sc.arm.fk_tool(sc.q_goal)
+    P_O = np.c_[sc.model, np.ones(len(sc.model))]
+
+    def pixels(T7q):
+        if sc.configuration == "eye_in_hand":
+            T_BC, P_B = T7q @ sc.T_ext, (sc.T_O @ P_O.T).T[:, :3]
+        else:
+            T_BC, P_B = sc.T_ext, (T7q @ sc.T_O @ P_O.T).T[:, :3]
+        return sc.camera.project_from_base(P_B, T_BC)
+
+    goal = pixels(T7_goal)
+    px = np.array([np.linalg.norm(pixels(T) - goal, axis=-1).max() for T in T7])
+    m = np.linalg.norm(T7[:, :3, 3] - T7_goal[:3, 3], axis=-1)
+    # |R - R*|_F = 2 sqrt(2) sin(theta / 2) for two rotations theta apart
+    fro = np.linalg.norm(T7[:, :3, :3] - T7_goal[:3, :3], axis=(-1, -2))
+    deg = np.degrees(2 * np.arcsin(np.clip(fro / (2 * np.sqrt(2)), 0, 1)))
+    return px, m, deg
+
+
 @pytest.mark.parametrize("configuration", CONFIGS)
 @pytest.mark.parametrize("law", LAWS)
 def test_nominal_every_law_converges_from_99_percent_of_100_starts(law, configuration):
     stats, res = run_experiment(law, 100, seed=0, configuration=configuration, return_result=True)
     assert stats["converged_fraction"] >= 0.99, stats["reasons"]
     conv = res.converged
-    # converged means all three criteria, on the true (noise-free) state
-    assert np.all(res.final("error_px")[conv] < TOL_PX)
-    assert np.all(res.final("error_m")[conv] < TOL_M)
-    assert np.all(res.final("error_deg")[conv] < TOL_DEG)
+    # converged means all three criteria, on the true (noise-free) state, recomputed here from
+    # the final joints with the arm's fk_tool and the camera's own projection
+    sc = Scenario.eye_in_hand() if configuration == "eye_in_hand" else Scenario.eye_to_hand()
+    px, m, deg = _true_errors(sc, res.final("q"))
+    assert np.all(px[conv] < TOL_PX)
+    assert np.all(m[conv] < TOL_M)
+    assert np.all(deg[conv] < TOL_DEG)
+    np.testing.assert_allclose(res.final("error_px"), px, atol=1e-9)
+    np.testing.assert_allclose(res.final("error_m"), m, atol=1e-12)
+    np.testing.assert_allclose(res.final("error_deg"), deg, atol=1e-6)
     assert np.median(res.error_px[0]) > 50  # the starts are not trivially close
 
 
