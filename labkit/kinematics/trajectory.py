@@ -127,7 +127,8 @@ class JointTrajectory:
     q, qd, qdd : ndarray, shape (M, n)
         Joint positions (rad), velocities (rad/s) and accelerations (rad/s^2) at ``t``.
     duration : float
-        Length of the move (s); 0 for a zero-length move, which has a single sample.
+        Length of the move (s), always ``t[-1]`` (checked on construction); 0 for a zero-length
+        move, which has a single sample.
     rate : float
         The control rate (Hz) it was sampled at.
     """
@@ -152,6 +153,11 @@ class JointTrajectory:
             )
         object.__setattr__(self, "duration", float(self.duration))
         object.__setattr__(self, "rate", float(self.rate))
+        if m and not abs(self.duration - self.t[-1]) <= TIME_EPS:
+            raise ConfigurationError(
+                f"JointTrajectory duration {self.duration!r} s is not its last sample time t[-1] = "
+                f"{float(self.t[-1])!r} s; pass duration=t[-1]"
+            )
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

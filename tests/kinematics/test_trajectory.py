@@ -427,3 +427,12 @@ def test_cartesian_line_rejects_a_start_pose_that_is_only_turned():
     with pytest.raises(TrajectoryError, match=r"not the T_07 \(tool\) pose of q_start: it is 0 m and 0\.00573 deg away"):
         cartesian_line(ARM, T0 @ rot_z(1e-4), T0, Q_FRONT)
     cartesian_line(ARM, T0 @ rot_z(1e-7), T0, Q_FRONT)  # within START_POSE_TOL = 1e-6 rad
+
+
+def test_duration_is_the_last_sample_time():
+    a = trapezoidal(np.zeros(6), np.full(6, 0.5))
+    b = cartesian_line(ARM, ARM.fk_tool(Q_FRONT), ARM.fk_tool(Q_FRONT) @ rot_z(0.2), Q_FRONT)
+    for tr in (a, b, concatenate([a, trapezoidal(a.q_end, np.zeros(6))]), quintic(np.zeros(6), np.zeros(6))):
+        assert tr.duration == tr.t[-1]
+    with pytest.raises(ConfigurationError, match=r"duration 1\.0 s is not its last sample time t\[-1\] = .*pass duration=t\[-1\]"):
+        JointTrajectory(a.t, a.q, a.qd, a.qdd, 1.0)
