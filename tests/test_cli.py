@@ -1,23 +1,46 @@
 """The ``labkit`` command line."""
 
 import json
+import re
 import subprocess
 import sys
 
 import pytest
 
-from labkit.cli import COMMAND_MODULES, main
+from labkit.cli import COMMAND_MODULES, build_parser, main
 
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "labkit.cli", *args], capture_output=True, text=True, timeout=300)
 
 
+def sub_commands(parser=None) -> dict:
+    """The sub-command parsers, by name, as ``labkit.cli.build_parser`` registers them."""
+    import argparse
+
+    parser = build_parser() if parser is None else parser
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return action.choices
+
+
+SUB_COMMANDS = sorted(sub_commands())
+
+
 def test_help_lists_every_sub_command():
     out = run("--help")
     assert out.returncode == 0, out.stderr
-    for cmd in ("arm", "fk", "ik", "urdf"):
-        assert f"    {cmd} " in out.stdout
+    assert len(SUB_COMMANDS) >= len(COMMAND_MODULES) and {"arm", "fk", "ik", "urdf", "view", "exercises"} <= set(SUB_COMMANDS)
+    for cmd in SUB_COMMANDS:
+        assert re.search(rf"^    {re.escape(cmd)}( |$)", out.stdout, re.M), f"labkit --help does not list {cmd}"
+
+
+@pytest.mark.parametrize("cmd", SUB_COMMANDS)
+def test_every_sub_command_has_a_working_help(cmd, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([cmd, "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: labkit {cmd}") and "-h, --help" in out
 
 
 def test_console_script_is_installed():
@@ -58,6 +81,9 @@ def test_bad_input_is_a_clear_error_not_a_traceback():
 
 @pytest.mark.parametrize("name", COMMAND_MODULES)
 def test_command_modules_register(name):
+    import argparse
     import importlib
 
-    assert callable(importlib.import_module(name).register)
+    parser = argparse.ArgumentParser(prog="labkit")
+    importlib.import_module(name).register(parser.add_subparsers(dest="command"))
+    assert sub_commands(parser), f"{name}.register added no sub-command"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from labkit.cli import main
 from labkit.viz import viewer_running
 from tests.viz.conftest import server_children
+from tests.viz.test_static import commands_in
 
 
 def test_export_writes_a_self_contained_file(tmp_path, capsys):
@@ -19,7 +20,12 @@ def test_export_ik_solutions(tmp_path, capsys):
     out = tmp_path / "ik.html"
     assert main(["view", "--ik-solutions", "--export", str(out)]) == 0
     assert "8 IK branches (8 within limits)" in capsys.readouterr().out
-    assert out.stat().st_size > 500_000
+    cmds = commands_in(out.read_text())
+    ghosts = {c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")}
+    assert len(ghosts) == 8, sorted(ghosts)
+    labels = [c for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/ik/b")
+              and c["path"].endswith("/label")]
+    assert len(labels) == 8
 
 
 def test_export_needs_an_html_path(tmp_path, capsys):

@@ -159,10 +159,10 @@ def _recording(n=40, m=2):
     meta = {
         "items": [dict(name="red_pepper", radius=0.03, length=0.06, shape="capsule", rgba=[0.8, 0.1, 0.1, 1.0]),
                   dict(name="orange", radius=0.035, length=0.0, shape="sphere", rgba=[1.0, 0.5, 0.0, 1.0])],
-        "T_BC_true": np.eye(4).tolist(),
+        # looking straight down (camera z along -z of frame 0) from 0.65 m above frame 0
+        "T_BC_true": [[1.0, 0.0, 0.0, 0.3], [0.0, -1.0, 0.0, 0.1], [0.0, 0.0, -1.0, 0.65], [0.0, 0.0, 0.0, 1.0]],
         "layout": dict(table_z=-0.3, bin_centre=[0.06, 0.4], bin_half=0.1, bin_wall=0.07),
     }
-    meta["T_BC_true"][2][3] = 0.65
     return dict(t=t, q=q, fingers=fingers, items=items, meta=meta)
 
 
@@ -186,8 +186,14 @@ def test_replay_animates_arm_fingers_and_produce():
     # the finger boxes' centres: the inner faces s_left + s_right apart, plus two half thicknesses
     assert np.allclose(gap, rec["fingers"].sum(axis=1) + 2 * FINGER_HALF[1])
     # the camera's image plane reaches down to the table: 0.65 m above frame 0, table at -0.3
-    frustum = commands_in(vis.static_html())
-    assert np.allclose(transform_of(frustum, "/meshcat/camera")[2, 3], 0.65)
+    cmds = commands_in(vis.static_html())
+    T_BC = transform_of(cmds, "/meshcat/camera")
+    assert np.allclose(T_BC, rec["meta"]["T_BC_true"])
+    (frustum,) = [c["object"] for c in cmds if c["type"] == "set_object" and c["path"] == "/meshcat/camera/frustum"]
+    segments = np.frombuffer(frustum["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)
+    corners_C = segments.reshape(-1, 3)[1:8:2]  # the rays from the camera centre end at the image corners
+    corners_B = corners_C @ T_BC[:3, :3].T + T_BC[:3, 3]
+    assert np.allclose(corners_B[:, 2], rec["meta"]["layout"]["table_z"], atol=1e-6)
 
 
 def test_replay_rejects_what_is_not_a_recording(tmp_path):

@@ -17,7 +17,7 @@ from labkit.errors import ConfigurationError, ShapeError  # noqa: E402
 from labkit.kinematics import SEED_ARM, trapezoidal  # noqa: E402
 from labkit.viz import (  # noqa: E402
     animate_trajectory,
-    joint_positions,
+    frame_poses,
     plot_arm,
     plot_camera,
     plot_ik_branches,
@@ -31,7 +31,12 @@ from labkit.viz.cli import DEFAULT_IK_Q  # noqa: E402
 def test_plot_arm_draws_the_frame_origins(q_reach):
     ax = plot_arm(q_reach)
     xs, ys, zs = ax.lines[0].get_data_3d()
-    assert np.allclose(np.column_stack([xs, ys, zs]), joint_positions(q_reach))
+    P = np.column_stack([xs, ys, zs])
+    assert P.shape == (8, 3) and np.allclose(P[0], 0.0)  # the base frame's origin first
+    assert np.allclose(P[6], SEED_ARM.fk(q_reach)[:3, 3]) and np.allclose(P[7], SEED_ARM.fk_tool(q_reach)[:3, 3])
+    assert np.allclose(P[4], P[6]) and np.allclose(P[5], P[6])  # frames 4, 5 and 6 share the wrist centre
+    # the shoulder and elbow frames as the meshcat view chains them (its own code, checked against fk)
+    assert np.allclose(P[1:4], frame_poses(q_reach)[1:4, :3, 3])
     plt.close("all")
 
 
