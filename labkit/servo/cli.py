@@ -6,14 +6,16 @@ import json
 
 
 def register(sub) -> None:
+    from labkit.servo.laws import DEPTH_MODES
+    from labkit.servo.robot import CONFIGURATIONS
     from labkit.servo.sim import LAWS
 
     p = sub.add_parser("servo", help="run a visual servo law from N random starts and print the statistics")
     p.add_argument("--law", choices=LAWS, default="ibvs")
     p.add_argument("--starts", type=int, default=100, help="number of random starts (default 100)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--configuration", choices=("eye_in_hand", "eye_to_hand"), default="eye_in_hand")
-    p.add_argument("--depth", choices=("true", "stereo", "estimated", "constant"), default="true",
+    p.add_argument("--configuration", choices=CONFIGURATIONS, default="eye_in_hand")
+    p.add_argument("--depth", choices=DEPTH_MODES, default="true",
                    help="IBVS depth mode (also the near law of 'switching')")
     p.add_argument("--gain", type=float, default=None, help="constant gain lambda (1/s); default: adaptive")
     p.add_argument("--focal-error", type=float, default=0.0, help="relative focal error, e.g. 0.2 for +20%%")

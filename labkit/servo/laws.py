@@ -528,6 +528,13 @@ class Switching:
         self.near.reset()
 
     def twist(self, uv, uv_star, Z=None) -> np.ndarray:
+        """Camera twist (..., 6) of ``near`` or ``far`` for each batch element, by the rule above.
+
+        ``uv`` (..., N, 2), ``uv_star`` (N, 2) or (..., N, 2) and ``Z`` (..., N) are passed on to
+        the chosen law, whose equations give the twist (C&H 2006 eqs. 4 and 11 for IBVS, section V
+        for PBVS). The mode is updated from the largest pixel error first, so an element
+        that crosses ``switch_px`` on this call already gets the near law's twist.
+        """
         uv, uv_star = _check_features(uv, uv_star)
         e = pixel_error(uv, uv_star)
         high = self.switch_px + self.hysteresis_px

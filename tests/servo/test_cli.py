@@ -34,3 +34,16 @@ def test_servo_text_and_plot(tmp_path, capsys):
 def test_servo_bad_input_is_a_clear_error(capsys):
     assert main(["servo", "--starts", "0"]) == 2
     assert "at least one start" in capsys.readouterr().err
+
+
+def test_servo_option_choices_are_the_library_constants():
+    import argparse
+
+    from labkit.cli import build_parser
+    from labkit.servo.laws import DEPTH_MODES
+    from labkit.servo.robot import CONFIGURATIONS
+    from labkit.servo.sim import LAWS
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    choices = {a.dest: tuple(a.choices) for a in sub.choices["servo"]._actions if a.choices}
+    assert choices == {"law": LAWS, "configuration": CONFIGURATIONS, "depth": DEPTH_MODES}
