@@ -25,50 +25,80 @@ from __future__ import annotations
 
 import atexit
 import os
+import select
 import subprocess
 import sys
 import tempfile
+import time
 
 import zmq
 
 from labkit.viz.static import StaticWindow
 
-__all__ = ["viewer", "shutdown_viewer", "viewer_running", "start_server", "LiveWindow", "REPLY_TIMEOUT_MS"]
+__all__ = ["viewer", "shutdown_viewer", "viewer_running", "start_server", "LiveWindow", "REPLY_TIMEOUT_MS",
+           "SERVER_START_TIMEOUT_S"]
 
 #: How long (ms) to wait for the server to answer one command before reporting it dead.
 REPLY_TIMEOUT_MS = 10_000
 #: How long (s) to wait for a killed server to be reaped.
 KILL_WAIT_S = 10.0
+#: How long (s) a starting server may take to print its two URLs.
+SERVER_START_TIMEOUT_S = 30.0
+#: The server's command line after the Python executable (``--parent-pid`` follows).
+SERVER_ARGS = ("-u", "-m", "labkit.viz._meshcat_server")
 
 _VIEWER = None
 
 
-def start_server() -> tuple[subprocess.Popen, str, str]:
+def start_server(timeout_s: float | None = None) -> tuple[subprocess.Popen, str, str]:
     """Start a meshcat server bound to 127.0.0.1; returns ``(process, zmq_url, web_url)``.
 
     The caller owns the process: end it with ``proc.kill(); proc.wait()`` (or use :func:`viewer`,
-    which does so at exit).
+    which does so at exit). A server that has not printed both URLs within ``timeout_s``
+    (default :data:`SERVER_START_TIMEOUT_S`), or that exits or closes its output first, is
+    killed and reported with a RuntimeError.
     """
+    timeout_s = SERVER_START_TIMEOUT_S if timeout_s is None else float(timeout_s)
     err = tempfile.TemporaryFile()
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-m", "labkit.viz._meshcat_server", "--parent-pid", str(os.getpid())],
+        [sys.executable, *SERVER_ARGS, "--parent-pid", str(os.getpid())],
         stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL,
         start_new_session=True,  # a Ctrl-C / interrupted cell in the kernel does not kill it
     )
     proc._labkit_stderr = err
-    urls = {}
+
+    def fail(why: str):
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=KILL_WAIT_S)
+        err.seek(0)
+        msg = err.read().decode("utf-8", "replace").strip()
+        _reap(proc)
+        raise RuntimeError(f"the meshcat server {why}{': ' + msg[-800:] if msg else ''}; draw into "
+                           "labkit.viz.static_visualizer() (or set LABKIT_VIEWER=static) to work without it")
+
+    urls, buf = {}, b""
+    fd = proc.stdout.fileno()
+    deadline = time.monotonic() + timeout_s
     while len(urls) < 2:
-        line = proc.stdout.readline().decode("utf-8", "replace").strip()
-        if not line:
-            if proc.poll() is not None:
-                err.seek(0)
-                msg = err.read().decode("utf-8", "replace").strip()
-                _reap(proc)
-                raise RuntimeError(f"the meshcat server exited at start (code {proc.returncode}): {msg[-800:]}")
+        left = deadline - time.monotonic()
+        if left <= 0:
+            fail(f"did not report its URLs within {timeout_s:g} s")
+        if not select.select([fd], [], [], left)[0]:
             continue
-        key, sep, value = line.partition("=")
-        if sep and key in ("zmq_url", "web_url"):
-            urls[key] = value
+        chunk = os.read(fd, 4096)
+        if not chunk:  # end of its output: it exited, or closed stdout and will never report
+            try:
+                proc.wait(timeout=min(1.0, max(deadline - time.monotonic(), 0.0)))
+            except subprocess.TimeoutExpired:
+                fail("closed its output before reporting its URLs")
+            fail(f"exited at start (code {proc.returncode})")
+        buf += chunk
+        *lines, buf = buf.split(b"\n")
+        for line in lines:
+            key, sep, value = line.decode("utf-8", "replace").strip().partition("=")
+            if sep and key in ("zmq_url", "web_url"):
+                urls[key] = value
     return proc, urls["zmq_url"], urls["web_url"]
 
 

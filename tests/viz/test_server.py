@@ -86,3 +86,38 @@ def test_server_ends_when_its_kernel_dies_without_atexit():
     if survived:  # do not leave it behind either way
         os.kill(pid, signal.SIGKILL)
     assert not survived, "the meshcat server outlived the process that started it"
+
+
+def _children_running(marker: str) -> list[int]:
+    """Pids of our live child processes whose command line contains ``marker``."""
+    from pathlib import Path
+
+    out = []
+    for d in Path("/proc").iterdir():
+        try:
+            stat = (d / "stat").read_text()
+            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode("utf-8", "replace")
+        except (OSError, ValueError):
+            continue
+        fields = stat[stat.rfind(")") + 2:].split()
+        if fields[0] != "Z" and int(fields[1]) == os.getpid() and marker in cmd:
+            out.append(int(d.name))
+    return out
+
+
+@pytest.mark.parametrize("script, match", [
+    ("import time; time.sleep(120)  # silent-server", r"did not report its URLs within 1 s"),
+    ("import os, time; os.close(1); time.sleep(120)  # mute-server", "closed its output before reporting"),
+    ("import sys; print('zmq_url=tcp://127.0.0.1:1', flush=True); sys.exit('no port free')  # dying-server",
+     r"exited at start \(code 1\): no port free"),
+], ids=["silent", "closes stdout", "exits"])
+def test_a_server_that_does_not_start_is_reported_and_ended(monkeypatch, script, match):
+    from labkit.viz import server
+
+    monkeypatch.setattr(server, "SERVER_ARGS", ("-c", script))
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match=match) as info:
+        server.start_server(timeout_s=1.0)
+    assert time.monotonic() - t0 < 10.0
+    assert "static_visualizer" in str(info.value)
+    assert _children_running(script.rsplit("# ", 1)[1]) == []
