@@ -105,6 +105,8 @@ TRUE_CAMERA_TARGET = (0.36, 0.06, -PEDESTAL_HEIGHT)
 TABLE_HALF = (0.5, 0.55, 0.02)
 TABLE_CENTRE = (0.35, 0.05, -0.02)
 TABLE_RGBA = (0.78, 0.76, 0.72, 1.0)
+#: Thickness (m) of the bin's walls and floor.
+BIN_THICKNESS = 0.006
 
 
 def _make_table(p) -> int:
@@ -228,7 +230,7 @@ class BenchWorld:
         p = self.sim.p
         L = self.layout
         cx, cy = L.bin_centre
-        h, w, t = L.bin_half, L.bin_wall, 0.006
+        h, w, t = L.bin_half, L.bin_wall, BIN_THICKNESS
         boxes = [((h + t, t, w / 2), (0, h + t, w / 2)), ((h + t, t, w / 2), (0, -h - t, w / 2)),
                  ((t, h, w / 2), (h + t, 0, w / 2)), ((t, h, w / 2), (-h - t, 0, w / 2)), ((h, h, t / 2), (0, 0, t / 2))]
         cols = [p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=e) for e, _ in boxes]

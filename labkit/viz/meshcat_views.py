@@ -80,13 +80,8 @@ DEFAULT_EYE = (1.0, -0.85, 0.45)
 DEFAULT_TARGET = (0.18, 0.05, -0.1)
 #: meshcat's view camera: vertical field of view (deg), three.js's PerspectiveCamera default there.
 VIEW_FOV_DEG = 75.0
-#: Colours of the bench.
-TABLE_COLOUR, BIN_COLOUR, CAMERA_COLOUR, PATH_COLOUR = 0xC7C2B8, 0x5973A0, 0x202020, 0xD62728
-#: Table top size (m) and where its centre is in the base frame (x, y), as the rig builds it.
-TABLE_HALF = (0.5, 0.55, 0.02)
-TABLE_CENTRE_XY = (0.35, 0.05)
-#: Thickness (m) of the bin's walls and floor.
-BIN_THICKNESS = 0.006
+#: Colours of the bin, the camera and drawn paths (the table takes the rig's own colour).
+BIN_COLOUR, CAMERA_COLOUR, PATH_COLOUR = 0x5973A0, 0x202020, 0xD62728
 
 
 def _arm(arm):
@@ -452,8 +447,11 @@ def show_bench(vis, layout=None, path: str = "bench"):
     >>> [p for p in scene_paths(vis) if "bin" in p][:2]
     ['/meshcat/bench/bin/floor', '/meshcat/bench/bin/wall0']
     """
-    if layout is None:
-        from labkit.sim.bench import DEFAULT_LAYOUT as layout
+    # the table and bin as the rig builds them (bench.TABLE_CENTRE is in the world frame, whose x
+    # and y are the base frame's)
+    from labkit.sim.bench import BIN_THICKNESS, DEFAULT_LAYOUT, TABLE_CENTRE, TABLE_HALF, TABLE_RGBA
+
+    layout = DEFAULT_LAYOUT if layout is None else layout
     try:
         z = float(_layout_value(layout, "table_z"))
         cx, cy = (float(v) for v in _layout_value(layout, "bin_centre"))
@@ -464,8 +462,8 @@ def show_bench(vis, layout=None, path: str = "bench"):
     node.delete()
     tx, ty, tz = TABLE_HALF
     _grid_at(vis, z - 2 * tz - 1e-3)  # under the table top, not through it
-    node["table"].set_object(g.Box([2 * tx, 2 * ty, 2 * tz]), material(TABLE_COLOUR))
-    node["table"].set_transform(_translation([TABLE_CENTRE_XY[0], TABLE_CENTRE_XY[1], z - tz]))
+    node["table"].set_object(g.Box([2 * tx, 2 * ty, 2 * tz]), material(colour_from_rgba(TABLE_RGBA)[0]))
+    node["table"].set_transform(_translation([TABLE_CENTRE[0], TABLE_CENTRE[1], z - tz]))
     t = BIN_THICKNESS
     walls = [((2 * (hb + t), 2 * t, wall), (0, hb + t)), ((2 * (hb + t), 2 * t, wall), (0, -hb - t)),
              ((2 * t, 2 * hb, wall), (hb + t, 0)), ((2 * t, 2 * hb, wall), (-hb - t, 0))]
