@@ -40,12 +40,16 @@ def main(argv=None) -> None:
     chunks = [seeds[i :: args.workers] for i in range(args.workers)]
     t0 = time.perf_counter()
     with ThreadPoolExecutor(args.workers) as ex:
-        results = [r for part in ex.map(lambda c: guarded_trials(c, args.timeout), chunks) for r in part]
+        results = [
+            r for part in ex.map(lambda c: guarded_trials(c, args.timeout), chunks) for r in part
+        ]
     wall = time.perf_counter() - t0
     ok = sum(r["success"] for r in results)
     lo, hi = wilson_interval(ok, len(results))
-    print(f"greenhouse: {ok}/{len(results)} picks succeeded ({100 * ok / len(results):.1f} %, 95 % interval "
-          f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), seeds from --seed {base}, {wall:.0f} s wall")
+    print(
+        f"greenhouse: {ok}/{len(results)} picks succeeded ({100 * ok / len(results):.1f} %, 95 % interval "
+        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), seeds from --seed {base}, {wall:.0f} s wall"
+    )
     print("failures:", dict(collections.Counter(r["failure"] for r in results if not r["success"])))
     for r in results:
         if not r["success"]:

@@ -39,7 +39,9 @@ def per_call(fn, args, repeat: int = 3) -> float:
 def pose_errors(T_a, T_b):
     from labkit.kinematics.rotations import angle_between
 
-    return np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1), angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+    return np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1), angle_between(
+        T_a[..., :3, :3], T_b[..., :3, :3]
+    )
 
 
 class PyBulletArm:
@@ -53,8 +55,15 @@ class PyBulletArm:
 
         self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self.body = self.p.loadURDF(str(asset_path("arm", "seed_arm.urdf")), useFixedBase=True)
-        names = {self.p.getJointInfo(self.body, j)[12].decode(): j for j in range(self.p.getNumJoints(self.body))}
-        self.joints = [j for j in range(self.p.getNumJoints(self.body)) if self.p.getJointInfo(self.body, j)[2] == pybullet.JOINT_REVOLUTE]
+        names = {
+            self.p.getJointInfo(self.body, j)[12].decode(): j
+            for j in range(self.p.getNumJoints(self.body))
+        }
+        self.joints = [
+            j
+            for j in range(self.p.getNumJoints(self.body))
+            if self.p.getJointInfo(self.body, j)[2] == pybullet.JOINT_REVOLUTE
+        ]
         self.flange = names["link6"]
 
     def set(self, q):
@@ -70,9 +79,16 @@ class PyBulletArm:
         quat = _quat_xyzw(T[:3, :3])
         lo, hi = arm.q_min.tolist(), arm.q_max.tolist()
         return self.p.calculateInverseKinematics(
-            self.body, self.flange, T[:3, 3].tolist(), quat,
-            lowerLimits=lo, upperLimits=hi, jointRanges=(arm.q_max - arm.q_min).tolist(), restPoses=list(q_start),
-            maxNumIterations=200, residualThreshold=1e-10,
+            self.body,
+            self.flange,
+            T[:3, 3].tolist(),
+            quat,
+            lowerLimits=lo,
+            upperLimits=hi,
+            jointRanges=(arm.q_max - arm.q_min).tolist(),
+            restPoses=list(q_start),
+            maxNumIterations=200,
+            residualThreshold=1e-10,
         )
 
     def close(self):
@@ -120,7 +136,9 @@ def main(argv=None) -> None:
     pb = PyBulletArm()
     try:
         pb_fk = 1.0 / per_call(pb.fk, q[:n_pb], repeat=1)
-        p_err = max(np.abs(np.array(pb.fk(qi)[0]) - Ti[:3, 3]).max() for qi, Ti in zip(q[:200], T[:200]))
+        p_err = max(
+            np.abs(np.array(pb.fk(qi)[0]) - Ti[:3, 3]).max() for qi, Ti in zip(q[:200], T[:200])
+        )
         starts = arm.random_joints(n_pb, seed=1)
         t = time.perf_counter()
         q_pb = np.array([pb.ik(Ti, si) for Ti, si in zip(T[:n_pb], starts)])
@@ -133,26 +151,50 @@ def main(argv=None) -> None:
     def rate(pos, rot, tp, tr):
         return 100.0 * np.mean((pos <= tp) & (rot <= tr))
 
-    print(f"# labkit kinematics benchmark ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"numba threads {__import__('numba').get_num_threads()})")
+    print(
+        f"# labkit kinematics benchmark ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"numba threads {__import__('numba').get_num_threads()})"
+    )
     print()
     print("| figure | labkit | PyBullet | goal |")
     print("|---|---:|---:|---:|")
     rows = [
         ("FK, batched (poses/s)", f"{fk_batch:,.0f}", "n/a (no batch API)", ">= 5,000,000"),
         ("FK, one call (poses/s)", f"{fk_single:,.0f}", f"{pb_fk:,.0f}", ""),
-        ("closed-form IK, 8 branches, batches of 10^4 (poses/s)", f"{ik_batch:,.0f}", "n/a (numeric only)", ">= 2,000,000"),
+        (
+            "closed-form IK, 8 branches, batches of 10^4 (poses/s)",
+            f"{ik_batch:,.0f}",
+            "n/a (numeric only)",
+            ">= 2,000,000",
+        ),
         ("closed-form IK, one pose (us)", f"{ik_single * 1e6:.1f}", "n/a", "<= 20"),
-        ("numeric IK, batched (solves/s)", f"{num_rate:,.0f}", f"{pb_rate:,.0f} (one call each)", ">= 20,000"),
-        ("numeric IK success, 1e-9 m and 1e-9 rad (%)", f"{rate(num_pos, num_rot, 1e-9, 1e-9):.2f}", f"{rate(pb_pos, pb_rot, 1e-9, 1e-9):.2f}", ">= 99.9"),
-        ("numeric IK success, 1 mm and 0.01 rad (%)", f"{rate(num_pos, num_rot, 1e-3, 1e-2):.2f}", f"{rate(pb_pos, pb_rot, 1e-3, 1e-2):.2f}", ""),
+        (
+            "numeric IK, batched (solves/s)",
+            f"{num_rate:,.0f}",
+            f"{pb_rate:,.0f} (one call each)",
+            ">= 20,000",
+        ),
+        (
+            "numeric IK success, 1e-9 m and 1e-9 rad (%)",
+            f"{rate(num_pos, num_rot, 1e-9, 1e-9):.2f}",
+            f"{rate(pb_pos, pb_rot, 1e-9, 1e-9):.2f}",
+            ">= 99.9",
+        ),
+        (
+            "numeric IK success, 1 mm and 0.01 rad (%)",
+            f"{rate(num_pos, num_rot, 1e-3, 1e-2):.2f}",
+            f"{rate(pb_pos, pb_rot, 1e-3, 1e-2):.2f}",
+            "",
+        ),
     ]
     for r in rows:
         print("| " + " | ".join(r) + " |")
     print()
-    print(f"samples: FK batch {10 * n_batch}, single calls {n_single}, numeric IK {n_numeric} random poses within "
-          f"limits (seeded), PyBullet {n_pb}; PyBullet FK agrees with labkit to {p_err:.1e} m; "
-          f"labkit numeric IK used {res.starts.mean():.2f} starts and {res.iterations.mean():.1f} iterations per pose on average")
+    print(
+        f"samples: FK batch {10 * n_batch}, single calls {n_single}, numeric IK {n_numeric} random poses within "
+        f"limits (seeded), PyBullet {n_pb}; PyBullet FK agrees with labkit to {p_err:.1e} m; "
+        f"labkit numeric IK used {res.starts.mean():.2f} starts and {res.iterations.mean():.1f} iterations per pose on average"
+    )
 
 
 if __name__ == "__main__":

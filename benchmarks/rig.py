@@ -67,11 +67,15 @@ def main(argv=None) -> None:
     print(f"| wall s per trial | {wall / args.trials:.3f} |")
     print(f"| simulated s per trial | {sim / args.trials:.2f} |")
     print(f"| share: physics (stepSimulation) | {100 * spent['physics'] / wall:.0f}% |")
-    print(f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {100 * spent['render'] / wall:.0f}% |")
+    print(
+        f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {100 * spent['render'] / wall:.0f}% |"
+    )
     print(f"| share: the kit's own code | {100 * own / wall:.0f}% |")
     print()
-    print(f"{ok}/{args.trials} trials succeeded; set-up (calibration + templates) took {t_setup:.1f} s wall. "
-          f"`labkit experiment` runs one rig per core, so the whole experiment goes about {os.cpu_count()}x faster.")
+    print(
+        f"{ok}/{args.trials} trials succeeded; set-up (calibration + templates) took {t_setup:.1f} s wall. "
+        f"`labkit experiment` runs one rig per core, so the whole experiment goes about {os.cpu_count()}x faster."
+    )
 
 
 if __name__ == "__main__":

@@ -17,10 +17,18 @@ import numpy as np
 
 from labkit.servo.laws import AdaptiveGain
 from labkit.servo.point import PointScenario, simulate_point_servo
-from labkit.servo.sim import DT, LAWS, Scenario, make_law, random_starts, simulate, start_with_pixel_error
+from labkit.servo.sim import (
+    DT,
+    LAWS,
+    Scenario,
+    make_law,
+    random_starts,
+    simulate,
+    start_with_pixel_error,
+)
 
-N_250 = 5          # starts at exactly 250 px
-N_BATCH = 100      # random starts for the batch rate
+N_250 = 5  # starts at exactly 250 px
+N_BATCH = 100  # random starts for the batch rate
 CONSTANT_GAIN = 3.0  # 1/s, the adaptive gain's value far away
 
 
@@ -37,9 +45,13 @@ def main() -> None:
     sc = Scenario.eye_in_hand()
     q250 = np.array([start_with_pixel_error(sc, 250.0, seed=s) for s in range(N_250)])
     q_batch = random_starts(sc, N_BATCH, seed=0)
-    print(f"visual servoing, eye-in-hand, dt = {DT} s; {N_250} starts at 250 px, {N_BATCH} random starts")
-    print(f"{'law':>10} {'to 0.5px adapt':>15} {'to 0.5px const':>15} {'converged':>10} "
-          f"{'it/s (1 start)':>15} {'start-it/s (x100)':>18}")
+    print(
+        f"visual servoing, eye-in-hand, dt = {DT} s; {N_250} starts at 250 px, {N_BATCH} random starts"
+    )
+    print(
+        f"{'law':>10} {'to 0.5px adapt':>15} {'to 0.5px const':>15} {'converged':>10} "
+        f"{'it/s (1 start)':>15} {'start-it/s (x100)':>18}"
+    )
     for name in LAWS:
         adapt = simulate(sc, make_law(name, sc), q250)
         const = simulate(sc, make_law(name, sc, gain=CONSTANT_GAIN), q250)
@@ -53,16 +65,22 @@ def main() -> None:
             r = simulate(sc, make_law(name, sc), q_batch)
             return int(r.iterations.sum())
 
-        print(f"{name:>10} {int(np.median(a)):>9} (max {a.max():>2}) {int(np.median(c)):>9} (max {c.max():>2}) "
-              f"{int(np.median(conv)) if conv.size else -1:>10} {_rate(one):>15.0f} {_rate(batch):>18.0f}")
+        print(
+            f"{name:>10} {int(np.median(a)):>9} (max {a.max():>2}) {int(np.median(c)):>9} (max {c.max():>2}) "
+            f"{int(np.median(conv)) if conv.size else -1:>10} {_rate(one):>15.0f} {_rate(batch):>18.0f}"
+        )
     psc = PointScenario.default()
     q0 = psc.random_starts(N_BATCH, seed=0)
     r = simulate_point_servo(psc, q0)
-    print(f"{'point':>10} eye-to-hand position-only servo: median {int(np.median(r.iterations))} iterations, "
-          f"{_rate(lambda: int(simulate_point_servo(psc, q0[:1]).iterations[0])):.0f} it/s (1 start)")
+    print(
+        f"{'point':>10} eye-to-hand position-only servo: median {int(np.median(r.iterations))} iterations, "
+        f"{_rate(lambda: int(simulate_point_servo(psc, q0[:1]).iterations[0])):.0f} it/s (1 start)"
+    )
     g = AdaptiveGain()
-    print(f"adaptive gain: lambda(0) = {g.l0}/s, lambda(inf) = {g.linf}/s, slope {g.slope}/(s px); "
-          f"constant gain {CONSTANT_GAIN}/s")
+    print(
+        f"adaptive gain: lambda(0) = {g.l0}/s, lambda(inf) = {g.linf}/s, slope {g.slope}/(s px); "
+        f"constant gain {CONSTANT_GAIN}/s"
+    )
 
 
 if __name__ == "__main__":

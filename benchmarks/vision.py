@@ -63,22 +63,35 @@ def bare_opencv(mask):
         if a < 50:
             continue
         m = cv2.moments(cv2.compare(labels[y : y + h, x : x + w], i, cv2.CMP_EQ), True)
-        out.append((m["m10"] / m["m00"] + x, m["m01"] / m["m00"] + y,
-                    0.5 * math.atan2(2 * m["mu11"], m["mu20"] - m["mu02"])))
+        out.append(
+            (
+                m["m10"] / m["m00"] + x,
+                m["m01"] / m["m00"] + y,
+                0.5 * math.atan2(2 * m["mu11"], m["mu20"] - m["mu02"]),
+            )
+        )
     return out
 
 
 def main():
-    print(f"OpenCV {cv2.__version__}, cv2.getNumThreads() = {cv2.getNumThreads()}, {N_PEPPERS} peppers per frame")
-    print(f"{'resolution':>11} | {'pipeline fps':>12} | {'find_blobs ms':>13} | {'bare OpenCV ms':>14} | {'ratio':>5}")
+    print(
+        f"OpenCV {cv2.__version__}, cv2.getNumThreads() = {cv2.getNumThreads()}, {N_PEPPERS} peppers per frame"
+    )
+    print(
+        f"{'resolution':>11} | {'pipeline fps':>12} | {'find_blobs ms':>13} | {'bare OpenCV ms':>14} | {'ratio':>5}"
+    )
     print("-" * 70)
     for w, h in RESOLUTIONS:
         img, truth = pepper_scene(w, h, n=N_PEPPERS, seed=w)
         assert len(pipeline(img)) == N_PEPPERS
         mask = lv.clean_mask(lv.pepper_mask(img))
         (t_pipe,) = best_times([lambda: pipeline(img)])
-        t_fb, t_cv = best_times([lambda: lv.find_blobs(mask, min_area=50), lambda: bare_opencv(mask)])
-        print(f"{w:>5} x {h:<4} | {1 / t_pipe:>12.0f} | {t_fb * 1e3:>13.3f} | {t_cv * 1e3:>14.3f} | {t_fb / t_cv:>5.2f}")
+        t_fb, t_cv = best_times(
+            [lambda: lv.find_blobs(mask, min_area=50), lambda: bare_opencv(mask)]
+        )
+        print(
+            f"{w:>5} x {h:<4} | {1 / t_pipe:>12.0f} | {t_fb * 1e3:>13.3f} | {t_cv * 1e3:>14.3f} | {t_fb / t_cv:>5.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -29,7 +29,9 @@ def as_float_array(x, name: str, trailing: tuple[int, ...]) -> np.ndarray:
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name} must be numeric with shape {_shape_str(trailing)}: {exc}") from None
+        raise ShapeError(
+            f"{name} must be numeric with shape {_shape_str(trailing)}: {exc}"
+        ) from None
     k = len(trailing)
     if arr.ndim < k or arr.shape[arr.ndim - k :] != trailing:
         raise ShapeError(f"expected {name} of shape {_shape_str(trailing)}, got {arr.shape}")
@@ -64,7 +66,11 @@ def as_poses(T, name: str = "T") -> np.ndarray:
     bottom_err = np.abs(flat[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1)
     ortho_err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
     det = np.linalg.det(R)
-    bad = (bottom_err > ROTATION_TOL) | (ortho_err > ROTATION_TOL) | (np.abs(det - 1.0) > ROTATION_TOL)
+    bad = (
+        (bottom_err > ROTATION_TOL)
+        | (ortho_err > ROTATION_TOL)
+        | (np.abs(det - 1.0) > ROTATION_TOL)
+    )
     if bad.any():
         i = int(np.argmax(bad))
         idx = np.unravel_index(i, arr.shape[:-2]) if arr.ndim > 2 else ()
@@ -99,5 +105,7 @@ def as_seed(seed, name: str = "seed") -> int:
     from labkit.errors import ConfigurationError
 
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigurationError(f"{name} must be a non-negative integer, got {seed!r}; any of 0, 1, 2, ... will do")
+        raise ConfigurationError(
+            f"{name} must be a non-negative integer, got {seed!r}; any of 0, 1, 2, ... will do"
+        )
     return int(seed)

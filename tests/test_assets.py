@@ -28,8 +28,21 @@ def test_assets_found_in_the_checkout():
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "--no-build-isolation", "-q", "-w", str(out)],
-        check=True, capture_output=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(REPO),
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=120,
     )
     (whl,) = out.glob("labkit-*.whl")
     return whl
@@ -52,10 +65,18 @@ def test_installed_wheel_resolves_its_own_assets(wheel, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(site))
     code = (
         "import labkit, labkit._assets as a; "
-        "print(labkit.__file__); print(a.assets_dir()); print(a.asset_path(*%r).is_file())" % (SEED_ARM_URDF,)
+        "print(labkit.__file__); print(a.assets_dir()); print(a.asset_path(*%r).is_file())"
+        % (SEED_ARM_URDF,)
     )
-    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
-                         check=True, timeout=60)
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    )
     package_file, found, exists = run.stdout.split()
     assert Path(package_file).resolve().is_relative_to(site.resolve())  # not the checkout
     assert Path(found).resolve() == (site / "labkit" / "assets").resolve()

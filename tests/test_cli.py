@@ -11,7 +11,9 @@ from labkit.cli import COMMAND_MODULES, build_parser, main
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "labkit.cli", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "labkit.cli", *args], capture_output=True, text=True, timeout=300
+    )
 
 
 def sub_commands(parser=None) -> dict:
@@ -29,9 +31,18 @@ SUB_COMMANDS = sorted(sub_commands())
 def test_help_lists_every_sub_command():
     out = run("--help")
     assert out.returncode == 0, out.stderr
-    assert len(SUB_COMMANDS) >= len(COMMAND_MODULES) and {"arm", "fk", "ik", "urdf", "view", "exercises"} <= set(SUB_COMMANDS)
+    assert len(SUB_COMMANDS) >= len(COMMAND_MODULES) and {
+        "arm",
+        "fk",
+        "ik",
+        "urdf",
+        "view",
+        "exercises",
+    } <= set(SUB_COMMANDS)
     for cmd in SUB_COMMANDS:
-        assert re.search(rf"^    {re.escape(cmd)}( |$)", out.stdout, re.M), f"labkit --help does not list {cmd}"
+        assert re.search(rf"^    {re.escape(cmd)}( |$)", out.stdout, re.M), (
+            f"labkit --help does not list {cmd}"
+        )
 
 
 @pytest.mark.parametrize("cmd", SUB_COMMANDS)
@@ -76,7 +87,9 @@ def test_fk_prints_the_pose(capsys):
 def test_bad_input_is_a_clear_error_not_a_traceback():
     out = run("fk", "0", "0", "nan", "0", "0", "0")
     assert out.returncode == 2
-    assert "labkit fk: error:" in out.stderr and "NaN" in out.stderr and "Traceback" not in out.stderr
+    assert (
+        "labkit fk: error:" in out.stderr and "NaN" in out.stderr and "Traceback" not in out.stderr
+    )
 
 
 @pytest.mark.parametrize("name", COMMAND_MODULES)

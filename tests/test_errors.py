@@ -6,7 +6,9 @@ import labkit.errors as errors
 
 
 def test_all_errors_are_value_errors_and_exported():
-    classes = [c for _, c in inspect.getmembers(errors, inspect.isclass) if c.__module__ == errors.__name__]
+    classes = [
+        c for _, c in inspect.getmembers(errors, inspect.isclass) if c.__module__ == errors.__name__
+    ]
     assert len(classes) >= 10
     for c in classes:
         assert issubclass(c, errors.LabkitError) and issubclass(c, ValueError), c

@@ -21,9 +21,13 @@ def _setups(seed: int):
     out = []
     for i in range(N_CASES):
         f = rng.uniform(450, 700)
-        K = intrinsics_matrix(f, f * rng.uniform(0.98, 1.02), rng.uniform(300, 340), rng.uniform(220, 260))
+        K = intrinsics_matrix(
+            f, f * rng.uniform(0.98, 1.02), rng.uniform(300, 340), rng.uniform(220, 260)
+        )
         target = np.array([rng.uniform(0.25, 0.45), rng.uniform(-0.15, 0.15), 0.0])
-        eye = target + np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.25, 0.25), rng.uniform(0.6, 1.2)])
+        eye = target + np.array(
+            [rng.uniform(-0.25, 0.25), rng.uniform(-0.25, 0.25), rng.uniform(0.6, 1.2)]
+        )
         T_BC = look_at(eye, target, up=(1.0, 0.0, 0.0))
         z = 0.0 if i % 2 == 0 else float(rng.uniform(0.02, 0.08))
         out.append((K, T_BC, z, rng))
@@ -49,20 +53,40 @@ def check_project(project_student, raise_on_fail: bool = True):
     cases = []
     for K, T_BC, z, rng in _setups(SEED):
         P_B = np.array([rng.uniform(0.2, 0.5), rng.uniform(-0.2, 0.2), z + rng.uniform(0.0, 0.1)])
-        cases.append(Case((P_B, K, T_BC), f"P_B = {np.round(P_B, 4).tolist()} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}"))
+        cases.append(
+            Case(
+                (P_B, K, T_BC),
+                f"P_B = {np.round(P_B, 4).tolist()} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}",
+            )
+        )
     mistakes = [
-        Mistake("T_BC is the camera's pose in the base: a base point maps to the camera as P_C = R^T (P_B - t), "
-                "you used R P_B + t (that is T_BC applied, camera to base)",
-                predict=lambda P, K, T: _project_with(P, K, T, wrong_frame=True)),
-        Mistake("you forgot to divide by the depth Z: (u, v) = (x / z, y / z) of K P_C",
-                predict=lambda P, K, T: _project_with(P, K, T, no_divide=True)),
-        Mistake("you returned the homogeneous 3-vector: return (u, v) = the first two entries divided by the third",
-                predict=lambda P, K, T: K @ (T[:3, :3].T @ (P - T[:3, 3]))),
-        Mistake("u and v are swapped: u runs along the columns (x), v along the rows (y)",
-                predict=lambda P, K, T: _project_with(P, K, T, swap=True)),
+        Mistake(
+            "T_BC is the camera's pose in the base: a base point maps to the camera as P_C = R^T (P_B - t), "
+            "you used R P_B + t (that is T_BC applied, camera to base)",
+            predict=lambda P, K, T: _project_with(P, K, T, wrong_frame=True),
+        ),
+        Mistake(
+            "you forgot to divide by the depth Z: (u, v) = (x / z, y / z) of K P_C",
+            predict=lambda P, K, T: _project_with(P, K, T, no_divide=True),
+        ),
+        Mistake(
+            "you returned the homogeneous 3-vector: return (u, v) = the first two entries divided by the third",
+            predict=lambda P, K, T: K @ (T[:3, :3].T @ (P - T[:3, 3])),
+        ),
+        Mistake(
+            "u and v are swapped: u runs along the columns (x), v along the rows (y)",
+            predict=lambda P, K, T: _project_with(P, K, T, swap=True),
+        ),
     ]
-    return run_check("06.project", project_student, cases, project_reference, mistakes,
-                     compare=close(atol=1e-6, rtol=1e-9), raise_on_fail=raise_on_fail)
+    return run_check(
+        "06.project",
+        project_student,
+        cases,
+        project_reference,
+        mistakes,
+        compare=close(atol=1e-6, rtol=1e-9),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 def table_point_reference(uv, K, T_BC, z):
@@ -80,24 +104,49 @@ def _ray_plane(uv, K, T, z, *, rotate=True, use_K=True, invert=False, swap=False
     return o + lam * dB
 
 
-@exercise("06.table_point", "table_point(uv, K, T_BC, z): a pixel's point on the table by ray-plane intersection")
+@exercise(
+    "06.table_point",
+    "table_point(uv, K, T_BC, z): a pixel's point on the table by ray-plane intersection",
+)
 def check_table_point(table_point_student, raise_on_fail: bool = True):
     """Check ``table_point_student(uv, K, T_BC, z) -> (3,)`` against :meth:`PinholeCamera.plane_point_from_pixel`."""
     cases = []
     for K, T_BC, z, rng in _setups(SEED + 1):
         uv = np.array([rng.uniform(60, WIDTH - 60), rng.uniform(60, HEIGHT - 60)])
-        cases.append(Case((uv, K, T_BC, z), f"uv = {np.round(uv, 2).tolist()}, z = {z:.3f} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}"))
+        cases.append(
+            Case(
+                (uv, K, T_BC, z),
+                f"uv = {np.round(uv, 2).tolist()}, z = {z:.3f} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}",
+            )
+        )
     mistakes = [
-        Mistake("you forgot to rotate the ray into the base frame: d_B = R_BC d_C before intersecting with z_B = z",
-                predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, rotate=False)),
-        Mistake("the ray through a pixel is K^-1 (u, v, 1): you used (u, v, 1) without K^-1",
-                predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, use_K=False)),
-        Mistake("T_BC is already the camera's pose in the base (its origin is the camera centre): do not invert it",
-                predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, invert=True)),
-        Mistake("the plane is z_B = z: solve o_z + lam d_z = z; you intersected z_B = 0",
-                predict=lambda uv, K, T, z: _ray_plane(uv, K, T, 0.0)),
-        Mistake("u and v are swapped: u runs along the columns (x), v along the rows (y)",
-                predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, swap=True)),
+        Mistake(
+            "you forgot to rotate the ray into the base frame: d_B = R_BC d_C before intersecting with z_B = z",
+            predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, rotate=False),
+        ),
+        Mistake(
+            "the ray through a pixel is K^-1 (u, v, 1): you used (u, v, 1) without K^-1",
+            predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, use_K=False),
+        ),
+        Mistake(
+            "T_BC is already the camera's pose in the base (its origin is the camera centre): do not invert it",
+            predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, invert=True),
+        ),
+        Mistake(
+            "the plane is z_B = z: solve o_z + lam d_z = z; you intersected z_B = 0",
+            predict=lambda uv, K, T, z: _ray_plane(uv, K, T, 0.0),
+        ),
+        Mistake(
+            "u and v are swapped: u runs along the columns (x), v along the rows (y)",
+            predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, swap=True),
+        ),
     ]
-    return run_check("06.table_point", table_point_student, cases, table_point_reference, mistakes,
-                     compare=close(atol=1e-9, rtol=1e-9), raise_on_fail=raise_on_fail)
+    return run_check(
+        "06.table_point",
+        table_point_student,
+        cases,
+        table_point_reference,
+        mistakes,
+        compare=close(atol=1e-9, rtol=1e-9),
+        raise_on_fail=raise_on_fail,
+    )

@@ -13,36 +13,69 @@ N_CASES = 24
 SEED = 2
 
 
-@exercise("02.link_transform", "link_transform(a, alpha, d, theta): the modified DH matrix of eq. (2)")
+@exercise(
+    "02.link_transform", "link_transform(a, alpha, d, theta): the modified DH matrix of eq. (2)"
+)
 def check_link_transform(link_transform_student, raise_on_fail: bool = True):
     """Check ``link_transform_student(a, alpha, d, theta) -> (4, 4)`` against eq. (2)."""
     rng = np.random.default_rng(SEED)
     rows = [(0.05, np.pi / 2, 0.0, 0.4), (0.07, np.pi / 2, 0.30, -1.1), (0.27, 0.0, 0.0, 0.8)]
     rows += [
-        (rng.uniform(0.02, 0.4), rng.choice([np.pi / 2, -np.pi / 2, rng.uniform(-np.pi, np.pi)]),
-         rng.uniform(0.02, 0.4), rng.uniform(-np.pi, np.pi))
+        (
+            rng.uniform(0.02, 0.4),
+            rng.choice([np.pi / 2, -np.pi / 2, rng.uniform(-np.pi, np.pi)]),
+            rng.uniform(0.02, 0.4),
+            rng.uniform(-np.pi, np.pi),
+        )
         for _ in range(N_CASES - len(rows))
     ]
-    cases = [Case(tuple(float(v) for v in r), "a = {:.3f}, alpha = {:.3f}, d = {:.3f}, theta = {:.3f}".format(*r))
-             for r in rows]
-    mistakes = [
-        Mistake("this is standard DH: the modified convention rotates about x first, "
-                "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2); standard DH is the same as "
-                "multiplying the factors right to left, Dz(d) Rz(theta) Dx(a) Rx(alpha)", predict=link_transform_standard),
-        Mistake("the sign of sin(alpha) is flipped: row 2 of eq. (2) is (s(theta) c(alpha), c(theta) c(alpha), "
-                "-s(alpha), -s(alpha) d)", predict=lambda a, al, d, th: link_transform_modified(a, -al, d, th)),
-        Mistake("a and d are swapped: a_{i-1} is the x translation (row 1, column 4), d_i the translation "
-                "along the new z", predict=lambda a, al, d, th: link_transform_modified(d, al, a, th)),
-        Mistake("alpha and theta are swapped: alpha_{i-1} twists about x, theta_i turns about z",
-                predict=lambda a, al, d, th: link_transform_modified(a, th, d, al)),
-        Mistake("the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating about z, "
-                "or along x before rotating about x -- check the translation column of eq. (2): "
-                "(a, -s(alpha) d, c(alpha) d)",
-                test=lambda g, e, a, al, d, th: np.shape(g) == (4, 4)
-                and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3]) and not np.allclose(np.asarray(g, float)[:3, 3], e[:3, 3])),
+    cases = [
+        Case(
+            tuple(float(v) for v in r),
+            "a = {:.3f}, alpha = {:.3f}, d = {:.3f}, theta = {:.3f}".format(*r),
+        )
+        for r in rows
     ]
-    return run_check("02.link_transform", link_transform_student, cases, link_transform_modified, mistakes,
-                     raise_on_fail=raise_on_fail)
+    mistakes = [
+        Mistake(
+            "this is standard DH: the modified convention rotates about x first, "
+            "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2); standard DH is the same as "
+            "multiplying the factors right to left, Dz(d) Rz(theta) Dx(a) Rx(alpha)",
+            predict=link_transform_standard,
+        ),
+        Mistake(
+            "the sign of sin(alpha) is flipped: row 2 of eq. (2) is (s(theta) c(alpha), c(theta) c(alpha), "
+            "-s(alpha), -s(alpha) d)",
+            predict=lambda a, al, d, th: link_transform_modified(a, -al, d, th),
+        ),
+        Mistake(
+            "a and d are swapped: a_{i-1} is the x translation (row 1, column 4), d_i the translation "
+            "along the new z",
+            predict=lambda a, al, d, th: link_transform_modified(d, al, a, th),
+        ),
+        Mistake(
+            "alpha and theta are swapped: alpha_{i-1} twists about x, theta_i turns about z",
+            predict=lambda a, al, d, th: link_transform_modified(a, th, d, al),
+        ),
+        Mistake(
+            "the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating about z, "
+            "or along x before rotating about x -- check the translation column of eq. (2): "
+            "(a, -s(alpha) d, c(alpha) d)",
+            test=lambda g, e, a, al, d, th: (
+                np.shape(g) == (4, 4)
+                and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3])
+                and not np.allclose(np.asarray(g, float)[:3, 3], e[:3, 3])
+            ),
+        ),
+    ]
+    return run_check(
+        "02.link_transform",
+        link_transform_student,
+        cases,
+        link_transform_modified,
+        mistakes,
+        raise_on_fail=raise_on_fail,
+    )
 
 
 def _fk_with(rows, order=1, tool=False):
@@ -71,23 +104,44 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool = True):
     no_offsets = [(a, al, d, 0.0) for a, al, d, _ in rows]
     std = lambda q: _std_fk(rows, q)  # noqa: E731
     mistakes = [
-        Mistake("you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4, s4 in the first row of 3T4 "
-                "and -c5, s5 in that of 4T5, i.e. theta4 = q4 + pi, theta5 = q5 + pi)", predict=_fk_with(no_offsets)),
-        Mistake("only joint 4's offset of pi is there: joint 5 also has theta5 = q5 + pi (eq. 3: 4T5 starts with -c5, s5)",
-                predict=_fk_with([rows[0], rows[1], rows[2], rows[3], no_offsets[4], rows[5]])),
-        Mistake("only joint 5's offset of pi is there: joint 4 also has theta4 = q4 + pi (eq. 3: 3T4 starts with -c4, s4)",
-                predict=_fk_with([rows[0], rows[1], rows[2], no_offsets[3], rows[4], rows[5]])),
-        Mistake("this is T_07, the tool pose of eq. (7): T_06 (eq. 5) stops at the flange, without 6T7",
-                predict=_fk_with(rows, tool=True)),
-        Mistake("you multiplied right to left: T_06 = 0T1 1T2 2T3 3T4 4T5 5T6, the base first (eq. 5)",
-                predict=_fk_with(rows, order=-1)),
-        Mistake("this is standard DH: the modified convention rotates about x first, "
-                "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2)", predict=std),
-        Mistake("the rotation is right but the position is not: check d4 = 0.30 m along z of 3T4 (eq. 3: "
-                "element (2, 4) is -d4) and the link lengths a = (0, d1, d2, d3, 0, 0)",
-                test=lambda g, e, q: np.shape(g) == (4, 4) and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3], atol=1e-9)),
+        Mistake(
+            "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4, s4 in the first row of 3T4 "
+            "and -c5, s5 in that of 4T5, i.e. theta4 = q4 + pi, theta5 = q5 + pi)",
+            predict=_fk_with(no_offsets),
+        ),
+        Mistake(
+            "only joint 4's offset of pi is there: joint 5 also has theta5 = q5 + pi (eq. 3: 4T5 starts with -c5, s5)",
+            predict=_fk_with([rows[0], rows[1], rows[2], rows[3], no_offsets[4], rows[5]]),
+        ),
+        Mistake(
+            "only joint 5's offset of pi is there: joint 4 also has theta4 = q4 + pi (eq. 3: 3T4 starts with -c4, s4)",
+            predict=_fk_with([rows[0], rows[1], rows[2], no_offsets[3], rows[4], rows[5]]),
+        ),
+        Mistake(
+            "this is T_07, the tool pose of eq. (7): T_06 (eq. 5) stops at the flange, without 6T7",
+            predict=_fk_with(rows, tool=True),
+        ),
+        Mistake(
+            "you multiplied right to left: T_06 = 0T1 1T2 2T3 3T4 4T5 5T6, the base first (eq. 5)",
+            predict=_fk_with(rows, order=-1),
+        ),
+        Mistake(
+            "this is standard DH: the modified convention rotates about x first, "
+            "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2)",
+            predict=std,
+        ),
+        Mistake(
+            "the rotation is right but the position is not: check d4 = 0.30 m along z of 3T4 (eq. 3: "
+            "element (2, 4) is -d4) and the link lengths a = (0, d1, d2, d3, 0, 0)",
+            test=lambda g, e, q: (
+                np.shape(g) == (4, 4)
+                and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3], atol=1e-9)
+            ),
+        ),
     ]
-    return run_check("02.fk_seed_arm", fk_student, cases, SEED_ARM.fk, mistakes, raise_on_fail=raise_on_fail)
+    return run_check(
+        "02.fk_seed_arm", fk_student, cases, SEED_ARM.fk, mistakes, raise_on_fail=raise_on_fail
+    )
 
 
 def _std_fk(rows, q):

@@ -43,29 +43,50 @@ def check_wilson(wilson_student, raise_on_fail: bool = True):
         return np.array([c - h, c + h])
 
     mistakes = [
-        Mistake("this is the normal (Wald) interval p +- z sqrt(p(1-p)/n): Wilson's centre moves towards 1/2 by "
-                "z^2/(2n) and its half-width has the extra z^2/(4n^2); at k = n Wald collapses to a point",
-                predict=lambda k, n: np.array(_wald(k, n))),
-        Mistake("inside the square root Wilson adds z^2/(4 n^2) to p(1-p)/n: you left it out",
-                predict=lambda k, n: wilson_with(k, n, quarter=False)),
-        Mistake("both the centre and the half-width are divided by 1 + z^2/n: you left that out",
-                predict=lambda k, n: wilson_with(k, n, denom=False)),
-        Mistake("a 95% interval uses z = 1.96 (two-sided); 1.645 gives a 90% interval",
-                predict=lambda k, n: wilson_with(k, n, z=1.6448536269514722)),
+        Mistake(
+            "this is the normal (Wald) interval p +- z sqrt(p(1-p)/n): Wilson's centre moves towards 1/2 by "
+            "z^2/(2n) and its half-width has the extra z^2/(4n^2); at k = n Wald collapses to a point",
+            predict=lambda k, n: np.array(_wald(k, n)),
+        ),
+        Mistake(
+            "inside the square root Wilson adds z^2/(4 n^2) to p(1-p)/n: you left it out",
+            predict=lambda k, n: wilson_with(k, n, quarter=False),
+        ),
+        Mistake(
+            "both the centre and the half-width are divided by 1 + z^2/n: you left that out",
+            predict=lambda k, n: wilson_with(k, n, denom=False),
+        ),
+        Mistake(
+            "a 95% interval uses z = 1.96 (two-sided); 1.645 gives a 90% interval",
+            predict=lambda k, n: wilson_with(k, n, z=1.6448536269514722),
+        ),
     ]
     # z = 1.96 as a student writes it differs from 1.95996... by 2e-5 in the bounds: allowed
-    return run_check("10.wilson", wilson_student, cases, ref, mistakes, compare=close(atol=1e-4, rtol=0),
-                     raise_on_fail=raise_on_fail)
+    return run_check(
+        "10.wilson",
+        wilson_student,
+        cases,
+        ref,
+        mistakes,
+        compare=close(atol=1e-4, rtol=0),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 def _records(rng, n):
     recs = []
     for i in range(n):
         ok = bool(rng.random() < 0.9)
-        recs.append(dict(trial=i, success=ok, failure=None if ok else str(rng.choice(["grasp_missed", "collision"])),
-                         # a failed trial still got to the target: its time must be left out of the mean
-                         move_to_target_s=float(rng.uniform(2.0, 3.0)),
-                         target_to_station_s=float(rng.uniform(1.8, 2.6)) if ok else None))
+        recs.append(
+            dict(
+                trial=i,
+                success=ok,
+                failure=None if ok else str(rng.choice(["grasp_missed", "collision"])),
+                # a failed trial still got to the target: its time must be left out of the mean
+                move_to_target_s=float(rng.uniform(2.0, 3.0)),
+                target_to_station_s=float(rng.uniform(1.8, 2.6)) if ok else None,
+            )
+        )
     return recs
 
 
@@ -74,20 +95,43 @@ def check_table2(table2_student, raise_on_fail: bool = True):
     """Check ``table2_student(records) -> (completed, success_rate, mean_move_to_target_s)``: success rate as
     a fraction, mean over the *successful* trials only."""
     rng = np.random.default_rng(SEED + 1)
-    cases = [Case((_records(rng, int(rng.integers(15, 60))),), f"{k}: a list of trial records") for k in range(8)]
+    cases = [
+        Case((_records(rng, int(rng.integers(15, 60))),), f"{k}: a list of trial records")
+        for k in range(8)
+    ]
 
     def ref(recs):
         ok = [r for r in recs if r["success"]]
-        return np.array([len(ok), len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in ok]))])
+        return np.array(
+            [len(ok), len(ok) / len(recs), float(np.mean([r["move_to_target_s"] for r in ok]))]
+        )
 
     mistakes = [
-        Mistake("the mean time of Table 1 is over the completed picks only: you also averaged failed trials",
-                predict=lambda recs: np.array([sum(r["success"] for r in recs), sum(r["success"] for r in recs) / len(recs),
-                                               float(np.mean([r["move_to_target_s"] for r in recs]))])),
-        Mistake("give the success rate as a fraction (0.945), not a percentage (94.5)",
-                predict=lambda recs: ref(recs) * np.array([1.0, 100.0, 1.0])),
-        Mistake("'completed' counts the successful trials, not all of them",
-                predict=lambda recs: np.array([len(recs), ref(recs)[1], ref(recs)[2]])),
+        Mistake(
+            "the mean time of Table 1 is over the completed picks only: you also averaged failed trials",
+            predict=lambda recs: np.array(
+                [
+                    sum(r["success"] for r in recs),
+                    sum(r["success"] for r in recs) / len(recs),
+                    float(np.mean([r["move_to_target_s"] for r in recs])),
+                ]
+            ),
+        ),
+        Mistake(
+            "give the success rate as a fraction (0.945), not a percentage (94.5)",
+            predict=lambda recs: ref(recs) * np.array([1.0, 100.0, 1.0]),
+        ),
+        Mistake(
+            "'completed' counts the successful trials, not all of them",
+            predict=lambda recs: np.array([len(recs), ref(recs)[1], ref(recs)[2]]),
+        ),
     ]
-    return run_check("10.table2", table2_student, cases, ref, mistakes, compare=close(atol=1e-9, rtol=1e-9),
-                     raise_on_fail=raise_on_fail)
+    return run_check(
+        "10.table2",
+        table2_student,
+        cases,
+        ref,
+        mistakes,
+        compare=close(atol=1e-9, rtol=1e-9),
+        raise_on_fail=raise_on_fail,
+    )

@@ -9,7 +9,13 @@ import numpy as np
 from labkit.checks._core import Case, Mistake, close_angles, exercise, run_check
 from labkit.kinematics import SEED_ARM
 
-__all__ = ["check_theta1", "check_theta3", "check_wrist_flip", "theta1_reference", "theta3_reference"]
+__all__ = [
+    "check_theta1",
+    "check_theta3",
+    "check_wrist_flip",
+    "theta1_reference",
+    "theta3_reference",
+]
 
 N_CASES = 24
 SEED = 3
@@ -22,7 +28,9 @@ def theta1_reference(px, py):
     return np.array([phi, phi - math.pi])
 
 
-def _theta3_with(p, theta1, arm, *, d1_sign=1.0, phi_args=None, swap_atan=False, two=2.0, order=(1.0, -1.0)):
+def _theta3_with(
+    p, theta1, arm, *, d1_sign=1.0, phi_args=None, swap_atan=False, two=2.0, order=(1.0, -1.0)
+):
     px, py, pz = (float(v) for v in p)
     c1, s1 = math.cos(theta1), math.sin(theta1)
     a = c1 * px + s1 * py - d1_sign * arm.d1
@@ -54,9 +62,16 @@ def _theta3_cases(arm=SEED_ARM):
         for th1 in theta1_reference(p[0], p[1]):
             c1, s1 = math.cos(th1), math.sin(th1)
             a = c1 * p[0] + s1 * p[1] - arm.d1
-            k = (a * a + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (2 * arm.d2 * math.hypot(arm.d3, arm.d4))
+            k = (a * a + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (
+                2 * arm.d2 * math.hypot(arm.d3, arm.d4)
+            )
             if abs(k) < 0.999 and len(out) < N_CASES:
-                out.append(Case((p.copy(), float(th1), arm), f"p = {np.round(p, 4).tolist()} m, theta1 = {th1:.4f} rad"))
+                out.append(
+                    Case(
+                        (p.copy(), float(th1), arm),
+                        f"p = {np.round(p, 4).tolist()} m, theta1 = {th1:.4f} rad",
+                    )
+                )
     return out
 
 
@@ -71,43 +86,84 @@ def _only_phi(g, e, px, py):
 def check_theta1(theta1_student, raise_on_fail: bool = True):
     """Check ``theta1_student(px, py) -> [theta1_front, theta1_back]`` against eq. (11)."""
     rng = np.random.default_rng(SEED)
-    pts = [(0.4, 0.1), (-0.3, 0.2), (-0.2, -0.25), (0.1, -0.4)] + [tuple(rng.uniform(-0.5, 0.5, 2)) for _ in range(N_CASES - 4)]
+    pts = [(0.4, 0.1), (-0.3, 0.2), (-0.2, -0.25), (0.1, -0.4)] + [
+        tuple(rng.uniform(-0.5, 0.5, 2)) for _ in range(N_CASES - 4)
+    ]
     cases = [Case((float(x), float(y)), f"px = {x:.4f}, py = {y:.4f}") for x, y in pts]
     mistakes = [
-        Mistake("theta1 = phi - pi branch missing: eq. (11) has two solutions, theta1 = phi and theta1 = phi - pi "
-                "(the arm reaching over its back); return both, front first", test=lambda g, e, x, y: _only_phi(g, e, x, y)),
-        Mistake("atan2 takes (y, x): phi = atan2(py, px), not atan2(px, py)",
-                predict=lambda x, y: theta1_reference(y, x)),
-        Mistake("np.arctan(py / px) loses the quadrant (px < 0 gives the back solution): use np.arctan2(py, px)",
-                predict=lambda x, y: np.array([math.atan(y / x), math.atan(y / x) - math.pi])),
-        Mistake("the order is [front, back]: first theta1 = phi, then phi - pi",
-                predict=lambda x, y: theta1_reference(x, y)[::-1]),
-        Mistake("the angles are in radians: do not convert with np.degrees",
-                predict=lambda x, y: np.degrees(theta1_reference(x, y))),
+        Mistake(
+            "theta1 = phi - pi branch missing: eq. (11) has two solutions, theta1 = phi and theta1 = phi - pi "
+            "(the arm reaching over its back); return both, front first",
+            test=lambda g, e, x, y: _only_phi(g, e, x, y),
+        ),
+        Mistake(
+            "atan2 takes (y, x): phi = atan2(py, px), not atan2(px, py)",
+            predict=lambda x, y: theta1_reference(y, x),
+        ),
+        Mistake(
+            "np.arctan(py / px) loses the quadrant (px < 0 gives the back solution): use np.arctan2(py, px)",
+            predict=lambda x, y: np.array([math.atan(y / x), math.atan(y / x) - math.pi]),
+        ),
+        Mistake(
+            "the order is [front, back]: first theta1 = phi, then phi - pi",
+            predict=lambda x, y: theta1_reference(x, y)[::-1],
+        ),
+        Mistake(
+            "the angles are in radians: do not convert with np.degrees",
+            predict=lambda x, y: np.degrees(theta1_reference(x, y)),
+        ),
     ]
-    return run_check("03.theta1", theta1_student, cases, theta1_reference, mistakes,
-                     compare=close_angles(ANGLE_TOL), raise_on_fail=raise_on_fail)
+    return run_check(
+        "03.theta1",
+        theta1_student,
+        cases,
+        theta1_reference,
+        mistakes,
+        compare=close_angles(ANGLE_TOL),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 @exercise("03.theta3", "theta3(p, theta1, arm): the two elbow angles of eq. (13)")
 def check_theta3(theta3_student, raise_on_fail: bool = True):
     """Check ``theta3_student(p, theta1, arm) -> [elbow+, elbow-]`` against eq. (13)."""
     mistakes = [
-        Mistake("theta3 is on the other sign branch: the first value takes the +sqrt(1 - k^2) root of eq. (13) "
-                "(elbow+), the second the -sqrt root", predict=lambda p, t, arm: _theta3_with(p, t, arm, order=(-1.0, 1.0))),
-        Mistake("you used atan2(d4, d3) instead of atan2(d3, d4): in eq. (13) d2 d3 = rho sin(phi) and "
-                "d2 d4 = rho cos(phi)", predict=lambda p, t, arm: _theta3_with(p, t, arm, phi_args=lambda a: (a.d4, a.d3))),
-        Mistake("a = c1 px + s1 py - d1 (eq. 12): you forgot to subtract the shoulder offset d1",
-                predict=lambda p, t, arm: _theta3_with(p, t, arm, d1_sign=0.0)),
-        Mistake("a = c1 px + s1 py - d1 (eq. 12): you added d1 instead of subtracting it",
-                predict=lambda p, t, arm: _theta3_with(p, t, arm, d1_sign=-1.0)),
-        Mistake("theta3 = atan2(k, +-sqrt(1 - k^2)) - phi: k is the sine, the first argument of atan2",
-                predict=lambda p, t, arm: _theta3_with(p, t, arm, swap_atan=True)),
-        Mistake("k = [a^2 + b^2 - d2^2 - d3^2 - d4^2] / (2 rho): you forgot the factor 2",
-                predict=lambda p, t, arm: _theta3_with(p, t, arm, two=1.0)),
+        Mistake(
+            "theta3 is on the other sign branch: the first value takes the +sqrt(1 - k^2) root of eq. (13) "
+            "(elbow+), the second the -sqrt root",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, order=(-1.0, 1.0)),
+        ),
+        Mistake(
+            "you used atan2(d4, d3) instead of atan2(d3, d4): in eq. (13) d2 d3 = rho sin(phi) and "
+            "d2 d4 = rho cos(phi)",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, phi_args=lambda a: (a.d4, a.d3)),
+        ),
+        Mistake(
+            "a = c1 px + s1 py - d1 (eq. 12): you forgot to subtract the shoulder offset d1",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, d1_sign=0.0),
+        ),
+        Mistake(
+            "a = c1 px + s1 py - d1 (eq. 12): you added d1 instead of subtracting it",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, d1_sign=-1.0),
+        ),
+        Mistake(
+            "theta3 = atan2(k, +-sqrt(1 - k^2)) - phi: k is the sine, the first argument of atan2",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, swap_atan=True),
+        ),
+        Mistake(
+            "k = [a^2 + b^2 - d2^2 - d3^2 - d4^2] / (2 rho): you forgot the factor 2",
+            predict=lambda p, t, arm: _theta3_with(p, t, arm, two=1.0),
+        ),
     ]
-    return run_check("03.theta3", theta3_student, _theta3_cases(), theta3_reference, mistakes,
-                     compare=close_angles(ANGLE_TOL), raise_on_fail=raise_on_fail)
+    return run_check(
+        "03.theta3",
+        theta3_student,
+        _theta3_cases(),
+        theta3_reference,
+        mistakes,
+        compare=close_angles(ANGLE_TOL),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 def wrist_flip_reference(q):
@@ -137,12 +193,35 @@ def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
     qs = SEED_ARM.random_joints(N_CASES, seed=SEED)
     cases = [Case((q,), f"q = {np.round(q, 3).tolist()}") for q in qs]
     mistakes = [
-        Mistake("theta5 must change sign: the flip of eq. (25) is theta5' = -theta5", predict=_flip_with(1, 1, 1)),
-        Mistake("theta6 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)", predict=_flip_with(1, -1, 0)),
-        Mistake("theta4 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)", predict=_flip_with(0, -1, 1)),
-        Mistake("the joints are in radians: the 180 deg of eq. (25) is pi", predict=_flip_with(1, -1, 1, degrees=True)),
-        Mistake("the flip only moves the wrist: theta1, theta2 and theta3 stay as they are",
-                test=lambda g, e, q: np.shape(g) == (6,) and close_angles(ANGLE_TOL)(np.asarray(g, float)[3:], e[3:])),
+        Mistake(
+            "theta5 must change sign: the flip of eq. (25) is theta5' = -theta5",
+            predict=_flip_with(1, 1, 1),
+        ),
+        Mistake(
+            "theta6 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)",
+            predict=_flip_with(1, -1, 0),
+        ),
+        Mistake(
+            "theta4 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)",
+            predict=_flip_with(0, -1, 1),
+        ),
+        Mistake(
+            "the joints are in radians: the 180 deg of eq. (25) is pi",
+            predict=_flip_with(1, -1, 1, degrees=True),
+        ),
+        Mistake(
+            "the flip only moves the wrist: theta1, theta2 and theta3 stay as they are",
+            test=lambda g, e, q: (
+                np.shape(g) == (6,) and close_angles(ANGLE_TOL)(np.asarray(g, float)[3:], e[3:])
+            ),
+        ),
     ]
-    return run_check("03.wrist_flip", wrist_flip_student, cases, wrist_flip_reference, mistakes,
-                     compare=close_angles(ANGLE_TOL), raise_on_fail=raise_on_fail)
+    return run_check(
+        "03.wrist_flip",
+        wrist_flip_student,
+        cases,
+        wrist_flip_reference,
+        mistakes,
+        compare=close_angles(ANGLE_TOL),
+        raise_on_fail=raise_on_fail,
+    )

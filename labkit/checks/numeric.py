@@ -7,7 +7,12 @@ import numpy as np
 from labkit.checks._core import Case, Mistake, close, exercise, run_check
 from labkit.kinematics import SEED_ARM
 
-__all__ = ["check_central_difference", "check_dls_step", "central_difference_reference", "dls_step_reference"]
+__all__ = [
+    "check_central_difference",
+    "check_dls_step",
+    "central_difference_reference",
+    "dls_step_reference",
+]
 
 N_CASES = 12
 SEED = 4
@@ -53,23 +58,48 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
         h = float(10.0 ** rng.uniform(-5, -3))
         if i % 2:
             q = SEED_ARM.random_joints(1, seed=rng)[0]
-            cases.append(Case((_flange_position, q, h), f"f = flange position of the seed arm (3 outputs, 6 joints), q = {np.round(q, 3).tolist()}, h = {h:.2g}"))
+            cases.append(
+                Case(
+                    (_flange_position, q, h),
+                    f"f = flange position of the seed arm (3 outputs, 6 joints), q = {np.round(q, 3).tolist()}, h = {h:.2g}",
+                )
+            )
         else:
             x = rng.uniform(-1.5, 1.5, 2)
-            cases.append(Case((_poly, x, h), f"f(x) = (x0^2 x1, sin x0 + x1^3, x0 x1, exp(0.3 x0)) (4 outputs, 2 inputs), x = {np.round(x, 3).tolist()}, h = {h:.2g}"))
+            cases.append(
+                Case(
+                    (_poly, x, h),
+                    f"f(x) = (x0^2 x1, sin x0 + x1^3, x0 x1, exp(0.3 x0)) (4 outputs, 2 inputs), x = {np.round(x, 3).tolist()}, h = {h:.2g}",
+                )
+            )
     mistakes = [
-        Mistake("you returned the transpose: J has one row per output of f and one column per input, shape (m, n)",
-                predict=lambda f, x, h: central_difference_reference(f, x, h).T),
-        Mistake("this is a forward difference (f(x + h) - f(x)) / h: use the central difference "
-                "(f(x + h) - f(x - h)) / (2 h), whose error is O(h^2) instead of O(h)",
-                predict=lambda f, x, h: _diff(f, x, h, "forward")),
-        Mistake("this is a backward difference (f(x) - f(x - h)) / h: use (f(x + h) - f(x - h)) / (2 h)",
-                predict=lambda f, x, h: _diff(f, x, h, "backward")),
-        Mistake("the central difference divides by 2 h: the two points are 2 h apart",
-                predict=lambda f, x, h: _diff(f, x, h, "no2")),
+        Mistake(
+            "you returned the transpose: J has one row per output of f and one column per input, shape (m, n)",
+            predict=lambda f, x, h: central_difference_reference(f, x, h).T,
+        ),
+        Mistake(
+            "this is a forward difference (f(x + h) - f(x)) / h: use the central difference "
+            "(f(x + h) - f(x - h)) / (2 h), whose error is O(h^2) instead of O(h)",
+            predict=lambda f, x, h: _diff(f, x, h, "forward"),
+        ),
+        Mistake(
+            "this is a backward difference (f(x) - f(x - h)) / h: use (f(x + h) - f(x - h)) / (2 h)",
+            predict=lambda f, x, h: _diff(f, x, h, "backward"),
+        ),
+        Mistake(
+            "the central difference divides by 2 h: the two points are 2 h apart",
+            predict=lambda f, x, h: _diff(f, x, h, "no2"),
+        ),
     ]
-    return run_check("04.central_difference", central_difference_student, cases, central_difference_reference,
-                     mistakes, compare=close(atol=1e-7, rtol=1e-7), raise_on_fail=raise_on_fail)
+    return run_check(
+        "04.central_difference",
+        central_difference_student,
+        cases,
+        central_difference_reference,
+        mistakes,
+        compare=close(atol=1e-7, rtol=1e-7),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 def dls_step_reference(J, e, lam):
@@ -91,16 +121,33 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
             J = J[:3]  # position only: a 3 x 6 Jacobian
         e = rng.normal(scale=0.05, size=J.shape[0])
         lam = float(rng.choice([0.01, 0.05, 0.2]))
-        cases.append(Case((J, e, lam), f"J of shape {J.shape} at q = {np.round(q, 3).tolist()}, lam = {lam}"))
+        cases.append(
+            Case((J, e, lam), f"J of shape {J.shape} at q = {np.round(q, 3).tolist()}, lam = {lam}")
+        )
     mistakes = [
-        Mistake("no damping: this is the pseudo-inverse step pinv(J) e; add lam^2 I to J J^T before inverting",
-                predict=lambda J, e, lam: np.linalg.pinv(J) @ e),
-        Mistake("the damping enters squared: J^T (J J^T + lam^2 I)^-1 e, you added lam I",
-                predict=lambda J, e, lam: dls_step_reference(J, e, np.sqrt(lam))),
-        Mistake("this is the gradient (Jacobian-transpose) step J^T e: DLS also inverts J J^T + lam^2 I",
-                predict=lambda J, e, lam: J.T @ e),
-        Mistake("the damping goes on the diagonal: add lam^2 * np.eye(...), not lam^2 to every element",
-                predict=lambda J, e, lam: J.T @ np.linalg.solve(J @ J.T + lam**2, e)),
+        Mistake(
+            "no damping: this is the pseudo-inverse step pinv(J) e; add lam^2 I to J J^T before inverting",
+            predict=lambda J, e, lam: np.linalg.pinv(J) @ e,
+        ),
+        Mistake(
+            "the damping enters squared: J^T (J J^T + lam^2 I)^-1 e, you added lam I",
+            predict=lambda J, e, lam: dls_step_reference(J, e, np.sqrt(lam)),
+        ),
+        Mistake(
+            "this is the gradient (Jacobian-transpose) step J^T e: DLS also inverts J J^T + lam^2 I",
+            predict=lambda J, e, lam: J.T @ e,
+        ),
+        Mistake(
+            "the damping goes on the diagonal: add lam^2 * np.eye(...), not lam^2 to every element",
+            predict=lambda J, e, lam: J.T @ np.linalg.solve(J @ J.T + lam**2, e),
+        ),
     ]
-    return run_check("04.dls_step", dls_step_student, cases, dls_step_reference, mistakes,
-                     compare=close(atol=1e-8, rtol=1e-7), raise_on_fail=raise_on_fail)
+    return run_check(
+        "04.dls_step",
+        dls_step_student,
+        cases,
+        dls_step_reference,
+        mistakes,
+        compare=close(atol=1e-8, rtol=1e-7),
+        raise_on_fail=raise_on_fail,
+    )

@@ -16,7 +16,12 @@ from labkit.checks._core import Case, Mistake, close, exercise, run_check
 from labkit.kinematics import SEED_ARM
 from labkit.sim.controller import down_pose
 
-__all__ = ["check_grasp_pose", "check_quickest_branch", "grasp_pose_reference", "quickest_branch_reference"]
+__all__ = [
+    "check_grasp_pose",
+    "check_quickest_branch",
+    "grasp_pose_reference",
+    "quickest_branch_reference",
+]
 
 N_CASES = 16
 N_BRANCH_CASES = 24
@@ -44,7 +49,10 @@ def _cs(yaw):
     return np.cos(yaw), np.sin(yaw)
 
 
-@exercise("09.grasp_pose", "grasp_pose(position, yaw): the tool pose that grasps a pepper lying on the table")
+@exercise(
+    "09.grasp_pose",
+    "grasp_pose(position, yaw): the tool pose that grasps a pepper lying on the table",
+)
 def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
     """Check ``grasp_pose_student(position, yaw) -> (4, 4)`` against :func:`labkit.sim.controller.down_pose`."""
     rng = np.random.default_rng(SEED)
@@ -56,21 +64,44 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
         cases.append(Case((p, yaw), f"position = {np.round(p, 4).tolist()} m, yaw = {yaw:.4f} rad"))
     down = np.array([0.0, 0.0, -1.0])
     mistakes = [
-        Mistake("the tool's x axis lies along the pepper, (cos yaw, sin yaw, 0): yours lies across it, so the "
-                "fingers (which close along the tool's y) would close along the pepper's length",
-                predict=lambda p, yaw: _pose(p, [-_cs(yaw)[1], _cs(yaw)[0], 0.0], [_cs(yaw)[0], _cs(yaw)[1], 0.0], down)),
-        Mistake("the tool's z axis (the approach direction) must point down at the table, (0, 0, -1): yours "
-                "points up",
-                predict=lambda p, yaw: _pose(p, [_cs(yaw)[0], _cs(yaw)[1], 0.0], [-_cs(yaw)[1], _cs(yaw)[0], 0.0],
-                                             [0.0, 0.0, 1.0])),
-        Mistake("the frame is left-handed (determinant -1): with z down and x along the pepper, y = z x x = "
-                "(sin yaw, -cos yaw, 0)",
-                predict=lambda p, yaw: _pose(p, [_cs(yaw)[0], _cs(yaw)[1], 0.0], [-_cs(yaw)[1], _cs(yaw)[0], 0.0], down)),
-        Mistake("the rotation is right but the position is missing: put (x, y, z) in the last column",
-                predict=lambda p, yaw: grasp_pose_reference(np.zeros(3), yaw)),
+        Mistake(
+            "the tool's x axis lies along the pepper, (cos yaw, sin yaw, 0): yours lies across it, so the "
+            "fingers (which close along the tool's y) would close along the pepper's length",
+            predict=lambda p, yaw: _pose(
+                p, [-_cs(yaw)[1], _cs(yaw)[0], 0.0], [_cs(yaw)[0], _cs(yaw)[1], 0.0], down
+            ),
+        ),
+        Mistake(
+            "the tool's z axis (the approach direction) must point down at the table, (0, 0, -1): yours "
+            "points up",
+            predict=lambda p, yaw: _pose(
+                p,
+                [_cs(yaw)[0], _cs(yaw)[1], 0.0],
+                [-_cs(yaw)[1], _cs(yaw)[0], 0.0],
+                [0.0, 0.0, 1.0],
+            ),
+        ),
+        Mistake(
+            "the frame is left-handed (determinant -1): with z down and x along the pepper, y = z x x = "
+            "(sin yaw, -cos yaw, 0)",
+            predict=lambda p, yaw: _pose(
+                p, [_cs(yaw)[0], _cs(yaw)[1], 0.0], [-_cs(yaw)[1], _cs(yaw)[0], 0.0], down
+            ),
+        ),
+        Mistake(
+            "the rotation is right but the position is missing: put (x, y, z) in the last column",
+            predict=lambda p, yaw: grasp_pose_reference(np.zeros(3), yaw),
+        ),
     ]
-    return run_check("09.grasp_pose", grasp_pose_student, cases, grasp_pose_reference, mistakes,
-                     compare=close(atol=1e-9, rtol=1e-9), raise_on_fail=raise_on_fail)
+    return run_check(
+        "09.grasp_pose",
+        grasp_pose_student,
+        cases,
+        grasp_pose_reference,
+        mistakes,
+        compare=close(atol=1e-9, rtol=1e-9),
+        raise_on_fail=raise_on_fail,
+    )
 
 
 # -- the IK branch quickest to reach --------------------------------------------------------------
@@ -115,27 +146,49 @@ def _branch_cases(seed: int):
         if ok.sum() < 2:
             continue
         qs = sol.closest_representatives(q_now)
-        out.append(Case((qs, ok.copy(), np.array(q_now, float), SEED_ARM.v_max.copy()),
-                        f"q_now = {np.round(q_now, 3).tolist()}, branches within the limits {np.flatnonzero(ok).tolist()}, "
-                        f"qs =\n{np.round(qs, 3)}"))
+        out.append(
+            Case(
+                (qs, ok.copy(), np.array(q_now, float), SEED_ARM.v_max.copy()),
+                f"q_now = {np.round(q_now, 3).tolist()}, branches within the limits {np.flatnonzero(ok).tolist()}, "
+                f"qs =\n{np.round(qs, 3)}",
+            )
+        )
     return out
 
 
-@exercise("09.quickest_branch", "quickest_branch(qs, ok, q_now, v_max): the IK branch the arm reaches soonest")
+@exercise(
+    "09.quickest_branch",
+    "quickest_branch(qs, ok, q_now, v_max): the IK branch the arm reaches soonest",
+)
 def check_quickest_branch(quickest_branch_student, raise_on_fail: bool = True):
     """Check ``quickest_branch_student(qs, ok, q_now, v_max) -> int`` on grasp poses of the bench."""
     mistakes = [
-        Mistake("you chose a branch outside the joint limits (ok is False there): only branches with ok "
-                "count (give the others an infinite cost)",
-                test=lambda got, exp, qs, ok, q, v: not bool(np.asarray(ok)[int(got)])),
-        Mistake("the sum of squared joint changes is not the time of the move: the joints move together, so "
-                "the move lasts as long as its slowest joint, max_j |dq_j| / v_j; the sum of squares can pick "
-                "the branch that reaches over the robot's back",
-                predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "squares")))),
-        Mistake("each joint has its own speed limit: divide |dq_j| by v_max[j] before taking the largest",
-                predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "max_dq")))),
-        Mistake("the joints move at the same time, so the move takes the largest |dq_j| / v_j, not their sum",
-                predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "sum_time")))),
+        Mistake(
+            "you chose a branch outside the joint limits (ok is False there): only branches with ok "
+            "count (give the others an infinite cost)",
+            test=lambda got, exp, qs, ok, q, v: not bool(np.asarray(ok)[int(got)]),
+        ),
+        Mistake(
+            "the sum of squared joint changes is not the time of the move: the joints move together, so "
+            "the move lasts as long as its slowest joint, max_j |dq_j| / v_j; the sum of squares can pick "
+            "the branch that reaches over the robot's back",
+            predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "squares"))),
+        ),
+        Mistake(
+            "each joint has its own speed limit: divide |dq_j| by v_max[j] before taking the largest",
+            predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "max_dq"))),
+        ),
+        Mistake(
+            "the joints move at the same time, so the move takes the largest |dq_j| / v_j, not their sum",
+            predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "sum_time"))),
+        ),
     ]
-    return run_check("09.quickest_branch", quickest_branch_student, _branch_cases(SEED + 1), quickest_branch_reference,
-                     mistakes, compare=close(atol=1e-9, rtol=0.0), raise_on_fail=raise_on_fail)
+    return run_check(
+        "09.quickest_branch",
+        quickest_branch_student,
+        _branch_cases(SEED + 1),
+        quickest_branch_reference,
+        mistakes,
+        compare=close(atol=1e-9, rtol=0.0),
+        raise_on_fail=raise_on_fail,
+    )

@@ -7,13 +7,29 @@
 [0.904, 0.969]
 """
 
-from labkit.experiment.runner import PAPER, ExperimentConfig, load_trials, run_experiment, trial_seed
+from labkit.experiment.runner import (
+    PAPER,
+    ExperimentConfig,
+    load_trials,
+    run_experiment,
+    trial_seed,
+)
 from labkit.experiment.stats import wilson_interval
 
-__all__ = ["ExperimentConfig", "run_experiment", "run", "trial_seed", "load_trials", "wilson_interval", "PAPER"]
+__all__ = [
+    "ExperimentConfig",
+    "run_experiment",
+    "run",
+    "trial_seed",
+    "load_trials",
+    "wilson_interval",
+    "PAPER",
+]
 
 
-def run(trials: int = 20, seed: int = 0, out=None, workers: int = 1, table1_trials: int = 0, **config):
+def run(
+    trials: int = 20, seed: int = 0, out=None, workers: int = 1, table1_trials: int = 0, **config
+):
     """Run a small experiment and return ``(summary, records)`` -- for notebooks.
 
     ``config`` takes the other :class:`ExperimentConfig` fields (``closed_loop``, ``faults`` ...).

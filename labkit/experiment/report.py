@@ -41,9 +41,20 @@ def plot_summary(summary: dict, out: Path, records: list[dict]) -> list[str]:
     rates = [p["success_rate"], summary["success_rate"]]
     lo = [p["success_rate"] - plo, summary["success_rate"] - summary["wilson_95"][0]]
     hi = [phi - p["success_rate"], summary["wilson_95"][1] - summary["success_rate"]]
-    ax.bar([0, 1], [100 * r for r in rates], yerr=[[100 * v for v in lo], [100 * v for v in hi]], capsize=6,
-           color=["0.6", "C0"])
-    ax.set_xticks([0, 1], [f"paper\n{p['completed']}/{p['trials']}", f"labkit\n{summary['completed']}/{summary['trials']}"])
+    ax.bar(
+        [0, 1],
+        [100 * r for r in rates],
+        yerr=[[100 * v for v in lo], [100 * v for v in hi]],
+        capsize=6,
+        color=["0.6", "C0"],
+    )
+    ax.set_xticks(
+        [0, 1],
+        [
+            f"paper\n{p['completed']}/{p['trials']}",
+            f"labkit\n{summary['completed']}/{summary['trials']}",
+        ],
+    )
     ax.set_ylabel("picks completed (%)")
     ax.set_ylim(min(80, 100 * min(plo, summary["wilson_95"][0]) - 2), 100.5)
     ax.set_title("Table 2: success with Wilson 95% intervals", fontsize=9)
@@ -105,7 +116,8 @@ def write_report(out, summary: dict) -> Path:
         "",
         f"Bench scenario (section 4.1), {summary['trials']} trials, seed {cfg['seed']}, "
         f"{'closed loop (image servo before the grasp)' if cfg['closed_loop'] else 'look-then-move (open loop, as the paper)'}"
-        + (f", faults {cfg['faults']}" if cfg["faults"] else "") + ". "
+        + (f", faults {cfg['faults']}" if cfg["faults"] else "")
+        + ". "
         "Every number below comes from the simulation (`trials.jsonl`); the paper's are quoted beside them.",
         "",
         "## Table 2: the result of the picking tasks",
@@ -148,7 +160,10 @@ def write_report(out, summary: dict) -> Path:
         lines += ["| trial | seed | failure | detail |", "|---:|---:|---|---|"]
         for f in summary["failed_trials"]:
             lines.append(f"| {f['trial']} | {f['seed']} | {f['failure']} | {f['detail'] or ''} |")
-        lines += ["", "Replay one with `labkit pick --seed SEED --record trial.npz` and `labkit view --replay trial.npz`."]
+        lines += [
+            "",
+            "Replay one with `labkit pick --seed SEED --record trial.npz` and `labkit view --replay trial.npz`.",
+        ]
     else:
         lines.append("None.")
     lines += [
@@ -162,11 +177,19 @@ def write_report(out, summary: dict) -> Path:
     lines += ["", "## Plots", ""] + [f"![{n}]({n})" for n in plots]
     s = summary.get("setup") or {}
     if s:
-        lines += ["", "## Set-up of the main rig", "",
-                  f"Calibrated from {s['markers_seen']} of {s['calibration_poses']} marker views in "
-                  f"{s['calibration_sim_s']:.1f} simulated s; reprojection {s['reprojection_rms_px']:.2f} px rms; "
-                  f"camera pose off the truth by {s['T_BC_error_mm']:.1f} mm and {s['T_BC_error_deg']:.2f} deg."]
-    lines += ["", f"Wall time of the last run: {summary['wall_s']:.1f} s for {summary['sim_s']:.0f} simulated s.", ""]
+        lines += [
+            "",
+            "## Set-up of the main rig",
+            "",
+            f"Calibrated from {s['markers_seen']} of {s['calibration_poses']} marker views in "
+            f"{s['calibration_sim_s']:.1f} simulated s; reprojection {s['reprojection_rms_px']:.2f} px rms; "
+            f"camera pose off the truth by {s['T_BC_error_mm']:.1f} mm and {s['T_BC_error_deg']:.2f} deg.",
+        ]
+    lines += [
+        "",
+        f"Wall time of the last run: {summary['wall_s']:.1f} s for {summary['sim_s']:.0f} simulated s.",
+        "",
+    ]
     path = out / "report.md"
     path.write_text("\n".join(lines))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -79,12 +79,16 @@ class ExperimentConfig:
         from labkit.sim.trial import Faults
 
         if self.scenario != "bench":
-            raise ConfigurationError(f"scenario {self.scenario!r}: the experiment runs the bench scenario")
+            raise ConfigurationError(
+                f"scenario {self.scenario!r}: the experiment runs the bench scenario"
+            )
         as_seed(self.seed)
         if self.trials < 1:
             raise ConfigurationError(f"trials must be >= 1, got {self.trials}")
         if self.table1_trials < 0 or self.table1_trials > self.trials:
-            raise ConfigurationError(f"table1_trials must be in 0..trials, got {self.table1_trials}")
+            raise ConfigurationError(
+                f"table1_trials must be in 0..trials, got {self.table1_trials}"
+            )
         if any(b < 6 for b in self.table1_budgets) or self.calibration_poses < 6:
             raise ConfigurationError("every calibration budget needs at least 6 marker views")
         import dataclasses
@@ -108,7 +112,11 @@ def trial_seed(seed: int, i: int) -> int:
     >>> trial_seed(0, 0) == trial_seed(0, 0), trial_seed(0, 0) != trial_seed(0, 1)
     (True, True)
     """
-    return int(np.random.SeedSequence([as_seed(seed), as_seed(i, "i")]).generate_state(1, dtype=np.uint32)[0])
+    return int(
+        np.random.SeedSequence([as_seed(seed), as_seed(i, "i")]).generate_state(1, dtype=np.uint32)[
+            0
+        ]
+    )
 
 
 # -- the worker side -------------------------------------------------------------------------------
@@ -131,8 +139,13 @@ def _rig(path: str, group: str):
     key = (path, group)
     if key not in _RIGS:
         g = _groups(path)[group]
-        _RIGS[key] = BenchRig(setup=g["setup"], faults=Faults(**g["faults"]), closed_loop=g["closed_loop"],
-                              calibration_poses=g["poses"], setup_seed=g["setup_seed"])
+        _RIGS[key] = BenchRig(
+            setup=g["setup"],
+            faults=Faults(**g["faults"]),
+            closed_loop=g["closed_loop"],
+            calibration_poses=g["poses"],
+            setup_seed=g["setup_seed"],
+        )
     return _RIGS[key]
 
 
@@ -147,7 +160,12 @@ def _compute_setup(args):
     from labkit.sim.trial import BenchRig, Faults
 
     poses, views, setup_seed, faults = args
-    with BenchRig(calibration_poses=poses, template_views=views, setup_seed=setup_seed, faults=Faults(**faults)) as rig:
+    with BenchRig(
+        calibration_poses=poses,
+        template_views=views,
+        setup_seed=setup_seed,
+        faults=Faults(**faults),
+    ) as rig:
         return rig.setup_result
 
 
@@ -203,7 +221,9 @@ def _check_config(out: Path, config: ExperimentConfig) -> None:
 
 
 # -- the driver ----------------------------------------------------------------------------------------
-def run_experiment(config: ExperimentConfig, out, workers: int | None = None, progress: bool = True) -> dict:
+def run_experiment(
+    config: ExperimentConfig, out, workers: int | None = None, progress: bool = True
+) -> dict:
     """Run (or resume) the experiment into directory ``out``; returns the summary (also written).
 
     Parameters
@@ -223,7 +243,11 @@ def run_experiment(config: ExperimentConfig, out, workers: int | None = None, pr
     workers = max(1, int(workers or os.cpu_count() or 1))
     t0 = time.perf_counter()
     paths = {"main": out / "trials.jsonl"}
-    budgets = [b for b in config.table1_budgets if b != config.calibration_poses] if config.table1_trials else []
+    budgets = (
+        [b for b in config.table1_budgets if b != config.calibration_poses]
+        if config.table1_trials
+        else []
+    )
     for b in budgets:
         paths[f"poses_{b:02d}"] = out / "table1" / f"poses_{b:02d}.jsonl"
     n_of = {"main": config.trials, **{f"poses_{b:02d}": config.table1_trials for b in budgets}}
@@ -243,12 +267,25 @@ def run_experiment(config: ExperimentConfig, out, workers: int | None = None, pr
         pool = None if workers == 1 else ctx.Pool(workers)
         try:
             args = [(poses_of[g], config.template_views, config.seed, config.faults) for g in need]
-            results = list(map(_compute_setup, args)) if pool is None else pool.map(_compute_setup, args)
+            results = (
+                list(map(_compute_setup, args)) if pool is None else pool.map(_compute_setup, args)
+            )
             setups = dict(zip(need, results))
             groups_path = out / ".setups.pkl"
             with open(groups_path, "wb") as fh:
-                pickle.dump({g: dict(setup=setups[g], faults=config.faults, closed_loop=config.closed_loop,
-                                     poses=poses_of[g], setup_seed=config.seed) for g in need}, fh)
+                pickle.dump(
+                    {
+                        g: dict(
+                            setup=setups[g],
+                            faults=config.faults,
+                            closed_loop=config.closed_loop,
+                            poses=poses_of[g],
+                            setup_seed=config.seed,
+                        )
+                        for g in need
+                    },
+                    fh,
+                )
             old = json.loads(setups_path.read_text()) if setups_path.exists() else {}
             old.update({g: _setup_json(s) for g, s in setups.items()})
             setups_path.write_text(json.dumps(old, indent=2) + "\n")
@@ -256,8 +293,14 @@ def run_experiment(config: ExperimentConfig, out, workers: int | None = None, pr
                 p.parent.mkdir(parents=True, exist_ok=True)
             files = {g: open(paths[g], "a", encoding="utf-8") for g in need}
             work = [(str(groups_path), g, i, sd) for g, i, sd in tasks]
-            stream = map(_run_task, work) if pool is None else pool.imap_unordered(_run_task, work, chunksize=1)
-            bar = tqdm(total=len(tasks), desc="trials", unit="trial", disable=not progress, smoothing=0.1)
+            stream = (
+                map(_run_task, work)
+                if pool is None
+                else pool.imap_unordered(_run_task, work, chunksize=1)
+            )
+            bar = tqdm(
+                total=len(tasks), desc="trials", unit="trial", disable=not progress, smoothing=0.1
+            )
             try:
                 for g, rec in stream:
                     files[g].write(json.dumps(rec) + "\n")
@@ -274,8 +317,12 @@ def run_experiment(config: ExperimentConfig, out, workers: int | None = None, pr
                 pool.join()
             _close_rigs()
     wall = time.perf_counter() - t0
-    summary = summarise(config, {g: sorted(r, key=lambda r: r["trial"]) for g, r in done.items()},
-                        json.loads(setups_path.read_text()) if setups_path.exists() else {}, wall)
+    summary = summarise(
+        config,
+        {g: sorted(r, key=lambda r: r["trial"]) for g, r in done.items()},
+        json.loads(setups_path.read_text()) if setups_path.exists() else {},
+        wall,
+    )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     from labkit.experiment.report import write_report
 
@@ -284,10 +331,16 @@ def run_experiment(config: ExperimentConfig, out, workers: int | None = None, pr
 
 
 def _setup_json(s) -> dict:
-    return dict(calibration_poses=s.calibration_poses, markers_seen=s.markers_seen,
-                reprojection_rms_px=s.reprojection_rms_px, calibration_sim_s=s.calibration_sim_s,
-                training_sim_s=s.training_sim_s, T_BC_error_mm=s.T_BC_error_mm, T_BC_error_deg=s.T_BC_error_deg,
-                T_BC=np.asarray(s.T_BC).tolist())
+    return dict(
+        calibration_poses=s.calibration_poses,
+        markers_seen=s.markers_seen,
+        reprojection_rms_px=s.reprojection_rms_px,
+        calibration_sim_s=s.calibration_sim_s,
+        training_sim_s=s.training_sim_s,
+        T_BC_error_mm=s.T_BC_error_mm,
+        T_BC_error_deg=s.T_BC_error_deg,
+        T_BC=np.asarray(s.T_BC).tolist(),
+    )
 
 
 def _stats(recs: list[dict]) -> dict:
@@ -304,9 +357,12 @@ def _stats(recs: list[dict]) -> dict:
         return float(np.mean(v)) if v else None
 
     return dict(
-        trials=n, completed=k, success_rate=k / n if n else None,
+        trials=n,
+        completed=k,
+        success_rate=k / n if n else None,
         wilson_95=list(wilson_interval(k, n)) if n else None,
-        mean_move_to_target_s=mean("move_to_target_s"), mean_target_to_station_s=mean("target_to_station_s"),
+        mean_move_to_target_s=mean("move_to_target_s"),
+        mean_target_to_station_s=mean("target_to_station_s"),
         failures=dict(sorted(fails.items())),
     )
 
@@ -319,8 +375,11 @@ def summarise(config: ExperimentConfig, done: dict, setups: dict, wall_s: float)
     s["sim_s"] = float(sum(r["sim_time_s"] for r in main))
     s["config"] = config.to_json()
     s["setup"] = {k: v for k, v in setups.get("main", {}).items() if k != "T_BC"}
-    s["failed_trials"] = [dict(trial=r["trial"], seed=r["seed"], failure=r["failure"], detail=r["detail"])
-                          for r in main if not r["success"]]
+    s["failed_trials"] = [
+        dict(trial=r["trial"], seed=r["seed"], failure=r["failure"], detail=r["detail"])
+        for r in main
+        if not r["success"]
+    ]
     rows = []
     if config.table1_trials:
         for b in config.table1_budgets:
@@ -328,8 +387,15 @@ def summarise(config: ExperimentConfig, done: dict, setups: dict, wall_s: float)
             recs = [r for r in done.get(g, []) if r["trial"] < config.table1_trials]
             st = _stats(recs)
             su = setups.get(g, {})
-            rows.append(dict(calibration_poses=b, calibration_sim_s=su.get("calibration_sim_s"),
-                             T_BC_error_mm=su.get("T_BC_error_mm"), T_BC_error_deg=su.get("T_BC_error_deg"), **st))
+            rows.append(
+                dict(
+                    calibration_poses=b,
+                    calibration_sim_s=su.get("calibration_sim_s"),
+                    T_BC_error_mm=su.get("T_BC_error_mm"),
+                    T_BC_error_deg=su.get("T_BC_error_deg"),
+                    **st,
+                )
+            )
     s["table1"] = rows
     s["paper"] = PAPER
     return s

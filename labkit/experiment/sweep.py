@@ -23,8 +23,16 @@ FAULTS = {
 }
 
 
-def run_sweep(fault: str, levels, out, trials: int = 40, seed: int = 0, loops=("open",), workers=None,
-              progress: bool = True) -> dict:
+def run_sweep(
+    fault: str,
+    levels,
+    out,
+    trials: int = 40,
+    seed: int = 0,
+    loops=("open",),
+    workers=None,
+    progress: bool = True,
+) -> dict:
     """Run one experiment per (loop, level) into ``out/<loop>_<level>/`` (each resumable) and
     write ``sweep.json`` and ``sweep.png``."""
     if fault not in FAULTS:
@@ -40,8 +48,17 @@ def run_sweep(fault: str, levels, out, trials: int = 40, seed: int = 0, loops=("
             value = int(level) if field == "n_distractors" else float(level)
             cfg = replace(with_faults(base, **{field: value}), closed_loop=(loop == "closed"))
             s = run_experiment(cfg, out / f"{loop}_{level}", workers=workers, progress=progress)
-            rows.append(dict(loop=loop, level=value, trials=s["trials"], completed=s["completed"],
-                             success_rate=s["success_rate"], wilson_95=s["wilson_95"], failures=s["failures"]))
+            rows.append(
+                dict(
+                    loop=loop,
+                    level=value,
+                    trials=s["trials"],
+                    completed=s["completed"],
+                    success_rate=s["success_rate"],
+                    wilson_95=s["wilson_95"],
+                    failures=s["failures"],
+                )
+            )
     result = dict(fault=fault, field=field, label=label, rows=rows)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -54,7 +71,10 @@ def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
     """``report.md`` of a sweep: success against the fault's level, open and closed loop side by side."""
     levels = sorted({r["level"] for r in result["rows"]})
     loops = [lp for lp in ("open", "closed") if any(r["loop"] == lp for r in result["rows"])]
-    name = {"open": "look-then-move (open loop, the paper's section 4.1)", "closed": "closed loop (image point servo before the grasp)"}
+    name = {
+        "open": "look-then-move (open loop, the paper's section 4.1)",
+        "closed": "closed loop (image point servo before the grasp)",
+    }
     cell = {(r["loop"], r["level"]): r for r in result["rows"]}
     lines = [
         f"# labkit sweep: {result['label']}",
@@ -69,7 +89,11 @@ def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
         row = []
         for lv in levels:
             r = cell.get((lp, lv))
-            row.append("" if r is None else f"{r['completed']}/{r['trials']} ({100 * r['wilson_95'][0]:.0f}-{100 * r['wilson_95'][1]:.0f}%)")
+            row.append(
+                ""
+                if r is None
+                else f"{r['completed']}/{r['trials']} ({100 * r['wilson_95'][0]:.0f}-{100 * r['wilson_95'][1]:.0f}%)"
+            )
         lines.append(f"| {name[lp]} | " + " | ".join(row) + " |")
     lines += ["", "![sweep](sweep.png)", "", "Failures by level:", ""]
     for r in result["rows"]:
@@ -93,8 +117,15 @@ def plot_sweep(result: dict, path) -> None:
         y = np.array([100 * r["success_rate"] for r in rows])
         lo = y - np.array([100 * r["wilson_95"][0] for r in rows])
         hi = np.array([100 * r["wilson_95"][1] for r in rows]) - y
-        ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=4, color=colour,
-                    label="look-then-move (open loop)" if loop == "open" else "image servo (closed loop)")
+        ax.errorbar(
+            x,
+            y,
+            yerr=[lo, hi],
+            marker="o",
+            capsize=4,
+            color=colour,
+            label="look-then-move (open loop)" if loop == "open" else "image servo (closed loop)",
+        )
     ax.axhline(94.5, color="0.5", ls="--", lw=1, label="paper: 94.5%")
     ax.set_xlabel(result["label"])
     ax.set_ylabel("picks completed (%)")

@@ -49,7 +49,15 @@ def _fk_one(q, a, ca, sa, d, offset, tool, use_tool, T):
         th = q[j] + offset[j]
         _apply_link(T, a[j], ca[j], sa[j], d[j], math.cos(th), math.sin(th))
     if use_tool:
-        _apply_link(T, tool[0], math.cos(tool[1]), math.sin(tool[1]), tool[2], math.cos(tool[3]), math.sin(tool[3]))
+        _apply_link(
+            T,
+            tool[0],
+            math.cos(tool[1]),
+            math.sin(tool[1]),
+            tool[2],
+            math.cos(tool[3]),
+            math.sin(tool[3]),
+        )
 
 
 @njit(cache=True, parallel=True)
@@ -88,7 +96,15 @@ def _jacobian_one(q, a, ca, sa, d, offset, tool, use_tool, J, T, Z, O):
             Z[j, r] = T[r, 2]
             O[j, r] = T[r, 3]
     if use_tool:
-        _apply_link(T, tool[0], math.cos(tool[1]), math.sin(tool[1]), tool[2], math.cos(tool[3]), math.sin(tool[3]))
+        _apply_link(
+            T,
+            tool[0],
+            math.cos(tool[1]),
+            math.sin(tool[1]),
+            tool[2],
+            math.cos(tool[3]),
+            math.sin(tool[3]),
+        )
     px, py, pz = T[0, 3], T[1, 3], T[2, 3]
     for j in range(n):
         rx, ry, rz = px - O[j, 0], py - O[j, 1], pz - O[j, 2]

@@ -143,7 +143,9 @@ class Arm:
             object.__setattr__(self, k, v)
         if np.any(self.q_min >= self.q_max):
             j = int(np.argmax(self.q_min >= self.q_max))
-            raise JointLimitError(f"joint {j + 1}: q_min {self.q_min[j]} must be below q_max {self.q_max[j]}")
+            raise JointLimitError(
+                f"joint {j + 1}: q_min {self.q_min[j]} must be below q_max {self.q_max[j]}"
+            )
         if np.any(self.v_max <= 0) or np.any(self.a_max <= 0):
             raise JointLimitError("v_max and a_max must be positive for every joint")
 
@@ -266,7 +268,11 @@ class Arm:
             as_poses(T, "T_06")  # raises with a precise message
         lead = T.shape[:-2]
         return IKSolution(
-            q.reshape(lead + (8, 6)), valid.reshape(lead + (8,)), within.reshape(lead + (8,)), self.q_min, self.q_max
+            q.reshape(lead + (8, 6)),
+            valid.reshape(lead + (8,)),
+            within.reshape(lead + (8,)),
+            self.q_min,
+            self.q_max,
         )
 
     def ik_tool(self, T_07) -> IKSolution:
@@ -321,11 +327,18 @@ class Arm:
             i = int(np.argmin(flat_found))
             idx = np.unravel_index(i, found.shape) if found.ndim else ()
             Ti = T6.reshape(-1, 4, 4)[i]
-            sol_i = IKSolution(sol.q.reshape(-1, 8, 6)[i], sol.valid.reshape(-1, 8)[i],
-                               sol.within_limits.reshape(-1, 8)[i], self.q_min, self.q_max)
+            sol_i = IKSolution(
+                sol.q.reshape(-1, 8, 6)[i],
+                sol.valid.reshape(-1, 8)[i],
+                sol.within_limits.reshape(-1, 8)[i],
+                self.q_min,
+                self.q_max,
+            )
             where = f"pose {tuple(int(j) for j in idx)} " if idx else "pose "
             n_bad = int(flat_found.size - flat_found.sum())
-            more = f" ({n_bad} of {flat_found.size} poses unreachable)" if flat_found.size > 1 else ""
+            more = (
+                f" ({n_bad} of {flat_found.size} poses unreachable)" if flat_found.size > 1 else ""
+            )
             raise UnreachableError(where + self.why_unreachable(Ti, sol_i) + more)
         return q
 
@@ -397,7 +410,9 @@ class Arm:
         q = as_joints(q)
         return np.all((q >= self.q_min - tol) & (q <= self.q_max + tol), axis=-1)
 
-    def random_joints(self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0) -> Joints:
+    def random_joints(
+        self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0
+    ) -> Joints:
         """``n`` joint vectors uniform within the limits (shrunk by ``margin`` rad), seeded."""
         half = (self.q_max - self.q_min) / 2.0
         if np.any(margin > half):

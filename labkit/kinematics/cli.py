@@ -19,7 +19,9 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_fk)
 
     p = sub.add_parser("ik", help="all 8 closed-form IK branches (eqs. 8-26) of the pose of Q")
-    p.add_argument("q", nargs=6, type=float, metavar="Q", help="six joint values whose pose is solved")
+    p.add_argument(
+        "q", nargs=6, type=float, metavar="Q", help="six joint values whose pose is solved"
+    )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_ik)
@@ -40,20 +42,42 @@ def _cmd_arm(args) -> int:
     rows = arm.dh.rows()
     names = ["1", "2", "3", "4", "5", "6", "tool"]
     if args.json:
-        print(json.dumps({
-            "d": [arm.d1, arm.d2, arm.d3, arm.d4, arm.d5],
-            "dh": [dict(joint=n, a=r[0], alpha=r[1], d=r[2], offset=r[3]) for n, r in zip(names, rows)],
-            "q_min": arm.q_min.tolist(), "q_max": arm.q_max.tolist(),
-            "v_max": arm.v_max.tolist(), "a_max": arm.a_max.tolist(),
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "d": [arm.d1, arm.d2, arm.d3, arm.d4, arm.d5],
+                    "dh": [
+                        dict(joint=n, a=r[0], alpha=r[1], d=r[2], offset=r[3])
+                        for n, r in zip(names, rows)
+                    ],
+                    "q_min": arm.q_min.tolist(),
+                    "q_max": arm.q_max.tolist(),
+                    "v_max": arm.v_max.tolist(),
+                    "a_max": arm.a_max.tolist(),
+                },
+                indent=2,
+            )
+        )
         return 0
-    print(f"{arm.name}: d1..d5 = {arm.d1}, {arm.d2}, {arm.d3}, {arm.d4}, {arm.d5} m (modified DH, eq. 3)")
-    print(f"{'joint':>5} {'a_{i-1}/m':>10} {'alpha/deg':>10} {'d_i/m':>8} {'offset/deg':>11} "
-          f"{'q_min/deg':>10} {'q_max/deg':>10} {'v_max/deg/s':>12} {'a_max/rad/s2':>13}")
+    print(
+        f"{arm.name}: d1..d5 = {arm.d1}, {arm.d2}, {arm.d3}, {arm.d4}, {arm.d5} m (modified DH, eq. 3)"
+    )
+    print(
+        f"{'joint':>5} {'a_{i-1}/m':>10} {'alpha/deg':>10} {'d_i/m':>8} {'offset/deg':>11} "
+        f"{'q_min/deg':>10} {'q_max/deg':>10} {'v_max/deg/s':>12} {'a_max/rad/s2':>13}"
+    )
     for j, (n, r) in enumerate(zip(names, rows)):
-        lim = (f"{np.degrees(arm.q_min[j]):10.0f} {np.degrees(arm.q_max[j]):10.0f} "
-               f"{np.degrees(arm.v_max[j]):12.0f} {arm.a_max[j]:13.1f}") if j < 6 else ""
-        print(f"{n:>5} {r[0]:10.3f} {np.degrees(r[1]):10.1f} {r[2]:8.3f} {np.degrees(r[3]):11.1f} {lim}")
+        lim = (
+            (
+                f"{np.degrees(arm.q_min[j]):10.0f} {np.degrees(arm.q_max[j]):10.0f} "
+                f"{np.degrees(arm.v_max[j]):12.0f} {arm.a_max[j]:13.1f}"
+            )
+            if j < 6
+            else ""
+        )
+        print(
+            f"{n:>5} {r[0]:10.3f} {np.degrees(r[1]):10.1f} {r[2]:8.3f} {np.degrees(r[3]):11.1f} {lim}"
+        )
     lo, hi = arm.reach
     print(f"wrist-centre reach from the shoulder: {lo:.3f} .. {hi:.3f} m")
     return 0
@@ -71,21 +95,34 @@ def _cmd_fk(args) -> int:
 
 
 def _cmd_ik(args) -> int:
-    from labkit.kinematics import BRANCH_LABELS, SEED_ARM as arm
+    from labkit.kinematics import BRANCH_LABELS
+    from labkit.kinematics import SEED_ARM as arm
 
     q = _joints(args)
     sol = arm.ik(arm.fk(q))
     if args.json:
-        print(json.dumps([
-            dict(branch=b, label=BRANCH_LABELS[b], valid=bool(sol.valid[b]),
-                 within_limits=bool(sol.within_limits[b]), q=sol.q[b].tolist())
-            for b in range(8)
-        ], indent=2))
+        print(
+            json.dumps(
+                [
+                    dict(
+                        branch=b,
+                        label=BRANCH_LABELS[b],
+                        valid=bool(sol.valid[b]),
+                        within_limits=bool(sol.within_limits[b]),
+                        q=sol.q[b].tolist(),
+                    )
+                    for b in range(8)
+                ],
+                indent=2,
+            )
+        )
         return 0
     print(f"{'b':>2} {'branch':<22} {'valid':>5} {'limits':>6}   q (deg)")
     for b in range(8):
         qs = " ".join(f"{v:8.2f}" for v in np.degrees(sol.q[b])) if sol.valid[b] else "-"
-        print(f"{b:>2} {BRANCH_LABELS[b]:<22} {str(bool(sol.valid[b])):>5} {str(bool(sol.within_limits[b])):>6}   {qs}")
+        print(
+            f"{b:>2} {BRANCH_LABELS[b]:<22} {str(bool(sol.valid[b])):>5} {str(bool(sol.within_limits[b])):>6}   {qs}"
+        )
     return 0
 
 

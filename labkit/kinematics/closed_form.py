@@ -61,7 +61,10 @@ _RIGID_TOL = 1e-6
 N_BRANCHES = 8
 #: Branch labels, in index order ``4*shoulder + 2*elbow + wrist``.
 BRANCH_LABELS = tuple(
-    f"{s}/{e}/{w}" for s in ("front", "back") for e in ("elbow+", "elbow-") for w in ("noflip", "flip")
+    f"{s}/{e}/{w}"
+    for s in ("front", "back")
+    for e in ("elbow+", "elbow-")
+    for w in ("noflip", "flip")
 )
 #: ``BRANCH_INDEX[b] = (shoulder, elbow, wrist)``.
 BRANCH_INDEX = np.array([(b >> 2, (b >> 1) & 1, b & 1) for b in range(N_BRANCHES)], dtype=np.int8)
@@ -84,7 +87,12 @@ def _rigid_error(T):
         for c in range(4):
             if not math.isfinite(T[r, c]):
                 return 1
-    if abs(T[3, 0]) > _RIGID_TOL or abs(T[3, 1]) > _RIGID_TOL or abs(T[3, 2]) > _RIGID_TOL or abs(T[3, 3] - 1.0) > _RIGID_TOL:
+    if (
+        abs(T[3, 0]) > _RIGID_TOL
+        or abs(T[3, 1]) > _RIGID_TOL
+        or abs(T[3, 2]) > _RIGID_TOL
+        or abs(T[3, 3] - 1.0) > _RIGID_TOL
+    ):
         return 2
     for i in range(3):
         for j in range(3):
@@ -189,7 +197,9 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
                 c4, s4 = X / n45, Y / n45
             else:
                 th4, c4, s4 = 0.0, 1.0, 0.0  # singular wrist: theta4 chosen (text after eq. 18)
-            s5 = (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33  # eq. (23)
+            s5 = (
+                (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33
+            )  # eq. (23)
             c5 = c1 * s23 * r13 + s1 * s23 * r23 - c23 * r33  # eq. (23)
             th5 = math.atan2(s5, c5)  # eq. (24)
             m1 = c1 * c23 * s4 - s1 * c4  # row 2 of (0T4)^-1, eq. (22)

@@ -122,7 +122,9 @@ def link_transform_modified(a, alpha, d, theta) -> np.ndarray:
     >>> np.allclose(T, rot_x(np.pi / 2) @ trans(0.1) @ rot_z(0.0) @ trans(z=0.2))
     True
     """
-    a, alpha, d, theta = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta)))
+    a, alpha, d, theta = np.broadcast_arrays(
+        *(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta))
+    )
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     T = np.zeros(theta.shape + (4, 4))
     T[..., 0, 0], T[..., 0, 1], T[..., 0, 3] = ct, -st, a
@@ -145,7 +147,9 @@ def link_transform_standard(a, alpha, d, theta) -> np.ndarray:
     >>> np.allclose(T, rot_z(0.0) @ trans(z=0.2) @ trans(0.1) @ rot_x(np.pi / 2))
     True
     """
-    a, alpha, d, theta = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta)))
+    a, alpha, d, theta = np.broadcast_arrays(
+        *(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta))
+    )
     return rot_z(theta) @ trans(z=d) @ trans(a) @ rot_x(alpha)
 
 
@@ -237,7 +241,9 @@ class DHTable:
             )
         tool = np.asarray(self.tool, dtype=np.float64)
         if tool.shape != (4,):
-            raise ConfigurationError(f"tool row must be (a, alpha, d, theta), got shape {tool.shape}")
+            raise ConfigurationError(
+                f"tool row must be (a, alpha, d, theta), got shape {tool.shape}"
+            )
         for name, v in cols.items():
             if not np.isfinite(v).all():
                 raise ConfigurationError(f"DH column {name} contains NaN or infinity")

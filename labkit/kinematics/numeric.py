@@ -28,9 +28,8 @@ IEEE Trans. Robotics 27(5), 2011.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
@@ -127,15 +126,20 @@ def _pose_error(T, Rt, pt, e):
         if ax * vx + ay * vy + az * vz < 0.0:
             nrm = -nrm
         e[3], e[4], e[5] = th * ax / nrm, th * ay / nrm, th * az / nrm
-    return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+    return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), math.sqrt(
+        e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
+    )
 
 
 @njit(cache=True)
 def _within(q, lo, hi):
     for j in range(6):
         x = q[j]
-        if not (lo[j] - LIMIT_TOL <= x <= hi[j] + LIMIT_TOL or lo[j] - LIMIT_TOL <= x + _TWO_PI <= hi[j] + LIMIT_TOL
-                or lo[j] - LIMIT_TOL <= x - _TWO_PI <= hi[j] + LIMIT_TOL):
+        if not (
+            lo[j] - LIMIT_TOL <= x <= hi[j] + LIMIT_TOL
+            or lo[j] - LIMIT_TOL <= x + _TWO_PI <= hi[j] + LIMIT_TOL
+            or lo[j] - LIMIT_TOL <= x - _TWO_PI <= hi[j] + LIMIT_TOL
+        ):
             return False
     return True
 
@@ -168,8 +172,28 @@ def _solve_spd6(H, g, x, L):
 
 
 @njit(cache=True)
-def _lm_one(Tt, q_init, has_init, a, ca, sa, d, offset, tool, lo, hi, w, seed, index,
-            max_starts, iters_per_start, tol_pos, tol_rot, q_out, info):
+def _lm_one(
+    Tt,
+    q_init,
+    has_init,
+    a,
+    ca,
+    sa,
+    d,
+    offset,
+    tool,
+    lo,
+    hi,
+    w,
+    seed,
+    index,
+    max_starts,
+    iters_per_start,
+    tol_pos,
+    tol_rot,
+    q_out,
+    info,
+):
     Rt = Tt[:3, :3]
     pt = Tt[:3, 3]
     T = np.empty((4, 4))
@@ -263,11 +287,50 @@ def _lm_one(Tt, q_init, has_init, a, ca, sa, d, offset, tool, lo, hi, w, seed, i
 
 
 @njit(cache=True, parallel=True)
-def _lm_batch(Tt, q_init, has_init, a, ca, sa, d, offset, tool, lo, hi, w, seed,
-              max_starts, iters_per_start, tol_pos, tol_rot, q_out, info):
+def _lm_batch(
+    Tt,
+    q_init,
+    has_init,
+    a,
+    ca,
+    sa,
+    d,
+    offset,
+    tool,
+    lo,
+    hi,
+    w,
+    seed,
+    max_starts,
+    iters_per_start,
+    tol_pos,
+    tol_rot,
+    q_out,
+    info,
+):
     for i in prange(Tt.shape[0]):
-        _lm_one(Tt[i], q_init[i], has_init, a, ca, sa, d, offset, tool, lo, hi, w, seed, i,
-                max_starts, iters_per_start, tol_pos, tol_rot, q_out[i], info[i])
+        _lm_one(
+            Tt[i],
+            q_init[i],
+            has_init,
+            a,
+            ca,
+            sa,
+            d,
+            offset,
+            tool,
+            lo,
+            hi,
+            w,
+            seed,
+            i,
+            max_starts,
+            iters_per_start,
+            tol_pos,
+            tol_rot,
+            q_out[i],
+            info[i],
+        )
 
 
 def ik_numeric(
@@ -328,14 +391,30 @@ def ik_numeric(
     n = Tf.shape[0]
     has_init = q0 is not None
     if has_init:
-        q_init = np.ascontiguousarray(np.broadcast_to(as_joints(q0, name="q0"), lead + (6,)).reshape(-1, 6))
+        q_init = np.ascontiguousarray(
+            np.broadcast_to(as_joints(q0, name="q0"), lead + (6,)).reshape(-1, 6)
+        )
     else:
         q_init = np.zeros((n, 6))
     w = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
     q_out = np.empty((n, 6))
     info = np.empty((n, 4))
-    _lm_batch(Tf, q_init, has_init, *arm._kernel_args, arm.q_min, arm.q_max, w, int(seed) & 0xFFFFFFFF,
-              int(max_starts), int(iters_per_start), float(tol_pos), float(tol_rot), q_out, info)
+    _lm_batch(
+        Tf,
+        q_init,
+        has_init,
+        *arm._kernel_args,
+        arm.q_min,
+        arm.q_max,
+        w,
+        int(seed) & 0xFFFFFFFF,
+        int(max_starts),
+        int(iters_per_start),
+        float(tol_pos),
+        float(tol_rot),
+        q_out,
+        info,
+    )
     pos_err, rot_err = info[:, 0], info[:, 1]
     success = (pos_err <= tol_pos) & (rot_err <= tol_rot)
     return NumericIKResult(

@@ -54,7 +54,10 @@ def rotvec_from_matrix(R) -> np.ndarray:
     """
     R = as_float_array(R, "R", (3, 3))
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    v = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
     # atan2 of (sin, cos) keeps full precision near 0, where arccos(trace) loses half the digits
     th = np.arctan2(0.5 * np.linalg.norm(v, axis=-1), (tr - 1.0) / 2.0)
     s = np.sin(th)
@@ -94,5 +97,8 @@ def angle_between(R_a, R_b) -> np.ndarray:
         ) from None
     R = np.swapaxes(R_a, -1, -2) @ R_b
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    v = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
     return np.arctan2(0.5 * np.linalg.norm(v, axis=-1), (tr - 1.0) / 2.0)

@@ -146,7 +146,10 @@ class JointTrajectory:
             v.setflags(write=False)
             object.__setattr__(self, name, v)
         m = self.t.shape[0]
-        if self.t.ndim != 1 or any(getattr(self, k).shape[:1] != (m,) or getattr(self, k).ndim != 2 for k in ("q", "qd", "qdd")):
+        if self.t.ndim != 1 or any(
+            getattr(self, k).shape[:1] != (m,) or getattr(self, k).ndim != 2
+            for k in ("q", "qd", "qdd")
+        ):
             raise ConfigurationError(
                 f"JointTrajectory needs t of shape (M,) and q, qd, qdd of shape (M, n); got "
                 f"{self.t.shape}, {self.q.shape}, {self.qd.shape}, {self.qdd.shape}"
@@ -192,7 +195,9 @@ def _limits(name: str, value, n: int) -> np.ndarray:
             f"{name} must be a positive number or {n} positive numbers (one per joint), got {value!r}"
         ) from None
     if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise TrajectoryError(f"{name} must be finite and > 0 for every joint, got {np.asarray(value).tolist()}")
+        raise TrajectoryError(
+            f"{name} must be finite and > 0 for every joint, got {np.asarray(value).tolist()}"
+        )
     return v
 
 
@@ -200,9 +205,13 @@ def _check_rate(rate) -> float:
     try:
         r = float(rate)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"rate must be a number of samples per second, got {rate!r}") from None
+        raise ConfigurationError(
+            f"rate must be a number of samples per second, got {rate!r}"
+        ) from None
     if not np.isfinite(r) or r <= 0:
-        raise ConfigurationError(f"rate must be a finite number of samples per second > 0, got {rate!r}")
+        raise ConfigurationError(
+            f"rate must be a finite number of samples per second > 0, got {rate!r}"
+        )
     return r
 
 
@@ -233,7 +242,11 @@ def _trapezoid_profile(t: np.ndarray, T: float, t_a: float):
     A = V / t_a
     acc, dec = t < t_a, t > T - t_a
     tr = T - t
-    s = np.where(acc, 0.5 * A * t * t, np.where(dec, 1.0 - 0.5 * A * tr * tr, 0.5 * A * t_a * t_a + V * (t - t_a)))
+    s = np.where(
+        acc,
+        0.5 * A * t * t,
+        np.where(dec, 1.0 - 0.5 * A * tr * tr, 0.5 * A * t_a * t_a + V * (t - t_a)),
+    )
     sd = np.where(acc, A * t, np.where(dec, A * tr, V))
     sdd = np.where(acc, A, np.where(dec, -A, 0.0))
     return s, sd, sdd
@@ -262,7 +275,9 @@ def _check_within_limits(arm, name: str, q) -> None:
 def _joint_move(q0, q1, v_max, a_max, arm):
     """Validated ``(q0, q1, delta, k_v, k_a)`` of a synchronised joint move."""
     if np.ndim(q0) != 1:
-        raise TrajectoryError(f"q0 must be one joint vector of shape (n,), got shape {np.shape(q0)}")
+        raise TrajectoryError(
+            f"q0 must be one joint vector of shape (n,), got shape {np.shape(q0)}"
+        )
     n = int(np.shape(q0)[0])
     q0 = as_joints(q0, n, "q0")
     q1 = as_joints(q1, n, "q1")
@@ -285,7 +300,9 @@ def _joint_move(q0, q1, v_max, a_max, arm):
     return q0, q1, delta, float(np.max(D / v)), float(np.max(D / a))
 
 
-def minimum_duration(q0, q1, v_max=None, a_max=None, *, profile: str = "trapezoidal", arm=None) -> float:
+def minimum_duration(
+    q0, q1, v_max=None, a_max=None, *, profile: str = "trapezoidal", arm=None
+) -> float:
     r"""The shortest duration (s) of a synchronised move from ``q0`` to ``q1``.
 
     Trapezoid: :math:`2\sqrt{k_a}` if :math:`\sqrt{k_a} \ge k_v`, else :math:`k_v + k_a / k_v`;
@@ -321,7 +338,9 @@ def _from_profile(q0, q1, t, s, sd, sdd, T, rate) -> JointTrajectory:
     return JointTrajectory(t, q, sd[:, None] * delta, sdd[:, None] * delta, T, rate)
 
 
-def trapezoidal(q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, arm=None) -> JointTrajectory:
+def trapezoidal(
+    q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, arm=None
+) -> JointTrajectory:
     r"""Synchronised joint move with a trapezoidal velocity profile, in the minimum time.
 
     The common profile accelerates at :math:`A` for :math:`t_a`, cruises at :math:`V`, and
@@ -394,7 +413,9 @@ def trapezoidal(q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ
     return _from_profile(q0, q1, t, *_trapezoid_profile(t, T, t_a), T, rate)
 
 
-def quintic(q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, arm=None) -> JointTrajectory:
+def quintic(
+    q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, arm=None
+) -> JointTrajectory:
     r"""Synchronised joint move along the quintic :math:`s = 10\tau^3 - 15\tau^4 + 6\tau^5`, :math:`\tau = t/T`.
 
     The quintic is the polynomial of least degree with :math:`s, \dot s, \ddot s` equal to
@@ -560,7 +581,9 @@ def cartesian_line(
     T0 = as_poses(T_start, "T_start")
     T1 = as_poses(T_goal, "T_goal")
     if T0.shape != (4, 4) or T1.shape != (4, 4):
-        raise TrajectoryError(f"T_start and T_goal must be single poses (4, 4), got {T0.shape} and {T1.shape}")
+        raise TrajectoryError(
+            f"T_start and T_goal must be single poses (4, 4), got {T0.shape} and {T1.shape}"
+        )
     q_start = as_joints(q_start, 6, "q_start")
     if q_start.shape != (6,):
         raise TrajectoryError(f"q_start must be one joint vector (6,), got {q_start.shape}")
@@ -568,7 +591,9 @@ def cartesian_line(
     try:
         max_step = float(max_step)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"max_step must be a number of radians, got {max_step!r}") from None
+        raise ConfigurationError(
+            f"max_step must be a number of radians, got {max_step!r}"
+        ) from None
     if not max_step > 0:
         raise ConfigurationError(f"max_step must be > 0 rad, got {max_step}")
     _check_within_limits(arm, "q_start", q_start)
@@ -614,7 +639,11 @@ def cartesian_line(
     if not reachable.all():
         k = t.shape[0] - 1 if not reachable[-1] else int(np.argmin(reachable))
         T6 = poses[k] @ arm.T_76 if tool else poses[k]
-        what = "T_goal" if k == t.shape[0] - 1 else f"the line leaves the workspace {where(k)}: the pose there"
+        what = (
+            "T_goal"
+            if k == t.shape[0] - 1
+            else f"the line leaves the workspace {where(k)}: the pose there"
+        )
         raise TrajectoryError(f"{what} {arm.why_unreachable(T6, _single(sol, k))}")
 
     # 2. follow the branch: at each sample the valid one nearest the previous sample
@@ -668,9 +697,15 @@ def cartesian_line(
         k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         parts = []
         if L > ZERO_MOVE_RAD:
-            parts += [f"v_lin = {_floor3(lim[0] / c)} m/s", f"a_lin = {_floor3(lim[1] / c**2)} m/s^2"]
+            parts += [
+                f"v_lin = {_floor3(lim[0] / c)} m/s",
+                f"a_lin = {_floor3(lim[1] / c**2)} m/s^2",
+            ]
         if Theta > ZERO_MOVE_RAD:
-            parts += [f"w_max = {_floor3(lim[2] / c)} rad/s", f"dw_max = {_floor3(lim[3] / c**2)} rad/s^2"]
+            parts += [
+                f"w_max = {_floor3(lim[2] / c)} rad/s",
+                f"dw_max = {_floor3(lim[3] / c**2)} rad/s^2",
+            ]
         raise TrajectoryError(
             f"the line needs joint {j + 1} {name} {np.degrees(abs(val[k, j])):.0f} {unit} {where(int(k))}, "
             f"{float(ratio[k, j]):.2f} times its limit of {np.degrees(limit[j]):.0f} {unit}; slow it down "
@@ -753,9 +788,13 @@ def concatenate(segments: Sequence[JointTrajectory]) -> JointTrajectory:
     prev = first
     for i, seg in enumerate(segs[1:], start=1):
         if seg.n_joints != first.n_joints:
-            raise TrajectoryError(f"segment {i} has {seg.n_joints} joints, segment 0 has {first.n_joints}")
+            raise TrajectoryError(
+                f"segment {i} has {seg.n_joints} joints, segment 0 has {first.n_joints}"
+            )
         if not np.isclose(seg.rate, first.rate):
-            raise TrajectoryError(f"segment {i} is sampled at {seg.rate} Hz, segment 0 at {first.rate} Hz")
+            raise TrajectoryError(
+                f"segment {i} is sampled at {seg.rate} Hz, segment 0 at {first.rate} Hz"
+            )
         dq = float(np.abs(seg.q[0] - prev.q[-1]).max())
         if dq > JOIN_TOL:
             raise TrajectoryError(
@@ -776,5 +815,10 @@ def concatenate(segments: Sequence[JointTrajectory]) -> JointTrajectory:
             offset += seg.duration
         prev = seg
     return JointTrajectory(
-        np.concatenate(ts), np.concatenate(qs), np.concatenate(qds), np.concatenate(qdds), offset, first.rate
+        np.concatenate(ts),
+        np.concatenate(qs),
+        np.concatenate(qds),
+        np.concatenate(qdds),
+        offset,
+        first.rate,
     )

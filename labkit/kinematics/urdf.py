@@ -129,8 +129,16 @@ def matrix_from_rpy(rpy) -> np.ndarray:
     r, p, y = np.moveaxis(rpy, -1, 0)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = (
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+    )
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = (
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+    )
     R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
     return R
 
@@ -249,8 +257,16 @@ def _link_shapes(arm, pedestal_height: float) -> list[list[_Cylinder]]:
     """Cylinders of base_link, link1 .. link6 in their own (DH) frames."""
     dh = arm.dh
     r = LINK_RADII
-    shapes = [[_Cylinder(PEDESTAL_RADIUS, pedestal_height - TURRET_DEPTH,
-                         np.array([0.0, 0.0, -(pedestal_height + TURRET_DEPTH) / 2]), np.zeros(3))]]
+    shapes = [
+        [
+            _Cylinder(
+                PEDESTAL_RADIUS,
+                pedestal_height - TURRET_DEPTH,
+                np.array([0.0, 0.0, -(pedestal_height + TURRET_DEPTH) / 2]),
+                np.zeros(3),
+            )
+        ]
+    ]
     rows = dh.rows()  # (7, 4): a_{i-1}, alpha_{i-1}, d_i, offset_i; the last is the tool
 
     def no_segment(i):  # link i's frame and frame i + 1 share their origin (a spherical wrist)
@@ -258,7 +274,9 @@ def _link_shapes(arm, pedestal_height: float) -> list[list[_Cylinder]]:
 
     for i in range(1, 7):
         radius = r[i - 1]
-        link = [_hub(radius, -TURRET_DEPTH, HUB_LENGTH_RADII * radius / 2) if i == 1 else _hub(radius)]
+        link = [
+            _hub(radius, -TURRET_DEPTH, HUB_LENGTH_RADII * radius / 2) if i == 1 else _hub(radius)
+        ]
         if i < 6:
             a, alpha, d = rows[i, 0], rows[i, 1], rows[i, 2]  # the segment to frame i + 1
             corner = np.array([a, 0.0, 0.0])
@@ -268,7 +286,9 @@ def _link_shapes(arm, pedestal_height: float) -> list[list[_Cylinder]]:
                 link.append(_along([0.0, 0.0, 0.0], corner, seg_r))
             if abs(d) > WRIST_CLEARANCE and no_segment(i + 1):
                 # the tube ends short of the wrist; its last part turns with the next joint
-                link.append(_along(corner, corner + (nxt - corner) * (1 - WRIST_CLEARANCE / d), seg_r))
+                link.append(
+                    _along(corner, corner + (nxt - corner) * (1 - WRIST_CLEARANCE / d), seg_r)
+                )
             elif abs(d) > SNAP:
                 link.append(_along(corner, nxt, seg_r))
         if i > 1 and no_segment(i) and abs(rows[i - 1, 2]) > WRIST_CLEARANCE:
@@ -330,8 +350,13 @@ def _link_xml(name: str, shapes: list[_Cylinder], mass: float, colour: str | Non
     return out
 
 
-def urdf_from_arm(arm, *, name: str | None = None, extra: str | Iterable[str] = (),
-                  pedestal_height: float = PEDESTAL_HEIGHT) -> str:
+def urdf_from_arm(
+    arm,
+    *,
+    name: str | None = None,
+    extra: str | Iterable[str] = (),
+    pedestal_height: float = PEDESTAL_HEIGHT,
+) -> str:
     """The URDF text of ``arm``, links ``base_link``, ``link1`` .. ``link6``, ``tool`` = DH frames 0 .. 7.
 
     Parameters
@@ -430,14 +455,18 @@ def _check_tree(text: str) -> None:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise ConfigurationError(f"the URDF is not well-formed XML (check the extra fragment): {exc}") from None
+        raise ConfigurationError(
+            f"the URDF is not well-formed XML (check the extra fragment): {exc}"
+        ) from None
     links = [e.get("name") for e in root.findall("link")]
     joints = root.findall("joint")
     for kind, names in (("link", links), ("joint", [j.get("name") for j in joints])):
         seen = set()
         for n in names:
             if n in seen:
-                raise ConfigurationError(f"the URDF has two {kind}s named {n!r}; rename one in the extra fragment")
+                raise ConfigurationError(
+                    f"the URDF has two {kind}s named {n!r}; rename one in the extra fragment"
+                )
             seen.add(n)
     parent_of: dict[str, str] = {}
     for j in joints:

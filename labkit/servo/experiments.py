@@ -24,7 +24,9 @@ def scenario_for(configuration: str) -> Scenario:
         return Scenario.eye_in_hand()
     if configuration == "eye_to_hand":
         return Scenario.eye_to_hand()
-    raise ConfigurationError(f"configuration must be 'eye_in_hand' or 'eye_to_hand', got {configuration!r}")
+    raise ConfigurationError(
+        f"configuration must be 'eye_in_hand' or 'eye_to_hand', got {configuration!r}"
+    )
 
 
 def summarise(law: str, result, errors: Errors, configuration: str) -> dict:
@@ -46,17 +48,38 @@ def summarise(law: str, result, errors: Errors, configuration: str) -> dict:
         "max_iterations": int(it.max()) if it.size else None,
         "final_error_px_max": float(fin[conv].max() if conv.any() else fin.max()),
         "final_error_px_max_all": float(fin.max()),
-        "final_error_mm_max": float(1e3 * result.final("error_m")[conv].max()) if conv.any() else None,
+        "final_error_mm_max": float(1e3 * result.final("error_m")[conv].max())
+        if conv.any()
+        else None,
         "final_error_deg_max": float(result.final("error_deg")[conv].max()) if conv.any() else None,
         "initial_error_px_median": float(np.median(result.error_px[0])),
         "reasons": dict(sorted(Counter(result.reason.tolist()).items())),
-        "errors": {k: getattr(errors, k) for k in ("focal", "principal_point", "depth", "pixel_noise",
-                                                   "extrinsic_m", "extrinsic_deg", "drop_rate", "seed")},
+        "errors": {
+            k: getattr(errors, k)
+            for k in (
+                "focal",
+                "principal_point",
+                "depth",
+                "pixel_noise",
+                "extrinsic_m",
+                "extrinsic_deg",
+                "drop_rate",
+                "seed",
+            )
+        },
     }
 
 
-def run_experiment(law: str, starts: int = 100, seed: int = 0, errors: Errors | None = None,
-                   configuration: str = "eye_in_hand", depth: str = "true", gain=None, return_result: bool = False):
+def run_experiment(
+    law: str,
+    starts: int = 100,
+    seed: int = 0,
+    errors: Errors | None = None,
+    configuration: str = "eye_in_hand",
+    depth: str = "true",
+    gain=None,
+    return_result: bool = False,
+):
     """Run ``law`` (one of :data:`~labkit.servo.sim.LAWS`) from ``starts`` seeded random starts.
 
     Returns :func:`summarise`'s dict, and the :class:`~labkit.servo.sim.ServoResult` too with

@@ -33,7 +33,10 @@ import numpy as np
 
 from labkit._validate import as_float_array
 from labkit.errors import ConfigurationError, ProjectionError, ShapeError
-from labkit.vision.camera import normalised_from_pixel, pixel_from_normalised  # one K map for the kit, skew included
+from labkit.vision.camera import (
+    normalised_from_pixel,
+    pixel_from_normalised,
+)  # one K map for the kit, skew included
 
 __all__ = [
     "interaction_matrix",
@@ -52,7 +55,9 @@ def _check_depth(Z, shape) -> np.ndarray:
     try:
         Z = np.broadcast_to(Z, shape)
     except ValueError:
-        raise ShapeError(f"expected Z broadcastable to the {shape} points, got shape {Z.shape}") from None
+        raise ShapeError(
+            f"expected Z broadcastable to the {shape} points, got shape {Z.shape}"
+        ) from None
     if not np.isfinite(Z).all() or np.any(Z <= MIN_FEATURE_DEPTH):
         raise ProjectionError(
             f"feature depths must be finite and > 0 (points in front of the camera), got min {np.min(Z):.3g}; "

@@ -44,7 +44,11 @@ import numpy as np
 from labkit._validate import as_float_array
 from labkit.errors import ConfigurationError, ProjectionError, ShapeError
 from labkit.kinematics.rotations import rotvec_from_matrix
-from labkit.servo.features import interaction_matrix, normalised_from_pixel, pixel_interaction_matrix
+from labkit.servo.features import (
+    interaction_matrix,
+    normalised_from_pixel,
+    pixel_interaction_matrix,
+)
 
 __all__ = [
     "AdaptiveGain",
@@ -120,7 +124,9 @@ class AdaptiveGain:
 
     def __post_init__(self):
         if not (0 < self.linf <= self.l0) or self.slope < 0:
-            raise ConfigurationError(f"need 0 < linf <= l0 and slope >= 0, got l0={self.l0}, linf={self.linf}, slope={self.slope}")
+            raise ConfigurationError(
+                f"need 0 < linf <= l0 and slope >= 0, got l0={self.l0}, linf={self.linf}, slope={self.slope}"
+            )
 
     def __call__(self, e_norm) -> np.ndarray:
         e = np.asarray(e_norm, np.float64)
@@ -134,7 +140,9 @@ def _gain(gain, e_px) -> np.ndarray:
     if callable(gain):
         return np.asarray(gain(e_px), np.float64)
     if not float(gain) > 0:
-        raise ConfigurationError(f"the gain lambda must be > 0 (1/s), got {gain}; a negative gain drives the error up")
+        raise ConfigurationError(
+            f"the gain lambda must be > 0 (1/s), got {gain}; a negative gain drives the error up"
+        )
     return np.full(np.shape(e_px), float(gain))
 
 
@@ -148,7 +156,9 @@ def _check_features(uv, uv_star):
 def _check_same_points(a, b, na, nb) -> None:
     """``a`` and ``b`` are both (..., N, 2) with the same N and broadcastable leading axes."""
     if a.ndim < 2 or b.ndim < 2 or a.shape[-2:] != b.shape[-2:]:
-        raise ShapeError(f"{na} {a.shape} and {nb} {b.shape} must both be (..., N, 2) with the same N")
+        raise ShapeError(
+            f"{na} {a.shape} and {nb} {b.shape} must both be (..., N, 2) with the same N"
+        )
     try:
         np.broadcast_shapes(a.shape, b.shape)
     except ValueError:
@@ -190,7 +200,9 @@ def depth_from_area(xy, xy_star, Z_star) -> np.ndarray:
     a = _quad_area(xy)
     a_star = _quad_area(xy_star)
     if np.any(a <= 1e-12):
-        raise ProjectionError("the target's image has no area (points collinear); cannot estimate its depth")
+        raise ProjectionError(
+            "the target's image has no area (points collinear); cannot estimate its depth"
+        )
     Zs = np.mean(np.broadcast_to(np.asarray(Z_star, np.float64), np.shape(xy)[:-1]), axis=-1)
     Z = Zs * np.sqrt(a_star / a)
     return np.broadcast_to(Z[..., None], np.shape(xy)[:-1]).copy()
@@ -305,18 +317,26 @@ def pose_from_points(uv, model, K) -> np.ndarray:
     model = as_float_array(model, "model", (3,))
     K = as_float_array(K, "K", (3, 3))
     if model.ndim != 2 or uv.shape[-2] != model.shape[0] or model.shape[0] < 4:
-        raise ShapeError(f"need >= 4 model points (N, 3) matching uv (..., N, 2); got model {model.shape}, uv {uv.shape}")
+        raise ShapeError(
+            f"need >= 4 model points (N, 3) matching uv (..., N, 2); got model {model.shape}, uv {uv.shape}"
+        )
     planar = np.ptp(model[:, 2]) < 1e-12
     flat = uv.reshape(-1, model.shape[0], 2)
     out = np.zeros((flat.shape[0], 4, 4))
-    methods = (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP) if planar else (cv2.SOLVEPNP_SQPNP, cv2.SOLVEPNP_ITERATIVE)
+    methods = (
+        (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP)
+        if planar
+        else (cv2.SOLVEPNP_SQPNP, cv2.SOLVEPNP_ITERATIVE)
+    )
     for i, pts in enumerate(flat):
         for method in methods:  # IPPE can return NaN on exactly symmetric views: fall back
             ok, rvec, tvec = cv2.solvePnP(model, pts, K, None, flags=method)
             if ok and np.isfinite(rvec).all() and np.isfinite(tvec).all():
                 break
         else:
-            raise ProjectionError(f"PnP found no pose for the observed points {pts.tolist()} (degenerate image?)")
+            raise ProjectionError(
+                f"PnP found no pose for the observed points {pts.tolist()} (degenerate image?)"
+            )
         out[i, :3, :3] = cv2.Rodrigues(rvec)[0]
         out[i, :3, 3] = tvec.ravel()
         out[i, 3, 3] = 1.0
@@ -544,11 +564,17 @@ class Switching:
         near = np.asarray(self.mode)
         out = np.zeros(e.shape + (6,))
         if near.any():
-            out[near] = self.near.twist(uv[near], uv_star[near] if uv_star.ndim == uv.ndim else uv_star,
-                                        None if Z is None else np.asarray(Z)[near])
+            out[near] = self.near.twist(
+                uv[near],
+                uv_star[near] if uv_star.ndim == uv.ndim else uv_star,
+                None if Z is None else np.asarray(Z)[near],
+            )
         if (~near).any():
-            out[~near] = self.far.twist(uv[~near], uv_star[~near] if uv_star.ndim == uv.ndim else uv_star,
-                                        None if Z is None else np.asarray(Z)[~near])
+            out[~near] = self.far.twist(
+                uv[~near],
+                uv_star[~near] if uv_star.ndim == uv.ndim else uv_star,
+                None if Z is None else np.asarray(Z)[~near],
+            )
         return out
 
 
@@ -613,7 +639,9 @@ class PointServo:
         uv_star = as_float_array(uv_star, "uv_star", (2,))
         Z = np.asarray(Z, np.float64)
         if not np.isfinite(Z).all() or np.any(Z <= 0):
-            raise ProjectionError("the marker's depth must be finite and > 0 (in front of the camera)")
+            raise ProjectionError(
+                "the marker's depth must be finite and > 0 (in front of the camera)"
+            )
         Z_star = np.asarray(Z_star, np.float64)
         if not np.isfinite(Z_star).all() or np.any(Z_star <= 0):
             raise ProjectionError(
@@ -623,5 +651,12 @@ class PointServo:
         e = self.error(uv, uv_star, Z, Z_star)
         xy = normalised_from_pixel(uv, self.K)
         lam = _gain(self.gain, np.linalg.norm(uv - uv_star, axis=-1))[..., None]
-        V = np.stack([Z * e[..., 0] + xy[..., 0] * e[..., 2], Z * e[..., 1] + xy[..., 1] * e[..., 2], e[..., 2]], axis=-1)
+        V = np.stack(
+            [
+                Z * e[..., 0] + xy[..., 0] * e[..., 2],
+                Z * e[..., 1] + xy[..., 1] * e[..., 2],
+                e[..., 2],
+            ],
+            axis=-1,
+        )
         return -lam * V

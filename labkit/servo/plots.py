@@ -39,8 +39,12 @@ def plot_result(result, path=None, run: int = 0, title: str = ""):
     k = np.arange(n + 1)
     tiny = 1e-12
     ax[1].semilogy(k, np.maximum(result.error_px[: n + 1, run], tiny), label="image error (px)")
-    ax[1].semilogy(k, np.maximum(1e3 * result.error_m[: n + 1, run], tiny), label="position error (mm)")
-    ax[1].semilogy(k, np.maximum(result.error_deg[: n + 1, run], tiny), label="rotation error (deg)")
+    ax[1].semilogy(
+        k, np.maximum(1e3 * result.error_m[: n + 1, run], tiny), label="position error (mm)"
+    )
+    ax[1].semilogy(
+        k, np.maximum(result.error_deg[: n + 1, run], tiny), label="rotation error (deg)"
+    )
     ax[1].set(xlabel="iteration", title=f"errors: {result.reason[run]}")
     ax[1].legend()
     tw = result.twist[:n, run]

@@ -26,9 +26,21 @@ from labkit.kinematics.dh import inverse_transform, pose_from_rotation_translati
 from labkit.servo.laws import AdaptiveGain, PointServo
 from labkit.servo.robot import joint_velocities_from_twist, orientation_hold
 from labkit.servo.sim import DT, STEREO_BASELINE, Errors
-from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at, normalised_from_pixel, pixel_from_normalised
+from labkit.vision.camera import (
+    PinholeCamera,
+    intrinsics_matrix,
+    look_at,
+    normalised_from_pixel,
+    pixel_from_normalised,
+)
 
-__all__ = ["PointScenario", "PointResult", "simulate_point_servo", "look_then_move_error", "POINT_DEPTH_MODES"]
+__all__ = [
+    "PointScenario",
+    "PointResult",
+    "simulate_point_servo",
+    "look_then_move_error",
+    "POINT_DEPTH_MODES",
+]
 
 #: Where the point servo's depths come from.
 POINT_DEPTH_MODES = ("plane", "stereo", "true")
@@ -64,11 +76,15 @@ class PointScenario:
         """``n`` start joints (n, 6): the tool 4-12 cm above the target and up to 6 cm beside it."""
         rng = np.random.default_rng(seed)
         off = np.column_stack([rng.uniform(-0.06, 0.06, (n, 2)), rng.uniform(0.04, 0.12, n)])
-        T = pose_from_rotation_translation(np.broadcast_to(self.R_tool, (n, 3, 3)), self.p_target + off)
+        T = pose_from_rotation_translation(
+            np.broadcast_to(self.R_tool, (n, 3, 3)), self.p_target + off
+        )
         q_ref = np.radians([0.0, 20.0, -10.0, 0.0, -35.0, 0.0])
         q, found = self.arm.ik_tool(T).nearest(q_ref)
         if not found.all():
-            raise UnreachableError(f"{int((~found).sum())} of {n} point-servo starts are unreachable")
+            raise UnreachableError(
+                f"{int((~found).sum())} of {n} point-servo starts are unreachable"
+            )
         return q
 
 
@@ -78,10 +94,10 @@ class PointResult:
 
     reason: np.ndarray
     iterations: np.ndarray
-    uv: np.ndarray          # (T + 1, B, 2) marker pixel
-    uv_target: np.ndarray   # (B, 2) target pixel as measured (the goal)
-    error_px: np.ndarray    # (T + 1, B)
-    error_m: np.ndarray     # (T + 1, B) true distance tool point - target
+    uv: np.ndarray  # (T + 1, B, 2) marker pixel
+    uv_target: np.ndarray  # (B, 2) target pixel as measured (the goal)
+    error_px: np.ndarray  # (T + 1, B)
+    error_m: np.ndarray  # (T + 1, B) true distance tool point - target
 
     def final(self, name: str) -> np.ndarray:
         a = getattr(self, name)
@@ -90,15 +106,26 @@ class PointResult:
 
 def _depth(cam_T, ray_uv, K, height):
     """Camera-frame depth Z of the point where the ray of pixel ``ray_uv`` (believed K) meets z_B = height."""
-    xy1 = np.concatenate([normalised_from_pixel(ray_uv, K), np.ones(ray_uv.shape[:-1] + (1,))], axis=-1)
+    xy1 = np.concatenate(
+        [normalised_from_pixel(ray_uv, K), np.ones(ray_uv.shape[:-1] + (1,))], axis=-1
+    )
     R, t = cam_T[:3, :3], cam_T[:3, 3]
     d_B = xy1 @ R.T  # direction with Z_C = 1
     lam = (height - t[2]) / d_B[..., 2]
     return lam  # = Z_C since the direction has unit camera-frame depth
 
 
-def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(), *, depth: str = "plane",
-                         gain=None, dt: float = DT, max_iter: int = 300, rot_gain: float = 4.0) -> PointResult:
+def simulate_point_servo(
+    scenario: PointScenario,
+    q0,
+    errors: Errors = Errors(),
+    *,
+    depth: str = "plane",
+    gain=None,
+    dt: float = DT,
+    max_iter: int = 300,
+    rot_gain: float = 4.0,
+) -> PointResult:
     """Close the loop on the marker and target pixels; see the module docstring.
 
     Examples
@@ -132,7 +159,9 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
         if depth == "plane":
             Z = _depth(T_hat, uv, K_hat, p_B_height)
         elif depth == "stereo":
-            disp = K[0, 0] * STEREO_BASELINE / P_C[..., 2] + errors.pixel_noise * np.sqrt(2) * rng.standard_normal(P_C.shape[:-1])
+            disp = K[0, 0] * STEREO_BASELINE / P_C[..., 2] + errors.pixel_noise * np.sqrt(
+                2
+            ) * rng.standard_normal(P_C.shape[:-1])
             Z = K_hat[0, 0] * STEREO_BASELINE / disp
         else:
             Z = P_C[..., 2] * errors.depth
@@ -154,18 +183,34 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
         uv_m, Zm = measure(P_C, p7[:, 2])
         if prev is not None and errors.drop_rate > 0:
             drop = rng.random(B) < errors.drop_rate
-            uv_m, Zm, uv_t_meas, Zt = (np.where(drop[:, None], prev[0], uv_m), np.where(drop, prev[1], Zm),
-                                        np.where(drop[:, None], prev[2], uv_t_meas), np.where(drop, prev[3], Zt))
+            uv_m, Zm, uv_t_meas, Zt = (
+                np.where(drop[:, None], prev[0], uv_m),
+                np.where(drop, prev[1], Zm),
+                np.where(drop[:, None], prev[2], uv_t_meas),
+                np.where(drop, prev[3], Zt),
+            )
         prev = (uv_m, Zm, uv_t_meas, Zt)
         e_px_true = np.linalg.norm(uv_true - uv_t, axis=-1)
         e_m = np.linalg.norm(p7 - scenario.p_target, axis=-1)
         for lst, val in ((rec_uv, uv_true), (rec_px, e_px_true), (rec_m, e_m)):
-            lst.append(np.where(active.reshape((B,) + (1,) * (val.ndim - 1)), val, lst[-1]) if lst else val.copy())
+            lst.append(
+                np.where(active.reshape((B,) + (1,) * (val.ndim - 1)), val, lst[-1])
+                if lst
+                else val.copy()
+            )
         e = law.error(uv_m, uv_t_meas, Zm, Zt)
         done = (np.linalg.norm(uv_m - uv_t_meas, axis=-1) < TOL_PX) & (np.abs(e[:, 2]) < TOL_Z)
         w, h = scenario.camera.width, scenario.camera.height
-        lost = (P_C[:, 2] <= 0) | (uv_true[:, 0] < 0) | (uv_true[:, 0] > w - 1) | (uv_true[:, 1] < 0) | (uv_true[:, 1] > h - 1)
-        stop = np.where(done, "converged", np.where(lost, "lost_feature", np.where(e_m > 0.5, "diverged", "")))
+        lost = (
+            (P_C[:, 2] <= 0)
+            | (uv_true[:, 0] < 0)
+            | (uv_true[:, 0] > w - 1)
+            | (uv_true[:, 1] < 0)
+            | (uv_true[:, 1] > h - 1)
+        )
+        stop = np.where(
+            done, "converged", np.where(lost, "lost_feature", np.where(e_m > 0.5, "diverged", ""))
+        )
         newly = active & (stop != "")
         reason[newly], iters[newly] = stop[newly], k
         active &= ~newly
@@ -178,7 +223,14 @@ def simulate_point_servo(scenario: PointScenario, q0, errors: Errors = Errors(),
         qd[~active] = 0.0
         q = q + qd * dt
     T = len(rec_uv) - 1
-    return PointResult(reason.astype(str), np.minimum(iters, T), np.array(rec_uv), uv_t.copy(), np.array(rec_px), np.array(rec_m))
+    return PointResult(
+        reason.astype(str),
+        np.minimum(iters, T),
+        np.array(rec_uv),
+        uv_t.copy(),
+        np.array(rec_px),
+        np.array(rec_m),
+    )
 
 
 def look_then_move_error(scenario: PointScenario, errors: Errors = Errors()) -> float:

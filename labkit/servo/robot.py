@@ -68,7 +68,9 @@ SINGULAR_VALUE_THRESHOLD = 0.05
 LIMIT_MARGIN = np.radians(2.0)
 
 
-def damped_pinv(J, damping: float = DAMPING, threshold: float = SINGULAR_VALUE_THRESHOLD) -> np.ndarray:
+def damped_pinv(
+    J, damping: float = DAMPING, threshold: float = SINGULAR_VALUE_THRESHOLD
+) -> np.ndarray:
     r"""Damped pseudo-inverse (..., n, m) of J (..., m, n), vectorised over the leading axes.
 
     .. math::
@@ -97,9 +99,17 @@ def damped_pinv(J, damping: float = DAMPING, threshold: float = SINGULAR_VALUE_T
     return np.einsum("...ji,...j,...kj->...ik", Vt, inv, U)
 
 
-def joint_velocities_from_twist(arm, q, twist, *, dt: float | None = None, damping: float = DAMPING,
-                                threshold: float = SINGULAR_VALUE_THRESHOLD, limit_margin: float = LIMIT_MARGIN,
-                                J=None) -> np.ndarray:
+def joint_velocities_from_twist(
+    arm,
+    q,
+    twist,
+    *,
+    dt: float | None = None,
+    damping: float = DAMPING,
+    threshold: float = SINGULAR_VALUE_THRESHOLD,
+    limit_margin: float = LIMIT_MARGIN,
+    J=None,
+) -> np.ndarray:
     r"""Joint velocities (..., 6) that realise the tool twist (..., 6), damped and limit-aware.
 
     1. :math:`\dot q = J^\#(q)\,V` with :func:`damped_pinv` of ``arm.jacobian(q, tool=True)``;
@@ -142,7 +152,9 @@ def joint_velocities_from_twist(arm, q, twist, *, dt: float | None = None, dampi
     if dt is not None:
         if not dt > 0:
             raise ConfigurationError(f"dt must be > 0 s, got {dt}")
-        room_lo = np.minimum(arm.q_min + limit_margin - q, 0.0)  # <= 0: how far each joint may go down
+        room_lo = np.minimum(
+            arm.q_min + limit_margin - q, 0.0
+        )  # <= 0: how far each joint may go down
         room_hi = np.maximum(arm.q_max - limit_margin - q, 0.0)
         step = qd * dt
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -194,7 +206,9 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
         wB = -np.einsum("...ij,...j->...i", R, w)
         vB = np.einsum("...ij,...j->...i", R, -v - np.cross(w, P7C))
     else:
-        raise ConfigurationError(f"configuration must be one of {CONFIGURATIONS}, got {configuration!r}")
+        raise ConfigurationError(
+            f"configuration must be one of {CONFIGURATIONS}, got {configuration!r}"
+        )
     return np.concatenate([vB, wB], axis=-1)
 
 

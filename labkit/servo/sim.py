@@ -61,9 +61,24 @@ from labkit.servo.robot import (
 from labkit.vision.camera import PinholeCamera, intrinsics_matrix, look_at, pixel_from_normalised
 
 __all__ = [
-    "DT", "MAX_ITER", "TOL_PX", "TOL_M", "TOL_DEG", "STALL_WINDOW", "STALL_FRACTION", "DIVERGED_M",
-    "LAWS", "Scenario", "Errors", "Belief", "ServoResult", "make_law", "simulate", "random_starts",
-    "start_with_pixel_error", "perturb_pose",
+    "DT",
+    "MAX_ITER",
+    "TOL_PX",
+    "TOL_M",
+    "TOL_DEG",
+    "STALL_WINDOW",
+    "STALL_FRACTION",
+    "DIVERGED_M",
+    "LAWS",
+    "Scenario",
+    "Errors",
+    "Belief",
+    "ServoResult",
+    "make_law",
+    "simulate",
+    "random_starts",
+    "start_with_pixel_error",
+    "perturb_pose",
 ]
 
 #: Control period, s (a 25 Hz camera).
@@ -113,7 +128,9 @@ class Scenario:
 
     def __post_init__(self):
         if self.configuration not in CONFIGURATIONS:
-            raise ConfigurationError(f"configuration must be one of {CONFIGURATIONS}, got {self.configuration!r}")
+            raise ConfigurationError(
+                f"configuration must be one of {CONFIGURATIONS}, got {self.configuration!r}"
+            )
 
     @classmethod
     def eye_in_hand(cls, side: float = 0.05, depth: float = 0.3):
@@ -121,7 +138,9 @@ class Scenario:
         from labkit.kinematics import SEED_ARM as arm
 
         cam = PinholeCamera(intrinsics_matrix(600.0, 600.0, 320.0, 240.0), 640, 480)
-        T_7C = pose_from_rotation_translation(np.eye(3), [0.0, 0.06, -0.02])  # beside the gripper, looking along it
+        T_7C = pose_from_rotation_translation(
+            np.eye(3), [0.0, 0.06, -0.02]
+        )  # beside the gripper, looking along it
         centre = np.array([0.38, 0.05, -0.42])
         T_BO = pose_from_rotation_translation(np.eye(3), centre)
         T_BC = look_at(centre + [0.0, 0.0, depth], centre, up=[1.0, 0.0, 0.0])
@@ -139,9 +158,13 @@ class Scenario:
         from labkit.kinematics.dh import rot_y
 
         cam = PinholeCamera(intrinsics_matrix(600.0, 600.0, 320.0, 240.0), 640, 480)
-        T_7O = pose_from_rotation_translation(np.eye(3), [0.0, 0.0, -0.03])  # plate just above the tool point
+        T_7O = pose_from_rotation_translation(
+            np.eye(3), [0.0, 0.0, -0.03]
+        )  # plate just above the tool point
         R_down = look_at([0, 0, 0], [0, 0, -1.0], up=[1.0, 0.0, 0.0])[:3, :3]
-        T_B7 = pose_from_rotation_translation(rot_y(np.radians(30.0))[:3, :3] @ R_down, [0.35, 0.03, -0.15])
+        T_B7 = pose_from_rotation_translation(
+            rot_y(np.radians(30.0))[:3, :3] @ R_down, [0.35, 0.03, -0.15]
+        )
         q_goal = _goal_joints(arm, T_B7)
         plate = (T_B7 @ T_7O)[:3, 3]
         T_BC = look_at(plate - depth * T_B7[:3, 2], plate, up=[1.0, 0.0, 0.0])
@@ -174,8 +197,13 @@ class Scenario:
     def visible(self, P_C, uv, margin: float = 0.0) -> np.ndarray:
         """True where a point is in front of the camera and inside the image (..., N)."""
         w, h = self.camera.width, self.camera.height
-        return ((P_C[..., 2] > _MIN_Z) & (uv[..., 0] >= margin) & (uv[..., 0] <= w - 1 - margin)
-                & (uv[..., 1] >= margin) & (uv[..., 1] <= h - 1 - margin))
+        return (
+            (P_C[..., 2] > _MIN_Z)
+            & (uv[..., 0] >= margin)
+            & (uv[..., 0] <= w - 1 - margin)
+            & (uv[..., 1] >= margin)
+            & (uv[..., 1] <= h - 1 - margin)
+        )
 
     @property
     def uv_star(self) -> np.ndarray:
@@ -228,7 +256,9 @@ class Errors:
 
     def __post_init__(self):
         if not self.focal > -1 or not self.depth > 0:
-            raise ConfigurationError(f"need focal error > -1 and depth factor > 0, got {self.focal}, {self.depth}")
+            raise ConfigurationError(
+                f"need focal error > -1 and depth factor > 0, got {self.focal}, {self.depth}"
+            )
         if self.pixel_noise < 0 or not 0 <= self.drop_rate < 1:
             raise ConfigurationError("pixel_noise must be >= 0 px and drop_rate in [0, 1)")
 
@@ -241,7 +271,8 @@ class Errors:
         rng = np.random.default_rng([self.seed, 1])
         a, b = rng.normal(size=3), rng.normal(size=3)
         dT = pose_from_rotation_translation(
-            matrix_from_rotvec(np.radians(self.extrinsic_deg) * a / np.linalg.norm(a)), self.extrinsic_m * b / np.linalg.norm(b)
+            matrix_from_rotvec(np.radians(self.extrinsic_deg) * a / np.linalg.norm(a)),
+            self.extrinsic_m * b / np.linalg.norm(b),
         )
         return Belief(K, scenario.T_ext @ dT, float(self.depth))
 
@@ -255,7 +286,14 @@ class Belief:
     depth: float = 1.0
 
 
-def make_law(name: str, scenario: Scenario, errors: Errors = Errors(), gain=None, depth: str = "true", switch_px: float = 40.0):
+def make_law(
+    name: str,
+    scenario: Scenario,
+    errors: Errors = Errors(),
+    gain=None,
+    depth: str = "true",
+    switch_px: float = 40.0,
+):
     """Build law ``name`` (one of :data:`LAWS`) with what the controller believes.
 
     ``gain`` defaults to :class:`~labkit.servo.laws.AdaptiveGain`; ``depth`` is IBVS's depth
@@ -273,8 +311,11 @@ def make_law(name: str, scenario: Scenario, errors: Errors = Errors(), gain=None
         return PBVS(b.K, scenario.model * b.depth, gain=gain)
     if name == "direct":
         return DirectMapping.from_goal(b.K, scenario.uv_star, Z_star, gain=gain)
-    return Switching(PBVS(b.K, scenario.model * b.depth, gain=gain), IBVS(b.K, Z_star, depth=depth, gain=gain),
-                     switch_px=switch_px)
+    return Switching(
+        PBVS(b.K, scenario.model * b.depth, gain=gain),
+        IBVS(b.K, Z_star, depth=depth, gain=gain),
+        switch_px=switch_px,
+    )
 
 
 # -- results ---------------------------------------------------------------------------------
@@ -323,8 +364,18 @@ class ServoResult:
         return np.where(below.any(axis=0), np.argmax(below, axis=0), -1)
 
 
-def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: float = DT, max_iter: int = MAX_ITER,
-             tol_px: float = TOL_PX, tol_m: float = TOL_M, tol_deg: float = TOL_DEG) -> ServoResult:
+def simulate(
+    scenario: Scenario,
+    law,
+    q0,
+    errors: Errors = Errors(),
+    *,
+    dt: float = DT,
+    max_iter: int = MAX_ITER,
+    tol_px: float = TOL_PX,
+    tol_m: float = TOL_M,
+    tol_deg: float = TOL_DEG,
+) -> ServoResult:
     """Run ``law`` from joints ``q0`` (B, 6) or (6,) until each run stops; see the module docstring.
 
     Examples
@@ -362,7 +413,9 @@ def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: floa
         e_m = np.linalg.norm(T07[:, :3, 3] - T7_goal[:3, 3], axis=-1)
         e_deg = np.degrees(angle_between(T07[:, :3, :3], T7_goal[:3, :3]))
         for key, val in (("uv", uv), ("px", e_px), ("m", e_m), ("deg", e_deg), ("q", q)):
-            rec[key].append(np.where(_bcast(active, val), val, rec[key][-1]) if rec[key] else val.copy())
+            rec[key].append(
+                np.where(_bcast(active, val), val, rec[key][-1]) if rec[key] else val.copy()
+            )
         # -- stop? --
         stop = np.full(B, "", dtype=object)
         stop[(e_px < tol_px) & (e_m < tol_m) & (e_deg < tol_deg)] = "converged"
@@ -373,13 +426,24 @@ def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: floa
         stop[(stop == "") & bad] = "diverged"
         if k >= STALL_WINDOW:
             old = [np.asarray(rec[n][k - STALL_WINDOW]) for n in ("px", "m", "deg")]
-            progress = ((e_px < (1 - STALL_FRACTION) * old[0]) | (e_m < (1 - STALL_FRACTION) * old[1])
-                        | (e_deg < (1 - STALL_FRACTION) * old[2]))
-            at_limit = ((q <= arm.q_min + LIMIT_MARGIN + 1e-3) | (q >= arm.q_max - LIMIT_MARGIN - 1e-3)).any(axis=-1)
-            growing = ((e_px > (1 + STALL_FRACTION) * old[0]) | (e_m > (1 + STALL_FRACTION) * old[1])
-                       | (e_deg > (1 + STALL_FRACTION) * old[2]))
+            progress = (
+                (e_px < (1 - STALL_FRACTION) * old[0])
+                | (e_m < (1 - STALL_FRACTION) * old[1])
+                | (e_deg < (1 - STALL_FRACTION) * old[2])
+            )
+            at_limit = (
+                (q <= arm.q_min + LIMIT_MARGIN + 1e-3) | (q >= arm.q_max - LIMIT_MARGIN - 1e-3)
+            ).any(axis=-1)
+            growing = (
+                (e_px > (1 + STALL_FRACTION) * old[0])
+                | (e_m > (1 + STALL_FRACTION) * old[1])
+                | (e_deg > (1 + STALL_FRACTION) * old[2])
+            )
             stall = (stop == "") & ~progress & ~growing
-            singular = np.linalg.svd(arm.jacobian(q, tool=True), compute_uv=False)[:, -1] < SINGULAR_VALUE_THRESHOLD / 2
+            singular = (
+                np.linalg.svd(arm.jacobian(q, tool=True), compute_uv=False)[:, -1]
+                < SINGULAR_VALUE_THRESHOLD / 2
+            )
             stop[stall & at_limit] = "joint_limit"
             stop[stall & ~at_limit & singular] = "singularity"
             stop[stall & ~at_limit & ~singular] = "local_minimum"
@@ -406,7 +470,9 @@ def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: floa
         # runs that stopped see their goal, so every law computes a zero twist for them
         uv_in = np.where(active[:, None, None], uv_meas, uv_star)
         Z_in = np.where(active[:, None], Z_meas, Z_star * belief.depth)
-        v_c = law.twist(uv_in, uv_star, Z=Z_in)  # (N, 2): every law broadcasts the goal (PBVS solves its PnP once)
+        v_c = law.twist(
+            uv_in, uv_star, Z=Z_in
+        )  # (N, 2): every law broadcasts the goal (PBVS solves its PnP once)
         T_BC_hat = scenario.camera_pose(q, belief.T_ext)
         V = tool_twist_from_camera_twist(v_c, T_BC_hat, T07[:, :3, 3], scenario.configuration)
         qd = joint_velocities_from_twist(arm, q, V, dt=dt)
@@ -418,10 +484,16 @@ def simulate(scenario: Scenario, law, q0, errors: Errors = Errors(), *, dt: floa
     iters = np.minimum(iters, T)
     z6 = np.zeros((0, B, 6))
     return ServoResult(
-        reason=reason.astype(str), iterations=iters, uv=np.array(rec["uv"]), error_px=np.array(rec["px"]),
-        error_m=np.array(rec["m"]), error_deg=np.array(rec["deg"]),
-        twist=np.array(rec["twist"]) if rec["twist"] else z6, qdot=np.array(rec["qdot"]) if rec["qdot"] else z6,
-        q=np.array(rec["q"]), uv_star=uv_star,
+        reason=reason.astype(str),
+        iterations=iters,
+        uv=np.array(rec["uv"]),
+        error_px=np.array(rec["px"]),
+        error_m=np.array(rec["m"]),
+        error_deg=np.array(rec["deg"]),
+        twist=np.array(rec["twist"]) if rec["twist"] else z6,
+        qdot=np.array(rec["qdot"]) if rec["qdot"] else z6,
+        q=np.array(rec["q"]),
+        uv_star=uv_star,
     )
 
 
@@ -444,7 +516,9 @@ def perturb_pose(n: int, seed, max_m=(0.06, 0.06, 0.08), max_deg: float = 25.0) 
 def _joints_from_perturbation(scenario: Scenario, dT) -> tuple[np.ndarray, np.ndarray]:
     arm = scenario.arm
     T7 = arm.fk_tool(scenario.q_goal)
-    if scenario.configuration == "eye_in_hand":  # move the camera about its goal pose, in the camera frame
+    if (
+        scenario.configuration == "eye_in_hand"
+    ):  # move the camera about its goal pose, in the camera frame
         T7_new = T7 @ scenario.T_ext @ dT @ inverse_transform(scenario.T_ext)
     else:  # move the plate (tool) about its goal pose, in the tool frame
         T7_new = T7 @ dT
@@ -455,7 +529,9 @@ def _joints_from_perturbation(scenario: Scenario, dT) -> tuple[np.ndarray, np.nd
     return q, found
 
 
-def random_starts(scenario: Scenario, n: int, seed: int = 0, max_m=(0.06, 0.06, 0.08), max_deg: float = 25.0) -> np.ndarray:
+def random_starts(
+    scenario: Scenario, n: int, seed: int = 0, max_m=(0.06, 0.06, 0.08), max_deg: float = 25.0
+) -> np.ndarray:
     """``n`` start joints (n, 6) around the goal from which the target is seen (10 px inside
     the image) and that lie within the joint limits; seeded and deterministic.
 
@@ -469,11 +545,15 @@ def random_starts(scenario: Scenario, n: int, seed: int = 0, max_m=(0.06, 0.06, 
         tries += 1
     q = np.concatenate(out)[:n]
     if len(q) < n:
-        raise UnreachableError(f"only {len(q)} of {n} random starts are reachable and see the target; shrink max_m / max_deg")
+        raise UnreachableError(
+            f"only {len(q)} of {n} random starts are reachable and see the target; shrink max_m / max_deg"
+        )
     return q
 
 
-def start_with_pixel_error(scenario: Scenario, error_px: float = 250.0, seed: int = 0, max_deg: float = 20.0) -> np.ndarray:
+def start_with_pixel_error(
+    scenario: Scenario, error_px: float = 250.0, seed: int = 0, max_deg: float = 20.0
+) -> np.ndarray:
     """Start joints (6,) whose largest feature error is ``error_px`` pixels (a scaled random motion).
 
     A random motion (translation and rotation of random directions) is scaled by bisection
@@ -485,7 +565,11 @@ def start_with_pixel_error(scenario: Scenario, error_px: float = 250.0, seed: in
         w, t = _log(dT0)
         lo, hi = 0.0, 1.0
         q_hi, ok = _joints_from_perturbation(scenario, _exp(w * hi, t * hi)[None])
-        if not ok[0] or pixel_error(scenario.pixels(scenario.points_in_camera(q_hi[0])), scenario.uv_star) < error_px:
+        if (
+            not ok[0]
+            or pixel_error(scenario.pixels(scenario.points_in_camera(q_hi[0])), scenario.uv_star)
+            < error_px
+        ):
             continue
         for _ in range(50):
             mid = 0.5 * (lo + hi)
@@ -495,7 +579,9 @@ def start_with_pixel_error(scenario: Scenario, error_px: float = 250.0, seed: in
         q, ok = _joints_from_perturbation(scenario, _exp(w * hi, t * hi)[None])
         if ok[0]:
             return q[0]
-    raise UnreachableError(f"found no reachable start with a {error_px} px error; try a smaller error")
+    raise UnreachableError(
+        f"found no reachable start with a {error_px} px error; try a smaller error"
+    )
 
 
 def _log(T):

@@ -10,9 +10,18 @@ Names load on first use, so ``labkit --help`` does not start PyBullet.
 import importlib
 
 _EXPORTS = {
-    "BenchLayout": "bench", "BenchWorld": "bench", "RigIO": "bench", "DEFAULT_LAYOUT": "bench",
-    "Coordinator": "coordinator", "Failure": "coordinator", "PickReport": "coordinator", "State": "coordinator",
-    "BenchRig": "trial", "Faults": "trial", "RigSetup": "trial", "TrialResult": "trial",
+    "BenchLayout": "bench",
+    "BenchWorld": "bench",
+    "RigIO": "bench",
+    "DEFAULT_LAYOUT": "bench",
+    "Coordinator": "coordinator",
+    "Failure": "coordinator",
+    "PickReport": "coordinator",
+    "State": "coordinator",
+    "BenchRig": "trial",
+    "Faults": "trial",
+    "RigSetup": "trial",
+    "TrialResult": "trial",
 }
 __all__ = list(_EXPORTS)
 

@@ -26,10 +26,20 @@ import pybullet
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
 from labkit.sim.client import TIME_STEP, SimIO, Simulation
-from labkit.sim.gripper import FINGER_FORCE, FINGER_JOINTS, FINGER_MAX_OPENING, gripper_urdf_fragment
+from labkit.sim.gripper import (
+    FINGER_FORCE,
+    FINGER_JOINTS,
+    FINGER_MAX_OPENING,
+    gripper_urdf_fragment,
+)
 from labkit.sim.produce import Placed
-from labkit.vision.camera import camera_from_pybullet, look_at, pybullet_from_camera
-from labkit.vision.camera import PinholeCamera, intrinsics_matrix
+from labkit.vision.camera import (
+    PinholeCamera,
+    camera_from_pybullet,
+    intrinsics_matrix,
+    look_at,
+    pybullet_from_camera,
+)
 
 __all__ = ["BenchLayout", "BenchWorld", "RigIO", "DEFAULT_LAYOUT"]
 
@@ -111,8 +121,10 @@ BIN_THICKNESS = 0.006
 
 def _make_table(p) -> int:
     return p.createMultiBody(
-        0, p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF),
-        p.createVisualShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF, rgbaColor=TABLE_RGBA), TABLE_CENTRE,
+        0,
+        p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF),
+        p.createVisualShape(pybullet.GEOM_BOX, halfExtents=TABLE_HALF, rgbaColor=TABLE_RGBA),
+        TABLE_CENTRE,
     )
 
 
@@ -153,7 +165,9 @@ class BenchWorld:
         self.sim = Simulation(gui=self.gui)
         self._urdf_dir = tempfile.TemporaryDirectory(prefix="labkit-rig-")
         self.urdf_path = Path(self._urdf_dir.name) / "seed_arm_gripper.urdf"
-        self.urdf_path.write_text(urdf_from_arm(SEED_ARM, name="seed_arm_gripper", extra=gripper_urdf_fragment()))
+        self.urdf_path.write_text(
+            urdf_from_arm(SEED_ARM, name="seed_arm_gripper", extra=gripper_urdf_fragment())
+        )
         T_BC = look_at(TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET, up=(-1.0, 0.0, 0.0))
         if self.camera_offset is not None:
             T_BC = T_BC @ np.asarray(self.camera_offset, dtype=np.float64)
@@ -161,7 +175,9 @@ class BenchWorld:
         self.T_WB[2, 3] = PEDESTAL_HEIGHT
         self.T_WC_true = self.T_WB @ T_BC
         cam = self.layout.datasheet_camera()
-        self._view, self._proj = pybullet_from_camera(cam.K, self.T_WC_true, cam.width, cam.height, near=0.05, far=3.0)
+        self._view, self._proj = pybullet_from_camera(
+            cam.K, self.T_WC_true, cam.width, cam.height, near=0.05, far=3.0
+        )
         self._bg = None  # the table's image and depth (see render), made on first use
         self.reset()
 
@@ -174,18 +190,29 @@ class BenchWorld:
         self.after_capture = []
         self.image_filter = None
         self.drop_probability, self.drop_rng = 0.0, None
-        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, solverResidualThreshold=SOLVER_RESIDUAL,
-                                   deterministicOverlappingPairs=1)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=SOLVER_ITERATIONS,
+            solverResidualThreshold=SOLVER_RESIDUAL,
+            deterministicOverlappingPairs=1,
+        )
         L = self.layout
         self.table = _make_table(p)
         self.bin = self._make_bin()
-        self.robot = p.loadURDF(str(self.urdf_path), basePosition=self.T_WB[:3, 3].tolist(), useFixedBase=True,
-                                flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self.robot = p.loadURDF(
+            str(self.urdf_path),
+            basePosition=self.T_WB[:3, 3].tolist(),
+            useFixedBase=True,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        )
         # (Filtering the resting contacts of the bolted pedestal and the bin with the table would halve
         # the cost of a resting step, but it changes how the solver resolves the other contacts: two of
         # the 200 experiment descents then trip the collision limit. Left on until that is understood.)
-        names = {p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))}
-        links = {p.getJointInfo(self.robot, j)[12].decode(): j for j in range(p.getNumJoints(self.robot))}
+        names = {
+            p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))
+        }
+        links = {
+            p.getJointInfo(self.robot, j)[12].decode(): j for j in range(p.getNumJoints(self.robot))
+        }
         self.arm_joints = [names[n] for n in JOINT_NAMES[:6]]
         self.finger_joints = [names[n] for n in FINGER_JOINTS]
         self.finger_links = [links["finger_left"], links["finger_right"]]
@@ -196,12 +223,21 @@ class BenchWorld:
         # a robot held still would fall asleep, and a sleeping body ignores its motors (the hand
         # would not open over the bin): the robot never sleeps
         for link in range(-1, p.getNumJoints(self.robot)):
-            p.changeDynamics(self.robot, link, activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING)
+            p.changeDynamics(
+                self.robot, link, activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING
+            )
         # the fingers are coupled like a rack and pinion: they close symmetrically and centre the
         # object (gear constraint as in PyBullet's own Panda example; a stiffer one jams on release)
-        gear = p.createConstraint(self.robot, self.finger_joints[0], self.robot, self.finger_joints[1],
-                                  jointType=pybullet.JOINT_GEAR, jointAxis=[0, 1, 0],
-                                  parentFramePosition=[0, 0, 0], childFramePosition=[0, 0, 0])
+        gear = p.createConstraint(
+            self.robot,
+            self.finger_joints[0],
+            self.robot,
+            self.finger_joints[1],
+            jointType=pybullet.JOINT_GEAR,
+            jointAxis=[0, 1, 0],
+            parentFramePosition=[0, 0, 0],
+            childFramePosition=[0, 0, 0],
+        )
         p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=GEAR_MAX_FORCE)
         q0 = L.home if q is None else np.asarray(q, dtype=np.float64)
         for j, v in zip(self.arm_joints, q0):
@@ -210,12 +246,24 @@ class BenchWorld:
             p.resetJointState(self.robot, j, FINGER_MAX_OPENING)
         # the per-tick calls, bound once (constant arguments fixed)
         bind = self.sim.bind
-        self._arm_servo = bind(pybullet.setJointMotorControlArray, self.robot, self.arm_joints, pybullet.POSITION_CONTROL,
-                               forces=list(ARM_MAX_TORQUE), positionGains=[ARM_POSITION_GAIN] * 6,
-                               velocityGains=[ARM_VELOCITY_GAIN] * 6)
-        self._finger_servo = bind(pybullet.setJointMotorControlArray, self.robot, self.finger_joints,
-                                  pybullet.POSITION_CONTROL, forces=[FINGER_FORCE] * 2,
-                                  positionGains=[FINGER_POSITION_GAIN] * 2, velocityGains=[1.0] * 2)
+        self._arm_servo = bind(
+            pybullet.setJointMotorControlArray,
+            self.robot,
+            self.arm_joints,
+            pybullet.POSITION_CONTROL,
+            forces=list(ARM_MAX_TORQUE),
+            positionGains=[ARM_POSITION_GAIN] * 6,
+            velocityGains=[ARM_VELOCITY_GAIN] * 6,
+        )
+        self._finger_servo = bind(
+            pybullet.setJointMotorControlArray,
+            self.robot,
+            self.finger_joints,
+            pybullet.POSITION_CONTROL,
+            forces=[FINGER_FORCE] * 2,
+            positionGains=[FINGER_POSITION_GAIN] * 2,
+            velocityGains=[1.0] * 2,
+        )
         self._arm_states = bind(pybullet.getJointStates, self.robot, self.arm_joints)
         self._finger_states = bind(pybullet.getJointStates, self.robot, self.finger_joints)
         self.q_cmd = q0.copy()
@@ -231,16 +279,34 @@ class BenchWorld:
         L = self.layout
         cx, cy = L.bin_centre
         h, w, t = L.bin_half, L.bin_wall, BIN_THICKNESS
-        boxes = [((h + t, t, w / 2), (0, h + t, w / 2)), ((h + t, t, w / 2), (0, -h - t, w / 2)),
-                 ((t, h, w / 2), (h + t, 0, w / 2)), ((t, h, w / 2), (-h - t, 0, w / 2)), ((h, h, t / 2), (0, 0, t / 2))]
+        boxes = [
+            ((h + t, t, w / 2), (0, h + t, w / 2)),
+            ((h + t, t, w / 2), (0, -h - t, w / 2)),
+            ((t, h, w / 2), (h + t, 0, w / 2)),
+            ((t, h, w / 2), (-h - t, 0, w / 2)),
+            ((h, h, t / 2), (0, 0, t / 2)),
+        ]
         cols = [p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=e) for e, _ in boxes]
-        vis = [p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.35, 0.45, 0.6, 1]) for e, _ in boxes]
+        vis = [
+            p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.35, 0.45, 0.6, 1])
+            for e, _ in boxes
+        ]
         base = (self.T_WB @ np.array([cx, cy, L.table_z, 1.0]))[:3]
         return p.createMultiBody(
-            0, -1, -1, base.tolist(), linkMasses=[0] * 5, linkCollisionShapeIndices=cols, linkVisualShapeIndices=vis,
-            linkPositions=[o for _, o in boxes], linkOrientations=[[0, 0, 0, 1]] * 5,
-            linkInertialFramePositions=[[0, 0, 0]] * 5, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
-            linkParentIndices=[0] * 5, linkJointTypes=[pybullet.JOINT_FIXED] * 5, linkJointAxis=[[0, 0, 1]] * 5,
+            0,
+            -1,
+            -1,
+            base.tolist(),
+            linkMasses=[0] * 5,
+            linkCollisionShapeIndices=cols,
+            linkVisualShapeIndices=vis,
+            linkPositions=[o for _, o in boxes],
+            linkOrientations=[[0, 0, 0, 1]] * 5,
+            linkInertialFramePositions=[[0, 0, 0]] * 5,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
+            linkParentIndices=[0] * 5,
+            linkJointTypes=[pybullet.JOINT_FIXED] * 5,
+            linkJointAxis=[[0, 0, 1]] * 5,
         )
 
     def _make_produce(self, it: Placed) -> int:
@@ -258,23 +324,37 @@ class BenchWorld:
             quat = [0, 0, 0, 1]
         else:
             col = p.createCollisionShape(pybullet.GEOM_CAPSULE, radius=it.radius, height=it.length)
-            vis = p.createVisualShape(pybullet.GEOM_CAPSULE, radius=it.radius, length=it.length, rgbaColor=rgba)
+            vis = p.createVisualShape(
+                pybullet.GEOM_CAPSULE, radius=it.radius, length=it.length, rgbaColor=rgba
+            )
             # lying on its side, long axis along yaw
             quat = p.getQuaternionFromEuler([0.0, np.pi / 2, 0.0])
-            quat = p.multiplyTransforms([0, 0, 0], p.getQuaternionFromEuler([0, 0, it.yaw]), [0, 0, 0], quat)[1]
+            quat = p.multiplyTransforms(
+                [0, 0, 0], p.getQuaternionFromEuler([0, 0, it.yaw]), [0, 0, 0], quat
+            )[1]
         pos = (self.T_WB @ np.array([it.x, it.y, self.layout.table_z + it.radius, 1.0]))[:3]
         body = p.createMultiBody(s.mass, col, vis, pos.tolist(), quat)
         # produce at rest may sleep (it wakes when touched): half the cost of a step otherwise
-        p.changeDynamics(body, -1, lateralFriction=PRODUCE_FRICTION, rollingFriction=0.001, spinningFriction=0.001,
-                         activationState=pybullet.ACTIVATION_STATE_ENABLE_SLEEPING)
+        p.changeDynamics(
+            body,
+            -1,
+            lateralFriction=PRODUCE_FRICTION,
+            rollingFriction=0.001,
+            spinningFriction=0.001,
+            activationState=pybullet.ACTIVATION_STATE_ENABLE_SLEEPING,
+        )
         return body
 
     # -- commands and readings (used through RigIO) ----------------------------------------------
     def _apply_commands(self, qd_cmd=None) -> None:
         """Send the arm's targets (and feed-forward velocities; ``None``: zero) to its servos, and
         the fingers' target if it changed."""
-        self._arm_servo(targetPositions=self.q_cmd.tolist(),
-                        targetVelocities=_ZERO6 if qd_cmd is None else np.asarray(qd_cmd, dtype=np.float64).tolist())
+        self._arm_servo(
+            targetPositions=self.q_cmd.tolist(),
+            targetVelocities=_ZERO6
+            if qd_cmd is None
+            else np.asarray(qd_cmd, dtype=np.float64).tolist(),
+        )
         if self.s_cmd != self._s_sent:  # motor targets persist in PyBullet: send only a change
             self._finger_servo(targetPositions=[self.s_cmd] * 2)
             self._s_sent = self.s_cmd
@@ -288,9 +368,13 @@ class BenchWorld:
         for it in self.items:
             pos = self.sim.p.getBasePositionAndOrientation(it.body)[0]
             if np.linalg.norm(np.asarray(pos) - hand) < radius:
-                self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_WAKE_UP)
+                self.sim.p.changeDynamics(
+                    it.body, -1, activationState=pybullet.ACTIVATION_STATE_WAKE_UP
+                )
 
-    def sleep_resting_items(self, v_max: float = REST_SPEED, w_max: float = REST_SPIN, away_from_hand: bool = False) -> int:
+    def sleep_resting_items(
+        self, v_max: float = REST_SPEED, w_max: float = REST_SPIN, away_from_hand: bool = False
+    ) -> int:
         """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets a
         body sleep; a new scene's produce would be awake, and costly, through the whole approach).
         Returns how many items were put to sleep; moving ones (and, with ``away_from_hand``, those the
@@ -304,7 +388,9 @@ class BenchWorld:
                     continue  # the hand may be touching it
             v, w = self.sim.p.getBaseVelocity(it.body)
             if np.linalg.norm(v) < v_max and np.linalg.norm(w) < w_max:
-                self.sim.p.changeDynamics(it.body, -1, activationState=pybullet.ACTIVATION_STATE_SLEEP)
+                self.sim.p.changeDynamics(
+                    it.body, -1, activationState=pybullet.ACTIVATION_STATE_SLEEP
+                )
                 n += 1
         return n
 
@@ -329,7 +415,9 @@ class BenchWorld:
         if self._bg is None:
             self._bg = self._background()
         bg_rgb, bg_depth = self._bg
-        p.changeVisualShape(self.table, -1, rgbaColor=TABLE_RGBA[:3] + (0.0,))  # the renderer skips it
+        p.changeVisualShape(
+            self.table, -1, rgbaColor=TABLE_RGBA[:3] + (0.0,)
+        )  # the renderer skips it
         try:
             rgb, depth = self._render_raw(p)
         finally:
@@ -345,9 +433,18 @@ class BenchWorld:
 
     def _render_raw(self, p) -> tuple[np.ndarray, np.ndarray]:
         w, h = self.layout.image_size
-        img = p.getCameraImage(w, h, self._view, self._proj, renderer=pybullet.ER_TINY_RENDERER,
-                               flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
-        rgb = np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3])
+        img = p.getCameraImage(
+            w,
+            h,
+            self._view,
+            self._proj,
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            shadow=0,
+        )
+        rgb = np.ascontiguousarray(
+            np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3]
+        )
         return rgb, np.reshape(np.asarray(img[3], dtype=np.float32), (h, w))
 
     def _background(self) -> tuple[np.ndarray, np.ndarray]:

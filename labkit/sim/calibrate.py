@@ -66,7 +66,9 @@ def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
     return np.array(out)
 
 
-def self_calibrate(io, camera, layout, n_poses: int = 12, seed: int = 0, arm=None) -> CalibrationRun:
+def self_calibrate(
+    io, camera, layout, n_poses: int = 12, seed: int = 0, arm=None
+) -> CalibrationRun:
     """Calibrate the fixed camera's pose ``T_BC`` by showing the gripper's marker to it.
 
     Parameters
@@ -110,7 +112,9 @@ def self_calibrate(io, camera, layout, n_poses: int = 12, seed: int = 0, arm=Non
             "at the pick area, and is the marker's colour inside MARKER_HSV?"
         )
     cal = calibrate_eye_to_hand(np.array(T_BG), np.array(pixels), MARKER_IN_TOOL, camera)
-    return CalibrationRun(cal, int(n_poses), len(pixels), io.time - t_sim, time.perf_counter() - t_wall)
+    return CalibrationRun(
+        cal, int(n_poses), len(pixels), io.time - t_sim, time.perf_counter() - t_wall
+    )
 
 
 def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
@@ -124,7 +128,11 @@ def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
     from labkit.sim.produce import CATALOGUE, sample_layout
     from labkit.vision import PEPPER_HSV, clean_mask, find_blobs, hsv_threshold, smooth
 
-    groups = {"pepper": ("red_pepper", "yellow_pepper", "green_pepper"), "tomato": ("tomato",), "cucumber": ("cucumber",)}
+    groups = {
+        "pepper": ("red_pepper", "yellow_pepper", "green_pepper"),
+        "tomato": ("tomato",),
+        "cucumber": ("cucumber",),
+    }
     rng = np.random.default_rng(seed)
     t_wall = time.perf_counter()
     t_sim = 0.0
@@ -139,7 +147,13 @@ def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
             io.wait(0.2)
             t_sim += io.time
             img = smooth(io.capture(), "gaussian", 5, rgb=True)  # BGR
-            colour = {"red_pepper": "red", "yellow_pepper": "yellow", "green_pepper": "green", "tomato": "red", "cucumber": "green"}[name]
+            colour = {
+                "red_pepper": "red",
+                "yellow_pepper": "yellow",
+                "green_pepper": "green",
+                "tomato": "red",
+                "cucumber": "green",
+            }[name]
             mask = clean_mask(hsv_threshold(img, PEPPER_HSV[colour]))
             blobs = find_blobs(mask, min_area=100)
             if not blobs:

@@ -55,7 +55,12 @@ def pos_quat_from_pose(T) -> tuple[list[float], list[float]]:
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * np.sqrt(tr + 1.0)
-        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (R[2, 1] - R[1, 2]) / s,
+            (R[0, 2] - R[2, 0]) / s,
+            (R[1, 0] - R[0, 1]) / s,
+        )
     else:
         i = int(np.argmax(np.diag(R)))
         j, k = (i + 1) % 3, (i + 2) % 3
@@ -91,7 +96,9 @@ class Simulation:
         if not (0 < time_step <= 0.05):
             raise ConfigurationError(f"time_step must be in (0, 0.05] s, got {time_step}")
         if gui and not os.environ.get("DISPLAY"):
-            raise ConfigurationError("--gui needs a display (DISPLAY is not set); run without --gui")
+            raise ConfigurationError(
+                "--gui needs a display (DISPLAY is not set); run without --gui"
+            )
         mode = pybullet.GUI if gui else pybullet.DIRECT
         self.p = bullet_client.BulletClient(connection_mode=mode)
         self.time_step = float(time_step)

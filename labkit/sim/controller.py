@@ -77,7 +77,9 @@ class ArmController:
         if not sol.within_limits.any():
             return self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
         qs = sol.closest_representatives(q_ref)  # the short way round for joints spanning 2 pi
-        cost = np.where(sol.within_limits, (np.abs(qs - q_ref) / self.arm.v_max).max(axis=-1), np.inf)
+        cost = np.where(
+            sol.within_limits, (np.abs(qs - q_ref) / self.arm.v_max).max(axis=-1), np.inf
+        )
         return qs[int(np.argmin(cost))]
 
     def joints_along(self, poses, q_ref=None, prefer=None) -> list[np.ndarray]:
@@ -97,7 +99,9 @@ class ArmController:
             for T, s in zip(poses, sols):
                 if not s.within_limits.any():
                     self.arm.ik_nearest(T, q_ref, tool=True)  # raises with the reason
-            raise UnreachableError("no single IK branch reaches every pose of the pick within the joint limits")
+            raise UnreachableError(
+                "no single IK branch reaches every pose of the pick within the joint limits"
+            )
         best, best_cost = None, np.inf
         for b in np.flatnonzero(ok):
             qs, prev = [], q_ref
@@ -120,8 +124,14 @@ class ArmController:
 
     def plan_joints(self, q_goal, q_start=None):
         q_start = self._start(q_start)
-        return trapezoidal(q_start, q_goal, self.arm.v_max * SPEED_SCALE, self.arm.a_max * SPEED_SCALE,
-                           rate=self.rate, arm=self.arm)
+        return trapezoidal(
+            q_start,
+            q_goal,
+            self.arm.v_max * SPEED_SCALE,
+            self.arm.a_max * SPEED_SCALE,
+            rate=self.rate,
+            arm=self.arm,
+        )
 
     def plan_line(self, T_goal, q_start=None):
         """A straight tool line to ``T_goal``; near a singular wrist the line needs joint rates
@@ -131,8 +141,17 @@ class ArmController:
         err = None
         for k in LINE_SLOWDOWNS:
             try:
-                return cartesian_line(self.arm, T_start, T_goal, q_start, LINE_V * k, LINE_A * k * k,
-                                      LINE_W * k, LINE_DW * k * k, rate=self.rate)
+                return cartesian_line(
+                    self.arm,
+                    T_start,
+                    T_goal,
+                    q_start,
+                    LINE_V * k,
+                    LINE_A * k * k,
+                    LINE_W * k,
+                    LINE_DW * k * k,
+                    rate=self.rate,
+                )
             except TrajectoryError as exc:
                 if "limit of" not in str(exc):  # not a speed problem: slowing down cannot help
                     raise
@@ -153,7 +172,9 @@ class ArmController:
                 return MoveResult(False, True, self.io.time - t0, worst)
         settled = self.settle(traj.q[-1])
         worst = max(worst, settled)
-        return MoveResult(settled <= TRACKING_LIMIT, settled > TRACKING_LIMIT, self.io.time - t0, worst)
+        return MoveResult(
+            settled <= TRACKING_LIMIT, settled > TRACKING_LIMIT, self.io.time - t0, worst
+        )
 
     def settle(self, q_goal) -> float:
         """Hold ``q_goal`` until the joints are within :data:`SETTLE_TOL` or the timeout; returns
@@ -213,4 +234,3 @@ def down_pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     T[:3, 2] = [0.0, 0.0, -1.0]
     T[:3, 3] = [x, y, z]
     return T
-

@@ -35,7 +35,9 @@ class VisionInterface(Protocol):
     def targets(self, image):  # recognised peppers, best first
         ...
 
-    def finger_clearance(self, image, det, yaw: float, opening: float) -> float:  # 0 = fingers clear
+    def finger_clearance(
+        self, image, det, yaw: float, opening: float
+    ) -> float:  # 0 = fingers clear
         ...
 
 
@@ -152,7 +154,9 @@ class Coordinator:
         when the tool is right above the target, both seen by the same camera.
     """
 
-    def __init__(self, io, vision, layout, controller: ArmController | None = None, closed_loop: bool = False):
+    def __init__(
+        self, io, vision, layout, controller: ArmController | None = None, closed_loop: bool = False
+    ):
         self.io = io
         self.vision = vision
         self.layout = layout
@@ -195,11 +199,16 @@ class Coordinator:
             if image is not None:
                 return image
             self.io.wait(FRAME_RETRY_S)
-        raise _Abort(Failure.NOT_DETECTED, f"the camera delivered no frame for {what} ({MAX_LOOKS} tries)")
+        raise _Abort(
+            Failure.NOT_DETECTED, f"the camera delivered no frame for {what} ({MAX_LOOKS} tries)"
+        )
 
     def _move(self, result, what: str) -> None:
         if not result.ok:
-            raise _Abort(Failure.COLLISION, f"tracking lost during {what} ({result.max_tracking_error:.3f} rad)")
+            raise _Abort(
+                Failure.COLLISION,
+                f"tracking lost during {what} ({result.max_tracking_error:.3f} rad)",
+            )
 
     def _pick(self, rep: PickReport) -> None:
         io, L = self.io, self.layout
@@ -217,9 +226,13 @@ class Coordinator:
         why = ""
         # the first target the arm can reach whose fingers come down clear of its neighbours;
         # failing that, the first it can reach at all
-        clear = [self.vision.finger_clearance(image, d, d.yaw, FINGER_MAX_OPENING) <= MAX_FINGER_OVERLAP
-                 for d in targets]
-        for det in [d for d, ok in zip(targets, clear) if ok] + [d for d, ok in zip(targets, clear) if not ok]:
+        clear = [
+            self.vision.finger_clearance(image, d, d.yaw, FINGER_MAX_OPENING) <= MAX_FINGER_OVERLAP
+            for d in targets
+        ]
+        for det in [d for d, ok in zip(targets, clear) if ok] + [
+            d for d, ok in zip(targets, clear) if not ok
+        ]:
             try:
                 plan = self._plan(det)
                 rep.target = det
@@ -246,7 +259,10 @@ class Coordinator:
         gap = float(io.fingers().sum())  # the distance between the fingers' faces
         rep.grasp_opening = gap
         if gap < MIN_GRASP_GAP:
-            raise _Abort(Failure.GRASP_MISSED, f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them")
+            raise _Abort(
+                Failure.GRASP_MISSED,
+                f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them",
+            )
         rep.t_grasped = io.time
         self._enter(rep, State.LIFT)
         rep.t_lift_start = io.time
@@ -267,7 +283,10 @@ class Coordinator:
             io.grip(FINGER_MAX_OPENING)
             io.wait(RELEASE_TIME)
         if io.fingers().min() < FINGER_MAX_OPENING - MAX_RELEASE_GAP:
-            raise _Abort(Failure.RELEASE_FAILED, f"a finger is stuck at {1000 * io.fingers().min():.1f} mm over the bin")
+            raise _Abort(
+                Failure.RELEASE_FAILED,
+                f"a finger is stuck at {1000 * io.fingers().min():.1f} mm over the bin",
+            )
         rep.t_released = io.time
         self._enter(rep, State.HOME)
         self._move(self.arm.move_joints(L.home), "the return home")
@@ -333,22 +352,32 @@ class Coordinator:
         if self.closed_loop:
             from labkit.sim.gripper import MARKER_IN_TOOL
 
-            def marker_outward(q):  # the servo must see the marker: hold it away from the robot, other things equal
+            def marker_outward(
+                q,
+            ):  # the servo must see the marker: hold it away from the robot, other things equal
                 T = self.arm.arm.fk_tool(q)
                 m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
-                return -MARKER_PREFERENCE_S * float(m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir)))
+                return -MARKER_PREFERENCE_S * float(
+                    m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir))
+                )
 
             prefer = marker_outward
 
         best, why = None, ""
         for yaw in (det.yaw, det.yaw + np.pi):  # the long axis has no head: try both hand turns
-            poses = [down_pose(x, y, z + APPROACH_HEIGHT, yaw), down_pose(x, y, z, yaw), down_pose(x, y, z + LIFT_HEIGHT, yaw)]
+            poses = [
+                down_pose(x, y, z + APPROACH_HEIGHT, yaw),
+                down_pose(x, y, z, yaw),
+                down_pose(x, y, z + LIFT_HEIGHT, yaw),
+            ]
             try:
                 qs = self.arm.joints_along(poses, q_now, prefer)
             except UnreachableError as exc:
                 why = str(exc)
                 continue
-            cost = float((np.abs(qs[0] - q_now) / self.arm.arm.v_max).max()) + (0.0 if prefer is None else prefer(qs[0]))
+            cost = float((np.abs(qs[0] - q_now) / self.arm.arm.v_max).max()) + (
+                0.0 if prefer is None else prefer(qs[0])
+            )
             if best is None or cost < best[0]:
                 best = (cost, qs, poses)
         if best is None:

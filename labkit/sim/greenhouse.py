@@ -49,8 +49,17 @@ from labkit.vision.camera import PinholeCamera, intrinsics_matrix, pybullet_from
 from labkit.vision.preprocess import HSVRange
 
 __all__ = [
-    "GreenhouseLayout", "DEFAULT_GREENHOUSE", "HangingPepper", "Leaf", "GreenhouseScene", "sample_scene",
-    "GreenhouseWorld", "GreenhouseIO", "R_GC", "PLANT_HSV", "CUT_TOLERANCE",
+    "GreenhouseLayout",
+    "DEFAULT_GREENHOUSE",
+    "HangingPepper",
+    "Leaf",
+    "GreenhouseScene",
+    "sample_scene",
+    "GreenhouseWorld",
+    "GreenhouseIO",
+    "R_GC",
+    "PLANT_HSV",
+    "CUT_TOLERANCE",
 ]
 
 #: Rotation of a camera on the carriage (OpenCV frame: x right, y down, z forward) in the gantry
@@ -210,7 +219,9 @@ MIN_SIDE_GAP = 0.08
 MIN_VERTICAL_GAP = 0.19
 
 
-def sample_scene(seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_tries: int = 200) -> GreenhouseScene:
+def sample_scene(
+    seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_tries: int = 200
+) -> GreenhouseScene:
     """A seeded plant: 2-4 peppers whose stems lie mostly, not always, inside the gantry's reach.
 
     The cuttable middle of each peduncle is drawn from a box a little larger than the reach of the
@@ -244,8 +255,11 @@ def sample_scene(seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_t
         x = stem_x + float(rng.uniform(-0.008, 0.008))
         branch = (x, cut_y, cut_z + 0.5 * ped)
         cand = HangingPepper(spec, branch, ped, float(r), float(ln))
-        if all(abs(cand.branch[1] - p.branch[1]) >= MIN_SIDE_GAP or abs(cand.branch[2] - p.branch[2]) >= MIN_VERTICAL_GAP
-               for p in peppers):
+        if all(
+            abs(cand.branch[1] - p.branch[1]) >= MIN_SIDE_GAP
+            or abs(cand.branch[2] - p.branch[2]) >= MIN_VERTICAL_GAP
+            for p in peppers
+        ):
             peppers.append(cand)
     if not peppers:
         raise ConfigurationError("could not hang a single pepper; check the layout's ranges")
@@ -254,10 +268,18 @@ def sample_scene(seed: int, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, max_t
         p = peppers[int(rng.integers(len(peppers)))]
         c = p.centre
         gap = float(rng.uniform(0.015, 0.04))
-        oy = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.025, 0.07))  # mostly beside it, over its flank
+        oy = float(
+            rng.choice([-1.0, 1.0]) * rng.uniform(0.025, 0.07)
+        )  # mostly beside it, over its flank
         oz = float(rng.uniform(-0.8, 0.8)) * p.half_height
-        leaves.append(Leaf((c[0] - p.radius - gap, c[1] + oy, c[2] + oz), float(rng.uniform(0.025, 0.04)),
-                           float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5))))
+        leaves.append(
+            Leaf(
+                (c[0] - p.radius - gap, c[1] + oy, c[2] + oz),
+                float(rng.uniform(0.025, 0.04)),
+                float(rng.uniform(-0.5, 0.5)),
+                float(rng.uniform(-0.5, 0.5)),
+            )
+        )
     return GreenhouseScene(plant_x, tuple(peppers), tuple(leaves))
 
 
@@ -314,13 +336,17 @@ class GreenhouseWorld:
         """Rebuild everything from nothing (the same seed gives the same trial bit for bit)."""
         p = self.sim.p
         self.sim.reset()
-        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1
+        )
         self.after_capture = []
         self.last_cut = None
         self.scene = scene
         plant_x = 0.42 if scene is None else scene.plant_x
         self._static_box([1.5, 1.5, 0.01], [0.3, 0.0, -0.01], [0.55, 0.52, 0.48, 1])  # floor
-        self._static_box([0.01, 1.0, 0.9], [plant_x + 0.25, 0.0, 0.9], [0.86, 0.87, 0.84, 1], collide=False)  # backdrop
+        self._static_box(
+            [0.01, 1.0, 0.9], [plant_x + 0.25, 0.0, 0.9], [0.86, 0.87, 0.84, 1], collide=False
+        )  # backdrop
         self.tray_bounds = (-0.06, plant_x - 0.018, -0.28, 0.28)
         self.tray_floor_z = 0.40
         self.tray = self._make_tray()
@@ -347,12 +373,20 @@ class GreenhouseWorld:
     def _static_box(self, half, pos, rgba, collide=True) -> int:
         p = self.sim.p
         col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half) if collide else -1
-        return p.createMultiBody(0, col, p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=rgba), pos)
+        return p.createMultiBody(
+            0, col, p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=rgba), pos
+        )
 
     def _static_cylinder(self, radius, length, pos, quat, collide=False, rgba=PLANT_RGBA) -> int:
         p = self.sim.p
-        col = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=length) if collide else -1
-        vis = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=length, rgbaColor=list(rgba))
+        col = (
+            p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=length)
+            if collide
+            else -1
+        )
+        vis = p.createVisualShape(
+            pybullet.GEOM_CYLINDER, radius=radius, length=length, rgbaColor=list(rgba)
+        )
         return p.createMultiBody(0, col, vis, list(pos), list(quat))
 
     def _make_tray(self) -> int:
@@ -360,16 +394,34 @@ class GreenhouseWorld:
         p = self.sim.p
         x0, x1, y0, y1 = self.tray_bounds
         hx, hy, w, t = 0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.05, 0.006
-        boxes = [((hx + t, t, w / 2), (0, hy + t, w / 2)), ((hx + t, t, w / 2), (0, -hy - t, w / 2)),
-                 ((t, hy, w / 2), (hx + t, 0, w / 2)), ((t, hy, w / 2), (-hx - t, 0, w / 2)), ((hx, hy, t / 2), (0, 0, -t / 2))]
+        boxes = [
+            ((hx + t, t, w / 2), (0, hy + t, w / 2)),
+            ((hx + t, t, w / 2), (0, -hy - t, w / 2)),
+            ((t, hy, w / 2), (hx + t, 0, w / 2)),
+            ((t, hy, w / 2), (-hx - t, 0, w / 2)),
+            ((hx, hy, t / 2), (0, 0, -t / 2)),
+        ]
         cols = [p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=e) for e, _ in boxes]
-        vis = [p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.32, 0.40, 0.58, 1]) for e, _ in boxes]
+        vis = [
+            p.createVisualShape(pybullet.GEOM_BOX, halfExtents=e, rgbaColor=[0.32, 0.40, 0.58, 1])
+            for e, _ in boxes
+        ]
         base = [0.5 * (x0 + x1), 0.5 * (y0 + y1), self.tray_floor_z]
         return p.createMultiBody(
-            0, -1, -1, base, linkMasses=[0] * 5, linkCollisionShapeIndices=cols, linkVisualShapeIndices=vis,
-            linkPositions=[o for _, o in boxes], linkOrientations=[[0, 0, 0, 1]] * 5,
-            linkInertialFramePositions=[[0, 0, 0]] * 5, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
-            linkParentIndices=[0] * 5, linkJointTypes=[pybullet.JOINT_FIXED] * 5, linkJointAxis=[[0, 0, 1]] * 5,
+            0,
+            -1,
+            -1,
+            base,
+            linkMasses=[0] * 5,
+            linkCollisionShapeIndices=cols,
+            linkVisualShapeIndices=vis,
+            linkPositions=[o for _, o in boxes],
+            linkOrientations=[[0, 0, 0, 1]] * 5,
+            linkInertialFramePositions=[[0, 0, 0]] * 5,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
+            linkParentIndices=[0] * 5,
+            linkJointTypes=[pybullet.JOINT_FIXED] * 5,
+            linkJointAxis=[[0, 0, 1]] * 5,
         )
 
     def _make_gantry(self) -> int:
@@ -379,34 +431,63 @@ class GreenhouseWorld:
         L = self.layout
         tiny = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.005)
         head_half = [0.025, 0.075, 0.03]
-        head_col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=head_half, collisionFramePosition=[-0.03, 0, 0])
+        head_col = p.createCollisionShape(
+            pybullet.GEOM_BOX, halfExtents=head_half, collisionFramePosition=[-0.03, 0, 0]
+        )
         head_vis = p.createVisualShapeArray(
             shapeTypes=[pybullet.GEOM_BOX, pybullet.GEOM_CYLINDER, pybullet.GEOM_CYLINDER],
-            halfExtents=[head_half, [0, 0, 0], [0, 0, 0]], radii=[0, 0.012, 0.012], lengths=[0, 0.01, 0.01],
+            halfExtents=[head_half, [0, 0, 0], [0, 0, 0]],
+            radii=[0, 0.012, 0.012],
+            lengths=[0, 0.01, 0.01],
             rgbaColors=[[0.15, 0.15, 0.17, 1], [0.05, 0.05, 0.05, 1], [0.05, 0.05, 0.05, 1]],
-            visualFramePositions=[[-0.03, 0, 0], [-0.004, L.left_camera[1], 0], [-0.004, -L.left_camera[1], 0]],
-            visualFrameOrientations=[[0, 0, 0, 1]] + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
+            visualFramePositions=[
+                [-0.03, 0, 0],
+                [-0.004, L.left_camera[1], 0],
+                [-0.004, -L.left_camera[1], 0],
+            ],
+            visualFrameOrientations=[[0, 0, 0, 1]]
+            + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
         )
         # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The bar
         # starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
         b = np.asarray(L.blade_rest)
         jaw_half = [0.012, 0.010, 0.004]
-        jaw_col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=jaw_half, collisionFramePosition=[b[0] - 0.022, 0, 0])
+        jaw_col = p.createCollisionShape(
+            pybullet.GEOM_BOX, halfExtents=jaw_half, collisionFramePosition=[b[0] - 0.022, 0, 0]
+        )
         cut_vis = p.createVisualShapeArray(
             shapeTypes=[pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX, pybullet.GEOM_BOX],
-            halfExtents=[[0.5 * (b[0] - 0.034 - BAR_START), 0.006, 0.004], jaw_half, [0.011, 0.003, 0.003], [0.011, 0.003, 0.003]],
-            rgbaColors=[[0.45, 0.45, 0.47, 1], [0.30, 0.30, 0.32, 1], [0.75, 0.75, 0.78, 1], [0.75, 0.75, 0.78, 1]],
-            visualFramePositions=[[BAR_START + 0.5 * (b[0] - 0.034 - BAR_START), 0, 0], [b[0] - 0.022, 0, 0], [b[0] - 0.001, 0.011, 0],
-                                  [b[0] - 0.001, -0.011, 0]],
+            halfExtents=[
+                [0.5 * (b[0] - 0.034 - BAR_START), 0.006, 0.004],
+                jaw_half,
+                [0.011, 0.003, 0.003],
+                [0.011, 0.003, 0.003],
+            ],
+            rgbaColors=[
+                [0.45, 0.45, 0.47, 1],
+                [0.30, 0.30, 0.32, 1],
+                [0.75, 0.75, 0.78, 1],
+                [0.75, 0.75, 0.78, 1],
+            ],
+            visualFramePositions=[
+                [BAR_START + 0.5 * (b[0] - 0.034 - BAR_START), 0, 0],
+                [b[0] - 0.022, 0, 0],
+                [b[0] - 0.001, 0.011, 0],
+                [b[0] - 0.001, -0.011, 0],
+            ],
         )
         gantry = p.createMultiBody(
-            0, -1, -1, list(L.gantry_origin),
+            0,
+            -1,
+            -1,
+            list(L.gantry_origin),
             linkMasses=[1.0, 1.0, 0.8, 0.2],
             linkCollisionShapeIndices=[tiny, tiny, head_col, jaw_col],
             linkVisualShapeIndices=[-1, -1, head_vis, cut_vis],
             linkPositions=[[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, b[2]]],
             linkOrientations=[[0, 0, 0, 1]] * 4,
-            linkInertialFramePositions=[[0, 0, 0]] * 4, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 4,
+            linkInertialFramePositions=[[0, 0, 0]] * 4,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 4,
             linkParentIndices=[0, 1, 2, 3],
             linkJointTypes=[pybullet.JOINT_PRISMATIC] * 4,
             linkJointAxis=[[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 0]],
@@ -428,17 +509,33 @@ class GreenhouseWorld:
         col = p.createCollisionShape(pybullet.GEOM_CAPSULE, radius=hp.radius, height=hp.length)
         vis = p.createVisualShapeArray(
             shapeTypes=[pybullet.GEOM_CAPSULE, pybullet.GEOM_CYLINDER],
-            radii=[hp.radius, 0.004], lengths=[hp.length, hp.peduncle + 0.006],
+            radii=[hp.radius, 0.004],
+            lengths=[hp.length, hp.peduncle + 0.006],
             rgbaColors=[list(s.rgba), list(PLANT_RGBA)],
             visualFramePositions=[[0, 0, 0], [0, 0, top + 0.5 * hp.peduncle - 0.003]],
         )
         centre = hp.centre
         body = p.createMultiBody(s.mass, col, vis, centre.tolist(), [0, 0, 0, 1])
-        p.changeDynamics(body, -1, linearDamping=PEPPER_DAMPING, angularDamping=PEPPER_DAMPING, lateralFriction=0.8,
-                         rollingFriction=0.001, spinningFriction=0.001)
+        p.changeDynamics(
+            body,
+            -1,
+            linearDamping=PEPPER_DAMPING,
+            angularDamping=PEPPER_DAMPING,
+            lateralFriction=0.8,
+            rollingFriction=0.001,
+            spinningFriction=0.001,
+        )
         bx, by, bz = hp.branch
-        stem = p.createConstraint(body, -1, -1, -1, pybullet.JOINT_POINT2POINT, [0, 0, 0],
-                                  [0, 0, top + hp.peduncle], list(hp.branch))
+        stem = p.createConstraint(
+            body,
+            -1,
+            -1,
+            -1,
+            pybullet.JOINT_POINT2POINT,
+            [0, 0, 0],
+            [0, 0, top + hp.peduncle],
+            list(hp.branch),
+        )
         p.changeConstraint(stem, maxForce=STEM_MAX_FORCE)
         # the branch from the main stem to the peduncle (visual)
         pos, quat, n = _cylinder_between([plant_x, 0.0, bz + 0.03], [bx, by, bz])
@@ -448,16 +545,25 @@ class GreenhouseWorld:
     def _make_leaf(self, leaf: Leaf) -> int:
         p = self.sim.p
         q = p.getQuaternionFromEuler([0.0, np.pi / 2 + leaf.pitch, leaf.yaw])
-        vis = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=leaf.radius, length=LEAF_THICKNESS, rgbaColor=list(PLANT_RGBA))
+        vis = p.createVisualShape(
+            pybullet.GEOM_CYLINDER,
+            radius=leaf.radius,
+            length=LEAF_THICKNESS,
+            rgbaColor=list(PLANT_RGBA),
+        )
         return p.createMultiBody(0, -1, vis, list(leaf.centre), q)
 
     # -- commands, readings and cameras (used through GreenhouseIO) -------------------------------
     def _apply_commands(self) -> None:
         p = self.sim.p
         p.setJointMotorControlArray(
-            self.gantry, self.axis_joints + [self.stroke_joint], pybullet.POSITION_CONTROL,
+            self.gantry,
+            self.axis_joints + [self.stroke_joint],
+            pybullet.POSITION_CONTROL,
             targetPositions=[*map(float, self.axes_cmd), float(self.stroke_cmd)],
-            forces=[AXIS_FORCE] * 3 + [STROKE_FORCE], positionGains=[AXIS_POSITION_GAIN] * 4, velocityGains=[1.0] * 4,
+            forces=[AXIS_FORCE] * 3 + [STROKE_FORCE],
+            positionGains=[AXIS_POSITION_GAIN] * 4,
+            velocityGains=[1.0] * 4,
         )
 
     def axis_readings(self) -> np.ndarray:
@@ -482,10 +588,25 @@ class GreenhouseWorld:
         cam = self.camera
         out = []
         for T_WC in self.camera_poses():
-            view, proj = pybullet_from_camera(cam.K, T_WC, cam.width, cam.height, near=0.05, far=2.0)
-            img = self.sim.p.getCameraImage(cam.width, cam.height, view, proj, renderer=pybullet.ER_TINY_RENDERER,
-                                            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
-            out.append(np.ascontiguousarray(np.reshape(np.asarray(img[2], dtype=np.uint8), (cam.height, cam.width, 4))[..., :3]))
+            view, proj = pybullet_from_camera(
+                cam.K, T_WC, cam.width, cam.height, near=0.05, far=2.0
+            )
+            img = self.sim.p.getCameraImage(
+                cam.width,
+                cam.height,
+                view,
+                proj,
+                renderer=pybullet.ER_TINY_RENDERER,
+                flags=pybullet.ER_NO_SEGMENTATION_MASK,
+                shadow=0,
+            )
+            out.append(
+                np.ascontiguousarray(
+                    np.reshape(np.asarray(img[2], dtype=np.uint8), (cam.height, cam.width, 4))[
+                        ..., :3
+                    ]
+                )
+            )
         return out[0], out[1]
 
     def tray_load(self) -> float:

@@ -42,8 +42,14 @@ from labkit.kinematics.trajectory import trapezoidal
 from labkit.sim.coordinator import _Abort
 from labkit.sim.greenhouse import R_GC
 
-__all__ = ["GreenhouseState", "GreenhouseFailure", "GreenhouseReport", "GantryController", "GantryMove",
-           "GreenhouseCoordinator"]
+__all__ = [
+    "GreenhouseState",
+    "GreenhouseFailure",
+    "GreenhouseReport",
+    "GantryController",
+    "GantryMove",
+    "GreenhouseCoordinator",
+]
 
 
 class GreenhouseState(str, Enum):
@@ -224,7 +230,9 @@ class GantryController:
             io.command_axes(hold, self.stroke_cmd)
             return abs(io.stroke() - float(q[0]))
 
-        return self._stream(np.array([io.stroke()]), np.array([s]), L.stroke_v_max, L.stroke_a_max, set_point)
+        return self._stream(
+            np.array([io.stroke()]), np.array([s]), L.stroke_v_max, L.stroke_a_max, set_point
+        )
 
 
 class GreenhouseCoordinator:
@@ -271,8 +279,13 @@ class GreenhouseCoordinator:
     # -- the state machine ----------------------------------------------------------------------
     def _enter(self, rep: GreenhouseReport, state: GreenhouseState) -> None:
         rep.states.append((state.value, round(self.io.time, 6)))
-        if self.io.time > TASK_TIMEOUT and state not in (GreenhouseState.DONE, GreenhouseState.FAILED):
-            raise _Abort(GreenhouseFailure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}")
+        if self.io.time > TASK_TIMEOUT and state not in (
+            GreenhouseState.DONE,
+            GreenhouseState.FAILED,
+        ):
+            raise _Abort(
+                GreenhouseFailure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}"
+            )
 
     def pick(self) -> GreenhouseReport:
         rep = GreenhouseReport()
@@ -300,7 +313,10 @@ class GreenhouseCoordinator:
 
     def _check(self, move: GantryMove, what: str) -> None:
         if not move.ok:
-            raise _Abort(GreenhouseFailure.COLLISION, f"tracking lost during {what} ({1000 * move.max_tracking_error:.1f} mm)")
+            raise _Abort(
+                GreenhouseFailure.COLLISION,
+                f"tracking lost during {what} ({1000 * move.max_tracking_error:.1f} mm)",
+            )
 
     def _pick(self, rep: GreenhouseReport) -> None:
         io, L = self.io, self.layout
@@ -319,13 +335,24 @@ class GreenhouseCoordinator:
             stem_G = self.gantry_from_camera(self.stem_estimate(d), axes)
             goal = self.axes_for_stem(stem_G)
             # reachable first, then the ones whose stem was seen, then the nearest
-            cands.append((not L.in_range(goal, margin=APPROACH_MARGIN), not L.in_range(goal, margin=REACH_MARGIN),
-                          not d.clean, float(np.linalg.norm(goal - axes)), stem_G, d))
+            cands.append(
+                (
+                    not L.in_range(goal, margin=APPROACH_MARGIN),
+                    not L.in_range(goal, margin=REACH_MARGIN),
+                    not d.clean,
+                    float(np.linalg.norm(goal - axes)),
+                    stem_G,
+                    d,
+                )
+            )
         cands.sort(key=lambda c: c[:4])
         if cands[0][0]:
             d, goal = cands[0][5], self.axes_for_stem(cands[0][4])
-            raise _Abort(GreenhouseFailure.UNREACHABLE, f"the nearest stem ({d.colour} pepper) needs axes "
-                         f"{np.round(1000 * goal).astype(int).tolist()} mm, outside the working range")
+            raise _Abort(
+                GreenhouseFailure.UNREACHABLE,
+                f"the nearest stem ({d.colour} pepper) needs axes "
+                f"{np.round(1000 * goal).astype(int).tolist()} mm, outside the working range",
+            )
         rep.t_motion_start = io.time
         self._enter(rep, S.TRACK)
         why: list[_Abort] = []
@@ -365,9 +392,15 @@ class GreenhouseCoordinator:
             dets, axes = self._look()
             still = self._associate(dets, stem_G, axes, rep.target.colour)
             if still is not None:
-                raise _Abort(GreenhouseFailure.CUT_MISSED, f"the {rep.target.colour} pepper still hangs there after the cut")
-            raise _Abort(GreenhouseFailure.DROPPED, f"the pepper came off but the tray weighed "
-                         f"{1000 * (monitor.level() - w0):.0f} g more in {COLLECT_TIMEOUT} s")
+                raise _Abort(
+                    GreenhouseFailure.CUT_MISSED,
+                    f"the {rep.target.colour} pepper still hangs there after the cut",
+                )
+            raise _Abort(
+                GreenhouseFailure.DROPPED,
+                f"the pepper came off but the tray weighed "
+                f"{1000 * (monitor.level() - w0):.0f} g more in {COLLECT_TIMEOUT} s",
+            )
         rep.t_collected = monitor.arrived
         rep.weight_gain = monitor.level() - w0
         self._enter(rep, S.HOME)
@@ -388,25 +421,40 @@ class GreenhouseCoordinator:
             if det is not None:
                 e = self.feature(self.stem_estimate(det)) - np.r_[self.uv_star, self.Z_star]
                 rep.errors.append(e.tolist())
-                if det.clean and np.all(np.abs(e[:2]) < CONVERGED_PX) and abs(e[2]) < CONVERGED_DEPTH:
+                if (
+                    det.clean
+                    and np.all(np.abs(e[:2]) < CONVERGED_PX)
+                    and abs(e[2]) < CONVERGED_DEPTH
+                ):
                     return stem_G, axes
                 want = self.axes_for_stem(stem_G)
                 edge = np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
-                if (det.clean and not L.in_range(want) and L.in_range(want, margin=REACH_MARGIN)
-                        and np.all(np.abs(edge - axes) < CONVERGED_AT_EDGE)):
+                if (
+                    det.clean
+                    and not L.in_range(want)
+                    and L.in_range(want, margin=REACH_MARGIN)
+                    and np.all(np.abs(edge - axes) < CONVERGED_AT_EDGE)
+                ):
                     return stem_G, axes  # at the end of the range, the stem just beyond it
                 if not det.clean:
                     unclean += 1
                     if unclean > MAX_UNCLEAN_LOOKS:
-                        raise _Abort(GreenhouseFailure.OCCLUDED, f"the {det.colour} pepper's stem stayed hidden: {det.occlusion}")
-                    e[2] = 0.0  # a region cut by the border or a leaf: centre it first, hold the depth
+                        raise _Abort(
+                            GreenhouseFailure.OCCLUDED,
+                            f"the {det.colour} pepper's stem stayed hidden: {det.occlusion}",
+                        )
+                    e[2] = (
+                        0.0  # a region cut by the border or a leaf: centre it first, hold the depth
+                    )
                 step = -SERVO_GAIN * R_GC @ (self.G @ e)
                 goal = axes + step * min(1.0, MAX_STEP / max(float(np.linalg.norm(step)), 1e-12))
                 if det.clean and not L.in_range(want):
                     # the image goal lies beyond the range: go to the range's end nearest the stem
                     # (in metres: at the end of the range the pixel goal no longer applies), then
                     # cut there (within REACH_MARGIN) or give up (beyond it)
-                    goal = axes + (edge - axes) * min(1.0, MAX_STEP / max(float(np.linalg.norm(edge - axes)), 1e-12))
+                    goal = axes + (edge - axes) * min(
+                        1.0, MAX_STEP / max(float(np.linalg.norm(edge - axes)), 1e-12)
+                    )
             else:
                 # lost (a leaf in front of one camera, say): look from beside the last estimate,
                 # alternately to either side, instead of taking the same picture again
@@ -417,27 +465,43 @@ class GreenhouseCoordinator:
                 # beyond reach: certain if far beyond, or if seen from as close as the range allows
                 # (stereo depth is coarse from afar: 3-5 mm per pixel at 0.2-0.25 m)
                 if not L.in_range(want, margin=APPROACH_MARGIN) or (
-                        not L.in_range(want, margin=REACH_MARGIN) and np.all(np.abs(edge - axes) < 2 * CONVERGED_AT_EDGE)):
-                    raise _Abort(GreenhouseFailure.UNREACHABLE, f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
-                                 "mm, outside the working range")
+                    not L.in_range(want, margin=REACH_MARGIN)
+                    and np.all(np.abs(edge - axes) < 2 * CONVERGED_AT_EDGE)
+                ):
+                    raise _Abort(
+                        GreenhouseFailure.UNREACHABLE,
+                        f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
+                        "mm, outside the working range",
+                    )
             # a guessed stem, or one seen from afar just beyond reach: get as close as the range
             # allows and look again
             rough = det is None or not det.clean
             self._check(self.gantry.move_to(goal), "the visual feedback")
             dets, axes = self._look()
             rep.looks += 1
-            found = self._associate(dets, stem_G, axes, rep.target.colour,
-                                    ROUGH_ASSOCIATION_RADIUS if rough else ASSOCIATION_RADIUS)
+            found = self._associate(
+                dets,
+                stem_G,
+                axes,
+                rep.target.colour,
+                ROUGH_ASSOCIATION_RADIUS if rough else ASSOCIATION_RADIUS,
+            )
             if found is None:
                 lost += 1
                 if lost > MAX_LOST_LOOKS:
-                    raise _Abort(GreenhouseFailure.OCCLUDED, f"lost the {rep.target.colour} pepper for {lost} looks")
+                    raise _Abort(
+                        GreenhouseFailure.OCCLUDED,
+                        f"lost the {rep.target.colour} pepper for {lost} looks",
+                    )
                 det = None
             else:
                 lost, det = 0, found
                 stem_G = self.gantry_from_camera(self.stem_estimate(det), axes)
-        raise _Abort(GreenhouseFailure.TIMEOUT, f"the visual feedback did not converge in {MAX_LOOKS} looks "
-                     f"(last error {np.round(rep.errors[-1], 4).tolist() if rep.errors else None})")
+        raise _Abort(
+            GreenhouseFailure.TIMEOUT,
+            f"the visual feedback did not converge in {MAX_LOOKS} looks "
+            f"(last error {np.round(rep.errors[-1], 4).tolist() if rep.errors else None})",
+        )
 
     def _associate(self, dets, stem_G, axes, colour=None, radius=ASSOCIATION_RADIUS):
         """The detection of the tracked pepper: its colour, its stem nearest the estimate (in y, z:
@@ -446,7 +510,9 @@ class GreenhouseCoordinator:
         for d in dets:
             if colour is not None and d.colour != colour:
                 continue
-            dist = float(np.linalg.norm((self.gantry_from_camera(self.stem_estimate(d), axes) - stem_G)[1:]))
+            dist = float(
+                np.linalg.norm((self.gantry_from_camera(self.stem_estimate(d), axes) - stem_G)[1:])
+            )
             if dist < best_d:
                 best, best_d = d, dist
         return best
@@ -470,17 +536,15 @@ class _LoadCell:
         self.arrived: float | None = None
 
     def level(self) -> float:
-        return float(np.mean(self.samples[-self.n:])) if self.samples else self.baseline
+        return float(np.mean(self.samples[-self.n :])) if self.samples else self.baseline
 
     def tick(self) -> None:
         self.samples.append(self.io.tray_weight())
         if self.arrived is not None or len(self.samples) < self.n:
             return
-        w = np.asarray(self.samples[-self.n:])
+        w = np.asarray(self.samples[-self.n :])
         # a box filter of 1/10 of the window smooths the contact solver's force spikes
         k = max(1, self.n // 10)
         s = np.convolve(w, np.ones(k) / k, mode="valid")
         if s.min() - self.baseline > MIN_PEPPER_WEIGHT and s.max() - s.min() < WEIGHT_STEADY:
             self.arrived = self.io.time  # confirmed now (it has been steady for WEIGHT_WINDOW)
-
-

@@ -22,7 +22,14 @@ import time
 import numpy as np
 
 from labkit.errors import CalibrationError, ConfigurationError
-from labkit.sim.greenhouse import R_GC, DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseLayout, GreenhouseWorld, sample_scene
+from labkit.sim.greenhouse import (
+    DEFAULT_GREENHOUSE,
+    R_GC,
+    GreenhouseIO,
+    GreenhouseLayout,
+    GreenhouseWorld,
+    sample_scene,
+)
 from labkit.sim.greenhouse_control import GreenhouseCoordinator, GreenhouseFailure
 from labkit.sim.greenhouse_vision import StereoVision
 from labkit.sim.record import Recorder, load_recording
@@ -52,7 +59,12 @@ class GreenhouseRig:
     gui : bool
     """
 
-    def __init__(self, layout: GreenhouseLayout = DEFAULT_GREENHOUSE, gui: bool = False, calibrate: bool = True):
+    def __init__(
+        self,
+        layout: GreenhouseLayout = DEFAULT_GREENHOUSE,
+        gui: bool = False,
+        calibrate: bool = True,
+    ):
         self.layout = layout
         self.world = GreenhouseWorld(layout=layout, gui=gui)
         self.io = GreenhouseIO(self.world)
@@ -83,7 +95,9 @@ class GreenhouseRig:
                 errs = []
                 for stem_G, axes in REFERENCE_STEMS:
                     stem_W = g0 + np.asarray(stem_G)
-                    hp = HangingPepper(spec, tuple(stem_W + [0, 0, 0.015]), 0.03, spec.radius, spec.length)
+                    hp = HangingPepper(
+                        spec, tuple(stem_W + [0, 0, 0.015]), 0.03, spec.radius, spec.length
+                    )
                     w.reset(GreenhouseScene(float(stem_W[0]) + 0.05, (hp,), ()), axes=axes)
                     io.wait(0.2)
                     sim_s += io.time  # (every reset restarts the clock)
@@ -98,10 +112,14 @@ class GreenhouseRig:
                     stem_C = R_GC.T @ (top_W - g0 - a - co.c_left)
                     errs.append(centre_C - d.position if stage == "offsets" else stem_C - d.stem)
                 if len(errs) < 2:
-                    raise CalibrationError(f"the reference {colour} pepper was seen in {len(errs)} of "
-                                           f"{len(REFERENCE_STEMS)} views; check the set-up")
+                    raise CalibrationError(
+                        f"the reference {colour} pepper was seen in {len(errs)} of "
+                        f"{len(REFERENCE_STEMS)} views; check the set-up"
+                    )
                 getattr(vis, stage)[colour] = getattr(vis, stage)[colour] + np.mean(errs, axis=0)
-                out[(colour, stage)] = float(1000 * np.max(np.linalg.norm(np.asarray(errs) - np.mean(errs, axis=0), axis=1)))
+                out[(colour, stage)] = float(
+                    1000 * np.max(np.linalg.norm(np.asarray(errs) - np.mean(errs, axis=0), axis=1))
+                )
         w.reset()
         return {"max_residual_mm": max(out.values()), "sim_s": sim_s}
 
@@ -127,7 +145,11 @@ class GreenhouseRig:
         failure = rep.failure.value if rep.failure else None
         success = rep.success and len(cut) == 1 and in_tray == cut
         if rep.success and not success:
-            failure = (GreenhouseFailure.DROPPED if cut and not in_tray else GreenhouseFailure.NOT_DELIVERED).value
+            failure = (
+                GreenhouseFailure.DROPPED
+                if cut and not in_tray
+                else GreenhouseFailure.NOT_DELIVERED
+            ).value
         kind = None
         if rep.target is not None:
             kind = rep.target.colour + "_pepper"
@@ -135,10 +157,18 @@ class GreenhouseRig:
         if recorder is not None:
             recorder.detach()
         return TrialResult(
-            trial=int(seed if trial is None else trial), seed=int(seed), success=bool(success), failure=failure,
-            move_to_target_s=rep.move_to_target_s, target_to_station_s=rep.target_to_station_s,
-            detail=rep.detail, n_detections=rep.n_detections, target_kind=kind,
-            position_error_mm=cut_err, sim_time_s=t_sim, wall_time_s=time.perf_counter() - t_wall,
+            trial=int(seed if trial is None else trial),
+            seed=int(seed),
+            success=bool(success),
+            failure=failure,
+            move_to_target_s=rep.move_to_target_s,
+            target_to_station_s=rep.target_to_station_s,
+            detail=rep.detail,
+            n_detections=rep.n_detections,
+            target_kind=kind,
+            position_error_mm=cut_err,
+            sim_time_s=t_sim,
+            wall_time_s=time.perf_counter() - t_wall,
             states=rep.states,
         )
 
@@ -165,17 +195,30 @@ class GreenhouseRecorder(Recorder):
         sc = world.scene
         return {
             "scenario": "greenhouse",
-            "items": [dict(name=p.hanging.spec.name, radius=p.hanging.radius, length=p.hanging.length,
-                           shape="capsule", rgba=list(p.hanging.spec.rgba), branch=list(p.hanging.branch))
-                      for p in world.peppers],
+            "items": [
+                dict(
+                    name=p.hanging.spec.name,
+                    radius=p.hanging.radius,
+                    length=p.hanging.length,
+                    shape="capsule",
+                    rgba=list(p.hanging.spec.rgba),
+                    branch=list(p.hanging.branch),
+                )
+                for p in world.peppers
+            ],
             "plant_x": None if sc is None else sc.plant_x,
-            "leaves": [] if sc is None else [dict(centre=list(lf.centre), radius=lf.radius) for lf in sc.leaves],
+            "leaves": []
+            if sc is None
+            else [dict(centre=list(lf.centre), radius=lf.radius) for lf in sc.leaves],
             "gantry_origin": list(world.layout.gantry_origin),
-            "tray_bounds": list(world.tray_bounds), "tray_floor_z": world.tray_floor_z,
+            "tray_bounds": list(world.tray_bounds),
+            "tray_floor_z": world.tray_floor_z,
         }
 
     def frame(self, world, io) -> tuple[dict, list]:
-        return {"axes": io.axes(), "stroke": io.stroke()}, [world.sim.body_pose(p.body) for p in world.peppers]
+        return {"axes": io.axes(), "stroke": io.stroke()}, [
+            world.sim.body_pose(p.body) for p in world.peppers
+        ]
 
 
 #: Greenhouse recordings load like the bench's: ``t``, ``axes`` (N, 3), ``stroke`` (N,), ``items``, ``meta``.
@@ -208,17 +251,29 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
         raise ConfigurationError(f"limit is seconds per trial and must be > 0, got {limit}")
     todo, out = [int(s) for s in seeds], []
     while todo:
-        proc = subprocess.Popen([sys.executable, "-c", _TRIALS_SCRIPT, *map(str, todo)], stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-c", _TRIALS_SCRIPT, *map(str, todo)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
         lines: queue.Queue = queue.Queue()
-        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout] + [lines.put(None)], daemon=True).start()
+        threading.Thread(
+            target=lambda: [lines.put(x) for x in proc.stdout] + [lines.put(None)], daemon=True
+        ).start()
         ready = False
         try:
             while todo:
                 line = lines.get(timeout=limit if ready else limit + SETUP_TIME_LIMIT)
                 if line is None:  # the child died in this trial: it costs this seed, the rest go on
-                    out.append({"seed": todo[0], "success": False, "failure": "crashed",
-                                "detail": f"the trial's process exited with code {proc.wait()}"})
+                    out.append(
+                        {
+                            "seed": todo[0],
+                            "success": False,
+                            "failure": "crashed",
+                            "detail": f"the trial's process exited with code {proc.wait()}",
+                        }
+                    )
                     todo = todo[1:]
                     break
                 if not line.startswith("{"):  # PyBullet's own chatter on stdout
@@ -230,7 +285,14 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
                 out.append(rec)
                 todo.remove(rec["seed"])
         except queue.Empty:
-            out.append({"seed": todo[0], "success": False, "failure": "timeout", "detail": f"no result in {limit:.0f} s"})
+            out.append(
+                {
+                    "seed": todo[0],
+                    "success": False,
+                    "failure": "timeout",
+                    "detail": f"no result in {limit:.0f} s",
+                }
+            )
             todo = todo[1:]
         finally:
             proc.kill()

@@ -29,8 +29,16 @@ import cv2
 import numpy as np
 
 from labkit.sim.greenhouse import PLANT_HSV
-from labkit.vision import PEPPER_HSV, PinholeCamera, StereoPair, blobs_from_labels, clean_mask, hsv_threshold
-from labkit.vision import label_components, smooth
+from labkit.vision import (
+    PEPPER_HSV,
+    PinholeCamera,
+    StereoPair,
+    blobs_from_labels,
+    clean_mask,
+    hsv_threshold,
+    label_components,
+    smooth,
+)
 
 __all__ = ["StereoPepper", "StereoVision", "STEM_ABOVE_TOP", "match_rows"]
 
@@ -61,13 +69,13 @@ class _Region:
     area: float
     centroid: tuple[float, float]
     bbox: tuple[int, int, int, int]
-    top: tuple[float, float]      # (u, v) of the region's top (column of its top band, first row)
-    bottom: tuple[float, float]   # (u, v) of its bottom (column of its bottom band, last row)
-    axis_u: float                 # column of the body's axis (middle rows)
+    top: tuple[float, float]  # (u, v) of the region's top (column of its top band, first row)
+    bottom: tuple[float, float]  # (u, v) of its bottom (column of its bottom band, last row)
+    axis_u: float  # column of the body's axis (middle rows)
     width_px: float
     height_px: float
-    own: np.ndarray               # the region's mask in its padded box
-    origin: tuple[int, int]       # that box's top-left pixel
+    own: np.ndarray  # the region's mask in its padded box
+    origin: tuple[int, int]  # that box's top-left pixel
     on_border: bool
 
 
@@ -78,7 +86,11 @@ TOP_ROW_TOLERANCE = 2.0
 def _one_side_hidden(a: _Region, b: _Region) -> str:
     """``"top"`` if two regions share their top row and width (one pepper, its lower part hidden in
     one image), ``"bottom"`` if they share their bottom row and width (its upper part hidden), else ``""``."""
-    if a.on_border or b.on_border or not (0.8 < a.width_px / b.width_px < 1.25 and 0.3 < a.area / b.area < 3.3):
+    if (
+        a.on_border
+        or b.on_border
+        or not (0.8 < a.width_px / b.width_px < 1.25 and 0.3 < a.area / b.area < 3.3)
+    ):
         return ""
     if abs(a.top[1] - b.top[1]) <= TOP_ROW_TOLERANCE:
         return "top"
@@ -142,7 +154,9 @@ def match_rows(left: list, right: list, cost, skip: float = 50.0) -> list[tuple[
     D[:, 0] = skip * np.arange(n + 1)
     for i in range(1, n + 1):
         for j in range(1, m + 1):
-            D[i, j] = min(D[i - 1, j] + skip, D[i, j - 1] + skip, D[i - 1, j - 1] + cost(i - 1, j - 1))
+            D[i, j] = min(
+                D[i - 1, j] + skip, D[i, j - 1] + skip, D[i - 1, j - 1] + cost(i - 1, j - 1)
+            )
     out = []
     i, j = n, m
     while i > 0 and j > 0:
@@ -170,8 +184,13 @@ class StereoVision:
         Depths (m) a pepper can be at; bounds the disparity search.
     """
 
-    def __init__(self, camera: PinholeCamera, baseline: float, colours=("red", "yellow", "green"),
-                 depth_range=(0.08, 0.8)):
+    def __init__(
+        self,
+        camera: PinholeCamera,
+        baseline: float,
+        colours=("red", "yellow", "green"),
+        depth_range=(0.08, 0.8),
+    ):
         self.camera = camera
         self.pair = StereoPair(camera.K, baseline)
         self.colours = tuple(colours)
@@ -214,8 +233,22 @@ class StereoVision:
                 my, mx = np.nonzero(mid)
                 axis_u = float(mx.mean()) + x0 if mx.size else u_top
                 border = x <= 0 or y <= 0 or x + w >= W or y + h >= H
-                regs.append(_Region(colour, float(b.area), b.centroid, b.bbox, (u_top, float(y)), bottom, axis_u,
-                                    float(w), float(h), own, (x0, y0), bool(border)))
+                regs.append(
+                    _Region(
+                        colour,
+                        float(b.area),
+                        b.centroid,
+                        b.bbox,
+                        (u_top, float(y)),
+                        bottom,
+                        axis_u,
+                        float(w),
+                        float(h),
+                        own,
+                        (x0, y0),
+                        bool(border),
+                    )
+                )
             out[colour] = sorted(regs, key=lambda r: r.centroid[0])
         out["plant"] = plant
         return out
@@ -238,9 +271,21 @@ class StereoVision:
         H, W = plant.shape
         pad = k
         big = np.zeros((h_ + 2 * pad, w_ + 2 * pad), np.uint8)
-        ya, yb, xa, xb = max(0, y0 - pad), min(H, y0 + h_ + pad), max(0, x0 - pad), min(W, x0 + w_ + pad)
-        big[ya - (y0 - pad) : yb - (y0 - pad), xa - (x0 - pad) : xb - (x0 - pad)] = plant[ya:yb, xa:xb]
-        leaf = cv2.morphologyEx(big, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))[pad:-pad, pad:-pad] > 0
+        ya, yb, xa, xb = (
+            max(0, y0 - pad),
+            min(H, y0 + h_ + pad),
+            max(0, x0 - pad),
+            min(W, x0 + w_ + pad),
+        )
+        big[ya - (y0 - pad) : yb - (y0 - pad), xa - (x0 - pad) : xb - (x0 - pad)] = plant[
+            ya:yb, xa:xb
+        ]
+        leaf = (
+            cv2.morphologyEx(
+                big, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+            )[pad:-pad, pad:-pad]
+            > 0
+        )
         outer = np.ones((2 * RING_PX + 1, 2 * RING_PX + 1), np.uint8)
         inner = np.ones((2 * RING_GAP + 1, 2 * RING_GAP + 1), np.uint8)
         ring = (cv2.dilate(own, outer) > 0) & ~(cv2.dilate(own, inner) > 0)
@@ -289,16 +334,25 @@ class StereoVision:
             for i, j in match_rows(ls, rs, cost):
                 a, b = ls[i], rs[j]
                 side = _one_side_hidden(a, b)
-                if side and (abs(a.centroid[1] - b.centroid[1]) > TOP_ROW_TOLERANCE or not 0.85 < a.area / b.area < 1.18):
+                if side and (
+                    abs(a.centroid[1] - b.centroid[1]) > TOP_ROW_TOLERANCE
+                    or not 0.85 < a.area / b.area < 1.18
+                ):
                     # the regions differ below their tops (or above their bottoms): the depth from
                     # the disparity of the tops (bottoms), the centroid on the left camera's ray
                     # through the left region's centroid
                     d = a.top[0] - b.top[0] if side == "top" else a.bottom[0] - b.bottom[0]
                     Z = f * self.pair.baseline / max(d, 1e-6)
                     u, v = a.centroid
-                    P = np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z]) + self.offsets[colour]
+                    P = (
+                        np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z])
+                        + self.offsets[colour]
+                    )
                 else:
-                    P = self.pair.triangulate(np.array(a.centroid), np.array(b.centroid)) + self.offsets[colour]
+                    P = (
+                        self.pair.triangulate(np.array(a.centroid), np.array(b.centroid))
+                        + self.offsets[colour]
+                    )
                     d = a.centroid[0] - b.centroid[0]
                 Z = float(P[2])
                 # the top: seen whole in the left image, else in the right one (the same point,
@@ -320,6 +374,18 @@ class StereoVision:
                 top = np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z])
                 stem = top + np.array([0.0, -STEM_ABOVE_TOP, 0.0])  # camera y points down
                 stem = stem + self.stem_offsets[colour]
-                out.append(StereoPepper(colour, a.centroid, b.centroid, (float(u), float(v)), float(d), P, stem, float(length),
-                                        float(width), "; ".join(why)))
+                out.append(
+                    StereoPepper(
+                        colour,
+                        a.centroid,
+                        b.centroid,
+                        (float(u), float(v)),
+                        float(d),
+                        P,
+                        stem,
+                        float(length),
+                        float(width),
+                        "; ".join(why),
+                    )
+                )
         return out

@@ -66,9 +66,13 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
     """
     fx, fy = FINGER_HALF
     px, py, pz = PALM_HALF
-    z_finger = -PALM_BEHIND_TCP + (FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP) / 2  # finger centre, tool z
+    z_finger = (
+        -PALM_BEHIND_TCP + (FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP) / 2
+    )  # finger centre, tool z
     half_len = (FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP - pz) / 2
-    z_c = z_finger + pz / 2 + PALM_BEHIND_TCP  # in the palm frame (palm at tool z = -PALM_BEHIND_TCP)
+    z_c = (
+        z_finger + pz / 2 + PALM_BEHIND_TCP
+    )  # in the palm frame (palm at tool z = -PALM_BEHIND_TCP)
     mx, my, mz = MARKER_IN_TOOL
     stalk_len = mx - px
     parts = [
@@ -82,7 +86,7 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
         f'<geometry><cylinder radius="0.004" length="{stalk_len:.6g}"/></geometry><material name="gripper"/></visual>',
         f'  <visual><origin xyz="{_f([mx, my, mz + PALM_BEHIND_TCP])}" rpy="0 0 0"/>'
         f'<geometry><sphere radius="{MARKER_RADIUS}"/></geometry><material name="marker"/></visual>',
-        '</link>',
+        "</link>",
         f'<joint name="palm_joint" type="fixed"><parent link="{parent}"/><child link="palm"/>'
         f'<origin xyz="0 0 {-PALM_BEHIND_TCP:.6g}" rpy="0 0 0"/></joint>',
     ]
@@ -94,7 +98,7 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
             '  <inertial><mass value="0.05"/><inertia ixx="3e-5" iyy="3e-5" izz="5e-6" ixy="0" ixz="0" iyz="0"/></inertial>',
             f'  <visual><origin xyz="{origin}" rpy="0 0 0"/><geometry><box size="{box}"/></geometry><material name="gripper"/></visual>',
             f'  <collision><origin xyz="{origin}" rpy="0 0 0"/><geometry><box size="{box}"/></geometry></collision>',
-            '</link>',
+            "</link>",
             f'<joint name="finger_{side}_joint" type="prismatic"><parent link="palm"/><child link="finger_{side}"/>'
             f'<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 {sign:.0f} 0"/>'
             f'<limit lower="0" upper="{FINGER_MAX_OPENING}" effort="{FINGER_FORCE}" velocity="{FINGER_SPEED}"/></joint>',

@@ -18,8 +18,16 @@ import cv2
 import numpy as np
 
 from labkit.errors import ConfigurationError
-from labkit.vision import PEPPER_HSV, PinholeCamera, TemplateSet, clean_mask, find_blobs, hsv_threshold, smooth
-from labkit.vision import train_templates
+from labkit.vision import (
+    PEPPER_HSV,
+    PinholeCamera,
+    TemplateSet,
+    clean_mask,
+    find_blobs,
+    hsv_threshold,
+    smooth,
+    train_templates,
+)
 
 __all__ = ["Detection", "VisionSystem", "PRODUCE_CLASSES", "train_produce_templates"]
 
@@ -132,8 +140,18 @@ class VisionSystem:
                 d = np.array([np.cos(b.orientation), np.sin(b.orientation)])
                 n = np.array([-d[1], d[0]])
                 c = np.array([cx, cy])
-                P = self._plane_point(np.stack([c, c + 0.5 * b.major_axis * d, c - 0.5 * b.major_axis * d,
-                                                c + 0.5 * b.minor_axis * n, c - 0.5 * b.minor_axis * n]), z)
+                P = self._plane_point(
+                    np.stack(
+                        [
+                            c,
+                            c + 0.5 * b.major_axis * d,
+                            c - 0.5 * b.major_axis * d,
+                            c + 0.5 * b.minor_axis * n,
+                            c - 0.5 * b.minor_axis * n,
+                        ]
+                    ),
+                    z,
+                )
                 pos = P[0]
                 if not (x0 - m <= pos[0] <= x1 + m and y0 - m <= pos[1] <= y1 + m):
                     continue
@@ -147,7 +165,19 @@ class VisionSystem:
                     kind, score = rec.name, float(rec.score)
                 else:
                     kind, score = TARGET_CLASS, 1.0
-                out.append(Detection(kind, score, colour, (float(cx), float(cy)), pos, yaw, length, width, float(b.area)))
+                out.append(
+                    Detection(
+                        kind,
+                        score,
+                        colour,
+                        (float(cx), float(cy)),
+                        pos,
+                        yaw,
+                        length,
+                        width,
+                        float(b.area),
+                    )
+                )
         self.last_time_s = time.perf_counter() - t0
         return out
 
@@ -181,7 +211,9 @@ class VisionSystem:
             return 0.0  # both footprints are outside the image
         # only that window is thresholded (a mask of everything that is not table: saturated colour)
         win = np.ascontiguousarray(img[v0:v1, u0:u1, :3])
-        objects = cv2.inRange(cv2.cvtColor(win, cv2.COLOR_RGB2HSV), (0, OBJECT_MIN_SATURATION, 30), (179, 255, 255))
+        objects = cv2.inRange(
+            cv2.cvtColor(win, cv2.COLOR_RGB2HSV), (0, OBJECT_MIN_SATURATION, 30), (179, 255, 255)
+        )
         foot = np.zeros_like(objects)
         for hull in hulls:
             cv2.fillConvexPoly(foot, hull - np.array([u0, v0], dtype=np.int32), 255)

@@ -11,9 +11,8 @@ Shapes are PyBullet capsules (a cylinder with hemispherical ends, axis along loc
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -126,8 +125,12 @@ def _segment_distance(a0, a1, b0, b1) -> float:
         u = (wx * day - wy * dax) / cross
         if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
             return 0.0
-    return min(point_seg(ax0, ay0, bx0, by0, bx1, by1), point_seg(ax1, ay1, bx0, by0, bx1, by1),
-               point_seg(bx0, by0, ax0, ay0, ax1, ay1), point_seg(bx1, by1, ax0, ay0, ax1, ay1))
+    return min(
+        point_seg(ax0, ay0, bx0, by0, bx1, by1),
+        point_seg(ax1, ay1, bx0, by0, bx1, by1),
+        point_seg(bx0, by0, ax0, ay0, ax1, ay1),
+        point_seg(bx1, by1, ax0, ay0, ax1, ay1),
+    )
 
 
 def sample_layout(
@@ -165,7 +168,14 @@ def sample_layout(
                 ey = abs(np.sin(yaw)) * L / 2 + r
                 if x1 - x0 <= 2 * ex or y1 - y0 <= 2 * ey:
                     continue
-                cand = Placed(spec, float(rng.uniform(x0 + ex, x1 - ex)), float(rng.uniform(y0 + ey, y1 - ey)), yaw, float(r), float(L))
+                cand = Placed(
+                    spec,
+                    float(rng.uniform(x0 + ex, x1 - ex)),
+                    float(rng.uniform(y0 + ey, y1 - ey)),
+                    yaw,
+                    float(r),
+                    float(L),
+                )
                 if all(cand.gap(p) >= clearance for p in placed):
                     placed.append(cand)
                     break

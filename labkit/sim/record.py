@@ -42,17 +42,31 @@ class Recorder:
     def scene_meta(self, world) -> dict:
         """What the replay needs to draw the scene (the bench's produce, true camera and layout)."""
         return {
-            "items": [dict(name=it.placed.spec.name, radius=it.placed.radius, length=it.placed.length,
-                           shape=it.placed.spec.shape, rgba=list(it.placed.spec.rgba)) for it in world.items],
+            "items": [
+                dict(
+                    name=it.placed.spec.name,
+                    radius=it.placed.radius,
+                    length=it.placed.length,
+                    shape=it.placed.spec.shape,
+                    rgba=list(it.placed.spec.rgba),
+                )
+                for it in world.items
+            ],
             "T_BC_true": world.true_T_BC().tolist(),
-            "layout": dict(table_z=world.layout.table_z, bin_centre=list(world.layout.bin_centre),
-                           bin_half=world.layout.bin_half, bin_wall=world.layout.bin_wall),
+            "layout": dict(
+                table_z=world.layout.table_z,
+                bin_centre=list(world.layout.bin_centre),
+                bin_half=world.layout.bin_half,
+                bin_wall=world.layout.bin_wall,
+            ),
         }
 
     def frame(self, world, io) -> tuple[dict, list]:
         """One frame: ``({channel: reading}, [produce poses])`` (bench: poses in the base frame)."""
         T_BW = np.linalg.inv(world.T_WB)
-        return {"q": io.joints(), "fingers": io.fingers()}, [T_BW @ world.sim.body_pose(it.body) for it in world.items]
+        return {"q": io.joints(), "fingers": io.fingers()}, [
+            T_BW @ world.sim.body_pose(it.body) for it in world.items
+        ]
 
     # -- the mechanism --------------------------------------------------------------------------
     def attach(self, world, io) -> None:

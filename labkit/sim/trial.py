@@ -79,9 +79,13 @@ class Faults:
         if self.n_distractors is not None and not 0 <= self.n_distractors <= 4:
             raise ConfigurationError(f"n_distractors must be 0..4, got {self.n_distractors}")
         if not 0.0 <= self.dropped_frames < 1.0:
-            raise ConfigurationError(f"dropped_frames is a probability in [0, 1), got {self.dropped_frames}")
+            raise ConfigurationError(
+                f"dropped_frames is a probability in [0, 1), got {self.dropped_frames}"
+            )
         if not -180.0 <= self.colour_shift_deg <= 180.0:
-            raise ConfigurationError(f"colour_shift_deg must be within +-180, got {self.colour_shift_deg}")
+            raise ConfigurationError(
+                f"colour_shift_deg must be within +-180, got {self.colour_shift_deg}"
+            )
 
 
 @dataclass(frozen=True)
@@ -115,7 +119,9 @@ class TrialResult:
     target_kind: str | None = None
     position_error_mm: float | None = None
     sim_time_s: float = 0.0
-    wall_time_s: float = field(default=0.0, compare=False)  # the only field that varies between runs
+    wall_time_s: float = field(
+        default=0.0, compare=False
+    )  # the only field that varies between runs
     states: list = field(default_factory=list)
 
     def to_json(self) -> dict:
@@ -143,9 +149,17 @@ class BenchRig:
     gui : bool
     """
 
-    def __init__(self, calibration_poses: int = 16, template_views: int = 4, setup_seed: int = 0,
-                 faults: Faults = Faults(), setup: RigSetup | None = None, layout: BenchLayout = DEFAULT_LAYOUT,
-                 closed_loop: bool = False, gui: bool = False):
+    def __init__(
+        self,
+        calibration_poses: int = 16,
+        template_views: int = 4,
+        setup_seed: int = 0,
+        faults: Faults = Faults(),
+        setup: RigSetup | None = None,
+        layout: BenchLayout = DEFAULT_LAYOUT,
+        closed_loop: bool = False,
+        gui: bool = False,
+    ):
         self.closed_loop = bool(closed_loop)
         self.world = BenchWorld(layout=layout, gui=gui)
         self.io = RigIO(self.world)
@@ -173,13 +187,22 @@ class BenchRig:
         self.world.reset()
         self.io.wait(0.1)
         t0 = self.io.time
-        run = self_calibrate(self.io, self.camera, self.layout, self.calibration_poses, seed=self.setup_seed)
+        run = self_calibrate(
+            self.io, self.camera, self.layout, self.calibration_poses, seed=self.setup_seed
+        )
         t_cal = self.io.time - t0
-        templates, t_train, _ = train_templates_in_rig(self.world, self.io, self.template_views, seed=self.setup_seed)
+        templates, t_train, _ = train_templates_in_rig(
+            self.world, self.io, self.template_views, seed=self.setup_seed
+        )
         T_true = self.world.true_T_BC()
         return RigSetup(
-            T_BC=run.T_BC, templates=templates, calibration_poses=self.calibration_poses, markers_seen=run.n_seen,
-            reprojection_rms_px=run.calibration.reprojection_rms, calibration_sim_s=t_cal, training_sim_s=t_train,
+            T_BC=run.T_BC,
+            templates=templates,
+            calibration_poses=self.calibration_poses,
+            markers_seen=run.n_seen,
+            reprojection_rms_px=run.calibration.reprojection_rms,
+            calibration_sim_s=t_cal,
+            training_sim_s=t_train,
             T_BC_error_mm=float(1000 * np.linalg.norm(run.T_BC[:3, 3] - T_true[:3, 3])),
             T_BC_error_deg=float(np.degrees(angle_between(run.T_BC[:3, :3], T_true[:3, :3]))),
         )
@@ -194,10 +217,18 @@ class BenchRig:
             axis_t = rng.normal(size=3)
             axis_r = np.r_[rng.normal(size=2), 0.0]  # a tilt: about an axis in the image plane
             E = np.eye(4)
-            E[:3, :3] = matrix_from_rotvec(axis_r / np.linalg.norm(axis_r) * np.radians(f.calib_deg))
+            E[:3, :3] = matrix_from_rotvec(
+                axis_r / np.linalg.norm(axis_r) * np.radians(f.calib_deg)
+            )
             E[:3, 3] = axis_t / np.linalg.norm(axis_t) * f.calib_mm / 1000.0
             T_BC = T_BC @ E  # in the camera's own frame: a camera bumped about its own centre
-        return VisionSystem(self.camera, T_BC, self.layout.table_z, self.layout.pick_area, self.setup_result.templates)
+        return VisionSystem(
+            self.camera,
+            T_BC,
+            self.layout.table_z,
+            self.layout.pick_area,
+            self.setup_result.templates,
+        )
 
     # -- trials ---------------------------------------------------------------------------------
     def scene(self, seed: int):
@@ -217,7 +248,9 @@ class BenchRig:
         if self.faults.pixel_noise > 0:
             noise_rng = np.random.default_rng([int(seed), 2])
             sigma = self.faults.pixel_noise
-            self.world.image_filter = lambda img: np.clip(img + noise_rng.normal(0.0, sigma, img.shape), 0, 255).astype(np.uint8)
+            self.world.image_filter = lambda img: np.clip(
+                img + noise_rng.normal(0.0, sigma, img.shape), 0, 255
+            ).astype(np.uint8)
         if recorder is not None:
             recorder.attach(self.world, self.io)
         self.io.wait(SETTLE_BEFORE_S)
@@ -245,12 +278,20 @@ class BenchRig:
         if recorder is not None:
             recorder.detach()
         return TrialResult(
-            trial=int(seed if trial is None else trial), seed=int(seed), success=bool(success), failure=failure,
+            trial=int(seed if trial is None else trial),
+            seed=int(seed),
+            success=bool(success),
+            failure=failure,
             move_to_target_s=rep.move_to_target_s,
             target_to_station_s=rep.target_to_station_s,
-            detail=rep.detail, n_detections=rep.n_detections,
-            target_kind=None if rep.target is None else rep.target.colour + "_" + str(rep.target.kind),
-            position_error_mm=pos_err, sim_time_s=t_sim, wall_time_s=time.perf_counter() - t_wall,
+            detail=rep.detail,
+            n_detections=rep.n_detections,
+            target_kind=None
+            if rep.target is None
+            else rep.target.colour + "_" + str(rep.target.kind),
+            position_error_mm=pos_err,
+            sim_time_s=t_sim,
+            wall_time_s=time.perf_counter() - t_wall,
             states=rep.states,
         )
 

@@ -21,6 +21,13 @@ from labkit.symbolic.derivation import Step, derivation, fk_expressions, ik_expr
 from labkit.symbolic.printed import PRINTED, Printed
 
 __all__ = [
-    "Step", "derivation", "fk_expressions", "ik_expressions",
-    "Printed", "PRINTED", "Verdict", "check_paper", "summary",
+    "Step",
+    "derivation",
+    "fk_expressions",
+    "ik_expressions",
+    "Printed",
+    "PRINTED",
+    "Verdict",
+    "check_paper",
+    "summary",
 ]

@@ -55,7 +55,11 @@ LENGTH_RANGE = (0.2, 1.0)
 
 _FUNCS = {"atan2": sp.atan2, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "pi": sp.pi}
 _LOCAL = {**dh.SYMBOLS, **_FUNCS}
-_POSE_NAMES = [["r11", "r12", "r13", "px"], ["r21", "r22", "r23", "py"], ["r31", "r32", "r33", "pz"]]
+_POSE_NAMES = [
+    ["r11", "r12", "r13", "px"],
+    ["r21", "r22", "r23", "py"],
+    ["r31", "r32", "r33", "pz"],
+]
 _TOOL_NAMES = [[f"{v}{ax}" for v in "noat"] for ax in "xyz"]
 
 
@@ -240,12 +244,18 @@ def symbolic_zero(e, on_arm: bool = False):
     if e == 0:
         return True
     num = sp.numer(sp.together(e))
-    if num.has(sp.Function) or num.has(sp.Pow) and any(not (p.exp.is_Integer and p.exp > 0) for p in num.atoms(sp.Pow)):
+    if (
+        num.has(sp.Function)
+        or num.has(sp.Pow)
+        and any(not (p.exp.is_Integer and p.exp > 0) for p in num.atoms(sp.Pow))
+    ):
         return None
     gens = [g for g in _GENS if num.has(g)] + sorted(num.free_symbols - set(_GENS), key=str)
     if not gens:
         return bool(num == 0)
-    ideal = [g for g, cc in zip(_IDEAL, _GENS[:6]) if cc in gens or dh.s[_GENS.index(cc) + 1] in gens]
+    ideal = [
+        g for g, cc in zip(_IDEAL, _GENS[:6]) if cc in gens or dh.s[_GENS.index(cc) + 1] in gens
+    ]
     rem = sp.reduced(sp.expand(num), ideal, *gens)[1] if ideal else num
     return bool(sp.expand(rem) == 0)
 
@@ -327,7 +337,7 @@ def _candidates(sides, vocab):
                 out.append((side, path, sp.Mul(-1, node, evaluate=False)))
             if (node.is_Mul or node.is_Add) and len(node.args) >= 2:
                 for i in range(len(node.args)):
-                    rest = node.args[:i] + node.args[i + 1:]
+                    rest = node.args[:i] + node.args[i + 1 :]
                     out.append((side, path, rest[0] if len(rest) == 1 else _rebuild(node, rest)))
             if node.is_Add or not path:
                 for v in vocab:
@@ -413,7 +423,11 @@ def step_text(key: str, item: str = "") -> str:
     if isinstance(e, sp.Equality):
         return f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}"
     if isinstance(e, sp.MatrixBase):
-        return "[" + ", ".join("[" + ", ".join(sp.sstr(x) for x in e.row(i)) + "]" for i in range(e.rows)) + "]"
+        return (
+            "["
+            + ", ".join("[" + ", ".join(sp.sstr(x) for x in e.row(i)) + "]" for i in range(e.rows))
+            + "]"
+        )
     if isinstance(e, tuple):
         return " or ".join(sp.sstr(x) for x in e)
     return f"{item} = {sp.sstr(e)}" if item.startswith(("r", "p", "theta")) else sp.sstr(e)
@@ -422,8 +436,18 @@ def step_text(key: str, item: str = "") -> str:
 def _verdict(p: Printed, status, corrected="", note="", method="", own_note=True):
     notes = [x for x in (note, p.note if own_note else "") if x]
     name = p.item.split(" ")[0] if p.kind in ("equation", "angle") else ""
-    return Verdict(p.eq, p.item, p.place, p.kind, status, p.printed, corrected, "; ".join(notes), method,
-                   step_text(p.step, name))
+    return Verdict(
+        p.eq,
+        p.item,
+        p.place,
+        p.kind,
+        status,
+        p.printed,
+        corrected,
+        "; ".join(notes),
+        method,
+        step_text(p.step, name),
+    )
 
 
 @lru_cache(maxsize=None)
@@ -447,8 +471,10 @@ def _check_matrix(p: Printed) -> Verdict:
                 continue
             bad.append((i, j))
             fix = minimal_fix(
-                [e], lambda s, t=t: float(np.max(np.abs(evaluate(s[0], vals) - evaluate(t, vals)))),
-                _vocab([e, t]), signed=lambda s, t=t: evaluate(s[0], vals) - evaluate(t, vals) + np.zeros(env.n),
+                [e],
+                lambda s, t=t: float(np.max(np.abs(evaluate(s[0], vals) - evaluate(t, vals)))),
+                _vocab([e, t]),
+                signed=lambda s, t=t: evaluate(s[0], vals) - evaluate(t, vals) + np.zeros(env.n),
             )
             if fix is None:
                 corrected[i][j] = t
@@ -459,7 +485,13 @@ def _check_matrix(p: Printed) -> Verdict:
     if not bad:
         return _verdict(p, "holds", method="symbolic" if proved else f"numeric ({env.n} points)")
     text = "[" + ", ".join("[" + ", ".join(_sstr(x) for x in row) + "]" for row in corrected) + "]"
-    return _verdict(p, "erratum", text, "; ".join(fixes), f"numeric ({env.n} points), against derivation {p.target}")
+    return _verdict(
+        p,
+        "erratum",
+        text,
+        "; ".join(fixes),
+        f"numeric ({env.n} points), against derivation {p.target}",
+    )
 
 
 def _sides_of(text: str) -> list:
@@ -503,7 +535,13 @@ def _check_equation(p: Printed, text: str | None = None) -> Verdict:
             fixes.append(fix[1])
     if not fixes:
         return _verdict(p, "holds", method="symbolic" if proved else f"numeric ({env.n} points)")
-    return _verdict(p, "erratum", " = ".join(_sstr(x) for x in new_sides), "; ".join(fixes), f"numeric ({env.n} points)")
+    return _verdict(
+        p,
+        "erratum",
+        " = ".join(_sstr(x) for x in new_sides),
+        "; ".join(fixes),
+        f"numeric ({env.n} points)",
+    )
 
 
 def _check_angle(p: Printed) -> Verdict:
@@ -544,9 +582,21 @@ def _check_angle(p: Printed) -> Verdict:
             else:
                 new_sides[0], new_sides[k] = fix[0]
                 fixes.append(fix[1])
-        return _verdict(p, "erratum", " = ".join(_sstr(x) for x in new_sides), "; ".join(fixes), f"numeric ({env.n} points)")
+        return _verdict(
+            p,
+            "erratum",
+            " = ".join(_sstr(x) for x in new_sides),
+            "; ".join(fixes),
+            f"numeric ({env.n} points)",
+        )
     bad = int(np.sum(best >= TOL))
-    return _verdict(p, "erratum", "", f"no alternative holds at {bad} of {env.n} points", f"numeric ({env.n} points)")
+    return _verdict(
+        p,
+        "erratum",
+        "",
+        f"no alternative holds at {bad} of {env.n} points",
+        f"numeric ({env.n} points)",
+    )
 
 
 @lru_cache(maxsize=None)
@@ -588,8 +638,12 @@ def _check_chain(p: Printed) -> Verdict:
     first = side(parts[0])
     bad = [x for x in parts[1:] if np.max(np.abs(side(x) - first)) >= TOL]
     if not bad:
-        return _verdict(p, "holds", method=f"numeric ({env.n} points; the product of the derived matrices)")
-    return _verdict(p, "erratum", "", "; ".join(f"{parts[0]} != {x}" for x in bad), f"numeric ({env.n} points)")
+        return _verdict(
+            p, "holds", method=f"numeric ({env.n} points; the product of the derived matrices)"
+        )
+    return _verdict(
+        p, "erratum", "", "; ".join(f"{parts[0]} != {x}" for x in bad), f"numeric ({env.n} points)"
+    )
 
 
 def _check_flip(p: Printed) -> Verdict:
@@ -603,30 +657,62 @@ def _check_flip(p: Printed) -> Verdict:
     T = codegen.pose_from_joints(th.T, env.d)
     err = float(np.max(np.abs(T - env.T06)))
     if err < TOL:
-        return _verdict(p, "holds", method=f"numeric ({env.n} points): FK of the flipped joints equals FK of the joints")
-    return _verdict(p, "erratum", "theta4_f = theta4 + 180*deg; theta5_f = -theta5; theta6_f = theta6 + 180*deg",
-                    f"the flipped joints do not reach the same pose (max error {err:.3g})", f"numeric ({env.n} points)")
+        return _verdict(
+            p,
+            "holds",
+            method=f"numeric ({env.n} points): FK of the flipped joints equals FK of the joints",
+        )
+    return _verdict(
+        p,
+        "erratum",
+        "theta4_f = theta4 + 180*deg; theta5_f = -theta5; theta6_f = theta6 + 180*deg",
+        f"the flipped joints do not reach the same pose (max error {err:.3g})",
+        f"numeric ({env.n} points)",
+    )
 
 
 def _check_garbled(p: Printed) -> Verdict:
-    proxies = [Printed(p.eq, p.item, p.place, "equation", line, where=p.where, domain=p.domain) for line in p.reading]
+    proxies = [
+        Printed(p.eq, p.item, p.place, "equation", line, where=p.where, domain=p.domain)
+        for line in p.reading
+    ]
     sub = [_check_equation(q) for q in proxies]
     ok = all(v.status == "holds" for v in sub)
-    how = "its intended reading holds" if ok else "even its intended reading fails: " + "; ".join(v.note for v in sub)
+    how = (
+        "its intended reading holds"
+        if ok
+        else "even its intended reading fails: " + "; ".join(v.note for v in sub)
+    )
     reading = "; ".join(p.reading)
     literal = p.printed.rstrip().rstrip("=").rstrip()
     if "=" in literal:  # what the page says if one ignores the dangling '='
-        lit = _check_equation(Printed(p.eq, p.item, p.place, "equation", literal, where=p.where, domain=p.domain))
-        how += (f"; read literally without the dangling '=', '{literal}' "
-                + ("happens to hold on the arm, because the run-in terms vanish there" if lit.status == "holds" else "does not hold"))
-    return _verdict(p, "erratum", reading, own_note=False, note=f"garbled ({p.note}); read as '{reading}', {how}",
-                    method="typography; the reading checked: " + ", ".join(v.method for v in sub))
+        lit = _check_equation(
+            Printed(p.eq, p.item, p.place, "equation", literal, where=p.where, domain=p.domain)
+        )
+        how += f"; read literally without the dangling '=', '{literal}' " + (
+            "happens to hold on the arm, because the run-in terms vanish there"
+            if lit.status == "holds"
+            else "does not hold"
+        )
+    return _verdict(
+        p,
+        "erratum",
+        reading,
+        own_note=False,
+        note=f"garbled ({p.note}); read as '{reading}', {how}",
+        method="typography; the reading checked: " + ", ".join(v.method for v in sub),
+    )
 
 
 def _custom_wrist_origins(p):
     L = dh.link_matrices()
     zero = all(L[k][i, 3] == 0 for k in ("T45", "T56") for i in range(3))
-    return _verdict(p, "holds" if zero else "erratum", note="4T5 and 5T6 have zero translation (eq. 3)", method="symbolic")
+    return _verdict(
+        p,
+        "holds" if zero else "erratum",
+        note="4T5 and 5T6 have zero translation (eq. 3)",
+        method="symbolic",
+    )
 
 
 def _custom_singular_wrist(p):
@@ -636,9 +722,12 @@ def _custom_singular_wrist(p):
     args = [st["17:element (1,3)"].expr.rhs, st["17:element (3,3)"].expr.rhs]
     vanish = all(sp.sympify(a).xreplace({dh.s[5]: 0}) == 0 for a in args)
     ok = list(z6) == [0, 0, 1] and vanish
-    return _verdict(p, "holds" if ok else "erratum",
-                    note="at theta5 = 0, z6 = z4 (4T6 of eq. 21) and both arguments c4*s5, s4*s5 of eq. (18) vanish",
-                    method="symbolic")
+    return _verdict(
+        p,
+        "holds" if ok else "erratum",
+        note="at theta5 = 0, z6 = z4 (4T6 of eq. 21) and both arguments c4*s5, s4*s5 of eq. (18) vanish",
+        method="symbolic",
+    )
 
 
 def _custom_four_theta2(p):
@@ -655,21 +744,42 @@ def _custom_four_theta2(p):
         # each (theta1, theta2, theta3) must put the wrist centre where it is (eq. 12)
         x = d3 * np.cos(th2 + th3) + d4 * np.sin(th2 + th3) + d2 * np.cos(th2) + d1
         z = d3 * np.sin(th2 + th3) - d4 * np.cos(th2 + th3) + d2 * np.sin(th2)
-        ok = valid[:, b] & (np.abs(x * np.cos(th1) - px_) < 1e-9) & (np.abs(x * np.sin(th1) - py_) < 1e-9) & (np.abs(z - pz_) < 1e-9)
+        ok = (
+            valid[:, b]
+            & (np.abs(x * np.cos(th1) - px_) < 1e-9)
+            & (np.abs(x * np.sin(th1) - py_) < 1e-9)
+            & (np.abs(z - pz_) < 1e-9)
+        )
         sols.append(np.where(ok, th2, np.nan))
     S = np.array(sols)
     n_sol = np.sum(np.isfinite(S), axis=0)
     reach4 = n_sol == 4
-    distinct = np.array([len({round(float(x), 9) for x in S[:, i]}) == 4 for i in np.flatnonzero(reach4)])
+    distinct = np.array(
+        [len({round(float(x), 9) for x in S[:, i]}) == 4 for i in np.flatnonzero(reach4)]
+    )
     if reach4.any() and distinct.all() and n_sol.max() <= 4:
-        return _verdict(p, "holds", note=(
-            f"2 theta1 x 2 theta3 give 4 distinct theta2 wherever all four branches are within reach "
-            f"({int(reach4.sum())} of {env.n} random poses); elsewhere fewer (the back-reach branch is shorter when d1 > 0)"),
-            method=f"numeric ({env.n} points)")
-    return _verdict(p, "erratum", note="the branches do not give 4 distinct theta2", method=f"numeric ({env.n} points)")
+        return _verdict(
+            p,
+            "holds",
+            note=(
+                f"2 theta1 x 2 theta3 give 4 distinct theta2 wherever all four branches are within reach "
+                f"({int(reach4.sum())} of {env.n} random poses); elsewhere fewer (the back-reach branch is shorter when d1 > 0)"
+            ),
+            method=f"numeric ({env.n} points)",
+        )
+    return _verdict(
+        p,
+        "erratum",
+        note="the branches do not give 4 distinct theta2",
+        method=f"numeric ({env.n} points)",
+    )
 
 
-_CUSTOM = {"wrist_origins": _custom_wrist_origins, "singular_wrist": _custom_singular_wrist, "four_theta2": _custom_four_theta2}
+_CUSTOM = {
+    "wrist_origins": _custom_wrist_origins,
+    "singular_wrist": _custom_singular_wrist,
+    "four_theta2": _custom_four_theta2,
+}
 
 
 def check_item(p: Printed) -> Verdict:

@@ -7,9 +7,18 @@ from pathlib import Path
 
 
 def register(sub) -> None:
-    p = sub.add_parser("paper-check", help="check the paper's printed eqs. 1-26 against the sympy derivation")
-    p.add_argument("--json", action="store_true", help="print a JSON list of records instead of a table")
-    p.add_argument("--markdown", metavar="PATH", default=None, help="write the errata page (e.g. docs/errata.md)")
+    p = sub.add_parser(
+        "paper-check", help="check the paper's printed eqs. 1-26 against the sympy derivation"
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print a JSON list of records instead of a table"
+    )
+    p.add_argument(
+        "--markdown",
+        metavar="PATH",
+        default=None,
+        help="write the errata page (e.g. docs/errata.md)",
+    )
     p.set_defaults(func=_cmd_paper_check)
 
 

@@ -72,7 +72,9 @@ def _as_lengths(lengths) -> np.ndarray:
     if arr.ndim == 0 or arr.shape[0] not in (4, 5):
         raise ShapeError(f"expected {what}, got shape {arr.shape}")
     if not np.isfinite(arr).all():
-        raise NonFiniteError(f"lengths contain NaN or infinity: {lengths!r}; pass the arm's finite d1 .. d5")
+        raise NonFiniteError(
+            f"lengths contain NaN or infinity: {lengths!r}; pass the arm's finite d1 .. d5"
+        )
     return arr
 
 
@@ -101,7 +103,9 @@ def _ik():
     f = {}
     f["k"] = sp.lambdify([_C[0], _S[0], *_P, d1, d2, d3, d4], ik["k"], "numpy")
     f["theta3"] = sp.lambdify([k, pm, d3, d4], ik["theta3"], "numpy")
-    f["theta23"] = sp.lambdify([a, b, _C[2], _S[2], d2, d3, d4], sp.atan2(ik["s23"], ik["c23"]), "numpy")
+    f["theta23"] = sp.lambdify(
+        [a, b, _C[2], _S[2], d2, d3, d4], sp.atan2(ik["s23"], ik["c23"]), "numpy"
+    )
     wrist = [_C[0], _S[0], dh.c23, dh.s23, *_R]
     f["theta4"] = sp.lambdify(wrist, ik["theta4"], "numpy")
     f["theta5"] = sp.lambdify(wrist + [_C[3], _S[3]], ik["theta5"], "numpy")

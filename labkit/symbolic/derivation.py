@@ -29,7 +29,14 @@ import sympy as sp
 from labkit.symbolic import dh
 from labkit.symbolic.dh import c, c23, d, px, py, pz, s, s23, theta
 
-__all__ = ["Step", "derivation", "simplify_shorthand", "rigid_inverse", "fk_expressions", "ik_expressions"]
+__all__ = [
+    "Step",
+    "derivation",
+    "simplify_shorthand",
+    "rigid_inverse",
+    "fk_expressions",
+    "ik_expressions",
+]
 
 d1, d2, d3, d4, d5 = d
 c1, c2, c3, c4, c5, c6 = c[1:]
@@ -71,7 +78,9 @@ def _needs_trigsimp(e) -> bool:
             return True
         if (c[2] in powers or s[2] in powers) and (c[3] in powers or s[3] in powers):
             return True
-        if (c23 in powers or s23 in powers) and (c[2] in powers or s[2] in powers or c23 in powers and s23 in powers):
+        if (c23 in powers or s23 in powers) and (
+            c[2] in powers or s[2] in powers or c23 in powers and s23 in powers
+        ):
             return True
     return False
 
@@ -136,7 +145,12 @@ def derivation() -> dict:
     add("1", "T(y,theta)", dh.rot_y(th), "Rodrigues' formula about y")
     add("1", "T(z,theta)", dh.rot_z(th), "Rodrigues' formula about z")
     ai, al, di, ti = sp.symbols("a_{i-1} alpha_{i-1} d_i theta_i", real=True)
-    add("2", "T(i-1,i)", dh.link_transform_modified(ai, al, di, ti), "R_x(alpha) D_x(a) R_z(theta) D_z(d)")
+    add(
+        "2",
+        "T(i-1,i)",
+        dh.link_transform_modified(ai, al, di, ti),
+        "R_x(alpha) D_x(a) R_z(theta) D_z(d)",
+    )
     for name, M in L.items():
         add("3", name, M, "eq. (2) applied to one row of the DH table")
     add("4", "c23", sp.Eq(c23, dh.shorthand(sp.expand_trig(sp.cos(theta[1] + theta[2])))))
@@ -177,13 +191,22 @@ def derivation() -> dict:
     # eq. (11): element (2,4) of eq. (10)
     add("11", "element (2,4)", sp.Eq(lhs10[1, 3], T16[1, 3]))
     phi1 = sp.atan2(py, px)
-    add("11", "theta1", (phi1, phi1 - sp.pi), "two solutions: the arm faces the wrist or reaches over its back")
+    add(
+        "11",
+        "theta1",
+        (phi1, phi1 - sp.pi),
+        "two solutions: the arm faces the wrist or reaches over its back",
+    )
     # eq. (12): elements (1,4), (3,4) of eq. (10)
     add("12", "element (1,4)", sp.Eq(T16[0, 3], lhs10[0, 3]))
     add("12", "element (3,4)", sp.Eq(T16[2, 3], lhs10[2, 3]))
     A = lhs10[0, 3] - d1
     lhs13 = sp.expand((T16[0, 3] - d1) ** 2 + T16[2, 3] ** 2 - d2**2 - d3**2 - d4**2) / 2
-    add("13", "sum of squares", sp.Eq(simplify_shorthand(lhs13), (A**2 + pz**2 - d2**2 - d3**2 - d4**2) / 2))
+    add(
+        "13",
+        "sum of squares",
+        sp.Eq(simplify_shorthand(lhs13), (A**2 + pz**2 - d2**2 - d3**2 - d4**2) / 2),
+    )
     rho3 = d2 * sp.sqrt(d3**2 + d4**2)
     k_expr = (A**2 + pz**2 - d2**2 - d3**2 - d4**2) / (2 * rho3)
     add("13", "k", sp.Eq(k_, k_expr))
@@ -197,7 +220,9 @@ def derivation() -> dict:
     add("15", "element (2,4)", sp.Eq(sp.collect(sp.expand(lhs14[1, 3]), [c23, s23]), T36[1, 3]))
     # solve a c23 + b s23 = d3 + d2 c3, -a s23 + b c23 = -d4 - d2 s3
     x, y = sp.symbols("x y")
-    sol = sp.solve([a_ * x + b_ * y - (d3 + d2 * c3), -a_ * y + b_ * x + d4 + d2 * s3], [x, y], dict=True)[0]
+    sol = sp.solve(
+        [a_ * x + b_ * y - (d3 + d2 * c3), -a_ * y + b_ * x + d4 + d2 * s3], [x, y], dict=True
+    )[0]
     add("15", "c23", sp.Eq(c23, sp.factor_terms(sol[x])))
     add("15", "s23", sp.Eq(s23, sp.factor_terms(sol[y])))
     add("15", "theta2", sp.atan2(s23, c23) - theta[2], "four values: 2 for theta1 x 2 for theta3")
@@ -210,15 +235,24 @@ def derivation() -> dict:
             t3 = sp.atan2(k_val, sign * sp.sqrt(1 - k_val**2)) - sp.atan2(d3, d4, evaluate=False)
             sub = {a_: a_val, b_: pz, c3: sp.cos(t3), s3: sp.sin(t3)}
             four.append(sp.atan2(sol[y].xreplace(sub), sol[x].xreplace(sub)) - t3)
-    add("15", "theta2 (four values)", tuple(four),
-        "(theta1 front/back) x (elbow +/-): a = +-sqrt(px^2 + py^2) - d1, then eqs. (13) and (15)")
+    add(
+        "15",
+        "theta2 (four values)",
+        tuple(four),
+        "(theta1 front/back) x (elbow +/-): a = +-sqrt(px^2 + py^2) - d1, then eqs. (13) and (15)",
+    )
     # eqs. (16)-(20)
     add("16", "3T6", T36)
     inv34 = rigid_inverse(L["T34"])
     add("16", "(3T4)^-1", inv34)
     add("17", "element (1,3)", sp.Eq(lhs14[0, 2], T36[0, 2]))
     add("17", "element (3,3)", sp.Eq(lhs14[2, 2], T36[2, 2]))
-    add("18", "theta4", sp.atan2(lhs14[2, 2], lhs14[0, 2]), "assumes sin(theta5) > 0; eq. (25) flips it")
+    add(
+        "18",
+        "theta4",
+        sp.atan2(lhs14[2, 2], lhs14[0, 2]),
+        "assumes sin(theta5) > 0; eq. (25) flips it",
+    )
     add("19", "element (2,1)", sp.Eq(lhs14[1, 0], T36[1, 0]))
     add("19", "element (2,2)", sp.Eq(lhs14[1, 1], T36[1, 1]))
     add("20", "theta6", sp.atan2(-lhs14[1, 1], lhs14[1, 0]), "divides by sin(theta5), assumed > 0")
@@ -231,11 +265,20 @@ def derivation() -> dict:
     add("23", "s5", sp.Eq(sp.expand(-lhs22[0, 2]), s5))
     add("23", "c5", sp.Eq(lhs22[2, 2], c5))
     add("24", "theta5", sp.atan2(-lhs22[0, 2], lhs22[2, 2]))
-    add("21", "theta6 (row 2)", sp.atan2(-lhs22[1, 0], -lhs22[1, 1]),
-        "the kit's choice: -s6, -c6 of eq. (21) row 2, right even where sin(theta5) = 0")
+    add(
+        "21",
+        "theta6 (row 2)",
+        sp.atan2(-lhs22[1, 0], -lhs22[1, 1]),
+        "the kit's choice: -s6, -c6 of eq. (21) row 2, right even where sin(theta5) = 0",
+    )
     # eq. (25): the wrist flip leaves 3T6 unchanged
     flip = {c4: -c4, s4: -s4, s5: -s5, c6: -c6, s6: -s6}
-    add("25", "3T6 flipped", T36.xreplace(flip), "theta4 + pi, -theta5, theta6 + pi: equal to 3T6, so the pose is unchanged")
+    add(
+        "25",
+        "3T6 flipped",
+        T36.xreplace(flip),
+        "theta4 + pi, -theta5, theta6 + pi: equal to 3T6, so the pose is unchanged",
+    )
     return st
 
 
@@ -287,5 +330,8 @@ def ik_expressions(as_latex: bool = False) -> dict:
         "theta6_row2": st["21:theta6 (row 2)"].expr,
     }
     if as_latex:
-        return {k: (tuple(sp.latex(x) for x in v) if isinstance(v, tuple) else sp.latex(v)) for k, v in out.items()}
+        return {
+            k: (tuple(sp.latex(x) for x in v) if isinstance(v, tuple) else sp.latex(v))
+            for k, v in out.items()
+        }
     return out

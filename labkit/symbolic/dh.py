@@ -28,10 +28,30 @@ from functools import lru_cache
 import sympy as sp
 
 __all__ = [
-    "theta", "d", "c", "s", "c23", "s23", "theta23",
-    "r", "px", "py", "pz", "pose_matrix", "tool_pose_matrix",
-    "rot_x", "rot_y", "rot_z", "trans", "link_transform_modified",
-    "DH_ROWS", "TOOL_ROW", "link_matrices", "shorthand", "expand_shorthand", "SYMBOLS",
+    "theta",
+    "d",
+    "c",
+    "s",
+    "c23",
+    "s23",
+    "theta23",
+    "r",
+    "px",
+    "py",
+    "pz",
+    "pose_matrix",
+    "tool_pose_matrix",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "trans",
+    "link_transform_modified",
+    "DH_ROWS",
+    "TOOL_ROW",
+    "link_matrices",
+    "shorthand",
+    "expand_shorthand",
+    "SYMBOLS",
 ]
 
 #: Joint values :math:`\theta_1 \dots \theta_6` (the joint coordinates q, radians).
@@ -47,13 +67,17 @@ c23, s23 = sp.symbols("c23 s23", real=True)
 theta23 = sp.Symbol("theta23", real=True)
 
 #: The pose elements of eq. (5): ``r[i][j]`` is :math:`r_{ij}` (1-based), ``px, py, pz``.
-r = [[None] * 4] + [[None] + [sp.Symbol(f"r{i}{j}", real=True) for j in (1, 2, 3)] for i in (1, 2, 3)]
+r = [[None] * 4] + [
+    [None] + [sp.Symbol(f"r{i}{j}", real=True) for j in (1, 2, 3)] for i in (1, 2, 3)
+]
 px, py, pz = sp.symbols("px py pz", real=True)
 
 
 def pose_matrix() -> sp.Matrix:
     """The symbolic flange pose of eq. (5), :math:`[r_{ij}, p]`."""
-    return sp.Matrix([[r[i][1], r[i][2], r[i][3], pp] for i, pp in zip((1, 2, 3), (px, py, pz))] + [[0, 0, 0, 1]])
+    return sp.Matrix(
+        [[r[i][1], r[i][2], r[i][3], pp] for i, pp in zip((1, 2, 3), (px, py, pz))] + [[0, 0, 0, 1]]
+    )
 
 
 def tool_pose_matrix() -> sp.Matrix:
@@ -146,7 +170,9 @@ def expand_shorthand(expr):
     >>> expand_shorthand(c23 + s23)
     c2*c3 + c2*s3 + c3*s2 - s2*s3
     """
-    return sp.sympify(expr).xreplace({c23: c[2] * c[3] - s[2] * s[3], s23: c[2] * s[3] + s[2] * c[3]})
+    return sp.sympify(expr).xreplace(
+        {c23: c[2] * c[3] - s[2] * s[3], s23: c[2] * s[3] + s[2] * c[3]}
+    )
 
 
 @lru_cache(maxsize=None)
@@ -175,7 +201,12 @@ def _symbol_table() -> dict:
     for name in ("rho", "phi", "k", "a", "b", "pm"):
         tab[name] = sp.Symbol(name, real=True)
     tab["theta"] = sp.Symbol("theta", real=True)
-    for name, latex in (("a_im1", "a_{i-1}"), ("alpha_im1", "alpha_{i-1}"), ("d_i", "d_i"), ("theta_i", "theta_i")):
+    for name, latex in (
+        ("a_im1", "a_{i-1}"),
+        ("alpha_im1", "alpha_{i-1}"),
+        ("d_i", "d_i"),
+        ("theta_i", "theta_i"),
+    ):
         tab[name] = sp.Symbol(latex, real=True)
     tab["deg"] = sp.pi / 180
     for i in (4, 5, 6):

@@ -33,7 +33,10 @@ def table(verdicts, width: int = 100) -> str:
         lines.append(f"({v.eq:>2})  {v.item[:30]:<30} {v.status:<12} {note}")
     lines.append("-" * width)
     counts = summary(verdicts)
-    lines.append(f"{len(verdicts)} printed items of eqs. 1-26: " + ", ".join(f"{n} {k}" for k, n in counts.items()))
+    lines.append(
+        f"{len(verdicts)} printed items of eqs. 1-26: "
+        + ", ".join(f"{n} {k}" for k, n in counts.items())
+    )
     return "\n".join(lines)
 
 
@@ -94,7 +97,13 @@ def markdown(verdicts) -> str:
     out += ["## Notes on items that hold", ""]
     for v in caveats:
         out.append(f"- Eq. ({v.eq}), {v.item}: {v.note}.")
-    out += ["", "## Every item", "", "| eq. | item | where | status | checked by |", "|---|---|---|---|---|"]
+    out += [
+        "",
+        "## Every item",
+        "",
+        "| eq. | item | where | status | checked by |",
+        "|---|---|---|---|---|",
+    ]
     for v in verdicts:
         out.append(f"| ({v.eq}) | {v.item} | {v.place} | {v.status} | {v.method or '-'} |")
     out += [

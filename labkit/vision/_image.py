@@ -28,11 +28,15 @@ def _as_array(image, name: str) -> np.ndarray:
     try:
         arr = np.asarray(image)
     except (TypeError, ValueError) as exc:
-        raise InvalidImageError(f"{name} must be an array-like image, got {_describe(image)}: {exc}") from None
+        raise InvalidImageError(
+            f"{name} must be an array-like image, got {_describe(image)}: {exc}"
+        ) from None
     if arr.dtype == object:
         raise InvalidImageError(f"{name} must be a numeric array, got {_describe(image)}")
     if arr.size == 0:
-        raise InvalidImageError(f"{name} is empty (shape {arr.shape}); pass an image with at least one pixel")
+        raise InvalidImageError(
+            f"{name} is empty (shape {arr.shape}); pass an image with at least one pixel"
+        )
     return arr
 
 

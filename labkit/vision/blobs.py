@@ -87,7 +87,9 @@ def _blob(label: int, m: dict, x0: int, y0: int, bbox) -> Blob | None:
 
 def _check_area(min_area, max_area):
     if min_area < 0 or (max_area is not None and max_area < min_area):
-        raise ConfigurationError(f"need 0 <= min_area <= max_area, got {min_area!r} and {max_area!r}")
+        raise ConfigurationError(
+            f"need 0 <= min_area <= max_area, got {min_area!r} and {max_area!r}"
+        )
 
 
 def find_blobs(
@@ -175,13 +177,19 @@ def blobs_from_labels(labels, min_area: float = 1, max_area: float | None = None
     [(1, 4.0, (1.5, 1.5)), (7, 9.0, (6.0, 3.0))]
     """
     if labels is None:
-        raise InvalidImageError("labels is None; pass a label image such as split_touching(mask)[1]")
+        raise InvalidImageError(
+            "labels is None; pass a label image such as split_touching(mask)[1]"
+        )
     lab = np.asarray(labels)
     if lab.dtype.kind not in "iub":
         raise InvalidImageError(f"expected an integer label image, got dtype {lab.dtype}")
-    lab = as_grey(lab.astype(np.int32) if lab.dtype != np.int32 else lab, "labels", float_ok=True).astype(np.int32)
+    lab = as_grey(
+        lab.astype(np.int32) if lab.dtype != np.int32 else lab, "labels", float_ok=True
+    ).astype(np.int32)
     if lab.min(initial=0) < 0:
-        raise InvalidImageError("label image has negative values; 0 is background, objects are 1..n")
+        raise InvalidImageError(
+            "label image has negative values; 0 is background, objects are 1..n"
+        )
     _check_area(min_area, max_area)
     hi = math.inf if max_area is None else max_area
     ys, xs = np.nonzero(lab)
@@ -208,7 +216,9 @@ def blobs_from_labels(labels, min_area: float = 1, max_area: float | None = None
     return out
 
 
-def marker_pixel(image, colour="red", rgb: bool = False, min_area: float = 4) -> tuple[float, float] | None:
+def marker_pixel(
+    image, colour="red", rgb: bool = False, min_area: float = 4
+) -> tuple[float, float] | None:
     """Sub-pixel centre (x, y) of a coloured marker disc or sphere, or ``None`` if unseen.
 
     The marker is the largest blob of pixels inside the HSV range(s) ``colour`` (a pepper

@@ -73,7 +73,9 @@ def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> 
     """
     cols, rows = (int(v) for v in pattern_size)
     if cols < 2 or rows < 2 or square <= 0:
-        raise CalibrationError(f"need a pattern of at least 2 x 2 inner corners and square > 0, got {pattern_size}, {square}")
+        raise CalibrationError(
+            f"need a pattern of at least 2 x 2 inner corners and square > 0, got {pattern_size}, {square}"
+        )
     g = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * float(square)
     return np.concatenate([g, np.zeros((g.shape[0], 1))], axis=1)
 
@@ -95,10 +97,14 @@ def find_checkerboard(image, pattern_size=DEFAULT_PATTERN, rgb: bool = False) ->
     img = as_any(image, "image", rgb=rgb)
     grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
     size = tuple(int(v) for v in pattern_size)
-    ok, corners = cv2.findChessboardCorners(grey, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    ok, corners = cv2.findChessboardCorners(
+        grey, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    )
     if not ok:
         return None
-    corners = cv2.cornerSubPix(grey, corners.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
+    corners = cv2.cornerSubPix(
+        grey, corners.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA
+    )
     return corners.reshape(-1, 2).astype(np.float64)
 
 
@@ -189,7 +195,9 @@ def calibrate_intrinsics(
         if size is None:
             size = wh
         elif wh != size:
-            raise CalibrationError(f"images[{i}] is {wh[0]} x {wh[1]}, but images[0] is {size[0]} x {size[1]}")
+            raise CalibrationError(
+                f"images[{i}] is {wh[0]} x {wh[1]}, but images[0] is {size[0]} x {size[1]}"
+            )
         corners = find_checkerboard(img, pattern_size)
         if corners is not None:
             obj_pts.append(obj)
@@ -200,8 +208,15 @@ def calibrate_intrinsics(
             f"the {pattern_size[0]} x {pattern_size[1]} board was found in {len(used)} of {len(images)} "
             f"images; need at least {min_views}: check pattern_size (inner corners) and that the whole board is in view"
         )
-    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj_pts, img_pts, size, None, None, flags=flags)
-    T_CB = np.stack([pose_from_rotation_translation(cv2.Rodrigues(r)[0], np.ravel(t)) for r, t in zip(rvecs, tvecs)])
+    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+        obj_pts, img_pts, size, None, None, flags=flags
+    )
+    T_CB = np.stack(
+        [
+            pose_from_rotation_translation(cv2.Rodrigues(r)[0], np.ravel(t))
+            for r, t in zip(rvecs, tvecs)
+        ]
+    )
     per_view = []
     for o, p, r, t in zip(obj_pts, img_pts, rvecs, tvecs):
         proj = cv2.projectPoints(o, r, t, K, dist)[0]
@@ -244,7 +259,9 @@ class EyeToHandCalibration:
     time_s: float
 
 
-def calibrate_eye_to_hand(T_BG, marker_pixels, marker_points_G, camera: PinholeCamera) -> EyeToHandCalibration:
+def calibrate_eye_to_hand(
+    T_BG, marker_pixels, marker_points_G, camera: PinholeCamera
+) -> EyeToHandCalibration:
     """The fixed camera's pose ``T_BC`` from views of a marker held by the arm.
 
     For view i the arm's forward kinematics gives the gripper (flange ``T_06`` or tool
@@ -319,9 +336,12 @@ def calibrate_eye_to_hand(T_BG, marker_pixels, marker_points_G, camera: PinholeC
     K, dist = camera.K, camera.dist
     ok, rvec, tvec = cv2.solvePnP(obj, img, K, dist, flags=cv2.SOLVEPNP_SQPNP)
     if not ok:
-        raise CalibrationError("PnP failed on the marker observations; check the pixels and T_BG match view by view")
-    rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, dist, rvec, tvec,
-                                      (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12))
+        raise CalibrationError(
+            "PnP failed on the marker observations; check the pixels and T_BG match view by view"
+        )
+    rvec, tvec = cv2.solvePnPRefineLM(
+        obj, img, K, dist, rvec, tvec, (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
+    )
     T_CB = pose_from_rotation_translation(cv2.Rodrigues(rvec)[0], np.ravel(tvec))
     T_BC = inverse_transform(T_CB)
     res = uv - camera.project_from_base(P_B, T_BC)
@@ -342,7 +362,9 @@ def calibrate_eye_to_hand(T_BG, marker_pixels, marker_points_G, camera: PinholeC
     )
 
 
-def calibrate_eye_to_hand_from_poses(T_BG, T_CM, method: int = cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH) -> tuple[np.ndarray, np.ndarray]:
+def calibrate_eye_to_hand_from_poses(
+    T_BG, T_CM, method: int = cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH
+) -> tuple[np.ndarray, np.ndarray]:
     """``T_BC`` and the marker's unknown mount ``T_GM`` from measured marker poses ``T_CM``.
 
     With a board held by the arm whose pose ``T_CM`` is measured in each view (e.g. from
@@ -377,11 +399,17 @@ def calibrate_eye_to_hand_from_poses(T_BG, T_CM, method: int = cv2.CALIB_ROBOT_W
     A = as_poses(T_CM, "T_CM")
     B = as_poses(T_BG, "T_BG")
     if A.ndim != 3 or A.shape != B.shape:
-        raise ShapeError(f"T_BG and T_CM must both be (n, 4, 4) with the same n, got {B.shape} and {A.shape}")
+        raise ShapeError(
+            f"T_BG and T_CM must both be (n, 4, 4) with the same n, got {B.shape} and {A.shape}"
+        )
     if A.shape[0] < 3:
         raise CalibrationError(f"need at least 3 views for hand-eye calibration, got {A.shape[0]}")
     R_mg, t_mg, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
-        list(A[:, :3, :3]), list(A[:, :3, 3:]), list(B[:, :3, :3]), list(B[:, :3, 3:]), method=method
+        list(A[:, :3, :3]),
+        list(A[:, :3, 3:]),
+        list(B[:, :3, :3]),
+        list(B[:, :3, 3:]),
+        method=method,
     )
     T_BC = inverse_transform(pose_from_rotation_translation(R_cb, np.ravel(t_cb)))
     T_GM = inverse_transform(pose_from_rotation_translation(R_mg, np.ravel(t_mg)))
@@ -471,9 +499,13 @@ def homography_from_correspondences(pixels, table_xy) -> tuple[np.ndarray, float
     uv = as_float_array(pixels, "pixels", (2,)).reshape(-1, 2)
     xy = as_float_array(table_xy, "table_xy", (2,)).reshape(-1, 2)
     if uv.shape != xy.shape or uv.shape[0] < 4:
-        raise CalibrationError(f"need at least 4 matching (pixel, table) pairs, got {uv.shape[0]} and {xy.shape[0]}")
+        raise CalibrationError(
+            f"need at least 4 matching (pixel, table) pairs, got {uv.shape[0]} and {xy.shape[0]}"
+        )
     H, _ = cv2.findHomography(uv, xy, 0)
     if H is None:
-        raise CalibrationError("the points are degenerate (three or more on a line); spread them over the table")
+        raise CalibrationError(
+            "the points are degenerate (three or more on a line); spread them over the table"
+        )
     res = table_from_pixel(H, uv) - xy
     return H, float(np.sqrt(np.mean(np.sum(res**2, axis=1))))

@@ -85,7 +85,10 @@ def pixel_from_normalised(xy, K) -> np.ndarray:
     """
     xy = as_float_array(xy, "xy", (2,))
     K = as_float_array(K, "K", (3, 3))
-    return np.stack([K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2], K[1, 1] * xy[..., 1] + K[1, 2]], axis=-1)
+    return np.stack(
+        [K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2], K[1, 1] * xy[..., 1] + K[1, 2]],
+        axis=-1,
+    )
 
 
 def normalised_from_pixel(uv, K) -> np.ndarray:
@@ -156,10 +159,14 @@ class PinholeCamera:
         object.__setattr__(self, "K", _as_K(self.K))
         object.__setattr__(self, "dist", _as_dist(self.dist))
         if int(self.width) <= 0 or int(self.height) <= 0:
-            raise ConfigurationError(f"image size must be positive, got {self.width} x {self.height}")
+            raise ConfigurationError(
+                f"image size must be positive, got {self.width} x {self.height}"
+            )
 
     @classmethod
-    def from_pybullet(cls, view_matrix, projection_matrix, width: int, height: int) -> tuple["PinholeCamera", np.ndarray]:
+    def from_pybullet(
+        cls, view_matrix, projection_matrix, width: int, height: int
+    ) -> tuple["PinholeCamera", np.ndarray]:
         """The camera and its world pose ``T_WC`` from PyBullet's matrices (see :func:`camera_from_pybullet`)."""
         K, T_WC = camera_from_pybullet(view_matrix, projection_matrix, width, height)
         return cls(K, width, height), T_WC
@@ -225,7 +232,9 @@ class PinholeCamera:
         d = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1)
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
-    def plane_point_from_pixel(self, uv, T_BC, z: float = 0.0, normal=(0.0, 0.0, 1.0)) -> np.ndarray:
+    def plane_point_from_pixel(
+        self, uv, T_BC, z: float = 0.0, normal=(0.0, 0.0, 1.0)
+    ) -> np.ndarray:
         """Base-frame point (..., 3) where the ray of pixel(s) (..., 2) meets a plane.
 
         The plane is ``normal . P_B = z`` in the base frame; the default is the table
@@ -278,7 +287,9 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     z = z / np.linalg.norm(z)
     x = np.cross(z, up)
     if np.linalg.norm(x) < 1e-9:
-        raise ConfigurationError("the 'up' vector is parallel to the viewing direction; choose another")
+        raise ConfigurationError(
+            "the 'up' vector is parallel to the viewing direction; choose another"
+        )
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     T = np.eye(4)
@@ -289,13 +300,17 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
 def _gl_matrix(m, name: str) -> np.ndarray:
     arr = np.asarray(m, np.float64)
     if arr.size != 16:
-        raise ShapeError(f"{name} must have 16 values (PyBullet's flat column-major 4 x 4), got {arr.size}")
+        raise ShapeError(
+            f"{name} must have 16 values (PyBullet's flat column-major 4 x 4), got {arr.size}"
+        )
     if not np.isfinite(arr).all():
         raise ShapeError(f"{name} contains NaN or infinity")
     return arr.reshape(4, 4, order="F") if arr.ndim == 1 else arr.reshape(4, 4)
 
 
-def camera_from_pybullet(view_matrix, projection_matrix, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+def camera_from_pybullet(
+    view_matrix, projection_matrix, width: int, height: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Intrinsics K and world pose ``T_WC`` (OpenCV frame) from PyBullet's camera matrices.
 
     PyBullet's ``computeViewMatrix`` / ``computeProjectionMatrixFOV`` return flat 16-tuples
@@ -362,7 +377,9 @@ def camera_from_pybullet(view_matrix, projection_matrix, width: int, height: int
     return K, T_WC
 
 
-def pybullet_from_camera(K, T_WC, width: int, height: int, near: float = 0.01, far: float = 10.0) -> tuple[tuple, tuple]:
+def pybullet_from_camera(
+    K, T_WC, width: int, height: int, near: float = 0.01, far: float = 10.0
+) -> tuple[tuple, tuple]:
     """PyBullet view and projection matrices (flat 16-tuples) that render camera K at ``T_WC``.
 
     The inverse of :func:`camera_from_pybullet`; K may have any principal point (an

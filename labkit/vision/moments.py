@@ -112,18 +112,18 @@ def moments(image, binary: bool = False) -> dict[str, float]:
     x = np.arange(w, dtype=np.float64)
     y = np.arange(h, dtype=np.float64)
     powers = np.arange(4)[:, None]
-    X = x[None, :] ** powers                      # (4, W): x^0 .. x^3
-    Y = y[None, :] ** powers                      # (4, H)
-    raw = Y @ f @ X.T                             # raw[q, p] = sum_y sum_x y^q x^p f  (eq. 27)
+    X = x[None, :] ** powers  # (4, W): x^0 .. x^3
+    Y = y[None, :] ** powers  # (4, H)
+    raw = Y @ f @ X.T  # raw[q, p] = sum_y sum_x y^q x^p f  (eq. 27)
     out = {k: float(raw[q, p]) for k in RAW_KEYS for p, q in [_pq(k)]}
     m00 = out["m00"]
     if abs(m00) <= M00_EPS:
         out.update({k: 0.0 for k in CENTRAL_KEYS + NORMALISED_KEYS})
         return out
-    xbar, ybar = out["m10"] / m00, out["m01"] / m00   # eq. (29)
+    xbar, ybar = out["m10"] / m00, out["m01"] / m00  # eq. (29)
     Xc = (x - xbar)[None, :] ** powers
     Yc = (y - ybar)[None, :] ** powers
-    central = Yc @ f @ Xc.T                       # central[q, p] = sum (y-ybar)^q (x-xbar)^p f
+    central = Yc @ f @ Xc.T  # central[q, p] = sum (y-ybar)^q (x-xbar)^p f
     for k in CENTRAL_KEYS:
         p, q = _pq(k)
         mu = float(central[q, p])

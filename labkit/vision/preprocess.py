@@ -50,7 +50,9 @@ class HSVRange:
     def __post_init__(self):
         lo, hi = np.asarray(self.lower), np.asarray(self.upper)
         if lo.shape != (3,) or hi.shape != (3,):
-            raise ConfigurationError(f"HSV bounds need 3 values each, got {self.lower} and {self.upper}")
+            raise ConfigurationError(
+                f"HSV bounds need 3 values each, got {self.lower} and {self.upper}"
+            )
         if (lo > hi).any() or lo.min() < 0 or hi[0] > 179 or hi[1:].max() > 255:
             raise ConfigurationError(
                 f"HSV range {self.lower}..{self.upper} is not 0 <= lower <= upper with H <= 179, "
@@ -67,7 +69,9 @@ PEPPER_HSV: Mapping[str, tuple[HSVRange, ...]] = {
 }
 
 
-def smooth(image, method: str = "gaussian", ksize: int = DEFAULT_KERNEL_SIZE, rgb: bool = False) -> np.ndarray:
+def smooth(
+    image, method: str = "gaussian", ksize: int = DEFAULT_KERNEL_SIZE, rgb: bool = False
+) -> np.ndarray:
     """Smooth a grey or colour image with a Gaussian or a median filter.
 
     A Gaussian filter averages away sensor noise; a median filter removes salt-and-pepper
@@ -104,7 +108,9 @@ def _as_ranges(ranges) -> tuple[HSVRange, ...]:
         return (ranges,)
     if isinstance(ranges, str):
         return PEPPER_HSV[_colour_name(ranges)]
-    out = tuple(r if isinstance(r, HSVRange) else HSVRange(tuple(r[0]), tuple(r[1])) for r in ranges)
+    out = tuple(
+        r if isinstance(r, HSVRange) else HSVRange(tuple(r[0]), tuple(r[1])) for r in ranges
+    )
     if not out:
         raise ConfigurationError("give at least one HSV range")
     return out
@@ -112,11 +118,15 @@ def _as_ranges(ranges) -> tuple[HSVRange, ...]:
 
 def _colour_name(colour: str) -> str:
     if colour not in PEPPER_HSV:
-        raise ConfigurationError(f"unknown pepper colour {colour!r}; choose one of {sorted(PEPPER_HSV)}")
+        raise ConfigurationError(
+            f"unknown pepper colour {colour!r}; choose one of {sorted(PEPPER_HSV)}"
+        )
     return colour
 
 
-def hsv_threshold(image, ranges: HSVRange | Sequence[HSVRange] | str, rgb: bool = False, hsv=None) -> np.ndarray:
+def hsv_threshold(
+    image, ranges: HSVRange | Sequence[HSVRange] | str, rgb: bool = False, hsv=None
+) -> np.ndarray:
     """Binarise a colour image by one or several HSV boxes (their union).
 
     Parameters
@@ -152,7 +162,9 @@ def hsv_threshold(image, ranges: HSVRange | Sequence[HSVRange] | str, rgb: bool 
     return mask
 
 
-def pepper_mask(image, colours: str | Sequence[str] = ("red", "yellow", "green"), rgb: bool = False) -> np.ndarray:
+def pepper_mask(
+    image, colours: str | Sequence[str] = ("red", "yellow", "green"), rgb: bool = False
+) -> np.ndarray:
     """Mask of the pixels of the given pepper colour(s), from :data:`PEPPER_HSV`.
 
     >>> import numpy as np
@@ -202,7 +214,9 @@ def _kernel(k: int) -> np.ndarray:
     return _KERNELS[k]
 
 
-def clean_mask(mask, open_size: int = DEFAULT_KERNEL_SIZE, close_size: int = DEFAULT_KERNEL_SIZE) -> np.ndarray:
+def clean_mask(
+    mask, open_size: int = DEFAULT_KERNEL_SIZE, close_size: int = DEFAULT_KERNEL_SIZE
+) -> np.ndarray:
     """Morphological clean-up: an opening removes specks, a closing fills small holes.
 
     Both use an elliptical structuring element; a size of 0 (or 1) skips that step. Features

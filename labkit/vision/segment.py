@@ -64,11 +64,15 @@ def label_components(mask, connectivity: int = 8) -> tuple[int, np.ndarray]:
     (1, 2)
     """
     m = as_mask(mask)
-    n, labels = cv2.connectedComponents(m, connectivity=_connectivity(connectivity), ltype=cv2.CV_32S)
+    n, labels = cv2.connectedComponents(
+        m, connectivity=_connectivity(connectivity), ltype=cv2.CV_32S
+    )
     return int(n - 1), labels
 
 
-def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: int = 8) -> tuple[int, np.ndarray]:
+def split_touching(
+    mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: int = 8
+) -> tuple[int, np.ndarray]:
     """Label a mask's objects, splitting touching ones at the necks of the distance transform.
 
     Parameters
@@ -127,8 +131,9 @@ def split_touching(mask, seed_ratio: float = DEFAULT_SEED_RATIO, connectivity: i
             out[y : y + h, x : x + w][inside] = ids[0] if ids.size else 0
             continue
         src = np.where(mk > 0, 0, 255).astype(np.uint8)
-        _, nearest = cv2.distanceTransformWithLabels(src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE,
-                                                     labelType=cv2.DIST_LABEL_PIXEL)
+        _, nearest = cv2.distanceTransformWithLabels(
+            src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE, labelType=cv2.DIST_LABEL_PIXEL
+        )
         # nearest[] numbers the zero (seed) pixels in scan order; map back to seed labels
         seed_rc = np.flatnonzero(src.ravel() == 0)
         lut = np.zeros(int(nearest.max()) + 1, np.int32)

@@ -30,13 +30,21 @@ from labkit.errors import ConfigurationError, ProjectionError
 from labkit.vision._image import as_grey
 from labkit.vision.camera import _as_K, pixel_from_normalised
 
-__all__ = ["MIN_DISPARITY", "depth_from_disparity", "disparity_from_depth", "depth_error", "StereoPair"]
+__all__ = [
+    "MIN_DISPARITY",
+    "depth_from_disparity",
+    "disparity_from_depth",
+    "depth_error",
+    "StereoPair",
+]
 
 #: Disparities at or below this (pixels) have no finite depth.
 MIN_DISPARITY = 1e-9
 
 
-def depth_from_disparity(disparity, f: float, baseline: float, invalid: float | None = None) -> np.ndarray:
+def depth_from_disparity(
+    disparity, f: float, baseline: float, invalid: float | None = None
+) -> np.ndarray:
     """Depth Z = f b / d of disparities d (pixels), vectorised.
 
     Parameters
@@ -61,7 +69,7 @@ def depth_from_disparity(disparity, f: float, baseline: float, invalid: float | 
     """
     d = np.asarray(disparity, np.float64)
     _check_fb(f, baseline)
-    bad = ~(d > MIN_DISPARITY)          # also catches NaN
+    bad = ~(d > MIN_DISPARITY)  # also catches NaN
     if bad.any():
         if invalid is None:
             raise ProjectionError(
@@ -99,7 +107,9 @@ def depth_error(Z, f: float, baseline: float, disparity_error=1.0) -> np.ndarray
 
 def _check_fb(f, baseline):
     if not (np.isfinite(f) and f > 0 and np.isfinite(baseline) and baseline > 0):
-        raise ConfigurationError(f"focal length and baseline must be positive, got f={f}, baseline={baseline}")
+        raise ConfigurationError(
+            f"focal length and baseline must be positive, got f={f}, baseline={baseline}"
+        )
 
 
 @dataclass(frozen=True)
@@ -144,7 +154,9 @@ class StereoPair:
             raise ProjectionError("points must be in front of the cameras (Z > 0)")
         Z = P[..., 2:]
         P_R = P - np.array([self.baseline, 0.0, 0.0])  # the right camera sits at (b, 0, 0)
-        return pixel_from_normalised(P[..., :2] / Z, self.K), pixel_from_normalised(P_R[..., :2] / Z, self.K)
+        return pixel_from_normalised(P[..., :2] / Z, self.K), pixel_from_normalised(
+            P_R[..., :2] / Z, self.K
+        )
 
     def triangulate(self, uv_left, uv_right) -> np.ndarray:
         """Points (..., 3) in the left frame from matched pixels (..., 2) of a rectified pair.
@@ -183,10 +195,18 @@ class StereoPair:
         L = as_grey(left, "left")
         R = as_grey(right, "right")
         if L.shape != R.shape:
-            raise ConfigurationError(f"left and right images differ in size: {L.shape} vs {R.shape}")
+            raise ConfigurationError(
+                f"left and right images differ in size: {L.shape} vs {R.shape}"
+            )
         n = int(np.ceil(max_disparity / 16.0)) * 16
-        sgbm = cv2.StereoSGBM.create(minDisparity=0, numDisparities=n, blockSize=int(block),
-                                     P1=8 * block * block, P2=32 * block * block, uniquenessRatio=5)
+        sgbm = cv2.StereoSGBM.create(
+            minDisparity=0,
+            numDisparities=n,
+            blockSize=int(block),
+            P1=8 * block * block,
+            P2=32 * block * block,
+            uniquenessRatio=5,
+        )
         d = sgbm.compute(L, R).astype(np.float32) / 16.0
         d[d < 0] = 0.0
         return d

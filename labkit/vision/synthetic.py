@@ -17,7 +17,16 @@ import numpy as np
 
 from labkit.errors import ConfigurationError
 
-__all__ = ["SHAPE_KINDS", "shape_mask", "PEPPER_BGR", "TABLE_BGR", "ScenePepper", "ellipse_mask", "pepper_scene", "checkerboard_view"]
+__all__ = [
+    "SHAPE_KINDS",
+    "shape_mask",
+    "PEPPER_BGR",
+    "TABLE_BGR",
+    "ScenePepper",
+    "ellipse_mask",
+    "pepper_scene",
+    "checkerboard_view",
+]
 
 #: Colours (BGR) of synthetic peppers; they fall inside :data:`labkit.vision.PEPPER_HSV`.
 PEPPER_BGR = {"red": (40, 40, 200), "yellow": (40, 210, 230), "green": (50, 170, 50)}
@@ -121,7 +130,9 @@ def pepper_scene(
             if all(np.hypot(cx - p.centre[0], cy - p.centre[1]) > a + p.axes[0] + 4 for p in truth):
                 break
         else:
-            raise ConfigurationError(f"cannot place {n} peppers of size {a_nom:.0f} px in {width} x {height}")
+            raise ConfigurationError(
+                f"cannot place {n} peppers of size {a_nom:.0f} px in {width} x {height}"
+            )
         angle = rng.uniform(-np.pi / 2, np.pi / 2)
         colour = names[k % len(names)]
         shift = 4  # cv2.ellipse's fixed-point bits: 1/16 px
@@ -129,7 +140,13 @@ def pepper_scene(
             img,
             (int(round(cx * 16)), int(round(cy * 16))),
             (int(round(a * 16)), int(round(b * 16))),
-            float(np.degrees(angle)), 0, 360, PEPPER_BGR[colour], -1, cv2.LINE_8, shift,
+            float(np.degrees(angle)),
+            0,
+            360,
+            PEPPER_BGR[colour],
+            -1,
+            cv2.LINE_8,
+            shift,
         )
         truth.append(ScenePepper(colour, (cx, cy), (a, b), angle))
     if noise > 0:
@@ -196,18 +213,20 @@ def checkerboard_view(
     uu, vv = np.meshgrid(u, v)
     pix = np.stack([uu.ravel(), vv.ravel()], -1)
     if dist is not None and np.any(np.asarray(dist) != 0):
-        xy = cv2.undistortPoints(pix.reshape(-1, 1, 2), K, np.asarray(dist, np.float64)).reshape(-1, 2)
+        xy = cv2.undistortPoints(pix.reshape(-1, 1, 2), K, np.asarray(dist, np.float64)).reshape(
+            -1, 2
+        )
     else:
         xy = np.stack([(pix[:, 0] - K[0, 2]) / K[0, 0], (pix[:, 1] - K[1, 2]) / K[1, 1]], -1)
         xy[:, 0] -= K[0, 1] * xy[:, 1] / K[0, 0]
-    rays = np.concatenate([xy, np.ones((xy.shape[0], 1))], -1)         # camera frame
+    rays = np.concatenate([xy, np.ones((xy.shape[0], 1))], -1)  # camera frame
     R, t = T[:3, :3], T[:3, 3]
-    n_c = R[:, 2]                                                        # board normal in C
+    n_c = R[:, 2]  # board normal in C
     denom = rays @ n_c
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = (n_c @ t) / denom
     hit = np.isfinite(lam) & (lam > 0)
-    P_B = ((rays * lam[:, None]) - t) @ R                                # R^T (P_C - t)
+    P_B = ((rays * lam[:, None]) - t) @ R  # R^T (P_C - t)
     cols, rows = pattern_size
     ix = np.floor(P_B[:, 0] / square)
     iy = np.floor(P_B[:, 1] / square)
@@ -227,7 +246,9 @@ def checkerboard_view(
 SHAPE_KINDS = ("pepper", "disc", "square", "triangle")
 
 
-def shape_mask(kind: str, shape=(96, 96), centre=None, size: float = 30.0, angle: float = 0.0) -> np.ndarray:
+def shape_mask(
+    kind: str, shape=(96, 96), centre=None, size: float = 30.0, angle: float = 0.0
+) -> np.ndarray:
     """A binary (0/255) mask of one shape, for training and testing template recognition.
 
     ``"pepper"`` is an ellipse (semi-axes ``size`` and ``0.6 size``) with a stem at one end;
@@ -243,12 +264,21 @@ def shape_mask(kind: str, shape=(96, 96), centre=None, size: float = 30.0, angle
 
     def pts(local):
         local = np.asarray(local, np.float64)
-        xy = np.stack([cx + local[:, 0] * c - local[:, 1] * s, cy + local[:, 0] * s + local[:, 1] * c], -1)
+        xy = np.stack(
+            [cx + local[:, 0] * c - local[:, 1] * s, cy + local[:, 0] * s + local[:, 1] * c], -1
+        )
         return np.round(xy * 16).astype(np.int32)
 
     if kind == "pepper":
         m = ellipse_mask((h, w), (cx, cy), (size, 0.6 * size), angle)
-        stem = pts([[size * 0.9, -0.12 * size], [size * 1.35, -0.12 * size], [size * 1.35, 0.12 * size], [size * 0.9, 0.12 * size]])
+        stem = pts(
+            [
+                [size * 0.9, -0.12 * size],
+                [size * 1.35, -0.12 * size],
+                [size * 1.35, 0.12 * size],
+                [size * 0.9, 0.12 * size],
+            ]
+        )
         cv2.fillPoly(m, [stem], 255, cv2.LINE_8, 4)
         return m
     m = np.zeros((h, w), np.uint8)
@@ -260,6 +290,8 @@ def shape_mask(kind: str, shape=(96, 96), centre=None, size: float = 30.0, angle
         return m
     if kind == "triangle":
         a = np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
-        cv2.fillPoly(m, [pts(np.stack([size * np.cos(a), size * np.sin(a)], -1))], 255, cv2.LINE_8, 4)
+        cv2.fillPoly(
+            m, [pts(np.stack([size * np.cos(a), size * np.sin(a)], -1))], 255, cv2.LINE_8, 4
+        )
         return m
     raise ConfigurationError(f"unknown shape kind {kind!r}; choose one of {SHAPE_KINDS}")

@@ -126,8 +126,13 @@ def _own_roi(m: np.ndarray, blob: Blob) -> np.ndarray:
     if n <= 2:
         return roi  # at most one object in the box
     fg = stats[1:]
-    match = np.flatnonzero((fg[:, 0] == 0) & (fg[:, 1] == 0) & (fg[:, 2] == w) & (fg[:, 3] == h)
-                           & (fg[:, 4] == int(round(blob.area))))
+    match = np.flatnonzero(
+        (fg[:, 0] == 0)
+        & (fg[:, 1] == 0)
+        & (fg[:, 2] == w)
+        & (fg[:, 3] == h)
+        & (fg[:, 4] == int(round(blob.area)))
+    )
     i = 1 + (int(match[0]) if match.size else int(np.argmax(fg[:, 4])))
     return (labels == i).view(np.uint8)
 
@@ -140,7 +145,9 @@ def log_hu(mask) -> np.ndarray:
     [-0.8, -5.0]
     """
     h = hu_moments(moments(as_mask(mask), binary=True))
-    return np.where(np.abs(h) < HU_EPS, np.log10(HU_EPS), np.sign(h) * np.log10(np.maximum(np.abs(h), HU_EPS)))
+    return np.where(
+        np.abs(h) < HU_EPS, np.log10(HU_EPS), np.sign(h) * np.log10(np.maximum(np.abs(h), HU_EPS))
+    )
 
 
 @dataclass(frozen=True)
@@ -178,7 +185,11 @@ def _turns(p: np.ndarray, isotropic: bool):
 
 
 def _ncc(a: np.ndarray, b: np.ndarray) -> float:
-    return float(cv2.matchTemplate(np.ascontiguousarray(a), np.ascontiguousarray(b), cv2.TM_CCOEFF_NORMED)[0, 0])
+    return float(
+        cv2.matchTemplate(np.ascontiguousarray(a), np.ascontiguousarray(b), cv2.TM_CCOEFF_NORMED)[
+            0, 0
+        ]
+    )
 
 
 def _isotropic(blob: Blob) -> bool:
@@ -225,7 +236,13 @@ class TemplateSet:
             return {t.name: -float(np.abs(lh - t.log_hu).sum()) for t in self.templates}
         raise ConfigurationError(f"method must be 'template' or 'hu', got {method!r}")
 
-    def recognise(self, mask, blob: Blob | None = None, method: str = "template", min_score: float | None = None) -> Recognition:
+    def recognise(
+        self,
+        mask,
+        blob: Blob | None = None,
+        method: str = "template",
+        min_score: float | None = None,
+    ) -> Recognition:
         """The class whose template best matches the blob.
 
         Parameters
@@ -300,6 +317,12 @@ def train_templates(examples: Mapping[str, Sequence], size: int = PATCH_SIZE) ->
             hus.append(log_hu(_own_roi(m, blob)))
         # average over the four symmetric variants as well, so the template has no head/tail
         stack = np.stack([v for p in patches for v in _variants(p)])
-        templates.append(Template(str(name), np.ascontiguousarray(stack.mean(axis=0), np.float32),
-                                  np.mean(hus, axis=0), len(patches)))
+        templates.append(
+            Template(
+                str(name),
+                np.ascontiguousarray(stack.mean(axis=0), np.float32),
+                np.mean(hus, axis=0),
+                len(patches),
+            )
+        )
     return TemplateSet(tuple(templates), int(size), time.perf_counter() - t0)

@@ -14,15 +14,35 @@ from labkit.viz.mpl import joint_positions, plot_arm, plot_camera, plot_ik_branc
 
 _LAZY = {
     "labkit.viz.meshcat_views": (
-        "frame_poses", "draw_arm", "pose_arm", "show_arm", "show_ik_branches", "animate_trajectory",
-        "show_camera", "show_bench", "show_produce", "replay", "set_view", "fit_view", "scene", "display", "live_possible",
+        "frame_poses",
+        "draw_arm",
+        "pose_arm",
+        "show_arm",
+        "show_ik_branches",
+        "animate_trajectory",
+        "show_camera",
+        "show_bench",
+        "show_produce",
+        "replay",
+        "set_view",
+        "fit_view",
+        "scene",
+        "display",
+        "live_possible",
     ),
     "labkit.viz.static": ("static_visualizer", "export_html", "scene_paths", "html_cell"),
     "labkit.viz.server": ("viewer", "shutdown_viewer", "viewer_running"),
 }
 _WHERE = {name: mod for mod, names in _LAZY.items() for name in names}
 
-__all__ = ["plot_arm", "joint_positions", "plot_ik_branches", "plot_trajectory", "plot_camera", *_WHERE]
+__all__ = [
+    "plot_arm",
+    "joint_positions",
+    "plot_ik_branches",
+    "plot_trajectory",
+    "plot_camera",
+    *_WHERE,
+]
 
 
 def __getattr__(name):

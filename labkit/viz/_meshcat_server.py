@@ -35,16 +35,23 @@ def main(argv=None) -> None:
 
     class LocalBridge(zs.ZMQWebSocketBridge):
         def make_app(self):
-            return LocalApp([
-                (r"/static/(.*)", zs.StaticFileHandlerNoCache, {"path": zs.VIEWER_ROOT, "default_filename": zs.VIEWER_HTML}),
-                (r"/", zs.WebSocketHandler, {"bridge": self}),
-            ])
+            return LocalApp(
+                [
+                    (
+                        r"/static/(.*)",
+                        zs.StaticFileHandlerNoCache,
+                        {"path": zs.VIEWER_ROOT, "default_filename": zs.VIEWER_HTML},
+                    ),
+                    (r"/", zs.WebSocketHandler, {"bridge": self}),
+                ]
+            )
 
     bridge = LocalBridge(host=HOST)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
 
     if args.parent_pid is not None:
+
         def check_parent():
             if os.getppid() != args.parent_pid:
                 bridge.ioloop.stop()

@@ -18,19 +18,45 @@ DEFAULT_IK_Q = (-0.25, 1.66, -0.57, 0.24, 1.6, 0.38)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("view", help="show the arm in a meshcat 3D scene (live, or exported as HTML)")
-    p.add_argument("--q", nargs=6, type=float, metavar="Q", default=None,
-                   help=f"six joint values (default {' '.join(map(str, DEFAULT_Q))} rad)")
+    p = sub.add_parser(
+        "view", help="show the arm in a meshcat 3D scene (live, or exported as HTML)"
+    )
+    p.add_argument(
+        "--q",
+        nargs=6,
+        type=float,
+        metavar="Q",
+        default=None,
+        help=f"six joint values (default {' '.join(map(str, DEFAULT_Q))} rad)",
+    )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
-    p.add_argument("--ik-solutions", action="store_true",
-                   help="show every closed-form IK branch of the pose of Q as labelled ghost arms")
-    p.add_argument("--to", nargs=6, type=float, metavar="Q", default=None,
-                   help="animate a trapezoidal move from Q to these joint values")
-    p.add_argument("--replay", metavar="PATH", help="replay a recorded pick (`labkit pick --record PATH`)")
+    p.add_argument(
+        "--ik-solutions",
+        action="store_true",
+        help="show every closed-form IK branch of the pose of Q as labelled ghost arms",
+    )
+    p.add_argument(
+        "--to",
+        nargs=6,
+        type=float,
+        metavar="Q",
+        default=None,
+        help="animate a trapezoidal move from Q to these joint values",
+    )
+    p.add_argument(
+        "--replay", metavar="PATH", help="replay a recorded pick (`labkit pick --record PATH`)"
+    )
     p.add_argument("--bench", action="store_true", help="draw the table, bin and camera of the rig")
-    p.add_argument("--export", metavar="PATH.html", help="write a self-contained HTML scene and exit")
-    p.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="live viewer: serve for S seconds, then exit (default: until Ctrl-C)")
+    p.add_argument(
+        "--export", metavar="PATH.html", help="write a self-contained HTML scene and exit"
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="live viewer: serve for S seconds, then exit (default: until Ctrl-C)",
+    )
     p.add_argument("--no-browser", action="store_true", help="live viewer: do not open a browser")
     p.set_defaults(func=_cmd_view)
 
@@ -42,9 +68,13 @@ def _cmd_view(args) -> int:
     from labkit.viz.static import export_html
 
     if args.export and not str(args.export).lower().endswith((".html", ".htm")):
-        raise ConfigurationError(f"--export writes an HTML page: give a path ending in .html, got {args.export!r}")
+        raise ConfigurationError(
+            f"--export writes an HTML page: give a path ending in .html, got {args.export!r}"
+        )
     if args.replay and (args.ik_solutions or args.to):
-        raise ConfigurationError("--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to")
+        raise ConfigurationError(
+            "--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to"
+        )
     scale = np.radians if args.deg else np.asarray
     if args.q is not None:
         q = scale(np.asarray(args.q, dtype=float))
@@ -78,7 +108,14 @@ def _draw(vis, args, q, scale, arm, mv) -> str:
         mv.show_bench(vis, DEFAULT_LAYOUT)
         cam = DEFAULT_LAYOUT.datasheet_camera()
         T_BC = look_at(TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET, up=(-1.0, 0.0, 0.0))
-        mv.show_camera(vis, cam.K, T_BC, cam.width, cam.height, depth=mv._camera_depth(T_BC, DEFAULT_LAYOUT.table_z))
+        mv.show_camera(
+            vis,
+            cam.K,
+            T_BC,
+            cam.width,
+            cam.height,
+            depth=mv._camera_depth(T_BC, DEFAULT_LAYOUT.table_z),
+        )
     if args.ik_solutions:
         sol = mv.show_ik_branches(vis, arm.fk(q), frame=True)
         return f"{int(sol.valid.sum())} IK branches ({int(sol.within_limits.sum())} within limits)"

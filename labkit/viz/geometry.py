@@ -82,7 +82,11 @@ class Part:
 
     def meshcat_pose(self) -> np.ndarray:
         """Pose of the meshcat object in its frame (cylinders turned from z to meshcat's y)."""
-        return meshcat_from_urdf_cylinder(self.T_frame_part) if self.kind == "cylinder" else self.T_frame_part
+        return (
+            meshcat_from_urdf_cylinder(self.T_frame_part)
+            if self.kind == "cylinder"
+            else self.T_frame_part
+        )
 
 
 def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
@@ -134,17 +138,31 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
         if i == 0 and not pedestal:
             continue
         for k, s in enumerate(shapes):
-            out.append(Part(f"link{i}_{k}" if i else f"pedestal_{k}", i, "cylinder", (s.length, s.radius),
-                            _pose(s.xyz, s.rpy), ARM_COLOURS[i]))
+            out.append(
+                Part(
+                    f"link{i}_{k}" if i else f"pedestal_{k}",
+                    i,
+                    "cylinder",
+                    (s.length, s.radius),
+                    _pose(s.xyz, s.rpy),
+                    ARM_COLOURS[i],
+                )
+            )
     if hand:
         from labkit.sim.gripper import MARKER_IN_TOOL, MARKER_RADIUS, PALM_BEHIND_TCP, PALM_HALF
 
         c = ARM_COLOURS[7]
-        out.append(Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), _trans(z=-PALM_BEHIND_TCP), c))
+        out.append(
+            Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), _trans(z=-PALM_BEHIND_TCP), c)
+        )
         stalk = MARKER_IN_TOOL[0] - PALM_HALF[0]
-        T_stalk = _trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose([0, 0, 0], [0, math.pi / 2, 0])
+        T_stalk = _trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
+            [0, 0, 0], [0, math.pi / 2, 0]
+        )
         out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_stalk, c))
-        out.append(Part("marker", 7, "sphere", (MARKER_RADIUS,), _trans(*MARKER_IN_TOOL), MARKER_COLOUR))
+        out.append(
+            Part("marker", 7, "sphere", (MARKER_RADIUS,), _trans(*MARKER_IN_TOOL), MARKER_COLOUR)
+        )
     return out
 
 
@@ -175,7 +193,11 @@ def finger_box_size() -> tuple[float, float, float]:
     """Full x, y, z lengths (m) of a finger box."""
     from labkit.sim.gripper import FINGER_HALF, FINGERTIP_BEYOND_TCP, PALM_BEHIND_TCP, PALM_HALF
 
-    return (2 * FINGER_HALF[0], 2 * FINGER_HALF[1], FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP - PALM_HALF[2])
+    return (
+        2 * FINGER_HALF[0],
+        2 * FINGER_HALF[1],
+        FINGERTIP_BEYOND_TCP + PALM_BEHIND_TCP - PALM_HALF[2],
+    )
 
 
 def colour_from_rgba(rgba) -> tuple[int, float]:
@@ -190,7 +212,9 @@ def colour_from_rgba(rgba) -> tuple[int, float]:
 
 def material(colour: int, opacity: float = 1.0):
     """A shaded meshcat material; ``opacity < 1`` makes a ghost."""
-    return g.MeshLambertMaterial(color=int(colour), opacity=float(opacity), transparent=opacity < 1.0)
+    return g.MeshLambertMaterial(
+        color=int(colour), opacity=float(opacity), transparent=opacity < 1.0
+    )
 
 
 class _SpriteMaterial(g.Material):
@@ -201,8 +225,14 @@ class _SpriteMaterial(g.Material):
         self.texture, self.colour = texture, colour
 
     def lower(self, object_data):
-        return {"uuid": self.uuid, "type": "SpriteMaterial", "color": self.colour, "transparent": True,
-                "depthTest": False, "map": self.texture.lower_in_object(object_data)}
+        return {
+            "uuid": self.uuid,
+            "type": "SpriteMaterial",
+            "color": self.colour,
+            "transparent": True,
+            "depthTest": False,
+            "map": self.texture.lower_in_object(object_data),
+        }
 
 
 class _Sprite(g.Object):
@@ -232,7 +262,9 @@ def text_label(text: str, height: float = 0.08, font_size: int = 48):
     >>> obj["type"], label.lower()["materials"][0]["type"]
     ('Sprite', 'SpriteMaterial')
     """
-    tex = g.GenericTexture({"type": "_text", "text": str(text), "font_size": int(font_size), "font_face": "sans-serif"})
+    tex = g.GenericTexture(
+        {"type": "_text", "text": str(text), "font_size": int(font_size), "font_face": "sans-serif"}
+    )
     return _Sprite(_SpriteMaterial(tex), height)
 
 
@@ -262,18 +294,30 @@ def quaternion_xyzw_from_matrix(R) -> np.ndarray:
     r = [[R[..., i, j] for j in range(3)] for i in range(3)]
     d = np.stack([r[0][0] + r[1][1] + r[2][2], r[0][0], r[1][1], r[2][2]], axis=-1)
     k = np.argmax(d, axis=-1)
-    big = np.stack([1 + d[..., 0], 1 + 2 * d[..., 1] - d[..., 0], 1 + 2 * d[..., 2] - d[..., 0],
-                    1 + 2 * d[..., 3] - d[..., 0]], axis=-1)
-    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(big, k[..., None], axis=-1)[..., 0], 0.25))  # = 4 * largest
+    big = np.stack(
+        [
+            1 + d[..., 0],
+            1 + 2 * d[..., 1] - d[..., 0],
+            1 + 2 * d[..., 2] - d[..., 0],
+            1 + 2 * d[..., 3] - d[..., 0],
+        ],
+        axis=-1,
+    )
+    s = 2.0 * np.sqrt(
+        np.maximum(np.take_along_axis(big, k[..., None], axis=-1)[..., 0], 0.25)
+    )  # = 4 * largest
     a, b, c = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]  # 4w(x, y, z)
     e, f, h = r[0][1] + r[1][0], r[0][2] + r[2][0], r[1][2] + r[2][1]  # 4xy, 4xz, 4yz
     # rows: (x, y, z, w) * 4 * (w, x, y, z)[k], one row per choice of the largest
-    cand = np.stack([
-        np.stack([a, b, c, s * s / 4], axis=-1),
-        np.stack([s * s / 4, e, f, a], axis=-1),
-        np.stack([e, s * s / 4, h, b], axis=-1),
-        np.stack([f, h, s * s / 4, c], axis=-1),
-    ], axis=-2)
+    cand = np.stack(
+        [
+            np.stack([a, b, c, s * s / 4], axis=-1),
+            np.stack([s * s / 4, e, f, a], axis=-1),
+            np.stack([e, s * s / 4, h, b], axis=-1),
+            np.stack([f, h, s * s / 4, c], axis=-1),
+        ],
+        axis=-2,
+    )
     quat = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :] / s[..., None]
     quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
     return np.where(quat[..., 3:] < 0, -quat, quat)

@@ -121,8 +121,15 @@ def _one_q(q, what: str) -> np.ndarray:
     return q
 
 
-def draw_arm(vis, arm=None, colour: int | None = None, opacity: float = 1.0, frames: bool = True,
-             hand: bool = True, pedestal: bool = True):
+def draw_arm(
+    vis,
+    arm=None,
+    colour: int | None = None,
+    opacity: float = 1.0,
+    frames: bool = True,
+    hand: bool = True,
+    pedestal: bool = True,
+):
     """Put the arm's solids under ``vis`` (one node ``frame<i>`` per DH frame); pose it with :func:`pose_arm`.
 
     Parameters
@@ -144,7 +151,9 @@ def draw_arm(vis, arm=None, colour: int | None = None, opacity: float = 1.0, fra
     if hand:
         size = finger_box_size()
         for side in ("finger_left", "finger_right"):
-            vis[side].set_object(g.Box(list(size)), material(ARM_COLOURS[7] if colour is None else colour, opacity))
+            vis[side].set_object(
+                g.Box(list(size)), material(ARM_COLOURS[7] if colour is None else colour, opacity)
+            )
     if frames:
         for i in range(N_FRAMES):
             vis[f"frame{i}"]["triad"].set_object(g.triad(TRIAD_SCALE))
@@ -159,13 +168,25 @@ def pose_arm(vis, q, arm=None, fingers=None) -> None:
     T = frame_poses(_one_q(q, "pose_arm"), arm)
     for i in range(N_FRAMES):
         vis[f"frame{i}"].set_transform(T[i])
-    s = np.full(2, FINGER_MAX_OPENING) if fingers is None else as_float_array(fingers, "fingers", (2,))
+    s = (
+        np.full(2, FINGER_MAX_OPENING)
+        if fingers is None
+        else as_float_array(fingers, "fingers", (2,))
+    )
     for side, T_7F in zip(("finger_left", "finger_right"), finger_offsets(s)):
         vis[side].set_transform(T[7] @ T_7F)
 
 
-def show_arm(vis, q, arm=None, path: str = "arm", fingers=None, frames: bool = True, colour=None,
-             opacity: float = 1.0):
+def show_arm(
+    vis,
+    q,
+    arm=None,
+    path: str = "arm",
+    fingers=None,
+    frames: bool = True,
+    colour=None,
+    opacity: float = 1.0,
+):
     """Draw the arm at joints ``q`` (6,) under ``vis[path]``; returns that node.
 
     Parameters
@@ -195,8 +216,15 @@ def show_arm(vis, q, arm=None, path: str = "arm", fingers=None, frames: bool = T
     return node
 
 
-def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True, only_within_limits: bool = False,
-                     frame: bool = False):
+def show_ik_branches(
+    vis,
+    T_06,
+    arm=None,
+    path: str = "ik",
+    labels: bool = True,
+    only_within_limits: bool = False,
+    frame: bool = False,
+):
     """Every closed-form IK branch of flange pose ``T_06`` (eqs. 8-26) as a labelled ghost arm.
 
     Branch ``b`` is drawn under ``vis[path]["b<b>_<label>"]`` in :data:`BRANCH_COLOURS` ``[b]``,
@@ -235,19 +263,29 @@ def show_ik_branches(vis, T_06, arm=None, path: str = "ik", labels: bool = True,
     arm = _arm(arm)
     T_06 = as_poses(T_06, "T_06")
     if T_06.shape != (4, 4):
-        raise ShapeError(f"show_ik_branches draws one pose: expected T_06 of shape (4, 4), got {T_06.shape}")
+        raise ShapeError(
+            f"show_ik_branches draws one pose: expected T_06 of shape (4, 4), got {T_06.shape}"
+        )
     sol = arm.ik(T_06)
     root = vis[path]
     root.delete()
     root["target"].set_object(g.triad(2 * TRIAD_SCALE))
     root["target"].set_transform(T_06)
     drawn = np.flatnonzero(sol.valid & (sol.within_limits | (not only_within_limits)))
-    P = frame_poses(sol.q[drawn], arm)[:, :, :3, 3]  # (drawn, 8, 3): the frame origins of each drawn branch
+    P = frame_poses(sol.q[drawn], arm)[
+        :, :, :3, 3
+    ]  # (drawn, 8, 3): the frame origins of each drawn branch
     for k, b in enumerate(drawn):
         name = sol.labels[b] + ("" if sol.within_limits[b] else " (limits)")
         node = root[f"b{b}_" + sol.labels[b].replace("/", "_").replace("+", "p").replace("-", "m")]
-        draw_arm(node, arm, colour=BRANCH_COLOURS[b % len(BRANCH_COLOURS)], opacity=GHOST_OPACITY, frames=False,
-                 pedestal=False)
+        draw_arm(
+            node,
+            arm,
+            colour=BRANCH_COLOURS[b % len(BRANCH_COLOURS)],
+            opacity=GHOST_OPACITY,
+            frames=False,
+            pedestal=False,
+        )
         pose_arm(node, sol.q[b], arm)
         if labels:
             elbow = P[k, 3]
@@ -289,10 +327,13 @@ def _clip(T_seq, frames) -> meshcat.animation.AnimationClip:
     frames = [int(f) for f in frames]
     pos = T_seq[:, :3, 3].tolist()
     quat = quaternion_xyzw_from_matrix(T_seq[:, :3, :3]).tolist()
-    return A.AnimationClip(tracks={
-        "position": A.AnimationTrack("position", "vector3", frames, pos),
-        "quaternion": A.AnimationTrack("quaternion", "quaternion", frames, quat),
-    }, fps=ANIMATION_FPS)
+    return A.AnimationClip(
+        tracks={
+            "position": A.AnimationTrack("position", "vector3", frames, pos),
+            "quaternion": A.AnimationTrack("quaternion", "quaternion", frames, quat),
+        },
+        fps=ANIMATION_FPS,
+    )
 
 
 def _animate_arm(anim, node, q_seq, fingers_seq, frames, arm) -> None:
@@ -309,7 +350,9 @@ def _trace(vis, points, colour=PATH_COLOUR) -> None:
     vis.set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=colour)))
 
 
-def animate_trajectory(vis, traj, arm=None, path: str = "arm", trace: bool = True, repetitions: int = 1):
+def animate_trajectory(
+    vis, traj, arm=None, path: str = "arm", trace: bool = True, repetitions: int = 1
+):
     """Play a joint trajectory (anything with ``t`` (M,) and ``q`` (M, 6), e.g. ``trapezoidal(q0, q1)``).
 
     The arm is drawn at the start; the animation (resampled at :data:`ANIMATION_FPS`) plays in the
@@ -345,8 +388,17 @@ def animate_trajectory(vis, traj, arm=None, path: str = "arm", trace: bool = Tru
     return anim
 
 
-def show_camera(vis, K, T_BC, width: int, height: int, path: str = "camera", depth: float = 0.3,
-                image=None, colour: int = CAMERA_COLOUR):
+def show_camera(
+    vis,
+    K,
+    T_BC,
+    width: int,
+    height: int,
+    path: str = "camera",
+    depth: float = 0.3,
+    image=None,
+    colour: int = CAMERA_COLOUR,
+):
     r"""A pinhole camera as a frustum ``depth`` metres deep, with its image plane there.
 
     The corners of the image, pixels :math:`(-\tfrac12, -\tfrac12)` to
@@ -385,19 +437,31 @@ def show_camera(vis, K, T_BC, width: int, height: int, path: str = "camera", dep
     node.delete()
     node.set_transform(T_BC)
     node["triad"].set_object(g.triad(TRIAD_SCALE))
-    segs = np.concatenate([np.stack([np.zeros((4, 3)), corners], 1).reshape(-1, 3),
-                           np.stack([corners, np.roll(corners, -1, 0)], 1).reshape(-1, 3)])
-    node["frustum"].set_object(g.LineSegments(g.PointsGeometry(np.ascontiguousarray(segs.T.astype(np.float32))),
-                                              g.LineBasicMaterial(color=int(colour))))
+    segs = np.concatenate(
+        [
+            np.stack([np.zeros((4, 3)), corners], 1).reshape(-1, 3),
+            np.stack([corners, np.roll(corners, -1, 0)], 1).reshape(-1, 3),
+        ]
+    )
+    node["frustum"].set_object(
+        g.LineSegments(
+            g.PointsGeometry(np.ascontiguousarray(segs.T.astype(np.float32))),
+            g.LineBasicMaterial(color=int(colour)),
+        )
+    )
     plane = node["image_plane"]
     if image is None:
         faces = np.array([[0, 1, 2], [0, 2, 3]])
         plane.set_object(g.TriangularMeshGeometry(corners, faces), material(0x9EC9F0, 0.3))
     else:
-        plane.set_object(_ImagePlane(corners[1, 0] - corners[0, 0], corners[2, 1] - corners[1, 1]),
-                         g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(_png(image, w, h))), side=2))
+        plane.set_object(
+            _ImagePlane(corners[1, 0] - corners[0, 0], corners[2, 1] - corners[1, 1]),
+            g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(_png(image, w, h))), side=2),
+        )
         T = _translation(corners.mean(axis=0))
-        T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # three.js plane: +y up the image, facing +z; camera: y down
+        T[:3, :3] = np.diag(
+            [1.0, -1.0, -1.0]
+        )  # three.js plane: +y up the image, facing +z; camera: y down
         plane.set_transform(T)
     return corners
 
@@ -410,7 +474,12 @@ class _ImagePlane(g.Geometry):
         self.width, self.height = float(width), float(height)
 
     def lower(self, object_data):
-        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width, "height": self.height}
+        return {
+            "uuid": self.uuid,
+            "type": "PlaneGeometry",
+            "width": self.width,
+            "height": self.height,
+        }
 
 
 def _png(image, w: int, h: int) -> bytes:
@@ -420,7 +489,9 @@ def _png(image, w: int, h: int) -> bytes:
 
     arr = np.asarray(image)
     if arr.shape[:2] != (h, w) or arr.dtype != np.uint8 or arr.ndim not in (2, 3):
-        raise ShapeError(f"expected an image of shape ({h}, {w}[, 3]) and dtype uint8, got {arr.shape} {arr.dtype}")
+        raise ShapeError(
+            f"expected an image of shape ({h}, {w}[, 3]) and dtype uint8, got {arr.shape} {arr.dtype}"
+        )
     buf = io.BytesIO()
     Image.fromarray(arr).save(buf, format="PNG")
     return buf.getvalue()
@@ -455,25 +526,38 @@ def show_bench(vis, layout=None, path: str = "bench"):
     try:
         z = float(_layout_value(layout, "table_z"))
         cx, cy = (float(v) for v in _layout_value(layout, "bin_centre"))
-        hb, wall = float(_layout_value(layout, "bin_half")), float(_layout_value(layout, "bin_wall"))
+        hb, wall = (
+            float(_layout_value(layout, "bin_half")),
+            float(_layout_value(layout, "bin_wall")),
+        )
     except (KeyError, AttributeError, TypeError, ValueError) as exc:
-        raise ConfigurationError(f"a bench layout needs table_z, bin_centre (x, y), bin_half and bin_wall: {exc}") from None
+        raise ConfigurationError(
+            f"a bench layout needs table_z, bin_centre (x, y), bin_half and bin_wall: {exc}"
+        ) from None
     node = vis[path]
     node.delete()
     tx, ty, tz = TABLE_HALF
     _grid_at(vis, z - 2 * tz - 1e-3)  # under the table top, not through it
-    node["table"].set_object(g.Box([2 * tx, 2 * ty, 2 * tz]), material(colour_from_rgba(TABLE_RGBA)[0]))
+    node["table"].set_object(
+        g.Box([2 * tx, 2 * ty, 2 * tz]), material(colour_from_rgba(TABLE_RGBA)[0])
+    )
     node["table"].set_transform(_translation([TABLE_CENTRE[0], TABLE_CENTRE[1], z - tz]))
     t = BIN_THICKNESS
-    walls = [((2 * (hb + t), 2 * t, wall), (0, hb + t)), ((2 * (hb + t), 2 * t, wall), (0, -hb - t)),
-             ((2 * t, 2 * hb, wall), (hb + t, 0)), ((2 * t, 2 * hb, wall), (-hb - t, 0))]
+    walls = [
+        ((2 * (hb + t), 2 * t, wall), (0, hb + t)),
+        ((2 * (hb + t), 2 * t, wall), (0, -hb - t)),
+        ((2 * t, 2 * hb, wall), (hb + t, 0)),
+        ((2 * t, 2 * hb, wall), (-hb - t, 0)),
+    ]
     b = node["bin"]
     for k, (size, (ox, oy)) in enumerate(walls):
         b[f"wall{k}"].set_object(g.Box(list(size)), material(BIN_COLOUR))
         b[f"wall{k}"].set_transform(_translation([cx + ox, cy + oy, z + wall / 2]))
     b["floor"].set_object(g.Box([2 * hb, 2 * hb, t]), material(BIN_COLOUR))
     b["floor"].set_transform(_translation([cx, cy, z + t / 2]))
-    area = layout.get("pick_area") if isinstance(layout, dict) else getattr(layout, "pick_area", None)
+    area = (
+        layout.get("pick_area") if isinstance(layout, dict) else getattr(layout, "pick_area", None)
+    )
     if area is not None:
         x0, x1, y0, y1 = (float(v) for v in area)
         pts = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
@@ -486,16 +570,20 @@ def _item_object(item: dict):
         shape, r = item["shape"], float(item["radius"])
         colour, opacity = colour_from_rgba(item.get("rgba", (0.2, 0.6, 0.2, 1.0)))
     except (KeyError, TypeError, ValueError) as exc:
-        raise ConfigurationError(f"a produce item needs shape, radius and rgba, got {item!r}: {exc}") from None
+        raise ConfigurationError(
+            f"a produce item needs shape, radius and rgba, got {item!r}: {exc}"
+        ) from None
     mat = material(colour, opacity)
     if shape == "sphere":
         return [("body", g.Sphere(r), mat, np.eye(4))]
     L = float(item.get("length", 0.0))
     from labkit.viz.geometry import meshcat_from_urdf_cylinder
 
-    return [("body", g.Cylinder(L, r), mat, meshcat_from_urdf_cylinder(np.eye(4))),
-            ("cap0", g.Sphere(r), mat, _translation([0, 0, L / 2])),
-            ("cap1", g.Sphere(r), mat, _translation([0, 0, -L / 2]))]
+    return [
+        ("body", g.Cylinder(L, r), mat, meshcat_from_urdf_cylinder(np.eye(4))),
+        ("cap0", g.Sphere(r), mat, _translation([0, 0, L / 2])),
+        ("cap1", g.Sphere(r), mat, _translation([0, 0, -L / 2])),
+    ]
 
 
 def show_produce(vis, items, T_B_items, path: str = "produce") -> list:
@@ -551,15 +639,25 @@ def replay(vis, recording, arm=None, camera: bool = True, repetitions: int = 1):
     try:
         t, q, fingers, items, meta = (recording[k] for k in ("t", "q", "fingers", "items", "meta"))
     except KeyError as exc:
-        raise ConfigurationError(f"not a recording (missing {exc}); make one with `labkit pick --record PATH`") from None
+        raise ConfigurationError(
+            f"not a recording (missing {exc}); make one with `labkit pick --record PATH`"
+        ) from None
     t = as_float_array(t, "recording t", ())
     q = as_joints(q, name="recording q")
     fingers = as_float_array(fingers, "recording fingers", (2,))
     items = as_poses(items, "recording items") if np.size(items) else np.zeros((len(t), 0, 4, 4))
     n = t.shape[0]
-    if n < 1 or t.ndim != 1 or q.shape != (n, 6) or fingers.shape != (n, 2) or items.shape[:1] != (n,):
-        raise ShapeError(f"recording arrays disagree: t {t.shape}, q {q.shape}, fingers {fingers.shape}, "
-                         f"items {items.shape}; expected (N,), (N, 6), (N, 2), (N, M, 4, 4)")
+    if (
+        n < 1
+        or t.ndim != 1
+        or q.shape != (n, 6)
+        or fingers.shape != (n, 2)
+        or items.shape[:1] != (n,)
+    ):
+        raise ShapeError(
+            f"recording arrays disagree: t {t.shape}, q {q.shape}, fingers {fingers.shape}, "
+            f"items {items.shape}; expected (N,), (N, 6), (N, 2), (N, M, 4, 4)"
+        )
     layout = meta.get("layout", {})
     show_bench(vis, layout)
     if camera and "T_BC_true" in meta:
@@ -567,7 +665,14 @@ def replay(vis, recording, arm=None, camera: bool = True, repetitions: int = 1):
 
         cam = DEFAULT_LAYOUT.datasheet_camera()
         T_BC = np.asarray(meta["T_BC_true"], dtype=np.float64)
-        show_camera(vis, cam.K, T_BC, cam.width, cam.height, depth=_camera_depth(T_BC, float(layout.get("table_z", -0.3))))
+        show_camera(
+            vis,
+            cam.K,
+            T_BC,
+            cam.width,
+            cam.height,
+            depth=_camera_depth(T_BC, float(layout.get("table_z", -0.3))),
+        )
     produce = show_produce(vis, meta.get("items", []), items[0]) if items.shape[1] else []
     node = show_arm(vis, q[0], arm, fingers=fingers[0])
     frames = np.round((t - t[0]) * ANIMATION_FPS)
@@ -596,7 +701,9 @@ def set_view(vis, eye=DEFAULT_EYE, target=DEFAULT_TARGET) -> None:
     target = as_float_array(target, "target", (3,))
     d = eye - target
     vis["/Cameras/default"].set_transform(_translation(target))
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [float(d[0]), float(d[2]), float(-d[1])]
+    )
 
 
 def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarray, np.ndarray]:
@@ -616,7 +723,11 @@ def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarr
         raise ShapeError("fit_view needs at least one point")
     if not margin > 0:
         raise ConfigurationError(f"margin must be > 0 (1 fits the points exactly), got {margin}")
-    d = np.subtract(DEFAULT_EYE, DEFAULT_TARGET) if direction is None else as_float_array(direction, "direction", (3,))
+    d = (
+        np.subtract(DEFAULT_EYE, DEFAULT_TARGET)
+        if direction is None
+        else as_float_array(direction, "direction", (3,))
+    )
     n = float(np.linalg.norm(d))
     if not n > 0:
         raise ConfigurationError("direction must be a non-zero vector")
@@ -639,7 +750,12 @@ def live_possible() -> bool:
     if choice:
         raise ConfigurationError(f"LABKIT_VIEWER must be 'live' or 'static', got {choice!r}")
     env = os.environ
-    if "PYTEST_CURRENT_TEST" in env or env.get("CI") or "JUPYTERHUB_API_URL" in env or "COLAB_RELEASE_TAG" in env:
+    if (
+        "PYTEST_CURRENT_TEST" in env
+        or env.get("CI")
+        or "JUPYTERHUB_API_URL" in env
+        or "COLAB_RELEASE_TAG" in env
+    ):
         return False
     ipy = sys.modules.get("IPython")
     shell = ipy.get_ipython() if ipy is not None else None

@@ -60,7 +60,9 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
     if q.shape != (6,):
         from labkit.errors import ShapeError
 
-        raise ShapeError(f"plot_arm draws one configuration: expected q of shape (6,), got {q.shape}")
+        raise ShapeError(
+            f"plot_arm draws one configuration: expected q of shape (6,), got {q.shape}"
+        )
     ax = _axes3d(ax)
     P = joint_positions(q, arm)
     ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=color, lw=3, ms=4, label=label, alpha=alpha)
@@ -99,13 +101,17 @@ def trajectory_arrays(traj, who: str) -> tuple[np.ndarray, np.ndarray]:
     try:
         t, q = traj.t, traj.q
     except AttributeError:
-        raise ConfigurationError(f"{who} needs a trajectory with t (M,) and q (M, 6), "
-                                 f"e.g. labkit.kinematics.trapezoidal(q0, q1); got {type(traj).__name__}") from None
+        raise ConfigurationError(
+            f"{who} needs a trajectory with t (M,) and q (M, 6), "
+            f"e.g. labkit.kinematics.trapezoidal(q0, q1); got {type(traj).__name__}"
+        ) from None
     t = as_float_array(t, "traj.t", ())
     q = as_joints(q, name="traj.q")
     if t.ndim != 1 or q.ndim != 2 or q.shape[0] != t.shape[0] or t.shape[0] < 1:
-        raise ShapeError(f"{who}: expected traj.t of shape (M,) and traj.q of shape (M, 6) with M >= 1, "
-                         f"got {t.shape} and {q.shape}")
+        raise ShapeError(
+            f"{who}: expected traj.t of shape (M,) and traj.q of shape (M, 6) with M >= 1, "
+            f"got {t.shape} and {q.shape}"
+        )
     if np.any(np.diff(t) < 0):
         raise ConfigurationError(f"{who}: traj.t must not decrease (sort the samples by time)")
     return t, q
@@ -132,12 +138,18 @@ def frustum_corners(K, T_BC, width, height, depth, who: str) -> tuple[np.ndarray
     try:
         w, h, depth = int(width), int(height), float(depth)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"{who}: width and height must be whole numbers of pixels and depth a "
-                                 f"number (m), got {width!r}, {height!r}, {depth!r}") from None
+        raise ConfigurationError(
+            f"{who}: width and height must be whole numbers of pixels and depth a "
+            f"number (m), got {width!r}, {height!r}, {depth!r}"
+        ) from None
     if w < 1 or h < 1:
-        raise ConfigurationError(f"{who}: image size must be positive, got {width} x {height} pixels")
+        raise ConfigurationError(
+            f"{who}: image size must be positive, got {width} x {height} pixels"
+        )
     if not depth > 0 or not np.isfinite(depth):
-        raise ConfigurationError(f"{who}: depth must be a positive distance (m) along the optical axis, got {depth}")
+        raise ConfigurationError(
+            f"{who}: depth must be a positive distance (m) along the optical axis, got {depth}"
+        )
     uv = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
     rays = np.linalg.solve(K, np.column_stack([uv, np.ones(4)]).T).T
     return T_BC, depth * rays / rays[:, 2:]
@@ -172,7 +184,9 @@ def plot_ik_branches(T_06, ax=None, arm=None, only_within_limits: bool = False):
     arm = SEED_ARM if arm is None else arm
     T_06 = as_poses(T_06, "T_06")
     if T_06.shape != (4, 4):
-        raise ShapeError(f"plot_ik_branches draws one pose: expected T_06 of shape (4, 4), got {T_06.shape}")
+        raise ShapeError(
+            f"plot_ik_branches draws one pose: expected T_06 of shape (4, 4), got {T_06.shape}"
+        )
     sol = arm.ik(T_06)
     ax = _axes3d(ax)
     for b in range(sol.q.shape[-2]):
@@ -202,7 +216,14 @@ def plot_trajectory(traj, ax=None, arm=None, n_poses: int = 5):
     ax.plot(P[:, 0], P[:, 1], P[:, 2], color="C3", lw=1.5, label="tool path")
     picks = np.unique(np.linspace(0, len(q) - 1, max(int(n_poses), 2)).round().astype(int))
     for k, i in enumerate(picks):
-        plot_arm(q[i], ax=ax, arm=arm, color="C0", frames=i == picks[-1], alpha=0.25 + 0.75 * k / max(len(picks) - 1, 1))
+        plot_arm(
+            q[i],
+            ax=ax,
+            arm=arm,
+            color="C0",
+            frames=i == picks[-1],
+            alpha=0.25 + 0.75 * k / max(len(picks) - 1, 1),
+        )
     return ax
 
 
@@ -222,6 +243,8 @@ def plot_camera(K, T_BC, width: int, height: int, ax=None, depth: float = 0.3, c
     ax = _axes3d(ax)
     loop = np.vstack([P, P[:1]])
     ax.plot(loop[:, 0], loop[:, 1], loop[:, 2], color=color, lw=1.5)
-    rays_xyz = np.stack([np.broadcast_to(o, P.shape), P, np.full(P.shape, np.nan)], 1).reshape(-1, 3)
+    rays_xyz = np.stack([np.broadcast_to(o, P.shape), P, np.full(P.shape, np.nan)], 1).reshape(
+        -1, 3
+    )
     ax.plot(rays_xyz[:, 0], rays_xyz[:, 1], rays_xyz[:, 2], color=color, lw=0.8)
     return ax

@@ -35,8 +35,15 @@ import zmq
 
 from labkit.viz.static import StaticWindow
 
-__all__ = ["viewer", "shutdown_viewer", "viewer_running", "start_server", "LiveWindow", "REPLY_TIMEOUT_MS",
-           "SERVER_START_TIMEOUT_S"]
+__all__ = [
+    "viewer",
+    "shutdown_viewer",
+    "viewer_running",
+    "start_server",
+    "LiveWindow",
+    "REPLY_TIMEOUT_MS",
+    "SERVER_START_TIMEOUT_S",
+]
 
 #: How long (ms) to wait for the server to answer one command before reporting it dead.
 REPLY_TIMEOUT_MS = 10_000
@@ -62,7 +69,9 @@ def start_server(timeout_s: float | None = None) -> tuple[subprocess.Popen, str,
     err = tempfile.TemporaryFile()
     proc = subprocess.Popen(
         [sys.executable, *SERVER_ARGS, "--parent-pid", str(os.getpid())],
-        stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=err,
+        stdin=subprocess.DEVNULL,
         start_new_session=True,  # a Ctrl-C / interrupted cell in the kernel does not kill it
     )
     proc._labkit_stderr = err
@@ -74,8 +83,10 @@ def start_server(timeout_s: float | None = None) -> tuple[subprocess.Popen, str,
         err.seek(0)
         msg = err.read().decode("utf-8", "replace").strip()
         _reap(proc)
-        raise RuntimeError(f"the meshcat server {why}{': ' + msg[-800:] if msg else ''}; draw into "
-                           "labkit.viz.static_visualizer() (or set LABKIT_VIEWER=static) to work without it")
+        raise RuntimeError(
+            f"the meshcat server {why}{': ' + msg[-800:] if msg else ''}; draw into "
+            "labkit.viz.static_visualizer() (or set LABKIT_VIEWER=static) to work without it"
+        )
 
     urls, buf = {}, b""
     fd = proc.stdout.fileno()
@@ -142,13 +153,17 @@ class LiveWindow:
 
     def _request(self, frames: list[bytes]) -> bytes:
         if self.server_proc.poll() is not None:
-            raise RuntimeError("the meshcat server has ended; call labkit.viz.viewer() for a new one")
+            raise RuntimeError(
+                "the meshcat server has ended; call labkit.viz.viewer() for a new one"
+            )
         try:
             self.zmq_socket.send_multipart(frames)
             return self.zmq_socket.recv()
         except zmq.Again:
             self.connect_zmq()  # a REQ socket without its reply is stuck: start afresh
-            raise RuntimeError(f"the meshcat server did not answer within {REPLY_TIMEOUT_MS / 1000:g} s") from None
+            raise RuntimeError(
+                f"the meshcat server did not answer within {REPLY_TIMEOUT_MS / 1000:g} s"
+            ) from None
 
     def send(self, command) -> None:
         import umsgpack
@@ -175,8 +190,10 @@ class LiveWindow:
             self.zmq_socket.setsockopt(zmq.RCVTIMEO, REPLY_TIMEOUT_MS)
 
     def get_image(self):
-        raise NotImplementedError("capturing an image needs a connected browser; export the scene with "
-                                  "labkit.viz.export_html and screenshot it instead")
+        raise NotImplementedError(
+            "capturing an image needs a connected browser; export the scene with "
+            "labkit.viz.export_html and screenshot it instead"
+        )
 
     def close(self) -> None:
         if self.zmq_socket is not None:

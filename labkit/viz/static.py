@@ -30,8 +30,15 @@ from pathlib import Path
 import umsgpack
 
 __all__ = [
-    "StaticWindow", "static_visualizer", "html_from_tree", "export_html", "scene_paths", "html_cell",
-    "chromium_path", "screenshot_html", "CHROMIUM_FLAGS",
+    "StaticWindow",
+    "static_visualizer",
+    "html_from_tree",
+    "export_html",
+    "scene_paths",
+    "html_cell",
+    "chromium_path",
+    "screenshot_html",
+    "CHROMIUM_FLAGS",
 ]
 
 
@@ -149,12 +156,16 @@ class StaticWindow:
         return html_from_tree(self.tree)
 
     def wait(self):
-        raise RuntimeError("a static scene has no browser to wait for; export it with labkit.viz.export_html")
+        raise RuntimeError(
+            "a static scene has no browser to wait for; export it with labkit.viz.export_html"
+        )
 
     get_image = wait
 
     def open(self):
-        raise RuntimeError("a static scene has no server to open; export it with labkit.viz.export_html")
+        raise RuntimeError(
+            "a static scene has no server to open; export it with labkit.viz.export_html"
+        )
 
 
 def static_visualizer():
@@ -171,8 +182,10 @@ def scene_paths(vis) -> list[str]:
     """
     tree = getattr(vis.window, "tree", None)
     if tree is None:
-        raise TypeError("this Visualizer keeps no scene tree here; make it with labkit.viz.viewer() "
-                        "or labkit.viz.static_visualizer()")
+        raise TypeError(
+            "this Visualizer keeps no scene tree here; make it with labkit.viz.viewer() "
+            "or labkit.viz.static_visualizer()"
+        )
     out = []
 
     def rec(node, prefix):
@@ -224,9 +237,17 @@ def html_cell(vis, height: int = 480):
 
 #: Flags that make Debian's Chromium render meshcat's WebGL headless, offline, without a GPU.
 CHROMIUM_FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-    "--hide-scrollbars", "--mute-audio",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--hide-scrollbars",
+    "--mute-audio",
 )
 #: Simulated milliseconds Chromium lets the page run before its screenshot.
 VIRTUAL_TIME_BUDGET_MS = 8000
@@ -239,8 +260,13 @@ def chromium_path() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def screenshot_html(html_path, png_path, size=(800, 600), budget_ms: int = VIRTUAL_TIME_BUDGET_MS,
-                    timeout_s: float = 120.0) -> Path:
+def screenshot_html(
+    html_path,
+    png_path,
+    size=(800, 600),
+    budget_ms: int = VIRTUAL_TIME_BUDGET_MS,
+    timeout_s: float = 120.0,
+) -> Path:
     """Render an HTML scene with headless Chromium and save a PNG screenshot; returns its path.
 
     Needs Chromium (Debian: ``apt-get install chromium``); raises ``FileNotFoundError`` without it.
@@ -250,14 +276,30 @@ def screenshot_html(html_path, png_path, size=(800, 600), budget_ms: int = VIRTU
 
     exe = chromium_path()
     if exe is None:
-        raise FileNotFoundError("no chromium on the PATH: install it (Debian: apt-get install chromium)")
+        raise FileNotFoundError(
+            "no chromium on the PATH: install it (Debian: apt-get install chromium)"
+        )
     html_path, png_path = Path(html_path).resolve(), Path(png_path).resolve()
     png_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="labkit-chromium-") as profile:
-        cmd = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--virtual-time-budget={int(budget_ms)}",
-               f"--screenshot={png_path}", f"--window-size={int(size[0])},{int(size[1])}", html_path.as_uri()]
-        res = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
-                             timeout=timeout_s)
+        cmd = [
+            exe,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--virtual-time-budget={int(budget_ms)}",
+            f"--screenshot={png_path}",
+            f"--window-size={int(size[0])},{int(size[1])}",
+            html_path.as_uri(),
+        ]
+        res = subprocess.run(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL,
+            timeout=timeout_s,
+        )
     if res.returncode != 0 or not png_path.exists():
-        raise RuntimeError(f"chromium failed (code {res.returncode}): {res.stderr.decode(errors='replace')[-800:]}")
+        raise RuntimeError(
+            f"chromium failed (code {res.returncode}): {res.stderr.decode(errors='replace')[-800:]}"
+        )
     return png_path

@@ -72,7 +72,14 @@ def link_standard(a, alpha, d, theta):
 
 def link_alpha_sign(a, alpha, d, theta):
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array([[ct, -st, 0, a], [st * ca, ct * ca, sa, sa * d], [-st * sa, -ct * sa, ca, ca * d], [0, 0, 0, 1]])
+    return np.array(
+        [
+            [ct, -st, 0, a],
+            [st * ca, ct * ca, sa, sa * d],
+            [-st * sa, -ct * sa, ca, ca * d],
+            [0, 0, 0, 1],
+        ]
+    )
 
 
 def link_right_to_left(a, alpha, d, theta):
@@ -91,7 +98,10 @@ def link_a_d_swapped(a, alpha, d, theta):
 
 def _fk_rows(q, offsets=(0, 0, 0, np.pi, np.pi, 0), tool=False, reverse=False):
     t = SEED_ARM.dh
-    Ts = [link_transform_modified(a, al, d, qi + off) for a, al, d, qi, off in zip(t.a, t.alpha, t.d, q, offsets)]
+    Ts = [
+        link_transform_modified(a, al, d, qi + off)
+        for a, al, d, qi, off in zip(t.a, t.alpha, t.d, q, offsets)
+    ]
     if tool:
         Ts.append(SEED_ARM.T_67)
     T = np.eye(4)
@@ -134,7 +144,9 @@ def theta1_swapped_args(px, py):
 def _theta3(p, theta1, arm, sign=(1, -1), phi=None, d1=True, two=2):
     c1, s1 = math.cos(theta1), math.sin(theta1)
     a = c1 * p[0] + s1 * p[1] - (arm.d1 if d1 else 0.0)
-    k = (a**2 + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (two * arm.d2 * math.hypot(arm.d3, arm.d4))
+    k = (a**2 + p[2] ** 2 - arm.d2**2 - arm.d3**2 - arm.d4**2) / (
+        two * arm.d2 * math.hypot(arm.d3, arm.d4)
+    )
     phi = math.atan2(arm.d3, arm.d4) if phi is None else phi(arm)
     return np.array([np.arctan2(k, s * np.sqrt(1 - k * k)) - phi for s in sign])
 
@@ -186,12 +198,16 @@ def forward_difference(f, x, h):
 
 def central_no_two(f, x, h):
     x = np.asarray(x, float)
-    return np.column_stack([(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / h for e in np.eye(x.size)])
+    return np.column_stack(
+        [(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / h for e in np.eye(x.size)]
+    )
 
 
 def central_transposed(f, x, h):
     x = np.asarray(x, float)
-    return np.array([(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / (2 * h) for e in np.eye(x.size)])
+    return np.array(
+        [(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / (2 * h) for e in np.eye(x.size)]
+    )
 
 
 def dls_undamped(J, e, lam):
@@ -299,8 +315,12 @@ def depth_error_upside_down(Z, f, b, dd):
 def _L(x, y, Z, trans=1.0, inv_z=True, rot_xy=(0, 1)):
     iz = 1.0 / Z if inv_z else Z
     a, b = (x, y) if rot_xy == (0, 1) else (y, x)
-    return np.array([[-trans * iz, 0, trans * x * iz, a * b, -(1 + a * a), b],
-                     [0, -trans * iz, trans * y * iz, 1 + b * b, -a * b, -a]])
+    return np.array(
+        [
+            [-trans * iz, 0, trans * x * iz, a * b, -(1 + a * a), b],
+            [0, -trans * iz, trans * y * iz, 1 + b * b, -a * b, -a],
+        ]
+    )
 
 
 def lx_translation_sign(x, y, Z):
@@ -370,7 +390,9 @@ def branch_ignores_speeds(qs, ok, q_now, v_max):
     return int(np.argmin(np.where(ok, np.abs(qs - q_now).max(axis=1), np.inf)))
 
 
-def branch_sum_of_times(qs, ok, q_now, v_max):  # on its failing cases the same branch as the sum of squares
+def branch_sum_of_times(
+    qs, ok, q_now, v_max
+):  # on its failing cases the same branch as the sum of squares
     return int(np.argmin(np.where(ok, (np.abs(qs - q_now) / v_max).sum(axis=1), np.inf)))
 
 
@@ -461,18 +483,34 @@ WRONG = [
     ("check_rot_z", rot_z_clockwise, "rotation sense is clockwise: use [[c, -s], [s, c]]"),
     ("check_rot_z", rot_z_3x3, "you returned the 3x3 rotation"),
     ("check_rot_z", rot_z_degrees, "theta is in radians"),
-    ("check_inverse_pose", inverse_transpose_all, "you transposed the whole 4x4: the translation must be -R^T p"),
+    (
+        "check_inverse_pose",
+        inverse_transpose_all,
+        "you transposed the whole 4x4: the translation must be -R^T p",
+    ),
     ("check_inverse_pose", inverse_minus_p, "you wrote -p"),
     ("check_inverse_pose", inverse_keep_R, "the rotation block must be R^T"),
     ("check_rotation_angle", angle_unclipped, "clip it"),
     ("check_rotation_angle", angle_degrees, "do not convert with np.degrees"),
     ("check_rotation_angle", angle_no_minus_one, "you forgot the - 1"),
     ("check_rotation_angle", angle_no_half, "you forgot to divide by 2"),
-    ("check_link_transform", link_standard, "this is standard DH: the modified convention rotates about x first"),
+    (
+        "check_link_transform",
+        link_standard,
+        "this is standard DH: the modified convention rotates about x first",
+    ),
     ("check_link_transform", link_alpha_sign, "the sign of sin(alpha) is flipped"),
-    ("check_link_transform", link_right_to_left, "the same as multiplying the factors right to left"),
+    (
+        "check_link_transform",
+        link_right_to_left,
+        "the same as multiplying the factors right to left",
+    ),
     ("check_link_transform", link_a_d_swapped, "a and d are swapped"),
-    ("check_fk_seed_arm", fk_no_offsets, "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4"),
+    (
+        "check_fk_seed_arm",
+        fk_no_offsets,
+        "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4",
+    ),
     ("check_fk_seed_arm", fk_with_tool, "this is T_07"),
     ("check_fk_seed_arm", fk_reversed, "you multiplied right to left"),
     ("check_theta1", theta1_one_branch, "theta1 = phi - pi branch missing"),
@@ -495,13 +533,21 @@ WRONG = [
     ("check_centroid", centroid_swapped, "x and y swapped: M10 is the sum of x = column index"),
     ("check_centroid", centroid_from_one, "pixel coordinates start at 0"),
     ("check_centroid", centroid_binary, "each pixel's mass"),
-    ("check_orientation", orientation_raw, "you used raw instead of central moments for the orientation"),
+    (
+        "check_orientation",
+        orientation_raw,
+        "you used raw instead of central moments for the orientation",
+    ),
     ("check_orientation", orientation_atan, "loses the quadrant"),
     ("check_orientation", orientation_no_half, "you forgot the factor 1/2"),
     ("check_project", project_wrong_frame, "P_C = R^T (P_B - t)"),
     ("check_project", project_no_divide, "you forgot to divide by the depth Z"),
     ("check_project", project_homogeneous, "you returned the homogeneous 3-vector"),
-    ("check_table_point", table_point_unrotated, "you forgot to rotate the ray into the base frame"),
+    (
+        "check_table_point",
+        table_point_unrotated,
+        "you forgot to rotate the ray into the base frame",
+    ),
     ("check_table_point", table_point_no_K, "without K^-1"),
     ("check_table_point", table_point_zero_plane, "you intersected z_B = 0"),
     ("check_depth_from_pixels", depth_negative, "the disparity is d = u_left - u_right"),
@@ -511,7 +557,11 @@ WRONG = [
     ("check_depth_error", depth_error_upside_down, "upside down"),
     ("check_interaction_matrix", lx_translation_sign, "the translational block has the wrong sign"),
     ("check_interaction_matrix", lx_z_not_inverse, "scale with 1/Z, not Z"),
-    ("check_interaction_matrix", lx_rotation_swapped, "x and y are swapped in the rotational block"),
+    (
+        "check_interaction_matrix",
+        lx_rotation_swapped,
+        "x and y are swapped in the rotational block",
+    ),
     ("check_ibvs_velocity", ibvs_error_reversed, "the error is e = s - s*"),
     ("check_ibvs_velocity", ibvs_transpose, "IBVS uses the pseudo-inverse"),
     ("check_ibvs_velocity", ibvs_stacked_by_coordinate, "stacked point by point"),
@@ -521,18 +571,30 @@ WRONG = [
     ("check_grasp_pose", grasp_across, "yours lies across it"),
     ("check_grasp_pose", grasp_z_up, "yours points up"),
     ("check_grasp_pose", grasp_left_handed, "left-handed"),
-    ("check_quickest_branch", branch_sum_of_squares, "the sum of squared joint changes is not the time of the move"),
+    (
+        "check_quickest_branch",
+        branch_sum_of_squares,
+        "the sum of squared joint changes is not the time of the move",
+    ),
     ("check_quickest_branch", branch_ignores_speeds, "each joint has its own speed limit"),
     ("check_quickest_branch", branch_ignores_limits, "outside the joint limits"),
-    ("check_quickest_branch", branch_sum_of_times, "the move takes the largest |dq_j| / v_j, not their sum"),
+    (
+        "check_quickest_branch",
+        branch_sum_of_times,
+        "the move takes the largest |dq_j| / v_j, not their sum",
+    ),
 ]
 
 
-@pytest.mark.parametrize("check, answer, hint", WRONG, ids=lambda x: getattr(x, "__name__", None) or str(x)[:12])
+@pytest.mark.parametrize(
+    "check, answer, hint", WRONG, ids=lambda x: getattr(x, "__name__", None) or str(x)[:12]
+)
 def test_wrong_answer_gets_its_hint(check, answer, hint):
     res = getattr(checks, check)(answer, raise_on_fail=False)
     assert res.status == "failed", res
-    assert res.hint is not None and hint in res.hint, f"expected hint containing {hint!r}, got:\n{res}"
+    assert res.hint is not None and hint in res.hint, (
+        f"expected hint containing {hint!r}, got:\n{res}"
+    )
 
 
 def test_every_exercise_has_two_wrong_answers():
@@ -571,7 +633,11 @@ def test_results_are_recorded(tmp_path, monkeypatch):
     import json
 
     rec = [json.loads(line) for line in path.read_text().splitlines()]
-    assert rec[0]["exercise"] == "01.rot_z" and rec[0]["status"] == "failed" and rec[0]["points"] == 0.0
+    assert (
+        rec[0]["exercise"] == "01.rot_z"
+        and rec[0]["status"] == "failed"
+        and rec[0]["points"] == 0.0
+    )
 
 
 def test_all_nan_answers_alone_do_not_name_a_mistake():
@@ -579,12 +645,20 @@ def test_all_nan_answers_alone_do_not_name_a_mistake():
 
     cases = [Case((x,), f"x = {x}") for x in (2.0, 3.0)]
     mistakes = [Mistake("NaN everywhere, like you", predict=lambda x: math.nan)]
-    res = run_check("01.rot_z", lambda x: math.nan, cases, lambda x: x, mistakes, raise_on_fail=False)
+    res = run_check(
+        "01.rot_z", lambda x: math.nan, cases, lambda x: x, mistakes, raise_on_fail=False
+    )
     assert res.status == "failed" and res.hint is None, res
     # one case matched on a finite value is enough evidence for the NaN ones
     cases.append(Case((4.0,), "x = 4.0"))
-    res = run_check("01.rot_z", lambda x: math.nan if x < 4 else -x, cases, lambda x: x,
-                    [Mistake("the sign", predict=lambda x: math.nan if x < 4 else -x)], raise_on_fail=False)
+    res = run_check(
+        "01.rot_z",
+        lambda x: math.nan if x < 4 else -x,
+        cases,
+        lambda x: x,
+        [Mistake("the sign", predict=lambda x: math.nan if x < 4 else -x)],
+        raise_on_fail=False,
+    )
     assert res.hint == "the sign", res
 
 
@@ -596,9 +670,20 @@ def _captured_checks(monkeypatch):
 
     captured = {}
 
-    def capture(exercise_id, student, cases, reference, mistakes=(), compare=None, raise_on_fail=True, postprocess=None):
+    def capture(
+        exercise_id,
+        student,
+        cases,
+        reference,
+        mistakes=(),
+        compare=None,
+        raise_on_fail=True,
+        postprocess=None,
+    ):
         captured[exercise_id] = (cases, reference, mistakes, compare, postprocess)
-        return _core.run_check(exercise_id, student, cases[:1], reference, (), compare, False, postprocess)
+        return _core.run_check(
+            exercise_id, student, cases[:1], reference, (), compare, False, postprocess
+        )
 
     for ex in checks.EXERCISES.values():
         check = getattr(checks, ex.check)
@@ -617,7 +702,9 @@ def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
     for eid, (cases, reference, mistakes, compare, postprocess) in captured.items():
         for m in mistakes:
             if m.predict is not None:
-                res = run_check(eid, m.predict, cases, reference, mistakes, compare, False, postprocess)
+                res = run_check(
+                    eid, m.predict, cases, reference, mistakes, compare, False, postprocess
+                )
                 if res.hint != m.hint:
                     shadowed.append((eid, m.hint[:60], res.hint and res.hint[:60]))
     assert not shadowed, shadowed

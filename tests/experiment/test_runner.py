@@ -31,11 +31,26 @@ def reference(tmp_path_factory):
 
 def test_summary_fields_and_files(reference):
     out, s = reference
-    for key in ("trials", "completed", "success_rate", "wilson_95", "mean_move_to_target_s",
-                "mean_target_to_station_s", "failures", "wall_s"):
+    for key in (
+        "trials",
+        "completed",
+        "success_rate",
+        "wilson_95",
+        "mean_move_to_target_s",
+        "mean_target_to_station_s",
+        "failures",
+        "wall_s",
+    ):
         assert key in s
     assert s["trials"] == 6 and len(_records(out)) == 6
-    for name in ("trials.jsonl", "summary.json", "report.md", "success.png", "times.png", "failures.png"):
+    for name in (
+        "trials.jsonl",
+        "summary.json",
+        "report.md",
+        "success.png",
+        "times.png",
+        "failures.png",
+    ):
         assert (out / name).exists(), name
     assert "| paper (Du & Xu 2020) | 200 | 189 | 94.5%" in (out / "report.md").read_text()
     rec = _records(out)[0]
@@ -51,10 +66,29 @@ def test_two_workers_give_the_same_trials(reference, tmp_path):
 
 def test_resumes_after_a_kill_with_the_results_of_an_uninterrupted_run(reference, tmp_path):
     out_ref, _ = reference
-    cmd = [sys.executable, "-m", "labkit.cli", "experiment", "--trials", "6", "--seed", "3", "--calibration-poses", "10",
-           "--table1-trials", "0", "--workers", "1", "--no-progress", "--out", str(tmp_path)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "labkit.cli",
+        "experiment",
+        "--trials",
+        "6",
+        "--seed",
+        "3",
+        "--calibration-poses",
+        "10",
+        "--table1-trials",
+        "0",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(tmp_path),
+    ]
     # (template_views is not a CLI option: the CLI uses the default, 4, so the comparison below does too)
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     trials = tmp_path / "trials.jsonl"
     deadline = time.time() + 300
     while time.time() < deadline and (not trials.exists() or trials.read_text().count("\n") < 2):
@@ -83,7 +117,12 @@ def test_another_configuration_in_the_same_directory_is_refused(reference):
 
 def test_a_camera_error_lowers_the_success_rate(reference, tmp_path):
     _, nominal = reference
-    bad = run_experiment(ExperimentConfig(**{**SMALL, "faults": {"calib_deg": 8.0}}), tmp_path, workers=1, progress=False)
+    bad = run_experiment(
+        ExperimentConfig(**{**SMALL, "faults": {"calib_deg": 8.0}}),
+        tmp_path,
+        workers=1,
+        progress=False,
+    )
     assert nominal["completed"] >= 5
     assert bad["completed"] <= nominal["completed"] - 3
     assert sum(bad["failures"].values()) == bad["trials"] - bad["completed"]
@@ -98,12 +137,15 @@ def test_bad_configuration():
         ExperimentConfig(faults={"no_such_fault": 1.0})
 
 
-@pytest.mark.parametrize("make", [
-    lambda: ExperimentConfig(seed=-1),
-    lambda: trial_seed(-3, 0),
-    lambda: trial_seed(0, 1.5),
-    lambda: __import__("labkit.sim.greenhouse", fromlist=["sample_scene"]).sample_scene(-1),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ExperimentConfig(seed=-1),
+        lambda: trial_seed(-3, 0),
+        lambda: trial_seed(0, 1.5),
+        lambda: __import__("labkit.sim.greenhouse", fromlist=["sample_scene"]).sample_scene(-1),
+    ],
+)
 def test_negative_or_fractional_seeds_are_refused_with_a_clear_error(make):
     with pytest.raises(ConfigurationError, match="non-negative integer"):
         make()
@@ -113,11 +155,42 @@ def test_cli_summary_when_no_pick_succeeded(monkeypatch, capsys):
     """With every pick failed the means are None: the tables say n/a instead of crashing."""
     from labkit.cli import main
 
-    summary = dict(trials=2, completed=0, success_rate=0.0, wilson_95=[0.0, 0.66], failures={"grasp_missed": 2},
-                   mean_move_to_target_s=None, mean_target_to_station_s=None, wall_s=1.0,
-                   table1=[dict(calibration_poses=6, T_BC_error_mm=None, T_BC_error_deg=None, trials=2, completed=0,
-                                mean_move_to_target_s=None, mean_target_to_station_s=None)])
+    summary = dict(
+        trials=2,
+        completed=0,
+        success_rate=0.0,
+        wilson_95=[0.0, 0.66],
+        failures={"grasp_missed": 2},
+        mean_move_to_target_s=None,
+        mean_target_to_station_s=None,
+        wall_s=1.0,
+        table1=[
+            dict(
+                calibration_poses=6,
+                T_BC_error_mm=None,
+                T_BC_error_deg=None,
+                trials=2,
+                completed=0,
+                mean_move_to_target_s=None,
+                mean_target_to_station_s=None,
+            )
+        ],
+    )
     monkeypatch.setattr("labkit.experiment.runner.run_experiment", lambda *a, **k: summary)
-    assert main(["experiment", "--trials", "2", "--table1-trials", "2", "--no-progress", "--out", "unused"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--trials",
+                "2",
+                "--table1-trials",
+                "2",
+                "--no-progress",
+                "--out",
+                "unused",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "0/2 picks completed" in out and "mean move to target n/a s" in out and "n/a mm" in out

@@ -28,7 +28,10 @@ def test_wilson_contains_the_rate_and_narrows_with_n():
     for n in (10, 100, 1000):
         lo, hi = wilson_interval(n // 2, n)
         assert lo < 0.5 < hi
-    assert wilson_interval(500, 1000)[1] - wilson_interval(500, 1000)[0] < wilson_interval(5, 10)[1] - wilson_interval(5, 10)[0]
+    assert (
+        wilson_interval(500, 1000)[1] - wilson_interval(500, 1000)[0]
+        < wilson_interval(5, 10)[1] - wilson_interval(5, 10)[0]
+    )
 
 
 @pytest.mark.parametrize("k, n", [(-1, 10), (11, 10), (0, 0)])

@@ -5,7 +5,15 @@ import pytest
 
 from labkit.errors import JointLimitError, NonFiniteError, ShapeError
 from labkit.kinematics import SEED_ARM as arm
-from labkit.kinematics import angle_between, inverse_transform, link_transform_modified, rot_x, rot_z, rotvec_from_matrix, trans
+from labkit.kinematics import (
+    angle_between,
+    inverse_transform,
+    link_transform_modified,
+    rot_x,
+    rot_z,
+    rotvec_from_matrix,
+    trans,
+)
 
 d1, d2, d3, d4, d5 = arm.d1, arm.d2, arm.d3, arm.d4, arm.d5
 
@@ -64,7 +72,9 @@ def test_fk_equals_numpy_reference_in_batches():
 def test_modified_dh_is_rx_tx_rz_tz():
     a, alpha, d, th = 0.3, 0.7, -0.2, 1.1
     np.testing.assert_allclose(
-        link_transform_modified(a, alpha, d, th), rot_x(alpha) @ trans(a) @ rot_z(th) @ trans(z=d), atol=1e-15
+        link_transform_modified(a, alpha, d, th),
+        rot_x(alpha) @ trans(a) @ rot_z(th) @ trans(z=d),
+        atol=1e-15,
     )
 
 
@@ -86,11 +96,27 @@ def test_fk_bad_input(q, err, msg):
 @pytest.mark.parametrize(
     "call, err, msg",
     [
-        (lambda: rotvec_from_matrix(np.eye(4)), ShapeError, r"expected R of shape \(\.\.\., 3, 3\), got \(4, 4\)"),
+        (
+            lambda: rotvec_from_matrix(np.eye(4)),
+            ShapeError,
+            r"expected R of shape \(\.\.\., 3, 3\), got \(4, 4\)",
+        ),
         (lambda: rotvec_from_matrix(np.full((3, 3), np.nan)), NonFiniteError, "R contains NaN"),
-        (lambda: angle_between(np.eye(3), np.zeros(3)), ShapeError, r"expected R_b of shape \(\.\.\., 3, 3\)"),
-        (lambda: angle_between(np.zeros((2, 3, 3)), np.zeros((5, 3, 3))), ShapeError, "do not broadcast: pass one rotation"),
-        (lambda: inverse_transform(np.eye(3)), ShapeError, r"expected T of shape \(\.\.\., 4, 4\), got \(3, 3\)"),
+        (
+            lambda: angle_between(np.eye(3), np.zeros(3)),
+            ShapeError,
+            r"expected R_b of shape \(\.\.\., 3, 3\)",
+        ),
+        (
+            lambda: angle_between(np.zeros((2, 3, 3)), np.zeros((5, 3, 3))),
+            ShapeError,
+            "do not broadcast: pass one rotation",
+        ),
+        (
+            lambda: inverse_transform(np.eye(3)),
+            ShapeError,
+            r"expected T of shape \(\.\.\., 4, 4\), got \(3, 3\)",
+        ),
         (lambda: inverse_transform(None), ShapeError, "got None"),
     ],
 )

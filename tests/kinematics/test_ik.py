@@ -6,7 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from labkit.errors import NonFiniteError, NotARotationError, ShapeError, UnreachableError
-from labkit.kinematics import BRANCH_INDEX, BRANCH_LABELS, SEED_ARM as arm, rot_x, trans
+from labkit.kinematics import BRANCH_INDEX, BRANCH_LABELS, rot_x, trans
+from labkit.kinematics import SEED_ARM as arm
 
 
 def angle_diff(a, b):
@@ -52,13 +53,19 @@ def test_branch_labels_and_index_describe_the_solutions():
     phi3 = np.arctan2(arm.d3, arm.d4)
     for b, label in enumerate(BRANCH_LABELS):
         shoulder, elbow, wrist = label.split("/")
-        assert shoulder in ("front", "back") and elbow in ("elbow+", "elbow-") and wrist in ("noflip", "flip")
+        assert (
+            shoulder in ("front", "back")
+            and elbow in ("elbow+", "elbow-")
+            and wrist in ("noflip", "flip")
+        )
         assert tuple(BRANCH_INDEX[b]) == (shoulder == "back", elbow == "elbow-", wrist == "flip")
         v = sol.valid[:, b]
         assert v.sum() > 100, label
         qb = sol.q[v, b]
         # shoulder (eq. 11): back <=> theta1 is pi away from the front solution atan2(py, px)
-        assert angle_diff(qb[:, 0], phi[v] + (np.pi if shoulder == "back" else 0.0)).max() < 1e-12, label
+        assert (
+            angle_diff(qb[:, 0], phi[v] + (np.pi if shoulder == "back" else 0.0)).max() < 1e-12
+        ), label
         # elbow (eq. 13): the sign of the root sqrt(1 - k^2) = cos(theta3 + atan2(d3, d4))
         root = np.cos(qb[:, 2] + phi3)
         assert (root >= -1e-12).all() if elbow == "elbow+" else (root <= 1e-12).all(), label
@@ -163,7 +170,9 @@ def test_singular_wrist_gives_exact_finite_joints(q5):
     T = arm.fk(q)
     sol = arm.ik(T)  # warnings are errors in this suite: none may be emitted
     assert sol.valid.sum() >= 4 and np.isfinite(sol.q).all()
-    np.testing.assert_allclose(arm.fk(sol.q[sol.valid]), np.broadcast_to(T, (sol.valid.sum(), 4, 4)), atol=1e-9)
+    np.testing.assert_allclose(
+        arm.fk(sol.q[sol.valid]), np.broadcast_to(T, (sol.valid.sum(), 4, 4)), atol=1e-9
+    )
     # the documented choice on the singular branches: theta4 = 0 (pi once flipped)
     singular = sol.valid & (np.abs(np.sin(sol.q[..., 4])) < 1e-9)
     assert singular.sum() == 2
@@ -218,7 +227,11 @@ def test_ik_tool_round_trip():
         (np.full((4, 4), np.nan), NonFiniteError, "NaN"),
         (np.diag([2.0, 2.0, 2.0, 1.0]), NotARotationError, "R\\^T R differs from I"),
         (np.diag([1.0, 1.0, -1.0, 1.0]), NotARotationError, "reflection"),
-        (trans(0.1, 0, 0) + np.eye(4) * 0 + np.array([[0, 0, 0, 0]] * 3 + [[0, 0, 0.5, 0]]), NotARotationError, "bottom row"),
+        (
+            trans(0.1, 0, 0) + np.eye(4) * 0 + np.array([[0, 0, 0, 0]] * 3 + [[0, 0, 0.5, 0]]),
+            NotARotationError,
+            "bottom row",
+        ),
     ],
 )
 def test_ik_bad_input(T, err, msg):
@@ -248,7 +261,9 @@ def test_nearest_takes_the_short_way_round_a_joint_that_spans_2pi():
     assert np.isclose(reps[own_branch(sol), 5], np.radians(179.0))
     assert arm.within_limits(reps[sol.within_limits]).all()
     # with q6 in [-360, 360] deg both 179 and -181 deg are inside: the one nearer -175 is taken
-    wide = dataclasses.replace(arm, q_min=np.r_[arm.q_min[:5], -2 * np.pi], q_max=np.r_[arm.q_max[:5], 2 * np.pi])
+    wide = dataclasses.replace(
+        arm, q_min=np.r_[arm.q_min[:5], -2 * np.pi], q_max=np.r_[arm.q_max[:5], 2 * np.pi]
+    )
     sol = wide.ik(wide.fk(q))
     reps = sol.closest_representatives(q_ref)
     assert np.isclose(reps[own_branch(sol), 5], np.radians(-181.0))

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from labkit.errors import ConfigurationError, NotARotationError
-from labkit.kinematics import SEED_ARM as arm, rot_x
+from labkit.kinematics import SEED_ARM as arm
+from labkit.kinematics import rot_x
 
 
 def test_success_rate_on_1e4_random_reachable_poses():
@@ -57,7 +58,9 @@ def test_tool_poses():
     q = arm.random_joints(200, seed=14)
     res = arm.ik_numeric(arm.fk_tool(q), tool=True, seed=0)
     assert res.success_rate >= 0.99
-    np.testing.assert_allclose(arm.fk_tool(res.q[res.success]), arm.fk_tool(q)[res.success], atol=1e-8)
+    np.testing.assert_allclose(
+        arm.fk_tool(res.q[res.success]), arm.fk_tool(q)[res.success], atol=1e-8
+    )
 
 
 def test_bad_arguments():

@@ -50,7 +50,9 @@ def random_moves(n: int, seed: int):
 def test_hand_computed_duration(profile, D, v, a, T):
     tr = PROFILES[profile]([0.3], [0.3 + D], v_max=v, a_max=a)
     assert tr.duration == pytest.approx(T, rel=1e-12)
-    assert minimum_duration([0.3], [0.3 + D], v_max=v, a_max=a, profile=profile) == pytest.approx(T, rel=1e-12)
+    assert minimum_duration([0.3], [0.3 + D], v_max=v, a_max=a, profile=profile) == pytest.approx(
+        T, rel=1e-12
+    )
 
 
 def test_seed_arm_duration_by_hand():
@@ -182,7 +184,11 @@ def test_scalar_and_custom_limits():
         (dict(q0=np.zeros(6), q1=np.zeros(5)), ShapeError, "q1 of shape"),
         (dict(q0=np.zeros((2, 6)), q1=np.zeros(6)), TrajectoryError, "one joint vector"),
         (dict(q0=np.zeros(6), q1=np.full(6, np.nan)), ValueError, "NaN"),
-        (dict(q0=np.zeros(6), q1=np.ones(6), v_max=-1.0), TrajectoryError, "v_max must be finite and > 0"),
+        (
+            dict(q0=np.zeros(6), q1=np.ones(6), v_max=-1.0),
+            TrajectoryError,
+            "v_max must be finite and > 0",
+        ),
         (dict(q0=np.zeros(6), q1=np.ones(6), a_max=[1.0, 2.0]), TrajectoryError, "a_max must be"),
         (dict(q0=np.zeros(6), q1=np.ones(6), rate=0.0), ConfigurationError, "rate"),
         (dict(q0=np.zeros(6), q1=np.full(6, 3.5)), JointLimitError, "q1: joint 1 is at 200.5 deg"),
@@ -221,7 +227,9 @@ def test_concatenate_errors():
         concatenate([])
     with pytest.raises(TrajectoryError, match="sampled at 100.0 Hz"):
         concatenate([a, trapezoidal(a.q_end, np.zeros(6), rate=100)])
-    moving = JointTrajectory(a.t[:2], a.q_end[None].repeat(2, 0), np.ones((2, 6)), np.zeros((2, 6)), a.t[1])
+    moving = JointTrajectory(
+        a.t[:2], a.q_end[None].repeat(2, 0), np.ones((2, 6)), np.zeros((2, 6)), a.t[1]
+    )
     with pytest.raises(TrajectoryError, match="velocity would jump"):
         concatenate([a, moving])
 
@@ -244,7 +252,9 @@ def test_slerp():
     R3 = R0 @ rot_x(np.pi)[:3, :3]
     assert np.allclose(slerp(R0, R3, 1.0), R3, atol=1e-12)
     half = slerp(R0, R3, 0.5)
-    assert any(np.allclose(half, R0 @ rot_x(a)[:3, :3], atol=1e-12) for a in (np.pi / 2, -np.pi / 2))
+    assert any(
+        np.allclose(half, R0 @ rot_x(a)[:3, :3], atol=1e-12) for a in (np.pi / 2, -np.pi / 2)
+    )
 
 
 # -- Cartesian lines ------------------------------------------------------------------------------
@@ -274,7 +284,9 @@ def test_cartesian_line_stays_on_the_line(tool):
     dt = np.diff(tr.t)[:, None]
     assert np.all(np.abs(np.diff(tr.q, axis=0)) <= ARM.v_max * dt * (1 + 1e-6))
     assert np.all(ARM.within_limits(tr.q))
-    assert np.all(np.abs(tr.qd) <= ARM.v_max * (1 + 1e-6)) and np.all(np.abs(tr.qdd) <= ARM.a_max * (1 + 1e-6))
+    assert np.all(np.abs(tr.qd) <= ARM.v_max * (1 + 1e-6)) and np.all(
+        np.abs(tr.qdd) <= ARM.a_max * (1 + 1e-6)
+    )
 
 
 def test_cartesian_line_timing_and_velocities():
@@ -329,13 +341,17 @@ def test_cartesian_line_leaves_the_workspace():
     Ta, Tb = _with_position(T, [0.0, 0.05, 0.577]), _with_position(T, [0.0, -0.05, 0.577])
     qa, found = ARM.ik(Ta).nearest(np.zeros(6))
     assert found and ARM.ik(Tb).within_limits.any()
-    with pytest.raises(TrajectoryError, match=r"leaves the workspace at t = .* beyond the arm's reach"):
+    with pytest.raises(
+        TrajectoryError, match=r"leaves the workspace at t = .* beyond the arm's reach"
+    ):
         cartesian_line(ARM, Ta, Tb, qa, tool=False)
 
 
 def test_cartesian_line_unreachable_goal():
     T0 = ARM.fk_tool(Q_FRONT)
-    with pytest.raises(TrajectoryError, match="^T_goal is out of reach: the wrist centre is 0.871 m"):
+    with pytest.raises(
+        TrajectoryError, match="^T_goal is out of reach: the wrist centre is 0.871 m"
+    ):
         cartesian_line(ARM, T0, _with_position(T0, [1.0, 0.0, 0.2]), Q_FRONT)
 
 
@@ -343,7 +359,9 @@ def test_cartesian_line_breaks_a_joint_limit():
     qa = np.array([np.radians(160), 0.6, 1.9, 0.4, -0.7, 1.1])
     qb = qa.copy()
     qb[0] = np.radians(-160)
-    with pytest.raises(TrajectoryError, match=r"breaks joint 1's limits .* outside \[-170, 170\] deg"):
+    with pytest.raises(
+        TrajectoryError, match=r"breaks joint 1's limits .* outside \[-170, 170\] deg"
+    ):
         cartesian_line(ARM, ARM.fk_tool(qa), ARM.fk_tool(qb), qa)
 
 
@@ -370,7 +388,9 @@ def _suggested(message):
 def test_cartesian_line_too_fast_suggests_limits_that_work():
     # the wrist centre passes 2 cm from the base axis: joint 1 must turn fast there
     Ta, Tb, qa = _across_the_base_axis(0.02)
-    with pytest.raises(TrajectoryError, match=r"joint 1 speed .* times its limit of 180 deg/s") as info:
+    with pytest.raises(
+        TrajectoryError, match=r"joint 1 speed .* times its limit of 180 deg/s"
+    ) as info:
         cartesian_line(ARM, Ta, Tb, qa, tool=False)
     fix = _suggested(str(info.value))
     assert set(fix) == {"v_lin", "a_lin"} and 0.01 < fix["v_lin"] < 0.25
@@ -382,7 +402,9 @@ def test_cartesian_line_too_fast_suggests_limits_that_work():
 def test_cartesian_line_too_fast_acceleration():
     T0 = ARM.fk_tool(Q_FRONT)
     T1 = _with_position(T0, T0[:3, 3] + [0.0, 0.0, -0.1])
-    with pytest.raises(TrajectoryError, match=r"joint 3 acceleration 565 deg/s\^2 at t = 0.000 s") as info:
+    with pytest.raises(
+        TrajectoryError, match=r"joint 3 acceleration 565 deg/s\^2 at t = 0.000 s"
+    ) as info:
         cartesian_line(ARM, T0, T1, Q_FRONT, a_lin=1.0)
     fix = _suggested(str(info.value))
     assert fix["a_lin"] < 1.0 / 1.23  # 1.23 times the limit: a_lin / 1.23 or less
@@ -418,13 +440,19 @@ def test_joint_moves_and_lines_share_the_limit_tolerance(beyond, ok):
         if ok:
             call()
         else:
-            with pytest.raises(JointLimitError, match=rf"^{name}: joint 5 is at 120\.0 deg, outside its limits \[-120, 120\] deg$"):
+            with pytest.raises(
+                JointLimitError,
+                match=rf"^{name}: joint 5 is at 120\.0 deg, outside its limits \[-120, 120\] deg$",
+            ):
                 call()
 
 
 def test_cartesian_line_rejects_a_start_pose_that_is_only_turned():
     T0 = ARM.fk_tool(Q_FRONT)
-    with pytest.raises(TrajectoryError, match=r"not the T_07 \(tool\) pose of q_start: it is 0 m and 0\.00573 deg away"):
+    with pytest.raises(
+        TrajectoryError,
+        match=r"not the T_07 \(tool\) pose of q_start: it is 0 m and 0\.00573 deg away",
+    ):
         cartesian_line(ARM, T0 @ rot_z(1e-4), T0, Q_FRONT)
     cartesian_line(ARM, T0 @ rot_z(1e-7), T0, Q_FRONT)  # within START_POSE_TOL = 1e-6 rad
 
@@ -432,7 +460,15 @@ def test_cartesian_line_rejects_a_start_pose_that_is_only_turned():
 def test_duration_is_the_last_sample_time():
     a = trapezoidal(np.zeros(6), np.full(6, 0.5))
     b = cartesian_line(ARM, ARM.fk_tool(Q_FRONT), ARM.fk_tool(Q_FRONT) @ rot_z(0.2), Q_FRONT)
-    for tr in (a, b, concatenate([a, trapezoidal(a.q_end, np.zeros(6))]), quintic(np.zeros(6), np.zeros(6))):
+    for tr in (
+        a,
+        b,
+        concatenate([a, trapezoidal(a.q_end, np.zeros(6))]),
+        quintic(np.zeros(6), np.zeros(6)),
+    ):
         assert tr.duration == tr.t[-1]
-    with pytest.raises(ConfigurationError, match=r"duration 1\.0 s is not its last sample time t\[-1\] = .*pass duration=t\[-1\]"):
+    with pytest.raises(
+        ConfigurationError,
+        match=r"duration 1\.0 s is not its last sample time t\[-1\] = .*pass duration=t\[-1\]",
+    ):
         JointTrajectory(a.t, a.q, a.qd, a.qdd, 1.0)

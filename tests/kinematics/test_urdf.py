@@ -40,11 +40,13 @@ def matrix_from_quaternion(xyzw) -> np.ndarray:
     """Rotation of PyBullet's (x, y, z, w) quaternion, in double precision (PyBullet's own
     getMatrixFromQuaternion adds ~2e-7 of single-precision error)."""
     x, y, z, w = xyzw
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @pytest.fixture
@@ -86,7 +88,9 @@ def assert_frames_match(client, path, arm, n=N_RANDOM, seed=0):
     for q in arm.random_joints(n, seed=seed):
         pb = link_frames(client, body, q)
         ref = dh_frames(arm, q)
-        assert np.allclose(ref[5], arm.fk(q), atol=1e-12) and np.allclose(ref[6], arm.fk_tool(q), atol=1e-12)
+        assert np.allclose(ref[5], arm.fk(q), atol=1e-12) and np.allclose(
+            ref[6], arm.fk_tool(q), atol=1e-12
+        )
         pos_err = np.abs(pb[:, :3, 3] - ref[:, :3, 3]).max()
         rot_err = np.abs(pb[:, :3, :3] - ref[:, :3, :3]).max()
         assert pos_err < POS_TOL and rot_err < ROT_TOL, (q, pos_err, rot_err)
@@ -96,7 +100,9 @@ def assert_frames_match(client, path, arm, n=N_RANDOM, seed=0):
 # -- the committed file -----------------------------------------------------------------------------
 def test_committed_urdf_is_up_to_date():
     committed = asset_path(*SEED_ARM_URDF).read_text(encoding="utf-8")
-    assert committed == urdf_from_arm(SEED_ARM), "assets/arm/seed_arm.urdf is stale: run `labkit urdf`"
+    assert committed == urdf_from_arm(SEED_ARM), (
+        "assets/arm/seed_arm.urdf is stale: run `labkit urdf`"
+    )
 
 
 def test_labkit_urdf_command_writes_the_same_text(tmp_path, capsys):
@@ -114,16 +120,29 @@ def test_pybullet_link_frames_equal_fk(bullet):
 
 def test_pybullet_link_frames_of_another_arm(bullet, tmp_path):
     # the generator is not tuned to the seed arm: no shoulder offset, a longer elbow offset
-    arm = Arm(d1=0.0, d2=0.4, d3=0.12, d4=0.35, d5=0.2, q_min=SEED_ARM.q_min, q_max=SEED_ARM.q_max,
-              v_max=SEED_ARM.v_max, a_max=SEED_ARM.a_max, name="other")
+    arm = Arm(
+        d1=0.0,
+        d2=0.4,
+        d3=0.12,
+        d4=0.35,
+        d5=0.2,
+        q_min=SEED_ARM.q_min,
+        q_max=SEED_ARM.q_max,
+        v_max=SEED_ARM.v_max,
+        a_max=SEED_ARM.a_max,
+        name="other",
+    )
     path = tmp_path / "other.urdf"
     path.write_text(urdf_from_arm(arm))
     assert_frames_match(bullet, path, arm, n=10, seed=1)
 
 
 def test_pybullet_reads_limits_names_and_masses(bullet):
-    body = bullet.loadURDF(str(asset_path(*SEED_ARM_URDF)), useFixedBase=True,
-                           flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+    body = bullet.loadURDF(
+        str(asset_path(*SEED_ARM_URDF)),
+        useFixedBase=True,
+        flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+    )
     for j in range(7):
         info = bullet.getJointInfo(body, j)
         assert info[1].decode() == JOINT_NAMES[j] and info[12].decode() == LINK_NAMES[j + 1]
@@ -143,7 +162,9 @@ def test_pybullet_reads_limits_names_and_masses(bullet):
 # -- the generator's pieces -------------------------------------------------------------------------
 def test_rpy_is_fixed_axis_roll_pitch_yaw():
     rng = np.random.default_rng(3)
-    for r, p, y in rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], size=(200, 3)):
+    for r, p, y in rng.uniform(
+        [-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], size=(200, 3)
+    ):
         R = (rot_z(y) @ rot_y(p) @ rot_x(r))[:3, :3]  # URDF: R = Rz(yaw) Ry(pitch) Rx(roll)
         assert np.allclose(matrix_from_rpy([r, p, y]), R, atol=1e-14)
         assert np.allclose(rpy_from_matrix(R), [r, p, y], atol=1e-9)
@@ -153,7 +174,11 @@ def test_rpy_is_fixed_axis_roll_pitch_yaw():
         rpy = rpy_from_matrix(R)
         assert rpy[2] == 0.0 and np.allclose(matrix_from_rpy(rpy), R, atol=1e-12)
     # the seed arm's own twists and offsets
-    for R in ((rot_x(np.pi / 2) @ rot_z(np.pi))[:3, :3], rot_z(np.pi / 2)[:3, :3], rot_x(-np.pi / 2)[:3, :3]):
+    for R in (
+        (rot_x(np.pi / 2) @ rot_z(np.pi))[:3, :3],
+        rot_z(np.pi / 2)[:3, :3],
+        rot_x(-np.pi / 2)[:3, :3],
+    ):
         assert np.allclose(matrix_from_rpy(rpy_from_matrix(R)), R, atol=1e-14)
 
 
@@ -162,8 +187,11 @@ def test_joint_origin_then_joint_rotation_is_the_dh_link_transform():
     rows = np.vstack([SEED_ARM.dh.rows()[:6], rng.uniform(-1, 1, size=(20, 4))])
     for a, alpha, d, offset in rows:
         q = rng.uniform(-np.pi, np.pi)
-        assert np.allclose(joint_origin(a, alpha, d, offset) @ rot_z(q),
-                           link_transform_modified(a, alpha, d, offset + q), atol=1e-14)
+        assert np.allclose(
+            joint_origin(a, alpha, d, offset) @ rot_z(q),
+            link_transform_modified(a, alpha, d, offset + q),
+            atol=1e-14,
+        )
 
 
 def _urdf_tree():
@@ -193,8 +221,12 @@ def test_links_have_plausible_geometry_and_inertia():
         assert len(links[name].findall("collision")) == len(links[name].findall("visual"))
     for name, link in links.items():
         I = link.find("inertial/inertia")
-        m = np.array([[float(I.get(k)) for k in row] for row in
-                      (("ixx", "ixy", "ixz"), ("ixy", "iyy", "iyz"), ("ixz", "iyz", "izz"))])
+        m = np.array(
+            [
+                [float(I.get(k)) for k in row]
+                for row in (("ixx", "ixy", "ixz"), ("ixy", "iyy", "iyz"), ("ixz", "iyz", "izz"))
+            ]
+        )
         ev = np.linalg.eigvalsh(m)
         assert ev.min() > 0, name  # positive definite
         assert ev.sum() - 2 * ev.max() >= -1e-12, name  # triangle inequality of principal moments
@@ -227,7 +259,9 @@ def test_extra_fragment_adds_a_gripper(bullet, tmp_path):
     assert bullet.getJointInfo(body, 7)[12] == b"gripper"
     # and the arm's frames are untouched
     q = SEED_ARM.random_joints(1, seed=9)[0]
-    assert np.abs(link_frames(bullet, body, q)[6, :3, 3] - SEED_ARM.fk_tool(q)[:3, 3]).max() < POS_TOL
+    assert (
+        np.abs(link_frames(bullet, body, q)[6, :3, 3] - SEED_ARM.fk_tool(q)[:3, 3]).max() < POS_TOL
+    )
     assert urdf_from_arm(SEED_ARM, extra=[GRIPPER]) == text
 
 
@@ -235,10 +269,16 @@ def test_extra_fragment_adds_a_gripper(bullet, tmp_path):
     "extra, match",
     [
         ("<link name='a'>", "not well-formed XML"),
-        (GRIPPER.replace('link="tool"', 'link="hand"'), "parent link 'hand', which is not in the URDF"),
+        (
+            GRIPPER.replace('link="tool"', 'link="hand"'),
+            "parent link 'hand', which is not in the URDF",
+        ),
         ('<link name="link3"/>', "two links named 'link3'"),
         ('<link name="floating"/>', "links without one: floating"),
-        (GRIPPER + GRIPPER.split("</link>")[1].replace("gripper_joint", "again"), "two parent joints"),
+        (
+            GRIPPER + GRIPPER.split("</link>")[1].replace("gripper_joint", "again"),
+            "two parent joints",
+        ),
     ],
 )
 def test_bad_extra_fragments(extra, match):
@@ -256,16 +296,24 @@ def _touching_pairs(client, body, q):
     for j in range(6):
         client.resetJointState(body, j, float(q[j]))
     client.performCollisionDetection()
-    return [(i + 1, k + 1) for i in range(-1, 7) for k in range(i + 2, 7) if client.getClosestPoints(body, body, 0.0, i, k)]
+    return [
+        (i + 1, k + 1)
+        for i in range(-1, 7)
+        for k in range(i + 2, 7)
+        if client.getClosestPoints(body, body, 0.0, i, k)
+    ]
 
 
 def test_only_real_self_collisions(bullet):
     # the shapes overlap only where a joint joins them, so PyBullet's self-collision can be used
     body = bullet.loadURDF(str(asset_path(*SEED_ARM_URDF)), useFixedBase=True)
-    for q in (np.zeros(6), np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1]),
-              np.radians([0.0, -40.0, 0.0, 0.0, 0.0, 0.0]),  # upper arm at its limits, past the pedestal
-              np.radians([0.0, 200.0, 90.0, 0.0, 0.0, 0.0]),
-              np.radians([30.0, 80.0, 60.0, 90.0, 120.0, 0.0])):  # wrist bent to its limit
+    for q in (
+        np.zeros(6),
+        np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1]),
+        np.radians([0.0, -40.0, 0.0, 0.0, 0.0, 0.0]),  # upper arm at its limits, past the pedestal
+        np.radians([0.0, 200.0, 90.0, 0.0, 0.0, 0.0]),
+        np.radians([30.0, 80.0, 60.0, 90.0, 120.0, 0.0]),
+    ):  # wrist bent to its limit
         assert _touching_pairs(bullet, body, q) == [], np.degrees(q)
     # folded back on itself, the forearm does hit the pedestal and the turret
     folded = _touching_pairs(bullet, body, np.radians([0.0, 200.0, 223.0, 0.0, 0.0, 0.0]))

@@ -17,11 +17,32 @@ def test_servo_json_has_the_issue_keys(capsys):
 def test_servo_error_options_reach_the_run(capsys):
     main(["servo", "--law", "ibvs", "--starts", "3", "--json"])
     a = json.loads(capsys.readouterr().out)
-    main(["servo", "--law", "ibvs", "--starts", "3", "--json", "--focal-error", "0.2", "--depth-error", "2",
-          "--pixel-noise", "0.1"])
+    main(
+        [
+            "servo",
+            "--law",
+            "ibvs",
+            "--starts",
+            "3",
+            "--json",
+            "--focal-error",
+            "0.2",
+            "--depth-error",
+            "2",
+            "--pixel-noise",
+            "0.1",
+        ]
+    )
     b = json.loads(capsys.readouterr().out)
-    assert b["errors"]["focal"] == 0.2 and b["errors"]["depth"] == 2.0 and b["errors"]["pixel_noise"] == 0.1
-    assert a["median_iterations"] != b["median_iterations"] or a["final_error_px_max"] != b["final_error_px_max"]
+    assert (
+        b["errors"]["focal"] == 0.2
+        and b["errors"]["depth"] == 2.0
+        and b["errors"]["pixel_noise"] == 0.1
+    )
+    assert (
+        a["median_iterations"] != b["median_iterations"]
+        or a["final_error_px_max"] != b["final_error_px_max"]
+    )
 
 
 def test_servo_text_and_plot(tmp_path, capsys):

@@ -40,6 +40,7 @@ def _feature_error(sc, res):
 
 def _camera_error(sc, res):
     """|t| and theta of the current camera in the desired camera frame, (T + 1, B) each."""
+
     def T_CO(q):
         if sc.configuration == "eye_in_hand":
             return inverse_transform(sc.camera_pose(q)) @ sc.T_O
@@ -76,7 +77,9 @@ def test_ibvs_feature_error_decays_at_one_minus_lambda_dt(scenario):
 
 def test_the_decay_check_catches_a_wrong_law(scenario):
     sc = scenario
-    bad = simulate(sc, _Flipped(make_law("ibvs", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12)
+    bad = simulate(
+        sc, _Flipped(make_law("ibvs", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12
+    )
     assert not _decays_as_predicted(_feature_error(sc, bad))[0]
     fast = simulate(sc, make_law("ibvs", sc, gain=1.5 * LAM), _small_starts(sc), dt=DT, max_iter=12)
     assert not _decays_as_predicted(_feature_error(sc, fast))[0]
@@ -89,7 +92,9 @@ def test_pbvs_camera_pose_error_decays_at_one_minus_lambda_dt(scenario):
     for e in (t, th):
         ok, ratio = _decays_as_predicted(e)
         assert ok, ratio
-    bad = simulate(sc, _Flipped(make_law("pbvs", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12)
+    bad = simulate(
+        sc, _Flipped(make_law("pbvs", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12
+    )
     assert not _decays_as_predicted(_camera_error(sc, bad)[0])[0]
 
 
@@ -100,7 +105,9 @@ def test_direct_mapping_decays_at_the_predicted_rate_near_the_goal(scenario):
     res = simulate(sc, make_law("direct", sc, gain=LAM), _small_starts(sc), dt=DT, max_iter=12)
     ok, ratio = _decays_as_predicted(_feature_error(sc, res), tol=3e-3)
     assert ok, ratio
-    bad = simulate(sc, _Flipped(make_law("direct", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12)
+    bad = simulate(
+        sc, _Flipped(make_law("direct", sc, gain=LAM)), _small_starts(sc), dt=DT, max_iter=12
+    )
     assert not _decays_as_predicted(_feature_error(sc, bad), tol=3e-3)[0]
 
 
@@ -164,13 +171,17 @@ def test_pose_from_points_recovers_a_known_pose():
     P = square_target(0.05) @ T[:3, :3].T + T[:3, 3]
     uv = pixel_from_normalised(P[:, :2] / P[:, 2:], K)
     np.testing.assert_allclose(pose_from_points(uv, square_target(0.05), K), T, atol=1e-8)
-    np.testing.assert_allclose(pose_from_points(np.stack([uv, uv]), square_target(0.05), K)[1], T, atol=1e-8)
+    np.testing.assert_allclose(
+        pose_from_points(np.stack([uv, uv]), square_target(0.05), K)[1], T, atol=1e-8
+    )
 
 
 def test_switching_follows_its_rule_with_hysteresis():
     sc = Scenario.eye_in_hand()
     K = sc.camera.K
-    law = Switching(PBVS(K, sc.model), IBVS(K, sc.Z_star, depth="constant"), switch_px=40.0, hysteresis_px=20.0)
+    law = Switching(
+        PBVS(K, sc.model), IBVS(K, sc.Z_star, depth="constant"), switch_px=40.0, hysteresis_px=20.0
+    )
     modes = []
     for shift in (100.0, 50.0, 30.0, 55.0, 70.0, 50.0, 39.0):
         law.twist(sc.uv_star + [shift, 0.0], sc.uv_star)
@@ -237,7 +248,9 @@ def test_pixel_error_checks_its_inputs():
     from labkit.errors import NonFiniteError
     from labkit.servo.laws import pixel_error
 
-    assert float(pixel_error([[[0.0, 0.0], [3.0, 4.0]]] * 3, [[0.0, 1.0], [0.0, 0.0]])[2]) == 5.0  # goal broadcast
+    assert (
+        float(pixel_error([[[0.0, 0.0], [3.0, 4.0]]] * 3, [[0.0, 1.0], [0.0, 0.0]])[2]) == 5.0
+    )  # goal broadcast
     with pytest.raises(ShapeError, match="same N"):
         pixel_error(np.zeros((4, 2)), np.zeros((3, 2)))
     with pytest.raises(ShapeError, match=r"\(\.\.\., 2\)"):
@@ -256,4 +269,6 @@ def test_depth_from_area_rejects_mismatched_shapes():
         depth_from_area(np.stack([sq] * 3), np.stack([sq] * 2), 0.3)
     with pytest.raises(ShapeError, match=r"\(\.\.\., 2\)"):
         depth_from_area(np.zeros((4, 3)), np.zeros((4, 3)), 0.3)
-    np.testing.assert_allclose(depth_from_area(np.stack([sq / 2] * 3), sq, 0.3), 0.6)  # one goal for a batch
+    np.testing.assert_allclose(
+        depth_from_area(np.stack([sq / 2] * 3), sq, 0.3), 0.6
+    )  # one goal for a batch

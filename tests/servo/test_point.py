@@ -46,8 +46,13 @@ def test_a_wrong_rotation_in_the_loop_still_converges_but_bends_the_path(sc):
 
 @pytest.mark.parametrize(
     "depth, errors",
-    [("true", Errors(extrinsic_deg=5.0, seed=1)),      # a rotation error reaches the velocity mapping
-     ("plane", Errors(extrinsic_m=0.02, seed=1))],     # a translation error reaches the plane depths
+    [
+        (
+            "true",
+            Errors(extrinsic_deg=5.0, seed=1),
+        ),  # a rotation error reaches the velocity mapping
+        ("plane", Errors(extrinsic_m=0.02, seed=1)),
+    ],  # a translation error reaches the plane depths
 )
 def test_the_extrinsic_error_reaches_the_controller(sc, depth, errors):
     q0 = sc.random_starts(2, seed=3)
@@ -68,8 +73,14 @@ def test_a_skewed_camera_is_projected_and_back_projected_with_its_skew(sc):
     p7 = sc.arm.fk_tool(q0)[:, :3, 3]
     # the true marker pixels are the camera's own projection (which applies the skew)
     np.testing.assert_allclose(res.uv[0], cam.project_from_base(p7, sc.T_BC), atol=1e-9)
-    np.testing.assert_allclose(res.uv_target, np.broadcast_to(cam.project_from_base(sc.p_target, sc.T_BC), (4, 2)), atol=1e-9)
+    np.testing.assert_allclose(
+        res.uv_target,
+        np.broadcast_to(cam.project_from_base(sc.p_target, sc.T_BC), (4, 2)),
+        atol=1e-9,
+    )
     # the depth of a pixel's ray on the plane of its point is the point's camera depth
     Z_true = (p7 - sc.T_BC[:3, 3]) @ sc.T_BC[:3, 2]
-    np.testing.assert_allclose(_depth(sc.T_BC, cam.project_from_base(p7, sc.T_BC), cam.K, p7[:, 2]), Z_true, rtol=1e-12)
+    np.testing.assert_allclose(
+        _depth(sc.T_BC, cam.project_from_base(p7, sc.T_BC), cam.K, p7[:, 2]), Z_true, rtol=1e-12
+    )
     assert (res.reason == "converged").all() and res.final("error_m").max() < 2e-3

@@ -17,7 +17,9 @@ from labkit.servo.robot import (
 
 
 def _step(T, twist_body, h):
-    return T @ pose_from_rotation_translation(matrix_from_rotvec(twist_body[3:] * h), twist_body[:3] * h)
+    return T @ pose_from_rotation_translation(
+        matrix_from_rotvec(twist_body[3:] * h), twist_body[:3] * h
+    )
 
 
 def test_damped_pinv_is_the_inverse_away_from_singularities_and_bounded_near_them():
@@ -60,8 +62,12 @@ def test_a_joint_at_its_limit_stops_and_does_not_cross_it():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_eye_in_hand_tool_twist_moves_the_camera_as_asked(seed):
     rng = np.random.default_rng(seed)
-    T_B7 = pose_from_rotation_translation(matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3))
-    T_7C = pose_from_rotation_translation(matrix_from_rotvec(rng.normal(size=3) * 0.3), [0.0, 0.06, -0.02])
+    T_B7 = pose_from_rotation_translation(
+        matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
+    )
+    T_7C = pose_from_rotation_translation(
+        matrix_from_rotvec(rng.normal(size=3) * 0.3), [0.0, 0.06, -0.02]
+    )
     v_c = rng.normal(size=6)
     T_BC = T_B7 @ T_7C
     V = tool_twist_from_camera_twist(v_c, T_BC, T_B7[:3, 3], "eye_in_hand")
@@ -69,7 +75,9 @@ def test_eye_in_hand_tool_twist_moves_the_camera_as_asked(seed):
     # the camera after a step of v_c (body frame), and the tool carried with it
     T_B7_new = _step(T_BC, v_c, h) @ inverse_transform(T_7C)
     np.testing.assert_allclose((T_B7_new[:3, 3] - T_B7[:3, 3]) / h, V[:3], rtol=1e-4, atol=1e-5)
-    np.testing.assert_allclose(rotvec_from_matrix(T_B7_new[:3, :3] @ T_B7[:3, :3].T) / h, V[3:], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(
+        rotvec_from_matrix(T_B7_new[:3, :3] @ T_B7[:3, :3].T) / h, V[3:], rtol=1e-4, atol=1e-5
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -77,18 +85,26 @@ def test_eye_to_hand_tool_twist_gives_the_same_relative_motion(seed):
     """Moving the target (with the tool) by the returned twist changes what the fixed camera
     sees exactly as moving the camera by v_c in front of a still target would."""
     rng = np.random.default_rng(seed)
-    T_BC = pose_from_rotation_translation(matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3))
-    T_B7 = pose_from_rotation_translation(matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3))
+    T_BC = pose_from_rotation_translation(
+        matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
+    )
+    T_B7 = pose_from_rotation_translation(
+        matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
+    )
     P_7 = rng.normal(size=(4, 3)) * 0.05
     v_c = rng.normal(size=6)
     V = tool_twist_from_camera_twist(v_c, T_BC, T_B7[:3, 3], "eye_to_hand")
     h = 1e-6
-    T_B7_new = pose_from_rotation_translation(matrix_from_rotvec(V[3:] * h) @ T_B7[:3, :3], T_B7[:3, 3] + V[:3] * h)
+    T_B7_new = pose_from_rotation_translation(
+        matrix_from_rotvec(V[3:] * h) @ T_B7[:3, :3], T_B7[:3, 3] + V[:3] * h
+    )
     seen = lambda T: (inverse_transform(T_BC) @ T @ np.c_[P_7, np.ones(4)].T).T[:, :3]
     P_C = seen(T_B7)
     T_CCp = _step(np.eye(4), v_c, h)  # the camera moved instead
     expected = (inverse_transform(T_CCp) @ np.c_[P_C, np.ones(4)].T).T[:, :3]
-    np.testing.assert_allclose((seen(T_B7_new) - P_C) / h, (expected - P_C) / h, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(
+        (seen(T_B7_new) - P_C) / h, (expected - P_C) / h, rtol=1e-4, atol=1e-5
+    )
 
 
 def test_bad_configuration_is_a_clear_error():

@@ -87,9 +87,13 @@ def test_the_errors_change_the_path_not_the_end_point(scenarios):
     assert not np.allclose(wrong.uv[5], nominal.uv[5])  # the errors did reach the controller
 
 
-def test_large_rotation_about_the_optical_axis_breaks_the_direct_mapping_and_switching_recovers(scenarios):
+def test_large_rotation_about_the_optical_axis_breaks_the_direct_mapping_and_switching_recovers(
+    scenarios,
+):
     sc = scenarios["eye_in_hand"]
-    dT = pose_from_rotation_translation(matrix_from_rotvec([0.0, 0.0, np.radians(-120.0)]), [0.0, 0.0, 0.0])
+    dT = pose_from_rotation_translation(
+        matrix_from_rotvec([0.0, 0.0, np.radians(-120.0)]), [0.0, 0.0, 0.0]
+    )
     q, ok = _joints_from_perturbation(sc, dT[None])
     assert ok[0]
     direct = simulate(sc, make_law("direct", sc), q)
@@ -103,7 +107,9 @@ def test_large_rotation_about_the_optical_axis_breaks_the_direct_mapping_and_swi
 
 def test_ibvs_retreats_under_a_near_half_turn_and_the_loss_is_reported(scenarios):
     sc = scenarios["eye_to_hand"]
-    dT = pose_from_rotation_translation(matrix_from_rotvec([0.0, 0.0, np.radians(-170.0)]), [0.0, 0.0, 0.0])
+    dT = pose_from_rotation_translation(
+        matrix_from_rotvec([0.0, 0.0, np.radians(-170.0)]), [0.0, 0.0, 0.0]
+    )
     q, _ = _joints_from_perturbation(sc, dT[None])
     res = simulate(sc, make_law("ibvs", sc), q)
     # the classic IBVS retreat along the optical axis, until the arm runs out of joint range
@@ -148,11 +154,19 @@ def test_a_joint_at_its_limit_is_reported(scenarios):
 def test_same_seed_same_numbers_bit_for_bit(scenarios):
     sc = scenarios["eye_to_hand"]
     e = Errors(pixel_noise=0.5, drop_rate=0.2, extrinsic_m=0.01, extrinsic_deg=2.0, seed=7)
-    runs = [simulate(sc, make_law("switching", sc, e), random_starts(sc, 4, seed=2), e, max_iter=60) for _ in range(2)]
+    runs = [
+        simulate(sc, make_law("switching", sc, e), random_starts(sc, 4, seed=2), e, max_iter=60)
+        for _ in range(2)
+    ]
     np.testing.assert_array_equal(runs[0].uv, runs[1].uv)
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
-    other = simulate(sc, make_law("switching", sc, e), random_starts(sc, 4, seed=2), Errors(**{**e.__dict__, "seed": 8}),
-                     max_iter=60)
+    other = simulate(
+        sc,
+        make_law("switching", sc, e),
+        random_starts(sc, 4, seed=2),
+        Errors(**{**e.__dict__, "seed": 8}),
+        max_iter=60,
+    )
     assert not np.array_equal(runs[0].q, other.q)
 
 
@@ -160,8 +174,14 @@ def test_injected_errors_reach_the_controller(scenarios):
     sc = scenarios["eye_in_hand"]
     q0 = random_starts(sc, 3, seed=1)
     base = simulate(sc, make_law("ibvs", sc), q0, max_iter=5)
-    for e in (Errors(pixel_noise=1.0), Errors(drop_rate=0.5), Errors(focal=0.1), Errors(principal_point=5.0),
-              Errors(depth=2.0), Errors(extrinsic_m=0.02)):
+    for e in (
+        Errors(pixel_noise=1.0),
+        Errors(drop_rate=0.5),
+        Errors(focal=0.1),
+        Errors(principal_point=5.0),
+        Errors(depth=2.0),
+        Errors(extrinsic_m=0.02),
+    ):
         run = simulate(sc, make_law("ibvs", sc, e), q0, e, max_iter=5)
         assert not np.allclose(run.q[-1], base.q[-1]), e
 
@@ -190,7 +210,9 @@ def test_the_belief_carries_exactly_the_injected_errors(scenarios):
     from labkit.kinematics.rotations import angle_between
 
     sc = scenarios["eye_to_hand"]
-    b = Errors(focal=0.2, principal_point=7.0, depth=1.5, extrinsic_m=0.01, extrinsic_deg=2.0, seed=4).belief(sc)
+    b = Errors(
+        focal=0.2, principal_point=7.0, depth=1.5, extrinsic_m=0.01, extrinsic_deg=2.0, seed=4
+    ).belief(sc)
     K = sc.camera.K
     np.testing.assert_allclose(np.diag(b.K)[:2], 1.2 * np.diag(K)[:2])
     np.testing.assert_allclose(b.K[:2, 2], K[:2, 2] + 7.0)
@@ -205,11 +227,15 @@ def test_pbvs_moves_the_camera_on_a_straight_line_even_for_a_large_rotation(scen
     from labkit.kinematics.dh import inverse_transform
 
     sc = scenarios["eye_in_hand"]
-    dT = pose_from_rotation_translation(matrix_from_rotvec(np.radians([-10.0, 10.0, 45.0])), [0.02, 0.0, 0.05])
+    dT = pose_from_rotation_translation(
+        matrix_from_rotvec(np.radians([-10.0, 10.0, 45.0])), [0.02, 0.0, 0.05]
+    )
     q, ok = _joints_from_perturbation(sc, dT[None])
     assert ok[0]
     res = simulate(sc, make_law("pbvs", sc, gain=2.0), q, dt=0.01, max_iter=30)
-    T_SC = inverse_transform(sc.camera_pose(sc.q_goal)) @ sc.camera_pose(res.q[:, 0])  # camera in the goal camera frame
+    T_SC = inverse_transform(sc.camera_pose(sc.q_goal)) @ sc.camera_pose(
+        res.q[:, 0]
+    )  # camera in the goal camera frame
     t = T_SC[:, :3, 3]
     off_line = np.linalg.norm(np.cross(t, t[0]), axis=-1) / np.linalg.norm(t[0])
     assert off_line.max() < 2e-4, off_line.max()  # Euler steps: second order in dt

@@ -10,10 +10,15 @@ import numpy as np
 import pytest
 
 from labkit.errors import ConfigurationError
-
 from labkit.sim import greenhouse_control, greenhouse_vision
-from labkit.sim.greenhouse import (DEFAULT_GREENHOUSE, GreenhouseIO, GreenhouseScene, GreenhouseWorld, HangingPepper,
-                                   R_GC)
+from labkit.sim.greenhouse import (
+    DEFAULT_GREENHOUSE,
+    R_GC,
+    GreenhouseIO,
+    GreenhouseScene,
+    GreenhouseWorld,
+    HangingPepper,
+)
 from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig, guarded_trials
 from labkit.sim.produce import CATALOGUE
 
@@ -48,7 +53,9 @@ def test_stereo_depth_of_a_pepper_within_the_error_model(rig, depth):
     assert abs(d.position[2] - truth_C[2]) < tol
 
 
-@pytest.mark.parametrize("offset_mm, freed", [(0.0, True), (5.0, True), (16.0, False), (-20.0, False)])
+@pytest.mark.parametrize(
+    "offset_mm, freed", [(0.0, True), (5.0, True), (16.0, False), (-20.0, False)]
+)
 def test_a_cut_beside_the_stem_does_not_free_the_pepper(offset_mm, freed):
     w = GreenhouseWorld()
     try:
@@ -82,8 +89,19 @@ def test_same_seed_same_trial_bit_for_bit(rig):
 def test_controller_code_never_touches_the_world():
     for mod in (greenhouse_control, greenhouse_vision):
         src = inspect.getsource(mod)
-        for forbidden in ("._w", "GreenhouseWorld", "getBasePositionAndOrientation", "pepper_position", "body_pose",
-                          "stem_segment", "blade_point", "last_cut", "camera_poses", "pybullet", "sim.p."):
+        for forbidden in (
+            "._w",
+            "GreenhouseWorld",
+            "getBasePositionAndOrientation",
+            "pepper_position",
+            "body_pose",
+            "stem_segment",
+            "blade_point",
+            "last_cut",
+            "camera_poses",
+            "pybullet",
+            "sim.p.",
+        ):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
     # the set-up builds its reference scene, but measures it as a technician would: surveyed
     # positions and the axis readings, not the simulator's pepper pose
@@ -134,8 +152,24 @@ def test_success_rate_over_fresh_seeds():
 
 def test_cli_pick_greenhouse_json(tmp_path):
     rec = tmp_path / "gh.npz"
-    out = subprocess.run([sys.executable, "-m", "labkit.cli", "pick", "--scenario", "greenhouse", "--seed", "1", "--json",
-                          "--record", str(rec)], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "labkit.cli",
+            "pick",
+            "--scenario",
+            "greenhouse",
+            "--seed",
+            "1",
+            "--json",
+            "--record",
+            str(rec),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout.strip().splitlines()[-1])
     assert data["seed"] == 1 and isinstance(data["success"], bool)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from labkit.kinematics import SEED_ARM
-from labkit.sim import coordinator, controller, perception
+from labkit.sim import controller, coordinator, perception
 from labkit.sim.bench import BenchWorld, RigIO
 from labkit.sim.coordinator import Coordinator, Failure
 from labkit.sim.perception import Detection
@@ -48,7 +48,9 @@ def test_camera_model_projects_a_rendered_marker_within_half_a_pixel():
         cam, T_BC = w.true_camera()
         for P_B in ([0.38, 0.05, -0.25], [0.30, -0.12, -0.28], [0.47, 0.14, -0.20]):
             w.reset()
-            vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=0.006, rgbaColor=[0.1, 0.2, 0.95, 1])
+            vis = p.createVisualShape(
+                pybullet.GEOM_SPHERE, radius=0.006, rgbaColor=[0.1, 0.2, 0.95, 1]
+            )
             p.createMultiBody(0, -1, vis, (w.T_WB @ np.r_[P_B, 1.0])[:3].tolist())
             img = w.render()
             from labkit.sim.gripper import MARKER_HSV
@@ -67,7 +69,9 @@ def test_render_with_the_cached_table_equals_a_full_render(rig):
     w, io = rig.world, rig.io
     changed = []
     try:
-        for k, q in enumerate([None, (0.2, 0.9, 0.6, 0.0, 1.2, 0.3), (-0.5, 1.1, 0.9, 0.4, 0.8, -0.6)]):
+        for k, q in enumerate(
+            [None, (0.2, 0.9, 0.6, 0.0, 1.2, 0.3), (-0.5, 1.1, 0.9, 0.4, 0.8, -0.6)]
+        ):
             w.reset(rig.scene(1000 + k))
             io.wait(0.2)
             if q is not None:
@@ -79,7 +83,9 @@ def test_render_with_the_cached_table_equals_a_full_render(rig):
             # PyBullet's renderer itself flickers by one grey level at the odd pixel between two
             # renders of the same scene (the arm's overlapping solids); anything more is a bug
             assert d.max() <= 1 and np.count_nonzero(d) <= 3, (k, np.count_nonzero(d), d.max())
-            changed.append(float(np.abs(cached.astype(int) - w._bg[0]).max(axis=-1).astype(bool).mean()))
+            changed.append(
+                float(np.abs(cached.astype(int) - w._bg[0]).max(axis=-1).astype(bool).mean())
+            )
     finally:
         w.reset()
     # and the scenes really had things in front of the table (the test compares something)
@@ -97,7 +103,17 @@ class _FixedVision:
     """A vision system that reports one pepper where we say (to test the grasp itself)."""
 
     def __init__(self, position, yaw):
-        self.det = Detection("pepper", 1.0, "red", (0.0, 0.0), np.asarray(position, float), float(yaw), 0.12, 0.056, 1e3)
+        self.det = Detection(
+            "pepper",
+            1.0,
+            "red",
+            (0.0, 0.0),
+            np.asarray(position, float),
+            float(yaw),
+            0.12,
+            0.056,
+            1e3,
+        )
 
     def targets(self, image):
         return [self.det]
@@ -117,14 +133,18 @@ def _single_pepper_world(x, y, yaw):
 
 # the open fingers' faces are FINGER_MAX_OPENING = 60 mm either side of the TCP and a pepper is 28 mm
 # in radius: it is captured (and centred by the coupled fingers) up to about 32 mm off the axis
-@pytest.mark.parametrize("offset_mm, ok", [(0.0, True), (20.0, True), (100.0, False), (-100.0, False)])
+@pytest.mark.parametrize(
+    "offset_mm, ok", [(0.0, True), (20.0, True), (100.0, False), (-100.0, False)]
+)
 def test_a_grasp_offset_beyond_the_capture_range_really_fails(offset_mm, ok):
     x, y, yaw = 0.38, 0.02, 0.4
     w = _single_pepper_world(x, y, yaw)
     try:
         io = RigIO(w)
         io.wait(0.3)
-        n = np.array([-np.sin(yaw), np.cos(yaw)])  # across the pepper: the fingers' closing direction
+        n = np.array(
+            [-np.sin(yaw), np.cos(yaw)]
+        )  # across the pepper: the fingers' closing direction
         pos = np.array([x, y, w.layout.table_z + 0.028])
         pos[:2] += n * offset_mm / 1000.0
         rep = Coordinator(io, _FixedVision(pos, yaw), w.layout).pick()
@@ -159,7 +179,9 @@ def test_the_pick_follows_the_image_not_the_simulator(rig):
             if it.placed.spec.target:
                 T = w.sim.body_pose(it.body)
                 pos = T[:3, 3] + [0.0, 0.10 if T[1, 3] < 0.05 else -0.10, 0.0]
-                w.sim.p.resetBasePositionAndOrientation(it.body, pos.tolist(), w.sim.p.getBasePositionAndOrientation(it.body)[1])
+                w.sim.p.resetBasePositionAndOrientation(
+                    it.body, pos.tolist(), w.sim.p.getBasePositionAndOrientation(it.body)[1]
+                )
                 moved[it.body] = pos
         w.after_capture.clear()
 
@@ -183,16 +205,31 @@ def test_controller_code_never_touches_the_world():
     """The controller side gets a RigIO; it must not reach through it to the simulator."""
     for mod in (coordinator, controller, perception):
         src = inspect.getsource(mod)
-        for forbidden in ("._w", "BenchWorld", "getBasePositionAndOrientation", "item_position", "true_T_BC", "true_camera",
-                          "pybullet", "sim.p."):
+        for forbidden in (
+            "._w",
+            "BenchWorld",
+            "getBasePositionAndOrientation",
+            "item_position",
+            "true_T_BC",
+            "true_camera",
+            "pybullet",
+            "sim.p.",
+        ):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
-    src = inspect.getsource(__import__("labkit.sim.calibrate", fromlist=["self_calibrate"]).self_calibrate)
+    src = inspect.getsource(
+        __import__("labkit.sim.calibrate", fromlist=["self_calibrate"]).self_calibrate
+    )
     assert "world" not in src and "._w" not in src
 
 
 def test_bench_success_rate_over_fresh_seeds(rig):
     # seeds drawn anew on every run (printed on failure), not a fixed list tuned to pass
-    seeds = [int(s) for s in np.random.default_rng(int.from_bytes(os.urandom(4), "little")).integers(0, 2**31, 30)]
+    seeds = [
+        int(s)
+        for s in np.random.default_rng(int.from_bytes(os.urandom(4), "little")).integers(
+            0, 2**31, 30
+        )
+    ]
     results = [rig.run_trial(s) for s in seeds]
     fails = [(r.seed, r.failure, r.detail) for r in results if not r.success]
     assert len(fails) <= 3, f"{len(fails)}/30 failed: {fails}"
@@ -214,8 +251,24 @@ def test_cli_pick_json(tmp_path):
     import sys
 
     rec = tmp_path / "trial.npz"
-    out = subprocess.run([sys.executable, "-m", "labkit.cli", "pick", "--seed", "3", "--json", "--record", str(rec),
-                          "--calibration-poses", "8"], capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "labkit.cli",
+            "pick",
+            "--seed",
+            "3",
+            "--json",
+            "--record",
+            str(rec),
+            "--calibration-poses",
+            "8",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout.strip().splitlines()[-1])
     assert data["seed"] == 3 and isinstance(data["success"], bool)

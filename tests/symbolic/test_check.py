@@ -110,16 +110,25 @@ def test_summary_counts(verdicts):
 
 
 def test_altered_reports_a_missing_key_or_text():
-    with pytest.raises(ConfigurationError, match=r"no transcribed item '6:r99'.*items of eq\. 6: 6:r11, 6:r12"):
+    with pytest.raises(
+        ConfigurationError, match=r"no transcribed item '6:r99'.*items of eq\. 6: 6:r11, 6:r12"
+    ):
         altered("6:r99", "x", "y")
-    with pytest.raises(ConfigurationError, match=r"no transcribed item '99:x'.*valid keys: 1:T\(x,theta\)"):
+    with pytest.raises(
+        ConfigurationError, match=r"no transcribed item '99:x'.*valid keys: 1:T\(x,theta\)"
+    ):
         altered("99:x", "x", "y")
-    with pytest.raises(ConfigurationError, match="'not there' is not in the transcription of 6:r12: .*exactly as written"):
+    with pytest.raises(
+        ConfigurationError,
+        match="'not there' is not in the transcription of 6:r12: .*exactly as written",
+    ):
         altered("6:r12", "not there", "y")
 
 
 def test_by_key_rejects_duplicate_keys():
-    with pytest.raises(ConfigurationError, match=r"duplicate transcription keys \['6:r12'\]: give each record"):
+    with pytest.raises(
+        ConfigurationError, match=r"duplicate transcription keys \['6:r12'\]: give each record"
+    ):
         by_key(PRINTED + (by_key()["6:r12"],))
 
 
@@ -130,7 +139,9 @@ def test_any_changed_index_in_eq6_is_found(name):
     # change the index of the last c_i or s_i to the next one (c4 -> c5, s6 -> s1)
     m = list(re.finditer(r"\b([cs])([1-6])\b", rhs))[-1]
     new_idx = str(int(m.group(2)) % 6 + 1)
-    text = p.printed.split("=", 1)[0] + "=" + rhs[: m.start()] + m.group(1) + new_idx + rhs[m.end():]
+    text = (
+        p.printed.split("=", 1)[0] + "=" + rhs[: m.start()] + m.group(1) + new_idx + rhs[m.end() :]
+    )
     v = check_item(dataclasses.replace(p, printed=text))
     assert v.status == "erratum"
     assert f"{m.group(1)}{new_idx}" in v.note.split(" should be ")[0]

@@ -28,6 +28,6 @@ def test_committed_errata_page_is_current(tmp_path, capsys):
     out = tmp_path / "errata.md"
     assert main(["paper-check", "--markdown", str(out)]) == 0
     capsys.readouterr()
-    assert out.read_text(encoding="utf-8") == (ROOT / "docs" / "errata.md").read_text(encoding="utf-8"), (
-        "docs/errata.md is stale: run `labkit paper-check --markdown docs/errata.md`"
-    )
+    assert out.read_text(encoding="utf-8") == (ROOT / "docs" / "errata.md").read_text(
+        encoding="utf-8"
+    ), "docs/errata.md is stale: run `labkit paper-check --markdown docs/errata.md`"

@@ -34,13 +34,41 @@ def test_lambdified_ik_equals_numeric_ik():
 @pytest.mark.parametrize(
     "call, err, msg",
     [
-        (lambda: codegen.pose_from_joints(np.zeros(5), LENGTHS), ShapeError, r"expected q of shape \(\.\.\., 6\), got \(5,\)"),
-        (lambda: codegen.pose_from_joints(np.zeros(6), LENGTHS[:3]), ShapeError, r"expected lengths \(d1, d2, d3, d4, d5\).*got shape \(3,\)"),
-        (lambda: codegen.pose_from_joints(np.zeros(6), None), ShapeError, "expected lengths .* got None"),
-        (lambda: codegen.pose_from_joints(np.zeros(6), (np.nan,) * 5), NonFiniteError, "pass the arm's finite d1"),
-        (lambda: codegen.joints_from_pose(np.eye(3), LENGTHS), ShapeError, r"expected T of shape \(\.\.\., 4, 4\), got \(3, 3\)"),
-        (lambda: codegen.joints_from_pose(np.diag([1.0, 1.0, -1.0, 1.0]), LENGTHS), NotARotationError, "reflection"),
-        (lambda: codegen.joints_from_pose(np.eye(4), "abc"), ShapeError, "expected numeric lengths"),
+        (
+            lambda: codegen.pose_from_joints(np.zeros(5), LENGTHS),
+            ShapeError,
+            r"expected q of shape \(\.\.\., 6\), got \(5,\)",
+        ),
+        (
+            lambda: codegen.pose_from_joints(np.zeros(6), LENGTHS[:3]),
+            ShapeError,
+            r"expected lengths \(d1, d2, d3, d4, d5\).*got shape \(3,\)",
+        ),
+        (
+            lambda: codegen.pose_from_joints(np.zeros(6), None),
+            ShapeError,
+            "expected lengths .* got None",
+        ),
+        (
+            lambda: codegen.pose_from_joints(np.zeros(6), (np.nan,) * 5),
+            NonFiniteError,
+            "pass the arm's finite d1",
+        ),
+        (
+            lambda: codegen.joints_from_pose(np.eye(3), LENGTHS),
+            ShapeError,
+            r"expected T of shape \(\.\.\., 4, 4\), got \(3, 3\)",
+        ),
+        (
+            lambda: codegen.joints_from_pose(np.diag([1.0, 1.0, -1.0, 1.0]), LENGTHS),
+            NotARotationError,
+            "reflection",
+        ),
+        (
+            lambda: codegen.joints_from_pose(np.eye(4), "abc"),
+            ShapeError,
+            "expected numeric lengths",
+        ),
     ],
 )
 def test_codegen_bad_input(call, err, msg):

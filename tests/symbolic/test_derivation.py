@@ -6,7 +6,12 @@ import sympy as sp
 
 from labkit.kinematics import SEED_ARM, link_transform_modified, rot_x, rot_y, rot_z
 from labkit.symbolic import dh
-from labkit.symbolic.derivation import derivation, fk_expressions, ik_expressions, simplify_shorthand
+from labkit.symbolic.derivation import (
+    derivation,
+    fk_expressions,
+    ik_expressions,
+    simplify_shorthand,
+)
 
 LENGTHS = (SEED_ARM.d1, SEED_ARM.d2, SEED_ARM.d3, SEED_ARM.d4, SEED_ARM.d5)
 
@@ -33,7 +38,9 @@ def test_eq1_rotations_match_numeric():
 def test_eq2_link_transform_matches_numeric():
     a, al, d, th = sp.symbols("a al d th")
     M = dh.link_transform_modified(a, al, d, th).subs({a: 0.3, al: 1.1, d: -0.2, th: 0.4})
-    assert np.allclose(np.array(M.evalf(), dtype=float), link_transform_modified(0.3, 1.1, -0.2, 0.4))
+    assert np.allclose(
+        np.array(M.evalf(), dtype=float), link_transform_modified(0.3, 1.1, -0.2, 0.4)
+    )
 
 
 def test_eq3_link_matrices_match_the_dh_table():
@@ -112,4 +119,6 @@ def test_the_four_theta2_values():
     assert len(four) == 4 and len(real) >= 2  # the back-reach pair may be out of reach
     assert min(abs(np.angle(np.exp(1j * (r - q[1])))) for r in real) < 1e-9
     sol = SEED_ARM.ik(T)
-    assert np.allclose(sorted(np.mod(real, 2 * np.pi)), sorted(np.mod(sol.q[sol.valid][::2, 1], 2 * np.pi)))
+    assert np.allclose(
+        sorted(np.mod(real, 2 * np.pi)), sorted(np.mod(sol.q[sol.valid][::2, 1], 2 * np.pi))
+    )

@@ -18,9 +18,19 @@ def _board_views(dist=None, n=9, seed=0):
     rng = np.random.default_rng(seed)
     views = []
     for _ in range(n):
-        T = rot_z(rng.uniform(-0.3, 0.3)) @ rot_x(rng.uniform(-0.45, 0.45)) @ rot_y(rng.uniform(-0.45, 0.45))
-        T[:3, 3] = (-0.1 + rng.uniform(-0.04, 0.04), -0.0625 + rng.uniform(-0.03, 0.03), rng.uniform(0.55, 0.75))
-        views.append(checkerboard_view(K_TRUE, T, dist=dist, noise=2.0, seed=int(rng.integers(1 << 30))))
+        T = (
+            rot_z(rng.uniform(-0.3, 0.3))
+            @ rot_x(rng.uniform(-0.45, 0.45))
+            @ rot_y(rng.uniform(-0.45, 0.45))
+        )
+        T[:3, 3] = (
+            -0.1 + rng.uniform(-0.04, 0.04),
+            -0.0625 + rng.uniform(-0.03, 0.03),
+            rng.uniform(0.55, 0.75),
+        )
+        views.append(
+            checkerboard_view(K_TRUE, T, dist=dist, noise=2.0, seed=int(rng.integers(1 << 30)))
+        )
     return views
 
 
@@ -34,7 +44,9 @@ def test_intrinsics_recover_focal_length():
 
 def test_intrinsics_with_distortion():
     dist = np.array([-0.15, 0.05, 0.0, 0.0, 0.0])
-    cal = lv.calibrate_intrinsics(_board_views(dist, seed=1), flags=cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST)
+    cal = lv.calibrate_intrinsics(
+        _board_views(dist, seed=1), flags=cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST
+    )
     assert abs(cal.K[0, 0] / K_TRUE[0, 0] - 1) < 0.005
     assert cal.dist[0] == pytest.approx(-0.15, abs=0.03)
 
@@ -70,7 +82,9 @@ def test_eye_to_hand_recovers_T_BC(n_markers):
     T_BG = _arm_views()
     centre = T_BG[:, :3, 3].mean(axis=0)
     T_BC = lv.look_at(centre + [0.05, 0.6, 0.9], centre, up=[0, 0, 1])
-    p_G = np.array([[0.0, 0.0, 0.04], [0.03, 0.0, 0.04], [0.0, 0.03, 0.04], [0.03, 0.03, 0.06]])[:n_markers]
+    p_G = np.array([[0.0, 0.0, 0.04], [0.03, 0.0, 0.04], [0.0, 0.03, 0.04], [0.03, 0.03, 0.06]])[
+        :n_markers
+    ]
     P_B = np.einsum("vij,mj->vmi", T_BG[:, :3, :3], p_G) + T_BG[:, None, :3, 3]
     uv = cam.project_from_base(P_B, T_BC)
     assert (uv > 0).all() and (uv[..., 0] < 640).all() and (uv[..., 1] < 480).all()
@@ -80,7 +94,7 @@ def test_eye_to_hand_recovers_T_BC(n_markers):
     assert cal.n_points == uv.shape[0] * n_markers - 1
     assert np.linalg.norm(cal.T_BC[:3, 3] - T_BC[:3, 3]) < 0.002
     assert _rotation_angle(cal.T_BC[:3, :3].T @ T_BC[:3, :3]) < 0.2
-    assert 0.1 < cal.reprojection_rms < 0.4       # the 0.2 px noise, seen again
+    assert 0.1 < cal.reprojection_rms < 0.4  # the 0.2 px noise, seen again
     assert cal.position_rms < 0.001
 
 
@@ -90,7 +104,7 @@ def test_eye_to_hand_errors():
     with pytest.raises(CalibrationError, match="need at least 6"):
         lv.calibrate_eye_to_hand(T_BG, np.zeros((3, 2)), [0, 0, 0.05], cam)
     T_BG = np.tile(np.eye(4), (8, 1, 1))
-    T_BG[:, 0, 3] = np.linspace(0.1, 0.5, 8)      # all on one line
+    T_BG[:, 0, 3] = np.linspace(0.1, 0.5, 8)  # all on one line
     with pytest.raises(CalibrationError, match="one line"):
         lv.calibrate_eye_to_hand(T_BG, np.full((8, 2), 300.0), [0, 0, 0.05], cam)
 

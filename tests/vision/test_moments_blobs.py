@@ -18,7 +18,11 @@ def _close(a: dict, b: dict, rtol=1e-9):
     # exact arithmetic (mu11 of an axis-aligned shape) is compared on that scale, not with itself.
     for k in MOMENT_KEYS:
         order = sum(int(c) for c in k[-2:])
-        scale = max(abs(b[kk]) for kk in MOMENT_KEYS if kk[:-2] == k[:-2] and sum(int(c) for c in kk[-2:]) == order)
+        scale = max(
+            abs(b[kk])
+            for kk in MOMENT_KEYS
+            if kk[:-2] == k[:-2] and sum(int(c) for c in kk[-2:]) == order
+        )
         assert abs(a[k] - b[k]) <= rtol * max(scale, 1e-300), (k, a[k], b[k])
 
 
@@ -57,7 +61,9 @@ def test_moments_of_ellipse_far_from_origin_and_hu():
         assert abs(ours[k] - exact) <= 1e-12 * raw
         assert abs(ref[k] - exact) <= 1e-14 * raw + 1e-9 * abs(exact)
         assert abs(ours[k] - exact) <= abs(ref[k] - exact) + 1e-9
-    np.testing.assert_allclose(lv.hu_moments(ours), cv2.HuMoments(ref).ravel(), rtol=1e-7, atol=1e-15)
+    np.testing.assert_allclose(
+        lv.hu_moments(ours), cv2.HuMoments(ref).ravel(), rtol=1e-7, atol=1e-15
+    )
 
 
 def test_moments_keys_and_empty():
@@ -79,9 +85,13 @@ def test_moment_by_hand():
 def _cases(n=24):
     rng = np.random.default_rng(RNG_SEED)
     for _ in range(n):
-        a = rng.uniform(15, 40)      # ellipses of >= ~350 pixels; a 8 x 5 px one is off by ~1 deg
+        a = rng.uniform(15, 40)  # ellipses of >= ~350 pixels; a 8 x 5 px one is off by ~1 deg
         elong = rng.uniform(1.5, 3.0)
-        yield (rng.uniform(50, 150), rng.uniform(50, 110)), (a, a / elong), rng.uniform(-np.pi / 2, np.pi / 2)
+        yield (
+            (rng.uniform(50, 150), rng.uniform(50, 110)),
+            (a, a / elong),
+            rng.uniform(-np.pi / 2, np.pi / 2),
+        )
 
 
 def _angle_diff(a, b):
@@ -102,7 +112,7 @@ def test_ellipse_centroid_and_orientation_within_tolerance():
     assert math.degrees(worst_o) <= 0.5
 
 
-@pytest.mark.parametrize("r", [5.0, 6.5, 20.0])   # r = 3 px (28 pixels): 0.24 px off
+@pytest.mark.parametrize("r", [5.0, 6.5, 20.0])  # r = 3 px (28 pixels): 0.24 px off
 def test_disc_centroid_subpixel(r):
     rng = np.random.default_rng(int(r * 10))
     for _ in range(10):
@@ -120,7 +130,12 @@ def test_orientation_convention_and_range():
     bar[20:80, 45:56] = 1
     [b] = lv.find_blobs(bar)
     assert b.orientation == math.pi / 2
-    assert lv.orientation_from_moments({"m00": 1.0, "m10": 0, "m01": 0, "mu20": 1.0, "mu02": 2.0, "mu11": -0.0}) == math.pi / 2
+    assert (
+        lv.orientation_from_moments(
+            {"m00": 1.0, "m10": 0, "m01": 0, "mu20": 1.0, "mu02": 2.0, "mu11": -0.0}
+        )
+        == math.pi / 2
+    )
     # agreement with the numpy moments
     m = ellipse_mask((100, 100), (40.3, 55.2), (25, 12), -1.1)
     [b] = lv.find_blobs(m)
@@ -138,7 +153,9 @@ def test_find_blobs_several_targets_area_filter_and_empty():
     assert len(blobs) == 3
     big = lv.find_blobs(m, min_area=10)
     assert [tuple(np.round(b.centroid)) for b in big] == [(140, 40), (40, 50)]
-    assert lv.find_blobs(m, min_area=10, max_area=700)[0].centroid == pytest.approx((40, 50), abs=0.2)
+    assert lv.find_blobs(m, min_area=10, max_area=700)[0].centroid == pytest.approx(
+        (40, 50), abs=0.2
+    )
     assert lv.find_blobs(np.zeros((10, 10), bool)) == []
     x, y, w, h = big[1].bbox
     assert m[y : y + h, x : x + w].any() and not m[:y, 20:60].any()
@@ -157,7 +174,9 @@ def test_split_touching_discs():
 
 
 def test_blobs_from_labels_matches_find_blobs():
-    m = ellipse_mask((90, 120), (30, 30), (15, 9), 0.4) | ellipse_mask((90, 120), (85, 60), (20, 12), -0.9)
+    m = ellipse_mask((90, 120), (30, 30), (15, 9), 0.4) | ellipse_mask(
+        (90, 120), (85, 60), (20, 12), -0.9
+    )
     a = lv.find_blobs(m)
     _, lab = lv.label_components(m)
     b = lv.blobs_from_labels(lab)

@@ -82,5 +82,5 @@ def test_bad_colour_input_and_nan():
         lv.pepper_mask(np.full((3, 3, 3), np.nan))
     with pytest.raises(InvalidImageError, match="reshape"):
         lv.pepper_mask(np.zeros(64, np.uint8))
-    with pytest.raises(ValueError):   # every kit error is a ValueError
+    with pytest.raises(ValueError):  # every kit error is a ValueError
         lv.find_blobs(None)

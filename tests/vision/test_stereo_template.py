@@ -62,7 +62,13 @@ def test_disparity_map_of_a_shifted_texture():
 
 def _examples(kind, n, rng, shape=(100, 100)):
     return [
-        shape_mask(kind, shape, centre=rng.uniform(42, 58, 2), size=rng.uniform(18, 30), angle=rng.uniform(-np.pi, np.pi))
+        shape_mask(
+            kind,
+            shape,
+            centre=rng.uniform(42, 58, 2),
+            size=rng.uniform(18, 30),
+            angle=rng.uniform(-np.pi, np.pi),
+        )
         for _ in range(n)
     ]
 
@@ -70,7 +76,9 @@ def _examples(kind, n, rng, shape=(100, 100)):
 @pytest.mark.parametrize("method", ["template", "hu"])
 def test_templates_tell_pepper_from_distractors(method):
     rng = np.random.default_rng(9)
-    kinds = SHAPE_KINDS if method == "template" else ("pepper", "square", "triangle")  # Hu: disc ~ square
+    kinds = (
+        SHAPE_KINDS if method == "template" else ("pepper", "square", "triangle")
+    )  # Hu: disc ~ square
     ts = lv.train_templates({k: _examples(k, 5, rng) for k in kinds})
     assert ts.training_time_s > 0 and ts.names == list(kinds)
     correct = total = 0
@@ -101,7 +109,9 @@ def test_a_second_object_inside_the_box_does_not_change_the_patch():
     x, y, w, h = b.bbox
     crowded = alone.copy()
     crowded[y + 1 : y + 6, x + w - 6 : x + w - 1] = 255
-    assert len(lv.find_blobs(crowded)) == 2 and max(lv.find_blobs(crowded), key=lambda c: c.area) == b
+    assert (
+        len(lv.find_blobs(crowded)) == 2 and max(lv.find_blobs(crowded), key=lambda c: c.area) == b
+    )
     ref = lv.normalised_patch(alone)
     np.testing.assert_array_equal(lv.normalised_patch(crowded), ref)
     np.testing.assert_array_equal(lv.normalised_patch(crowded, b), ref)

@@ -28,7 +28,7 @@ def server_children(parent: int | None = None) -> list[int]:
         stat = _read(d / "stat")
         if not stat:
             continue
-        fields = stat[stat.rfind(")") + 2:].split()  # after "pid (comm) ": state, ppid, ...
+        fields = stat[stat.rfind(")") + 2 :].split()  # after "pid (comm) ": state, ppid, ...
         if fields[0] == "Z" or int(fields[1]) != parent:
             continue
         if any(m in _read(d / "cmdline") for m in SERVER_MARKERS):
@@ -39,7 +39,7 @@ def server_children(parent: int | None = None) -> list[int]:
 def alive(pid: int) -> bool:
     """Whether ``pid`` is a running (not zombie) process."""
     stat = _read(Path(f"/proc/{pid}/stat"))
-    return bool(stat) and stat[stat.rfind(")") + 2:].split()[0] != "Z"
+    return bool(stat) and stat[stat.rfind(")") + 2 :].split()[0] != "Z"
 
 
 @pytest.fixture(scope="session", autouse=True)

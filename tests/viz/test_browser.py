@@ -33,7 +33,9 @@ def chromium():
 def _render(vis, tmp_path, name) -> np.ndarray:
     from PIL import Image
 
-    png = screenshot_html(export_html(vis, tmp_path / f"{name}.html"), tmp_path / f"{name}.png", size=SIZE)
+    png = screenshot_html(
+        export_html(vis, tmp_path / f"{name}.html"), tmp_path / f"{name}.png", size=SIZE
+    )
     with Image.open(png) as im:
         return np.asarray(im.convert("RGB")).astype(np.int16)
 

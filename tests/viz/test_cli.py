@@ -10,7 +10,9 @@ from tests.viz.test_static import commands_in
 
 def test_export_writes_a_self_contained_file(tmp_path, capsys):
     out = tmp_path / "arm.html"
-    assert main(["view", "--q", "0", "30", "90", "0", "45", "0", "--deg", "--export", str(out)]) == 0
+    assert (
+        main(["view", "--q", "0", "30", "90", "0", "45", "0", "--deg", "--export", str(out)]) == 0
+    )
     html = out.read_text()
     assert "MeshCat.Viewer" in html and "<script src" not in html
     assert "the arm at q = [0.000, 0.524, 1.571, 0.000, 0.785, 0.000]" in capsys.readouterr().out
@@ -23,8 +25,13 @@ def test_export_ik_solutions(tmp_path, capsys):
     cmds = commands_in(out.read_text())
     ghosts = {c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")}
     assert len(ghosts) == 8, sorted(ghosts)
-    labels = [c for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/ik/b")
-              and c["path"].endswith("/label")]
+    labels = [
+        c
+        for c in cmds
+        if c["type"] == "set_object"
+        and c["path"].startswith("/meshcat/ik/b")
+        and c["path"].endswith("/label")
+    ]
     assert len(labels) == 8
 
 

@@ -40,7 +40,9 @@ def test_every_ik_ghost_reaches_the_target():
     sol = show_ik_branches(vis, T_06)
     assert sol.valid.all() and sol.within_limits.all()  # the CLI's example shows all 8
     cmds = commands_in(vis.static_html())
-    ghosts = sorted({c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")})
+    ghosts = sorted(
+        {c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")}
+    )
     assert len(ghosts) == 8 and ghosts[0] == "b0_front_elbowp_noflip"
     for name in ghosts:
         assert np.allclose(transform_of(cmds, f"/meshcat/ik/{name}/frame6"), T_06, atol=1e-6)
@@ -49,7 +51,9 @@ def test_every_ik_ghost_reaches_the_target():
     assert {t["text"] for c in labels for t in c["object"]["textures"]} == set(sol.labels)
     # distinct branches differ (the ghosts are not eight copies of one arm)
     elbows = [transform_of(cmds, f"/meshcat/ik/{n}/frame3")[:3, 3] for n in ghosts]
-    assert len({tuple(np.round(e, 4)) for e in elbows}) == 4  # shoulder x elbow; the wrist pair shares one
+    assert (
+        len({tuple(np.round(e, 4)) for e in elbows}) == 4
+    )  # shoulder x elbow; the wrist pair shares one
 
 
 def test_ghost_labels_sit_above_their_elbows_and_the_view_frames_them():
@@ -59,7 +63,9 @@ def test_ghost_labels_sit_above_their_elbows_and_the_view_frames_them():
     vis = static_visualizer()
     sol = show_ik_branches(vis, T_06, frame=True)
     cmds = commands_in(vis.static_html())
-    ghosts = sorted({c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")})
+    ghosts = sorted(
+        {c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")}
+    )
     P = frame_poses(sol.q)[:, :, :3, 3]  # (8, 8, 3): every branch is drawn here
     tops = []
     for b, name in enumerate(ghosts):
@@ -70,7 +76,9 @@ def test_ghost_labels_sit_above_their_elbows_and_the_view_frames_them():
     ref = static_visualizer()
     fit_view(ref, np.concatenate([P.reshape(-1, 3), tops]), margin=1.3)
     camera = [c for c in cmds if c["path"].startswith("/Cameras/default")]
-    assert camera and camera == [c for c in commands_in(ref.static_html()) if c["path"].startswith("/Cameras/default")]
+    assert camera and camera == [
+        c for c in commands_in(ref.static_html()) if c["path"].startswith("/Cameras/default")
+    ]
 
 
 def test_only_within_limits_drops_branches_outside_the_limits():
@@ -90,11 +98,15 @@ def test_trajectory_animation_starts_and_ends_where_the_move_does():
     clip = anim.clips[vis["arm"]["frame7"].path]
     pos, quat = clip.tracks["position"], clip.tracks["quaternion"]
     assert pos.frames[0] == 0 and pos.frames[-1] == round(traj.duration * 30)
-    assert np.allclose(pos.values[0], SEED_ARM.fk_tool(q0)[:3, 3]) and np.allclose(pos.values[-1], SEED_ARM.fk_tool(q1)[:3, 3])
+    assert np.allclose(pos.values[0], SEED_ARM.fk_tool(q0)[:3, 3]) and np.allclose(
+        pos.values[-1], SEED_ARM.fk_tool(q1)[:3, 3]
+    )
     assert np.allclose(quat.values[-1], quaternion_xyzw_from_matrix(SEED_ARM.fk_tool(q1)[:3, :3]))
     cmds = commands_in(vis.static_html())
     (set_anim,) = [c for c in cmds if c["type"] == "set_animation"]
-    assert {a["path"] for a in set_anim["animations"]} >= {f"/meshcat/arm/frame{i}" for i in range(8)}
+    assert {a["path"] for a in set_anim["animations"]} >= {
+        f"/meshcat/arm/frame{i}" for i in range(8)
+    }
     assert "/meshcat/arm_path" in scene_paths(vis)
 
 
@@ -157,10 +169,25 @@ def _recording(n=40, m=2):
     items[:, :, 0, 3] = np.linspace(0.3, 0.1, n)[:, None]
     items[:, -1, 1, 3] = 0.1
     meta = {
-        "items": [dict(name="red_pepper", radius=0.03, length=0.06, shape="capsule", rgba=[0.8, 0.1, 0.1, 1.0]),
-                  dict(name="orange", radius=0.035, length=0.0, shape="sphere", rgba=[1.0, 0.5, 0.0, 1.0])],
+        "items": [
+            dict(
+                name="red_pepper",
+                radius=0.03,
+                length=0.06,
+                shape="capsule",
+                rgba=[0.8, 0.1, 0.1, 1.0],
+            ),
+            dict(
+                name="orange", radius=0.035, length=0.0, shape="sphere", rgba=[1.0, 0.5, 0.0, 1.0]
+            ),
+        ],
         # looking straight down (camera z along -z of frame 0) from 0.65 m above frame 0
-        "T_BC_true": [[1.0, 0.0, 0.0, 0.3], [0.0, -1.0, 0.0, 0.1], [0.0, 0.0, -1.0, 0.65], [0.0, 0.0, 0.0, 1.0]],
+        "T_BC_true": [
+            [1.0, 0.0, 0.0, 0.3],
+            [0.0, -1.0, 0.0, 0.1],
+            [0.0, 0.0, -1.0, 0.65],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
         "layout": dict(table_z=-0.3, bin_centre=[0.06, 0.4], bin_half=0.1, bin_wall=0.07),
     }
     return dict(t=t, q=q, fingers=fingers, items=items, meta=meta)
@@ -171,7 +198,9 @@ def test_replay_animates_arm_fingers_and_produce():
     vis = static_visualizer()
     anim = replay(vis, rec)
     paths = scene_paths(vis)
-    assert "/meshcat/produce/0_red_pepper/cap1" in paths and "/meshcat/produce/1_orange/body" in paths
+    assert (
+        "/meshcat/produce/0_red_pepper/cap1" in paths and "/meshcat/produce/1_orange/body" in paths
+    )
     assert "/meshcat/camera/frustum" in paths and "/meshcat/bench/table" in paths
     item = anim.clips[vis["produce"]["0_red_pepper"].path].tracks["position"]
     assert item.frames[0] == 0 and item.frames[-1] == 39
@@ -189,9 +218,17 @@ def test_replay_animates_arm_fingers_and_produce():
     cmds = commands_in(vis.static_html())
     T_BC = transform_of(cmds, "/meshcat/camera")
     assert np.allclose(T_BC, rec["meta"]["T_BC_true"])
-    (frustum,) = [c["object"] for c in cmds if c["type"] == "set_object" and c["path"] == "/meshcat/camera/frustum"]
-    segments = np.frombuffer(frustum["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)
-    corners_C = segments.reshape(-1, 3)[1:8:2]  # the rays from the camera centre end at the image corners
+    (frustum,) = [
+        c["object"]
+        for c in cmds
+        if c["type"] == "set_object" and c["path"] == "/meshcat/camera/frustum"
+    ]
+    segments = np.frombuffer(
+        frustum["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32
+    )
+    corners_C = segments.reshape(-1, 3)[
+        1:8:2
+    ]  # the rays from the camera centre end at the image corners
     corners_B = corners_C @ T_BC[:3, :3].T + T_BC[:3, 3]
     assert np.allclose(corners_B[:, 2], rec["meta"]["layout"]["table_z"], atol=1e-6)
 
@@ -211,8 +248,14 @@ def test_replay_reads_a_saved_npz(tmp_path):
     rec = _recording(n=5, m=1)
     rec["meta"]["items"] = rec["meta"]["items"][:1]
     path = tmp_path / "trial.npz"
-    np.savez_compressed(path, t=rec["t"], q=rec["q"], fingers=rec["fingers"], items=rec["items"],
-                        meta=json.dumps(rec["meta"]))
+    np.savez_compressed(
+        path,
+        t=rec["t"],
+        q=rec["q"],
+        fingers=rec["fingers"],
+        items=rec["items"],
+        meta=json.dumps(rec["meta"]),
+    )
     vis = static_visualizer()
     replay(vis, path)
     assert "/meshcat/produce/0_red_pepper/body" in scene_paths(vis)
@@ -234,7 +277,9 @@ def test_quaternions_match_meshcats_and_survive_half_turns():
     half = 2 * axes[:, :, None] * axes[:, None, :] - np.eye(3)  # rotation by pi about each axis
     R = np.concatenate([R, half, np.eye(3)[None]])
     q = quaternion_xyzw_from_matrix(R)
-    ref = np.array([tf.quaternion_from_matrix(np.pad(r, (0, 1)) + np.diag([0, 0, 0, 1.0])) for r in R])[:, [1, 2, 3, 0]]
+    ref = np.array(
+        [tf.quaternion_from_matrix(np.pad(r, (0, 1)) + np.diag([0, 0, 0, 1.0])) for r in R]
+    )[:, [1, 2, 3, 0]]
     same = np.minimum(np.abs(q - ref).max(axis=1), np.abs(q + ref).max(axis=1))
     assert same.max() < 1e-9
 
@@ -258,7 +303,9 @@ def test_display_inlines_a_static_scene_as_an_iframe():
     show_arm(vis, np.zeros(6), frames=False)
     html = display(vis, height=300).data
     assert html.count("<iframe srcdoc=") == 1 and "height: 300px" in html
-    assert "MeshCat.Viewer" in html and '"' not in html.split('srcdoc="', 1)[1].split('" style', 1)[0]
+    assert (
+        "MeshCat.Viewer" in html and '"' not in html.split('srcdoc="', 1)[1].split('" style', 1)[0]
+    )
 
 
 def test_fit_view_rejects_points_it_cannot_frame():

@@ -40,7 +40,9 @@ def test_shared_viewer_is_reused_local_and_ends_at_shutdown(tmp_path):
         assert viewer() is vis and viewer_running()
         proc = vis.window.server_proc
         assert alive(proc.pid) and proc.pid in server_children()
-        assert vis.url().startswith("http://127.0.0.1:") and vis.window.zmq_url.startswith("tcp://127.0.0.1:")
+        assert vis.url().startswith("http://127.0.0.1:") and vis.window.zmq_url.startswith(
+            "tcp://127.0.0.1:"
+        )
         for url in (vis.url(), vis.window.zmq_url):
             port = int(url.rstrip("/").split(":")[-1].split("/")[0])
             assert _listening(port) == ["0100007F"], f"{url} must listen on 127.0.0.1 only"
@@ -99,18 +101,27 @@ def _children_running(marker: str) -> list[int]:
             cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode("utf-8", "replace")
         except (OSError, ValueError):
             continue
-        fields = stat[stat.rfind(")") + 2:].split()
+        fields = stat[stat.rfind(")") + 2 :].split()
         if fields[0] != "Z" and int(fields[1]) == os.getpid() and marker in cmd:
             out.append(int(d.name))
     return out
 
 
-@pytest.mark.parametrize("script, match", [
-    ("import time; time.sleep(120)  # silent-server", r"did not report its URLs within 1 s"),
-    ("import os, time; os.close(1); time.sleep(120)  # mute-server", "closed its output before reporting"),
-    ("import sys; print('zmq_url=tcp://127.0.0.1:1', flush=True); sys.exit('no port free')  # dying-server",
-     r"exited at start \(code 1\): no port free"),
-], ids=["silent", "closes stdout", "exits"])
+@pytest.mark.parametrize(
+    "script, match",
+    [
+        ("import time; time.sleep(120)  # silent-server", r"did not report its URLs within 1 s"),
+        (
+            "import os, time; os.close(1); time.sleep(120)  # mute-server",
+            "closed its output before reporting",
+        ),
+        (
+            "import sys; print('zmq_url=tcp://127.0.0.1:1', flush=True); sys.exit('no port free')  # dying-server",
+            r"exited at start \(code 1\): no port free",
+        ),
+    ],
+    ids=["silent", "closes stdout", "exits"],
+)
 def test_a_server_that_does_not_start_is_reported_and_ended(monkeypatch, script, match):
     from labkit.viz import server
 

@@ -18,7 +18,9 @@ from labkit.viz.static import StaticWindow
 def commands_in(html: str) -> list[dict]:
     """The meshcat commands an exported page applies, in order."""
     block = html.split("var commands = [", 1)[1].split("];", 1)[0]
-    return [umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+    return [
+        umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)
+    ]
 
 
 def transform_of(cmds, path: str) -> np.ndarray:
@@ -34,11 +36,17 @@ def test_export_holds_every_arm_part_posed_by_fk(tmp_path, q_reach):
     objects = {c["path"] for c in cmds if c["type"] == "set_object"}
     for i in range(1, 7):
         assert f"/meshcat/arm/frame{i}/link{i}_0" in objects
-    assert {"/meshcat/arm/frame7/palm", "/meshcat/arm/finger_left", "/meshcat/arm/finger_right"} <= objects
+    assert {
+        "/meshcat/arm/frame7/palm",
+        "/meshcat/arm/finger_left",
+        "/meshcat/arm/finger_right",
+    } <= objects
     assert sum(p.endswith("/triad") for p in objects) == 8
     # the flange and tool frames are where FK puts them (known answers from the kinematics)
     assert np.allclose(transform_of(cmds, "/meshcat/arm/frame6"), SEED_ARM.fk(q_reach), atol=1e-6)
-    assert np.allclose(transform_of(cmds, "/meshcat/arm/frame7"), SEED_ARM.fk_tool(q_reach), atol=1e-6)
+    assert np.allclose(
+        transform_of(cmds, "/meshcat/arm/frame7"), SEED_ARM.fk_tool(q_reach), atol=1e-6
+    )
     assert np.allclose(transform_of(cmds, "/meshcat/arm/frame0"), np.eye(4))
 
 
