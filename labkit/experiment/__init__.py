@@ -7,19 +7,16 @@
 [0.904, 0.969]
 """
 
-from labkit.experiment.runner import (
-    PAPER,
-    ExperimentConfig,
-    load_trials,
-    run_experiment,
-    trial_seed,
-)
-from labkit.experiment.stats import wilson_interval
+from labkit.experiment.config import ExperimentConfig, trial_seed
+from labkit.experiment.runner import run_experiment
+from labkit.experiment.stats import PAPER, summarise, wilson_interval
+from labkit.experiment.store import load_trials
 
 __all__ = [
     "ExperimentConfig",
     "run_experiment",
     "run",
+    "summarise",
     "trial_seed",
     "load_trials",
     "wilson_interval",
@@ -33,14 +30,15 @@ def run(
     """Run a small experiment and return ``(summary, records)`` -- for notebooks.
 
     ``config`` takes the other :class:`ExperimentConfig` fields (``closed_loop``, ``faults`` ...).
-    Without ``out`` the results go to a temporary directory.
+    Without ``out`` the results go to a temporary directory. ``records`` are the main run's,
+    each trial once, sorted by trial.
     """
     import tempfile
+
+    from labkit.experiment.runner import _run
 
     cfg = ExperimentConfig(trials=trials, seed=seed, table1_trials=table1_trials, **config)
     if out is None:
         out = tempfile.mkdtemp(prefix="labkit-experiment-")
-    summary = run_experiment(cfg, out, workers=workers, progress=False)
-    from pathlib import Path
-
-    return summary, sorted(load_trials(Path(out) / "trials.jsonl"), key=lambda r: r["trial"])
+    summary, records = _run(cfg, out, workers=workers, progress=False)
+    return summary, records["main"]

@@ -2,48 +2,38 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 
-from labkit.experiment.report import _f
+from labkit.experiment.config import fault_specs
+from labkit.experiment.report import _f, errors_line
+
+#: Exit status of a run in which some trial raised (its other trials finished and are recorded).
+EXIT_TRIALS_RAISED = 1
 
 
 def _fault_args(p) -> None:
+    """One option per fault of the rig's registry (all off by default: the nominal bench)."""
     g = p.add_argument_group("faults (all off by default: the nominal bench)")
-    g.add_argument("--pixel-noise", type=float, default=0.0, help="std of image noise, grey levels")
-    g.add_argument(
-        "--calib-mm", type=float, default=0.0, help="camera pose error after calibration, mm"
-    )
-    g.add_argument(
-        "--calib-deg", type=float, default=0.0, help="camera pose error after calibration, deg"
-    )
-    g.add_argument(
-        "--focal-error", type=float, default=0.0, help="relative error of the believed focal length"
-    )
-    g.add_argument("--clutter", type=int, default=None, help="distractors per scene (default 1)")
-    g.add_argument(
-        "--colour-shift", type=float, default=0.0, help="hue shift of every produce colour, deg"
-    )
-    g.add_argument(
-        "--dropped-frames", type=float, default=0.0, help="probability a camera frame is lost"
-    )
+    for spec in fault_specs():
+        unit = f", {spec.unit}" if spec.unit else ""
+        g.add_argument(
+            "--" + spec.flag,
+            dest=spec.name,
+            type=int if spec.kind in (int, "int") else float,
+            default=None,
+            metavar="N" if spec.kind in (int, "int") else "X",
+            help=f"{spec.help}{unit}",
+        )
 
 
 def _faults(args) -> dict:
-    f = dict(
-        pixel_noise=args.pixel_noise,
-        calib_mm=args.calib_mm,
-        calib_deg=args.calib_deg,
-        focal_error=args.focal_error,
-        n_distractors=args.clutter,
-        colour_shift_deg=args.colour_shift,
-        dropped_frames=args.dropped_frames,
-    )
-    from labkit.sim.trial import Faults
-
-    defaults = dataclasses.asdict(Faults())
-    return {k: v for k, v in f.items() if v != defaults[k]}
+    """The fault levels given on the command line (ExperimentConfig drops those at default)."""
+    return {
+        spec.name: getattr(args, spec.name)
+        for spec in fault_specs()
+        if getattr(args, spec.name) is not None
+    }
 
 
 def register(sub) -> None:
@@ -77,10 +67,19 @@ def register(sub) -> None:
     p = sub.add_parser(
         "sweep", help="success against the level of one fault (open and/or closed loop)"
     )
-    from labkit.experiment.sweep import FAULTS
-
-    p.add_argument("--fault", choices=sorted(FAULTS), required=True)
-    p.add_argument("--levels", type=float, nargs="+", required=True)
+    p.add_argument(
+        "--fault",
+        choices=[spec.flag for spec in fault_specs()],
+        required=True,
+        help="the fault to sweep",
+    )
+    p.add_argument(
+        "--levels",
+        type=float,
+        nargs="+",
+        default=None,
+        help="its levels (default: the fault's own, from the rig's registry)",
+    )
     p.add_argument("--trials", type=int, default=40)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--loop", choices=["open", "closed", "both"], default="both")
@@ -106,18 +105,24 @@ def _cmd_experiment(args) -> int:
         s = run_experiment(cfg, args.out, workers=args.workers, progress=not args.no_progress)
     except KeyboardInterrupt:
         print(
-            f"\ninterrupted: finished trials are kept in {args.out}; run the same command again to resume",
+            f"\ninterrupted: finished trials are kept in {args.out}; run the same command again "
+            "to resume",
             file=sys.stderr,
         )
         return 130
+    status = EXIT_TRIALS_RAISED if s.get("errors") else 0
     if args.json:
         print(json.dumps(s, indent=2))
-        return 0
-    lo, hi = s["wilson_95"]
-    print(
-        f"Table 2: {s['completed']}/{s['trials']} picks completed = {100 * s['success_rate']:.1f}% "
-        f"(Wilson 95%: {100 * lo:.1f}-{100 * hi:.1f}%); paper: 189/200 = 94.5%"
-    )
+        return status
+    if s["success_rate"] is None:
+        print("Table 2: no trial ran to a result (paper: 189/200 = 94.5%)")
+    else:
+        lo, hi = s["wilson_95"]
+        print(
+            f"Table 2: {s['completed']}/{s['trials']} picks completed = "
+            f"{100 * s['success_rate']:.1f}% (Wilson 95%: {100 * lo:.1f}-{100 * hi:.1f}%); "
+            "paper: 189/200 = 94.5%"
+        )
     if s["failures"]:
         print("  failures: " + ", ".join(f"{k} x{v}" for k, v in s["failures"].items()))
     print(
@@ -128,12 +133,16 @@ def _cmd_experiment(args) -> int:
         print("Table 1 (training = marker views of the calibration):")
         for row in s["table1"]:
             print(
-                f"  {row['calibration_poses']:3d} views: T_BC off by {_f(row['T_BC_error_mm'], '{:.1f}')} mm / "
-                f"{_f(row['T_BC_error_deg'], '{:.2f}')} deg, {row['completed']}/{row['trials']} picks, "
+                f"  {row['calibration_poses']:3d} views: T_BC off by "
+                f"{_f(row['T_BC_error_mm'], '{:.1f}')} mm / {_f(row['T_BC_error_deg'], '{:.2f}')} "
+                f"deg, {row['completed']}/{row['trials']} picks, "
                 f"{_f(row['mean_move_to_target_s'])} s + {_f(row['mean_target_to_station_s'])} s"
             )
+    err = errors_line(s, f"{args.out}/trials.jsonl")
+    if err:
+        print(err)
     print(f"report: {args.out}/report.md ({s['wall_s']:.1f} s wall)")
-    return 0
+    return status
 
 
 def _cmd_sweep(args) -> int:
@@ -154,14 +163,24 @@ def _cmd_sweep(args) -> int:
         )
     except KeyboardInterrupt:
         print(
-            f"\ninterrupted: finished trials are kept in {out}; run the same command again to resume",
+            f"\ninterrupted: finished trials are kept in {out}; run the same command again to "
+            "resume",
             file=sys.stderr,
         )
         return 130
+    raised = 0
     for row in r["rows"]:
+        rate = "n/a" if row["success_rate"] is None else f"{100 * row['success_rate']:.0f}%"
+        extra = f" ({row['errors']} raised: kit bugs, not counted)" if row["errors"] else ""
         print(
             f"{row['loop']:>6} {args.fault}={row['level']:<8g} {row['completed']}/{row['trials']} "
-            f"= {100 * row['success_rate']:.0f}%"
+            f"= {rate}{extra}"
+        )
+        raised += row["errors"]
+    if raised:
+        print(
+            f"{raised} trials raised errors (kit bugs, not counted as picks): "
+            f"see {out}/*/trials.jsonl"
         )
     print(f"plot: {out}/sweep.png")
-    return 0
+    return EXIT_TRIALS_RAISED if raised else 0

@@ -7,26 +7,16 @@ from dataclasses import replace
 from pathlib import Path
 
 from labkit.errors import ConfigurationError
-from labkit.experiment.runner import ExperimentConfig, run_experiment, with_faults
+from labkit.experiment.config import ExperimentConfig, fault_spec, is_count, with_faults
+from labkit.experiment.runner import run_experiment
 
-__all__ = ["FAULTS", "run_sweep", "plot_sweep"]
-
-#: Sweepable faults: CLI name -> (Faults field, axis label).
-FAULTS = {
-    "pixel-noise": ("pixel_noise", "image noise (grey levels, std)"),
-    "calib-mm": ("calib_mm", "camera pose error (mm)"),
-    "calib-deg": ("calib_deg", "camera pose error (deg)"),
-    "focal-error": ("focal_error", "focal length error (fraction)"),
-    "clutter": ("n_distractors", "distractors per scene"),
-    "colour-shift": ("colour_shift_deg", "produce hue shift (deg)"),
-    "dropped-frames": ("dropped_frames", "probability a frame is dropped"),
-}
+__all__ = ["run_sweep", "plot_sweep", "write_sweep_report"]
 
 
 def run_sweep(
     fault: str,
-    levels,
-    out,
+    levels=None,
+    out=None,
     trials: int = 40,
     seed: int = 0,
     loops=("open",),
@@ -34,32 +24,55 @@ def run_sweep(
     progress: bool = True,
 ) -> dict:
     """Run one experiment per (loop, level) into ``out/<loop>_<level>/`` (each resumable) and
-    write ``sweep.json`` and ``sweep.png``."""
-    if fault not in FAULTS:
-        raise ConfigurationError(f"unknown fault {fault!r}; choose one of {', '.join(FAULTS)}")
-    field, label = FAULTS[fault]
-    out = Path(out)
-    base = ExperimentConfig(trials=trials, seed=seed, table1_trials=0)
-    rows = []
+    write ``sweep.json``, ``sweep.png`` and ``report.md``.
+
+    Parameters
+    ----------
+    fault : str
+        The fault's flag (``calib-deg``) or field name (``calib_deg``), from the rig's registry
+        (:func:`labkit.experiment.config.fault_specs`).
+    levels : sequence of float, optional
+        Its levels (default: the registry's).
+    out : path
+        The sweep's directory (default ``runs/sweep_<flag>``).
+    """
+    spec = fault_spec(fault)
+    levels = list(spec.levels if levels is None else levels)
+    if not levels:
+        raise ConfigurationError(f"give at least one level of {spec.flag}")
+    out = Path(out if out is not None else f"runs/sweep_{spec.flag}")
     for loop in loops:
         if loop not in ("open", "closed"):
             raise ConfigurationError(f"loop must be 'open' or 'closed', got {loop!r}")
-        for level in levels:
-            value = int(level) if field == "n_distractors" else float(level)
-            cfg = replace(with_faults(base, **{field: value}), closed_loop=(loop == "closed"))
-            s = run_experiment(cfg, out / f"{loop}_{level}", workers=workers, progress=progress)
-            rows.append(
-                dict(
-                    loop=loop,
-                    level=value,
-                    trials=s["trials"],
-                    completed=s["completed"],
-                    success_rate=s["success_rate"],
-                    wilson_95=s["wilson_95"],
-                    failures=s["failures"],
-                )
+    base = ExperimentConfig(trials=trials, seed=seed, table1_trials=0)
+    # every point checked before the first one runs (a bad level costs no experiment)
+    points = [
+        (
+            loop,
+            level,
+            replace(with_faults(base, **{spec.name: level}), closed_loop=loop == "closed"),
+        )
+        for loop in loops
+        for level in levels
+    ]
+    rows = []
+    for loop, level, cfg in points:
+        value = int(level) if is_count(spec) else float(level)
+        s = run_experiment(cfg, out / f"{loop}_{float(level)}", workers=workers, progress=progress)
+        rows.append(
+            dict(
+                loop=loop,
+                level=value,
+                trials=s["trials"],
+                completed=s["completed"],
+                success_rate=s["success_rate"],
+                wilson_95=s["wilson_95"],
+                failures=s["failures"],
+                errors=s["errors"],
             )
-    result = dict(fault=fault, field=field, label=label, rows=rows)
+        )
+    unit = f" ({spec.unit})" if spec.unit else ""
+    result = dict(fault=spec.flag, field=spec.name, label=spec.label + unit, rows=rows)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     plot_sweep(result, out / "sweep.png")
@@ -68,7 +81,8 @@ def run_sweep(
 
 
 def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
-    """``report.md`` of a sweep: success against the fault's level, open and closed loop side by side."""
+    """``report.md`` of a sweep: success against the fault's level, open and closed loop side by
+    side."""
     levels = sorted({r["level"] for r in result["rows"]})
     loops = [lp for lp in ("open", "closed") if any(r["loop"] == lp for r in result["rows"])]
     name = {
@@ -79,8 +93,8 @@ def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
     lines = [
         f"# labkit sweep: {result['label']}",
         "",
-        f"{trials} bench trials per point, seed {seed}; each point is an experiment of its own in this directory "
-        f"(`<loop>_<level>/report.md`). Success with its Wilson 95% interval:",
+        f"{trials} bench trials per point, seed {seed}; each point is an experiment of its own in "
+        "this directory (`<loop>_<level>/report.md`). Success with its Wilson 95% interval:",
         "",
         "| | " + " | ".join(f"{lv:g}" for lv in levels) + " |",
         "|---|" + "---:|" * len(levels),
@@ -89,12 +103,23 @@ def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:
         row = []
         for lv in levels:
             r = cell.get((lp, lv))
-            row.append(
-                ""
-                if r is None
-                else f"{r['completed']}/{r['trials']} ({100 * r['wilson_95'][0]:.0f}-{100 * r['wilson_95'][1]:.0f}%)"
+            if r is None:
+                row.append("")
+                continue
+            ci = (
+                "n/a"
+                if r["wilson_95"] is None
+                else (f"{100 * r['wilson_95'][0]:.0f}-{100 * r['wilson_95'][1]:.0f}%")
             )
+            raised = f", {r['errors']} raised" if r.get("errors") else ""
+            row.append(f"{r['completed']}/{r['trials']} ({ci}{raised})")
         lines.append(f"| {name[lp]} | " + " | ".join(row) + " |")
+    if any(r.get("errors") for r in result["rows"]):
+        lines += [
+            "",
+            "Trials that raised (kit bugs) are not counted as picks: see each point's "
+            "`trials.jsonl` for their tracebacks.",
+        ]
     lines += ["", "![sweep](sweep.png)", "", "Failures by level:", ""]
     for r in result["rows"]:
         lines.append(f"- {r['loop']} at {r['level']:g}: {r['failures'] or 'none'}")
@@ -110,7 +135,7 @@ def plot_sweep(result: dict, path) -> None:
 
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
     for loop, colour in (("open", "C3"), ("closed", "C0")):
-        rows = [r for r in result["rows"] if r["loop"] == loop]
+        rows = [r for r in result["rows"] if r["loop"] == loop and r["success_rate"] is not None]
         if not rows:
             continue
         x = np.array([r["level"] for r in rows], dtype=float)
