@@ -141,7 +141,7 @@ def _run_task(task):
 
 
 def _compute_setup(inputs: dict):
-    rig = _FACTORY[0](closed_loop=False, **inputs)
+    rig = _FACTORY[0](setup=None, closed_loop=False, **inputs)
     try:
         return rig.setup_result
     finally:

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 from labkit.errors import ConfigurationError
-from labkit.experiment.runner import ExperimentConfig, load_trials, run_experiment, trial_seed
+from labkit.experiment.config import ExperimentConfig, trial_seed
+from labkit.experiment.runner import run_experiment
+from labkit.experiment.store import load_trials
 
 SMALL = dict(trials=6, seed=3, calibration_poses=10, template_views=2, table1_trials=0)
 
@@ -39,10 +41,12 @@ def test_summary_fields_and_files(reference):
         "mean_move_to_target_s",
         "mean_target_to_station_s",
         "failures",
+        "errors",
+        "recorded",
         "wall_s",
     ):
         assert key in s
-    assert s["trials"] == 6 and len(_records(out)) == 6
+    assert s["trials"] == s["recorded"] == 6 and s["errors"] == 0 and len(_records(out)) == 6
     for name in (
         "trials.jsonl",
         "summary.json",
@@ -85,7 +89,8 @@ def test_resumes_after_a_kill_with_the_results_of_an_uninterrupted_run(reference
         "--out",
         str(tmp_path),
     ]
-    # (template_views is not a CLI option: the CLI uses the default, 4, so the comparison below does too)
+    # (template_views is not a CLI option: the CLI uses the default, 4, so the comparison below
+    # does too)
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
