@@ -26,6 +26,7 @@ __all__ = [
     "UnreachableError",
     "JointLimitError",
     "TrajectoryError",
+    "TrajectoryTooFastError",
     "InvalidImageError",
     "CalibrationError",
     "ConfigurationError",
@@ -60,6 +61,31 @@ class JointLimitError(LabkitError):
 
 class TrajectoryError(LabkitError):
     """A trajectory that cannot be planned (bad limits, a Cartesian path through a singularity)."""
+
+
+class TrajectoryTooFastError(TrajectoryError):
+    """A trajectory that would exceed a joint's speed or acceleration limit.
+
+    Parameters
+    ----------
+    message : str
+    slowdown : float
+        The factor (> 1) by which the move's duration must be stretched to be feasible; a caller
+        that can slow down (the rig's controller) retries with it instead of reading the message.
+
+    Examples
+    --------
+    >>> e = TrajectoryTooFastError("joint 2 is 1.5 times over its speed limit", slowdown=1.5)
+    >>> e.slowdown, isinstance(e, TrajectoryError)
+    (1.5, True)
+    """
+
+    def __init__(self, message: str, slowdown: float):
+        super().__init__(message)
+        self.slowdown = float(slowdown)
+
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (str(self), self.slowdown))
 
 
 class InvalidImageError(LabkitError):
