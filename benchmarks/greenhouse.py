@@ -6,7 +6,7 @@
 Issue 6 asks for >= 85 % of greenhouse picks; this prints what the rig achieves now, with its 95 %
 Wilson interval and every failure (the scenes hang a pepper out of the gantry's reach now and then,
 on purpose: "unreachable" is the commonest). The trials run in child processes
-(:func:`labkit.sim.greenhouse_trial.guarded_trials`), each within a time limit: an overrun is
+(:func:`labkit.sim.greenhouse.rig.guarded_trials`), each within a time limit: an overrun is
 reported as "timeout" with "no result in" in its detail (a failure named "timeout" without it is
 the visual feedback's own).
 """
@@ -33,7 +33,7 @@ def main(argv=None) -> None:
         ap.error("--trials and --workers must be >= 1")
 
     from labkit.experiment.stats import wilson_interval
-    from labkit.sim.greenhouse_trial import guarded_trials
+    from labkit.sim.greenhouse.rig import guarded_trials
 
     base = args.seed if args.seed is not None else int.from_bytes(os.urandom(4), "little")
     seeds = [int(s) for s in np.random.default_rng(base).integers(0, 2**31, args.trials)]

@@ -25,11 +25,12 @@ def main(argv=None) -> None:
         ap.error("--trials must be >= 1")
 
     from labkit.experiment.runner import trial_seed
-    from labkit.sim import bench, client
-    from labkit.sim.trial import BenchRig
+    from labkit.sim import client
+    from labkit.sim.bench import world
+    from labkit.sim.bench.rig import BenchRig
 
     spent = {"physics": 0.0, "render": 0.0}
-    step0, render0 = client.Simulation.step, bench.BenchWorld.render
+    step0, render0 = client.Simulation.step, world.BenchWorld.render
 
     def step(self, n=1):
         t = time.perf_counter()
@@ -45,7 +46,7 @@ def main(argv=None) -> None:
     t_setup = time.perf_counter()
     rig = BenchRig()
     t_setup = time.perf_counter() - t_setup
-    client.Simulation.step, bench.BenchWorld.render = step, render
+    client.Simulation.step, world.BenchWorld.render = step, render
     try:
         wall = sim = 0.0
         ok = 0
@@ -56,7 +57,7 @@ def main(argv=None) -> None:
             sim += r.sim_time_s
             ok += r.success
     finally:
-        client.Simulation.step, bench.BenchWorld.render = step0, render0
+        client.Simulation.step, world.BenchWorld.render = step0, render0
         rig.close()
     own = wall - spent["physics"] - spent["render"]
     print(f"# labkit bench rig ({os.cpu_count()} cores, one rig in one process)")

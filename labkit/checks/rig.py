@@ -14,7 +14,8 @@ import numpy as np
 
 from labkit.checks._core import Case, Mistake, close, exercise, run_check
 from labkit.kinematics import SEED_ARM
-from labkit.sim.controller import down_pose
+from labkit.sim.bench.controller import down_pose
+from labkit.sim.bench.layout import DEFAULT_LAYOUT, GRASP_Z, PICK_AREA
 
 __all__ = [
     "check_grasp_pose",
@@ -26,15 +27,12 @@ __all__ = [
 N_CASES = 16
 N_BRANCH_CASES = 24
 SEED = 9
-#: The bench's pick area (x0, x1, y0, y1) in the base frame and the height of a lying pepper's axis
-#: (as :data:`labkit.sim.bench.DEFAULT_LAYOUT` and :mod:`labkit.sim.perception` have them).
-PICK_AREA = (0.24, 0.52, -0.18, 0.18)
-GRASP_Z = -0.3 + 0.028
 
 
 # -- the grasp pose -------------------------------------------------------------------------------
 def grasp_pose_reference(position, yaw):
-    """:func:`labkit.sim.controller.down_pose`: tool z down, tool x along the pepper's axis ``yaw``."""
+    """:func:`labkit.sim.bench.controller.down_pose`: tool z down, tool x along the pepper's axis
+    ``yaw``."""
     x, y, z = (float(v) for v in position)
     return down_pose(x, y, z, float(yaw))
 
@@ -54,7 +52,8 @@ def _cs(yaw):
     "grasp_pose(position, yaw): the tool pose that grasps a pepper lying on the table",
 )
 def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
-    """Check ``grasp_pose_student(position, yaw) -> (4, 4)`` against :func:`labkit.sim.controller.down_pose`."""
+    """Check ``grasp_pose_student(position, yaw) -> (4, 4)`` against
+    :func:`labkit.sim.bench.controller.down_pose`."""
     rng = np.random.default_rng(SEED)
     x0, x1, y0, y1 = PICK_AREA
     cases = []
@@ -122,14 +121,13 @@ def _cost(qs, ok, q_now, v_max, kind="time"):
 
 def quickest_branch_reference(qs, ok, q_now, v_max):
     r"""Index of the branch of ``qs`` (8, 6) with ``ok`` whose synchronised move from ``q_now`` is
-    shortest, :math:`\min_b \max_j |q_{bj} - q_{now,j}| / v_j` (:meth:`labkit.sim.controller.ArmController.joints_for`)."""
+    shortest, :math:`\min_b \max_j |q_{bj} - q_{now,j}| / v_j`
+    (:meth:`labkit.sim.bench.controller.ArmController.joints_for`)."""
     return int(np.argmin(_cost(qs, ok, q_now, v_max)))
 
 
 def _branch_cases(seed: int):
     """IK branches of grasp poses over the pick area (and of any reachable pose), from home and from random joints."""
-    from labkit.sim.bench import DEFAULT_LAYOUT
-
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = PICK_AREA
     out = []

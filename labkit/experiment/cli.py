@@ -40,7 +40,7 @@ def _faults(args) -> dict:
         colour_shift_deg=args.colour_shift,
         dropped_frames=args.dropped_frames,
     )
-    from labkit.sim.trial import Faults
+    from labkit.sim.bench.faults import Faults
 
     defaults = dataclasses.asdict(Faults())
     return {k: v for k, v in f.items() if v != defaults[k]}

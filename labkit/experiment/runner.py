@@ -62,7 +62,7 @@ class ExperimentConfig:
     closed_loop : bool
         Close the loop on the image before each grasp.
     faults : dict
-        :class:`labkit.sim.trial.Faults` fields.
+        :class:`labkit.sim.bench.faults.Faults` fields.
     """
 
     scenario: str = "bench"
@@ -76,7 +76,7 @@ class ExperimentConfig:
     faults: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        from labkit.sim.trial import Faults
+        from labkit.sim.bench.faults import Faults
 
         if self.scenario != "bench":
             raise ConfigurationError(
@@ -134,7 +134,8 @@ def _groups(path: str) -> dict:
 
 
 def _rig(path: str, group: str):
-    from labkit.sim.trial import BenchRig, Faults
+    from labkit.sim.bench.faults import Faults
+    from labkit.sim.bench.rig import BenchRig
 
     key = (path, group)
     if key not in _RIGS:
@@ -157,7 +158,8 @@ def _run_task(task):
 
 
 def _compute_setup(args):
-    from labkit.sim.trial import BenchRig, Faults
+    from labkit.sim.bench.faults import Faults
+    from labkit.sim.bench.rig import BenchRig
 
     poses, views, setup_seed, faults = args
     with BenchRig(

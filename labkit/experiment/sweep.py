@@ -8,19 +8,12 @@ from pathlib import Path
 
 from labkit.errors import ConfigurationError
 from labkit.experiment.runner import ExperimentConfig, run_experiment, with_faults
+from labkit.sim.bench.faults import FAULTS as BENCH_FAULTS
 
 __all__ = ["FAULTS", "run_sweep", "plot_sweep"]
 
-#: Sweepable faults: CLI name -> (Faults field, axis label).
-FAULTS = {
-    "pixel-noise": ("pixel_noise", "image noise (grey levels, std)"),
-    "calib-mm": ("calib_mm", "camera pose error (mm)"),
-    "calib-deg": ("calib_deg", "camera pose error (deg)"),
-    "focal-error": ("focal_error", "focal length error (fraction)"),
-    "clutter": ("n_distractors", "distractors per scene"),
-    "colour-shift": ("colour_shift_deg", "produce hue shift (deg)"),
-    "dropped-frames": ("dropped_frames", "probability a frame is dropped"),
-}
+#: Sweepable faults: CLI name -> (Faults field, axis label), from the bench's registry.
+FAULTS = {s.flag.removeprefix("--"): (s.name, s.label) for s in BENCH_FAULTS}
 
 
 def run_sweep(

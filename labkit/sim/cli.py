@@ -34,8 +34,8 @@ def register(sub) -> None:
 def _cmd_pick(args) -> int:
     if args.scenario == "greenhouse":
         return _cmd_pick_greenhouse(args)
+    from labkit.sim.bench.rig import BenchRig
     from labkit.sim.record import Recorder
-    from labkit.sim.trial import BenchRig
 
     with BenchRig(calibration_poses=args.calibration_poses, gui=args.gui) as rig:
         rec = Recorder() if args.record else None
@@ -68,7 +68,7 @@ def _cmd_pick(args) -> int:
 
 
 def _cmd_pick_greenhouse(args) -> int:
-    from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig
+    from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
 
     with GreenhouseRig(gui=args.gui) as rig:
         rec = GreenhouseRecorder() if args.record else None

@@ -175,9 +175,10 @@ class Simulation:
 class SimIO:
     """What every rig's I/O has in common: the world it drives in control ticks, and the clock.
 
-    A rig's I/O (:class:`labkit.sim.bench.RigIO`, :class:`labkit.sim.greenhouse.GreenhouseIO`) is
-    all its controller gets; it adds the rig's sensors and commands to this. ``world`` needs a
-    ``sim`` (:class:`Simulation`) and an ``after_capture`` list of functions.
+    A rig's I/O (:class:`labkit.sim.bench.world.RigIO`,
+    :class:`labkit.sim.greenhouse.world.GreenhouseIO`) is all its controller gets; it adds the
+    rig's sensors and commands to this. ``world`` needs a ``sim`` (:class:`Simulation`) and an
+    ``after_capture`` list of functions.
 
     Parameters
     ----------

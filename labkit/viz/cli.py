@@ -102,7 +102,7 @@ def _draw(vis, args, q, scale, arm, mv) -> str:
         n = max(len(c.tracks["position"].frames) for c in anim.clips.values())
         return f"the recorded pick {args.replay} ({n} frames)"
     if args.bench:
-        from labkit.sim.bench import DEFAULT_LAYOUT, TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET
+        from labkit.sim.bench.layout import DEFAULT_LAYOUT, TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET
         from labkit.vision.camera import look_at
 
         mv.show_bench(vis, DEFAULT_LAYOUT)

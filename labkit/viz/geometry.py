@@ -149,7 +149,12 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
                 )
             )
     if hand:
-        from labkit.sim.gripper import MARKER_IN_TOOL, MARKER_RADIUS, PALM_BEHIND_TCP, PALM_HALF
+        from labkit.sim.bench.gripper import (
+            MARKER_IN_TOOL,
+            MARKER_RADIUS,
+            PALM_BEHIND_TCP,
+            PALM_HALF,
+        )
 
         c = ARM_COLOURS[7]
         out.append(
@@ -172,11 +177,16 @@ def finger_offsets(openings) -> np.ndarray:
 
     >>> import numpy as np
     >>> T = finger_offsets([0.0, 0.0])
-    >>> from labkit.sim.gripper import FINGER_HALF
+    >>> from labkit.sim.bench.gripper import FINGER_HALF
     >>> bool(np.isclose(T[0, 1, 3], FINGER_HALF[1])), bool(np.isclose(T[1, 1, 3], -FINGER_HALF[1]))
     (True, True)
     """
-    from labkit.sim.gripper import FINGER_HALF, FINGERTIP_BEYOND_TCP, PALM_BEHIND_TCP, PALM_HALF
+    from labkit.sim.bench.gripper import (
+        FINGER_HALF,
+        FINGERTIP_BEYOND_TCP,
+        PALM_BEHIND_TCP,
+        PALM_HALF,
+    )
 
     s = np.asarray(openings, dtype=np.float64)
     if s.shape[-1:] != (2,):
@@ -191,7 +201,12 @@ def finger_offsets(openings) -> np.ndarray:
 
 def finger_box_size() -> tuple[float, float, float]:
     """Full x, y, z lengths (m) of a finger box."""
-    from labkit.sim.gripper import FINGER_HALF, FINGERTIP_BEYOND_TCP, PALM_BEHIND_TCP, PALM_HALF
+    from labkit.sim.bench.gripper import (
+        FINGER_HALF,
+        FINGERTIP_BEYOND_TCP,
+        PALM_BEHIND_TCP,
+        PALM_HALF,
+    )
 
     return (
         2 * FINGER_HALF[0],

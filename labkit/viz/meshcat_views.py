@@ -162,7 +162,7 @@ def draw_arm(
 
 def pose_arm(vis, q, arm=None, fingers=None) -> None:
     """Move an arm drawn by :func:`draw_arm` to joints ``q`` (6,) and finger openings ``fingers`` (2,) m."""
-    from labkit.sim.gripper import FINGER_MAX_OPENING
+    from labkit.sim.bench.gripper import FINGER_MAX_OPENING
 
     arm = _arm(arm)
     T = frame_poses(_one_q(q, "pose_arm"), arm)
@@ -373,7 +373,7 @@ def animate_trajectory(
     >>> len(anim.clips), max(len(c.tracks["position"].frames) for c in anim.clips.values())
     (10, 26)
     """
-    from labkit.sim.gripper import FINGER_MAX_OPENING
+    from labkit.sim.bench.gripper import FINGER_MAX_OPENING
 
     arm = _arm(arm)
     t, q = trajectory_arrays(traj, "animate_trajectory")
@@ -520,7 +520,13 @@ def show_bench(vis, layout=None, path: str = "bench"):
     """
     # the table and bin as the rig builds them (bench.TABLE_CENTRE is in the world frame, whose x
     # and y are the base frame's)
-    from labkit.sim.bench import BIN_THICKNESS, DEFAULT_LAYOUT, TABLE_CENTRE, TABLE_HALF, TABLE_RGBA
+    from labkit.sim.bench.layout import (
+        BIN_THICKNESS,
+        DEFAULT_LAYOUT,
+        TABLE_CENTRE,
+        TABLE_HALF,
+        TABLE_RGBA,
+    )
 
     layout = DEFAULT_LAYOUT if layout is None else layout
     try:
@@ -661,7 +667,7 @@ def replay(vis, recording, arm=None, camera: bool = True, repetitions: int = 1):
     layout = meta.get("layout", {})
     show_bench(vis, layout)
     if camera and "T_BC_true" in meta:
-        from labkit.sim.bench import DEFAULT_LAYOUT
+        from labkit.sim.bench.layout import DEFAULT_LAYOUT
 
         cam = DEFAULT_LAYOUT.datasheet_camera()
         T_BC = np.asarray(meta["T_BC_true"], dtype=np.float64)

@@ -143,7 +143,9 @@ def test_bad_configuration():
         lambda: ExperimentConfig(seed=-1),
         lambda: trial_seed(-3, 0),
         lambda: trial_seed(0, 1.5),
-        lambda: __import__("labkit.sim.greenhouse", fromlist=["sample_scene"]).sample_scene(-1),
+        lambda: __import__("labkit.sim.greenhouse.layout", fromlist=["sample_scene"]).sample_scene(
+            -1
+        ),
     ],
 )
 def test_negative_or_fractional_seeds_are_refused_with_a_clear_error(make):

@@ -147,7 +147,7 @@ def test_camera_input_is_checked():
 
 
 def test_bench_from_a_layout_and_from_a_recordings_dict():
-    from labkit.sim.bench import DEFAULT_LAYOUT
+    from labkit.sim.bench.layout import DEFAULT_LAYOUT
 
     vis = static_visualizer()
     show_bench(vis, DEFAULT_LAYOUT)
@@ -210,7 +210,7 @@ def test_replay_animates_arm_fingers_and_produce():
     left = anim.clips[vis["arm"]["finger_left"].path].tracks["position"]
     right = anim.clips[vis["arm"]["finger_right"].path].tracks["position"]
     gap = np.linalg.norm(np.subtract(left.values, right.values), axis=1)
-    from labkit.sim.gripper import FINGER_HALF
+    from labkit.sim.bench.gripper import FINGER_HALF
 
     # the finger boxes' centres: the inner faces s_left + s_right apart, plus two half thicknesses
     assert np.allclose(gap, rec["fingers"].sum(axis=1) + 2 * FINGER_HALF[1])

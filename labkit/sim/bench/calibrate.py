@@ -19,8 +19,8 @@ import numpy as np
 
 from labkit.errors import CalibrationError, UnreachableError
 from labkit.kinematics.rotations import matrix_from_rotvec
-from labkit.sim.controller import ArmController, down_pose
-from labkit.sim.gripper import MARKER_HSV, MARKER_IN_TOOL
+from labkit.sim.bench.controller import ArmController, down_pose
+from labkit.sim.bench.gripper import MARKER_HSV, MARKER_IN_TOOL
 from labkit.vision import EyeToHandCalibration, calibrate_eye_to_hand, marker_pixel
 
 __all__ = ["CalibrationRun", "self_calibrate", "calibration_poses", "train_templates_in_rig"]
@@ -124,7 +124,7 @@ def train_templates_in_rig(world, io, views_per_class: int = 4, seed: int = 0):
     one at a time at random places and yaws in the pick area and photographed. Returns
     ``(TemplateSet, sim_seconds, wall_seconds)``.
     """
-    from labkit.sim.perception import PRODUCE_CLASSES, _crop, train_produce_templates
+    from labkit.sim.bench.perception import PRODUCE_CLASSES, _crop, train_produce_templates
     from labkit.sim.produce import CATALOGUE, sample_layout
     from labkit.vision import PEPPER_HSV, clean_mask, find_blobs, hsv_threshold, smooth
 

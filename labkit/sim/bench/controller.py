@@ -47,7 +47,7 @@ class MoveResult:
 
 
 class ArmController:
-    """Plans and executes arm motions through a :class:`labkit.sim.bench.RigIO`.
+    """Plans and executes arm motions through a :class:`labkit.sim.bench.world.RigIO`.
 
     Parameters
     ----------

@@ -4,8 +4,8 @@ process", section 1.2), with typed failures.
 It talks to two parts through small interfaces, so each can be tested alone and could run as a
 process of its own, as the paper's three do:
 
-- the vision system (:class:`labkit.sim.perception.VisionSystem`): ``targets(image)``;
-- the arm controller (:class:`labkit.sim.controller.ArmController`): ``joints_for``,
+- the vision system (:class:`labkit.sim.bench.perception.VisionSystem`): ``targets(image)``;
+- the arm controller (:class:`labkit.sim.bench.controller.ArmController`): ``joints_for``,
   ``move_joints``, ``move_line``;
 
 and to the rig's I/O for the camera, the gripper and the clock. The sequence (section 4.1):
@@ -23,14 +23,16 @@ from typing import Protocol
 import numpy as np
 
 from labkit.errors import LabkitError, TrajectoryError, UnreachableError
-from labkit.sim.controller import ArmController, down_pose
-from labkit.sim.gripper import FINGER_MAX_OPENING
+from labkit.sim.bench.controller import ArmController, down_pose
+from labkit.sim.bench.gripper import FINGER_MAX_OPENING
+from labkit.sim.task import Abort
 
 __all__ = ["State", "Failure", "PickReport", "Coordinator"]
 
 
 class VisionInterface(Protocol):
-    """What the coordinator asks of the vision system (:class:`labkit.sim.perception.VisionSystem`)."""
+    """What the coordinator asks of the vision system
+    (:class:`labkit.sim.bench.perception.VisionSystem`)."""
 
     def targets(self, image):  # recognised peppers, best first
         ...
@@ -145,7 +147,7 @@ class Coordinator:
     ----------
     io : RigIO
     vision : VisionInterface
-        Usually :class:`labkit.sim.perception.VisionSystem`.
+        Usually :class:`labkit.sim.bench.perception.VisionSystem`.
     layout : BenchLayout
     controller : ArmController, optional
     closed_loop : bool
@@ -166,7 +168,7 @@ class Coordinator:
     def _enter(self, rep: PickReport, state: State) -> None:
         rep.states.append((state.value, round(self.io.time, 6)))
         if self.io.time > TASK_TIMEOUT and state not in (State.DONE, State.FAILED):
-            raise _Abort(Failure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}")
+            raise Abort(Failure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}")
 
     def pick(self) -> PickReport:
         rep = PickReport()
@@ -174,10 +176,10 @@ class Coordinator:
             try:
                 self._pick(rep)
             except LabkitError as exc:  # a plan that cannot be made (limits, reach, path)
-                raise _Abort(Failure.UNREACHABLE, f"{type(exc).__name__}: {exc}") from None
+                raise Abort(Failure.UNREACHABLE, f"{type(exc).__name__}: {exc}") from None
             rep.success = True
             self._enter(rep, State.DONE)
-        except _Abort as a:
+        except Abort as a:
             rep.failure, rep.detail = a.failure, a.detail
             rep.states.append((State.FAILED.value, round(self.io.time, 6)))
             self._recover()
@@ -199,13 +201,13 @@ class Coordinator:
             if image is not None:
                 return image
             self.io.wait(FRAME_RETRY_S)
-        raise _Abort(
+        raise Abort(
             Failure.NOT_DETECTED, f"the camera delivered no frame for {what} ({MAX_LOOKS} tries)"
         )
 
     def _move(self, result, what: str) -> None:
         if not result.ok:
-            raise _Abort(
+            raise Abort(
                 Failure.COLLISION,
                 f"tracking lost during {what} ({result.max_tracking_error:.3f} rad)",
             )
@@ -220,7 +222,7 @@ class Coordinator:
         targets = self.vision.targets(image)
         rep.n_detections = len(targets)
         if not targets:
-            raise _Abort(Failure.NOT_DETECTED, "no pepper recognised in the image")
+            raise Abort(Failure.NOT_DETECTED, "no pepper recognised in the image")
         self._enter(rep, State.PLAN)
         plan = None
         why = ""
@@ -240,7 +242,7 @@ class Coordinator:
             except (UnreachableError, TrajectoryError) as exc:
                 why = str(exc)
         if plan is None:
-            raise _Abort(Failure.UNREACHABLE, why)
+            raise Abort(Failure.UNREACHABLE, why)
         q_pre, T_grasp, T_lift, q_release = plan
         rep.t_motion_start = io.time
         self._enter(rep, State.APPROACH)
@@ -252,14 +254,14 @@ class Coordinator:
         try:
             self._move(self.arm.move_line(T_grasp), "the descent")
         except (UnreachableError, TrajectoryError) as exc:
-            raise _Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
+            raise Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
         self._enter(rep, State.GRASP)
         io.grip(0.0)
         io.wait(GRIP_TIME)
         gap = float(io.fingers().sum())  # the distance between the fingers' faces
         rep.grasp_opening = gap
         if gap < MIN_GRASP_GAP:
-            raise _Abort(
+            raise Abort(
                 Failure.GRASP_MISSED,
                 f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them",
             )
@@ -269,7 +271,7 @@ class Coordinator:
         try:
             self._move(self.arm.move_line(T_lift), "the lift")
         except (UnreachableError, TrajectoryError) as exc:
-            raise _Abort(Failure.UNREACHABLE, f"lift: {exc}") from None
+            raise Abort(Failure.UNREACHABLE, f"lift: {exc}") from None
         self._enter(rep, State.TRANSPORT)
         self._move(self.arm.move_joints(q_release), "the transport")
         self._enter(rep, State.RELEASE)
@@ -283,7 +285,7 @@ class Coordinator:
             io.grip(FINGER_MAX_OPENING)
             io.wait(RELEASE_TIME)
         if io.fingers().min() < FINGER_MAX_OPENING - MAX_RELEASE_GAP:
-            raise _Abort(
+            raise Abort(
                 Failure.RELEASE_FAILED,
                 f"a finger is stuck at {1000 * io.fingers().min():.1f} mm over the bin",
             )
@@ -301,7 +303,7 @@ class Coordinator:
         calibration error, so it cancels (to first order) and the tool ends above the pepper.
         """
         from labkit.servo import PointServo
-        from labkit.sim.gripper import MARKER_HSV, MARKER_IN_TOOL
+        from labkit.sim.bench.gripper import MARKER_HSV, MARKER_IN_TOOL
         from labkit.vision import marker_pixel
 
         cam, T_BC = self.vision.camera, self.vision.T_BC
@@ -316,7 +318,7 @@ class Coordinator:
             goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_now[:3, 3])
             uv = marker_pixel(self._look("the servo's picture"), MARKER_HSV, rgb=True)
             if uv is None:
-                raise _Abort(Failure.NOT_DETECTED, "servo: the gripper's marker is not visible")
+                raise Abort(Failure.NOT_DETECTED, "servo: the gripper's marker is not visible")
             goal_C = T_CB[:3, :3] @ goal_B + T_CB[:3, 3]
             uv_star = cam.project(goal_C)
             # the marker's depth: its pixel's ray meets the plane at the marker's known height
@@ -336,7 +338,7 @@ class Coordinator:
             try:
                 self._move(self.arm.move_to_pose(T_next), "the servo")
             except UnreachableError as exc:
-                raise _Abort(Failure.UNREACHABLE, f"servo: {exc}") from None
+                raise Abort(Failure.UNREACHABLE, f"servo: {exc}") from None
         T_now = self.arm.tool_pose()
         T_new = T_grasp.copy()
         T_new[:2, 3] = T_now[:2, 3]
@@ -350,7 +352,7 @@ class Coordinator:
         q_now = self.io.joints()
         prefer = None
         if self.closed_loop:
-            from labkit.sim.gripper import MARKER_IN_TOOL
+            from labkit.sim.bench.gripper import MARKER_IN_TOOL
 
             def marker_outward(
                 q,
@@ -399,12 +401,3 @@ class Coordinator:
         if best_rel is None:
             raise UnreachableError(f"the bin: {why}")
         return q_pre, T_grasp, T_lift, best_rel[1]
-
-
-class _Abort(Exception):
-    """Ends a pick from deep inside a step: the coordinator turns it into a failed report (the
-    greenhouse's coordinator raises it with its own failures)."""
-
-    def __init__(self, failure: Enum, detail: str):
-        super().__init__(detail)
-        self.failure, self.detail = failure, detail

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from labkit.errors import ConfigurationError
+from labkit.sim.bench.layout import PEPPER_AXIS_HEIGHT
 from labkit.vision import (
     PEPPER_HSV,
     PinholeCamera,
@@ -37,8 +38,6 @@ TARGET_CLASS = "pepper"
 #: Expected size of a pepper on the table (m): the size gate after recognition.
 PEPPER_LENGTH_RANGE = (0.095, 0.165)
 PEPPER_WIDTH_RANGE = (0.040, 0.075)
-#: Height of a lying pepper's axis above the table (m): the plane the centroid is mapped to.
-PEPPER_AXIS_HEIGHT = 0.028
 #: Smallest region (pixels) considered an object.
 MIN_BLOB_AREA = 150
 #: Saturation (OpenCV 0..255) above which a pixel belongs to an object, not the grey table.
@@ -98,7 +97,7 @@ class VisionSystem:
     camera : PinholeCamera
         Intrinsics (from the datasheet or a calibration).
     T_BC : (4, 4) array
-        The camera's pose in the base frame, from :func:`labkit.sim.calibrate.self_calibrate`.
+        The camera's pose in the base frame, from :func:`labkit.sim.bench.calibrate.self_calibrate`.
     table_z : float
         Table height in the base frame (m).
     pick_area : (x0, x1, y0, y1)
@@ -188,7 +187,7 @@ class VisionSystem:
         axis) are projected into the image and compared with a mask of everything that is not
         table (saturated colour). 0 means the fingers can come down without touching anything.
         """
-        from labkit.sim.gripper import FINGER_HALF
+        from labkit.sim.bench.gripper import FINGER_HALF
 
         fx, fy = FINGER_HALF
         c, s_ = np.cos(yaw), np.sin(yaw)

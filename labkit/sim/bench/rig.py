@@ -15,77 +15,28 @@ trial)::
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from labkit._validate import as_seed
-from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import angle_between
-from labkit.sim.bench import DEFAULT_LAYOUT, BenchLayout, BenchWorld, RigIO
-from labkit.sim.calibrate import self_calibrate, train_templates_in_rig
-from labkit.sim.coordinator import Coordinator, Failure
-from labkit.sim.perception import VisionSystem
+from labkit.sim.bench.calibrate import self_calibrate, train_templates_in_rig
+from labkit.sim.bench.coordinator import Coordinator, Failure
+from labkit.sim.bench.faults import N_DISTRACTORS, Faults
+from labkit.sim.bench.layout import DEFAULT_LAYOUT, BenchLayout
+from labkit.sim.bench.perception import VisionSystem
+from labkit.sim.bench.world import BenchWorld, RigIO
 from labkit.sim.produce import sample_layout
+from labkit.sim.task import TrialResult
 
-__all__ = ["Faults", "RigSetup", "TrialResult", "BenchRig", "SETTLE_AFTER_S"]
+__all__ = ["RigSetup", "BenchRig", "SETTLE_AFTER_S"]
 
 #: Produce settles this long after being laid, and the bin this long after the pick (s).
 SETTLE_BEFORE_S = 0.3
 SETTLE_AFTER_S = 0.5
-#: Items in a scene: target peppers and distractors.
+#: Target peppers in a scene (the distractors: :data:`labkit.sim.bench.faults.N_DISTRACTORS`).
 N_TARGETS = 3
-N_DISTRACTORS = 1
-
-
-@dataclass(frozen=True)
-class Faults:
-    """Conditions a class can vary. All zero is the nominal bench.
-
-    Attributes
-    ----------
-    pixel_noise : float
-        Standard deviation (grey levels) of Gaussian noise added to every camera image.
-    calib_mm, calib_deg : float
-        Size of an error added to the calibrated camera pose ``T_BC`` (a translation of this many mm
-        and a tilt of this many degrees about a seeded random axis in the image plane, through the
-        camera's centre), as if the camera had been bumped after calibration. At the bench's
-        0.93 m, 1 degree of tilt moves the estimated table position by about 16 mm.
-    focal_error : float
-        Relative error of the focal length the controller believes (0.02 = 2 % too long).
-    n_distractors : int or None
-        Clutter: distractors per scene (default :data:`N_DISTRACTORS`).
-    colour_shift_deg : float
-        Hue shift (degrees) of every produce colour: produce that is not the colour the thresholds
-        were set for (a riper or paler crop, other lighting).
-    dropped_frames : float
-        Probability that a camera frame does not arrive (seeded per trial).
-    """
-
-    pixel_noise: float = 0.0
-    calib_mm: float = 0.0
-    calib_deg: float = 0.0
-    focal_error: float = 0.0
-    n_distractors: int | None = None
-    colour_shift_deg: float = 0.0
-    dropped_frames: float = 0.0
-
-    def __post_init__(self):
-        for k in ("pixel_noise", "calib_mm", "calib_deg"):
-            if getattr(self, k) < 0:
-                raise ConfigurationError(f"fault {k} must be >= 0, got {getattr(self, k)}")
-        if not -0.5 < self.focal_error < 0.5:
-            raise ConfigurationError(f"focal_error must be within +-0.5, got {self.focal_error}")
-        if self.n_distractors is not None and not 0 <= self.n_distractors <= 4:
-            raise ConfigurationError(f"n_distractors must be 0..4, got {self.n_distractors}")
-        if not 0.0 <= self.dropped_frames < 1.0:
-            raise ConfigurationError(
-                f"dropped_frames is a probability in [0, 1), got {self.dropped_frames}"
-            )
-        if not -180.0 <= self.colour_shift_deg <= 180.0:
-            raise ConfigurationError(
-                f"colour_shift_deg must be within +-180, got {self.colour_shift_deg}"
-            )
 
 
 @dataclass(frozen=True)
@@ -104,31 +55,6 @@ class RigSetup:
     T_BC_error_deg: float
 
 
-@dataclass(frozen=True)
-class TrialResult:
-    """One scored trial (a row of ``trials.jsonl``)."""
-
-    trial: int
-    seed: int
-    success: bool
-    failure: str | None
-    move_to_target_s: float | None
-    target_to_station_s: float | None
-    detail: str = ""
-    n_detections: int = 0
-    target_kind: str | None = None
-    position_error_mm: float | None = None
-    sim_time_s: float = 0.0
-    wall_time_s: float = field(
-        default=0.0, compare=False
-    )  # the only field that varies between runs
-    states: list = field(default_factory=list)
-
-    def to_json(self) -> dict:
-        d = asdict(self)
-        return d
-
-
 class BenchRig:
     """The bench picking rig: one world, its I/O, a controller set up by calibration.
 
@@ -145,7 +71,8 @@ class BenchRig:
         Reuse a set-up (every worker of an experiment gets the same one).
     layout : BenchLayout
     closed_loop : bool
-        Close the loop on the image before the grasp (see :class:`labkit.sim.coordinator.Coordinator`).
+        Close the loop on the image before the grasp (see
+        :class:`labkit.sim.bench.coordinator.Coordinator`).
     gui : bool
     """
 

@@ -8,7 +8,7 @@ Two objects with different rights:
 :class:`RigIO`
     The controller's only window onto it, like a real robot's I/O: a camera image, the arm's joint
     readings, the finger readings, joint and finger commands, and the clock. No body poses, no
-    camera pose. Everything in :mod:`labkit.sim.coordinator` goes through it.
+    camera pose. Everything in :mod:`labkit.sim.bench.coordinator` goes through it.
 
 World frame: the table top is ``z = 0``; the robot's base frame (frame 0, shoulder height) stands
 ``PEDESTAL_HEIGHT`` above it at the table's near edge.
@@ -25,23 +25,32 @@ import pybullet
 
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
-from labkit.sim.client import TIME_STEP, SimIO, Simulation
-from labkit.sim.gripper import (
+from labkit.sim.bench.gripper import (
     FINGER_FORCE,
     FINGER_JOINTS,
     FINGER_MAX_OPENING,
     gripper_urdf_fragment,
 )
+from labkit.sim.bench.layout import (
+    BIN_THICKNESS,
+    DEFAULT_LAYOUT,
+    TABLE_CENTRE,
+    TABLE_HALF,
+    TABLE_RGBA,
+    TRUE_CAMERA_EYE,
+    TRUE_CAMERA_TARGET,
+    BenchLayout,
+)
+from labkit.sim.client import TIME_STEP, SimIO, Simulation
 from labkit.sim.produce import Placed
 from labkit.vision.camera import (
     PinholeCamera,
     camera_from_pybullet,
-    intrinsics_matrix,
     look_at,
     pybullet_from_camera,
 )
 
-__all__ = ["BenchLayout", "BenchWorld", "RigIO", "DEFAULT_LAYOUT"]
+__all__ = ["BenchWorld", "RigIO"]
 
 #: Joint motor gains and torque limits of the simulated arm's position servos.
 ARM_POSITION_GAIN = 0.3
@@ -70,53 +79,7 @@ FINGER_FRICTION = 1.2
 PRODUCE_FRICTION = 0.8
 
 
-@dataclass(frozen=True)
-class BenchLayout:
-    """What the controller is told about the bench (the set-up, not the objects on it).
-
-    All positions in the robot base frame (frame 0). A technician measures these once; the camera's
-    pose is *not* among them: the rig calibrates it.
-    """
-
-    table_z: float = -PEDESTAL_HEIGHT
-    #: (x0, x1, y0, y1) of the area where produce lies.
-    pick_area: tuple[float, float, float, float] = (0.24, 0.52, -0.18, 0.18)
-    #: Centre (x, y) of the bin's opening, its inner half size and wall height.
-    bin_centre: tuple[float, float] = (0.06, 0.40)
-    bin_half: float = 0.10
-    bin_wall: float = 0.07
-    #: Joint values of the home pose: arm raised over its base, clear of the camera's view of the area.
-    home_q: tuple[float, ...] = (0.0, 1.75, 1.9, 0.0, 1.1, 0.0)
-    #: Camera image size and vertical field of view (the "datasheet").
-    image_size: tuple[int, int] = (640, 480)
-    fov_deg: float = 50.0
-
-    @property
-    def home(self) -> np.ndarray:
-        return np.asarray(self.home_q, dtype=np.float64)
-
-    def datasheet_camera(self) -> PinholeCamera:
-        """The camera's intrinsics as its datasheet gives them (ideal pinhole)."""
-        w, h = self.image_size
-        f = 0.5 * h / np.tan(np.radians(self.fov_deg) / 2)
-        return PinholeCamera(intrinsics_matrix(f, f, (w - 1) / 2, (h - 1) / 2), w, h)
-
-
-DEFAULT_LAYOUT = BenchLayout()
 _ZERO6 = [0.0] * 6
-
-#: Where the camera really is, in the base frame: 0.95 m above the table over the pick area,
-#: tilted a little towards the robot (ground truth; the controller must calibrate it).
-TRUE_CAMERA_EYE = (0.42, 0.02, 0.95 - PEDESTAL_HEIGHT)
-TRUE_CAMERA_TARGET = (0.36, 0.06, -PEDESTAL_HEIGHT)
-
-
-#: The table: 1.0 x 1.1 m, its top at z = 0 in the world frame, and its colour.
-TABLE_HALF = (0.5, 0.55, 0.02)
-TABLE_CENTRE = (0.35, 0.05, -0.02)
-TABLE_RGBA = (0.78, 0.76, 0.72, 1.0)
-#: Thickness (m) of the bin's walls and floor.
-BIN_THICKNESS = 0.006
 
 
 def _make_table(p) -> int:
@@ -407,7 +370,7 @@ class BenchWorld:
         and, without shadows, nothing that moves changes one of its pixels. So it is rendered once
         (:meth:`_background`) and every frame renders only the rest, then takes each pixel from
         whichever is nearer the camera (a depth test, as the renderer's own z-buffer does). The
-        result is the full render's image (tests/sim/test_rig.py holds them equal).
+        result is the full render's image (tests/sim/bench/test_rig.py holds them equal).
         """
         p = self.sim.p
         if self.gui:  # hiding the table would make it blink in PyBullet's window

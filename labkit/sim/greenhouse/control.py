@@ -1,12 +1,12 @@
 r"""The greenhouse robot's controller: the gantry's axis controller and the coordinator.
 
-Like the bench's (:mod:`labkit.sim.coordinator`), the coordinator is an explicit state machine
+Like the bench's (:mod:`labkit.sim.bench.coordinator`), the coordinator is an explicit state machine
 with typed failures, talking to its parts through small interfaces:
 
-- the vision system (:class:`labkit.sim.greenhouse_vision.StereoVision`): ``detect(left, right)``;
+- the vision system (:class:`labkit.sim.greenhouse.vision.StereoVision`): ``detect(left, right)``;
 - the gantry controller (:class:`GantryController`): ``move_to``, ``stroke_to``;
-- the robot's I/O (:class:`labkit.sim.greenhouse.GreenhouseIO`) for the cameras, the pruner, the
-  tray's load cell and the clock.
+- the robot's I/O (:class:`labkit.sim.greenhouse.world.GreenhouseIO`) for the cameras, the pruner,
+  the tray's load cell and the clock.
 
 The sequence (section 3.1-3.2):
 
@@ -39,8 +39,8 @@ import numpy as np
 
 from labkit.errors import ConfigurationError
 from labkit.kinematics.trajectory import trapezoidal
-from labkit.sim.coordinator import _Abort
-from labkit.sim.greenhouse import R_GC
+from labkit.sim.greenhouse.layout import R_GC
+from labkit.sim.task import Abort
 
 __all__ = [
     "GreenhouseState",
@@ -66,7 +66,8 @@ class GreenhouseState(str, Enum):
 
 
 class GreenhouseFailure(str, Enum):
-    """Why a greenhouse pick failed (the bench's :class:`~labkit.sim.coordinator.Failure` names, and the gantry's own)."""
+    """Why a greenhouse pick failed (the bench's :class:`~labkit.sim.bench.coordinator.Failure`
+    names, and the gantry's own)."""
 
     NOT_DETECTED = "not_detected"  # no pepper seen by both cameras
     OCCLUDED = "occluded"  # peppers seen, but no stem can be trusted (leaves, image border)
@@ -283,7 +284,7 @@ class GreenhouseCoordinator:
             GreenhouseState.DONE,
             GreenhouseState.FAILED,
         ):
-            raise _Abort(
+            raise Abort(
                 GreenhouseFailure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}"
             )
 
@@ -293,7 +294,7 @@ class GreenhouseCoordinator:
             self._pick(rep)
             rep.success = True
             self._enter(rep, GreenhouseState.DONE)
-        except _Abort as a:
+        except Abort as a:
             rep.failure, rep.detail = a.failure, a.detail
             rep.states.append((GreenhouseState.FAILED.value, round(self.io.time, 6)))
             self._recover()
@@ -313,7 +314,7 @@ class GreenhouseCoordinator:
 
     def _check(self, move: GantryMove, what: str) -> None:
         if not move.ok:
-            raise _Abort(
+            raise Abort(
                 GreenhouseFailure.COLLISION,
                 f"tracking lost during {what} ({1000 * move.max_tracking_error:.1f} mm)",
             )
@@ -328,7 +329,7 @@ class GreenhouseCoordinator:
         self._enter(rep, S.DETECT)
         rep.n_detections = len(dets)
         if not dets:
-            raise _Abort(GreenhouseFailure.NOT_DETECTED, "no pepper seen by both cameras")
+            raise Abort(GreenhouseFailure.NOT_DETECTED, "no pepper seen by both cameras")
         self._enter(rep, S.SELECT)
         cands = []
         for d in dets:
@@ -348,14 +349,14 @@ class GreenhouseCoordinator:
         cands.sort(key=lambda c: c[:4])
         if cands[0][0]:
             d, goal = cands[0][5], self.axes_for_stem(cands[0][4])
-            raise _Abort(
+            raise Abort(
                 GreenhouseFailure.UNREACHABLE,
                 f"the nearest stem ({d.colour} pepper) needs axes "
                 f"{np.round(1000 * goal).astype(int).tolist()} mm, outside the working range",
             )
         rep.t_motion_start = io.time
         self._enter(rep, S.TRACK)
-        why: list[_Abort] = []
+        why: list[Abort] = []
         tracked = False
         for unreachable, _, _, _, stem_G, det in cands:
             if unreachable:
@@ -365,13 +366,13 @@ class GreenhouseCoordinator:
                 stem_G, axes = self._track(rep, det, stem_G, axes)
                 tracked = True
                 break
-            except _Abort as a:
+            except Abort as a:
                 if a.failure is GreenhouseFailure.COLLISION:
                     raise
                 why.append(a)
                 axes = io.axes()
         if not tracked:
-            raise _Abort(why[0].failure, "; ".join(x.detail for x in why))
+            raise Abort(why[0].failure, "; ".join(x.detail for x in why))
         rep.stem_G = stem_G
         self._enter(rep, S.CUT)
         self._check(self.gantry.stroke_to(L.stroke), "the forward stroke")
@@ -392,11 +393,11 @@ class GreenhouseCoordinator:
             dets, axes = self._look()
             still = self._associate(dets, stem_G, axes, rep.target.colour)
             if still is not None:
-                raise _Abort(
+                raise Abort(
                     GreenhouseFailure.CUT_MISSED,
                     f"the {rep.target.colour} pepper still hangs there after the cut",
                 )
-            raise _Abort(
+            raise Abort(
                 GreenhouseFailure.DROPPED,
                 f"the pepper came off but the tray weighed "
                 f"{1000 * (monitor.level() - w0):.0f} g more in {COLLECT_TIMEOUT} s",
@@ -439,7 +440,7 @@ class GreenhouseCoordinator:
                 if not det.clean:
                     unclean += 1
                     if unclean > MAX_UNCLEAN_LOOKS:
-                        raise _Abort(
+                        raise Abort(
                             GreenhouseFailure.OCCLUDED,
                             f"the {det.colour} pepper's stem stayed hidden: {det.occlusion}",
                         )
@@ -468,7 +469,7 @@ class GreenhouseCoordinator:
                     not L.in_range(want, margin=REACH_MARGIN)
                     and np.all(np.abs(edge - axes) < 2 * CONVERGED_AT_EDGE)
                 ):
-                    raise _Abort(
+                    raise Abort(
                         GreenhouseFailure.UNREACHABLE,
                         f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
                         "mm, outside the working range",
@@ -489,7 +490,7 @@ class GreenhouseCoordinator:
             if found is None:
                 lost += 1
                 if lost > MAX_LOST_LOOKS:
-                    raise _Abort(
+                    raise Abort(
                         GreenhouseFailure.OCCLUDED,
                         f"lost the {rep.target.colour} pepper for {lost} looks",
                     )
@@ -497,7 +498,7 @@ class GreenhouseCoordinator:
             else:
                 lost, det = 0, found
                 stem_G = self.gantry_from_camera(self.stem_estimate(det), axes)
-        raise _Abort(
+        raise Abort(
             GreenhouseFailure.TIMEOUT,
             f"the visual feedback did not converge in {MAX_LOOKS} looks "
             f"(last error {np.round(rep.errors[-1], 4).tolist() if rep.errors else None})",

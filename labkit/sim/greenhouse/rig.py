@@ -1,6 +1,6 @@
 """One pick trial in the greenhouse: hang a seeded plant, pick, score; and its recording.
 
-:class:`GreenhouseRig` owns one :class:`~labkit.sim.greenhouse.GreenhouseWorld` (one PyBullet
+:class:`GreenhouseRig` owns one :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` (one PyBullet
 client). :meth:`GreenhouseRig.run_trial` rebuilds the scene of a seed from nothing, lets the
 coordinator pick, then scores the trial from the ground truth (which stems were cut, which peppers
 lie at rest in the tray). The controller never sees the ground truth; the scorer sees nothing else::
@@ -22,18 +22,12 @@ import time
 import numpy as np
 
 from labkit.errors import CalibrationError, ConfigurationError
-from labkit.sim.greenhouse import (
-    DEFAULT_GREENHOUSE,
-    R_GC,
-    GreenhouseIO,
-    GreenhouseLayout,
-    GreenhouseWorld,
-    sample_scene,
-)
-from labkit.sim.greenhouse_control import GreenhouseCoordinator, GreenhouseFailure
-from labkit.sim.greenhouse_vision import StereoVision
+from labkit.sim.greenhouse.control import GreenhouseCoordinator, GreenhouseFailure
+from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, R_GC, GreenhouseLayout, sample_scene
+from labkit.sim.greenhouse.vision import StereoVision
+from labkit.sim.greenhouse.world import GreenhouseIO, GreenhouseWorld
 from labkit.sim.record import Recorder, load_recording
-from labkit.sim.trial import TrialResult
+from labkit.sim.task import TrialResult
 
 __all__ = ["GreenhouseRig", "GreenhouseRecorder", "guarded_trials", "load_greenhouse_recording"]
 
@@ -80,9 +74,9 @@ class GreenhouseRig:
         triangulated centroid, then the stem point, becomes the vision's per-colour correction
         (:attr:`StereoVision.offsets`, :attr:`StereoVision.stem_offsets`). Returns the residuals.
         """
-        from labkit.sim.greenhouse import GreenhouseScene, HangingPepper
-        from labkit.sim.greenhouse_control import GreenhouseCoordinator
-        from labkit.sim.greenhouse_vision import STEM_ABOVE_TOP
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+        from labkit.sim.greenhouse.layout import GreenhouseScene, HangingPepper
+        from labkit.sim.greenhouse.vision import STEM_ABOVE_TOP
         from labkit.sim.produce import CATALOGUE
 
         L, w, io, vis = self.layout, self.world, self.io, self.vision
@@ -230,7 +224,7 @@ SETUP_TIME_LIMIT = 30.0
 #: What one child process of :func:`guarded_trials` runs: one rig, set up once, a line per trial.
 _TRIALS_SCRIPT = """
 import json, sys
-from labkit.sim.greenhouse_trial import GreenhouseRig
+from labkit.sim.greenhouse.rig import GreenhouseRig
 with GreenhouseRig() as rig:
     print(json.dumps({"ready": True}), flush=True)
     for s in map(int, sys.argv[1:]):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from labkit.sim.greenhouse import PLANT_HSV
+from labkit.sim.greenhouse.layout import PLANT_HSV
 from labkit.vision import (
     PEPPER_HSV,
     PinholeCamera,
@@ -199,7 +199,8 @@ class StereoVision:
         #: Per colour, a correction (left camera frame, m) added to the triangulated points: a
         #: coloured region's centroid is not the pepper's axis (the shaded flank drops out of the
         #: threshold, so the region's centre lies on the lit front surface). The rig's set-up
-        #: measures it on a reference pepper (:meth:`labkit.sim.greenhouse_trial.GreenhouseRig.setup`).
+        #: measures it on a reference pepper
+        #: (:meth:`labkit.sim.greenhouse.rig.GreenhouseRig.setup`).
         self.offsets = {c: np.zeros(3) for c in self.colours}
         #: Likewise for the stem point (the region's top is not exactly the pepper's shoulder).
         self.stem_offsets = {c: np.zeros(3) for c in self.colours}

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from labkit.kinematics import SEED_ARM
-from labkit.sim import controller, coordinator, perception
-from labkit.sim.bench import BenchWorld, RigIO
-from labkit.sim.coordinator import Coordinator, Failure
-from labkit.sim.perception import Detection
+from labkit.sim.bench import controller, coordinator, perception
+from labkit.sim.bench.coordinator import Coordinator, Failure
+from labkit.sim.bench.faults import Faults
+from labkit.sim.bench.perception import Detection
+from labkit.sim.bench.rig import BenchRig
+from labkit.sim.bench.world import BenchWorld, RigIO
 from labkit.sim.record import Recorder
-from labkit.sim.trial import BenchRig, Faults
 from labkit.vision import find_blobs, hsv_threshold
 
 
@@ -53,7 +54,7 @@ def test_camera_model_projects_a_rendered_marker_within_half_a_pixel():
             )
             p.createMultiBody(0, -1, vis, (w.T_WB @ np.r_[P_B, 1.0])[:3].tolist())
             img = w.render()
-            from labkit.sim.gripper import MARKER_HSV
+            from labkit.sim.bench.gripper import MARKER_HSV
 
             blobs = find_blobs(hsv_threshold(img, MARKER_HSV, rgb=True), min_area=3)
             assert blobs, "the marker was not rendered"
@@ -217,7 +218,7 @@ def test_controller_code_never_touches_the_world():
         ):
             assert forbidden not in src, f"{mod.__name__} uses {forbidden}"
     src = inspect.getsource(
-        __import__("labkit.sim.calibrate", fromlist=["self_calibrate"]).self_calibrate
+        __import__("labkit.sim.bench.calibrate", fromlist=["self_calibrate"]).self_calibrate
     )
     assert "world" not in src and "._w" not in src
 

@@ -10,16 +10,10 @@ import numpy as np
 import pytest
 
 from labkit.errors import ConfigurationError
-from labkit.sim import greenhouse_control, greenhouse_vision
-from labkit.sim.greenhouse import (
-    DEFAULT_GREENHOUSE,
-    R_GC,
-    GreenhouseIO,
-    GreenhouseScene,
-    GreenhouseWorld,
-    HangingPepper,
-)
-from labkit.sim.greenhouse_trial import GreenhouseRecorder, GreenhouseRig, guarded_trials
+from labkit.sim.greenhouse import control, vision
+from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, R_GC, GreenhouseScene, HangingPepper
+from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig, guarded_trials
+from labkit.sim.greenhouse.world import GreenhouseIO, GreenhouseWorld
 from labkit.sim.produce import CATALOGUE
 
 L = DEFAULT_GREENHOUSE
@@ -64,7 +58,7 @@ def test_a_cut_beside_the_stem_does_not_free_the_pepper(offset_mm, freed):
         io.wait(0.3)
         cut = np.asarray(hp.branch) - [0, 0, 0.015] - np.asarray(L.gantry_origin)
         axes = cut - L.blade_extended + [0, offset_mm / 1000.0, 0]
-        from labkit.sim.greenhouse_control import GantryController
+        from labkit.sim.greenhouse.control import GantryController
 
         g = GantryController(io, L)
         assert g.move_to(axes).ok and g.stroke_to(L.stroke).ok
@@ -87,7 +81,7 @@ def test_same_seed_same_trial_bit_for_bit(rig):
 
 
 def test_controller_code_never_touches_the_world():
-    for mod in (greenhouse_control, greenhouse_vision):
+    for mod in (control, vision):
         src = inspect.getsource(mod)
         for forbidden in (
             "._w",
@@ -111,7 +105,7 @@ def test_controller_code_never_touches_the_world():
 
 
 def test_guarded_trials_a_crash_or_a_hang_costs_one_seed(monkeypatch):
-    from labkit.sim import greenhouse_trial
+    from labkit.sim.greenhouse import rig as greenhouse_rig
 
     fake = """
 import json, sys, time
@@ -123,8 +117,8 @@ for s in map(int, sys.argv[1:]):
         time.sleep(60)
     print(json.dumps({"seed": s, "success": True, "failure": None, "detail": ""}), flush=True)
 """
-    monkeypatch.setattr(greenhouse_trial, "_TRIALS_SCRIPT", fake)
-    monkeypatch.setattr(greenhouse_trial, "SETUP_TIME_LIMIT", 10.0)
+    monkeypatch.setattr(greenhouse_rig, "_TRIALS_SCRIPT", fake)
+    monkeypatch.setattr(greenhouse_rig, "SETUP_TIME_LIMIT", 10.0)
     res = guarded_trials([0, 1, 2, 3, 4], limit=1.0)
     assert [r["seed"] for r in res] == [0, 1, 2, 3, 4]
     assert [r["failure"] for r in res] == [None, "crashed", "timeout", None, None]
@@ -177,7 +171,7 @@ def test_cli_pick_greenhouse_json(tmp_path):
     if data["success"]:  # Table 1's two columns, in simulated seconds, within the trial's time
         assert 0 < data["move_to_target_s"] and 0 < data["target_to_station_s"]
         assert data["move_to_target_s"] + data["target_to_station_s"] <= data["sim_time_s"]
-    from labkit.sim.greenhouse_trial import load_greenhouse_recording
+    from labkit.sim.greenhouse.rig import load_greenhouse_recording
 
     d = load_greenhouse_recording(rec)
     assert d["axes"].shape[1] == 3 and d["items"].shape[0] == d["axes"].shape[0]

@@ -1,0 +1,44 @@
+"""The layouts, the fault registry, the checks and the views load without PyBullet."""
+
+import subprocess
+import sys
+
+import pytest
+
+#: What checks and 3D views import instead of the worlds (pybullet-free by contract).
+PYBULLET_FREE = (
+    "labkit.sim",
+    "labkit.sim.task",
+    "labkit.sim.produce",
+    "labkit.sim.record",
+    "labkit.sim.bench",
+    "labkit.sim.bench.layout",
+    "labkit.sim.bench.faults",
+    "labkit.sim.bench.gripper",
+    "labkit.sim.greenhouse",
+    "labkit.sim.greenhouse.layout",
+    "labkit.checks",
+    "labkit.viz",
+    "labkit.viz.meshcat_views",
+    "labkit.experiment.sweep",
+)
+
+
+def _loads_pybullet(modules) -> bool:
+    code = (
+        f"import importlib, sys\nfor m in {list(modules)!r}:\n    importlib.import_module(m)\n"
+        "sys.exit(1 if 'pybullet' in sys.modules else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode in (0, 1), r.stderr
+    return r.returncode == 1
+
+
+def test_layouts_checks_and_views_do_not_import_pybullet():
+    assert not _loads_pybullet(PYBULLET_FREE)
+
+
+@pytest.mark.parametrize("world", ["labkit.sim.bench.world", "labkit.sim.greenhouse.world"])
+def test_the_probe_sees_a_world_load_pybullet(world):
+    """The probe can fail: a world does import PyBullet."""
+    assert _loads_pybullet([world])
