@@ -1,39 +1,59 @@
-"""``labkit experiment`` and ``labkit sweep``."""
+"""``labkit experiment`` and ``labkit sweep``.
+
+Light at import (the command line loads it to parse): the options come from the shared types of
+:mod:`labkit._cli` and the rig's fault registry (:data:`labkit.sim.bench.faults.FAULTS`, no
+PyBullet); the experiment itself is imported inside the command functions.
+"""
 
 from __future__ import annotations
 
 import json
 import sys
 
-from labkit.experiment.config import fault_specs
-from labkit.experiment.report import _f, errors_line
+from labkit._cli import (
+    MAX_TRIALS,
+    MAX_WORKERS,
+    count,
+    finite_float,
+    integer,
+    output_dir,
+    require_output_dir,
+    seed,
+    trial_cost,
+)
+from labkit.sim.bench.faults import FAULTS
 
 #: Exit status of a run in which some trial raised (its other trials finished and are recorded).
 EXIT_TRIALS_RAISED = 1
+#: Most marker views a calibration may be asked for on the command line (each is a move of the
+#: arm and a picture; 1000 take about 25 simulated minutes).
+MAX_CALIBRATION_POSES = 1000
+
+_trials = count(1, MAX_TRIALS, what="trials", cost=trial_cost, bound_name="labkit._cli.MAX_TRIALS")
+_workers = count(1, MAX_WORKERS, what="workers", bound_name="labkit._cli.MAX_WORKERS")
+
+
+def _flag(spec) -> str:
+    return spec.flag.removeprefix("--")
 
 
 def _fault_args(p) -> None:
     """One option per fault of the rig's registry (all off by default: the nominal bench)."""
     g = p.add_argument_group("faults (all off by default: the nominal bench)")
-    for spec in fault_specs():
-        unit = f", {spec.unit}" if spec.unit else ""
+    for spec in FAULTS:
         g.add_argument(
-            "--" + spec.flag,
+            "--" + _flag(spec),
             dest=spec.name,
-            type=int if spec.kind in (int, "int") else float,
+            type=integer if spec.kind is int else finite_float,
             default=None,
-            metavar="N" if spec.kind in (int, "int") else "X",
-            help=f"{spec.help}{unit}",
+            metavar="N" if spec.kind is int else "X",
+            help=spec.help,
         )
 
 
 def _faults(args) -> dict:
     """The fault levels given on the command line (ExperimentConfig drops those at default)."""
-    return {
-        spec.name: getattr(args, spec.name)
-        for spec in fault_specs()
-        if getattr(args, spec.name) is not None
-    }
+    return {s.name: getattr(args, s.name) for s in FAULTS if getattr(args, s.name) is not None}
 
 
 def register(sub) -> None:
@@ -41,20 +61,30 @@ def register(sub) -> None:
         "experiment", help="the 200-trial picking experiment: Tables 1 and 2 in simulation"
     )
     p.add_argument("--scenario", choices=["bench"], default="bench")
-    p.add_argument("--trials", type=int, default=200)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--trials", type=_trials, default=200, help="trials of Table 2's run")
+    p.add_argument("--seed", type=seed, default=0, help="experiment seed (scenes, faults)")
     p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: one per core)"
+        "--workers", type=_workers, default=None, help="worker processes (default: one per core)"
     )
-    p.add_argument("--out", default="runs/experiment", help="results directory (resumable)")
+    p.add_argument(
+        "--out", type=output_dir, default="runs/experiment", help="results directory (resumable)"
+    )
     p.add_argument(
         "--calibration-poses",
-        type=int,
+        type=count(
+            1,
+            MAX_CALIBRATION_POSES,
+            what="marker views",
+            bound_name="labkit.experiment.cli.MAX_CALIBRATION_POSES",
+        ),
         default=24,
-        help="marker views of the main rig's calibration",
+        help="marker views of the main rig's calibration (at least 6)",
     )
     p.add_argument(
-        "--table1-trials", type=int, default=20, help="trials per Table 1 budget (0: no Table 1)"
+        "--table1-trials",
+        type=count(0, MAX_TRIALS, what="trials", bound_name="labkit._cli.MAX_TRIALS"),
+        default=20,
+        help="trials per Table 1 budget (0: no Table 1)",
     )
     p.add_argument(
         "--closed-loop", action="store_true", help="servo on the image before each grasp"
@@ -68,29 +98,28 @@ def register(sub) -> None:
         "sweep", help="success against the level of one fault (open and/or closed loop)"
     )
     p.add_argument(
-        "--fault",
-        choices=[spec.flag for spec in fault_specs()],
-        required=True,
-        help="the fault to sweep",
+        "--fault", choices=[_flag(s) for s in FAULTS], required=True, help="the fault to sweep"
     )
     p.add_argument(
         "--levels",
-        type=float,
+        type=finite_float,
         nargs="+",
         default=None,
         help="its levels (default: the fault's own, from the rig's registry)",
     )
-    p.add_argument("--trials", type=int, default=40)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--trials", type=_trials, default=40, help="trials per point")
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--loop", choices=["open", "closed", "both"], default="both")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--out", default=None, help="default runs/sweep_<fault>")
+    p.add_argument("--workers", type=_workers, default=None)
+    p.add_argument("--out", type=output_dir, default=None, help="default runs/sweep_<fault>")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_cmd_sweep)
 
 
 def _cmd_experiment(args) -> int:
-    from labkit.experiment.runner import ExperimentConfig, run_experiment
+    from labkit.experiment.config import ExperimentConfig
+    from labkit.experiment.report import _f, errors_line
+    from labkit.experiment.runner import run_experiment
 
     cfg = ExperimentConfig(
         scenario=args.scenario,
@@ -150,6 +179,7 @@ def _cmd_sweep(args) -> int:
 
     loops = ("open", "closed") if args.loop == "both" else (args.loop,)
     out = args.out or f"runs/sweep_{args.fault}"
+    require_output_dir(out, "--out")
     try:
         r = run_sweep(
             args.fault,

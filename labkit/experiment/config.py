@@ -22,6 +22,7 @@ import numpy as np
 
 from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
+from labkit.sim.bench.faults import FAULTS, Faults
 
 __all__ = [
     "ExperimentConfig",
@@ -30,136 +31,61 @@ __all__ = [
     "fault_specs",
     "fault_spec",
     "fault_label",
+    "flag_name",
     "is_count",
     "MIN_CALIBRATION_POSES",
 ]
-
-from collections import namedtuple  # noqa: E402  (provisional, see _registry)
-
-_Spec = namedtuple("_Spec", "name flag unit label levels kind help")
-_PROVISIONAL_FAULTS = (
-    _Spec(
-        "pixel_noise",
-        "pixel-noise",
-        "grey levels",
-        "image noise (std)",
-        (0, 10, 20, 40),
-        float,
-        "std of image noise",
-    ),
-    _Spec(
-        "calib_mm",
-        "calib-mm",
-        "mm",
-        "camera pose error",
-        (0, 5, 10, 20),
-        float,
-        "camera pose error after calibration",
-    ),
-    _Spec(
-        "calib_deg",
-        "calib-deg",
-        "deg",
-        "camera pose error",
-        (0, 2, 4, 6, 8),
-        float,
-        "camera pose error after calibration",
-    ),
-    _Spec(
-        "focal_error",
-        "focal-error",
-        "",
-        "focal length error (fraction)",
-        (0, 0.02, 0.05, 0.1),
-        float,
-        "relative error of the believed focal length",
-    ),
-    _Spec(
-        "n_distractors",
-        "clutter",
-        "",
-        "distractors per scene",
-        (0, 1, 2, 3, 4),
-        int,
-        "distractors per scene (default 1)",
-    ),
-    _Spec(
-        "colour_shift_deg",
-        "colour-shift",
-        "deg",
-        "produce hue shift",
-        (0, 5, 10, 20),
-        float,
-        "hue shift of every produce colour",
-    ),
-    _Spec(
-        "dropped_frames",
-        "dropped-frames",
-        "",
-        "probability a frame is dropped",
-        (0, 0.1, 0.3, 0.5),
-        float,
-        "probability a camera frame is lost",
-    ),
-)
 
 #: Fewest marker views an eye-to-hand calibration can be solved from.
 MIN_CALIBRATION_POSES = 6
 
 
-def _faults_class():
-    try:
-        from labkit.sim.bench.faults import Faults
-    except ImportError:  # until labkit.sim's sub-packages are merged (then this goes)
-        from labkit.sim.trial import Faults
-    return Faults
-
-
 def fault_specs() -> tuple:
-    """The rig's fault registry: one ``FaultSpec(name, flag, unit, label, levels, kind, help)``
-    per :class:`~labkit.sim.bench.faults.Faults` field."""
-    try:
-        from labkit.sim.bench.faults import FAULTS
-    except ImportError:  # until labkit.sim's sub-packages are merged (then this goes)
-        FAULTS = _PROVISIONAL_FAULTS
+    """The rig's fault registry: one :class:`~labkit.sim.bench.faults.FaultSpec` per
+    :class:`~labkit.sim.bench.faults.Faults` field."""
     return FAULTS
+
+
+def flag_name(spec) -> str:
+    """The fault's name on the command line without its dashes (``calib-deg``): the sweep's."""
+    return spec.flag.removeprefix("--")
 
 
 def fault_spec(key: str):
     """The registry entry of a fault, by its field name (``calib_deg``) or flag (``calib-deg``)."""
-    for spec in fault_specs():
-        if key in (spec.name, spec.flag, "--" + spec.flag):
+    for spec in FAULTS:
+        if key == spec.name or key.removeprefix("--") == flag_name(spec):
             return spec
-    known = ", ".join(spec.flag for spec in fault_specs())
+    known = ", ".join(flag_name(spec) for spec in FAULTS)
     raise ConfigurationError(f"unknown fault {key!r}; the faults are {known}")
 
 
 def is_count(spec) -> bool:
     """Is this fault a count (an integer level), not a continuous one?"""
-    return spec.kind in (int, "int")
+    return spec.kind is int
 
 
 def fault_label(name: str, value) -> str:
-    """``"camera pose error 4 deg"``: a fault level in words, for reports."""
-    spec = fault_spec(name)
-    return f"{spec.label} {value:g}" + (f" {spec.unit}" if spec.unit else "")
+    """``"camera pose error (deg) = 4"``: a fault's level in words, for reports.
+
+    >>> fault_label("calib_deg", 4.0)
+    'camera pose error (deg) = 4'
+    """
+    return f"{fault_spec(name).label} = {value:g}"
 
 
 def _fault_defaults() -> dict:
-    Faults = _faults_class()
     return {f.name: f.default for f in dataclasses.fields(Faults)}
 
 
 def _canonical_faults(faults) -> dict:
     """``faults`` checked (known names, finite numbers, counts integral) and stripped of the
     entries at their default level, in the registry's order."""
-    Faults = _faults_class()
-
     if not isinstance(faults, dict):
         raise ConfigurationError(
             f"faults must be a dict of fault levels, got {type(faults).__name__}"
         )
-    specs = {spec.name: spec for spec in fault_specs()}
+    specs = {spec.name: spec for spec in FAULTS}
     unknown = sorted(set(faults) - set(specs))
     if unknown:
         raise ConfigurationError(f"unknown fault(s) {unknown}; faults are {sorted(specs)}")
@@ -170,15 +96,15 @@ def _canonical_faults(faults) -> dict:
             continue
         v = faults[name]
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
-            raise ConfigurationError(f"fault {spec.flag} must be a number, got {v!r}")
+            raise ConfigurationError(f"fault {name} ({spec.flag}) must be a number, got {v!r}")
         if not math.isfinite(v):
             raise ConfigurationError(
-                f"fault {spec.flag} must be a finite number, got {v!r}; give a level such as "
-                f"{spec.levels[-1]:g}"
+                f"fault {name} ({spec.flag}) must be a finite number, got {v!r}; give a level "
+                f"such as {spec.levels[-1]:g}"
             )
         if is_count(spec):
             if v != int(v):
-                raise ConfigurationError(f"fault {spec.flag} is a count, got {v!r}")
+                raise ConfigurationError(f"fault {name} ({spec.flag}) is a count, got {v!r}")
             v = int(v)
         else:
             v = float(v)

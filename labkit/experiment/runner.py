@@ -54,15 +54,16 @@ __all__ = [
 
 
 def bench_rig(*, setup=None, calibration_poses, template_views, setup_seed, faults, closed_loop):
-    """The rigs the experiment runs: a :class:`labkit.sim.trial.BenchRig` (the default
+    """The rigs the experiment runs: a :class:`labkit.sim.bench.rig.BenchRig` (the default
     ``rig_factory`` of :func:`run_experiment`; a test passes a factory of fake rigs instead).
 
     A factory takes these keywords and returns an object with ``setup_result`` (a
-    :class:`~labkit.sim.trial.RigSetup`), ``run_trial(seed, trial=i)`` (returning an object with
+    :class:`~labkit.sim.bench.rig.RigSetup`), ``run_trial(seed, trial=i)`` (returning an object with
     ``to_json()``) and ``close()``; it must be picklable (a module-level function), since the
     workers build their own rigs.
     """
-    from labkit.sim.trial import BenchRig, Faults
+    from labkit.sim.bench.faults import Faults
+    from labkit.sim.bench.rig import BenchRig
 
     return BenchRig(
         setup=setup,

@@ -7,7 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from labkit.errors import ConfigurationError
-from labkit.experiment.config import ExperimentConfig, fault_spec, is_count, with_faults
+from labkit.experiment.config import ExperimentConfig, fault_spec, flag_name, is_count, with_faults
 from labkit.experiment.runner import run_experiment
 
 __all__ = ["run_sweep", "plot_sweep", "write_sweep_report"]
@@ -39,8 +39,8 @@ def run_sweep(
     spec = fault_spec(fault)
     levels = list(spec.levels if levels is None else levels)
     if not levels:
-        raise ConfigurationError(f"give at least one level of {spec.flag}")
-    out = Path(out if out is not None else f"runs/sweep_{spec.flag}")
+        raise ConfigurationError(f"give at least one level of {flag_name(spec)}")
+    out = Path(out if out is not None else f"runs/sweep_{flag_name(spec)}")
     for loop in loops:
         if loop not in ("open", "closed"):
             raise ConfigurationError(f"loop must be 'open' or 'closed', got {loop!r}")
@@ -71,8 +71,7 @@ def run_sweep(
                 errors=s["errors"],
             )
         )
-    unit = f" ({spec.unit})" if spec.unit else ""
-    result = dict(fault=spec.flag, field=spec.name, label=spec.label + unit, rows=rows)
+    result = dict(fault=flag_name(spec), field=spec.name, label=spec.label, rows=rows)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     plot_sweep(result, out / "sweep.png")

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from labkit.sim.task import TrialResult
+
 
 class FakeRigBug(RuntimeError):
     """What a fake trial raises (a stand-in for a kit bug)."""
@@ -38,6 +40,8 @@ class FakeSetup:
 
 @dataclass(frozen=True)
 class FakeResult:
+    """An error result as the rig makes it when it catches a bug itself (``traceback`` field)."""
+
     record: dict
 
     def to_json(self) -> dict:
@@ -94,15 +98,16 @@ class FakeRig:
         if trial in _trials("FAKE_RIG_RAISE_ON"):
             raise FakeRigBug(f"fake bug in trial {trial}")
         rec = result_for(trial, seed, self.calibration_poses)
-        if trial in _trials("FAKE_RIG_ERROR_RESULT_ON"):
-            rec.update(
-                success=False,
-                failure="error",
-                move_to_target_s=None,
-                target_to_station_s=None,
-                detail="ZeroDivisionError: caught by the rig",
-                traceback="Traceback (most recent call last):\n  ...\nZeroDivisionError\n",
-            )
+        if trial not in _trials("FAKE_RIG_ERROR_RESULT_ON"):
+            return TrialResult(**rec)
+        rec.update(
+            success=False,
+            failure="error",
+            move_to_target_s=None,
+            target_to_station_s=None,
+            detail="ZeroDivisionError: caught by the rig",
+            traceback="Traceback (most recent call last):\n  ...\nZeroDivisionError\n",
+        )
         return FakeResult(rec)
 
     def close(self) -> None:

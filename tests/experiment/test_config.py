@@ -12,11 +12,17 @@ from labkit.experiment.config import ExperimentConfig, fault_spec, fault_specs
 @pytest.mark.parametrize(
     "kw, match",
     [
-        (dict(faults={"pixel_noise": float("nan")}), "pixel-noise must be a finite number"),
-        (dict(faults={"calib_deg": float("inf")}), "calib-deg must be a finite number"),
-        (dict(faults={"calib_mm": "3"}), "calib-mm must be a number"),
-        (dict(faults={"calib_mm": True}), "calib-mm must be a number"),
-        (dict(faults={"n_distractors": 2.5}), "clutter is a count"),
+        (
+            dict(faults={"pixel_noise": float("nan")}),
+            r"pixel_noise \(--pixel-noise\) must be a finite number",
+        ),
+        (
+            dict(faults={"calib_deg": float("inf")}),
+            r"calib_deg \(--calib-deg\) must be a finite number",
+        ),
+        (dict(faults={"calib_mm": "3"}), r"calib_mm \(--calib-mm\) must be a number"),
+        (dict(faults={"calib_mm": True}), r"calib_mm \(--calib-mm\) must be a number"),
+        (dict(faults={"n_distractors": 2.5}), r"n_distractors \(--clutter\) is a count"),
         (dict(faults={"calib_deg": -1.0}), "calib_deg must be >= 0"),
         (dict(faults={"no_such": 1.0}), "unknown fault"),
         (dict(trials=0), "trials must be >= 1"),
@@ -78,10 +84,10 @@ def test_fault_options_come_from_the_registry():
         opts = {a.dest: a for a in _sub(name)._actions}
         for spec in specs:
             action = opts[spec.name]
-            assert action.option_strings == ["--" + spec.flag]
+            assert action.option_strings == [spec.flag]
             assert action.help.startswith(spec.help) and action.default is None
     fault = next(a for a in _sub("sweep")._actions if a.dest == "fault")
-    assert list(fault.choices) == [s.flag for s in specs]
+    assert list(fault.choices) == [s.flag.removeprefix("--") for s in specs]
 
 
 def test_fault_lookup_by_flag_or_field():

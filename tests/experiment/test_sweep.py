@@ -63,7 +63,7 @@ def test_a_bad_level_is_refused_before_any_point_runs(tmp_path, monkeypatch):
 
     from labkit.errors import ConfigurationError
 
-    with pytest.raises(ConfigurationError, match="calib-deg must be a finite number"):
+    with pytest.raises(ConfigurationError, match=r"\(--calib-deg\) must be a finite number"):
         run_sweep("calib-deg", [0.0, 2.0, float("nan")], tmp_path, loops=("open", "closed"))
     with pytest.raises(ConfigurationError, match="unknown fault"):
         run_sweep("tilt", [1.0], tmp_path)
