@@ -155,12 +155,12 @@ class ExperimentConfig:
 
     Examples
     --------
-    >>> ExperimentConfig(trials=10, faults={"calib_deg": 0.0}).faults
+    >>> ExperimentConfig(faults={"calib_deg": 0.0}).faults
     {}
     >>> ExperimentConfig(faults={"pixel_noise": float("nan")})
     Traceback (most recent call last):
     ...
-    labkit.errors.ConfigurationError: fault pixel-noise must be a finite number, got nan; ...
+    labkit.errors.ConfigurationError: fault pixel_noise (--pixel-noise) must be a finite number, ...
     """
 
     scenario: str = "bench"
