@@ -32,6 +32,7 @@ import fcntl
 import json
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -129,6 +130,16 @@ def check_record(
     return None
 
 
+#: How a record line begins (``json.dumps`` of a trial's record puts ``trial`` first).
+_TRIAL_PREFIX = re.compile(rb'\s*\{"trial":\s*(-?[0-9]{1,18})\s*,')
+
+
+def _trial_hint(raw: bytes) -> int | None:
+    """The trial index a damaged line begins with, if its start survived (for the warning)."""
+    m = _TRIAL_PREFIX.match(raw)
+    return int(m.group(1)) if m else None
+
+
 def _line_problem(raw: bytes) -> tuple[object, str | None]:
     """``(parsed, None)`` or ``(None, why the line is not JSON)``."""
     if raw.strip(b"\0 \t\r") == b"" and b"\0" in raw:
@@ -140,7 +151,8 @@ def _line_problem(raw: bytes) -> tuple[object, str | None]:
     try:
         return json.loads(text), None
     except json.JSONDecodeError as exc:
-        return None, f"not JSON, a torn or garbled line ({exc.msg} at column {exc.colno})"
+        at = " " if exc.msg.endswith(" at") else " at "
+        return None, f"not JSON, a torn or garbled line ({exc.msg}{at}column {exc.colno})"
 
 
 @dataclass
@@ -196,7 +208,7 @@ def read_records(
         if why is None:
             why = check_record(rec, trials, seed_of)
         r.rewrite |= why is None and no == len(chunks) + 1  # a whole last line, its newline lost
-        trial = rec.get("trial") if isinstance(rec, dict) else None
+        trial = rec.get("trial") if isinstance(rec, dict) else _trial_hint(raw)
         trial = trial if isinstance(trial, int) and not isinstance(trial, bool) else None
         if why is None and trial in r.records:
             if is_error(r.records[trial]):

@@ -148,7 +148,7 @@ def test_only_the_damaged_trial_runs_again(tmp_path, log, capsys):
     s = go(out)
     assert ran(log)[before:] == [victim]
     err = capsys.readouterr().err
-    assert "trials.jsonl line 6: not JSON" in err and "trial runs again" in err
+    assert "trials.jsonl line 6: not JSON" in err and f"trial {victim} runs again" in err
     assert sorted(records(out), key=lambda r: r["trial"]) == sorted(
         records(ref), key=lambda r: r["trial"]
     )

@@ -124,6 +124,9 @@ def test_a_damaged_middle_line_costs_that_line_only(tmp_path, kind):
     (warning,) = warnings  # named in one line
     assert "trials.jsonl line 8:" in warning and entry["reason"] in warning
     assert "set aside in trials.rejected.jsonl" in warning
+    # the trial is named when the line still says which it was
+    then = "not a trial of this run" if kind.startswith("index") else "trial 7 runs again"
+    assert warning.endswith(then if bad.startswith(b'{"trial": ') else "its trial runs again")
 
 
 def test_a_second_record_of_a_trial_is_set_aside_and_the_first_kept(tmp_path):
@@ -155,7 +158,7 @@ def test_a_torn_last_line_is_set_aside_and_a_whole_one_kept(tmp_path):
         store.check_config()
         assert sorted(store.load("main")) == [0]
     assert (tmp_path / "trials.jsonl").read_bytes() == line(record(0))
-    assert "line 2: not JSON" in warnings[0] and "trial runs again" in warnings[0]
+    assert "line 2: not JSON" in warnings[0] and "trial 1 runs again" in warnings[0]
 
 
 def test_many_damaged_lines_are_named_in_a_bounded_number_of_warnings(tmp_path):
