@@ -7,10 +7,24 @@
   in a separate process with a time limit, and score its checks (:mod:`labkit.checks`).
 """
 
-from labkit.notebooks.exercises import SOLUTION_BEGIN, SOLUTION_END, STUB, exercise_notebook, generate, strip_solutions
+from labkit.notebooks.exercises import (
+    SOLUTION_BEGIN,
+    SOLUTION_END,
+    STUB,
+    exercise_notebook,
+    generate,
+    strip_solutions,
+)
 from labkit.notebooks.grade import GradeReport, exercises_in, grade_notebook
 
 __all__ = [
-    "SOLUTION_BEGIN", "SOLUTION_END", "STUB", "strip_solutions", "exercise_notebook", "generate",
-    "GradeReport", "exercises_in", "grade_notebook",
+    "SOLUTION_BEGIN",
+    "SOLUTION_END",
+    "STUB",
+    "strip_solutions",
+    "exercise_notebook",
+    "generate",
+    "GradeReport",
+    "exercises_in",
+    "grade_notebook",
 ]

@@ -22,8 +22,13 @@ def run(notebook: str, log: str, deadline_s: float, pid_file: str) -> int:
 
     t0 = time.monotonic()
     nb = nbformat.read(notebook, as_version=4)
-    client = NotebookClient(nb, timeout=max(1, int(deadline_s)), kernel_name="python3", allow_errors=True,
-                            resources={"metadata": {"path": str(__import__("pathlib").Path(notebook).parent)}})
+    client = NotebookClient(
+        nb,
+        timeout=max(1, int(deadline_s)),
+        kernel_name="python3",
+        allow_errors=True,
+        resources={"metadata": {"path": str(__import__("pathlib").Path(notebook).parent)}},
+    )
     record = {"errors": [], "timed_out": False, "dead_kernel": False, "cells_run": 0}
     try:
         with client.setup_kernel():
@@ -50,8 +55,13 @@ def run(notebook: str, log: str, deadline_s: float, pid_file: str) -> int:
                 record["cells_run"] += 1
                 for out in cell.get("outputs", []):
                     if out.get("output_type") == "error":
-                        record["errors"].append({"cell": index, "ename": out.get("ename", ""),
-                                                 "evalue": str(out.get("evalue", ""))[:300]})
+                        record["errors"].append(
+                            {
+                                "cell": index,
+                                "ename": out.get("ename", ""),
+                                "evalue": str(out.get("evalue", ""))[:300],
+                            }
+                        )
     except DeadKernelError:
         record["dead_kernel"] = True
     except RuntimeError as exc:  # kernel did not start

@@ -31,7 +31,15 @@ import nbformat
 
 from labkit.errors import ExerciseFormatError
 
-__all__ = ["SOLUTION_BEGIN", "SOLUTION_END", "STUB", "strip_solutions", "exercise_notebook", "generate", "Change"]
+__all__ = [
+    "SOLUTION_BEGIN",
+    "SOLUTION_END",
+    "STUB",
+    "strip_solutions",
+    "exercise_notebook",
+    "generate",
+    "Change",
+]
 
 SOLUTION_BEGIN = "### BEGIN SOLUTION"
 SOLUTION_END = "### END SOLUTION"
@@ -69,19 +77,25 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
         marker = line.strip()
         if marker == SOLUTION_BEGIN:
             if inside_since:
-                raise ExerciseFormatError(f"{where}: '{SOLUTION_BEGIN}' on line {number} inside the block opened on line {inside_since}")
+                raise ExerciseFormatError(
+                    f"{where}: '{SOLUTION_BEGIN}' on line {number} inside the block opened on line {inside_since}"
+                )
             inside_since = number
             indent = line[: len(line) - len(line.lstrip())]
             out += [f"{indent}# YOUR CODE HERE", f"{indent}{STUB}"]
             n += 1
         elif marker == SOLUTION_END:
             if not inside_since:
-                raise ExerciseFormatError(f"{where}: '{SOLUTION_END}' on line {number} without '{SOLUTION_BEGIN}'")
+                raise ExerciseFormatError(
+                    f"{where}: '{SOLUTION_END}' on line {number} without '{SOLUTION_BEGIN}'"
+                )
             inside_since = 0
         elif not inside_since:
             out.append(line)
     if inside_since:
-        raise ExerciseFormatError(f"{where}: '{SOLUTION_BEGIN}' on line {inside_since} has no '{SOLUTION_END}'")
+        raise ExerciseFormatError(
+            f"{where}: '{SOLUTION_BEGIN}' on line {inside_since} has no '{SOLUTION_END}'"
+        )
     return "\n".join(out), n
 
 
@@ -96,7 +110,9 @@ def exercise_notebook(nb, name: str):
             cell.outputs = []
             cell.execution_count = None
         elif SOLUTION_BEGIN in cell.source:
-            raise ExerciseFormatError(f"{name} cell {i}: solution markers belong in code cells, not {cell.cell_type} cells")
+            raise ExerciseFormatError(
+                f"{name} cell {i}: solution markers belong in code cells, not {cell.cell_type} cells"
+            )
     if not total:
         return None
     note = nbformat.v4.new_markdown_cell(NOTE.format(name=name), id=NOTE_ID)
@@ -139,7 +155,11 @@ def generate(source_dir, dest_dir, check: bool = False) -> list[Change]:
             changes.append(Change(path, "new"))
         elif path.read_text(encoding="utf-8") != text:
             changes.append(Change(path, "changed"))
-    stale = [p for p in sorted(dest_dir.glob("*.ipynb")) if p not in wanted] if dest_dir.is_dir() else []
+    stale = (
+        [p for p in sorted(dest_dir.glob("*.ipynb")) if p not in wanted]
+        if dest_dir.is_dir()
+        else []
+    )
     changes += [Change(p, "stale") for p in stale]
     if not check:
         dest_dir.mkdir(parents=True, exist_ok=True)

@@ -50,16 +50,30 @@ def _run(path, expect):
 def test_exercises_are_up_to_date():
     changes = generate(ROOT / "notebooks", ROOT / "exercises", check=True)
     assert not changes, "exercises/ drifted from notebooks/: run `labkit exercises`\n" + "\n".join(
-        f"{c.path.name}: {c.kind}" for c in changes)
+        f"{c.path.name}: {c.kind}" for c in changes
+    )
 
 
 def test_cli_check_reports_drift(tmp_path):
     src, dest = tmp_path / "notebooks", tmp_path / "exercises"
     src.mkdir()
     (src / SOURCES[0].name).write_text(SOURCES[0].read_text())
-    run = lambda *a: subprocess.run([sys.executable, "-m", "labkit.cli", "exercises", "--source", str(src),  # noqa: E731
-                                     "--dest", str(dest), *a], capture_output=True, text=True)
-    assert run("--check").returncode == 1                       # nothing generated yet
+    run = lambda *a: subprocess.run(  # noqa: E731
+        [
+            sys.executable,
+            "-m",
+            "labkit.cli",
+            "exercises",
+            "--source",
+            str(src),
+            "--dest",
+            str(dest),
+            *a,
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run("--check").returncode == 1  # nothing generated yet
     assert run().returncode == 0 and (dest / SOURCES[0].name).exists()
     assert run("--check").returncode == 0
     nb = nbformat.read(src / SOURCES[0].name, as_version=4)
@@ -97,7 +111,11 @@ def test_stubs_are_not_attempted(path):
 def test_strip_solutions_keeps_indentation_and_rejects_bad_markers():
     src = "x = 1\ndef f():\n    ### BEGIN SOLUTION\n    return 2\n    ### END SOLUTION\ny = 3"
     out, n = strip_solutions(src)
-    assert n == 1 and out == 'x = 1\ndef f():\n    # YOUR CODE HERE\n    raise NotImplementedError("write your solution here")\ny = 3'
+    assert (
+        n == 1
+        and out
+        == 'x = 1\ndef f():\n    # YOUR CODE HERE\n    raise NotImplementedError("write your solution here")\ny = 3'
+    )
     for bad in ("### END SOLUTION", "### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION"):
         with pytest.raises(ExerciseFormatError):
             strip_solutions(bad)
@@ -105,7 +123,9 @@ def test_strip_solutions_keeps_indentation_and_rejects_bad_markers():
 
 def _student_notebook(path, cells):
     nb = nbformat.v4.new_notebook()
-    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}}
+    nb.metadata = {
+        "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}
+    }
     nb.cells = [nbformat.v4.new_code_cell(c) for c in cells]
     nbformat.write(nb, path)
     return path
@@ -117,16 +137,39 @@ WRONG = "def depth_from_pixels(u_left, u_right, f, baseline):\n    return f * ba
 
 
 def test_grade_end_to_end(tmp_path):
-    nb = _student_notebook(tmp_path / "student.ipynb", [
-        IMPORTS, WRONG, "checks.check_depth_from_pixels(depth_from_pixels)",
-        GOOD, "checks.check_depth_error(depth_error)",
-        "open('scratch.txt', 'w').write('student code runs in a scratch directory')",
-    ])
+    nb = _student_notebook(
+        tmp_path / "student.ipynb",
+        [
+            IMPORTS,
+            WRONG,
+            "checks.check_depth_from_pixels(depth_from_pixels)",
+            GOOD,
+            "checks.check_depth_error(depth_error)",
+            "open('scratch.txt', 'w').write('student code runs in a scratch directory')",
+        ],
+    )
     out = tmp_path / "scores.json"
-    run = subprocess.run([sys.executable, "-m", "labkit.cli", "grade", str(nb), "--json", str(out), "--timeout", "120"],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "labkit.cli",
+            "grade",
+            str(nb),
+            "--json",
+            str(out),
+            "--timeout",
+            "120",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
-    assert "07.depth_from_pixels" in run.stdout and "the disparity is d = u_left - u_right" in run.stdout
+    assert (
+        "07.depth_from_pixels" in run.stdout
+        and "the disparity is d = u_left - u_right" in run.stdout
+    )
     rep = json.loads(out.read_text())
     assert (rep["score"], rep["max_score"]) == (1.0, 2.0)
     status = {e["exercise"]: e["status"] for e in rep["notebooks"][0]["exercises"]}
@@ -135,11 +178,17 @@ def test_grade_end_to_end(tmp_path):
 
 
 def test_grade_time_limit_and_missing_checks(tmp_path):
-    nb = _student_notebook(tmp_path / "slow.ipynb", [
-        IMPORTS, GOOD, "checks.check_depth_error(depth_error)",
-        "while True:\n    pass",
-        WRONG, "checks.check_depth_from_pixels(depth_from_pixels)",
-    ])
+    nb = _student_notebook(
+        tmp_path / "slow.ipynb",
+        [
+            IMPORTS,
+            GOOD,
+            "checks.check_depth_error(depth_error)",
+            "while True:\n    pass",
+            WRONG,
+            "checks.check_depth_from_pixels(depth_from_pixels)",
+        ],
+    )
     rep = grade_notebook(nb, timeout=20)
     assert rep.timed_out and rep.elapsed_s < 20 + 60
     status = {e["exercise"]: e["status"] for e in rep.exercises}

@@ -6,7 +6,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb")) + sorted((ROOT / "exercises").glob("*.ipynb"))
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb")) + sorted(
+    (ROOT / "exercises").glob("*.ipynb")
+)
 
 
 def test_there_are_notebooks():
@@ -18,5 +20,9 @@ def test_stored_stripped(path):
     nb = json.loads(path.read_text())
     for i, cell in enumerate(nb["cells"]):
         if cell["cell_type"] == "code":
-            assert not cell.get("outputs"), f"{path.name} cell {i} has outputs: strip them (jupyter nbconvert --clear-output)"
-            assert cell.get("execution_count") is None, f"{path.name} cell {i} has an execution count"
+            assert not cell.get("outputs"), (
+                f"{path.name} cell {i} has outputs: strip them (jupyter nbconvert --clear-output)"
+            )
+            assert cell.get("execution_count") is None, (
+                f"{path.name} cell {i} has an execution count"
+            )
