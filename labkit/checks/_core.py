@@ -6,7 +6,8 @@ of *known mistakes* -- each a function that returns what the mistaken code would
 hint in a student's terms -- whether one of them explains every failing case, and reports that
 hint. A mistake that predicts an answer must also agree with the student on the cases they got
 right, so that an earlier mistake which happens to give the same wrong answers on the failing
-cases does not "explain" a different one. Only when none does, it reports the first failing case and the largest difference.
+cases does not "explain" a different one. Only when none does, it reports the first failing case
+and the largest difference.
 
 Every result is also appended, as one JSON line, to the file named by the environment variable
 :data:`RESULTS_ENV` when it is set: that is how ``labkit grade`` collects the scores of a
@@ -110,7 +111,8 @@ class Mistake:
     test: Callable | None = None
 
     def explains(self, got, expected, args, compare) -> int:
-        """2 if ``got`` shows the mistake, 1 if both are NaN everywhere (consistent, but no evidence), else 0."""
+        """2 if ``got`` shows the mistake, 1 if both are NaN everywhere (consistent, but no
+        evidence), else 0."""
         try:
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -222,10 +224,14 @@ def _fmt(x) -> str:
 
 
 def describe_difference(got, expected, detail: bool = True) -> str:
-    """A student-readable account of how ``got`` differs from ``expected`` (arrays shown if ``detail``)."""
+    """A student-readable account of how ``got`` differs from ``expected`` (arrays shown if
+    ``detail``)."""
     g, e = _as_answer(got), _as_answer(expected)
     if g is None:
-        return f"your function returned {type(got).__name__} {got!r}, expected numbers of shape {np.shape(expected)}"
+        return (
+            f"your function returned {type(got).__name__} {got!r}, "
+            f"expected numbers of shape {np.shape(expected)}"
+        )
     if g.shape != e.shape:
         return f"your function returned shape {g.shape}, expected shape {e.shape}"
     if not np.all(np.isfinite(g)):
@@ -312,7 +318,10 @@ def run_check(
             got = _call(student, case.args)
         except NotImplementedError:
             res.status = NOT_ATTEMPTED
-            res.message = "not attempted yet: replace `raise NotImplementedError` with your code and run this cell again"
+            res.message = (
+                "not attempted yet: replace `raise NotImplementedError` with your code "
+                "and run this cell again"
+            )
             return finish()
         except Exception as exc:  # student code: any error is feedback, not a crash of the check
             res.message = f"your function raised {type(exc).__name__}: {exc} (for {case.label})"

@@ -35,7 +35,8 @@ def _setups(seed: int):
 
 
 def project_reference(P_B, K, T_BC):
-    """Pixel (u, v) of a base-frame point: ``P_C = R_BC^T (P_B - t_BC)``, then ``K (X/Z, Y/Z, 1)``."""
+    """Pixel (u, v) of a base-frame point: ``P_C = R_BC^T (P_B - t_BC)``, then
+    ``K (X/Z, Y/Z, 1)``."""
     return PinholeCamera(K, WIDTH, HEIGHT).project_from_base(P_B, T_BC)
 
 
@@ -49,20 +50,22 @@ def _project_with(P_B, K, T, *, wrong_frame=False, no_divide=False, swap=False):
 
 @exercise("06.project", "project(P_B, K, T_BC): the pixel of a point given in the robot base")
 def check_project(project_student, raise_on_fail: bool = True):
-    """Check ``project_student(P_B, K, T_BC) -> (u, v)`` against :meth:`PinholeCamera.project_from_base`."""
+    """Check ``project_student(P_B, K, T_BC) -> (u, v)`` against
+    :meth:`PinholeCamera.project_from_base`."""
     cases = []
     for K, T_BC, z, rng in _setups(SEED):
         P_B = np.array([rng.uniform(0.2, 0.5), rng.uniform(-0.2, 0.2), z + rng.uniform(0.0, 0.1)])
         cases.append(
             Case(
                 (P_B, K, T_BC),
-                f"P_B = {np.round(P_B, 4).tolist()} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}",
+                f"P_B = {np.round(P_B, 4).tolist()} m, K =\n{np.round(K, 1)},\n"
+                f"T_BC =\n{np.round(T_BC, 4)}",
             )
         )
     mistakes = [
         Mistake(
-            "T_BC is the camera's pose in the base: a base point maps to the camera as P_C = R^T (P_B - t), "
-            "you used R P_B + t (that is T_BC applied, camera to base)",
+            "T_BC is the camera's pose in the base: a base point maps to the camera as P_C = R^T "
+            "(P_B - t), you used R P_B + t (that is T_BC applied, camera to base)",
             predict=lambda P, K, T: _project_with(P, K, T, wrong_frame=True),
         ),
         Mistake(
@@ -70,7 +73,8 @@ def check_project(project_student, raise_on_fail: bool = True):
             predict=lambda P, K, T: _project_with(P, K, T, no_divide=True),
         ),
         Mistake(
-            "you returned the homogeneous 3-vector: return (u, v) = the first two entries divided by the third",
+            "you returned the homogeneous 3-vector: "
+            "return (u, v) = the first two entries divided by the third",
             predict=lambda P, K, T: K @ (T[:3, :3].T @ (P - T[:3, 3])),
         ),
         Mistake(
@@ -109,19 +113,22 @@ def _ray_plane(uv, K, T, z, *, rotate=True, use_K=True, invert=False, swap=False
     "table_point(uv, K, T_BC, z): a pixel's point on the table by ray-plane intersection",
 )
 def check_table_point(table_point_student, raise_on_fail: bool = True):
-    """Check ``table_point_student(uv, K, T_BC, z) -> (3,)`` against :meth:`PinholeCamera.plane_point_from_pixel`."""
+    """Check ``table_point_student(uv, K, T_BC, z) -> (3,)`` against
+    :meth:`PinholeCamera.plane_point_from_pixel`."""
     cases = []
     for K, T_BC, z, rng in _setups(SEED + 1):
         uv = np.array([rng.uniform(60, WIDTH - 60), rng.uniform(60, HEIGHT - 60)])
         cases.append(
             Case(
                 (uv, K, T_BC, z),
-                f"uv = {np.round(uv, 2).tolist()}, z = {z:.3f} m, K =\n{np.round(K, 1)},\nT_BC =\n{np.round(T_BC, 4)}",
+                f"uv = {np.round(uv, 2).tolist()}, z = {z:.3f} m, K =\n{np.round(K, 1)},\n"
+                f"T_BC =\n{np.round(T_BC, 4)}",
             )
         )
     mistakes = [
         Mistake(
-            "you forgot to rotate the ray into the base frame: d_B = R_BC d_C before intersecting with z_B = z",
+            "you forgot to rotate the ray into the base frame: "
+            "d_B = R_BC d_C before intersecting with z_B = z",
             predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, rotate=False),
         ),
         Mistake(
@@ -129,7 +136,8 @@ def check_table_point(table_point_student, raise_on_fail: bool = True):
             predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, use_K=False),
         ),
         Mistake(
-            "T_BC is already the camera's pose in the base (its origin is the camera centre): do not invert it",
+            "T_BC is already the camera's pose in the base (its origin is the camera centre): "
+            "do not invert it",
             predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, invert=True),
         ),
         Mistake(

@@ -1,4 +1,5 @@
-"""Checks of notebook 02: the modified DH link transform (eq. 2) and forward kinematics (eqs. 3-7)."""
+"""Checks of notebook 02: the modified DH link transform (eq. 2) and forward kinematics
+(eqs. 3-7)."""
 
 from __future__ import annotations
 
@@ -39,18 +40,18 @@ def check_link_transform(link_transform_student, raise_on_fail: bool = True):
     mistakes = [
         Mistake(
             "this is standard DH: the modified convention rotates about x first, "
-            "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2); standard DH is the same as "
-            "multiplying the factors right to left, Dz(d) Rz(theta) Dx(a) Rx(alpha)",
+            "T = Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i) Dz(d_i) (eq. 2); standard DH is the same "
+            "as multiplying the factors right to left, Dz(d) Rz(theta) Dx(a) Rx(alpha)",
             predict=link_transform_standard,
         ),
         Mistake(
-            "the sign of sin(alpha) is flipped: row 2 of eq. (2) is (s(theta) c(alpha), c(theta) c(alpha), "
-            "-s(alpha), -s(alpha) d)",
+            "the sign of sin(alpha) is flipped: "
+            "row 2 of eq. (2) is (s(theta) c(alpha), c(theta) c(alpha), -s(alpha), -s(alpha) d)",
             predict=lambda a, al, d, th: link_transform_modified(a, -al, d, th),
         ),
         Mistake(
-            "a and d are swapped: a_{i-1} is the x translation (row 1, column 4), d_i the translation "
-            "along the new z",
+            "a and d are swapped: a_{i-1} is the x translation (row 1, column 4), "
+            "d_i the translation along the new z",
             predict=lambda a, al, d, th: link_transform_modified(d, al, a, th),
         ),
         Mistake(
@@ -58,9 +59,9 @@ def check_link_transform(link_transform_student, raise_on_fail: bool = True):
             predict=lambda a, al, d, th: link_transform_modified(a, th, d, al),
         ),
         Mistake(
-            "the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating about z, "
-            "or along x before rotating about x -- check the translation column of eq. (2): "
-            "(a, -s(alpha) d, c(alpha) d)",
+            "the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating "
+            "about z, or along x before rotating about x -- "
+            "check the translation column of eq. (2): (a, -s(alpha) d, c(alpha) d)",
             test=lambda g, e, a, al, d, th: (
                 np.shape(g) == (4, 4)
                 and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3])
@@ -105,16 +106,18 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool = True):
     std = lambda q: _std_fk(rows, q)  # noqa: E731
     mistakes = [
         Mistake(
-            "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4, s4 in the first row of 3T4 "
-            "and -c5, s5 in that of 4T5, i.e. theta4 = q4 + pi, theta5 = q5 + pi)",
+            "you forgot the theta offsets of pi on joints 4 and 5 (eq. 3: -c4, s4 in the first row "
+            "of 3T4 and -c5, s5 in that of 4T5, i.e. theta4 = q4 + pi, theta5 = q5 + pi)",
             predict=_fk_with(no_offsets),
         ),
         Mistake(
-            "only joint 4's offset of pi is there: joint 5 also has theta5 = q5 + pi (eq. 3: 4T5 starts with -c5, s5)",
+            "only joint 4's offset of pi is there: "
+            "joint 5 also has theta5 = q5 + pi (eq. 3: 4T5 starts with -c5, s5)",
             predict=_fk_with([rows[0], rows[1], rows[2], rows[3], no_offsets[4], rows[5]]),
         ),
         Mistake(
-            "only joint 5's offset of pi is there: joint 4 also has theta4 = q4 + pi (eq. 3: 3T4 starts with -c4, s4)",
+            "only joint 5's offset of pi is there: "
+            "joint 4 also has theta4 = q4 + pi (eq. 3: 3T4 starts with -c4, s4)",
             predict=_fk_with([rows[0], rows[1], rows[2], no_offsets[3], rows[4], rows[5]]),
         ),
         Mistake(
@@ -131,8 +134,8 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool = True):
             predict=std,
         ),
         Mistake(
-            "the rotation is right but the position is not: check d4 = 0.30 m along z of 3T4 (eq. 3: "
-            "element (2, 4) is -d4) and the link lengths a = (0, d1, d2, d3, 0, 0)",
+            "the rotation is right but the position is not: check d4 = 0.30 m along z of 3T4 "
+            "(eq. 3: element (2, 4) is -d4) and the link lengths a = (0, d1, d2, d3, 0, 0)",
             test=lambda g, e, q: (
                 np.shape(g) == (4, 4)
                 and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3], atol=1e-9)

@@ -23,7 +23,8 @@ def _wald(k, n, z=Z_95):
 
 @exercise("10.wilson", "wilson(k, n): the Wilson score 95% interval of k successes in n trials")
 def check_wilson(wilson_student, raise_on_fail: bool = True):
-    """Check ``wilson_student(k, n) -> (low, high)`` against :func:`labkit.experiment.wilson_interval`."""
+    """Check ``wilson_student(k, n) -> (low, high)`` against
+    :func:`labkit.experiment.wilson_interval`."""
     rng = np.random.default_rng(SEED)
     cases = [Case((189, 200), "k = 189 of n = 200 (the paper's Table 2)")]
     for _ in range(N_CASES):
@@ -44,8 +45,9 @@ def check_wilson(wilson_student, raise_on_fail: bool = True):
 
     mistakes = [
         Mistake(
-            "this is the normal (Wald) interval p +- z sqrt(p(1-p)/n): Wilson's centre moves towards 1/2 by "
-            "z^2/(2n) and its half-width has the extra z^2/(4n^2); at k = n Wald collapses to a point",
+            "this is the normal (Wald) interval p +- z sqrt(p(1-p)/n): Wilson's centre moves "
+            "towards 1/2 by z^2/(2n) and its half-width has the extra z^2/(4n^2); "
+            "at k = n Wald collapses to a point",
             predict=lambda k, n: np.array(_wald(k, n)),
         ),
         Mistake(
@@ -92,8 +94,8 @@ def _records(rng, n):
 
 @exercise("10.table2", "table2(records): completed, success rate and mean move-to-target time")
 def check_table2(table2_student, raise_on_fail: bool = True):
-    """Check ``table2_student(records) -> (completed, success_rate, mean_move_to_target_s)``: success rate as
-    a fraction, mean over the *successful* trials only."""
+    """Check ``table2_student(records) -> (completed, success_rate, mean_move_to_target_s)``:
+    success rate as a fraction, mean over the *successful* trials only."""
     rng = np.random.default_rng(SEED + 1)
     cases = [
         Case((_records(rng, int(rng.integers(15, 60))),), f"{k}: a list of trial records")
@@ -108,7 +110,8 @@ def check_table2(table2_student, raise_on_fail: bool = True):
 
     mistakes = [
         Mistake(
-            "the mean time of Table 1 is over the completed picks only: you also averaged failed trials",
+            "the mean time of Table 1 is over the completed picks only: "
+            "you also averaged failed trials",
             predict=lambda recs: np.array(
                 [
                     sum(r["success"] for r in recs),

@@ -92,8 +92,8 @@ def check_theta1(theta1_student, raise_on_fail: bool = True):
     cases = [Case((float(x), float(y)), f"px = {x:.4f}, py = {y:.4f}") for x, y in pts]
     mistakes = [
         Mistake(
-            "theta1 = phi - pi branch missing: eq. (11) has two solutions, theta1 = phi and theta1 = phi - pi "
-            "(the arm reaching over its back); return both, front first",
+            "theta1 = phi - pi branch missing: eq. (11) has two solutions, theta1 = phi and "
+            "theta1 = phi - pi (the arm reaching over its back); return both, front first",
             test=lambda g, e, x, y: _only_phi(g, e, x, y),
         ),
         Mistake(
@@ -101,7 +101,8 @@ def check_theta1(theta1_student, raise_on_fail: bool = True):
             predict=lambda x, y: theta1_reference(y, x),
         ),
         Mistake(
-            "np.arctan(py / px) loses the quadrant (px < 0 gives the back solution): use np.arctan2(py, px)",
+            "np.arctan(py / px) loses the quadrant (px < 0 gives the back solution): "
+            "use np.arctan2(py, px)",
             predict=lambda x, y: np.array([math.atan(y / x), math.atan(y / x) - math.pi]),
         ),
         Mistake(
@@ -129,8 +130,8 @@ def check_theta3(theta3_student, raise_on_fail: bool = True):
     """Check ``theta3_student(p, theta1, arm) -> [elbow+, elbow-]`` against eq. (13)."""
     mistakes = [
         Mistake(
-            "theta3 is on the other sign branch: the first value takes the +sqrt(1 - k^2) root of eq. (13) "
-            "(elbow+), the second the -sqrt root",
+            "theta3 is on the other sign branch: the first value takes the +sqrt(1 - k^2) root "
+            "of eq. (13) (elbow+), the second the -sqrt root",
             predict=lambda p, t, arm: _theta3_with(p, t, arm, order=(-1.0, 1.0)),
         ),
         Mistake(

@@ -17,7 +17,8 @@ SEED = 5
 
 
 def _images(seed: int, grey: bool):
-    """Ellipses of random size, place and angle, on non-square images (so x and y cannot be confused)."""
+    """Ellipses of random size, place and angle, on non-square images (so x and y cannot be
+    confused)."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(N_CASES):
@@ -27,7 +28,10 @@ def _images(seed: int, grey: bool):
         c = (rng.uniform(a + 2, w - a - 2), rng.uniform(a + 2, h - a - 2))
         ang = rng.uniform(-math.pi / 2, math.pi / 2)
         m = ellipse_mask((h, w), c, (a, b), ang)
-        label = f"an ellipse in a {h} x {w} image, centre ~({c[0]:.1f}, {c[1]:.1f}), long axis at {ang:.3f} rad"
+        label = (
+            f"an ellipse in a {h} x {w} image, centre ~({c[0]:.1f}, {c[1]:.1f}), "
+            f"long axis at {ang:.3f} rad"
+        )
         if grey and i % 2:
             f = (m > 0) * rng.uniform(
                 0.2, 1.0, m.shape
@@ -65,7 +69,8 @@ def check_centroid(centroid_student, raise_on_fail: bool = True):
             predict=lambda f: _centroid_with(f, swap=True),
         ),
         Mistake(
-            "pixel coordinates start at 0 (pixel centres sit at integers): use np.arange(width), not 1..width",
+            "pixel coordinates start at 0 (pixel centres sit at integers): use np.arange(width), "
+            "not 1..width",
             predict=lambda f: _centroid_with(f, shift=1.0),
         ),
         Mistake(
@@ -73,8 +78,8 @@ def check_centroid(centroid_student, raise_on_fail: bool = True):
             predict=lambda f: _centroid_with(f, shift=0.5),
         ),
         Mistake(
-            "f(x, y) is each pixel's mass (eq. 27): weight the coordinates by the pixel values, do not just "
-            "count the pixels that are non-zero",
+            "f(x, y) is each pixel's mass (eq. 27): weight the coordinates by the pixel values, "
+            "do not just count the pixels that are non-zero",
             predict=lambda f: _centroid_with(f, binary=True),
         ),
         Mistake(
@@ -114,7 +119,8 @@ def _mu(f):
 
 @exercise("05.orientation", "orientation(f): the long-axis angle from the central moments")
 def check_orientation(orientation_student, raise_on_fail: bool = True):
-    """Check ``orientation_student(f) -> theta`` (radians, compared modulo pi) on elongated ellipses."""
+    """Check ``orientation_student(f) -> theta`` (radians, compared modulo pi) on elongated
+    ellipses."""
 
     def atan_version(f):
         a, b, c = _mu(f)
@@ -122,13 +128,13 @@ def check_orientation(orientation_student, raise_on_fail: bool = True):
 
     mistakes = [
         Mistake(
-            "you used raw instead of central moments for the orientation: mu_pq sums (x - x_bar)^p (y - y_bar)^q f, "
-            "m_pq sums x^p y^q f and mixes in the position",
+            "you used raw instead of central moments for the orientation: mu_pq sums (x - x_bar)^p "
+            "(y - y_bar)^q f, m_pq sums x^p y^q f and mixes in the position",
             predict=_raw_orientation,
         ),
         Mistake(
-            "np.arctan(2 mu11 / (mu20 - mu02)) loses the quadrant: the angle is off by pi/2 when mu20 < mu02; "
-            "use 0.5 * np.arctan2(2 mu11, mu20 - mu02)",
+            "np.arctan(2 mu11 / (mu20 - mu02)) loses the quadrant: "
+            "the angle is off by pi/2 when mu20 < mu02; use 0.5 * np.arctan2(2 mu11, mu20 - mu02)",
             predict=atan_version,
         ),
         Mistake(
@@ -136,7 +142,8 @@ def check_orientation(orientation_student, raise_on_fail: bool = True):
             predict=lambda f: 2 * orientation_reference(f),
         ),
         Mistake(
-            "x and y swapped: mu20 sums (x - x_bar)^2 over columns x; your angle is measured from the y axis",
+            "x and y swapped: mu20 sums (x - x_bar)^2 over columns x; "
+            "your angle is measured from the y axis",
             predict=lambda f: math.pi / 2 - orientation_reference(f),
         ),
         Mistake(

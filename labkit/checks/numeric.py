@@ -1,4 +1,5 @@
-"""Checks of notebook 04: a numeric Jacobian by central differences, one damped least-squares step."""
+"""Checks of notebook 04: a numeric Jacobian by central differences, one damped least-squares
+step."""
 
 from __future__ import annotations
 
@@ -61,7 +62,8 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
             cases.append(
                 Case(
                     (_flange_position, q, h),
-                    f"f = flange position of the seed arm (3 outputs, 6 joints), q = {np.round(q, 3).tolist()}, h = {h:.2g}",
+                    "f = flange position of the seed arm (3 outputs, 6 joints), "
+                    f"q = {np.round(q, 3).tolist()}, h = {h:.2g}",
                 )
             )
         else:
@@ -69,12 +71,14 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
             cases.append(
                 Case(
                     (_poly, x, h),
-                    f"f(x) = (x0^2 x1, sin x0 + x1^3, x0 x1, exp(0.3 x0)) (4 outputs, 2 inputs), x = {np.round(x, 3).tolist()}, h = {h:.2g}",
+                    "f(x) = (x0^2 x1, sin x0 + x1^3, x0 x1, exp(0.3 x0)) (4 outputs, 2 inputs), "
+                    f"x = {np.round(x, 3).tolist()}, h = {h:.2g}",
                 )
             )
     mistakes = [
         Mistake(
-            "you returned the transpose: J has one row per output of f and one column per input, shape (m, n)",
+            "you returned the transpose: J has one row per output of f and one column per input, "
+            "shape (m, n)",
             predict=lambda f, x, h: central_difference_reference(f, x, h).T,
         ),
         Mistake(
@@ -83,7 +87,8 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
             predict=lambda f, x, h: _diff(f, x, h, "forward"),
         ),
         Mistake(
-            "this is a backward difference (f(x) - f(x - h)) / h: use (f(x + h) - f(x - h)) / (2 h)",
+            "this is a backward difference (f(x) - f(x - h)) / h: "
+            "use (f(x + h) - f(x - h)) / (2 h)",
             predict=lambda f, x, h: _diff(f, x, h, "backward"),
         ),
         Mistake(
@@ -110,7 +115,8 @@ def dls_step_reference(J, e, lam):
 
 @exercise("04.dls_step", "dls_step(J, e, lam): one damped least-squares step")
 def check_dls_step(dls_step_student, raise_on_fail: bool = True):
-    """Check ``dls_step_student(J, e, lam) -> (n,)``; near-singular Jacobians of the seed arm included."""
+    """Check ``dls_step_student(J, e, lam) -> (n,)``; near-singular Jacobians of the seed arm
+    included."""
     rng = np.random.default_rng(SEED)
     cases = []
     qs = SEED_ARM.random_joints(N_CASES, seed=SEED)
@@ -126,7 +132,8 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
         )
     mistakes = [
         Mistake(
-            "no damping: this is the pseudo-inverse step pinv(J) e; add lam^2 I to J J^T before inverting",
+            "no damping: this is the pseudo-inverse step pinv(J) e; "
+            "add lam^2 I to J J^T before inverting",
             predict=lambda J, e, lam: np.linalg.pinv(J) @ e,
         ),
         Mistake(
@@ -134,7 +141,8 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
             predict=lambda J, e, lam: dls_step_reference(J, e, np.sqrt(lam)),
         ),
         Mistake(
-            "this is the gradient (Jacobian-transpose) step J^T e: DLS also inverts J J^T + lam^2 I",
+            "this is the gradient (Jacobian-transpose) step J^T e: "
+            "DLS also inverts J J^T + lam^2 I",
             predict=lambda J, e, lam: J.T @ e,
         ),
         Mistake(

@@ -57,14 +57,14 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
         cases.append(Case((x, y, Z), f"x = {x:.4f}, y = {y:.4f}, Z = {Z:.4f} m"))
     mistakes = [
         Mistake(
-            "you returned the transpose: L has one row per image coordinate (x, y) and one column per "
-            "twist component (vx, vy, vz, wx, wy, wz), shape (2, 6)",
+            "you returned the transpose: L has one row per image coordinate (x, y) and one column "
+            "per twist component (vx, vy, vz, wx, wy, wz), shape (2, 6)",
             predict=lambda x, y, Z: interaction_matrix_reference(x, y, Z).T,
         ),
         Mistake(
-            "the translational block has the wrong sign: when the camera moves right (+vx) a still point "
-            "moves left in the image, so dx/dvx = -1/Z (row 1 starts -1/Z, 0, x/Z); (+1/Z, 0, -x/Z) is "
-            "a moving point seen by a still camera",
+            "the translational block has the wrong sign: when the camera moves right (+vx) a still "
+            "point moves left in the image, so dx/dvx = -1/Z (row 1 starts -1/Z, 0, x/Z); "
+            "(+1/Z, 0, -x/Z) is a moving point seen by a still camera",
             predict=lambda x, y, Z: _L_with(x, y, Z, trans_sign=-1.0),
         ),
         Mistake(
@@ -78,8 +78,8 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
             predict=lambda x, y, Z: _L_with(x, y, Z, swap_rot=True),
         ),
         Mistake(
-            "the rotational block has the wrong sign: turning the camera about its y axis (+wy) moves "
-            "the image to the left, dx/dwy = -(1 + x^2)",
+            "the rotational block has the wrong sign: turning the camera about its y axis (+wy) "
+            "moves the image to the left, dx/dwy = -(1 + x^2)",
             predict=lambda x, y, Z: _L_with(x, y, Z, rot_sign=-1.0),
         ),
     ]
@@ -96,7 +96,8 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
 
 # -- one IBVS velocity ----------------------------------------------------------------------------
 def ibvs_velocity_reference(s, s_star, L, lam):
-    """C&H 2006 eq. (4): ``v_c = -lam L^+ (s - s*)`` with ``s`` (N, 2) stacked as (x0, y0, x1, y1, ...)."""
+    """C&H 2006 eq. (4): ``v_c = -lam L^+ (s - s*)`` with ``s`` (N, 2) stacked as
+    (x0, y0, x1, y1, ...)."""
     e = (np.asarray(s, float) - np.asarray(s_star, float)).reshape(-1)
     return -lam * np.linalg.pinv(np.asarray(L, float)) @ e
 
@@ -126,17 +127,19 @@ def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
     """Check ``ibvs_velocity_student(s, s_star, L, lam) -> (6,)`` against C&H 2006 eq. (4)."""
     mistakes = [
         Mistake(
-            "the error is e = s - s* (where the features are minus where they should be): with e = s* - s "
-            "the camera runs away from the goal",
+            "the error is e = s - s* (where the features are minus where they should be): "
+            "with e = s* - s the camera runs away from the goal",
             predict=lambda s, ss, L, lam: -ibvs_velocity_reference(s, ss, L, lam),
         ),
         Mistake(
-            "this is the transpose L^T e (a gradient step): IBVS uses the pseudo-inverse, np.linalg.pinv(L)",
+            "this is the transpose L^T e (a gradient step): IBVS uses the pseudo-inverse, "
+            "np.linalg.pinv(L)",
             predict=lambda s, ss, L, lam: -lam * L.T @ (s - ss).reshape(-1),
         ),
         Mistake(
-            "the error vector is stacked point by point, (x0, y0, x1, y1, ...), the order of L's rows: "
-            "you stacked all x then all y (flatten the (N, 2) array row by row, .reshape(-1))",
+            "the error vector is stacked point by point, (x0, y0, x1, y1, ...), "
+            "the order of L's rows: you stacked all x then all y "
+            "(flatten the (N, 2) array row by row, .reshape(-1))",
             predict=lambda s, ss, L, lam: -lam * np.linalg.pinv(L) @ (s - ss).T.reshape(-1),
         ),
         Mistake(
@@ -157,7 +160,8 @@ def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
 
 # -- the adaptive gain ----------------------------------------------------------------------------
 def adaptive_gain_reference(e, l0, linf, slope):
-    """ViSP's adaptive gain, :class:`labkit.servo.AdaptiveGain`: ``(l0 - linf) exp(-slope e / (l0 - linf)) + linf``."""
+    """ViSP's adaptive gain, :class:`labkit.servo.AdaptiveGain`:
+    ``(l0 - linf) exp(-slope e / (l0 - linf)) + linf``."""
     return float(AdaptiveGain(l0=l0, linf=linf, slope=slope)(e))
 
 
@@ -165,7 +169,8 @@ def adaptive_gain_reference(e, l0, linf, slope):
     "08.adaptive_gain", "adaptive_gain(e, l0, linf, slope): a gain high near the goal, low far away"
 )
 def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
-    """Check ``adaptive_gain_student(e, l0, linf, slope) -> float`` against :class:`labkit.servo.AdaptiveGain`."""
+    """Check ``adaptive_gain_student(e, l0, linf, slope) -> float`` against
+    :class:`labkit.servo.AdaptiveGain`."""
     rng = np.random.default_rng(SEED + 2)
     cases = []
     for i in range(N_CASES):
@@ -181,21 +186,23 @@ def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
         )
     mistakes = [
         Mistake(
-            "you left out the floor lambda_inf: add + linf, so that the gain tends to linf far away "
-            "(and is l0 at e = 0)",
+            "you left out the floor lambda_inf: add + linf, "
+            "so that the gain tends to linf far away (and is l0 at e = 0)",
             predict=lambda e, l0, li, k: (l0 - li) * np.exp(-k * e / (l0 - li)),
         ),
         Mistake(
-            "the exponent is -slope e / (l0 - linf): without the division the gain's slope at e = 0 is "
-            "not slope",
+            "the exponent is -slope e / (l0 - linf): "
+            "without the division the gain's slope at e = 0 is not slope",
             predict=lambda e, l0, li, k: (l0 - li) * np.exp(-k * e) + li,
         ),
         Mistake(
-            "the factor in front of the exponential is (l0 - linf), not l0: at e = 0 the gain must be l0",
+            "the factor in front of the exponential is (l0 - linf), not l0: "
+            "at e = 0 the gain must be l0",
             predict=lambda e, l0, li, k: l0 * np.exp(-k * e / (l0 - li)) + li,
         ),
         Mistake(
-            "the exponent must be negative, exp(-slope e / (l0 - linf)): the gain falls as the error grows",
+            "the exponent must be negative, exp(-slope e / (l0 - linf)): "
+            "the gain falls as the error grows",
             predict=lambda e, l0, li, k: (l0 - li) * np.exp(k * e / (l0 - li)) + li,
         ),
     ]

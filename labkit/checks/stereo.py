@@ -35,8 +35,8 @@ def check_depth_from_pixels(depth_student, raise_on_fail: bool = True):
         )
     mistakes = [
         Mistake(
-            "the disparity is d = u_left - u_right (a point appears further right in the left image): yours "
-            "is u_right - u_left, so the depth comes out negative",
+            "the disparity is d = u_left - u_right (a point appears further right in the left "
+            "image): yours is u_right - u_left, so the depth comes out negative",
             predict=lambda uL, uR, f, b: depth_from_pixels_reference(uR, uL, f, b),
         ),
         Mistake(
@@ -94,7 +94,8 @@ def check_depth_error(depth_error_student, raise_on_fail: bool = True):
         )
     mistakes = [
         Mistake(
-            "you forgot the square: dZ = Z^2 dd / (f b) (differentiate Z = f b / d: |dZ/dd| = f b / d^2 = Z^2 / (f b))",
+            "you forgot the square: "
+            "dZ = Z^2 dd / (f b) (differentiate Z = f b / d: |dZ/dd| = f b / d^2 = Z^2 / (f b))",
             predict=lambda Z, f, b, dd: Z * dd / (f * b),
         ),
         Mistake(

@@ -24,7 +24,8 @@ def check_compose(compose_student, raise_on_fail: bool = True):
         cases.append(Case((T_AB, T_BC), f"case {k}: two random rigid transforms"))
     mistakes = [
         Mistake(
-            "T_AC = T_AB @ T_BC: the frame names chain (A-B, B-C); you multiplied in the other order",
+            "T_AC = T_AB @ T_BC: the frame names chain (A-B, B-C); "
+            "you multiplied in the other order",
             predict=lambda T_AB, T_BC: T_BC @ T_AB,
         ),
         Mistake(
@@ -71,7 +72,8 @@ def check_tool_point_at_zero(student, raise_on_fail: bool = True):
 
     mistakes = [
         Mistake(
-            "at q = 0 the flange points down (z6 = -z0), so the tool length d5 goes down: z = -(d4 + d5)",
+            "at q = 0 the flange points down (z6 = -z0), so the tool length d5 goes down: "
+            "z = -(d4 + d5)",
             predict=lambda d1, d2, d3, d4, d5: np.array([d1 + d2 + d3, 0.0, -d4 + d5]),
         ),
         Mistake(

@@ -98,7 +98,8 @@ def _inverse_with(R_of, p_of):
     "01.inverse_pose", "inverse_pose(T): the inverse of a rigid transform without np.linalg.inv"
 )
 def check_inverse_pose(inverse_pose_student, raise_on_fail: bool = True):
-    """Check ``inverse_pose_student(T) -> (4, 4)`` against :func:`labkit.kinematics.inverse_transform`."""
+    """Check ``inverse_pose_student(T) -> (4, 4)`` against
+    :func:`labkit.kinematics.inverse_transform`."""
     cases = [
         Case((T,), f"T = rot_vec/translation pose #{i}:\n{np.round(T, 3)}")
         for i, T in enumerate(_poses())
@@ -122,7 +123,8 @@ def check_inverse_pose(inverse_pose_student, raise_on_fail: bool = True):
             predict=_inverse_with(lambda R: R.T, lambda R, p: R.T @ p),
         ),
         Mistake(
-            "the rotation block must be R^T (the inverse of a rotation is its transpose); you kept R",
+            "the rotation block must be R^T (the inverse of a rotation is its transpose); "
+            "you kept R",
             predict=_inverse_with(lambda R: R, lambda R, p: -R.T @ p),
         ),
         Mistake(
@@ -159,7 +161,8 @@ def check_rotation_angle(rotation_angle_student, raise_on_fail: bool = True):
     """Check ``rotation_angle_student(R) -> float`` (radians in [0, pi]) from the trace of R."""
     rng = np.random.default_rng(SEED + 1)
     Rs = [np.eye(3), rot_z(np.pi)[:3, :3], rot_x(1e-9)[:3, :3]]
-    # near-identity and near-pi rotations whose computed trace rounds past +-3: unclipped arccos gives NaN
+    # near-identity and near-pi rotations whose computed trace rounds past +-3: unclipped arccos
+    # gives NaN
     Rs.append(_rounding_past_minus_one())
     Rs += [
         matrix_from_rotvec(rng.normal(size=3) * rng.uniform(0.1, 1.0))
@@ -180,8 +183,8 @@ def check_rotation_angle(rotation_angle_student, raise_on_fail: bool = True):
             predict=lambda R: np.arccos(np.clip(np.trace(R) - 1.0, -1, 1)),
         ),
         Mistake(
-            "rounding can push (trace(R) - 1) / 2 just outside [-1, 1] for angles near 0 or pi, and "
-            "arccos then returns NaN: clip it with np.clip(x, -1.0, 1.0) first",
+            "rounding can push (trace(R) - 1) / 2 just outside [-1, 1] for angles near 0 or pi, "
+            "and arccos then returns NaN: clip it with np.clip(x, -1.0, 1.0) first",
             test=lambda g, e, R: not np.all(np.isfinite(np.asarray(g, float))),
         ),
     ]

@@ -61,7 +61,8 @@ def fk_source() -> str:
 
 
 def _as_lengths(lengths) -> np.ndarray:
-    """``(d1, d2, d3, d4[, d5])`` as a float64 array of shape (4 or 5, ...) (one set per point allowed)."""
+    """``(d1, d2, d3, d4[, d5])`` as a float64 array of shape (4 or 5, ...) (one set per point
+    allowed)."""
     what = "lengths (d1, d2, d3, d4, d5), e.g. (arm.d1, arm.d2, arm.d3, arm.d4, arm.d5)"
     if lengths is None:
         raise ShapeError(f"expected {what}, got None")

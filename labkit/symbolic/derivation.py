@@ -46,7 +46,8 @@ a_, b_, k_, pm_ = (dh.SYMBOLS[n] for n in ("a", "b", "k", "pm"))
 
 @dataclass(frozen=True)
 class Step:
-    """One step of the derivation: ``eq`` is the paper's equation number ("6"), ``name`` what it is."""
+    """One step of the derivation: ``eq`` is the paper's equation number ("6"), ``name`` what it
+    is."""
 
     eq: str
     name: str
@@ -226,7 +227,8 @@ def derivation() -> dict:
     add("15", "c23", sp.Eq(c23, sp.factor_terms(sol[x])))
     add("15", "s23", sp.Eq(s23, sp.factor_terms(sol[y])))
     add("15", "theta2", sp.atan2(s23, c23) - theta[2], "four values: 2 for theta1 x 2 for theta3")
-    # the four values: theta1 = phi makes c1 px + s1 py = +sqrt(px^2 + py^2), theta1 = phi - pi makes it -sqrt
+    # the four values: theta1 = phi makes c1 px + s1 py = +sqrt(px^2 + py^2), theta1 = phi - pi
+    # makes it -sqrt
     four = []
     for front in (1, -1):
         a_val = front * sp.sqrt(px**2 + py**2) - d1
@@ -312,7 +314,8 @@ def ik_expressions(as_latex: bool = False) -> dict:
     eq. (21) variant.
 
     >>> sorted(ik_expressions())
-    ['a', 'b', 'c23', 'k', 's23', 'theta1', 'theta2', 'theta3', 'theta4', 'theta5', 'theta6', 'theta6_row2']
+    ['a', 'b', 'c23', 'k', 's23', 'theta1', 'theta2', 'theta3', 'theta4', 'theta5', 'theta6',
+     'theta6_row2']
     """
     st = derivation()
     out = {

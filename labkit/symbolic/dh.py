@@ -127,7 +127,8 @@ def trans(x=0, y=0, z=0) -> sp.Matrix:
 
 
 def link_transform_modified(a, alpha, dd, th) -> sp.Matrix:
-    r"""Eq. (2), derived: :math:`{}^{i-1}T_i = R_x(\alpha_{i-1}) D_x(a_{i-1}) R_z(\theta_i) D_z(d_i)`.
+    r"""Eq. (2), derived:
+    :math:`{}^{i-1}T_i = R_x(\alpha_{i-1}) D_x(a_{i-1}) R_z(\theta_i) D_z(d_i)`.
 
     >>> a, al, dd, th = sp.symbols("a alpha d theta")
     >>> link_transform_modified(a, al, dd, th)[1, :]
@@ -165,7 +166,8 @@ def shorthand(expr):
 
 
 def expand_shorthand(expr):
-    r"""Replace :math:`c_{23}, s_{23}` by eq. (4), :math:`c_2 c_3 - s_2 s_3` and :math:`c_2 s_3 + s_2 c_3`.
+    r"""Replace :math:`c_{23}, s_{23}` by eq. (4), :math:`c_2 c_3 - s_2 s_3` and
+    :math:`c_2 s_3 + s_2 c_3`.
 
     >>> expand_shorthand(c23 + s23)
     c2*c3 + c2*s3 + c3*s2 - s2*s3
@@ -179,7 +181,8 @@ def expand_shorthand(expr):
 def link_matrices() -> dict:
     r"""The seven matrices of eq. (3) in shorthand, keyed ``"T01" .. "T56", "T67"``.
 
-    Each is :func:`link_transform_modified` of one DH row, with :math:`\theta_i = q_i + \text{offset}_i`.
+    Each is :func:`link_transform_modified` of one DH row, with
+    :math:`\theta_i = q_i + \text{offset}_i`.
     """
     out = {}
     for i, (a, al, dd, off) in enumerate(DH_ROWS):

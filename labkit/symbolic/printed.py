@@ -38,7 +38,10 @@ __all__ = ["Printed", "PRINTED", "by_key", "altered"]
 
 #: The sum of squares that eqs. (13) and (26) divide by 2 or 2 rho.
 _SQ = "((c1*px + s1*py - d1)**2 + pz**2 - d2**2 - d3**2 - d4**2)"
-_INV03 = "[[c1*c23, s1*c23, s23, -(d2*c3 + d1*c23)], [-c1*s23, -s1*s23, c23, (d2*s3 + d1*s23)], [s1, -c1, 0, 0], [0, 0, 0, 1]]"
+_INV03 = (
+    "[[c1*c23, s1*c23, s23, -(d2*c3 + d1*c23)], [-c1*s23, -s1*s23, c23, (d2*s3 + d1*s23)], "
+    "[s1, -c1, 0, 0], [0, 0, 0, 1]]"
+)
 _S5_POS = (("theta5", 0.05, 3.0916),)  # sin(theta5) > 0: (name, lo, hi)
 
 
@@ -118,21 +121,24 @@ PRINTED: tuple[Printed, ...] = (
         "1",
         "T(x,theta)",
         "first matrix",
-        "[[1, 0, 0, 0], [0, cos(theta), -sin(theta), 0], [0, sin(theta), cos(theta), 0], [0, 0, 0, 1]]",
+        "[[1, 0, 0, 0], [0, cos(theta), -sin(theta), 0], [0, sin(theta), cos(theta), 0], "
+        "[0, 0, 0, 1]]",
         "1:T(x,theta)",
     ),
     _m(
         "1",
         "T(y,theta)",
         "second matrix",
-        "[[cos(theta), 0, sin(theta), 0], [0, 1, 0, 0], [-sin(theta), 0, cos(theta), 0], [0, 0, 0, 1]]",
+        "[[cos(theta), 0, sin(theta), 0], [0, 1, 0, 0], [-sin(theta), 0, cos(theta), 0], "
+        "[0, 0, 0, 1]]",
         "1:T(y,theta)",
     ),
     _m(
         "1",
         "T(z,theta)",
         "third matrix",
-        "[[cos(theta), -sin(theta), 0, 0], [sin(theta), cos(theta), 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]",
+        "[[cos(theta), -sin(theta), 0, 0], [sin(theta), cos(theta), 0, 0], [0, 0, 1, 0], "
+        "[0, 0, 0, 1]]",
         "1:T(z,theta)",
     ),
     # ---- eq. (2): the modified DH link transform
@@ -140,8 +146,12 @@ PRINTED: tuple[Printed, ...] = (
         "2",
         "T(i-1,i)",
         "the link matrix",
-        "[[cos(theta_i), -sin(theta_i), 0, a_im1], [sin(theta_i)*cos(alpha_im1), cos(theta_i)*cos(alpha_im1), -sin(alpha_im1), -sin(alpha_im1)*d_i], "
-        "[sin(theta_i)*sin(alpha_im1), cos(theta_i)*sin(alpha_im1), cos(alpha_im1), cos(alpha_im1)*d_i], [0, 0, 0, 1]]",
+        "[[cos(theta_i), -sin(theta_i), 0, a_im1], "
+        "[sin(theta_i)*cos(alpha_im1), cos(theta_i)*cos(alpha_im1), "
+        "-sin(alpha_im1), -sin(alpha_im1)*d_i], "
+        "[sin(theta_i)*sin(alpha_im1), cos(theta_i)*sin(alpha_im1), "
+        "cos(alpha_im1), cos(alpha_im1)*d_i], "
+        "[0, 0, 0, 1]]",
         "2:T(i-1,i)",
     ),
     Printed(
@@ -205,8 +215,12 @@ PRINTED: tuple[Printed, ...] = (
         "0T6",
         "the product and its elements",
         "definition",
-        "T06 = T01*T12*T23*T34*T45*T56 = [[r11, r12, r13, px], [r21, r22, r23, py], [r31, r32, r33, pz], [0, 0, 0, 1]]",
-        note="defines r_ij and p_i as the elements of the product; the paper abbreviates 0T1 1T2 ... 5T6 as 0T1 T2 ... T6",
+        "T06 = T01*T12*T23*T34*T45*T56 = [[r11, r12, r13, px], [r21, r22, r23, py], "
+        "[r31, r32, r33, pz], [0, 0, 0, 1]]",
+        note=(
+            "defines r_ij and p_i as the elements of the product; "
+            "the paper abbreviates 0T1 1T2 ... 5T6 as 0T1 T2 ... T6"
+        ),
     ),
     # ---- eq. (6): the flange pose, element by element
     _e(
@@ -253,7 +267,8 @@ PRINTED: tuple[Printed, ...] = (
         "7",
         "0T7",
         "the product, right of the last '='",
-        "[[r12, -r11, r13, d5*r13 + px], [r22, -r21, r23, d5*r23 + py], [r32, -r31, r33, d5*r33 + pz], [0, 0, 0, 1]]",
+        "[[r12, -r11, r13, d5*r13 + px], [r22, -r21, r23, d5*r23 + py], "
+        "[r32, -r31, r33, d5*r33 + pz], [0, 0, 0, 1]]",
         "7:T07",
     ),
     # ---- eq. (8)
@@ -320,7 +335,10 @@ PRINTED: tuple[Printed, ...] = (
         "phi = atan2(py, px) - s1*px + c1*py =",
         reading=("phi = atan2(py, px)", "-s1*px + c1*py = 0"),
         where=(("phi", "atan2(py, px)"),),
-        note="two equations run together: the definition of phi and element (2,4) of eq. (10), whose right-hand side 0 is lost",
+        note=(
+            "two equations run together: the definition of phi and element (2,4) of eq. (10), "
+            "whose right-hand side 0 is lost"
+        ),
     ),
     Printed(
         "11",
@@ -479,7 +497,8 @@ PRINTED: tuple[Printed, ...] = (
         "16",
         "3T6",
         "line 1, left of the first '='",
-        "[[c4*c5*c6 - s4*s6, -c4*c5*s6 - s4*c6, c4*s5, d3], [s5*c6, -s5*s6, -c5, -d4], [s4*c5*c6 + c4*s6, -s4*c5*s6 + c4*c6, s4*s5, 0], [0, 0, 0, 1]]",
+        "[[c4*c5*c6 - s4*s6, -c4*c5*s6 - s4*c6, c4*s5, d3], [s5*c6, -s5*s6, -c5, -d4], "
+        "[s4*c5*c6 + c4*s6, -s4*c5*s6 + c4*c6, s4*s5, 0], [0, 0, 0, 1]]",
         "16:3T6",
     ),
     _m("16", "(0T3)^-1 (line 1)", "line 1, first factor", _INV03, "14:(0T3)^-1"),
@@ -498,7 +517,10 @@ PRINTED: tuple[Printed, ...] = (
         "line 2",
         "chain",
         "T46 = inv(T34) * inv(T03) * P",
-        note="the line ends in a dangling '=' whose right-hand side is never printed (eq. 21 prints 4T6)",
+        note=(
+            "the line ends in a dangling '=' whose right-hand side is never printed "
+            "(eq. 21 prints 4T6)"
+        ),
     ),
     # ---- eqs. (17)-(18): theta4
     _e("17", "line 1", "brace, row 1", "c1*c23*r13 + s1*c23*r23 + s23*r33 = c4*s5"),
@@ -509,15 +531,20 @@ PRINTED: tuple[Printed, ...] = (
         "the equation",
         "theta4 = atan2(s1*r13 - c1*r23, c1*c23*r13 + s1*c23*r23 + s23*r33)",
         domain=_S5_POS,
-        note="holds where sin(theta5) > 0; for sin(theta5) < 0 it gives theta4 + pi, the flipped wrist of eq. (25)",
+        note=(
+            "holds where sin(theta5) > 0; for sin(theta5) < 0 it gives theta4 + pi, "
+            "the flipped wrist of eq. (25)"
+        ),
     ),
     Printed(
         "18",
         "singular wrist",
         "text after (18)",
         "prose",
-        "theta5 = 0 时, 操作臂处于奇异位形, 此时关节轴 4 和关节轴 6 成一条直线 ... 检查 theta4 的正切值的 2 个变量是否趋近于零 "
-        "(at theta5 = 0 the arm is singular, axes 4 and 6 are collinear; detect it by both arguments of theta4's atan2 tending to 0)",
+        "theta5 = 0 时, 操作臂处于奇异位形, 此时关节轴 4 和关节轴 6 成一条直线 ... "
+        "检查 theta4 的正切值的 2 个变量是否趋近于零 "
+        "(at theta5 = 0 the arm is singular, axes 4 and 6 are collinear; detect it by both "
+        "arguments of theta4's atan2 tending to 0)",
         custom="singular_wrist",
     ),
     # ---- eqs. (19)-(20): theta6
@@ -529,8 +556,11 @@ PRINTED: tuple[Printed, ...] = (
         "the equation",
         "theta6 = atan2(c1*s23*r12 + s1*s23*r22 - c23*r32, -c1*s23*r11 - s1*s23*r21 + c23*r31)",
         domain=_S5_POS,
-        note="caveat, not an erratum: atan2(s5*s6, s5*c6) silently assumes sin(theta5) > 0; the flip (25) covers the other sign. "
-        "The kit's numeric IK takes theta6 from row 2 of eq. (21) instead, which stays right at sin(theta5) = 0",
+        note=(
+            "caveat, not an erratum: atan2(s5*s6, s5*c6) silently assumes sin(theta5) > 0; "
+            "the flip (25) covers the other sign. The kit's numeric IK takes theta6 from row 2 "
+            "of eq. (21) instead, which stays right at sin(theta5) = 0"
+        ),
     ),
     # ---- eqs. (21)-(22): theta5
     Printed(
@@ -582,7 +612,10 @@ PRINTED: tuple[Printed, ...] = (
         "the brace",
         "flip",
         "theta4_f = theta4 + 180*deg; theta5_f = -theta5; theta6_f = theta6 + 180*deg",
-        note="the paper marks the flipped angles with a dot (which usually means a time derivative); read them as primes",
+        note=(
+            "the paper marks the flipped angles with a dot "
+            "(which usually means a time derivative); read them as primes"
+        ),
     ),
     # ---- eq. (26): the summary
     Printed(
@@ -646,7 +679,8 @@ PRINTED: tuple[Printed, ...] = (
         "26",
         "theta5",
         "second brace, rows 8-9",
-        "theta5 = atan2((c1*c23*c4 + s1*s4)*r13 + (c4*s1*c23 - s4*c1)*r23 + s23*c4*r33, c1*s23*r13 + s1*s23*r23 - c23*r33)",
+        "theta5 = atan2((c1*c23*c4 + s1*s4)*r13 + (c4*s1*c23 - s4*c1)*r23 + s23*c4*r33, "
+        "c1*s23*r13 + s1*s23*r23 - c23*r33)",
         note="the printed '\\' at the line break is a continuation mark, not an operator",
     ),
     _a(

@@ -1,4 +1,5 @@
-"""Typical wrong answers fail their check with the matching hint (issue 9: at least two per exercise).
+"""Typical wrong answers fail their check with the matching hint (issue 9: at least two per
+exercise).
 
 Each wrong answer below is what a student plausibly writes; the test asserts the check fails
 and that its hint names the mistake (a fragment of the hint text is enough).
@@ -663,7 +664,8 @@ def test_all_nan_answers_alone_do_not_name_a_mistake():
 
 
 def _captured_checks(monkeypatch):
-    """Every exercise's cases, reference, mistakes, compare and postprocess, as its check passes them to run_check."""
+    """Every exercise's cases, reference, mistakes, compare and postprocess, as its check passes
+    them to run_check."""
     import importlib
 
     from labkit.checks import _core
@@ -693,7 +695,8 @@ def _captured_checks(monkeypatch):
 
 
 def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
-    """A student who makes exactly a predicted mistake is told that mistake (none is shadowed by another)."""
+    """A student who makes exactly a predicted mistake is told that mistake (none is shadowed by
+    another)."""
     from labkit.checks._core import run_check
 
     captured = _captured_checks(monkeypatch)
@@ -711,7 +714,8 @@ def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
 
 
 def test_rig_checks_use_the_rigs_own_numbers():
-    """labkit.checks.rig copies two bench numbers (checks load without PyBullet): they must match."""
+    """labkit.checks.rig copies two bench numbers (checks load without PyBullet): they must
+    match."""
     from labkit.checks import rig as rig_checks
     from labkit.sim.bench import DEFAULT_LAYOUT
     from labkit.sim.perception import PEPPER_AXIS_HEIGHT

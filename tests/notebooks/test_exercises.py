@@ -1,4 +1,5 @@
-"""The exercise machinery: exercises/ is generated from notebooks/, solutions pass, stubs fail, grading works.
+"""The exercise machinery: exercises/ is generated from notebooks/, solutions pass, stubs fail,
+grading works.
 
 Exercise notebooks are not run by nbval (their stubs raise); they are tested here: every solution
 cell of notebooks/ and every stub cell of exercises/ is executed on its own (after the notebook's
@@ -111,10 +112,9 @@ def test_stubs_are_not_attempted(path):
 def test_strip_solutions_keeps_indentation_and_rejects_bad_markers():
     src = "x = 1\ndef f():\n    ### BEGIN SOLUTION\n    return 2\n    ### END SOLUTION\ny = 3"
     out, n = strip_solutions(src)
-    assert (
-        n == 1
-        and out
-        == 'x = 1\ndef f():\n    # YOUR CODE HERE\n    raise NotImplementedError("write your solution here")\ny = 3'
+    assert n == 1 and out == (
+        "x = 1\ndef f():\n    # YOUR CODE HERE\n"
+        '    raise NotImplementedError("write your solution here")\ny = 3'
     )
     for bad in ("### END SOLUTION", "### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION"):
         with pytest.raises(ExerciseFormatError):
@@ -133,7 +133,10 @@ def _student_notebook(path, cells):
 
 IMPORTS = "import numpy as np\nfrom labkit import checks"
 GOOD = "def depth_error(Z, f, baseline, dd):\n    return Z**2 * dd / (f * baseline)"
-WRONG = "def depth_from_pixels(u_left, u_right, f, baseline):\n    return f * baseline / (u_right - u_left)"
+WRONG = (
+    "def depth_from_pixels(u_left, u_right, f, baseline):\n"
+    "    return f * baseline / (u_right - u_left)"
+)
 
 
 def test_grade_end_to_end(tmp_path):

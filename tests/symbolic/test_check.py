@@ -1,4 +1,5 @@
-"""The check of the printed paper: the known errata, exactly; altered transcriptions; determinism."""
+"""The check of the printed paper: the known errata, exactly; altered transcriptions;
+determinism."""
 
 import dataclasses
 import re
