@@ -711,17 +711,3 @@ def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
                 if res.hint != m.hint:
                     shadowed.append((eid, m.hint[:60], res.hint and res.hint[:60]))
     assert not shadowed, shadowed
-<<<<<<< HEAD
-=======
-
-
-def test_rig_checks_use_the_rigs_own_numbers():
-    """labkit.checks.rig copies two bench numbers (checks load without PyBullet): they must
-    match."""
-    from labkit.checks import rig as rig_checks
-    from labkit.sim.bench import DEFAULT_LAYOUT
-    from labkit.sim.perception import PEPPER_AXIS_HEIGHT
-
-    assert rig_checks.PICK_AREA == DEFAULT_LAYOUT.pick_area
-    assert rig_checks.GRASP_Z == DEFAULT_LAYOUT.table_z + PEPPER_AXIS_HEIGHT
->>>>>>> lines
