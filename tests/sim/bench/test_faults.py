@@ -39,5 +39,6 @@ def test_experiment_cli_offers_every_registered_flag_with_its_type():
     actions = {a.option_strings[0]: a for a in exp._actions if a.option_strings}
     for spec in FAULTS:
         assert spec.flag in actions, spec.flag
-        assert actions[spec.flag].type is spec.kind
+        # the option parses a level into the registry's kind (through labkit._cli's checked types)
+        assert type(actions[spec.flag].type("2")) is spec.kind
     assert cli._faults(exp.parse_args(["--clutter", "2"])) == {"n_distractors": 2}
