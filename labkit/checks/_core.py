@@ -26,6 +26,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from labkit.kinematics.rotations import wrap_angle
+
 __all__ = [
     "RESULTS_ENV",
     "Exercise",
@@ -206,7 +208,7 @@ def close_angles(atol: float = 1e-9, period: float = 2 * math.pi) -> Callable:
         g, e = _as_answer(got), _as_answer(expected)
         if g is None or e is None or g.shape != e.shape or not np.all(np.isfinite(g)):
             return False
-        d = np.remainder(g - e + period / 2, period) - period / 2
+        d = wrap_angle(g - e, period)
         return bool(np.all(np.abs(d) <= atol))
 
     return compare

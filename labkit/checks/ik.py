@@ -8,6 +8,7 @@ import numpy as np
 
 from labkit.checks._core import Case, Mistake, close_angles, exercise, run_check
 from labkit.kinematics import SEED_ARM
+from labkit.kinematics.rotations import wrap_angle
 
 __all__ = [
     "check_theta1",
@@ -78,7 +79,7 @@ def _theta3_cases(arm=SEED_ARM):
 def _only_phi(g, e, px, py):
     g = np.ravel(np.asarray(g, float))
     phi = math.atan2(py, px)
-    d = np.remainder(g - phi + math.pi, 2 * math.pi) - math.pi
+    d = wrap_angle(g - phi)
     return g.size >= 1 and np.all(np.abs(d) < ANGLE_TOL)
 
 

@@ -25,7 +25,15 @@ from labkit.kinematics.dh import (
     rot_z,
     trans,
 )
-from labkit.kinematics.rotations import angle_between, matrix_from_rotvec, rotvec_from_matrix
+from labkit.kinematics.rotations import (
+    angle_between,
+    matrix_from_quat_xyzw,
+    matrix_from_rotvec,
+    quat_xyzw_from_matrix,
+    rotvec_from_matrix,
+    slerp,
+    wrap_angle,
+)
 from labkit.kinematics.seed_arm import SEED_ARM
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
@@ -34,7 +42,6 @@ from labkit.kinematics.trajectory import (
     concatenate,
     minimum_duration,
     quintic,
-    slerp,
     trapezoidal,
 )
 
@@ -57,6 +64,9 @@ __all__ = [
     "matrix_from_rotvec",
     "rotvec_from_matrix",
     "angle_between",
+    "quat_xyzw_from_matrix",
+    "matrix_from_quat_xyzw",
+    "wrap_angle",
     "CONTROL_RATE_HZ",
     "JointTrajectory",
     "trapezoidal",

@@ -74,6 +74,7 @@ _TWO_PI = 2.0 * math.pi
 
 @njit(cache=True, inline="always")
 def _wrap(x):
+    # the compiled twin of rotations.wrap_angle(x, include_upper=True): (-pi, pi]
     y = x % _TWO_PI
     if y > math.pi:
         y -= _TWO_PI

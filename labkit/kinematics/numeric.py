@@ -38,6 +38,7 @@ from labkit._validate import as_joints, as_poses
 from labkit.errors import ConfigurationError
 from labkit.kinematics._kernels import _fk_one, _jacobian_one
 from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, _shift_into_limits, _wrap
+from labkit.kinematics.rotations import NEAR_PI, SMALL_ANGLE
 
 __all__ = ["NumericIKResult", "ik_numeric"]
 
@@ -108,10 +109,10 @@ def _pose_error(T, Rt, pt, e):
     sn = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
     cs = 0.5 * (m00 + m11 + m22 - 1.0)
     th = math.atan2(sn, cs)
-    if th < 1e-6:
+    if th < SMALL_ANGLE:  # the compiled twin of rotations.rotvec_from_matrix
         f = 0.5 + th * th / 12.0
         e[3], e[4], e[5] = f * vx, f * vy, f * vz
-    elif th < math.pi - 1e-4:
+    elif th < math.pi - NEAR_PI:
         f = th / (2.0 * sn)
         e[3], e[4], e[5] = f * vx, f * vy, f * vz
     else:  # near pi: axis from the symmetric part (R + I) / 2

@@ -52,10 +52,10 @@ from typing import Sequence
 
 import numpy as np
 
-from labkit._validate import as_float_array, as_joints, as_poses
+from labkit._validate import as_joints, as_poses
 from labkit.errors import ConfigurationError, JointLimitError, TrajectoryError
 from labkit.kinematics.closed_form import LIMIT_TOL
-from labkit.kinematics.rotations import angle_between, matrix_from_rotvec, rotvec_from_matrix
+from labkit.kinematics.rotations import angle_between, rotvec_from_matrix, slerp, wrap_angle
 
 __all__ = [
     "CONTROL_RATE_HZ",
@@ -456,41 +456,6 @@ def quintic(
     return _from_profile(q0, q1, t, *_quintic_profile(t, T), T, rate)
 
 
-# -- rotations (the exp/log maps live in labkit.kinematics.rotations) --------------------------
-def slerp(R0, R1, s) -> np.ndarray:
-    r"""Rotation(s) a fraction ``s`` of the way from ``R0`` to ``R1`` along the shortest arc.
-
-    .. math:: R(s) = R_0 \exp\!\left(s \log(R_0^\top R_1)\right)
-
-    the matrix form of quaternion slerp: constant angular velocity about a fixed axis
-    (:math:`\omega = R_0\, r\, \dot s` in the base frame, :math:`r = \log(R_0^\top R_1)`).
-
-    Parameters
-    ----------
-    R0, R1 : array_like, shape (3, 3)
-        Rotation matrices.
-    s : array_like, shape (...)
-        Fractions, usually in [0, 1].
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from labkit.kinematics import rot_z
-    >>> R = slerp(np.eye(3), rot_z(np.pi / 2)[:3, :3], [0.0, 0.5, 1.0])
-    >>> bool(np.allclose(R[1], rot_z(np.pi / 4)[:3, :3])), bool(np.allclose(R[2], rot_z(np.pi / 2)[:3, :3]))
-    (True, True)
-    """
-    R0 = as_float_array(R0, "R0", (3, 3))
-    R1 = as_float_array(R1, "R1", (3, 3))
-    r = rotvec_from_matrix(R0.T @ R1)
-    s = np.asarray(s, dtype=np.float64)
-    return R0 @ matrix_from_rotvec(s[..., None] * r)
-
-
 # -- Cartesian lines ---------------------------------------------------------------------------
 def cartesian_line(
     arm,
@@ -744,14 +709,10 @@ def _walk_branches(qs: np.ndarray, valid: np.ndarray, q_start: np.ndarray) -> np
             # only q4 + q6 is determined (R_36 depends on it alone when q5 = 0): keep q4
             total = cur[3] + cur[5]
             cur[3] = prev[3]
-            cur[5] = prev[5] + _wrap(total - prev[3] - prev[5])
+            cur[5] = prev[5] + wrap_angle(total - prev[3] - prev[5])
         q[k] = cur
         prev = cur
     return q
-
-
-def _wrap(x):
-    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
 
 
 # -- chaining ----------------------------------------------------------------------------------

@@ -38,6 +38,7 @@ import numpy as np
 import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
+from labkit.kinematics.rotations import wrap_angle
 from labkit.symbolic import codegen, dh
 from labkit.symbolic.derivation import derivation
 from labkit.symbolic.printed import PRINTED, Printed
@@ -215,7 +216,8 @@ def _np_matrix(M, values, n) -> np.ndarray:
 
 
 def _wrap(x):
-    return np.abs(np.angle(np.exp(1j * x)))
+    """How far apart angles of difference ``x`` are, modulo 2 pi, in [0, pi]."""
+    return np.abs(wrap_angle(x))
 
 
 # ------------------------------------------------------------------------------------------

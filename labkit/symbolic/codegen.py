@@ -34,6 +34,7 @@ import sympy as sp
 
 from labkit._validate import as_joints, as_poses
 from labkit.errors import NonFiniteError, ShapeError
+from labkit.kinematics.rotations import wrap_angle
 from labkit.symbolic import dh
 from labkit.symbolic.derivation import fk_expressions, ik_expressions
 
@@ -113,11 +114,6 @@ def _ik():
     return f
 
 
-def _wrap(x):
-    y = np.mod(x, 2 * np.pi)
-    return np.where(y > np.pi, y - 2 * np.pi, y)
-
-
 def joints_from_pose(T, lengths) -> tuple[np.ndarray, np.ndarray]:
     """All 8 IK branches of flange pose(s) ``(..., 4, 4)`` by the lambdified eq. (26).
 
@@ -136,7 +132,7 @@ def joints_from_pose(T, lengths) -> tuple[np.ndarray, np.ndarray]:
     phi = np.arctan2(py, px)  # eq. (11)
     with np.errstate(invalid="ignore"):
         for shoulder in (0, 1):
-            th1 = _wrap(phi - shoulder * np.pi)
+            th1 = wrap_angle(phi - shoulder * np.pi, include_upper=True)
             c1, s1 = np.cos(th1), np.sin(th1)
             k = f["k"](c1, s1, px, py, pz, d1, d2, d3, d4)
             ok = np.abs(k) <= 1.0 + 1e-12
@@ -158,6 +154,6 @@ def joints_from_pose(T, lengths) -> tuple[np.ndarray, np.ndarray]:
                     else:
                         w = (th4, th5, th6)
                     row = np.stack([th1, th2, th3, *w], axis=-1)
-                    q[..., b, :] = np.where(ok[..., None], _wrap(row), 0.0)
+                    q[..., b, :] = np.where(ok[..., None], wrap_angle(row, include_upper=True), 0.0)
                     valid[..., b] = ok
     return q, valid

@@ -40,7 +40,6 @@ __all__ = [
     "ARM_COLOURS",
     "TRIAD_SCALE",
     "N_FRAMES",
-    "quaternion_xyzw_from_matrix",
     "finger_box_size",
 ]
 
@@ -266,58 +265,3 @@ def text_label(text: str, height: float = 0.08, font_size: int = 48):
         {"type": "_text", "text": str(text), "font_size": int(font_size), "font_face": "sans-serif"}
     )
     return _Sprite(_SpriteMaterial(tex), height)
-
-
-def quaternion_xyzw_from_matrix(R) -> np.ndarray:
-    r"""Unit quaternions ``(x, y, z, w)`` (three.js order) of rotation matrices ``R`` (..., 3, 3).
-
-    Shepperd's method: of :math:`4w^2 = 1 + \operatorname{tr} R` and
-    :math:`4x^2 = 1 + r_{00} - r_{11} - r_{22}` (and y, z alike) take the largest, which is at least
-    1/4, and get the other three from the off-diagonal sums and differences, so half turns come out
-    right. The sign is chosen with :math:`w \ge 0`.
-
-    References
-    ----------
-    S. W. Shepperd, "Quaternion from rotation matrix", J. Guidance and Control 1(3), 1978.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from labkit.kinematics import rot_z, rot_x
-    >>> quaternion_xyzw_from_matrix(rot_z(np.pi / 2)[:3, :3]).round(6) + 0.0
-    array([0.      , 0.      , 0.707107, 0.707107])
-    >>> R = (rot_z(-np.pi / 4) @ rot_x(np.pi) @ rot_z(np.pi / 4))[:3, :3]   # a half turn about (1, -1, 0)
-    >>> quaternion_xyzw_from_matrix(R).round(6) + 0.0
-    array([ 0.707107, -0.707107,  0.      ,  0.      ])
-    """
-    R = np.asarray(R, dtype=np.float64)
-    r = [[R[..., i, j] for j in range(3)] for i in range(3)]
-    d = np.stack([r[0][0] + r[1][1] + r[2][2], r[0][0], r[1][1], r[2][2]], axis=-1)
-    k = np.argmax(d, axis=-1)
-    big = np.stack(
-        [
-            1 + d[..., 0],
-            1 + 2 * d[..., 1] - d[..., 0],
-            1 + 2 * d[..., 2] - d[..., 0],
-            1 + 2 * d[..., 3] - d[..., 0],
-        ],
-        axis=-1,
-    )
-    s = 2.0 * np.sqrt(
-        np.maximum(np.take_along_axis(big, k[..., None], axis=-1)[..., 0], 0.25)
-    )  # = 4 * largest
-    a, b, c = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]  # 4w(x, y, z)
-    e, f, h = r[0][1] + r[1][0], r[0][2] + r[2][0], r[1][2] + r[2][1]  # 4xy, 4xz, 4yz
-    # rows: (x, y, z, w) * 4 * (w, x, y, z)[k], one row per choice of the largest
-    cand = np.stack(
-        [
-            np.stack([a, b, c, s * s / 4], axis=-1),
-            np.stack([s * s / 4, e, f, a], axis=-1),
-            np.stack([e, s * s / 4, h, b], axis=-1),
-            np.stack([f, h, s * s / 4, c], axis=-1),
-        ],
-        axis=-2,
-    )
-    quat = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :] / s[..., None]
-    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-    return np.where(quat[..., 3:] < 0, -quat, quat)

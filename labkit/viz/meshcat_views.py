@@ -29,6 +29,7 @@ import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
 from labkit.errors import ConfigurationError, ShapeError
+from labkit.kinematics.rotations import quat_xyzw_from_matrix
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
     ARM_COLOURS,
@@ -39,7 +40,6 @@ from labkit.viz.geometry import (
     finger_box_size,
     finger_offsets,
     material,
-    quaternion_xyzw_from_matrix,
     text_label,
 )
 from labkit.viz.mpl import frustum_corners, trajectory_arrays
@@ -326,7 +326,7 @@ def _clip(T_seq, frames) -> meshcat.animation.AnimationClip:
     A = meshcat.animation
     frames = [int(f) for f in frames]
     pos = T_seq[:, :3, 3].tolist()
-    quat = quaternion_xyzw_from_matrix(T_seq[:, :3, :3]).tolist()
+    quat = quat_xyzw_from_matrix(T_seq[:, :3, :3]).tolist()
     return A.AnimationClip(
         tracks={
             "position": A.AnimationTrack("position", "vector3", frames, pos),

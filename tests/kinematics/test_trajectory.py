@@ -9,7 +9,7 @@ import pytest
 
 from labkit.errors import ConfigurationError, JointLimitError, ShapeError, TrajectoryError
 from labkit.kinematics import SEED_ARM as ARM
-from labkit.kinematics import rot_x, rot_z
+from labkit.kinematics import rot_x, rot_z, slerp
 from labkit.kinematics.closed_form import LIMIT_TOL
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
@@ -18,7 +18,6 @@ from labkit.kinematics.trajectory import (
     concatenate,
     minimum_duration,
     quintic,
-    slerp,
     trapezoidal,
 )
 
@@ -232,29 +231,6 @@ def test_concatenate_errors():
     )
     with pytest.raises(TrajectoryError, match="velocity would jump"):
         concatenate([a, moving])
-
-
-# -- rotations ------------------------------------------------------------------------------------
-def test_slerp():
-    R0 = rot_x(0.4)[:3, :3]
-    R1 = R0 @ rot_z(2.0)[:3, :3]
-    R = slerp(R0, R1, np.linspace(0, 1, 5))
-    assert np.allclose(R[0], R0, atol=1e-14) and np.allclose(R[-1], R1, atol=1e-14)
-    assert np.allclose(R[2], R0 @ rot_z(1.0)[:3, :3], atol=1e-14)
-    # almost a half turn: still the shortest way, still reaches the end
-    R2 = R0 @ rot_z(np.pi - 1e-9)[:3, :3]
-    assert np.allclose(slerp(R0, R2, 1.0), R2, atol=1e-8)
-    # within 1e-6 rad of a half turn the axis comes from R + I, its sign from R - R^T
-    for angle in (np.pi - 1e-7, -(np.pi - 1e-7)):
-        R4 = R0 @ rot_z(angle)[:3, :3]
-        assert np.allclose(slerp(R0, R4, 0.5), R0 @ rot_z(angle / 2)[:3, :3], atol=1e-6)
-    # exactly a half turn: either way round is shortest; it must still end at R3
-    R3 = R0 @ rot_x(np.pi)[:3, :3]
-    assert np.allclose(slerp(R0, R3, 1.0), R3, atol=1e-12)
-    half = slerp(R0, R3, 0.5)
-    assert any(
-        np.allclose(half, R0 @ rot_x(a)[:3, :3], atol=1e-12) for a in (np.pi / 2, -np.pi / 2)
-    )
 
 
 # -- Cartesian lines ------------------------------------------------------------------------------

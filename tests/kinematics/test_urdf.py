@@ -13,6 +13,7 @@ from labkit._assets import asset_path
 from labkit.cli import main as labkit_main
 from labkit.errors import ConfigurationError
 from labkit.kinematics import SEED_ARM, Arm, link_transform_modified, rot_x, rot_y, rot_z
+from labkit.kinematics.rotations import matrix_from_quat_xyzw
 from labkit.kinematics.urdf import (
     JOINT_NAMES,
     LINK_MASSES,
@@ -36,19 +37,6 @@ POS_TOL = 1e-7
 ROT_TOL = 2e-6
 
 
-def matrix_from_quaternion(xyzw) -> np.ndarray:
-    """Rotation of PyBullet's (x, y, z, w) quaternion, in double precision (PyBullet's own
-    getMatrixFromQuaternion adds ~2e-7 of single-precision error)."""
-    x, y, z, w = xyzw
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 @pytest.fixture
 def bullet():
     client = BulletClient(connection_mode=pybullet.DIRECT)
@@ -64,7 +52,7 @@ def link_frames(client, body, q) -> np.ndarray:
     T = np.tile(np.eye(4), (7, 1, 1))
     for k, st in enumerate(states):
         T[k, :3, 3] = st[4]  # worldLinkFramePosition: the URDF link frame, not the centre of mass
-        T[k, :3, :3] = matrix_from_quaternion(st[5])
+        T[k, :3, :3] = matrix_from_quat_xyzw(st[5])  # double precision, unlike PyBullet's own
     return T
 
 

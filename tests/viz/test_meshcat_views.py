@@ -7,6 +7,7 @@ import pytest
 
 from labkit.errors import ConfigurationError, NotARotationError, ShapeError
 from labkit.kinematics import SEED_ARM, trapezoidal
+from labkit.kinematics.rotations import quat_xyzw_from_matrix
 from labkit.viz import (
     animate_trajectory,
     frame_poses,
@@ -21,7 +22,6 @@ from labkit.viz import (
     static_visualizer,
 )
 from labkit.viz.cli import DEFAULT_IK_Q
-from labkit.viz.geometry import quaternion_xyzw_from_matrix
 from tests.viz.test_static import commands_in, transform_of
 
 
@@ -101,7 +101,7 @@ def test_trajectory_animation_starts_and_ends_where_the_move_does():
     assert np.allclose(pos.values[0], SEED_ARM.fk_tool(q0)[:3, 3]) and np.allclose(
         pos.values[-1], SEED_ARM.fk_tool(q1)[:3, 3]
     )
-    assert np.allclose(quat.values[-1], quaternion_xyzw_from_matrix(SEED_ARM.fk_tool(q1)[:3, :3]))
+    assert np.allclose(quat.values[-1], quat_xyzw_from_matrix(SEED_ARM.fk_tool(q1)[:3, :3]))
     cmds = commands_in(vis.static_html())
     (set_anim,) = [c for c in cmds if c["type"] == "set_animation"]
     assert {a["path"] for a in set_anim["animations"]} >= {
@@ -264,24 +264,6 @@ def test_replay_reads_a_saved_npz(tmp_path):
 def test_show_arm_checks_its_input():
     with pytest.raises(ShapeError, match="one configuration"):
         show_arm(static_visualizer(), np.zeros((2, 6)))
-
-
-def test_quaternions_match_meshcats_and_survive_half_turns():
-    from labkit.viz._meshcat import meshcat
-
-    tf = meshcat.transformations
-    rng = np.random.default_rng(7)
-    R = np.array([tf.random_rotation_matrix(rng.random(3))[:3, :3] for _ in range(200)])
-    axes = rng.normal(size=(50, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    half = 2 * axes[:, :, None] * axes[:, None, :] - np.eye(3)  # rotation by pi about each axis
-    R = np.concatenate([R, half, np.eye(3)[None]])
-    q = quaternion_xyzw_from_matrix(R)
-    ref = np.array(
-        [tf.quaternion_from_matrix(np.pad(r, (0, 1)) + np.diag([0, 0, 0, 1.0])) for r in R]
-    )[:, [1, 2, 3, 0]]
-    same = np.minimum(np.abs(q - ref).max(axis=1), np.abs(q + ref).max(axis=1))
-    assert same.max() < 1e-9
 
 
 def test_scene_choice_follows_labkit_viewer(monkeypatch):
