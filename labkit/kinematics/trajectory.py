@@ -54,7 +54,7 @@ import numpy as np
 
 from labkit._validate import as_joints, as_poses
 from labkit.errors import ConfigurationError, JointLimitError, TrajectoryError
-from labkit.kinematics.closed_form import LIMIT_TOL
+from labkit.kinematics.closed_form import LIMIT_TOL, SINGULAR_WRIST_EPS
 from labkit.kinematics.rotations import angle_between, rotvec_from_matrix, slerp, wrap_angle
 
 __all__ = [
@@ -95,10 +95,6 @@ SLOW_DOWN_MARGIN = 1.01
 
 #: How far (m, and rad) ``T_start`` may be from the FK of ``q_start``.
 START_POSE_TOL = 1e-6
-
-#: Below this :math:`|\sin q_5|` a sample of a Cartesian line is at the singular wrist: only
-#: :math:`q_4 + q_6` is determined, and the line keeps :math:`q_4` from the previous sample.
-WRIST_SINGULAR_EPS = 1e-9
 
 #: Largest joint mismatch (rad) and velocity mismatch (rad/s) where :func:`concatenate` joins segments.
 JOIN_TOL = 1e-9
@@ -705,7 +701,7 @@ def _walk_branches(qs: np.ndarray, valid: np.ndarray, q_start: np.ndarray) -> np
     for k in range(1, m):
         d = np.where(valid[k], ((qs[k] - prev) ** 2).sum(axis=-1), np.inf)
         cur = qs[k, int(np.argmin(d))].copy()
-        if abs(np.sin(cur[4])) < WRIST_SINGULAR_EPS:
+        if abs(np.sin(cur[4])) < SINGULAR_WRIST_EPS:  # the IK kernel chose q4 there
             # only q4 + q6 is determined (R_36 depends on it alone when q5 = 0): keep q4
             total = cur[3] + cur[5]
             cur[3] = prev[3]
