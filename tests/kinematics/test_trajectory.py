@@ -13,6 +13,7 @@ from labkit.kinematics import rot_x, rot_z, slerp
 from labkit.kinematics.closed_form import LIMIT_TOL
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
+    MAX_SAMPLES,
     JointTrajectory,
     cartesian_line,
     concatenate,
@@ -198,6 +199,46 @@ def test_scalar_and_custom_limits():
 def test_bad_input(profile, kwargs, error, match):
     with pytest.raises(error, match=match):
         PROFILES[profile](**kwargs)
+
+
+def test_a_rate_too_high_is_refused_before_anything_is_allocated():
+    """Issue 18: rate=1e9 used to allocate past 6 GB; now the message gives the count and limit."""
+    import tracemalloc
+
+    q1 = np.array([1.0, 0.5, 1.0, 0.0, 0.8, 0.0])
+    T0 = ARM.fk_tool(Q_FRONT)
+    T1 = T0.copy()
+    T1[2, 3] -= 0.10
+    calls = [
+        lambda: trapezoidal(np.zeros(6), q1, rate=1e9),
+        lambda: quintic(np.zeros(6), q1, rate=1e9),
+    ]
+    calls.append(lambda: cartesian_line(ARM, T0, T1, Q_FRONT, rate=1e9))
+    for call in calls:
+        tracemalloc.start()
+        try:
+            with pytest.raises(
+                ConfigurationError,
+                match=r"needs \d\.\d+e\+0\d samples, more than "
+                rf"MAX_SAMPLES = {MAX_SAMPLES}; sample it at a lower rate",
+            ):
+                call()
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert peak < 2**20  # under 1 MB: nothing sized by the sample count was allocated
+
+
+def test_the_sample_limit_is_the_count_of_samples(monkeypatch):
+    from labkit.kinematics.trajectory import profiles
+
+    tr = trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)  # 2 s: 21 samples
+    assert len(tr) == 21
+    monkeypatch.setattr(profiles, "MAX_SAMPLES", 22)  # room for 20 ticks, t = 0 and an odd end
+    assert len(trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)) == 21
+    monkeypatch.setattr(profiles, "MAX_SAMPLES", 21)
+    with pytest.raises(ConfigurationError, match="MAX_SAMPLES = 21"):
+        trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)
 
 
 def test_minimum_duration_unknown_profile():

@@ -1,4 +1,4 @@
-r"""Trajectories: synchronised joint-space moves and straight Cartesian lines, sampled at a control rate.
+r"""Joint-space moves: the trapezoidal and quintic time laws, the sampled :class:`JointTrajectory`.
 
 Every move here is *rest to rest* and follows one normalised profile :math:`s(t)`,
 :math:`s(0) = 0`, :math:`s(T) = 1`, shared by all joints:
@@ -10,8 +10,9 @@ Every move here is *rest to rest* and follows one normalised profile :math:`s(t)
     \ddot q(t) = (q_1 - q_0)\, \ddot s(t),
 
 so every joint starts and stops at the same instants and the arm moves along the straight line
-from :math:`q_0` to :math:`q_1` in joint space. With :math:`D_j = |q_{1,j} - q_{0,j}|` and per-joint
-limits :math:`|\dot q_j| \le v_j`, :math:`|\ddot q_j| \le a_j`, the limits on the common profile are
+from :math:`q_0` to :math:`q_1` in joint space. With :math:`D_j = |q_{1,j} - q_{0,j}|` and
+per-joint limits :math:`|\dot q_j| \le v_j`, :math:`|\ddot q_j| \le a_j`, the limits on the common
+profile are
 
 .. math::
 
@@ -22,14 +23,12 @@ limits :math:`|\dot q_j| \le v_j`, :math:`|\ddot q_j| \le a_j`, the limits on th
 and the fastest profile under them gives the minimum duration of a synchronised move
 (:func:`trapezoidal`, :func:`quintic`; the derivations are in their docstrings). Joints timed
 independently could each finish sooner, but they would not move together along one line.
-
-:func:`cartesian_line` moves the tool along a straight segment (position linear, orientation by
-slerp), timed by a trapezoid on the path parameter and converted to joints with the closed-form IK
-of eqs. (8)-(26), branch by branch. :func:`concatenate` chains segments.
+:func:`concatenate` chains moves.
 
 Samples are taken at the control rate, :data:`CONTROL_RATE_HZ` = 240 Hz by default (PyBullet's
 default time step), at :math:`t_k = k / \text{rate}`, plus the end time :math:`T` if it does not
-fall on a tick, so the last sample is always exactly :math:`q_1`.
+fall on a tick, so the last sample is always exactly :math:`q_1`. A move is refused before
+anything is allocated if it would need more than :data:`MAX_SAMPLES` samples.
 
 Examples
 --------
@@ -52,29 +51,27 @@ from typing import Sequence
 
 import numpy as np
 
-from labkit._validate import as_joints, as_poses
+from labkit._validate import as_joints
 from labkit.errors import ConfigurationError, JointLimitError, TrajectoryError
-from labkit.kinematics.closed_form import LIMIT_TOL, SINGULAR_WRIST_EPS
-from labkit.kinematics.rotations import angle_between, rotvec_from_matrix, slerp, wrap_angle
+from labkit.kinematics.closed_form import LIMIT_TOL
 
 __all__ = [
     "CONTROL_RATE_HZ",
-    "MAX_JOINT_STEP_RAD",
-    "DEFAULT_V_LIN",
-    "DEFAULT_A_LIN",
-    "DEFAULT_W_MAX",
-    "DEFAULT_DW_MAX",
+    "MAX_SAMPLES",
     "JointTrajectory",
     "minimum_duration",
     "trapezoidal",
     "quintic",
-    "cartesian_line",
     "concatenate",
-    "slerp",
 ]
 
 #: Control rate (Hz) at which trajectories are sampled: PyBullet's default time step is 1/240 s.
 CONTROL_RATE_HZ = 240.0
+
+#: Most samples one move may have (over an hour at 240 Hz; a trapezoidal move holds about 230
+#: bytes per sample while it is built, a Cartesian line about 1 kB). A longer move or a higher
+#: rate is refused with a :class:`~labkit.errors.ConfigurationError` before any allocation.
+MAX_SAMPLES = 10**6
 
 #: A move whose largest joint displacement is below this (rad) is a zero-length move.
 ZERO_MOVE_RAD = 1e-12
@@ -82,32 +79,12 @@ ZERO_MOVE_RAD = 1e-12
 #: Sample times closer than this (s) to the end time are snapped onto it.
 TIME_EPS = 1e-9
 
-#: Largest joint step (rad) between two samples of a Cartesian line before the IK is taken to have
-#: jumped branches (a singularity or a joint wrapping at +-pi). At 240 Hz it is 48 rad/s, 7 times
-#: the fastest joint's speed limit; raise it if you sample at a much lower rate.
-MAX_JOINT_STEP_RAD = 0.2
-
-#: Relative slack allowed on the joint speed and acceleration limits of a Cartesian line (rounding).
-LIMIT_RTOL = 1e-6
-
-#: Extra slow-down suggested when a Cartesian line is too fast (samples fall differently).
-SLOW_DOWN_MARGIN = 1.01
-
-#: How far (m, and rad) ``T_start`` may be from the FK of ``q_start``.
-START_POSE_TOL = 1e-6
-
-#: Largest joint mismatch (rad) and velocity mismatch (rad/s) where :func:`concatenate` joins segments.
+#: Largest joint mismatch (rad) and velocity mismatch (rad/s) where :func:`concatenate` joins
+#: segments.
 JOIN_TOL = 1e-9
 
-#: Default Cartesian limits: linear speed (m/s), linear acceleration (m/s^2), angular speed
-#: (rad/s) and angular acceleration (rad/s^2) of the tool. Near the front of the seed arm's
-#: work area 1 m/s^2 of the tool already asks about 10 rad/s^2 of the elbow (limit 8), hence 0.5.
-DEFAULT_V_LIN = 0.25
-DEFAULT_A_LIN = 0.5
-DEFAULT_W_MAX = 1.0
-DEFAULT_DW_MAX = 2.0
-
-#: Peak of :math:`ds/d\tau` and of :math:`|d^2s/d\tau^2|` of the quintic :math:`10\tau^3 - 15\tau^4 + 6\tau^5`.
+#: Peak of :math:`ds/d\tau` and of :math:`|d^2s/d\tau^2|` of the quintic
+#: :math:`10\tau^3 - 15\tau^4 + 6\tau^5`.
 QUINTIC_PEAK_VEL = 1.875
 QUINTIC_PEAK_ACC = 10.0 / np.sqrt(3.0)
 
@@ -119,7 +96,8 @@ class JointTrajectory:
     Attributes
     ----------
     t : ndarray, shape (M,)
-        Sample times (s), from 0 to ``duration``; spaced ``1 / rate`` apart except possibly the last.
+        Sample times (s), from 0 to ``duration``; spaced ``1 / rate`` apart except possibly the
+        last.
     q, qd, qdd : ndarray, shape (M, n)
         Joint positions (rad), velocities (rad/s) and accelerations (rad/s^2) at ``t``.
     duration : float
@@ -188,7 +166,8 @@ def _limits(name: str, value, n: int) -> np.ndarray:
         v = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))
     except (TypeError, ValueError):
         raise TrajectoryError(
-            f"{name} must be a positive number or {n} positive numbers (one per joint), got {value!r}"
+            f"{name} must be a positive number or {n} positive numbers (one per joint), got "
+            f"{value!r}"
         ) from None
     if not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise TrajectoryError(
@@ -211,9 +190,17 @@ def _check_rate(rate) -> float:
     return r
 
 
-def _sample_times(T: float, rate: float) -> np.ndarray:
-    """``k / rate`` for ``k = 0 .. floor(T rate)``, with the end time ``T`` appended (or snapped on)."""
-    n = int(np.floor(T * rate + TIME_EPS * rate))
+def _sample_times(T: float, rate: float, what: str = "the move") -> np.ndarray:
+    """``k / rate`` for ``k = 0 .. floor(T rate)``, with the end time ``T`` appended (or snapped
+    on); refused before allocating if that is more than :data:`MAX_SAMPLES` samples."""
+    ticks = np.floor(T * rate + TIME_EPS * rate)
+    if not ticks + 2 <= MAX_SAMPLES:  # + 1 for t = 0, + 1 for an end time between ticks
+        raise ConfigurationError(
+            f"{what} lasts {T:.6g} s: sampled at {rate:.6g} Hz it needs {ticks + 2:.6g} samples, "
+            f"more than MAX_SAMPLES = {MAX_SAMPLES}; sample it at a lower rate (the control rate "
+            f"is {CONTROL_RATE_HZ:g} Hz) or split the move"
+        )
+    n = int(ticks)
     t = np.arange(n + 1, dtype=np.float64) / rate
     if T - t[-1] > TIME_EPS:
         t = np.append(t, T)
@@ -383,7 +370,8 @@ def trapezoidal(
     ------
     labkit.errors.TrajectoryError
         For non-positive limits. :class:`labkit.errors.JointLimitError` if ``q0`` or ``q1`` is
-        outside the joint limits.
+        outside the joint limits. :class:`labkit.errors.ConfigurationError` for a rate that is
+        not a positive number, or that would take more than :data:`MAX_SAMPLES` samples.
 
     References
     ----------
@@ -405,14 +393,15 @@ def trapezoidal(
     if np.max(np.abs(delta)) <= ZERO_MOVE_RAD:
         return _zero_move(q0, rate)
     T, t_a = _trapezoid_timing(k_v, k_a)
-    t = _sample_times(T, rate)
+    t = _sample_times(T, rate, "the trapezoidal move")
     return _from_profile(q0, q1, t, *_trapezoid_profile(t, T, t_a), T, rate)
 
 
 def quintic(
     q0, q1, v_max=None, a_max=None, *, rate: float = CONTROL_RATE_HZ, arm=None
 ) -> JointTrajectory:
-    r"""Synchronised joint move along the quintic :math:`s = 10\tau^3 - 15\tau^4 + 6\tau^5`, :math:`\tau = t/T`.
+    r"""Synchronised joint move along the quintic :math:`s = 10\tau^3 - 15\tau^4 + 6\tau^5`,
+    :math:`\tau = t/T`.
 
     The quintic is the polynomial of least degree with :math:`s, \dot s, \ddot s` equal to
     :math:`0, 0, 0` at :math:`\tau = 0` and :math:`1, 0, 0` at :math:`\tau = 1`, so velocity and
@@ -448,267 +437,8 @@ def quintic(
     if np.max(np.abs(delta)) <= ZERO_MOVE_RAD:
         return _zero_move(q0, rate)
     T = float(max(QUINTIC_PEAK_VEL * k_v, np.sqrt(QUINTIC_PEAK_ACC * k_a)))
-    t = _sample_times(T, rate)
+    t = _sample_times(T, rate, "the quintic move")
     return _from_profile(q0, q1, t, *_quintic_profile(t, T), T, rate)
-
-
-# -- Cartesian lines ---------------------------------------------------------------------------
-def cartesian_line(
-    arm,
-    T_start,
-    T_goal,
-    q_start,
-    v_lin: float = DEFAULT_V_LIN,
-    a_lin: float = DEFAULT_A_LIN,
-    w_max: float = DEFAULT_W_MAX,
-    dw_max: float = DEFAULT_DW_MAX,
-    *,
-    rate: float = CONTROL_RATE_HZ,
-    tool: bool = True,
-    max_step: float = MAX_JOINT_STEP_RAD,
-) -> JointTrajectory:
-    r"""Move the tool (or flange) along the straight segment from ``T_start`` to ``T_goal``.
-
-    The pose at path parameter :math:`s \in [0, 1]` is
-
-    .. math::
-
-        p(s) = p_0 + s\,(p_1 - p_0), \qquad R(s) = R_0 \exp\!\left(s\, [r]_\times\right),
-        \quad r = \log(R_0^\top R_1)
-
-    (:func:`slerp`), so the tool point moves at speed :math:`L \dot s` (:math:`L = |p_1 - p_0|`)
-    and turns at :math:`\Theta \dot s` (:math:`\Theta = |r|`) about a fixed axis. :math:`s(t)` is
-    the fastest trapezoid under the Cartesian limits: exactly :func:`trapezoidal` with
-    :math:`D = (L, \Theta)`, :math:`v = (v_{lin}, \omega_{max})`, :math:`a = (a_{lin}, \dot\omega_{max})`.
-
-    Each sample is solved with the closed-form IK (eqs. 8-26, :meth:`Arm.ik_tool`, all samples
-    at once); the branch is then chosen sample by sample, the one nearest the previous sample,
-    starting from ``q_start``. At a singular wrist sample (:math:`\sin q_5 = 0`, where only
-    :math:`q_4 + q_6` is determined) :math:`q_4` is kept from the previous sample. ``qd`` and
-    ``qdd`` are second-order finite differences of the sampled joints (``numpy.gradient``), which is
-    what a position-controlled servo will see; the ends are at rest.
-
-    Parameters
-    ----------
-    arm : Arm
-        The arm (e.g. :data:`labkit.kinematics.SEED_ARM`); its joint limits apply.
-    T_start, T_goal : array_like, shape (4, 4)
-        Start and goal poses of the tool :math:`T_{07}` (or of the flange :math:`T_{06}` with
-        ``tool=False``).
-    q_start : array_like, shape (6,)
-        The joints at ``T_start``; they choose the IK branch the line follows.
-    v_lin, a_lin : float
-        Limits on the tool point's speed (m/s) and acceleration (m/s^2).
-    w_max, dw_max : float
-        Limits on the angular speed (rad/s) and acceleration (rad/s^2).
-    rate : float
-        Sampling rate (Hz), default :data:`CONTROL_RATE_HZ`.
-    tool : bool
-        Plan the tool frame 7 (default) or the flange frame 6.
-    max_step : float
-        Joint step (rad) between two samples above which the line is said to pass a singularity.
-
-    Returns
-    -------
-    JointTrajectory
-
-    Raises
-    ------
-    labkit.errors.TrajectoryError
-        If ``T_start`` is not the pose of ``q_start``; if the line leaves the workspace; if a joint
-        would leave its limits; if the joints jump (a singularity on the line); if the line needs
-        joint speeds or accelerations above the arm's limits (the message says by how much, and gives
-        Cartesian limits that slow the same line down enough: joint speeds scale with
-        :math:`1/c` and accelerations with :math:`1/c^2` when the line takes :math:`c` times longer).
-    labkit.errors.JointLimitError
-        If ``q_start`` is outside the joint limits.
-
-    Examples
-    --------
-    Lower the tool 10 cm straight down:
-
-    >>> import numpy as np
-    >>> from labkit.kinematics import SEED_ARM as arm
-    >>> q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
-    >>> T0 = arm.fk_tool(q)
-    >>> T1 = T0.copy(); T1[2, 3] -= 0.10
-    >>> tr = cartesian_line(arm, T0, T1, q)
-    >>> round(tr.duration, 3)  # a triangle: 2 sqrt(0.10 m / 0.5 m/s^2), peak 0.22 m/s
-    0.894
-    >>> bool(np.allclose(arm.fk_tool(tr.q[-1]), T1))
-    True
-    """
-    rate = _check_rate(rate)
-    T0 = as_poses(T_start, "T_start")
-    T1 = as_poses(T_goal, "T_goal")
-    if T0.shape != (4, 4) or T1.shape != (4, 4):
-        raise TrajectoryError(
-            f"T_start and T_goal must be single poses (4, 4), got {T0.shape} and {T1.shape}"
-        )
-    q_start = as_joints(q_start, 6, "q_start")
-    if q_start.shape != (6,):
-        raise TrajectoryError(f"q_start must be one joint vector (6,), got {q_start.shape}")
-    lim = _limits("v_lin, a_lin, w_max, dw_max", [v_lin, a_lin, w_max, dw_max], 4)
-    try:
-        max_step = float(max_step)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"max_step must be a number of radians, got {max_step!r}"
-        ) from None
-    if not max_step > 0:
-        raise ConfigurationError(f"max_step must be > 0 rad, got {max_step}")
-    _check_within_limits(arm, "q_start", q_start)
-    frame = "T_07 (tool)" if tool else "T_06 (flange)"
-    T_q = arm.fk_tool(q_start) if tool else arm.fk(q_start)
-    dp = float(np.linalg.norm(T_q[:3, 3] - T0[:3, 3]))
-    dr = float(angle_between(T_q[:3, :3], T0[:3, :3]))
-    if dp > START_POSE_TOL or dr > START_POSE_TOL:
-        other = "tool=False" if tool else "tool=True"
-        raise TrajectoryError(
-            f"T_start is not the {frame} pose of q_start: it is {dp:.3g} m and {np.degrees(dr):.3g} deg "
-            f"away from it; pass T_start = {'arm.fk_tool' if tool else 'arm.fk'}(q_start), or {other} "
-            "if T_start is the other frame"
-        )
-
-    p0, p1 = T0[:3, 3], T1[:3, 3]
-    R0 = T0[:3, :3]
-    r = rotvec_from_matrix(R0.T @ T1[:3, :3])
-    L, Theta = float(np.linalg.norm(p1 - p0)), float(np.linalg.norm(r))
-    k_v = max(L / lim[0], Theta / lim[2])
-    k_a = max(L / lim[1], Theta / lim[3])
-    if max(L, Theta) <= ZERO_MOVE_RAD:
-        return _zero_move(q_start, rate)
-    T, t_a = _trapezoid_timing(k_v, k_a)
-    t = _sample_times(T, rate)
-    s, sd, _sdd = _trapezoid_profile(t, T, t_a)
-
-    poses = np.zeros((t.shape[0], 4, 4))
-    poses[:, :3, :3] = slerp(R0, T1[:3, :3], s)
-    poses[:, :3, 3] = p0 + s[:, None] * (p1 - p0)
-    poses[:, 3, 3] = 1.0
-    poses[0], poses[-1] = T0, T1
-    sol = arm.ik_tool(poses) if tool else arm.ik(poses)
-
-    def where(k: int) -> str:
-        return (
-            f"at t = {t[k]:.3f} s ({100 * s[k]:.0f}% along the line, {frame[:4]} position "
-            f"[{', '.join(f'{v:.3f}' for v in poses[k, :3, 3])}] m)"
-        )
-
-    # 1. the workspace: every sample needs an IK branch
-    reachable = sol.valid.any(axis=-1)
-    if not reachable.all():
-        k = t.shape[0] - 1 if not reachable[-1] else int(np.argmin(reachable))
-        T6 = poses[k] @ arm.T_76 if tool else poses[k]
-        what = (
-            "T_goal"
-            if k == t.shape[0] - 1
-            else f"the line leaves the workspace {where(k)}: the pose there"
-        )
-        raise TrajectoryError(f"{what} {arm.why_unreachable(T6, _single(sol, k))}")
-
-    # 2. follow the branch: at each sample the valid one nearest the previous sample
-    q = _walk_branches(sol.q, sol.valid, q_start)
-
-    # 3. continuity (singularities, wraps) and joint limits, whichever comes first
-    step = np.abs(np.diff(q, axis=0))
-    jump = step > max_step
-    k_jump = int(np.argmax(jump.any(axis=-1))) + 1 if jump.any() else np.inf
-    inside = arm.within_limits(q)
-    k_lim = int(np.argmin(inside)) if not inside.all() else np.inf
-    if k_lim <= k_jump and np.isfinite(k_lim):
-        k = int(k_lim)
-        out = np.maximum(arm.q_min - q[k], 0) + np.maximum(q[k] - arm.q_max, 0)
-        j = int(np.argmax(out))
-        raise TrajectoryError(
-            f"the line breaks joint {j + 1}'s limits {where(k)}: it needs {np.degrees(q[k, j]):.2f} deg, "
-            f"outside [{np.degrees(arm.q_min[j]):.0f}, {np.degrees(arm.q_max[j]):.0f}] deg; "
-            "split the move (e.g. a joint move first) or choose another start configuration"
-        )
-    if np.isfinite(k_jump):
-        k = int(k_jump)
-        j = int(np.argmax(step[k - 1]))
-        d = float(step[k - 1, j])
-        if abs(d - 2 * np.pi) < max_step:
-            raise TrajectoryError(
-                f"the line takes joint {j + 1} past +-180 deg {where(k)} (the IK wraps it by 360 deg); "
-                "split the move or choose another start configuration"
-            )
-        raise TrajectoryError(
-            f"the line passes a singularity {where(k)}: joint {j + 1} jumps by {np.degrees(d):.1f} deg "
-            f"in one sample (more than max_step = {np.degrees(max_step):.1f} deg); keep the wrist away "
-            "from q5 = 0 and the wrist centre away from the base axis, or move there in joint space"
-        )
-
-    # 4. joint speeds and accelerations, by finite differences of the sampled joints
-    qd = np.gradient(q, t, axis=0)
-    qd[0] = qd[-1] = 0.0  # rest to rest
-    qdd = np.gradient(qd, t, axis=0)
-    ratio_v = np.abs(qd) / arm.v_max
-    ratio_a = np.abs(qdd) / arm.a_max
-    worst_v, worst_a = float(ratio_v.max()), float(ratio_a.max())
-    if max(worst_v, worst_a) > 1.0 + LIMIT_RTOL:
-        # Slowing the same line down in time by c divides joint speeds by c and joint
-        # accelerations by c^2, and is the trapezoid of the limits (v/c, a/c^2).
-        c = max(worst_v, np.sqrt(worst_a), 1.0) * SLOW_DOWN_MARGIN
-        if worst_v > 1.0 + LIMIT_RTOL:
-            name, ratio, limit, unit, val = "speed", ratio_v, arm.v_max, "deg/s", qd
-        else:
-            name, ratio, limit, unit, val = "acceleration", ratio_a, arm.a_max, "deg/s^2", qdd
-        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        parts = []
-        if L > ZERO_MOVE_RAD:
-            parts += [
-                f"v_lin = {_floor3(lim[0] / c)} m/s",
-                f"a_lin = {_floor3(lim[1] / c**2)} m/s^2",
-            ]
-        if Theta > ZERO_MOVE_RAD:
-            parts += [
-                f"w_max = {_floor3(lim[2] / c)} rad/s",
-                f"dw_max = {_floor3(lim[3] / c**2)} rad/s^2",
-            ]
-        raise TrajectoryError(
-            f"the line needs joint {j + 1} {name} {np.degrees(abs(val[k, j])):.0f} {unit} {where(int(k))}, "
-            f"{float(ratio[k, j]):.2f} times its limit of {np.degrees(limit[j]):.0f} {unit}; slow it down "
-            f"{c:.2f} times, to {T * c:.2f} s instead of {T:.2f} s, with " + ", ".join(parts)
-        )
-    return JointTrajectory(t, q, qd, qdd, T, rate)
-
-
-def _floor3(x: float) -> str:
-    """``x`` rounded down to 3 significant figures, as text."""
-    if x <= 0:
-        return "0"
-    e = int(np.floor(np.log10(x))) - 2
-    return f"{np.floor(x / 10.0**e) * 10.0**e:.{max(-e, 0)}f}"
-
-
-def _single(sol, k: int):
-    from labkit.kinematics.arm import IKSolution
-
-    return IKSolution(sol.q[k], sol.valid[k], sol.within_limits[k])
-
-
-def _walk_branches(qs: np.ndarray, valid: np.ndarray, q_start: np.ndarray) -> np.ndarray:
-    """Joints (M, 6) following, from ``q_start``, the valid branch nearest each previous sample.
-
-    ``qs`` (M, 8, 6) and ``valid`` (M, 8) are the IK of every sample. A loop over samples
-    (each step is one small vectorised choice among 8 branches)."""
-    m = qs.shape[0]
-    q = np.empty((m, 6))
-    q[0] = q_start
-    prev = q_start
-    for k in range(1, m):
-        d = np.where(valid[k], ((qs[k] - prev) ** 2).sum(axis=-1), np.inf)
-        cur = qs[k, int(np.argmin(d))].copy()
-        if abs(np.sin(cur[4])) < SINGULAR_WRIST_EPS:  # the IK kernel chose q4 there
-            # only q4 + q6 is determined (R_36 depends on it alone when q5 = 0): keep q4
-            total = cur[3] + cur[5]
-            cur[3] = prev[3]
-            cur[5] = prev[5] + wrap_angle(total - prev[3] - prev[5])
-        q[k] = cur
-        prev = cur
-    return q
 
 
 # -- chaining ----------------------------------------------------------------------------------
@@ -755,14 +485,14 @@ def concatenate(segments: Sequence[JointTrajectory]) -> JointTrajectory:
         dq = float(np.abs(seg.q[0] - prev.q[-1]).max())
         if dq > JOIN_TOL:
             raise TrajectoryError(
-                f"segment {i} starts {dq:.3g} rad away from where segment {i - 1} ends; plan it from "
-                f"segment {i - 1}'s last sample (its .q_end)"
+                f"segment {i} starts {dq:.3g} rad away from where segment {i - 1} ends; plan it "
+                f"from segment {i - 1}'s last sample (its .q_end)"
             )
         dqd = float(np.abs(seg.qd[0] - prev.qd[-1]).max())
         if dqd > JOIN_TOL:
             raise TrajectoryError(
-                f"segment {i} starts at a joint speed {dqd:.3g} rad/s different from the end of segment "
-                f"{i - 1}: the velocity would jump"
+                f"segment {i} starts at a joint speed {dqd:.3g} rad/s different from the end of "
+                f"segment {i - 1}: the velocity would jump"
             )
         if len(seg) > 1:
             ts.append(seg.t[1:] + offset)
