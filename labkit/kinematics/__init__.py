@@ -3,7 +3,11 @@
 Frame convention (used everywhere in the kit): ``T_AB`` is the pose of frame B expressed in
 frame A, a 4 x 4 homogeneous matrix, so that ``T_AC = T_AB @ T_BC``. ``T_06`` is the flange in
 the base frame (paper eq. 5), ``T_07`` the tool (eq. 7), ``T_BC`` a camera in the robot base.
-Batches lead: joints are ``(..., 6)``, poses ``(..., 4, 4)``.
+The arm's frames are numbered as in the paper (0 the base, 6 the flange, 7 the tool: ``T_06``,
+``T_07``, the tool point ``p_07``, a camera on the tool ``T_7C``); the frames that are not the
+arm's are lettered, with B for the base beside them (``T_BC`` the camera, ``T_BO`` an object).
+Each name is one fixed pair of frames. Batches lead: joints are ``(..., 6)``, poses
+``(..., 4, 4)``.
 
 >>> from labkit.kinematics import SEED_ARM
 >>> import numpy as np

@@ -22,7 +22,7 @@ The rig's hook: build a law, feed it measured pixels, map its twist to joints::
 
     law = PointServo(K)                                    # or IBVS(K, Z_star), PBVS(K, model) ...
     V_C = law.velocity(uv_marker, uv_target, Z_marker, Z_target)
-    twist = np.r_[R_BC @ V_C, orientation_hold(R_B7, R_ref)]
+    twist = np.r_[R_BC @ V_C, orientation_hold(R_07, R_ref)]
     qdot = joint_velocities_from_twist(arm, q, twist, dt=dt)
 
 >>> from labkit.servo import Scenario, make_law, random_starts, simulate

@@ -141,8 +141,8 @@ def simulate_point_servo(
     arm = scenario.arm
     q = np.array(np.atleast_2d(as_joints(q0, name="q0")), np.float64)
     B = len(q)
-    belief = errors.belief(_as_eye_to_hand(scenario))
-    K_hat, T_hat = belief.K, belief.T_ext
+    belief = errors.belief(scenario)
+    K_hat, T_BC_hat = belief.K, belief.T_BC
     law = PointServo(K_hat, gain=AdaptiveGain(6.0, 3.0, 1.0) if gain is None else gain)
     rng = np.random.default_rng([errors.seed, 2])
     K, T_BC = scenario.camera.K, scenario.T_BC
@@ -157,7 +157,7 @@ def simulate_point_servo(
     def measure(P_C, p_B_height):
         uv = pix(P_C) + errors.pixel_noise * rng.standard_normal(P_C.shape[:-1] + (2,))
         if depth == "plane":
-            Z = _depth(T_hat, uv, K_hat, p_B_height)
+            Z = _depth(T_BC_hat, uv, K_hat, p_B_height)
         elif depth == "stereo":
             disp = K[0, 0] * STEREO_BASELINE / P_C[..., 2] + errors.pixel_noise * np.sqrt(
                 2
@@ -175,12 +175,12 @@ def simulate_point_servo(
     uv_t = np.broadcast_to(pix(Pt_C), (B, 2))
     prev = None
     for k in range(max_iter + 1):
-        T07 = arm.fk_tool(q)
-        p7 = T07[:, :3, 3]
-        P_C = cam(p7)
+        T_07 = arm.fk_tool(q)
+        p_07 = T_07[:, :3, 3]
+        P_C = cam(p_07)
         uv_true = pix(P_C)
         uv_t_meas, Zt = measure(np.broadcast_to(Pt_C, (B, 3)), scenario.p_target[2])
-        uv_m, Zm = measure(P_C, p7[:, 2])
+        uv_m, Zm = measure(P_C, p_07[:, 2])
         if prev is not None and errors.drop_rate > 0:
             drop = rng.random(B) < errors.drop_rate
             uv_m, Zm, uv_t_meas, Zt = (
@@ -191,7 +191,7 @@ def simulate_point_servo(
             )
         prev = (uv_m, Zm, uv_t_meas, Zt)
         e_px_true = np.linalg.norm(uv_true - uv_t, axis=-1)
-        e_m = np.linalg.norm(p7 - scenario.p_target, axis=-1)
+        e_m = np.linalg.norm(p_07 - scenario.p_target, axis=-1)
         for lst, val in ((rec_uv, uv_true), (rec_px, e_px_true), (rec_m, e_m)):
             lst.append(
                 np.where(active.reshape((B,) + (1,) * (val.ndim - 1)), val, lst[-1])
@@ -217,8 +217,8 @@ def simulate_point_servo(
         if not active.any() or k == max_iter:
             break
         V_C = law.velocity(uv_m, uv_t_meas, Zm, Zt)
-        v_B = V_C @ T_hat[:3, :3].T
-        w_B = orientation_hold(T07[:, :3, :3], scenario.R_tool, rot_gain)
+        v_B = V_C @ T_BC_hat[:3, :3].T
+        w_B = orientation_hold(T_07[:, :3, :3], scenario.R_tool, rot_gain)
         qd = joint_velocities_from_twist(arm, q, np.concatenate([v_B, w_B], axis=-1), dt=dt)
         qd[~active] = 0.0
         q = q + qd * dt
@@ -240,18 +240,8 @@ def look_then_move_error(scenario: PointScenario, errors: Errors = Errors()) -> 
     ``T_BC`` (:meth:`labkit.vision.PinholeCamera.plane_point_from_pixel`); an arm that then
     moves there exactly still misses by this much.
     """
-    belief = errors.belief(_as_eye_to_hand(scenario))
+    belief = errors.belief(scenario)
     cam_hat = PinholeCamera(belief.K, scenario.camera.width, scenario.camera.height)
     uv = scenario.camera.project_from_base(scenario.p_target, scenario.T_BC)
-    p_hat = cam_hat.plane_point_from_pixel(uv, belief.T_ext, z=float(scenario.p_target[2]))
+    p_hat = cam_hat.plane_point_from_pixel(uv, belief.T_BC, z=float(scenario.p_target[2]))
     return float(np.linalg.norm(p_hat - scenario.p_target))
-
-
-@dataclass(frozen=True)
-class _ExtOnly:
-    camera: PinholeCamera
-    T_ext: np.ndarray
-
-
-def _as_eye_to_hand(sc: PointScenario) -> _ExtOnly:
-    return _ExtOnly(sc.camera, sc.T_BC)

@@ -164,7 +164,7 @@ def joint_velocities_from_twist(
     return qd
 
 
-def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_hand") -> np.ndarray:
+def tool_twist_from_camera_twist(v_c, T_BC, p_07, configuration: str = "eye_in_hand") -> np.ndarray:
     r"""Tool-point twist (..., 6) in the base frame from a camera twist (..., 6) in C.
 
     Parameters
@@ -173,8 +173,8 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
         The law's output: camera velocity relative to the target, in the camera frame.
     T_BC : array_like (..., 4, 4)
         The camera pose in the base, as the controller believes it (eye-in-hand:
-        ``T_B7 @ T_7C`` at the current joints).
-    p_B7 : array_like (..., 3)
+        ``T_07 @ T_7C`` at the current joints).
+    p_07 : array_like (..., 3)
         The tool point in the base (from forward kinematics).
     configuration : {'eye_in_hand', 'eye_to_hand'}
 
@@ -195,16 +195,16 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
     """
     v_c = as_float_array(v_c, "v_c", (6,))
     T = np.asarray(T_BC, np.float64)
-    p7 = as_float_array(p_B7, "p_B7", (3,))
+    p_07 = as_float_array(p_07, "p_07", (3,))
     R, pc = T[..., :3, :3], T[..., :3, 3]
     v, w = v_c[..., :3], v_c[..., 3:]
     if configuration == "eye_in_hand":
         wB = np.einsum("...ij,...j->...i", R, w)
-        vB = np.einsum("...ij,...j->...i", R, v) + np.cross(wB, p7 - pc)
+        vB = np.einsum("...ij,...j->...i", R, v) + np.cross(wB, p_07 - pc)
     elif configuration == "eye_to_hand":
-        P7C = np.einsum("...ji,...j->...i", R, p7 - pc)
+        p_C7 = np.einsum("...ji,...j->...i", R, p_07 - pc)  # the tool point in the camera
         wB = -np.einsum("...ij,...j->...i", R, w)
-        vB = np.einsum("...ij,...j->...i", R, -v - np.cross(w, P7C))
+        vB = np.einsum("...ij,...j->...i", R, -v - np.cross(w, p_C7))
     else:
         raise ConfigurationError(
             f"configuration must be one of {CONFIGURATIONS}, got {configuration!r}"
@@ -212,8 +212,9 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
     return np.concatenate([vB, wB], axis=-1)
 
 
-def orientation_hold(R_B7, R_ref, gain: float = 5.0) -> np.ndarray:
-    r"""Angular velocity (..., 3) in the base that turns ``R_B7`` back to ``R_ref``: :math:`-k\,\theta u(R_{B7} R_{ref}^T)`.
+def orientation_hold(R_07, R_ref, gain: float = 5.0) -> np.ndarray:
+    r"""Angular velocity (..., 3) in the base that turns the tool's ``R_07`` back to ``R_ref``:
+    :math:`-k\,\theta u(R_{07} R_{ref}^T)`.
 
     The position-only point servo holds the tool's orientation with it (the image gives no
     orientation for a single point).
@@ -223,5 +224,5 @@ def orientation_hold(R_B7, R_ref, gain: float = 5.0) -> np.ndarray:
     >>> orientation_hold(rot_z(0.1)[:3, :3], np.eye(3), gain=2.0).round(6) + 0.0
     array([ 0. ,  0. , -0.2])
     """
-    R = np.asarray(R_B7, np.float64) @ np.swapaxes(np.asarray(R_ref, np.float64), -1, -2)
+    R = np.asarray(R_07, np.float64) @ np.swapaxes(np.asarray(R_ref, np.float64), -1, -2)
     return -float(gain) * rotvec_from_matrix(R)

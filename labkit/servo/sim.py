@@ -70,6 +70,7 @@ __all__ = [
     "STALL_FRACTION",
     "DIVERGED_M",
     "LAWS",
+    "FIXED_POSES",
     "Scenario",
     "Errors",
     "Belief",
@@ -98,9 +99,17 @@ LAWS = ("ibvs", "pbvs", "direct", "switching")
 _MIN_Z = 1e-3
 
 
+#: The fixed poses each configuration needs: the camera's mount and the target's.
+FIXED_POSES = {"eye_in_hand": ("T_7C", "T_BO"), "eye_to_hand": ("T_BC", "T_7O")}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """The world: the arm, the true camera and where it is, the target, and the goal.
+
+    Each configuration fixes two poses (:data:`FIXED_POSES`); the other two are ``None``. Every
+    pose name is the pose of its second frame in its first: B the base (frame 0 of the arm), 7
+    the tool, C the camera, O the target.
 
     Attributes
     ----------
@@ -108,28 +117,43 @@ class Scenario:
     camera : PinholeCamera
         The true camera (no distortion: pixels are taken as undistorted).
     configuration : {'eye_in_hand', 'eye_to_hand'}
-    T_ext : ndarray (4, 4)
-        ``T_7C`` (camera on the tool) for eye-in-hand, ``T_BC`` (camera in the base) for eye-to-hand.
     model : ndarray (N, 3)
         Target points in the target frame O.
-    T_O : ndarray (4, 4)
-        ``T_BO`` (target on the table) for eye-in-hand, ``T_7O`` (plate on the tool) for eye-to-hand.
     q_goal : ndarray (6,)
         Joints at the goal; the desired pixels are the true image there.
+    T_7C : ndarray (4, 4) or None
+        Eye-in-hand: the camera on the tool.
+    T_BO : ndarray (4, 4) or None
+        Eye-in-hand: the target on the table, in the base.
+    T_BC : ndarray (4, 4) or None
+        Eye-to-hand: the camera fixed in the base.
+    T_7O : ndarray (4, 4) or None
+        Eye-to-hand: the target (a plate) on the tool.
     """
 
     arm: object
     camera: PinholeCamera
     configuration: str
-    T_ext: np.ndarray
     model: np.ndarray
-    T_O: np.ndarray
     q_goal: np.ndarray
+    T_7C: np.ndarray | None = None
+    T_BO: np.ndarray | None = None
+    T_BC: np.ndarray | None = None
+    T_7O: np.ndarray | None = None
 
     def __post_init__(self):
         if self.configuration not in CONFIGURATIONS:
             raise ConfigurationError(
                 f"configuration must be one of {CONFIGURATIONS}, got {self.configuration!r}"
+            )
+        need = FIXED_POSES[self.configuration]
+        given = tuple(
+            n for names in FIXED_POSES.values() for n in names if getattr(self, n) is not None
+        )
+        if set(given) != set(need):
+            raise ConfigurationError(
+                f"an {self.configuration} scenario fixes exactly {need[0]} and {need[1]}, got "
+                f"{', '.join(given) or 'none'}"
             )
 
     @classmethod
@@ -145,7 +169,7 @@ class Scenario:
         T_BO = pose_from_rotation_translation(np.eye(3), centre)
         T_BC = look_at(centre + [0.0, 0.0, depth], centre, up=[1.0, 0.0, 0.0])
         q_goal = _goal_joints(arm, T_BC @ inverse_transform(T_7C))
-        return cls(arm, cam, "eye_in_hand", T_7C, square_target(side), T_BO, q_goal)
+        return cls(arm, cam, "eye_in_hand", square_target(side), q_goal, T_7C=T_7C, T_BO=T_BO)
 
     @classmethod
     def eye_to_hand(cls, side: float = 0.08, depth: float = 0.42):
@@ -162,29 +186,30 @@ class Scenario:
             np.eye(3), [0.0, 0.0, -0.03]
         )  # plate just above the tool point
         R_down = look_at([0, 0, 0], [0, 0, -1.0], up=[1.0, 0.0, 0.0])[:3, :3]
-        T_B7 = pose_from_rotation_translation(
+        T_07 = pose_from_rotation_translation(
             rot_y(np.radians(30.0))[:3, :3] @ R_down, [0.35, 0.03, -0.15]
         )
-        q_goal = _goal_joints(arm, T_B7)
-        plate = (T_B7 @ T_7O)[:3, 3]
-        T_BC = look_at(plate - depth * T_B7[:3, 2], plate, up=[1.0, 0.0, 0.0])
-        return cls(arm, cam, "eye_to_hand", T_BC, square_target(side), T_7O, q_goal)
+        q_goal = _goal_joints(arm, T_07)
+        plate = (T_07 @ T_7O)[:3, 3]
+        T_BC = look_at(plate - depth * T_07[:3, 2], plate, up=[1.0, 0.0, 0.0])
+        return cls(arm, cam, "eye_to_hand", square_target(side), q_goal, T_BC=T_BC, T_7O=T_7O)
 
     # -- the world ------------------------------------------------------------------------------
-    def camera_pose(self, q, T_ext=None) -> np.ndarray:
-        """``T_BC`` (..., 4, 4) at joints q, with the true extrinsics or ``T_ext``."""
-        T_ext = self.T_ext if T_ext is None else T_ext
+    def camera_pose(self, q, belief: "Belief | None" = None) -> np.ndarray:
+        """``T_BC`` (..., 4, 4) at joints q: the truth, or what ``belief`` holds of the camera's
+        mount (``T_07(q) @ T_7C`` eye-in-hand, ``T_BC`` eye-to-hand)."""
+        mount = self if belief is None else belief
         if self.configuration == "eye_in_hand":
-            return self.arm.fk_tool(q) @ T_ext
-        return np.broadcast_to(T_ext, np.shape(q)[:-1] + (4, 4))
+            return self.arm.fk_tool(q) @ mount.T_7C
+        return np.broadcast_to(mount.T_BC, np.shape(q)[:-1] + (4, 4))
 
     def points_in_camera(self, q) -> np.ndarray:
         """The target points in the true camera frame, (..., N, 3)."""
         P_O = np.concatenate([self.model, np.ones((len(self.model), 1))], axis=-1)
         if self.configuration == "eye_in_hand":
-            T_CO = inverse_transform(self.camera_pose(q)) @ self.T_O
+            T_CO = inverse_transform(self.camera_pose(q)) @ self.T_BO
         else:
-            T_CO = inverse_transform(self.T_ext) @ self.arm.fk_tool(q) @ self.T_O
+            T_CO = inverse_transform(self.T_BC) @ self.arm.fk_tool(q) @ self.T_7O
         return np.einsum("...ij,nj->...ni", T_CO[..., :3, :], P_O)
 
     def pixels(self, P_C, K=None) -> np.ndarray:
@@ -216,9 +241,9 @@ class Scenario:
         return self.points_in_camera(self.q_goal)[..., 2]
 
 
-def _goal_joints(arm, T_B7) -> np.ndarray:
+def _goal_joints(arm, T_07) -> np.ndarray:
     q_ref = np.radians([0.0, 40.0, 120.0, 0.0, 60.0, 0.0])
-    return arm.ik_nearest(T_B7, q_ref, tool=True)
+    return arm.ik_nearest(T_07, q_ref, tool=True)
 
 
 # -- errors ----------------------------------------------------------------------------------
@@ -237,8 +262,8 @@ class Errors:
     pixel_noise : float
         Standard deviation of Gaussian noise on every measured pixel coordinate.
     extrinsic_m, extrinsic_deg : float
-        Error in ``T_7C`` / ``T_BC``: a translation of this length and a rotation of this
-        angle, about seeded random directions.
+        Error in the camera's mount ``T_7C`` / ``T_BC``: a translation of this length and a
+        rotation of this angle, about seeded random directions.
     drop_rate : float
         Probability that a frame is lost (the controller reuses the previous one).
     seed : int
@@ -262,8 +287,12 @@ class Errors:
         if self.pixel_noise < 0 or not 0 <= self.drop_rate < 1:
             raise ConfigurationError("pixel_noise must be >= 0 px and drop_rate in [0, 1)")
 
-    def belief(self, scenario: Scenario) -> "Belief":
-        """The controller's (wrong) intrinsics, extrinsics and depth scale."""
+    def belief(self, scenario) -> "Belief":
+        """The controller's (wrong) intrinsics, camera mount and depth scale.
+
+        ``scenario`` is a :class:`Scenario` or anything with a ``camera`` and the camera's
+        mount, ``T_7C`` or ``T_BC`` (a :class:`~labkit.servo.point.PointScenario`); the same
+        seeded error moves whichever mount it has."""
         K = scenario.camera.K.copy()
         K[0, 0] *= 1 + self.focal
         K[1, 1] *= 1 + self.focal
@@ -274,16 +303,24 @@ class Errors:
             matrix_from_rotvec(np.radians(self.extrinsic_deg) * a / np.linalg.norm(a)),
             self.extrinsic_m * b / np.linalg.norm(b),
         )
-        return Belief(K, scenario.T_ext @ dT, float(self.depth))
+        T_7C, T_BC = getattr(scenario, "T_7C", None), getattr(scenario, "T_BC", None)
+        return Belief(
+            K,
+            float(self.depth),
+            T_7C=None if T_7C is None else T_7C @ dT,
+            T_BC=None if T_BC is None else T_BC @ dT,
+        )
 
 
 @dataclass(frozen=True)
 class Belief:
-    """The controller's intrinsics ``K``, extrinsics ``T_ext`` and depth scale."""
+    """The controller's intrinsics ``K``, depth scale and camera mount: ``T_7C`` (eye-in-hand)
+    or ``T_BC`` (eye-to-hand), the other ``None``."""
 
     K: np.ndarray
-    T_ext: np.ndarray
     depth: float = 1.0
+    T_7C: np.ndarray | None = None
+    T_BC: np.ndarray | None = None
 
 
 def make_law(
@@ -396,7 +433,7 @@ def simulate(
     rng = np.random.default_rng([errors.seed, 2])
     uv_star = scenario.uv_star
     Z_star = scenario.Z_star
-    T7_goal = arm.fk_tool(scenario.q_goal)
+    T_07_goal = arm.fk_tool(scenario.q_goal)
     depth_mode = getattr(law, "depth", getattr(getattr(law, "near", None), "depth", "true"))
     law.reset()
 
@@ -406,12 +443,12 @@ def simulate(
     rec = {k: [] for k in ("uv", "px", "m", "deg", "twist", "qdot", "q")}
     uv_meas_prev = Z_prev = None
     for k in range(max_iter + 1):
-        T07 = arm.fk_tool(q)
+        T_07 = arm.fk_tool(q)
         P_C = scenario.points_in_camera(q)
         uv = scenario.pixels(P_C)
         e_px = pixel_error(uv, uv_star)
-        e_m = np.linalg.norm(T07[:, :3, 3] - T7_goal[:3, 3], axis=-1)
-        e_deg = np.degrees(angle_between(T07[:, :3, :3], T7_goal[:3, :3]))
+        e_m = np.linalg.norm(T_07[:, :3, 3] - T_07_goal[:3, 3], axis=-1)
+        e_deg = np.degrees(angle_between(T_07[:, :3, :3], T_07_goal[:3, :3]))
         for key, val in (("uv", uv), ("px", e_px), ("m", e_m), ("deg", e_deg), ("q", q)):
             rec[key].append(
                 np.where(_bcast(active, val), val, rec[key][-1]) if rec[key] else val.copy()
@@ -473,8 +510,8 @@ def simulate(
         v_c = law.twist(
             uv_in, uv_star, Z=Z_in
         )  # (N, 2): every law broadcasts the goal (PBVS solves its PnP once)
-        T_BC_hat = scenario.camera_pose(q, belief.T_ext)
-        V = tool_twist_from_camera_twist(v_c, T_BC_hat, T07[:, :3, 3], scenario.configuration)
+        T_BC_hat = scenario.camera_pose(q, belief)
+        V = tool_twist_from_camera_twist(v_c, T_BC_hat, T_07[:, :3, 3], scenario.configuration)
         qd = joint_velocities_from_twist(arm, q, V, dt=dt)
         qd[~active] = 0.0
         q = q + qd * dt
@@ -515,14 +552,12 @@ def perturb_pose(n: int, seed, max_m=(0.06, 0.06, 0.08), max_deg: float = 25.0) 
 
 def _joints_from_perturbation(scenario: Scenario, dT) -> tuple[np.ndarray, np.ndarray]:
     arm = scenario.arm
-    T7 = arm.fk_tool(scenario.q_goal)
-    if (
-        scenario.configuration == "eye_in_hand"
-    ):  # move the camera about its goal pose, in the camera frame
-        T7_new = T7 @ scenario.T_ext @ dT @ inverse_transform(scenario.T_ext)
-    else:  # move the plate (tool) about its goal pose, in the tool frame
-        T7_new = T7 @ dT
-    q, found = arm.ik_tool(T7_new).nearest(scenario.q_goal)
+    T_07_goal = arm.fk_tool(scenario.q_goal)
+    if scenario.configuration == "eye_in_hand":  # the camera about its goal pose, in its frame
+        T_07 = T_07_goal @ scenario.T_7C @ dT @ inverse_transform(scenario.T_7C)
+    else:  # the plate (tool) about its goal pose, in the tool frame
+        T_07 = T_07_goal @ dT
+    q, found = arm.ik_tool(T_07).nearest(scenario.q_goal)
     found &= arm.within_limits(q, tol=-LIMIT_MARGIN)
     P_C = scenario.points_in_camera(q)
     found &= scenario.visible(P_C, scenario.pixels(P_C), margin=10.0).all(axis=-1)

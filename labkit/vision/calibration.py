@@ -7,10 +7,10 @@ relation has two parts, each calibrated here:
 1. **Intrinsics** K and distortion, from views of a checkerboard
    (:func:`calibrate_intrinsics`, Zhang's method via :func:`cv2.calibrateCamera`);
 2. **Extrinsics** ``T_BC``, the camera's pose in the robot base, from views of a marker held
-   by the arm (:func:`calibrate_eye_to_hand`). The arm's forward kinematics gives the
-   gripper pose ``T_BG`` (``T_06`` or ``T_07``) of each view, so the marker's points are known
-   in the base frame, ``P_B = T_BG p_G``; one PnP over all views then gives ``T_CB``.
-   When the marker's offset on the gripper is unknown but a board's pose ``T_CM`` is
+   by the arm (:func:`calibrate_eye_to_hand`). The arm's forward kinematics gives the tool
+   pose ``T_07`` of each view, so the marker's points ``p_7`` are known in the base frame,
+   ``P_B = T_07 p_7``; one PnP over all views then gives ``T_CB``.
+   When the marker's offset on the tool is unknown but a board's pose ``T_CM`` is
    measured in each view, :func:`calibrate_eye_to_hand_from_poses` solves ``A X = Z B``
    with :func:`cv2.calibrateRobotWorldHandEye`.
 
@@ -260,28 +260,32 @@ class EyeToHandCalibration:
 
 
 def calibrate_eye_to_hand(
-    T_BG, marker_pixels, marker_points_G, camera: PinholeCamera
+    T_07, marker_pixels, marker_points_7, camera: PinholeCamera
 ) -> EyeToHandCalibration:
     """The fixed camera's pose ``T_BC`` from views of a marker held by the arm.
 
-    For view i the arm's forward kinematics gives the gripper (flange ``T_06`` or tool
-    ``T_07``) pose ``T_BG[i]``; the marker's points ``p_G`` are known in the gripper frame, so
-    in the base frame they are ``P_B = T_BG[i] p_G``. Every (base point, detected pixel)
+    For view i the arm's forward kinematics gives the tool pose ``T_07[i]``; the marker's points
+    ``p_7`` are known in the tool frame, so in the base frame they are ``P_B = T_07[i] p_7``
+    (a marker on the flange works the same way: pass ``T_06`` and its points in frame 6).
+    Every (base point, detected pixel)
     pair of every view then constrains one rigid motion ``T_CB``; it is found by PnP over all
     of them at once (:data:`cv2.SOLVEPNP_SQPNP`, a global solver) and polished by
     Levenberg-Marquardt on the reprojection error (:func:`cv2.solvePnPRefineLM`):
 
-    .. math:: \\min_{T_{CB}} \\sum_{i,j} \\left\\| u_{ij} - \\pi\\!\\left(K, T_{CB}\\, T_{BG,i}\\, p_{G,j}\\right) \\right\\|^2
+    .. math::
+
+        \\min_{T_{CB}} \\sum_{i,j} \\left\\| u_{ij} - \\pi\\!\\left(K, T_{CB}\\, T_{07,i}\\,
+        p_{7,j}\\right) \\right\\|^2
 
     Parameters
     ----------
-    T_BG : array_like, (n_views, 4, 4)
-        Gripper poses in the base frame, from ``SEED_ARM.fk(q)`` or ``fk_tool(q)``.
+    T_07 : array_like, (n_views, 4, 4)
+        Tool poses in the base frame, ``SEED_ARM.fk_tool(q)`` (or flange poses ``fk(q)``).
     marker_pixels : array_like, (n_views, n_markers, 2) or (n_views, 2)
         Detected pixels of each marker point (e.g. :func:`labkit.vision.marker_pixel`). A
         row of NaN marks a point not seen in that view; it is skipped.
-    marker_points_G : array_like, (n_markers, 3) or (3,)
-        The marker points in the gripper frame, metres.
+    marker_points_7 : array_like, (n_markers, 3) or (3,)
+        The marker points in the tool frame (or the flange's, with flange poses), metres.
     camera : PinholeCamera
         Calibrated intrinsics (and distortion).
 
@@ -299,26 +303,28 @@ def calibrate_eye_to_hand(
     >>> cam = PinholeCamera(intrinsics_matrix(600, 600, 320, 240), 640, 480)
     >>> T_BC = look_at([0.3, 0.0, 1.2], [0.3, 0.0, 0.0], up=[1, 0, 0])
     >>> rng = np.random.default_rng(0)
-    >>> T_BG = np.tile(np.eye(4), (8, 1, 1)); T_BG[:, :3, 3] = rng.uniform([0.1, -0.2, 0.05], [0.5, 0.2, 0.4], (8, 3))
-    >>> p_G = np.array([0.0, 0.0, 0.05])
-    >>> uv = cam.project_from_base(T_BG[:, :3, :3] @ p_G + T_BG[:, :3, 3], T_BC)
-    >>> cal = calibrate_eye_to_hand(T_BG, uv, p_G, cam)
+    >>> T_07 = np.tile(np.eye(4), (8, 1, 1))
+    >>> T_07[:, :3, 3] = rng.uniform([0.1, -0.2, 0.05], [0.5, 0.2, 0.4], (8, 3))
+    >>> p_7 = np.array([0.0, 0.0, 0.05])
+    >>> uv = cam.project_from_base(T_07[:, :3, :3] @ p_7 + T_07[:, :3, 3], T_BC)
+    >>> cal = calibrate_eye_to_hand(T_07, uv, p_7, cam)
     >>> bool(np.abs(cal.T_BC - T_BC).max() < 1e-6), cal.n_points
     (True, 8)
     """
     t0 = time.perf_counter()
-    T = as_poses(T_BG, "T_BG")
+    T = as_poses(T_07, "T_07")
     if T.ndim != 3:
-        raise ShapeError(f"expected T_BG of shape (n_views, 4, 4), got {T.shape}")
-    p_G = as_float_array(marker_points_G, "marker_points_G", (3,)).reshape(-1, 3)
+        raise ShapeError(f"expected T_07 of shape (n_views, 4, 4), got {T.shape}")
+    p_7 = as_float_array(marker_points_7, "marker_points_7", (3,)).reshape(-1, 3)
     uv = np.asarray(marker_pixels, np.float64)
-    if uv.shape == (T.shape[0], 2) and p_G.shape[0] == 1:
+    if uv.shape == (T.shape[0], 2) and p_7.shape[0] == 1:
         uv = uv[:, None, :]
-    if uv.shape != (T.shape[0], p_G.shape[0], 2):
+    if uv.shape != (T.shape[0], p_7.shape[0], 2):
         raise ShapeError(
-            f"expected marker_pixels of shape (n_views, n_markers, 2) = ({T.shape[0]}, {p_G.shape[0]}, 2), got {uv.shape}"
+            "expected marker_pixels of shape (n_views, n_markers, 2) = "
+            f"({T.shape[0]}, {p_7.shape[0]}, 2), got {uv.shape}"
         )
-    P_B = np.einsum("vij,mj->vmi", T[:, :3, :3], p_G) + T[:, None, :3, 3]
+    P_B = np.einsum("vij,mj->vmi", T[:, :3, :3], p_7) + T[:, None, :3, 3]
     seen = np.isfinite(uv).all(axis=-1)
     P_B, uv = P_B[seen], uv[seen]
     if P_B.shape[0] < MIN_EYE_TO_HAND_POINTS:
@@ -337,7 +343,7 @@ def calibrate_eye_to_hand(
     ok, rvec, tvec = cv2.solvePnP(obj, img, K, dist, flags=cv2.SOLVEPNP_SQPNP)
     if not ok:
         raise CalibrationError(
-            "PnP failed on the marker observations; check the pixels and T_BG match view by view"
+            "PnP failed on the marker observations; check the pixels and T_07 match view by view"
         )
     rvec, tvec = cv2.solvePnPRefineLM(
         obj, img, K, dist, rvec, tvec, (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
@@ -363,48 +369,49 @@ def calibrate_eye_to_hand(
 
 
 def calibrate_eye_to_hand_from_poses(
-    T_BG, T_CM, method: int = cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH
+    T_07, T_CM, method: int = cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``T_BC`` and the marker's unknown mount ``T_GM`` from measured marker poses ``T_CM``.
+    """``T_BC`` and the marker's unknown mount ``T_7M`` from measured marker poses ``T_CM``.
 
     With a board held by the arm whose pose ``T_CM`` is measured in each view (e.g. from
-    :func:`find_checkerboard` and :func:`cv2.solvePnP`) but whose offset on the gripper is
-    not known, each view gives ``T_CM = T_CB T_BG T_GM``, i.e. ``A X = Z B`` with
-    ``A = T_CM``, ``X = T_MG``, ``Z = T_CB``, ``B = T_BG`` -- the robot-world/hand-eye
+    :func:`find_checkerboard` and :func:`cv2.solvePnP`) but whose offset on the tool is
+    not known, each view gives ``T_CM = T_CB T_07 T_7M``, i.e. ``A X = Z B`` with
+    ``A = T_CM``, ``X = T_M7``, ``Z = T_CB``, ``B = T_07`` -- the robot-world/hand-eye
     problem of :func:`cv2.calibrateRobotWorldHandEye`, with the roles of "world" (here the
-    marker) and "base" (here the gripper) exchanged for the eye-to-hand set-up.
+    marker) and "base" (here the tool) exchanged for the eye-to-hand set-up.
 
     Parameters
     ----------
-    T_BG : array_like, (n, 4, 4)
-        Gripper poses in the base (forward kinematics).
+    T_07 : array_like, (n, 4, 4)
+        Tool poses in the base (forward kinematics).
     T_CM : array_like, (n, 4, 4)
         Marker poses in the camera. Need n >= 3 with rotations about non-parallel axes.
 
     Returns
     -------
-    T_BC, T_GM : ndarray, (4, 4)
+    T_BC, T_7M : ndarray, (4, 4)
 
     Examples
     --------
     >>> import numpy as np
     >>> from labkit.kinematics import rot_x, rot_y, rot_z, trans
-    >>> T_BC = trans(0.3, 0, 1.0) @ rot_x(np.pi); T_GM = trans(0, 0.02, 0.08) @ rot_z(0.3)
-    >>> T_BG = np.stack([trans(0.3 + 0.05 * i, 0.02 * i, 0.3) @ rot_x(0.2 * i) @ rot_y(0.3 - 0.15 * i) for i in range(5)])
-    >>> T_CM = np.linalg.inv(T_BC) @ T_BG @ T_GM
-    >>> T_BC2, T_GM2 = calibrate_eye_to_hand_from_poses(T_BG, T_CM)
-    >>> bool(np.allclose(T_BC2, T_BC, atol=1e-6) and np.allclose(T_GM2, T_GM, atol=1e-6))
+    >>> T_BC = trans(0.3, 0, 1.0) @ rot_x(np.pi); T_7M = trans(0, 0.02, 0.08) @ rot_z(0.3)
+    >>> T_07 = np.stack([trans(0.3 + 0.05 * i, 0.02 * i, 0.3) @ rot_x(0.2 * i)
+    ...                  @ rot_y(0.3 - 0.15 * i) for i in range(5)])
+    >>> T_CM = np.linalg.inv(T_BC) @ T_07 @ T_7M
+    >>> T_BC2, T_7M2 = calibrate_eye_to_hand_from_poses(T_07, T_CM)
+    >>> bool(np.allclose(T_BC2, T_BC, atol=1e-6) and np.allclose(T_7M2, T_7M, atol=1e-6))
     True
     """
     A = as_poses(T_CM, "T_CM")
-    B = as_poses(T_BG, "T_BG")
+    B = as_poses(T_07, "T_07")
     if A.ndim != 3 or A.shape != B.shape:
         raise ShapeError(
-            f"T_BG and T_CM must both be (n, 4, 4) with the same n, got {B.shape} and {A.shape}"
+            f"T_07 and T_CM must both be (n, 4, 4) with the same n, got {B.shape} and {A.shape}"
         )
     if A.shape[0] < 3:
         raise CalibrationError(f"need at least 3 views for hand-eye calibration, got {A.shape[0]}")
-    R_mg, t_mg, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
+    R_m7, t_m7, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
         list(A[:, :3, :3]),
         list(A[:, :3, 3:]),
         list(B[:, :3, :3]),
@@ -412,8 +419,8 @@ def calibrate_eye_to_hand_from_poses(
         method=method,
     )
     T_BC = inverse_transform(pose_from_rotation_translation(R_cb, np.ravel(t_cb)))
-    T_GM = inverse_transform(pose_from_rotation_translation(R_mg, np.ravel(t_mg)))
-    return T_BC, T_GM
+    T_7M = inverse_transform(pose_from_rotation_translation(R_m7, np.ravel(t_m7)))
+    return T_BC, T_7M
 
 
 def table_homography(camera: PinholeCamera, T_BC, z: float = 0.0) -> np.ndarray:

@@ -55,9 +55,9 @@ def test_fk_equals_literal_product_of_eq3():
     rng = np.random.default_rng(0)
     for q in rng.uniform(-np.pi, np.pi, size=(200, 6)):
         Ms = eq3_matrices(q)
-        T06 = Ms[0] @ Ms[1] @ Ms[2] @ Ms[3] @ Ms[4] @ Ms[5]
-        np.testing.assert_allclose(arm.fk(q), T06, atol=1e-14)
-        np.testing.assert_allclose(arm.fk_tool(q), T06 @ Ms[6], atol=1e-14)
+        T_06 = Ms[0] @ Ms[1] @ Ms[2] @ Ms[3] @ Ms[4] @ Ms[5]
+        np.testing.assert_allclose(arm.fk(q), T_06, atol=1e-14)
+        np.testing.assert_allclose(arm.fk_tool(q), T_06 @ Ms[6], atol=1e-14)
 
 
 def test_fk_equals_numpy_reference_in_batches():

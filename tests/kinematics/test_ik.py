@@ -213,10 +213,10 @@ def test_round_trip_property(qs):
 
 def test_ik_tool_round_trip():
     q = arm.random_joints(1000, seed=11)
-    T07 = arm.fk_tool(q)
-    sol = arm.ik_tool(T07)
-    assert np.abs(arm.fk_tool(sol.q) - T07[:, None])[sol.valid].max() < 1e-9
-    np.testing.assert_allclose(arm.fk_tool(arm.ik_nearest(T07, q, tool=True)), T07, atol=1e-9)
+    T_07 = arm.fk_tool(q)
+    sol = arm.ik_tool(T_07)
+    assert np.abs(arm.fk_tool(sol.q) - T_07[:, None])[sol.valid].max() < 1e-9
+    np.testing.assert_allclose(arm.fk_tool(arm.ik_nearest(T_07, q, tool=True)), T_07, atol=1e-9)
 
 
 @pytest.mark.parametrize(

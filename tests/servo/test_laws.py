@@ -43,8 +43,8 @@ def _camera_error(sc, res):
 
     def T_CO(q):
         if sc.configuration == "eye_in_hand":
-            return inverse_transform(sc.camera_pose(q)) @ sc.T_O
-        return inverse_transform(sc.T_ext) @ sc.arm.fk_tool(q) @ sc.T_O
+            return inverse_transform(sc.camera_pose(q)) @ sc.T_BO
+        return inverse_transform(sc.T_BC) @ sc.arm.fk_tool(q) @ sc.T_7O
 
     T = T_CO(sc.q_goal) @ inverse_transform(T_CO(res.q))
     return np.linalg.norm(T[..., :3, 3], axis=-1), angle_between(T[..., :3, :3], np.eye(3))

@@ -70,17 +70,17 @@ def test_a_skewed_camera_is_projected_and_back_projected_with_its_skew(sc):
     skewed = type(sc)(sc.arm, cam, sc.T_BC, sc.p_target, sc.R_tool)
     q0 = skewed.random_starts(4, seed=1)
     res = simulate_point_servo(skewed, q0, Errors(), depth="plane")
-    p7 = sc.arm.fk_tool(q0)[:, :3, 3]
+    p_07 = sc.arm.fk_tool(q0)[:, :3, 3]
     # the true marker pixels are the camera's own projection (which applies the skew)
-    np.testing.assert_allclose(res.uv[0], cam.project_from_base(p7, sc.T_BC), atol=1e-9)
+    np.testing.assert_allclose(res.uv[0], cam.project_from_base(p_07, sc.T_BC), atol=1e-9)
     np.testing.assert_allclose(
         res.uv_target,
         np.broadcast_to(cam.project_from_base(sc.p_target, sc.T_BC), (4, 2)),
         atol=1e-9,
     )
     # the depth of a pixel's ray on the plane of its point is the point's camera depth
-    Z_true = (p7 - sc.T_BC[:3, 3]) @ sc.T_BC[:3, 2]
+    Z_true = (p_07 - sc.T_BC[:3, 3]) @ sc.T_BC[:3, 2]
     np.testing.assert_allclose(
-        _depth(sc.T_BC, cam.project_from_base(p7, sc.T_BC), cam.K, p7[:, 2]), Z_true, rtol=1e-12
+        _depth(sc.T_BC, cam.project_from_base(p_07, sc.T_BC), cam.K, p_07[:, 2]), Z_true, rtol=1e-12
     )
     assert (res.reason == "converged").all() and res.final("error_m").max() < 2e-3

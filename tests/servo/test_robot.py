@@ -62,21 +62,21 @@ def test_a_joint_at_its_limit_stops_and_does_not_cross_it():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_eye_in_hand_tool_twist_moves_the_camera_as_asked(seed):
     rng = np.random.default_rng(seed)
-    T_B7 = pose_from_rotation_translation(
+    T_07 = pose_from_rotation_translation(
         matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
     )
     T_7C = pose_from_rotation_translation(
         matrix_from_rotvec(rng.normal(size=3) * 0.3), [0.0, 0.06, -0.02]
     )
     v_c = rng.normal(size=6)
-    T_BC = T_B7 @ T_7C
-    V = tool_twist_from_camera_twist(v_c, T_BC, T_B7[:3, 3], "eye_in_hand")
+    T_BC = T_07 @ T_7C
+    V = tool_twist_from_camera_twist(v_c, T_BC, T_07[:3, 3], "eye_in_hand")
     h = 1e-6
     # the camera after a step of v_c (body frame), and the tool carried with it
-    T_B7_new = _step(T_BC, v_c, h) @ inverse_transform(T_7C)
-    np.testing.assert_allclose((T_B7_new[:3, 3] - T_B7[:3, 3]) / h, V[:3], rtol=1e-4, atol=1e-5)
+    T_07_new = _step(T_BC, v_c, h) @ inverse_transform(T_7C)
+    np.testing.assert_allclose((T_07_new[:3, 3] - T_07[:3, 3]) / h, V[:3], rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(
-        rotvec_from_matrix(T_B7_new[:3, :3] @ T_B7[:3, :3].T) / h, V[3:], rtol=1e-4, atol=1e-5
+        rotvec_from_matrix(T_07_new[:3, :3] @ T_07[:3, :3].T) / h, V[3:], rtol=1e-4, atol=1e-5
     )
 
 
@@ -88,22 +88,22 @@ def test_eye_to_hand_tool_twist_gives_the_same_relative_motion(seed):
     T_BC = pose_from_rotation_translation(
         matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
     )
-    T_B7 = pose_from_rotation_translation(
+    T_07 = pose_from_rotation_translation(
         matrix_from_rotvec(rng.normal(size=3)), rng.normal(size=3)
     )
     P_7 = rng.normal(size=(4, 3)) * 0.05
     v_c = rng.normal(size=6)
-    V = tool_twist_from_camera_twist(v_c, T_BC, T_B7[:3, 3], "eye_to_hand")
+    V = tool_twist_from_camera_twist(v_c, T_BC, T_07[:3, 3], "eye_to_hand")
     h = 1e-6
-    T_B7_new = pose_from_rotation_translation(
-        matrix_from_rotvec(V[3:] * h) @ T_B7[:3, :3], T_B7[:3, 3] + V[:3] * h
+    T_07_new = pose_from_rotation_translation(
+        matrix_from_rotvec(V[3:] * h) @ T_07[:3, :3], T_07[:3, 3] + V[:3] * h
     )
     seen = lambda T: (inverse_transform(T_BC) @ T @ np.c_[P_7, np.ones(4)].T).T[:, :3]
-    P_C = seen(T_B7)
+    P_C = seen(T_07)
     T_CCp = _step(np.eye(4), v_c, h)  # the camera moved instead
     expected = (inverse_transform(T_CCp) @ np.c_[P_C, np.ones(4)].T).T[:, :3]
     np.testing.assert_allclose(
-        (seen(T_B7_new) - P_C) / h, (expected - P_C) / h, rtol=1e-4, atol=1e-5
+        (seen(T_07_new) - P_C) / h, (expected - P_C) / h, rtol=1e-4, atol=1e-5
     )
 
 

@@ -8,6 +8,7 @@ from labkit.kinematics.dh import pose_from_rotation_translation
 from labkit.kinematics.rotations import matrix_from_rotvec
 from labkit.servo.experiments import run_experiment
 from labkit.servo.sim import (
+    FIXED_POSES,
     LAWS,
     STALL_WINDOW,
     TOL_DEG,
@@ -32,21 +33,21 @@ def scenarios():
 
 def _true_errors(sc, q):
     """Largest pixel error, tool position error (m) and tool angle error (deg) at joints q (B, 6)."""
-    T7, T7_goal = sc.arm.fk_tool(q), sc.arm.fk_tool(sc.q_goal)
+    T_07, T_07_goal = sc.arm.fk_tool(q), sc.arm.fk_tool(sc.q_goal)
     P_O = np.c_[sc.model, np.ones(len(sc.model))]
 
-    def pixels(T7q):
+    def pixels(T_07q):
         if sc.configuration == "eye_in_hand":
-            T_BC, P_B = T7q @ sc.T_ext, (sc.T_O @ P_O.T).T[:, :3]
+            T_BC, P_B = T_07q @ sc.T_7C, (sc.T_BO @ P_O.T).T[:, :3]
         else:
-            T_BC, P_B = sc.T_ext, (T7q @ sc.T_O @ P_O.T).T[:, :3]
+            T_BC, P_B = sc.T_BC, (T_07q @ sc.T_7O @ P_O.T).T[:, :3]
         return sc.camera.project_from_base(P_B, T_BC)
 
-    goal = pixels(T7_goal)
-    px = np.array([np.linalg.norm(pixels(T) - goal, axis=-1).max() for T in T7])
-    m = np.linalg.norm(T7[:, :3, 3] - T7_goal[:3, 3], axis=-1)
+    goal = pixels(T_07_goal)
+    px = np.array([np.linalg.norm(pixels(T) - goal, axis=-1).max() for T in T_07])
+    m = np.linalg.norm(T_07[:, :3, 3] - T_07_goal[:3, 3], axis=-1)
     # |R - R*|_F = 2 sqrt(2) sin(theta / 2) for two rotations theta apart
-    fro = np.linalg.norm(T7[:, :3, :3] - T7_goal[:3, :3], axis=(-1, -2))
+    fro = np.linalg.norm(T_07[:, :3, :3] - T_07_goal[:3, :3], axis=(-1, -2))
     deg = np.degrees(2 * np.arcsin(np.clip(fro / (2 * np.sqrt(2)), 0, 1)))
     return px, m, deg
 
@@ -216,10 +217,30 @@ def test_the_belief_carries_exactly_the_injected_errors(scenarios):
     K = sc.camera.K
     np.testing.assert_allclose(np.diag(b.K)[:2], 1.2 * np.diag(K)[:2])
     np.testing.assert_allclose(b.K[:2, 2], K[:2, 2] + 7.0)
-    dT = inverse_transform(sc.T_ext) @ b.T_ext
+    assert b.T_7C is None  # eye-to-hand: the camera's mount is T_BC
+    dT = inverse_transform(sc.T_BC) @ b.T_BC
     assert abs(np.linalg.norm(dT[:3, 3]) - 0.01) < 1e-12
     assert abs(np.degrees(angle_between(dT[:3, :3], np.eye(3))) - 2.0) < 1e-9
     assert b.depth == 1.5
+
+
+def test_each_configuration_fixes_its_own_two_poses(scenarios):
+    """A pose name means one pair of frames: eye-in-hand fixes T_7C and T_BO, eye-to-hand T_BC
+    and T_7O; a scenario with the other pair (or a mix) is refused."""
+    import dataclasses
+
+    for name, sc in scenarios.items():
+        fixed = {n for n in ("T_7C", "T_BO", "T_BC", "T_7O") if getattr(sc, n) is not None}
+        assert fixed == set(FIXED_POSES[name])
+    sc = scenarios["eye_in_hand"]
+    with pytest.raises(ConfigurationError, match="fixes exactly T_7C and T_BO, got T_BO, T_BC"):
+        dataclasses.replace(sc, T_7C=None, T_BC=np.eye(4))
+    # the belief moves the mount the configuration has, and the camera pose follows it
+    b = Errors(extrinsic_m=0.01, seed=1).belief(sc)
+    assert b.T_BC is None and b.T_7C is not None
+    q = sc.q_goal
+    np.testing.assert_allclose(sc.camera_pose(q, b), sc.arm.fk_tool(q) @ b.T_7C)
+    assert np.linalg.norm(sc.camera_pose(q, b)[:3, 3] - sc.camera_pose(q)[:3, 3]) > 0.009
 
 
 def test_pbvs_moves_the_camera_on_a_straight_line_even_for_a_large_rotation(scenarios):

@@ -63,7 +63,8 @@ def _rotation_angle(R):
 
 
 def _arm_views(n=20, seed=0):
-    """Arm poses from the seed arm's FK, with the marker in front of the camera."""
+    """Flange poses T_06 from the seed arm's FK, with a marker (on the flange) in front of the
+    camera."""
     rng = np.random.default_rng(seed)
     q = np.zeros((n, 6))
     q[:, 0] = rng.uniform(-0.6, 0.6, n)
@@ -79,18 +80,18 @@ def _arm_views(n=20, seed=0):
 def test_eye_to_hand_recovers_T_BC(n_markers):
     rng = np.random.default_rng(11 + n_markers)
     cam = lv.PinholeCamera(K_TRUE, 640, 480, np.array([-0.1, 0.02, 0, 0, 0]))
-    T_BG = _arm_views()
-    centre = T_BG[:, :3, 3].mean(axis=0)
+    T_06 = _arm_views()
+    centre = T_06[:, :3, 3].mean(axis=0)
     T_BC = lv.look_at(centre + [0.05, 0.6, 0.9], centre, up=[0, 0, 1])
-    p_G = np.array([[0.0, 0.0, 0.04], [0.03, 0.0, 0.04], [0.0, 0.03, 0.04], [0.03, 0.03, 0.06]])[
+    p_6 = np.array([[0.0, 0.0, 0.04], [0.03, 0.0, 0.04], [0.0, 0.03, 0.04], [0.03, 0.03, 0.06]])[
         :n_markers
     ]
-    P_B = np.einsum("vij,mj->vmi", T_BG[:, :3, :3], p_G) + T_BG[:, None, :3, 3]
+    P_B = np.einsum("vij,mj->vmi", T_06[:, :3, :3], p_6) + T_06[:, None, :3, 3]
     uv = cam.project_from_base(P_B, T_BC)
     assert (uv > 0).all() and (uv[..., 0] < 640).all() and (uv[..., 1] < 480).all()
     uv_noisy = uv + rng.normal(0, 0.2, uv.shape)
     uv_noisy[3, 0] = np.nan  # one missed detection
-    cal = lv.calibrate_eye_to_hand(T_BG, uv_noisy, p_G, cam)
+    cal = lv.calibrate_eye_to_hand(T_06, uv_noisy, p_6, cam)
     assert cal.n_points == uv.shape[0] * n_markers - 1
     assert np.linalg.norm(cal.T_BC[:3, 3] - T_BC[:3, 3]) < 0.002
     assert _rotation_angle(cal.T_BC[:3, :3].T @ T_BC[:3, :3]) < 0.2
@@ -100,28 +101,28 @@ def test_eye_to_hand_recovers_T_BC(n_markers):
 
 def test_eye_to_hand_errors():
     cam = lv.PinholeCamera(K_TRUE, 640, 480)
-    T_BG = np.tile(np.eye(4), (3, 1, 1))
+    T_06 = np.tile(np.eye(4), (3, 1, 1))
     with pytest.raises(CalibrationError, match="need at least 6"):
-        lv.calibrate_eye_to_hand(T_BG, np.zeros((3, 2)), [0, 0, 0.05], cam)
-    T_BG = np.tile(np.eye(4), (8, 1, 1))
-    T_BG[:, 0, 3] = np.linspace(0.1, 0.5, 8)  # all on one line
+        lv.calibrate_eye_to_hand(T_06, np.zeros((3, 2)), [0, 0, 0.05], cam)
+    T_06 = np.tile(np.eye(4), (8, 1, 1))
+    T_06[:, 0, 3] = np.linspace(0.1, 0.5, 8)  # all on one line
     with pytest.raises(CalibrationError, match="one line"):
-        lv.calibrate_eye_to_hand(T_BG, np.full((8, 2), 300.0), [0, 0, 0.05], cam)
+        lv.calibrate_eye_to_hand(T_06, np.full((8, 2), 300.0), [0, 0, 0.05], cam)
 
 
 def test_eye_to_hand_from_marker_poses_with_noise():
     rng = np.random.default_rng(5)
-    T_BG = _arm_views(12, seed=3)
+    T_06 = _arm_views(12, seed=3)
     T_BC = lv.look_at([0.6, 0.5, 0.9], [0.3, 0.0, 0.2], up=[0, 0, 1])
-    T_GM = np.eye(4)
-    T_GM[:3, :3] = rot_z(0.4)[:3, :3]
-    T_GM[:3, 3] = (0.01, -0.02, 0.07)
-    T_CM = np.linalg.inv(T_BC) @ T_BG @ T_GM
+    T_6M = np.eye(4)
+    T_6M[:3, :3] = rot_z(0.4)[:3, :3]
+    T_6M[:3, 3] = (0.01, -0.02, 0.07)
+    T_CM = np.linalg.inv(T_BC) @ T_06 @ T_6M
     T_CM[:, :3, 3] += rng.normal(0, 2e-4, (12, 3))
-    T_BC2, T_GM2 = lv.calibrate_eye_to_hand_from_poses(T_BG, T_CM)
+    T_BC2, T_6M2 = lv.calibrate_eye_to_hand_from_poses(T_06, T_CM)
     assert np.linalg.norm(T_BC2[:3, 3] - T_BC[:3, 3]) < 0.002
     assert _rotation_angle(T_BC2[:3, :3].T @ T_BC[:3, :3]) < 0.2
-    assert np.linalg.norm(T_GM2[:3, 3] - T_GM[:3, 3]) < 0.002
+    assert np.linalg.norm(T_6M2[:3, 3] - T_6M[:3, 3]) < 0.002
 
 
 def test_direct_homography_matches_geometric_one():
