@@ -3,7 +3,9 @@ r"""The sympy derivation of the paper's kinematics (eqs. 1-26) and the check of 
 * :mod:`labkit.symbolic.dh` -- symbols, eqs. (1)-(3) built from the DH table;
 * :mod:`labkit.symbolic.derivation` -- eqs. (4)-(26) step by step (:func:`derivation`);
 * :mod:`labkit.symbolic.printed` -- the paper as printed, typos included (:data:`PRINTED`);
-* :mod:`labkit.symbolic.check` -- each printed item against the derivation (:func:`check_paper`);
+* :mod:`labkit.symbolic.expressions` -- parsing, evaluation, the zero test and the edit search;
+* :mod:`labkit.symbolic.check` -- the verdicts: each printed item against the derivation
+  (:func:`check_paper`);
 * :mod:`labkit.symbolic.codegen` -- lambdified FK/IK, tested equal to :mod:`labkit.kinematics`;
 * :mod:`labkit.symbolic.report` -- the table, JSON and the errata page of ``labkit paper-check``.
 

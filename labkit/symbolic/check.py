@@ -1,6 +1,8 @@
-r"""The check of the printed paper (:mod:`labkit.symbolic.printed`) against the derivation.
+r"""The verdicts: each printed item of the paper (:mod:`labkit.symbolic.printed`) held to the
+derivation.
 
-Every printed item gets a :class:`Verdict`:
+The expression tools it uses (parsing, evaluation, the zero test, the edit search) are in
+:mod:`labkit.symbolic.expressions`. Every printed item gets a :class:`Verdict`:
 
 ``holds``
     sympy proves it (polynomial identity in :math:`c_i, s_i` modulo :math:`c_i^2 + s_i^2 = 1`),
@@ -36,11 +38,21 @@ from functools import lru_cache
 
 import numpy as np
 import sympy as sp
-from sympy.parsing.sympy_parser import parse_expr
 
 from labkit.kinematics.rotations import wrap_angle
 from labkit.symbolic import codegen, dh
 from labkit.symbolic.derivation import derivation
+from labkit.symbolic.expressions import (
+    POSE_NAMES,
+    evaluate,
+    evaluate_matrix,
+    minimal_fix,
+    parse,
+    split_top,
+    sstr,
+    symbolic_zero,
+    vocabulary,
+)
 from labkit.symbolic.printed import PRINTED, Printed
 
 __all__ = ["Verdict", "check_paper", "check_item", "summary", "N_POINTS", "TOL", "SEED"]
@@ -53,14 +65,7 @@ TOL = 1e-9
 SEED = 0
 #: Range of the random lengths d1 .. d5.
 LENGTH_RANGE = (0.2, 1.0)
-
-_FUNCS = {"atan2": sp.atan2, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "pi": sp.pi}
-_LOCAL = {**dh.SYMBOLS, **_FUNCS}
-_POSE_NAMES = [
-    ["r11", "r12", "r13", "px"],
-    ["r21", "r22", "r23", "py"],
-    ["r31", "r32", "r33", "pz"],
-]
+#: The tool-pose symbols of eq. (7), ``n_x, o_x, a_x, t_x`` ... by row.
 _TOOL_NAMES = [[f"{v}{ax}" for v in "noat"] for ax in "xyz"]
 
 
@@ -87,42 +92,7 @@ class Verdict:
         return asdict(self)
 
 
-# ------------------------------------------------------------------------------------------
-# parsing
-def parse(text: str):
-    """Parse a transcription fragment (sympy syntax, unevaluated, so the printed order stays)."""
-    # keep a printed "-(x + y)" as a negated sum (the parser would distribute the minus)
-    text = re.sub(r"(^|[\[,(=]\s*)-\(", r"\1-1*(", text)
-    return parse_expr(text, local_dict=dict(_LOCAL), evaluate=False)
-
-
-def _split_top(text: str, sep: str) -> list[str]:
-    """Split on ``sep`` outside brackets."""
-    parts, depth, cur, i = [], 0, "", 0
-    while i < len(text):
-        ch = text[i]
-        if ch in "([":
-            depth += 1
-        elif ch in ")]":
-            depth -= 1
-        if depth == 0 and text.startswith(sep, i):
-            parts.append(cur.strip())
-            cur = ""
-            i += len(sep)
-            continue
-        cur += ch
-        i += 1
-    parts.append(cur.strip())
-    return parts
-
-
-def _sstr(e) -> str:
-    s = sp.sstr(e, order="none")
-    return re.sub(r"(^|[\s(\[,=+])\(-(\w+)\)\*", r"\1-\2*", s)
-
-
-# ------------------------------------------------------------------------------------------
-# numeric environment
+# -- the random points ---------------------------------------------------------------------------
 class _Env:
     """:data:`N_POINTS` seeded (:data:`SEED`) random joints and lengths, and everything derived from them."""
 
@@ -151,15 +121,15 @@ class _Env:
             v[dh.SYMBOLS[name]] = rng.uniform(-np.pi, np.pi, size=n)
         for name in ("a_im1", "d_i"):
             v[dh.SYMBOLS[name]] = rng.uniform(*LENGTH_RANGE, size=n)
-        self.T06 = codegen.pose_from_joints(th.T, dd)  # the derived eq. (6)
+        self.T_06 = codegen.pose_from_joints(th.T, dd)  # the derived eq. (6)
         for i in range(3):
             for j in range(4):
-                v[dh.SYMBOLS[_POSE_NAMES[i][j]]] = self.T06[:, i, j]
-        self.T67 = _np_matrix(dh.link_matrices()["T67"], v, n)
-        self.T07 = self.T06 @ self.T67
+                v[dh.SYMBOLS[POSE_NAMES[i][j]]] = self.T_06[:, i, j]
+        self.T_67 = evaluate_matrix(dh.link_matrices()["T67"], v, n)
+        self.T_07 = self.T_06 @ self.T_67
         for i in range(3):
             for j in range(4):
-                v[dh.SYMBOLS[_TOOL_NAMES[i][j]]] = self.T07[:, i, j]
+                v[dh.SYMBOLS[_TOOL_NAMES[i][j]]] = self.T_07[:, i, j]
         self.theta = th
         self.d = dd
 
@@ -171,252 +141,12 @@ class _Env:
         return vals
 
 
-def evaluate(e, values, cache=None) -> np.ndarray:
-    """Evaluate a (possibly unevaluated) sympy expression on arrays of values."""
-    if cache is not None and e in cache:
-        return cache[e]
-    if e in values:
-        out = values[e]
-    elif e.is_Number or e is sp.pi or e.is_NumberSymbol:
-        out = float(e)
-    elif e.is_Symbol:
-        raise KeyError(f"no value for symbol {e}")
-    else:
-        args = [evaluate(a, values, cache) for a in e.args]
-        with np.errstate(all="ignore"):
-            if e.is_Add:
-                out = sum(args[1:], args[0])
-            elif e.is_Mul:
-                out = args[0]
-                for a in args[1:]:
-                    out = out * a
-            elif e.is_Pow:
-                out = np.power(np.asarray(args[0], dtype=float), args[1])
-            elif isinstance(e, sp.atan2):
-                out = np.arctan2(args[0], args[1])
-            elif isinstance(e, sp.cos):
-                out = np.cos(args[0])
-            elif isinstance(e, sp.sin):
-                out = np.sin(args[0])
-            elif isinstance(e, sp.atan):
-                out = np.arctan(args[0])
-            else:
-                raise TypeError(f"cannot evaluate {e.func.__name__}")
-    if cache is not None:
-        cache[e] = out
-    return out
-
-
-def _np_matrix(M, values, n) -> np.ndarray:
-    out = np.zeros((n, 4, 4))
-    for i in range(4):
-        for j in range(4):
-            out[:, i, j] = evaluate(sp.sympify(M[i, j]), values)
-    return out
-
-
 def _wrap(x):
     """How far apart angles of difference ``x`` are, modulo 2 pi, in [0, pi]."""
     return np.abs(wrap_angle(x))
 
 
-# ------------------------------------------------------------------------------------------
-# symbolic decision
-_GENS = [dh.c[i] for i in range(1, 7)] + [dh.s[i] for i in range(1, 7)]
-_IDEAL = [dh.c[i] ** 2 + dh.s[i] ** 2 - 1 for i in range(1, 7)]
-
-
-@lru_cache(maxsize=None)
-def _fk_subs() -> dict:
-    st = derivation()
-    return {dh.SYMBOLS[n]: st[f"6:{n}"].expr for row in _POSE_NAMES for n in row}
-
-
-def symbolic_zero(e, on_arm: bool = False):
-    """True if ``e`` is identically 0, False if it is not, None if sympy cannot decide.
-
-    Polynomials in :math:`c_i, s_i` are reduced modulo :math:`c_i^2 + s_i^2 - 1` (a Groebner
-    basis), which decides them exactly; ``on_arm`` first substitutes the pose by the FK.
-    """
-    e = sp.numer(sp.together(sp.sympify(e)))  # a rational identity is its numerator's
-    if on_arm:
-        e = e.xreplace(_fk_subs())
-    e = dh.shorthand(sp.expand_trig(sp.expand(dh.expand_shorthand(e))))
-    e = sp.expand(dh.expand_shorthand(e))
-    if e == 0:
-        return True
-    num = sp.numer(sp.together(e))
-    if (
-        num.has(sp.Function)
-        or num.has(sp.Pow)
-        and any(not (p.exp.is_Integer and p.exp > 0) for p in num.atoms(sp.Pow))
-    ):
-        return None
-    gens = [g for g in _GENS if num.has(g)] + sorted(num.free_symbols - set(_GENS), key=str)
-    if not gens:
-        return bool(num == 0)
-    ideal = [
-        g for g, cc in zip(_IDEAL, _GENS[:6]) if cc in gens or dh.s[_GENS.index(cc) + 1] in gens
-    ]
-    rem = sp.reduced(sp.expand(num), ideal, *gens)[1] if ideal else num
-    return bool(sp.expand(rem) == 0)
-
-
-# ------------------------------------------------------------------------------------------
-# the smallest edit that makes a failing item hold
-def _get(e, path):
-    for i in path:
-        e = e.args[i]
-    return e
-
-
-def _rebuild(node, args):
-    try:
-        return node.func(*args, evaluate=False)
-    except TypeError:
-        return node.func(*args)
-
-
-def _set(e, path, new):
-    if not path:
-        return new
-    args = list(e.args)
-    args[path[0]] = _set(args[path[0]], path[1:], new)
-    return _rebuild(e, args)
-
-
-def _paths(e, path=()):
-    yield path, e
-    for i, a in enumerate(e.args):
-        yield from _paths(a, path + (i,))
-
-
-_FAMILIES = (
-    [dh.c[i] for i in range(1, 7)] + [dh.c23],
-    [dh.s[i] for i in range(1, 7)] + [dh.s23],
-    list(dh.d),
-    [dh.px, dh.py, dh.pz],
-    [dh.r[i][j] for i in (1, 2, 3) for j in (1, 2, 3)],
-)
-
-
-def _vocab(exprs) -> list:
-    present = set()
-    for e in exprs:
-        present |= sp.sympify(e).free_symbols
-    vocab = set(present)
-    for fam in _FAMILIES:
-        if present & set(fam):
-            vocab |= set(fam)
-    return sorted(vocab, key=str)
-
-
-def _display_path(sides, side, path):
-    """Go up from the edited node to the smallest enclosing term (a product and its sign)."""
-    root = sides[side]
-    while path and _get(root, path[:-1]).is_Mul:
-        path = path[:-1]
-    return path
-
-
-def _candidates(sides, vocab):
-    """Single edits: (side, path of the changed node, new node, label)."""
-    out = []
-    for side, root in enumerate(sides):
-        for path, node in _paths(root):
-            if node.is_Symbol:
-                for v in vocab:
-                    if v != node:
-                        out.append((side, path, v))
-            elif node.is_Number:
-                for v in vocab:
-                    out.append((side, path, v))
-                    out.append((side, path, sp.Mul(-1, v, evaluate=False)))
-            if node.is_Mul and node.args[0] == -1:
-                rest = node.args[1:]
-                out.append((side, path, rest[0] if len(rest) == 1 else _rebuild(node, rest)))
-            elif not node.is_Number:
-                out.append((side, path, sp.Mul(-1, node, evaluate=False)))
-            if (node.is_Mul or node.is_Add) and len(node.args) >= 2:
-                for i in range(len(node.args)):
-                    rest = node.args[:i] + node.args[i + 1 :]
-                    out.append((side, path, rest[0] if len(rest) == 1 else _rebuild(node, rest)))
-            if node.is_Add or not path:
-                for v in vocab:
-                    for t in (v, sp.Mul(-1, v, evaluate=False)):
-                        args = (node.args if node.is_Add else (node,)) + (t,)
-                        out.append((side, path, sp.Add(*args, evaluate=False)))
-    return out
-
-
-def _describe(sides, edits) -> tuple[list, str]:
-    new_sides = list(sides)
-    for side, path, new in edits:
-        new_sides[side] = _set(new_sides[side], path, new)
-    notes = []
-    for side, path, new in edits:
-        dpath = _display_path(sides, side, path)
-        before = _get(sides[side], dpath)
-        after = _get(_set(sides[side], path, new), dpath)
-        notes.append(f"{_sstr(before)} should be {_sstr(after)}")
-    return new_sides, "; ".join(notes)
-
-
-def minimal_fix(sides, residual, vocab, signed=None):
-    """The smallest edit of ``sides`` (a list of expressions) that makes ``residual`` vanish.
-
-    ``residual(sides)`` returns the worst absolute residual over the random points;
-    ``signed(sides)``, if given, the signed residual vector, used to search pairs of edits in
-    different terms (whose effects add). Returns ``(new_sides, description)`` or None.
-    """
-    cands = _candidates(sides, vocab)
-    fixes = []
-    vecs = []
-    for k, (side, path, new) in enumerate(cands):
-        trial = list(sides)
-        trial[side] = _set(trial[side], path, new)
-        try:
-            res = residual(trial)
-        except (TypeError, KeyError, ValueError):
-            continue
-        if res < TOL:
-            new_sides, desc = _describe(sides, [(side, path, new)])
-            fixes.append((len(desc), -len(path), k, new_sides, desc))
-        elif signed is not None and np.isfinite(res):
-            vecs.append((k, signed(trial)))
-    if fixes:
-        fixes.sort(key=lambda f: f[:3])  # shortest description, then the deepest edit
-        return fixes[0][3], fixes[0][4]
-    if signed is None or not vecs:
-        return None
-    R0 = signed(list(sides))
-    idx = np.array([k for k, _ in vecs])
-    D = np.array([v for _, v in vecs]) - R0
-    keys = [(cands[k][0], cands[k][1][:1] if sides[cands[k][0]].is_Add else ()) for k in idx]
-    w = np.random.default_rng(SEED).normal(size=D.shape[1])
-    proj = D @ w
-    scale = 1e-6
-    table: dict[int, list[int]] = {}
-    for i, pr in enumerate(proj):
-        table.setdefault(int(np.round(pr / scale)), []).append(i)
-    best = None
-    target = -(R0 @ w)
-    for i, pr in enumerate(proj):
-        want = int(np.round((target - pr) / scale))
-        for key in (want - 1, want, want + 1):
-            for j in table.get(key, ()):
-                if j <= i or keys[i] == keys[j]:
-                    continue
-                if np.max(np.abs(R0 + D[i] + D[j])) < TOL:
-                    e1, e2 = cands[idx[i]], cands[idx[j]]
-                    new_sides, desc = _describe(sides, [e1, e2])
-                    if residual(new_sides) < TOL and (best is None or len(desc) < len(best[1])):
-                        best = (new_sides, desc)
-    return best
-
-
-# ------------------------------------------------------------------------------------------
-# the checks, by kind
+# -- the checks, by kind --------------------------------------------------------------------------
 def step_text(key: str, item: str = "") -> str:
     """A derivation step as one line of sympy text (``lhs = rhs``, a matrix as its rows)."""
     if not key:
@@ -475,18 +205,20 @@ def _check_matrix(p: Printed) -> Verdict:
             fix = minimal_fix(
                 [e],
                 lambda s, t=t: float(np.max(np.abs(evaluate(s[0], vals) - evaluate(t, vals)))),
-                _vocab([e, t]),
+                vocabulary([e, t]),
                 signed=lambda s, t=t: evaluate(s[0], vals) - evaluate(t, vals) + np.zeros(env.n),
+                tol=TOL,
+                seed=SEED,
             )
             if fix is None:
                 corrected[i][j] = t
-                fixes.append(f"element ({i + 1},{j + 1}): {_sstr(e)} should be {_sstr(t)}")
+                fixes.append(f"element ({i + 1},{j + 1}): {sstr(e)} should be {sstr(t)}")
             else:
                 corrected[i][j] = fix[0][0]
                 fixes.append(f"element ({i + 1},{j + 1}): {fix[1]}")
     if not bad:
         return _verdict(p, "holds", method="symbolic" if proved else f"numeric ({env.n} points)")
-    text = "[" + ", ".join("[" + ", ".join(_sstr(x) for x in row) + "]" for row in corrected) + "]"
+    text = "[" + ", ".join("[" + ", ".join(sstr(x) for x in row) + "]" for row in corrected) + "]"
     return _verdict(
         p,
         "erratum",
@@ -497,7 +229,7 @@ def _check_matrix(p: Printed) -> Verdict:
 
 
 def _sides_of(text: str) -> list:
-    return [parse(x) for x in _split_top(text, "=")]
+    return [parse(x) for x in split_top(text, "=")]
 
 
 def _check_equation(p: Printed, text: str | None = None) -> Verdict:
@@ -529,9 +261,9 @@ def _check_equation(p: Printed, text: str | None = None) -> Verdict:
             z = symbolic_zero(sym(pair[0] - pair[1]), on_arm=True)
             proved = proved and bool(z)
             continue
-        fix = minimal_fix(pair, residual, _vocab(pair), signed=signed)
+        fix = minimal_fix(pair, residual, vocabulary(pair), signed=signed, tol=TOL, seed=SEED)
         if fix is None:
-            fixes.append(f"'{_sstr(pair[0])} = {_sstr(pair[1])}' does not hold")
+            fixes.append(f"'{sstr(pair[0])} = {sstr(pair[1])}' does not hold")
         else:
             new_sides[0], new_sides[k] = fix[0]
             fixes.append(fix[1])
@@ -540,7 +272,7 @@ def _check_equation(p: Printed, text: str | None = None) -> Verdict:
     return _verdict(
         p,
         "erratum",
-        " = ".join(_sstr(x) for x in new_sides),
+        " = ".join(sstr(x) for x in new_sides),
         "; ".join(fixes),
         f"numeric ({env.n} points)",
     )
@@ -550,7 +282,7 @@ def _check_angle(p: Printed) -> Verdict:
     env = _env(p.domain)
     vals = env.with_where(p.where)
     pm = dh.SYMBOLS["pm"]
-    alts = [_sides_of(a) for a in _split_top(p.printed, " or ")]
+    alts = [_sides_of(a) for a in split_top(p.printed, " or ")]
     best = np.full(env.n, np.inf)
     for sign in (1.0, -1.0):
         v = dict(vals)
@@ -578,16 +310,16 @@ def _check_angle(p: Printed) -> Verdict:
 
             if residual(pair) < TOL:
                 continue
-            fix = minimal_fix(pair, residual, _vocab(pair))
+            fix = minimal_fix(pair, residual, vocabulary(pair), tol=TOL, seed=SEED)
             if fix is None:
-                fixes.append(f"'{_sstr(pair[0])} = {_sstr(pair[1])}' does not hold")
+                fixes.append(f"'{sstr(pair[0])} = {sstr(pair[1])}' does not hold")
             else:
                 new_sides[0], new_sides[k] = fix[0]
                 fixes.append(fix[1])
         return _verdict(
             p,
             "erratum",
-            " = ".join(_sstr(x) for x in new_sides),
+            " = ".join(sstr(x) for x in new_sides),
             "; ".join(fixes),
             f"numeric ({env.n} points)",
         )
@@ -624,11 +356,11 @@ def _named_matrices():
 def _check_chain(p: Printed) -> Verdict:
     env = _env(p.domain)
     named = _named_matrices()
-    mats = {k: _np_matrix(sp.Matrix(v), env.values, env.n) for k, v in named.items()}
+    mats = {k: evaluate_matrix(sp.Matrix(v), env.values, env.n) for k, v in named.items()}
 
     def side(text):
         out = np.broadcast_to(np.eye(4), (env.n, 4, 4))
-        for tok in _split_top(text, "*"):
+        for tok in split_top(text, "*"):
             m = re.fullmatch(r"inv\((\w+)\)|(\w+)", tok.strip())
             if m is None:
                 raise ValueError(f"cannot read matrix factor {tok!r} in {p.key}")
@@ -636,7 +368,7 @@ def _check_chain(p: Printed) -> Verdict:
             out = out @ (np.linalg.inv(M) if m.group(1) else M)
         return out
 
-    parts = _split_top(p.printed, "=")
+    parts = split_top(p.printed, "=")
     first = side(parts[0])
     bad = [x for x in parts[1:] if np.max(np.abs(side(x) - first)) >= TOL]
     if not bad:
@@ -652,12 +384,12 @@ def _check_flip(p: Printed) -> Verdict:
     env = _env(p.domain)
     th = env.theta.copy()
     vals = env.values
-    for line in _split_top(p.printed, ";"):
+    for line in split_top(p.printed, ";"):
         lhs, rhs = _sides_of(line)
         j = int(str(lhs)[5]) - 1
         th[j] = evaluate(rhs, vals) + np.zeros(env.n)
     T = codegen.pose_from_joints(th.T, env.d)
-    err = float(np.max(np.abs(T - env.T06)))
+    err = float(np.max(np.abs(T - env.T_06)))
     if err < TOL:
         return _verdict(
             p,
@@ -739,7 +471,7 @@ def _custom_four_theta2(p):
     px_, py_, pz_ = v[dh.px], v[dh.py], v[dh.pz]
     # theta1 (eq. 11), theta3 (eq. 13), theta2 (eq. 15) of the 2 x 2 shoulder/elbow branches,
     # by the lambdified derivation (the wrist choice, the last bit of the branch index, is irrelevant)
-    Q, valid = codegen.joints_from_pose(env.T06, env.d)
+    Q, valid = codegen.joints_from_pose(env.T_06, env.d)
     sols = []
     for b in (0, 2, 4, 6):
         th1, th2, th3 = Q[:, b, 0], Q[:, b, 1], Q[:, b, 2]
