@@ -114,7 +114,7 @@ def _draw(vis, args, q, scale, arm, mv) -> str:
             T_BC,
             cam.width,
             cam.height,
-            depth=mv._camera_depth(T_BC, DEFAULT_LAYOUT.table_z),
+            depth=mv.depth_to_plane(T_BC, DEFAULT_LAYOUT.table_z),
         )
     if args.ik_solutions:
         sol = mv.show_ik_branches(vis, arm.fk(q), frame=True)

@@ -56,29 +56,60 @@ def test_every_ik_ghost_reaches_the_target():
     )  # shoulder x elbow; the wrist pair shares one
 
 
-def test_ghost_labels_sit_above_their_elbows_and_the_view_frames_them():
-    from labkit.viz.meshcat_views import LABEL_LIFT, fit_view
+def _view_camera(cmds) -> tuple[np.ndarray, np.ndarray]:
+    """The view camera's eye and target (base frame) from a scene's commands: meshcat's camera
+    sits under /Cameras/default (at the target) in a y-up frame, where base (x, y, z) is
+    (x, z, -y)."""
+    target = transform_of(cmds, "/Cameras/default")[:3, 3]
+    (p,) = [
+        c["value"]
+        for c in cmds
+        if c["type"] == "set_property"
+        and c["path"] == "/Cameras/default/rotated/<object>"
+        and c["property"] == "position"
+    ]
+    return target + np.array([p[0], -p[2], p[1]]), target
 
-    T_06 = SEED_ARM.fk(np.array(DEFAULT_IK_Q))
+
+def _ik_views(n_random: int = 12, seed: int = 5):
+    """The CLI's example pose and random reachable ones, each with every branch within reach."""
+    rng_q = SEED_ARM.random_joints(200, seed=seed)
+    sol = SEED_ARM.ik(SEED_ARM.fk(rng_q))
+    full = rng_q[sol.valid.sum(axis=-1) == 8][:n_random]
+    return [np.array(DEFAULT_IK_Q), *full]
+
+
+@pytest.mark.parametrize("k", range(13))
+def test_ghost_labels_are_apart_above_their_elbows_and_in_view(k):
+    from labkit.viz.meshcat_views.arm import LABEL_HEIGHT, LABEL_TEXT_HEIGHT
+    from labkit.viz.meshcat_views.scene import VIEW_FOV_DEG
+
+    q = _ik_views()[k]
     vis = static_visualizer()
-    sol = show_ik_branches(vis, T_06, frame=True)
+    show_ik_branches(vis, SEED_ARM.fk(q), frame=True)
     cmds = commands_in(vis.static_html())
     ghosts = sorted(
         {c["path"].split("/")[3] for c in cmds if c["path"].startswith("/meshcat/ik/b")}
     )
-    P = frame_poses(sol.q)[:, :, :3, 3]  # (8, 8, 3): every branch is drawn here
-    tops = []
-    for b, name in enumerate(ghosts):
-        label = transform_of(cmds, f"/meshcat/ik/{name}/label")[:3, 3]
-        assert np.allclose(label, P[b, 3] + [0.0, 0.0, LABEL_LIFT * (1 + (b & 1) + 2 * (b >> 2))])
-        tops.append(P[b, 3] + [0.0, 0.0, 5 * LABEL_LIFT])
-    # the view is the one fit_view gives for every frame origin of the ghosts and the space over their labels
-    ref = static_visualizer()
-    fit_view(ref, np.concatenate([P.reshape(-1, 3), tops]), margin=1.3)
-    camera = [c for c in cmds if c["path"].startswith("/Cameras/default")]
-    assert camera and camera == [
-        c for c in commands_in(ref.static_html()) if c["path"].startswith("/Cameras/default")
-    ]
+    assert len(ghosts) == 8
+    at = np.array([transform_of(cmds, f"/meshcat/ik/{n}/label")[:3, 3] for n in ghosts])
+    elbows = np.array([transform_of(cmds, f"/meshcat/ik/{n}/frame3")[:3, 3] for n in ghosts])
+    # above its own elbow, the text clear of it
+    np.testing.assert_allclose(at[:, :2], elbows[:, :2], atol=1e-12)
+    assert (at[:, 2] - LABEL_TEXT_HEIGHT / 2 > elbows[:, 2]).all()
+    # apart: any two lines of text are at different heights, so seen from the side none overlap
+    dz = np.abs(at[:, None, 2] - at[None, :, 2]) + np.eye(8)
+    assert dz.min() >= LABEL_TEXT_HEIGHT
+    # in view: every label's ends, top and bottom inside the fitted view's field of view
+    eye, target = _view_camera(cmds)
+    axis = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(axis, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    ends = [LABEL_HEIGHT / 2 * right, -LABEL_HEIGHT / 2 * right]
+    ends += [[0.0, 0.0, LABEL_TEXT_HEIGHT / 2], [0.0, 0.0, -LABEL_TEXT_HEIGHT / 2]]
+    rays = (at[:, None, :] + np.array(ends)).reshape(-1, 3) - eye
+    angle = np.degrees(np.arccos(rays @ axis / np.linalg.norm(rays, axis=1)))
+    assert angle.max() < VIEW_FOV_DEG / 2
 
 
 def test_only_within_limits_drops_branches_outside_the_limits():
@@ -113,6 +144,23 @@ def test_trajectory_animation_starts_and_ends_where_the_move_does():
 def test_trajectory_input_is_checked():
     with pytest.raises(ConfigurationError, match="trapezoidal"):
         animate_trajectory(static_visualizer(), np.zeros((5, 6)))
+
+
+def test_an_animation_too_long_is_refused_before_it_is_resampled():
+    """Two samples a million seconds apart would resample to 3e7 frames."""
+    from types import SimpleNamespace
+
+    from labkit.viz.meshcat_views.scene import MAX_ANIMATION_FRAMES
+
+    long = SimpleNamespace(t=np.array([0.0, 1e6]), q=np.zeros((2, 6)))
+    with pytest.raises(
+        ConfigurationError,
+        match=f"3e\\+07 frames, more than MAX_ANIMATION_FRAMES = {MAX_ANIMATION_FRAMES}",
+    ):
+        animate_trajectory(static_visualizer(), long)
+    short = SimpleNamespace(t=np.array([0.0, 2.0]), q=np.zeros((2, 6)))
+    anim = animate_trajectory(static_visualizer(), short)
+    assert max(len(c.tracks["position"].frames) for c in anim.clips.values()) == 61
 
 
 def test_camera_frustum_corners_back_project_the_image_corners():
