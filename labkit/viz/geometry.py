@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit.errors import ConfigurationError
+from labkit.kinematics.dh import pose_from_rotation_translation, trans
+from labkit.kinematics.urdf import matrix_from_rpy
 from labkit.viz._meshcat import g
 
 __all__ = [
@@ -100,18 +102,8 @@ def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
 
 
 def _pose(xyz, rpy) -> np.ndarray:
-    from labkit.kinematics.urdf import matrix_from_rpy
-
-    T = np.eye(4)
-    T[:3, :3] = matrix_from_rpy(np.asarray(rpy, dtype=np.float64))
-    T[:3, 3] = xyz
-    return T
-
-
-def _trans(x=0.0, y=0.0, z=0.0) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
+    """A URDF ``<origin xyz rpy>`` as a pose."""
+    return pose_from_rotation_translation(matrix_from_rpy(rpy), xyz)
 
 
 def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
@@ -152,15 +144,15 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
 
         c = ARM_COLOURS[7]
         out.append(
-            Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), _trans(z=-PALM_BEHIND_TCP), c)
+            Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), trans(z=-PALM_BEHIND_TCP), c)
         )
         stalk = MARKER_IN_TOOL[0] - PALM_HALF[0]
-        T_stalk = _trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
+        T_stalk = trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
             [0, 0, 0], [0, math.pi / 2, 0]
         )
         out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_stalk, c))
         out.append(
-            Part("marker", 7, "sphere", (MARKER_RADIUS,), _trans(*MARKER_IN_TOOL), MARKER_COLOUR)
+            Part("marker", 7, "sphere", (MARKER_RADIUS,), trans(*MARKER_IN_TOOL), MARKER_COLOUR)
         )
     return out
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
 from labkit.errors import ShapeError
+from labkit.kinematics.dh import trans
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
     ARM_COLOURS,
@@ -30,7 +31,6 @@ from labkit.viz.meshcat_views.scene import (
     fit_view,
     pose_clip,
     resample,
-    translation,
 )
 from labkit.viz.mpl import trajectory_arrays
 
@@ -264,7 +264,7 @@ def show_ik_branches(
         pose_arm(node, sol.q[b], arm)
         if labels:
             node["label"].set_object(text_label(name, height=LABEL_HEIGHT))
-            node["label"].set_transform(translation(at[k]))
+            node["label"].set_transform(trans(*at[k]))
     if frame and drawn.size:
         points = P.reshape(-1, 3)
         fit_view(

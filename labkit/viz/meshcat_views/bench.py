@@ -6,9 +6,10 @@ import numpy as np
 
 from labkit._validate import as_poses
 from labkit.errors import ConfigurationError, ShapeError
+from labkit.kinematics.dh import trans
 from labkit.viz._meshcat import g
 from labkit.viz.geometry import colour_from_rgba, material, meshcat_from_urdf_cylinder
-from labkit.viz.meshcat_views.scene import draw_line, move_grid, translation
+from labkit.viz.meshcat_views.scene import draw_line, move_grid
 
 __all__ = ["show_bench", "show_produce", "BIN_COLOUR"]
 
@@ -61,7 +62,7 @@ def show_bench(vis, layout=None, path: str = "bench"):
     node["table"].set_object(
         g.Box([2 * tx, 2 * ty, 2 * tz]), material(colour_from_rgba(TABLE_RGBA)[0])
     )
-    node["table"].set_transform(translation([TABLE_CENTRE[0], TABLE_CENTRE[1], z - tz]))
+    node["table"].set_transform(trans(TABLE_CENTRE[0], TABLE_CENTRE[1], z - tz))
     t = BIN_THICKNESS
     walls = [
         ((2 * (hb + t), 2 * t, wall), (0, hb + t)),
@@ -72,9 +73,9 @@ def show_bench(vis, layout=None, path: str = "bench"):
     b = node["bin"]
     for k, (size, (ox, oy)) in enumerate(walls):
         b[f"wall{k}"].set_object(g.Box(list(size)), material(BIN_COLOUR))
-        b[f"wall{k}"].set_transform(translation([cx + ox, cy + oy, z + wall / 2]))
+        b[f"wall{k}"].set_transform(trans(cx + ox, cy + oy, z + wall / 2))
     b["floor"].set_object(g.Box([2 * hb, 2 * hb, t]), material(BIN_COLOUR))
-    b["floor"].set_transform(translation([cx, cy, z + t / 2]))
+    b["floor"].set_transform(trans(cx, cy, z + t / 2))
     area = (
         layout.get("pick_area") if isinstance(layout, dict) else getattr(layout, "pick_area", None)
     )
@@ -99,8 +100,8 @@ def _item_object(item: dict):
     L = float(item.get("length", 0.0))
     return [
         ("body", g.Cylinder(L, r), mat, meshcat_from_urdf_cylinder(np.eye(4))),
-        ("cap0", g.Sphere(r), mat, translation([0, 0, L / 2])),
-        ("cap1", g.Sphere(r), mat, translation([0, 0, -L / 2])),
+        ("cap0", g.Sphere(r), mat, trans(0, 0, L / 2)),
+        ("cap1", g.Sphere(r), mat, trans(0, 0, -L / 2)),
     ]
 
 

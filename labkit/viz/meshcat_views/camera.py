@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from labkit.errors import ShapeError
+from labkit.kinematics.dh import trans
 from labkit.viz._meshcat import g
 from labkit.viz.geometry import TRIAD_SCALE, material
-from labkit.viz.meshcat_views.scene import translation
 from labkit.viz.mpl import frustum_corners
 
 __all__ = ["show_camera", "depth_to_plane", "CAMERA_COLOUR"]
@@ -86,7 +86,7 @@ def show_camera(
             _ImagePlane(corners[1, 0] - corners[0, 0], corners[2, 1] - corners[1, 1]),
             g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(_png(image, w, h))), side=2),
         )
-        T = translation(corners.mean(axis=0))
+        T = trans(*corners.mean(axis=0))
         T[:3, :3] = np.diag(
             [1.0, -1.0, -1.0]
         )  # three.js plane: +y up the image, facing +z; camera: y down

@@ -2,7 +2,7 @@
 
 :func:`scene` gives the kernel's live viewer or a self-contained static scene, :func:`display`
 shows either in a notebook, :func:`set_view` and :func:`fit_view` aim meshcat's view camera. The
-helpers below them (a translation, a drawn line, an animation clip of poses, resampling at
+helpers below them (a drawn line, an animation clip of poses, resampling at
 :data:`ANIMATION_FPS`) are the plumbing the other views build on.
 """
 
@@ -15,6 +15,7 @@ import numpy as np
 
 from labkit._validate import as_float_array
 from labkit.errors import ConfigurationError, ShapeError
+from labkit.kinematics.dh import trans
 from labkit.kinematics.rotations import quat_xyzw_from_matrix
 from labkit.viz._meshcat import g, meshcat
 
@@ -51,13 +52,6 @@ def arm_or_default(arm):
 
         return SEED_ARM
     return arm
-
-
-def translation(p) -> np.ndarray:
-    """The pose (4, 4) of a pure translation by ``p``."""
-    T = np.eye(4)
-    T[:3, 3] = p
-    return T
 
 
 def resample(t, X, fps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +100,7 @@ def draw_line(vis, points, colour=PATH_COLOUR) -> None:
 
 def move_grid(vis, z: float) -> None:
     """Move meshcat's ground grid to height ``z`` (it is at z = 0, the shoulder, by default)."""
-    vis["/Grid"].set_transform(translation([0.0, 0.0, float(z)]))
+    vis["/Grid"].set_transform(trans(0.0, 0.0, float(z)))
 
 
 def set_view(vis, eye=DEFAULT_EYE, target=DEFAULT_TARGET) -> None:
@@ -118,7 +112,7 @@ def set_view(vis, eye=DEFAULT_EYE, target=DEFAULT_TARGET) -> None:
     eye = as_float_array(eye, "eye", (3,))
     target = as_float_array(target, "target", (3,))
     d = eye - target
-    vis["/Cameras/default"].set_transform(translation(target))
+    vis["/Cameras/default"].set_transform(trans(*target))
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(d[0]), float(d[2]), float(-d[1])]
     )
