@@ -3,7 +3,11 @@
 Frame convention (used everywhere in the kit): ``T_AB`` is the pose of frame B expressed in
 frame A, a 4 x 4 homogeneous matrix, so that ``T_AC = T_AB @ T_BC``. ``T_06`` is the flange in
 the base frame (paper eq. 5), ``T_07`` the tool (eq. 7), ``T_BC`` a camera in the robot base.
-Batches lead: joints are ``(..., 6)``, poses ``(..., 4, 4)``.
+The arm's frames are numbered as in the paper (0 the base, 6 the flange, 7 the tool: ``T_06``,
+``T_07``, the tool point ``p_07``, a camera on the tool ``T_7C``); the frames that are not the
+arm's are lettered, with B for the base beside them (``T_BC`` the camera, ``T_BO`` an object).
+Each name is one fixed pair of frames. Batches lead: joints are ``(..., 6)``, poses
+``(..., 4, 4)``.
 
 >>> from labkit.kinematics import SEED_ARM
 >>> import numpy as np
@@ -25,7 +29,15 @@ from labkit.kinematics.dh import (
     rot_z,
     trans,
 )
-from labkit.kinematics.rotations import angle_between, matrix_from_rotvec, rotvec_from_matrix
+from labkit.kinematics.rotations import (
+    angle_between,
+    matrix_from_quat_xyzw,
+    matrix_from_rotvec,
+    quat_xyzw_from_matrix,
+    rotvec_from_matrix,
+    slerp,
+    wrap_angle,
+)
 from labkit.kinematics.seed_arm import SEED_ARM
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
@@ -34,7 +46,6 @@ from labkit.kinematics.trajectory import (
     concatenate,
     minimum_duration,
     quintic,
-    slerp,
     trapezoidal,
 )
 
@@ -57,6 +68,9 @@ __all__ = [
     "matrix_from_rotvec",
     "rotvec_from_matrix",
     "angle_between",
+    "quat_xyzw_from_matrix",
+    "matrix_from_quat_xyzw",
+    "wrap_angle",
     "CONTROL_RATE_HZ",
     "JointTrajectory",
     "trapezoidal",

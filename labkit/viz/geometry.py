@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit.errors import ConfigurationError
+from labkit.kinematics.dh import pose_from_rotation_translation, trans
+from labkit.kinematics.urdf import matrix_from_rpy
 from labkit.viz._meshcat import g
 
 __all__ = [
@@ -40,7 +42,6 @@ __all__ = [
     "ARM_COLOURS",
     "TRIAD_SCALE",
     "N_FRAMES",
-    "quaternion_xyzw_from_matrix",
     "finger_box_size",
 ]
 
@@ -101,18 +102,8 @@ def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
 
 
 def _pose(xyz, rpy) -> np.ndarray:
-    from labkit.kinematics.urdf import matrix_from_rpy
-
-    T = np.eye(4)
-    T[:3, :3] = matrix_from_rpy(np.asarray(rpy, dtype=np.float64))
-    T[:3, 3] = xyz
-    return T
-
-
-def _trans(x=0.0, y=0.0, z=0.0) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
+    """A URDF ``<origin xyz rpy>`` as a pose."""
+    return pose_from_rotation_translation(matrix_from_rpy(rpy), xyz)
 
 
 def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
@@ -158,15 +149,15 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
 
         c = ARM_COLOURS[7]
         out.append(
-            Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), _trans(z=-PALM_BEHIND_TCP), c)
+            Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), trans(z=-PALM_BEHIND_TCP), c)
         )
         stalk = MARKER_IN_TOOL[0] - PALM_HALF[0]
-        T_stalk = _trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
+        T_stalk = trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
             [0, 0, 0], [0, math.pi / 2, 0]
         )
         out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_stalk, c))
         out.append(
-            Part("marker", 7, "sphere", (MARKER_RADIUS,), _trans(*MARKER_IN_TOOL), MARKER_COLOUR)
+            Part("marker", 7, "sphere", (MARKER_RADIUS,), trans(*MARKER_IN_TOOL), MARKER_COLOUR)
         )
     return out
 
@@ -281,58 +272,3 @@ def text_label(text: str, height: float = 0.08, font_size: int = 48):
         {"type": "_text", "text": str(text), "font_size": int(font_size), "font_face": "sans-serif"}
     )
     return _Sprite(_SpriteMaterial(tex), height)
-
-
-def quaternion_xyzw_from_matrix(R) -> np.ndarray:
-    r"""Unit quaternions ``(x, y, z, w)`` (three.js order) of rotation matrices ``R`` (..., 3, 3).
-
-    Shepperd's method: of :math:`4w^2 = 1 + \operatorname{tr} R` and
-    :math:`4x^2 = 1 + r_{00} - r_{11} - r_{22}` (and y, z alike) take the largest, which is at least
-    1/4, and get the other three from the off-diagonal sums and differences, so half turns come out
-    right. The sign is chosen with :math:`w \ge 0`.
-
-    References
-    ----------
-    S. W. Shepperd, "Quaternion from rotation matrix", J. Guidance and Control 1(3), 1978.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from labkit.kinematics import rot_z, rot_x
-    >>> quaternion_xyzw_from_matrix(rot_z(np.pi / 2)[:3, :3]).round(6) + 0.0
-    array([0.      , 0.      , 0.707107, 0.707107])
-    >>> R = (rot_z(-np.pi / 4) @ rot_x(np.pi) @ rot_z(np.pi / 4))[:3, :3]   # a half turn about (1, -1, 0)
-    >>> quaternion_xyzw_from_matrix(R).round(6) + 0.0
-    array([ 0.707107, -0.707107,  0.      ,  0.      ])
-    """
-    R = np.asarray(R, dtype=np.float64)
-    r = [[R[..., i, j] for j in range(3)] for i in range(3)]
-    d = np.stack([r[0][0] + r[1][1] + r[2][2], r[0][0], r[1][1], r[2][2]], axis=-1)
-    k = np.argmax(d, axis=-1)
-    big = np.stack(
-        [
-            1 + d[..., 0],
-            1 + 2 * d[..., 1] - d[..., 0],
-            1 + 2 * d[..., 2] - d[..., 0],
-            1 + 2 * d[..., 3] - d[..., 0],
-        ],
-        axis=-1,
-    )
-    s = 2.0 * np.sqrt(
-        np.maximum(np.take_along_axis(big, k[..., None], axis=-1)[..., 0], 0.25)
-    )  # = 4 * largest
-    a, b, c = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]  # 4w(x, y, z)
-    e, f, h = r[0][1] + r[1][0], r[0][2] + r[2][0], r[1][2] + r[2][1]  # 4xy, 4xz, 4yz
-    # rows: (x, y, z, w) * 4 * (w, x, y, z)[k], one row per choice of the largest
-    cand = np.stack(
-        [
-            np.stack([a, b, c, s * s / 4], axis=-1),
-            np.stack([s * s / 4, e, f, a], axis=-1),
-            np.stack([e, s * s / 4, h, b], axis=-1),
-            np.stack([f, h, s * s / 4, c], axis=-1),
-        ],
-        axis=-2,
-    )
-    quat = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :] / s[..., None]
-    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-    return np.where(quat[..., 3:] < 0, -quat, quat)

@@ -9,16 +9,16 @@ import pytest
 
 from labkit.errors import ConfigurationError, JointLimitError, ShapeError, TrajectoryError
 from labkit.kinematics import SEED_ARM as ARM
-from labkit.kinematics import rot_x, rot_z
+from labkit.kinematics import rot_x, rot_z, slerp
 from labkit.kinematics.closed_form import LIMIT_TOL
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
+    MAX_SAMPLES,
     JointTrajectory,
     cartesian_line,
     concatenate,
     minimum_duration,
     quintic,
-    slerp,
     trapezoidal,
 )
 
@@ -201,6 +201,46 @@ def test_bad_input(profile, kwargs, error, match):
         PROFILES[profile](**kwargs)
 
 
+def test_a_rate_too_high_is_refused_before_anything_is_allocated():
+    """Issue 18: rate=1e9 used to allocate past 6 GB; now the message gives the count and limit."""
+    import tracemalloc
+
+    q1 = np.array([1.0, 0.5, 1.0, 0.0, 0.8, 0.0])
+    T0 = ARM.fk_tool(Q_FRONT)
+    T1 = T0.copy()
+    T1[2, 3] -= 0.10
+    calls = [
+        lambda: trapezoidal(np.zeros(6), q1, rate=1e9),
+        lambda: quintic(np.zeros(6), q1, rate=1e9),
+    ]
+    calls.append(lambda: cartesian_line(ARM, T0, T1, Q_FRONT, rate=1e9))
+    for call in calls:
+        tracemalloc.start()
+        try:
+            with pytest.raises(
+                ConfigurationError,
+                match=r"needs \d\.\d+e\+0\d samples, more than "
+                rf"MAX_SAMPLES = {MAX_SAMPLES}; sample it at a lower rate",
+            ):
+                call()
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert peak < 2**20  # under 1 MB: nothing sized by the sample count was allocated
+
+
+def test_the_sample_limit_is_the_count_of_samples(monkeypatch):
+    from labkit.kinematics.trajectory import profiles
+
+    tr = trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)  # 2 s: 21 samples
+    assert len(tr) == 21
+    monkeypatch.setattr(profiles, "MAX_SAMPLES", 22)  # room for 20 ticks, t = 0 and an odd end
+    assert len(trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)) == 21
+    monkeypatch.setattr(profiles, "MAX_SAMPLES", 21)
+    with pytest.raises(ConfigurationError, match="MAX_SAMPLES = 21"):
+        trapezoidal([0.0], [1.0], v_max=1.0, a_max=1.0, rate=10)
+
+
 def test_minimum_duration_unknown_profile():
     with pytest.raises(ConfigurationError, match="'trapezoidal' or 'quintic'"):
         minimum_duration(np.zeros(6), np.ones(6), profile="cubic")
@@ -232,29 +272,6 @@ def test_concatenate_errors():
     )
     with pytest.raises(TrajectoryError, match="velocity would jump"):
         concatenate([a, moving])
-
-
-# -- rotations ------------------------------------------------------------------------------------
-def test_slerp():
-    R0 = rot_x(0.4)[:3, :3]
-    R1 = R0 @ rot_z(2.0)[:3, :3]
-    R = slerp(R0, R1, np.linspace(0, 1, 5))
-    assert np.allclose(R[0], R0, atol=1e-14) and np.allclose(R[-1], R1, atol=1e-14)
-    assert np.allclose(R[2], R0 @ rot_z(1.0)[:3, :3], atol=1e-14)
-    # almost a half turn: still the shortest way, still reaches the end
-    R2 = R0 @ rot_z(np.pi - 1e-9)[:3, :3]
-    assert np.allclose(slerp(R0, R2, 1.0), R2, atol=1e-8)
-    # within 1e-6 rad of a half turn the axis comes from R + I, its sign from R - R^T
-    for angle in (np.pi - 1e-7, -(np.pi - 1e-7)):
-        R4 = R0 @ rot_z(angle)[:3, :3]
-        assert np.allclose(slerp(R0, R4, 0.5), R0 @ rot_z(angle / 2)[:3, :3], atol=1e-6)
-    # exactly a half turn: either way round is shortest; it must still end at R3
-    R3 = R0 @ rot_x(np.pi)[:3, :3]
-    assert np.allclose(slerp(R0, R3, 1.0), R3, atol=1e-12)
-    half = slerp(R0, R3, 0.5)
-    assert any(
-        np.allclose(half, R0 @ rot_x(a)[:3, :3], atol=1e-12) for a in (np.pi / 2, -np.pi / 2)
-    )
 
 
 # -- Cartesian lines ------------------------------------------------------------------------------
