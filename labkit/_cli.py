@@ -20,6 +20,7 @@ Argument types (``type=`` callables for :meth:`argparse.ArgumentParser.add_argum
 ``output_file(...)``        a file path that can be written (checked before any work)
 ``output_dir``              a directory path that can be written (checked before any work)
 ``input_file(...)``         an existing, readable, non-empty file
+``input_dir(...)``          an existing directory
 ==========================  =====================================================================
 
 Examples
@@ -53,6 +54,7 @@ __all__ = [
     "MAX_STARTS",
     "MAX_SEED",
     "MAX_TIMEOUT_S",
+    "FIGURE_SUFFIXES",
     "TRIAL_WALL_S",
     "SERVO_START_BYTES",
     "Parser",
@@ -69,6 +71,7 @@ __all__ = [
     "output_file",
     "output_dir",
     "input_file",
+    "input_dir",
     "require_output_dir",
     "require_output_file",
 ]
@@ -89,6 +92,9 @@ SERVO_START_BYTES = 401 * 29 * 8
 MAX_SEED = 2**63 - 1
 #: Longest timeout any command accepts, seconds (a week).
 MAX_TIMEOUT_S = 7 * 24 * 3600.0
+
+#: File suffixes a matplotlib figure can be saved as (``--plot PATH``).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff")
 
 # A negative number as argparse should read it: a value, not an option. argparse's own pattern
 # (``^-\d+$|^-\d*\.\d+$``) misses scientific notation (``-1e-3``, ``-1E+2``), ``-5.`` and the
@@ -231,7 +237,7 @@ def count(lo: int, hi: int, *, what: str = "", cost=None, bound_name: str = ""):
     >>> count(1, 10, what="starts")("0")
     Traceback (most recent call last):
     ...
-    argparse.ArgumentTypeError: expected at least 1 starts, got 0
+    argparse.ArgumentTypeError: expected a number of starts >= 1, got 0
     """
     of = f" of {what}" if what else ""
     things = f" {what}" if what else ""
@@ -239,12 +245,12 @@ def count(lo: int, hi: int, *, what: str = "", cost=None, bound_name: str = ""):
     def parse(text: str) -> int:
         n = _whole(text, of)
         if n < lo:
-            raise argparse.ArgumentTypeError(f"expected at least {lo}{things}, got {n}")
+            raise argparse.ArgumentTypeError(f"expected a number{of} >= {lo}, got {n}")
         if n > hi:
             why = f"; {n}{things} would {cost(n)}" if cost is not None else ""
             named = f" ({bound_name})" if bound_name else ""
             raise argparse.ArgumentTypeError(
-                f"expected at most {hi}{things}{named}, got {n}{why}; split the run into parts"
+                f"expected a number{of} <= {hi}{named}, got {n}{why}; split the run into parts"
             )
         return n
 
@@ -377,7 +383,7 @@ def input_file_problem(text, what: str = "") -> str | None:
     if why:
         return why
     p = Path(text).expanduser()
-    hint = f" ({what})" if what else ""
+    hint = f" (expected {what})" if what else ""
     try:
         if not p.exists():
             return f"no such file: {text}{hint}"
@@ -389,6 +395,40 @@ def input_file_problem(text, what: str = "") -> str | None:
     except OSError as exc:
         return f"cannot read {text}: {exc.strerror or exc}"
     return None
+
+
+def input_dir_problem(text, what: str = "") -> str | None:
+    """Why ``text`` is not an existing directory (None if it is).
+
+    >>> input_dir_problem("/proc/version")
+    '/proc/version is a file, not a directory'
+    """
+    why = _path_problem(text)
+    if why:
+        return why
+    p = Path(text).expanduser()
+    hint = f" (expected {what})" if what else ""
+    try:
+        if not p.exists():
+            return f"no such directory: {text}{hint}"
+        if not p.is_dir():
+            return f"{text} is a file, not a directory{hint}"
+    except OSError as exc:
+        return f"cannot read {text}: {exc.strerror or exc}"
+    return None
+
+
+def input_dir(what: str = ""):
+    """A ``type=`` callable: an existing directory (``what`` it should hold)."""
+
+    def parse(text: str) -> str:
+        why = input_dir_problem(text, what)
+        if why:
+            raise argparse.ArgumentTypeError(why)
+        return text
+
+    parse.__name__ = "path"
+    return parse
 
 
 def output_file(*suffixes: str):

@@ -1,10 +1,18 @@
-"""``labkit arm``, ``labkit fk``, ``labkit ik`` and ``labkit urdf``."""
+"""``labkit arm``, ``labkit fk``, ``labkit ik`` and ``labkit urdf``.
+
+Nothing heavy is imported here (``labkit --help`` and usage errors answer without numpy or
+numba): each command function imports what it runs.
+"""
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
+from labkit import _cli
+
+#: Where ``labkit urdf`` writes without ``--out``: the current directory, never the installed
+#: package. ``labkit urdf --out assets/arm/seed_arm.urdf`` regenerates the committed file.
+DEFAULT_URDF_OUT = "seed_arm.urdf"
 
 
 def register(sub) -> None:
@@ -13,30 +21,45 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_arm)
 
     p = sub.add_parser("fk", help="forward kinematics of one joint vector (eqs. 5-7)")
-    p.add_argument("q", nargs=6, type=float, metavar="Q", help="six joint values")
+    p.add_argument("q", nargs=6, type=_cli.finite_float, metavar="Q", help="six joint values")
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
     p.add_argument("--tool", action="store_true", help="print T_07 (eq. 7) instead of T_06")
     p.set_defaults(func=_cmd_fk)
 
     p = sub.add_parser("ik", help="all 8 closed-form IK branches (eqs. 8-26) of the pose of Q")
     p.add_argument(
-        "q", nargs=6, type=float, metavar="Q", help="six joint values whose pose is solved"
+        "q",
+        nargs=6,
+        type=_cli.finite_float,
+        metavar="Q",
+        help="six joint values whose pose is solved",
     )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_ik)
 
-    p = sub.add_parser("urdf", help="regenerate the seed arm's URDF from its DH table")
-    p.add_argument("--out", default=None, help="output path (default: assets/arm/seed_arm.urdf)")
+    p = sub.add_parser("urdf", help="write the seed arm's URDF, generated from its DH table")
+    p.add_argument(
+        "--out",
+        default=DEFAULT_URDF_OUT,
+        type=_cli.output_file(),
+        metavar="PATH",
+        help=f"output path (default: ./{DEFAULT_URDF_OUT}; "
+        "--out assets/arm/seed_arm.urdf regenerates the committed file)",
+    )
     p.set_defaults(func=_cmd_urdf)
 
 
-def _joints(args) -> np.ndarray:
+def _joints(args):
+    import numpy as np
+
     q = np.asarray(args.q, dtype=float)
     return np.radians(q) if args.deg else q
 
 
 def _cmd_arm(args) -> int:
+    import numpy as np
+
     from labkit.kinematics import SEED_ARM as arm
 
     rows = arm.dh.rows()
@@ -60,7 +83,8 @@ def _cmd_arm(args) -> int:
         )
         return 0
     print(
-        f"{arm.name}: d1..d5 = {arm.d1}, {arm.d2}, {arm.d3}, {arm.d4}, {arm.d5} m (modified DH, eq. 3)"
+        f"{arm.name}: d1..d5 = {arm.d1}, {arm.d2}, {arm.d3}, {arm.d4}, {arm.d5} m "
+        "(modified DH, eq. 3)"
     )
     print(
         f"{'joint':>5} {'a_{i-1}/m':>10} {'alpha/deg':>10} {'d_i/m':>8} {'offset/deg':>11} "
@@ -76,7 +100,8 @@ def _cmd_arm(args) -> int:
             else ""
         )
         print(
-            f"{n:>5} {r[0]:10.3f} {np.degrees(r[1]):10.1f} {r[2]:8.3f} {np.degrees(r[3]):11.1f} {lim}"
+            f"{n:>5} {r[0]:10.3f} {np.degrees(r[1]):10.1f} {r[2]:8.3f} "
+            f"{np.degrees(r[3]):11.1f} {lim}"
         )
     lo, hi = arm.reach
     print(f"wrist-centre reach from the shoulder: {lo:.3f} .. {hi:.3f} m")
@@ -84,6 +109,8 @@ def _cmd_arm(args) -> int:
 
 
 def _cmd_fk(args) -> int:
+    import numpy as np
+
     from labkit.kinematics import SEED_ARM as arm
 
     q = _joints(args)
@@ -95,6 +122,8 @@ def _cmd_fk(args) -> int:
 
 
 def _cmd_ik(args) -> int:
+    import numpy as np
+
     from labkit.kinematics import BRANCH_LABELS
     from labkit.kinematics import SEED_ARM as arm
 
@@ -121,7 +150,8 @@ def _cmd_ik(args) -> int:
     for b in range(8):
         qs = " ".join(f"{v:8.2f}" for v in np.degrees(sol.q[b])) if sol.valid[b] else "-"
         print(
-            f"{b:>2} {BRANCH_LABELS[b]:<22} {str(bool(sol.valid[b])):>5} {str(bool(sol.within_limits[b])):>6}   {qs}"
+            f"{b:>2} {BRANCH_LABELS[b]:<22} {str(bool(sol.valid[b])):>5} "
+            f"{str(bool(sol.within_limits[b])):>6}   {qs}"
         )
     return 0
 

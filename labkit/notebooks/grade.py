@@ -1,4 +1,4 @@
-"""``labkit grade``: score a student's exercise notebook by running it, untrusted, in a fresh kernel.
+"""``labkit grade``: score a student's exercise notebook by running it, untrusted, in a new kernel.
 
 Each notebook is copied into a temporary directory and run there by a separate process
 (:mod:`labkit.notebooks._runner`) in a new session, with a time limit: the runner gives each
@@ -33,7 +33,14 @@ import nbformat
 from labkit.checks import EXERCISES, RESULTS_ENV, exercise_for_check
 from labkit.errors import ConfigurationError
 
-__all__ = ["DEFAULT_TIMEOUT_S", "GradeReport", "exercises_in", "grade_notebook", "format_report"]
+__all__ = [
+    "DEFAULT_TIMEOUT_S",
+    "GradeReport",
+    "exercises_in",
+    "grade_notebook",
+    "format_report",
+    "read_notebook",
+]
 
 #: Default time limit for one notebook, seconds.
 DEFAULT_TIMEOUT_S = 300.0
@@ -73,6 +80,30 @@ class GradeReport:
         return asdict(self)
 
 
+def read_notebook(path) -> nbformat.NotebookNode:
+    """The notebook at ``path`` (as nbformat 4), or a :class:`~labkit.errors.ConfigurationError`
+    that starts "not a notebook" and says why (not UTF-8, not JSON, no or unknown nbformat,
+    invalid against the notebook schema)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigurationError(f"not a notebook: {path} is not UTF-8 text") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigurationError(f"not a notebook: {path} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or "nbformat" not in data:
+        raise ConfigurationError(
+            f"not a notebook: {path} is JSON without an 'nbformat' key (not a Jupyter notebook)"
+        )
+    try:
+        return nbformat.reads(text, as_version=4)
+    except (ValueError, nbformat.ValidationError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigurationError(f"not a notebook: {path}: {why}") from None
+
+
 def _kill(pid: int, group: bool) -> None:
     try:
         (os.killpg if group else os.kill)(pid, signal.SIGKILL)
@@ -97,9 +128,9 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
     path = Path(path)
     if not path.is_file():
         raise ConfigurationError(f"no notebook at {path}")
-    if not timeout > 0:
-        raise ConfigurationError(f"timeout must be > 0 seconds, got {timeout}")
-    nb = nbformat.read(path, as_version=4)
+    if not 0 < timeout < float("inf"):
+        raise ConfigurationError(f"timeout must be a finite number of seconds > 0, got {timeout}")
+    nb = read_notebook(path)
     expected = exercises_in(nb)
     report = GradeReport(notebook=str(path))
     t0 = time.monotonic()
@@ -113,9 +144,23 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
         env = dict(os.environ)
         env[RESULTS_ENV] = str(results)
         env.setdefault("MPLBACKEND", "Agg")
-        cmd = [sys.executable, "-m", "labkit.notebooks._runner", str(copy), str(log), str(float(timeout)), str(pid_file)]
-        proc = subprocess.Popen(cmd, cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                start_new_session=True)
+        cmd = [
+            sys.executable,
+            "-m",
+            "labkit.notebooks._runner",
+            str(copy),
+            str(log),
+            str(float(timeout)),
+            str(pid_file),
+        ]
+        proc = subprocess.Popen(
+            cmd,
+            cwd=work,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )
         try:
             _, stderr = proc.communicate(timeout=timeout + GRACE_S)
         except subprocess.TimeoutExpired:
@@ -134,8 +179,13 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
             report.dead_kernel = bool(rec.get("dead_kernel"))
             report.errors = rec.get("errors", [])
         elif not report.timed_out:
-            report.errors.append({"cell": None, "ename": "RunnerError",
-                                  "evalue": stderr.decode(errors="replace")[-500:]})
+            report.errors.append(
+                {
+                    "cell": None,
+                    "ename": "RunnerError",
+                    "evalue": stderr.decode(errors="replace")[-500:],
+                }
+            )
         got: dict[str, dict] = {}
         if results.exists():
             for line in results.read_text(encoding="utf-8").splitlines():
@@ -145,21 +195,42 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
                     continue
                 if isinstance(r, dict) and r.get("exercise") in EXERCISES:
                     got[r["exercise"]] = r
-    why_missing = ("the notebook timed out before this check ran" if report.timed_out
-                   else "the kernel died before this check ran" if report.dead_kernel
-                   else "this check did not run (was its cell deleted, or did an earlier cell stop the notebook?)")
+    why_missing = (
+        "the notebook timed out before this check ran"
+        if report.timed_out
+        else "the kernel died before this check ran"
+        if report.dead_kernel
+        else "this check did not run "
+        "(was its cell deleted, or did an earlier cell stop the notebook?)"
+    )
     for ex_id in expected + [k for k in got if k not in expected]:
         ex = EXERCISES[ex_id]
         r = got.get(ex_id)
         if r is None:
-            entry = {"exercise": ex_id, "title": ex.title, "status": "not run", "score": 0.0,
-                     "max_score": ex.points, "message": why_missing, "hint": None, "cases": 0, "cases_passed": 0}
+            entry = {
+                "exercise": ex_id,
+                "title": ex.title,
+                "status": "not run",
+                "score": 0.0,
+                "max_score": ex.points,
+                "message": why_missing,
+                "hint": None,
+                "cases": 0,
+                "cases_passed": 0,
+            }
         else:
             passed = r.get("status") == "passed"
-            entry = {"exercise": ex_id, "title": ex.title, "status": r.get("status", "failed"),
-                     "score": ex.points if passed else 0.0, "max_score": ex.points,
-                     "message": r.get("message", ""), "hint": r.get("hint"),
-                     "cases": r.get("cases", 0), "cases_passed": r.get("cases_passed", 0)}
+            entry = {
+                "exercise": ex_id,
+                "title": ex.title,
+                "status": r.get("status", "failed"),
+                "score": ex.points if passed else 0.0,
+                "max_score": ex.points,
+                "message": r.get("message", ""),
+                "hint": r.get("hint"),
+                "cases": r.get("cases", 0),
+                "cases_passed": r.get("cases_passed", 0),
+            }
         report.exercises.append(entry)
     report.score = sum(e["score"] for e in report.exercises)
     report.max_score = sum(e["max_score"] for e in report.exercises)
@@ -175,8 +246,10 @@ def format_report(report: GradeReport) -> str:
         lines.append("  no exercise checks found in this notebook")
     w = max([len(e["exercise"]) for e in report.exercises] + [8])
     for e in report.exercises:
-        lines.append(f"  {e['exercise']:<{w}}  {e['status']:<13}  {e['score']:g}/{e['max_score']:g}"
-                     + (f"  ({e['cases_passed']}/{e['cases']} cases)" if e["cases"] else ""))
+        lines.append(
+            f"  {e['exercise']:<{w}}  {e['status']:<13}  {e['score']:g}/{e['max_score']:g}"
+            + (f"  ({e['cases_passed']}/{e['cases']} cases)" if e["cases"] else "")
+        )
         if e["status"] not in ("passed",):
             msg = (e["message"] or "").split("\n")[0]
             lines.append(f"  {'':<{w}}  {msg[:160]}")

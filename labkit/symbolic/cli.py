@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from labkit import _cli
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -17,6 +19,7 @@ def register(sub) -> None:
         "--markdown",
         metavar="PATH",
         default=None,
+        type=_cli.output_file(),
         help="write the errata page (e.g. docs/errata.md)",
     )
     p.set_defaults(func=_cmd_paper_check)

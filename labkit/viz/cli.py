@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
+from labkit import _cli
+from labkit.errors import ConfigurationError, LabkitError
 
+#: What ``--replay`` takes, and how to make one.
+RECORDING_HINT = "make one with `labkit pick --record PATH`"
 #: The pose ``labkit view`` shows by default (rad): a reach forward over the pick area.
 DEFAULT_Q = (0.0, 0.6, 1.6, 0.0, 0.9, 0.0)
 #: The pose whose IK branches ``labkit view --ik-solutions`` shows without ``--q``: all 8 branches
@@ -24,7 +27,7 @@ def register(sub) -> None:
     p.add_argument(
         "--q",
         nargs=6,
-        type=float,
+        type=_cli.finite_float,
         metavar="Q",
         default=None,
         help=f"six joint values (default {' '.join(map(str, DEFAULT_Q))} rad)",
@@ -38,43 +41,48 @@ def register(sub) -> None:
     p.add_argument(
         "--to",
         nargs=6,
-        type=float,
+        type=_cli.finite_float,
         metavar="Q",
         default=None,
         help="animate a trapezoidal move from Q to these joint values",
     )
     p.add_argument(
-        "--replay", metavar="PATH", help="replay a recorded pick (`labkit pick --record PATH`)"
+        "--replay",
+        metavar="PATH",
+        type=_cli.input_file("a labkit recording; " + RECORDING_HINT),
+        help="replay a recorded pick (`labkit pick --record PATH`)",
     )
     p.add_argument("--bench", action="store_true", help="draw the table, bin and camera of the rig")
     p.add_argument(
-        "--export", metavar="PATH.html", help="write a self-contained HTML scene and exit"
+        "--export",
+        metavar="PATH.html",
+        type=_cli.output_file(".html", ".htm"),
+        help="write a self-contained HTML scene and exit",
     )
     p.add_argument(
         "--timeout",
-        type=float,
+        type=_cli.float_in(0.0, _cli.MAX_TIMEOUT_S, unit="seconds"),
         default=None,
         metavar="S",
-        help="live viewer: serve for S seconds, then exit (default: until Ctrl-C)",
+        help="live viewer: serve for S seconds (0: start, then stop), then exit "
+        "(default: until Ctrl-C)",
     )
     p.add_argument("--no-browser", action="store_true", help="live viewer: do not open a browser")
     p.set_defaults(func=_cmd_view)
 
 
 def _cmd_view(args) -> int:
-    from labkit.errors import ConfigurationError
-    from labkit.kinematics import SEED_ARM as arm
-    from labkit.viz import meshcat_views as mv
-    from labkit.viz.static import export_html
-
-    if args.export and not str(args.export).lower().endswith((".html", ".htm")):
-        raise ConfigurationError(
-            f"--export writes an HTML page: give a path ending in .html, got {args.export!r}"
-        )
     if args.replay and (args.ik_solutions or args.to):
         raise ConfigurationError(
             "--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to"
         )
+    import numpy as np
+
+    from labkit.kinematics import SEED_ARM as arm
+    from labkit.viz import meshcat_views as mv
+    from labkit.viz.static import export_html
+
+    recording = load_replay(args.replay) if args.replay else None
     scale = np.radians if args.deg else np.asarray
     if args.q is not None:
         q = scale(np.asarray(args.q, dtype=float))
@@ -83,7 +91,7 @@ def _cmd_view(args) -> int:
 
     vis = mv.scene(live=not args.export)
     try:
-        what = _draw(vis, args, q, scale, arm, mv)
+        what = _draw(vis, args, q, scale, arm, mv, recording)
         if args.export:
             path = export_html(vis, args.export, title=f"labkit view: {what}")
             print(f"wrote {what} to {path} (self-contained; open it in any browser)")
@@ -96,9 +104,44 @@ def _cmd_view(args) -> int:
             shutdown_viewer()
 
 
-def _draw(vis, args, q, scale, arm, mv) -> str:
+def load_replay(path) -> dict:
+    """The recording at ``path`` (:func:`labkit.sim.record.load_recording`), checked before any
+    viewer starts; anything else is a :class:`~labkit.errors.ConfigurationError` saying
+    "not a labkit recording"."""
+    import zipfile
+
+    from labkit.sim.record import Recorder, load_recording
+
+    if not zipfile.is_zipfile(path):
+        raise ConfigurationError(
+            f"not a labkit recording: {path} is not an .npz archive; {RECORDING_HINT}"
+        )
+    try:
+        rec = load_recording(path)
+    except KeyError:
+        raise ConfigurationError(
+            f"not a labkit recording: {path} has no 'meta'; {RECORDING_HINT}"
+        ) from None
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        why = " ".join(str(exc).split())
+        raise ConfigurationError(
+            f"not a labkit recording: {path}: {why}; {RECORDING_HINT}"
+        ) from None
+    missing = [k for k in ("t", *Recorder.CHANNELS, "items") if k not in rec]
+    if missing or not isinstance(rec["meta"], dict):
+        what = f"has no {', '.join(map(repr, missing))}" if missing else "has no scene in 'meta'"
+        raise ConfigurationError(f"not a labkit recording: {path} {what}; {RECORDING_HINT}")
+    return rec
+
+
+def _draw(vis, args, q, scale, arm, mv, recording=None) -> str:
+    import numpy as np
+
     if args.replay:
-        anim = mv.replay(vis, args.replay)
+        try:
+            anim = mv.replay(vis, recording)
+        except LabkitError as exc:  # the arrays' shapes and values, checked by the replay
+            raise ConfigurationError(f"not a labkit recording: {args.replay}: {exc}") from None
         n = max(len(c.tracks["position"].frames) for c in anim.clips.values())
         return f"the recorded pick {args.replay} ({n} frames)"
     if args.bench:

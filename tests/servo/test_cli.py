@@ -54,7 +54,7 @@ def test_servo_text_and_plot(tmp_path, capsys):
 
 def test_servo_bad_input_is_a_clear_error(capsys):
     assert main(["servo", "--starts", "0"]) == 2
-    assert "at least one start" in capsys.readouterr().err
+    assert "argument --starts: expected a number of starts >= 1, got 0" in capsys.readouterr().err
 
 
 def test_servo_option_choices_are_the_library_constants():
