@@ -5,12 +5,37 @@
   ``exercises/``, the block replaced by a stub that raises :class:`NotImplementedError`;
 * :mod:`labkit.notebooks.grade` -- ``labkit grade``: run a student's notebook in a fresh kernel,
   in a separate process with a time limit, and score its checks (:mod:`labkit.checks`).
+
+Names load on first use: nbformat takes seconds to import, and ``labkit grade`` refuses an
+unreadable notebook without it.
+
+>>> import labkit.notebooks as nbs
+>>> callable(nbs.generate), callable(nbs.grade_notebook)
+(True, True)
 """
 
-from labkit.notebooks.exercises import SOLUTION_BEGIN, SOLUTION_END, STUB, exercise_notebook, generate, strip_solutions
-from labkit.notebooks.grade import GradeReport, exercises_in, grade_notebook
+import importlib
 
-__all__ = [
-    "SOLUTION_BEGIN", "SOLUTION_END", "STUB", "strip_solutions", "exercise_notebook", "generate",
-    "GradeReport", "exercises_in", "grade_notebook",
-]
+_EXPORTS = {
+    "SOLUTION_BEGIN": "exercises",
+    "SOLUTION_END": "exercises",
+    "STUB": "exercises",
+    "strip_solutions": "exercises",
+    "exercise_notebook": "exercises",
+    "generate": "exercises",
+    "GradeReport": "grade",
+    "exercises_in": "grade",
+    "grade_notebook": "grade",
+    "read_notebook": "grade",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"labkit.notebooks.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'labkit.notebooks' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

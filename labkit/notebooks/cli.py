@@ -112,7 +112,7 @@ def _cmd_exercises(args) -> int:
 
 def _cmd_grade(args) -> int:
     """Grade each notebook in turn; one that cannot be read is reported on its own stderr line
-    and the others are still graded. Exit status 1 if any notebook was not graded."""
+    and the others are still graded. Exit status 2 (bad input) if any notebook was not graded."""
     from labkit.notebooks.grade import DEFAULT_TIMEOUT_S, format_report, grade_notebook
 
     timeout = DEFAULT_TIMEOUT_S if args.timeout is None else args.timeout
@@ -148,4 +148,4 @@ def _cmd_grade(args) -> int:
         }
         path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         print(f"wrote {path}")
-    return 1 if not_graded else 0
+    return 2 if not_graded else 0

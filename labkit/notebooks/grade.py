@@ -28,9 +28,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import nbformat
-
-from labkit.checks import EXERCISES, RESULTS_ENV, exercise_for_check
 from labkit.errors import ConfigurationError
 
 __all__ = [
@@ -42,6 +39,11 @@ __all__ = [
     "read_notebook",
 ]
 
+# nbformat (through jsonschema) and labkit.checks take seconds to import: they are imported
+# where they are used, so that an unreadable notebook is refused without them.
+
+#: The notebook format versions nbformat reads (4 is Jupyter's current one).
+NBFORMAT_VERSIONS = (1, 2, 3, 4)
 #: Default time limit for one notebook, seconds.
 DEFAULT_TIMEOUT_S = 300.0
 #: Extra seconds the runner process gets beyond the notebook's limit (kernel start and shutdown).
@@ -52,6 +54,8 @@ _CHECK_CALL = re.compile(r"\b(check_\w+)\s*\(")
 
 def exercises_in(nb) -> list[str]:
     """Ids of the exercises whose checks a notebook calls, in order of first call."""
+    from labkit.checks import exercise_for_check
+
     found: list[str] = []
     for cell in nb.cells:
         if cell.cell_type != "code":
@@ -80,7 +84,7 @@ class GradeReport:
         return asdict(self)
 
 
-def read_notebook(path) -> nbformat.NotebookNode:
+def read_notebook(path):
     """The notebook at ``path`` (as nbformat 4), or a :class:`~labkit.errors.ConfigurationError`
     that starts "not a notebook" and says why (not UTF-8, not JSON, no or unknown nbformat,
     invalid against the notebook schema)."""
@@ -97,6 +101,14 @@ def read_notebook(path) -> nbformat.NotebookNode:
         raise ConfigurationError(
             f"not a notebook: {path} is JSON without an 'nbformat' key (not a Jupyter notebook)"
         )
+    version = data["nbformat"]
+    if isinstance(version, bool) or version not in NBFORMAT_VERSIONS:
+        raise ConfigurationError(
+            f"not a notebook: {path} has nbformat {version!r}; "
+            f"this kit reads nbformat {NBFORMAT_VERSIONS[0]} to {NBFORMAT_VERSIONS[-1]}"
+        )
+    import nbformat
+
     try:
         return nbformat.reads(text, as_version=4)
     except (ValueError, nbformat.ValidationError) as exc:
@@ -131,6 +143,8 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
     if not 0 < timeout < float("inf"):
         raise ConfigurationError(f"timeout must be a finite number of seconds > 0, got {timeout}")
     nb = read_notebook(path)
+    from labkit.checks import EXERCISES, RESULTS_ENV
+
     expected = exercises_in(nb)
     report = GradeReport(notebook=str(path))
     t0 = time.monotonic()

@@ -76,13 +76,13 @@ def _cmd_view(args) -> int:
         raise ConfigurationError(
             "--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to"
         )
+    recording = load_replay(args.replay) if args.replay else None  # before any viewer starts
     import numpy as np
 
     from labkit.kinematics import SEED_ARM as arm
     from labkit.viz import meshcat_views as mv
     from labkit.viz.static import export_html
 
-    recording = load_replay(args.replay) if args.replay else None
     scale = np.radians if args.deg else np.asarray
     if args.q is not None:
         q = scale(np.asarray(args.q, dtype=float))
