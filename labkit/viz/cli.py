@@ -117,20 +117,29 @@ def load_replay(path) -> dict:
             f"not a labkit recording: {path} is not an .npz archive; {RECORDING_HINT}"
         )
     try:
-        rec = load_recording(path)
-    except KeyError:
+        with zipfile.ZipFile(path) as z:
+            names = {n.removesuffix(".npy") for n in z.namelist()}
+    except (OSError, zipfile.BadZipFile) as exc:
         raise ConfigurationError(
-            f"not a labkit recording: {path} has no 'meta'; {RECORDING_HINT}"
+            f"not a labkit recording: {path}: {exc}; {RECORDING_HINT}"
         ) from None
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    missing = [k for k in ("t", *Recorder.CHANNELS, "items", "meta") if k not in names]
+    if missing:
+        raise ConfigurationError(
+            f"not a labkit recording: {path} has no {', '.join(map(repr, missing))}; "
+            f"{RECORDING_HINT}"
+        )
+    try:
+        rec = load_recording(path)
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         why = " ".join(str(exc).split())
         raise ConfigurationError(
             f"not a labkit recording: {path}: {why}; {RECORDING_HINT}"
         ) from None
-    missing = [k for k in ("t", *Recorder.CHANNELS, "items") if k not in rec]
-    if missing or not isinstance(rec["meta"], dict):
-        what = f"has no {', '.join(map(repr, missing))}" if missing else "has no scene in 'meta'"
-        raise ConfigurationError(f"not a labkit recording: {path} {what}; {RECORDING_HINT}")
+    if not isinstance(rec["meta"], dict):
+        raise ConfigurationError(
+            f"not a labkit recording: {path} has no scene in 'meta'; {RECORDING_HINT}"
+        )
     return rec
 
 

@@ -44,3 +44,34 @@ def test_live_view_serves_then_ends_its_server(capsys):
     assert main(["view", "--timeout", "0", "--no-browser"]) == 0
     assert "http://127.0.0.1:" in capsys.readouterr().out
     assert not viewer_running() and server_children() == []
+
+
+def test_replay_of_a_saved_recording_exports(tmp_path, capsys):
+    import json
+
+    import numpy as np
+
+    from tests.viz.test_meshcat_views import _recording
+
+    rec = _recording(n=5, m=1)
+    rec["meta"]["items"] = rec["meta"]["items"][:1]
+    path = tmp_path / "trial.npz"
+    arrays = {k: rec[k] for k in ("t", "q", "fingers", "items")}
+    np.savez_compressed(path, **arrays, meta=json.dumps(rec["meta"]))
+    out = tmp_path / "replay.html"
+    assert main(["view", "--replay", str(path), "--export", str(out)]) == 0
+    assert "the recorded pick" in capsys.readouterr().out and out.exists()
+
+
+def test_replay_of_what_is_not_a_recording_is_one_line(tmp_path, capsys):
+    import numpy as np
+
+    path = tmp_path / "other.npz"
+    np.savez(path, a=np.zeros(3))
+    assert main(["view", "--replay", str(path), "--export", str(tmp_path / "x.html")]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"labkit view: error: not a labkit recording: {path} has no 't', 'q', 'fingers', "
+        "'items', 'meta'; make one with `labkit pick --record PATH`\n"
+    )
+    assert not (tmp_path / "x.html").exists()
