@@ -58,18 +58,19 @@ def as_poses(T, name: str = "T") -> np.ndarray:
     >>> as_poses(np.diag([1.0, 1.0, -1.0, 1.0]))
     Traceback (most recent call last):
     ...
-    labkit.errors.NotARotationError: T[...] is not a rigid transform: det(R) = -1 (a reflection); ...
+    labkit.errors.NotARotationError: T[...] is not a rigid transform: det(R) = -1 ...
     """
     arr = as_float_array(T, name, (4, 4))
     flat = arr.reshape(-1, 4, 4)
     R = flat[:, :3, :3]
     bottom_err = np.abs(flat[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1)
-    ortho_err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
-    det = np.linalg.det(R)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: inf or NaN, refused below
+        ortho_err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
+        det = np.linalg.det(R)
     bad = (
-        (bottom_err > ROTATION_TOL)
-        | (ortho_err > ROTATION_TOL)
-        | (np.abs(det - 1.0) > ROTATION_TOL)
+        ~(bottom_err <= ROTATION_TOL)
+        | ~(ortho_err <= ROTATION_TOL)
+        | ~(np.abs(det - 1.0) <= ROTATION_TOL)
     )
     if bad.any():
         i = int(np.argmax(bad))
@@ -100,7 +101,7 @@ def as_seed(seed, name: str = "seed") -> int:
     >>> as_seed(-1)
     Traceback (most recent call last):
     ...
-    labkit.errors.ConfigurationError: seed must be a non-negative integer, got -1; any of 0, 1, 2, ... will do
+    labkit.errors.ConfigurationError: seed must be a non-negative integer, got -1; ...
     """
     from labkit.errors import ConfigurationError
 
@@ -109,3 +110,124 @@ def as_seed(seed, name: str = "seed") -> int:
             f"{name} must be a non-negative integer, got {seed!r}; any of 0, 1, 2, ... will do"
         )
     return int(seed)
+
+
+#: Largest count of samples, poses or points a function allocates for from an argument
+#: (10^7 joint vectors are 480 MB): beyond it the argument is refused, not a MemoryError.
+MAX_BATCH = 10_000_000
+
+
+def as_count(n, name: str = "n", maximum: int = MAX_BATCH, minimum: int = 0) -> int:
+    """A count (a whole number from ``minimum`` to ``maximum``) as an int.
+
+    >>> as_count(3.0)
+    3
+    >>> as_count(-1)
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: n must be a whole number from 0 to 10000000, got -1
+    """
+    from labkit.errors import ConfigurationError
+
+    ok = not isinstance(n, (bool, np.bool_)) and isinstance(
+        n, (int, np.integer, float, np.floating)
+    )
+    if ok and isinstance(n, (float, np.floating)):
+        ok = bool(np.isfinite(n)) and float(n).is_integer()
+    if not ok or not minimum <= n <= maximum:
+        raise ConfigurationError(
+            f"{name} must be a whole number from {minimum} to {maximum}, got {n!r}"
+        )
+    return int(n)
+
+
+def as_scalar(
+    x,
+    name: str,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+) -> float:
+    """A finite real number as a float, optionally ``>= minimum``, ``> above``, ``<= maximum``.
+
+    >>> as_scalar(2, "f", above=0.0)
+    2.0
+    >>> as_scalar(float("nan"), "f", above=0.0)
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: f must be a finite number > 0, got nan
+    """
+    from labkit.errors import ConfigurationError
+
+    want = "a finite number" + "".join(
+        f" {op} {bound:g}"
+        for op, bound in ((">=", minimum), (">", above), ("<=", maximum))
+        if bound is not None
+    )
+    try:
+        if isinstance(x, (bool, np.bool_, str, bytes)) or np.ndim(x) != 0:
+            raise TypeError
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{name} must be {want}, got {x!r}") from None
+    if (
+        not np.isfinite(v)
+        or (minimum is not None and v < minimum)
+        or (above is not None and not v > above)
+        or (maximum is not None and v > maximum)
+    ):
+        raise ConfigurationError(f"{name} must be {want}, got {v!r}")
+    return v
+
+
+def broadcast_lead(a: tuple, b: tuple, a_name: str, b_name: str) -> tuple:
+    """The broadcast of two leading shapes, or a :class:`~labkit.errors.ShapeError` naming both.
+
+    >>> broadcast_lead((5,), (), "the poses", "q_ref")
+    (5,)
+    >>> broadcast_lead((5,), (3,), "the poses", "q_ref")
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ShapeError: the poses (leading shape (5,)) and q_ref (leading shape (3,)) ...
+    """
+    try:
+        return tuple(np.broadcast_shapes(tuple(a), tuple(b)))
+    except ValueError:
+        raise ShapeError(
+            f"{a_name} (leading shape {tuple(a)}) and {b_name} (leading shape {tuple(b)}) do not "
+            "broadcast; pass one of them for all, or as many of each"
+        ) from None
+
+
+class opencv_errors:
+    """Context manager that turns an OpenCV ``cv2.error`` into a typed kit error.
+
+    The kit checks its inputs before calling OpenCV; this is the one place where whatever
+    OpenCV still refuses becomes ``error`` (a :class:`~labkit.errors.LabkitError`) with the
+    action that failed, OpenCV's own reason and ``hint``.
+
+    >>> import cv2, numpy as np
+    >>> from labkit.errors import InvalidImageError
+    >>> with opencv_errors("convert the image", InvalidImageError, "pass a BGR image"):
+    ...     cv2.cvtColor(np.zeros((2, 2, 2), np.uint8), cv2.COLOR_BGR2GRAY)
+    Traceback (most recent call last):
+    ...
+    labkit.errors.InvalidImageError: OpenCV could not convert the image (...); pass a BGR image
+    """
+
+    def __init__(self, what: str, error=None, hint: str = "check the inputs' shapes and values"):
+        from labkit.errors import LabkitError
+
+        self.what, self.error, self.hint = what, error or LabkitError, hint
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        import cv2
+
+        if exc_type is not None and issubclass(exc_type, cv2.error):
+            reason = (getattr(exc, "err", "") or str(exc)).strip().splitlines()[0]
+            raise self.error(f"OpenCV could not {self.what} ({reason}); {self.hint}") from None
+        return False

@@ -26,12 +26,24 @@ from functools import cached_property
 
 import numpy as np
 
-from labkit._validate import as_joints, as_poses
-from labkit.errors import JointLimitError, ShapeError, UnreachableError
+from labkit._validate import (
+    as_count,
+    as_joints,
+    as_poses,
+    as_scalar,
+    as_seed,
+    broadcast_lead,
+)
+from labkit.errors import ConfigurationError, JointLimitError, ShapeError, UnreachableError
 from labkit.kinematics import _kernels, closed_form
 from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modified
 
 __all__ = ["Arm", "IKSolution"]
+
+#: Longest link length :class:`Arm` accepts (m): a teaching arm, not an astronomical one.
+MAX_LENGTH = 100.0
+#: Largest joint limit magnitude :class:`Arm` accepts (rad), about 16 turns.
+MAX_JOINT_ANGLE = 100.0
 
 Joints = np.ndarray  # (..., 6) float64, radians
 Poses = np.ndarray  # (..., 4, 4) float64, homogeneous transforms
@@ -73,14 +85,25 @@ class IKSolution:
         ``q_ref``. :meth:`Arm.ik_nearest` raises instead.
         """
         q_ref = as_joints(q_ref, name="q_ref")
-        q_ref_b = np.broadcast_to(q_ref, self.q.shape[:-2] + (6,))
-        qs = self.closest_representatives(q_ref_b)
+        lead = broadcast_lead(self.q.shape[:-2], q_ref.shape[:-1], "the poses", "q_ref")
+        q_ref_b = np.broadcast_to(q_ref, lead + (6,))
+        sol = self if lead == self.q.shape[:-2] else self._broadcast(lead)
+        qs = sol.closest_representatives(q_ref_b)
         dist = ((qs - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
-        dist = np.where(self.within_limits, dist, np.inf)
+        dist = np.where(sol.within_limits, dist, np.inf)
         best = np.argmin(dist, axis=-1)
-        found = np.take_along_axis(self.within_limits, best[..., None], axis=-1)[..., 0]
+        found = np.take_along_axis(sol.within_limits, best[..., None], axis=-1)[..., 0]
         q = np.take_along_axis(qs, best[..., None, None], axis=-2)[..., 0, :]
         return np.where(found[..., None], q, q_ref_b), found
+
+    def _broadcast(self, lead: tuple) -> "IKSolution":
+        return IKSolution(
+            np.broadcast_to(self.q, lead + self.q.shape[-2:]),
+            np.broadcast_to(self.valid, lead + self.valid.shape[-1:]),
+            np.broadcast_to(self.within_limits, lead + self.within_limits.shape[-1:]),
+            self.q_min,
+            self.q_max,
+        )
 
     def closest_representatives(self, q_ref) -> np.ndarray:
         r"""Every branch with each joint shifted by a multiple of :math:`2\pi`, within the limits,
@@ -129,16 +152,26 @@ class Arm:
 
     def __post_init__(self):
         for k in ("d1", "d2", "d3", "d4", "d5"):
-            v = float(getattr(self, k))
-            if not np.isfinite(v) or v < 0:
-                raise JointLimitError(f"{k} must be a finite length >= 0 m, got {v}")
+            try:
+                v = as_scalar(getattr(self, k), k, minimum=0.0, maximum=MAX_LENGTH)
+            except ConfigurationError:
+                raise JointLimitError(
+                    f"{k} must be a length from 0 to {MAX_LENGTH:g} m, got {getattr(self, k)!r}"
+                ) from None
             object.__setattr__(self, k, v)
         if self.d2 <= 0 or np.hypot(self.d3, self.d4) <= 0:
             raise JointLimitError("d2 and hypot(d3, d4) must be > 0 for the arm to have an elbow")
         for k in ("q_min", "q_max", "v_max", "a_max"):
-            v = np.asarray(getattr(self, k), dtype=np.float64)
-            if v.shape != (6,) or not np.isfinite(v).all():
-                raise JointLimitError(f"{k} must be 6 finite numbers, got {v!r}")
+            try:
+                v = np.array(getattr(self, k), dtype=np.float64)
+            except (TypeError, ValueError):
+                v = None
+            if v is None or v.shape != (6,) or not np.isfinite(v).all():
+                raise JointLimitError(f"{k} must be 6 finite numbers, got {getattr(self, k)!r}")
+            if k in ("q_min", "q_max") and np.any(np.abs(v) > MAX_JOINT_ANGLE):
+                raise JointLimitError(
+                    f"{k} must lie within +-{MAX_JOINT_ANGLE:g} rad (a few turns), got {v!r}"
+                )
             v.setflags(write=False)
             object.__setattr__(self, k, v)
         if np.any(self.q_min >= self.q_max):
@@ -180,7 +213,8 @@ class Arm:
 
     @property
     def reach(self) -> tuple[float, float]:
-        """Minimum and maximum distance (m) from the shoulder (frame 2 origin) to the wrist centre."""
+        """Minimum and maximum distance (m) from the shoulder (frame 2 origin) to the wrist
+        centre."""
         L = float(np.hypot(self.d3, self.d4))
         return abs(self.d2 - L), self.d2 + L
 
@@ -260,12 +294,17 @@ class Arm:
         True
         """
         T = _as_pose_fast(T_06)
+        return self._ik(T, T, "T_06")
+
+    def _ik(self, T, T_given, name: str) -> IKSolution:
+        """Closed-form IK of flange poses ``T``; a bad pose is reported as ``T_given`` under
+        ``name`` (the caller's own input)."""
         flat = np.ascontiguousarray(T.reshape(-1, 4, 4))
         q, valid, within, err = closed_form.ik_batch(
             flat, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max
         )
         if err.any():
-            as_poses(T, "T_06")  # raises with a precise message
+            as_poses(T_given, name)  # raises with a precise message
         lead = T.shape[:-2]
         return IKSolution(
             q.reshape(lead + (8, 6)),
@@ -287,7 +326,9 @@ class Arm:
         True
         """
         T = _as_pose_fast(T_07, "T_07")
-        return self.ik(T @ self.T_76)
+        with np.errstate(over="ignore", invalid="ignore"):
+            T_06 = T @ self.T_76  # eq. (8); finite for every finite rigid T_07
+        return self._ik(T_06, T, "T_07")
 
     def ik_nearest(self, T_06, q_ref, *, tool: bool = False) -> Joints:
         """The valid, within-limits IK branch closest to ``q_ref``; shape (..., 6).
@@ -316,7 +357,7 @@ class Arm:
         >>> arm.ik_nearest(far, q)
         Traceback (most recent call last):
         ...
-        labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.95 m from the shoulder, 1.37 m beyond the arm's reach of 0.578 m
+        labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.95 m ...
         """
         sol = self.ik_tool(T_06) if tool else self.ik(T_06)
         q, found = sol.nearest(q_ref)
@@ -326,11 +367,12 @@ class Arm:
             flat_found = np.ravel(found)
             i = int(np.argmin(flat_found))
             idx = np.unravel_index(i, found.shape) if found.ndim else ()
-            Ti = T6.reshape(-1, 4, 4)[i]
+            lead = found.shape
+            Ti = np.broadcast_to(T6, lead + (4, 4)).reshape(-1, 4, 4)[i]
             sol_i = IKSolution(
-                sol.q.reshape(-1, 8, 6)[i],
-                sol.valid.reshape(-1, 8)[i],
-                sol.within_limits.reshape(-1, 8)[i],
+                np.broadcast_to(sol.q, lead + (8, 6)).reshape(-1, 8, 6)[i],
+                np.broadcast_to(sol.valid, lead + (8,)).reshape(-1, 8)[i],
+                np.broadcast_to(sol.within_limits, lead + (8,)).reshape(-1, 8)[i],
                 self.q_min,
                 self.q_max,
             )
@@ -367,7 +409,8 @@ class Arm:
         label = closed_form.BRANCH_LABELS[int(np.flatnonzero(sol.valid)[b])]
         return (
             f"is within reach but no IK branch respects the joint limits: the closest ({label}) "
-            f"puts joint {j + 1} at {np.degrees(q[b, j]):.1f} deg, {np.degrees(over[b, j]):.2f} deg "
+            f"puts joint {j + 1} at {np.degrees(q[b, j]):.1f} deg, "
+            f"{np.degrees(over[b, j]):.2f} deg "
             f"outside [{np.degrees(self.q_min[j]):.0f}, {np.degrees(self.q_max[j]):.0f}] deg"
         )
 
@@ -413,16 +456,33 @@ class Arm:
     def random_joints(
         self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0
     ) -> Joints:
-        """``n`` joint vectors uniform within the limits (shrunk by ``margin`` rad), seeded."""
+        """``n`` joint vectors uniform within the limits (shrunk by ``margin`` rad), seeded.
+
+        ``n`` is a count from 0 to :data:`labkit._validate.MAX_BATCH`; ``seed`` a non-negative
+        int or a :class:`numpy.random.Generator`; ``margin`` a finite angle >= 0.
+
+        >>> from labkit.kinematics import SEED_ARM as arm
+        >>> arm.random_joints(3, seed=1).shape
+        (3, 6)
+        >>> arm.random_joints(-1)
+        Traceback (most recent call last):
+        ...
+        labkit.errors.ConfigurationError: n must be a whole number from 0 to 10000000, got -1
+        """
+        n = as_count(n, "n")
+        rng = (
+            seed if isinstance(seed, np.random.Generator) else np.random.default_rng(as_seed(seed))
+        )
+        margin = as_scalar(margin, "margin", minimum=0.0)
         half = (self.q_max - self.q_min) / 2.0
         if np.any(margin > half):
             j = int(np.argmax(margin > half))
             raise JointLimitError(
                 f"margin {float(margin):.4g} rad is more than half of joint {j + 1}'s range "
-                f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}] rad; use a margin of at most {float(np.min(half)):.4g} rad"
+                f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}] rad; "
+                f"use a margin of at most {float(np.min(half)):.4g} rad"
             )
-        rng = np.random.default_rng(seed)
-        return rng.uniform(self.q_min + margin, self.q_max - margin, size=(int(n), 6))
+        return rng.uniform(self.q_min + margin, self.q_max - margin, size=(n, 6))
 
 
 def _as_pose_fast(T, name: str = "T_06") -> np.ndarray:

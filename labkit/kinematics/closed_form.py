@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH
+from labkit.kinematics._kernels import run_batch
 
 #: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
 #: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
@@ -57,6 +57,12 @@ LIMIT_TOL = 1e-9
 
 #: Tolerance of the in-kernel rigid-transform check (same as labkit._validate.ROTATION_TOL).
 _RIGID_TOL = 1e-6
+
+#: Relative margin on the arm's outermost reach :math:`d_1 + d_2 + \sqrt{d_3^2 + d_4^2}`
+#: (from the base origin to the wrist centre): a flange position farther than that has no branch.
+#: The check comes first, so a far position (1e155 m, whose square overflows) cannot feed
+#: infinities into eqs. (11)-(15).
+REACH_TOL = 1e-9
 
 N_BRANCHES = 8
 #: Branch labels, in index order ``4*shoulder + 2*elbow + wrist``.
@@ -147,10 +153,17 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
     r31, r32, r33 = T[2, 0], T[2, 1], T[2, 2]
     px, py, pz = T[0, 3], T[1, 3], T[2, 3]
     L = math.sqrt(d3 * d3 + d4 * d4)
+    rho = math.hypot(px, py)  # eq. (11); hypot neither overflows nor underflows
+    if math.hypot(rho, pz) > (d1 + d2 + L) * (1.0 + REACH_TOL):
+        for b in range(N_BRANCHES):  # beyond the outermost reach: no branch exists
+            valid[b] = False
+            within[b] = False
+            for j in range(6):
+                q[b, j] = 0.0
+        return
     phi3 = math.atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
     cphi3, sphi3 = d4 / L, d3 / L
     phi1 = math.atan2(py, px)  # eq. (11); atan2(0, 0) = 0 on the z0 axis (theta1 then free)
-    rho = math.sqrt(px * px + py * py)  # eq. (11)
     if rho > 0.0:
         cphi1, sphi1 = px / rho, py / rho
     else:
@@ -185,8 +198,11 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
             s3 = k * cphi3 - ck * sphi3
             u = d3 + d2 * c3
             v = d4 + d2 * s3
-            c23 = (A * u - B * v) / AB2  # eq. (15)
-            s23 = (B * u + A * v) / AB2  # eq. (15)
+            if AB2 > 0.0:
+                c23 = (A * u - B * v) / AB2  # eq. (15)
+                s23 = (B * u + A * v) / AB2  # eq. (15)
+            else:  # the wrist centre on joint 2's axis (d2 = L): theta2 is free, choose 0
+                c23, s23 = c3, s3
             th23 = math.atan2(s23, c23)
             th2 = th23 - th3  # eq. (15)
             X = c1 * c23 * r13 + s1 * c23 * r23 + s23 * r33  # eq. (17): c4 s5
@@ -254,6 +270,10 @@ def ik_batch(T, d1, d2, d3, d4, lo, hi):
     valid = np.empty((n, N_BRANCHES), dtype=np.bool_)
     within = np.empty((n, N_BRANCHES), dtype=np.bool_)
     err = np.empty(n, dtype=np.int8)
-    kernel = _ik_batch_parallel if n >= PARALLEL_MIN_BATCH else _ik_batch_serial
-    kernel(T, d1, d2, d3, d4, lo, hi, q, valid, within, err)
+    run_batch(
+        _ik_batch_parallel,
+        _ik_batch_serial,
+        n,
+        lambda i, j: (T[i:j], d1, d2, d3, d4, lo, hi, q[i:j], valid[i:j], within[i:j], err[i:j]),
+    )
     return q, valid, within, err

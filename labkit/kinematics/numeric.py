@@ -34,10 +34,17 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from labkit._validate import as_joints, as_poses
-from labkit.errors import ConfigurationError
-from labkit.kinematics._kernels import _fk_one, _jacobian_one
-from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, _shift_into_limits, _wrap
+from labkit._validate import as_count, as_joints, as_poses, as_scalar, as_seed, broadcast_lead
+from labkit.errors import UnreachableError
+from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel
+from labkit.kinematics.closed_form import (
+    _TWO_PI,
+    LIMIT_TOL,
+    REACH_TOL,
+    _shift_into_limits,
+    _wrap,
+)
+from labkit.kinematics.rotations import angle_between
 
 __all__ = ["NumericIKResult", "ik_numeric"]
 
@@ -48,6 +55,13 @@ BIAS_DAMPING = 1e-9
 #: Default tolerances: 1e-9 m and 1e-9 rad.
 TOL_POS = 1e-9
 TOL_ROT = 1e-9
+#: Bounds on ``max_starts`` and ``iters_per_start`` (10^4 starts of 25 iterations take about a
+#: tenth of a second per unreachable pose).
+MAX_STARTS = 10_000
+MAX_ITERS_PER_START = 10_000
+#: Starts per kernel call, summed over the poses of the call: the unit of work between two
+#: chances for Ctrl-C (about 4096 x 25 iterations, a few tens of milliseconds).
+STARTS_PER_CALL = 4096
 
 
 @dataclass(frozen=True)
@@ -172,7 +186,9 @@ def _solve_spd6(H, g, x, L):
 
 
 @njit(cache=True)
-def _lm_one(
+def _lm_pose(
+    i,
+    n_new,
     Tt,
     q_init,
     has_init,
@@ -186,16 +202,27 @@ def _lm_one(
     hi,
     w,
     seed,
-    index,
     max_starts,
     iters_per_start,
     tol_pos,
     tol_rot,
-    q_out,
-    info,
+    rng,
+    best_E_all,
+    q_out_all,
+    q_cur_all,
+    info_all,
+    status,
 ):
-    Rt = Tt[:3, :3]
-    pt = Tt[:3, 3]
+    """Up to ``n_new`` more starts of pose ``i``; its state between calls is ``rng[i]`` (the
+    random stream), ``best_E_all[i]``, ``q_out_all[i]`` (best within limits), ``q_cur_all[i]``
+    (last iterate), ``info_all[i]`` = (pos err, rot err, iterations, starts) and ``status[i]``
+    (0 running, 1 solved, 2 out of starts). The result depends only on the pose, ``seed`` and
+    ``i``, never on how the starts are split between calls."""
+    Rt = Tt[i, :3, :3]
+    pt = Tt[i, :3, 3]
+    q_out = q_out_all[i]
+    q = q_cur_all[i]
+    info = info_all[i]
     T = np.empty((4, 4))
     Z = np.empty((6, 3))
     O = np.empty((6, 3))
@@ -206,26 +233,30 @@ def _lm_one(
     dq = np.empty(6)
     e = np.empty(6)
     e_new = np.empty(6)
-    q = np.empty(6)
     q_new = np.empty(6)
-    best_E = np.inf
-    state = np.uint64(seed) * np.uint64(0x100000001B3) ^ np.uint64(index)
-    total_iters = 0
-    starts = 0
-    best_pos, best_rot = np.inf, np.inf
-    for start in range(max_starts):
+    best_E = best_E_all[i]
+    best_pos, best_rot = info[0], info[1]
+    total_iters = int(info[2])
+    starts = int(info[3])
+    if starts == 0:
+        state = np.uint64(seed) * np.uint64(0x100000001B3) ^ np.uint64(i)
+    else:
+        state = rng[i]
+    stop = min(starts + n_new, max_starts)
+    while starts < stop:
+        start = starts
         starts += 1
         for j in range(6):
             if start == 0 and has_init:
-                q[j] = min(max(q_init[j], lo[j]), hi[j])
+                q[j] = min(max(q_init[i, j], lo[j]), hi[j])
             else:
                 state, r = _splitmix64(state)
                 q[j] = lo[j] + (hi[j] - lo[j]) * ((r >> np.uint64(11)) * (1.0 / 9007199254740992.0))
         _fk_one(q, a, ca, sa, d, offset, tool, False, T)
         ep, er = _pose_error(T, Rt, pt, e)
         E = 0.0
-        for i in range(6):
-            E += 0.5 * w[i] * e[i] * e[i]
+        for k in range(6):
+            E += 0.5 * w[k] * e[k] * e[k]
         lam = 1.0
         for it in range(iters_per_start + 1):
             if E < best_E and _within(q, lo, hi):
@@ -237,6 +268,7 @@ def _lm_one(
                     for j in range(6):
                         q_out[j] = q[j]
                     info[0], info[1], info[2], info[3] = ep, er, total_iters, starts
+                    status[i] = 1
                     return
                 break  # solved, but on a branch outside the limits: try another start
             if it == iters_per_start:
@@ -244,18 +276,18 @@ def _lm_one(
             total_iters += 1
             _jacobian_one(q, a, ca, sa, d, offset, tool, False, J, T, Z, O)
             damp = lam * E + BIAS_DAMPING
-            for i in range(6):
+            for r_ in range(6):
                 s = 0.0
                 for k in range(6):
-                    s += J[k, i] * w[k] * e[k]
-                g[i] = s
-                for j in range(i + 1):
+                    s += J[k, r_] * w[k] * e[k]
+                g[r_] = s
+                for c_ in range(r_ + 1):
                     s = 0.0
                     for k in range(6):
-                        s += J[k, i] * w[k] * J[k, j]
-                    H[i, j] = s
-                    H[j, i] = s
-                H[i, i] += damp
+                        s += J[k, r_] * w[k] * J[k, c_]
+                    H[r_, c_] = s
+                    H[c_, r_] = s
+                H[r_, r_] += damp
             if not _solve_spd6(H, g, dq, L):
                 lam *= 10.0
                 continue
@@ -264,8 +296,8 @@ def _lm_one(
             _fk_one(q_new, a, ca, sa, d, offset, tool, False, T)
             ep_n, er_n = _pose_error(T, Rt, pt, e_new)
             E_n = 0.0
-            for i in range(6):
-                E_n += 0.5 * w[i] * e_new[i] * e_new[i]
+            for k in range(6):
+                E_n += 0.5 * w[k] * e_new[k] * e_new[k]
             if E_n < E:
                 for j in range(6):
                     q[j] = q_new[j]
@@ -276,18 +308,25 @@ def _lm_one(
                 lam *= 10.0
                 if lam > 1e8:
                     break  # stuck (a local minimum or a joint limit): restart
-    if best_E == np.inf:  # no start stayed within limits: report the start point of the last
+    rng[i] = state
+    best_E_all[i] = best_E
+    info[0], info[1], info[2], info[3] = best_pos, best_rot, total_iters, starts
+    if starts < max_starts:
+        return
+    status[i] = 2
+    if best_E == np.inf:  # no start stayed within limits: report the last iterate, clipped
         for j in range(6):
             q_out[j] = min(max(q[j], lo[j]), hi[j])
         _fk_one(q_out, a, ca, sa, d, offset, tool, False, T)
-        best_pos, best_rot = _pose_error(T, Rt, pt, e)
+        info[0], info[1] = _pose_error(T, Rt, pt, e)
     else:
         _shift_into_limits(q_out, lo, hi)
-    info[0], info[1], info[2], info[3] = best_pos, best_rot, total_iters, starts
 
 
 @njit(cache=True, parallel=True)
-def _lm_batch(
+def _lm_batch_parallel(
+    idx,
+    n_new,
     Tt,
     q_init,
     has_init,
@@ -305,13 +344,19 @@ def _lm_batch(
     iters_per_start,
     tol_pos,
     tol_rot,
+    rng,
+    best_E,
     q_out,
+    q_cur,
     info,
+    status,
 ):
-    for i in prange(Tt.shape[0]):
-        _lm_one(
-            Tt[i],
-            q_init[i],
+    for k in prange(idx.shape[0]):
+        _lm_pose(
+            idx[k],
+            n_new,
+            Tt,
+            q_init,
             has_init,
             a,
             ca,
@@ -323,14 +368,82 @@ def _lm_batch(
             hi,
             w,
             seed,
-            i,
             max_starts,
             iters_per_start,
             tol_pos,
             tol_rot,
-            q_out[i],
-            info[i],
+            rng,
+            best_E,
+            q_out,
+            q_cur,
+            info,
+            status,
         )
+
+
+@njit(cache=True)
+def _lm_batch_serial(
+    idx,
+    n_new,
+    Tt,
+    q_init,
+    has_init,
+    a,
+    ca,
+    sa,
+    d,
+    offset,
+    tool,
+    lo,
+    hi,
+    w,
+    seed,
+    max_starts,
+    iters_per_start,
+    tol_pos,
+    tol_rot,
+    rng,
+    best_E,
+    q_out,
+    q_cur,
+    info,
+    status,
+):
+    for k in range(idx.shape[0]):
+        _lm_pose(
+            idx[k],
+            n_new,
+            Tt,
+            q_init,
+            has_init,
+            a,
+            ca,
+            sa,
+            d,
+            offset,
+            tool,
+            lo,
+            hi,
+            w,
+            seed,
+            max_starts,
+            iters_per_start,
+            tol_pos,
+            tol_rot,
+            rng,
+            best_E,
+            q_out,
+            q_cur,
+            info,
+            status,
+        )
+
+
+def _norm3(v) -> np.ndarray:
+    """Euclidean norm over the last axis without overflow of the squares (inf only if the norm
+    itself exceeds the largest float)."""
+    with np.errstate(over="ignore"):
+        return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
 
 
 def ik_numeric(
@@ -359,13 +472,29 @@ def ik_numeric(
         random starts depend only on ``(seed, i)``, so results are the same bit for bit whatever
         the number of threads.
     max_starts, iters_per_start : int
-        At most ``max_starts`` starts of at most ``iters_per_start`` iterations each.
+        At most ``max_starts`` starts (1 to :data:`MAX_STARTS`) of at most ``iters_per_start``
+        iterations (1 to :data:`MAX_ITERS_PER_START`) each.
     tol_pos, tol_rot : float
-        Success tolerances (m, rad).
+        Success tolerances (m, rad), finite and > 0.
 
     Returns
     -------
     NumericIKResult
+        A pose farther from the base than the arm's outermost reach (``d1 + d2 + hypot(d3,
+        d4)`` to the flange) is not iterated: it fails with 0 starts, and ``q`` is ``q0``
+        (clipped to the limits) or the middle of the joint ranges.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        For counts, tolerances or a seed out of range.
+    labkit.errors.UnreachableError
+        For a target whose position is too large to represent (its norm overflows).
+
+    Notes
+    -----
+    The poses run in calls of about :data:`STARTS_PER_CALL` starts each, so a long search
+    (many unreachable poses, many starts) stops on Ctrl-C within a fraction of a second.
 
     Examples
     --------
@@ -379,42 +508,80 @@ def ik_numeric(
     >>> bool(arm.ik_numeric(far, max_starts=2).success)
     False
     """
-    if max_starts < 1 or iters_per_start < 1:
-        raise ConfigurationError("max_starts and iters_per_start must be >= 1")
-    if not (tol_pos > 0 and tol_rot > 0):
-        raise ConfigurationError("tol_pos and tol_rot must be > 0")
-    T = as_poses(T, "T_07" if tool else "T_06")
+    max_starts = as_count(max_starts, "max_starts", MAX_STARTS, minimum=1)
+    iters_per_start = as_count(iters_per_start, "iters_per_start", MAX_ITERS_PER_START, minimum=1)
+    tol_pos = as_scalar(tol_pos, "tol_pos", above=0.0)
+    tol_rot = as_scalar(tol_rot, "tol_rot", above=0.0)
+    seed = as_seed(seed)
+    name = "T_07" if tool else "T_06"
+    T = as_poses(T, name)
     if tool:
-        T = T @ arm.T_76
+        with np.errstate(over="ignore", invalid="ignore"):
+            T = T @ arm.T_76  # eq. (8)
     lead = T.shape[:-2]
     Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
     n = Tf.shape[0]
+    dist = _norm3(Tf[:, :3, 3])
+    if not np.isfinite(dist).all():
+        i = int(np.argmin(np.isfinite(dist)))
+        raise UnreachableError(
+            f"{name}[{i}]'s position is too large to represent as a distance (its norm "
+            f"overflows); the arm reaches {arm.d1 + arm.reach[1]:.3g} m from its base"
+        )
     has_init = q0 is not None
     if has_init:
-        q_init = np.ascontiguousarray(
-            np.broadcast_to(as_joints(q0, name="q0"), lead + (6,)).reshape(-1, 6)
-        )
+        q0 = as_joints(q0, name="q0")
+        lead = broadcast_lead(lead, q0.shape[:-1], name, "q0")
+        Tf = np.ascontiguousarray(np.broadcast_to(T, lead + (4, 4)).reshape(-1, 4, 4))
+        dist = np.broadcast_to(dist.reshape(T.shape[:-2]), lead).ravel()
+        n = Tf.shape[0]
+        q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (6,)).reshape(-1, 6))
     else:
         q_init = np.zeros((n, 6))
     w = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
+    kin = arm._kernel_args
+    rng = np.zeros(n, np.uint64)
+    best_E = np.full(n, np.inf)
     q_out = np.empty((n, 6))
-    info = np.empty((n, 4))
-    _lm_batch(
+    q_cur = np.zeros((n, 6))
+    info = np.zeros((n, 4))
+    status = np.zeros(n, np.int8)
+    far = dist > (arm.d1 + arm.reach[1]) * (1.0 + REACH_TOL)
+    if far.any():  # no joints reach it: not iterated, q0 (clipped) or mid-range reported
+        q_far = np.clip(
+            q_init[far] if has_init else (arm.q_min + arm.q_max) / 2, arm.q_min, arm.q_max
+        )
+        q_out[far] = q_far
+        T_far = arm.fk(q_out[far])
+        info[far, 0] = _norm3(Tf[far, :3, 3] - T_far[:, :3, 3])
+        info[far, 1] = angle_between(Tf[far, :3, :3], T_far[:, :3, :3])
+        status[far] = 2
+    args = (
         Tf,
         q_init,
         has_init,
-        *arm._kernel_args,
+        *kin,
         arm.q_min,
         arm.q_max,
         w,
-        int(seed) & 0xFFFFFFFF,
-        int(max_starts),
-        int(iters_per_start),
-        float(tol_pos),
-        float(tol_rot),
+        seed & 0xFFFFFFFF,
+        max_starts,
+        iters_per_start,
+        tol_pos,
+        tol_rot,
+        rng,
+        best_E,
         q_out,
+        q_cur,
         info,
+        status,
     )
+    active = np.flatnonzero(status == 0)
+    while active.size:
+        idx = active[:STARTS_PER_CALL]
+        n_new = max(1, STARTS_PER_CALL // idx.size)
+        call_kernel(_lm_batch_parallel, _lm_batch_serial, idx.size, idx, n_new, *args)
+        active = np.flatnonzero(status == 0)
     pos_err, rot_err = info[:, 0], info[:, 1]
     success = (pos_err <= tol_pos) & (rot_err <= tol_rot)
     return NumericIKResult(
