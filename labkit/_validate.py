@@ -12,10 +12,13 @@ from labkit.errors import NonFiniteError, NotARotationError, ShapeError
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for a matrix to count as a rotation.
 ROTATION_TOL = 1e-6
+#: Longest link length (m) of an arm the kit builds (and largest DH entry): a teaching arm.
+MAX_LENGTH = 100.0
 
 
-def as_float_array(x, name: str, trailing: tuple[int, ...]) -> np.ndarray:
-    """``x`` as a float64 array whose last axes are ``trailing``; NaN and inf are rejected.
+def as_float_array(x, name: str, trailing: tuple[int, ...], finite: bool = True) -> np.ndarray:
+    """``x`` as a float64 array whose last axes are ``trailing``; NaN and inf are rejected
+    (unless ``finite=False``: for callers that check finiteness later, in a compiled kernel).
 
     >>> as_float_array([0, 1, 2], "v", (3,)).dtype
     dtype('float64')
@@ -26,6 +29,12 @@ def as_float_array(x, name: str, trailing: tuple[int, ...]) -> np.ndarray:
     """
     if x is None:
         raise ShapeError(f"expected {name} of shape {_shape_str(trailing)}, got None")
+    kind = x.dtype.kind if isinstance(x, np.ndarray) else _kind(x)
+    if kind in "USVcmM":
+        raise ShapeError(
+            f"{name} must be numeric (real numbers) of shape {_shape_str(trailing)}, got "
+            f"{_dtype_words(kind)}; convert it first (e.g. float(s), or z.real for complex)"
+        )
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -35,11 +44,92 @@ def as_float_array(x, name: str, trailing: tuple[int, ...]) -> np.ndarray:
     k = len(trailing)
     if arr.ndim < k or arr.shape[arr.ndim - k :] != trailing:
         raise ShapeError(f"expected {name} of shape {_shape_str(trailing)}, got {arr.shape}")
-    if not np.isfinite(arr).all():
+    if finite and not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise NonFiniteError(
             f"{name} contains NaN or infinity (first at index {tuple(int(i) for i in bad)}); "
             "check the values you computed it from"
+        )
+    return arr
+
+
+def _kind(x) -> str:
+    """numpy's dtype kind of ``x`` ('O' for what numpy cannot make an array of)."""
+    try:
+        return np.asarray(x).dtype.kind
+    except (TypeError, ValueError):  # ragged lists
+        return "O"
+
+
+def _dtype_words(kind: str) -> str:
+    return {
+        "U": "text",
+        "S": "bytes",
+        "V": "raw records",
+        "c": "complex numbers",
+        "m": "time deltas",
+        "M": "dates",
+    }[kind]
+
+
+def as_flag(x, name: str) -> bool:
+    """A yes/no option as a bool: ``True``, ``False`` (numpy bools, 0 and 1 accepted).
+
+    >>> as_flag(1, "tool")
+    True
+    >>> as_flag("yes", "tool")
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: tool must be True or False, got 'yes'
+    """
+    from labkit.errors import ConfigurationError
+
+    if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
+        return bool(x)
+    raise ConfigurationError(f"{name} must be True or False, got {x!r}")
+
+
+def as_rotations(R, name: str = "R") -> np.ndarray:
+    """Rotation matrix (matrices) of shape (..., 3, 3), checked: :math:`R^T R = I`, det R = 1.
+
+    >>> as_rotations(np.eye(3)).shape
+    (3, 3)
+    >>> as_rotations(2 * np.eye(3))
+    Traceback (most recent call last):
+    ...
+    labkit.errors.NotARotationError: R[...] is not a rotation: R^T R differs from I by 3 ...
+    """
+    arr = as_float_array(R, name, (3, 3))
+    flat = arr.reshape(-1, 3, 3)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ortho_err = np.abs(np.swapaxes(flat, -1, -2) @ flat - np.eye(3)).max(axis=(-1, -2))
+        det = np.linalg.det(flat)
+    bad = ~(ortho_err <= ROTATION_TOL) | ~(np.abs(det - 1.0) <= ROTATION_TOL)
+    if bad.any():
+        i = int(np.argmax(bad))
+        idx = np.unravel_index(i, arr.shape[:-2]) if arr.ndim > 2 else ()
+        where = f"{name}[{', '.join(str(int(j)) for j in idx)}]" if idx else f"{name}[...]"
+        raise NotARotationError(
+            f"{where} is not a rotation: R^T R differs from I by {ortho_err[i]:.3g} and "
+            f"det(R) = {det[i]:.6g}; build it from an axis and angle "
+            "(labkit.kinematics.matrix_from_rotvec) or re-orthonormalise it"
+        )
+    return arr
+
+
+def check_finite_result(arr, what: str, hint: str) -> np.ndarray:
+    """``arr`` if every value is finite, else a :class:`~labkit.errors.NonFiniteError` saying
+    that ``what`` overflowed and ``hint`` (what to pass instead): the kit never returns NaN or
+    infinity from finite input.
+
+    >>> check_finite_result(np.array([1.0, np.inf]), "the inverse", "pass smaller translations")
+    Traceback (most recent call last):
+    ...
+    labkit.errors.NonFiniteError: the inverse is not finite (the inputs are too large to ...
+    """
+    if not np.isfinite(arr).all():
+        raise NonFiniteError(
+            f"{what} is not finite (the inputs are too large to compute it in float64); {hint}"
         )
     return arr
 

@@ -27,7 +27,10 @@ from functools import cached_property
 import numpy as np
 
 from labkit._validate import (
+    MAX_LENGTH,
     as_count,
+    as_flag,
+    as_float_array,
     as_joints,
     as_poses,
     as_scalar,
@@ -40,8 +43,6 @@ from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modi
 
 __all__ = ["Arm", "IKSolution"]
 
-#: Longest link length :class:`Arm` accepts (m): a teaching arm, not an astronomical one.
-MAX_LENGTH = 100.0
 #: Largest joint limit magnitude :class:`Arm` accepts (rad), about 16 turns.
 MAX_JOINT_ANGLE = 100.0
 
@@ -89,7 +90,8 @@ class IKSolution:
         q_ref_b = np.broadcast_to(q_ref, lead + (6,))
         sol = self if lead == self.q.shape[:-2] else self._broadcast(lead)
         qs = sol.closest_representatives(q_ref_b)
-        dist = ((qs - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
+        with np.errstate(over="ignore"):  # a q_ref of 1e155 rad: every branch is as far
+            dist = ((qs - q_ref_b[..., None, :]) ** 2).sum(axis=-1)
         dist = np.where(sol.within_limits, dist, np.inf)
         best = np.argmin(dist, axis=-1)
         found = np.take_along_axis(sol.within_limits, best[..., None], axis=-1)[..., 0]
@@ -112,10 +114,13 @@ class IKSolution:
         A joint whose range is :math:`2\pi` or more (the seed arm's q6 spans [-180, 180] deg)
         reaches some angles in two ways; moving to the far one turns the wrist the long way round.
         """
+        q_ref = as_joints(q_ref, name="q_ref")
+        lead = broadcast_lead(self.q.shape[:-2], q_ref.shape[:-1], "the poses", "q_ref")
+        q = np.broadcast_to(self.q, lead + (8, 6))
         if self.q_min is None:
-            return self.q
-        ref = np.asarray(q_ref, dtype=np.float64)[..., None, :]
-        cand = self.q[..., None] + np.array([-2.0, 0.0, 2.0]) * np.pi  # (..., 8, 6, 3)
+            return q
+        ref = np.broadcast_to(q_ref, lead + (6,))[..., None, :]
+        cand = q[..., None] + np.array([-2.0, 0.0, 2.0]) * np.pi  # (..., 8, 6, 3)
         tol = closed_form.LIMIT_TOL
         inside = (cand >= self.q_min[:, None] - tol) & (cand <= self.q_max[:, None] + tol)
         inside[..., 1] |= ~inside.any(axis=-1)  # nothing inside: keep the value as solved
@@ -359,7 +364,7 @@ class Arm:
         ...
         labkit.errors.UnreachableError: pose is out of reach: the wrist centre is 1.95 m ...
         """
-        sol = self.ik_tool(T_06) if tool else self.ik(T_06)
+        sol = self.ik_tool(T_06) if as_flag(tool, "tool") else self.ik(T_06)
         q, found = sol.nearest(q_ref)
         if not np.all(found):
             T = _as_pose_fast(T_06)
@@ -387,6 +392,8 @@ class Arm:
     def why_unreachable(self, T_06, sol: IKSolution | None = None) -> str:
         """A student-readable reason why a single flange pose has no usable IK branch."""
         T = as_poses(T_06, "T_06")
+        if T.shape != (4, 4):
+            raise ShapeError(f"why_unreachable takes one pose (4, 4), got shape {T.shape}")
         sol = self.ik(T) if sol is None else sol
         lo, hi = self.reach
         px, py, pz = T[:3, 3]
@@ -436,6 +443,7 @@ class Arm:
         ((6, 6), True)
         """
         q = as_joints(q)
+        tool = as_flag(tool, "tool")
         flat = np.ascontiguousarray(q.reshape(-1, 6))
         out = np.empty((flat.shape[0], 6, 6))
         _kernels.jacobian_batch(flat, *self._kernel_args, tool, out)
@@ -451,6 +459,7 @@ class Arm:
     def within_limits(self, q, tol: float = closed_form.LIMIT_TOL) -> np.ndarray:
         """True where every joint of ``q`` (..., 6) lies within ``[q_min, q_max]``; shape (...)."""
         q = as_joints(q)
+        tol = as_scalar(tol, "tol", minimum=0.0)
         return np.all((q >= self.q_min - tol) & (q <= self.q_max + tol), axis=-1)
 
     def random_joints(
@@ -486,13 +495,5 @@ class Arm:
 
 
 def _as_pose_fast(T, name: str = "T_06") -> np.ndarray:
-    """Shape/dtype check only (the IK kernel checks rigidity); raises a typed error."""
-    if T is None:
-        raise ShapeError(f"expected {name} of shape (..., 4, 4), got None")
-    try:
-        arr = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name} must be a numeric array of shape (..., 4, 4): {exc}") from None
-    if arr.ndim < 2 or arr.shape[-2:] != (4, 4):
-        raise ShapeError(f"expected {name} of shape (..., 4, 4), got {arr.shape}")
-    return arr
+    """Shape and dtype check only (the IK kernel checks finiteness and rigidity)."""
+    return as_float_array(T, name, (4, 4), finite=False)

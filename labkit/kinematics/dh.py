@@ -13,8 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from labkit._validate import as_float_array
-from labkit.errors import ConfigurationError
+from labkit._validate import (
+    MAX_LENGTH,
+    as_flag,
+    as_float_array,
+    as_poses,
+    check_finite_result,
+)
+from labkit.errors import ConfigurationError, NonFiniteError, ShapeError
 
 __all__ = [
     "rot_x",
@@ -30,7 +36,7 @@ __all__ = [
 
 
 def _rot(theta, axis: int) -> np.ndarray:
-    theta = np.asarray(theta, dtype=np.float64)
+    theta = as_float_array(theta, "theta", ())
     c, s = np.cos(theta), np.sin(theta)
     T = np.zeros(theta.shape + (4, 4))
     T[..., 3, 3] = 1.0
@@ -85,7 +91,7 @@ def trans(x=0.0, y=0.0, z=0.0) -> np.ndarray:
     >>> trans(1.0, 2.0, 3.0)[:3, 3]
     array([1., 2., 3.])
     """
-    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (x, y, z)))
+    x, y, z = _broadcast(x=x, y=y, z=z)
     T = np.zeros(x.shape + (4, 4))
     T[..., [0, 1, 2, 3], [0, 1, 2, 3]] = 1.0
     T[..., 0, 3], T[..., 1, 3], T[..., 2, 3] = x, y, z
@@ -122,9 +128,7 @@ def link_transform_modified(a, alpha, d, theta) -> np.ndarray:
     >>> np.allclose(T, rot_x(np.pi / 2) @ trans(0.1) @ rot_z(0.0) @ trans(z=0.2))
     True
     """
-    a, alpha, d, theta = np.broadcast_arrays(
-        *(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta))
-    )
+    a, alpha, d, theta = _broadcast(a=a, alpha=alpha, d=d, theta=theta)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     T = np.zeros(theta.shape + (4, 4))
     T[..., 0, 0], T[..., 0, 1], T[..., 0, 3] = ct, -st, a
@@ -147,10 +151,22 @@ def link_transform_standard(a, alpha, d, theta) -> np.ndarray:
     >>> np.allclose(T, rot_z(0.0) @ trans(z=0.2) @ trans(0.1) @ rot_x(np.pi / 2))
     True
     """
-    a, alpha, d, theta = np.broadcast_arrays(
-        *(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta))
-    )
-    return rot_z(theta) @ trans(z=d) @ trans(a) @ rot_x(alpha)
+    a, alpha, d, theta = _broadcast(a=a, alpha=alpha, d=d, theta=theta)
+    with np.errstate(over="ignore", invalid="ignore"):
+        T = rot_z(theta) @ trans(z=d) @ trans(a) @ rot_x(alpha)
+    return check_finite_result(T, "the link transform", "use link lengths of a real arm")
+
+
+def _broadcast(**values) -> list[np.ndarray]:
+    """The named values as finite float64 arrays broadcast together, or a typed error."""
+    arrays = [as_float_array(v, k, ()) for k, v in values.items()]
+    try:
+        return np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in zip(values, arrays))
+        raise ShapeError(
+            f"{shapes} do not broadcast; pass scalars, or arrays of one shape"
+        ) from None
 
 
 def inverse_transform(T) -> np.ndarray:
@@ -166,13 +182,14 @@ def inverse_transform(T) -> np.ndarray:
     >>> np.allclose(inverse_transform(T) @ T, np.eye(4))
     True
     """
-    T = as_float_array(T, "T", (4, 4))
+    T = as_poses(T, "T")
     Ti = np.zeros_like(T)
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
     Ti[..., :3, :3] = Rt
-    Ti[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    with np.errstate(over="ignore", invalid="ignore"):
+        Ti[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
     Ti[..., 3, 3] = 1.0
-    return Ti
+    return check_finite_result(Ti, "the inverse transform", "its translation is too large")
 
 
 def pose_from_rotation_translation(R, p) -> np.ndarray:
@@ -229,9 +246,14 @@ class DHTable:
     def __post_init__(self):
         cols = {}
         for name in ("a", "alpha", "d", "offset"):
-            v = np.asarray(getattr(self, name), dtype=np.float64)
-            if v.ndim != 1:
-                raise ConfigurationError(f"DH column {name} must be 1-D, got shape {v.shape}")
+            try:
+                v = np.array(as_float_array(getattr(self, name), f"DH column {name}", ()))
+            except (ShapeError, NonFiniteError) as exc:
+                raise ConfigurationError(str(exc)) from None
+            if v.ndim != 1 or v.shape[0] == 0:
+                raise ConfigurationError(
+                    f"DH column {name} must be 1-D with one entry per joint, got shape {v.shape}"
+                )
             cols[name] = v
         n = cols["a"].shape[0]
         if any(v.shape[0] != n for v in cols.values()):
@@ -239,14 +261,20 @@ class DHTable:
                 "DH columns a, alpha, d, offset must have the same length, got "
                 + ", ".join(f"{k}={v.shape[0]}" for k, v in cols.items())
             )
-        tool = np.asarray(self.tool, dtype=np.float64)
+        try:
+            tool = np.array(as_float_array(self.tool, "the tool row", ()))
+        except (ShapeError, NonFiniteError) as exc:
+            raise ConfigurationError(str(exc)) from None
         if tool.shape != (4,):
             raise ConfigurationError(
                 f"tool row must be (a, alpha, d, theta), got shape {tool.shape}"
             )
+        for name, v in list(cols.items()) + [("tool", tool)]:
+            if np.any(np.abs(v) > MAX_LENGTH):
+                raise ConfigurationError(
+                    f"DH column {name} has a value beyond {MAX_LENGTH:g} (m or rad): {v}"
+                )
         for name, v in cols.items():
-            if not np.isfinite(v).all():
-                raise ConfigurationError(f"DH column {name} contains NaN or infinity")
             v.setflags(write=False)
             object.__setattr__(self, name, v)
         tool.setflags(write=False)
@@ -278,6 +306,7 @@ class DHTable:
     def fk_reference(self, q, tool: bool = False) -> np.ndarray:
         """Forward kinematics as the plain product of eq. (3)'s matrices, eq. (5) (or eq. 7
         with ``tool=True``). Slow and obvious: the reference the compiled FK is tested against."""
+        tool = as_flag(tool, "tool")
         Ts = self.link_transforms(q)
         T = Ts[0]
         for A in Ts[1 : self.n_joints + (1 if tool else 0)]:

@@ -34,7 +34,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from labkit._validate import as_count, as_joints, as_poses, as_scalar, as_seed, broadcast_lead
+from labkit._validate import (
+    as_count,
+    as_flag,
+    as_joints,
+    as_poses,
+    as_scalar,
+    as_seed,
+    broadcast_lead,
+)
 from labkit.errors import UnreachableError
 from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel
 from labkit.kinematics.closed_form import (
@@ -513,6 +521,7 @@ def ik_numeric(
     tol_pos = as_scalar(tol_pos, "tol_pos", above=0.0)
     tol_rot = as_scalar(tol_rot, "tol_rot", above=0.0)
     seed = as_seed(seed)
+    tool = as_flag(tool, "tool")
     name = "T_07" if tool else "T_06"
     T = as_poses(T, name)
     if tool:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit._validate import as_float_array
+from labkit._validate import as_float_array, as_rotations
 from labkit.errors import ShapeError
 
 __all__ = ["matrix_from_rotvec", "rotvec_from_matrix", "angle_between"]
@@ -30,14 +30,18 @@ def matrix_from_rotvec(w) -> np.ndarray:
            [ 0.,  0.,  1.]])
     """
     w = as_float_array(w, "w", (3,))
-    th = np.linalg.norm(w, axis=-1)[..., None, None]
-    K = np.zeros(w.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    with np.errstate(over="ignore"):  # hypot: no overflow of the squares for |w| up to 1e308
+        th = np.hypot(np.hypot(w[..., 0], w[..., 1]), w[..., 2])[..., None]
     small = th < SMALL_ANGLE
-    safe = np.where(small, 1.0, th)
-    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    n = w / np.where(small, 1.0, th)  # the unit axis (w itself for a small angle)
+    th = th[..., None]
+    K = np.zeros(w.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -n[..., 2], n[..., 1], -n[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = n[..., 2], -n[..., 1], n[..., 0]
+    small = small[..., None]
+    t2 = np.where(small, th, 0.0) ** 2
+    a = np.where(small, 1.0 - t2 / 6.0, np.sin(th))  # Rodrigues with K = [w / theta]_x
+    b = np.where(small, 0.5 - t2 / 24.0, 1.0 - np.cos(th))
     return np.eye(3) + a * K + b * (K @ K)
 
 
@@ -52,7 +56,7 @@ def rotvec_from_matrix(R) -> np.ndarray:
     >>> np.allclose(np.abs(rotvec_from_matrix(matrix_from_rotvec([np.pi, 0, 0]))), [np.pi, 0, 0])
     True
     """
-    R = as_float_array(R, "R", (3, 3))
+    R = as_rotations(R, "R")
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     v = np.stack(
         [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
@@ -95,6 +99,7 @@ def angle_between(R_a, R_b) -> np.ndarray:
             f"R_a of shape {R_a.shape} and R_b of shape {R_b.shape} do not broadcast: pass one rotation "
             "against a batch, or two batches of the same length"
         ) from None
+    R_a, R_b = as_rotations(R_a, "R_a"), as_rotations(R_b, "R_b")
     R = np.swapaxes(R_a, -1, -2) @ R_b
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     v = np.stack(

@@ -49,7 +49,7 @@ from typing import Iterable
 
 import numpy as np
 
-from labkit._validate import as_float_array
+from labkit._validate import MAX_LENGTH, as_float_array, check_finite_result
 from labkit.errors import ConfigurationError
 from labkit.kinematics.dh import link_transform_modified, rot_x, rot_z, trans
 
@@ -198,7 +198,9 @@ def joint_origin(a, alpha, d, offset) -> np.ndarray:
     >>> bool(np.allclose(T @ rot_z(0.4), link_transform_modified(0.07, np.pi / 2, 0.30, np.pi + 0.4)))
     True
     """
-    return rot_x(alpha) @ trans(a) @ trans(z=d) @ rot_z(offset)
+    with np.errstate(over="ignore", invalid="ignore"):
+        T = rot_x(alpha) @ trans(a) @ trans(z=d) @ rot_z(offset)
+    return check_finite_result(T, "the joint origin", "use link lengths of a real arm")
 
 
 # -- geometry and inertia ----------------------------------------------------------------------
@@ -401,8 +403,18 @@ def urdf_from_arm(
     ...
     labkit.errors.ConfigurationError: joint 'finger_joint' has parent link 'hand', which is not in the URDF; links are base_link, link1, link2, link3, link4, link5, link6, tool, finger
     """
+    from labkit.kinematics.arm import Arm
+
+    if not isinstance(arm, Arm):
+        raise ConfigurationError(
+            f"arm must be a labkit.kinematics.Arm (e.g. SEED_ARM), got {type(arm).__name__}"
+        )
     name = arm.name if name is None else str(name)
-    if not (isinstance(pedestal_height, (int, float)) and pedestal_height > TURRET_DEPTH):
+    if not (
+        isinstance(pedestal_height, (int, float))
+        and not isinstance(pedestal_height, bool)
+        and TURRET_DEPTH < pedestal_height <= MAX_LENGTH
+    ):
         raise ConfigurationError(
             f"pedestal_height must be a number above {TURRET_DEPTH} m (the turret reaches that far "
             f"below frame 0), got {pedestal_height!r}"

@@ -16,7 +16,7 @@ from labkit.kinematics import SEED_ARM as arm
 from labkit.kinematics import numeric
 
 #: Generous bounds (s) for a child process: cold numba caches compile for tens of seconds.
-CHILD_TIMEOUT = 300
+CHILD_TIMEOUT = 180
 #: How long after SIGINT a long ik_numeric may take to stop (s); chunks take ~0.1 s.
 INTERRUPT_BOUND = 5.0
 
