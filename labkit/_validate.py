@@ -8,17 +8,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit.errors import NonFiniteError, NotARotationError, ShapeError
+from labkit.errors import NonFiniteError, NotARotationError, OutOfRangeError, ShapeError
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for a matrix to count as a rotation.
 ROTATION_TOL = 1e-6
+#: Largest magnitude of a number the kit accepts (metres, pixels, radians, pixels per metre...):
+#: far beyond any lab quantity, and small enough that products of a few such numbers stay
+#: finite in float64 (1e15 m is 100 times the distance to the Sun; float64 spaces numbers there
+#: 0.125 apart).
+MAX_ABS = 1e15
 #: Longest link length (m) of an arm the kit builds (and largest DH entry): a teaching arm.
 MAX_LENGTH = 100.0
 
 
-def as_float_array(x, name: str, trailing: tuple[int, ...], finite: bool = True) -> np.ndarray:
+def as_float_array(
+    x, name: str, trailing: tuple[int, ...], finite: bool = True, max_abs: float | None = MAX_ABS
+) -> np.ndarray:
     """``x`` as a float64 array whose last axes are ``trailing``; NaN and inf are rejected
-    (unless ``finite=False``: for callers that check finiteness later, in a compiled kernel).
+    (unless ``finite=False``: for callers that check finiteness later, in a compiled kernel),
+    and so are values beyond ``max_abs`` in magnitude (:class:`~labkit.errors.OutOfRangeError`).
 
     >>> as_float_array([0, 1, 2], "v", (3,)).dtype
     dtype('float64')
@@ -49,6 +57,12 @@ def as_float_array(x, name: str, trailing: tuple[int, ...], finite: bool = True)
         raise NonFiniteError(
             f"{name} contains NaN or infinity (first at index {tuple(int(i) for i in bad)}); "
             "check the values you computed it from"
+        )
+    if finite and max_abs is not None and arr.size and np.abs(arr).max() > max_abs:
+        bad = np.argwhere(np.abs(arr) > max_abs)[0]
+        raise OutOfRangeError(
+            f"{name} contains {arr[tuple(bad)]:.3g} (first at index {tuple(int(i) for i in bad)}), "
+            f"beyond +-{max_abs:.0e}: the kit works in metres, pixels and radians; check the units"
         )
     return arr
 
@@ -139,7 +153,7 @@ def as_joints(q, n: int = 6, name: str = "q") -> np.ndarray:
     return as_float_array(q, name, (n,))
 
 
-def as_poses(T, name: str = "T") -> np.ndarray:
+def as_poses(T, name: str = "T", max_abs: float | None = MAX_ABS) -> np.ndarray:
     """Homogeneous pose(s) of shape (..., 4, 4), checked to be rigid transforms.
 
     >>> import numpy as np
@@ -150,7 +164,7 @@ def as_poses(T, name: str = "T") -> np.ndarray:
     ...
     labkit.errors.NotARotationError: T[...] is not a rigid transform: det(R) = -1 ...
     """
-    arr = as_float_array(T, name, (4, 4))
+    arr = as_float_array(T, name, (4, 4), max_abs=max_abs)
     flat = arr.reshape(-1, 4, 4)
     R = flat[:, :3, :3]
     bottom_err = np.abs(flat[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1)
@@ -261,6 +275,11 @@ def as_scalar(
         v = float(x)
     except (TypeError, ValueError):
         raise ConfigurationError(f"{name} must be {want}, got {x!r}") from None
+    if np.isfinite(v) and abs(v) > MAX_ABS:
+        raise OutOfRangeError(
+            f"{name} = {v:.3g} is beyond +-{MAX_ABS:.0e}: the kit works in metres, pixels and "
+            "radians; check the units"
+        )
     if (
         not np.isfinite(v)
         or (minimum is not None and v < minimum)

@@ -31,6 +31,8 @@ __all__ = [
     "ConfigurationError",
     "ProjectionError",
     "ExerciseFormatError",
+    "OutOfRangeError",
+    "DegenerateInputError",
 ]
 
 
@@ -80,3 +82,12 @@ class ProjectionError(LabkitError):
 
 class ExerciseFormatError(LabkitError):
     """A notebook whose solution markers cannot make an exercise (unbalanced, in markdown)."""
+
+
+class OutOfRangeError(LabkitError):
+    """A number far outside the kit's units (metres, pixels, radians): beyond
+    :data:`labkit._validate.MAX_ABS` in magnitude, where float64 arithmetic overflows."""
+
+
+class DegenerateInputError(LabkitError):
+    """Geometry with no unique answer: collinear or coincident points, a zero-area target."""

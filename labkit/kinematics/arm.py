@@ -309,7 +309,7 @@ class Arm:
             flat, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max
         )
         if err.any():
-            as_poses(T_given, name)  # raises with a precise message
+            as_poses(T_given, name, max_abs=None)  # raises with a precise message
         lead = T.shape[:-2]
         return IKSolution(
             q.reshape(lead + (8, 6)),
@@ -391,7 +391,7 @@ class Arm:
 
     def why_unreachable(self, T_06, sol: IKSolution | None = None) -> str:
         """A student-readable reason why a single flange pose has no usable IK branch."""
-        T = as_poses(T_06, "T_06")
+        T = as_poses(T_06, "T_06", max_abs=None)
         if T.shape != (4, 4):
             raise ShapeError(f"why_unreachable takes one pose (4, 4), got shape {T.shape}")
         sol = self.ik(T) if sol is None else sol

@@ -523,7 +523,7 @@ def ik_numeric(
     seed = as_seed(seed)
     tool = as_flag(tool, "tool")
     name = "T_07" if tool else "T_06"
-    T = as_poses(T, name)
+    T = as_poses(T, name, max_abs=None)  # far poses are reported below, not refused
     if tool:
         with np.errstate(over="ignore", invalid="ignore"):
             T = T @ arm.T_76  # eq. (8)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from labkit._validate import MAX_ABS
 from labkit.errors import InvalidImageError
 
 
@@ -46,6 +47,12 @@ def _check_finite(arr: np.ndarray, name: str) -> None:
         raise InvalidImageError(
             f"{name} contains NaN or infinity (first at row {r}, column {c}); "
             "replace them (np.nan_to_num) or mask them out before processing"
+        )
+    if arr.dtype.kind in "fiu" and arr.size and np.abs(arr).max() > MAX_ABS:
+        r, c = np.argwhere(np.abs(arr) > MAX_ABS)[0][:2]
+        raise InvalidImageError(
+            f"{name} has a pixel value beyond +-{MAX_ABS:.0e} (first at row {r}, column {c}); "
+            "scale the image to grey levels (0..255 or 0..1) first"
         )
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from labkit._validate import as_flag, as_scalar
 from labkit.errors import ConfigurationError, InvalidImageError
 from labkit.vision._image import as_grey
 from labkit.vision.moments import axes_from_moments, centroid_from_moments, orientation_from_moments
@@ -85,11 +86,15 @@ def _blob(label: int, m: dict, x0: int, y0: int, bbox) -> Blob | None:
     )
 
 
-def _check_area(min_area, max_area):
-    if min_area < 0 or (max_area is not None and max_area < min_area):
+def _check_area(min_area, max_area) -> tuple[float, float]:
+    """``(min_area, max_area)`` as floats (max_area None: no upper bound, inf)."""
+    lo = as_scalar(min_area, "min_area", minimum=0.0)
+    hi = math.inf if max_area is None else as_scalar(max_area, "max_area", minimum=0.0)
+    if hi < lo:
         raise ConfigurationError(
             f"need 0 <= min_area <= max_area, got {min_area!r} and {max_area!r}"
         )
+    return lo, hi
 
 
 def find_blobs(
@@ -137,13 +142,12 @@ def find_blobs(
     []
     """
     m = as_grey(mask, "mask")  # uint8 or bool view: any non-zero pixel is foreground, no copy
-    _check_area(min_area, max_area)
+    min_area, hi = _check_area(min_area, max_area)
     conn = _connectivity(connectivity)
-    if split:
+    if as_flag(split, "split"):
         _, labels = split_touching(m, seed_ratio=seed_ratio, connectivity=conn)
         return blobs_from_labels(labels, min_area=min_area, max_area=max_area)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=conn, ltype=cv2.CV_32S)
-    hi = math.inf if max_area is None else max_area
     out = []
     for i, (x, y, w, h, area) in enumerate(stats.tolist()):
         if i == 0:
@@ -180,9 +184,17 @@ def blobs_from_labels(labels, min_area: float = 1, max_area: float | None = None
         raise InvalidImageError(
             "labels is None; pass a label image such as split_touching(mask)[1]"
         )
-    lab = np.asarray(labels)
+    try:
+        lab = np.asarray(labels)
+    except (TypeError, ValueError):
+        lab = np.asarray(None)
     if lab.dtype.kind not in "iub":
         raise InvalidImageError(f"expected an integer label image, got dtype {lab.dtype}")
+    if lab.size and lab.max() > np.iinfo(np.int32).max:
+        raise InvalidImageError(
+            f"labels go up to {lab.max()}, beyond int32; number the objects 1..n (e.g. "
+            "label_components)"
+        )
     lab = as_grey(
         lab.astype(np.int32) if lab.dtype != np.int32 else lab, "labels", float_ok=True
     ).astype(np.int32)
@@ -190,8 +202,7 @@ def blobs_from_labels(labels, min_area: float = 1, max_area: float | None = None
         raise InvalidImageError(
             "label image has negative values; 0 is background, objects are 1..n"
         )
-    _check_area(min_area, max_area)
-    hi = math.inf if max_area is None else max_area
+    min_area, hi = _check_area(min_area, max_area)
     ys, xs = np.nonzero(lab)
     if ys.size == 0:
         return []

@@ -34,8 +34,25 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from labkit._validate import as_float_array, as_poses
-from labkit.errors import CalibrationError, ShapeError
+from labkit._validate import (
+    MAX_LENGTH,
+    as_count,
+    as_flag,
+    as_float_array,
+    as_poses,
+    as_scalar,
+    check_finite_result,
+    opencv_errors,
+)
+from labkit.errors import (
+    CalibrationError,
+    ConfigurationError,
+    DegenerateInputError,
+    LabkitError,
+    NonFiniteError,
+    ProjectionError,
+    ShapeError,
+)
 from labkit.kinematics.dh import inverse_transform, pose_from_rotation_translation
 from labkit.vision._image import as_any
 from labkit.vision.camera import PinholeCamera
@@ -63,6 +80,46 @@ MIN_EYE_TO_HAND_POINTS = 6
 #: Sub-pixel corner refinement: window half-size and stopping rule.
 SUBPIX_WINDOW = (5, 5)
 SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
+#: Most inner corners per side of a checkerboard pattern.
+MAX_PATTERN_SIDE = 100
+#: Relative size of the second singular value of a point set below which it is on a line.
+COLLINEAR_TOL = 1e-9
+
+
+def _pattern(pattern_size) -> tuple[int, int]:
+    """``(columns, rows)`` of inner corners, each a whole number from 2 to MAX_PATTERN_SIDE."""
+    try:
+        cols, rows = pattern_size
+    except (TypeError, ValueError):
+        raise CalibrationError(
+            f"pattern_size must be (columns, rows) of inner corners, e.g. (9, 6), got "
+            f"{pattern_size!r}"
+        ) from None
+    try:
+        return tuple(
+            as_count(v, name, MAX_PATTERN_SIDE, minimum=2)
+            for v, name in ((cols, "pattern columns"), (rows, "pattern rows"))
+        )
+    except ConfigurationError as exc:
+        raise CalibrationError(f"{exc} (inner corners of the checkerboard)") from None
+
+
+def _camera(camera):
+    if not isinstance(camera, PinholeCamera):
+        raise ConfigurationError(
+            f"camera must be a labkit.vision.PinholeCamera, got {type(camera).__name__}"
+        )
+    return camera
+
+
+def _spread(points: np.ndarray) -> np.ndarray:
+    """Singular values of the centred point set (n, d), largest first."""
+    return np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+
+
+def _collinear(points: np.ndarray) -> bool:
+    sv = _spread(points)
+    return bool(sv[0] <= 0 or sv[1] <= COLLINEAR_TOL * sv[0])
 
 
 def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> np.ndarray:
@@ -71,12 +128,9 @@ def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> 
     >>> checkerboard_points((3, 2), 0.5)[:, :2].tolist()
     [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [0.0, 0.5], [0.5, 0.5], [1.0, 0.5]]
     """
-    cols, rows = (int(v) for v in pattern_size)
-    if cols < 2 or rows < 2 or square <= 0:
-        raise CalibrationError(
-            f"need a pattern of at least 2 x 2 inner corners and square > 0, got {pattern_size}, {square}"
-        )
-    g = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * float(square)
+    cols, rows = _pattern(pattern_size)
+    square = as_scalar(square, "square", above=0.0, maximum=MAX_LENGTH)
+    g = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square
     return np.concatenate([g, np.zeros((g.shape[0], 1))], axis=1)
 
 
@@ -94,17 +148,20 @@ def find_checkerboard(image, pattern_size=DEFAULT_PATTERN, rgb: bool = False) ->
     >>> corners.shape, find_checkerboard(np.zeros((50, 50), np.uint8)) is None
     ((54, 2), True)
     """
-    img = as_any(image, "image", rgb=rgb)
+    img = as_any(image, "image", rgb=as_flag(rgb, "rgb"))
+    size = _pattern(pattern_size)
     grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
-    size = tuple(int(v) for v in pattern_size)
-    ok, corners = cv2.findChessboardCorners(
-        grey, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    )
-    if not ok:
-        return None
-    corners = cv2.cornerSubPix(
-        grey, corners.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA
-    )
+    if min(grey.shape) < 2 * max(SUBPIX_WINDOW) + 1 or min(grey.shape) < 2 * (min(size) + 1):
+        return None  # too small to hold the board's squares and the refinement window
+    with opencv_errors("search the image for the checkerboard", CalibrationError):
+        ok, corners = cv2.findChessboardCorners(
+            grey, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        )
+        if not ok:
+            return None
+        corners = cv2.cornerSubPix(
+            grey, corners.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA
+        )
     return corners.reshape(-1, 2).astype(np.float64)
 
 
@@ -185,8 +242,21 @@ def calibrate_intrinsics(
     >>> bool(abs(cal.K[0, 0] / 600 - 1) < 0.01), bool(cal.rms < 0.2)
     (True, True)
     """
-    if images is None or len(images) == 0:
+    if isinstance(images, np.ndarray) and images.ndim in (2, 3) and images.dtype != object:
+        raise CalibrationError("pass a list of checkerboard views, not a single image")
+    try:
+        n_images = len(images)
+    except TypeError:
+        n_images = 0
+    if not n_images or isinstance(images, (str, bytes, dict)):
         raise CalibrationError("no images given; pass a list of checkerboard views")
+    rgb = as_flag(rgb, "rgb")
+    min_views = as_count(min_views, "min_views", minimum=1)
+    if isinstance(flags, (bool, np.bool_)) or not isinstance(flags, (int, np.integer)):
+        raise ConfigurationError(
+            f"flags must be an int of cv2.CALIB_* bits (0 for none), got {flags!r}"
+        )
+    pattern_size = _pattern(pattern_size)
     obj = checkerboard_points(pattern_size, square).astype(np.float32)
     obj_pts, img_pts, used, size = [], [], [], None
     for i, image in enumerate(images):
@@ -208,9 +278,16 @@ def calibrate_intrinsics(
             f"the {pattern_size[0]} x {pattern_size[1]} board was found in {len(used)} of {len(images)} "
             f"images; need at least {min_views}: check pattern_size (inner corners) and that the whole board is in view"
         )
-    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
-        obj_pts, img_pts, size, None, None, flags=flags
-    )
+    with opencv_errors(
+        "calibrate the camera", CalibrationError, "check flags and use views at several tilts"
+    ):
+        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+            obj_pts, img_pts, size, None, None, flags=int(flags)
+        )
+    if not (np.isfinite(rms) and np.isfinite(K).all() and np.isfinite(dist).all()):
+        raise CalibrationError(
+            "the calibration did not converge (non-finite result); use more views at several tilts"
+        )
     T_CB = np.stack(
         [
             pose_from_rotation_translation(cv2.Rodrigues(r)[0], np.ravel(t))
@@ -307,11 +384,17 @@ def calibrate_eye_to_hand(
     (True, 8)
     """
     t0 = time.perf_counter()
+    camera = _camera(camera)
     T = as_poses(T_BG, "T_BG")
     if T.ndim != 3:
         raise ShapeError(f"expected T_BG of shape (n_views, 4, 4), got {T.shape}")
     p_G = as_float_array(marker_points_G, "marker_points_G", (3,)).reshape(-1, 3)
-    uv = np.asarray(marker_pixels, np.float64)
+    uv = as_float_array(marker_pixels, "marker_pixels", (2,), finite=False)
+    if np.isinf(uv).any():
+        raise NonFiniteError(
+            "marker_pixels contains infinity; mark an unseen point with a row of NaN"
+        )
+    as_float_array(uv[np.isfinite(uv)], "marker_pixels", ())  # magnitude check of the seen ones
     if uv.shape == (T.shape[0], 2) and p_G.shape[0] == 1:
         uv = uv[:, None, :]
     if uv.shape != (T.shape[0], p_G.shape[0], 2):
@@ -326,25 +409,39 @@ def calibrate_eye_to_hand(
             f"only {P_B.shape[0]} marker observations; need at least {MIN_EYE_TO_HAND_POINTS} "
             "(show the marker in more arm poses)"
         )
-    spread = np.linalg.svd(P_B - P_B.mean(axis=0), compute_uv=False)
+    spread = _spread(P_B)
     if spread[1] < 1e-3 * max(spread[0], 1e-12):
         raise CalibrationError(
-            "the marker positions are (nearly) on one line; move the arm so that they span a plane or a volume"
+            "the marker positions are (nearly) on one line; move the arm so that they span a "
+            "plane or a volume"
         )
     obj = P_B.reshape(-1, 1, 3)
     img = uv.reshape(-1, 1, 2)
     K, dist = camera.K, camera.dist
-    ok, rvec, tvec = cv2.solvePnP(obj, img, K, dist, flags=cv2.SOLVEPNP_SQPNP)
-    if not ok:
-        raise CalibrationError(
-            "PnP failed on the marker observations; check the pixels and T_BG match view by view"
+    fail = "check the pixels and T_BG match view by view"
+    with opencv_errors("solve PnP on the marker observations", CalibrationError, fail):
+        ok, rvec, tvec = cv2.solvePnP(obj, img, K, dist, flags=cv2.SOLVEPNP_SQPNP)
+        if not ok or not (np.isfinite(rvec).all() and np.isfinite(tvec).all()):
+            raise CalibrationError(f"PnP failed on the marker observations; {fail}")
+        rvec, tvec = cv2.solvePnPRefineLM(
+            obj,
+            img,
+            K,
+            dist,
+            rvec,
+            tvec,
+            (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12),
         )
-    rvec, tvec = cv2.solvePnPRefineLM(
-        obj, img, K, dist, rvec, tvec, (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
-    )
+    if not (np.isfinite(rvec).all() and np.isfinite(tvec).all()):
+        raise CalibrationError(f"PnP failed on the marker observations; {fail}")
     T_CB = pose_from_rotation_translation(cv2.Rodrigues(rvec)[0], np.ravel(tvec))
     T_BC = inverse_transform(T_CB)
-    res = uv - camera.project_from_base(P_B, T_BC)
+    try:
+        res = uv - camera.project_from_base(P_B, T_BC)
+    except ProjectionError:
+        raise CalibrationError(
+            f"the fitted camera pose puts marker points behind the camera; {fail}"
+        ) from None
     err = np.linalg.norm(res, axis=-1)
     rays_B = camera.ray_from_pixel(uv) @ T_BC[:3, :3].T
     rel = P_B - T_BC[:3, 3]
@@ -404,16 +501,45 @@ def calibrate_eye_to_hand_from_poses(
         )
     if A.shape[0] < 3:
         raise CalibrationError(f"need at least 3 views for hand-eye calibration, got {A.shape[0]}")
-    R_mg, t_mg, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
-        list(A[:, :3, :3]),
-        list(A[:, :3, 3:]),
-        list(B[:, :3, :3]),
-        list(B[:, :3, 3:]),
-        method=method,
-    )
+    methods = (cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH, cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI)
+    if isinstance(method, (bool, np.bool_)) or method not in methods:
+        raise ConfigurationError(
+            f"method must be cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH or _LI, got {method!r}"
+        )
+    with opencv_errors(
+        "solve the hand-eye problem", CalibrationError, "use views with varied rotations"
+    ):
+        R_mg, t_mg, R_cb, t_cb = cv2.calibrateRobotWorldHandEye(
+            list(A[:, :3, :3]),
+            list(A[:, :3, 3:]),
+            list(B[:, :3, :3]),
+            list(B[:, :3, 3:]),
+            method=int(method),
+        )
+    if not all(np.isfinite(m).all() for m in (R_mg, t_mg, R_cb, t_cb)):
+        raise DegenerateInputError(
+            "the hand-eye problem has no unique solution for these views (non-finite result); "
+            "use at least 3 views whose rotations turn about non-parallel axes"
+        )
+    try:
+        R_cb, R_mg = (_nearest_rotation(M) for M in (R_cb, R_mg))
+    except DegenerateInputError:
+        raise DegenerateInputError(
+            "the hand-eye views do not determine the rotations; use at least 3 views whose "
+            "rotations turn about non-parallel axes"
+        ) from None
     T_BC = inverse_transform(pose_from_rotation_translation(R_cb, np.ravel(t_cb)))
     T_GM = inverse_transform(pose_from_rotation_translation(R_mg, np.ravel(t_mg)))
     return T_BC, T_GM
+
+
+def _nearest_rotation(M) -> np.ndarray:
+    """The rotation nearest ``M`` (SVD), or DegenerateInputError if M is far from one."""
+    U, S, Vt = np.linalg.svd(np.asarray(M, np.float64))
+    R = U @ Vt
+    if np.linalg.det(R) < 0 or np.abs(S - 1.0).max() > 1e-3:
+        raise DegenerateInputError("not a rotation")
+    return R
 
 
 def table_homography(camera: PinholeCamera, T_BC, z: float = 0.0) -> np.ndarray:
@@ -447,10 +573,14 @@ def table_homography(camera: PinholeCamera, T_BC, z: float = 0.0) -> np.ndarray:
     >>> np.round(table_from_pixel(H, [320.0, 240.0]), 9).tolist()
     [0.3, 0.0]
     """
+    camera = _camera(camera)
     T = as_poses(T_BC, "T_BC")
+    if T.shape != (4, 4):
+        raise ShapeError(f"expected one camera pose T_BC (4, 4), got {T.shape}")
+    z = as_scalar(z, "z")
     T_CB = inverse_transform(T)
     R, t = T_CB[:3, :3], T_CB[:3, 3]
-    G = camera.K @ np.column_stack([R[:, 0], R[:, 1], float(z) * R[:, 2] + t])
+    G = camera.K @ np.column_stack([R[:, 0], R[:, 1], z * R[:, 2] + t])
     if abs(np.linalg.det(G)) < 1e-12 * np.abs(G).max() ** 3:
         raise CalibrationError("the camera lies in the table plane; no pixel-to-table map exists")
     H = np.linalg.inv(G)
@@ -469,12 +599,26 @@ def table_from_pixel(H, uv, camera: PinholeCamera | None = None) -> np.ndarray:
            [0. , 0.1]])
     """
     H = as_float_array(H, "H", (3, 3))
+    if H.shape != (3, 3) or not abs(np.linalg.det(H)) > 0:
+        raise DegenerateInputError(
+            f"H must be one invertible 3 x 3 homography (from table_homography), got shape "
+            f"{H.shape}" + (" with det 0" if H.shape == (3, 3) else "")
+        )
     uv = as_float_array(uv, "uv", (2,))
-    if camera is not None and camera.has_distortion:
-        xy = camera.normalised_from_pixel(uv)
-        uv = xy @ camera.K[:2, :2].T + camera.K[:2, 2]
-    hom = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1) @ H.T
-    return hom[..., :2] / hom[..., 2:3]
+    if camera is not None:
+        camera = _camera(camera)
+        if camera.has_distortion:
+            xy = camera.normalised_from_pixel(uv)
+            uv = xy @ camera.K[:2, :2].T + camera.K[:2, 2]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        hom = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1) @ H.T
+        out = hom[..., :2] / hom[..., 2:3]
+    if not np.isfinite(out).all():
+        raise ProjectionError(
+            "a pixel maps to no table point (its ray is parallel to the table, or the numbers "
+            "overflow): pick pixels below the horizon of the table"
+        )
+    return out
 
 
 def homography_from_correspondences(pixels, table_xy) -> tuple[np.ndarray, float]:
@@ -502,10 +646,21 @@ def homography_from_correspondences(pixels, table_xy) -> tuple[np.ndarray, float
         raise CalibrationError(
             f"need at least 4 matching (pixel, table) pairs, got {uv.shape[0]} and {xy.shape[0]}"
         )
-    H, _ = cv2.findHomography(uv, xy, 0)
-    if H is None:
-        raise CalibrationError(
-            "the points are degenerate (three or more on a line); spread them over the table"
-        )
-    res = table_from_pixel(H, uv) - xy
-    return H, float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
+    spread = "spread at least 4 of them over the table, no three on a line"
+    for pts, what in ((uv, "pixels"), (xy, "table points")):
+        if np.unique(pts, axis=0).shape[0] < 4 or _collinear(pts):
+            raise DegenerateInputError(
+                f"the {what} are degenerate (fewer than 4 distinct, or all on a line); {spread}"
+            )
+        if pts.shape[0] == 4 and any(_collinear(np.delete(pts, i, axis=0)) for i in range(4)):
+            raise DegenerateInputError(f"three of the four {what} are on a line; {spread}")
+    with opencv_errors("fit the homography", DegenerateInputError, spread):
+        H, _ = cv2.findHomography(uv, xy, 0)
+    if H is None or not np.isfinite(H).all():
+        raise DegenerateInputError(f"the points are degenerate (no homography fits); {spread}")
+    try:
+        res = table_from_pixel(H, uv) - xy
+    except LabkitError:
+        raise DegenerateInputError(f"the fitted homography is singular; {spread}") from None
+    rms = float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
+    return check_finite_result(np.asarray(H), "the homography", spread), rms

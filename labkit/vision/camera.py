@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from labkit._validate import as_float_array, as_poses
+from labkit._validate import (
+    as_count,
+    as_float_array,
+    as_poses,
+    as_scalar,
+    check_finite_result,
+    opencv_errors,
+)
 from labkit.errors import ConfigurationError, ProjectionError, ShapeError
 
 __all__ = [
@@ -57,6 +64,11 @@ MIN_DEPTH = 1e-9
 UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 #: Rotation from OpenGL's eye frame E (x right, y up, looking down -z) to OpenCV's C.
 R_EC = np.diag([1.0, -1.0, -1.0])
+#: Smallest focal length (pixels) the kit accepts: below it pixel / f overflows.
+MIN_FOCAL = 1e-6
+#: Largest image side (pixels) a camera or a synthetic image may have (a 20000 x 20000 colour
+#: image is 1.2 GB).
+MAX_IMAGE_SIDE = 20_000
 
 
 def intrinsics_matrix(fx: float, fy: float, cx: float, cy: float, skew: float = 0.0) -> np.ndarray:
@@ -67,8 +79,8 @@ def intrinsics_matrix(fx: float, fy: float, cx: float, cy: float, skew: float = 
            [  0. , 500. , 239.5],
            [  0. ,   0. ,   1. ]])
     """
-    if fx <= 0 or fy <= 0:
-        raise ConfigurationError(f"focal lengths must be positive pixels, got fx={fx}, fy={fy}")
+    fx, fy = (as_scalar(f, name, minimum=MIN_FOCAL) for f, name in ((fx, "fx"), (fy, "fy")))
+    cx, cy, skew = (as_scalar(v, name) for v, name in ((cx, "cx"), (cy, "cy"), (skew, "skew")))
     return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], np.float64)
 
 
@@ -84,7 +96,7 @@ def pixel_from_normalised(xy, K) -> np.ndarray:
     array([370., 215.])
     """
     xy = as_float_array(xy, "xy", (2,))
-    K = as_float_array(K, "K", (3, 3))
+    K = _as_K(K)
     return np.stack(
         [K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2], K[1, 1] * xy[..., 1] + K[1, 2]],
         axis=-1,
@@ -103,7 +115,7 @@ def normalised_from_pixel(uv, K) -> np.ndarray:
     array([ 0.1 , -0.05])
     """
     uv = as_float_array(uv, "uv", (2,))
-    K = as_float_array(K, "K", (3, 3))
+    K = _as_K(K)
     y = (uv[..., 1] - K[1, 2]) / K[1, 1]
     x = (uv[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
     return np.stack([x, y], axis=-1)
@@ -111,10 +123,16 @@ def normalised_from_pixel(uv, K) -> np.ndarray:
 
 def _as_K(K) -> np.ndarray:
     K = as_float_array(K, "K", (3, 3))
-    if K.ndim != 2 or K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(K[2] != (0, 0, 1)) or K[1, 0] != 0:
+    if (
+        K.ndim != 2
+        or K[0, 0] < MIN_FOCAL
+        or K[1, 1] < MIN_FOCAL
+        or np.any(K[2] != (0, 0, 1))
+        or K[1, 0] != 0
+    ):
         raise ShapeError(
             "K must be a single upper-triangular 3 x 3 matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] "
-            f"with fx, fy > 0, got {np.array2string(np.asarray(K), precision=3)}"
+            f"with fx, fy >= {MIN_FOCAL:g} px, got {np.array2string(np.asarray(K), precision=3)}"
         )
     return K
 
@@ -122,10 +140,25 @@ def _as_K(K) -> np.ndarray:
 def _as_dist(dist) -> np.ndarray:
     if dist is None:
         return np.zeros(5)
-    d = np.asarray(dist, np.float64).ravel()
-    if d.size not in (4, 5) or not np.isfinite(d).all():
-        raise ShapeError(f"distortion must be 4 or 5 finite values (k1, k2, p1, p2[, k3]), got {d}")
+    d = as_float_array(dist, "distortion", ()).ravel()
+    if d.size not in (4, 5) or np.abs(d).max() > MAX_DISTORTION:
+        raise ShapeError(
+            f"distortion must be 4 or 5 values (k1, k2, p1, p2[, k3]) within +-{MAX_DISTORTION:g}, "
+            f"got {d}"
+        )
     return np.pad(d, (0, 5 - d.size))
+
+
+#: Largest distortion coefficient accepted (real lenses have |k| below about 10).
+MAX_DISTORTION = 1e3
+
+
+def as_image_size(width, height) -> tuple[int, int]:
+    """``(width, height)`` as positive ints of at most :data:`MAX_IMAGE_SIDE` pixels."""
+    return (
+        as_count(width, "width", MAX_IMAGE_SIDE, minimum=1),
+        as_count(height, "height", MAX_IMAGE_SIDE, minimum=1),
+    )
 
 
 @dataclass(frozen=True)
@@ -158,10 +191,9 @@ class PinholeCamera:
     def __post_init__(self):
         object.__setattr__(self, "K", _as_K(self.K))
         object.__setattr__(self, "dist", _as_dist(self.dist))
-        if int(self.width) <= 0 or int(self.height) <= 0:
-            raise ConfigurationError(
-                f"image size must be positive, got {self.width} x {self.height}"
-            )
+        w, h = as_image_size(self.width, self.height)
+        object.__setattr__(self, "width", w)
+        object.__setattr__(self, "height", h)
 
     @classmethod
     def from_pybullet(
@@ -197,33 +229,47 @@ class PinholeCamera:
                 f"point P_C{list(i)} = {P[i]} is at or behind the camera (Z must be > 0 in the "
                 "camera frame); transform base points with project_from_base(P_B, T_BC)"
             )
-        x, y = P[..., 0] / Z, P[..., 1] / Z
-        if self.has_distortion:
-            k1, k2, p1, p2, k3 = self.dist
-            r2 = x * x + y * y
-            radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            x, y = (
-                x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-                y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
+        with np.errstate(over="ignore", invalid="ignore"):
+            x, y = P[..., 0] / Z, P[..., 1] / Z
+            if self.has_distortion:
+                k1, k2, p1, p2, k3 = self.dist
+                r2 = x * x + y * y
+                radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                x, y = (
+                    x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                    y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
+                )
+            xy = np.stack([x, y], axis=-1)
+            uv = np.stack(
+                [
+                    self.K[0, 0] * xy[..., 0] + self.K[0, 1] * xy[..., 1] + self.K[0, 2],
+                    self.K[1, 1] * xy[..., 1] + self.K[1, 2],
+                ],
+                axis=-1,
             )
-        return pixel_from_normalised(np.stack([x, y], axis=-1), self.K)
+        return check_finite_result(
+            uv, "the projected pixel", "the point is too far off the optical axis for its depth"
+        )
 
     def project_from_base(self, P_B, T_BC) -> np.ndarray:
         """Pixels (..., 2) of points (..., 3) given in the base frame, camera pose ``T_BC``."""
-        T = as_poses(T_BC, "T_BC")
+        T = _one_pose(T_BC, "T_BC")
         P = as_float_array(P_B, "P_B", (3,))
-        R, t = T[..., :3, :3], T[..., :3, 3]
-        return self.project(np.einsum("...ji,...j->...i", R, P - t))
+        R, t = T[:3, :3], T[:3, 3]
+        return self.project((P - t) @ R)
 
     def normalised_from_pixel(self, uv) -> np.ndarray:
         """Undistorted normalised coordinates (x, y) = (X/Z, Y/Z) of pixels (..., 2)."""
         uv = as_float_array(uv, "uv", (2,))
         if self.has_distortion:
             flat = uv.reshape(-1, 1, 2)
-            xy = cv2.undistortPoints(
-                flat, self.K, self.dist, None, None, None, UNDISTORT_CRITERIA
-            ).reshape(uv.shape)
-            return xy
+            with opencv_errors("undistort the pixels", ProjectionError):
+                xy = cv2.undistortPoints(
+                    flat, self.K, self.dist, None, None, None, UNDISTORT_CRITERIA
+                ).reshape(uv.shape)
+            return check_finite_result(
+                xy, "the undistorted point", "the pixels are far outside the lens model's range"
+            )
         return normalised_from_pixel(uv, self.K)
 
     def ray_from_pixel(self, uv) -> np.ndarray:
@@ -251,20 +297,33 @@ class PinholeCamera:
         >>> cam.plane_point_from_pixel([370.0, 240.0], T_BC, z=0.0)
         array([0.1, 0. , 0. ])
         """
-        T = as_poses(T_BC, "T_BC")
+        T = _one_pose(T_BC, "T_BC")
         n = as_float_array(normal, "normal", (3,))
+        if n.shape != (3,) or not np.linalg.norm(n) > 0:
+            raise ShapeError(f"normal must be one non-zero vector (3,), got {n}")
+        n = n / np.linalg.norm(n)
+        z = as_scalar(z, "z")
         d_C = self.ray_from_pixel(uv)
-        R, o = T[..., :3, :3], T[..., :3, 3]
-        d_B = np.einsum("...ij,...j->...i", R, d_C)
+        R, o = T[:3, :3], T[:3, 3]
+        d_B = d_C @ R.T
         denom = d_B @ n
         if np.any(np.abs(denom) < 1e-12):
             raise ProjectionError("a pixel's ray is parallel to the plane; it never meets it")
-        lam = (float(z) - o @ n) / denom
+        lam = (z - o @ n) / denom
         if np.any(lam <= 0):
             raise ProjectionError(
                 "the plane is behind the camera for some pixels (check T_BC and the plane height z)"
             )
-        return o + lam[..., None] * d_B
+        return check_finite_result(
+            o + lam[..., None] * d_B, "the plane point", "the ray meets the plane too far away"
+        )
+
+
+def _one_pose(T, name: str) -> np.ndarray:
+    T = as_poses(T, name)
+    if T.shape != (4, 4):
+        raise ShapeError(f"expected one pose {name} of shape (4, 4), got {T.shape}")
+    return T
 
 
 def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -298,13 +357,12 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
 
 
 def _gl_matrix(m, name: str) -> np.ndarray:
-    arr = np.asarray(m, np.float64)
-    if arr.size != 16:
+    arr = as_float_array(m, name, ())
+    if arr.size != 16 or arr.shape not in ((16,), (4, 4)):
         raise ShapeError(
-            f"{name} must have 16 values (PyBullet's flat column-major 4 x 4), got {arr.size}"
+            f"{name} must have 16 values (PyBullet's flat column-major 4 x 4), got shape "
+            f"{arr.shape}"
         )
-    if not np.isfinite(arr).all():
-        raise ShapeError(f"{name} contains NaN or infinity")
     return arr.reshape(4, 4, order="F") if arr.ndim == 1 else arr.reshape(4, 4)
 
 
@@ -360,7 +418,7 @@ def camera_from_pybullet(
             "projection_matrix is not an OpenGL perspective matrix (its last row should be "
             "[0, 0, -1, 0]); pass the output of computeProjectionMatrixFOV or computeProjectionMatrix"
         )
-    w, h = float(width), float(height)
+    w, h = (float(v) for v in as_image_size(width, height))
     K = np.array(
         [
             [P[0, 0] * w / 2, -P[0, 1] * w / 2, (1 - P[0, 2]) * w / 2],
@@ -368,6 +426,7 @@ def camera_from_pybullet(
             [0.0, 0.0, 1.0],
         ]
     )
+    K = _as_K(K)  # a projection matrix with a non-positive focal length is no camera
     T_CW = np.eye(4)
     T_CW[:3, :] = R_EC @ V[:3, :]
     T_CW = as_poses(T_CW, "view_matrix")
@@ -394,10 +453,11 @@ def pybullet_from_camera(
     True
     """
     K = _as_K(K)
-    T = as_poses(T_WC, "T_WC")
-    if not 0 < near < far:
+    T = _one_pose(T_WC, "T_WC")
+    near, far = as_scalar(near, "near", above=0.0), as_scalar(far, "far", above=0.0)
+    if not near < far:
         raise ConfigurationError(f"need 0 < near < far, got near={near}, far={far}")
-    w, h = float(width), float(height)
+    w, h = (float(v) for v in as_image_size(width, height))
     P = np.zeros((4, 4))
     P[0, 0] = 2 * K[0, 0] / w
     P[0, 1] = -2 * K[0, 1] / w

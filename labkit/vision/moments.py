@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from labkit._validate import as_flag
 from labkit.errors import InvalidImageError
 from labkit.vision._image import as_grey
 
@@ -104,7 +105,7 @@ def moments(image, binary: bool = False) -> dict[str, float]:
     True
     """
     f = as_grey(image, "image", float_ok=True)
-    if binary:
+    if as_flag(binary, "binary"):
         f = (f != 0).astype(np.float64)
     else:
         f = f.astype(np.float64, copy=False)
@@ -128,7 +129,7 @@ def moments(image, binary: bool = False) -> dict[str, float]:
         p, q = _pq(k)
         mu = float(central[q, p])
         out[k] = mu
-        out["nu" + k[2:]] = mu / m00 ** (1.0 + (p + q) / 2.0)
+        out["nu" + k[2:]] = mu / abs(m00) ** (1.0 + (p + q) / 2.0)  # |m00|: real for any sign
     return out
 
 
@@ -145,6 +146,37 @@ def _check_mapping(m) -> None:
         )
 
 
+def _value(m, key: str) -> float:
+    """``m[key]`` as a finite float, or InvalidImageError."""
+    try:
+        v = m[key]
+    except KeyError:
+        raise InvalidImageError(
+            f"moments mapping lacks {key!r}; compute it with labkit.vision.moments or cv2.moments"
+        ) from None
+    if isinstance(v, (bool, np.bool_, str, bytes)) or np.ndim(v) != 0:
+        v = None
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not math.isfinite(v):
+        raise InvalidImageError(
+            f"moment {key} = {m[key]!r} is not a finite number; compute the moments with "
+            "labkit.vision.moments or cv2.moments"
+        )
+    return v
+
+
+def _finite(x, what: str):
+    if not np.isfinite(x).all():
+        raise InvalidImageError(
+            f"{what} overflows for these moments (values too large or m00 too small); compute "
+            "them from an image with labkit.vision.moments"
+        )
+    return x
+
+
 def centroid_from_moments(m) -> tuple[float, float] | None:
     """Centroid (x̄, ȳ) in pixels from the raw moments (paper eq. 29).
 
@@ -158,10 +190,13 @@ def centroid_from_moments(m) -> tuple[float, float] | None:
     True
     """
     _check_mapping(m)
-    m00 = float(m["m00"])
+    m00 = _value(m, "m00")
     if abs(m00) <= M00_EPS:
         return None
-    return float(m["m10"]) / m00, float(m["m01"]) / m00
+    with np.errstate(over="ignore"):
+        c = np.float64(_value(m, "m10")) / m00, np.float64(_value(m, "m01")) / m00
+    _finite(c, "the centroid")
+    return float(c[0]), float(c[1])
 
 
 def orientation_from_moments(m) -> float | None:
@@ -178,9 +213,10 @@ def orientation_from_moments(m) -> float | None:
     0.7854
     """
     _check_mapping(m)
-    if abs(float(m["m00"])) <= M00_EPS:
+    if abs(_value(m, "m00")) <= M00_EPS:
         return None
-    theta = 0.5 * math.atan2(2.0 * float(m["mu11"]), float(m["mu20"]) - float(m["mu02"]))
+    mu11, mu20, mu02 = (_value(m, k) for k in ("mu11", "mu20", "mu02"))
+    theta = 0.5 * math.atan2(2.0 * (mu11 / 2.0), 0.5 * mu20 - 0.5 * mu02)  # halves: no overflow
     if theta <= -math.pi / 2:
         theta += math.pi
     return theta
@@ -198,12 +234,15 @@ def axes_from_moments(m) -> tuple[float, float] | None:
     (40.0, 20.0)
     """
     _check_mapping(m)
-    m00 = float(m["m00"])
+    m00 = _value(m, "m00")
     if abs(m00) <= M00_EPS:
         return None
-    a, b, c = float(m["mu20"]) / m00, float(m["mu11"]) / m00, float(m["mu02"]) / m00
-    mean, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
-    return 4.0 * math.sqrt(max(mean + half, 0.0)), 4.0 * math.sqrt(max(mean - half, 0.0))
+    with np.errstate(over="ignore", invalid="ignore"):
+        a, b, c = (np.float64(_value(m, k)) / m00 for k in ("mu20", "mu11", "mu02"))
+        mean, half = 0.5 * a + 0.5 * c, np.hypot(0.5 * a - 0.5 * c, b)
+        axes = 4.0 * np.sqrt(max(mean + half, 0.0)), 4.0 * np.sqrt(max(mean - half, 0.0))
+    _finite(axes, "the ellipse axes")
+    return float(axes[0]), float(axes[1])
 
 
 def hu_moments(m) -> np.ndarray:
@@ -226,8 +265,13 @@ def hu_moments(m) -> np.ndarray:
     True
     """
     _check_mapping(m)
-    n20, n11, n02 = (float(m[k]) for k in ("nu20", "nu11", "nu02"))
-    n30, n21, n12, n03 = (float(m[k]) for k in ("nu30", "nu21", "nu12", "nu03"))
+    n20, n11, n02 = (np.float64(_value(m, k)) for k in ("nu20", "nu11", "nu02"))
+    n30, n21, n12, n03 = (np.float64(_value(m, k)) for k in ("nu30", "nu21", "nu12", "nu03"))
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _finite(_hu(n20, n11, n02, n30, n21, n12, n03), "Hu's invariants")
+
+
+def _hu(n20, n11, n02, n30, n21, n12, n03) -> np.ndarray:
     a, b = n30 + n12, n21 + n03
     c, d = n30 - 3 * n12, 3 * n21 - n03
     h = np.empty(7)

@@ -18,7 +18,8 @@ from typing import Mapping, Sequence
 import cv2
 import numpy as np
 
-from labkit.errors import ConfigurationError
+from labkit._validate import as_count, as_flag, as_float_array, opencv_errors
+from labkit.errors import ConfigurationError, InvalidImageError, LabkitError
 from labkit.vision._image import as_any, as_colour, as_grey
 
 __all__ = [
@@ -34,6 +35,8 @@ __all__ = [
 
 #: Default side (pixels) of the smoothing and morphology kernels.
 DEFAULT_KERNEL_SIZE = 5
+#: Largest kernel side (pixels) accepted for smoothing and morphology.
+MAX_KERNEL_SIZE = 255
 
 
 @dataclass(frozen=True)
@@ -48,8 +51,12 @@ class HSVRange:
     upper: tuple[int, int, int]
 
     def __post_init__(self):
-        lo, hi = np.asarray(self.lower), np.asarray(self.upper)
-        if lo.shape != (3,) or hi.shape != (3,):
+        try:
+            lo = as_float_array(self.lower, "lower", (3,))
+            hi = as_float_array(self.upper, "upper", (3,))
+        except LabkitError:
+            lo = hi = None
+        if lo is None or lo.shape != (3,) or hi.shape != (3,):
             raise ConfigurationError(
                 f"HSV bounds need 3 values each, got {self.lower} and {self.upper}"
             )
@@ -93,13 +100,21 @@ def smooth(
     >>> int(smooth(img, "median", 3)[4, 4])                    # the median removes it
     0
     """
-    img = as_any(image, "image", rgb=rgb)
-    if not isinstance(ksize, (int, np.integer)) or ksize < 1 or ksize % 2 == 0:
-        raise ConfigurationError(f"ksize must be a positive odd integer, got {ksize!r}")
-    if method == "gaussian":
-        return cv2.GaussianBlur(img, (int(ksize), int(ksize)), 0)
-    if method == "median":
-        return cv2.medianBlur(img, int(ksize))
+    img = as_any(image, "image", rgb=as_flag(rgb, "rgb"))
+    if (
+        isinstance(ksize, (bool, np.bool_))
+        or not isinstance(ksize, (int, np.integer))
+        or not 1 <= ksize <= MAX_KERNEL_SIZE
+        or ksize % 2 == 0
+    ):
+        raise ConfigurationError(
+            f"ksize must be an odd integer from 1 to {MAX_KERNEL_SIZE}, got {ksize!r}"
+        )
+    with opencv_errors("smooth the image", InvalidImageError):
+        if method == "gaussian":
+            return cv2.GaussianBlur(img, (int(ksize), int(ksize)), 0)
+        if method == "median":
+            return cv2.medianBlur(img, int(ksize))
     raise ConfigurationError(f"method must be 'gaussian' or 'median', got {method!r}")
 
 
@@ -108,16 +123,22 @@ def _as_ranges(ranges) -> tuple[HSVRange, ...]:
         return (ranges,)
     if isinstance(ranges, str):
         return PEPPER_HSV[_colour_name(ranges)]
-    out = tuple(
-        r if isinstance(r, HSVRange) else HSVRange(tuple(r[0]), tuple(r[1])) for r in ranges
-    )
+    try:
+        out = tuple(
+            r if isinstance(r, HSVRange) else HSVRange(tuple(r[0]), tuple(r[1])) for r in ranges
+        )
+    except (TypeError, IndexError, KeyError):
+        raise ConfigurationError(
+            "ranges must be a pepper colour name, an HSVRange or a sequence of them (or of "
+            f"(lower, upper) pairs), got {ranges!r}"
+        ) from None
     if not out:
         raise ConfigurationError("give at least one HSV range")
     return out
 
 
 def _colour_name(colour: str) -> str:
-    if colour not in PEPPER_HSV:
+    if not isinstance(colour, str) or colour not in PEPPER_HSV:
         raise ConfigurationError(
             f"unknown pepper colour {colour!r}; choose one of {sorted(PEPPER_HSV)}"
         )
@@ -153,9 +174,12 @@ def hsv_threshold(
            [  0,   0]], dtype=uint8)
     """
     boxes = _as_ranges(ranges)
+    rgb = as_flag(rgb, "rgb")
     if hsv is None:
         bgr = as_colour(image, "image", rgb=rgb)
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
+    else:
+        hsv = as_colour(hsv, "hsv")
     mask = cv2.inRange(hsv, boxes[0].lower, boxes[0].upper)
     for box in boxes[1:]:
         cv2.bitwise_or(mask, cv2.inRange(hsv, box.lower, box.upper), dst=mask)
@@ -173,7 +197,10 @@ def pepper_mask(
     >>> pepper_mask(img, "yellow").tolist(), pepper_mask(img).tolist()
     ([[255, 0, 0]], [[255, 255, 0]])
     """
-    names = (colours,) if isinstance(colours, str) else tuple(colours)
+    try:
+        names = (colours,) if isinstance(colours, str) else tuple(colours)
+    except TypeError:
+        names = (colours,)  # not a sequence: _colour_name says what to pass
     boxes = tuple(box for name in names for box in PEPPER_HSV[_colour_name(name)])
     return hsv_threshold(image, boxes, rgb=rgb)
 
@@ -197,10 +224,10 @@ def otsu_threshold(image, invert: bool = False, rgb: bool = False) -> tuple[np.n
     >>> int(mask.sum() // 255), 30 <= t < 200
     (4, True)
     """
-    img = as_any(image, "image", rgb=rgb)
+    img = as_any(image, "image", rgb=as_flag(rgb, "rgb"))
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-    kind = cv2.THRESH_BINARY_INV if invert else cv2.THRESH_BINARY
+    kind = cv2.THRESH_BINARY_INV if as_flag(invert, "invert") else cv2.THRESH_BINARY
     t, mask = cv2.threshold(img, 0, 255, kind | cv2.THRESH_OTSU)
     return mask, float(t)
 
@@ -241,9 +268,10 @@ def clean_mask(
     (0, 255)
     """
     m = as_grey(mask, "mask")
-    for size in (open_size, close_size):
-        if not isinstance(size, (int, np.integer)) or size < 0:
-            raise ConfigurationError(f"kernel sizes must be non-negative integers, got {size!r}")
+    for size, name in ((open_size, "open_size"), (close_size, "close_size")):
+        as_count(size, name, MAX_KERNEL_SIZE)
+        if not isinstance(size, (int, np.integer)):
+            raise ConfigurationError(f"{name} must be a whole number of pixels, got {size!r}")
     if m.max(initial=0) == 1:
         m = m * np.uint8(255)
     if open_size > 1:

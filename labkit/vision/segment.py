@@ -25,6 +25,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from labkit._validate import as_scalar
 from labkit.errors import ConfigurationError
 from labkit.vision._image import as_mask
 
@@ -35,7 +36,11 @@ DEFAULT_SEED_RATIO = 0.6
 
 
 def _connectivity(connectivity: int) -> int:
-    if connectivity not in (4, 8):
+    if (
+        isinstance(connectivity, (bool, np.bool_))
+        or not isinstance(connectivity, (int, np.integer))
+        or connectivity not in (4, 8)
+    ):
         raise ConfigurationError(f"connectivity must be 4 or 8, got {connectivity!r}")
     return int(connectivity)
 
@@ -103,7 +108,8 @@ def split_touching(
     (1, 2)
     """
     m = as_mask(mask)
-    if not 0.0 < float(seed_ratio) < 1.0:
+    seed_ratio = as_scalar(seed_ratio, "seed_ratio", above=0.0)
+    if not seed_ratio < 1.0:
         raise ConfigurationError(f"seed_ratio must be in (0, 1), got {seed_ratio!r}")
     conn = _connectivity(connectivity)
     m255 = m * np.uint8(255)  # as_mask gives 0/1

@@ -25,10 +25,17 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from labkit._validate import as_float_array
-from labkit.errors import ConfigurationError, ProjectionError
+from labkit._validate import (
+    as_count,
+    as_float_array,
+    as_scalar,
+    broadcast_lead,
+    check_finite_result,
+    opencv_errors,
+)
+from labkit.errors import ConfigurationError, InvalidImageError, ProjectionError
 from labkit.vision._image import as_grey
-from labkit.vision.camera import _as_K, pixel_from_normalised
+from labkit.vision.camera import MIN_DEPTH, _as_K, pixel_from_normalised
 
 __all__ = [
     "MIN_DISPARITY",
@@ -40,6 +47,11 @@ __all__ = [
 
 #: Disparities at or below this (pixels) have no finite depth.
 MIN_DISPARITY = 1e-9
+#: Shortest baseline (m) accepted: below it f b / d loses all meaning.
+MIN_BASELINE = 1e-9
+#: Largest disparity search range and block side (pixels) for :meth:`StereoPair.disparity_map`.
+MAX_DISPARITY_RANGE = 1024
+MAX_BLOCK = 51
 
 
 def depth_from_disparity(
@@ -67,15 +79,16 @@ def depth_from_disparity(
     >>> depth_from_disparity([0.0, 10.0], 500.0, 0.1, invalid=0.0)
     array([0., 5.])
     """
-    d = np.asarray(disparity, np.float64)
-    _check_fb(f, baseline)
-    bad = ~(d > MIN_DISPARITY)  # also catches NaN
+    d = as_float_array(disparity, "disparity", (), finite=False)
+    f, baseline = _check_fb(f, baseline)
+    bad = ~(d > MIN_DISPARITY) | ~np.isfinite(d)  # also catches NaN and infinity
     if bad.any():
         if invalid is None:
             raise ProjectionError(
-                f"{int(bad.sum())} disparities are <= 0 or NaN (no match); pass invalid=<value> to fill them"
+                f"{int(bad.sum())} disparities are <= 0, NaN or infinite (no match); pass "
+                "invalid=<value> to fill them"
             )
-        out = np.full(d.shape, float(invalid))
+        out = np.full(d.shape, as_scalar(invalid, "invalid"))
         out[~bad] = f * baseline / d[~bad]
         return out
     return f * baseline / d
@@ -87,10 +100,10 @@ def disparity_from_depth(Z, f: float, baseline: float) -> np.ndarray:
     >>> disparity_from_depth([2.0, 4.0], 500.0, 0.1)
     array([25. , 12.5])
     """
-    _check_fb(f, baseline)
+    f, baseline = _check_fb(f, baseline)
     Z = as_float_array(Z, "Z", ())
-    if np.any(Z <= 0):
-        raise ProjectionError("depths must be > 0 (in front of the cameras)")
+    if np.any(Z <= MIN_DEPTH):
+        raise ProjectionError(f"depths must be > {MIN_DEPTH:g} m (in front of the cameras)")
     return f * baseline / Z
 
 
@@ -100,16 +113,25 @@ def depth_error(Z, f: float, baseline: float, disparity_error=1.0) -> np.ndarray
     >>> float(depth_error(1.0, f=500.0, baseline=0.1, disparity_error=0.5))
     0.01
     """
-    _check_fb(f, baseline)
+    f, baseline = _check_fb(f, baseline)
     Z = as_float_array(Z, "Z", ())
-    return Z**2 / (f * baseline) * np.asarray(disparity_error, np.float64)
+    dd = as_float_array(disparity_error, "disparity_error", ())
+    broadcast_lead(Z.shape, dd.shape, "Z", "disparity_error")
+    return Z**2 / (f * baseline) * dd
 
 
-def _check_fb(f, baseline):
-    if not (np.isfinite(f) and f > 0 and np.isfinite(baseline) and baseline > 0):
-        raise ConfigurationError(
-            f"focal length and baseline must be positive, got f={f}, baseline={baseline}"
+def _check_fb(f, baseline) -> tuple[float, float]:
+    from labkit.vision.camera import MIN_FOCAL
+
+    try:
+        return as_scalar(f, "f", minimum=MIN_FOCAL), as_scalar(
+            baseline, "baseline", minimum=MIN_BASELINE
         )
+    except ConfigurationError:
+        raise ConfigurationError(
+            f"focal length and baseline must be positive (f >= {MIN_FOCAL:g} px, baseline >= "
+            f"{MIN_BASELINE:g} m), got f={f!r}, baseline={baseline!r}"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -134,7 +156,7 @@ class StereoPair:
 
     def __post_init__(self):
         object.__setattr__(self, "K", _as_K(self.K))
-        _check_fb(self.K[0, 0], self.baseline)
+        object.__setattr__(self, "baseline", _check_fb(self.K[0, 0], self.baseline)[1])
 
     @property
     def f(self) -> float:
@@ -150,8 +172,8 @@ class StereoPair:
     def project(self, P_L) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (..., 2) in the left and right images of points (..., 3) in the left frame."""
         P = as_float_array(P_L, "P_L", (3,))
-        if np.any(P[..., 2] <= 0):
-            raise ProjectionError("points must be in front of the cameras (Z > 0)")
+        if np.any(P[..., 2] <= MIN_DEPTH):
+            raise ProjectionError(f"points must be in front of the cameras (Z > {MIN_DEPTH:g} m)")
         Z = P[..., 2:]
         P_R = P - np.array([self.baseline, 0.0, 0.0])  # the right camera sits at (b, 0, 0)
         return pixel_from_normalised(P[..., :2] / Z, self.K), pixel_from_normalised(
@@ -166,12 +188,15 @@ class StereoPair:
         """
         L = as_float_array(uv_left, "uv_left", (2,))
         R = as_float_array(uv_right, "uv_right", (2,))
+        broadcast_lead(L.shape[:-1], R.shape[:-1], "uv_left", "uv_right")
         Z = depth_from_disparity(L[..., 0] - R[..., 0], self.f, self.baseline)
         K = self.K
         v = 0.5 * (L[..., 1] + R[..., 1])
         Y = (v - K[1, 2]) * Z / K[1, 1]
         X = (L[..., 0] - K[0, 2] - K[0, 1] * Y / Z) * Z / K[0, 0]
-        return np.stack([X, Y, Z], -1)
+        return check_finite_result(
+            np.stack([X, Y, Z], -1), "the triangulated point", "its disparity is too small"
+        )
 
     def depth_error(self, Z, disparity_error=1.0) -> np.ndarray:
         """dZ = Z^2 / (f b) * dd for this pair (see :func:`depth_error`)."""
@@ -198,15 +223,20 @@ class StereoPair:
             raise ConfigurationError(
                 f"left and right images differ in size: {L.shape} vs {R.shape}"
             )
+        max_disparity = as_count(max_disparity, "max_disparity", MAX_DISPARITY_RANGE, minimum=1)
+        block = as_count(block, "block", MAX_BLOCK, minimum=1)
+        if block % 2 == 0:
+            raise ConfigurationError(f"block must be odd (SGBM's window), got {block}")
         n = int(np.ceil(max_disparity / 16.0)) * 16
-        sgbm = cv2.StereoSGBM.create(
-            minDisparity=0,
-            numDisparities=n,
-            blockSize=int(block),
-            P1=8 * block * block,
-            P2=32 * block * block,
-            uniquenessRatio=5,
-        )
-        d = sgbm.compute(L, R).astype(np.float32) / 16.0
+        with opencv_errors("match the stereo pair", InvalidImageError):
+            sgbm = cv2.StereoSGBM.create(
+                minDisparity=0,
+                numDisparities=n,
+                blockSize=block,
+                P1=8 * block * block,
+                P2=32 * block * block,
+                uniquenessRatio=5,
+            )
+            d = sgbm.compute(L, R).astype(np.float32) / 16.0
         d[d < 0] = 0.0
         return d

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from labkit.errors import ConfigurationError
+from labkit._validate import as_count, as_float_array, as_poses, as_scalar, as_seed
+from labkit.errors import ConfigurationError, ShapeError
 
 __all__ = [
     "SHAPE_KINDS",
@@ -32,6 +33,34 @@ __all__ = [
 PEPPER_BGR = {"red": (40, 40, 200), "yellow": (40, 210, 230), "green": (50, 170, 50)}
 #: Colour (BGR) of the synthetic table.
 TABLE_BGR = (150, 150, 150)
+#: Largest image side (pixels) of a synthetic image (:data:`labkit.vision.camera.MAX_IMAGE_SIDE`).
+MAX_SIDE = 20_000
+#: Most peppers :func:`pepper_scene` places.
+MAX_PEPPERS = 100
+#: Most ray samples :func:`checkerboard_view` traces (width x height x supersample^2).
+MAX_SAMPLES = 50_000_000
+#: Largest supersampling factor of :func:`checkerboard_view`.
+MAX_SUPERSAMPLE = 8
+#: Shapes and centres may lie this many image sides off the image (then they are not drawn).
+MAX_OFF_IMAGE = 10
+
+
+def _image_shape(shape, name: str = "shape") -> tuple[int, int]:
+    """``(height, width)`` of a synthetic image, each 1 to MAX_SIDE pixels."""
+    try:
+        h, w = shape
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be (height, width) in pixels, got {shape!r}") from None
+    return as_count(h, "height", MAX_SIDE, minimum=1), as_count(w, "width", MAX_SIDE, minimum=1)
+
+
+def _point(p, name: str, bound: float) -> np.ndarray:
+    p = as_float_array(p, name, (2,))
+    if p.shape != (2,) or np.abs(p).max() > bound:
+        raise ConfigurationError(
+            f"{name} must be two numbers (x, y) within +-{bound:g} px, got {p.tolist()}"
+        )
+    return p
 
 
 def ellipse_mask(shape, centre, axes, angle: float = 0.0) -> np.ndarray:
@@ -60,14 +89,18 @@ def ellipse_mask(shape, centre, axes, angle: float = 0.0) -> np.ndarray:
     >>> (m // 255).tolist()[2]
     [1, 1, 1, 1, 1, 1, 1]
     """
-    h, w = int(shape[0]), int(shape[1])
-    a, b = float(axes[0]), float(axes[1])
+    h, w = _image_shape(shape)
+    bound = MAX_OFF_IMAGE * max(h, w)
+    cx, cy = _point(centre, "centre", bound)
+    a, b = _point(axes, "axes", bound)
     if a <= 0 or b <= 0:
         raise ConfigurationError(f"ellipse semi-axes must be positive, got {axes}")
-    x = np.arange(w, dtype=np.float64)[None, :] - float(centre[0])
-    y = np.arange(h, dtype=np.float64)[:, None] - float(centre[1])
+    angle = as_scalar(angle, "angle")
+    x = np.arange(w, dtype=np.float64)[None, :] - cx
+    y = np.arange(h, dtype=np.float64)[:, None] - cy
     c, s = np.cos(angle), np.sin(angle)
-    inside = ((x * c + y * s) / a) ** 2 + ((-x * s + y * c) / b) ** 2 <= 1.0
+    with np.errstate(over="ignore"):  # a tiny axis: (u / a)^2 is inf, the pixel is outside
+        inside = ((x * c + y * s) / a) ** 2 + ((-x * s + y * c) / b) ** 2 <= 1.0
     return inside.astype(np.uint8) * np.uint8(255)
 
 
@@ -115,8 +148,16 @@ def pepper_scene(
     >>> img.shape, [p.colour for p in truth]
     ((240, 320, 3), ['red', 'yellow', 'green'])
     """
-    rng = np.random.default_rng(seed)
-    a_nom = float(size) if size is not None else height / 12.0
+    height, width = _image_shape((height, width), "(height, width)")
+    n = as_count(n, "n", MAX_PEPPERS)
+    rng = np.random.default_rng(as_seed(seed))
+    a_nom = height / 12.0 if size is None else as_scalar(size, "size", above=0.0)
+    noise = as_scalar(noise, "noise", minimum=0.0, maximum=255.0)
+    if n and 1.2 * a_nom + 2 > min(width, height) / 2:
+        raise ConfigurationError(
+            f"cannot place peppers of size {a_nom:.3g} px in {width} x {height}: the size must "
+            f"be below {(min(width, height) / 2 - 2) / 1.2:.3g} px"
+        )
     img = np.empty((height, width, 3), np.uint8)
     img[:] = TABLE_BGR
     names = list(PEPPER_BGR)
@@ -203,19 +244,38 @@ def checkerboard_view(
     >>> cv2.findChessboardCorners(img, (9, 6))[0]
     True
     """
-    K = np.asarray(K, np.float64)
-    T = np.asarray(T_CB, np.float64)
-    w, h = int(image_size[0]), int(image_size[1])
-    s = int(supersample)
+    from labkit.vision.camera import _as_dist, _as_K
+
+    K = _as_K(K)
+    T = as_poses(T_CB, "T_CB")
+    if T.shape != (4, 4):
+        raise ShapeError(f"expected one board pose T_CB (4, 4), got {T.shape}")
+    try:
+        w, h = image_size
+    except (TypeError, ValueError):
+        raise ShapeError(f"image_size must be (width, height), got {image_size!r}") from None
+    h, w = _image_shape((h, w), "image_size")
+    s = as_count(supersample, "supersample", MAX_SUPERSAMPLE, minimum=1)
+    if w * h * s * s > MAX_SAMPLES:
+        raise ConfigurationError(
+            f"{w} x {h} pixels at supersample {s} is {w * h * s * s:.3g} ray samples, more than "
+            f"{MAX_SAMPLES:.0e}; render a smaller image or lower supersample"
+        )
+    try:
+        cols, rows = (as_count(v, "pattern_size", 100, minimum=2) for v in pattern_size)
+    except (TypeError, ValueError):
+        raise ShapeError(f"pattern_size must be (columns, rows), got {pattern_size!r}") from None
+    square = as_scalar(square, "square", above=0.0, maximum=100.0)
+    dist = None if dist is None else _as_dist(dist)
+    noise = as_scalar(noise, "noise", minimum=0.0, maximum=255.0)
+    seed = None if seed is None else as_seed(seed)
     offs = (np.arange(s) + 0.5) / s - 0.5
     u = (np.arange(w)[:, None] + offs[None, :]).ravel()
     v = (np.arange(h)[:, None] + offs[None, :]).ravel()
     uu, vv = np.meshgrid(u, v)
     pix = np.stack([uu.ravel(), vv.ravel()], -1)
-    if dist is not None and np.any(np.asarray(dist) != 0):
-        xy = cv2.undistortPoints(pix.reshape(-1, 1, 2), K, np.asarray(dist, np.float64)).reshape(
-            -1, 2
-        )
+    if dist is not None and np.any(dist != 0):
+        xy = cv2.undistortPoints(pix.reshape(-1, 1, 2), K, dist).reshape(-1, 2)
     else:
         xy = np.stack([(pix[:, 0] - K[0, 2]) / K[0, 0], (pix[:, 1] - K[1, 2]) / K[1, 1]], -1)
         xy[:, 0] -= K[0, 1] * xy[:, 1] / K[0, 0]
@@ -223,13 +283,12 @@ def checkerboard_view(
     R, t = T[:3, :3], T[:3, 3]
     n_c = R[:, 2]  # board normal in C
     denom = rays @ n_c
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lam = (n_c @ t) / denom
-    hit = np.isfinite(lam) & (lam > 0)
-    P_B = ((rays * lam[:, None]) - t) @ R  # R^T (P_C - t)
-    cols, rows = pattern_size
-    ix = np.floor(P_B[:, 0] / square)
-    iy = np.floor(P_B[:, 1] / square)
+        hit = np.isfinite(lam) & (lam > 0)
+        P_B = ((rays * np.where(hit, lam, 0.0)[:, None]) - t) @ R  # R^T (P_C - t)
+        ix = np.floor(P_B[:, 0] / square)
+        iy = np.floor(P_B[:, 1] / square)
     on_board = hit & (ix >= -2) & (ix <= cols) & (iy >= -2) & (iy <= rows)
     on_squares = on_board & (ix >= -1) & (ix <= cols - 1) & (iy >= -1) & (iy <= rows - 1)
     val = np.full(P_B.shape[0], 128.0)
@@ -258,8 +317,13 @@ def shape_mask(
     >>> [int(shape_mask(k).max()) for k in SHAPE_KINDS]
     [255, 255, 255, 255]
     """
-    h, w = int(shape[0]), int(shape[1])
-    cx, cy = (w / 2.0, h / 2.0) if centre is None else (float(centre[0]), float(centre[1]))
+    if not isinstance(kind, str) or kind not in SHAPE_KINDS:
+        raise ConfigurationError(f"unknown shape kind {kind!r}; choose one of {SHAPE_KINDS}")
+    h, w = _image_shape(shape)
+    bound = MAX_OFF_IMAGE * max(h, w)
+    cx, cy = (w / 2.0, h / 2.0) if centre is None else _point(centre, "centre", bound)
+    size = as_scalar(size, "size", above=0.0, maximum=bound)
+    angle = as_scalar(angle, "angle")
     c, s = np.cos(angle), np.sin(angle)
 
     def pts(local):

@@ -32,6 +32,7 @@ from typing import Mapping, Sequence
 import cv2
 import numpy as np
 
+from labkit._validate import as_count, as_scalar, opencv_errors
 from labkit.errors import ConfigurationError, InvalidImageError
 from labkit.vision._image import as_mask
 from labkit.vision.blobs import Blob, find_blobs
@@ -64,6 +65,21 @@ ISOTROPIC_STEP_DEG = 7.5
 #: rotated square invariants of ~1e-6 that an exact square has as 0, and on a log scale
 #: that noise would dominate the comparison.
 HU_EPS = 1e-5
+#: Largest patch side (pixels).
+MAX_PATCH_SIZE = 1024
+
+
+def _patch_size(size) -> int:
+    return as_count(size, "size", MAX_PATCH_SIZE, minimum=8)
+
+
+def _check_blob(blob) -> Blob:
+    if not isinstance(blob, Blob):
+        raise ConfigurationError(
+            f"blob must be a labkit.vision.Blob (from find_blobs on the same mask) or None, "
+            f"got {type(blob).__name__}"
+        )
+    return blob
 
 
 def _largest(mask) -> tuple[np.ndarray, Blob]:
@@ -95,10 +111,18 @@ def normalised_patch(mask, blob: Blob | None = None, size: int = PATCH_SIZE) -> 
     >>> p1.shape, bool(np.abs(p1 - p2).mean() < 0.05)
     ((48, 48), True)
     """
+    size = _patch_size(size)
     if blob is None:
         m, blob = _largest(mask)
     else:
+        blob = _check_blob(blob)
         m = as_mask(mask)
+        x, y, w, h = blob.bbox
+        if x < 0 or y < 0 or x + w > m.shape[1] or y + h > m.shape[0]:
+            raise ConfigurationError(
+                f"blob {blob.label}'s box {blob.bbox} is outside the {m.shape[1]} x {m.shape[0]} "
+                "mask; pass the mask the blob was found in"
+            )
     if blob.major_axis <= 0:
         raise InvalidImageError(f"blob {blob.label} has no extent; it cannot be normalised")
     scale = MAJOR_AXIS_FRACTION * size / blob.major_axis
@@ -109,7 +133,8 @@ def normalised_patch(mask, blob: Blob | None = None, size: int = PATCH_SIZE) -> 
     src = np.zeros(m.shape, np.float32)
     x, y, w, h = blob.bbox
     src[y : y + h, x : x + w] = _own_roi(m, blob)  # only this object, not others in its box
-    return cv2.warpAffine(src, M, (size, size), flags=cv2.INTER_LINEAR, borderValue=0)
+    with opencv_errors("normalise the blob's patch", InvalidImageError):
+        return cv2.warpAffine(src, M, (size, size), flags=cv2.INTER_LINEAR, borderValue=0)
 
 
 def _own_roi(m: np.ndarray, blob: Blob) -> np.ndarray:
@@ -219,6 +244,8 @@ class TemplateSet:
 
     def scores(self, mask, blob: Blob | None = None, method: str = "template") -> dict[str, float]:
         """Score of the blob against every class (higher is better)."""
+        if blob is not None:
+            blob = _check_blob(blob)
         if method == "template":
             if blob is None:
                 mask, blob = _largest(mask)
@@ -265,6 +292,8 @@ class TemplateSet:
         >>> ts.recognise(shape_mask("triangle", angle=0.4), method="hu").name
         'triangle'
         """
+        if min_score is not None:
+            min_score = as_scalar(min_score, "min_score")
         s = self.scores(mask, blob, method)
         name = max(s, key=s.get)
         if min_score is not None and s[name] < min_score:
@@ -299,13 +328,18 @@ def train_templates(examples: Mapping[str, Sequence], size: int = PATCH_SIZE) ->
     """
     if not isinstance(examples, Mapping) or not examples:
         raise ConfigurationError("examples must be a non-empty mapping {class name: [mask, ...]}")
-    if int(size) < 8:
-        raise ConfigurationError(f"patch size must be at least 8 pixels, got {size}")
+    size = _patch_size(size)
     t0 = time.perf_counter()
     templates = []
     for name, masks in examples.items():
-        if masks is None or len(masks) == 0:
-            raise ConfigurationError(f"class {name!r} has no examples")
+        if isinstance(masks, np.ndarray) and masks.ndim == 2:
+            masks = [masks]  # one example mask
+        try:
+            n = len(masks)
+        except TypeError:
+            n = 0
+        if not n or isinstance(masks, (str, bytes, dict)):
+            raise ConfigurationError(f"class {name!r} has no examples; give a list of masks")
         patches, hus = [], []
         for mask in masks:
             m, blob = _largest(mask)
