@@ -340,3 +340,23 @@ class opencv_errors:
             reason = (getattr(exc, "err", "") or str(exc)).strip().splitlines()[0]
             raise self.error(f"OpenCV could not {self.what} ({reason}); {self.hint}") from None
         return False
+
+
+#: Relative size of the second singular value of a point set below which it is on a line.
+COLLINEAR_TOL = 1e-9
+
+
+def point_spread(points) -> np.ndarray:
+    """Singular values of the centred point set (n, d), largest first: how far it spans."""
+    points = np.asarray(points, np.float64)
+    return np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+
+
+def collinear(points, tol: float = COLLINEAR_TOL) -> bool:
+    """True if the points (n, d) are coincident or on one line (to ``tol`` relative).
+
+    >>> collinear([[0, 0], [1, 1], [2, 2]]), collinear([[0, 0], [1, 0], [0, 1]])
+    (True, False)
+    """
+    sv = point_spread(points)
+    return bool(sv.size < 2 or sv[0] <= 0 or sv[1] <= tol * sv[0])

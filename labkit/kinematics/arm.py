@@ -459,7 +459,7 @@ class Arm:
     def within_limits(self, q, tol: float = closed_form.LIMIT_TOL) -> np.ndarray:
         """True where every joint of ``q`` (..., 6) lies within ``[q_min, q_max]``; shape (...)."""
         q = as_joints(q)
-        tol = as_scalar(tol, "tol", minimum=0.0)
+        tol = as_scalar(tol, "tol")  # negative: a margin inside the limits
         return np.all((q >= self.q_min - tol) & (q <= self.q_max + tol), axis=-1)
 
     def random_joints(

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit._validate import as_float_array
+from labkit._validate import MAX_LENGTH, as_float_array, as_scalar
 from labkit.errors import ConfigurationError, ProjectionError, ShapeError
 from labkit.vision.camera import (
     normalised_from_pixel,
@@ -50,19 +50,27 @@ __all__ = [
 MIN_FEATURE_DEPTH = 1e-6
 
 
+def check_depths(Z, name: str = "Z") -> np.ndarray:
+    """Depths (any shape) as float64: finite and > :data:`MIN_FEATURE_DEPTH` (metres), else a
+    :class:`~labkit.errors.ProjectionError` (a point at or behind the camera has no feature)."""
+    Z = as_float_array(Z, name, (), finite=False)
+    if not np.isfinite(Z).all() or np.any(Z <= MIN_FEATURE_DEPTH):
+        worst = np.min(Z) if Z.size and not np.isnan(Z).any() else float("nan")
+        raise ProjectionError(
+            f"{name} must be finite and > 0 (points in front of the camera), got min "
+            f"{worst:.3g}; a point behind the camera has no image feature"
+        )
+    return as_float_array(Z, name, ())  # the magnitude check
+
+
 def _check_depth(Z, shape) -> np.ndarray:
-    Z = np.asarray(Z, np.float64)
+    Z = check_depths(Z)
     try:
         Z = np.broadcast_to(Z, shape)
     except ValueError:
         raise ShapeError(
             f"expected Z broadcastable to the {shape} points, got shape {Z.shape}"
         ) from None
-    if not np.isfinite(Z).all() or np.any(Z <= MIN_FEATURE_DEPTH):
-        raise ProjectionError(
-            f"feature depths must be finite and > 0 (points in front of the camera), got min {np.min(Z):.3g}; "
-            "a point behind the camera has no image feature"
-        )
     return Z
 
 
@@ -141,7 +149,9 @@ def square_target(side: float = 0.05) -> np.ndarray:
            [ 0.05, -0.05,  0.  ],
            [-0.05, -0.05,  0.  ]])
     """
-    if not side > 0:
-        raise ConfigurationError(f"the square's side must be > 0 m, got {side}")
+    try:
+        side = as_scalar(side, "side", above=0.0, maximum=MAX_LENGTH)
+    except ConfigurationError:
+        raise ConfigurationError(f"the square's side must be > 0 m, got {side!r}") from None
     s = side / 2.0
     return np.array([[-s, s, 0.0], [s, s, 0.0], [s, -s, 0.0], [-s, -s, 0.0]])

@@ -41,10 +41,24 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from labkit._validate import as_float_array
-from labkit.errors import ConfigurationError, ProjectionError, ShapeError
+from labkit._validate import (
+    as_float_array,
+    as_scalar,
+    broadcast_lead,
+    check_finite_result,
+    collinear,
+    opencv_errors,
+)
+from labkit.errors import (
+    ConfigurationError,
+    DegenerateInputError,
+    LabkitError,
+    ProjectionError,
+    ShapeError,
+)
 from labkit.kinematics.rotations import rotvec_from_matrix
 from labkit.servo.features import (
+    check_depths,
     interaction_matrix,
     normalised_from_pixel,
     pixel_interaction_matrix,
@@ -123,27 +137,57 @@ class AdaptiveGain:
     slope: float = 1.0
 
     def __post_init__(self):
-        if not (0 < self.linf <= self.l0) or self.slope < 0:
+        try:
+            l0, linf = as_scalar(self.l0, "l0", above=0.0), as_scalar(self.linf, "linf", above=0.0)
+            slope = as_scalar(self.slope, "slope", minimum=0.0)
+        except LabkitError:
+            l0 = linf = slope = None
+        if l0 is None or not linf <= l0:
             raise ConfigurationError(
-                f"need 0 < linf <= l0 and slope >= 0, got l0={self.l0}, linf={self.linf}, slope={self.slope}"
+                f"need finite 0 < linf <= l0 and slope >= 0, got l0={self.l0!r}, "
+                f"linf={self.linf!r}, slope={self.slope!r}"
             )
+        object.__setattr__(self, "l0", l0)
+        object.__setattr__(self, "linf", linf)
+        object.__setattr__(self, "slope", slope)
 
     def __call__(self, e_norm) -> np.ndarray:
-        e = np.asarray(e_norm, np.float64)
+        e = as_float_array(e_norm, "e_norm", ())
+        if np.any(e < 0):
+            raise ConfigurationError(
+                f"e_norm is an error magnitude in pixels and must be >= 0, got min {e.min():.3g}"
+            )
         d = self.l0 - self.linf
         if d <= 0:
             return np.full(e.shape, float(self.l0))
         return d * np.exp(-self.slope * e / d) + self.linf
 
 
-def _gain(gain, e_px) -> np.ndarray:
+def _check_gain(gain):
+    """A gain is a number > 0 (1/s) or a callable of the pixel error (an AdaptiveGain)."""
     if callable(gain):
-        return np.asarray(gain(e_px), np.float64)
-    if not float(gain) > 0:
+        return gain
+    try:
+        return as_scalar(gain, "gain", above=0.0)
+    except LabkitError:
         raise ConfigurationError(
-            f"the gain lambda must be > 0 (1/s), got {gain}; a negative gain drives the error up"
-        )
-    return np.full(np.shape(e_px), float(gain))
+            f"the gain lambda must be a finite number > 0 (1/s) or a function of the pixel error "
+            f"(e.g. AdaptiveGain()), got {gain!r}; a negative gain drives the error up"
+        ) from None
+
+
+def _gain(gain, e_px) -> np.ndarray:
+    gain = _check_gain(gain)
+    if callable(gain):
+        lam = gain(e_px)
+        try:
+            lam = as_float_array(lam, "the gain", ())
+        except LabkitError as exc:
+            raise ConfigurationError(f"the gain function returned {lam!r}: {exc}") from None
+        if np.any(lam <= 0):
+            raise ConfigurationError("the gain function returned a gain <= 0; it must be > 0")
+        return np.broadcast_to(lam, np.shape(e_px))
+    return np.full(np.shape(e_px), gain)
 
 
 def _check_features(uv, uv_star):
@@ -168,8 +212,17 @@ def _check_same_points(a, b, na, nb) -> None:
         ) from None
 
 
+#: Normalised image area below which a target's points count as collinear.
+AREA_EPS = 1e-12
+
+
 def _pinv(L) -> np.ndarray:
     return np.linalg.pinv(L, rcond=1e-10)
+
+
+def _flat_error(e: np.ndarray) -> np.ndarray:
+    """(..., N, 2) -> (..., 2N), also for an empty batch."""
+    return e.reshape(e.shape[:-2] + (2 * e.shape[-2],))
 
 
 # -- depth ------------------------------------------------------------------------------------
@@ -197,15 +250,34 @@ def depth_from_area(xy, xy_star, Z_star) -> np.ndarray:
     xy = as_float_array(xy, "xy", (2,))
     xy_star = as_float_array(xy_star, "xy_star", (2,))
     _check_same_points(xy, xy_star, "xy", "xy_star")
+    Z_star = check_depths(Z_star, "Z_star")
+    lead = np.broadcast_shapes(xy.shape[:-2], xy_star.shape[:-2])
+    points = lead + xy.shape[-2:-1]
+    try:
+        Zs = np.mean(np.broadcast_to(Z_star, points), axis=-1)
+    except ValueError:
+        raise ShapeError(
+            f"Z_star of shape {Z_star.shape} does not broadcast to the points {points}; pass one "
+            "depth, or one per point"
+        ) from None
     a = _quad_area(xy)
     a_star = _quad_area(xy_star)
-    if np.any(a <= 1e-12):
-        raise ProjectionError(
-            "the target's image has no area (points collinear); cannot estimate its depth"
+    if np.any(a <= AREA_EPS):
+        raise DegenerateInputError(
+            "the target's image has no area (points collinear or coincident); cannot estimate "
+            "its depth"
         )
-    Zs = np.mean(np.broadcast_to(np.asarray(Z_star, np.float64), np.shape(xy)[:-1]), axis=-1)
+    if np.any(a_star <= AREA_EPS):
+        raise DegenerateInputError(
+            "the desired image xy_star has no area (points collinear or coincident); teach the "
+            "goal from a view where the target's points span an area"
+        )
     Z = Zs * np.sqrt(a_star / a)
-    return np.broadcast_to(Z[..., None], np.shape(xy)[:-1]).copy()
+    return check_finite_result(
+        np.broadcast_to(Z[..., None], points).copy(),
+        "the depth estimate",
+        "the target's image is too small against the desired one",
+    )
 
 
 # -- IBVS -------------------------------------------------------------------------------------
@@ -260,10 +332,12 @@ class IBVS:
 
     def __post_init__(self):
         self.K = as_float_array(self.K, "K", (3, 3))
-        if self.depth not in DEPTH_MODES:
+        if not isinstance(self.depth, str) or self.depth not in DEPTH_MODES:
             raise ConfigurationError(f"depth must be one of {DEPTH_MODES}, got {self.depth!r}")
-        if self.matrix not in MATRIX_AT:
+        if not isinstance(self.matrix, str) or self.matrix not in MATRIX_AT:
             raise ConfigurationError(f"matrix must be one of {MATRIX_AT}, got {self.matrix!r}")
+        self.Z_star = check_depths(self.Z_star, "Z_star")
+        self.gain = _check_gain(self.gain)
 
     def reset(self) -> None:
         """IBVS keeps no state; present so every law can be reset."""
@@ -279,7 +353,7 @@ class IBVS:
                     f"IBVS with depth={self.depth!r} needs the measured depth Z of each point; "
                     "pass Z=..., or use depth='estimated' or 'constant'"
                 )
-            Zc = np.asarray(Z, np.float64)
+            Zc = check_depths(Z, "Z")
         elif self.depth == "estimated":
             Zc = depth_from_area(xy, xy_s, self.Z_star)
         else:
@@ -290,9 +364,13 @@ class IBVS:
             L = interaction_matrix(xy_s, self.Z_star)
         else:
             L = 0.5 * (interaction_matrix(xy, Zc) + interaction_matrix(xy_s, self.Z_star))
-        e = (xy - xy_s).reshape(xy.shape[:-2] + (-1,))
+        e = _flat_error(xy - xy_s)
         lam = _gain(self.gain, pixel_error(uv, uv_star))
-        return -lam[..., None] * np.einsum("...ij,...j->...i", _pinv(L), e)
+        return check_finite_result(
+            -lam[..., None] * np.einsum("...ij,...j->...i", _pinv(L), e),
+            "the IBVS twist",
+            "the features or depths are too far from a camera's range",
+        )
 
 
 # -- PBVS -------------------------------------------------------------------------------------
@@ -320,8 +398,18 @@ def pose_from_points(uv, model, K) -> np.ndarray:
         raise ShapeError(
             f"need >= 4 model points (N, 3) matching uv (..., N, 2); got model {model.shape}, uv {uv.shape}"
         )
+    if collinear(model):
+        raise DegenerateInputError(
+            "the model points are coincident or on one line; PnP needs points spanning a plane"
+        )
     planar = np.ptp(model[:, 2]) < 1e-12
     flat = uv.reshape(-1, model.shape[0], 2)
+    for pts in flat:
+        if collinear(pts):
+            raise DegenerateInputError(
+                f"the observed points {pts.tolist()} are coincident or on one line: no unique "
+                "target pose (is the target seen edge-on, or are the features mismatched?)"
+            )
     out = np.zeros((flat.shape[0], 4, 4))
     methods = (
         (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP)
@@ -330,7 +418,8 @@ def pose_from_points(uv, model, K) -> np.ndarray:
     )
     for i, pts in enumerate(flat):
         for method in methods:  # IPPE can return NaN on exactly symmetric views: fall back
-            ok, rvec, tvec = cv2.solvePnP(model, pts, K, None, flags=method)
+            with opencv_errors("solve PnP", DegenerateInputError, "spread the points out"):
+                ok, rvec, tvec = cv2.solvePnP(model, pts, K, None, flags=method)
             if ok and np.isfinite(rvec).all() and np.isfinite(tvec).all():
                 break
         else:
@@ -390,12 +479,15 @@ class PBVS:
     def __post_init__(self):
         self.K = as_float_array(self.K, "K", (3, 3))
         self.model = as_float_array(self.model, "model", (3,))
+        self.gain = _check_gain(self.gain)
 
     def reset(self) -> None:
         """PBVS keeps no state."""
 
     def error(self, uv, uv_star) -> tuple[np.ndarray, np.ndarray]:
-        """``(t, theta_u)`` of :math:`{}^{C^*}T_C`, each (..., 3), and R (..., 3, 3) as a third item."""
+        """``(t, theta_u)`` of :math:`{}^{C^*}T_C`, each (..., 3), and R (..., 3, 3) as a third
+        item."""
+        uv, uv_star = _check_features(uv, uv_star)
         T_CO = pose_from_points(uv, self.model, self.K)
         T_SO = pose_from_points(uv_star, self.model, self.K)
         R_CO, t_CO = T_CO[..., :3, :3], T_CO[..., :3, 3]
@@ -457,10 +549,11 @@ class DirectMapping:
     name: str = "direct"
 
     def __post_init__(self):
-        G = np.asarray(self.G, np.float64)
+        G = as_float_array(self.G, "G", ())
         if G.ndim != 2 or G.shape[0] != 6 or G.shape[1] % 2 or G.shape[1] == 0:
             raise ShapeError(f"G must be 6 x 2N (a twist per pixel error), got shape {G.shape}")
-        self.G = as_float_array(G, "G", G.shape)
+        self.G = G
+        self.gain = _check_gain(self.gain)
 
     @classmethod
     def from_goal(cls, K, uv_star, Z_star, gain=5.0) -> "DirectMapping":
@@ -477,11 +570,20 @@ class DirectMapping:
         :math:`G = J^+`. With central differences, see :func:`labkit.servo.sim.probe_function`.
         """
         uv_star = as_float_array(uv_star, "uv_star", (2,))
+        step = as_scalar(step, "step", above=0.0)
+        if not callable(observe):
+            raise ConfigurationError("observe must be a function dx (6,) -> pixels (N, 2)")
         J = np.zeros((uv_star.size, 6))
         for i in range(6):
             d = np.zeros(6)
             d[i] = step
-            J[:, i] = (np.asarray(observe(d)) - np.asarray(observe(-d))).ravel() / (2 * step)
+            plus, minus = (as_float_array(observe(s * d), "observe(dx)", (2,)) for s in (1, -1))
+            if plus.shape != uv_star.shape or minus.shape != uv_star.shape:
+                raise ShapeError(
+                    f"observe(dx) must return pixels shaped like uv_star {uv_star.shape}, got "
+                    f"{plus.shape}"
+                )
+            J[:, i] = (plus - minus).ravel() / (2 * step)
         return cls(_pinv(J), gain)
 
     def reset(self) -> None:
@@ -492,9 +594,13 @@ class DirectMapping:
         uv, uv_star = _check_features(uv, uv_star)
         if uv.shape[-2] * 2 != self.G.shape[1]:
             raise ShapeError(f"G maps {self.G.shape[1] // 2} points, got {uv.shape[-2]}")
-        e = (uv - uv_star).reshape(uv.shape[:-2] + (-1,))
+        e = _flat_error(uv - uv_star)
         lam = _gain(self.gain, pixel_error(uv, uv_star))
-        return -lam[..., None] * np.einsum("ij,...j->...i", self.G, e)
+        return check_finite_result(
+            -lam[..., None] * np.einsum("ij,...j->...i", self.G, e),
+            "the direct-mapping twist",
+            "G or the pixel errors are too large",
+        )
 
 
 # -- switching (variable structure) -----------------------------------------------------------
@@ -538,8 +644,16 @@ class Switching:
     mode: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
-        if not (self.switch_px > 0 and self.hysteresis_px >= 0):
-            raise ConfigurationError("switch_px must be > 0 and hysteresis_px >= 0 (pixels)")
+        try:
+            self.switch_px = as_scalar(self.switch_px, "switch_px", above=0.0)
+            self.hysteresis_px = as_scalar(self.hysteresis_px, "hysteresis_px", minimum=0.0)
+        except LabkitError:
+            raise ConfigurationError(
+                "switch_px must be > 0 and hysteresis_px >= 0 (pixels)"
+            ) from None
+        for name in ("far", "near"):
+            if not callable(getattr(getattr(self, name), "twist", None)):
+                raise ConfigurationError(f"{name} must be a servo law (IBVS, PBVS, DirectMapping)")
 
     def reset(self) -> None:
         """Forget the mode (the next call decides from the error)."""
@@ -622,32 +736,48 @@ class PointServo:
 
     def __post_init__(self):
         self.K = as_float_array(self.K, "K", (3, 3))
+        self.gain = _check_gain(self.gain)
 
     def reset(self) -> None:
         """The point servo keeps no state."""
 
-    def error(self, uv, uv_star, Z, Z_star) -> np.ndarray:
-        """:math:`e = s - s^*` (..., 3): normalised image error and depth error (m)."""
-        xy = normalised_from_pixel(uv, self.K)
-        xy_s = normalised_from_pixel(uv_star, self.K)
-        dz = np.asarray(Z, np.float64) - np.asarray(Z_star, np.float64)
-        return np.concatenate([xy - xy_s, dz[..., None]], axis=-1)
-
-    def velocity(self, uv, uv_star, Z, Z_star) -> np.ndarray:
-        """Marker velocity (..., 3) in the camera frame, m/s, from pixels (..., 2) and depths (...)."""
+    def _inputs(self, uv, uv_star, Z, Z_star):
         uv = as_float_array(uv, "uv", (2,))
         uv_star = as_float_array(uv_star, "uv_star", (2,))
-        Z = np.asarray(Z, np.float64)
+        Z = as_float_array(Z, "Z", (), finite=False)
         if not np.isfinite(Z).all() or np.any(Z <= 0):
             raise ProjectionError(
                 "the marker's depth must be finite and > 0 (in front of the camera)"
             )
-        Z_star = np.asarray(Z_star, np.float64)
+        Z = check_depths(Z, "Z")
+        Z_star = as_float_array(Z_star, "Z_star", (), finite=False)
         if not np.isfinite(Z_star).all() or np.any(Z_star <= 0):
             raise ProjectionError(
-                f"the target's depth Z_star must be finite and > 0 (in front of the camera), got {Z_star}; "
-                "measure it the same way as Z (table plane or stereo)"
+                f"the target's depth Z_star must be finite and > 0 (in front of the camera), got "
+                f"{Z_star}; measure it the same way as Z (table plane or stereo)"
             )
+        Z_star = check_depths(Z_star, "Z_star")
+        lead = broadcast_lead(uv.shape[:-1], uv_star.shape[:-1], "uv", "uv_star")
+        lead = broadcast_lead(lead, Z.shape, "the pixels", "Z")
+        broadcast_lead(lead, Z_star.shape, "the pixels", "Z_star")
+        return uv, uv_star, Z, Z_star
+
+    def error(self, uv, uv_star, Z, Z_star) -> np.ndarray:
+        """:math:`e = s - s^*` (..., 3): normalised image error and depth error (m)."""
+        uv, uv_star, Z, Z_star = self._inputs(uv, uv_star, Z, Z_star)
+        xy = normalised_from_pixel(uv, self.K)
+        xy_s = normalised_from_pixel(uv_star, self.K)
+        dz = Z - Z_star
+        xy_e = xy - xy_s
+        lead = np.broadcast_shapes(xy_e.shape[:-1], dz.shape)
+        return np.concatenate(
+            [np.broadcast_to(xy_e, lead + (2,)), np.broadcast_to(dz, lead)[..., None]], axis=-1
+        )
+
+    def velocity(self, uv, uv_star, Z, Z_star) -> np.ndarray:
+        """Marker velocity (..., 3) in the camera frame, m/s, from pixels (..., 2) and depths
+        (...)."""
+        uv, uv_star, Z, Z_star = self._inputs(uv, uv_star, Z, Z_star)
         e = self.error(uv, uv_star, Z, Z_star)
         xy = normalised_from_pixel(uv, self.K)
         lam = _gain(self.gain, np.linalg.norm(uv - uv_star, axis=-1))[..., None]

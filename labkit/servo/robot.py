@@ -43,8 +43,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit._validate import as_float_array, as_joints
-from labkit.errors import ConfigurationError
+from labkit._validate import (
+    as_float_array,
+    as_joints,
+    as_poses,
+    as_rotations,
+    as_scalar,
+    broadcast_lead,
+)
+from labkit.errors import ConfigurationError, ShapeError
 from labkit.kinematics.rotations import rotvec_from_matrix
 
 __all__ = [
@@ -90,7 +97,11 @@ def damped_pinv(
     >>> float(damped_pinv(np.diag([1.0, 0.0]))[1, 1])  # singular: 0, not infinity
     0.0
     """
-    J = np.asarray(J, np.float64)
+    J = as_float_array(J, "J", ())
+    if J.ndim < 2 or 0 in J.shape[-2:]:
+        raise ShapeError(f"J must be a matrix (..., m, n), got shape {J.shape}")
+    damping = as_scalar(damping, "damping", minimum=0.0)
+    threshold = as_scalar(threshold, "threshold", above=0.0)
     U, S, Vt = np.linalg.svd(J, full_matrices=False)
     smin = S[..., -1]
     mu2 = np.where(smin < threshold, damping**2 * (1.0 - (smin / threshold) ** 2), 0.0)
@@ -141,23 +152,33 @@ def joint_velocities_from_twist(
     >>> np.allclose(arm.jacobian(q, tool=True) @ qd, V)
     True
     """
+    from labkit.kinematics.arm import Arm
+
+    if not isinstance(arm, Arm):
+        raise ConfigurationError(
+            f"arm must be a labkit.kinematics.Arm (e.g. SEED_ARM), got {type(arm).__name__}"
+        )
     q = as_joints(q)
     V = as_float_array(twist, "twist", (6,))
+    broadcast_lead(q.shape[:-1], V.shape[:-1], "q", "twist")
+    limit_margin = as_scalar(limit_margin, "limit_margin", minimum=0.0)
+    if dt is not None:
+        dt = as_scalar(dt, "dt", above=0.0)
     if J is None:
         J = arm.jacobian(q, tool=True)
+    else:
+        J = as_float_array(J, "J", (6, 6))
     qd = np.einsum("...ij,...j->...i", damped_pinv(J, damping, threshold), V)
     ratio = np.abs(qd) / arm.v_max
     scale = np.maximum(1.0, ratio.max(axis=-1))
     qd = qd / scale[..., None]
     if dt is not None:
-        if not dt > 0:
-            raise ConfigurationError(f"dt must be > 0 s, got {dt}")
         room_lo = np.minimum(
             arm.q_min + limit_margin - q, 0.0
         )  # <= 0: how far each joint may go down
         room_hi = np.maximum(arm.q_max - limit_margin - q, 0.0)
         step = qd * dt
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # tiny steps: inf
             allowed = np.where(step > 0, room_hi / step, np.where(step < 0, room_lo / step, np.inf))
         s = np.clip(np.min(allowed, axis=-1), 0.0, 1.0)
         qd = qd * s[..., None]
@@ -194,10 +215,14 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
     array([ 0. ,  0. , -0.1,  0. ,  0. ,  0. ])
     """
     v_c = as_float_array(v_c, "v_c", (6,))
-    T = np.asarray(T_BC, np.float64)
+    T = as_poses(T_BC, "T_BC")
     p7 = as_float_array(p_B7, "p_B7", (3,))
+    lead = broadcast_lead(v_c.shape[:-1], T.shape[:-2], "v_c", "T_BC")
+    broadcast_lead(lead, p7.shape[:-1], "v_c and T_BC", "p_B7")
     R, pc = T[..., :3, :3], T[..., :3, 3]
     v, w = v_c[..., :3], v_c[..., 3:]
+    if not isinstance(configuration, str):
+        configuration = repr(configuration)  # refused below with the list of choices
     if configuration == "eye_in_hand":
         wB = np.einsum("...ij,...j->...i", R, w)
         vB = np.einsum("...ij,...j->...i", R, v) + np.cross(wB, p7 - pc)
@@ -209,6 +234,7 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_B7, configuration: str = "eye_in_h
         raise ConfigurationError(
             f"configuration must be one of {CONFIGURATIONS}, got {configuration!r}"
         )
+    vB, wB = np.broadcast_arrays(vB, wB)
     return np.concatenate([vB, wB], axis=-1)
 
 
@@ -223,5 +249,7 @@ def orientation_hold(R_B7, R_ref, gain: float = 5.0) -> np.ndarray:
     >>> orientation_hold(rot_z(0.1)[:3, :3], np.eye(3), gain=2.0).round(6) + 0.0
     array([ 0. ,  0. , -0.2])
     """
-    R = np.asarray(R_B7, np.float64) @ np.swapaxes(np.asarray(R_ref, np.float64), -1, -2)
-    return -float(gain) * rotvec_from_matrix(R)
+    R_B7, R_ref = as_rotations(R_B7, "R_B7"), as_rotations(R_ref, "R_ref")
+    broadcast_lead(R_B7.shape[:-2], R_ref.shape[:-2], "R_B7", "R_ref")
+    gain = as_scalar(gain, "gain", minimum=0.0)
+    return -gain * rotvec_from_matrix(R_B7 @ np.swapaxes(R_ref, -1, -2))

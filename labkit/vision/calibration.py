@@ -42,7 +42,9 @@ from labkit._validate import (
     as_poses,
     as_scalar,
     check_finite_result,
+    collinear,
     opencv_errors,
+    point_spread,
 )
 from labkit.errors import (
     CalibrationError,
@@ -82,8 +84,6 @@ SUBPIX_WINDOW = (5, 5)
 SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
 #: Most inner corners per side of a checkerboard pattern.
 MAX_PATTERN_SIDE = 100
-#: Relative size of the second singular value of a point set below which it is on a line.
-COLLINEAR_TOL = 1e-9
 
 
 def _pattern(pattern_size) -> tuple[int, int]:
@@ -112,14 +112,6 @@ def _camera(camera):
     return camera
 
 
-def _spread(points: np.ndarray) -> np.ndarray:
-    """Singular values of the centred point set (n, d), largest first."""
-    return np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
-
-
-def _collinear(points: np.ndarray) -> bool:
-    sv = _spread(points)
-    return bool(sv[0] <= 0 or sv[1] <= COLLINEAR_TOL * sv[0])
 
 
 def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> np.ndarray:
@@ -409,7 +401,7 @@ def calibrate_eye_to_hand(
             f"only {P_B.shape[0]} marker observations; need at least {MIN_EYE_TO_HAND_POINTS} "
             "(show the marker in more arm poses)"
         )
-    spread = _spread(P_B)
+    spread = point_spread(P_B)
     if spread[1] < 1e-3 * max(spread[0], 1e-12):
         raise CalibrationError(
             "the marker positions are (nearly) on one line; move the arm so that they span a "
@@ -648,11 +640,11 @@ def homography_from_correspondences(pixels, table_xy) -> tuple[np.ndarray, float
         )
     spread = "spread at least 4 of them over the table, no three on a line"
     for pts, what in ((uv, "pixels"), (xy, "table points")):
-        if np.unique(pts, axis=0).shape[0] < 4 or _collinear(pts):
+        if np.unique(pts, axis=0).shape[0] < 4 or collinear(pts):
             raise DegenerateInputError(
                 f"the {what} are degenerate (fewer than 4 distinct, or all on a line); {spread}"
             )
-        if pts.shape[0] == 4 and any(_collinear(np.delete(pts, i, axis=0)) for i in range(4)):
+        if pts.shape[0] == 4 and any(collinear(np.delete(pts, i, axis=0)) for i in range(4)):
             raise DegenerateInputError(f"three of the four {what} are on a line; {spread}")
     with opencv_errors("fit the homography", DegenerateInputError, spread):
         H, _ = cv2.findHomography(uv, xy, 0)
