@@ -32,8 +32,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from labkit._validate import as_joints, as_poses
-from labkit.errors import NonFiniteError, ShapeError
+from labkit._validate import MAX_LENGTH, as_float_array, as_joints, as_poses
+from labkit.errors import NonFiniteError, OutOfRangeError, ShapeError
 from labkit.symbolic import dh
 from labkit.symbolic.derivation import fk_expressions, ik_expressions
 
@@ -66,8 +66,8 @@ def _as_lengths(lengths) -> np.ndarray:
     if lengths is None:
         raise ShapeError(f"expected {what}, got None")
     try:
-        arr = np.asarray(lengths, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        arr = as_float_array(lengths, "lengths", (), finite=False)
+    except ShapeError as exc:
         raise ShapeError(f"expected numeric {what}: {exc}") from None
     if arr.ndim == 0 or arr.shape[0] not in (4, 5):
         raise ShapeError(f"expected {what}, got shape {arr.shape}")
@@ -75,6 +75,8 @@ def _as_lengths(lengths) -> np.ndarray:
         raise NonFiniteError(
             f"lengths contain NaN or infinity: {lengths!r}; pass the arm's finite d1 .. d5"
         )
+    if np.any(np.abs(arr) > MAX_LENGTH):
+        raise OutOfRangeError(f"lengths must be within +-{MAX_LENGTH:g} m, got {lengths!r}")
     return arr
 
 

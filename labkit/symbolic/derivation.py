@@ -26,6 +26,7 @@ from functools import lru_cache
 
 import sympy as sp
 
+from labkit._validate import as_flag
 from labkit.symbolic import dh
 from labkit.symbolic.dh import c, c23, d, px, py, pz, s, s23, theta
 
@@ -297,6 +298,7 @@ def fk_expressions(as_latex: bool = False) -> dict:
     >>> fk_expressions(as_latex=True)["r33"]
     '- c_{23} c_{5} + c_{4} s_{23} s_{5}'
     """
+    as_latex = as_flag(as_latex, "as_latex")
     st = derivation()
     keys = ["r11", "r12", "r13", "px", "r21", "r22", "r23", "py", "r31", "r32", "r33", "pz"]
     out = {k: st[f"6:{k}"].expr for k in keys}
@@ -314,6 +316,7 @@ def ik_expressions(as_latex: bool = False) -> dict:
     >>> sorted(ik_expressions())
     ['a', 'b', 'c23', 'k', 's23', 'theta1', 'theta2', 'theta3', 'theta4', 'theta5', 'theta6', 'theta6_row2']
     """
+    as_latex = as_flag(as_latex, "as_latex")
     st = derivation()
     out = {
         "theta1": st["11:theta1"].expr,

@@ -711,8 +711,25 @@ _STEP_OF.update({p.key: p.target for p in PRINTED if p.kind == "matrix"})
 PRINTED = tuple(replace(p, step=_STEP_OF.get(p.key, "")) for p in PRINTED)
 
 
+def _records(records) -> tuple:
+    """``records`` as a tuple of :class:`Printed`, or a ConfigurationError."""
+    if isinstance(records, (str, bytes)):
+        records = None
+    try:
+        records = tuple(records)
+    except TypeError:
+        records = None
+    if records is None or not all(isinstance(p, Printed) for p in records):
+        raise ConfigurationError(
+            "records must be a sequence of Printed records (labkit.symbolic.PRINTED, or a copy "
+            "from altered(...))"
+        )
+    return records
+
+
 def by_key(records=PRINTED) -> dict:
     """The records keyed ``"<eq>:<item>"`` (unique)."""
+    records = _records(records)
     out = {p.key: p for p in records}
     if len(out) != len(records):
         seen, dup = set(), []
@@ -733,6 +750,12 @@ def altered(key: str, old: str, new: str, records=PRINTED) -> tuple:
     >>> by_key(recs)["6:r13"].printed
     'r13 = c1*(c23*c4*s5 + s23*c5) - s1*s4*s5'
     """
+    records = _records(records)
+    for name, v in (("key", key), ("old", old), ("new", new)):
+        if not isinstance(v, str):
+            raise ConfigurationError(f"{name} must be a string, got {v!r}")
+    if not old:
+        raise ConfigurationError("old must be a non-empty piece of the transcription")
     out = []
     found = False
     for p in records:
