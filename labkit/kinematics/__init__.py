@@ -5,6 +5,11 @@ frame A, a 4 x 4 homogeneous matrix, so that ``T_AC = T_AB @ T_BC``. ``T_06`` is
 the base frame (paper eq. 5), ``T_07`` the tool (eq. 7), ``T_BC`` a camera in the robot base.
 Batches lead: joints are ``(..., 6)``, poses ``(..., 4, 4)``.
 
+The compiled kernels use numba's fork-safe ``workqueue`` threading layer (set on import unless
+``NUMBA_THREADING_LAYER`` says otherwise), so a process may fork (``multiprocessing`` with the
+fork start method) after batched calls; long calls stop on Ctrl-C within a chunk (see
+:mod:`labkit.kinematics._kernels`).
+
 >>> from labkit.kinematics import SEED_ARM
 >>> import numpy as np
 >>> T_06 = SEED_ARM.fk([0.0, 0.5, 1.5, 0.0, 0.5, 0.0])

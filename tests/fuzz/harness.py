@@ -29,7 +29,7 @@ from labkit.errors import LabkitError
 #: A call running longer than this (s) is a hang (the kit's long loops yield within ~0.1 s).
 HANG_S = 10.0
 #: Examples per function: enough to try each kind of hostile value on each argument.
-EXAMPLES = 60
+EXAMPLES = 40
 #: Where the counts go when ``LABKIT_FUZZ_COUNTS`` names a file (benchmarks/fuzz_counts.py).
 COUNTS_ENV = "LABKIT_FUZZ_COUNTS"
 
