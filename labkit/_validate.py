@@ -52,13 +52,17 @@ def as_float_array(
     k = len(trailing)
     if arr.ndim < k or arr.shape[arr.ndim - k :] != trailing:
         raise ShapeError(f"expected {name} of shape {_shape_str(trailing)}, got {arr.shape}")
-    if finite and not np.isfinite(arr).all():
+    if not finite or not arr.size:
+        return arr
+    if np.abs(arr).max() <= (np.inf if max_abs is None else max_abs):  # one pass; NaN fails
+        return arr
+    if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise NonFiniteError(
             f"{name} contains NaN or infinity (first at index {tuple(int(i) for i in bad)}); "
             "check the values you computed it from"
         )
-    if finite and max_abs is not None and arr.size and np.abs(arr).max() > max_abs:
+    if max_abs is not None:
         bad = np.argwhere(np.abs(arr) > max_abs)[0]
         raise OutOfRangeError(
             f"{name} contains {arr[tuple(bad)]:.3g} (first at index {tuple(int(i) for i in bad)}), "

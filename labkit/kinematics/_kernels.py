@@ -79,7 +79,9 @@ os.register_at_fork(after_in_child=_reset_lock_in_child)
 def call_kernel(parallel_kernel, serial_kernel, rows: int, *args):
     """``parallel_kernel(*args)`` for ``rows >= PARALLEL_MIN_BATCH`` if no other thread is running
     a parallel kernel, else ``serial_kernel(*args)`` (the same code on one thread, same results)."""
-    if rows >= PARALLEL_MIN_BATCH and _PARALLEL_LOCK.acquire(blocking=False):
+    if rows < PARALLEL_MIN_BATCH:
+        return serial_kernel(*args)
+    if _PARALLEL_LOCK.acquire(blocking=False):
         try:
             _configure_numba()  # again: numba re-reads its config when NUMBA_* variables change
             return parallel_kernel(*args)
@@ -91,7 +93,11 @@ def call_kernel(parallel_kernel, serial_kernel, rows: int, *args):
 def run_batch(parallel_kernel, serial_kernel, n: int, args) -> None:
     """Run a kernel over rows ``0 .. n-1`` in chunks of :data:`CHUNK_SIZE` rows (between which
     KeyboardInterrupt is delivered); ``args(start, stop)`` gives its arguments for rows
-    ``start:stop``. Each chunk goes through :func:`call_kernel`."""
+    ``start:stop`` (``args(None, None)``: the whole arrays). Each chunk goes through
+    :func:`call_kernel`."""
+    if n <= CHUNK_SIZE:
+        call_kernel(parallel_kernel, serial_kernel, n, *args(None, None))
+        return
     for start in range(0, n, CHUNK_SIZE):
         stop = min(start + CHUNK_SIZE, n)
         call_kernel(parallel_kernel, serial_kernel, stop - start, *args(start, stop))
@@ -144,6 +150,9 @@ def _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
 def fk_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
     """FK of ``q`` (N, n) into ``out`` (N, 4, 4): the chain product of eq. (5), whose elements
     are eq. (6), times the tool matrix 6T7 when ``use_tool`` (eq. 7); each link is eq. (2)."""
+    if q.shape[0] < PARALLEL_MIN_BATCH:  # the one-pose path, without run_batch's overhead
+        _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)
+        return
     run_batch(
         _fk_batch_parallel,
         _fk_batch_serial,
@@ -212,6 +221,9 @@ def jacobian_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
     """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n), from the frames of the chain
     product of eqs. (5)-(7) (the flange of eq. 6, or the tool of eq. 7 when ``use_tool``):
     column j is ``(z_j x (o_n - o_j), z_j)`` for the revolute joint j."""
+    if q.shape[0] < PARALLEL_MIN_BATCH:  # the one-pose path, without run_batch's overhead
+        _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)
+        return
     run_batch(
         _jacobian_batch_parallel,
         _jacobian_batch_serial,

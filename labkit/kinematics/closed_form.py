@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from labkit.kinematics._kernels import run_batch
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, run_batch
 
 #: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
 #: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
@@ -270,6 +270,9 @@ def ik_batch(T, d1, d2, d3, d4, lo, hi):
     valid = np.empty((n, N_BRANCHES), dtype=np.bool_)
     within = np.empty((n, N_BRANCHES), dtype=np.bool_)
     err = np.empty(n, dtype=np.int8)
+    if n < PARALLEL_MIN_BATCH:  # the one-pose path, without run_batch's overhead
+        _ik_batch_serial(T, d1, d2, d3, d4, lo, hi, q, valid, within, err)
+        return q, valid, within, err
     run_batch(
         _ik_batch_parallel,
         _ik_batch_serial,
