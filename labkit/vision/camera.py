@@ -340,6 +340,11 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     eye = as_float_array(eye, "eye", (3,))
     target = as_float_array(target, "target", (3,))
     up = as_float_array(up, "up", (3,))
+    if eye.shape != (3,) or target.shape != (3,) or up.shape != (3,):
+        raise ShapeError(
+            f"look_at takes one eye, target and up vector (3,) each, got shapes {eye.shape}, "
+            f"{target.shape}, {up.shape}"
+        )
     z = target - eye
     if np.linalg.norm(z) < 1e-12:
         raise ConfigurationError("eye and target coincide; the viewing direction is undefined")
