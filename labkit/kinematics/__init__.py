@@ -9,6 +9,11 @@ arm's are lettered, with B for the base beside them (``T_BC`` the camera, ``T_BO
 Each name is one fixed pair of frames. Batches lead: joints are ``(..., 6)``, poses
 ``(..., 4, 4)``.
 
+The compiled kernels use numba's fork-safe ``workqueue`` threading layer (set on import unless
+``NUMBA_THREADING_LAYER`` says otherwise), so a process may fork (``multiprocessing`` with the
+fork start method) after batched calls; long calls stop on Ctrl-C within a chunk (see
+:mod:`labkit.kinematics._kernels`).
+
 >>> from labkit.kinematics import SEED_ARM
 >>> import numpy as np
 >>> T_06 = SEED_ARM.fk([0.0, 0.5, 1.5, 0.0, 0.5, 0.0])
