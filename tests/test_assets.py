@@ -48,6 +48,7 @@ def wheel(tmp_path_factory) -> Path:
     return whl
 
 
+@pytest.mark.slow
 def test_wheel_carries_the_assets(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())

@@ -14,6 +14,8 @@ from labkit.experiment.config import ExperimentConfig, trial_seed
 from labkit.experiment.runner import run_experiment
 from labkit.experiment.store import load_trials
 
+pytestmark = [pytest.mark.slow, pytest.mark.sim]
+
 SMALL = dict(trials=6, seed=3, calibration_poses=10, template_views=2, table1_trials=0)
 
 

@@ -16,6 +16,8 @@ import pytest
 from labkit.experiment.config import ExperimentConfig
 from labkit.experiment.runner import run_experiment
 
+pytestmark = [pytest.mark.slow, pytest.mark.sim]
+
 TINY = dict(trials=2, seed=1, calibration_poses=8, template_views=1, table1_trials=0)
 
 

@@ -14,6 +14,7 @@ def angle_diff(a, b):
     return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
+@pytest.mark.slow
 def test_round_trip_1e5_random_poses():
     q = arm.random_joints(100_000, seed=2024)
     T = arm.fk(q)
@@ -201,6 +202,7 @@ def test_theta6_from_eq21_equals_eq20_when_sin5_positive():
     assert angle_diff(th6_eq20, b[keep, 5]).max() < 1e-9
 
 
+@pytest.mark.slow
 @settings(max_examples=300, derandomize=True, deadline=None)
 @given(st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6))
 def test_round_trip_property(qs):

@@ -40,6 +40,7 @@ def test_same_seed_same_bits_and_batch_independent():
     np.testing.assert_array_equal(c.q, a.q[:7])
 
 
+@pytest.mark.slow
 def test_warm_start_converges_to_the_nearby_branch_quickly():
     q = arm.random_joints(500, seed=13, margin=0.1)
     q = q[np.abs(np.sin(q[:, 4])) > 0.2]

@@ -176,6 +176,7 @@ def test_the_compiled_wrap_is_wrap_angle_bit_for_bit():
     np.testing.assert_array_equal(compiled, wrap_angle(theta, include_upper=True))
 
 
+@pytest.mark.slow
 def test_the_compiled_orientation_error_is_rotvec_from_matrix():
     """numeric._pose_error (numba) takes the orientation error as log(R_t R^T), as
     rotvec_from_matrix does, near 0 and near half turns included."""

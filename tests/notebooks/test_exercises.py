@@ -55,6 +55,7 @@ def test_exercises_are_up_to_date():
     )
 
 
+@pytest.mark.slow
 def test_cli_check_reports_drift(tmp_path):
     src, dest = tmp_path / "notebooks", tmp_path / "exercises"
     src.mkdir()
@@ -139,6 +140,7 @@ WRONG = (
 )
 
 
+@pytest.mark.slow
 def test_grade_end_to_end(tmp_path):
     nb = _student_notebook(
         tmp_path / "student.ipynb",
@@ -180,6 +182,7 @@ def test_grade_end_to_end(tmp_path):
     assert not (tmp_path / "scratch.txt").exists()
 
 
+@pytest.mark.slow
 def test_grade_time_limit_and_missing_checks(tmp_path):
     nb = _student_notebook(
         tmp_path / "slow.ipynb",
@@ -200,6 +203,7 @@ def test_grade_time_limit_and_missing_checks(tmp_path):
     assert "TIMED OUT" in format_report(rep)
 
 
+@pytest.mark.slow
 def test_grade_a_generated_exercise_notebook():
     rep = grade_notebook(ROOT / "exercises" / "07_stereo_vision_and_depth_error.ipynb", timeout=120)
     assert not rep.timed_out

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from labkit.cli import main
 
 
@@ -14,6 +16,7 @@ def test_servo_json_has_the_issue_keys(capsys):
     assert data["final_error_px_max"] < 0.5
 
 
+@pytest.mark.slow
 def test_servo_error_options_reach_the_run(capsys):
     main(["servo", "--law", "ibvs", "--starts", "3", "--json"])
     a = json.loads(capsys.readouterr().out)
@@ -45,6 +48,7 @@ def test_servo_error_options_reach_the_run(capsys):
     )
 
 
+@pytest.mark.slow
 def test_servo_text_and_plot(tmp_path, capsys):
     path = tmp_path / "servo.png"
     assert main(["servo", "--law", "direct", "--starts", "2", "--plot", str(path)]) == 0

@@ -52,6 +52,7 @@ def _true_errors(sc, q):
     return px, m, deg
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("configuration", CONFIGS)
 @pytest.mark.parametrize("law", LAWS)
 def test_nominal_every_law_converges_from_99_percent_of_100_starts(law, configuration):
@@ -71,6 +72,7 @@ def test_nominal_every_law_converges_from_99_percent_of_100_starts(law, configur
     assert np.median(res.error_px[0]) > 50  # the starts are not trivially close
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("focal", [-0.2, 0.2])
 @pytest.mark.parametrize("depth", [0.5, 2.0])
 def test_ibvs_is_robust_to_focal_and_depth_errors(focal, depth):

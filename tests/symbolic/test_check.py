@@ -28,6 +28,7 @@ def verdicts():
     return {v.key: v for v in check_paper()}
 
 
+@pytest.mark.slow
 def test_errata_are_exactly_the_known_set(verdicts):
     found = {k for k, v in verdicts.items() if v.status == "erratum"}
     assert found == set(KNOWN_ERRATA)
@@ -91,6 +92,7 @@ def test_a_wrong_angle_formula_and_a_wrong_flip_are_errata():
     assert check_item(recs["13:theta3"]).status == "erratum"
 
 
+@pytest.mark.slow
 def test_an_altered_transcription_changes_only_its_own_verdict(verdicts):
     recs = altered("6:pz", "s2*d2", "s3*d2")
     new = {v.key: v.status for v in check_paper(recs)}
@@ -98,6 +100,7 @@ def test_an_altered_transcription_changes_only_its_own_verdict(verdicts):
     assert changed == {"6:pz"}
 
 
+@pytest.mark.slow
 def test_verdicts_are_the_same_on_every_run(verdicts):
     check._env.cache_clear()
     again = check._check_all.__wrapped__(tuple(PRINTED))

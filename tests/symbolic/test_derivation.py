@@ -108,6 +108,7 @@ def test_ik_expressions_and_latex():
     assert st.eq == "6" and "c_{1}" in st.latex() and st._repr_latex_().startswith("$")
 
 
+@pytest.mark.slow
 def test_the_four_theta2_values():
     q = np.array([0.4, 0.5, 1.3, 0.2, 0.7, -0.3])
     T = SEED_ARM.fk(q)

@@ -34,6 +34,7 @@ def _board_views(dist=None, n=9, seed=0):
     return views
 
 
+@pytest.mark.slow
 def test_intrinsics_recover_focal_length():
     cal = lv.calibrate_intrinsics(_board_views(), flags=cv2.CALIB_FIX_K3)
     assert abs(cal.K[0, 0] / K_TRUE[0, 0] - 1) < 0.005
@@ -42,6 +43,7 @@ def test_intrinsics_recover_focal_length():
     assert cal.rms < 0.3 and len(cal.used) == 9
 
 
+@pytest.mark.slow
 def test_intrinsics_with_distortion():
     dist = np.array([-0.15, 0.05, 0.0, 0.0, 0.0])
     cal = lv.calibrate_intrinsics(

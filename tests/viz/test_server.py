@@ -72,6 +72,7 @@ def test_a_dead_server_is_reported_not_waited_for():
     assert server_children() == []
 
 
+@pytest.mark.slow
 def test_server_ends_when_its_kernel_dies_without_atexit():
     code = textwrap.dedent("""
         import os
