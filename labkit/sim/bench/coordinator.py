@@ -11,7 +11,9 @@ process of its own, as the paper's three do:
 and to the rig's I/O for the camera, the gripper and the clock. The sequence (section 4.1):
 
 ``POWER_ON -> LOOK -> DETECT -> PLAN -> APPROACH -> DESCEND -> GRASP -> LIFT -> TRANSPORT ->
-RELEASE -> HOME -> DONE``; any state may end in ``FAILED`` with a :class:`Failure`.
+RELEASE -> HOME -> DONE``; any state may end in ``FAILED`` with a :class:`Failure`. The state
+machine itself (states with their times, the task's time budget, failure and recovery, and the
+line between a physical failure and a bug) is :class:`labkit.sim.task.StateMachine`.
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ from typing import Protocol
 
 import numpy as np
 
-from labkit.errors import LabkitError, TrajectoryError, UnreachableError
+from labkit.errors import NonFiniteError, ShapeError, TrajectoryError, UnreachableError
 from labkit.sim.bench.controller import ArmController, down_pose
 from labkit.sim.bench.gripper import FINGER_MAX_OPENING
-from labkit.sim.task import Abort
+from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
 
 __all__ = ["State", "Failure", "PickReport", "Coordinator"]
 
@@ -61,7 +63,8 @@ class State(str, Enum):
 
 
 class Failure(str, Enum):
-    """Why a pick failed. The controller detects the first six; the scorer adds the rest."""
+    """Why a pick failed. The controller detects the first six; the scorer adds the three after
+    them (:class:`labkit.sim.task.ScoreFailure`); ``error`` is a bug (:mod:`labkit.sim.task`)."""
 
     NOT_DETECTED = "not_detected"  # no recognised target in the image
     UNREACHABLE = "unreachable"  # no IK branch or no feasible trajectory
@@ -72,6 +75,7 @@ class Failure(str, Enum):
     DROPPED = "dropped"  # held at lift, not in the bin at the end (scorer)
     WRONG_OBJECT = "wrong_object"  # something other than a target pepper went to the bin (scorer)
     NOT_DELIVERED = "not_delivered"  # the controller thinks it succeeded, the bin says no (scorer)
+    ERROR = ERROR  # an exception that is not a physical impossibility: a bug (see the traceback)
 
 
 #: Height of the pre-grasp pose above the grasp (m) and of the lift.
@@ -109,15 +113,9 @@ TASK_TIMEOUT = 30.0
 
 
 @dataclass
-class PickReport:
-    """What the coordinator did: the states it passed through, its verdict and its timings."""
+class PickReport(TaskReport):
+    """What the coordinator did (:class:`labkit.sim.task.TaskReport`) and its timings (simulated s)."""
 
-    success: bool = False
-    failure: Failure | None = None
-    detail: str = ""
-    states: list = field(default_factory=list)
-    target: object | None = None
-    n_detections: int = 0
     t_motion_start: float | None = None
     t_grasped: float | None = None
     t_lift_start: float | None = None
@@ -140,8 +138,8 @@ class PickReport:
         return self.t_released - self.t_lift_start
 
 
-class Coordinator:
-    """Runs one pick.
+class Coordinator(StateMachine):
+    """Runs one pick (:meth:`run`, from :class:`labkit.sim.task.StateMachine`).
 
     Parameters
     ----------
@@ -150,11 +148,17 @@ class Coordinator:
         Usually :class:`labkit.sim.bench.perception.VisionSystem`.
     layout : BenchLayout
     controller : ArmController, optional
+        The arm controller (default: one on ``io`` with the seed arm's model).
     closed_loop : bool
         Look-then-move (False, the paper's section 4.1) or, after the approach, close the loop on
         the image (:meth:`_servo`): the marker on the gripper is driven to where it must appear
         when the tool is right above the target, both seen by the same camera.
     """
+
+    State = State
+    Failure = Failure
+    Report = PickReport
+    timeout_s = TASK_TIMEOUT
 
     def __init__(
         self, io, vision, layout, controller: ArmController | None = None, closed_loop: bool = False
@@ -162,37 +166,14 @@ class Coordinator:
         self.io = io
         self.vision = vision
         self.layout = layout
-        self.arm = controller if controller is not None else ArmController(io)
+        self.controller = controller if controller is not None else ArmController(io)
         self.closed_loop = bool(closed_loop)
-
-    def _enter(self, rep: PickReport, state: State) -> None:
-        rep.states.append((state.value, round(self.io.time, 6)))
-        if self.io.time > TASK_TIMEOUT and state not in (State.DONE, State.FAILED):
-            raise Abort(Failure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}")
-
-    def pick(self) -> PickReport:
-        rep = PickReport()
-        try:
-            try:
-                self._pick(rep)
-            except LabkitError as exc:  # a plan that cannot be made (limits, reach, path)
-                raise Abort(Failure.UNREACHABLE, f"{type(exc).__name__}: {exc}") from None
-            rep.success = True
-            self._enter(rep, State.DONE)
-        except Abort as a:
-            rep.failure, rep.detail = a.failure, a.detail
-            rep.states.append((State.FAILED.value, round(self.io.time, 6)))
-            self._recover()
-        return rep
 
     def _recover(self) -> None:
         """Open the hand and go home, whatever happened (best effort)."""
-        try:
-            self.io.grip(FINGER_MAX_OPENING)
-            self.io.wait(RELEASE_TIME)
-            self.arm.move_joints(self.layout.home)
-        except LabkitError:
-            pass
+        self.io.grip(FINGER_MAX_OPENING)
+        self.io.wait(RELEASE_TIME)
+        self.controller.move_joints(self.layout.home)
 
     def _look(self, what: str):
         """A camera frame, asking again up to :data:`MAX_LOOKS` times if frames are dropped."""
@@ -212,18 +193,19 @@ class Coordinator:
                 f"tracking lost during {what} ({result.max_tracking_error:.3f} rad)",
             )
 
-    def _pick(self, rep: PickReport) -> None:
+    def _run(self, rep: PickReport) -> None:
         io, L = self.io, self.layout
-        self._enter(rep, State.POWER_ON)
+        self._enter(State.POWER_ON)
         io.grip(FINGER_MAX_OPENING)
-        self._enter(rep, State.LOOK)
+        self._enter(State.LOOK)
         image = self._look("the picture of the table")
-        self._enter(rep, State.DETECT)
+        self._enter(State.DETECT)
         targets = self.vision.targets(image)
+        _check_detections(targets)
         rep.n_detections = len(targets)
         if not targets:
             raise Abort(Failure.NOT_DETECTED, "no pepper recognised in the image")
-        self._enter(rep, State.PLAN)
+        self._enter(State.PLAN)
         plan = None
         why = ""
         # the first target the arm can reach whose fingers come down clear of its neighbours;
@@ -245,17 +227,17 @@ class Coordinator:
             raise Abort(Failure.UNREACHABLE, why)
         q_pre, T_grasp, T_lift, q_release = plan
         rep.t_motion_start = io.time
-        self._enter(rep, State.APPROACH)
-        self._move(self.arm.move_joints(q_pre), "the approach")
+        self._enter(State.APPROACH)
+        self._move(self.controller.move_joints(q_pre), "the approach")
         if self.closed_loop:
-            self._enter(rep, State.SERVO)
+            self._enter(State.SERVO)
             T_grasp = self._servo(rep, T_grasp)
-        self._enter(rep, State.DESCEND)
+        self._enter(State.DESCEND)
         try:
-            self._move(self.arm.move_line(T_grasp), "the descent")
+            self._move(self.controller.move_line(T_grasp), "the descent")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
-        self._enter(rep, State.GRASP)
+        self._enter(State.GRASP)
         io.grip(0.0)
         io.wait(GRIP_TIME)
         gap = float(io.fingers().sum())  # the distance between the fingers' faces
@@ -266,15 +248,15 @@ class Coordinator:
                 f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them",
             )
         rep.t_grasped = io.time
-        self._enter(rep, State.LIFT)
+        self._enter(State.LIFT)
         rep.t_lift_start = io.time
         try:
-            self._move(self.arm.move_line(T_lift), "the lift")
+            self._move(self.controller.move_line(T_lift), "the lift")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"lift: {exc}") from None
-        self._enter(rep, State.TRANSPORT)
-        self._move(self.arm.move_joints(q_release), "the transport")
-        self._enter(rep, State.RELEASE)
+        self._enter(State.TRANSPORT)
+        self._move(self.controller.move_joints(q_release), "the transport")
+        self._enter(State.RELEASE)
         io.grip(FINGER_MAX_OPENING)
         io.wait(RELEASE_TIME)
         for _ in range(RELEASE_RETRIES):  # a finger that did not open: nudge it shut and open again
@@ -290,8 +272,8 @@ class Coordinator:
                 f"a finger is stuck at {1000 * io.fingers().min():.1f} mm over the bin",
             )
         rep.t_released = io.time
-        self._enter(rep, State.HOME)
-        self._move(self.arm.move_joints(L.home), "the return home")
+        self._enter(State.HOME)
+        self._move(self.controller.move_joints(L.home), "the return home")
 
     def _servo(self, rep: PickReport, T_grasp) -> np.ndarray:
         """Close the loop on the image at the pre-grasp pose; returns the corrected grasp pose.
@@ -313,7 +295,7 @@ class Coordinator:
         # the pepper's point as this camera sees it, and where the marker belongs above it
         p_target = det.position
         for it in range(SERVO_MAX_ITER):
-            T_now = self.arm.tool_pose()
+            T_now = self.controller.tool_pose()
             m_B_fk = T_now[:3, :3] @ MARKER_IN_TOOL + T_now[:3, 3]
             goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_now[:3, 3])
             uv = marker_pixel(self._look("the servo's picture"), MARKER_HSV, rgb=True)
@@ -336,10 +318,10 @@ class Coordinator:
             T_next = T_now.copy()
             T_next[:3, 3] += step
             try:
-                self._move(self.arm.move_to_pose(T_next), "the servo")
+                self._move(self.controller.move_to_pose(T_next), "the servo")
             except UnreachableError as exc:
                 raise Abort(Failure.UNREACHABLE, f"servo: {exc}") from None
-        T_now = self.arm.tool_pose()
+        T_now = self.controller.tool_pose()
         T_new = T_grasp.copy()
         T_new[:2, 3] = T_now[:2, 3]
         return T_new
@@ -357,7 +339,7 @@ class Coordinator:
             def marker_outward(
                 q,
             ):  # the servo must see the marker: hold it away from the robot, other things equal
-                T = self.arm.arm.fk_tool(q)
+                T = self.controller.arm.fk_tool(q)
                 m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
                 return -MARKER_PREFERENCE_S * float(
                     m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir))
@@ -373,11 +355,11 @@ class Coordinator:
                 down_pose(x, y, z + LIFT_HEIGHT, yaw),
             ]
             try:
-                qs = self.arm.joints_along(poses, q_now, prefer)
+                qs = self.controller.joints_along(poses, q_now, prefer)
             except UnreachableError as exc:
                 why = str(exc)
                 continue
-            cost = float((np.abs(qs[0] - q_now) / self.arm.arm.v_max).max()) + (
+            cost = float((np.abs(qs[0] - q_now) / self.controller.arm.v_max).max()) + (
                 0.0 if prefer is None else prefer(qs[0])
             )
             if best is None or cost < best[0]:
@@ -391,13 +373,34 @@ class Coordinator:
         best_rel, why = None, ""
         for yaw in np.linspace(-np.pi, np.pi, RELEASE_YAWS, endpoint=False):
             try:
-                q = self.arm.joints_for(down_pose(cx, cy, L.table_z + RELEASE_HEIGHT, yaw), q_lift)
+                q = self.controller.joints_for(
+                    down_pose(cx, cy, L.table_z + RELEASE_HEIGHT, yaw), q_lift
+                )
             except UnreachableError as exc:
                 why = str(exc)
                 continue
-            cost = float((np.abs(q - q_lift) / self.arm.arm.v_max).max())
+            cost = float((np.abs(q - q_lift) / self.controller.arm.v_max).max())
             if best_rel is None or cost < best_rel[0]:
                 best_rel = (cost, q)
         if best_rel is None:
             raise UnreachableError(f"the bin: {why}")
         return q_pre, T_grasp, T_lift, best_rel[1]
+
+
+def _check_detections(dets) -> None:
+    """What the vision hands over must be usable: a finite position (3,) and yaw for each target.
+
+    Raises :class:`labkit.errors.NonFiniteError` (or :class:`~labkit.errors.ShapeError`) -- a bug
+    in the vision, which the trial records as ``error``, never as a physical failure.
+    """
+    for d in dets:
+        pos = np.asarray(d.position, dtype=np.float64)
+        if pos.shape != (3,):
+            raise ShapeError(
+                f"the vision reported a target position of shape {pos.shape}, not (3,)"
+            )
+        if not (np.isfinite(pos).all() and np.isfinite(d.yaw)):
+            raise NonFiniteError(
+                f"the vision reported a target at {pos.tolist()} m, yaw {d.yaw}: not finite; "
+                "fix the vision (a division by zero, an empty region?)"
+            )

@@ -14,6 +14,7 @@ trial)::
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -22,13 +23,13 @@ import numpy as np
 from labkit._validate import as_seed
 from labkit.kinematics.rotations import angle_between
 from labkit.sim.bench.calibrate import self_calibrate, train_templates_in_rig
-from labkit.sim.bench.coordinator import Coordinator, Failure
+from labkit.sim.bench.coordinator import Coordinator
 from labkit.sim.bench.faults import N_DISTRACTORS, Faults
 from labkit.sim.bench.layout import DEFAULT_LAYOUT, BenchLayout
 from labkit.sim.bench.perception import VisionSystem
 from labkit.sim.bench.world import BenchWorld, RigIO
 from labkit.sim.produce import sample_layout
-from labkit.sim.task import TrialResult
+from labkit.sim.task import TrialResult, error_result, score
 
 __all__ = ["RigSetup", "BenchRig", "SETTLE_AFTER_S"]
 
@@ -163,10 +164,33 @@ class BenchRig:
         n_d = N_DISTRACTORS if self.faults.n_distractors is None else self.faults.n_distractors
         return sample_layout(rng, self.layout.pick_area, N_TARGETS, n_d)
 
-    def run_trial(self, seed: int, trial: int | None = None, recorder=None) -> TrialResult:
-        """Lay scene ``seed``, pick once, score. The same seed gives the same result bit for bit."""
+    def run_trial(
+        self, seed: int, trial: int | None = None, recorder=None, coordinator=None
+    ) -> TrialResult:
+        """Lay scene ``seed``, pick once, score. The same seed gives the same result bit for bit.
+
+        Parameters
+        ----------
+        seed : int
+            The scene's seed (and the seed of its faults' random draws).
+        trial : int, optional
+            The trial's number in an experiment (default: the seed).
+        recorder : labkit.sim.record.Recorder, optional
+        coordinator : callable, optional
+            ``coordinator(io, vision, layout)`` makes the state machine that picks
+            (:class:`labkit.sim.task.StateMachine`; default :class:`Coordinator`, closed loop if
+            the rig is). It gets only the rig's I/O, the vision system and the layout.
+
+        Returns
+        -------
+        TrialResult
+            Scored by :func:`labkit.sim.task.score` from the world's truth. A trial that raised
+            anything but a physical impossibility has failure ``"error"`` and the traceback.
+        """
         t_wall = time.perf_counter()
         items = self.scene(seed)
+        if coordinator is None:
+            coordinator = functools.partial(Coordinator, closed_loop=self.closed_loop)
         self.world.hue_shift_deg = self.faults.colour_shift_deg
         self.world.reset(items)
         if self.faults.dropped_frames > 0:
@@ -180,47 +204,44 @@ class BenchRig:
             ).astype(np.uint8)
         if recorder is not None:
             recorder.attach(self.world, self.io)
-        self.io.wait(SETTLE_BEFORE_S)
-        self.world.sleep_resting_items()
-        t0 = self.io.time
-        rep = Coordinator(self.io, self.vision, self.layout, closed_loop=self.closed_loop).pick()
-        self.io.wait(SETTLE_AFTER_S)
-        t_sim = self.io.time - t0
-        # -- scoring from the ground truth -------------------------------------------------------
-        in_bin = [i for i in range(len(items)) if self.world.in_bin(i)]
-        targets_in = [i for i in in_bin if items[i].spec.target]
-        failure = rep.failure.value if rep.failure else None
-        success = rep.success and len(in_bin) == 1 and len(targets_in) == 1
-        if rep.success and not success:
-            if any(not items[i].spec.target for i in in_bin):
-                failure = Failure.WRONG_OBJECT.value
-            elif rep.t_grasped is not None and not in_bin:
-                failure = Failure.DROPPED.value
-            else:
-                failure = Failure.NOT_DELIVERED.value
-        pos_err = None
-        if rep.target is not None:
-            truth = np.array([[it.x, it.y] for it in items])
-            pos_err = float(1000 * np.min(np.linalg.norm(truth - rep.target.position[:2], axis=1)))
-        if recorder is not None:
-            recorder.detach()
-        return TrialResult(
-            trial=int(seed if trial is None else trial),
-            seed=int(seed),
-            success=bool(success),
-            failure=failure,
-            move_to_target_s=rep.move_to_target_s,
-            target_to_station_s=rep.target_to_station_s,
-            detail=rep.detail,
-            n_detections=rep.n_detections,
-            target_kind=None
-            if rep.target is None
-            else rep.target.colour + "_" + str(rep.target.kind),
-            position_error_mm=pos_err,
-            sim_time_s=t_sim,
-            wall_time_s=time.perf_counter() - t_wall,
-            states=rep.states,
-        )
+        try:
+            self.io.wait(SETTLE_BEFORE_S)
+            self.world.sleep_resting_items()
+            t0 = self.io.time
+            rep = coordinator(self.io, self.vision, self.layout).run()
+            self.io.wait(SETTLE_AFTER_S)
+            t_sim = self.io.time - t0
+            # -- scoring from the ground truth ---------------------------------------------------
+            outcome = score(self.world.truth(), rep)
+            pos_err = None
+            if rep.target is not None:
+                truth = np.array([[it.x, it.y] for it in items])
+                pos_err = float(
+                    1000 * np.min(np.linalg.norm(truth - rep.target.position[:2], axis=1))
+                )
+            kind = None if rep.target is None else f"{rep.target.colour}_{rep.target.kind}"
+            result = TrialResult(
+                trial=int(seed if trial is None else trial),
+                seed=int(seed),
+                success=outcome.success,
+                failure=outcome.failure,
+                move_to_target_s=rep.move_to_target_s,
+                target_to_station_s=rep.target_to_station_s,
+                detail=rep.detail,
+                n_detections=rep.n_detections,
+                target_kind=kind,
+                position_error_mm=pos_err,
+                sim_time_s=t_sim,
+                wall_time_s=time.perf_counter() - t_wall,
+                states=rep.states,
+                traceback=rep.traceback,
+            )
+        except Exception as exc:  # noqa: BLE001 - a bug outside the coordinator: recorded, not hidden
+            result = error_result(seed, trial, exc, time.perf_counter() - t_wall)
+        finally:
+            if recorder is not None:
+                recorder.detach()
+        return result
 
     def close(self) -> None:
         self.world.close()

@@ -43,6 +43,7 @@ from labkit.sim.bench.layout import (
 )
 from labkit.sim.client import TIME_STEP, SimIO, Simulation
 from labkit.sim.produce import Placed
+from labkit.sim.task import Truth
 from labkit.vision.camera import (
     PinholeCamera,
     camera_from_pybullet,
@@ -77,6 +78,11 @@ SOLVER_RESIDUAL = 1e-5
 #: Friction of fingers and produce (rubber pads on waxy skin).
 FINGER_FRICTION = 1.2
 PRODUCE_FRICTION = 0.8
+#: Ground truth for the scorer: an item whose centre is this far (m) above where it rests on the
+#: table has been lifted clear of it (one lying on another rises by at most that one's diameter,
+#: 68 mm for a tomato; the pick lifts by 140 mm), looked at this often (simulated s).
+LIFTED_CLEARANCE = 0.08
+LIFTED_CHECK_S = 0.1
 
 
 _ZERO6 = [0.0] * 6
@@ -123,6 +129,8 @@ class BenchWorld:
     hue_shift_deg: float = field(init=False, default=0.0)
     drop_probability: float = field(init=False, default=0.0)
     drop_rng: object = field(init=False, default=None)
+    #: Ground truth: indices of the items lifted clear of the table since the last reset.
+    lifted: set = field(init=False, default_factory=set)
 
     def __post_init__(self):
         self.sim = Simulation(gui=self.gui)
@@ -235,6 +243,8 @@ class BenchWorld:
         self.items = []
         for it in items or []:
             self.items.append(_Item(it, self._make_produce(it)))
+        self.lifted = set()
+        self._next_lifted_check = 0
         self._apply_commands()
 
     def _make_bin(self) -> int:
@@ -357,6 +367,18 @@ class BenchWorld:
                 n += 1
         return n
 
+    def watch(self) -> None:
+        """The world's own bookkeeping after a control tick (:class:`RigIO` calls it): every
+        :data:`LIFTED_CHECK_S`, note the items lifted clear of the table (:attr:`lifted`, for the
+        scorer only; it only reads poses, so the physics is untouched)."""
+        if self.sim.steps < self._next_lifted_check:
+            return
+        self._next_lifted_check = self.sim.steps + int(round(LIFTED_CHECK_S / self.sim.time_step))
+        rest_z = self.T_WB[2, 3] + self.layout.table_z + LIFTED_CLEARANCE
+        for i, it in enumerate(self.items):
+            if self.sim.p.getBasePositionAndOrientation(it.body)[0][2] > rest_z + it.placed.radius:
+                self.lifted.add(i)
+
     def joint_readings(self) -> np.ndarray:
         return np.array([s[0] for s in self._arm_states()])
 
@@ -437,6 +459,15 @@ class BenchWorld:
         cx, cy = L.bin_centre
         return abs(x - cx) < L.bin_half and abs(y - cy) < L.bin_half and z < L.table_z + L.bin_wall
 
+    def truth(self) -> Truth:
+        """The scorer's view of the trial now (:func:`labkit.sim.task.score`): the items in the
+        bin, the target peppers, and the items lifted clear of the table since the reset."""
+        return Truth(
+            delivered=[i for i in range(len(self.items)) if self.in_bin(i)],
+            targets=[i for i, it in enumerate(self.items) if it.placed.spec.target],
+            taken=self.lifted,
+        )
+
     def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> int:
         pts = self.sim.p.getContactPoints(bodyA=body_a, bodyB=body_b)
         return sum(1 for c in pts if link_a is None or c[3] == link_a)
@@ -467,6 +498,7 @@ class RigIO(SimIO):
         if w.sim.steps >= self._next_sleep_check:
             self._next_sleep_check = w.sim.steps + int(round(SLEEP_CHECK_S / TIME_STEP))
             w.sleep_resting_items(away_from_hand=True)
+        w.watch()
         super()._after_tick()
 
     def capture(self) -> np.ndarray | None:

@@ -37,10 +37,10 @@ from enum import Enum
 
 import numpy as np
 
-from labkit.errors import ConfigurationError
+from labkit.errors import ConfigurationError, NonFiniteError
 from labkit.kinematics.trajectory import trapezoidal
 from labkit.sim.greenhouse.layout import R_GC
-from labkit.sim.task import Abort
+from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
 
 __all__ = [
     "GreenhouseState",
@@ -67,7 +67,9 @@ class GreenhouseState(str, Enum):
 
 class GreenhouseFailure(str, Enum):
     """Why a greenhouse pick failed (the bench's :class:`~labkit.sim.bench.coordinator.Failure`
-    names, and the gantry's own)."""
+    names, and the gantry's own). The scorer (:func:`labkit.sim.task.score`) adds
+    ``not_delivered`` and ``dropped``; it has no ``wrong_object`` here, where every pepper is a
+    target. ``error`` is a bug (:mod:`labkit.sim.task`)."""
 
     NOT_DETECTED = "not_detected"  # no pepper seen by both cameras
     OCCLUDED = "occluded"  # peppers seen, but no stem can be trusted (leaves, image border)
@@ -77,6 +79,7 @@ class GreenhouseFailure(str, Enum):
     CUT_MISSED = "cut_missed"  # the pruner closed, the pepper still hangs there
     DROPPED = "dropped"  # the pepper came free but the tray did not receive it
     NOT_DELIVERED = "not_delivered"  # the controller thinks it succeeded, the tray says no (scorer)
+    ERROR = ERROR  # an exception that is not a physical impossibility: a bug (see the traceback)
 
 
 #: Visual feedback: gain per look, convergence thresholds, looks allowed.
@@ -127,15 +130,10 @@ TASK_TIMEOUT = 40.0
 
 
 @dataclass
-class GreenhouseReport:
-    """What the coordinator did: states passed, verdict, timings, the feedback loop's history."""
+class GreenhouseReport(TaskReport):
+    """What the coordinator did (:class:`labkit.sim.task.TaskReport`): timings (simulated s) and
+    the feedback loop's history."""
 
-    success: bool = False
-    failure: GreenhouseFailure | None = None
-    detail: str = ""
-    states: list = field(default_factory=list)
-    target: object | None = None
-    n_detections: int = 0
     looks: int = 0
     #: Image error (u, v in px; Z in m) after each look of the feedback loop.
     errors: list = field(default_factory=list)
@@ -236,8 +234,8 @@ class GantryController:
         )
 
 
-class GreenhouseCoordinator:
-    """Runs one greenhouse pick.
+class GreenhouseCoordinator(StateMachine):
+    """Runs one greenhouse pick (:meth:`run`, from :class:`labkit.sim.task.StateMachine`).
 
     Parameters
     ----------
@@ -246,6 +244,11 @@ class GreenhouseCoordinator:
     layout : GreenhouseLayout
     gantry : GantryController, optional
     """
+
+    State = GreenhouseState
+    Failure = GreenhouseFailure
+    Report = GreenhouseReport
+    timeout_s = TASK_TIMEOUT
 
     def __init__(self, io, vision, layout, gantry: GantryController | None = None):
         self.io = io
@@ -278,28 +281,6 @@ class GreenhouseCoordinator:
         return np.array([uv[0], uv[1], P[2]])
 
     # -- the state machine ----------------------------------------------------------------------
-    def _enter(self, rep: GreenhouseReport, state: GreenhouseState) -> None:
-        rep.states.append((state.value, round(self.io.time, 6)))
-        if self.io.time > TASK_TIMEOUT and state not in (
-            GreenhouseState.DONE,
-            GreenhouseState.FAILED,
-        ):
-            raise Abort(
-                GreenhouseFailure.TIMEOUT, f"task exceeded {TASK_TIMEOUT} s in state {state.value}"
-            )
-
-    def pick(self) -> GreenhouseReport:
-        rep = GreenhouseReport()
-        try:
-            self._pick(rep)
-            rep.success = True
-            self._enter(rep, GreenhouseState.DONE)
-        except Abort as a:
-            rep.failure, rep.detail = a.failure, a.detail
-            rep.states.append((GreenhouseState.FAILED.value, round(self.io.time, 6)))
-            self._recover()
-        return rep
-
     def _recover(self) -> None:
         """Open the pruner, retract it and go home (best effort)."""
         self.gantry.on_tick = None
@@ -310,7 +291,9 @@ class GreenhouseCoordinator:
     def _look(self):
         left, right = self.io.capture_pair()
         axes = self.io.axes()
-        return self.vision.detect(left, right), axes
+        dets = self.vision.detect(left, right)
+        _check_detections(dets)
+        return dets, axes
 
     def _check(self, move: GantryMove, what: str) -> None:
         if not move.ok:
@@ -319,18 +302,18 @@ class GreenhouseCoordinator:
                 f"tracking lost during {what} ({1000 * move.max_tracking_error:.1f} mm)",
             )
 
-    def _pick(self, rep: GreenhouseReport) -> None:
+    def _run(self, rep: GreenhouseReport) -> None:
         io, L = self.io, self.layout
         S = GreenhouseState
-        self._enter(rep, S.POWER_ON)
+        self._enter(S.POWER_ON)
         io.cutter(False)
-        self._enter(rep, S.LOOK)
+        self._enter(S.LOOK)
         dets, axes = self._look()
-        self._enter(rep, S.DETECT)
+        self._enter(S.DETECT)
         rep.n_detections = len(dets)
         if not dets:
             raise Abort(GreenhouseFailure.NOT_DETECTED, "no pepper seen by both cameras")
-        self._enter(rep, S.SELECT)
+        self._enter(S.SELECT)
         cands = []
         for d in dets:
             stem_G = self.gantry_from_camera(self.stem_estimate(d), axes)
@@ -355,7 +338,7 @@ class GreenhouseCoordinator:
                 f"{np.round(1000 * goal).astype(int).tolist()} mm, outside the working range",
             )
         rep.t_motion_start = io.time
-        self._enter(rep, S.TRACK)
+        self._enter(S.TRACK)
         why: list[Abort] = []
         tracked = False
         for unreachable, _, _, _, stem_G, det in cands:
@@ -374,14 +357,14 @@ class GreenhouseCoordinator:
         if not tracked:
             raise Abort(why[0].failure, "; ".join(x.detail for x in why))
         rep.stem_G = stem_G
-        self._enter(rep, S.CUT)
+        self._enter(S.CUT)
         self._check(self.gantry.stroke_to(L.stroke), "the forward stroke")
         w0 = self._mean_weight(0.05)
         io.cutter(True)
         rep.t_cut = io.time
         io.wait(CUT_TIME)
         io.cutter(False)
-        self._enter(rep, S.COLLECT)
+        self._enter(S.COLLECT)
         monitor = _LoadCell(io, w0)
         self.gantry.on_tick = monitor.tick
         self._check(self.gantry.stroke_to(0.0), "the return stroke")
@@ -404,7 +387,7 @@ class GreenhouseCoordinator:
             )
         rep.t_collected = monitor.arrived
         rep.weight_gain = monitor.level() - w0
-        self._enter(rep, S.HOME)
+        self._enter(S.HOME)
         self._check(self.gantry.move_to(L.home), "the return home")
 
     def stem_estimate(self, det) -> np.ndarray:
@@ -549,3 +532,16 @@ class _LoadCell:
         s = np.convolve(w, np.ones(k) / k, mode="valid")
         if s.min() - self.baseline > MIN_PEPPER_WEIGHT and s.max() - s.min() < WEIGHT_STEADY:
             self.arrived = self.io.time  # confirmed now (it has been steady for WEIGHT_WINDOW)
+
+
+def _check_detections(dets) -> None:
+    """What the vision hands over must be usable: finite positions and stems (3,) in the left
+    camera's frame. Raises :class:`labkit.errors.NonFiniteError` -- a bug in the vision, which the
+    trial records as ``error``, never as a physical failure (a NaN stem is "out of range")."""
+    for d in dets:
+        pos, stem = np.asarray(d.position, np.float64), np.asarray(d.stem, np.float64)
+        if pos.shape != (3,) or stem.shape != (3,) or not np.isfinite([pos, stem]).all():
+            raise NonFiniteError(
+                f"the vision reported a {d.colour} pepper at {pos.tolist()} m, stem "
+                f"{stem.tolist()} m: not three finite numbers each; fix the vision"
+            )

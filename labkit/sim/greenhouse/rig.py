@@ -22,12 +22,12 @@ import time
 import numpy as np
 
 from labkit.errors import CalibrationError, ConfigurationError
-from labkit.sim.greenhouse.control import GreenhouseCoordinator, GreenhouseFailure
+from labkit.sim.greenhouse.control import GreenhouseCoordinator
 from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, R_GC, GreenhouseLayout, sample_scene
 from labkit.sim.greenhouse.vision import StereoVision
 from labkit.sim.greenhouse.world import GreenhouseIO, GreenhouseWorld
 from labkit.sim.record import Recorder, load_recording
-from labkit.sim.task import TrialResult
+from labkit.sim.task import TrialResult, error_result, score
 
 __all__ = ["GreenhouseRig", "GreenhouseRecorder", "guarded_trials", "load_greenhouse_recording"]
 
@@ -120,51 +120,66 @@ class GreenhouseRig:
     def scene(self, seed: int):
         return sample_scene(seed, self.layout)
 
-    def run_trial(self, seed: int, trial: int | None = None, recorder=None) -> TrialResult:
-        """Hang scene ``seed``, pick once, score. The same seed gives the same result bit for bit."""
+    def run_trial(
+        self, seed: int, trial: int | None = None, recorder=None, coordinator=None
+    ) -> TrialResult:
+        """Hang scene ``seed``, pick once, score. The same seed gives the same result bit for bit.
+
+        Parameters
+        ----------
+        seed : int
+        trial : int, optional
+            The trial's number (default: the seed).
+        recorder : GreenhouseRecorder, optional
+        coordinator : callable, optional
+            ``coordinator(io, vision, layout)`` makes the state machine that picks (default
+            :class:`GreenhouseCoordinator`).
+
+        Returns
+        -------
+        TrialResult
+            Scored by :func:`labkit.sim.task.score` from the world's truth. A trial that raised
+            anything but a physical impossibility has failure ``"error"`` and the traceback.
+        """
         t_wall = time.perf_counter()
         scene = self.scene(seed)
+        if coordinator is None:
+            coordinator = GreenhouseCoordinator
         self.world.reset(scene)
         if recorder is not None:
             recorder.attach(self.world, self.io)
-        self.io.wait(SETTLE_BEFORE_S)
-        t0 = self.io.time
-        rep = GreenhouseCoordinator(self.io, self.vision, self.layout).pick()
-        self.io.wait(SETTLE_AFTER_S)
-        t_sim = self.io.time - t0
-        # -- scoring from the ground truth -------------------------------------------------------
-        w = self.world
-        cut = [i for i, p in enumerate(w.peppers) if p.stem is None]
-        in_tray = [i for i in range(len(w.peppers)) if w.in_tray(i)]
-        failure = rep.failure.value if rep.failure else None
-        success = rep.success and len(cut) == 1 and in_tray == cut
-        if rep.success and not success:
-            failure = (
-                GreenhouseFailure.DROPPED
-                if cut and not in_tray
-                else GreenhouseFailure.NOT_DELIVERED
-            ).value
-        kind = None
-        if rep.target is not None:
-            kind = rep.target.colour + "_pepper"
-        cut_err = None if w.last_cut is None else 1000.0 * w.last_cut["distance"]
-        if recorder is not None:
-            recorder.detach()
-        return TrialResult(
-            trial=int(seed if trial is None else trial),
-            seed=int(seed),
-            success=bool(success),
-            failure=failure,
-            move_to_target_s=rep.move_to_target_s,
-            target_to_station_s=rep.target_to_station_s,
-            detail=rep.detail,
-            n_detections=rep.n_detections,
-            target_kind=kind,
-            position_error_mm=cut_err,
-            sim_time_s=t_sim,
-            wall_time_s=time.perf_counter() - t_wall,
-            states=rep.states,
-        )
+        try:
+            self.io.wait(SETTLE_BEFORE_S)
+            t0 = self.io.time
+            rep = coordinator(self.io, self.vision, self.layout).run()
+            self.io.wait(SETTLE_AFTER_S)
+            t_sim = self.io.time - t0
+            # -- scoring from the ground truth ---------------------------------------------------
+            outcome = score(self.world.truth(), rep)
+            kind = None if rep.target is None else rep.target.colour + "_pepper"
+            last_cut = self.world.last_cut
+            result = TrialResult(
+                trial=int(seed if trial is None else trial),
+                seed=int(seed),
+                success=outcome.success,
+                failure=outcome.failure,
+                move_to_target_s=rep.move_to_target_s,
+                target_to_station_s=rep.target_to_station_s,
+                detail=rep.detail,
+                n_detections=rep.n_detections,
+                target_kind=kind,
+                position_error_mm=None if last_cut is None else 1000.0 * last_cut["distance"],
+                sim_time_s=t_sim,
+                wall_time_s=time.perf_counter() - t_wall,
+                states=rep.states,
+                traceback=rep.traceback,
+            )
+        except Exception as exc:  # noqa: BLE001 - a bug outside the coordinator: recorded, not hidden
+            result = error_result(seed, trial, exc, time.perf_counter() - t_wall)
+        finally:
+            if recorder is not None:
+                recorder.detach()
+        return result
 
     def close(self) -> None:
         self.world.close()

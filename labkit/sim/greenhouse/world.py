@@ -51,6 +51,7 @@ from labkit.sim.greenhouse.layout import (
     HangingPepper,
     Leaf,
 )
+from labkit.sim.task import Truth
 from labkit.vision.camera import pybullet_from_camera
 
 __all__ = ["GreenhouseWorld", "GreenhouseIO", "CUT_TOLERANCE"]
@@ -455,6 +456,16 @@ class GreenhouseWorld:
         x0, x1, y0, y1 = self.tray_bounds
         v = np.linalg.norm(self.sim.p.getBaseVelocity(self.peppers[i].body)[0])
         return x0 < x < x1 and y0 < y < y1 and z < self.tray_floor_z + 0.09 and v < max_speed
+
+    def truth(self) -> Truth:
+        """The scorer's view of the trial now (:func:`labkit.sim.task.score`): the peppers at
+        rest in the tray, the targets (every pepper), and the peppers cut from the plant."""
+        n = len(self.peppers)
+        return Truth(
+            delivered=[i for i in range(n) if self.in_tray(i)],
+            targets=range(n),
+            taken=[i for i, p in enumerate(self.peppers) if p.stem is None],
+        )
 
     def close(self) -> None:
         self.sim.close()

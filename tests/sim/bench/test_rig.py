@@ -148,7 +148,7 @@ def test_a_grasp_offset_beyond_the_capture_range_really_fails(offset_mm, ok):
         )  # across the pepper: the fingers' closing direction
         pos = np.array([x, y, w.layout.table_z + 0.028])
         pos[:2] += n * offset_mm / 1000.0
-        rep = Coordinator(io, _FixedVision(pos, yaw), w.layout).pick()
+        rep = Coordinator(io, _FixedVision(pos, yaw), w.layout).run()
         io.wait(0.5)
         assert w.in_bin(0) == ok
         assert rep.success == ok
@@ -191,7 +191,7 @@ def test_the_pick_follows_the_image_not_the_simulator(rig):
     io = rig.io
     io.wait(0.3)
     before = [np.array([it.x, it.y]) for it in items]
-    rep = Coordinator(io, rig.vision, rig.layout).pick()
+    rep = Coordinator(io, rig.vision, rig.layout).run()
     assert moved, "the hook did not run"
     assert rep.target is not None
     # the grasp went to a pepper's position in the image ...

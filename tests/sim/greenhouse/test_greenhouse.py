@@ -175,3 +175,36 @@ def test_cli_pick_greenhouse_json(tmp_path):
 
     d = load_greenhouse_recording(rec)
     assert d["axes"].shape[1] == 3 and d["items"].shape[0] == d["axes"].shape[0]
+
+
+class _NaNStereo:
+    """A stereo vision with a bug: every pepper it reports is at NaN."""
+
+    def __init__(self, vision):
+        self.camera = vision.camera
+
+    def detect(self, left, right):
+        nan = np.full(3, np.nan)
+        return [vision.StereoPepper("red", (0, 0), (0, 0), (0, 0), 8.0, nan, nan, 0.1, 0.05, "")]
+
+
+class _ClaimsCut(control.GreenhouseCoordinator):
+    """Says it cut and collected a pepper, and never moves."""
+
+    def _run(self, rep):
+        self._enter(control.GreenhouseState.POWER_ON)
+
+
+def test_a_nan_from_the_vision_is_an_error_not_unreachable(rig):
+    r = rig.run_trial(
+        5, coordinator=lambda io, vis, lay: control.GreenhouseCoordinator(io, _NaNStereo(vis), lay)
+    )
+    assert not r.success and r.failure == "error"
+    assert r.detail.startswith("NonFiniteError: the vision reported a red pepper at [nan")
+    assert "Traceback" in r.traceback and "_check_detections" in r.traceback
+
+
+def test_a_claimed_cut_the_tray_does_not_show_is_not_delivered(rig):
+    r = rig.run_trial(5, coordinator=_ClaimsCut)
+    assert r.states[-1][0] == "done"
+    assert not r.success and r.failure == "not_delivered"
