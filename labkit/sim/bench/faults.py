@@ -1,8 +1,12 @@
 """The conditions a class can vary on the bench, and their registry (no PyBullet).
 
 :class:`Faults` is one frozen set of conditions (all zero: the nominal bench) that
-:class:`labkit.sim.bench.BenchRig` applies to its world and its controller. :data:`FAULTS`
-describes each of its fields once, for the command line (``labkit experiment --pixel-noise 5``),
+:class:`labkit.sim.bench.BenchRig` applies to its world and its controller. Its world's share
+for one trial (colours, image noise, lost frames, with the seeds of their draws) is one frozen
+:class:`WorldFaults` (:meth:`Faults.for_world`), handed to
+:meth:`labkit.sim.bench.world.BenchWorld.reset`; its controller's share (a calibration error, a
+focal length error) is applied where the rig sets up its vision system. :data:`FAULTS`
+describes each field once, for the command line (``labkit experiment --pixel-noise 5``),
 the sweep (``labkit sweep --fault pixel-noise``) and the plots and reports.
 
 >>> [s.flag for s in FAULTS][:2]
@@ -18,10 +22,55 @@ from dataclasses import dataclass
 
 from labkit.errors import ConfigurationError
 
-__all__ = ["Faults", "FaultSpec", "FAULTS", "FAULT_BY_FLAG", "N_DISTRACTORS"]
+__all__ = ["Faults", "WorldFaults", "FaultSpec", "FAULTS", "FAULT_BY_FLAG", "N_DISTRACTORS"]
 
 #: Distractors (non-target produce) per scene on the nominal bench.
 N_DISTRACTORS = 1
+
+
+def _check_world_side(pixel_noise: float, colour_shift_deg: float, dropped_frames: float) -> None:
+    if pixel_noise < 0:
+        raise ConfigurationError(f"fault pixel_noise must be >= 0, got {pixel_noise}")
+    if not 0.0 <= dropped_frames < 1.0:
+        raise ConfigurationError(f"dropped_frames is a probability in [0, 1), got {dropped_frames}")
+    if not -180.0 <= colour_shift_deg <= 180.0:
+        raise ConfigurationError(f"colour_shift_deg must be within +-180, got {colour_shift_deg}")
+
+
+@dataclass(frozen=True)
+class WorldFaults:
+    """The conditions one trial's world is built with: the world's share of :class:`Faults`.
+
+    Passed whole to :meth:`labkit.sim.bench.world.BenchWorld.reset` (all zero: the nominal
+    bench); the world draws its noise and its lost frames from its own seeded generators.
+
+    Attributes
+    ----------
+    colour_shift_deg : float
+        Hue shift (degrees) of every produce colour.
+    pixel_noise : float
+        Standard deviation (grey levels) of Gaussian noise added to every camera image, drawn
+        from ``numpy.random.default_rng(noise_seed)``.
+    dropped_frames : float
+        Probability that a camera frame does not arrive, drawn from
+        ``numpy.random.default_rng(drop_seed)``.
+    noise_seed, drop_seed : tuple of int
+        Seeds of those draws (:meth:`Faults.for_world`: the trial's seed and a stream number).
+
+    >>> Faults(pixel_noise=5.0).for_world(seed=11)
+    WorldFaults(colour_shift_deg=0.0, pixel_noise=5.0, dropped_frames=0.0, noise_seed=(11, 2), drop_seed=(11, 3))
+    """
+
+    colour_shift_deg: float = 0.0
+    pixel_noise: float = 0.0
+    dropped_frames: float = 0.0
+    noise_seed: tuple[int, ...] = (0, 2)
+    drop_seed: tuple[int, ...] = (0, 3)
+
+    def __post_init__(self):
+        _check_world_side(self.pixel_noise, self.colour_shift_deg, self.dropped_frames)
+        for k in ("noise_seed", "drop_seed"):
+            object.__setattr__(self, k, tuple(int(v) for v in getattr(self, k)))
 
 
 @dataclass(frozen=True)
@@ -57,21 +106,25 @@ class Faults:
     dropped_frames: float = 0.0
 
     def __post_init__(self):
-        for k in ("pixel_noise", "calib_mm", "calib_deg"):
+        for k in ("calib_mm", "calib_deg"):
             if getattr(self, k) < 0:
                 raise ConfigurationError(f"fault {k} must be >= 0, got {getattr(self, k)}")
         if not -0.5 < self.focal_error < 0.5:
             raise ConfigurationError(f"focal_error must be within +-0.5, got {self.focal_error}")
         if self.n_distractors is not None and not 0 <= self.n_distractors <= 4:
             raise ConfigurationError(f"n_distractors must be 0..4, got {self.n_distractors}")
-        if not 0.0 <= self.dropped_frames < 1.0:
-            raise ConfigurationError(
-                f"dropped_frames is a probability in [0, 1), got {self.dropped_frames}"
-            )
-        if not -180.0 <= self.colour_shift_deg <= 180.0:
-            raise ConfigurationError(
-                f"colour_shift_deg must be within +-180, got {self.colour_shift_deg}"
-            )
+        _check_world_side(self.pixel_noise, self.colour_shift_deg, self.dropped_frames)
+
+    def for_world(self, seed: int) -> WorldFaults:
+        """The world's share for the trial of scene ``seed``: its draws are seeded by it
+        (stream 2 the image noise, stream 3 the lost frames)."""
+        return WorldFaults(
+            colour_shift_deg=self.colour_shift_deg,
+            pixel_noise=self.pixel_noise,
+            dropped_frames=self.dropped_frames,
+            noise_seed=(int(seed), 2),
+            drop_seed=(int(seed), 3),
+        )
 
 
 @dataclass(frozen=True)

@@ -191,17 +191,7 @@ class BenchRig:
         items = self.scene(seed)
         if coordinator is None:
             coordinator = functools.partial(Coordinator, closed_loop=self.closed_loop)
-        self.world.hue_shift_deg = self.faults.colour_shift_deg
-        self.world.reset(items)
-        if self.faults.dropped_frames > 0:
-            self.world.drop_probability = self.faults.dropped_frames
-            self.world.drop_rng = np.random.default_rng([int(seed), 3])
-        if self.faults.pixel_noise > 0:
-            noise_rng = np.random.default_rng([int(seed), 2])
-            sigma = self.faults.pixel_noise
-            self.world.image_filter = lambda img: np.clip(
-                img + noise_rng.normal(0.0, sigma, img.shape), 0, 255
-            ).astype(np.uint8)
+        self.world.reset(items, faults=self.faults.for_world(seed))
         if recorder is not None:
             recorder.attach(self.world, self.io)
         try:

@@ -31,6 +31,7 @@ from labkit.sim.bench.gripper import (
     FINGER_MAX_OPENING,
     gripper_urdf_fragment,
 )
+from labkit.sim.bench.faults import WorldFaults
 from labkit.sim.bench.layout import (
     BIN_THICKNESS,
     DEFAULT_LAYOUT,
@@ -122,13 +123,8 @@ class BenchWorld:
     sim: Simulation = field(init=False)
     items: list = field(init=False, default_factory=list)
     after_capture: list = field(init=False, default_factory=list)
-    #: Optional function applied to every camera image (sensor noise for fault studies).
-    image_filter: object = field(init=False, default=None)
-    #: Fault studies: hue shift (degrees) of every produce colour, and the probability that the
-    #: camera delivers no frame, drawn from ``drop_rng``.
-    hue_shift_deg: float = field(init=False, default=0.0)
-    drop_probability: float = field(init=False, default=0.0)
-    drop_rng: object = field(init=False, default=None)
+    #: The conditions of the scene now (:meth:`reset` sets them, nothing else).
+    faults: WorldFaults = field(init=False, default=WorldFaults())
     #: Ground truth: indices of the items lifted clear of the table since the last reset.
     lifted: set = field(init=False, default_factory=set)
 
@@ -153,14 +149,31 @@ class BenchWorld:
         self.reset()
 
     # -- building ------------------------------------------------------------------------------
-    def reset(self, items: list[Placed] | None = None, q: np.ndarray | None = None) -> None:
+    def reset(
+        self,
+        items: list[Placed] | None = None,
+        q: np.ndarray | None = None,
+        faults: WorldFaults = WorldFaults(),
+    ) -> None:
         """Rebuild the scene from nothing (so every trial starts from the same state, whatever ran
-        before: the same seed gives the same trial bit for bit) and place ``items``."""
+        before: the same seed gives the same trial bit for bit) and place ``items``.
+
+        Parameters
+        ----------
+        items : list of Placed, optional
+            The produce to lay on the table.
+        q : (6,) array, optional
+            The arm's joints (default: the layout's home).
+        faults : WorldFaults
+            The scene's conditions (produce colours, image noise, lost frames) with the seeds of
+            their draws; the nominal bench by default (:meth:`labkit.sim.bench.Faults.for_world`).
+        """
         p = self.sim.p
         self.sim.reset()
         self.after_capture = []
-        self.image_filter = None
-        self.drop_probability, self.drop_rng = 0.0, None
+        self.faults = faults
+        self._noise_rng = np.random.default_rng(list(faults.noise_seed))
+        self._drop_rng = np.random.default_rng(list(faults.drop_seed))
         p.setPhysicsEngineParameter(
             numSolverIterations=SOLVER_ITERATIONS,
             solverResidualThreshold=SOLVER_RESIDUAL,
@@ -286,11 +299,12 @@ class BenchWorld:
         p = self.sim.p
         s = it.spec
         rgba = list(s.rgba)
-        if self.hue_shift_deg:
+        shift = self.faults.colour_shift_deg
+        if shift:
             import colorsys
 
             h, l_, sat = colorsys.rgb_to_hls(*rgba[:3])
-            rgba[:3] = colorsys.hls_to_rgb((h + self.hue_shift_deg / 360.0) % 1.0, l_, sat)
+            rgba[:3] = colorsys.hls_to_rgb((h + shift / 360.0) % 1.0, l_, sat)
         if s.shape == "sphere":
             col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=it.radius)
             vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=it.radius, rgbaColor=rgba)
@@ -409,12 +423,25 @@ class BenchWorld:
             p.changeVisualShape(self.table, -1, rgbaColor=TABLE_RGBA)
         # later draws win depth ties in the renderer, and the table is drawn first: <= keeps that
         rgb = np.where((depth <= bg_depth)[..., None], rgb, bg_rgb)
-        return rgb if self.image_filter is None else self.image_filter(rgb)
+        return self._sensor(rgb)
 
     def render_full(self) -> np.ndarray:
         """The same image rendered in one pass, table included (slower; for tests and studies)."""
         rgb, _ = self._render_raw(self.sim.p)
-        return rgb if self.image_filter is None else self.image_filter(rgb)
+        return self._sensor(rgb)
+
+    def _sensor(self, rgb: np.ndarray) -> np.ndarray:
+        """What the camera's sensor makes of a rendered image: the scene's pixel noise, if any."""
+        sigma = self.faults.pixel_noise
+        if sigma > 0:
+            noise = self._noise_rng.normal(0.0, sigma, rgb.shape)
+            return np.clip(rgb + noise, 0, 255).astype(np.uint8)
+        return rgb
+
+    def frame_lost(self) -> bool:
+        """Whether the next camera frame does not arrive (the scene's lost frames, seeded)."""
+        p = self.faults.dropped_frames
+        return p > 0 and self._drop_rng.random() < p
 
     def _render_raw(self, p) -> tuple[np.ndarray, np.ndarray]:
         w, h = self.layout.image_size
@@ -504,7 +531,7 @@ class RigIO(SimIO):
     def capture(self) -> np.ndarray | None:
         """Take a picture with the fixed camera (RGB uint8); ``None`` if the frame was dropped."""
         w = self._w
-        if w.drop_probability > 0 and w.drop_rng.random() < w.drop_probability:
+        if w.frame_lost():
             return None
         img = w.render()
         self._captured()

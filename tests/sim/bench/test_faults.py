@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from labkit.errors import ConfigurationError
-from labkit.sim.bench.faults import FAULT_BY_FLAG, FAULTS, Faults
+from labkit.sim.bench.faults import FAULT_BY_FLAG, FAULTS, Faults, WorldFaults
 
 
 def test_registry_describes_every_field_of_faults_in_order():
@@ -41,3 +41,16 @@ def test_experiment_cli_offers_every_registered_flag_with_its_type():
         assert spec.flag in actions, spec.flag
         assert actions[spec.flag].type is spec.kind
     assert cli._faults(exp.parse_args(["--clutter", "2"])) == {"n_distractors": 2}
+
+
+def test_the_worlds_share_is_one_frozen_object_seeded_by_the_trial():
+    f = Faults(pixel_noise=5.0, dropped_frames=0.25, colour_shift_deg=10.0, calib_mm=3.0)
+    w = f.for_world(seed=42)
+    assert w == WorldFaults(10.0, 5.0, 0.25, noise_seed=(42, 2), drop_seed=(42, 3))
+    assert f.for_world(43) != w  # another trial, other draws
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        w.pixel_noise = 0.0
+    with pytest.raises(ConfigurationError, match="dropped_frames"):
+        WorldFaults(dropped_frames=1.0)
+    with pytest.raises(ConfigurationError, match="pixel_noise"):
+        Faults(pixel_noise=-1.0)

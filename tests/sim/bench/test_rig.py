@@ -93,6 +93,30 @@ def test_render_with_the_cached_table_equals_a_full_render(rig):
     assert min(changed) > 0.01, changed
 
 
+def test_the_scenes_faults_come_with_the_reset_and_leave_with_the_next(rig):
+    """One frozen WorldFaults per reset: the same conditions give the same noisy frame and lost
+    frames, and a nominal reset after them leaves nothing behind (no state set around resets)."""
+    w, io = rig.world, rig.io
+    items = rig.scene(5)
+    try:
+        w.reset(items)
+        clean = w.render()
+        noisy = Faults(pixel_noise=8.0, dropped_frames=0.5).for_world(5)
+        frames = []
+        for _ in range(2):
+            w.reset(items, faults=noisy)
+            frames.append(([io.capture() is None for _ in range(8)], w.render()))
+        (lost_a, img_a), (lost_b, img_b) = frames
+        assert lost_a == lost_b and any(lost_a) and not all(lost_a)
+        np.testing.assert_array_equal(img_a, img_b)
+        assert np.abs(img_a.astype(int) - clean).mean() > 3.0
+        w.reset(items)
+        np.testing.assert_array_equal(w.render(), clean)
+        assert all(io.capture() is not None for _ in range(8))
+    finally:
+        w.reset()
+
+
 def test_calibration_recovers_the_camera_pose(rig):
     s = rig.setup_result
     assert s.markers_seen >= 10
