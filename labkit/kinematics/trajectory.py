@@ -706,10 +706,13 @@ def cartesian_line(
                 f"w_max = {_floor3(lim[2] / c)} rad/s",
                 f"dw_max = {_floor3(lim[3] / c**2)} rad/s^2",
             ]
-        raise TrajectoryError(
+        from labkit.errors import TrajectoryTooFastError  # (kept here: one hunk to merge)
+
+        raise TrajectoryTooFastError(
             f"the line needs joint {j + 1} {name} {np.degrees(abs(val[k, j])):.0f} {unit} {where(int(k))}, "
             f"{float(ratio[k, j]):.2f} times its limit of {np.degrees(limit[j]):.0f} {unit}; slow it down "
-            f"{c:.2f} times, to {T * c:.2f} s instead of {T:.2f} s, with " + ", ".join(parts)
+            f"{c:.2f} times, to {T * c:.2f} s instead of {T:.2f} s, with " + ", ".join(parts),
+            slowdown=float(c),
         )
     return JointTrajectory(t, q, qd, qdd, T, rate)
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.errors import TrajectoryError, UnreachableError
+from labkit.errors import TrajectoryError, TrajectoryTooFastError, UnreachableError
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.trajectory import cartesian_line, trapezoidal
 
@@ -25,8 +25,11 @@ TRACKING_LIMIT = 0.12
 SPEED_SCALE = 0.8
 #: Tool speed and acceleration limits for straight-line moves (m/s, m/s^2; rad/s, rad/s^2).
 LINE_V, LINE_A, LINE_W, LINE_DW = 0.25, 1.0, 1.5, 5.0
-#: Speed factors tried in turn when a line is too fast for the joints (near a singular wrist).
-LINE_SLOWDOWNS = (1.0, 0.5, 0.25)
+#: A line too fast for the joints (near a singular wrist) is slowed down by the factor its
+#: :class:`~labkit.errors.TrajectoryTooFastError` names, at most this often ...
+LINE_RETRIES = 2
+#: ... and never below this fraction of the tool speed and acceleration limits above.
+MIN_LINE_SPEED = 0.25
 #: A joint-space stand-in for a short line may move no joint further than this (rad).
 MAX_FALLBACK_JOINT_STEP = 0.6
 #: Joints are considered settled below this error (rad) ...
@@ -134,12 +137,19 @@ class ArmController:
         )
 
     def plan_line(self, T_goal, q_start=None):
-        """A straight tool line to ``T_goal``; near a singular wrist the line needs joint rates
-        beyond the limits, so it is slowed down (:data:`LINE_SLOWDOWNS`) before giving up."""
+        """A straight tool line to ``T_goal``.
+
+        Near a singular wrist the line needs joint rates beyond the limits: the planner's
+        :class:`~labkit.errors.TrajectoryTooFastError` says how many times slower it must go
+        (``slowdown``; speeds scale with it, accelerations with its square), and the line is
+        planned again that much slower (:data:`LINE_RETRIES` times at most, never below
+        :data:`MIN_LINE_SPEED`) before giving up. Any other trajectory error is raised at once:
+        slowing down cannot help.
+        """
         q_start = self._start(q_start)
         T_start = self.arm.fk_tool(q_start)
-        err = None
-        for k in LINE_SLOWDOWNS:
+        k = 1.0  # the fraction of the tool's speed limits
+        for attempt in range(LINE_RETRIES + 1):
             try:
                 return cartesian_line(
                     self.arm,
@@ -152,11 +162,10 @@ class ArmController:
                     LINE_DW * k * k,
                     rate=self.rate,
                 )
-            except TrajectoryError as exc:
-                if "limit of" not in str(exc):  # not a speed problem: slowing down cannot help
+            except TrajectoryTooFastError as exc:
+                if attempt == LINE_RETRIES or k <= MIN_LINE_SPEED:
                     raise
-                err = exc
-        raise err
+                k = max(k / exc.slowdown, MIN_LINE_SPEED)
 
     # -- execution ------------------------------------------------------------------------------
     def execute(self, traj) -> MoveResult:
