@@ -304,10 +304,8 @@ class Coordinator(StateMachine):
             goal_C = T_CB[:3, :3] @ goal_B + T_CB[:3, 3]
             uv_star = cam.project(goal_C)
             # the marker's depth: its pixel's ray meets the plane at the marker's known height
-            ray_C = cam.ray_from_pixel(np.asarray(uv))
-            ray_B = T_BC[:3, :3] @ ray_C
-            s = (m_B_fk[2] - T_BC[2, 3]) / ray_B[2]
-            Z = float((s * ray_C)[2])
+            m_B = cam.plane_point_from_pixel(np.asarray(uv), T_BC, z=float(m_B_fk[2]))
+            Z = float((T_CB[:3, :3] @ m_B + T_CB[:3, 3])[2])
             err_px = float(np.linalg.norm(np.asarray(uv) - uv_star))
             rep.servo_errors.append(err_px)
             if err_px < SERVO_TOL_PX:

@@ -255,15 +255,14 @@ class GreenhouseCoordinator(StateMachine):
         self.vision = vision
         self.layout = layout
         self.gantry = gantry if gantry is not None else GantryController(io, layout)
-        cam = vision.camera
-        self.K = cam.K
+        self.camera = cam = vision.camera
         L = layout
         self.c_left = np.asarray(L.left_camera, dtype=np.float64)
         # the goal feature: the blade point at the end of the stroke, seen from the left camera
         P = R_GC.T @ (L.blade_extended - self.c_left)
         self.Z_star = float(P[2])
-        self.uv_star = (self.K @ (P / P[2]))[:2]
-        self.G = np.diag([-self.Z_star / self.K[0, 0], -self.Z_star / self.K[1, 1], -1.0])
+        self.uv_star = cam.project(P)
+        self.G = np.diag([-self.Z_star / cam.fx, -self.Z_star / cam.fy, -1.0])
 
     # -- frames ---------------------------------------------------------------------------------
     def gantry_from_camera(self, P_C, axes) -> np.ndarray:
@@ -277,8 +276,7 @@ class GreenhouseCoordinator(StateMachine):
     def feature(self, P) -> np.ndarray:
         """The image feature s = (u, v, Z) of a stem point ``P`` in the left camera's frame."""
         P = np.asarray(P, dtype=np.float64)
-        uv = (self.K @ (P / P[2]))[:2]
-        return np.array([uv[0], uv[1], P[2]])
+        return np.r_[self.camera.project(P), P[2]]
 
     # -- the state machine ----------------------------------------------------------------------
     def _recover(self) -> None:

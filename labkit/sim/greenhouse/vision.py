@@ -310,10 +310,15 @@ class StereoVision:
         return why
 
     # -- the pair ----------------------------------------------------------------------------
+    def point_at_depth(self, uv, Z: float) -> np.ndarray:
+        """The point (3,) of the left camera's frame seen at pixel ``uv`` at depth ``Z`` (m):
+        ``Z (x, y, 1)`` with ``(x, y)`` the pixel's normalised coordinates."""
+        xy = self.camera.normalised_from_pixel(np.asarray(uv, dtype=np.float64))
+        return np.r_[xy * Z, Z]
+
     def detect(self, left_rgb, right_rgb) -> list[StereoPepper]:
         """Every pepper seen by both cameras, in the left camera's frame."""
         L, R = self.regions(left_rgb), self.regions(right_rgb)
-        K = self.pair.K
         f = self.pair.f
         out = []
         for colour in self.colours:
@@ -344,11 +349,7 @@ class StereoVision:
                     # through the left region's centroid
                     d = a.top[0] - b.top[0] if side == "top" else a.bottom[0] - b.bottom[0]
                     Z = f * self.pair.baseline / max(d, 1e-6)
-                    u, v = a.centroid
-                    P = (
-                        np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z])
-                        + self.offsets[colour]
-                    )
+                    P = self.point_at_depth(a.centroid, Z) + self.offsets[colour]
                 else:
                     P = (
                         self.pair.triangulate(np.array(a.centroid), np.array(b.centroid))
@@ -372,7 +373,7 @@ class StereoVision:
                 if a.on_border or b.on_border:
                     why = ["cut by the image border"] + why
                 # at the centroid's depth (the pepper's axis)
-                top = np.array([(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z])
+                top = self.point_at_depth((u, v), Z)
                 stem = top + np.array([0.0, -STEM_ABOVE_TOP, 0.0])  # camera y points down
                 stem = stem + self.stem_offsets[colour]
                 out.append(
