@@ -80,10 +80,14 @@ class ArmController:
         if not sol.within_limits.any():
             return self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
         qs = sol.closest_representatives(q_ref)  # the short way round for joints spanning 2 pi
-        cost = np.where(
-            sol.within_limits, (np.abs(qs - q_ref) / self.arm.v_max).max(axis=-1), np.inf
-        )
+        cost = np.where(sol.within_limits, self.move_time(qs, q_ref), np.inf)
         return qs[int(np.argmin(cost))]
+
+    def move_time(self, q, q_ref) -> np.ndarray:
+        r"""Seconds a synchronised joint move from ``q_ref`` to ``q`` (..., 6) takes at full
+        joint speed, :math:`\max_j |q_j - q_{\mathrm{ref},j}| / v_j` (shape ``(...)``): the slowest
+        joint sets the pace."""
+        return (np.abs(np.asarray(q) - q_ref) / self.arm.v_max).max(axis=-1)
 
     def joints_along(self, poses, q_ref=None, prefer=None) -> list[np.ndarray]:
         """Joints for a sequence of tool poses (approach, grasp, lift ...) on *one* IK branch.
@@ -96,12 +100,12 @@ class ArmController:
         Raises :class:`labkit.errors.UnreachableError` if no branch serves the whole sequence.
         """
         q_ref = self.io.joints() if q_ref is None else np.asarray(q_ref, dtype=np.float64)
-        sols = [self.arm.ik_tool(T) for T in poses]
+        sols = [self.arm.ik_tool(T_07) for T_07 in poses]
         ok = np.logical_and.reduce([s.within_limits for s in sols])
         if not ok.any():
-            for T, s in zip(poses, sols):
+            for T_07, s in zip(poses, sols):
                 if not s.within_limits.any():
-                    self.arm.ik_nearest(T, q_ref, tool=True)  # raises with the reason
+                    self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
             raise UnreachableError(
                 "no single IK branch reaches every pose of the pick within the joint limits"
             )
@@ -112,7 +116,7 @@ class ArmController:
                 q = s.closest_representatives(prev)[b]
                 qs.append(q)
                 prev = q
-            cost = float((np.abs(qs[0] - q_ref) / self.arm.v_max).max())
+            cost = float(self.move_time(qs[0], q_ref))
             if prefer is not None:
                 cost += float(prefer(qs[0]))
             if cost < best_cost:
@@ -136,8 +140,8 @@ class ArmController:
             arm=self.arm,
         )
 
-    def plan_line(self, T_goal, q_start=None):
-        """A straight tool line to ``T_goal``.
+    def plan_line(self, T_07_goal, q_start=None):
+        """A straight tool line to ``T_07_goal``.
 
         Near a singular wrist the line needs joint rates beyond the limits: the planner's
         :class:`~labkit.errors.TrajectoryTooFastError` says how many times slower it must go
@@ -147,14 +151,14 @@ class ArmController:
         slowing down cannot help.
         """
         q_start = self._start(q_start)
-        T_start = self.arm.fk_tool(q_start)
+        T_07_start = self.arm.fk_tool(q_start)
         k = 1.0  # the fraction of the tool's speed limits
         for attempt in range(LINE_RETRIES + 1):
             try:
                 return cartesian_line(
                     self.arm,
-                    T_start,
-                    T_goal,
+                    T_07_start,
+                    T_07_goal,
                     q_start,
                     LINE_V * k,
                     LINE_A * k * k,

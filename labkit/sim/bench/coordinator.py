@@ -14,6 +14,10 @@ and to the rig's I/O for the camera, the gripper and the clock. The sequence (se
 RELEASE -> HOME -> DONE``; any state may end in ``FAILED`` with a :class:`Failure`. The state
 machine itself (states with their times, the task's time budget, failure and recovery, and the
 line between a physical failure and a bug) is :class:`labkit.sim.task.StateMachine`.
+
+Poses are the tool in the base, ``T_07`` (paper eq. 7; ``T_07_grasp``, ``T_07_lift`` ... name
+which one), and the calibrated camera in the base, ``T_BC`` (frames:
+:mod:`labkit.sim.bench.world`).
 """
 
 from __future__ import annotations
@@ -225,16 +229,16 @@ class Coordinator(StateMachine):
                 why = str(exc)
         if plan is None:
             raise Abort(Failure.UNREACHABLE, why)
-        q_pre, T_grasp, T_lift, q_release = plan
+        q_pre, T_07_grasp, T_07_lift, q_release = plan
         rep.t_motion_start = io.time
         self._enter(State.APPROACH)
         self._move(self.controller.move_joints(q_pre), "the approach")
         if self.closed_loop:
             self._enter(State.SERVO)
-            T_grasp = self._servo(rep, T_grasp)
+            T_07_grasp = self._servo(rep, T_07_grasp)
         self._enter(State.DESCEND)
         try:
-            self._move(self.controller.move_line(T_grasp), "the descent")
+            self._move(self.controller.move_line(T_07_grasp), "the descent")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
         self._enter(State.GRASP)
@@ -251,7 +255,7 @@ class Coordinator(StateMachine):
         self._enter(State.LIFT)
         rep.t_lift_start = io.time
         try:
-            self._move(self.controller.move_line(T_lift), "the lift")
+            self._move(self.controller.move_line(T_07_lift), "the lift")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"lift: {exc}") from None
         self._enter(State.TRANSPORT)
@@ -275,7 +279,7 @@ class Coordinator(StateMachine):
         self._enter(State.HOME)
         self._move(self.controller.move_joints(L.home), "the return home")
 
-    def _servo(self, rep: PickReport, T_grasp) -> np.ndarray:
+    def _servo(self, rep: PickReport, T_07_grasp) -> np.ndarray:
         """Close the loop on the image at the pre-grasp pose; returns the corrected grasp pose.
 
         Eye-to-hand point servo (:class:`labkit.servo.PointServo`): the feature is the marker's
@@ -295,9 +299,9 @@ class Coordinator(StateMachine):
         # the pepper's point as this camera sees it, and where the marker belongs above it
         p_target = det.position
         for it in range(SERVO_MAX_ITER):
-            T_now = self.controller.tool_pose()
-            m_B_fk = T_now[:3, :3] @ MARKER_IN_TOOL + T_now[:3, 3]
-            goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_now[:3, 3])
+            T_07_now = self.controller.tool_pose()
+            m_B_fk = T_07_now[:3, :3] @ MARKER_IN_TOOL + T_07_now[:3, 3]
+            goal_B = p_target + np.array([0.0, 0.0, APPROACH_HEIGHT]) + (m_B_fk - T_07_now[:3, 3])
             uv = marker_pixel(self._look("the servo's picture"), MARKER_HSV, rgb=True)
             if uv is None:
                 raise Abort(Failure.NOT_DETECTED, "servo: the gripper's marker is not visible")
@@ -313,16 +317,16 @@ class Coordinator(StateMachine):
             V_B = T_BC[:3, :3] @ law.velocity(np.asarray(uv), uv_star, Z, float(goal_C[2]))
             step = V_B * SERVO_DT
             step[2] = 0.0  # height is held by the arm's own kinematics
-            T_next = T_now.copy()
-            T_next[:3, 3] += step
+            T_07_next = T_07_now.copy()
+            T_07_next[:3, 3] += step
             try:
-                self._move(self.controller.move_to_pose(T_next), "the servo")
+                self._move(self.controller.move_to_pose(T_07_next), "the servo")
             except UnreachableError as exc:
                 raise Abort(Failure.UNREACHABLE, f"servo: {exc}") from None
-        T_now = self.controller.tool_pose()
-        T_new = T_grasp.copy()
-        T_new[:2, 3] = T_now[:2, 3]
-        return T_new
+        T_07_now = self.controller.tool_pose()
+        T_07_servoed = T_07_grasp.copy()
+        T_07_servoed[:2, 3] = T_07_now[:2, 3]
+        return T_07_servoed
 
     def _plan(self, det):
         """Joint targets for the whole pick of ``det``, checked before moving: approach, grasp and
@@ -337,8 +341,8 @@ class Coordinator(StateMachine):
             def marker_outward(
                 q,
             ):  # the servo must see the marker: hold it away from the robot, other things equal
-                T = self.controller.arm.fk_tool(q)
-                m_dir = T[:2, :2] @ MARKER_IN_TOOL[:2]
+                T_07 = self.controller.arm.fk_tool(q)
+                m_dir = T_07[:2, :2] @ MARKER_IN_TOOL[:2]
                 return -MARKER_PREFERENCE_S * float(
                     m_dir @ np.array([x, y]) / (np.hypot(x, y) * np.linalg.norm(m_dir))
                 )
@@ -357,14 +361,14 @@ class Coordinator(StateMachine):
             except UnreachableError as exc:
                 why = str(exc)
                 continue
-            cost = float((np.abs(qs[0] - q_now) / self.controller.arm.v_max).max()) + (
+            cost = float(self.controller.move_time(qs[0], q_now)) + (
                 0.0 if prefer is None else prefer(qs[0])
             )
             if best is None or cost < best[0]:
                 best = (cost, qs, poses)
         if best is None:
             raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m: {why}")
-        _, (q_pre, q_grasp, q_lift), (_, T_grasp, T_lift) = best
+        _, (q_pre, q_grasp, q_lift), (_, T_07_grasp, T_07_lift) = best
         # over the bin the pepper's heading does not matter: take the hand turn quickest to reach from
         # the lift, so the wrist hardly turns while it carries (a spin swings the pepper crosswise)
         cx, cy = L.bin_centre
@@ -377,12 +381,12 @@ class Coordinator(StateMachine):
             except UnreachableError as exc:
                 why = str(exc)
                 continue
-            cost = float((np.abs(q - q_lift) / self.controller.arm.v_max).max())
+            cost = float(self.controller.move_time(q, q_lift))
             if best_rel is None or cost < best_rel[0]:
                 best_rel = (cost, q)
         if best_rel is None:
             raise UnreachableError(f"the bin: {why}")
-        return q_pre, T_grasp, T_lift, best_rel[1]
+        return q_pre, T_07_grasp, T_07_lift, best_rel[1]
 
 
 def _check_detections(dets) -> None:

@@ -122,7 +122,7 @@ class BenchRig:
         templates, t_train, _ = train_templates_in_rig(
             self.world, self.io, self.template_views, seed=self.setup_seed
         )
-        T_true = self.world.true_T_BC()
+        T_BC_true = self.world.true_T_BC()
         return RigSetup(
             T_BC=run.T_BC,
             templates=templates,
@@ -131,8 +131,8 @@ class BenchRig:
             reprojection_rms_px=run.calibration.reprojection_rms,
             calibration_sim_s=t_cal,
             training_sim_s=t_train,
-            T_BC_error_mm=float(1000 * np.linalg.norm(run.T_BC[:3, 3] - T_true[:3, 3])),
-            T_BC_error_deg=float(np.degrees(angle_between(run.T_BC[:3, :3], T_true[:3, :3]))),
+            T_BC_error_mm=float(1000 * np.linalg.norm(run.T_BC[:3, 3] - T_BC_true[:3, 3])),
+            T_BC_error_deg=float(np.degrees(angle_between(run.T_BC[:3, :3], T_BC_true[:3, :3]))),
         )
 
     def _vision(self) -> VisionSystem:
@@ -144,12 +144,12 @@ class BenchRig:
             rng = np.random.default_rng([self.setup_seed, 7919])
             axis_t = rng.normal(size=3)
             axis_r = np.r_[rng.normal(size=2), 0.0]  # a tilt: about an axis in the image plane
-            E = np.eye(4)
-            E[:3, :3] = matrix_from_rotvec(
+            dT_C = np.eye(4)
+            dT_C[:3, :3] = matrix_from_rotvec(
                 axis_r / np.linalg.norm(axis_r) * np.radians(f.calib_deg)
             )
-            E[:3, 3] = axis_t / np.linalg.norm(axis_t) * f.calib_mm / 1000.0
-            T_BC = T_BC @ E  # in the camera's own frame: a camera bumped about its own centre
+            dT_C[:3, 3] = axis_t / np.linalg.norm(axis_t) * f.calib_mm / 1000.0
+            T_BC = T_BC @ dT_C  # in the camera's own frame: a camera bumped about its own centre
         return VisionSystem(
             self.camera,
             T_BC,

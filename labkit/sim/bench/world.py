@@ -10,8 +10,15 @@ Two objects with different rights:
     readings, the finger readings, joint and finger commands, and the clock. No body poses, no
     camera pose. Everything in :mod:`labkit.sim.bench.coordinator` goes through it.
 
-World frame: the table top is ``z = 0``; the robot's base frame (frame 0, shoulder height) stands
-``PEDESTAL_HEIGHT`` above it at the table's near edge.
+Frames (a pose ``T_AB`` is frame B in frame A):
+
+- ``W``, the world: the table top is ``z = 0``;
+- ``B``, the robot's base: the paper's frame 0, at shoulder height, ``PEDESTAL_HEIGHT`` above the
+  table at its near edge (one frame, two names: ``0`` in the arm's chain, ``T_06``, ``T_07``, as
+  in the paper; ``B`` beside other frames, ``T_BC``, ``T_WB``);
+- ``7``, the tool (the TCP between the fingers, :mod:`labkit.sim.bench.gripper`);
+- ``C``, the fixed camera (OpenCV's axes: x right, y down, z along the optical axis);
+- ``I``, an item's body frame (its centre).
 """
 
 from __future__ import annotations
@@ -468,8 +475,8 @@ class BenchWorld:
     # -- ground truth (scoring and tests only) ---------------------------------------------------
     def item_position_B(self, i: int) -> np.ndarray:
         """Where item ``i`` really is, in the base frame."""
-        T = self.sim.body_pose(self.items[i].body)
-        return (np.linalg.inv(self.T_WB) @ T)[:3, 3]
+        T_WI = self.sim.body_pose(self.items[i].body)
+        return (np.linalg.inv(self.T_WB) @ T_WI)[:3, 3]
 
     def true_T_BC(self) -> np.ndarray:
         return np.linalg.inv(self.T_WB) @ self.T_WC_true

@@ -18,7 +18,9 @@ Frames. World: the floor is ``z = 0``, x points from the gantry towards the plan
 left seen from the gantry, z up. The *gantry frame* G is the world translated to the carriage's
 reference point at zero axes (:attr:`GreenhouseLayout.gantry_origin`); axis readings ``(x, y, z)``
 are the carriage's offset in G, so a point fixed on the carriage at ``c`` (carriage frame, same axes
-as G) is at ``axes + c`` in G.
+as G) is at ``axes + c`` in G. In pose names (``T_AB``: frame B in frame A) also ``H``, the camera
+head on the carriage (G's axes), ``C`` a camera on it (OpenCV's axes, :data:`R_GC`), ``P`` the
+pruner's link, ``F`` a pepper's body (the fruit) and ``S`` a branch's cylinder.
 
 Physics of the cut. Each pepper hangs from its branch point by a point-to-point constraint (the
 peduncle, drawn as a short stem on top of the pepper). Closing the pruner removes that constraint
@@ -94,9 +96,9 @@ def _cylinder_between(a, b) -> tuple[list[float], list[float], float]:
     z = d / n
     x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
     x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, 0.5 * (a + b)
-    pos, quat = pos_quat_from_pose(T)
+    T_WS = np.eye(4)
+    T_WS[:3, 0], T_WS[:3, 1], T_WS[:3, 2], T_WS[:3, 3] = x, np.cross(z, x), z, 0.5 * (a + b)
+    pos, quat = pos_quat_from_pose(T_WS)
     return pos, quat, n
 
 
@@ -370,13 +372,13 @@ class GreenhouseWorld:
 
     def camera_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """True world poses ``T_WC`` of the left and right cameras (from the head link)."""
-        T_head = self.sim.link_pose(self.gantry, self.head_link)
+        T_WH = self.sim.link_pose(self.gantry, self.head_link)
         out = []
         for c in (np.asarray(self.layout.left_camera), self.layout.right_camera):
-            T = np.eye(4)
-            T[:3, :3] = R_GC
-            T[:3, 3] = c
-            out.append(T_head @ T)
+            T_HC = np.eye(4)
+            T_HC[:3, :3] = R_GC
+            T_HC[:3, 3] = c
+            out.append(T_WH @ T_HC)
         return out[0], out[1]
 
     def render_pair(self) -> tuple[np.ndarray, np.ndarray]:
@@ -429,16 +431,16 @@ class GreenhouseWorld:
     # -- ground truth (the cut's physics, scoring and tests) --------------------------------------
     def blade_point(self) -> np.ndarray:
         """The true world position of the pruner's blade point (the jaws' notch)."""
-        T = self.sim.link_pose(self.gantry, self.cutter_link)
-        return (T @ np.r_[self.layout.blade_rest[0], 0.0, 0.0, 1.0])[:3]
+        T_WP = self.sim.link_pose(self.gantry, self.cutter_link)
+        return (T_WP @ np.r_[self.layout.blade_rest[0], 0.0, 0.0, 1.0])[:3]
 
     def stem_segment(self, pep: _Pepper) -> tuple[np.ndarray, np.ndarray]:
         """The cuttable part of a pepper's peduncle now (world): from above the shoulder to below
         the branch."""
         hp = pep.hanging
-        T = self.sim.body_pose(pep.body)
-        a = (T @ np.r_[0, 0, hp.half_height + CUT_END_MARGIN, 1.0])[:3]
-        b = (T @ np.r_[0, 0, hp.half_height + hp.peduncle - CUT_END_MARGIN, 1.0])[:3]
+        T_WF = self.sim.body_pose(pep.body)
+        a = (T_WF @ np.r_[0, 0, hp.half_height + CUT_END_MARGIN, 1.0])[:3]
+        b = (T_WF @ np.r_[0, 0, hp.half_height + hp.peduncle - CUT_END_MARGIN, 1.0])[:3]
         return a, b
 
     def stem_distance(self, pep: _Pepper, point) -> float:
