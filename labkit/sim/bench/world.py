@@ -28,17 +28,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
+from labkit.sim.bench.faults import WorldFaults
 from labkit.sim.bench.gripper import (
     FINGER_FORCE,
     FINGER_JOINTS,
     FINGER_MAX_OPENING,
     gripper_urdf_fragment,
 )
-from labkit.sim.bench.faults import WorldFaults
 from labkit.sim.bench.layout import (
     BIN_THICKNESS,
     DEFAULT_LAYOUT,
@@ -49,7 +48,7 @@ from labkit.sim.bench.layout import (
     TRUE_CAMERA_TARGET,
     BenchLayout,
 )
-from labkit.sim.client import TIME_STEP, SimIO, Simulation
+from labkit.sim.client import TIME_STEP, SimIO, Simulation, pybullet
 from labkit.sim.produce import Placed
 from labkit.sim.task import Truth
 from labkit.vision.camera import (

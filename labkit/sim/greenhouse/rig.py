@@ -285,8 +285,6 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
                     )
                     todo = todo[1:]
                     break
-                if not line.startswith("{"):  # PyBullet's own chatter on stdout
-                    continue
                 rec = json.loads(line)
                 if "ready" in rec:
                     ready = True

@@ -41,9 +41,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet
 
-from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose
+from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose, pybullet
 from labkit.sim.greenhouse.layout import (
     DEFAULT_GREENHOUSE,
     PLANT_RGBA,

@@ -280,7 +280,7 @@ def test_cli_pick_json(tmp_path):
         [
             sys.executable,
             "-m",
-            "labkit.cli",
+            "labkit",
             "pick",
             "--seed",
             "3",
@@ -295,7 +295,7 @@ def test_cli_pick_json(tmp_path):
         timeout=600,
     )
     assert out.returncode == 0, out.stderr
-    data = json.loads(out.stdout.strip().splitlines()[-1])
+    data = json.loads(out.stdout)  # one JSON document, whatever PyBullet prints
     assert data["seed"] == 3 and isinstance(data["success"], bool)
     assert data["success"] == (data["failure"] is None)
     if data["success"]:  # Table 1's two columns, in simulated seconds, within the trial's time
