@@ -2,6 +2,7 @@
 
     python benchmarks/greenhouse.py                 # 300 fresh seeds, one rig per core
     python benchmarks/greenhouse.py --trials 50 --seed 7
+    python benchmarks/greenhouse.py --seed 0 --jsonl out.jsonl   # also every seed's outcome
 
 Issue 6 asks for >= 85 % of greenhouse picks; this prints what the rig achieves now, with its 95 %
 Wilson interval and every failure (the scenes hang a pepper out of the gantry's reach now and then,
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -28,6 +30,7 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=None, help="default: fresh seeds from the OS")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per trial")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--jsonl", help="also write every seed's outcome, one JSON line each")
     args = ap.parse_args(argv)
     if args.trials < 1 or args.workers < 1:
         ap.error("--trials and --workers must be >= 1")
@@ -46,14 +49,21 @@ def main(argv=None) -> None:
     wall = time.perf_counter() - t0
     ok = sum(r["success"] for r in results)
     lo, hi = wilson_interval(ok, len(results))
+    n = len(results)
     print(
-        f"greenhouse: {ok}/{len(results)} picks succeeded ({100 * ok / len(results):.1f} %, 95 % interval "
-        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), seeds from --seed {base}, {wall:.0f} s wall"
+        f"greenhouse: {ok}/{n} picks succeeded ({100 * ok / n:.1f} %, 95 % interval "
+        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), seeds from --seed {base}, "
+        f"{wall:.0f} s wall"
     )
     print("failures:", dict(collections.Counter(r["failure"] for r in results if not r["success"])))
     for r in results:
         if not r["success"]:
             print("  ", r["seed"], r["failure"], r["detail"])
+    if args.jsonl:
+        order = {s: i for i, s in enumerate(seeds)}
+        with open(args.jsonl, "w") as fh:
+            for r in sorted(results, key=lambda r: order[r["seed"]]):
+                fh.write(json.dumps(r) + "\n")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,15 @@
 """The bench rig's speed: simulated seconds per wall second, and where the wall time goes.
 
-    python benchmarks/rig.py            # 40 trials after one set-up
+    python benchmarks/rig.py            # 40 trials after one set-up (the experiment's first 40)
     python benchmarks/rig.py --trials 10
+    python benchmarks/rig.py --fresh    # 40 scenes drawn anew: the success rate beside its goal
 
 Prints the real-time factor over whole trials (scene build, settling, the pick, scoring) and the
 shares of wall time spent in PyBullet's physics steps, in rendering the camera (ER_TINY_RENDERER,
 640 x 480; the static table is rendered once per rig and composited, see ``BenchWorld.render``) and
-in the kit's own code (scene building, vision, planning, control, scoring). No assertions.
+in the kit's own code (scene building, vision, planning, control, scoring); then the success rate
+with its 95 % Wilson interval and the goal (at least 90 % of picks: the bar the test suite held
+fresh seeds to before it kept a fixed set), and every failure with its seed. No assertions.
 """
 
 from __future__ import annotations
@@ -19,12 +22,14 @@ import time
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=40)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="the scenes' base seed (trial_seed)")
+    ap.add_argument("--fresh", action="store_true", help="a base seed drawn from the OS")
     args = ap.parse_args(argv)
     if args.trials < 1:
         ap.error("--trials must be >= 1")
 
     from labkit.experiment.runner import trial_seed
+    from labkit.experiment.stats import wilson_interval
     from labkit.sim import client
     from labkit.sim.bench import world
     from labkit.sim.bench.rig import BenchRig
@@ -43,19 +48,22 @@ def main(argv=None) -> None:
         spent["render"] += time.perf_counter() - t
         return out
 
+    base = int.from_bytes(os.urandom(4), "little") if args.fresh else args.seed
     t_setup = time.perf_counter()
     rig = BenchRig()
     t_setup = time.perf_counter() - t_setup
     client.Simulation.step, world.BenchWorld.render = step, render
     try:
         wall = sim = 0.0
-        ok = 0
+        ok, failed = 0, []
         for i in range(args.trials):
             t = time.perf_counter()
-            r = rig.run_trial(trial_seed(args.seed, i))
+            r = rig.run_trial(trial_seed(base, i))
             wall += time.perf_counter() - t
             sim += r.sim_time_s
             ok += r.success
+            if not r.success:
+                failed.append((r.seed, r.failure, r.detail))
     finally:
         client.Simulation.step, world.BenchWorld.render = step0, render0
         rig.close()
@@ -68,14 +76,20 @@ def main(argv=None) -> None:
     print(f"| wall s per trial | {wall / args.trials:.3f} |")
     print(f"| simulated s per trial | {sim / args.trials:.2f} |")
     print(f"| share: physics (stepSimulation) | {100 * spent['physics'] / wall:.0f}% |")
-    print(
-        f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {100 * spent['render'] / wall:.0f}% |"
-    )
+    render = 100 * spent["render"] / wall
+    print(f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {render:.0f}% |")
     print(f"| share: the kit's own code | {100 * own / wall:.0f}% |")
     print()
+    lo, hi = wilson_interval(ok, args.trials)
     print(
-        f"{ok}/{args.trials} trials succeeded; set-up (calibration + templates) took {t_setup:.1f} s wall. "
-        f"`labkit experiment` runs one rig per core, so the whole experiment goes about {os.cpu_count()}x faster."
+        f"bench: {ok}/{args.trials} picks succeeded ({100 * ok / args.trials:.1f} %, 95 % interval "
+        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 90 %), scenes from --seed {base}"
+    )
+    for seed, failure, detail in failed:
+        print("  ", seed, failure, detail)
+    print(
+        f"set-up (calibration + templates) took {t_setup:.1f} s wall. `labkit experiment` runs one "
+        f"rig per core, so the whole experiment goes about {os.cpu_count()}x faster."
     )
 
 

@@ -5,6 +5,8 @@ import subprocess
 import sys
 import types
 
+import pytest
+
 from labkit.sim import client
 
 
@@ -50,6 +52,7 @@ def test_outside_a_kernel_it_goes_to_stderr(capfd):
     assert out == "" and err == "argv[0]=\n"
 
 
+@pytest.mark.slow
 def test_a_notebook_shows_no_banner(monkeypatch):
     """In a real Jupyter kernel, which forwards what reaches fds 1 and 2 to the cells' outputs
     (a thread does it, a moment later: the cells give it time). ipykernel does not watch the fds

@@ -44,3 +44,21 @@ def test_layouts_checks_and_views_do_not_import_pybullet():
 def test_the_probe_sees_a_world_load_pybullet(world):
     """The probe can fail: a world does import PyBullet."""
     assert _loads_pybullet([world])
+
+
+@pytest.mark.slow
+def test_the_test_files_not_marked_sim_run_without_pybullet():
+    """tests/sim/conftest.py leaves these unmarked: running them must not load PyBullet."""
+    from pathlib import Path
+
+    from tests.sim.conftest import PYBULLET_FREE
+
+    here = Path(__file__).parent
+    files = [str(here / p) for p in PYBULLET_FREE if p != Path(__file__).name]
+    code = (
+        "import sys, pytest\n"
+        f"rc = pytest.main({files!r} + ['-q', '-p', 'no:cacheprovider', '-o', 'addopts='])\n"
+        "sys.exit(3 if 'pybullet' in sys.modules else int(rc))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
