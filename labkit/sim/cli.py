@@ -1,8 +1,22 @@
-"""``labkit pick``: one pick trial on the simulated rig."""
+"""``labkit pick``: one pick trial on the simulated bench or greenhouse.
+
+Options are checked before the simulator starts (:mod:`labkit._cli`): a bad seed, a count of
+calibration views out of range or a recording path that cannot be written is one line on stderr
+and exit status 2. ``--json`` prints the trial (:class:`labkit.sim.task.TrialResult`, without its
+state history) as exactly one JSON document on stdout. A trial that hit a bug (failure
+``"error"``) exits with 1 and shows its traceback on stderr.
+"""
 
 from __future__ import annotations
 
 import json
+import sys
+
+from labkit._cli import count, output_file, seed
+
+#: Fewest and most marker views of the bench's eye-to-hand calibration (it needs 6 seen).
+MIN_CALIBRATION_POSES = 6
+MAX_CALIBRATION_POSES = 200
 
 
 def register(sub) -> None:
@@ -15,78 +29,100 @@ def register(sub) -> None:
         "(about 92%% of picks succeed, goal >= 85%%; see benchmarks/greenhouse.py)",
     )
     p.add_argument(
-        "--seed", type=int, default=0, help="scene seed (the same seed gives the same trial)"
+        "--seed", type=seed, default=0, help="scene seed (the same seed gives the same trial)"
     )
     p.add_argument(
         "--calibration-poses",
-        type=int,
+        type=count(
+            MIN_CALIBRATION_POSES,
+            MAX_CALIBRATION_POSES,
+            what="marker views",
+            bound_name="labkit.sim.cli.MAX_CALIBRATION_POSES",
+        ),
         default=16,
-        help="marker views for the eye-to-hand calibration",
+        help="marker views for the bench's eye-to-hand calibration",
     )
-    p.add_argument("--json", action="store_true", help="print the trial as JSON")
+    p.add_argument("--json", action="store_true", help="print the trial as one JSON document")
     p.add_argument("--gui", action="store_true", help="open PyBullet's window (needs a display)")
     p.add_argument(
-        "--record", metavar="PATH", help="save the trial (.npz) for `labkit view --replay`"
+        "--record",
+        metavar="PATH",
+        type=output_file(".npz"),
+        help="save the trial (.npz) for `labkit view --replay PATH`",
     )
     p.set_defaults(func=_cmd_pick)
 
 
 def _cmd_pick(args) -> int:
     if args.scenario == "greenhouse":
-        return _cmd_pick_greenhouse(args)
+        from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
+
+        with GreenhouseRig(gui=args.gui) as rig:
+            res = _trial(rig, args, GreenhouseRecorder)
+        return _report(res, args, _greenhouse_lines(res))
     from labkit.sim.bench.rig import BenchRig
     from labkit.sim.record import Recorder
 
     with BenchRig(calibration_poses=args.calibration_poses, gui=args.gui) as rig:
-        rec = Recorder() if args.record else None
-        res = rig.run_trial(args.seed, recorder=rec)
-        if rec is not None:
-            rec.save(args.record, res)
+        res = _trial(rig, args, Recorder)
         s = rig.setup_result
-    out = res.to_json()
-    out.pop("states")
-    if args.json:
-        print(json.dumps(out))
-        return 0
-    print(
+    head = (
         f"set-up: camera calibrated from {s.markers_seen}/{s.calibration_poses} marker views, "
         f"reprojection {s.reprojection_rms_px:.2f} px rms"
     )
-    verdict = "picked and delivered" if res.success else f"FAILED: {res.failure} ({res.detail})"
-    print(f"trial seed {res.seed}: {verdict}")
-    if res.move_to_target_s is not None:
-        print(f"  move to target   {res.move_to_target_s:6.3f} s (simulated)")
-    if res.target_to_station_s is not None:
-        print(f"  target to station {res.target_to_station_s:5.3f} s (simulated)")
-    print(
-        f"  {res.n_detections} pepper(s) recognised; picked a {res.target_kind}; "
-        f"{res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s"
-    )
-    if args.record:
-        print(f"  recorded to {args.record}")
-    return 0
+    return _report(res, args, [head, *_bench_lines(res)])
 
 
-def _cmd_pick_greenhouse(args) -> int:
-    from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
+def _trial(rig, args, recorder_class):
+    rec = recorder_class() if args.record else None
+    res = rig.run_trial(args.seed, recorder=rec)
+    if rec is not None:
+        rec.save(args.record, res)
+    return res
 
-    with GreenhouseRig(gui=args.gui) as rig:
-        rec = GreenhouseRecorder() if args.record else None
-        res = rig.run_trial(args.seed, recorder=rec)
-        if rec is not None:
-            rec.save(args.record, res)
-    out = res.to_json()
-    out.pop("states")
+
+def _report(res, args, lines) -> int:
+    """Print the trial (JSON or lines); exit status 1 if it hit a bug."""
+    from labkit.sim.task import ERROR
+
     if args.json:
+        out = res.to_json()
+        out.pop("states")
         print(json.dumps(out))
-        return 0
-    verdict = "cut and collected" if res.success else f"FAILED: {res.failure} ({res.detail})"
-    print(f"greenhouse trial seed {res.seed}: {verdict}")
-    if res.move_to_target_s is not None:
-        print(f"  move to target   {res.move_to_target_s:6.3f} s (simulated)")
-    if res.target_to_station_s is not None:
-        print(f"  target to station {res.target_to_station_s:5.3f} s (simulated)")
-    print(
-        f"  {res.n_detections} pepper(s) seen; {res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s"
-    )
+    else:
+        print("\n".join(lines))
+        if args.record:
+            print(f"  recorded to {args.record}")
+    if res.failure == ERROR:
+        print(f"labkit pick: the trial hit a bug:\n{res.traceback}", file=sys.stderr, end="")
+        return 1
     return 0
+
+
+def _times(res) -> list[str]:
+    out = []
+    if res.move_to_target_s is not None:
+        out.append(f"  move to target   {res.move_to_target_s:6.3f} s (simulated)")
+    if res.target_to_station_s is not None:
+        out.append(f"  target to station {res.target_to_station_s:5.3f} s (simulated)")
+    return out
+
+
+def _bench_lines(res) -> list[str]:
+    verdict = "picked and delivered" if res.success else f"FAILED: {res.failure} ({res.detail})"
+    return [
+        f"trial seed {res.seed}: {verdict}",
+        *_times(res),
+        f"  {res.n_detections} pepper(s) recognised; picked a {res.target_kind}; "
+        f"{res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s",
+    ]
+
+
+def _greenhouse_lines(res) -> list[str]:
+    verdict = "cut and collected" if res.success else f"FAILED: {res.failure} ({res.detail})"
+    return [
+        f"greenhouse trial seed {res.seed}: {verdict}",
+        *_times(res),
+        f"  {res.n_detections} pepper(s) seen; "
+        f"{res.sim_time_s:.2f} s simulated in {res.wall_time_s:.2f} s",
+    ]

@@ -13,6 +13,7 @@ HERE = Path(__file__).parent
 #: Test files of tests/sim that never load PyBullet (the scorer, the planner, layouts, faults).
 PYBULLET_FREE = (
     "test_task.py",
+    "test_cli.py",
     "test_layout_imports.py",
     "bench/test_controller.py",
     "bench/test_faults.py",
