@@ -3,15 +3,18 @@
 =====================  ==========================================================================
 :mod:`.layout`         what the controller, checks and views know: :class:`BenchLayout`, the pick
                        area, the grasp height, the table, the bin, the true camera (no PyBullet)
-:mod:`.faults`         :class:`Faults` and their registry :data:`FAULTS` (no PyBullet)
+:mod:`.faults`         :class:`Faults`, the world's share :class:`WorldFaults`, and the registry
+                       :data:`FAULTS` (no PyBullet)
 :mod:`.world`          :class:`BenchWorld` (the ground truth) and :class:`RigIO` (the controller's
                        only window onto it)
 :mod:`.gripper`        the two-finger gripper and its calibration marker (no PyBullet)
 :mod:`.controller`     arm motions through the I/O
 :mod:`.perception`     the vision system: detections of produce on the table
 :mod:`.calibrate`      eye-to-hand calibration with the marker, template training
-:mod:`.coordinator`    the pick as a state machine with typed failures
+:mod:`.coordinator`    the pick as a state machine with typed failures (on
+                       :class:`labkit.sim.task.StateMachine`)
 :mod:`.rig`            :class:`BenchRig`: set-up once, then lay a scene, pick and score
+                       (:func:`labkit.sim.task.score` of the world's truth)
 =====================  ==========================================================================
 
 Names load on first use, so importing this package does not start PyBullet.
@@ -24,6 +27,7 @@ _EXPORTS = {
     "DEFAULT_LAYOUT": "layout",
     "Faults": "faults",
     "FAULTS": "faults",
+    "WorldFaults": "faults",
     "BenchWorld": "world",
     "RigIO": "world",
     "Coordinator": "coordinator",

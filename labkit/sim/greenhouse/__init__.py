@@ -7,8 +7,10 @@
 :mod:`.world`          :class:`GreenhouseWorld` (the ground truth) and :class:`GreenhouseIO` (the
                        controller's only window onto it)
 :mod:`.vision`         :class:`StereoVision`: peppers and their stems from the stereo pair
-:mod:`.control`        the gantry's axis controller and the coordinator (a state machine)
-:mod:`.rig`            :class:`GreenhouseRig`: build a scene, pick and score; guarded trials
+:mod:`.control`        the gantry's axis controller and the coordinator (on
+                       :class:`labkit.sim.task.StateMachine`)
+:mod:`.rig`            :class:`GreenhouseRig`: build a scene, pick and score
+                       (:func:`labkit.sim.task.score` of the world's truth); guarded trials
 =====================  ==========================================================================
 
 Names load on first use, so importing this package does not start PyBullet.
