@@ -184,5 +184,6 @@ def sample_layout(
         else:
             return placed
     raise ConfigurationError(
-        f"could not place {len(names)} items without overlap in area {area}; use fewer items or a larger area"
+        f"could not place {len(names)} items without overlap in area {area}; "
+        "use fewer items or a larger area"
     )

@@ -118,7 +118,8 @@ TASK_TIMEOUT = 30.0
 
 @dataclass
 class PickReport(TaskReport):
-    """What the coordinator did (:class:`labkit.sim.task.TaskReport`) and its timings (simulated s)."""
+    """What the coordinator did (:class:`labkit.sim.task.TaskReport`) and its timings
+    (simulated s)."""
 
     t_motion_start: float | None = None
     t_grasped: float | None = None
@@ -329,8 +330,9 @@ class Coordinator(StateMachine):
         return T_07_servoed
 
     def _plan(self, det):
-        """Joint targets for the whole pick of ``det``, checked before moving: approach, grasp and
-        lift on one IK branch, then the release over the bin (raises if any part is out of reach)."""
+        """Joint targets for the whole pick of ``det``, checked before moving: approach, grasp
+        and lift on one IK branch, then the release over the bin (raises if any part is out of
+        reach)."""
         L = self.layout
         x, y, z = det.position
         q_now = self.io.joints()
@@ -369,8 +371,9 @@ class Coordinator(StateMachine):
         if best is None:
             raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m: {why}")
         _, (q_pre, q_grasp, q_lift), (_, T_07_grasp, T_07_lift) = best
-        # over the bin the pepper's heading does not matter: take the hand turn quickest to reach from
-        # the lift, so the wrist hardly turns while it carries (a spin swings the pepper crosswise)
+        # over the bin the pepper's heading does not matter: take the hand turn quickest to reach
+        # from the lift, so the wrist hardly turns while it carries (a spin swings the pepper
+        # crosswise)
         cx, cy = L.bin_centre
         best_rel, why = None, ""
         for yaw in np.linspace(-np.pi, np.pi, RELEASE_YAWS, endpoint=False):

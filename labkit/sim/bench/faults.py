@@ -57,8 +57,9 @@ class WorldFaults:
     noise_seed, drop_seed : tuple of int
         Seeds of those draws (:meth:`Faults.for_world`: the trial's seed and a stream number).
 
-    >>> Faults(pixel_noise=5.0).for_world(seed=11)
-    WorldFaults(colour_shift_deg=0.0, pixel_noise=5.0, dropped_frames=0.0, noise_seed=(11, 2), drop_seed=(11, 3))
+    >>> w = Faults(pixel_noise=5.0).for_world(seed=11)
+    >>> w.pixel_noise, w.noise_seed, w.drop_seed
+    (5.0, (11, 2), (11, 3))
     """
 
     colour_shift_deg: float = 0.0

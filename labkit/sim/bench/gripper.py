@@ -75,17 +75,21 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
     )  # in the palm frame (palm at tool z = -PALM_BEHIND_TCP)
     mx, my, mz = MARKER_IN_TOOL
     stalk_len = mx - px
+    palm = _f(2 * np.array(PALM_HALF))
     parts = [
         '<material name="gripper"><color rgba="0.22 0.23 0.25 1"/></material>',
         '<material name="marker"><color rgba="0.08 0.25 0.95 1"/></material>',
         '<link name="palm">',
-        '  <inertial><mass value="0.25"/><inertia ixx="2e-4" iyy="1e-4" izz="2e-4" ixy="0" ixz="0" iyz="0"/></inertial>',
-        f'  <visual><geometry><box size="{_f(2 * np.array(PALM_HALF))}"/></geometry><material name="gripper"/></visual>',
-        f'  <collision><geometry><box size="{_f(2 * np.array(PALM_HALF))}"/></geometry></collision>',
+        '  <inertial><mass value="0.25"/>'
+        '<inertia ixx="2e-4" iyy="1e-4" izz="2e-4" ixy="0" ixz="0" iyz="0"/></inertial>',
+        f'  <visual><geometry><box size="{palm}"/></geometry><material name="gripper"/></visual>',
+        f'  <collision><geometry><box size="{palm}"/></geometry></collision>',
         f'  <visual><origin xyz="{_f([px + stalk_len / 2, 0, 0])}" rpy="0 1.5707963 0"/>'
-        f'<geometry><cylinder radius="0.004" length="{stalk_len:.6g}"/></geometry><material name="gripper"/></visual>',
+        f'<geometry><cylinder radius="0.004" length="{stalk_len:.6g}"/></geometry>'
+        '<material name="gripper"/></visual>',
         f'  <visual><origin xyz="{_f([mx, my, mz + PALM_BEHIND_TCP])}" rpy="0 0 0"/>'
-        f'<geometry><sphere radius="{MARKER_RADIUS}"/></geometry><material name="marker"/></visual>',
+        f'<geometry><sphere radius="{MARKER_RADIUS}"/></geometry>'
+        '<material name="marker"/></visual>',
         "</link>",
         f'<joint name="palm_joint" type="fixed"><parent link="{parent}"/><child link="palm"/>'
         f'<origin xyz="0 0 {-PALM_BEHIND_TCP:.6g}" rpy="0 0 0"/></joint>',
@@ -95,12 +99,17 @@ def gripper_urdf_fragment(parent: str = "tool") -> str:
         origin = _f([0.0, sign * fy, z_c])
         parts += [
             f'<link name="finger_{side}">',
-            '  <inertial><mass value="0.05"/><inertia ixx="3e-5" iyy="3e-5" izz="5e-6" ixy="0" ixz="0" iyz="0"/></inertial>',
-            f'  <visual><origin xyz="{origin}" rpy="0 0 0"/><geometry><box size="{box}"/></geometry><material name="gripper"/></visual>',
-            f'  <collision><origin xyz="{origin}" rpy="0 0 0"/><geometry><box size="{box}"/></geometry></collision>',
+            '  <inertial><mass value="0.05"/>'
+            '<inertia ixx="3e-5" iyy="3e-5" izz="5e-6" ixy="0" ixz="0" iyz="0"/></inertial>',
+            f'  <visual><origin xyz="{origin}" rpy="0 0 0"/>'
+            f'<geometry><box size="{box}"/></geometry><material name="gripper"/></visual>',
+            f'  <collision><origin xyz="{origin}" rpy="0 0 0"/>'
+            f'<geometry><box size="{box}"/></geometry></collision>',
             "</link>",
-            f'<joint name="finger_{side}_joint" type="prismatic"><parent link="palm"/><child link="finger_{side}"/>'
+            f'<joint name="finger_{side}_joint" type="prismatic"><parent link="palm"/>'
+            f'<child link="finger_{side}"/>'
             f'<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 {sign:.0f} 0"/>'
-            f'<limit lower="0" upper="{FINGER_MAX_OPENING}" effort="{FINGER_FORCE}" velocity="{FINGER_SPEED}"/></joint>',
+            f'<limit lower="0" upper="{FINGER_MAX_OPENING}" effort="{FINGER_FORCE}" '
+            f'velocity="{FINGER_SPEED}"/></joint>',
         ]
     return "\n".join(parts)

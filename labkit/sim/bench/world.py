@@ -69,7 +69,8 @@ FINGER_POSITION_GAIN = 0.5
 #: Produce moving slower than this (m/s, rad/s) counts as at rest.
 REST_SPEED = 0.002
 REST_SPIN = 0.02
-#: Produce within this distance (m) of the tool is woken when the fingers move, and never put to sleep.
+#: Produce within this distance (m) of the tool is woken when the fingers move, and never put to
+#: sleep.
 WAKE_RADIUS = 0.15
 #: How often (simulated s) resting produce away from the hand is put to sleep.
 SLEEP_CHECK_S = 0.25
@@ -194,9 +195,10 @@ class BenchWorld:
             useFixedBase=True,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
         )
-        # (Filtering the resting contacts of the bolted pedestal and the bin with the table would halve
-        # the cost of a resting step, but it changes how the solver resolves the other contacts: two of
-        # the 200 experiment descents then trip the collision limit. Left on until that is understood.)
+        # (Filtering the resting contacts of the bolted pedestal and the bin with the table would
+        # halve the cost of a resting step, but it changes how the solver resolves the other
+        # contacts: two of the 200 experiment descents then trip the collision limit. Left on until
+        # that is understood.)
         names = {
             p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))
         }
@@ -368,10 +370,11 @@ class BenchWorld:
     def sleep_resting_items(
         self, v_max: float = REST_SPEED, w_max: float = REST_SPIN, away_from_hand: bool = False
     ) -> int:
-        """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets a
-        body sleep; a new scene's produce would be awake, and costly, through the whole approach).
-        Returns how many items were put to sleep; moving ones (and, with ``away_from_hand``, those the
-        hand could be touching) are left alone. :class:`RigIO` calls it every :data:`SLEEP_CHECK_S`."""
+        """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets
+        a body sleep; a new scene's produce would be awake, and costly, through the whole
+        approach). Returns how many items were put to sleep; moving ones (and, with
+        ``away_from_hand``, those the hand could be touching) are left alone. :class:`RigIO` calls
+        it every :data:`SLEEP_CHECK_S`."""
         n = 0
         hand = self.sim.link_pose(self.robot, self.tool_link)[:3, 3] if away_from_hand else None
         for it in self.items:

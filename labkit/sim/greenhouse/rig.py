@@ -230,7 +230,8 @@ class GreenhouseRecorder(Recorder):
         ]
 
 
-#: Greenhouse recordings load like the bench's: ``t``, ``axes`` (N, 3), ``stroke`` (N,), ``items``, ``meta``.
+#: Greenhouse recordings load like the bench's: ``t``, ``axes`` (N, 3), ``stroke`` (N,), ``items``,
+#: ``meta``.
 load_greenhouse_recording = load_recording
 
 
@@ -244,7 +245,8 @@ with GreenhouseRig() as rig:
     print(json.dumps({"ready": True}), flush=True)
     for s in map(int, sys.argv[1:]):
         r = rig.run_trial(s)
-        print(json.dumps({"seed": s, "success": r.success, "failure": r.failure, "detail": r.detail}), flush=True)
+        out = {"seed": s, "success": r.success, "failure": r.failure, "detail": r.detail}
+        print(json.dumps(out), flush=True)
 """
 
 
@@ -252,8 +254,9 @@ def guarded_trials(seeds, limit: float = 60.0) -> list[dict]:
     """Run the greenhouse trials of ``seeds`` in a child process, each within ``limit`` seconds.
 
     A trial that overruns is reported as ``{"failure": "timeout", "detail": "no result in ..."}``,
-    one whose process dies as ``"crashed"``, and the rest go on in a fresh child, so a hang (PyBullet's tiny renderer has been seen to hang
-    on rare gantry poses) costs one seed, never a whole run. Returns one dict per seed, in order:
+    one whose process dies as ``"crashed"``, and the rest go on in a fresh child, so a hang
+    (PyBullet's tiny renderer has been seen to hang on rare gantry poses) costs one seed, never a
+    whole run. Returns one dict per seed, in order:
     ``seed``, ``success``, ``failure``, ``detail``.
     """
     if not limit > 0:

@@ -56,8 +56,8 @@ TOP_BAND = 0.12
 LEAF_MIN_WIDTH = 0.028
 #: Leaf pixels on more than this fraction of the ring around the upper part flag a leaf.
 MAX_PLANT_RING = 0.45
-#: Outer and inner offsets (pixels) of that ring, and the half-width (as a fraction of the region's width) of the
-#: column above the top where the peduncle itself is expected (not a leaf).
+#: Outer and inner offsets (pixels) of that ring, and the half-width (as a fraction of the region's
+#: width) of the column above the top where the peduncle itself is expected (not a leaf).
 RING_PX = 6
 RING_GAP = 2
 PEDUNCLE_STRIP = 0.28
@@ -85,7 +85,8 @@ TOP_ROW_TOLERANCE = 2.0
 
 def _one_side_hidden(a: _Region, b: _Region) -> str:
     """``"top"`` if two regions share their top row and width (one pepper, its lower part hidden in
-    one image), ``"bottom"`` if they share their bottom row and width (its upper part hidden), else ``""``."""
+    one image), ``"bottom"`` if they share their bottom row and width (its upper part hidden),
+    else ``""``."""
     if (
         a.on_border
         or b.on_border
@@ -207,7 +208,8 @@ class StereoVision:
 
     # -- one image ---------------------------------------------------------------------------
     def regions(self, image_rgb) -> dict:
-        """Pepper-coloured regions per colour, sorted left to right, and the plant mask (``"plant"``)."""
+        """Pepper-coloured regions per colour, sorted left to right, and the plant mask
+        (``"plant"``)."""
         bgr = smooth(image_rgb, "gaussian", 5, rgb=True)  # smooth() hands back BGR
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
         plant = hsv_threshold(bgr, PLANT_HSV, hsv=hsv) > 0

@@ -245,8 +245,8 @@ class GreenhouseWorld:
             visualFrameOrientations=[[0, 0, 0, 1]]
             + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
         )
-        # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The bar
-        # starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
+        # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The
+        # bar starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
         b = np.asarray(L.blade_rest)
         jaw_half = [0.012, 0.010, 0.004]
         jaw_col = p.createCollisionShape(
@@ -407,7 +407,7 @@ class GreenhouseWorld:
         return out[0], out[1]
 
     def tray_load(self) -> float:
-        """The tray's load cell: the sum of the contact normal forces on it, in kg (divided by g)."""
+        """The tray's load cell: the sum of the contact normal forces on it, in kg (over g)."""
         pts = self.sim.p.getContactPoints(bodyA=self.tray)
         return float(sum(c[9] for c in pts)) / 9.81
 

@@ -1,4 +1,4 @@
-"""The bench rig: frames, camera model, honest grasps, determinism, and no ground truth in the loop."""
+"""The bench rig: frames, camera model, honest grasps, determinism, no ground truth in the loop."""
 
 import inspect
 
@@ -155,8 +155,9 @@ def _single_pepper_world(x, y, yaw):
     return w
 
 
-# the open fingers' faces are FINGER_MAX_OPENING = 60 mm either side of the TCP and a pepper is 28 mm
-# in radius: it is captured (and centred by the coupled fingers) up to about 32 mm off the axis
+# the open fingers' faces are FINGER_MAX_OPENING = 60 mm either side of the TCP and a pepper is
+# 28 mm in radius: it is captured (and centred by the coupled fingers) up to about 32 mm off
+# the axis
 @pytest.mark.parametrize(
     "offset_mm, ok", [(0.0, True), (20.0, True), (100.0, False), (-100.0, False)]
 )

@@ -1,4 +1,5 @@
-"""The greenhouse robot: stereo depth, honest cuts, determinism, no ground truth in the loop, success rate."""
+"""The greenhouse robot: stereo depth, honest cuts, determinism, no ground truth in the loop,
+fixed scenes."""
 
 import inspect
 import json
