@@ -40,6 +40,7 @@ def log(tmp_path, monkeypatch):
 def expected(i: int, seed: int = SMALL["seed"]) -> dict:
     r = result_for(i, trial_seed(seed, i), SMALL["calibration_poses"])
     r.pop("states")
+    r.setdefault("traceback", None)  # a TrialResult's record always has the key
     return r
 
 

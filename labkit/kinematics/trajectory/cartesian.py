@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit._validate import as_joints, as_poses
-from labkit.errors import ConfigurationError, TrajectoryError
+from labkit.errors import ConfigurationError, TrajectoryError, TrajectoryTooFastError
 from labkit.kinematics.closed_form import SINGULAR_WRIST_EPS
 from labkit.kinematics.rotations import angle_between, rotvec_from_matrix, slerp, wrap_angle
 from labkit.kinematics.trajectory.profiles import (
@@ -351,8 +351,9 @@ def _joint_rates(q, t) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_joint_rates(arm, line: _Line, qd, qdd, lim, L: float, Theta: float, T: float) -> None:
-    """Raise if a joint speed or acceleration exceeds the arm's limit, with the Cartesian limits
-    that slow the same line down enough."""
+    """Raise :class:`~labkit.errors.TrajectoryTooFastError` if a joint speed or acceleration
+    exceeds the arm's limit, with the slowdown (and the Cartesian limits) that make the same line
+    feasible."""
     ratio_v = np.abs(qd) / arm.v_max
     ratio_a = np.abs(qdd) / arm.a_max
     worst_v, worst_a = float(ratio_v.max()), float(ratio_a.max())
@@ -377,11 +378,12 @@ def _check_joint_rates(arm, line: _Line, qd, qdd, lim, L: float, Theta: float, T
             f"w_max = {_floor3(lim[2] / c)} rad/s",
             f"dw_max = {_floor3(lim[3] / c**2)} rad/s^2",
         ]
-    raise TrajectoryError(
+    raise TrajectoryTooFastError(
         f"the line needs joint {j + 1} {name} {np.degrees(abs(val[k, j])):.0f} {unit} "
         f"{line.where(int(k))}, {float(ratio[k, j]):.2f} times its limit of "
         f"{np.degrees(limit[j]):.0f} {unit}; slow it down {c:.2f} times, to {T * c:.2f} s "
-        f"instead of {T:.2f} s, with " + ", ".join(parts)
+        f"instead of {T:.2f} s, with " + ", ".join(parts),
+        slowdown=float(c),
     )
 
 

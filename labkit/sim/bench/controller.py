@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.errors import TrajectoryError, UnreachableError
+from labkit.errors import TrajectoryError, TrajectoryTooFastError, UnreachableError
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.trajectory import cartesian_line, trapezoidal
 
@@ -25,8 +25,11 @@ TRACKING_LIMIT = 0.12
 SPEED_SCALE = 0.8
 #: Tool speed and acceleration limits for straight-line moves (m/s, m/s^2; rad/s, rad/s^2).
 LINE_V, LINE_A, LINE_W, LINE_DW = 0.25, 1.0, 1.5, 5.0
-#: Speed factors tried in turn when a line is too fast for the joints (near a singular wrist).
-LINE_SLOWDOWNS = (1.0, 0.5, 0.25)
+#: A line too fast for the joints (near a singular wrist) is slowed down by the factor its
+#: :class:`~labkit.errors.TrajectoryTooFastError` names, at most this often ...
+LINE_RETRIES = 2
+#: ... and never below this fraction of the tool speed and acceleration limits above.
+MIN_LINE_SPEED = 0.25
 #: A joint-space stand-in for a short line may move no joint further than this (rad).
 MAX_FALLBACK_JOINT_STEP = 0.6
 #: Joints are considered settled below this error (rad) ...
@@ -77,10 +80,14 @@ class ArmController:
         if not sol.within_limits.any():
             return self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
         qs = sol.closest_representatives(q_ref)  # the short way round for joints spanning 2 pi
-        cost = np.where(
-            sol.within_limits, (np.abs(qs - q_ref) / self.arm.v_max).max(axis=-1), np.inf
-        )
+        cost = np.where(sol.within_limits, self.move_time(qs, q_ref), np.inf)
         return qs[int(np.argmin(cost))]
+
+    def move_time(self, q, q_ref) -> np.ndarray:
+        r"""Seconds a synchronised joint move from ``q_ref`` to ``q`` (..., 6) takes at full
+        joint speed, :math:`\max_j |q_j - q_{\mathrm{ref},j}| / v_j` (shape ``(...)``): the slowest
+        joint sets the pace."""
+        return (np.abs(np.asarray(q) - q_ref) / self.arm.v_max).max(axis=-1)
 
     def joints_along(self, poses, q_ref=None, prefer=None) -> list[np.ndarray]:
         """Joints for a sequence of tool poses (approach, grasp, lift ...) on *one* IK branch.
@@ -93,12 +100,12 @@ class ArmController:
         Raises :class:`labkit.errors.UnreachableError` if no branch serves the whole sequence.
         """
         q_ref = self.io.joints() if q_ref is None else np.asarray(q_ref, dtype=np.float64)
-        sols = [self.arm.ik_tool(T) for T in poses]
+        sols = [self.arm.ik_tool(T_07) for T_07 in poses]
         ok = np.logical_and.reduce([s.within_limits for s in sols])
         if not ok.any():
-            for T, s in zip(poses, sols):
+            for T_07, s in zip(poses, sols):
                 if not s.within_limits.any():
-                    self.arm.ik_nearest(T, q_ref, tool=True)  # raises with the reason
+                    self.arm.ik_nearest(T_07, q_ref, tool=True)  # raises with the reason
             raise UnreachableError(
                 "no single IK branch reaches every pose of the pick within the joint limits"
             )
@@ -109,7 +116,7 @@ class ArmController:
                 q = s.closest_representatives(prev)[b]
                 qs.append(q)
                 prev = q
-            cost = float((np.abs(qs[0] - q_ref) / self.arm.v_max).max())
+            cost = float(self.move_time(qs[0], q_ref))
             if prefer is not None:
                 cost += float(prefer(qs[0]))
             if cost < best_cost:
@@ -133,18 +140,25 @@ class ArmController:
             arm=self.arm,
         )
 
-    def plan_line(self, T_goal, q_start=None):
-        """A straight tool line to ``T_goal``; near a singular wrist the line needs joint rates
-        beyond the limits, so it is slowed down (:data:`LINE_SLOWDOWNS`) before giving up."""
+    def plan_line(self, T_07_goal, q_start=None):
+        """A straight tool line to ``T_07_goal``.
+
+        Near a singular wrist the line needs joint rates beyond the limits: the planner's
+        :class:`~labkit.errors.TrajectoryTooFastError` says how many times slower it must go
+        (``slowdown``; speeds scale with it, accelerations with its square), and the line is
+        planned again that much slower (:data:`LINE_RETRIES` times at most, never below
+        :data:`MIN_LINE_SPEED`) before giving up. Any other trajectory error is raised at once:
+        slowing down cannot help.
+        """
         q_start = self._start(q_start)
-        T_start = self.arm.fk_tool(q_start)
-        err = None
-        for k in LINE_SLOWDOWNS:
+        T_07_start = self.arm.fk_tool(q_start)
+        k = 1.0  # the fraction of the tool's speed limits
+        for attempt in range(LINE_RETRIES + 1):
             try:
                 return cartesian_line(
                     self.arm,
-                    T_start,
-                    T_goal,
+                    T_07_start,
+                    T_07_goal,
                     q_start,
                     LINE_V * k,
                     LINE_A * k * k,
@@ -152,11 +166,10 @@ class ArmController:
                     LINE_DW * k * k,
                     rate=self.rate,
                 )
-            except TrajectoryError as exc:
-                if "limit of" not in str(exc):  # not a speed problem: slowing down cannot help
+            except TrajectoryTooFastError as exc:
+                if attempt == LINE_RETRIES or k <= MIN_LINE_SPEED:
                     raise
-                err = exc
-        raise err
+                k = max(k / exc.slowdown, MIN_LINE_SPEED)
 
     # -- execution ------------------------------------------------------------------------------
     def execute(self, traj) -> MoveResult:

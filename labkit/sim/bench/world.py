@@ -10,8 +10,15 @@ Two objects with different rights:
     readings, the finger readings, joint and finger commands, and the clock. No body poses, no
     camera pose. Everything in :mod:`labkit.sim.bench.coordinator` goes through it.
 
-World frame: the table top is ``z = 0``; the robot's base frame (frame 0, shoulder height) stands
-``PEDESTAL_HEIGHT`` above it at the table's near edge.
+Frames (a pose ``T_AB`` is frame B in frame A):
+
+- ``W``, the world: the table top is ``z = 0``;
+- ``B``, the robot's base: the paper's frame 0, at shoulder height, ``PEDESTAL_HEIGHT`` above the
+  table at its near edge (one frame, two names: ``0`` in the arm's chain, ``T_06``, ``T_07``, as
+  in the paper; ``B`` beside other frames, ``T_BC``, ``T_WB``);
+- ``7``, the tool (the TCP between the fingers, :mod:`labkit.sim.bench.gripper`);
+- ``C``, the fixed camera (OpenCV's axes: x right, y down, z along the optical axis);
+- ``I``, an item's body frame (its centre).
 """
 
 from __future__ import annotations
@@ -21,10 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.urdf import JOINT_NAMES, PEDESTAL_HEIGHT, urdf_from_arm
+from labkit.sim.bench.faults import WorldFaults
 from labkit.sim.bench.gripper import (
     FINGER_FORCE,
     FINGER_JOINTS,
@@ -41,8 +48,9 @@ from labkit.sim.bench.layout import (
     TRUE_CAMERA_TARGET,
     BenchLayout,
 )
-from labkit.sim.client import TIME_STEP, SimIO, Simulation
+from labkit.sim.client import TIME_STEP, SimIO, Simulation, pybullet
 from labkit.sim.produce import Placed
+from labkit.sim.task import Truth
 from labkit.vision.camera import (
     PinholeCamera,
     camera_from_pybullet,
@@ -61,7 +69,8 @@ FINGER_POSITION_GAIN = 0.5
 #: Produce moving slower than this (m/s, rad/s) counts as at rest.
 REST_SPEED = 0.002
 REST_SPIN = 0.02
-#: Produce within this distance (m) of the tool is woken when the fingers move, and never put to sleep.
+#: Produce within this distance (m) of the tool is woken when the fingers move, and never put to
+#: sleep.
 WAKE_RADIUS = 0.15
 #: How often (simulated s) resting produce away from the hand is put to sleep.
 SLEEP_CHECK_S = 0.25
@@ -77,6 +86,11 @@ SOLVER_RESIDUAL = 1e-5
 #: Friction of fingers and produce (rubber pads on waxy skin).
 FINGER_FRICTION = 1.2
 PRODUCE_FRICTION = 0.8
+#: Ground truth for the scorer: an item whose centre is this far (m) above where it rests on the
+#: table has been lifted clear of it (one lying on another rises by at most that one's diameter,
+#: 68 mm for a tomato; the pick lifts by 140 mm), looked at this often (simulated s).
+LIFTED_CLEARANCE = 0.08
+LIFTED_CHECK_S = 0.1
 
 
 _ZERO6 = [0.0] * 6
@@ -116,13 +130,10 @@ class BenchWorld:
     sim: Simulation = field(init=False)
     items: list = field(init=False, default_factory=list)
     after_capture: list = field(init=False, default_factory=list)
-    #: Optional function applied to every camera image (sensor noise for fault studies).
-    image_filter: object = field(init=False, default=None)
-    #: Fault studies: hue shift (degrees) of every produce colour, and the probability that the
-    #: camera delivers no frame, drawn from ``drop_rng``.
-    hue_shift_deg: float = field(init=False, default=0.0)
-    drop_probability: float = field(init=False, default=0.0)
-    drop_rng: object = field(init=False, default=None)
+    #: The conditions of the scene now (:meth:`reset` sets them, nothing else).
+    faults: WorldFaults = field(init=False, default=WorldFaults())
+    #: Ground truth: indices of the items lifted clear of the table since the last reset.
+    lifted: set = field(init=False, default_factory=set)
 
     def __post_init__(self):
         self.sim = Simulation(gui=self.gui)
@@ -145,14 +156,31 @@ class BenchWorld:
         self.reset()
 
     # -- building ------------------------------------------------------------------------------
-    def reset(self, items: list[Placed] | None = None, q: np.ndarray | None = None) -> None:
+    def reset(
+        self,
+        items: list[Placed] | None = None,
+        q: np.ndarray | None = None,
+        faults: WorldFaults = WorldFaults(),
+    ) -> None:
         """Rebuild the scene from nothing (so every trial starts from the same state, whatever ran
-        before: the same seed gives the same trial bit for bit) and place ``items``."""
+        before: the same seed gives the same trial bit for bit) and place ``items``.
+
+        Parameters
+        ----------
+        items : list of Placed, optional
+            The produce to lay on the table.
+        q : (6,) array, optional
+            The arm's joints (default: the layout's home).
+        faults : WorldFaults
+            The scene's conditions (produce colours, image noise, lost frames) with the seeds of
+            their draws; the nominal bench by default (:meth:`labkit.sim.bench.Faults.for_world`).
+        """
         p = self.sim.p
         self.sim.reset()
         self.after_capture = []
-        self.image_filter = None
-        self.drop_probability, self.drop_rng = 0.0, None
+        self.faults = faults
+        self._noise_rng = np.random.default_rng(list(faults.noise_seed))
+        self._drop_rng = np.random.default_rng(list(faults.drop_seed))
         p.setPhysicsEngineParameter(
             numSolverIterations=SOLVER_ITERATIONS,
             solverResidualThreshold=SOLVER_RESIDUAL,
@@ -167,9 +195,10 @@ class BenchWorld:
             useFixedBase=True,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
         )
-        # (Filtering the resting contacts of the bolted pedestal and the bin with the table would halve
-        # the cost of a resting step, but it changes how the solver resolves the other contacts: two of
-        # the 200 experiment descents then trip the collision limit. Left on until that is understood.)
+        # (Filtering the resting contacts of the bolted pedestal and the bin with the table would
+        # halve the cost of a resting step, but it changes how the solver resolves the other
+        # contacts: two of the 200 experiment descents then trip the collision limit. Left on until
+        # that is understood.)
         names = {
             p.getJointInfo(self.robot, j)[1].decode(): j for j in range(p.getNumJoints(self.robot))
         }
@@ -235,6 +264,8 @@ class BenchWorld:
         self.items = []
         for it in items or []:
             self.items.append(_Item(it, self._make_produce(it)))
+        self.lifted = set()
+        self._next_lifted_check = 0
         self._apply_commands()
 
     def _make_bin(self) -> int:
@@ -276,11 +307,12 @@ class BenchWorld:
         p = self.sim.p
         s = it.spec
         rgba = list(s.rgba)
-        if self.hue_shift_deg:
+        shift = self.faults.colour_shift_deg
+        if shift:
             import colorsys
 
             h, l_, sat = colorsys.rgb_to_hls(*rgba[:3])
-            rgba[:3] = colorsys.hls_to_rgb((h + self.hue_shift_deg / 360.0) % 1.0, l_, sat)
+            rgba[:3] = colorsys.hls_to_rgb((h + shift / 360.0) % 1.0, l_, sat)
         if s.shape == "sphere":
             col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=it.radius)
             vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=it.radius, rgbaColor=rgba)
@@ -338,10 +370,11 @@ class BenchWorld:
     def sleep_resting_items(
         self, v_max: float = REST_SPEED, w_max: float = REST_SPIN, away_from_hand: bool = False
     ) -> int:
-        """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets a
-        body sleep; a new scene's produce would be awake, and costly, through the whole approach).
-        Returns how many items were put to sleep; moving ones (and, with ``away_from_hand``, those the
-        hand could be touching) are left alone. :class:`RigIO` calls it every :data:`SLEEP_CHECK_S`."""
+        """Put produce that has come to rest to sleep now (Bullet waits 2 s of rest before it lets
+        a body sleep; a new scene's produce would be awake, and costly, through the whole
+        approach). Returns how many items were put to sleep; moving ones (and, with
+        ``away_from_hand``, those the hand could be touching) are left alone. :class:`RigIO` calls
+        it every :data:`SLEEP_CHECK_S`."""
         n = 0
         hand = self.sim.link_pose(self.robot, self.tool_link)[:3, 3] if away_from_hand else None
         for it in self.items:
@@ -356,6 +389,18 @@ class BenchWorld:
                 )
                 n += 1
         return n
+
+    def watch(self) -> None:
+        """The world's own bookkeeping after a control tick (:class:`RigIO` calls it): every
+        :data:`LIFTED_CHECK_S`, note the items lifted clear of the table (:attr:`lifted`, for the
+        scorer only; it only reads poses, so the physics is untouched)."""
+        if self.sim.steps < self._next_lifted_check:
+            return
+        self._next_lifted_check = self.sim.steps + int(round(LIFTED_CHECK_S / self.sim.time_step))
+        rest_z = self.T_WB[2, 3] + self.layout.table_z + LIFTED_CLEARANCE
+        for i, it in enumerate(self.items):
+            if self.sim.p.getBasePositionAndOrientation(it.body)[0][2] > rest_z + it.placed.radius:
+                self.lifted.add(i)
 
     def joint_readings(self) -> np.ndarray:
         return np.array([s[0] for s in self._arm_states()])
@@ -387,12 +432,25 @@ class BenchWorld:
             p.changeVisualShape(self.table, -1, rgbaColor=TABLE_RGBA)
         # later draws win depth ties in the renderer, and the table is drawn first: <= keeps that
         rgb = np.where((depth <= bg_depth)[..., None], rgb, bg_rgb)
-        return rgb if self.image_filter is None else self.image_filter(rgb)
+        return self._sensor(rgb)
 
     def render_full(self) -> np.ndarray:
         """The same image rendered in one pass, table included (slower; for tests and studies)."""
         rgb, _ = self._render_raw(self.sim.p)
-        return rgb if self.image_filter is None else self.image_filter(rgb)
+        return self._sensor(rgb)
+
+    def _sensor(self, rgb: np.ndarray) -> np.ndarray:
+        """What the camera's sensor makes of a rendered image: the scene's pixel noise, if any."""
+        sigma = self.faults.pixel_noise
+        if sigma > 0:
+            noise = self._noise_rng.normal(0.0, sigma, rgb.shape)
+            return np.clip(rgb + noise, 0, 255).astype(np.uint8)
+        return rgb
+
+    def frame_lost(self) -> bool:
+        """Whether the next camera frame does not arrive (the scene's lost frames, seeded)."""
+        p = self.faults.dropped_frames
+        return p > 0 and self._drop_rng.random() < p
 
     def _render_raw(self, p) -> tuple[np.ndarray, np.ndarray]:
         w, h = self.layout.image_size
@@ -419,8 +477,8 @@ class BenchWorld:
     # -- ground truth (scoring and tests only) ---------------------------------------------------
     def item_position_B(self, i: int) -> np.ndarray:
         """Where item ``i`` really is, in the base frame."""
-        T = self.sim.body_pose(self.items[i].body)
-        return (np.linalg.inv(self.T_WB) @ T)[:3, 3]
+        T_WI = self.sim.body_pose(self.items[i].body)
+        return (np.linalg.inv(self.T_WB) @ T_WI)[:3, 3]
 
     def true_T_BC(self) -> np.ndarray:
         return np.linalg.inv(self.T_WB) @ self.T_WC_true
@@ -436,6 +494,15 @@ class BenchWorld:
         x, y, z = self.item_position_B(i)
         cx, cy = L.bin_centre
         return abs(x - cx) < L.bin_half and abs(y - cy) < L.bin_half and z < L.table_z + L.bin_wall
+
+    def truth(self) -> Truth:
+        """The scorer's view of the trial now (:func:`labkit.sim.task.score`): the items in the
+        bin, the target peppers, and the items lifted clear of the table since the reset."""
+        return Truth(
+            delivered=[i for i in range(len(self.items)) if self.in_bin(i)],
+            targets=[i for i, it in enumerate(self.items) if it.placed.spec.target],
+            taken=self.lifted,
+        )
 
     def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> int:
         pts = self.sim.p.getContactPoints(bodyA=body_a, bodyB=body_b)
@@ -467,12 +534,13 @@ class RigIO(SimIO):
         if w.sim.steps >= self._next_sleep_check:
             self._next_sleep_check = w.sim.steps + int(round(SLEEP_CHECK_S / TIME_STEP))
             w.sleep_resting_items(away_from_hand=True)
+        w.watch()
         super()._after_tick()
 
     def capture(self) -> np.ndarray | None:
         """Take a picture with the fixed camera (RGB uint8); ``None`` if the frame was dropped."""
         w = self._w
-        if w.drop_probability > 0 and w.drop_rng.random() < w.drop_probability:
+        if w.frame_lost():
             return None
         img = w.render()
         self._captured()

@@ -18,7 +18,9 @@ Frames. World: the floor is ``z = 0``, x points from the gantry towards the plan
 left seen from the gantry, z up. The *gantry frame* G is the world translated to the carriage's
 reference point at zero axes (:attr:`GreenhouseLayout.gantry_origin`); axis readings ``(x, y, z)``
 are the carriage's offset in G, so a point fixed on the carriage at ``c`` (carriage frame, same axes
-as G) is at ``axes + c`` in G.
+as G) is at ``axes + c`` in G. In pose names (``T_AB``: frame B in frame A) also ``H``, the camera
+head on the carriage (G's axes), ``C`` a camera on it (OpenCV's axes, :data:`R_GC`), ``P`` the
+pruner's link, ``F`` a pepper's body (the fruit) and ``S`` a branch's cylinder.
 
 Physics of the cut. Each pepper hangs from its branch point by a point-to-point constraint (the
 peduncle, drawn as a short stem on top of the pepper). Closing the pruner removes that constraint
@@ -39,9 +41,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet
 
-from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose
+from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose, pybullet
 from labkit.sim.greenhouse.layout import (
     DEFAULT_GREENHOUSE,
     PLANT_RGBA,
@@ -51,6 +52,7 @@ from labkit.sim.greenhouse.layout import (
     HangingPepper,
     Leaf,
 )
+from labkit.sim.task import Truth
 from labkit.vision.camera import pybullet_from_camera
 
 __all__ = ["GreenhouseWorld", "GreenhouseIO", "CUT_TOLERANCE"]
@@ -93,9 +95,9 @@ def _cylinder_between(a, b) -> tuple[list[float], list[float], float]:
     z = d / n
     x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
     x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, 0.5 * (a + b)
-    pos, quat = pos_quat_from_pose(T)
+    T_WS = np.eye(4)
+    T_WS[:3, 0], T_WS[:3, 1], T_WS[:3, 2], T_WS[:3, 3] = x, np.cross(z, x), z, 0.5 * (a + b)
+    pos, quat = pos_quat_from_pose(T_WS)
     return pos, quat, n
 
 
@@ -243,8 +245,8 @@ class GreenhouseWorld:
             visualFrameOrientations=[[0, 0, 0, 1]]
             + [p.getQuaternionFromEuler([0, np.pi / 2, 0])] * 2,
         )
-        # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The bar
-        # starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
+        # the pruner: a bar towards the jaws; the link frame sits at the blade point's height. The
+        # bar starts BAR_START in front of the cameras' plane, never on it (see BAR_START)
         b = np.asarray(L.blade_rest)
         jaw_half = [0.012, 0.010, 0.004]
         jaw_col = p.createCollisionShape(
@@ -369,13 +371,13 @@ class GreenhouseWorld:
 
     def camera_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """True world poses ``T_WC`` of the left and right cameras (from the head link)."""
-        T_head = self.sim.link_pose(self.gantry, self.head_link)
+        T_WH = self.sim.link_pose(self.gantry, self.head_link)
         out = []
         for c in (np.asarray(self.layout.left_camera), self.layout.right_camera):
-            T = np.eye(4)
-            T[:3, :3] = R_GC
-            T[:3, 3] = c
-            out.append(T_head @ T)
+            T_HC = np.eye(4)
+            T_HC[:3, :3] = R_GC
+            T_HC[:3, 3] = c
+            out.append(T_WH @ T_HC)
         return out[0], out[1]
 
     def render_pair(self) -> tuple[np.ndarray, np.ndarray]:
@@ -405,7 +407,7 @@ class GreenhouseWorld:
         return out[0], out[1]
 
     def tray_load(self) -> float:
-        """The tray's load cell: the sum of the contact normal forces on it, in kg (divided by g)."""
+        """The tray's load cell: the sum of the contact normal forces on it, in kg (over g)."""
         pts = self.sim.p.getContactPoints(bodyA=self.tray)
         return float(sum(c[9] for c in pts)) / 9.81
 
@@ -428,16 +430,16 @@ class GreenhouseWorld:
     # -- ground truth (the cut's physics, scoring and tests) --------------------------------------
     def blade_point(self) -> np.ndarray:
         """The true world position of the pruner's blade point (the jaws' notch)."""
-        T = self.sim.link_pose(self.gantry, self.cutter_link)
-        return (T @ np.r_[self.layout.blade_rest[0], 0.0, 0.0, 1.0])[:3]
+        T_WP = self.sim.link_pose(self.gantry, self.cutter_link)
+        return (T_WP @ np.r_[self.layout.blade_rest[0], 0.0, 0.0, 1.0])[:3]
 
     def stem_segment(self, pep: _Pepper) -> tuple[np.ndarray, np.ndarray]:
         """The cuttable part of a pepper's peduncle now (world): from above the shoulder to below
         the branch."""
         hp = pep.hanging
-        T = self.sim.body_pose(pep.body)
-        a = (T @ np.r_[0, 0, hp.half_height + CUT_END_MARGIN, 1.0])[:3]
-        b = (T @ np.r_[0, 0, hp.half_height + hp.peduncle - CUT_END_MARGIN, 1.0])[:3]
+        T_WF = self.sim.body_pose(pep.body)
+        a = (T_WF @ np.r_[0, 0, hp.half_height + CUT_END_MARGIN, 1.0])[:3]
+        b = (T_WF @ np.r_[0, 0, hp.half_height + hp.peduncle - CUT_END_MARGIN, 1.0])[:3]
         return a, b
 
     def stem_distance(self, pep: _Pepper, point) -> float:
@@ -455,6 +457,16 @@ class GreenhouseWorld:
         x0, x1, y0, y1 = self.tray_bounds
         v = np.linalg.norm(self.sim.p.getBaseVelocity(self.peppers[i].body)[0])
         return x0 < x < x1 and y0 < y < y1 and z < self.tray_floor_z + 0.09 and v < max_speed
+
+    def truth(self) -> Truth:
+        """The scorer's view of the trial now (:func:`labkit.sim.task.score`): the peppers at
+        rest in the tray, the targets (every pepper), and the peppers cut from the plant."""
+        n = len(self.peppers)
+        return Truth(
+            delivered=[i for i in range(n) if self.in_tray(i)],
+            targets=range(n),
+            taken=[i for i, p in enumerate(self.peppers) if p.stem is None],
+        )
 
     def close(self) -> None:
         self.sim.close()
