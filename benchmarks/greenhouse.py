@@ -47,8 +47,10 @@ def main(argv=None) -> None:
     ok = sum(r["success"] for r in results)
     lo, hi = wilson_interval(ok, len(results))
     print(
-        f"greenhouse: {ok}/{len(results)} picks succeeded ({100 * ok / len(results):.1f} %, 95 % interval "
-        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), seeds from --seed {base}, {wall:.0f} s wall"
+        f"greenhouse: {ok}/{len(results)} picks succeeded "
+        f"({100 * ok / len(results):.1f} %, 95 % interval "
+        f"{100 * lo:.1f}-{100 * hi:.1f} %; goal >= 85 %), "
+        f"seeds from --seed {base}, {wall:.0f} s wall"
     )
     print("failures:", dict(collections.Counter(r["failure"] for r in results if not r["success"])))
     for r in results:

@@ -152,7 +152,8 @@ def main(argv=None) -> None:
         return 100.0 * np.mean((pos <= tp) & (rot <= tr))
 
     print(
-        f"# labkit kinematics benchmark ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"# labkit kinematics benchmark ({platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, "
         f"numba threads {__import__('numba').get_num_threads()})"
     )
     print()
@@ -191,9 +192,11 @@ def main(argv=None) -> None:
         print("| " + " | ".join(r) + " |")
     print()
     print(
-        f"samples: FK batch {10 * n_batch}, single calls {n_single}, numeric IK {n_numeric} random poses within "
+        f"samples: FK batch {10 * n_batch}, single calls {n_single}, "
+        f"numeric IK {n_numeric} random poses within "
         f"limits (seeded), PyBullet {n_pb}; PyBullet FK agrees with labkit to {p_err:.1e} m; "
-        f"labkit numeric IK used {res.starts.mean():.2f} starts and {res.iterations.mean():.1f} iterations per pose on average"
+        f"labkit numeric IK used {res.starts.mean():.2f} starts and "
+        f"{res.iterations.mean():.1f} iterations per pose on average"
     )
 
 

@@ -69,13 +69,16 @@ def main(argv=None) -> None:
     print(f"| simulated s per trial | {sim / args.trials:.2f} |")
     print(f"| share: physics (stepSimulation) | {100 * spent['physics'] / wall:.0f}% |")
     print(
-        f"| share: rendering (ER_TINY_RENDERER 640x480, table cached) | {100 * spent['render'] / wall:.0f}% |"
+        "| share: rendering (ER_TINY_RENDERER 640x480, table cached) | "
+        f"{100 * spent['render'] / wall:.0f}% |"
     )
     print(f"| share: the kit's own code | {100 * own / wall:.0f}% |")
     print()
     print(
-        f"{ok}/{args.trials} trials succeeded; set-up (calibration + templates) took {t_setup:.1f} s wall. "
-        f"`labkit experiment` runs one rig per core, so the whole experiment goes about {os.cpu_count()}x faster."
+        f"{ok}/{args.trials} trials succeeded; "
+        f"set-up (calibration + templates) took {t_setup:.1f} s wall. "
+        "`labkit experiment` runs one rig per core, so the whole experiment "
+        f"goes about {os.cpu_count()}x faster."
     )
 
 

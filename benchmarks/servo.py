@@ -46,7 +46,8 @@ def main() -> None:
     q250 = np.array([start_with_pixel_error(sc, 250.0, seed=s) for s in range(N_250)])
     q_batch = random_starts(sc, N_BATCH, seed=0)
     print(
-        f"visual servoing, eye-in-hand, dt = {DT} s; {N_250} starts at 250 px, {N_BATCH} random starts"
+        f"visual servoing, eye-in-hand, dt = {DT} s; "
+        f"{N_250} starts at 250 px, {N_BATCH} random starts"
     )
     print(
         f"{'law':>10} {'to 0.5px adapt':>15} {'to 0.5px const':>15} {'converged':>10} "
@@ -66,14 +67,17 @@ def main() -> None:
             return int(r.iterations.sum())
 
         print(
-            f"{name:>10} {int(np.median(a)):>9} (max {a.max():>2}) {int(np.median(c)):>9} (max {c.max():>2}) "
-            f"{int(np.median(conv)) if conv.size else -1:>10} {_rate(one):>15.0f} {_rate(batch):>18.0f}"
+            f"{name:>10} {int(np.median(a)):>9} (max {a.max():>2}) "
+            f"{int(np.median(c)):>9} (max {c.max():>2}) "
+            f"{int(np.median(conv)) if conv.size else -1:>10} {_rate(one):>15.0f} "
+            f"{_rate(batch):>18.0f}"
         )
     psc = PointScenario.default()
     q0 = psc.random_starts(N_BATCH, seed=0)
     r = simulate_point_servo(psc, q0)
     print(
-        f"{'point':>10} eye-to-hand position-only servo: median {int(np.median(r.iterations))} iterations, "
+        f"{'point':>10} eye-to-hand position-only servo: "
+        f"median {int(np.median(r.iterations))} iterations, "
         f"{_rate(lambda: int(simulate_point_servo(psc, q0[:1]).iterations[0])):.0f} it/s (1 start)"
     )
     g = AdaptiveGain()

@@ -75,10 +75,12 @@ def bare_opencv(mask):
 
 def main():
     print(
-        f"OpenCV {cv2.__version__}, cv2.getNumThreads() = {cv2.getNumThreads()}, {N_PEPPERS} peppers per frame"
+        f"OpenCV {cv2.__version__}, cv2.getNumThreads() = {cv2.getNumThreads()}, "
+        f"{N_PEPPERS} peppers per frame"
     )
     print(
-        f"{'resolution':>11} | {'pipeline fps':>12} | {'find_blobs ms':>13} | {'bare OpenCV ms':>14} | {'ratio':>5}"
+        f"{'resolution':>11} | {'pipeline fps':>12} | {'find_blobs ms':>13} | "
+        f"{'bare OpenCV ms':>14} | {'ratio':>5}"
     )
     print("-" * 70)
     for w, h in RESOLUTIONS:
@@ -90,7 +92,8 @@ def main():
             [lambda: lv.find_blobs(mask, min_area=50), lambda: bare_opencv(mask)]
         )
         print(
-            f"{w:>5} x {h:<4} | {1 / t_pipe:>12.0f} | {t_fb * 1e3:>13.3f} | {t_cv * 1e3:>14.3f} | {t_fb / t_cv:>5.2f}"
+            f"{w:>5} x {h:<4} | {1 / t_pipe:>12.0f} | {t_fb * 1e3:>13.3f} | "
+            f"{t_cv * 1e3:>14.3f} | {t_fb / t_cv:>5.2f}"
         )
 
 

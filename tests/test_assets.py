@@ -1,4 +1,6 @@
-"""The kit finds its assets from the source checkout (editable install) and from an installed wheel."""
+"""The kit finds its assets from the source checkout (editable install) and from an installed
+wheel.
+"""
 
 from __future__ import annotations
 

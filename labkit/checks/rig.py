@@ -64,14 +64,16 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
     down = np.array([0.0, 0.0, -1.0])
     mistakes = [
         Mistake(
-            "the tool's x axis lies along the pepper, (cos yaw, sin yaw, 0): yours lies across it, so the "
+            "the tool's x axis lies along the pepper, (cos yaw, sin yaw, 0): "
+            "yours lies across it, so the "
             "fingers (which close along the tool's y) would close along the pepper's length",
             predict=lambda p, yaw: _pose(
                 p, [-_cs(yaw)[1], _cs(yaw)[0], 0.0], [_cs(yaw)[0], _cs(yaw)[1], 0.0], down
             ),
         ),
         Mistake(
-            "the tool's z axis (the approach direction) must point down at the table, (0, 0, -1): yours "
+            "the tool's z axis (the approach direction) must point down at the table, "
+            "(0, 0, -1): yours "
             "points up",
             predict=lambda p, yaw: _pose(
                 p,
@@ -81,7 +83,8 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
             ),
         ),
         Mistake(
-            "the frame is left-handed (determinant -1): with z down and x along the pepper, y = z x x = "
+            "the frame is left-handed (determinant -1): "
+            "with z down and x along the pepper, y = z x x = "
             "(sin yaw, -cos yaw, 0)",
             predict=lambda p, yaw: _pose(
                 p, [_cs(yaw)[0], _cs(yaw)[1], 0.0], [-_cs(yaw)[1], _cs(yaw)[0], 0.0], down
@@ -127,7 +130,9 @@ def quickest_branch_reference(qs, ok, q_now, v_max):
 
 
 def _branch_cases(seed: int):
-    """IK branches of grasp poses over the pick area (and of any reachable pose), from home and from random joints."""
+    """IK branches of grasp poses over the pick area (and of any reachable pose), from home and
+    from random joints.
+    """
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = PICK_AREA
     out = []
@@ -147,7 +152,8 @@ def _branch_cases(seed: int):
         out.append(
             Case(
                 (qs, ok.copy(), np.array(q_now, float), SEED_ARM.v_max.copy()),
-                f"q_now = {np.round(q_now, 3).tolist()}, branches within the limits {np.flatnonzero(ok).tolist()}, "
+                f"q_now = {np.round(q_now, 3).tolist()}, "
+                f"branches within the limits {np.flatnonzero(ok).tolist()}, "
                 f"qs =\n{np.round(qs, 3)}",
             )
         )
@@ -159,25 +165,32 @@ def _branch_cases(seed: int):
     "quickest_branch(qs, ok, q_now, v_max): the IK branch the arm reaches soonest",
 )
 def check_quickest_branch(quickest_branch_student, raise_on_fail: bool = True):
-    """Check ``quickest_branch_student(qs, ok, q_now, v_max) -> int`` on grasp poses of the bench."""
+    """Check ``quickest_branch_student(qs, ok, q_now, v_max) -> int`` on grasp poses of the
+    bench.
+    """
     mistakes = [
         Mistake(
-            "you chose a branch outside the joint limits (ok is False there): only branches with ok "
+            "you chose a branch outside the joint limits (ok is False there): "
+            "only branches with ok "
             "count (give the others an infinite cost)",
             test=lambda got, exp, qs, ok, q, v: not bool(np.asarray(ok)[int(got)]),
         ),
         Mistake(
-            "the sum of squared joint changes is not the time of the move: the joints move together, so "
-            "the move lasts as long as its slowest joint, max_j |dq_j| / v_j; the sum of squares can pick "
+            "the sum of squared joint changes is not the time of the move: "
+            "the joints move together, so "
+            "the move lasts as long as its slowest joint, max_j |dq_j| / v_j; "
+            "the sum of squares can pick "
             "the branch that reaches over the robot's back",
             predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "squares"))),
         ),
         Mistake(
-            "each joint has its own speed limit: divide |dq_j| by v_max[j] before taking the largest",
+            "each joint has its own speed limit: "
+            "divide |dq_j| by v_max[j] before taking the largest",
             predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "max_dq"))),
         ),
         Mistake(
-            "the joints move at the same time, so the move takes the largest |dq_j| / v_j, not their sum",
+            "the joints move at the same time, "
+            "so the move takes the largest |dq_j| / v_j, not their sum",
             predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "sum_time"))),
         ),
     ]

@@ -116,7 +116,8 @@ def angle_between(R_a, R_b) -> np.ndarray:
         np.broadcast_shapes(R_a.shape[:-2], R_b.shape[:-2])
     except ValueError:
         raise ShapeError(
-            f"R_a of shape {R_a.shape} and R_b of shape {R_b.shape} do not broadcast: pass one rotation "
+            f"R_a of shape {R_a.shape} and R_b of shape {R_b.shape} do not broadcast: "
+            "pass one rotation "
             "against a batch, or two batches of the same length"
         ) from None
     R_a, R_b = as_rotations(R_a, "R_a"), as_rotations(R_b, "R_b")

@@ -1,4 +1,5 @@
-r"""A URDF of an :class:`~labkit.kinematics.Arm`, generated from its modified DH table (paper eq. 3).
+r"""A URDF of an :class:`~labkit.kinematics.Arm`, generated from its modified DH table
+(paper eq. 3).
 
 The modified (Craig) link transform of eq. (2) is
 
@@ -11,7 +12,8 @@ The modified (Craig) link transform of eq. (2) is
 
 .. math::
 
-    {}^{i-1}T_i = \underbrace{R_x(\alpha_{i-1})\, D_x(a_{i-1})\, D_z(d_i)\, R_z(\text{offset}_i)}_{\text{fixed: the URDF joint origin}}
+    {}^{i-1}T_i = \underbrace{R_x(\alpha_{i-1})\, D_x(a_{i-1})\, D_z(d_i)\, R_z(\text{offset}_i)}
+        _{\text{fixed: the URDF joint origin}}
     \; R_z(q_i),
 
 which is exactly a URDF revolute joint: a fixed ``<origin>`` from the parent link's frame, then a
@@ -103,7 +105,8 @@ _LINK_COLOURS = ("grey", "orange", "orange", "orange", "dark", "orange", "dark")
 
 # -- roll, pitch, yaw --------------------------------------------------------------------------
 def matrix_from_rpy(rpy) -> np.ndarray:
-    r"""The rotation of URDF's ``rpy`` (fixed-axis roll, pitch, yaw): :math:`R = R_z(y)\,R_y(p)\,R_x(r)`.
+    r"""The rotation of URDF's ``rpy`` (fixed-axis roll, pitch, yaw):
+    :math:`R = R_z(y)\,R_y(p)\,R_x(r)`.
 
     Parameters
     ----------
@@ -147,7 +150,8 @@ def rpy_from_matrix(R) -> np.ndarray:
     r"""URDF ``rpy`` angles of a rotation: the inverse of :func:`matrix_from_rpy`.
 
     From :math:`R = R_z(y) R_y(p) R_x(r)`: :math:`R_{20} = -\sin p`,
-    :math:`(R_{21}, R_{22}) = \cos p\,(\sin r, \cos r)`, :math:`(R_{10}, R_{00}) = \cos p\,(\sin y, \cos y)`, so
+    :math:`(R_{21}, R_{22}) = \cos p\,(\sin r, \cos r)`,
+    :math:`(R_{10}, R_{00}) = \cos p\,(\sin y, \cos y)`, so
 
     .. math::
 
@@ -187,7 +191,8 @@ def rpy_from_matrix(R) -> np.ndarray:
 
 
 def joint_origin(a, alpha, d, offset) -> np.ndarray:
-    r"""The fixed URDF joint origin :math:`R_x(\alpha_{i-1}) D_x(a_{i-1}) D_z(d_i) R_z(\text{offset}_i)` of one DH row.
+    r"""The fixed URDF joint origin
+    :math:`R_x(\alpha_{i-1}) D_x(a_{i-1}) D_z(d_i) R_z(\text{offset}_i)` of one DH row.
 
     Followed by :math:`R_z(q_i)` it is the modified link transform of eq. (2) (see the module
     docstring).
@@ -195,7 +200,8 @@ def joint_origin(a, alpha, d, offset) -> np.ndarray:
     >>> import numpy as np
     >>> from labkit.kinematics import link_transform_modified, rot_z
     >>> T = joint_origin(0.07, np.pi / 2, 0.30, np.pi)
-    >>> bool(np.allclose(T @ rot_z(0.4), link_transform_modified(0.07, np.pi / 2, 0.30, np.pi + 0.4)))
+    >>> bool(np.allclose(T @ rot_z(0.4),
+    ...                  link_transform_modified(0.07, np.pi / 2, 0.30, np.pi + 0.4)))
     True
     """
     with np.errstate(over="ignore", invalid="ignore"):
@@ -238,8 +244,8 @@ def _hub(radius, z_from=None, z_to=None) -> _Cylinder:
 
 
 def _inertial(shapes: list[_Cylinder], mass: float) -> tuple[np.ndarray, np.ndarray]:
-    r"""Centre of mass and inertia tensor about it, in the link frame, of ``shapes`` of total ``mass``
-    with uniform density: each cylinder :math:`I_{xx} = I_{yy} = m(3r^2 + L^2)/12`,
+    r"""Centre of mass and inertia tensor about it, in the link frame, of ``shapes`` of total
+    ``mass`` with uniform density: each cylinder :math:`I_{xx} = I_{yy} = m(3r^2 + L^2)/12`,
     :math:`I_{zz} = m r^2 / 2`, rotated into the link frame and moved to the common centre of
     mass by the parallel-axis theorem :math:`I + m(|c|^2 E - c c^\top)`."""
     vol = np.array([s.volume for s in shapes])
@@ -330,7 +336,8 @@ def _link_xml(name: str, shapes: list[_Cylinder], mass: float, colour: str | Non
         "    <inertial>",
         f'      <origin xyz="{_vec(com, 6)}" rpy="0 0 0"/>',
         f'      <mass value="{_num(mass, 6)}"/>',
-        f'      <inertia ixx="{_num(I[0, 0], 6)}" ixy="{_num(I[0, 1], 6)}" ixz="{_num(I[0, 2], 6)}" '
+        f'      <inertia ixx="{_num(I[0, 0], 6)}" ixy="{_num(I[0, 1], 6)}" '
+        f'ixz="{_num(I[0, 2], 6)}" '
         f'iyy="{_num(I[1, 1], 6)}" iyz="{_num(I[1, 2], 6)}" izz="{_num(I[2, 2], 6)}"/>',
         "    </inertial>",
     ]
@@ -359,7 +366,8 @@ def urdf_from_arm(
     extra: str | Iterable[str] = (),
     pedestal_height: float = PEDESTAL_HEIGHT,
 ) -> str:
-    """The URDF text of ``arm``, links ``base_link``, ``link1`` .. ``link6``, ``tool`` = DH frames 0 .. 7.
+    """The URDF text of ``arm``, links ``base_link``, ``link1`` .. ``link6``, ``tool`` = DH
+    frames 0 .. 7.
 
     Parameters
     ----------
@@ -401,7 +409,8 @@ def urdf_from_arm(
     >>> urdf_from_arm(SEED_ARM, extra=finger.replace('"tool"', '"hand"'))
     Traceback (most recent call last):
     ...
-    labkit.errors.ConfigurationError: joint 'finger_joint' has parent link 'hand', which is not in the URDF; links are base_link, link1, link2, link3, link4, link5, link6, tool, finger
+    labkit.errors.ConfigurationError: joint 'finger_joint' has parent link 'hand', which is not in
+    the URDF; links are base_link, link1, link2, link3, link4, link5, link6, tool, finger
     """
     from labkit.kinematics.arm import Arm
 
@@ -424,10 +433,16 @@ def urdf_from_arm(
     shapes = _link_shapes(arm, float(pedestal_height))
     lines = [
         '<?xml version="1.0"?>',
-        f"<!-- {name}: generated by labkit.kinematics.urdf from the modified DH table of paper eq. (3).",
+        (
+            f"<!-- {name}: generated by labkit.kinematics.urdf from the modified DH table "
+            "of paper eq. (3)."
+        ),
         "     Do not edit by hand: run `labkit urdf` to regenerate (see assets/README.md).",
         "     Link frames are the DH frames: base_link = frame 0 (shoulder height), link1..link6 =",
-        f"     frames 1..6, tool = frame 7 (T_07). The pedestal's foot is {_num(pedestal_height)} m below frame 0. -->",
+        (
+            "     frames 1..6, tool = frame 7 (T_07). "
+            f"The pedestal's foot is {_num(pedestal_height)} m below frame 0. -->"
+        ),
         f'<robot name="{name}">',
     ]
     lines += [f'  <material name="{k}"><color rgba="{v}"/></material>' for k, v in _COLOURS.items()]
@@ -497,7 +512,8 @@ def _check_tree(text: str) -> None:
     roots = [ln for ln in links if ln not in parent_of]
     if roots != [LINK_NAMES[0]]:
         raise ConfigurationError(
-            f"every link but base_link needs a parent joint; links without one: {', '.join(r for r in roots if r != LINK_NAMES[0])}"
+            "every link but base_link needs a parent joint; links without one: "
+            f"{', '.join(r for r in roots if r != LINK_NAMES[0])}"
         )
 
 

@@ -114,7 +114,8 @@ def interaction_matrix(xy, Z) -> np.ndarray:
 
 
 def pixel_interaction_matrix(uv, Z, K) -> np.ndarray:
-    r"""Stacked interaction matrix of pixel points, :math:`L_u = K_{2\times2} L_x`, shape (..., 2N, 6).
+    r"""Stacked interaction matrix of pixel points, :math:`L_u = K_{2\times2} L_x`, shape
+    (..., 2N, 6).
 
     ``uv`` (..., N, 2) are pixels without lens distortion, ``K`` the 3 x 3 intrinsics the
     controller believes (an error in K is an error in :math:`L_u`).

@@ -299,7 +299,8 @@ class IBVS:
     K : array_like (3, 3)
         The controller's intrinsics (possibly wrong).
     Z_star : float or array_like (N,)
-        Desired depths (metres), used by ``'constant'`` and ``'estimated'`` and by ``matrix='desired'``.
+        Desired depths (metres), used by ``'constant'`` and ``'estimated'`` and by
+        ``matrix='desired'``.
     depth : str
         One of :data:`DEPTH_MODES`.
     matrix : str
@@ -343,7 +344,9 @@ class IBVS:
         """IBVS keeps no state; present so every law can be reset."""
 
     def twist(self, uv, uv_star, Z=None) -> np.ndarray:
-        """Camera twist (..., 6) from observed and desired pixels (..., N, 2) and depths Z (..., N)."""
+        """Camera twist (..., 6) from observed and desired pixels (..., N, 2) and depths Z
+        (..., N).
+        """
         uv, uv_star = _check_features(uv, uv_star)
         xy = normalised_from_pixel(uv, self.K)
         xy_s = normalised_from_pixel(uv_star, self.K)
@@ -396,7 +399,8 @@ def pose_from_points(uv, model, K) -> np.ndarray:
     K = as_float_array(K, "K", (3, 3))
     if model.ndim != 2 or uv.shape[-2] != model.shape[0] or model.shape[0] < 4:
         raise ShapeError(
-            f"need >= 4 model points (N, 3) matching uv (..., N, 2); got model {model.shape}, uv {uv.shape}"
+            "need >= 4 model points (N, 3) matching uv (..., N, 2); "
+            f"got model {model.shape}, uv {uv.shape}"
         )
     if collinear(model):
         raise DegenerateInputError(
@@ -563,7 +567,8 @@ class DirectMapping:
 
     @classmethod
     def from_probes(cls, observe, uv_star, step: float = 1e-3, gain=5.0) -> "DirectMapping":
-        r"""G measured by six probe motions at the goal: :math:`J_{:,i} = (u(\delta e_i) - u^*)/\delta`.
+        r"""G measured by six probe motions at the goal:
+        :math:`J_{:,i} = (u(\delta e_i) - u^*)/\delta`.
 
         ``observe(dx)`` must return the pixels (N, 2) seen after displacing the camera by the
         small twist-times-time ``dx`` (6,) from the goal (and coming back); then
@@ -629,7 +634,8 @@ class Switching:
     >>> K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
     >>> P = square_target(0.05) + [0, 0, 0.3]
     >>> uv_star = pixel_from_normalised(P[:, :2] / P[:, 2:], K)
-    >>> law = Switching(PBVS(K, square_target(0.05)), IBVS(K, 0.3, depth="estimated"), switch_px=40.0)
+    >>> law = Switching(PBVS(K, square_target(0.05)), IBVS(K, 0.3, depth="estimated"),
+    ...                 switch_px=40.0)
     >>> _ = law.twist(uv_star + [100.0, 0.0], uv_star); law.mode
     array(False)
     >>> _ = law.twist(uv_star + [30.0, 0.0], uv_star); law.mode
@@ -704,8 +710,10 @@ class PointServo:
 
     .. math::
 
-        \dot s = L V,\quad L = \begin{pmatrix} 1/Z & 0 & -x/Z \\ 0 & 1/Z & -y/Z \\ 0 & 0 & 1 \end{pmatrix},
-        \qquad V = -\lambda L^{-1} e = -\lambda \begin{pmatrix} Z e_x + x e_Z \\ Z e_y + y e_Z \\ e_Z \end{pmatrix}
+        \dot s = L V,\quad
+        L = \begin{pmatrix} 1/Z & 0 & -x/Z \\ 0 & 1/Z & -y/Z \\ 0 & 0 & 1 \end{pmatrix},
+        \qquad V = -\lambda L^{-1} e
+        = -\lambda \begin{pmatrix} Z e_x + x e_Z \\ Z e_y + y e_Z \\ e_Z \end{pmatrix}
 
     with :math:`e = s - s^*`. The velocity is in the camera frame; the base velocity is
     :math:`R_{BC} V` with the *believed* :math:`R_{BC}`. At the fixed point both the pixels

@@ -8,7 +8,8 @@ __all__ = ["plot_result"]
 
 
 def plot_result(result, path=None, run: int = 0, title: str = ""):
-    """Three panels for run ``run`` of a :class:`~labkit.servo.sim.ServoResult`; saved to ``path`` if given.
+    """Three panels for run ``run`` of a :class:`~labkit.servo.sim.ServoResult`; saved to
+    ``path`` if given.
 
     Left: each feature's path in the image (start o, goal x). Middle: the largest pixel
     error, the position error (mm) and the orientation error (deg) per iteration, log scale

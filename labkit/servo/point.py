@@ -44,7 +44,8 @@ __all__ = [
 
 #: Where the point servo's depths come from.
 POINT_DEPTH_MODES = ("plane", "stereo", "true")
-#: Stop when the controller's image error is below this (px) and its depth error below ``TOL_Z`` (m).
+#: Stop when the controller's image error is below this (px) and its depth error below
+#: ``TOL_Z`` (m).
 TOL_PX, TOL_Z = 0.2, 2e-4
 
 
@@ -63,7 +64,9 @@ class PointScenario:
 
     @classmethod
     def default(cls):
-        """Camera 0.6 m above the table looking down at the work area; a pepper at (0.35, 0.03, -0.38)."""
+        """Camera 0.6 m above the table looking down at the work area; a pepper at
+        (0.35, 0.03, -0.38).
+        """
         from labkit.kinematics import SEED_ARM as arm
 
         cam = PinholeCamera(intrinsics_matrix(600.0, 600.0, 320.0, 240.0), 640, 480)
@@ -105,7 +108,9 @@ class PointResult:
 
 
 def _depth(cam_T, ray_uv, K, height):
-    """Camera-frame depth Z of the point where the ray of pixel ``ray_uv`` (believed K) meets z_B = height."""
+    """Camera-frame depth Z of the point where the ray of pixel ``ray_uv`` (believed K) meets
+    z_B = height.
+    """
     xy1 = np.concatenate(
         [normalised_from_pixel(ray_uv, K), np.ones(ray_uv.shape[:-1] + (1,))], axis=-1
     )
@@ -132,7 +137,8 @@ def simulate_point_servo(
     --------
     >>> import numpy as np
     >>> sc = PointScenario.default()
-    >>> res = simulate_point_servo(sc, sc.random_starts(3, seed=0), Errors(extrinsic_m=0.01, extrinsic_deg=2.0))
+    >>> res = simulate_point_servo(sc, sc.random_starts(3, seed=0),
+    ...                            Errors(extrinsic_m=0.01, extrinsic_deg=2.0))
     >>> res.reason.tolist(), bool(res.final("error_m").max() < 1e-3)
     (['converged', 'converged', 'converged'], True)
     """

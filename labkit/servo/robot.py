@@ -83,7 +83,8 @@ def damped_pinv(
     .. math::
 
         J^\# = V\,\mathrm{diag}\!\left(\frac{\sigma_i}{\sigma_i^2 + \mu^2}\right) U^T, \qquad
-        \mu^2 = \begin{cases} \mu_{\max}^2 \left(1 - (\sigma_{\min}/\epsilon)^2\right) & \sigma_{\min} < \epsilon \\
+        \mu^2 = \begin{cases}
+        \mu_{\max}^2 \left(1 - (\sigma_{\min}/\epsilon)^2\right) & \sigma_{\min} < \epsilon \\
         0 & \text{otherwise} \end{cases}
 
     Away from a singularity it is the exact inverse; near one the velocities along the
@@ -211,7 +212,8 @@ def tool_twist_from_camera_twist(v_c, T_BC, p_07, configuration: str = "eye_in_h
 
     Eye-to-hand: asking the camera to approach the target (+z) moves the target towards it.
 
-    >>> tool_twist_from_camera_twist([0, 0, 0.1, 0, 0, 0], np.eye(4), [0, 0, 1.0], "eye_to_hand") + 0.0
+    >>> tool_twist_from_camera_twist([0, 0, 0.1, 0, 0, 0], np.eye(4), [0, 0, 1.0],
+    ...                              "eye_to_hand") + 0.0
     array([ 0. ,  0. , -0.1,  0. ,  0. ,  0. ])
     """
     v_c = as_float_array(v_c, "v_c", (6,))

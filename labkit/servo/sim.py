@@ -1,4 +1,5 @@
-r"""A kinematic servo loop (no physics): the world, the errors the controller does not know, the result.
+r"""A kinematic servo loop (no physics): the world, the errors the controller does not know,
+the result.
 
 Each iteration of :func:`simulate`:
 
@@ -158,7 +159,9 @@ class Scenario:
 
     @classmethod
     def eye_in_hand(cls, side: float = 0.05, depth: float = 0.3):
-        """A camera on the tool looking down at a ``side`` m square on the table, ``depth`` m above it at the goal."""
+        """A camera on the tool looking down at a ``side`` m square on the table, ``depth`` m
+        above it at the goal.
+        """
         from labkit.kinematics import SEED_ARM as arm
 
         cam = PinholeCamera(intrinsics_matrix(600.0, 600.0, 320.0, 240.0), 640, 480)
@@ -173,7 +176,8 @@ class Scenario:
 
     @classmethod
     def eye_to_hand(cls, side: float = 0.08, depth: float = 0.42):
-        """A camera fixed above the table, facing a ``side`` m square plate on the tool from ``depth`` m.
+        """A camera fixed above the table, facing a ``side`` m square plate on the tool from
+        ``depth`` m.
 
         At the goal the tool points down, tilted 30 deg towards the base (which keeps the
         wrist away from its q5 = 0 singularity), and the camera looks along the tool axis.
@@ -213,7 +217,9 @@ class Scenario:
         return np.einsum("...ij,nj->...ni", T_CO[..., :3, :], P_O)
 
     def pixels(self, P_C, K=None) -> np.ndarray:
-        """Pixels (..., N, 2) of camera points, without the behind-the-camera check (see :meth:`visible`)."""
+        """Pixels (..., N, 2) of camera points, without the behind-the-camera check (see
+        :meth:`visible`).
+        """
         K = self.camera.K if K is None else K
         Z = np.maximum(P_C[..., 2], _MIN_Z)
         x, y = P_C[..., 0] / Z, P_C[..., 1] / Z
@@ -581,7 +587,8 @@ def random_starts(
     q = np.concatenate(out)[:n]
     if len(q) < n:
         raise UnreachableError(
-            f"only {len(q)} of {n} random starts are reachable and see the target; shrink max_m / max_deg"
+            f"only {len(q)} of {n} random starts are reachable and see the target; "
+            "shrink max_m / max_deg"
         )
     return q
 
@@ -589,7 +596,8 @@ def random_starts(
 def start_with_pixel_error(
     scenario: Scenario, error_px: float = 250.0, seed: int = 0, max_deg: float = 20.0
 ) -> np.ndarray:
-    """Start joints (6,) whose largest feature error is ``error_px`` pixels (a scaled random motion).
+    """Start joints (6,) whose largest feature error is ``error_px`` pixels (a scaled random
+    motion).
 
     A random motion (translation and rotation of random directions) is scaled by bisection
     until the image error matches; raises if no scale reaches ``error_px`` with the target visible.

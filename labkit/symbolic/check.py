@@ -94,7 +94,9 @@ class Verdict:
 
 # -- the random points ---------------------------------------------------------------------------
 class _Env:
-    """:data:`N_POINTS` seeded (:data:`SEED`) random joints and lengths, and everything derived from them."""
+    """:data:`N_POINTS` seeded (:data:`SEED`) random joints and lengths, and everything derived
+    from them.
+    """
 
     def __init__(self, domain=()):
         n = N_POINTS
@@ -459,7 +461,10 @@ def _custom_singular_wrist(p):
     return _verdict(
         p,
         "holds" if ok else "erratum",
-        note="at theta5 = 0, z6 = z4 (4T6 of eq. 21) and both arguments c4*s5, s4*s5 of eq. (18) vanish",
+        note=(
+            "at theta5 = 0, z6 = z4 (4T6 of eq. 21) and both arguments "
+            "c4*s5, s4*s5 of eq. (18) vanish"
+        ),
         method="symbolic",
     )
 
@@ -470,7 +475,8 @@ def _custom_four_theta2(p):
     d1, d2, d3, d4 = (v[dh.d[i]] for i in range(4))
     px_, py_, pz_ = v[dh.px], v[dh.py], v[dh.pz]
     # theta1 (eq. 11), theta3 (eq. 13), theta2 (eq. 15) of the 2 x 2 shoulder/elbow branches,
-    # by the lambdified derivation (the wrist choice, the last bit of the branch index, is irrelevant)
+    # by the lambdified derivation (the wrist choice, the last bit of the branch index, is
+    # irrelevant)
     Q, valid = codegen.joints_from_pose(env.T_06, env.d)
     sols = []
     for b in (0, 2, 4, 6):
@@ -496,8 +502,10 @@ def _custom_four_theta2(p):
             p,
             "holds",
             note=(
-                f"2 theta1 x 2 theta3 give 4 distinct theta2 wherever all four branches are within reach "
-                f"({int(reach4.sum())} of {env.n} random poses); elsewhere fewer (the back-reach branch is shorter when d1 > 0)"
+                "2 theta1 x 2 theta3 give 4 distinct theta2 "
+                "wherever all four branches are within reach "
+                f"({int(reach4.sum())} of {env.n} random poses); "
+                "elsewhere fewer (the back-reach branch is shorter when d1 > 0)"
             ),
             method=f"numeric ({env.n} points)",
         )
@@ -545,7 +553,8 @@ def _check_all(records: tuple) -> tuple:
 
 
 def check_paper(records=None) -> list[Verdict]:
-    """Verdicts on every transcribed item (default: :data:`labkit.symbolic.printed.PRINTED`), in order.
+    """Verdicts on every transcribed item (default: :data:`labkit.symbolic.printed.PRINTED`),
+    in order.
 
     Cached: the second call with the same records is free.
     """

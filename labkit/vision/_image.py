@@ -66,7 +66,9 @@ def as_grey(image, name: str = "image", float_ok: bool = False) -> np.ndarray:
     >>> as_grey(np.zeros((2, 3, 3), np.uint8))
     Traceback (most recent call last):
     ...
-    labkit.errors.InvalidImageError: expected image to be a single-channel (H, W) image, got an array of shape (2, 3, 3) and dtype uint8; convert colour images with cv2.cvtColor(..., cv2.COLOR_BGR2GRAY) or threshold them first
+    labkit.errors.InvalidImageError: expected image to be a single-channel (H, W) image, got an
+    array of shape (2, 3, 3) and dtype uint8; convert colour images with
+    cv2.cvtColor(..., cv2.COLOR_BGR2GRAY) or threshold them first
     """
     arr = _as_array(image, name)
     if arr.ndim == 3 and arr.shape[2] == 1:
@@ -74,7 +76,8 @@ def as_grey(image, name: str = "image", float_ok: bool = False) -> np.ndarray:
     if arr.ndim != 2:
         raise InvalidImageError(
             f"expected {name} to be a single-channel (H, W) image, got {_describe(arr)}; "
-            "convert colour images with cv2.cvtColor(..., cv2.COLOR_BGR2GRAY) or threshold them first"
+            "convert colour images with "
+            "cv2.cvtColor(..., cv2.COLOR_BGR2GRAY) or threshold them first"
         )
     if arr.dtype == np.bool_:
         return arr.view(np.uint8)
@@ -121,13 +124,15 @@ def as_colour(image, name: str = "image", rgb: bool = False) -> np.ndarray:
         )
     if arr.ndim != 3 or arr.shape[2] not in (3, 4):
         raise InvalidImageError(
-            f"expected {name} to be a colour image of shape (H, W, 3) or (H, W, 4), got {_describe(arr)}"
+            f"expected {name} to be a colour image "
+            f"of shape (H, W, 3) or (H, W, 4), got {_describe(arr)}"
         )
     if arr.dtype != np.uint8:
         if arr.dtype.kind == "f":
             _check_finite(arr, name)
         raise InvalidImageError(
-            f"expected {name} of dtype uint8, got {arr.dtype}; scale to 0..255 and use .astype(np.uint8)"
+            f"expected {name} of dtype uint8, got {arr.dtype}; "
+            "scale to 0..255 and use .astype(np.uint8)"
         )
     if arr.shape[2] == 4:
         code = cv2.COLOR_RGBA2BGR if rgb else cv2.COLOR_BGRA2BGR

@@ -112,8 +112,6 @@ def _camera(camera):
     return camera
 
 
-
-
 def checkerboard_points(pattern_size=DEFAULT_PATTERN, square: float = 0.025) -> np.ndarray:
     """Inner-corner coordinates in the board frame, shape (cols * rows, 3), row by row.
 
@@ -267,8 +265,10 @@ def calibrate_intrinsics(
             used.append(i)
     if len(used) < min_views:
         raise CalibrationError(
-            f"the {pattern_size[0]} x {pattern_size[1]} board was found in {len(used)} of {len(images)} "
-            f"images; need at least {min_views}: check pattern_size (inner corners) and that the whole board is in view"
+            f"the {pattern_size[0]} x {pattern_size[1]} board "
+            f"was found in {len(used)} of {len(images)} "
+            f"images; need at least {min_views}: check pattern_size (inner corners) "
+            "and that the whole board is in view"
         )
     with opencv_errors(
         "calibrate the camera", CalibrationError, "check flags and use views at several tilts"

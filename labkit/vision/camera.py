@@ -131,7 +131,8 @@ def _as_K(K) -> np.ndarray:
         or K[1, 0] != 0
     ):
         raise ShapeError(
-            "K must be a single upper-triangular 3 x 3 matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] "
+            "K must be a single upper-triangular 3 x 3 matrix "
+            "[[fx, s, cx], [0, fy, cy], [0, 0, 1]] "
             f"with fx, fy >= {MIN_FOCAL:g} px, got {np.array2string(np.asarray(K), precision=3)}"
         )
     return K
@@ -199,7 +200,9 @@ class PinholeCamera:
     def from_pybullet(
         cls, view_matrix, projection_matrix, width: int, height: int
     ) -> tuple["PinholeCamera", np.ndarray]:
-        """The camera and its world pose ``T_WC`` from PyBullet's matrices (see :func:`camera_from_pybullet`)."""
+        """The camera and its world pose ``T_WC`` from PyBullet's matrices (see
+        :func:`camera_from_pybullet`).
+        """
         K, T_WC = camera_from_pybullet(view_matrix, projection_matrix, width, height)
         return cls(K, width, height), T_WC
 
@@ -421,7 +424,8 @@ def camera_from_pybullet(
     if abs(P[3, 2] + 1.0) > 1e-9 or abs(P[3, 3]) > 1e-9:
         raise ConfigurationError(
             "projection_matrix is not an OpenGL perspective matrix (its last row should be "
-            "[0, 0, -1, 0]); pass the output of computeProjectionMatrixFOV or computeProjectionMatrix"
+            "[0, 0, -1, 0]); "
+            "pass the output of computeProjectionMatrixFOV or computeProjectionMatrix"
         )
     w, h = (float(v) for v in as_image_size(width, height))
     K = np.array(

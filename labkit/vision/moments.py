@@ -138,7 +138,8 @@ def _check_mapping(m) -> None:
         missing = [k for k in ("m00", "m10", "m01") if k not in m]
     except TypeError:
         raise InvalidImageError(
-            f"expected a moments mapping (from labkit.vision.moments or cv2.moments), got {type(m).__name__}"
+            "expected a moments mapping (from labkit.vision.moments or cv2.moments), "
+            f"got {type(m).__name__}"
         ) from None
     if missing:
         raise InvalidImageError(
@@ -209,7 +210,8 @@ def orientation_from_moments(m) -> float | None:
     it is undefined (returned as 0.0) for a region with no preferred direction
     (a disc, a square: mu20 = mu02 and mu11 = 0), and ``None`` for an empty region.
 
-    >>> round(orientation_from_moments({"m00": 1.0, "m10": 0, "m01": 0, "mu20": 1.0, "mu02": 1.0, "mu11": 0.5}), 4)
+    >>> round(orientation_from_moments({"m00": 1.0, "m10": 0, "m01": 0,
+    ...                                 "mu20": 1.0, "mu02": 1.0, "mu11": 0.5}), 4)
     0.7854
     """
     _check_mapping(m)
@@ -230,7 +232,8 @@ def axes_from_moments(m) -> tuple[float, float] | None:
     an ellipse of semi-axes a, b has :math:`\\lambda = a^2/4, b^2/4`, so the full axes are
     :math:`4\\sqrt{\\lambda}`. Their ratio is the elongation.
 
-    >>> axes_from_moments({"m00": 1.0, "m10": 0, "m01": 0, "mu20": 100.0, "mu02": 25.0, "mu11": 0.0})
+    >>> axes_from_moments({"m00": 1.0, "m10": 0, "m01": 0,
+    ...                    "mu20": 100.0, "mu02": 25.0, "mu11": 0.0})
     (40.0, 20.0)
     """
     _check_mapping(m)

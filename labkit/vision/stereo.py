@@ -12,7 +12,10 @@ appears ``d = u_L - u_R`` pixels further right in the left image than in the rig
 and an error ``dd`` in the disparity becomes a depth error that grows with the square of the
 depth,
 
-.. math:: \\delta Z = \\left|\\frac{\\partial Z}{\\partial d}\\right| \\delta d = \\frac{Z^2}{f\\,b}\\,\\delta d
+.. math::
+
+    \\delta Z = \\left|\\frac{\\partial Z}{\\partial d}\\right| \\delta d
+    = \\frac{Z^2}{f\\,b}\\,\\delta d
 
 which is why a stereo rig is accurate only near the cameras, and why a wider baseline helps.
 Points are returned in the left camera's frame (OpenCV: x right, y down, z forward).

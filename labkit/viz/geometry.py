@@ -91,7 +91,8 @@ class Part:
 
 
 def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
-    """The pose to give a meshcat cylinder (axis y) so it lies like a URDF one (axis z) at ``T_frame_cyl``.
+    """The pose to give a meshcat cylinder (axis y) so it lies like a URDF one (axis z) at
+    ``T_frame_cyl``.
 
     >>> import numpy as np
     >>> T = meshcat_from_urdf_cylinder(np.eye(4))
@@ -259,7 +260,8 @@ class _Sprite(g.Object):
 
 
 def text_label(text: str, height: float = 0.08, font_size: int = 48):
-    """A text label, a sprite that always faces the viewer, ``height`` metres tall, for ``set_object``.
+    """A text label, a sprite that always faces the viewer, ``height`` metres tall, for
+    ``set_object``.
 
     The text is drawn by meshcat's ``_text`` texture (black, centred on a 256 x 256 canvas).
 

@@ -93,7 +93,8 @@ def trajectory_arrays(traj, who: str) -> tuple[np.ndarray, np.ndarray]:
     >>> trajectory_arrays(np.zeros((5, 6)), "plot_trajectory")
     Traceback (most recent call last):
     ...
-    labkit.errors.ConfigurationError: plot_trajectory needs a trajectory with t (M,) and q (M, 6), e.g. labkit.kinematics.trapezoidal(q0, q1); got ndarray
+    labkit.errors.ConfigurationError: plot_trajectory needs a trajectory with t (M,) and q (M, 6),
+    e.g. labkit.kinematics.trapezoidal(q0, q1); got ndarray
     """
     from labkit._validate import as_float_array
     from labkit.errors import ConfigurationError, ShapeError
@@ -118,9 +119,10 @@ def trajectory_arrays(traj, who: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def frustum_corners(K, T_BC, width, height, depth, who: str) -> tuple[np.ndarray, np.ndarray]:
-    r"""``(T_BC (4, 4), corners (4, 3))``: the image corners, pixels :math:`(-\tfrac12, -\tfrac12)` to
-    :math:`(w - \tfrac12, h - \tfrac12)`, back-projected to ``depth`` m in the camera frame, after
-    checking the inputs (``who`` names the caller in the error).
+    r"""``(T_BC (4, 4), corners (4, 3))``: the image corners, pixels
+    :math:`(-\tfrac12, -\tfrac12)` to :math:`(w - \tfrac12, h - \tfrac12)`, back-projected to
+    ``depth`` m in the camera frame, after checking the inputs (``who`` names the caller in the
+    error).
 
     >>> K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
     >>> frustum_corners(K, np.eye(4), 640, 480, 1.0, "plot_camera")[1][0].round(3) + 0.0
@@ -165,8 +167,8 @@ def _axes3d(ax):
 
 
 def plot_ik_branches(T_06, ax=None, arm=None, only_within_limits: bool = False):
-    """Every closed-form IK branch of flange pose ``T_06`` (4, 4) as a line drawing, one colour each,
-    labelled in the legend (the matplotlib version of :func:`labkit.viz.show_ik_branches`).
+    """Every closed-form IK branch of flange pose ``T_06`` (4, 4) as a line drawing, one colour
+    each, labelled in the legend (the matplotlib version of :func:`labkit.viz.show_ik_branches`).
 
     Returns ``(ax, sol)`` with the :class:`~labkit.kinematics.IKSolution`.
 
@@ -198,7 +200,8 @@ def plot_ik_branches(T_06, ax=None, arm=None, only_within_limits: bool = False):
 
 
 def plot_trajectory(traj, ax=None, arm=None, n_poses: int = 5):
-    """A joint trajectory (``t`` (M,), ``q`` (M, 6)) as ``n_poses`` arm drawings fading in and the tool path.
+    """A joint trajectory (``t`` (M,), ``q`` (M, 6)) as ``n_poses`` arm drawings fading in and
+    the tool path.
 
     >>> import numpy as np, matplotlib
     >>> matplotlib.use("Agg")

@@ -9,8 +9,9 @@ meshcat-python 0.3.2 has three quirks, wrapped here once:
 - ``get_image()`` and ``wait()`` block until a browser connects, and every command blocks if the
   server has died; our window gives up after :data:`REPLY_TIMEOUT_MS` with an error instead.
 
-The live window also keeps a copy of the scene tree in this process, so :func:`labkit.viz.export_html`
-writes the same self-contained page from a live viewer as from a static scene.
+The live window also keeps a copy of the scene tree in this process, so
+:func:`labkit.viz.export_html` writes the same self-contained page from a live viewer as from a
+static scene.
 
 Examples
 --------
@@ -203,7 +204,8 @@ class LiveWindow:
 
 
 def viewer():
-    """The kernel's one live meshcat :class:`~meshcat.Visualizer` (started on first use, then reused).
+    """The kernel's one live meshcat :class:`~meshcat.Visualizer` (started on first use, then
+    reused).
 
     Its server listens on 127.0.0.1 only, so a browser on this machine can open ``viewer().url()``;
     where the browser cannot reach the kernel (a remote JupyterHub, CI), draw into
@@ -232,7 +234,9 @@ def viewer_running() -> bool:
 
 
 def shutdown_viewer() -> None:
-    """End the live viewer's server (meshcat's ``close()`` is broken) and wait for it; idempotent."""
+    """End the live viewer's server (meshcat's ``close()`` is broken) and wait for it;
+    idempotent.
+    """
     global _VIEWER
     vis, _VIEWER = _VIEWER, None
     if vis is not None:

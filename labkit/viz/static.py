@@ -59,7 +59,8 @@ _VIEWER_JS: str | None = None
 _PAGE = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{title}</title>
-<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}</style>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; \
+overflow: hidden; }}</style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
@@ -104,7 +105,9 @@ def _blobs(tree):
 
 
 def html_from_tree(tree, title: str = "labkit scene") -> str:
-    """A self-contained HTML page (three.js inline, no network) that rebuilds a meshcat scene tree."""
+    """A self-contained HTML page (three.js inline, no network) that rebuilds a meshcat scene
+    tree.
+    """
     cmds = ",\n".join(f'    "{base64.b64encode(b).decode("ascii")}"' for b in _blobs(tree))
     return _PAGE.format(title=html_lib.escape(title), viewer_js=_viewer_js(), commands=cmds)
 

@@ -85,7 +85,8 @@ def test_duration_is_the_minimum(profile):
                 assert speed.max() == pytest.approx(1.0, rel=1e-12)
         else:
             # the quintic's peaks fall between samples: reached to within sampling error
-            # (near the peaks |s'| and |s''| drop by at most 8 and 18 times (dtau)^2, dtau <= dt / 2T)
+            # (near the peaks |s'| and |s''| drop by at most 8 and 18 times (dtau)^2,
+            # dtau <= dt / 2T)
             dtau = 0.5 / (CONTROL_RATE_HZ * tr.duration)
             if 1.875 * k_v >= np.sqrt(10 / np.sqrt(3) * k_a):
                 assert 1 - 8 * dtau**2 <= speed.max() <= 1 + 1e-12

@@ -1,4 +1,6 @@
-"""The seed arm's URDF: generated from the DH table, committed up to date, and PyBullet agrees with FK."""
+"""The seed arm's URDF: generated from the DH table, committed up to date, and PyBullet agrees
+with FK.
+"""
 
 from __future__ import annotations
 
@@ -85,7 +87,7 @@ def assert_frames_match(client, path, arm, n=N_RANDOM, seed=0):
     return body
 
 
-# -- the committed file -----------------------------------------------------------------------------
+# -- the committed file ----------------------------------------------------------------------------
 def test_committed_urdf_is_up_to_date():
     committed = asset_path(*SEED_ARM_URDF).read_text(encoding="utf-8")
     assert committed == urdf_from_arm(SEED_ARM), (
@@ -147,7 +149,7 @@ def test_pybullet_reads_limits_names_and_masses(bullet):
     assert masses == pytest.approx(LINK_MASSES[1:]) and min(masses) > 0
 
 
-# -- the generator's pieces -------------------------------------------------------------------------
+# -- the generator's pieces ------------------------------------------------------------------------
 def test_rpy_is_fixed_axis_roll_pitch_yaw():
     rng = np.random.default_rng(3)
     for r, p, y in rng.uniform(
@@ -227,9 +229,10 @@ def test_links_have_plausible_geometry_and_inertia():
     assert 10.0 <= total <= 20.0
 
 
-# -- the hook for the rig's gripper -------------------------------------------------------------------
+# -- the hook for the rig's gripper ----------------------------------------------------------------
 GRIPPER = """<link name="gripper">
-  <inertial><mass value="0.4"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
+  <inertial><mass value="0.4"/><inertia ixx="1e-4" ixy="0" ixz="0" \
+iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
   <visual><geometry><box size="0.04 0.08 0.1"/></geometry></visual>
 </link>
 <joint name="gripper_joint" type="fixed">
@@ -280,7 +283,9 @@ def test_bad_pedestal_height():
 
 
 def _touching_pairs(client, body, q):
-    """Pairs of links (0 = base_link, 1 = link1 ...) not joined by a joint whose geometry overlaps."""
+    """Pairs of links (0 = base_link, 1 = link1 ...) not joined by a joint whose geometry
+    overlaps.
+    """
     for j in range(6):
         client.resetJointState(body, j, float(q[j]))
     client.performCollisionDetection()

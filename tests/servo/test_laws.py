@@ -209,7 +209,10 @@ def test_point_servo_error_decays_exponentially():
     law = PointServo(K, gain=LAM)
     P = np.array([0.05, -0.03, 0.6])
     P_star = np.array([0.0, 0.02, 0.55])
-    pix = lambda p: pixel_from_normalised(p[:2] / p[2], K)
+
+    def pix(p):
+        return pixel_from_normalised(p[:2] / p[2], K)
+
     e0 = np.linalg.norm(law.error(pix(P), pix(P_star), P[2], P_star[2]))
     for _ in range(10):
         P = P + DT * law.velocity(pix(P), pix(P_star), P[2], P_star[2])

@@ -98,7 +98,10 @@ def test_eye_to_hand_tool_twist_gives_the_same_relative_motion(seed):
     T_07_new = pose_from_rotation_translation(
         matrix_from_rotvec(V[3:] * h) @ T_07[:3, :3], T_07[:3, 3] + V[:3] * h
     )
-    seen = lambda T: (inverse_transform(T_BC) @ T @ np.c_[P_7, np.ones(4)].T).T[:, :3]
+
+    def seen(T):
+        return (inverse_transform(T_BC) @ T @ np.c_[P_7, np.ones(4)].T).T[:, :3]
+
     P_C = seen(T_07)
     T_CCp = _step(np.eye(4), v_c, h)  # the camera moved instead
     expected = (inverse_transform(T_CCp) @ np.c_[P_C, np.ones(4)].T).T[:, :3]

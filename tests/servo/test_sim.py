@@ -32,7 +32,9 @@ def scenarios():
 
 
 def _true_errors(sc, q):
-    """Largest pixel error, tool position error (m) and tool angle error (deg) at joints q (B, 6)."""
+    """Largest pixel error, tool position error (m) and tool angle error (deg) at joints
+    q (B, 6).
+    """
     T_07, T_07_goal = sc.arm.fk_tool(q), sc.arm.fk_tool(sc.q_goal)
     P_O = np.c_[sc.model, np.ones(len(sc.model))]
 

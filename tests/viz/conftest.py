@@ -19,7 +19,9 @@ def _read(path: Path) -> str:
 
 
 def server_children(parent: int | None = None) -> list[int]:
-    """Pids of live (not zombie) meshcat server processes whose parent is ``parent`` (default: us)."""
+    """Pids of live (not zombie) meshcat server processes whose parent is ``parent``
+    (default: us).
+    """
     parent = os.getpid() if parent is None else parent
     out = []
     for d in Path("/proc").iterdir():

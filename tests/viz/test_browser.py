@@ -23,7 +23,10 @@ EYE, TARGET = (0.75, -0.7, 0.3), (0.2, 0.0, 0.05)
 def chromium():
     exe = chromium_path()
     if exe is None:
-        msg = "no chromium on the PATH: the browser test needs Debian's chromium (apt-get install chromium)"
+        msg = (
+            "no chromium on the PATH: the browser test needs Debian's chromium "
+            "(apt-get install chromium)"
+        )
         if os.environ.get("CI"):
             pytest.fail(msg + "; CI must run it (.ci/run installs chromium)")
         pytest.skip(msg)

@@ -38,7 +38,8 @@ def test_plot_arm_draws_the_frame_origins(q_reach):
     assert np.allclose(P[4], P[6]) and np.allclose(
         P[5], P[6]
     )  # frames 4, 5 and 6 share the wrist centre
-    # the shoulder and elbow frames as the meshcat view chains them (its own code, checked against fk)
+    # the shoulder and elbow frames as the meshcat view chains them (its own code, checked
+    # against fk)
     assert np.allclose(P[1:4], frame_poses(q_reach)[1:4, :3, 3])
     plt.close("all")
 

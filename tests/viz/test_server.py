@@ -1,4 +1,6 @@
-"""The shared live viewer: reused, bound to 127.0.0.1, and gone after shutdown (no browser needed)."""
+"""The shared live viewer: reused, bound to 127.0.0.1, and gone after shutdown (no browser
+needed).
+"""
 
 from __future__ import annotations
 
@@ -117,7 +119,8 @@ def _children_running(marker: str) -> list[int]:
             "closed its output before reporting",
         ),
         (
-            "import sys; print('zmq_url=tcp://127.0.0.1:1', flush=True); sys.exit('no port free')  # dying-server",
+            "import sys; print('zmq_url=tcp://127.0.0.1:1', flush=True); "
+            "sys.exit('no port free')  # dying-server",
             r"exited at start \(code 1\): no port free",
         ),
     ],
