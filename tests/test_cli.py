@@ -328,8 +328,6 @@ JSON_ARGS = {
         "{TMP}/experiment",
     ],  # fmt: skip
 }
-#: Commands whose --json stdout carries PyBullet's C-level banner ("argv[0]=") today.
-JSON_PENDING = {"pick", "experiment"}
 
 
 def _json_flag_commands() -> list[str]:
@@ -349,8 +347,6 @@ def test_every_json_flag_has_cheap_arguments():
 
 @pytest.mark.parametrize("cmd", sorted(JSON_ARGS))
 def test_json_flag_prints_exactly_one_json_document(cmd, tmp_path):
-    if cmd in JSON_PENDING:
-        pytest.skip("pending labkit.sim/experiment adoption (PyBullet's banner on fd 1)")
     args = [a.format(TMP=tmp_path) for a in JSON_ARGS[cmd]]
     out = subprocess.run(
         [sys.executable, "-m", "labkit", cmd, *args, "--json"],

@@ -7,11 +7,6 @@ given untouched. The rows stop at argument or input validation, so they are chea
 few at a time in threads (subprocesses), and a row that does not end within
 :data:`HANG_S` counts as a hang.
 
-Rows in :data:`PENDING_OTHER_HELPERS` exercise ``labkit pick`` / ``experiment`` / ``sweep``
-values that their modules (labkit.sim.cli, labkit.experiment.cli) do not refuse yet; they are
-skipped until those modules take labkit._cli's types. Some of them would start a long run
-today (``experiment --trials 1000000000``): do not un-skip them before the module checks.
-
 ``python tests/test_cli_fuzz.py`` prints the tally the README's reliability section quotes.
 """
 
@@ -290,22 +285,7 @@ CASES: list[tuple[str, int]] = [
     ("sweep --fault calib-deg --levels 1 --out /sys/x", 2),
 ]
 
-#: Rows whose values labkit.sim.cli / labkit.experiment.cli do not refuse yet (they take
-#: ``type=int`` / ``float`` and unchecked paths); skipped until those modules adopt
-#: labkit._cli's types. Several would start real work today: keep them skipped until then.
-PENDING_OTHER_HELPERS = [
-    "pick --seed -1",
-    "pick --seed nan",
-    "pick --calibration-poses 0",
-    "pick --calibration-poses -1",
-    "pick --calibration-poses 1000000000",
-    "pick --record {DIR}",
-    "pick --record {FILE}/x.npz",
-    "pick --record /sys/x.npz",
-]
-PENDING_REASON = "pending labkit.sim/experiment adoption"
-
-ACTIVE = [(args, status) for args, status in CASES if args not in PENDING_OTHER_HELPERS]
+ACTIVE = CASES
 
 
 # -- the inputs ---------------------------------------------------------------------------------
@@ -435,8 +415,6 @@ def outcomes(tmp_path_factory):
 
 @pytest.mark.parametrize("args,status", CASES, ids=[a for a, _ in CASES])
 def test_bad_invocation_is_one_clean_line(args, status, outcomes):
-    if args in PENDING_OTHER_HELPERS:
-        pytest.skip(PENDING_REASON)
     results, _ = outcomes
     problem = verdict(results[args], status)
     assert problem is None, f"labkit {args}: {problem}"
@@ -456,7 +434,6 @@ def _sub_parsers() -> dict[str, argparse.ArgumentParser]:
 
 def test_the_table_covers_every_sub_command_and_option():
     assert len(CASES) >= 150 and len(set(a for a, _ in CASES)) == len(CASES)
-    assert set(PENDING_OTHER_HELPERS) <= {a for a, _ in CASES}
     for name, sub in _sub_parsers().items():
         rows = [shlex.split(a) for a, _ in CASES if shlex.split(a)[0] == name]
         assert rows, f"no row for `labkit {name}`"
@@ -493,7 +470,7 @@ if __name__ == "__main__":  # pragma: no cover - `python tests/test_cli_fuzz.py`
             print(f"labkit {args}: {problem}")
     t = tally(res)
     print(
-        f"{t['tried']} bad invocations ({len(PENDING_OTHER_HELPERS)} more pending): "
+        f"{t['tried']} bad invocations: "
         f"{t['clean']} clean one-line errors, {t['tracebacks']} tracebacks, {t['hangs']} hangs; "
         f"inputs untouched: {untouched}"
     )
