@@ -15,11 +15,10 @@ Why views were missed, and what the poses do about it (measured over set-up seed
 each, with the ground truth scoring only): every miss was a pose outside the joint limits (8 % of
 the poses, all near the base in front of it), and 14 % of the views that were seen had the marker
 partly hidden by the wrist, which moves its centroid by 2-3 px instead of 0.3 px. The poses now
-raise the marker's side of the gripper by :data:`CAL_PITCH` (no partly hidden views left) and
-spread over the pick area even for a 6-view budget; the controller rejects poses outside the joint
-limits before it moves, and draws further seeded poses until it has its views (at most
-:func:`max_pose_attempts`). Over the same seeds the camera pose came out 3-6 times closer to the
-truth than before, for every budget of Table 1.
+raise the marker's side of the gripper by :data:`CAL_PITCH` (no partly hidden views left); the
+controller rejects poses outside the joint limits before it moves, and draws further seeded poses
+until it has its views (at most :func:`max_pose_attempts`). Over the same seeds the camera pose
+came out 3-6 times closer to the truth than before, for every budget of Table 1.
 """
 
 from __future__ import annotations
@@ -49,7 +48,6 @@ __all__ = [
     "CAL_YAW_SPREAD",
     "CAL_PITCH",
     "CAL_ROLL",
-    "HALTON_BASES",
     "POSE_ATTEMPTS_PER_VIEW",
     "VIEW_MARGIN_PX",
     "ADVICE_SHARE",
@@ -68,8 +66,6 @@ CAL_PITCH = (0.4, 0.7)
 #: Largest roll (rad) about the tool's x axis (it varies the wrist without moving the marker's side
 #: down).
 CAL_ROLL = 0.2
-#: Bases of the Halton sequence that spreads the poses' positions (x, y, height).
-HALTON_BASES = (2, 3, 5)
 #: Candidate poses the calibration may draw per view asked for: at most
 #: ``POSE_ATTEMPTS_PER_VIEW * n_poses`` (:func:`max_pose_attempts`) before it gives up. On the
 #: default bench about 1 pose in 6 is outside the joint limits.
@@ -129,27 +125,6 @@ def max_pose_attempts(n_poses: int) -> int:
     return POSE_ATTEMPTS_PER_VIEW * int(n_poses)
 
 
-def _halton(k, bases) -> np.ndarray:
-    """Points ``k`` (integers >= 1, shape (m,)) of the Halton sequence; shape (m, len(bases)).
-
-    Coordinate j of point k is the radical inverse of k in base ``bases[j]``: k's digits in that
-    base, mirrored about the point.
-
-    >>> _halton(np.arange(1, 5), (2, 3)) * [8, 9]  # 1/2, 1/4, 3/4, 1/8 and 1/3, 2/3, 1/9, 4/9
-    array([[4., 3.],
-           [2., 6.],
-           [6., 1.],
-           [1., 4.]])
-    """
-    k = np.asarray(k, dtype=np.int64)[:, None]
-    b = np.asarray(bases, dtype=np.int64)
-    n_digits = int(np.ceil(np.log(int(k.max(initial=1)) + 1) / np.log(b.min()))) + 1
-    out = np.zeros(k.shape[:1] + b.shape)
-    for j in range(n_digits):  # digits, not points: about log2(n) passes
-        out += (k // b**j % b) / b ** (j + 1.0)
-    return out
-
-
 def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
     r"""The first ``n`` candidate tool poses ``T_07`` of seed ``seed``; shape (n, 4, 4).
 
@@ -161,15 +136,8 @@ def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
 
     .. math:: R_{07} = R_{\text{down}}(\psi)\, R_y(\beta)\, R_x(\gamma)
 
-    The positions follow a Halton sequence (bases :data:`HALTON_BASES`) shifted by a seeded
-    random vector (a Cranley-Patterson rotation), so that any first few poses spread over the
-    whole volume: a 6-view calibration from six clustered markers is poorly conditioned. The
-    angles are seeded random numbers, one row per pose. Pose ``k`` is the same whatever ``n``, so
-    a larger budget extends a smaller one's sequence.
-
-    References
-    ----------
-    Owen, A. B., *Monte Carlo theory, methods and examples*, ch. 15 (Halton points, rotations).
+    Pose ``k`` is the same whatever ``n`` (each pose takes its own row of random numbers), so a
+    larger budget extends a smaller one's sequence.
 
     Examples
     --------
@@ -181,16 +149,14 @@ def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
     True
     """
     n = int(n)
-    rng = np.random.default_rng(seed)
-    p = (_halton(np.arange(1, n + 1), HALTON_BASES) + rng.random(3)) % 1.0
-    a = rng.random((n, 3))
+    u = np.random.default_rng(seed).random((n, 6))
     x0, x1, y0, y1 = layout.pick_area
-    x = x0 + (x1 - x0) * p[:, 0]
-    y = y0 + (y1 - y0) * p[:, 1]
-    z = layout.table_z + CAL_HEIGHTS[0] + (CAL_HEIGHTS[1] - CAL_HEIGHTS[0]) * p[:, 2]
-    yaw = np.arctan2(y, x) + CAL_YAW_SPREAD * (2 * a[:, 0] - 1)
-    pitch = CAL_PITCH[0] + (CAL_PITCH[1] - CAL_PITCH[0]) * a[:, 1]
-    roll = CAL_ROLL * (2 * a[:, 2] - 1)
+    x = x0 + (x1 - x0) * u[:, 0]
+    y = y0 + (y1 - y0) * u[:, 1]
+    z = layout.table_z + CAL_HEIGHTS[0] + (CAL_HEIGHTS[1] - CAL_HEIGHTS[0]) * u[:, 2]
+    yaw = np.arctan2(y, x) + CAL_YAW_SPREAD * (2 * u[:, 3] - 1)
+    pitch = CAL_PITCH[0] + (CAL_PITCH[1] - CAL_PITCH[0]) * u[:, 4]
+    roll = CAL_ROLL * (2 * u[:, 5] - 1)
     c, s, o = np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)
     # straight down, x along yaw (labkit.sim.bench.controller.down_pose for many poses)
     R_down = np.stack(
