@@ -13,10 +13,31 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Recorder", "load_recording", "RECORD_RATE_HZ"]
+__all__ = [
+    "Recorder",
+    "load_recording",
+    "recording_keys",
+    "RECORD_RATE_HZ",
+    "SCENARIO_CHANNELS",
+]
 
 #: Frames per simulated second in a recording.
 RECORD_RATE_HZ = 30.0
+#: The channels of each scenario's recording (its ``scenario`` key; a recording without one is a
+#: bench recording). Named here, without PyBullet, so that ``labkit view`` can check a file.
+SCENARIO_CHANNELS: dict[str, tuple[str, ...]] = {
+    "bench": ("q", "fingers"),
+    "greenhouse": ("axes", "stroke"),
+}
+
+
+def recording_keys(scenario: str = "bench") -> tuple[str, ...]:
+    """The arrays a recording of ``scenario`` holds: ``t``, its channels, ``items``, ``meta``.
+
+    >>> recording_keys("greenhouse")
+    ('t', 'axes', 'stroke', 'items', 'meta')
+    """
+    return ("t", *SCENARIO_CHANNELS[scenario], "items", "meta")
 
 
 class Recorder:
@@ -26,8 +47,10 @@ class Recorder:
     :meth:`frame`, and an array of the saved file; ``items`` holds the produce poses.
     """
 
+    #: What the recording says it is (its ``scenario`` key, a key of :data:`SCENARIO_CHANNELS`).
+    SCENARIO: str = "bench"
     #: Readings recorded per frame, besides the time ``t`` and the produce poses ``items``.
-    CHANNELS: tuple[str, ...] = ("q", "fingers")
+    CHANNELS: tuple[str, ...] = SCENARIO_CHANNELS["bench"]
 
     def __init__(self, rate_hz: float = RECORD_RATE_HZ):
         self.rate_hz = float(rate_hz)
@@ -96,14 +119,16 @@ class Recorder:
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = dict(self.meta, result=None if result is None else result.to_json())
         arrays = {name: np.array(getattr(self, name)) for name in ("t", *self.CHANNELS, "items")}
-        np.savez_compressed(path, **arrays, meta=json.dumps(meta))
+        np.savez_compressed(path, **arrays, scenario=np.array(self.SCENARIO), meta=json.dumps(meta))
         return path
 
 
 def load_recording(path) -> dict:
     """A recording as a dict of arrays: ``t`` (N,), its channels (bench: ``q`` (N, 6), ``fingers``
-    (N, 2)), ``items`` (N, M, 4, 4), and ``meta``."""
+    (N, 2); greenhouse: ``axes`` (N, 3), ``stroke`` (N,)), ``items`` (N, M, 4, 4), ``meta``, and
+    ``scenario`` (a str; ``"bench"`` for a recording that does not say)."""
     with np.load(path, allow_pickle=False) as z:
-        out = {k: z[k] for k in z.files if k != "meta"}
+        out = {k: z[k] for k in z.files if k not in ("meta", "scenario")}
         out["meta"] = json.loads(str(z["meta"]))
+        out["scenario"] = str(z["scenario"]) if "scenario" in z.files else "bench"
     return out

@@ -110,7 +110,9 @@ def load_replay(path) -> dict:
     "not a labkit recording"."""
     import zipfile
 
-    from labkit.sim.record import Recorder, load_recording
+    import numpy as np
+
+    from labkit.sim.record import SCENARIO_CHANNELS, load_recording, recording_keys
 
     if not zipfile.is_zipfile(path):
         raise ConfigurationError(
@@ -123,10 +125,25 @@ def load_replay(path) -> dict:
         raise ConfigurationError(
             f"not a labkit recording: {path}: {exc}; {RECORDING_HINT}"
         ) from None
-    missing = [k for k in ("t", *Recorder.CHANNELS, "items", "meta") if k not in names]
+    scenario = "bench"  # a recording that does not say what it is is the bench's
+    if "scenario" in names:
+        try:
+            scenario = str(np.load(path, allow_pickle=False)["scenario"])
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            why = " ".join(str(exc).split())
+            raise ConfigurationError(
+                f"not a labkit recording: {path}: scenario: {why}; {RECORDING_HINT}"
+            ) from None
+        if scenario not in SCENARIO_CHANNELS:
+            raise ConfigurationError(
+                f"not a labkit recording: {path} says scenario {scenario!r}, not one of "
+                f"{', '.join(map(repr, SCENARIO_CHANNELS))}; {RECORDING_HINT}"
+            )
+    missing = [k for k in recording_keys(scenario) if k not in names]
     if missing:
+        what = "" if scenario == "bench" else f"{scenario} "
         raise ConfigurationError(
-            f"not a labkit recording: {path} has no {', '.join(map(repr, missing))}; "
+            f"not a labkit {what}recording: {path} has no {', '.join(map(repr, missing))}; "
             f"{RECORDING_HINT}"
         )
     try:
@@ -147,12 +164,17 @@ def _draw(vis, args, q, scale, arm, mv, recording=None) -> str:
     import numpy as np
 
     if args.replay:
+        greenhouse = recording.get("scenario", "bench") == "greenhouse"
         try:
-            anim = mv.replay(vis, recording)
+            if greenhouse:
+                _, anim = mv.show_greenhouse_replay(recording, vis)
+            else:
+                anim = mv.replay(vis, recording)
         except LabkitError as exc:  # the arrays' shapes and values, checked by the replay
             raise ConfigurationError(f"not a labkit recording: {args.replay}: {exc}") from None
         n = max(len(c.tracks["position"].frames) for c in anim.clips.values())
-        return f"the recorded pick {args.replay} ({n} frames)"
+        where = "greenhouse " if greenhouse else ""
+        return f"the recorded {where}pick {args.replay} ({n} frames)"
     if args.bench:
         from labkit.sim.bench.layout import DEFAULT_LAYOUT, TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET
         from labkit.vision.camera import look_at

@@ -75,3 +75,33 @@ def test_replay_of_what_is_not_a_recording_is_one_line(tmp_path, capsys):
         "'items', 'meta'; make one with `labkit pick --record PATH`\n"
     )
     assert not (tmp_path / "x.html").exists()
+
+
+def test_replay_dispatches_on_the_recordings_scenario(tmp_path, capsys):
+    import json
+
+    import numpy as np
+
+    from labkit.sim.record import load_recording
+    from tests.viz.test_meshcat_views import _recording
+
+    rec = _recording(n=5, m=1)
+    rec["meta"]["items"] = rec["meta"]["items"][:1]
+    arrays = {k: rec[k] for k in ("t", "q", "fingers", "items")}
+    bench = tmp_path / "bench.npz"
+    np.savez_compressed(bench, **arrays, scenario=np.array("bench"), meta=json.dumps(rec["meta"]))
+    assert load_recording(bench)["scenario"] == "bench"
+    assert main(["view", "--replay", str(bench), "--export", str(tmp_path / "b.html")]) == 0
+    assert "the recorded pick" in capsys.readouterr().out
+    # a bench recording that says it is a greenhouse one lacks the greenhouse's channels
+    odd = tmp_path / "odd.npz"
+    np.savez_compressed(odd, **arrays, scenario=np.array("greenhouse"), meta=json.dumps({}))
+    assert main(["view", "--replay", str(odd), "--export", str(tmp_path / "o.html")]) == 2
+    assert capsys.readouterr().err == (
+        f"labkit view: error: not a labkit greenhouse recording: {odd} has no 'axes', 'stroke'; "
+        "make one with `labkit pick --record PATH`\n"
+    )
+    other = tmp_path / "other.npz"
+    np.savez_compressed(other, **arrays, scenario=np.array("orchard"), meta=json.dumps({}))
+    assert main(["view", "--replay", str(other), "--export", str(tmp_path / "x.html")]) == 2
+    assert "scenario 'orchard'" in capsys.readouterr().err

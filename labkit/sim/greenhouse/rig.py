@@ -26,7 +26,7 @@ from labkit.sim.greenhouse.control import GreenhouseCoordinator
 from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, R_GC, GreenhouseLayout, sample_scene
 from labkit.sim.greenhouse.vision import StereoVision
 from labkit.sim.greenhouse.world import GreenhouseIO, GreenhouseWorld
-from labkit.sim.record import Recorder, load_recording
+from labkit.sim.record import SCENARIO_CHANNELS, Recorder, load_recording
 from labkit.sim.task import TrialResult, error_result, score
 
 __all__ = ["GreenhouseRig", "GreenhouseRecorder", "guarded_trials", "load_greenhouse_recording"]
@@ -198,10 +198,13 @@ class GreenhouseRecorder(Recorder):
     visual data, not controller input.
     """
 
-    CHANNELS = ("axes", "stroke")
+    SCENARIO = "greenhouse"
+    CHANNELS = SCENARIO_CHANNELS["greenhouse"]
 
     def scene_meta(self, world) -> dict:
-        sc = world.scene
+        """What :func:`labkit.viz.meshcat_views.greenhouse.show_greenhouse_replay` draws: the
+        peppers (and their peduncles), the plant, its leaves, the tray and the gantry's layout."""
+        sc, L = world.scene, world.layout
         return {
             "scenario": "greenhouse",
             "items": [
@@ -212,14 +215,22 @@ class GreenhouseRecorder(Recorder):
                     shape="capsule",
                     rgba=list(p.hanging.spec.rgba),
                     branch=list(p.hanging.branch),
+                    peduncle=p.hanging.peduncle,
+                    half_height=p.hanging.half_height,
                 )
                 for p in world.peppers
             ],
             "plant_x": None if sc is None else sc.plant_x,
             "leaves": []
             if sc is None
-            else [dict(centre=list(lf.centre), radius=lf.radius) for lf in sc.leaves],
-            "gantry_origin": list(world.layout.gantry_origin),
+            else [
+                dict(centre=list(lf.centre), radius=lf.radius, yaw=lf.yaw, pitch=lf.pitch)
+                for lf in sc.leaves
+            ],
+            "gantry_origin": list(L.gantry_origin),
+            "left_camera": list(L.left_camera),
+            "right_camera": L.right_camera.tolist(),
+            "blade_rest": list(L.blade_rest),
             "tray_bounds": list(world.tray_bounds),
             "tray_floor_z": world.tray_floor_z,
         }
