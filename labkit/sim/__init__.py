@@ -14,7 +14,7 @@ A short tour
     a row of ``trials.jsonl``).
 :mod:`labkit.sim.client`
     The one PyBullet client per rig (:class:`~labkit.sim.client.Simulation`), PyBullet's quirks
-    wrapped once (its C banners kept off stdout: :func:`~labkit.sim.client.c_stdout_to_stderr`),
+    wrapped once (its C banners kept off stdout: :func:`~labkit.sim.client.quiet_c_output`),
     the I/O base every rig's controller talks through (:class:`~labkit.sim.client.SimIO`), pose
     and quaternion helpers.
 :mod:`labkit.sim.bench`

@@ -8,9 +8,9 @@
 - PyBullet's C code prints banners past Python's ``sys.stdout`` and ``sys.stderr``:
   ``pybullet build time: ...`` to file descriptor 2 when it is imported, ``argv[0]=`` to fd 1
   (where a command's ``--json`` document goes) at every connect. Both happen inside
-  :func:`c_stdout_to_stderr` (fd 1 sent to fd 2; inside a Jupyter kernel, which shows both in
-  the notebook, both thrown away), so stdout carries only what labkit prints. Import PyBullet in
-  labkit as ``from labkit.sim.client import pybullet``.
+  :func:`quiet_c_output` (fds 1 and 2 sent to ``/dev/null`` for the import and each connect), so
+  stdout carries only what labkit prints and neither a terminal nor a notebook shows the banners.
+  Import PyBullet in labkit as ``from labkit.sim.client import pybullet``.
 """
 
 from __future__ import annotations
@@ -31,16 +31,9 @@ __all__ = [
     "TIME_STEP",
     "pose_from_pos_quat",
     "pos_quat_from_pose",
-    "c_stdout_to_stderr",
+    "quiet_c_output",
     "pybullet",
 ]
-
-
-def _in_kernel() -> bool:
-    """Whether this process is a Jupyter kernel (which captures fds 1 and 2 into the output)."""
-    ipython = sys.modules.get("IPython")
-    shell = ipython.get_ipython() if ipython is not None else None
-    return getattr(shell, "kernel", None) is not None
 
 
 def _flush_c_stdio() -> None:
@@ -53,48 +46,47 @@ def _flush_c_stdio() -> None:
 
 
 @contextlib.contextmanager
-def c_stdout_to_stderr():
-    r"""Within the block, what C code writes to file descriptor 1 goes to fd 2 instead; inside a
-    Jupyter kernel (which shows fds 1 and 2 in the notebook) both go to ``/dev/null``.
+def quiet_c_output():
+    r"""Within the block, what C code writes to file descriptors 1 and 2 goes to ``/dev/null``.
 
-    PyBullet's banners are printed from C and bypass ``sys.stdout``; this redirects at the level
-    of the operating system (:func:`os.dup2`), flushing Python's and C's buffers on the way in
-    and out. It is process-wide for its (short) duration: keep only an import or a connect
-    inside it.
+    PyBullet's banners (``pybullet build time``, ``argv[0]=``) are printed from C and bypass
+    ``sys.stdout``; this redirects at the level of the operating system (:func:`os.dup2`),
+    flushing Python's and C's buffers on the way in and out. It is process-wide for its (short)
+    duration: keep only an import or a connect inside it (PyBullet reports a failed connect by
+    raising, not by printing).
 
     >>> import subprocess, sys
-    >>> code = "import os\nfrom labkit.sim.client import c_stdout_to_stderr\n"
-    >>> code += "with c_stdout_to_stderr():\n    os.write(1, b'banner')\nprint('data')"
+    >>> code = "import os\nfrom labkit.sim.client import quiet_c_output\n"
+    >>> code += "with quiet_c_output():\n    os.write(1, b'banner'); os.write(2, b'banner')\n"
+    >>> code += "print('data')"
     >>> r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    >>> r.stdout, r.stderr.endswith("banner")
-    ('data\n', True)
+    >>> r.stdout, r.stderr
+    ('data\n', '')
     """
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (AttributeError, ValueError, OSError):  # closed or replaced by a stand-in
             pass
-    fds = (1, 2) if _in_kernel() else (1,)
     try:
-        saved = [os.dup(fd) for fd in fds]
+        saved = [os.dup(fd) for fd in (1, 2)]
     except OSError:  # no fd 1 or 2 at all: nothing to protect
         yield
         return
-    target = os.open(os.devnull, os.O_WRONLY) if len(fds) == 2 else 2
+    target = os.open(os.devnull, os.O_WRONLY)
     try:
-        for fd in fds:
+        for fd in (1, 2):
             os.dup2(target, fd)
         yield
     finally:
         _flush_c_stdio()
-        for fd, old in zip(fds, saved):
+        for fd, old in zip((1, 2), saved):
             os.dup2(old, fd)
             os.close(old)
-        if target != 2:
-            os.close(target)
+        os.close(target)
 
 
-with c_stdout_to_stderr():  # "pybullet build time: ..."
+with quiet_c_output():  # "pybullet build time: ..."
     import pybullet
     from pybullet_utils import bullet_client
 
@@ -178,7 +170,7 @@ class Simulation:
                 "--gui needs a display (DISPLAY is not set); run without --gui"
             )
         mode = pybullet.GUI if gui else pybullet.DIRECT
-        with c_stdout_to_stderr():  # "argv[0]=" (and, for the GUI, OpenGL's details)
+        with quiet_c_output():  # "argv[0]=" (and, for the GUI, OpenGL's details)
             self.p = bullet_client.BulletClient(connection_mode=mode)
         self.time_step = float(time_step)
         self.p.setTimeStep(self.time_step)

@@ -3,7 +3,6 @@
 import os
 import subprocess
 import sys
-import types
 
 import pytest
 
@@ -23,8 +22,8 @@ def test_importing_and_connecting_print_nothing_on_stdout():
     )
     assert r.returncode == 0, r.stderr
     assert r.stdout == "only this\n"
-    # the banners are not lost outside a notebook: they went to stderr
-    assert "pybullet build time" in r.stderr and "argv[0]=" in r.stderr
+    # nor on stderr: a terminal and a notebook show neither banner
+    assert "pybullet build time" not in r.stderr and "argv[0]=" not in r.stderr
 
 
 def test_the_probe_sees_pybullets_banner_on_stdout_without_the_redirection():
@@ -33,23 +32,14 @@ def test_the_probe_sees_pybullets_banner_on_stdout_without_the_redirection():
     assert "argv[0]=" in r.stdout
 
 
-def test_inside_a_kernel_the_banners_are_thrown_away(capfd, monkeypatch):
-    kernel = types.SimpleNamespace(kernel=object())
-    monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace(get_ipython=lambda: kernel))
-    with client.c_stdout_to_stderr():
+def test_the_banners_are_thrown_away_and_the_streams_restored(capfd):
+    with client.quiet_c_output():
         os.write(1, b"argv[0]=\n")
         os.write(2, b"pybullet build time\n")
     os.write(1, b"after\n")
     os.write(2, b"and on stderr\n")
     out, err = capfd.readouterr()
     assert out == "after\n" and err == "and on stderr\n"
-
-
-def test_outside_a_kernel_it_goes_to_stderr(capfd):
-    with client.c_stdout_to_stderr():
-        os.write(1, b"argv[0]=\n")
-    out, err = capfd.readouterr()
-    assert out == "" and err == "argv[0]=\n"
 
 
 @pytest.mark.slow
