@@ -44,7 +44,8 @@ def _help(command: str, capsys) -> str:
 
 
 def test_ci_runs_the_readmes_test_command_verbatim():
-    (test,) = [b for b in _shell_blocks() if "pytest" in b]
+    # the one block that installs the test extra and runs pytest (the quick-loop block only runs it)
+    (test,) = [b for b in _shell_blocks() if "pytest" in b and '".[test]"' in b]
     readme_line = test.strip().splitlines()[-1].strip()
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     commands = [
