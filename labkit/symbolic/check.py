@@ -39,6 +39,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.symbolic import codegen, dh
 from labkit.symbolic.derivation import derivation
@@ -53,7 +54,7 @@ from labkit.symbolic.expressions import (
     symbolic_zero,
     vocabulary,
 )
-from labkit.symbolic.printed import PRINTED, Printed
+from labkit.symbolic.printed import PRINTED, Printed, _records
 
 __all__ = ["Verdict", "check_paper", "check_item", "summary", "N_POINTS", "TOL", "SEED"]
 
@@ -557,12 +558,29 @@ def check_paper(records=None) -> list[Verdict]:
     in order.
 
     Cached: the second call with the same records is free.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        If ``records`` is not a sequence of :class:`~labkit.symbolic.printed.Printed` records.
     """
-    return list(_check_all(tuple(PRINTED if records is None else records)))
+    return list(_check_all(PRINTED if records is None else _records(records)))
 
 
 def summary(verdicts) -> dict:
-    """Counts by status, e.g. ``{"holds": 80, "erratum": 7, "unverifiable": 7}``."""
+    """Counts by status, e.g. ``{"holds": 80, "erratum": 7, "unverifiable": 7}``.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        If ``verdicts`` is not a sequence of :class:`Verdict` (the output of :func:`check_paper`).
+    """
+    try:
+        verdicts = list(verdicts)
+    except TypeError:
+        verdicts = None
+    if verdicts is None or not all(isinstance(v, Verdict) for v in verdicts):
+        raise ConfigurationError("verdicts must be a sequence of Verdict, as check_paper() returns")
     out = {"holds": 0, "erratum": 0, "unverifiable": 0}
     for v in verdicts:
         out[v.status] += 1

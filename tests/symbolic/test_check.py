@@ -150,3 +150,21 @@ def test_any_changed_index_in_eq6_is_found(name):
     assert v.status == "erratum"
     assert f"{m.group(1)}{new_idx}" in v.note.split(" should be ")[0]
     assert check_item(dataclasses.replace(p, printed=v.corrected)).status == "holds"
+
+
+@pytest.mark.parametrize("records", [[1, 2], "abc", 7, [None]])
+def test_check_paper_refuses_what_is_not_printed_records(records):
+    from labkit.errors import ConfigurationError
+    from labkit.symbolic.check import check_paper
+
+    with pytest.raises(ConfigurationError, match="Printed records"):
+        check_paper(records)
+
+
+@pytest.mark.parametrize("verdicts", [None, 3, [1, 2], [{"status": "holds"}]])
+def test_summary_refuses_what_is_not_verdicts(verdicts):
+    from labkit.errors import ConfigurationError
+    from labkit.symbolic.check import summary
+
+    with pytest.raises(ConfigurationError, match="sequence of Verdict"):
+        summary(verdicts)

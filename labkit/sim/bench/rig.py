@@ -90,15 +90,19 @@ class BenchRig:
     ):
         self.closed_loop = bool(closed_loop)
         self.world = BenchWorld(layout=layout, gui=gui)
-        self.io = RigIO(self.world)
-        self.layout = layout
-        self.faults = faults
-        self.calibration_poses = int(calibration_poses)
-        self.template_views = int(template_views)
-        self.setup_seed = as_seed(setup_seed, "setup_seed")
-        self.camera = self._controller_camera()
-        self.setup_result = setup if setup is not None else self.setup()
-        self.vision = self._vision()
+        try:  # a set-up that fails must not leave the world (its client, its temp dir) behind
+            self.io = RigIO(self.world)
+            self.layout = layout
+            self.faults = faults
+            self.calibration_poses = int(calibration_poses)
+            self.template_views = int(template_views)
+            self.setup_seed = as_seed(setup_seed, "setup_seed")
+            self.camera = self._controller_camera()
+            self.setup_result = setup if setup is not None else self.setup()
+            self.vision = self._vision()
+        except BaseException:
+            self.world.close()
+            raise
 
     # -- set-up ---------------------------------------------------------------------------------
     def _controller_camera(self):

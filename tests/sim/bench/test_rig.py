@@ -316,3 +316,24 @@ def test_cli_pick_json(tmp_path):
 
     d = load_recording(rec)
     assert d["q"].shape[1] == 6 and d["items"].shape[0] == d["q"].shape[0]
+
+
+def test_a_set_up_that_fails_closes_its_world(monkeypatch):
+    """BenchRig's constructor runs the set-up; when it raises, the world (its PyBullet client and
+    temporary directory) is closed, not left for the garbage collector."""
+    from labkit.errors import CalibrationError
+    from labkit.sim.bench import rig as rig_module
+
+    closed = []
+    real_close = rig_module.BenchWorld.close
+    monkeypatch.setattr(
+        rig_module.BenchWorld, "close", lambda self: (closed.append(self), real_close(self))
+    )
+
+    def fail(self):
+        raise CalibrationError("the marker was never seen")
+
+    monkeypatch.setattr(rig_module.BenchRig, "setup", fail)
+    with pytest.raises(CalibrationError):
+        rig_module.BenchRig(calibration_poses=6)
+    assert len(closed) == 1
