@@ -327,6 +327,37 @@ class TrialResult:
         return asdict(self)
 
 
+def scored_result(
+    seed: int,
+    trial: int | None,
+    rep,
+    outcome,
+    *,
+    target_kind: str | None,
+    position_error_mm: float | None,
+    sim_time_s: float,
+    wall_time_s: float,
+) -> TrialResult:
+    """The :class:`TrialResult` of a trial that ran: the scorer's ``outcome`` (:func:`score`), the
+    coordinator's report ``rep`` (its timings, detail, states) and what the scenario measured."""
+    return TrialResult(
+        trial=int(seed if trial is None else trial),
+        seed=int(seed),
+        success=outcome.success,
+        failure=outcome.failure,
+        move_to_target_s=rep.move_to_target_s,
+        target_to_station_s=rep.target_to_station_s,
+        detail=rep.detail,
+        n_detections=rep.n_detections,
+        target_kind=target_kind,
+        position_error_mm=position_error_mm,
+        sim_time_s=sim_time_s,
+        wall_time_s=wall_time_s,
+        states=rep.states,
+        traceback=rep.traceback,
+    )
+
+
 def error_result(seed: int, trial: int | None, exc: BaseException, wall_time_s: float = 0.0):
     """The :class:`TrialResult` of a trial that raised ``exc`` outside its coordinator (a bug).
 

@@ -29,7 +29,7 @@ from labkit.sim.bench.layout import DEFAULT_LAYOUT, BenchLayout
 from labkit.sim.bench.perception import VisionSystem
 from labkit.sim.bench.world import BenchWorld, RigIO
 from labkit.sim.produce import sample_layout
-from labkit.sim.task import TrialResult, error_result, score
+from labkit.sim.task import TrialResult, error_result, score, scored_result
 
 __all__ = ["RigSetup", "BenchRig", "SETTLE_AFTER_S"]
 
@@ -214,21 +214,15 @@ class BenchRig:
                     1000 * np.min(np.linalg.norm(truth - rep.target.position[:2], axis=1))
                 )
             kind = None if rep.target is None else f"{rep.target.colour}_{rep.target.kind}"
-            result = TrialResult(
-                trial=int(seed if trial is None else trial),
-                seed=int(seed),
-                success=outcome.success,
-                failure=outcome.failure,
-                move_to_target_s=rep.move_to_target_s,
-                target_to_station_s=rep.target_to_station_s,
-                detail=rep.detail,
-                n_detections=rep.n_detections,
+            result = scored_result(
+                seed,
+                trial,
+                rep,
+                outcome,
                 target_kind=kind,
                 position_error_mm=pos_err,
                 sim_time_s=t_sim,
                 wall_time_s=time.perf_counter() - t_wall,
-                states=rep.states,
-                traceback=rep.traceback,
             )
         except Exception as exc:  # noqa: BLE001 - a bug outside the coordinator: recorded, not hidden
             result = error_result(seed, trial, exc, time.perf_counter() - t_wall)

@@ -27,7 +27,7 @@ from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, R_GC, GreenhouseLay
 from labkit.sim.greenhouse.vision import StereoVision
 from labkit.sim.greenhouse.world import GreenhouseIO, GreenhouseWorld
 from labkit.sim.record import SCENARIO_CHANNELS, Recorder, load_recording
-from labkit.sim.task import TrialResult, error_result, score
+from labkit.sim.task import TrialResult, error_result, score, scored_result
 
 __all__ = ["GreenhouseRig", "GreenhouseRecorder", "guarded_trials", "load_greenhouse_recording"]
 
@@ -158,21 +158,15 @@ class GreenhouseRig:
             outcome = score(self.world.truth(), rep)
             kind = None if rep.target is None else rep.target.colour + "_pepper"
             last_cut = self.world.last_cut
-            result = TrialResult(
-                trial=int(seed if trial is None else trial),
-                seed=int(seed),
-                success=outcome.success,
-                failure=outcome.failure,
-                move_to_target_s=rep.move_to_target_s,
-                target_to_station_s=rep.target_to_station_s,
-                detail=rep.detail,
-                n_detections=rep.n_detections,
+            result = scored_result(
+                seed,
+                trial,
+                rep,
+                outcome,
                 target_kind=kind,
                 position_error_mm=None if last_cut is None else 1000.0 * last_cut["distance"],
                 sim_time_s=t_sim,
                 wall_time_s=time.perf_counter() - t_wall,
-                states=rep.states,
-                traceback=rep.traceback,
             )
         except Exception as exc:  # noqa: BLE001 - a bug outside the coordinator: recorded, not hidden
             result = error_result(seed, trial, exc, time.perf_counter() - t_wall)
