@@ -1,27 +1,52 @@
-"""``labkit grade``: score a student's exercise notebook by running it, untrusted, in a new kernel.
+"""``labkit grade``: score a student's exercise notebook without trusting it.
 
-Each notebook is copied into a temporary directory and run there by a separate process
-(:mod:`labkit.notebooks._runner`) in a new session, with a time limit: the runner gives each
-cell the time that is left, and if the whole process overruns (a kernel that will not die) it
-and its kernel are killed. Every check the notebook calls (:mod:`labkit.checks`) appends its
-result to a JSON-lines file named by ``$LABKIT_CHECK_RESULTS``; the grader reads that file,
-keeps the last result of each exercise, and scores every exercise the notebook *calls a check
-for* -- one that never reported (the notebook stopped, timed out) scores 0 as "not run".
+How a notebook is scored
+------------------------
+1. **The kit owns the exercise list.** Which exercises a notebook has, and the name of the
+   function each asks for, come from the kit's own exercise notebooks (``exercises/``, the
+   ``checks.check_<x>(<function>)`` calls) and :data:`labkit.checks.EXERCISES`, never from the
+   student's file: a check cell the student deleted or renamed changes nothing, and an exercise
+   whose function is missing scores 0 as "not run".
+2. **The notebook runs in a fresh kernel** (nbclient), in a scratch copy of its folder, with a
+   time limit for the whole notebook (each cell gets what is left; a cell that overruns is
+   interrupted and no later cell runs) and a memory limit (``RLIMIT_AS`` set by the kernel's
+   launcher, :mod:`labkit.notebooks._kernel`: an allocation past it raises ``MemoryError`` in
+   the cell). Every cell runs even after an error.
+3. **The grader evaluates the functions itself.** After the notebook, for each exercise the
+   grader sends the cases of the exercise's check to the kernel (:mod:`labkit.notebooks._probe`),
+   which calls the student's function on them and sends back the returned values as JSON
+   (decoded into numbers and arrays, never unpickled). The grader then runs the kit's check *in
+   its own process* on those answers: the references, the comparison and the known mistakes are
+   the grader's, so nothing the notebook printed, recorded or monkeypatched in its own kernel
+   (a fake ``check``, a patched ``labkit.checks``, forged "score" lines) enters the score. Only
+   the functions' answers do.
+4. **The kit's own answers do not score.** A function that is one of the kit's objects (its
+   code lives in the ``labkit`` package: ``theta1 = checks.ik.theta1_reference``, a
+   ``functools.partial`` or ``functools.wraps`` of one) or that runs the kit's check code while it
+   answers (``lambda px, py: theta1_reference(px, py)``) is "rejected" with 0 points.
 
-What this protects: the grading machine, from code that loops, crashes its kernel, or writes
-files (it runs in a scratch directory). What it does not: a student who forges a result line
-can fake a score -- the solutions are in the kit's own notebooks anyway; grading is feedback,
-not an exam lock.
+What this does not protect against: the kernel is the student's and runs as the grading user,
+so a notebook written *against the grader* -- one that rewrites the probe's machinery in its
+kernel (``print``, ``json``, ``sys.setprofile``), or copies the kit's source code into its own
+function, or calls the kit's library (``labkit.kinematics``) for an answer the exercise asks to
+derive -- is not caught, and nothing stops student code from reading or writing files the
+grading user can. It is not a sandbox: grade untrusted work in a container or a throw-away
+account (the time and memory limits keep one notebook from stalling or exhausting the machine,
+not from attacking it).
 """
 
 from __future__ import annotations
 
+import base64
+import copy
+import hashlib
 import json
-import os
+import logging
+import math
+import pickle
 import re
+import secrets
 import shutil
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,58 +57,110 @@ from labkit.errors import ConfigurationError
 
 __all__ = [
     "DEFAULT_TIMEOUT_S",
+    "DEFAULT_MEMORY_MB",
     "GradeReport",
+    "KitNotebook",
+    "kit_notebooks",
+    "notebook_key",
     "exercises_in",
     "grade_notebook",
     "format_report",
     "read_notebook",
 ]
 
-# nbformat (through jsonschema) and labkit.checks take seconds to import: they are imported
-# where they are used, so that an unreadable notebook is refused without them.
+# nbformat (through jsonschema), nbclient and labkit.checks take seconds to import: they are
+# imported where they are used, so that an unreadable notebook is refused without them.
 
 #: The notebook format versions nbformat reads (4 is Jupyter's current one).
 NBFORMAT_VERSIONS = (1, 2, 3, 4)
-#: Default time limit for one notebook, seconds.
+#: Default time limit for one notebook's cells, seconds.
 DEFAULT_TIMEOUT_S = 300.0
-#: Extra seconds the runner process gets beyond the notebook's limit (kernel start and shutdown).
-GRACE_S = 30.0
+#: Default address-space limit of a grading kernel, MiB (a kernel with the kit's imports and a
+#: PyBullet world uses about 1.5 GiB of address space).
+DEFAULT_MEMORY_MB = 4096
+#: At most this many seconds for the grader's calls of one student function.
+PROBE_TIMEOUT_S = 60.0
+#: Seconds to wait for a kernel to become idle again after an interrupt.
+INTERRUPT_WAIT_S = 10.0
+#: Rounds of "ask the kernel, replay the check" per exercise (a check that asks one case at a
+#: time needs one round per case).
+MAX_ROUNDS = 64
+#: Bumped whenever a change of the grader can change a score (cached results are then redone).
+GRADER_VERSION = 1
 
-_CHECK_CALL = re.compile(r"\b(check_\w+)\s*\(")
+#: Status words of an exercise in a report.
+PASSED, FAILED, NOT_ATTEMPTED = "passed", "failed", "not attempted"
+NOT_RUN, TIMED_OUT, REJECTED = "not run", "timed out", "rejected"
+
+_CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(\s*([A-Za-z_]\w*)\s*[,)]")
+_KEY = re.compile(r"^(\d+[a-z]?)(?:[_.\-\s]|$)")
+_LABKIT_DIR = Path(__file__).resolve().parents[1]
+_KIT_EXERCISES_DIR = _LABKIT_DIR.parent / "exercises"
 
 
-def exercises_in(nb) -> list[str]:
-    """Ids of the exercises whose checks a notebook calls, in order of first call."""
+# -- the kit's exercise list ------------------------------------------------------------------
+@dataclass(frozen=True)
+class KitNotebook:
+    """One notebook of the kit and its exercises ``((exercise id, function name), ...)``."""
+
+    key: str
+    name: str
+    exercises: tuple
+
+
+def notebook_key(filename: str) -> str | None:
+    """The kit notebook a file name stands for: its leading number (``"03"`` for
+    ``03_inverse_kinematics_closed_form.ipynb`` or ``03.ipynb``), or None.
+
+    >>> notebook_key("03_inverse_kinematics_closed_form.ipynb"), notebook_key("alice.ipynb")
+    ('03', None)
+    """
+    m = _KEY.match(Path(filename).name)
+    return m.group(1) if m else None
+
+
+def exercises_in(nb) -> list[tuple[str, str]]:
+    """``(exercise id, function name)`` of each ``checks.check_<x>(<function>)`` call of a
+    notebook, in order of first call (run on the kit's notebooks, not on a student's)."""
     from labkit.checks import exercise_for_check
 
-    found: list[str] = []
+    found: list[tuple[str, str]] = []
     for cell in nb.cells:
         if cell.cell_type != "code":
             continue
-        for name in _CHECK_CALL.findall(cell.source):
-            ex = exercise_for_check(name)
-            if ex is not None and ex.id not in found:
-                found.append(ex.id)
+        for name, fn in _CHECK_CALL.findall(cell.source):
+            ex = exercise_for_check(f"check_{name}")
+            if ex is not None and ex.id not in [e for e, _ in found]:
+                found.append((ex.id, fn))
     return found
 
 
-@dataclass
-class GradeReport:
-    """The score of one notebook: one entry per exercise, plus what happened to the run."""
-
-    notebook: str
-    exercises: list = field(default_factory=list)
-    score: float = 0.0
-    max_score: float = 0.0
-    timed_out: bool = False
-    dead_kernel: bool = False
-    errors: list = field(default_factory=list)
-    elapsed_s: float = 0.0
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+_KIT_CACHE: dict[str, dict] = {}
 
 
+def kit_notebooks(folder=None) -> dict[str, KitNotebook]:
+    """The kit's exercise notebooks by key (``"03"``), read from the kit's ``exercises/``."""
+    folder = Path(folder) if folder is not None else _KIT_EXERCISES_DIR
+    if str(folder) in _KIT_CACHE:
+        return _KIT_CACHE[str(folder)]
+    if not folder.is_dir():
+        raise ConfigurationError(
+            f"the kit's exercise notebooks are not at {folder}: the grader takes its exercise "
+            "list from them; run it from a source checkout of labkit"
+        )
+    import nbformat
+
+    out = {}
+    for path in sorted(folder.glob("*.ipynb")):
+        key = notebook_key(path.name)
+        exs = tuple(exercises_in(nbformat.read(path, as_version=4)))
+        if key and exs:
+            out[key] = KitNotebook(key, path.name, exs)
+    _KIT_CACHE[str(folder)] = out
+    return out
+
+
+# -- reading a notebook -----------------------------------------------------------------------
 def read_notebook(path):
     """The notebook at ``path`` (as nbformat 4), or a :class:`~labkit.errors.ConfigurationError`
     that starts "not a notebook" and says why (not UTF-8, not JSON, no or unknown nbformat,
@@ -116,22 +193,301 @@ def read_notebook(path):
         raise ConfigurationError(f"not a notebook: {path}: {why}") from None
 
 
-def _kill(pid: int, group: bool) -> None:
+def _kit_notebook_for(path: Path, key: str | None) -> KitNotebook:
+    kit = kit_notebooks()
+    key = key if key is not None else notebook_key(path.name)
+    if key not in kit:
+        known = ", ".join(kit)
+        what = f"notebook {key!r}" if key else f"the file name {path.name!r}"
+        raise ConfigurationError(
+            f"unknown notebook: {what} is none of the kit's exercise notebooks ({known}); "
+            "name the file like the kit's (03_....ipynb) or pass --notebook NN"
+        )
+    return kit[key]
+
+
+# -- the report -------------------------------------------------------------------------------
+@dataclass
+class GradeReport:
+    """The score of one notebook: one entry per exercise of the kit's notebook, plus what
+    happened to the run. ``complete`` is False if the notebook timed out, its kernel died or it
+    hit the memory limit."""
+
+    notebook: str
+    kit_notebook: str = ""
+    exercises: list = field(default_factory=list)
+    score: float = 0.0
+    max_score: float = 0.0
+    timed_out: bool = False
+    dead_kernel: bool = False
+    out_of_memory: bool = False
+    cells_run: int = 0
+    cells: int = 0
+    errors: list = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        return not (self.timed_out or self.dead_kernel or self.out_of_memory)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["complete"] = self.complete
+        return d
+
+
+def format_report(report: GradeReport) -> str:
+    """The score table ``labkit grade`` prints."""
+    state = (
+        " TIMED OUT" * report.timed_out
+        + " KERNEL DIED" * report.dead_kernel
+        + " OUT OF MEMORY" * report.out_of_memory
+    )
+    lines = [
+        f"{report.notebook}  ({report.elapsed_s:.1f} s, {report.cells_run}/{report.cells} "
+        f"cells ran){state}"
+    ]
+    w = max([len(e["exercise"]) for e in report.exercises] + [8])
+    for e in report.exercises:
+        lines.append(
+            f"  {e['exercise']:<{w}}  {e['status']:<13}  {e['points']:g}/{e['max_points']:g}"
+            + (f"  ({e['cases_passed']}/{e['cases']} cases)" if e["cases"] else "")
+        )
+        if e["status"] != PASSED:
+            msg = (e["message"] or "").split("\n")[0]
+            lines.append(f"  {'':<{w}}  {msg[:160]}")
+            if e.get("hint"):
+                lines.append(f"  {'':<{w}}  hint: {e['hint']}")
+    lines.append(f"  score {report.score:g}/{report.max_score:g}")
+    return "\n".join(lines)
+
+
+# -- answers from the kernel ------------------------------------------------------------------
+class _Opaque:
+    """A value the student's function returned that is not numbers (shown by its repr)."""
+
+    def __init__(self, text: str):
+        self._text = text
+
+    def __repr__(self) -> str:
+        return self._text
+
+
+def _number(v):
+    if isinstance(v, str):
+        return {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}.get(v, math.nan)
+    return v
+
+
+def _decode(enc, depth: int = 0):
+    """Plain data from the JSON the probe sent; anything unexpected becomes an opaque value."""
+    import numpy as np
+
+    if not isinstance(enc, dict) or depth > 10:
+        return _Opaque(repr(enc)[:200])
+    t = enc.get("t")
+    v = enc.get("v")
     try:
-        (os.killpg if group else os.kill)(pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
+        if t == "none":
+            return None
+        if t == "bool":
+            return bool(v)
+        if t == "int":
+            return int(v)
+        if t == "float":
+            return float(_number(v))
+        if t == "str":
+            return str(v)
+        if t == "array":
+            dtype = np.dtype(str(enc["dtype"]))
+            if dtype.kind not in "biuf":
+                raise ValueError(dtype)
+            data = [_number(x) for x in v] if dtype.kind == "f" else list(v)
+            return np.array(data, dtype=dtype).reshape([int(n) for n in enc["shape"]])
+        if t in ("list", "tuple"):
+            items = [_decode(x, depth + 1) for x in v]
+            return items if t == "list" else tuple(items)
+        if t == "dict":
+            out = {}
+            for k, x in v:
+                key = _decode(k, depth + 1)
+                try:
+                    hash(key)
+                except TypeError:
+                    key = repr(key)
+                out[key] = _decode(x, depth + 1)
+            return out
+        if t == "object":
+            name = re.sub(r"\W", "", str(enc.get("type", "object")))[:60] or "object"
+            return type(name, (_Opaque,), {})(str(enc.get("repr", ""))[:300])
+    except (TypeError, ValueError, KeyError, OverflowError):
         pass
+    return _Opaque(f"<undecodable {t!r} value>")
 
 
-def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
-    """Run notebook ``path`` in a fresh kernel in a child process and score its checks.
+def _exception(name: str, message: str) -> Exception:
+    """An exception like the one the student's function raised (same class name)."""
+    if name == "NotImplementedError":
+        return NotImplementedError(message)
+    name = re.sub(r"\W", "", str(name))[:60] or "Exception"
+    return type(name, (Exception,), {})(message)
+
+
+def _key(args) -> str:
+    return hashlib.sha256(pickle.dumps(args, protocol=4)).hexdigest()
+
+
+def _kit_code(origins) -> str | None:
+    """The first of a function's origins that is the kit's own code, as ``module.qualname``."""
+    for o in origins or ():
+        f = o.get("file")
+        in_kit = bool(f) and Path(str(f)).resolve().is_relative_to(_LABKIT_DIR)
+        if in_kit or str(o.get("module", "")).split(".")[0] == "labkit":
+            return f"{o.get('module')}.{o.get('qualname')}"
+    return None
+
+
+def _entry(ex, function, status, message, hint=None, cases=0, cases_passed=0) -> dict:
+    return {
+        "exercise": ex.id,
+        "title": ex.title,
+        "function": function,
+        "status": status,
+        "points": ex.points if status == PASSED else 0.0,
+        "max_points": ex.points,
+        "message": message,
+        "hint": hint,
+        "cases": cases,
+        "cases_passed": cases_passed,
+    }
+
+
+def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
+    """Run the kit's check of ``ex`` in this process, on the answers of the student's
+    ``function`` in the kernel (``ask(function, [args, ...])`` returns the probe's answer, or
+    None if the kernel gave none in time)."""
+    import labkit.checks as checks
+
+    check = getattr(checks, ex.check)
+    known: dict[str, dict] = {}
+    pending: dict[str, tuple] = {}
+    flagged: list[str] = []
+
+    def student(*args):
+        k = _key(args)
+        if k not in known:
+            pending.setdefault(k, copy.deepcopy(args))
+            return None
+        r = known[k]
+        if "raised" in r:
+            raise _exception(r["raised"], r.get("message", ""))
+        return _decode(r.get("value"))
+
+    for _ in range(MAX_ROUNDS):
+        result = check(student, raise_on_fail=False)
+        if not pending:
+            break
+        answer = ask(function, list(pending.values()))
+        if answer is None:
+            return _entry(
+                ex,
+                function,
+                TIMED_OUT,
+                f"`{function}` did not answer the grader's cases within its time limit",
+            )
+        if answer.get("missing"):
+            why = stopped or (
+                "(was its cell deleted or the function renamed, or did an earlier cell stop?)"
+            )
+            return _entry(ex, function, NOT_RUN, f"no function `{function}` in the notebook {why}")
+        if answer.get("not_callable"):
+            return _entry(
+                ex,
+                function,
+                FAILED,
+                f"`{function}` is a {answer['not_callable']}, not a function",
+            )
+        kit = _kit_code(answer.get("origins"))
+        if kit:
+            flagged.append(f"it is the kit's own {kit}")
+        results = answer.get("results") or []
+        if len(results) != len(pending):
+            return _entry(ex, function, FAILED, "the kernel's answer did not match the cases")
+        for k, r in zip(pending, results):
+            known[k] = r if isinstance(r, dict) else {"value": None}
+            if r.get("check_code"):
+                flagged.append("it calls the kit's check code (" + r["check_code"][0] + ")")
+        pending.clear()
+        if flagged:
+            break
+    else:
+        return _entry(ex, function, FAILED, "the check's cases did not settle; report this")
+    if flagged:
+        return _entry(
+            ex,
+            function,
+            REJECTED,
+            f"`{function}` is not your own code: {flagged[0]}",
+            "write the function yourself; the kit's reference answers do not score",
+        )
+    return _entry(
+        ex,
+        function,
+        result.status,
+        result.message,
+        result.hint,
+        result.cases,
+        result.cases_passed,
+    )
+
+
+# -- running the notebook -----------------------------------------------------------------------
+def _quiet_log() -> logging.Logger:
+    log = logging.getLogger("labkit.notebooks.grade.nbclient")
+    log.addHandler(logging.NullHandler())
+    log.propagate = False
+    return log
+
+
+def _kernelspec(tmp: Path, memory_mb: int) -> tuple:
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    spec = tmp / "kernels" / "labkit-grade"
+    spec.mkdir(parents=True)
+    argv = [sys.executable, "-m", "labkit.notebooks._kernel", str(int(memory_mb))]
+    argv += ["-f", "{connection_file}"]
+    doc = {"argv": argv, "display_name": "labkit grade", "language": "python"}
+    (spec / "kernel.json").write_text(json.dumps(doc), encoding="utf-8")
+    return KernelSpecManager(kernel_dirs=[str(tmp / "kernels")]), "labkit-grade"
+
+
+def _stdout_of(cell) -> str:
+    return "".join(
+        o.get("text", "")
+        for o in cell.get("outputs", [])
+        if o.get("output_type") == "stream" and o.get("name") == "stdout"
+    )
+
+
+def grade_notebook(
+    path,
+    timeout: float = DEFAULT_TIMEOUT_S,
+    memory_mb: int = DEFAULT_MEMORY_MB,
+    notebook: str | None = None,
+) -> GradeReport:
+    """Run a student's notebook in a fresh kernel and score the kit's exercises of it.
 
     Parameters
     ----------
     path : path-like
-        An exercise notebook (or any notebook that calls :mod:`labkit.checks`).
+        The student's notebook.
     timeout : float
-        Seconds the whole notebook may take.
+        Seconds the notebook's cells may take together (the grader's calls of each function
+        get up to :data:`PROBE_TIMEOUT_S` more).
+    memory_mb : int
+        Address-space limit of the kernel, MiB (0: none).
+    notebook : str, optional
+        Which kit notebook this is (``"03"``); by default the file name's leading number.
 
     Returns
     -------
@@ -143,131 +499,149 @@ def grade_notebook(path, timeout: float = DEFAULT_TIMEOUT_S) -> GradeReport:
     if not 0 < timeout < float("inf"):
         raise ConfigurationError(f"timeout must be a finite number of seconds > 0, got {timeout}")
     nb = read_notebook(path)
-    from labkit.checks import EXERCISES, RESULTS_ENV
+    kit = _kit_notebook_for(path, notebook)
+    from jupyter_core.utils import run_sync
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+    from nbformat.v4 import new_code_cell
 
-    expected = exercises_in(nb)
-    report = GradeReport(notebook=str(path))
-    t0 = time.monotonic()
+    from labkit.checks import EXERCISES
+
+    report = GradeReport(notebook=str(path), kit_notebook=kit.name)
+    t_start = time.monotonic()
+    probe_src = (Path(__file__).with_name("_probe.py")).read_text(encoding="utf-8")
+    check_dirs = [str(_LABKIT_DIR / "checks")]
     with tempfile.TemporaryDirectory(prefix="labkit-grade-") as tmp:
         tmp = Path(tmp)
         work = tmp / "work"
         work.mkdir()
-        copy = work / path.name
-        shutil.copyfile(path, copy)
-        results, log, pid_file = tmp / "results.jsonl", tmp / "log.json", tmp / "kernel.pid"
-        env = dict(os.environ)
-        env[RESULTS_ENV] = str(results)
-        env.setdefault("MPLBACKEND", "Agg")
-        cmd = [
-            sys.executable,
-            "-m",
-            "labkit.notebooks._runner",
-            str(copy),
-            str(log),
-            str(float(timeout)),
-            str(pid_file),
-        ]
-        proc = subprocess.Popen(
-            cmd,
-            cwd=work,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            start_new_session=True,
+        ksm, kernel_name = _kernelspec(tmp, memory_mb)
+        from jupyter_client.manager import AsyncKernelManager
+
+        km = AsyncKernelManager(  # IPC sockets in the scratch folder: no ports to collide
+            kernel_name=kernel_name,
+            kernel_spec_manager=ksm,
+            transport="ipc",
+            ip=str(tmp / "kernel"),
+            connection_file=str(tmp / "kernel.json"),
         )
+        client = NotebookClient(
+            nb,
+            km=km,
+            kernel_name=kernel_name,
+            timeout=max(1, int(timeout)),
+            allow_errors=True,
+            interrupt_on_timeout=False,
+            record_timing=False,
+            log=_quiet_log(),
+            resources={"metadata": {"path": str(work)}},
+        )
+        code_cells = [(i, c) for i, c in enumerate(nb.cells) if c.cell_type == "code"]
+        report.cells = len(code_cells)
+        nb.cells.append(new_code_cell(""))  # where the grader's own cells run
+        own = len(nb.cells) - 1
+
+        def execute_own(source: str, seconds: float):
+            cell = new_code_cell(source)
+            nb.cells[own] = cell
+            client.timeout = max(1, int(seconds))
+            client.execute_cell(cell, own)
+            return cell
+
+        def interrupt_and_wait() -> bool:
+            """Interrupt the kernel; True once it answers again."""
+            run_sync(client.km.interrupt_kernel)()
+            try:
+                execute_own("pass", INTERRUPT_WAIT_S)
+                return True
+            except (CellTimeoutError, DeadKernelError):
+                return False
+
         try:
-            _, stderr = proc.communicate(timeout=timeout + GRACE_S)
-        except subprocess.TimeoutExpired:
-            _kill(proc.pid, group=True)
-            _, stderr = proc.communicate()
-            report.timed_out = True
+            with client.setup_kernel():
+                t0 = time.monotonic()
+                alive = True
+                for index, cell in code_cells:
+                    left = timeout - (time.monotonic() - t0)
+                    if left <= 0:
+                        report.timed_out = True
+                        break
+                    client.timeout = max(1, math.ceil(left))
+                    try:
+                        client.execute_cell(cell, index)
+                    except CellTimeoutError:
+                        report.timed_out = True
+                        alive = interrupt_and_wait()
+                        break
+                    except DeadKernelError:
+                        report.dead_kernel, alive = True, False
+                        break
+                    report.cells_run += 1
+                    for out in cell.get("outputs", []):
+                        if out.get("output_type") == "error":
+                            report.out_of_memory |= out.get("ename") == "MemoryError"
+                            report.errors.append(
+                                {
+                                    "cell": index,
+                                    "ename": out.get("ename", ""),
+                                    "evalue": str(out.get("evalue", ""))[:300],
+                                }
+                            )
+                stopped = (
+                    "(the notebook timed out before defining it)"
+                    if report.timed_out
+                    else "(the kernel died before it was defined)"
+                    if report.dead_kernel
+                    else None
+                )
+
+                def ask(function, calls):
+                    nonlocal alive
+                    if not alive:
+                        return {"missing": True}
+                    nonce = secrets.token_hex(16)
+                    request = base64.b64encode(
+                        pickle.dumps({"function": function, "calls": calls}, protocol=4)
+                    ).decode()
+                    src = (
+                        "exec(__import__('base64').b64decode("
+                        f"'{base64.b64encode(probe_src.encode()).decode()}').decode(), "
+                        f"{{'USER_NS': globals(), 'REQUEST': '{request}', "
+                        f"'NONCE': '{nonce}', 'CHECK_DIRS': {check_dirs!r}}})"
+                    )
+                    try:
+                        probe = execute_own(src, min(timeout, PROBE_TIMEOUT_S))
+                    except CellTimeoutError:
+                        alive = interrupt_and_wait()
+                        return None
+                    except DeadKernelError:
+                        alive = False
+                        report.dead_kernel = True
+                        return None
+                    lines = [ln for ln in _stdout_of(probe).splitlines() if ln.startswith(nonce)]
+                    if not lines:
+                        return None
+                    try:
+                        return json.loads(lines[-1][len(nonce) :])
+                    except json.JSONDecodeError:
+                        return None
+
+                for ex_id, function in kit.exercises:
+                    ex = EXERCISES[ex_id]
+                    report.exercises.append(_score_exercise(ex, function, ask, stopped))
+        except DeadKernelError:
+            report.dead_kernel = True
+        except RuntimeError as exc:  # the kernel did not start
+            report.errors.append({"cell": None, "ename": "KernelError", "evalue": str(exc)[:300]})
         finally:
-            if pid_file.exists():  # the kernel runs in its own session: make sure it is gone
-                try:
-                    _kill(int(pid_file.read_text().strip()), group=False)
-                except ValueError:
-                    pass
-        if log.exists():
-            rec = json.loads(log.read_text(encoding="utf-8"))
-            report.timed_out |= bool(rec.get("timed_out"))
-            report.dead_kernel = bool(rec.get("dead_kernel"))
-            report.errors = rec.get("errors", [])
-        elif not report.timed_out:
-            report.errors.append(
-                {
-                    "cell": None,
-                    "ename": "RunnerError",
-                    "evalue": stderr.decode(errors="replace")[-500:],
-                }
+            shutil.rmtree(work, ignore_errors=True)
+    done = {e["exercise"] for e in report.exercises}
+    for ex_id, function in kit.exercises:  # the kernel died or never started: nothing ran
+        if ex_id not in done:
+            report.exercises.append(
+                _entry(EXERCISES[ex_id], function, NOT_RUN, "the kernel did not run the notebook")
             )
-        got: dict[str, dict] = {}
-        if results.exists():
-            for line in results.read_text(encoding="utf-8").splitlines():
-                try:
-                    r = json.loads(line)
-                except json.JSONDecodeError:
-                    continue
-                if isinstance(r, dict) and r.get("exercise") in EXERCISES:
-                    got[r["exercise"]] = r
-    why_missing = (
-        "the notebook timed out before this check ran"
-        if report.timed_out
-        else "the kernel died before this check ran"
-        if report.dead_kernel
-        else "this check did not run "
-        "(was its cell deleted, or did an earlier cell stop the notebook?)"
-    )
-    for ex_id in expected + [k for k in got if k not in expected]:
-        ex = EXERCISES[ex_id]
-        r = got.get(ex_id)
-        if r is None:
-            entry = {
-                "exercise": ex_id,
-                "title": ex.title,
-                "status": "not run",
-                "score": 0.0,
-                "max_score": ex.points,
-                "message": why_missing,
-                "hint": None,
-                "cases": 0,
-                "cases_passed": 0,
-            }
-        else:
-            passed = r.get("status") == "passed"
-            entry = {
-                "exercise": ex_id,
-                "title": ex.title,
-                "status": r.get("status", "failed"),
-                "score": ex.points if passed else 0.0,
-                "max_score": ex.points,
-                "message": r.get("message", ""),
-                "hint": r.get("hint"),
-                "cases": r.get("cases", 0),
-                "cases_passed": r.get("cases_passed", 0),
-            }
-        report.exercises.append(entry)
-    report.score = sum(e["score"] for e in report.exercises)
-    report.max_score = sum(e["max_score"] for e in report.exercises)
-    report.elapsed_s = time.monotonic() - t0
+    report.score = sum(e["points"] for e in report.exercises)
+    report.max_score = sum(e["max_points"] for e in report.exercises)
+    report.elapsed_s = time.monotonic() - t_start
     return report
-
-
-def format_report(report: GradeReport) -> str:
-    """The score table ``labkit grade`` prints."""
-    state = " TIMED OUT" if report.timed_out else " KERNEL DIED" if report.dead_kernel else ""
-    lines = [f"{report.notebook}  ({report.elapsed_s:.1f} s){state}"]
-    if not report.exercises:
-        lines.append("  no exercise checks found in this notebook")
-    w = max([len(e["exercise"]) for e in report.exercises] + [8])
-    for e in report.exercises:
-        lines.append(
-            f"  {e['exercise']:<{w}}  {e['status']:<13}  {e['score']:g}/{e['max_score']:g}"
-            + (f"  ({e['cases_passed']}/{e['cases']} cases)" if e["cases"] else "")
-        )
-        if e["status"] not in ("passed",):
-            msg = (e["message"] or "").split("\n")[0]
-            lines.append(f"  {'':<{w}}  {msg[:160]}")
-            if e.get("hint"):
-                lines.append(f"  {'':<{w}}  hint: {e['hint']}")
-    lines.append(f"  score {report.score:g}/{report.max_score:g}")
-    return "\n".join(lines)

@@ -1,0 +1,156 @@
+"""The kernel side of ``labkit grade``: call the student's functions on the grader's cases.
+
+This file is not imported by the grader; its source text is sent to the student's kernel, after
+the notebook has run, and executed there by :func:`labkit.notebooks.grade` with four globals:
+
+* ``USER_NS`` -- the notebook's namespace (where the student's functions are);
+* ``REQUEST`` -- base64 of a pickled ``{"function": name, "calls": [args, ...]}``;
+* ``NONCE`` -- a random string, new for every request, that starts the one line of the answer;
+* ``CHECK_DIRS`` -- directories of the kit's check code (``labkit/checks``).
+
+The answer is one line ``NONCE + JSON``: where the function object comes from (module,
+qualname and file of it and of what it wraps), and for each call either the returned value,
+encoded as JSON that the grader decodes into plain Python and NumPy data (never unpickled), or
+the exception it raised; plus the check code the call ran (a wrapper of a reference).
+
+Nothing here is trusted by the grader beyond what it says against the student: a kernel whose
+notebook rewrote this machinery can return anything, which is why the grader compares the
+returned values itself, against references that live in the grader's process.
+"""
+
+import base64
+import functools
+import json
+import math
+import pickle
+import sys
+import types
+
+import numpy as np
+
+#: At most this many JSON characters of one returned value are sent back.
+MAX_VALUE_CHARS = 2_000_000
+#: Nesting depth of lists/dicts that is encoded; deeper values are sent as opaque objects.
+MAX_DEPTH = 6
+
+
+def _number(x):
+    x = float(x)
+    if math.isfinite(x):
+        return x
+    return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+
+
+def _encode(value, depth=0):
+    if value is None:
+        return {"t": "none"}
+    if isinstance(value, (bool, np.bool_)):
+        return {"t": "bool", "v": bool(value)}
+    if isinstance(value, (int, np.integer)):
+        return {"t": "int", "v": int(value)}
+    if isinstance(value, (float, np.floating)):
+        return {"t": "float", "v": _number(value)}
+    if isinstance(value, str):
+        return {"t": "str", "v": value[:2000]}
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and depth <= MAX_DEPTH:
+        flat = value.astype(np.float64).ravel().tolist() if value.dtype.kind == "f" else None
+        data = [_number(x) for x in flat] if flat is not None else value.ravel().tolist()
+        return {"t": "array", "dtype": value.dtype.str, "shape": list(value.shape), "v": data}
+    if isinstance(value, (list, tuple)) and depth < MAX_DEPTH:
+        kind = "list" if isinstance(value, list) else "tuple"
+        return {"t": kind, "v": [_encode(x, depth + 1) for x in value]}
+    if isinstance(value, dict) and depth < MAX_DEPTH:
+        return {"t": "dict", "v": [[_encode(k, depth + 1), _encode(v, depth + 1)] for k, v in
+                                   value.items()]}
+    try:
+        text = repr(value)[:300]
+    except Exception:
+        text = "<unprintable>"
+    return {"t": "object", "type": type(value).__name__, "repr": text}
+
+
+def _origins(fn):
+    """Module, qualname and file of ``fn`` and of everything it wraps."""
+    seen, out = set(), []
+    todo = [fn]
+    while todo and len(out) < 20:
+        f = todo.pop()
+        if id(f) in seen:
+            continue
+        seen.add(id(f))
+        code = getattr(f, "__code__", None)
+        out.append(
+            {
+                "module": str(getattr(f, "__module__", None)),
+                "qualname": str(getattr(f, "__qualname__", type(f).__qualname__)),
+                "file": code.co_filename if isinstance(code, types.CodeType) else None,
+            }
+        )
+        if isinstance(f, functools.partial):
+            todo.append(f.func)
+        for attr in ("__func__", "__wrapped__"):
+            inner = getattr(f, attr, None)
+            if inner is not None:
+                todo.append(inner)
+        if not isinstance(f, (types.FunctionType, types.BuiltinFunctionType, types.MethodType)):
+            call = getattr(type(f), "__call__", None)
+            if isinstance(call, types.FunctionType):
+                todo.append(call)
+    return out
+
+
+def _arg_codes(args):
+    """Code objects of the callables among ``args`` (the kit's own test functions, such as the
+    ``f`` of a finite-difference exercise, may run check code on the student's behalf)."""
+    return {a.__code__ for a in args if isinstance(getattr(a, "__code__", None), types.CodeType)}
+
+
+def _call(fn, args, check_dirs):
+    allowed = _arg_codes(args)
+    depth = [0]
+    ran = {}  # check code the call ran, in order
+
+    def profile(frame, event, arg):
+        code = frame.f_code
+        if event == "call":
+            if code in allowed:
+                depth[0] += 1
+            elif depth[0] == 0 and code.co_filename.startswith(check_dirs):
+                ran.setdefault(f"{code.co_filename}:{code.co_name}", None)
+        elif event == "return" and code in allowed:
+            depth[0] -= 1
+
+    old = sys.getprofile()
+    sys.setprofile(profile)
+    try:
+        with np.errstate(all="ignore"):
+            value = fn(*args)
+    except KeyboardInterrupt:  # the grader's time limit: no answer for this function
+        sys.setprofile(old)
+        raise
+    except BaseException as exc:  # student code: any error is an answer, even SystemExit
+        sys.setprofile(old)
+        return {"raised": type(exc).__name__, "message": str(exc)[:500], "check_code": list(ran)}
+    sys.setprofile(old)
+    encoded = _encode(value)
+    if len(json.dumps(encoded)) > MAX_VALUE_CHARS:
+        encoded = {"t": "object", "type": type(value).__name__, "repr": "<too large to send>"}
+    return {"value": encoded, "check_code": list(ran)}
+
+
+def _answer(user_ns, request, check_dirs):
+    req = pickle.loads(base64.b64decode(request))
+    name = req["function"]
+    if name not in user_ns:
+        return {"function": name, "missing": True}
+    fn = user_ns[name]
+    if not callable(fn):
+        return {"function": name, "not_callable": type(fn).__name__}
+    return {
+        "function": name,
+        "origins": _origins(fn),
+        "results": [_call(fn, args, check_dirs) for args in req["calls"]],
+    }
+
+
+print(NONCE + json.dumps(_answer(USER_NS, REQUEST, tuple(CHECK_DIRS))))  # noqa: F821
