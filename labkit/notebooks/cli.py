@@ -11,7 +11,11 @@ import sys
 from pathlib import Path
 
 from labkit import _cli
-from labkit.errors import ConfigurationError, LabkitError
+from labkit.errors import ConfigurationError
+
+#: Largest ``--memory`` (MiB) and ``--workers`` of ``labkit grade``.
+MAX_MEMORY_MB = 1 << 20
+MAX_WORKERS = 64
 
 
 def _repo_dir(name: str) -> Path:
@@ -45,22 +49,54 @@ def register(sub) -> None:
 
     g = sub.add_parser(
         "grade",
-        help="run exercise notebooks in a fresh kernel with a time limit and score their checks",
+        help="grade notebooks or a class folder: each in a fresh kernel with time and memory "
+        "limits, scored by the grader (not by the notebook's own check cells)",
     )
-    g.add_argument("notebooks", nargs="+", metavar="NOTEBOOK")
+    g.add_argument(
+        "paths",
+        nargs="+",
+        metavar="PATH",
+        help="a student's notebook, or a class folder (one sub-folder or .ipynb per student)",
+    )
+    g.add_argument(
+        "--out",
+        default=None,
+        type=_cli.output_dir,
+        metavar="DIR",
+        help="write DIR/gradebook.csv, DIR/gradebook.json and the per-notebook records that a "
+        "re-run reuses (default: ./grades when a class folder is given)",
+    )
     g.add_argument(
         "--json",
-        metavar="PATH",
-        default=None,
-        type=_cli.output_file(),
-        help="also write the scores as JSON",
+        action="store_true",
+        help="print exactly one JSON document (the gradebook) on stdout, nothing else",
     )
     g.add_argument(
         "--timeout",
         type=_cli.timeout,
         default=None,
         metavar="S",
-        help="seconds per notebook, > 0 (default 300)",
+        help="seconds for one notebook's cells, > 0 (default 300)",
+    )
+    g.add_argument(
+        "--memory",
+        type=_cli.count(0, MAX_MEMORY_MB, what="MiB", bound_name="MAX_MEMORY_MB"),
+        default=None,
+        metavar="MB",
+        help="address-space limit of each kernel, MiB; 0 for none (default 4096)",
+    )
+    g.add_argument(
+        "--workers",
+        type=_cli.count(1, MAX_WORKERS, what="workers", bound_name="MAX_WORKERS"),
+        default=None,
+        metavar="N",
+        help="notebooks graded at once (default: the number of CPUs, at most 4)",
+    )
+    g.add_argument(
+        "--notebook",
+        default=None,
+        metavar="NN",
+        help="which kit notebook the files are (e.g. 03), when their names do not start with it",
     )
     g.set_defaults(func=_cmd_grade)
 
@@ -111,41 +147,83 @@ def _cmd_exercises(args) -> int:
 
 
 def _cmd_grade(args) -> int:
-    """Grade each notebook in turn; one that cannot be read is reported on its own stderr line
-    and the others are still graded. Exit status 2 (bad input) if any notebook was not graded."""
-    from labkit.notebooks.grade import DEFAULT_TIMEOUT_S, format_report, grade_notebook
+    """Grade notebooks and class folders. A notebook that cannot be graded (not a notebook, an
+    unknown name) is one stderr line and a "not graded" row; the others are still graded.
+    Exit status: 2 if any input was bad, else 1 if any notebook did not run to its end (timed
+    out, kernel died, memory limit), else 0 -- whatever the scores."""
+    import os
+
+    from labkit.notebooks.grade import (
+        DEFAULT_MEMORY_MB,
+        DEFAULT_TIMEOUT_S,
+        format_report,
+        kit_notebooks,
+        notebook_key,
+    )
+    from labkit.notebooks.gradebook import (
+        Submission,
+        find_submissions,
+        gradebook_doc,
+        grade_submissions,
+        write_gradebook,
+    )
 
     timeout = DEFAULT_TIMEOUT_S if args.timeout is None else args.timeout
-    reports, not_graded = [], []
-    for nb in args.notebooks:
-        why = _cli.input_file_problem(nb, "a Jupyter notebook")
-        if why is None:
-            try:
-                rep = grade_notebook(nb, timeout=timeout)
-            except LabkitError as exc:
-                why = str(exc)
-            except OSError as exc:
-                why = f"cannot read {nb}: {exc.strerror or exc}"
-        if why is not None:
-            why = " ".join(why.split())
-            print(f"labkit grade: error: {why}; not graded", file=sys.stderr, flush=True)
-            not_graded.append({"notebook": nb, "error": why})
+    memory = DEFAULT_MEMORY_MB if args.memory is None else args.memory
+    workers = args.workers or max(1, min(4, os.cpu_count() or 1))
+    if args.notebook is not None and args.notebook not in kit_notebooks():
+        raise ConfigurationError(
+            f"argument --notebook: {args.notebook!r} is none of the kit's exercise notebooks "
+            f"({', '.join(kit_notebooks())})"
+        )
+    subs, bad, classes = [], [], False
+    for p in args.paths:
+        if Path(p).is_dir():
+            subs += find_submissions(p, args.notebook)
+            classes = True
             continue
-        print(format_report(rep), flush=True)
-        reports.append(rep)
-    score, total = sum(r.score for r in reports), sum(r.max_score for r in reports)
-    if len(args.notebooks) > 1:
-        failed = f" ({len(not_graded)} of {len(args.notebooks)} not graded)" if not_graded else ""
-        print(f"total {score:g}/{total:g}{failed}")
+        why = _cli.input_file_problem(p, "a Jupyter notebook or a class folder")
+        if why:
+            bad.append({"student": "", "path": p, "error": why})
+            continue
+        key = args.notebook if args.notebook is not None else notebook_key(Path(p).name)
+        subs.append(Submission("", Path(p), key))
+    out = args.out if args.out is not None else ("grades" if classes else None)
+    if out is not None:
+        _cli.require_output_dir(out, "--out")
+
+    def say_error(rec) -> None:
+        who = f"{rec['student']}: " if rec.get("student") else ""
+        print(f"labkit grade: error: {who}{rec['error']}; not graded", file=sys.stderr, flush=True)
+
+    for rec in bad:
+        say_error(rec)
+
+    def progress(rec, reused) -> None:
+        if "error" in rec:
+            say_error(rec)
+        elif not args.json:
+            who = f"{rec['student']}: " if rec["student"] else ""
+            print(who + format_report(rec["report"]) + ("  (reused)" if reused else ""), flush=True)
+
+    records = grade_submissions(subs, out, timeout, memory, workers, progress) if subs else []
+    records = [r | {"settings": None, "sha256": None} for r in bad] + records
+    graded = [r["report"] for r in records if "report" in r]
+    score = sum(r["score"] for r in graded)
+    total = sum(r["max_score"] for r in graded)
+    not_graded = [r for r in records if "error" in r]
+    incomplete = [r for r in graded if not r["complete"]]
     if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        doc = {
-            "score": score,
-            "max_score": total,
-            "notebooks": [r.to_dict() for r in reports],
-            "not_graded": not_graded,
-        }
-        path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        print(f"wrote {path}")
-    return 2 if not_graded else 0
+        doc = {"score": score, "max_score": total} | gradebook_doc(records)
+        if out is not None:
+            doc["gradebook"] = [str(p) for p in write_gradebook(out, records)]
+        print(json.dumps(doc, indent=1))
+    else:
+        if len(records) > 1:
+            parts = [f"{len(not_graded)} of {len(records)} not graded"] * bool(not_graded)
+            parts += [f"{len(incomplete)} did not run to the end"] * bool(incomplete)
+            print(f"total {score:g}/{total:g}" + (f" ({'; '.join(parts)})" if parts else ""))
+        if out is not None:
+            csv_path, json_path = write_gradebook(out, records)
+            print(f"wrote {csv_path} and {json_path}")
+    return 2 if not_graded else 1 if incomplete else 0

@@ -236,19 +236,20 @@ class GradeReport:
         return d
 
 
-def format_report(report: GradeReport) -> str:
-    """The score table ``labkit grade`` prints."""
+def format_report(report) -> str:
+    """The score table ``labkit grade`` prints (of a :class:`GradeReport` or its dict)."""
+    r = report if isinstance(report, dict) else report.to_dict()
     state = (
-        " TIMED OUT" * report.timed_out
-        + " KERNEL DIED" * report.dead_kernel
-        + " OUT OF MEMORY" * report.out_of_memory
+        " TIMED OUT" * r["timed_out"]
+        + " KERNEL DIED" * r["dead_kernel"]
+        + " OUT OF MEMORY" * r["out_of_memory"]
     )
     lines = [
-        f"{report.notebook}  ({report.elapsed_s:.1f} s, {report.cells_run}/{report.cells} "
+        f"{r['notebook']}  ({r['elapsed_s']:.1f} s, {r['cells_run']}/{r['cells']} "
         f"cells ran){state}"
     ]
-    w = max([len(e["exercise"]) for e in report.exercises] + [8])
-    for e in report.exercises:
+    w = max([len(e["exercise"]) for e in r["exercises"]] + [8])
+    for e in r["exercises"]:
         lines.append(
             f"  {e['exercise']:<{w}}  {e['status']:<13}  {e['points']:g}/{e['max_points']:g}"
             + (f"  ({e['cases_passed']}/{e['cases']} cases)" if e["cases"] else "")
@@ -258,7 +259,7 @@ def format_report(report: GradeReport) -> str:
             lines.append(f"  {'':<{w}}  {msg[:160]}")
             if e.get("hint"):
                 lines.append(f"  {'':<{w}}  hint: {e['hint']}")
-    lines.append(f"  score {report.score:g}/{report.max_score:g}")
+    lines.append(f"  score {r['score']:g}/{r['max_score']:g}")
     return "\n".join(lines)
 
 
