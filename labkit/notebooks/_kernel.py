@@ -4,7 +4,8 @@ Run as ``python -m labkit.notebooks._kernel MEMORY_MB -f CONNECTION_FILE`` (the 
 kernelspec the grader writes for each run). It caps the address space of the process with
 ``resource.setrlimit(RLIMIT_AS)`` -- an allocation past the cap raises :class:`MemoryError` in
 the student's cell instead of taking the grading machine down -- sets what a headless kernel
-needs (matplotlib's Agg backend, static 3D views), and replaces itself with ``ipykernel``: the
+needs (matplotlib's Agg backend, static 3D views, no terminal output: what a cell prints
+reaches the grader through the kernel's messages), and replaces itself with ``ipykernel``: the
 limit holds for the kernel and everything it starts.
 """
 
@@ -28,6 +29,9 @@ def main(argv: list[str]) -> None:
     os.environ.update(KERNEL_ENV)
     for name in DROPPED_ENV:
         os.environ.pop(name, None)
+    quiet = os.open(os.devnull, os.O_WRONLY)  # ipykernel's log lines, C-level banners
+    os.dup2(quiet, 1)
+    os.dup2(quiet, 2)
     os.execv(sys.executable, [sys.executable, "-m", "ipykernel_launcher", *argv[1:]])
 
 

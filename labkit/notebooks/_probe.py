@@ -60,8 +60,10 @@ def _encode(value, depth=0):
         kind = "list" if isinstance(value, list) else "tuple"
         return {"t": kind, "v": [_encode(x, depth + 1) for x in value]}
     if isinstance(value, dict) and depth < MAX_DEPTH:
-        return {"t": "dict", "v": [[_encode(k, depth + 1), _encode(v, depth + 1)] for k, v in
-                                   value.items()]}
+        return {
+            "t": "dict",
+            "v": [[_encode(k, depth + 1), _encode(v, depth + 1)] for k, v in value.items()],
+        }
     try:
         text = repr(value)[:300]
     except Exception:

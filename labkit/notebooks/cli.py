@@ -163,8 +163,8 @@ def _cmd_grade(args) -> int:
     from labkit.notebooks.gradebook import (
         Submission,
         find_submissions,
-        gradebook_doc,
         grade_submissions,
+        gradebook_doc,
         write_gradebook,
     )
 

@@ -245,8 +245,7 @@ def format_report(report) -> str:
         + " OUT OF MEMORY" * r["out_of_memory"]
     )
     lines = [
-        f"{r['notebook']}  ({r['elapsed_s']:.1f} s, {r['cells_run']}/{r['cells']} "
-        f"cells ran){state}"
+        f"{r['notebook']}  ({r['elapsed_s']:.1f} s, {r['cells_run']}/{r['cells']} cells ran){state}"
     ]
     w = max([len(e["exercise"]) for e in r["exercises"]] + [8])
     for e in r["exercises"]:
@@ -501,9 +500,8 @@ def grade_notebook(
         raise ConfigurationError(f"timeout must be a finite number of seconds > 0, got {timeout}")
     nb = read_notebook(path)
     kit = _kit_notebook_for(path, notebook)
-    from jupyter_core.utils import run_sync
     from nbclient import NotebookClient
-    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+    from nbclient.exceptions import DeadKernelError
     from nbformat.v4 import new_code_cell
 
     from labkit.checks import EXERCISES
@@ -532,31 +530,43 @@ def grade_notebook(
             kernel_name=kernel_name,
             timeout=max(1, int(timeout)),
             allow_errors=True,
-            interrupt_on_timeout=False,
+            # on a time-out nbclient interrupts the kernel and waits (iopub_timeout) for the
+            # cell's last output, so that no stale reader is left to eat the next cell's output
+            interrupt_on_timeout=True,
+            error_on_timeout={"ename": "CellTimeoutError", "evalue": "", "traceback": []},
             record_timing=False,
             log=_quiet_log(),
             resources={"metadata": {"path": str(work)}},
         )
+        overran = []
+        handle_timeout = client._async_handle_timeout
+
+        async def note_timeout(*a, **k):
+            overran.append(True)
+            return await handle_timeout(*a, **k)
+
+        client._async_handle_timeout = note_timeout
         code_cells = [(i, c) for i, c in enumerate(nb.cells) if c.cell_type == "code"]
         report.cells = len(code_cells)
         nb.cells.append(new_code_cell(""))  # where the grader's own cells run
         own = len(nb.cells) - 1
 
+        def execute(cell, index, seconds: float) -> bool:
+            """Run one cell; False if it overran ``seconds`` (nbclient then interrupted it)."""
+            overran.clear()
+            client.timeout = max(1, math.ceil(seconds))
+            client.execute_cell(cell, index)
+            return not overran
+
         def execute_own(source: str, seconds: float):
+            """Run a cell of the grader's; the cell, or None if it overran."""
             cell = new_code_cell(source)
             nb.cells[own] = cell
-            client.timeout = max(1, int(seconds))
-            client.execute_cell(cell, own)
-            return cell
+            return cell if execute(cell, own, seconds) else None
 
-        def interrupt_and_wait() -> bool:
-            """Interrupt the kernel; True once it answers again."""
-            run_sync(client.km.interrupt_kernel)()
-            try:
-                execute_own("pass", INTERRUPT_WAIT_S)
-                return True
-            except (CellTimeoutError, DeadKernelError):
-                return False
+        def answers_again() -> bool:
+            """True if the kernel runs a cell again after an interrupt."""
+            return execute_own("pass", INTERRUPT_WAIT_S) is not None
 
         try:
             with client.setup_kernel():
@@ -567,15 +577,14 @@ def grade_notebook(
                     if left <= 0:
                         report.timed_out = True
                         break
-                    client.timeout = max(1, math.ceil(left))
                     try:
-                        client.execute_cell(cell, index)
-                    except CellTimeoutError:
-                        report.timed_out = True
-                        alive = interrupt_and_wait()
-                        break
+                        finished = execute(cell, index, left)
                     except DeadKernelError:
                         report.dead_kernel, alive = True, False
+                        break
+                    if not finished:
+                        report.timed_out = True
+                        alive = answers_again()
                         break
                     report.cells_run += 1
                     for out in cell.get("outputs", []):
@@ -612,12 +621,12 @@ def grade_notebook(
                     )
                     try:
                         probe = execute_own(src, min(timeout, PROBE_TIMEOUT_S))
-                    except CellTimeoutError:
-                        alive = interrupt_and_wait()
-                        return None
                     except DeadKernelError:
                         alive = False
                         report.dead_kernel = True
+                        return None
+                    if probe is None:
+                        alive = answers_again()
                         return None
                     lines = [ln for ln in _stdout_of(probe).splitlines() if ln.startswith(nonce)]
                     if not lines:

@@ -6,12 +6,12 @@ student (``alice.ipynb``, all of the kit notebook given by ``notebook=``). Each 
 by :func:`labkit.notebooks.grade.grade_notebook` -- its own kernel, time and memory limit -- in a
 pool of worker processes.
 
-Every graded notebook is kept as a record ``OUT/records/<student>/<notebook>-<hash of its path>.json`` (written
-atomically, with the SHA-256 of the notebook and the grading settings); a later run with the same
-settings reuses a record whose notebook has not changed. So grading twice gives the same gradebook,
-and a class grading that was interrupted resumes where it stopped, nothing counted twice: the
-gradebook (``OUT/gradebook.csv`` and ``OUT/gradebook.json``) is rebuilt from the records, one per
-(student, notebook).
+Every graded notebook is kept as a record ``OUT/records/<student>/<notebook>-<hash>.json``,
+written atomically, with the SHA-256 of the notebook and the grading settings; a later run with
+the same settings reuses a record whose notebook has not changed. So grading twice gives the same
+gradebook, and a class grading that was interrupted resumes where it stopped, nothing counted
+twice: the gradebook (``OUT/gradebook.csv`` and ``OUT/gradebook.json``) is rebuilt from the
+records, one per (student, notebook).
 """
 
 from __future__ import annotations
@@ -225,8 +225,11 @@ def gradebook_doc(records: list[dict]) -> dict:
     return {
         "students": students,
         "complete": all(r.get("report", {}).get("complete", False) for r in records),
-        "not_graded": [{"student": r["student"], "path": r["path"], "error": r["error"]}
-                       for r in records if "error" in r],
+        "not_graded": [
+            {"student": r["student"], "path": r["path"], "error": r["error"]}
+            for r in records
+            if "error" in r
+        ],
         "rows": gradebook_rows(records),
         "records": records,
     }
