@@ -15,7 +15,10 @@ indentation of ``### BEGIN SOLUTION``::
         # YOUR CODE HERE
         raise NotImplementedError("write your solution here")
 
-Everything else is copied, outputs stripped, and a note saying where the notebook comes from is
+Each solution cell and each check cell carries nbgrader's cell metadata (``solution`` /
+``grade`` with the exercise's points, ``locked``, a ``grade_id``, ``schema_version``), so an
+instructor can take the exercise notebooks into nbgrader. Everything else is copied, outputs
+stripped, and a note saying where the notebook comes from is
 added after the title. Only notebooks with at least one solution get an exercise version. The
 output is a pure function of the source, so ``labkit exercises --check`` (and a test) can tell
 when exercises/ has drifted from notebooks/.
@@ -113,6 +116,7 @@ def exercise_notebook(nb, name: str):
             total += n
             cell.outputs = []
             cell.execution_count = None
+            _mark_for_nbgrader(cell, name, n, total)
         elif SOLUTION_BEGIN in cell.source:
             raise ExerciseFormatError(
                 f"{name} cell {i}: solution markers belong in code cells, "
@@ -124,6 +128,32 @@ def exercise_notebook(nb, name: str):
     at = 1 if nb.cells and nb.cells[0].cell_type == "markdown" else 0
     nb.cells.insert(at, note)
     return nb
+
+
+#: nbgrader's cell-metadata schema version written on the exercise cells.
+NBGRADER_SCHEMA_VERSION = 3
+
+
+def _mark_for_nbgrader(cell, name: str, n_solutions: int, n_before: int) -> None:
+    """nbgrader's metadata on an exercise cell: a cell with a solution block is an (unlocked)
+    solution cell, a cell that calls a check is a locked autograder test worth the exercise's
+    points (``grade_id`` the exercise id, ``03-theta1``); other cells get none."""
+    from labkit.notebooks.grade import exercises_in
+
+    key = name.split("_", 1)[0]
+    tests = exercises_in(nbformat.v4.new_notebook(cells=[cell]))
+    if n_solutions:
+        meta = {"grade": False, "solution": True, "locked": False}
+        meta["grade_id"] = f"{key}-solution-{n_before}"
+    elif tests:
+        from labkit.checks import EXERCISES
+
+        ex = EXERCISES[tests[0][0]]
+        meta = {"grade": True, "solution": False, "locked": True, "points": ex.points}
+        meta["grade_id"] = ex.id.replace(".", "-")
+    else:
+        return
+    cell.metadata["nbgrader"] = meta | {"schema_version": NBGRADER_SCHEMA_VERSION}
 
 
 def _text(nb) -> str:
