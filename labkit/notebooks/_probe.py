@@ -1,6 +1,6 @@
 """The kernel side of ``labkit grade``: call the student's functions on the grader's cases.
 
-This file is not imported by the grader; its source text is sent to the student's kernel, after
+The grader does not import this file; its source text is sent to the student's kernel, after
 the notebook has run, and executed there by :func:`labkit.notebooks.grade` with four globals:
 
 * ``USER_NS`` -- the notebook's namespace (where the student's functions are);
@@ -155,4 +155,5 @@ def _answer(user_ns, request, check_dirs):
     }
 
 
-print(NONCE + json.dumps(_answer(USER_NS, REQUEST, tuple(CHECK_DIRS))))  # noqa: F821
+if "NONCE" in globals():  # run by the grader in the kernel (tests import the functions)
+    print(NONCE + json.dumps(_answer(USER_NS, REQUEST, tuple(CHECK_DIRS))))  # noqa: F821
