@@ -1,12 +1,11 @@
-"""The exercise machinery: exercises/ is generated from notebooks/, solutions pass, stubs fail,
-grading works.
+"""The exercise machinery: exercises/ is generated from notebooks/, solutions pass, stubs fail
+(grading: tests/notebooks/test_grade*.py).
 
 Exercise notebooks are not run by nbval (their stubs raise); they are tested here: every solution
 cell of notebooks/ and every stub cell of exercises/ is executed on its own (after the notebook's
 import cell) and handed to the check its notebook calls.
 """
 
-import json
 import re
 import subprocess
 import sys
@@ -17,8 +16,7 @@ import pytest
 
 from labkit import checks
 from labkit.errors import ExerciseFormatError
-from labkit.notebooks import SOLUTION_BEGIN, exercises_in, generate, grade_notebook, strip_solutions
-from labkit.notebooks.grade import format_report
+from labkit.notebooks import SOLUTION_BEGIN, exercises_in, generate, strip_solutions
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if SOLUTION_BEGIN in p.read_text())
@@ -90,7 +88,7 @@ def test_cli_check_reports_drift(tmp_path):
 def test_every_exercise_is_in_a_notebook():
     called = set()
     for path in SOURCES:
-        called |= set(exercises_in(nbformat.read(path, as_version=4)))
+        called |= {ex for ex, _ in exercises_in(nbformat.read(path, as_version=4))}
     assert called == set(checks.EXERCISES), set(checks.EXERCISES) ^ called
 
 
@@ -138,74 +136,3 @@ WRONG = (
     "def depth_from_pixels(u_left, u_right, f, baseline):\n"
     "    return f * baseline / (u_right - u_left)"
 )
-
-
-@pytest.mark.slow
-def test_grade_end_to_end(tmp_path):
-    nb = _student_notebook(
-        tmp_path / "student.ipynb",
-        [
-            IMPORTS,
-            WRONG,
-            "checks.check_depth_from_pixels(depth_from_pixels)",
-            GOOD,
-            "checks.check_depth_error(depth_error)",
-            "open('scratch.txt', 'w').write('student code runs in a scratch directory')",
-        ],
-    )
-    out = tmp_path / "scores.json"
-    run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "labkit.cli",
-            "grade",
-            str(nb),
-            "--json",
-            str(out),
-            "--timeout",
-            "120",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert run.returncode == 0, run.stderr
-    assert (
-        "07.depth_from_pixels" in run.stdout
-        and "the disparity is d = u_left - u_right" in run.stdout
-    )
-    rep = json.loads(out.read_text())
-    assert (rep["score"], rep["max_score"]) == (1.0, 2.0)
-    status = {e["exercise"]: e["status"] for e in rep["notebooks"][0]["exercises"]}
-    assert status == {"07.depth_from_pixels": "failed", "07.depth_error": "passed"}
-    assert not (tmp_path / "scratch.txt").exists()
-
-
-@pytest.mark.slow
-def test_grade_time_limit_and_missing_checks(tmp_path):
-    nb = _student_notebook(
-        tmp_path / "slow.ipynb",
-        [
-            IMPORTS,
-            GOOD,
-            "checks.check_depth_error(depth_error)",
-            "while True:\n    pass",
-            WRONG,
-            "checks.check_depth_from_pixels(depth_from_pixels)",
-        ],
-    )
-    rep = grade_notebook(nb, timeout=20)
-    assert rep.timed_out and rep.elapsed_s < 20 + 60
-    status = {e["exercise"]: e["status"] for e in rep.exercises}
-    assert status == {"07.depth_error": "passed", "07.depth_from_pixels": "not run"}
-    assert (rep.score, rep.max_score) == (1.0, 2.0)
-    assert "TIMED OUT" in format_report(rep)
-
-
-@pytest.mark.slow
-def test_grade_a_generated_exercise_notebook():
-    rep = grade_notebook(ROOT / "exercises" / "07_stereo_vision_and_depth_error.ipynb", timeout=120)
-    assert not rep.timed_out
-    assert [e["status"] for e in rep.exercises] == ["not attempted", "not attempted"]
-    assert rep.score == 0 and rep.max_score == 2
