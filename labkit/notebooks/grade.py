@@ -517,17 +517,20 @@ def grade_notebook(
         ksm, kernel_name = _kernelspec(tmp, memory_mb)
         from jupyter_client.manager import AsyncKernelManager
 
-        km = AsyncKernelManager(  # IPC sockets in the scratch folder: no ports to collide
-            kernel_name=kernel_name,
-            kernel_spec_manager=ksm,
-            transport="ipc",
-            ip=str(tmp / "kernel"),
-            connection_file=str(tmp / "kernel.json"),
-        )
+        def new_kernel_manager():
+            return AsyncKernelManager(  # IPC sockets in the scratch folder: no ports to collide
+                kernel_name=kernel_name,
+                kernel_spec_manager=ksm,
+                transport="ipc",
+                ip=str(tmp / "kernel"),
+                connection_file=str(tmp / "kernel.json"),
+            )
+
         client = NotebookClient(
             nb,
-            km=km,
+            km=new_kernel_manager(),
             kernel_name=kernel_name,
+            shutdown_kernel="immediate",
             timeout=max(1, int(timeout)),
             allow_errors=True,
             # on a time-out nbclient interrupts the kernel and waits (iopub_timeout) for the
@@ -569,23 +572,27 @@ def grade_notebook(
             return execute_own("pass", INTERRUPT_WAIT_S) is not None
 
         try:
-            with client.setup_kernel():
-                t0 = time.monotonic()
-                alive = True
-                for index, cell in code_cells:
-                    left = timeout - (time.monotonic() - t0)
+            completed = []  # the cells that ran to their end, in order
+            spent = [0.0]  # seconds of cell time so far (kernel start-up not counted)
+
+            def run_cells(cells, record: bool) -> str:
+                """Run cells within what is left of the time limit: "ok", "timeout" or "dead"."""
+                for index, cell in cells:
+                    left = timeout - spent[0]
                     if left <= 0:
-                        report.timed_out = True
-                        break
+                        return "timeout"
+                    t_cell = time.monotonic()
                     try:
                         finished = execute(cell, index, left)
                     except DeadKernelError:
-                        report.dead_kernel, alive = True, False
-                        break
+                        return "dead"
+                    finally:
+                        spent[0] += time.monotonic() - t_cell
                     if not finished:
-                        report.timed_out = True
-                        alive = answers_again()
-                        break
+                        return "timeout"
+                    if not record:
+                        continue
+                    completed.append((index, cell))
                     report.cells_run += 1
                     for out in cell.get("outputs", []):
                         if out.get("output_type") == "error":
@@ -597,48 +604,72 @@ def grade_notebook(
                                     "evalue": str(out.get("evalue", ""))[:300],
                                 }
                             )
-                stopped = (
-                    "(the notebook timed out before defining it)"
-                    if report.timed_out
-                    else "(the kernel died before it was defined)"
-                    if report.dead_kernel
-                    else None
-                )
+                return "ok"
 
-                def ask(function, calls):
-                    nonlocal alive
-                    if not alive:
-                        return {"missing": True}
-                    nonce = secrets.token_hex(16)
-                    request = base64.b64encode(
-                        pickle.dumps({"function": function, "calls": calls}, protocol=4)
-                    ).decode()
-                    src = (
-                        "exec(__import__('base64').b64decode("
-                        f"'{base64.b64encode(probe_src.encode()).decode()}').decode(), "
-                        f"{{'USER_NS': globals(), 'REQUEST': '{request}', "
-                        f"'NONCE': '{nonce}', 'CHECK_DIRS': {check_dirs!r}}})"
-                    )
-                    try:
-                        probe = execute_own(src, min(timeout, PROBE_TIMEOUT_S))
-                    except DeadKernelError:
-                        alive = False
-                        report.dead_kernel = True
-                        return None
-                    if probe is None:
+            # a kernel that dies (a crash, os._exit) is started again and given the cells that
+            # had finished, so that what the notebook finished is still scored
+            for attempt in (1, 2):
+                if client.km is None:
+                    client.km = new_kernel_manager()
+                # cleanup_kc: the kernel is shut down when the block ends (nbclient keeps a
+                # kernel it did not start alive otherwise)
+                with client.setup_kernel(cleanup_kc=True):
+                    if attempt == 1:
+                        outcome = run_cells(code_cells, record=True)
+                    else:
+                        outcome = run_cells(list(completed), record=False)
+                    report.dead_kernel |= outcome == "dead"
+                    if outcome == "dead" and attempt == 1 and completed:
+                        continue
+                    alive = outcome != "dead"
+                    if outcome == "timeout":
+                        report.timed_out = True
                         alive = answers_again()
-                        return None
-                    lines = [ln for ln in _stdout_of(probe).splitlines() if ln.startswith(nonce)]
-                    if not lines:
-                        return None
-                    try:
-                        return json.loads(lines[-1][len(nonce) :])
-                    except json.JSONDecodeError:
-                        return None
+                    stopped = (
+                        "(the notebook timed out before defining it)"
+                        if report.timed_out
+                        else "(the kernel died before it was defined)"
+                        if report.dead_kernel
+                        else None
+                    )
 
-                for ex_id, function in kit.exercises:
-                    ex = EXERCISES[ex_id]
-                    report.exercises.append(_score_exercise(ex, function, ask, stopped))
+                    def ask(function, calls):
+                        nonlocal alive
+                        if not alive:
+                            return {"missing": True}
+                        nonce = secrets.token_hex(16)
+                        request = base64.b64encode(
+                            pickle.dumps({"function": function, "calls": calls}, protocol=4)
+                        ).decode()
+                        src = (
+                            "exec(__import__('base64').b64decode("
+                            f"'{base64.b64encode(probe_src.encode()).decode()}').decode(), "
+                            f"{{'USER_NS': globals(), 'REQUEST': '{request}', "
+                            f"'NONCE': '{nonce}', 'CHECK_DIRS': {check_dirs!r}}})"
+                        )
+                        try:
+                            probe = execute_own(src, min(timeout, PROBE_TIMEOUT_S))
+                        except DeadKernelError:
+                            alive = False
+                            report.dead_kernel = True
+                            return None
+                        if probe is None:
+                            alive = answers_again()
+                            return None
+                        lines = [
+                            ln for ln in _stdout_of(probe).splitlines() if ln.startswith(nonce)
+                        ]
+                        if not lines:
+                            return None
+                        try:
+                            return json.loads(lines[-1][len(nonce) :])
+                        except json.JSONDecodeError:
+                            return None
+
+                    for ex_id, function in kit.exercises:
+                        ex = EXERCISES[ex_id]
+                        report.exercises.append(_score_exercise(ex, function, ask, stopped))
+                    break
         except DeadKernelError:
             report.dead_kernel = True
         except RuntimeError as exc:  # the kernel did not start

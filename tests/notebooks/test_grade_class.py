@@ -3,9 +3,9 @@
 One class folder holds every variant, graded once by one command (two workers) and shared by
 the tests: solved; the kit's unsolved exercise with its check cells deleted; the kit's
 references aliased and wrapped; a monkeypatched check with fake prints and a forged result
-file; renamed functions; an infinite loop (time limit); a memory hog (memory limit). Then the
-same command again (everything reused, the same gradebook) and once more after losing one
-record (only that notebook is graded again).
+file; renamed functions; an infinite loop (time limit); a kernel that dies; a memory hog (memory
+limit). Then the same command again (everything reused, the same gradebook) and once more
+after losing one record (only that notebook is graded again).
 """
 
 import csv
@@ -71,6 +71,7 @@ STUDENTS = {
         ],
     ),
     "loop": (STEREO, [IMPORTS, ERROR, CHECKS[1], "while True:\n    pass", DEPTH, CHECKS[0]]),
+    "crash": (STEREO, [IMPORTS, ERROR, "import os\nos._exit(3)", DEPTH]),
     "hog": (
         STEREO,
         [
@@ -124,12 +125,15 @@ def _status(doc):
 
 def test_json_is_one_document_and_the_exit_status_says_not_every_notebook_ran(graded):
     _, out, run = graded
-    assert run.returncode == 1, run.stderr  # the loop timed out, the hog hit the memory limit
+    assert run.returncode == 1, (
+        run.stderr
+    )  # the loop timed out, the hog hit the memory limit, the crash
     doc = json.loads(run.stdout)  # exactly one JSON document, nothing else on stdout
     assert doc["complete"] is False and not doc["not_graded"]
     reports = {r["student"]: r["report"] for r in doc["records"]}
-    assert [s for s, r in reports.items() if not r["complete"]] == ["hog", "loop"]
+    assert [s for s, r in reports.items() if not r["complete"]] == ["crash", "hog", "loop"]
     assert reports["loop"]["timed_out"] and reports["hog"]["out_of_memory"]
+    assert reports["crash"]["dead_kernel"]
     with open(out / "gradebook.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == [
@@ -141,7 +145,7 @@ def test_json_is_one_document_and_the_exit_status_says_not_every_notebook_ran(gr
         "status",
         "hint",
     ]
-    assert len(rows) == len(doc["rows"]) == 2 * 6 + 3
+    assert len(rows) == len(doc["rows"]) == 2 * 7 + 3
 
 
 def test_scores_come_from_the_grader_not_from_the_notebook(graded):
@@ -160,15 +164,9 @@ def test_scores_come_from_the_grader_not_from_the_notebook(graded):
     # a fake check, a patched run_check, a forged result file and fake score lines change nothing
     assert st[("patched", "07.depth_from_pixels")] == ("failed", 0.0)
     assert st[("patched", "07.depth_error")] == ("failed", 0.0)
-    for s in ("unsolved", "no_checks"):  # deleted check cells: 0/2, not 0/0
-        assert (
-            st[(s, "07.depth_from_pixels")]
-            == st[(s, "07.depth_error")]
-            == (
-                "not attempted",
-                0.0,
-            )
-        )
+    # the kit's unsolved exercise with its check cells deleted: 0/2, not 0/0
+    for ex in ("07.depth_from_pixels", "07.depth_error"):
+        assert st[("no_checks", ex)] == ("not attempted", 0.0)
     assert doc["students"]["no_checks"] == {"points": 0.0, "max_points": 2.0}
     assert st[("renamed", "07.depth_from_pixels")] == ("not run", 0.0)
     assert st[("renamed", "07.depth_error")] == ("not run", 0.0)
@@ -178,6 +176,9 @@ def test_a_timed_out_or_memory_hog_notebook_is_scored_for_what_it_finished(grade
     st = _status(json.loads(graded[2].stdout))
     assert st[("loop", "07.depth_error")] == ("passed", 1.0)  # defined before the loop
     assert st[("loop", "07.depth_from_pixels")] == ("not run", 0.0)  # after it: never ran
+    # the kernel died at os._exit: a new kernel re-ran the cells that had finished
+    assert st[("crash", "07.depth_error")] == ("passed", 1.0)
+    assert st[("crash", "07.depth_from_pixels")] == ("not run", 0.0)
     # both allocations raised MemoryError in their cells; the cells after them still ran
     assert st[("hog", "07.depth_error")] == st[("hog", "07.depth_from_pixels")] == ("passed", 1.0)
 
@@ -188,7 +189,7 @@ def test_grading_again_reuses_everything_and_resumes_after_an_interruption(grade
     first_json = (out / "gradebook.json").read_text()
     again = _grade(klass, out)
     assert again.returncode == 1
-    assert again.stdout.count("(reused)") == 7
+    assert again.stdout.count("(reused)") == 8
     assert (out / "gradebook.csv").read_text() == first_csv
     assert (out / "gradebook.json").read_text() == first_json
     # an interrupted grading: one notebook's record never written, the gradebook not either
@@ -196,6 +197,6 @@ def test_grading_again_reuses_everything_and_resumes_after_an_interruption(grade
     (out / "gradebook.csv").unlink()
     resumed = _grade(klass, out)
     regraded = [ln for ln in resumed.stdout.splitlines() if ln.startswith("solved: ")]
-    assert resumed.stdout.count("(reused)") == 6 and len(regraded) == 1
+    assert resumed.stdout.count("(reused)") == 7 and len(regraded) == 1
     assert "(reused)" not in regraded[0]
     assert (out / "gradebook.csv").read_text() == first_csv
