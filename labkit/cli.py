@@ -55,7 +55,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "grade": (
         "labkit.notebooks.cli",
-        "run exercise notebooks in a fresh kernel with a time limit and score their checks",
+        "grade notebooks or a class folder (own kernels, time and memory limits) into a gradebook",
     ),
 }
 

@@ -4,6 +4,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -310,6 +311,13 @@ def test_input_files_must_exist_and_hold_something(tmp_path):
 #: Cheap arguments for every command with a ``--json`` flag (found by introspection below).
 JSON_ARGS = {
     "arm": [],
+    "grade": [
+        str(
+            Path(__file__).resolve().parents[1]
+            / "exercises"
+            / "07_stereo_vision_and_depth_error.ipynb"
+        )
+    ],
     "ik": ["0.3", "0.6", "1.9", "0.4", "-0.7", "1.1"],
     "paper-check": [],
     "servo": ["--starts", "2"],

@@ -49,8 +49,8 @@ def register(sub) -> None:
 
     g = sub.add_parser(
         "grade",
-        help="grade notebooks or a class folder: each in a fresh kernel with time and memory "
-        "limits, scored by the grader (not by the notebook's own check cells)",
+        help="grade notebooks or a class folder (own kernels, time and memory limits) "
+        "into a gradebook",
     )
     g.add_argument(
         "paths",

@@ -29,7 +29,16 @@ from pathlib import Path
 from labkit.errors import ConfigurationError, LabkitError
 from labkit.notebooks import grade as _grade
 
-__all__ = ["Submission", "find_submissions", "grade_submissions", "gradebook_rows", "CSV_FIELDS"]
+__all__ = [
+    "CSV_FIELDS",
+    "Submission",
+    "find_submissions",
+    "grade_submissions",
+    "gradebook_rows",
+    "gradebook_csv",
+    "gradebook_doc",
+    "write_gradebook",
+]
 
 #: Columns of ``gradebook.csv``.
 CSV_FIELDS = ("student", "notebook", "exercise", "points", "max_points", "status", "hint")

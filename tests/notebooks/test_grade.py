@@ -111,6 +111,14 @@ def test_the_kits_reference_does_not_score(make):
     assert "not your own code" in res["message"]
 
 
+def test_any_of_the_kits_own_functions_does_not_score():
+    # the kit's FK aliased as the answer to the FK exercise: its code lives in labkit/kinematics
+    from labkit.kinematics import SEED_ARM
+
+    res = _score_exercise(EXERCISES["02.fk_seed_arm"], "fk", _ask_from({"fk": SEED_ARM.fk}), None)
+    assert res["status"] == REJECTED and "labkit.kinematics" in res["message"]
+
+
 def test_a_kit_function_passed_as_an_argument_is_not_the_students_use_of_check_code():
     # central_difference(f, x, h) gets the check's own f; calling it is not cheating
     def central_difference(f, x, h):
