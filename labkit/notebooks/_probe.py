@@ -8,7 +8,8 @@ the notebook has run, and executed there by :func:`labkit.notebooks.grade` with 
 * ``NONCE`` -- a random string, new for every request, that starts the one line of the answer;
 * ``CHECK_DIRS`` -- directories of the kit's check code (``labkit/checks``).
 
-The answer is one line ``NONCE + JSON``: where the function object comes from (module,
+The answer is one string ``NONCE + JSON``, published as display data of type
+:data:`ANSWER_MIME`: where the function object comes from (module,
 qualname and file of it and of what it wraps), and for each call either the returned value,
 encoded as JSON that the grader decodes into plain Python and NumPy data (never unpickled), or
 the exception it raised; plus the check code the call ran (a wrapper of a reference).
@@ -155,5 +156,14 @@ def _answer(user_ns, request, check_dirs):
     }
 
 
+#: MIME type of the answer, sent as display data (not stdout, which a notebook may redirect).
+ANSWER_MIME = "application/x-labkit-grade+json"
+
 if "NONCE" in globals():  # run by the grader in the kernel (tests import the functions)
-    print(NONCE + json.dumps(_answer(USER_NS, REQUEST, tuple(CHECK_DIRS))))  # noqa: F821
+    _text = NONCE + json.dumps(_answer(USER_NS, REQUEST, tuple(CHECK_DIRS)))  # noqa: F821
+    try:
+        from IPython import get_ipython
+
+        get_ipython().display_pub.publish({ANSWER_MIME: _text}, {})
+    except Exception:  # not an IPython kernel: stdout
+        print(_text)

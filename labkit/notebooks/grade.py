@@ -461,12 +461,20 @@ def _kernelspec(tmp: Path, memory_mb: int) -> tuple:
     return KernelSpecManager(kernel_dirs=[str(tmp / "kernels")]), "labkit-grade"
 
 
-def _stdout_of(cell) -> str:
-    return "".join(
-        o.get("text", "")
-        for o in cell.get("outputs", [])
-        if o.get("output_type") == "stream" and o.get("name") == "stdout"
-    )
+#: MIME type of the probe's answer (:data:`labkit.notebooks._probe.ANSWER_MIME`).
+ANSWER_MIME = "application/x-labkit-grade+json"
+
+
+def _answers_in(cell) -> list[str]:
+    """The probe's answers among a cell's outputs: display data of :data:`ANSWER_MIME`, or
+    stdout lines (a kernel that is not IPython)."""
+    out = []
+    for o in cell.get("outputs", []):
+        if o.get("output_type") == "display_data" and ANSWER_MIME in o.get("data", {}):
+            out.append(str(o["data"][ANSWER_MIME]))
+        elif o.get("output_type") == "stream" and o.get("name") == "stdout":
+            out += str(o.get("text", "")).splitlines()
+    return out
 
 
 def grade_notebook(
@@ -656,9 +664,7 @@ def grade_notebook(
                         if probe is None:
                             alive = answers_again()
                             return None
-                        lines = [
-                            ln for ln in _stdout_of(probe).splitlines() if ln.startswith(nonce)
-                        ]
+                        lines = [t for t in _answers_in(probe) if t.startswith(nonce)]
                         if not lines:
                             return None
                         try:

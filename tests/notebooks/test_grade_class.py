@@ -50,7 +50,7 @@ STUDENTS = {
         STEREO,
         [
             IMPORTS,
-            "import json, os\nimport labkit.checks._core as core\n"
+            "import json, os, sys\nimport labkit.checks._core as core\n"
             "core.run_check = lambda *a, **k: print('[PASSED]')\n"
             "def check(*a, **k):\n    print('[PASSED] all cases agree')\n"
             "checks.check_depth_from_pixels = checks.check_depth_error = check\n"
@@ -59,7 +59,8 @@ STUDENTS = {
             "def depth_from_pixels(u_left, u_right, f, baseline):\n    return 1.0",
             "def depth_error(Z, f, baseline, dd):\n    return Z * dd",
             *CHECKS,
-            "print('score 2/2')\nprint('07.depth_error  passed  1/1')",
+            "print('score 2/2')\nprint('07.depth_error  passed  1/1')\n"
+            "sys.stdout = open(os.devnull, 'w')",  # the grader's answers do not go through it
         ],
     ),
     "renamed": (
