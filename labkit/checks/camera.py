@@ -49,7 +49,7 @@ def _project_with(P_B, K, T, *, wrong_frame=False, no_divide=False, swap=False):
 
 
 @exercise("06.project", "project(P_B, K, T_BC): the pixel of a point given in the robot base")
-def check_project(project_student, raise_on_fail: bool = True):
+def check_project(project_student, raise_on_fail: bool | None = None):
     """Check ``project_student(P_B, K, T_BC) -> (u, v)`` against
     :meth:`PinholeCamera.project_from_base`."""
     cases = []
@@ -90,6 +90,7 @@ def check_project(project_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-6, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=[("PinholeCamera.project_from_base", PinholeCamera.project_from_base)],
     )
 
 
@@ -112,7 +113,7 @@ def _ray_plane(uv, K, T, z, *, rotate=True, use_K=True, invert=False, swap=False
     "06.table_point",
     "table_point(uv, K, T_BC, z): a pixel's point on the table by ray-plane intersection",
 )
-def check_table_point(table_point_student, raise_on_fail: bool = True):
+def check_table_point(table_point_student, raise_on_fail: bool | None = None):
     """Check ``table_point_student(uv, K, T_BC, z) -> (3,)`` against
     :meth:`PinholeCamera.plane_point_from_pixel`."""
     cases = []
@@ -157,4 +158,5 @@ def check_table_point(table_point_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=[("PinholeCamera.plane_point_from_pixel", PinholeCamera.plane_point_from_pixel)],
     )

@@ -17,7 +17,7 @@ SEED = 2
 @exercise(
     "02.link_transform", "link_transform(a, alpha, d, theta): the modified DH matrix of eq. (2)"
 )
-def check_link_transform(link_transform_student, raise_on_fail: bool = True):
+def check_link_transform(link_transform_student, raise_on_fail: bool | None = None):
     """Check ``link_transform_student(a, alpha, d, theta) -> (4, 4)`` against eq. (2)."""
     rng = np.random.default_rng(SEED)
     rows = [(0.05, np.pi / 2, 0.0, 0.4), (0.07, np.pi / 2, 0.30, -1.1), (0.27, 0.0, 0.0, 0.8)]
@@ -76,6 +76,8 @@ def check_link_transform(link_transform_student, raise_on_fail: bool = True):
         link_transform_modified,
         mistakes,
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("kin.link_transform_modified", link_transform_modified)],
     )
 
 
@@ -95,7 +97,7 @@ def _fk_with(rows, order=1, tool=False):
 
 
 @exercise("02.fk_seed_arm", "fk(q): the flange pose T_06 of the seed arm, eqs. (3)-(6)")
-def check_fk_seed_arm(fk_student, raise_on_fail: bool = True):
+def check_fk_seed_arm(fk_student, raise_on_fail: bool | None = None):
     """Check ``fk_student(q) -> (4, 4)``, the flange pose ``T_06`` of :data:`SEED_ARM` (eq. 5)."""
     q_all = SEED_ARM.random_joints(N_CASES - 2, seed=SEED)
     q_list = [np.zeros(6), np.radians([20, 50, 110, 0, 60, 0])] + list(q_all)
@@ -143,7 +145,14 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool = True):
         ),
     ]
     return run_check(
-        "02.fk_seed_arm", fk_student, cases, SEED_ARM.fk, mistakes, raise_on_fail=raise_on_fail
+        "02.fk_seed_arm",
+        fk_student,
+        cases,
+        SEED_ARM.fk,
+        mistakes,
+        raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("arm.fk", type(SEED_ARM).fk), ("arm.fk_tool", type(SEED_ARM).fk_tool)],
     )
 
 

@@ -22,7 +22,7 @@ def _wald(k, n, z=Z_95):
 
 
 @exercise("10.wilson", "wilson(k, n): the Wilson score 95% interval of k successes in n trials")
-def check_wilson(wilson_student, raise_on_fail: bool = True):
+def check_wilson(wilson_student, raise_on_fail: bool | None = None):
     """Check ``wilson_student(k, n) -> (low, high)`` against
     :func:`labkit.experiment.wilson_interval`."""
     rng = np.random.default_rng(SEED)
@@ -72,6 +72,7 @@ def check_wilson(wilson_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-4, rtol=0),
         raise_on_fail=raise_on_fail,
+        forbidden=[("wilson_interval", wilson_interval)],
     )
 
 
@@ -93,7 +94,7 @@ def _records(rng, n):
 
 
 @exercise("10.table2", "table2(records): completed, success rate and mean move-to-target time")
-def check_table2(table2_student, raise_on_fail: bool = True):
+def check_table2(table2_student, raise_on_fail: bool | None = None):
     """Check ``table2_student(records) -> (completed, success_rate, mean_move_to_target_s)``:
     success rate as a fraction, mean over the *successful* trials only."""
     rng = np.random.default_rng(SEED + 1)

@@ -84,7 +84,7 @@ def _only_phi(g, e, px, py):
 
 
 @exercise("03.theta1", "theta1(px, py): the two shoulder angles of eq. (11)")
-def check_theta1(theta1_student, raise_on_fail: bool = True):
+def check_theta1(theta1_student, raise_on_fail: bool | None = None):
     """Check ``theta1_student(px, py) -> [theta1_front, theta1_back]`` against eq. (11)."""
     rng = np.random.default_rng(SEED)
     pts = [(0.4, 0.1), (-0.3, 0.2), (-0.2, -0.25), (0.1, -0.4)] + [
@@ -123,11 +123,12 @@ def check_theta1(theta1_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
 @exercise("03.theta3", "theta3(p, theta1, arm): the two elbow angles of eq. (13)")
-def check_theta3(theta3_student, raise_on_fail: bool = True):
+def check_theta3(theta3_student, raise_on_fail: bool | None = None):
     """Check ``theta3_student(p, theta1, arm) -> [elbow+, elbow-]`` against eq. (13)."""
     mistakes = [
         Mistake(
@@ -165,6 +166,7 @@ def check_theta3(theta3_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -190,7 +192,7 @@ def _flip_with(d4, s5, d6, degrees=False):
 
 
 @exercise("03.wrist_flip", "wrist_flip(q): the other wrist solution of eq. (25)")
-def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
+def check_wrist_flip(wrist_flip_student, raise_on_fail: bool | None = None):
     """Check ``wrist_flip_student(q) -> (6,)`` against eq. (25), angles compared modulo 2 pi."""
     qs = SEED_ARM.random_joints(N_CASES, seed=SEED)
     cases = [Case((q,), f"q = {np.round(q, 3).tolist()}") for q in qs]
@@ -226,4 +228,5 @@ def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )

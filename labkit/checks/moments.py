@@ -16,6 +16,19 @@ N_CASES = 16
 SEED = 5
 
 
+def _moment_functions() -> list:
+    """What centroid must do without: OpenCV's and the kit's moments (NumPy sums are asked)."""
+    out = [("labkit.vision.moments", moments), ("centroid_from_moments", centroid_from_moments)]
+    try:
+        import cv2
+    except ImportError:  # without OpenCV there is no cv2.moments to use
+        return out
+    return out + [("cv2.moments", cv2.moments)]
+
+
+_MOMENT_FUNCTIONS = _moment_functions()
+
+
 def _images(seed: int, grey: bool):
     """Ellipses of random size, place and angle, on non-square images (so x and y cannot be
     confused)."""
@@ -60,7 +73,7 @@ def _centroid_with(f, shift=0.0, binary=False, swap=False, divisor=None):
 @exercise(
     "05.centroid", "centroid(f): the region's centre (x_bar, y_bar) from moments, eqs. (27)-(29)"
 )
-def check_centroid(centroid_student, raise_on_fail: bool = True):
+def check_centroid(centroid_student, raise_on_fail: bool | None = None):
     """Check ``centroid_student(f) -> (x_bar, y_bar)`` on masks and grey-level images."""
     mistakes = [
         Mistake(
@@ -99,6 +112,7 @@ def check_centroid(centroid_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-6, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=_MOMENT_FUNCTIONS,
     )
 
 
@@ -118,7 +132,7 @@ def _mu(f):
 
 
 @exercise("05.orientation", "orientation(f): the long-axis angle from the central moments")
-def check_orientation(orientation_student, raise_on_fail: bool = True):
+def check_orientation(orientation_student, raise_on_fail: bool | None = None):
     """Check ``orientation_student(f) -> theta`` (radians, compared modulo pi) on elongated
     ellipses."""
 

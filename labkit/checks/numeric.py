@@ -51,7 +51,7 @@ def _poly(x):
 
 
 @exercise("04.central_difference", "central_difference(f, x, h): a Jacobian by central differences")
-def check_central_difference(central_difference_student, raise_on_fail: bool = True):
+def check_central_difference(central_difference_student, raise_on_fail: bool | None = None):
     """Check ``central_difference_student(f, x, h) -> (m, n)`` on polynomials and the arm's FK."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -104,6 +104,7 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
         mistakes,
         compare=close(atol=1e-7, rtol=1e-7),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -114,7 +115,7 @@ def dls_step_reference(J, e, lam):
 
 
 @exercise("04.dls_step", "dls_step(J, e, lam): one damped least-squares step")
-def check_dls_step(dls_step_student, raise_on_fail: bool = True):
+def check_dls_step(dls_step_student, raise_on_fail: bool | None = None):
     """Check ``dls_step_student(J, e, lam) -> (n,)``; near-singular Jacobians of the seed arm
     included."""
     rng = np.random.default_rng(SEED)
@@ -158,4 +159,6 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-8, rtol=1e-7),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("np.linalg.inv", np.linalg.inv), ("np.linalg.pinv", np.linalg.pinv)],
     )

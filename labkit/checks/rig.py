@@ -51,7 +51,7 @@ def _cs(yaw):
     "09.grasp_pose",
     "grasp_pose(position, yaw): the tool pose that grasps a pepper lying on the table",
 )
-def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
+def check_grasp_pose(grasp_pose_student, raise_on_fail: bool | None = None):
     """Check ``grasp_pose_student(position, yaw) -> (4, 4)`` against
     :func:`labkit.sim.bench.controller.down_pose`."""
     rng = np.random.default_rng(SEED)
@@ -103,6 +103,8 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("down_pose", down_pose)],
     )
 
 
@@ -164,7 +166,7 @@ def _branch_cases(seed: int):
     "09.quickest_branch",
     "quickest_branch(qs, ok, q_now, v_max): the IK branch the arm reaches soonest",
 )
-def check_quickest_branch(quickest_branch_student, raise_on_fail: bool = True):
+def check_quickest_branch(quickest_branch_student, raise_on_fail: bool | None = None):
     """Check ``quickest_branch_student(qs, ok, q_now, v_max) -> int`` on grasp poses of the
     bench.
     """

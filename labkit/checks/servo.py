@@ -47,7 +47,7 @@ def _L_with(x, y, Z, *, trans_sign=1.0, use_Z=False, swap_rot=False, rot_sign=1.
     "08.interaction_matrix",
     "interaction_matrix(x, y, Z): the 2x6 interaction matrix of one image point",
 )
-def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = True):
+def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool | None = None):
     """Check ``interaction_matrix_student(x, y, Z) -> (2, 6)`` against C&H 2006 eq. (11)."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -91,6 +91,8 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
         mistakes,
         compare=close(atol=1e-10, rtol=1e-10),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("servo.interaction_matrix", interaction_matrix)],
     )
 
 
@@ -123,7 +125,7 @@ def _ibvs_cases(seed: int):
 
 
 @exercise("08.ibvs_velocity", "ibvs_velocity(s, s_star, L, lam): the IBVS camera twist")
-def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
+def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool | None = None):
     """Check ``ibvs_velocity_student(s, s_star, L, lam) -> (6,)`` against C&H 2006 eq. (4)."""
     mistakes = [
         Mistake(
@@ -155,6 +157,7 @@ def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-8),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -168,7 +171,7 @@ def adaptive_gain_reference(e, l0, linf, slope):
 @exercise(
     "08.adaptive_gain", "adaptive_gain(e, l0, linf, slope): a gain high near the goal, low far away"
 )
-def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
+def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool | None = None):
     """Check ``adaptive_gain_student(e, l0, linf, slope) -> float`` against
     :class:`labkit.servo.AdaptiveGain`."""
     rng = np.random.default_rng(SEED + 2)
@@ -214,4 +217,5 @@ def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-10, rtol=1e-10),
         raise_on_fail=raise_on_fail,
+        forbidden=[("servo.AdaptiveGain", AdaptiveGain)],
     )

@@ -19,7 +19,7 @@ def depth_from_pixels_reference(u_left, u_right, f, baseline):
 
 
 @exercise("07.depth_from_pixels", "depth_from_pixels(u_left, u_right, f, baseline): Z = f b / d")
-def check_depth_from_pixels(depth_student, raise_on_fail: bool = True):
+def check_depth_from_pixels(depth_student, raise_on_fail: bool | None = None):
     """Check ``depth_student(u_left, u_right, f, baseline) -> Z`` (metres) on a rectified pair."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -75,7 +75,7 @@ def depth_error_reference(Z, f, baseline, disparity_error):
 
 
 @exercise("07.depth_error", "depth_error(Z, f, baseline, dd): the depth error of a disparity error")
-def check_depth_error(depth_error_student, raise_on_fail: bool = True):
+def check_depth_error(depth_error_student, raise_on_fail: bool | None = None):
     """Check ``depth_error_student(Z, f, baseline, dd) -> dZ`` (metres)."""
     rng = np.random.default_rng(SEED + 1)
     cases = []
@@ -119,4 +119,5 @@ def check_depth_error(depth_error_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-12, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=[("lv.depth_error", depth_error)],
     )

@@ -14,7 +14,7 @@ SEED = 0
 
 
 @exercise("00.compose", "compose(T_AB, T_BC): the pose of C in A")
-def check_compose(compose_student, raise_on_fail: bool = True):
+def check_compose(compose_student, raise_on_fail: bool | None = None):
     """Check ``compose_student(T_AB, T_BC) -> T_AC`` on seeded rigid transforms."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -52,11 +52,12 @@ def check_compose(compose_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
 @exercise("00.tool_point", "tool_point_at_zero(d1, d2, d3, d4, d5): where the tool is at q = 0")
-def check_tool_point_at_zero(student, raise_on_fail: bool = True):
+def check_tool_point_at_zero(student, raise_on_fail: bool | None = None):
     """Check ``student(d1, d2, d3, d4, d5) -> (x, y, z)``, the tool point of eq. (7) at q = 0."""
     rng = np.random.default_rng(SEED + 1)
     d = SEED_ARM

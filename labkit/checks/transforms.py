@@ -12,6 +12,13 @@ __all__ = ["check_rot_z", "check_inverse_pose", "check_rotation_angle"]
 N_CASES = 24
 SEED = 1
 
+#: What inverse_pose must do without: a general matrix inverse (and the kit's own answer).
+_INVERSES = [
+    ("np.linalg.inv", np.linalg.inv),
+    ("np.linalg.pinv", np.linalg.pinv),
+    ("kin.inverse_transform", inverse_transform),
+]
+
 
 def _angles(seed: int = SEED, n: int = N_CASES) -> list[float]:
     rng = np.random.default_rng(seed)
@@ -20,7 +27,7 @@ def _angles(seed: int = SEED, n: int = N_CASES) -> list[float]:
 
 
 @exercise("01.rot_z", "rot_z(theta): the homogeneous rotation T(z, theta) of eq. (1)")
-def check_rot_z(rot_z_student, raise_on_fail: bool = True):
+def check_rot_z(rot_z_student, raise_on_fail: bool | None = None):
     """Check ``rot_z_student(theta) -> (4, 4)`` against :func:`labkit.kinematics.rot_z`."""
     cases = [Case((float(t),), f"theta = {t:.4f} rad") for t in _angles()]
     mistakes = [
@@ -69,7 +76,16 @@ def check_rot_z(rot_z_student, raise_on_fail: bool = True):
             ),
         ),
     ]
-    return run_check("01.rot_z", rot_z_student, cases, rot_z, mistakes, raise_on_fail=raise_on_fail)
+    return run_check(
+        "01.rot_z",
+        rot_z_student,
+        cases,
+        rot_z,
+        mistakes,
+        raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("kin.rot_z", rot_z)],
+    )
 
 
 def _poses(seed: int = SEED, n: int = N_CASES) -> list[np.ndarray]:
@@ -97,7 +113,7 @@ def _inverse_with(R_of, p_of):
 @exercise(
     "01.inverse_pose", "inverse_pose(T): the inverse of a rigid transform without np.linalg.inv"
 )
-def check_inverse_pose(inverse_pose_student, raise_on_fail: bool = True):
+def check_inverse_pose(inverse_pose_student, raise_on_fail: bool | None = None):
     """Check ``inverse_pose_student(T) -> (4, 4)`` against
     :func:`labkit.kinematics.inverse_transform`."""
     cases = [
@@ -139,6 +155,8 @@ def check_inverse_pose(inverse_pose_student, raise_on_fail: bool = True):
         inverse_transform,
         mistakes,
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=_INVERSES,
     )
 
 
@@ -157,7 +175,7 @@ def _angle_reference(R) -> float:
 
 
 @exercise("01.rotation_angle", "rotation_angle(R): the angle of a rotation matrix, in [0, pi]")
-def check_rotation_angle(rotation_angle_student, raise_on_fail: bool = True):
+def check_rotation_angle(rotation_angle_student, raise_on_fail: bool | None = None):
     """Check ``rotation_angle_student(R) -> float`` (radians in [0, pi]) from the trace of R."""
     rng = np.random.default_rng(SEED + 1)
     Rs = [np.eye(3), rot_z(np.pi)[:3, :3], rot_x(1e-9)[:3, :3]]

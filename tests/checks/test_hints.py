@@ -672,16 +672,8 @@ def _captured_checks(monkeypatch):
 
     captured = {}
 
-    def capture(
-        exercise_id,
-        student,
-        cases,
-        reference,
-        mistakes=(),
-        compare=None,
-        raise_on_fail=True,
-        postprocess=None,
-    ):
+    def capture(exercise_id, student, cases, reference, mistakes=(), compare=None, **kw):
+        postprocess = kw.get("postprocess")
         captured[exercise_id] = (cases, reference, mistakes, compare, postprocess)
         return _core.run_check(
             exercise_id, student, cases[:1], reference, (), compare, False, postprocess
@@ -705,9 +697,10 @@ def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
     for eid, (cases, reference, mistakes, compare, postprocess) in captured.items():
         for m in mistakes:
             if m.predict is not None:
-                res = run_check(
-                    eid, m.predict, cases, reference, mistakes, compare, False, postprocess
-                )
+                def student(*args, predict=m.predict):  # a student's function, not the kit's
+                    return predict(*args)
+
+                res = run_check(eid, student, cases, reference, mistakes, compare, False, postprocess)
                 if res.hint != m.hint:
                     shadowed.append((eid, m.hint[:60], res.hint and res.hint[:60]))
     assert not shadowed, shadowed
