@@ -189,7 +189,22 @@ def _relations(reference) -> list[Mistake]:
             raise ValueError("no order to tell apart")
         return e[::-1]
 
+    def floored(*args):
+        e = np.asarray(reference(*args), float)
+        if np.allclose(e, np.round(e)):
+            raise ValueError("an integer answer: flooring changes nothing")
+        return np.floor(e)
+
     out = [
+        Mistake(
+            "every wrong answer is the right one rounded down: `//` is floor division, "
+            "use `/` (true division)",
+            predict=floored,
+        ),
+        Mistake(
+            "your answer is one more than the expected index: off by one -- Python counts from 0",
+            predict=lambda *a: np.asarray(reference(*a)) + 1,
+        ),
         Mistake(
             "every wrong answer is the transpose of the expected one: rows and columns swapped "
             "(or R where R^T belongs)",
@@ -204,6 +219,39 @@ def _relations(reference) -> list[Mistake]:
     for k, hint in _FACTORS:
         out.append(Mistake(hint, predict=lambda *a, k=k: k * np.asarray(reference(*a), float)))
     return out
+
+
+def _sign_flips(failures, passes, compare) -> str | None:
+    """A hint when the same elements have the wrong sign on every failing case (a sign typo),
+    and flipping them agrees with every passing case too."""
+    mask = None
+    for _, got, expected in failures:
+        g, e = _as_answer(got), _as_answer(expected)
+        if (
+            g is None
+            or e is None
+            or g.shape != e.shape
+            or g.ndim == 0
+            or not np.all(np.isfinite(g))
+        ):
+            return None
+        flipped = np.isclose(g, -e, atol=1e-9, rtol=1e-7) & ~np.isclose(g, e, atol=1e-9, rtol=1e-7)
+        if mask is not None and mask.shape != flipped.shape:
+            return None
+        mask = flipped if mask is None else mask & flipped
+    if mask is None or not mask.any():
+        return None
+    for _, got, expected in failures + passes:
+        e = np.asarray(_as_answer(expected), float)
+        if not compare(got, np.where(mask, -e, e)):
+            return None
+    where = ", ".join(
+        str([int(k) for k in i]) if len(i) > 1 else str(int(i[0])) for i in np.argwhere(mask)
+    )
+    return (
+        f"the sign of element {where} is flipped (in every case you got wrong), the rest is "
+        "right: a sign typo there?"
+    )
 
 
 @dataclass
@@ -465,6 +513,8 @@ def _reachable(fn, depth: int = FORBIDDEN_SEARCH_DEPTH) -> list:
         g = getattr(f, "__globals__", {})
         level = [g[n] for n in names if n in g]
         level += [getattr(builtins, n) for n in names if n not in g and hasattr(builtins, n)]
+        # a module imported inside the function is a local name, but it is in sys.modules
+        level += [sys.modules[n] for n in names if n not in g and n in sys.modules]
         for cell in getattr(f, "__closure__", None) or ():
             try:
                 level.append(cell.cell_contents)
@@ -686,6 +736,8 @@ def run_check(
         if all(verdicts) and max(verdicts) == 2:
             res.hint = m.hint
             break
+    if res.hint is None:
+        res.hint = _sign_flips(failures, passes, compare)
     res.message = f"{len(failures)} of {len(cases)} cases wrong; " + describe_difference(
         got, expected
     )

@@ -69,6 +69,10 @@ def check_project(project_student, raise_on_fail: bool | None = None):
             predict=lambda P, K, T: _project_with(P, K, T, wrong_frame=True),
         ),
         Mistake(
+            "P_C = R^T (P_B - t): you rotated with R, not its transpose R^T",
+            predict=lambda P, K, T: (lambda h: h[:2] / h[2])(K @ (T[:3, :3] @ (P - T[:3, 3]))),
+        ),
+        Mistake(
             "you forgot to divide by the depth Z: (u, v) = (x / z, y / z) of K P_C",
             predict=lambda P, K, T: _project_with(P, K, T, no_divide=True),
         ),
@@ -131,6 +135,12 @@ def check_table_point(table_point_student, raise_on_fail: bool | None = None):
             "you forgot to rotate the ray into the base frame: "
             "d_B = R_BC d_C before intersecting with z_B = z",
             predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, rotate=False),
+        ),
+        Mistake(
+            "the ray turns into the base frame with R_BC itself: you used its transpose R^T",
+            predict=lambda uv, K, T, z: _ray_plane(
+                uv, K, np.block([[T[:3, :3].T, T[:3, 3:]], [T[3:]]]), z
+            ),
         ),
         Mistake(
             "the ray through a pixel is K^-1 (u, v, 1): you used (u, v, 1) without K^-1",

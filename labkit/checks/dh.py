@@ -59,13 +59,9 @@ def check_link_transform(link_transform_student, raise_on_fail: bool | None = No
             predict=lambda a, al, d, th: link_transform_modified(a, th, d, al),
         ),
         Mistake(
-            "the order is Rx(alpha) Dx(a) Rz(theta) Dz(d): you translated along z before rotating "
-            "about z, or along x before rotating about x -- "
-            "check the translation column of eq. (2): (a, -s(alpha) d, c(alpha) d)",
-            test=lambda g, e, a, al, d, th: (
-                np.shape(g) == (4, 4)
-                and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3])
-                and not np.allclose(np.asarray(g, float)[:3, 3], e[:3, 3])
+            "the angles are in radians already: do not convert alpha and theta with np.radians",
+            predict=lambda a, al, d, th: link_transform_modified(
+                a, np.radians(al), d, np.radians(th)
             ),
         ),
     ]
@@ -123,6 +119,24 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool | None = None):
             predict=_fk_with([rows[0], rows[1], rows[2], no_offsets[3], rows[4], rows[5]]),
         ),
         Mistake(
+            "the offsets of pi belong to joints 4 and 5, i.e. q[3] and q[4] (Python counts from "
+            "0): yours are one joint early",
+            predict=_fk_with(
+                [
+                    rows[0],
+                    rows[1],
+                    (*rows[2][:3], np.pi),
+                    (*rows[3][:3], np.pi),
+                    no_offsets[4],
+                    rows[5],
+                ]
+            ),
+        ),
+        Mistake(
+            "q is in radians already: do not convert it with np.radians",
+            predict=lambda q: SEED_ARM.fk(np.radians(q)),
+        ),
+        Mistake(
             "this is T_07, the tool pose of eq. (7): T_06 (eq. 5) stops at the flange, without 6T7",
             predict=_fk_with(rows, tool=True),
         ),
@@ -136,8 +150,8 @@ def check_fk_seed_arm(fk_student, raise_on_fail: bool | None = None):
             predict=std,
         ),
         Mistake(
-            "the rotation is right but the position is not: check d4 = 0.30 m along z of 3T4 "
-            "(eq. 3: element (2, 4) is -d4) and the link lengths a = (0, d1, d2, d3, 0, 0)",
+            "the rotation block is right in every case you got wrong, the position column is not: "
+            "check the lengths of each link (a and d of the DH table)",
             test=lambda g, e, q: (
                 np.shape(g) == (4, 4)
                 and np.allclose(np.asarray(g, float)[:3, :3], e[:3, :3], atol=1e-9)

@@ -36,11 +36,12 @@ def check_wilson(wilson_student, raise_on_fail: bool | None = None):
     def ref(k, n):
         return np.array(wilson_interval(k, n))
 
-    def wilson_with(k, n, z=Z_95, quarter=True, denom=True):
-        p = k / n
-        d = 1 + z * z / n if denom else 1.0
-        c = (p + z * z / (2 * n)) / d
-        h = z * math.sqrt(p * (1 - p) / n + (z * z / (4 * n * n) if quarter else 0.0)) / d
+    def wilson_with(k, n, z=Z_95, quarter=True, denom=True, zz=None, p=None, half_n=None):
+        zz = z * z if zz is None else zz
+        p = k / n if p is None else p
+        d = 1 + zz / n if denom else 1.0
+        c = (p + (zz / (2 * n) if half_n is None else half_n)) / d
+        h = z * math.sqrt(p * (1 - p) / n + (zz / (4 * n * n) if quarter else 0.0)) / d
         return np.array([c - h, c + h])
 
     mistakes = [
@@ -57,6 +58,19 @@ def check_wilson(wilson_student, raise_on_fail: bool | None = None):
         Mistake(
             "both the centre and the half-width are divided by 1 + z^2/n: you left that out",
             predict=lambda k, n: wilson_with(k, n, denom=False),
+        ),
+        Mistake(
+            "Wilson's formula has z^2 where you wrote z: centre (p + z^2/(2n)) / (1 + z^2/n), "
+            "and z^2/(4n^2) inside the square root",
+            predict=lambda k, n: wilson_with(k, n, zz=Z_95),
+        ),
+        Mistake(
+            "k // n is floor division (0 whenever k < n): use k / n",
+            predict=lambda k, n: wilson_with(k, n, p=float(k // n)),
+        ),
+        Mistake(
+            "operator precedence: `z**2 / 2 * n` multiplies by n; write z**2 / (2 * n)",
+            predict=lambda k, n: wilson_with(k, n, half_n=Z_95**2 / 2 * n),
         ),
         Mistake(
             "a 95% interval uses z = 1.96 (two-sided); 1.645 gives a 90% interval",
@@ -124,6 +138,12 @@ def check_table2(table2_student, raise_on_fail: bool | None = None):
         Mistake(
             "give the success rate as a fraction (0.945), not a percentage (94.5)",
             predict=lambda recs: ref(recs) * np.array([1.0, 100.0, 1.0]),
+        ),
+        Mistake(
+            "len(ok) // len(records) is floor division (0 unless every trial succeeded): use /",
+            predict=lambda recs: np.array(
+                [ref(recs)[0], int(ref(recs)[0]) // len(recs), ref(recs)[2]]
+            ),
         ),
         Mistake(
             "'completed' counts the successful trials, not all of them",

@@ -157,6 +157,13 @@ def check_theta3(theta3_student, raise_on_fail: bool | None = None):
             "k = [a^2 + b^2 - d2^2 - d3^2 - d4^2] / (2 rho): you forgot the factor 2",
             predict=lambda p, t, arm: _theta3_with(p, t, arm, two=1.0),
         ),
+        Mistake(
+            "operator precedence: `... / 2 * rho` divides by 2 and then multiplies by rho; "
+            "write k = (...) / (2 * rho)",
+            predict=lambda p, t, arm: _theta3_with(
+                p, t, arm, two=2.0 / (arm.d2 * math.hypot(arm.d3, arm.d4)) ** 2
+            ),
+        ),
     ]
     return run_check(
         "03.theta3",
@@ -208,6 +215,13 @@ def check_wrist_flip(wrist_flip_student, raise_on_fail: bool | None = None):
         Mistake(
             "theta4 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)",
             predict=_flip_with(0, -1, 1),
+        ),
+        Mistake(
+            "off by one: theta4, theta5, theta6 are q[3], q[4], q[5] (Python counts from 0); "
+            "you changed q[2], q[3], q[4]",
+            predict=lambda q: (
+                np.asarray(q, float) + np.array([0, 0, math.pi, -2 * q[3], math.pi, 0])
+            ),
         ),
         Mistake(
             "the joints are in radians: the 180 deg of eq. (25) is pi",

@@ -161,6 +161,11 @@ def check_orientation(orientation_student, raise_on_fail: bool | None = None):
             predict=lambda f: math.pi / 2 - orientation_reference(f),
         ),
         Mistake(
+            "this is the short axis: the long axis is at right angles to it (the eigenvector "
+            "of the larger eigenvalue, or 0.5 atan2(2 mu11, mu20 - mu02))",
+            predict=lambda f: orientation_reference(f) + math.pi / 2,
+        ),
+        Mistake(
             "the sign of mu11 is flipped (image y points down: the angle runs from +x towards +y)",
             predict=lambda f: -orientation_reference(f),
         ),

@@ -92,6 +92,17 @@ def check_central_difference(central_difference_student, raise_on_fail: bool | N
             predict=lambda f, x, h: _diff(f, x, h, "backward"),
         ),
         Mistake(
+            "you moved every input at once (x + h): column j perturbs input j only, "
+            "x + h e_j with e_j the j-th unit vector",
+            predict=lambda f, x, h: np.column_stack(
+                [_diff(lambda t: f(x + t[0]), np.zeros(1), h)[:, 0]] * np.size(x)
+            ),
+        ),
+        Mistake(
+            "operator precedence: `/ 2 * h` divides by 2 and then multiplies by h; write / (2 * h)",
+            predict=lambda f, x, h: central_difference_reference(f, x, h) * h * h,
+        ),
+        Mistake(
             "the central difference divides by 2 h: the two points are 2 h apart",
             predict=lambda f, x, h: _diff(f, x, h, "no2"),
         ),
@@ -145,6 +156,10 @@ def check_dls_step(dls_step_student, raise_on_fail: bool | None = None):
             "this is the gradient (Jacobian-transpose) step J^T e: "
             "DLS also inverts J J^T + lam^2 I",
             predict=lambda J, e, lam: J.T @ e,
+        ),
+        Mistake(
+            "you left out the J^T in front: dq = J^T (J J^T + lam^2 I)^-1 e",
+            predict=lambda J, e, lam: np.linalg.solve(J @ J.T + lam**2 * np.eye(J.shape[0]), e),
         ),
         Mistake(
             "the damping goes on the diagonal: add lam^2 * np.eye(...), not lam^2 to every element",

@@ -91,6 +91,10 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool | None = None):
             ),
         ),
         Mistake(
+            "yaw is in radians already: do not convert it with np.radians",
+            predict=lambda p, yaw: grasp_pose_reference(p, np.radians(yaw)),
+        ),
+        Mistake(
             "the rotation is right but the position is missing: put (x, y, z) in the last column",
             predict=lambda p, yaw: grasp_pose_reference(np.zeros(3), yaw),
         ),
@@ -184,6 +188,12 @@ def check_quickest_branch(quickest_branch_student, raise_on_fail: bool | None = 
             "the sum of squares can pick "
             "the branch that reaches over the robot's back",
             predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "squares"))),
+        ),
+        Mistake(
+            "argmax picks the slowest branch: the quickest is the argmin of the move time",
+            predict=lambda qs, ok, q, v: int(
+                np.argmax(np.where(np.isfinite(c := _cost(qs, ok, q, v)), c, -np.inf))
+            ),
         ),
         Mistake(
             "each joint has its own speed limit: "

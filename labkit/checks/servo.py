@@ -78,6 +78,11 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool | N
             predict=lambda x, y, Z: _L_with(x, y, Z, swap_rot=True),
         ),
         Mistake(
+            "x and y are swapped: row 1 is the x coordinate's (-1/Z, 0, x/Z, x y, -(1 + x^2), y), "
+            "row 2 the y coordinate's",
+            predict=lambda x, y, Z: interaction_matrix_reference(y, x, Z),
+        ),
+        Mistake(
             "the rotational block has the wrong sign: turning the camera about its y axis (+wy) "
             "moves the image to the left, dx/dwy = -(1 + x^2)",
             predict=lambda x, y, Z: _L_with(x, y, Z, rot_sign=-1.0),
@@ -129,8 +134,8 @@ def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool | None = None
     """Check ``ibvs_velocity_student(s, s_star, L, lam) -> (6,)`` against C&H 2006 eq. (4)."""
     mistakes = [
         Mistake(
-            "the error is e = s - s* (where the features are minus where they should be): "
-            "with e = s* - s the camera runs away from the goal",
+            "your velocity has the opposite sign: v = -lam L^+ (s - s*); check both the minus in "
+            "front of lam and the order of the error, e = s - s* (now minus goal)",
             predict=lambda s, ss, L, lam: -ibvs_velocity_reference(s, ss, L, lam),
         ),
         Mistake(
@@ -202,6 +207,15 @@ def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool | None = None
             "the factor in front of the exponential is (l0 - linf), not l0: "
             "at e = 0 the gain must be l0",
             predict=lambda e, l0, li, k: l0 * np.exp(-k * e / (l0 - li)) + li,
+        ),
+        Mistake(
+            "l0 and linf are swapped: the gain is l0 at e = 0 and tends to linf far away",
+            predict=lambda e, l0, li, k: (li - l0) * np.exp(-k * e / (li - l0)) + l0,
+        ),
+        Mistake(
+            "operator precedence: `-slope * e / l0 - linf` subtracts linf from the exponent; "
+            "write -slope * e / (l0 - linf)",
+            predict=lambda e, l0, li, k: (l0 - li) * np.exp(-k * e / l0 - li) + li,
         ),
         Mistake(
             "the exponent must be negative, exp(-slope e / (l0 - linf)): "

@@ -40,6 +40,11 @@ def check_depth_from_pixels(depth_student, raise_on_fail: bool | None = None):
             predict=lambda uL, uR, f, b: depth_from_pixels_reference(uR, uL, f, b),
         ),
         Mistake(
+            "operator precedence: `f * baseline / u_left - u_right` divides by u_left only; "
+            "write f * baseline / (u_left - u_right)",
+            predict=lambda uL, uR, f, b: f * b / uL - uR,
+        ),
+        Mistake(
             "Z = f b / d: you computed d / (f b)", predict=lambda uL, uR, f, b: (uL - uR) / (f * b)
         ),
         Mistake(

@@ -197,6 +197,16 @@ def check_rotation_angle(rotation_angle_student, raise_on_fail: bool | None = No
             predict=lambda R: np.arccos(np.clip(np.trace(R) / 2.0, -1, 1)),
         ),
         Mistake(
+            "operator precedence: `np.trace(R) - 1 / 2` is trace(R) - 0.5 (division first); "
+            "write (np.trace(R) - 1) / 2",
+            predict=lambda R: np.arccos(np.clip(np.trace(R) - 0.5, -1, 1)),
+        ),
+        Mistake(
+            "operator precedence: `np.trace(R) - 1 / 2` is trace(R) - 0.5 (division first); "
+            "write (np.trace(R) - 1) / 2",
+            predict=lambda R: np.arccos(np.trace(R) - 0.5),
+        ),
+        Mistake(
             "theta = arccos((trace(R) - 1) / 2): you forgot to divide by 2",
             predict=lambda R: np.arccos(np.clip(np.trace(R) - 1.0, -1, 1)),
         ),

@@ -563,7 +563,7 @@ WRONG = [
         lx_rotation_swapped,
         "x and y are swapped in the rotational block",
     ),
-    ("check_ibvs_velocity", ibvs_error_reversed, "the error is e = s - s*"),
+    ("check_ibvs_velocity", ibvs_error_reversed, "opposite sign"),
     ("check_ibvs_velocity", ibvs_transpose, "IBVS uses the pseudo-inverse"),
     ("check_ibvs_velocity", ibvs_stacked_by_coordinate, "stacked point by point"),
     ("check_adaptive_gain", gain_no_floor, "you left out the floor lambda_inf"),
@@ -697,10 +697,13 @@ def test_every_predicted_mistake_gets_its_own_hint(monkeypatch):
     for eid, (cases, reference, mistakes, compare, postprocess) in captured.items():
         for m in mistakes:
             if m.predict is not None:
+
                 def student(*args, predict=m.predict):  # a student's function, not the kit's
                     return predict(*args)
 
-                res = run_check(eid, student, cases, reference, mistakes, compare, False, postprocess)
+                res = run_check(
+                    eid, student, cases, reference, mistakes, compare, False, postprocess
+                )
                 if res.hint != m.hint:
                     shadowed.append((eid, m.hint[:60], res.hint and res.hint[:60]))
     assert not shadowed, shadowed
