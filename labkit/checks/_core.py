@@ -484,15 +484,19 @@ def _code_names(code: types.CodeType) -> set[str]:
     return names
 
 
-def _is_student_function(obj) -> bool:
-    mod = getattr(obj, "__module__", "") or ""
-    return isinstance(obj, types.FunctionType) and mod.split(".")[0] not in (
-        "labkit",
-        "numpy",
-        "scipy",
-        "cv2",
-        "math",
+#: The kit's own source directory: a function whose code lives here is not the student's.
+_KIT_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _in_library(filename: str) -> bool:
+    path = os.path.abspath(filename)
+    return (
+        path.startswith(_KIT_DIR + os.sep) or "site-packages" in path or path.startswith(sys.prefix)
     )
+
+
+def _is_student_function(obj) -> bool:
+    return isinstance(obj, types.FunctionType) and not _in_library(obj.__code__.co_filename)
 
 
 def _reachable(fn, depth: int = FORBIDDEN_SEARCH_DEPTH) -> list:
@@ -551,20 +555,19 @@ def _forbidden_uses(student, forbidden) -> list[str]:
 
 
 def _kit_function(student) -> bool:
-    mod = getattr(student, "__module__", "") or ""
+    """Whether ``student`` is one of the kit's functions (its code is in labkit/)."""
     func = getattr(student, "__func__", student)
-    mod = getattr(func, "__module__", mod) or ""
-    return mod.split(".")[0] == "labkit"
+    func = getattr(func, "py_func", func)  # a numba dispatcher
+    code = getattr(func, "__code__", None)
+    if code is not None:
+        return os.path.abspath(code.co_filename).startswith(_KIT_DIR + os.sep)
+    return (getattr(func, "__module__", "") or "").split(".")[0] == "labkit"
 
 
 def _student_frame(exc: BaseException, fn) -> str:
     """Where in the student's code ``exc`` was raised: 'line 3 of theta1: return a / b'."""
     name = getattr(fn, "__name__", "your function")
-    frames = [
-        fr
-        for fr in traceback.extract_tb(exc.__traceback__)
-        if "site-packages" not in fr.filename and os.sep + "labkit" + os.sep not in fr.filename
-    ]
+    frames = [fr for fr in traceback.extract_tb(exc.__traceback__) if not _in_library(fr.filename)]
     if not frames:
         return f"in {name}"
     fr = frames[-1]
