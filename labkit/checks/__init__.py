@@ -4,9 +4,11 @@ Each ``check_<name>(student_function)`` runs the student's function on many seed
 against the kit's reference. When it is wrong it says what is wrong in a student's terms --
 "theta3 is on the other sign branch", "this is standard DH: the modified convention rotates
 about x first" -- by testing the answer against a list of typical mistakes, and otherwise
-shows the first failing case. A check returns a :class:`CheckResult` and raises
-:class:`ExerciseFailed` (an ``AssertionError``) unless every case passes; pass
-``raise_on_fail=False`` to only get the result.
+shows the first failing case. A check returns a :class:`CheckResult`. In Jupyter (or IPython)
+it shows the result as a short box -- verdict, case, expected, what came back, hint; HTML, with a
+plain-text form for terminals -- and does not raise, so "Run All" goes on past an exercise that
+is not done yet; in a plain script a failed check raises :class:`ExerciseFailed` (an
+``AssertionError``). Pass ``raise_on_fail=False`` to only get the result (the grader does).
 
 Each result is also written as one JSON line to the file named by ``$LABKIT_CHECK_RESULTS``
 when it is set; ``labkit grade`` uses that to score a notebook.

@@ -209,3 +209,33 @@ def test_grade_a_generated_exercise_notebook():
     assert not rep.timed_out
     assert [e["status"] for e in rep.exercises] == ["not attempted", "not attempted"]
     assert rep.score == 0 and rep.max_score == 2
+
+
+def test_banner_says_what_to_edit_without_contradiction():
+    nb = nbformat.read(ROOT / "exercises" / SOURCES[0].name, as_version=4)
+    banner = nb.cells[1].source
+    assert "raise NotImplementedError" in banner and "do not edit" not in banner
+
+
+@pytest.mark.slow
+def test_run_all_with_nothing_solved_runs_every_cell(tmp_path, monkeypatch):
+    """Run All on an unsolved exercise notebook runs every cell: each check shows its box
+    (HTML and text, no error output, no traceback) and records "not attempted"."""
+    from nbclient import NotebookClient
+
+    results = tmp_path / "results.jsonl"
+    monkeypatch.setenv(checks.RESULTS_ENV, str(results))
+    nb = nbformat.read(ROOT / "exercises" / "01_rotations_and_transforms.ipynb", as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3", allow_errors=False).execute()
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(c.execution_count for c in code)
+    boxes = [
+        o
+        for c in code
+        for o in c.outputs
+        if "NOT ATTEMPTED" in o.get("data", {}).get("text/plain", "")
+    ]
+    assert len(boxes) == 3 and all("text/html" in o["data"] for o in boxes)
+    assert all(o["output_type"] != "error" for c in code for o in c.outputs)
+    status = [json.loads(line)["status"] for line in results.read_text().splitlines()]
+    assert status == ["not attempted"] * 3
