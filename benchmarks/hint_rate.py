@@ -26,7 +26,7 @@ def outcome(typical, result) -> str:
         return "missed"
     text = " ".join([result.message, *result.problems, result.hint or ""])
     if result.hint and not any(n in result.hint for n in typical.names):
-        return "wrong" if not any(n in text for n in typical.names) else "named"
+        return "wrong"
     return "named" if any(n in text for n in typical.names) else "unnamed"
 
 
@@ -63,6 +63,13 @@ def main(argv=None) -> int:
         f"\n{n} typical mistakes: caught {caught} ({100 * caught / n:.0f}%), "
         f"named {tot['named']} ({100 * tot['named'] / n:.0f}%), "
         f"wrongly named {tot['wrong']}, caught but not named {tot['unnamed']}"
+    )
+    from tests.checks.typical_mistakes import BATCH_2_START
+
+    late = [o for *_, o in rows[BATCH_2_START:]]
+    print(
+        f"of which {len(late)} written after the kit's tables were extended for the others: "
+        f"named {late.count('named')}, wrongly named {late.count('wrong')}"
     )
     if args.list:
         for t, res, o in rows:

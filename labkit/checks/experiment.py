@@ -136,6 +136,16 @@ def check_table2(table2_student, raise_on_fail: bool | None = None):
             ),
         ),
         Mistake(
+            "the mean is of move_to_target_s (the move to the target), not target_to_station_s",
+            predict=lambda recs: np.array(
+                [
+                    ref(recs)[0],
+                    ref(recs)[1],
+                    float(np.mean([r["target_to_station_s"] for r in recs if r["success"]])),
+                ]
+            ),
+        ),
+        Mistake(
             "give the success rate as a fraction (0.945), not a percentage (94.5)",
             predict=lambda recs: ref(recs) * np.array([1.0, 100.0, 1.0]),
         ),

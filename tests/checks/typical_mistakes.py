@@ -532,7 +532,7 @@ def centroid_floor(f):
     return (xs * f).sum() // f.sum(), (ys * f).sum() // f.sum()
 
 
-@typical("check_centroid", "in place", "in place")
+@typical("check_centroid", "in place", "in place", "each pixel's mass")  # and binarised
 def centroid_binarise_in_place(f):
     f[f > 0] = 1
     ys, xs = np.indices(f.shape)
@@ -950,3 +950,205 @@ def table2_pops(records):
 def table2_no_return(records):
     ok = [r for r in records if r["success"]]
     summary = (len(ok), len(ok) / len(records))  # noqa: F841
+
+
+# -- a second batch, written after the kit's tables were extended for the first -----------------
+# (measured before any change to the kit: 32 of 33 named, none wrongly; the unnamed one, the
+# mean of Table 2's other leg, was then added to the kit's table; hint_rate.py prints the batch)
+BATCH_2_START = len(MISTAKES)
+
+
+@typical("check_compose", "transposed rotation", "transpose")
+def compose_transposed(T_AB, T_BC):
+    return (T_AB @ T_BC).T
+
+
+@typical("check_compose", "wrong frames", "inverted")
+def compose_inverse_second(T_AB, T_BC):
+    return T_AB @ np.linalg.inv(T_BC)
+
+
+@typical("check_tool_point_at_zero", "missing term", "d3")
+def tool_no_elbow_offset(d1, d2, d3, d4, d5):
+    return np.array([d1 + d2, 0.0, -d4 - d5])
+
+
+@typical("check_rot_z", "swapped cos and sin", "cos and sin are swapped")
+def rot_z_sin_cos(theta):
+    return _rz(np.sin(theta), np.cos(theta))
+
+
+@typical("check_rot_z", "wrong axis", "rotation about x")
+def rot_z_is_rot_x(theta):
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+@typical("check_inverse_pose", "sign slip", "negated p", "only negated")
+def inverse_negate_p_only(T):
+    out = np.array(T, float)
+    out[:3, 3] = -T[:3, 3]
+    return out
+
+
+@typical("check_rotation_angle", "missing factor", "divide by 2")
+def angle_no_half_(R):
+    return np.arccos(np.clip(np.trace(R) - 1, -1, 1))
+
+
+@typical("check_link_transform", "sign slip", "sign of sin(alpha)", "sign of element")
+def link_alpha_negated(a, alpha, d, theta):
+    return _link(a, -alpha, d, theta)
+
+
+@typical("check_fk_seed_arm", "one offset", "joint 5", "joint 4")
+def fk_only_joint4_offset(q):
+    return _fk(q, offsets=(0, 0, 0, np.pi, 0, 0))
+
+
+@typical("check_theta1", "only one value", "branch missing")
+def theta1_scalar(px, py):
+    return np.arctan2(py, px)
+
+
+@typical("check_theta3", "missing factor", "factor 2")
+def theta3_no_two_(p, theta1, arm):
+    return _th3(p, theta1, arm, two=1.0)
+
+
+@typical("check_wrist_flip", "missing term", "theta4 also turns")
+def flip_not_theta4(q):
+    q = np.array(q, float)
+    q[4] = -q[4]
+    q[5] += np.pi
+    return q
+
+
+@typical("check_wrist_flip", "all joints", "theta1, theta2 and theta3 stay")
+def flip_everything(q):
+    q = np.array(q, float)
+    q[:3] += np.pi
+    q[3] += np.pi
+    q[4] = -q[4]
+    q[5] += np.pi
+    return q
+
+
+@typical("check_central_difference", "backward difference", "backward difference")
+def cd_backward(f, x, h):
+    x = np.asarray(x, float)
+    return np.column_stack(
+        [(np.asarray(f(x)) - np.asarray(f(x - h * e))) / h for e in np.eye(x.size)]
+    )
+
+
+@typical("check_central_difference", "missing factor", "2 h")
+def cd_over_h(f, x, h):
+    x = np.asarray(x, float)
+    return np.column_stack(
+        [(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / h for e in np.eye(x.size)]
+    )
+
+
+@typical("check_dls_step", "gradient step", "gradient")
+def dls_transpose_only(J, e, lam):
+    return J.T @ e
+
+
+@typical("check_centroid", "divides by the image size", "M00", "number of pixels")
+def centroid_mean_over_image(f):
+    f = np.asarray(f, float)
+    ys, xs = np.indices(f.shape)
+    return (xs * f).mean(), (ys * f).mean()
+
+
+@typical("check_orientation", "raw moments", "raw instead of central")
+def orientation_raw_(f):
+    f = np.asarray(f, float)
+    ys, xs = np.indices(f.shape)
+    return 0.5 * np.arctan2(2 * (xs * ys * f).sum(), (xs**2 * f).sum() - (ys**2 * f).sum())
+
+
+@typical("check_orientation", "swapped axes", "x and y swapped", "y axis")
+def orientation_from_y(f):
+    a, b, c = _mu(f)
+    return 0.5 * np.arctan2(2 * b, c - a)
+
+
+@typical("check_project", "homogeneous", "homogeneous")
+def project_three(P_B, K, T_BC):
+    return K @ (T_BC[:3, :3].T @ (P_B - T_BC[:3, 3]))
+
+
+@typical("check_table_point", "swapped u, v", "u and v are swapped")
+def table_vu(uv, K, T_BC, z):
+    return _ray(uv[::-1], K, T_BC, z)
+
+
+@typical("check_depth_from_pixels", "divides by f", "divided by f")
+def depth_over_f(u_left, u_right, f, baseline):
+    return baseline / (f * (u_left - u_right))
+
+
+@typical("check_depth_error", "forgot dd", "disparity error")
+def dz_no_dd(Z, f, baseline, dd):
+    return Z**2 / (f * baseline)
+
+
+@typical("check_interaction_matrix", "rotation sign", "rotational block has the wrong sign")
+def L_rotation_sign(x, y, Z):
+    return _Lx(x, y, Z, r=-1.0)
+
+
+@typical("check_ibvs_velocity", "no gain", "gain")
+def ibvs_no_lam(s, s_star, L, lam):
+    return -np.linalg.pinv(L) @ (s - s_star).reshape(-1)
+
+
+@typical("check_adaptive_gain", "prefactor", "not l0")
+def gain_l0_prefactor(e, l0, linf, slope):
+    return l0 * np.exp(-slope * e / (l0 - linf)) + linf
+
+
+@typical("check_adaptive_gain", "undivided exponent", "without the division")
+def gain_plain_exponent(e, l0, linf, slope):
+    return (l0 - linf) * np.exp(-slope * e) + linf
+
+
+@typical("check_grasp_pose", "position missing", "position is missing")
+def grasp_no_translation_(position, yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, s, 0], [s, -c, 0], [0, 0, -1]]
+    return T
+
+
+@typical("check_quickest_branch", "sum of squares", "sum of squared")
+def branch_squares(qs, ok, q_now, v_max):
+    return int(np.argmin(np.where(ok, ((qs - q_now) ** 2).sum(axis=1), np.inf)))
+
+
+@typical("check_wilson", "no quarter term", "z^2/(4 n^2)", "left it out")
+def wilson_no_quarter_(k, n):
+    return _wilson(k, n, quarter=False)
+
+
+@typical("check_wilson", "no denominator", "1 + z^2/n")
+def wilson_no_denominator(k, n):
+    z = Z95
+    p = k / n
+    c = p + z * z / (2 * n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return c - h, c + h
+
+
+@typical("check_table2", "counts all trials", "counts the successful")
+def table2_completed_all(records):
+    ok = [r for r in records if r["success"]]
+    return len(records), len(ok) / len(records), np.mean([r["move_to_target_s"] for r in ok])
+
+
+@typical("check_table2", "mean of the other leg", "move_to_target", "mean")
+def table2_wrong_leg(records):
+    ok = [r for r in records if r["success"]]
+    return len(ok), len(ok) / len(records), np.mean([r["target_to_station_s"] for r in ok])
