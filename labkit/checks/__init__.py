@@ -53,6 +53,7 @@ from labkit.checks._core import (
     Exercise,
     ExerciseFailed,
     Mistake,
+    check_exercise,
     exercise_for_check,
     run_check,
 )
@@ -77,6 +78,7 @@ __all__ = [
     "ExerciseFailed",
     "Mistake",
     "exercise_for_check",
+    "check_exercise",
     "run_check",
     "check_rot_z",
     "check_inverse_pose",

@@ -47,6 +47,7 @@ __all__ = [
     "Exercise",
     "EXERCISES",
     "exercise_for_check",
+    "check_exercise",
     "Case",
     "Mistake",
     "CheckResult",
@@ -84,6 +85,7 @@ class Exercise:
 
 #: Every exercise of the sequence, by id, in notebook order (filled by :func:`exercise`).
 EXERCISES: dict[str, Exercise] = {}
+_CHECKS: dict[str, Callable] = {}
 
 
 def exercise(exercise_id: str, title: str, points: float = 1.0):
@@ -93,6 +95,7 @@ def exercise(exercise_id: str, title: str, points: float = 1.0):
         if exercise_id in EXERCISES:
             raise RuntimeError(f"exercise {exercise_id} registered twice")
         EXERCISES[exercise_id] = Exercise(exercise_id, title, fn.__name__, points)
+        _CHECKS[exercise_id] = fn
         fn.exercise = EXERCISES[exercise_id]
         return fn
 
@@ -105,6 +108,18 @@ def exercise_for_check(check_name: str) -> Exercise | None:
         if ex.check == check_name:
             return ex
     return None
+
+
+def check_exercise(exercise_id: str, student: Callable, raise_on_fail: bool = False):
+    """Run the check of exercise ``exercise_id`` (a key of :data:`EXERCISES`) on ``student``.
+
+    What a grader calls in its own process: returns the :class:`CheckResult` (``status`` is
+    "passed", "failed" or "not attempted"; ``points``, ``to_dict()``), and raises nothing unless
+    ``raise_on_fail``.
+    """
+    if exercise_id not in _CHECKS:
+        raise KeyError(f"no exercise {exercise_id!r}; the exercises are {sorted(_CHECKS)}")
+    return _CHECKS[exercise_id](student, raise_on_fail=raise_on_fail)
 
 
 @dataclass(frozen=True)

@@ -101,3 +101,10 @@ def test_a_mistake_must_explain_every_failing_case():
         raise_on_fail=False,
     )
     assert res.status == "failed" and res.hint is None, res
+
+
+def test_check_exercise_runs_a_check_by_id():
+    res = checks.check_exercise("01.inverse_pose", good_inverse)
+    assert res.passed and res.exercise == "01.inverse_pose" and res.points == 1.0
+    with pytest.raises(KeyError):
+        checks.check_exercise("99.nothing", good_inverse)
