@@ -687,8 +687,8 @@ def run_check(
         except NotImplementedError:
             res.status = NOT_ATTEMPTED
             res.message = (
-                f"not attempted yet: replace `raise NotImplementedError(...)` in {name} with "
-                "your code, run that cell, then this one"
+                f"replace `raise NotImplementedError(...)` in {name} with your code, run that "
+                "cell, then this one"
             )
             return finish()
         except Exception as exc:  # student code: any error is feedback, not a crash of the check
