@@ -49,7 +49,7 @@ def _project_with(P_B, K, T, *, wrong_frame=False, no_divide=False, swap=False):
 
 
 @exercise("06.project", "project(P_B, K, T_BC): the pixel of a point given in the robot base")
-def check_project(project_student, raise_on_fail: bool = True):
+def check_project(project_student, raise_on_fail: bool | None = None):
     """Check ``project_student(P_B, K, T_BC) -> (u, v)`` against
     :meth:`PinholeCamera.project_from_base`."""
     cases = []
@@ -67,6 +67,10 @@ def check_project(project_student, raise_on_fail: bool = True):
             "T_BC is the camera's pose in the base: a base point maps to the camera as P_C = R^T "
             "(P_B - t), you used R P_B + t (that is T_BC applied, camera to base)",
             predict=lambda P, K, T: _project_with(P, K, T, wrong_frame=True),
+        ),
+        Mistake(
+            "P_C = R^T (P_B - t): you rotated with R, not its transpose R^T",
+            predict=lambda P, K, T: (lambda h: h[:2] / h[2])(K @ (T[:3, :3] @ (P - T[:3, 3]))),
         ),
         Mistake(
             "you forgot to divide by the depth Z: (u, v) = (x / z, y / z) of K P_C",
@@ -90,6 +94,7 @@ def check_project(project_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-6, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=[("PinholeCamera.project_from_base", PinholeCamera.project_from_base)],
     )
 
 
@@ -112,7 +117,7 @@ def _ray_plane(uv, K, T, z, *, rotate=True, use_K=True, invert=False, swap=False
     "06.table_point",
     "table_point(uv, K, T_BC, z): a pixel's point on the table by ray-plane intersection",
 )
-def check_table_point(table_point_student, raise_on_fail: bool = True):
+def check_table_point(table_point_student, raise_on_fail: bool | None = None):
     """Check ``table_point_student(uv, K, T_BC, z) -> (3,)`` against
     :meth:`PinholeCamera.plane_point_from_pixel`."""
     cases = []
@@ -130,6 +135,12 @@ def check_table_point(table_point_student, raise_on_fail: bool = True):
             "you forgot to rotate the ray into the base frame: "
             "d_B = R_BC d_C before intersecting with z_B = z",
             predict=lambda uv, K, T, z: _ray_plane(uv, K, T, z, rotate=False),
+        ),
+        Mistake(
+            "the ray turns into the base frame with R_BC itself: you used its transpose R^T",
+            predict=lambda uv, K, T, z: _ray_plane(
+                uv, K, np.block([[T[:3, :3].T, T[:3, 3:]], [T[3:]]]), z
+            ),
         ),
         Mistake(
             "the ray through a pixel is K^-1 (u, v, 1): you used (u, v, 1) without K^-1",
@@ -157,4 +168,5 @@ def check_table_point(table_point_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        forbidden=[("PinholeCamera.plane_point_from_pixel", PinholeCamera.plane_point_from_pixel)],
     )

@@ -84,7 +84,7 @@ def _only_phi(g, e, px, py):
 
 
 @exercise("03.theta1", "theta1(px, py): the two shoulder angles of eq. (11)")
-def check_theta1(theta1_student, raise_on_fail: bool = True):
+def check_theta1(theta1_student, raise_on_fail: bool | None = None):
     """Check ``theta1_student(px, py) -> [theta1_front, theta1_back]`` against eq. (11)."""
     rng = np.random.default_rng(SEED)
     pts = [(0.4, 0.1), (-0.3, 0.2), (-0.2, -0.25), (0.1, -0.4)] + [
@@ -123,11 +123,12 @@ def check_theta1(theta1_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
 @exercise("03.theta3", "theta3(p, theta1, arm): the two elbow angles of eq. (13)")
-def check_theta3(theta3_student, raise_on_fail: bool = True):
+def check_theta3(theta3_student, raise_on_fail: bool | None = None):
     """Check ``theta3_student(p, theta1, arm) -> [elbow+, elbow-]`` against eq. (13)."""
     mistakes = [
         Mistake(
@@ -156,6 +157,13 @@ def check_theta3(theta3_student, raise_on_fail: bool = True):
             "k = [a^2 + b^2 - d2^2 - d3^2 - d4^2] / (2 rho): you forgot the factor 2",
             predict=lambda p, t, arm: _theta3_with(p, t, arm, two=1.0),
         ),
+        Mistake(
+            "operator precedence: `... / 2 * rho` divides by 2 and then multiplies by rho; "
+            "write k = (...) / (2 * rho)",
+            predict=lambda p, t, arm: _theta3_with(
+                p, t, arm, two=2.0 / (arm.d2 * math.hypot(arm.d3, arm.d4)) ** 2
+            ),
+        ),
     ]
     return run_check(
         "03.theta3",
@@ -165,6 +173,7 @@ def check_theta3(theta3_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -190,7 +199,7 @@ def _flip_with(d4, s5, d6, degrees=False):
 
 
 @exercise("03.wrist_flip", "wrist_flip(q): the other wrist solution of eq. (25)")
-def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
+def check_wrist_flip(wrist_flip_student, raise_on_fail: bool | None = None):
     """Check ``wrist_flip_student(q) -> (6,)`` against eq. (25), angles compared modulo 2 pi."""
     qs = SEED_ARM.random_joints(N_CASES, seed=SEED)
     cases = [Case((q,), f"q = {np.round(q, 3).tolist()}") for q in qs]
@@ -206,6 +215,13 @@ def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
         Mistake(
             "theta4 also turns by pi: eq. (25) is (theta4 + pi, -theta5, theta6 + pi)",
             predict=_flip_with(0, -1, 1),
+        ),
+        Mistake(
+            "off by one: theta4, theta5, theta6 are q[3], q[4], q[5] (Python counts from 0); "
+            "you changed q[2], q[3], q[4]",
+            predict=lambda q: (
+                np.asarray(q, float) + np.array([0, 0, math.pi, -2 * q[3], math.pi, 0])
+            ),
         ),
         Mistake(
             "the joints are in radians: the 180 deg of eq. (25) is pi",
@@ -226,4 +242,5 @@ def check_wrist_flip(wrist_flip_student, raise_on_fail: bool = True):
         mistakes,
         compare=close_angles(ANGLE_TOL),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )

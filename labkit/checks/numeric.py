@@ -51,7 +51,7 @@ def _poly(x):
 
 
 @exercise("04.central_difference", "central_difference(f, x, h): a Jacobian by central differences")
-def check_central_difference(central_difference_student, raise_on_fail: bool = True):
+def check_central_difference(central_difference_student, raise_on_fail: bool | None = None):
     """Check ``central_difference_student(f, x, h) -> (m, n)`` on polynomials and the arm's FK."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -92,6 +92,17 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
             predict=lambda f, x, h: _diff(f, x, h, "backward"),
         ),
         Mistake(
+            "you moved every input at once (x + h): column j perturbs input j only, "
+            "x + h e_j with e_j the j-th unit vector",
+            predict=lambda f, x, h: np.column_stack(
+                [_diff(lambda t: f(x + t[0]), np.zeros(1), h)[:, 0]] * np.size(x)
+            ),
+        ),
+        Mistake(
+            "operator precedence: `/ 2 * h` divides by 2 and then multiplies by h; write / (2 * h)",
+            predict=lambda f, x, h: central_difference_reference(f, x, h) * h * h,
+        ),
+        Mistake(
             "the central difference divides by 2 h: the two points are 2 h apart",
             predict=lambda f, x, h: _diff(f, x, h, "no2"),
         ),
@@ -104,6 +115,7 @@ def check_central_difference(central_difference_student, raise_on_fail: bool = T
         mistakes,
         compare=close(atol=1e-7, rtol=1e-7),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -114,7 +126,7 @@ def dls_step_reference(J, e, lam):
 
 
 @exercise("04.dls_step", "dls_step(J, e, lam): one damped least-squares step")
-def check_dls_step(dls_step_student, raise_on_fail: bool = True):
+def check_dls_step(dls_step_student, raise_on_fail: bool | None = None):
     """Check ``dls_step_student(J, e, lam) -> (n,)``; near-singular Jacobians of the seed arm
     included."""
     rng = np.random.default_rng(SEED)
@@ -146,6 +158,10 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
             predict=lambda J, e, lam: J.T @ e,
         ),
         Mistake(
+            "you left out the J^T in front: dq = J^T (J J^T + lam^2 I)^-1 e",
+            predict=lambda J, e, lam: np.linalg.solve(J @ J.T + lam**2 * np.eye(J.shape[0]), e),
+        ),
+        Mistake(
             "the damping goes on the diagonal: add lam^2 * np.eye(...), not lam^2 to every element",
             predict=lambda J, e, lam: J.T @ np.linalg.solve(J @ J.T + lam**2, e),
         ),
@@ -158,4 +174,6 @@ def check_dls_step(dls_step_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-8, rtol=1e-7),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("np.linalg.inv", np.linalg.inv), ("np.linalg.pinv", np.linalg.pinv)],
     )

@@ -51,7 +51,7 @@ def _cs(yaw):
     "09.grasp_pose",
     "grasp_pose(position, yaw): the tool pose that grasps a pepper lying on the table",
 )
-def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
+def check_grasp_pose(grasp_pose_student, raise_on_fail: bool | None = None):
     """Check ``grasp_pose_student(position, yaw) -> (4, 4)`` against
     :func:`labkit.sim.bench.controller.down_pose`."""
     rng = np.random.default_rng(SEED)
@@ -91,6 +91,10 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
             ),
         ),
         Mistake(
+            "yaw is in radians already: do not convert it with np.radians",
+            predict=lambda p, yaw: grasp_pose_reference(p, np.radians(yaw)),
+        ),
+        Mistake(
             "the rotation is right but the position is missing: put (x, y, z) in the last column",
             predict=lambda p, yaw: grasp_pose_reference(np.zeros(3), yaw),
         ),
@@ -103,6 +107,8 @@ def check_grasp_pose(grasp_pose_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-9),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("down_pose", down_pose)],
     )
 
 
@@ -164,7 +170,7 @@ def _branch_cases(seed: int):
     "09.quickest_branch",
     "quickest_branch(qs, ok, q_now, v_max): the IK branch the arm reaches soonest",
 )
-def check_quickest_branch(quickest_branch_student, raise_on_fail: bool = True):
+def check_quickest_branch(quickest_branch_student, raise_on_fail: bool | None = None):
     """Check ``quickest_branch_student(qs, ok, q_now, v_max) -> int`` on grasp poses of the
     bench.
     """
@@ -182,6 +188,12 @@ def check_quickest_branch(quickest_branch_student, raise_on_fail: bool = True):
             "the sum of squares can pick "
             "the branch that reaches over the robot's back",
             predict=lambda qs, ok, q, v: int(np.argmin(_cost(qs, ok, q, v, "squares"))),
+        ),
+        Mistake(
+            "argmax picks the slowest branch: the quickest is the argmin of the move time",
+            predict=lambda qs, ok, q, v: int(
+                np.argmax(np.where(np.isfinite(c := _cost(qs, ok, q, v)), c, -np.inf))
+            ),
         ),
         Mistake(
             "each joint has its own speed limit: "

@@ -47,7 +47,7 @@ def _L_with(x, y, Z, *, trans_sign=1.0, use_Z=False, swap_rot=False, rot_sign=1.
     "08.interaction_matrix",
     "interaction_matrix(x, y, Z): the 2x6 interaction matrix of one image point",
 )
-def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = True):
+def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool | None = None):
     """Check ``interaction_matrix_student(x, y, Z) -> (2, 6)`` against C&H 2006 eq. (11)."""
     rng = np.random.default_rng(SEED)
     cases = []
@@ -78,6 +78,11 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
             predict=lambda x, y, Z: _L_with(x, y, Z, swap_rot=True),
         ),
         Mistake(
+            "x and y are swapped: row 1 is the x coordinate's (-1/Z, 0, x/Z, x y, -(1 + x^2), y), "
+            "row 2 the y coordinate's",
+            predict=lambda x, y, Z: interaction_matrix_reference(y, x, Z),
+        ),
+        Mistake(
             "the rotational block has the wrong sign: turning the camera about its y axis (+wy) "
             "moves the image to the left, dx/dwy = -(1 + x^2)",
             predict=lambda x, y, Z: _L_with(x, y, Z, rot_sign=-1.0),
@@ -91,6 +96,8 @@ def check_interaction_matrix(interaction_matrix_student, raise_on_fail: bool = T
         mistakes,
         compare=close(atol=1e-10, rtol=1e-10),
         raise_on_fail=raise_on_fail,
+        returns="array",
+        forbidden=[("servo.interaction_matrix", interaction_matrix)],
     )
 
 
@@ -123,12 +130,12 @@ def _ibvs_cases(seed: int):
 
 
 @exercise("08.ibvs_velocity", "ibvs_velocity(s, s_star, L, lam): the IBVS camera twist")
-def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
+def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool | None = None):
     """Check ``ibvs_velocity_student(s, s_star, L, lam) -> (6,)`` against C&H 2006 eq. (4)."""
     mistakes = [
         Mistake(
-            "the error is e = s - s* (where the features are minus where they should be): "
-            "with e = s* - s the camera runs away from the goal",
+            "your velocity has the opposite sign: v = -lam L^+ (s - s*); check both the minus in "
+            "front of lam and the order of the error, e = s - s* (now minus goal)",
             predict=lambda s, ss, L, lam: -ibvs_velocity_reference(s, ss, L, lam),
         ),
         Mistake(
@@ -155,6 +162,7 @@ def check_ibvs_velocity(ibvs_velocity_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-9, rtol=1e-8),
         raise_on_fail=raise_on_fail,
+        returns="array",
     )
 
 
@@ -168,7 +176,7 @@ def adaptive_gain_reference(e, l0, linf, slope):
 @exercise(
     "08.adaptive_gain", "adaptive_gain(e, l0, linf, slope): a gain high near the goal, low far away"
 )
-def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
+def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool | None = None):
     """Check ``adaptive_gain_student(e, l0, linf, slope) -> float`` against
     :class:`labkit.servo.AdaptiveGain`."""
     rng = np.random.default_rng(SEED + 2)
@@ -201,6 +209,15 @@ def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
             predict=lambda e, l0, li, k: l0 * np.exp(-k * e / (l0 - li)) + li,
         ),
         Mistake(
+            "l0 and linf are swapped: the gain is l0 at e = 0 and tends to linf far away",
+            predict=lambda e, l0, li, k: (li - l0) * np.exp(-k * e / (li - l0)) + l0,
+        ),
+        Mistake(
+            "operator precedence: `-slope * e / l0 - linf` subtracts linf from the exponent; "
+            "write -slope * e / (l0 - linf)",
+            predict=lambda e, l0, li, k: (l0 - li) * np.exp(-k * e / l0 - li) + li,
+        ),
+        Mistake(
             "the exponent must be negative, exp(-slope e / (l0 - linf)): "
             "the gain falls as the error grows",
             predict=lambda e, l0, li, k: (l0 - li) * np.exp(k * e / (l0 - li)) + li,
@@ -214,4 +231,5 @@ def check_adaptive_gain(adaptive_gain_student, raise_on_fail: bool = True):
         mistakes,
         compare=close(atol=1e-10, rtol=1e-10),
         raise_on_fail=raise_on_fail,
+        forbidden=[("servo.AdaptiveGain", AdaptiveGain)],
     )

@@ -383,6 +383,10 @@ def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
             raise _exception(r["raised"], r.get("message", ""))
         return _decode(r.get("value"))
 
+    # the replay's code is the grader's; the student's function was checked for the kit's own
+    # code in the kernel (``_kit_code`` of its origins, below)
+    setattr(student, checks._core.GRADER_REPLAY, True)
+
     for _ in range(MAX_ROUNDS):
         result = check(student, raise_on_fail=False)
         if not pending:
