@@ -42,7 +42,7 @@ import sympy as sp
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.symbolic import codegen, dh
-from labkit.symbolic.derivation import derivation
+from labkit.symbolic.derivation import _derivation
 from labkit.symbolic.expressions import (
     POSE_NAMES,
     evaluate,
@@ -128,7 +128,7 @@ class _Env:
         for i in range(3):
             for j in range(4):
                 v[dh.SYMBOLS[POSE_NAMES[i][j]]] = self.T_06[:, i, j]
-        self.T_67 = evaluate_matrix(dh.link_matrices()["T67"], v, n)
+        self.T_67 = evaluate_matrix(dh._link_matrices()["T67"], v, n)
         self.T_07 = self.T_06 @ self.T_67
         for i in range(3):
             for j in range(4):
@@ -154,7 +154,7 @@ def step_text(key: str, item: str = "") -> str:
     """A derivation step as one line of sympy text (``lhs = rhs``, a matrix as its rows)."""
     if not key:
         return ""
-    e = derivation()[key].expr
+    e = _derivation()[key].expr
     if isinstance(e, sp.Equality):
         return f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}"
     if isinstance(e, sp.MatrixBase):
@@ -192,7 +192,7 @@ def _env(domain) -> _Env:
 
 def _check_matrix(p: Printed) -> Verdict:
     M = parse(p.printed)
-    target = derivation()[p.target].expr
+    target = _derivation()[p.target].expr
     env = _env(p.domain)
     vals = env.values
     fixes, proved, bad = [], True, []
@@ -340,8 +340,8 @@ def _check_angle(p: Printed) -> Verdict:
 def _named_matrices():
     """The matrices a printed chain may name: the links (eq. 3), the products the derivation
     already made (eqs. 5, 10, 21), and the pose matrices P (eq. 5) and Q (eq. 7)."""
-    L = dh.link_matrices()
-    st = derivation()
+    L = dh._link_matrices()
+    st = _derivation()
     names = {f"T{i}{i + 1}": L[f"T{i}{i + 1}"] for i in range(7)}
     names["T13"] = st["5:T13"].expr
     names["T03"] = st["5:T03"].expr
@@ -442,7 +442,7 @@ def _check_garbled(p: Printed) -> Verdict:
 
 
 def _custom_wrist_origins(p):
-    L = dh.link_matrices()
+    L = dh._link_matrices()
     zero = all(L[k][i, 3] == 0 for k in ("T45", "T56") for i in range(3))
     return _verdict(
         p,
@@ -453,9 +453,9 @@ def _custom_wrist_origins(p):
 
 
 def _custom_singular_wrist(p):
-    T46 = derivation()["21:4T6"].expr
+    T46 = _derivation()["21:4T6"].expr
     z6 = T46[:3, 2].xreplace({dh.s[5]: 0, dh.c[5]: 1})
-    st = derivation()
+    st = _derivation()
     args = [st["17:element (1,3)"].expr.rhs, st["17:element (3,3)"].expr.rhs]
     vanish = all(sp.sympify(a).xreplace({dh.s[5]: 0}) == 0 for a in args)
     ok = list(z6) == [0, 0, 1] and vanish

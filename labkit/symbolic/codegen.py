@@ -35,6 +35,7 @@ import sympy as sp
 from labkit._validate import MAX_LENGTH, as_float_array, as_joints, as_poses
 from labkit.errors import NonFiniteError, OutOfRangeError, ShapeError
 from labkit.kinematics.rotations import wrap_angle
+from labkit.kinematics.seed_arm import SEED_ARM
 from labkit.symbolic import dh
 from labkit.symbolic.derivation import fk_expressions, ik_expressions
 
@@ -49,7 +50,7 @@ _ARGS_FK = _C + _S + [dh.c23, dh.s23] + list(dh.d[:4])
 
 @lru_cache(maxsize=None)
 def _fk():
-    ex = fk_expressions()
+    ex = fk_expressions(SEED_ARM)  # eq. (6) holds for the family: the lengths are arguments
     keys = ["r11", "r12", "r13", "px", "r21", "r22", "r23", "py", "r31", "r32", "r33", "pz"]
     return sp.lambdify(_ARGS_FK, [ex[k] for k in keys], "numpy", cse=True)
 
@@ -101,7 +102,7 @@ def pose_from_joints(q, lengths) -> np.ndarray:
 
 @lru_cache(maxsize=None)
 def _ik():
-    ik = ik_expressions()
+    ik = ik_expressions(SEED_ARM)
     a, b, k, pm = (dh.SYMBOLS[n] for n in ("a", "b", "k", "pm"))
     d1, d2, d3, d4 = dh.d[:4]
     f = {}

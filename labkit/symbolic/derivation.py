@@ -13,8 +13,9 @@ equates.
 
 Examples
 --------
+>>> from labkit.kinematics import SEED_ARM
 >>> from labkit.symbolic.derivation import derivation
->>> st = derivation()["6:px"]
+>>> st = derivation(SEED_ARM)["6:px"]
 >>> st.expr
 c1*(c2*d2 + c23*d3 + d1 + d4*s23)
 """
@@ -37,6 +38,7 @@ __all__ = [
     "rigid_inverse",
     "fk_expressions",
     "ik_expressions",
+    "FK_KEYS",
 ]
 
 d1, d2, d3, d4, d5 = d
@@ -130,13 +132,30 @@ def rigid_inverse(T) -> sp.Matrix:
     return simplify_shorthand(inv)
 
 
-@lru_cache(maxsize=None)
-def derivation() -> dict:
-    """Every step of eqs. (1)-(26), keyed ``"<eq>:<name>"``, in the paper's order.
+def derivation(arm) -> dict:
+    r"""Every step of eqs. (1)-(26) for an arm of the paper's family, keyed ``"<eq>:<name>"``, in
+    the paper's order.
+
+    Parameters
+    ----------
+    arm : labkit.kinematics.Arm
+        ``SEED_ARM`` or another arm of eq. (3)'s structure; the lengths stay the symbols
+        :math:`d_1 \dots d_5`, so every such arm has the same derivation.
 
     Takes about a second the first time; the result is cached.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        If ``arm`` is not of the paper's family (for any arm's FK: ``fk_symbolic(arm)``).
     """
-    L = dh.link_matrices()
+    dh.require_paper_arm(arm, "derivation", "fk_symbolic(arm) for its forward kinematics")
+    return _derivation()
+
+
+@lru_cache(maxsize=None)
+def _derivation() -> dict:
+    L = dh._link_matrices()
     st: dict[str, Step] = {}
 
     def add(eq, name, expr, note=""):
@@ -285,42 +304,69 @@ def derivation() -> dict:
     return st
 
 
-def fk_expressions(as_latex: bool = False) -> dict:
-    r"""The derived flange pose, eq. (6), element by element: ``{"r11": expr, ..., "pz": expr}``.
+#: The pose elements of eq. (5), in the order :func:`fk_expressions` lists them.
+FK_KEYS = ("r11", "r12", "r13", "px", "r21", "r22", "r23", "py", "r31", "r32", "r33", "pz")
+
+
+def fk_expressions(arm, *, as_latex: bool = False) -> dict:
+    r"""The flange pose of ``arm`` element by element: ``{"r11": expr, ..., "pz": expr}``.
+
+    For the paper's family (``SEED_ARM``) the derived eq. (6) in its shorthand
+    (:math:`c_i, s_i, c_{23}, s_{23}` and the lengths :math:`d_1 \dots d_4`); for any other
+    :class:`~labkit.kinematics.SerialArm` the elements of :func:`labkit.symbolic.fk_symbolic`
+    (its own numbers, joints ``q1 .. qn``, base included).
 
     Parameters
     ----------
+    arm : SerialArm
+        Anything else is a :class:`~labkit.errors.ConfigurationError`.
     as_latex : bool
         Return LaTeX strings instead of sympy expressions.
 
     Examples
     --------
-    >>> fk_expressions()["pz"]
+    >>> from labkit.kinematics import SEED_ARM
+    >>> fk_expressions(SEED_ARM)["pz"]
     -c23*d4 + d2*s2 + d3*s23
-    >>> fk_expressions(as_latex=True)["r33"]
+    >>> fk_expressions(SEED_ARM, as_latex=True)["r33"]
     '- c_{23} c_{5} + c_{4} s_{23} s_{5}'
+    >>> fk_expressions(True)
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: fk_expressions takes an arm: a labkit.kinematics.SerialArm
+    (e.g. models.get('puma560')), an Arm (e.g. SEED_ARM) or a DHTable first, got bool True
     """
+    from labkit.kinematics.arm import Arm
+    from labkit.symbolic.serial import _chain, fk_symbolic
+
     as_latex = as_flag(as_latex, "as_latex")
-    st = derivation()
-    keys = ["r11", "r12", "r13", "px", "r21", "r22", "r23", "py", "r31", "r32", "r33", "pz"]
-    out = {k: st[f"6:{k}"].expr for k in keys}
+    if isinstance(arm, Arm):
+        st = _derivation()
+        out = {k: st[f"6:{k}"].expr for k in FK_KEYS}
+    else:
+        _chain(arm, "fk_expressions")  # the type check, naming this function
+        T = fk_symbolic(arm)
+        out = {k: T[i // 4, i % 4] for i, k in enumerate(FK_KEYS)}
     return {k: sp.latex(v) for k, v in out.items()} if as_latex else out
 
 
-def ik_expressions(as_latex: bool = False) -> dict:
-    r"""The derived closed-form inverse kinematics, eq. (26), as sympy expressions.
+def ik_expressions(arm, *, as_latex: bool = False) -> dict:
+    r"""The derived closed-form inverse kinematics, eq. (26), of an arm of the paper's family
+    (:class:`labkit.kinematics.Arm`, e.g. ``SEED_ARM``), as sympy expressions.
 
     ``theta1`` is a pair (front, back); ``theta3`` contains ``pm`` (:math:`\pm 1`, the elbow)
     and ``k``; ``c23``, ``s23`` contain ``a``, ``b``; ``theta4``, ``theta5``, ``theta6`` are in the
     pose elements and the earlier joints. ``theta6`` is eq. (20); ``theta6_row2`` the kit's
     eq. (21) variant.
 
-    >>> sorted(ik_expressions())
+    >>> from labkit.kinematics import SEED_ARM
+    >>> sorted(ik_expressions(SEED_ARM))
     ['a', 'b', 'c23', 'k', 's23', 'theta1', 'theta2', 'theta3', 'theta4', 'theta5', 'theta6',
      'theta6_row2']
     """
+    dh.require_paper_arm(arm, "ik_expressions", "arm.ik_numeric(T) (numeric IK)")
     as_latex = as_flag(as_latex, "as_latex")
-    st = derivation()
+    st = _derivation()
     out = {
         "theta1": st["11:theta1"].expr,
         "a": c1 * px + s1 * py - d1,

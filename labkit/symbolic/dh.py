@@ -12,8 +12,9 @@ does (its :math:`c_4` is :math:`\cos q_4`, and :math:`\cos(q_4 + \pi) = -c_4`).
 
 Examples
 --------
+>>> from labkit.kinematics import SEED_ARM
 >>> from labkit.symbolic import dh
->>> dh.link_matrices()["T34"]
+>>> dh.link_matrices(SEED_ARM)["T34"]
 Matrix([
 [-c4, s4,  0,  d3],
 [  0,  0, -1, -d4],
@@ -177,13 +178,49 @@ def expand_shorthand(expr):
     )
 
 
-@lru_cache(maxsize=None)
-def link_matrices() -> dict:
-    r"""The seven matrices of eq. (3) in shorthand, keyed ``"T01" .. "T56", "T67"``.
+def link_matrices(arm) -> dict:
+    r"""The seven matrices of eq. (3) in shorthand, keyed ``"T01" .. "T56", "T67"``, of an arm
+    of the paper's family (:class:`labkit.kinematics.Arm`, e.g. ``SEED_ARM``; its lengths stay
+    the symbols :math:`d_1 \dots d_5`).
 
     Each is :func:`link_transform_modified` of one DH row, with
-    :math:`\theta_i = q_i + \text{offset}_i`.
+    :math:`\theta_i = q_i + \text{offset}_i`. Any other arm's link matrices, in its own
+    numbers: :func:`labkit.symbolic.link_matrices_symbolic`.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        If ``arm`` is not an arm of the paper's family.
     """
+    require_paper_arm(arm, "link_matrices", "link_matrices_symbolic(arm)")
+    return _link_matrices()
+
+
+def require_paper_arm(arm, who: str, instead: str) -> None:
+    """A :class:`~labkit.errors.ConfigurationError` unless ``arm`` is of the paper's family
+    (eq. 3's table with lengths d1 .. d5), saying what to call ``instead``."""
+    from labkit.errors import ConfigurationError
+    from labkit.kinematics.arm import Arm
+
+    if isinstance(arm, Arm):
+        return
+    try:
+        from labkit.kinematics import SerialArm
+    except ImportError:  # pragma: no cover - before labkit.kinematics has SerialArm
+        SerialArm = ()
+    if SerialArm and isinstance(arm, SerialArm):
+        raise ConfigurationError(
+            f"{who} derives the paper's arm (eqs. 1-26, lengths d1 .. d5); {arm.name} is not of "
+            f"its family: use {instead}"
+        )
+    raise ConfigurationError(
+        f"{who} takes the arm first (labkit.kinematics.SEED_ARM or another "
+        f"labkit.kinematics.Arm), got {type(arm).__name__} {arm!r:.60}"
+    )
+
+
+@lru_cache(maxsize=None)
+def _link_matrices() -> dict:
     out = {}
     for i, (a, al, dd, off) in enumerate(DH_ROWS):
         M = link_transform_modified(a, al, dd, theta[i] + off)

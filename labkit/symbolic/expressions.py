@@ -33,7 +33,7 @@ import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
 from labkit.symbolic import dh
-from labkit.symbolic.derivation import derivation
+from labkit.symbolic.derivation import _derivation
 
 __all__ = [
     "parse",
@@ -142,7 +142,7 @@ _IDEAL = [dh.c[i] ** 2 + dh.s[i] ** 2 - 1 for i in range(1, 7)]
 
 @lru_cache(maxsize=None)
 def _fk_subs() -> dict:
-    st = derivation()
+    st = _derivation()
     return {dh.SYMBOLS[n]: st[f"6:{n}"].expr for row in POSE_NAMES for n in row}
 
 

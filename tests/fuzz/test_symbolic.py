@@ -14,8 +14,8 @@ Q = np.array([0.3, 0.6, 1.9, 0.4, -0.7, 1.1])
 LENGTHS = (arm.d1, arm.d2, arm.d3, arm.d4, arm.d5)
 
 SPECS = [
-    ("fk_expressions", symbolic.fk_expressions, (), {"as_latex": False}),
-    ("ik_expressions", symbolic.ik_expressions, (), {"as_latex": True}),
+    ("fk_expressions", symbolic.fk_expressions, (arm,), {"as_latex": False}),
+    ("ik_expressions", symbolic.ik_expressions, (arm,), {"as_latex": True}),
     ("pose_from_joints", codegen.pose_from_joints, (Q, LENGTHS), {}),
     ("joints_from_pose", codegen.joints_from_pose, (arm.fk(Q), LENGTHS), {}),
     ("by_key", printed.by_key, (printed.PRINTED,), {}),

@@ -46,7 +46,7 @@ def test_eq2_link_transform_matches_numeric():
 def test_eq3_link_matrices_match_the_dh_table():
     q = np.array([0.3, -0.8, 1.2, 2.0, -0.5, 0.9])
     numeric = SEED_ARM.dh.link_transforms(q)
-    L = dh.link_matrices()
+    L = dh.link_matrices(SEED_ARM)
     for i in range(6):
         assert np.allclose(_numeric(L[f"T{i}{i + 1}"], q), numeric[i]), i
     assert np.allclose(_numeric(L["T67"], q), SEED_ARM.T_67)
@@ -55,7 +55,7 @@ def test_eq3_link_matrices_match_the_dh_table():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_derived_fk_equals_numeric_fk(seed):
     q = SEED_ARM.random_joints(1, seed=seed)[0]
-    ex = fk_expressions()
+    ex = fk_expressions(SEED_ARM)
     T = SEED_ARM.fk(q)
     names = [["r11", "r12", "r13", "px"], ["r21", "r22", "r23", "py"], ["r31", "r32", "r33", "pz"]]
     for i in range(3):
@@ -64,8 +64,8 @@ def test_derived_fk_equals_numeric_fk(seed):
 
 
 def test_inverse_matrices_are_inverses():
-    st = derivation()
-    L = dh.link_matrices()
+    st = derivation(SEED_ARM)
+    L = dh.link_matrices(SEED_ARM)
     q = np.array([0.3, -0.8, 1.2, 2.0, -0.5, 0.9])
     T03 = _numeric(L["T01"] * L["T12"] * L["T23"], q)
     assert np.allclose(_numeric(st["14:(0T3)^-1"].expr, q) @ T03, np.eye(4))
@@ -75,7 +75,7 @@ def test_inverse_matrices_are_inverses():
 
 
 def test_wrist_flip_leaves_3T6_unchanged():
-    st = derivation()
+    st = derivation(SEED_ARM)
     assert sp.simplify(st["25:3T6 flipped"].expr - st["16:3T6"].expr) == sp.zeros(4, 4)
 
 
@@ -87,7 +87,9 @@ def test_simplify_shorthand_uses_the_sum_angle():
 
 def test_derived_theta1_pair_is_the_front_and_back_shoulder_of_arm_ik():
     # eq. (11) evaluated numerically against the kit's solver on random poses
-    front, back = (sp.lambdify([dh.px, dh.py], e, "numpy") for e in ik_expressions()["theta1"])
+    front, back = (
+        sp.lambdify([dh.px, dh.py], e, "numpy") for e in ik_expressions(SEED_ARM)["theta1"]
+    )
     q = SEED_ARM.random_joints(500, seed=3)
     T = SEED_ARM.fk(q)
     sol = SEED_ARM.ik(T)
@@ -101,10 +103,10 @@ def test_derived_theta1_pair_is_the_front_and_back_shoulder_of_arm_ik():
 
 
 def test_ik_expressions_and_latex():
-    lx = ik_expressions(as_latex=True)
+    lx = ik_expressions(SEED_ARM, as_latex=True)
     assert "operatorname{atan_{2}}" in lx["theta4"] or "atan" in lx["theta4"]
-    assert fk_expressions(as_latex=True)["r13"].startswith("c_{1}")
-    st = derivation()["6:r12"]
+    assert fk_expressions(SEED_ARM, as_latex=True)["r13"].startswith("c_{1}")
+    st = derivation(SEED_ARM)["6:r12"]
     assert st.eq == "6" and "c_{1}" in st.latex() and st._repr_latex_().startswith("$")
 
 
@@ -112,7 +114,7 @@ def test_ik_expressions_and_latex():
 def test_the_four_theta2_values():
     q = np.array([0.4, 0.5, 1.3, 0.2, 0.7, -0.3])
     T = SEED_ARM.fk(q)
-    four = derivation()["15:theta2 (four values)"].expr
+    four = derivation(SEED_ARM)["15:theta2 (four values)"].expr
     vals = {dh.px: T[0, 3], dh.py: T[1, 3], dh.pz: T[2, 3]}
     vals.update({dh.d[i]: LENGTHS[i] for i in range(5)})
     got = [complex(sp.sympify(e).xreplace(vals).evalf()) for e in four]
