@@ -34,6 +34,7 @@ __all__ = [
     "ExerciseFormatError",
     "OutOfRangeError",
     "DegenerateInputError",
+    "NoClosedFormError",
 ]
 
 
@@ -117,3 +118,9 @@ class OutOfRangeError(LabkitError):
 
 class DegenerateInputError(LabkitError):
     """Geometry with no unique answer: collinear or coincident points, a zero-area target."""
+
+
+class NoClosedFormError(ConfigurationError):
+    """An arm whose DH table has no closed-form IK in the kit (not the paper's structure of a
+    shoulder offset, two parallel elbow axes and a spherical wrist): use numeric IK
+    (``arm.ik_numeric``) instead."""

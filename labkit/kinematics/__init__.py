@@ -6,8 +6,13 @@ the base frame (paper eq. 5), ``T_07`` the tool (eq. 7), ``T_BC`` a camera in th
 The arm's frames are numbered as in the paper (0 the base, 6 the flange, 7 the tool: ``T_06``,
 ``T_07``, the tool point ``p_07``, a camera on the tool ``T_7C``); the frames that are not the
 arm's are lettered, with B for the base beside them (``T_BC`` the camera, ``T_BO`` an object).
-Each name is one fixed pair of frames. Batches lead: joints are ``(..., 6)``, poses
-``(..., 4, 4)``.
+Each name is one fixed pair of frames. Batches lead: joints are ``(..., 6)`` (``(..., n)`` for
+an n-joint :class:`SerialArm`), poses ``(..., 4, 4)``.
+
+Any other arm is a :class:`SerialArm` built from its DH table (:meth:`SerialArm.from_dh`, either
+convention, revolute or prismatic joints, base and tool poses); :mod:`labkit.kinematics.models`
+holds real ones (Puma 560, UR5, Panda, ABB IRB 120/140). ``SEED_ARM`` is one of them, with the
+paper's closed form.
 
 The compiled kernels use numba's fork-safe ``workqueue`` threading layer (set on import unless
 ``NUMBA_THREADING_LAYER`` says otherwise), so a process may fork (``multiprocessing`` with the
@@ -44,6 +49,7 @@ from labkit.kinematics.rotations import (
     wrap_angle,
 )
 from labkit.kinematics.seed_arm import SEED_ARM
+from labkit.kinematics.serial import DHRow, SerialArm
 from labkit.kinematics.trajectory import (
     CONTROL_RATE_HZ,
     JointTrajectory,
@@ -55,6 +61,8 @@ from labkit.kinematics.trajectory import (
 )
 
 __all__ = [
+    "SerialArm",
+    "DHRow",
     "Arm",
     "IKSolution",
     "SEED_ARM",

@@ -1,9 +1,19 @@
-r"""Compiled kernels: forward kinematics and the geometric Jacobian of a modified-DH chain.
+r"""Compiled kernels: forward kinematics, every link frame and the geometric Jacobian of any
+serial chain given as a DH table (modified or standard, revolute or prismatic joints).
 
 Each kernel is scalar code over one pose inside a ``prange`` loop over the batch, compiled by
 numba, so one pose and 10^5 poses take the same code path and both cores share a batch. The
-readable numpy reference is :meth:`labkit.kinematics.dh.DHTable.fk_reference`; tests hold these
-kernels to it.
+readable numpy reference is :meth:`labkit.kinematics.serial.SerialArm.fk_reference`; tests
+hold these kernels to it and to an independent product of DH matrices.
+
+The table reaches a kernel as arrays ``kin = (a, ca, sa, dc, thc, jt, std, base, tool)``:
+row ``j`` has link length ``a[j]``, twist cosine and sine ``ca[j], sa[j]``, constant ``d``
+``dc[j]`` and constant angle ``thc[j]``; ``jt[j]`` is 0 for a revolute joint
+(:math:`\theta = q_j + thc_j,\ d = dc_j`) and 1 for a prismatic one
+(:math:`\theta = thc_j,\ d = q_j + dc_j`); ``std`` selects the standard (distal) convention
+:math:`R_z(\theta) D_z(d) D_x(a) R_x(\alpha)` instead of the modified (Craig) one of eq. (2),
+:math:`R_x(\alpha) D_x(a) R_z(\theta) D_z(d)`; ``base`` and ``tool`` are 4 x 4 poses
+(world to frame 0, flange to tool).
 
 Threads, forks and Ctrl-C. Importing this module sets numba's threading layer to
 :data:`THREADING_LAYER` (``'workqueue'``, numba's own scheduler) unless the environment variable
@@ -12,13 +22,17 @@ which ``os.fork()`` kills the child ("fork() called from a process already using
 and a fork-based :mod:`multiprocessing` pool hangs; the workqueue layer is fork-safe. It is not
 safe for two threads launching parallel kernels at once, so :func:`run_batch` lets one thread at
 a time use the parallel twin of a kernel and runs the others' batches on the serial twin (the
-same code, same results). TBB would be safe for both but needs the ``tbb`` package (a 7 MB
-wheel and its ``tcmlib``) for no measured gain on the kit's two-core machines. Batches smaller
-than :data:`PARALLEL_MIN_BATCH` always run serially (no thread start-up for one pose), and long
-batches run in chunks of :data:`CHUNK_SIZE` rows so that Ctrl-C is delivered between two chunks.
+same code, same results). Batches smaller than :data:`PARALLEL_MIN_BATCH` always run serially
+(no thread start-up for one pose), and long batches run in chunks of :data:`CHUNK_SIZE` rows so
+that Ctrl-C is delivered between two chunks.
 
-The chain product exploits the structure of eq. (2): multiplying a pose ``T`` by
-``{}^{i-1}T_i`` only mixes T's columns,
+Compiled-code cache. The kernels are cached on disk (numba ``cache=True``) under
+:data:`CACHE_DIR`, a per-user cache directory (``$LABKIT_CACHE_DIR``, else the platform's user
+cache directory + ``labkit/numba``), never inside the installed package; an explicit
+``NUMBA_CACHE_DIR`` wins.
+
+The chain product exploits the structure of eq. (2): multiplying a pose ``T`` by the modified
+link transform only mixes T's columns,
 
 .. math::
 
@@ -27,12 +41,15 @@ The chain product exploits the structure of eq. (2): multiplying a pose ``T`` by
      -s\theta\, t_0 + c\theta c\alpha\, t_1 + c\theta s\alpha\, t_2,\;
      -s\alpha\, t_1 + c\alpha\, t_2,\;
      a\, t_0 - s\alpha d\, t_1 + c\alpha d\, t_2 + t_3]
+
+and likewise for the standard transform (:func:`_apply_link`).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import sys
 import threading
 
 import numba
@@ -46,6 +63,46 @@ PARALLEL_MIN_BATCH = 512
 #: Rows per kernel call: a longer batch runs in chunks, between which Python can deliver
 #: KeyboardInterrupt (one chunk of FK or closed-form IK takes a few tens of milliseconds).
 CHUNK_SIZE = 1 << 16
+
+
+def _user_cache_dir() -> str:
+    """Where the compiled kernels are cached: ``$LABKIT_CACHE_DIR``, else the platform's user
+    cache directory (``%LOCALAPPDATA%``, ``~/Library/Caches``, ``$XDG_CACHE_HOME`` or
+    ``~/.cache``) + ``labkit``; then ``numba``."""
+    root = os.environ.get("LABKIT_CACHE_DIR")
+    if not root:
+        home = os.path.expanduser("~")
+        if sys.platform == "win32":
+            root = os.path.join(os.environ.get("LOCALAPPDATA") or home, "labkit", "Cache")
+        elif sys.platform == "darwin":
+            root = os.path.join(home, "Library", "Caches", "labkit")
+        else:
+            root = os.path.join(
+                os.environ.get("XDG_CACHE_HOME") or os.path.join(home, ".cache"), "labkit"
+            )
+    return os.path.join(root, "numba")
+
+
+#: The per-user directory of the compiled-kernel cache (see the module docstring).
+CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR") or _user_cache_dir()
+
+
+def kernel(*, parallel: bool = False, inline: str = "never"):
+    """``numba.njit(cache=True, ...)`` whose on-disk cache is :data:`CACHE_DIR`.
+
+    numba picks a function's cache directory when it is decorated, from
+    ``numba.config.CACHE_DIR``; this sets that for the kit's kernels only and restores it, so
+    other packages' caches are left where they were."""
+
+    def decorate(f):
+        saved = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = CACHE_DIR
+        try:
+            return njit(cache=True, parallel=parallel, inline=inline)(f)
+        finally:
+            numba.config.CACHE_DIR = saved
+
+    return decorate
 
 
 def _configure_numba() -> None:
@@ -103,130 +160,202 @@ def run_batch(parallel_kernel, serial_kernel, n: int, args) -> None:
         call_kernel(parallel_kernel, serial_kernel, stop - start, *args(start, stop))
 
 
-@njit(cache=True, inline="always")
-def _apply_link(T, a, ca, sa, d, ct, st):
-    # T (4x4, last row implicit [0 0 0 1]) <- T @ modified-DH(a, alpha, d, theta), in place.
-    for r in range(3):
-        t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
-        T[r, 0] = ct * t0 + st * ca * t1 + st * sa * t2
-        T[r, 1] = -st * t0 + ct * ca * t1 + ct * sa * t2
-        T[r, 2] = -sa * t1 + ca * t2
-        T[r, 3] = a * t0 - sa * d * t1 + ca * d * t2 + t3
+@kernel(inline="always")
+def _apply_link(T, a, ca, sa, d, ct, st, std):
+    # T (4x4, last row implicit [0 0 0 1]) <- T @ link(a, alpha, d, theta), in place.
+    if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
+        for r in range(3):
+            t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+            T[r, 0] = ct * t0 + st * t1
+            T[r, 1] = -st * ca * t0 + ct * ca * t1 + sa * t2
+            T[r, 2] = st * sa * t0 - ct * sa * t1 + ca * t2
+            T[r, 3] = a * ct * t0 + a * st * t1 + d * t2 + t3
+    else:  # Rx(alpha) Dx(a) Rz(theta) Dz(d), eq. (2)
+        for r in range(3):
+            t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+            T[r, 0] = ct * t0 + st * ca * t1 + st * sa * t2
+            T[r, 1] = -st * t0 + ct * ca * t1 + ct * sa * t2
+            T[r, 2] = -sa * t1 + ca * t2
+            T[r, 3] = a * t0 - sa * d * t1 + ca * d * t2 + t3
 
 
-@njit(cache=True)
-def _fk_one(q, a, ca, sa, d, offset, tool, use_tool, T):
+@kernel(inline="always")
+def _link_j(T, j, q, a, ca, sa, dc, thc, jt, std):
+    # T <- T @ (link j at joint value q[j])
+    if jt[j] == 0:
+        th = q[j] + thc[j]
+        d = dc[j]
+    else:
+        th = thc[j]
+        d = q[j] + dc[j]
+    _apply_link(T, a[j], ca[j], sa[j], d, math.cos(th), math.sin(th), std)
+
+
+@kernel(inline="always")
+def _set(T, M):
     for r in range(4):
         for c in range(4):
-            T[r, c] = 1.0 if r == c else 0.0
-    n = a.shape[0]
-    for j in range(n):
-        th = q[j] + offset[j]
-        _apply_link(T, a[j], ca[j], sa[j], d[j], math.cos(th), math.sin(th))
+            T[r, c] = M[r, c]
+
+
+@kernel(inline="always")
+def _mul_right(T, M):
+    # T <- T @ M for rigid 4x4 T and M (last rows [0 0 0 1]), in place, row by row.
+    for r in range(3):
+        t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+        for c in range(4):
+            T[r, c] = t0 * M[0, c] + t1 * M[1, c] + t2 * M[2, c] + t3 * M[3, c]
+
+
+@kernel()
+def _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, T):
+    """T <- base @ A_1(q_1) ... A_n(q_n) [@ tool]: the chain product of eq. (5) (eq. 7 with
+    the tool), each link eq. (2) or its standard twin."""
+    _set(T, base)
+    for j in range(a.shape[0]):
+        _link_j(T, j, q, a, ca, sa, dc, thc, jt, std)
     if use_tool:
-        _apply_link(
-            T,
-            tool[0],
-            math.cos(tool[1]),
-            math.sin(tool[1]),
-            tool[2],
-            math.cos(tool[3]),
-            math.sin(tool[3]),
-        )
+        _mul_right(T, tool)
 
 
-@njit(cache=True, parallel=True)
-def _fk_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out):
+@kernel(parallel=True)
+def _fk_batch_parallel(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
     for i in prange(q.shape[0]):
-        _fk_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i])
+        _fk_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
 
 
-@njit(cache=True)
-def _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
+@kernel()
+def _fk_batch_serial(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
     for i in range(q.shape[0]):
-        _fk_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i])
+        _fk_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
 
 
-def fk_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
-    """FK of ``q`` (N, n) into ``out`` (N, 4, 4): the chain product of eq. (5), whose elements
-    are eq. (6), times the tool matrix 6T7 when ``use_tool`` (eq. 7); each link is eq. (2)."""
+def fk_batch(q, kin, use_tool, out):
+    """FK of ``q`` (N, n) into ``out`` (N, 4, 4) for the table ``kin`` (module docstring)."""
+    args = (*kin, use_tool)
     if q.shape[0] < PARALLEL_MIN_BATCH:  # the one-pose path, without run_batch's overhead
-        _fk_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)
+        _fk_batch_serial(q, *args, out)
         return
     run_batch(
-        _fk_batch_parallel,
-        _fk_batch_serial,
-        q.shape[0],
-        lambda i, j: (q[i:j], a, ca, sa, d, offset, tool, use_tool, out[i:j]),
+        _fk_batch_parallel, _fk_batch_serial, q.shape[0], lambda i, j: (q[i:j], *args, out[i:j])
     )
 
 
-@njit(cache=True)
-def _jacobian_one(q, a, ca, sa, d, offset, tool, use_tool, J, T, Z, O):
-    # Frames of every joint: joint j turns about z of DH frame j (modified convention), whose
-    # origin is O[j]; the end point is the flange (or tool) origin.
-    for r in range(4):
-        for c in range(4):
-            T[r, c] = 1.0 if r == c else 0.0
+@kernel()
+def _fk_all_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, F):
+    # F (n+1 or n+2, 4, 4): frame 0 (= base) .. frame n [, tool]
+    n = a.shape[0]
+    _set(F[0], base)
+    for j in range(n):
+        _set(F[j + 1], F[j])
+        _link_j(F[j + 1], j, q, a, ca, sa, dc, thc, jt, std)
+    if use_tool:
+        _set(F[n + 1], F[n])
+        _mul_right(F[n + 1], tool)
+
+
+@kernel(parallel=True)
+def _fk_all_batch_parallel(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
+    for i in prange(q.shape[0]):
+        _fk_all_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
+
+
+@kernel()
+def _fk_all_batch_serial(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
+    for i in range(q.shape[0]):
+        _fk_all_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
+
+
+def fk_all_batch(q, kin, use_tool, out):
+    """Every frame of ``q`` (N, n) into ``out`` (N, n+1[+1], 4, 4): frame 0 (the base pose),
+    frame 1 .. frame n (the flange) and, with ``use_tool``, the tool frame."""
+    args = (*kin, use_tool)
+    if q.shape[0] < PARALLEL_MIN_BATCH:
+        _fk_all_batch_serial(q, *args, out)
+        return
+    run_batch(
+        _fk_all_batch_parallel,
+        _fk_all_batch_serial,
+        q.shape[0],
+        lambda i, j: (q[i:j], *args, out[i:j]),
+    )
+
+
+@kernel()
+def _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, J, T, Z, O):
+    """J (6, n) <- the geometric Jacobian at q; T (4, 4), Z and O (n, 3) are scratch.
+
+    Joint j moves about (R) or along (P) the axis z_j through o_j: z and origin of DH frame j
+    in the modified convention (after link j), of frame j-1 in the standard one (before it).
+    Column j is ``(z_j x (p - o_j), z_j)`` for R, ``(z_j, 0)`` for P, ``p`` the flange (or tool)
+    origin; with ``end`` both halves are rotated into the flange (tool) frame."""
+    _set(T, base)
     n = a.shape[0]
     for j in range(n):
-        th = q[j] + offset[j]
-        _apply_link(T, a[j], ca[j], sa[j], d[j], math.cos(th), math.sin(th))
-        for r in range(3):
-            Z[j, r] = T[r, 2]
-            O[j, r] = T[r, 3]
+        if std:
+            for r in range(3):
+                Z[j, r] = T[r, 2]
+                O[j, r] = T[r, 3]
+        _link_j(T, j, q, a, ca, sa, dc, thc, jt, std)
+        if not std:
+            for r in range(3):
+                Z[j, r] = T[r, 2]
+                O[j, r] = T[r, 3]
     if use_tool:
-        _apply_link(
-            T,
-            tool[0],
-            math.cos(tool[1]),
-            math.sin(tool[1]),
-            tool[2],
-            math.cos(tool[3]),
-            math.sin(tool[3]),
-        )
+        _mul_right(T, tool)
     px, py, pz = T[0, 3], T[1, 3], T[2, 3]
     for j in range(n):
-        rx, ry, rz = px - O[j, 0], py - O[j, 1], pz - O[j, 2]
         zx, zy, zz = Z[j, 0], Z[j, 1], Z[j, 2]
-        J[0, j] = zy * rz - zz * ry
-        J[1, j] = zz * rx - zx * rz
-        J[2, j] = zx * ry - zy * rx
-        J[3, j] = zx
-        J[4, j] = zy
-        J[5, j] = zz
+        if jt[j] == 0:
+            rx, ry, rz = px - O[j, 0], py - O[j, 1], pz - O[j, 2]
+            vx = zy * rz - zz * ry
+            vy = zz * rx - zx * rz
+            vz = zx * ry - zy * rx
+            wx, wy, wz = zx, zy, zz
+        else:
+            vx, vy, vz = zx, zy, zz
+            wx, wy, wz = 0.0, 0.0, 0.0
+        if end:  # R^T v, R^T w
+            J[0, j] = T[0, 0] * vx + T[1, 0] * vy + T[2, 0] * vz
+            J[1, j] = T[0, 1] * vx + T[1, 1] * vy + T[2, 1] * vz
+            J[2, j] = T[0, 2] * vx + T[1, 2] * vy + T[2, 2] * vz
+            J[3, j] = T[0, 0] * wx + T[1, 0] * wy + T[2, 0] * wz
+            J[4, j] = T[0, 1] * wx + T[1, 1] * wy + T[2, 1] * wz
+            J[5, j] = T[0, 2] * wx + T[1, 2] * wy + T[2, 2] * wz
+        else:
+            J[0, j], J[1, j], J[2, j] = vx, vy, vz
+            J[3, j], J[4, j], J[5, j] = wx, wy, wz
 
 
-@njit(cache=True, parallel=True)
-def _jacobian_batch_parallel(q, a, ca, sa, d, offset, tool, use_tool, out):
+@kernel(parallel=True)
+def _jacobian_batch_parallel(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out):
     n = a.shape[0]
     for i in prange(q.shape[0]):
         T = np.empty((4, 4))
         Z = np.empty((n, 3))
         O = np.empty((n, 3))
-        _jacobian_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i], T, Z, O)
+        _jacobian_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out[i], T, Z, O)
 
 
-@njit(cache=True)
-def _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out):
+@kernel()
+def _jacobian_batch_serial(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out):
     n = a.shape[0]
     T = np.empty((4, 4))
     Z = np.empty((n, 3))
     O = np.empty((n, 3))
     for i in range(q.shape[0]):
-        _jacobian_one(q[i], a, ca, sa, d, offset, tool, use_tool, out[i], T, Z, O)
+        _jacobian_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out[i], T, Z, O)
 
 
-def jacobian_batch(q, a, ca, sa, d, offset, tool, use_tool, out):
-    """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n), from the frames of the chain
-    product of eqs. (5)-(7) (the flange of eq. 6, or the tool of eq. 7 when ``use_tool``):
-    column j is ``(z_j x (o_n - o_j), z_j)`` for the revolute joint j."""
-    if q.shape[0] < PARALLEL_MIN_BATCH:  # the one-pose path, without run_batch's overhead
-        _jacobian_batch_serial(q, a, ca, sa, d, offset, tool, use_tool, out)
+def jacobian_batch(q, kin, use_tool, end, out):
+    """Geometric Jacobian of ``q`` (N, n) into ``out`` (N, 6, n) (see :func:`_jacobian_one`)."""
+    args = (*kin, use_tool, end)
+    if q.shape[0] < PARALLEL_MIN_BATCH:
+        _jacobian_batch_serial(q, *args, out)
         return
     run_batch(
         _jacobian_batch_parallel,
         _jacobian_batch_serial,
         q.shape[0],
-        lambda i, j: (q[i:j], a, ca, sa, d, offset, tool, use_tool, out[i:j]),
+        lambda i, j: (q[i:j], *args, out[i:j]),
     )

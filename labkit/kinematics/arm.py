@@ -40,6 +40,7 @@ from labkit._validate import (
 from labkit.errors import ConfigurationError, JointLimitError, ShapeError, UnreachableError
 from labkit.kinematics import _kernels, closed_form
 from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modified
+from labkit.kinematics.serial import SerialArm
 
 __all__ = ["Arm", "IKSolution"]
 
@@ -129,8 +130,9 @@ class IKSolution:
 
 
 @dataclass(frozen=True)
-class Arm:
-    """A 6R arm with the geometry of the paper's eq. (3).
+class Arm(SerialArm):
+    """A 6R arm with the geometry of the paper's eq. (3): a :class:`SerialArm` (modified DH,
+    the tool :math:`{}^6T_7` as ``tool``) with the paper's closed-form IK and named lengths.
 
     Parameters
     ----------
@@ -186,6 +188,12 @@ class Arm:
             )
         if np.any(self.v_max <= 0) or np.any(self.a_max <= 0):
             raise JointLimitError("v_max and a_max must be positive for every joint")
+        t = self.dh
+        rows = [
+            {"a": a, "alpha": al, "d": d, "offset": o}
+            for a, al, d, o in zip(t.a.tolist(), t.alpha.tolist(), t.d.tolist(), t.offset.tolist())
+        ]
+        self._init(rows, "modified", None, self.T_67, self.q_min, self.q_max, self.name)
 
     # -- the DH table -----------------------------------------------------------------------
     @cached_property
@@ -199,11 +207,6 @@ class Arm:
             offset=[0.0, 0.0, 0.0, np.pi, np.pi, 0.0],
             tool=[0.0, 0.0, self.d5, h],
         )
-
-    @cached_property
-    def _kernel_args(self):
-        t = self.dh
-        return (t.a, np.cos(t.alpha), np.sin(t.alpha), t.d, t.offset, t.tool)
 
     @cached_property
     def T_67(self) -> np.ndarray:
@@ -224,13 +227,6 @@ class Arm:
         return abs(self.d2 - L), self.d2 + L
 
     # -- forward kinematics -------------------------------------------------------------------
-    def _fk(self, q, use_tool: bool) -> np.ndarray:
-        q = as_joints(q)
-        flat = np.ascontiguousarray(q.reshape(-1, 6))
-        out = np.empty((flat.shape[0], 4, 4))
-        _kernels.fk_batch(flat, *self._kernel_args, use_tool, out)
-        return out.reshape(q.shape[:-1] + (4, 4))
-
     def fk(self, q) -> Poses:
         r"""Flange pose :math:`T_{06} = {}^0T_1 \cdots {}^5T_6`, paper eqs. (5)-(6).
 
@@ -256,7 +252,7 @@ class Arm:
         >>> arm.fk(np.zeros((2, 3, 6))).shape
         (2, 3, 4, 4)
         """
-        return self._fk(q, False)
+        return SerialArm.fk(self, q)
 
     def fk_tool(self, q) -> Poses:
         r"""Tool pose :math:`T_{07} = T_{06}\,{}^6T_7`, paper eq. (7); shape (..., 4, 4).
@@ -267,7 +263,7 @@ class Arm:
         >>> np.allclose(arm.fk_tool(q), arm.fk(q) @ arm.T_67)
         True
         """
-        return self._fk(q, True)
+        return SerialArm.fk_tool(self, q)
 
     # -- inverse kinematics -------------------------------------------------------------------
     def ik(self, T_06) -> IKSolution:
@@ -422,8 +418,9 @@ class Arm:
         )
 
     # -- differential kinematics ----------------------------------------------------------------
-    def jacobian(self, q, *, tool: bool = False) -> np.ndarray:
-        r"""Geometric Jacobian in the base frame, shape (..., 6, 6).
+    def jacobian(self, q, *, tool: bool = False, frame: str = "base") -> np.ndarray:
+        r"""Geometric Jacobian in the base frame (``frame="end"``: the flange/tool frame),
+        shape (..., 6, 6).
 
         Rows are :math:`(v_x, v_y, v_z, \omega_x, \omega_y, \omega_z)` of the flange origin (or
         the tool point with ``tool=True``); column :math:`j` is
@@ -442,26 +439,9 @@ class Arm:
         >>> J.shape, np.allclose(J[3:, 0], [0, 0, 1])
         ((6, 6), True)
         """
-        q = as_joints(q)
-        tool = as_flag(tool, "tool")
-        flat = np.ascontiguousarray(q.reshape(-1, 6))
-        out = np.empty((flat.shape[0], 6, 6))
-        _kernels.jacobian_batch(flat, *self._kernel_args, tool, out)
-        return out.reshape(q.shape[:-1] + (6, 6))
-
-    def ik_numeric(self, T, q0=None, **kwargs):
-        """Numeric IK by damped least squares; see :func:`labkit.kinematics.numeric.ik_numeric`."""
-        from labkit.kinematics.numeric import ik_numeric
-
-        return ik_numeric(self, T, q0, **kwargs)
+        return SerialArm.jacobian(self, q, tool=tool, frame=frame)
 
     # -- limits ----------------------------------------------------------------------------------
-    def within_limits(self, q, tol: float = closed_form.LIMIT_TOL) -> np.ndarray:
-        """True where every joint of ``q`` (..., 6) lies within ``[q_min, q_max]``; shape (...)."""
-        q = as_joints(q)
-        tol = as_scalar(tol, "tol")  # negative: a margin inside the limits
-        return np.all((q >= self.q_min - tol) & (q <= self.q_max + tol), axis=-1)
-
     def random_joints(
         self, n: int, seed: int | np.random.Generator = 0, margin: float = 0.0
     ) -> Joints:

@@ -40,9 +40,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, run_batch
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, kernel, run_batch
 
 #: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
 #: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
@@ -78,7 +78,7 @@ BRANCH_INDEX = np.array([(b >> 2, (b >> 1) & 1, b & 1) for b in range(N_BRANCHES
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _wrap(x):
     # the compiled twin of rotations.wrap_angle(x, include_upper=True): (-pi, pi]
     y = x % _TWO_PI
@@ -87,7 +87,7 @@ def _wrap(x):
     return y
 
 
-@njit(cache=True)
+@kernel()
 def _rigid_error(T):
     """0 if T is a finite rigid transform, 1 if non-finite, 2 if not rigid."""
     for r in range(4):
@@ -116,7 +116,7 @@ def _rigid_error(T):
     return 0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _wrap_once(x):
     # x in (-3 pi, 3 pi] -> (-pi, pi]; enough for sums and differences of atan2 results
     if x > math.pi:
@@ -126,7 +126,7 @@ def _wrap_once(x):
     return x
 
 
-@njit(cache=True)
+@kernel()
 def _shift_into_limits(q, lo, hi):
     """Shift each of the 6 angles of ``q`` (in place) by 2 pi into [lo, hi] where that puts it
     inside; True if all then lie within the limits (tolerance :data:`LIMIT_TOL`).
@@ -145,7 +145,7 @@ def _shift_into_limits(q, lo, hi):
     return ok
 
 
-@njit(cache=True)
+@kernel()
 def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
     # Cosines and sines are taken from the quantities at hand (c1 = px / rho, eq. 15's fractions
     # for c23 and s23, ...) rather than from cos(atan2(...)): same values, a third of the cost.
@@ -244,14 +244,14 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
                 within[b] = _shift_into_limits(q[b], lo, hi)
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _ik_batch_parallel(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
     for i in prange(T.shape[0]):
         err[i] = _rigid_error(T[i])
         _ik_one(T[i], d1, d2, d3, d4, lo, hi, q[i], valid[i], within[i])
 
 
-@njit(cache=True)
+@kernel()
 def _ik_batch_serial(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
     for i in range(T.shape[0]):
         err[i] = _rigid_error(T[i])

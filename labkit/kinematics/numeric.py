@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from labkit._validate import (
     as_count,
@@ -44,14 +44,9 @@ from labkit._validate import (
     broadcast_lead,
 )
 from labkit.errors import UnreachableError
-from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel
-from labkit.kinematics.closed_form import (
-    _TWO_PI,
-    LIMIT_TOL,
-    REACH_TOL,
-    _shift_into_limits,
-    _wrap,
-)
+from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel, kernel
+from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, REACH_TOL, _wrap
+from labkit.kinematics.dh import inverse_transform
 from labkit.kinematics.rotations import NEAR_PI, SMALL_ANGLE, angle_between
 
 __all__ = ["NumericIKResult", "ik_numeric"]
@@ -70,6 +65,14 @@ MAX_ITERS_PER_START = 10_000
 #: Starts per kernel call, summed over the poses of the call: the unit of work between two
 #: chances for Ctrl-C (about 4096 x 25 iterations, a few tens of milliseconds).
 STARTS_PER_CALL = 4096
+#: Redundant arms (n > 6): null-space steps towards ``q0`` (or the limits' centre) after a
+#: solution is found (:func:`_refine_nearest`); their largest size (rad), the size below which
+#: they stop, the Newton corrections back onto the pose per step, and the damping of J J^T.
+REFINE_ITERS = 40
+NULL_STEP_MAX = 0.3
+NULL_STOP = 1e-10
+CORRECT_ITERS = 8
+NULL_DAMPING = 1e-12
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,7 @@ class NumericIKResult:
 
     Attributes
     ----------
-    q : ndarray, shape (..., 6)
+    q : ndarray, shape (..., n)
         Best joints found (within limits).
     success : ndarray of bool, shape (...)
         Position error <= ``tol_pos`` and rotation error <= ``tol_rot``.
@@ -102,7 +105,7 @@ class NumericIKResult:
         return float(np.mean(self.success))
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _splitmix64(x):
     x = (x + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
     z = x
@@ -111,7 +114,7 @@ def _splitmix64(x):
     return x, z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@kernel()
 def _pose_error(T, Rt, pt, e):
     """e <- (pt - p, log(Rt R^T)) for the current flange pose T; returns (|e_p|, |e_r|)."""
     for r in range(3):
@@ -153,23 +156,45 @@ def _pose_error(T, Rt, pt, e):
     )
 
 
-@njit(cache=True)
-def _within(q, lo, hi):
-    for j in range(6):
+@kernel()
+def _within(q, lo, hi, jt):
+    """Every joint within its limits, a revolute one possibly after a 2 pi shift."""
+    for j in range(q.shape[0]):
         x = q[j]
-        if not (
-            lo[j] - LIMIT_TOL <= x <= hi[j] + LIMIT_TOL
-            or lo[j] - LIMIT_TOL <= x + _TWO_PI <= hi[j] + LIMIT_TOL
+        if lo[j] - LIMIT_TOL <= x <= hi[j] + LIMIT_TOL:
+            continue
+        if jt[j] == 0 and (
+            lo[j] - LIMIT_TOL <= x + _TWO_PI <= hi[j] + LIMIT_TOL
             or lo[j] - LIMIT_TOL <= x - _TWO_PI <= hi[j] + LIMIT_TOL
         ):
-            return False
+            continue
+        return False
     return True
 
 
-@njit(cache=True)
-def _solve_spd6(H, g, x, L):
-    """x <- H^-1 g for a symmetric positive-definite 6x6 H (Cholesky); False if not SPD."""
-    for i in range(6):
+@kernel()
+def _shift_into_limits(q, lo, hi, jt):
+    """Shift each revolute angle of ``q`` (in place) by 2 pi into [lo, hi] where that puts it
+    inside; True if all joints then lie within the limits (tolerance :data:`LIMIT_TOL`)."""
+    ok = True
+    for j in range(q.shape[0]):
+        x = q[j]
+        if jt[j] == 0:
+            if x < lo[j] and x + _TWO_PI <= hi[j] + LIMIT_TOL:
+                x += _TWO_PI
+            elif x > hi[j] and x - _TWO_PI >= lo[j] - LIMIT_TOL:
+                x -= _TWO_PI
+            q[j] = x
+        if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
+            ok = False
+    return ok
+
+
+@kernel()
+def _solve_spd(H, g, x, L):
+    """x <- H^-1 g for a symmetric positive-definite m x m H (Cholesky); False if not SPD."""
+    m = g.shape[0]
+    for i in range(m):
         for j in range(i + 1):
             s = H[i, j]
             for k in range(j):
@@ -180,32 +205,145 @@ def _solve_spd6(H, g, x, L):
                 L[i, i] = math.sqrt(s)
             else:
                 L[i, j] = s / L[j, j]
-    for i in range(6):
+    for i in range(m):
         s = g[i]
         for k in range(i):
             s -= L[i, k] * x[k]
         x[i] = s / L[i, i]
-    for i in range(5, -1, -1):
+    for i in range(m - 1, -1, -1):
         s = x[i]
-        for k in range(i + 1, 6):
+        for k in range(i + 1, m):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
     return True
 
 
-@njit(cache=True)
+@kernel()
+def _step_wrap(q, dq, jt, out):
+    for j in range(q.shape[0]):
+        out[j] = _wrap(q[j] + dq[j]) if jt[j] == 0 else q[j] + dq[j]
+
+
+@kernel()
+def _refine_nearest(
+    q, q_ref, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi, tol_pos, tol_rot, iters
+):
+    """Redundant arms: move a solution ``q`` (in place) along the self-motion manifold towards
+    ``q_ref``, keeping the pose. Each step is the minimum-distance step of the linearised
+    constraint (a Gauss-Newton / SQP step),
+
+        dq = J^+ e + (I - J^+ J) (q_ref - q),   J^+ = J^T (J J^T)^-1,
+
+    its null-space part capped at :data:`NULL_STEP_MAX` rad; a step is kept only if it brings
+    ``q`` closer to ``q_ref``, the pose error back within tolerance after up to
+    :data:`CORRECT_ITERS` Newton corrections, and the joints within limits. Returns True if
+    ``q`` changed."""
+    n = q.shape[0]
+    T = np.empty((4, 4))
+    Z = np.empty((n, 3))
+    O = np.empty((n, 3))
+    J = np.empty((6, n))
+    A = np.empty((6, 6))
+    L = np.zeros((6, 6))
+    e = np.empty(6)
+    r = np.empty(6)
+    y = np.empty(6)
+    z = np.empty(n)
+    dq = np.empty(n)
+    qn = np.empty(n)
+    changed = False
+    for it in range(iters):
+        dist = 0.0
+        for j in range(n):
+            z[j] = _wrap(q_ref[j] - q[j]) if jt[j] == 0 else q_ref[j] - q[j]
+            dist += z[j] * z[j]
+        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
+        _pose_error(T, Rt, pt, e)
+        _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
+        for i in range(6):
+            for k in range(i + 1):
+                s = 0.0
+                for j in range(n):
+                    s += J[i, j] * J[k, j]
+                A[i, k] = s
+                A[k, i] = s
+            A[i, i] += NULL_DAMPING
+            s = 0.0
+            for j in range(n):
+                s += J[i, j] * z[j]
+            r[i] = s
+        if not _solve_spd(A, r, y, L):
+            break
+        # null-space part N z = z - J^T (J J^T)^-1 J z
+        nz = 0.0
+        for j in range(n):
+            s = z[j]
+            for i in range(6):
+                s -= J[i, j] * y[i]
+            dq[j] = s
+            nz += s * s
+        nz = math.sqrt(nz)
+        if nz < NULL_STOP:
+            break
+        scale = 1.0 if nz <= NULL_STEP_MAX else NULL_STEP_MAX / nz
+        for j in range(n):
+            dq[j] *= scale
+        for j in range(n):
+            qn[j] = q[j] + dq[j]
+        # Newton corrections back onto the pose (minimum-norm steps)
+        ok = False
+        for c in range(CORRECT_ITERS):
+            _fk_one(qn, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
+            ep, er = _pose_error(T, Rt, pt, e)
+            if ep <= tol_pos and er <= tol_rot:
+                ok = True
+                break
+            _jacobian_one(qn, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
+            for i in range(6):
+                for k in range(i + 1):
+                    s = 0.0
+                    for j in range(n):
+                        s += J[i, j] * J[k, j]
+                    A[i, k] = s
+                    A[k, i] = s
+                A[i, i] += NULL_DAMPING
+            if not _solve_spd(A, e, y, L):
+                break
+            for j in range(n):
+                s = 0.0
+                for i in range(6):
+                    s += J[i, j] * y[i]
+                qn[j] += s
+        if not ok:
+            break
+        dist_n = 0.0
+        for j in range(n):
+            w_ = _wrap(q_ref[j] - qn[j]) if jt[j] == 0 else q_ref[j] - qn[j]
+            dist_n += w_ * w_
+        if dist_n >= dist or not _within(qn, lo, hi, jt):
+            break
+        for j in range(n):
+            q[j] = _wrap(qn[j]) if jt[j] == 0 else qn[j]
+        changed = True
+    return changed
+
+
+@kernel()
 def _lm_pose(
     i,
     n_new,
     Tt,
     q_init,
     has_init,
+    q_ref,
     a,
     ca,
     sa,
-    d,
-    offset,
-    tool,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
     lo,
     hi,
     w,
@@ -214,6 +352,7 @@ def _lm_pose(
     iters_per_start,
     tol_pos,
     tol_rot,
+    refine_iters,
     rng,
     best_E_all,
     q_out_all,
@@ -226,22 +365,24 @@ def _lm_pose(
     (last iterate), ``info_all[i]`` = (pos err, rot err, iterations, starts) and ``status[i]``
     (0 running, 1 solved, 2 out of starts). The result depends only on the pose, ``seed`` and
     ``i``, never on how the starts are split between calls."""
+    n = a.shape[0]
     Rt = Tt[i, :3, :3]
     pt = Tt[i, :3, 3]
     q_out = q_out_all[i]
     q = q_cur_all[i]
     info = info_all[i]
+    tool = np.eye(4)
     T = np.empty((4, 4))
-    Z = np.empty((6, 3))
-    O = np.empty((6, 3))
-    J = np.empty((6, 6))
-    H = np.empty((6, 6))
-    L = np.zeros((6, 6))
-    g = np.empty(6)
-    dq = np.empty(6)
+    Z = np.empty((n, 3))
+    O = np.empty((n, 3))
+    J = np.empty((6, n))
+    H = np.empty((n, n))
+    L = np.zeros((n, n))
+    g = np.empty(n)
+    dq = np.empty(n)
     e = np.empty(6)
     e_new = np.empty(6)
-    q_new = np.empty(6)
+    q_new = np.empty(n)
     best_E = best_E_all[i]
     best_pos, best_rot = info[0], info[1]
     total_iters = int(info[2])
@@ -254,26 +395,50 @@ def _lm_pose(
     while starts < stop:
         start = starts
         starts += 1
-        for j in range(6):
+        for j in range(n):
             if start == 0 and has_init:
                 q[j] = min(max(q_init[i, j], lo[j]), hi[j])
             else:
                 state, r = _splitmix64(state)
                 q[j] = lo[j] + (hi[j] - lo[j]) * ((r >> np.uint64(11)) * (1.0 / 9007199254740992.0))
-        _fk_one(q, a, ca, sa, d, offset, tool, False, T)
+        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
         ep, er = _pose_error(T, Rt, pt, e)
         E = 0.0
         for k in range(6):
             E += 0.5 * w[k] * e[k] * e[k]
         lam = 1.0
         for it in range(iters_per_start + 1):
-            if E < best_E and _within(q, lo, hi):
+            if E < best_E and _within(q, lo, hi, jt):
                 best_E, best_pos, best_rot = E, ep, er
-                for j in range(6):
+                for j in range(n):
                     q_out[j] = q[j]
             if ep <= tol_pos and er <= tol_rot:
-                if _shift_into_limits(q, lo, hi):
-                    for j in range(6):
+                if _shift_into_limits(q, lo, hi, jt):
+                    if refine_iters > 0:
+                        _refine_nearest(
+                            q,
+                            q_ref[i],
+                            Rt,
+                            pt,
+                            a,
+                            ca,
+                            sa,
+                            dc,
+                            thc,
+                            jt,
+                            std,
+                            base,
+                            tool,
+                            lo,
+                            hi,
+                            tol_pos,
+                            tol_rot,
+                            refine_iters,
+                        )
+                        _shift_into_limits(q, lo, hi, jt)
+                        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
+                        ep, er = _pose_error(T, Rt, pt, e)
+                    for j in range(n):
                         q_out[j] = q[j]
                     info[0], info[1], info[2], info[3] = ep, er, total_iters, starts
                     status[i] = 1
@@ -282,9 +447,9 @@ def _lm_pose(
             if it == iters_per_start:
                 break
             total_iters += 1
-            _jacobian_one(q, a, ca, sa, d, offset, tool, False, J, T, Z, O)
+            _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
             damp = lam * E + BIAS_DAMPING
-            for r_ in range(6):
+            for r_ in range(n):
                 s = 0.0
                 for k in range(6):
                     s += J[k, r_] * w[k] * e[k]
@@ -296,20 +461,20 @@ def _lm_pose(
                     H[r_, c_] = s
                     H[c_, r_] = s
                 H[r_, r_] += damp
-            if not _solve_spd6(H, g, dq, L):
+            if not _solve_spd(H, g, dq, L):
                 lam *= 10.0
                 continue
-            for j in range(6):
-                q_new[j] = _wrap(q[j] + dq[j])
-            _fk_one(q_new, a, ca, sa, d, offset, tool, False, T)
+            _step_wrap(q, dq, jt, q_new)
+            _fk_one(q_new, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
             ep_n, er_n = _pose_error(T, Rt, pt, e_new)
             E_n = 0.0
             for k in range(6):
                 E_n += 0.5 * w[k] * e_new[k] * e_new[k]
             if E_n < E:
-                for j in range(6):
+                for j in range(n):
                     q[j] = q_new[j]
-                    e[j] = e_new[j]
+                for k in range(6):
+                    e[k] = e_new[k]
                 E, ep, er = E_n, ep_n, er_n
                 lam = max(lam * 0.1, 1e-3)
             else:
@@ -323,27 +488,30 @@ def _lm_pose(
         return
     status[i] = 2
     if best_E == np.inf:  # no start stayed within limits: report the last iterate, clipped
-        for j in range(6):
+        for j in range(n):
             q_out[j] = min(max(q[j], lo[j]), hi[j])
-        _fk_one(q_out, a, ca, sa, d, offset, tool, False, T)
+        _fk_one(q_out, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
         info[0], info[1] = _pose_error(T, Rt, pt, e)
     else:
-        _shift_into_limits(q_out, lo, hi)
+        _shift_into_limits(q_out, lo, hi, jt)
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _lm_batch_parallel(
     idx,
     n_new,
     Tt,
     q_init,
     has_init,
+    q_ref,
     a,
     ca,
     sa,
-    d,
-    offset,
-    tool,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
     lo,
     hi,
     w,
@@ -352,6 +520,7 @@ def _lm_batch_parallel(
     iters_per_start,
     tol_pos,
     tol_rot,
+    refine_iters,
     rng,
     best_E,
     q_out,
@@ -366,12 +535,15 @@ def _lm_batch_parallel(
             Tt,
             q_init,
             has_init,
+            q_ref,
             a,
             ca,
             sa,
-            d,
-            offset,
-            tool,
+            dc,
+            thc,
+            jt,
+            std,
+            base,
             lo,
             hi,
             w,
@@ -380,6 +552,7 @@ def _lm_batch_parallel(
             iters_per_start,
             tol_pos,
             tol_rot,
+            refine_iters,
             rng,
             best_E,
             q_out,
@@ -389,19 +562,22 @@ def _lm_batch_parallel(
         )
 
 
-@njit(cache=True)
+@kernel()
 def _lm_batch_serial(
     idx,
     n_new,
     Tt,
     q_init,
     has_init,
+    q_ref,
     a,
     ca,
     sa,
-    d,
-    offset,
-    tool,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
     lo,
     hi,
     w,
@@ -410,6 +586,7 @@ def _lm_batch_serial(
     iters_per_start,
     tol_pos,
     tol_rot,
+    refine_iters,
     rng,
     best_E,
     q_out,
@@ -424,12 +601,15 @@ def _lm_batch_serial(
             Tt,
             q_init,
             has_init,
+            q_ref,
             a,
             ca,
             sa,
-            d,
-            offset,
-            tool,
+            dc,
+            thc,
+            jt,
+            std,
+            base,
             lo,
             hi,
             w,
@@ -438,6 +618,7 @@ def _lm_batch_serial(
             iters_per_start,
             tol_pos,
             tol_rot,
+            refine_iters,
             rng,
             best_E,
             q_out,
@@ -465,15 +646,17 @@ def ik_numeric(
     iters_per_start: int = 25,
     tol_pos: float = TOL_POS,
     tol_rot: float = TOL_ROT,
+    nearest: bool | None = None,
 ) -> NumericIKResult:
-    r"""Solve :math:`\mathrm{fk}(q) = T` numerically for a batch of poses.
+    r"""Solve :math:`\mathrm{fk}(q) = T` numerically for a batch of poses, for any arm.
 
     Parameters
     ----------
-    arm : labkit.kinematics.Arm
+    arm : labkit.kinematics.SerialArm
+        Any serial arm (:class:`labkit.kinematics.Arm` included).
     T : array_like, shape (..., 4, 4)
-        Target flange poses :math:`T_{06}` (tool poses :math:`T_{07}` with ``tool=True``).
-    q0 : array_like, shape (..., 6), optional
+        Target flange poses (tool poses with ``tool=True``), in the arm's world frame.
+    q0 : array_like, shape (..., n), optional
         First guess (broadcast against ``T``); seeded random joints within limits if omitted.
     seed : int
         Seed of the random restarts (and of the first guess when ``q0`` is omitted). Pose ``i``'s
@@ -484,13 +667,17 @@ def ik_numeric(
         iterations (1 to :data:`MAX_ITERS_PER_START`) each.
     tol_pos, tol_rot : float
         Success tolerances (m, rad), finite and > 0.
+    nearest : bool, optional
+        Move each solution along the self-motion manifold to the one nearest ``q0`` (the
+        limits' centre without ``q0``): :func:`_refine_nearest`. Default: on for redundant arms
+        (more than 6 joints), off otherwise (a non-redundant arm has isolated solutions).
 
     Returns
     -------
     NumericIKResult
-        A pose farther from the base than the arm's outermost reach (``d1 + d2 + hypot(d3,
-        d4)`` to the flange) is not iterated: it fails with 0 starts, and ``q`` is ``q0``
-        (clipped to the limits) or the middle of the joint ranges.
+        A pose farther from frame 0 than the arm's :attr:`~SerialArm.max_reach` is not
+        iterated: it fails with 0 starts, and ``q`` is ``q0`` (clipped to the limits) or the
+        middle of the joint ranges.
 
     Raises
     ------
@@ -522,40 +709,45 @@ def ik_numeric(
     tol_rot = as_scalar(tol_rot, "tol_rot", above=0.0)
     seed = as_seed(seed)
     tool = as_flag(tool, "tool")
-    name = "T_07" if tool else "T_06"
+    nj = arm.n
+    nearest = nj > 6 if nearest is None else as_flag(nearest, "nearest")
+    name = "T_tool" if tool else "T"
     T = as_poses(T, name, max_abs=None)  # far poses are reported below, not refused
     if tool:
         with np.errstate(over="ignore", invalid="ignore"):
-            T = T @ arm.T_76  # eq. (8)
+            T = T @ inverse_transform(arm.tool)  # eq. (8)'s step for any tool
     lead = T.shape[:-2]
     Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
     n = Tf.shape[0]
-    dist = _norm3(Tf[:, :3, 3])
+    with np.errstate(over="ignore", invalid="ignore"):
+        dist = _norm3(Tf[:, :3, 3] - arm.base[:3, 3])
     if not np.isfinite(dist).all():
         i = int(np.argmin(np.isfinite(dist)))
         raise UnreachableError(
             f"{name}[{i}]'s position is too large to represent as a distance (its norm "
-            f"overflows); the arm reaches {arm.d1 + arm.reach[1]:.3g} m from its base"
+            f"overflows); the arm reaches {arm.max_reach:.3g} m from its base"
         )
     has_init = q0 is not None
     if has_init:
-        q0 = as_joints(q0, name="q0")
+        q0 = as_joints(q0, nj, name="q0")
         lead = broadcast_lead(lead, q0.shape[:-1], name, "q0")
         Tf = np.ascontiguousarray(np.broadcast_to(T, lead + (4, 4)).reshape(-1, 4, 4))
         dist = np.broadcast_to(dist.reshape(T.shape[:-2]), lead).ravel()
         n = Tf.shape[0]
-        q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (6,)).reshape(-1, 6))
+        q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (nj,)).reshape(-1, nj))
+        q_ref = q_init
     else:
-        q_init = np.zeros((n, 6))
+        q_init = np.zeros((n, nj))
+        q_ref = np.ascontiguousarray(np.broadcast_to((arm.q_min + arm.q_max) / 2, (n, nj)))
     w = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
-    kin = arm._kernel_args
+    a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
     best_E = np.full(n, np.inf)
-    q_out = np.empty((n, 6))
-    q_cur = np.zeros((n, 6))
+    q_out = np.empty((n, nj))
+    q_cur = np.zeros((n, nj))
     info = np.zeros((n, 4))
     status = np.zeros(n, np.int8)
-    far = dist > (arm.d1 + arm.reach[1]) * (1.0 + REACH_TOL)
+    far = dist > arm.max_reach * (1.0 + REACH_TOL)
     if far.any():  # no joints reach it: not iterated, q0 (clipped) or mid-range reported
         q_far = np.clip(
             q_init[far] if has_init else (arm.q_min + arm.q_max) / 2, arm.q_min, arm.q_max
@@ -569,7 +761,15 @@ def ik_numeric(
         Tf,
         q_init,
         has_init,
-        *kin,
+        q_ref,
+        a,
+        ca,
+        sa,
+        dc,
+        thc,
+        jt,
+        std,
+        base,
         arm.q_min,
         arm.q_max,
         w,
@@ -578,6 +778,7 @@ def ik_numeric(
         iters_per_start,
         tol_pos,
         tol_rot,
+        REFINE_ITERS if nearest else 0,
         rng,
         best_E,
         q_out,
@@ -594,7 +795,7 @@ def ik_numeric(
     pos_err, rot_err = info[:, 0], info[:, 1]
     success = (pos_err <= tol_pos) & (rot_err <= tol_rot)
     return NumericIKResult(
-        q=q_out.reshape(lead + (6,)),
+        q=q_out.reshape(lead + (nj,)),
         success=success.reshape(lead),
         pos_err=pos_err.reshape(lead),
         rot_err=rot_err.reshape(lead),
