@@ -1,5 +1,8 @@
-r"""A URDF of an :class:`~labkit.kinematics.Arm`, generated from its modified DH table
-(paper eq. 3).
+r"""A URDF of any serial arm, generated from its DH table (paper eq. 3): the seed arm's
+:class:`~labkit.kinematics.Arm` and every :class:`~labkit.kinematics.SerialArm`.
+
+The seed arm (the paper's family, :class:`~labkit.kinematics.Arm`)
+-------------------------------------------------------------------
 
 The modified (Craig) link transform of eq. (2) is
 
@@ -32,6 +35,29 @@ joint limits only links joined by a joint touch and PyBullet's ``URDF_USE_SELF_C
 
 Regenerate the committed file with ``labkit urdf`` (see ``assets/README.md``).
 
+Any other serial arm (:class:`~labkit.kinematics.SerialArm`)
+-------------------------------------------------------------
+Links ``link0`` .. ``link<n>`` are DH frames 0 .. n, exactly the frames of ``arm.fk_all(q)``;
+``base_link`` is the world frame W (the fixed ``base_joint`` carries ``arm.base``, :math:`T_{W0}`)
+and ``tool`` the tool frame (``arm.fk_tool(q)``). A prismatic joint is a URDF ``prismatic``
+joint along z. In the modified convention row ``i`` factors as above, fixed origin then motion
+(:math:`R_z(q_i)` or :math:`D_z(q_i)`). In the standard convention the motion comes first,
+
+.. math::
+
+    {}^{i-1}T_i = R_z(q_i)\, \underbrace{R_z(\text{offset}_i) D_z(d_i) D_x(a_i) R_x(\alpha_i)}
+        _{S_i}
+    \quad\text{or}\quad D_z(q_i)\, \underbrace{R_z(\theta_i) D_z(d_i + \text{offset}_i) D_x(a_i)
+        R_x(\alpha_i)}_{S_i},
+
+so joint ``i`` moves a link ``link<i>_body`` (which carries link i's solids) about z of frame
+``i - 1`` and a fixed joint with origin :math:`S_i` carries it to ``link<i>`` (DH frame i).
+
+The solids come from the table alone: a hub along each joint axis and a tube along each
+nonzero :math:`a` and :math:`d` (the first row's included), radii scaled to the arm's size,
+masses from :data:`LINK_DENSITY`; a prismatic joint's moving link gets a rod as long as its
+travel. No pedestal and no gripper: the seed arm's are the rig's.
+
 Examples
 --------
 >>> from labkit.kinematics import SEED_ARM
@@ -53,7 +79,7 @@ import numpy as np
 
 from labkit._validate import MAX_LENGTH, as_float_array, check_finite_result
 from labkit.errors import ConfigurationError
-from labkit.kinematics.dh import link_transform_modified, rot_x, rot_z, trans
+from labkit.kinematics.dh import inverse_transform, link_transform_modified, rot_x, rot_z, trans
 
 __all__ = [
     "PEDESTAL_HEIGHT",
@@ -65,6 +91,9 @@ __all__ = [
     "joint_origin",
     "urdf_from_arm",
     "write_seed_arm_urdf",
+    "link_specs",
+    "LinkSpec",
+    "LINK_DENSITY",
 ]
 
 #: Height (m) of the pedestal below frame 0 (shoulder height) down to its foot.
@@ -364,16 +393,18 @@ def urdf_from_arm(
     *,
     name: str | None = None,
     extra: str | Iterable[str] = (),
-    pedestal_height: float = PEDESTAL_HEIGHT,
+    pedestal_height: float | None = None,
 ) -> str:
-    """The URDF text of ``arm``, links ``base_link``, ``link1`` .. ``link6``, ``tool`` = DH
-    frames 0 .. 7.
+    """The URDF text of ``arm``: for the seed arm's family links ``base_link``, ``link1`` ..
+    ``link6``, ``tool`` = DH frames 0 .. 7; for any other arm ``base_link`` (the world),
+    ``link0`` .. ``link<n>`` = DH frames 0 .. n (``arm.fk_all``) and ``tool`` (see the module
+    docstring).
 
     Parameters
     ----------
-    arm : Arm
-        Its DH table (:attr:`Arm.dh`) gives the joint origins; ``q_min``, ``q_max`` and ``v_max``
-        the joint limits.
+    arm : SerialArm
+        Its DH table gives the joint origins, ``q_min`` and ``q_max`` the joint limits (and an
+        :class:`~labkit.kinematics.Arm`'s ``v_max`` the speed limits).
     name : str, optional
         The robot's name; default ``arm.name``.
     extra : str or iterable of str
@@ -381,8 +412,9 @@ def urdf_from_arm(
         the hook through which the rig adds a gripper, e.g. a fixed joint with
         ``<parent link="tool"/>``. Every joint of the result must join existing links and every
         link but ``base_link`` must have exactly one parent.
-    pedestal_height : float
-        Height (m) of the pedestal from its foot up to frame 0.
+    pedestal_height : float, optional
+        Height (m) of the seed family's pedestal from its foot up to frame 0; default
+        :data:`PEDESTAL_HEIGHT`. Other arms have no pedestal.
 
     Returns
     -------
@@ -412,13 +444,23 @@ def urdf_from_arm(
     labkit.errors.ConfigurationError: joint 'finger_joint' has parent link 'hand', which is not in
     the URDF; links are base_link, link1, link2, link3, link4, link5, link6, tool, finger
     """
-    from labkit.kinematics.arm import Arm
+    from labkit.kinematics import SerialArm
 
-    if not isinstance(arm, Arm):
+    if not isinstance(arm, SerialArm) and not _is_seed_family(arm):
         raise ConfigurationError(
-            f"arm must be a labkit.kinematics.Arm (e.g. SEED_ARM), got {type(arm).__name__}"
+            "arm must be a labkit.kinematics.SerialArm (e.g. SEED_ARM or "
+            f"models.get('puma560')), got {type(arm).__name__}"
         )
     name = arm.name if name is None else str(name)
+    if not _is_seed_family(arm):
+        if pedestal_height is not None:
+            raise ConfigurationError(
+                f"{name} has no pedestal (only the seed arm's family stands on one); "
+                "leave pedestal_height out"
+            )
+        return _generic_urdf(arm, name, extra)
+    if pedestal_height is None:
+        pedestal_height = PEDESTAL_HEIGHT
     if not (
         isinstance(pedestal_height, (int, float))
         and not isinstance(pedestal_height, bool)
@@ -529,3 +571,255 @@ def write_seed_arm_urdf(out=None) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(urdf_from_arm(SEED_ARM), encoding="utf-8")
     return path
+
+
+# -- any SerialArm -------------------------------------------------------------------------------
+#: Radius (m) of the first link of a generic arm, per metre of the arm's size (the sum of its
+#: table's lengths), clipped to [:data:`MIN_RADIUS`, :data:`MAX_RADIUS`]; links taper towards the
+#: flange to :data:`TAPER` of it.
+RADIUS_PER_METRE = 0.045
+MIN_RADIUS = 0.01
+MAX_RADIUS = 0.07
+TAPER = 0.55
+#: Density (kg/m^3) of the solid cylinders, a hollow aluminium arm's mean density.
+LINK_DENSITY = 1000.0
+#: Mass (kg) of a link without solids (a frame: the base, a standard-DH frame, the tool).
+TOKEN_MASS = 0.01
+#: URDF ``effort`` (N m or N) and ``velocity`` (rad/s or m/s) limits of a generic arm's joints.
+GENERIC_EFFORT = 100.0
+GENERIC_VELOCITY = {"R": math.pi, "P": 1.0}
+#: Colours of a generic arm's links (the frame links carry none).
+_GENERIC_COLOURS = ("grey", "orange", "dark")
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One URDF link of a generic arm and the joint that carries it.
+
+    ``frame`` is the DH frame the link is fixed in (n + 1 for the tool) and ``T_frame_link`` the
+    link's pose in it
+    (identity, except a standard-DH ``link<i>_body``: :math:`S_i^{-1}`), which is how
+    :mod:`labkit.viz` poses the solids from ``arm.fk_all``.
+    """
+
+    name: str
+    parent: str | None
+    joint_name: str | None
+    joint_type: str  # "revolute", "prismatic", "fixed" ("" for base_link)
+    T_parent_link: np.ndarray  # the joint origin
+    shapes: tuple
+    frame: int
+    T_frame_link: np.ndarray
+    colour: str | None
+    limits: tuple = ()
+
+
+def _is_seed_family(arm) -> bool:
+    from labkit.kinematics.arm import Arm
+
+    return isinstance(arm, Arm)
+
+
+def _check_serial(arm, who: str) -> None:
+    from labkit.kinematics import SerialArm
+
+    if not isinstance(arm, SerialArm):
+        raise ConfigurationError(
+            f"{who} takes a labkit.kinematics.SerialArm (e.g. models.get('puma560') or "
+            f"SerialArm.from_dh(rows)), got {type(arm).__name__}"
+        )
+
+
+def _radii(arm) -> np.ndarray:
+    """Radius (m) of link 0 .. n of a generic arm."""
+    size = sum(abs(r.a) + abs(r.d) for r in arm.rows)
+    size += sum(hi - lo for t, lo, hi in zip(arm.joint_types, arm.q_min, arm.q_max) if t == "P")
+    r0 = min(max(RADIUS_PER_METRE * size, MIN_RADIUS), MAX_RADIUS)
+    return r0 * (1.0 - (1.0 - TAPER) * np.arange(arm.n + 1) / max(arm.n, 1))
+
+
+def _motion_and_rest(row, convention: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, S)`` with the row's link transform ``P @ M(q) @ S`` (``M`` = the joint's motion)."""
+    if row.joint == "P":
+        theta, d = row.theta, row.d + row.offset
+    else:
+        theta, d = row.offset, row.d
+    if convention == "modified":
+        return rot_x(row.alpha) @ trans(row.a) @ rot_z(theta) @ trans(z=d), np.eye(4)
+    return np.eye(4), rot_z(theta) @ trans(z=d) @ trans(row.a) @ rot_x(row.alpha)
+
+
+def _segment(p_from, p_to, radius) -> list[_Cylinder]:
+    return (
+        [_along(p_from, p_to, radius)] if np.linalg.norm(np.subtract(p_to, p_from)) > SNAP else []
+    )
+
+
+def _slide(row, lo: float, hi: float, radius: float) -> list[_Cylinder]:
+    """The rod of a prismatic joint's moving link along its -z, ending at the link's origin and
+    long enough that it stays in its sleeve over the travel ``[lo, hi]``."""
+    reach = max(abs(row.d + row.offset + lo), abs(row.d + row.offset + hi), 2 * radius)
+    return [_hub(radius, -reach, 0.0)]
+
+
+def link_specs(arm) -> list[LinkSpec]:
+    """The links of the URDF of a :class:`~labkit.kinematics.SerialArm`, root first (see the
+    module docstring).
+
+    >>> import numpy as np
+    >>> from labkit.kinematics import SerialArm
+    >>> arm = SerialArm.from_dh([dict(a=0.0, alpha=0.0, d=0.3), dict(a=0.4, alpha=0.0, d=0.0)])
+    >>> [(s.name, s.joint_type, s.frame) for s in link_specs(arm)]
+    [('base_link', '', 0), ('link0', 'fixed', 0), ('link1', 'revolute', 1),
+     ('link2', 'revolute', 2), ('tool', 'fixed', 3)]
+    """
+    _check_serial(arm, "link_specs")
+    n, conv, rows = arm.n, arm.convention, arm.rows
+    radii = _radii(arm)
+    I4 = np.eye(4)
+    PS = [_motion_and_rest(r, conv) for r in rows]
+    shapes: list[list[_Cylinder]] = [[] for _ in range(n + 1)]  # in DH frame k (modified)
+    body: list[list[_Cylinder]] = [[] for _ in range(n + 1)]  # in link<k>_body (standard)
+    for i, row in enumerate(rows):  # row i + 1 of the table: joint i + 1
+        k = i + 1
+        r_hub, r_seg = radii[k], 0.9 * min(radii[i], radii[k])
+        lo, hi = float(arm.q_min[i]), float(arm.q_max[i])
+        if conv == "modified":
+            # link i's tube to frame k: a_{k-1} along x_i, then d_k along z_k (R_x(alpha) z)
+            corner = np.array([row.a, 0.0, 0.0])
+            z_k = rot_x(row.alpha)[:3, 2]
+            d_fixed = 0.0 if row.joint == "P" else row.d
+            shapes[i] += _segment(np.zeros(3), corner, r_seg)
+            shapes[i] += _segment(corner, corner + d_fixed * z_k, r_seg)
+            if row.joint == "P":
+                shapes[i].append(_along(corner, corner + 2.2 * r_hub * z_k, 1.2 * r_hub))  # sleeve
+                shapes[k] += _slide(row, lo, hi, r_seg)
+            else:
+                shapes[k].append(_hub(r_hub))
+        else:
+            # link k's body (frame k-1 moved by q_k): d_k along z, then a_k along the new x
+            P, S = PS[i]
+            top = S[:3, 3] - row.a * S[:3, 0]  # the corner: S's origin less a along its x
+            if row.joint == "P":
+                shapes[i].append(_hub(1.2 * r_hub))  # the sleeve on frame k - 1's z
+                # the rod from frame k - 1's origin (at the largest q) up to the corner
+                z_from, z_to = sorted((-max(hi, 0.0), float(top[2])))
+                if z_to - z_from > SNAP:
+                    body[k].append(_hub(r_seg, z_from, z_to))
+                body[k] += _segment(top, S[:3, 3], r_seg)
+            else:
+                shapes[i].append(_hub(r_hub))  # joint k turns about z of frame k - 1
+                body[k] += _segment(np.zeros(3), top, r_seg)
+                body[k] += _segment(top, S[:3, 3], r_seg)
+    t = arm.tool[:3, 3]
+    shapes[n] += _segment(np.zeros(3), t, 0.5 * radii[n])  # a stick to the tool point, if any
+    if not shapes[n]:
+        shapes[n].append(_hub(radii[n], 0.0, FLANGE_THICKNESS))  # the flange disc
+
+    specs = [LinkSpec("base_link", None, None, "", I4, (), 0, I4, None)]
+    specs.append(
+        LinkSpec(
+            "link0",
+            "base_link",
+            "base_joint",
+            "fixed",
+            arm.base,
+            tuple(shapes[0]),
+            0,
+            I4,
+            _GENERIC_COLOURS[0],
+        )
+    )
+    for i, row in enumerate(rows):
+        k = i + 1
+        jtype = "prismatic" if row.joint == "P" else "revolute"
+        limits = (float(arm.q_min[i]), float(arm.q_max[i]), GENERIC_VELOCITY[row.joint])
+        colour = _GENERIC_COLOURS[1 + (k == n)]
+        P, S = PS[i]
+        if conv == "modified":
+            specs.append(
+                LinkSpec(
+                    f"link{k}",
+                    f"link{i}",
+                    f"joint{k}",
+                    jtype,
+                    P,
+                    tuple(shapes[k]),
+                    k,
+                    I4,
+                    colour,
+                    limits,
+                )
+            )
+        else:
+            specs.append(
+                LinkSpec(
+                    f"link{k}_body",
+                    f"link{i}",
+                    f"joint{k}",
+                    jtype,
+                    I4,
+                    tuple(body[k]),
+                    k,
+                    inverse_transform(S),
+                    colour,
+                    limits,
+                )
+            )
+            specs.append(
+                LinkSpec(
+                    f"link{k}",
+                    f"link{k}_body",
+                    f"link{k}_fixed",
+                    "fixed",
+                    S,
+                    tuple(shapes[k]),
+                    k,
+                    I4,
+                    colour,
+                )
+            )
+    specs.append(LinkSpec("tool", f"link{n}", "tool_joint", "fixed", arm.tool, (), n + 1, I4, None))
+    return specs
+
+
+def _generic_urdf(arm, name: str, extra) -> str:
+    specs = link_specs(arm)
+    lines = [
+        '<?xml version="1.0"?>',
+        f"<!-- {name}: generated by labkit.kinematics.urdf from its {arm.convention} DH table "
+        "(paper eq. 3's product).",
+        "     Link frames are the DH frames: link0 .. link"
+        f"{arm.n} = frames 0 .. {arm.n} (arm.fk_all), base_link = the world",
+        "     (base_joint carries arm.base), tool = the tool frame (arm.fk_tool). -->",
+        f'<robot name="{name}">',
+    ]
+    lines += [f'  <material name="{k}"><color rgba="{v}"/></material>' for k, v in _COLOURS.items()]
+    for s in specs:
+        if s.shapes:
+            mass = LINK_DENSITY * sum(c.volume for c in s.shapes)
+        else:
+            mass = TOKEN_MASS
+        lines += _link_xml(s.name, list(s.shapes), mass, s.colour)
+    for s in specs[1:]:
+        lines += [
+            f'  <joint name="{s.joint_name}" type="{s.joint_type}">',
+            f'    <parent link="{s.parent}"/>',
+            f'    <child link="{s.name}"/>',
+            f"    {_origin(s.T_parent_link)}",
+        ]
+        if s.joint_type != "fixed":
+            lo, hi, vel = s.limits
+            lines += [
+                '    <axis xyz="0 0 1"/>',
+                f'    <limit lower="{_num(lo)}" upper="{_num(hi)}" '
+                f'effort="{_num(GENERIC_EFFORT, 6)}" velocity="{_num(vel)}"/>',
+            ]
+        lines.append("  </joint>")
+    fragments = [extra] if isinstance(extra, str) else list(extra)
+    for frag in fragments:
+        lines += ["  " + ln if ln.strip() else ln for ln in str(frag).strip("\n").splitlines()]
+    lines.append("</robot>")
+    text = "\n".join(lines) + "\n"
+    _check_tree(text)
+    return text

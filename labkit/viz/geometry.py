@@ -4,7 +4,10 @@ The arm's solids are those of its URDF (:mod:`labkit.kinematics.urdf`): a hub al
 axis :math:`z_i` and tubes along each DH segment :math:`a_i` (along :math:`x_i`) and
 :math:`d_{i+1}` (along :math:`R_x(\alpha_i) z`), each fixed in its link's DH frame :math:`i`, so
 that posing the arm is setting frame :math:`i` to :math:`{}^0T_i` (paper eq. 3). The simulated
-rig, the URDF and these views therefore show the same arm.
+rig, the URDF and these views therefore show the same arm. Any other
+:class:`~labkit.kinematics.SerialArm` is drawn from its own table the same way (frames 0 .. n
+of ``arm.fk_all``, then the tool frame n + 1), the first row's segment included, with no
+pedestal and no gripper: those are the seed arm's (:func:`has_rig_parts`).
 
 meshcat draws cylinders along their local y axis (three.js); a URDF cylinder runs along z. One
 quarter turn about x, :func:`meshcat_from_urdf_cylinder`, converts, once.
@@ -43,6 +46,8 @@ __all__ = [
     "TRIAD_SCALE",
     "N_FRAMES",
     "finger_box_size",
+    "n_frames",
+    "has_rig_parts",
 ]
 
 #: Frames 0 (base) .. 6 (flange) and 7 (tool) of paper eq. (3).
@@ -107,22 +112,68 @@ def _pose(xyz, rpy) -> np.ndarray:
     return pose_from_rotation_translation(matrix_from_rpy(rpy), xyz)
 
 
-def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
-    """The arm's solids, each in its DH frame: pedestal (frame 0), links 1-6, the hand (frame 7).
+def has_rig_parts(arm) -> bool:
+    """True for the seed arm's family (:class:`~labkit.kinematics.Arm`), which stands on the
+    rig's pedestal and carries the kit's gripper; False for any other arm.
+
+    >>> from labkit.kinematics import SEED_ARM
+    >>> has_rig_parts(SEED_ARM)
+    True
+    """
+    from labkit.kinematics.urdf import _is_seed_family
+
+    return _is_seed_family(arm)
+
+
+def n_frames(arm) -> int:
+    """Number of frames a view poses: DH frames 0 .. n and the tool frame (:data:`N_FRAMES` for
+    the seed arm).
+
+    >>> from labkit.kinematics import SEED_ARM
+    >>> n_frames(SEED_ARM)
+    8
+    """
+    return N_FRAMES if has_rig_parts(arm) else arm.n + 2
+
+
+#: Colours (0xRRGGBB) of the URDF's material names, for another arm's solids.
+_MATERIAL_COLOURS = {"grey": 0x5A5C61, "orange": 0xED731F, "dark": 0x262629}
+
+
+def arm_parts(arm, pedestal: bool | None = None, hand: bool | None = None) -> list[Part]:
+    """The arm's solids, each in its DH frame: pedestal (frame 0), links 1-6, the hand (frame 7)
+    for the seed arm; links 0 .. n for any other arm.
 
     Parameters
     ----------
-    arm : labkit.kinematics.Arm
-    pedestal : bool
-        The pedestal below frame 0 (:data:`labkit.kinematics.urdf.PEDESTAL_HEIGHT` tall).
-    hand : bool
+    arm : labkit.kinematics.SerialArm
+    pedestal : bool, optional
+        The pedestal below frame 0 (:data:`labkit.kinematics.urdf.PEDESTAL_HEIGHT` tall);
+        default: if the arm has one (:func:`has_rig_parts`).
+    hand : bool, optional
         The gripper's palm and calibration marker on the tool frame (the fingers move on their own:
-        :func:`finger_offsets`).
+        :func:`finger_offsets`); default: if the arm has one.
 
     Returns
     -------
     list of Part
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        If ``pedestal`` or ``hand`` is asked of an arm that has none.
+
+    Examples
+    --------
+    >>> from labkit.kinematics import SerialArm
+    >>> arm = SerialArm.from_dh([dict(a=0.0, alpha=0.0, d=0.3), dict(a=0.4, alpha=0.0, d=0.0)])
+    >>> sorted({p.frame for p in arm_parts(arm)}), [p.name for p in arm_parts(arm)][0]
+    ([0, 1, 2], 'link0_0')
     """
+    if not has_rig_parts(arm):
+        return _generic_parts(arm, pedestal, hand)
+    pedestal = True if pedestal is None else bool(pedestal)
+    hand = True if hand is None else bool(hand)
     from labkit.kinematics.urdf import PEDESTAL_HEIGHT, _link_shapes
 
     out = []
@@ -160,6 +211,32 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
         out.append(
             Part("marker", 7, "sphere", (MARKER_RADIUS,), trans(*MARKER_IN_TOOL), MARKER_COLOUR)
         )
+    return out
+
+
+def _generic_parts(arm, pedestal, hand) -> list[Part]:
+    """The solids of :func:`labkit.kinematics.urdf.link_specs`, each moved into its DH frame."""
+    from labkit.kinematics.urdf import link_specs
+
+    for what, flag in (("pedestal", pedestal), ("hand", hand)):
+        if flag:
+            raise ConfigurationError(
+                f"{arm.name} has no {what}: only the seed arm's family has the rig's pedestal "
+                "and gripper; leave it out"
+            )
+    out = []
+    for spec in link_specs(arm):
+        for k, s in enumerate(spec.shapes):
+            out.append(
+                Part(
+                    f"{spec.name}_{k}",
+                    spec.frame,
+                    "cylinder",
+                    (s.length, s.radius),
+                    spec.T_frame_link @ _pose(s.xyz, s.rpy),
+                    _MATERIAL_COLOURS[spec.colour],
+                )
+            )
     return out
 
 

@@ -2,6 +2,10 @@
 
 All positions are in the robot's base frame 0 (paper eq. 3), metres; the arm is posed with
 :math:`{}^0T_i` of each DH frame (:func:`frame_poses`), so what you see is ``SEED_ARM.fk``.
+Every function takes ``arm`` (default the seed arm): any
+:class:`~labkit.kinematics.SerialArm` is drawn from its own table (``arm.fk_all``), with the
+rig's pedestal and gripper only on the seed arm's family
+(:func:`labkit.viz.geometry.has_rig_parts`).
 """
 
 from __future__ import annotations
@@ -9,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
-from labkit.errors import ShapeError
+from labkit.errors import ConfigurationError, ShapeError
 from labkit.kinematics.dh import trans
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
@@ -19,7 +23,9 @@ from labkit.viz.geometry import (
     arm_parts,
     finger_box_size,
     finger_offsets,
+    has_rig_parts,
     material,
+    n_frames,
     text_label,
 )
 from labkit.viz.meshcat_views.scene import (
@@ -65,7 +71,8 @@ def frame_poses(q, arm=None) -> np.ndarray:
     r"""Poses :math:`{}^0T_i` of DH frames 0..6 and the tool frame 7 for joints ``q`` (..., 6).
 
     :math:`{}^0T_i = {}^0T_1 \cdots {}^{i-1}T_i` (paper eq. 3); returns shape (..., 8, 4, 4), whose
-    entry 6 is ``arm.fk(q)`` and entry 7 ``arm.fk_tool(q)``.
+    entry 6 is ``arm.fk(q)`` and entry 7 ``arm.fk_tool(q)``. For any other arm of ``n`` joints:
+    ``arm.fk_all(q)`` then ``arm.fk_tool(q)``, shape (..., n + 2, 4, 4).
 
     >>> import numpy as np
     >>> from labkit.kinematics import SEED_ARM
@@ -77,6 +84,9 @@ def frame_poses(q, arm=None) -> np.ndarray:
     True
     """
     arm = arm_or_default(arm)
+    if not has_rig_parts(arm):
+        q = _joints_of(arm, q)
+        return np.concatenate([arm.fk_all(q), arm.fk_tool(q)[..., None, :, :]], axis=-3)
     q = as_joints(q)
     A = arm.dh.link_transforms(q)  # (7, ..., 4, 4)
     out = [np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))]
@@ -85,7 +95,25 @@ def frame_poses(q, arm=None) -> np.ndarray:
     return np.stack(out, axis=-3)
 
 
-def _one_q(q, what: str) -> np.ndarray:
+def _joints_of(arm, q) -> np.ndarray:
+    """``q`` (..., n) for ``arm``'s n joints, or a ShapeError naming the arm."""
+    q = as_float_array(q, "q", ())
+    if q.ndim == 0 or q.shape[-1] != arm.n:
+        raise ShapeError(
+            f"{arm.name} has {arm.n} joints: expected q of shape (..., {arm.n}), got {q.shape}"
+        )
+    return q
+
+
+def _one_q(q, what: str, arm=None) -> np.ndarray:
+    arm = arm_or_default(arm)
+    if not has_rig_parts(arm):
+        q = _joints_of(arm, q)
+        if q.ndim != 1:
+            raise ShapeError(
+                f"{what} draws one configuration: expected q of shape ({arm.n},), got {q.shape}"
+            )
+        return q
     q = as_joints(q)
     if q.shape != (6,):
         raise ShapeError(f"{what} draws one configuration: expected q of shape (6,), got {q.shape}")
@@ -98,8 +126,8 @@ def draw_arm(
     colour: int | None = None,
     opacity: float = 1.0,
     frames: bool = True,
-    hand: bool = True,
-    pedestal: bool = True,
+    hand: bool | None = None,
+    pedestal: bool | None = None,
 ):
     """Put the arm's solids under ``vis`` (one node ``frame<i>`` per DH frame); pose it with
     :func:`pose_arm`.
@@ -113,13 +141,18 @@ def draw_arm(
     opacity : float
         Below 1 the arm is a ghost.
     frames : bool
-        A triad (x red, y green, z blue) at each DH frame 0..7.
+        A triad (x red, y green, z blue) at each DH frame 0..7 (0 .. n + 1 for another arm).
+    hand, pedestal : bool, optional
+        The rig's gripper and pedestal; default: if the arm has them
+        (:func:`~labkit.viz.geometry.has_rig_parts`).
     """
     arm = arm_or_default(arm)
     for p in arm_parts(arm, pedestal=pedestal, hand=hand):
         node = vis[f"frame{p.frame}"][p.name]
         node.set_object(p.geometry(), material(p.colour if colour is None else colour, opacity))
         node.set_transform(p.meshcat_pose())
+    if hand is None:
+        hand = has_rig_parts(arm)
     if hand:
         size = finger_box_size()
         for side in ("finger_left", "finger_right"):
@@ -127,27 +160,32 @@ def draw_arm(
                 g.Box(list(size)), material(ARM_COLOURS[7] if colour is None else colour, opacity)
             )
     if frames:
-        for i in range(N_FRAMES):
+        for i in range(n_frames(arm)):
             vis[f"frame{i}"]["triad"].set_object(g.triad(TRIAD_SCALE))
     return vis
 
 
 def pose_arm(vis, q, arm=None, fingers=None) -> None:
-    """Move an arm drawn by :func:`draw_arm` to joints ``q`` (6,) and finger openings ``fingers``
-    (2,) m."""
+    """Move an arm drawn by :func:`draw_arm` to joints ``q`` (n,) and, on the seed arm, finger
+    openings ``fingers`` (2,) m."""
     from labkit.sim.bench.gripper import FINGER_MAX_OPENING
 
     arm = arm_or_default(arm)
-    T = frame_poses(_one_q(q, "pose_arm"), arm)
-    for i in range(N_FRAMES):
+    T = frame_poses(_one_q(q, "pose_arm", arm), arm)
+    for i in range(n_frames(arm)):
         vis[f"frame{i}"].set_transform(T[i])
+    if not has_rig_parts(arm):
+        if fingers is not None:
+            raise ConfigurationError(f"{arm.name} has no gripper: leave fingers out")
+        return
     s = (
         np.full(2, FINGER_MAX_OPENING)
         if fingers is None
         else as_float_array(fingers, "fingers", (2,))
     )
+    T7 = T[N_FRAMES - 1]
     for side, T_7F in zip(("finger_left", "finger_right"), finger_offsets(s)):
-        vis[side].set_transform(T[7] @ T_7F)
+        vis[side].set_transform(T7 @ T_7F)
 
 
 def show_arm(
@@ -166,9 +204,11 @@ def show_arm(
     ----------
     vis : meshcat.Visualizer
     q : array_like, shape (6,)
-        Joint values (rad).
+        Joint values (rad; m for a prismatic joint), one per joint of ``arm``.
+    arm : labkit.kinematics.SerialArm, optional
+        Default the seed arm; any other arm is drawn from its own table.
     fingers : array_like, shape (2,), optional
-        Finger openings (m); default wide open.
+        Finger openings (m) of the seed arm's gripper; default wide open.
 
     Examples
     --------
@@ -181,7 +221,7 @@ def show_arm(
     ...
     labkit.errors.ShapeError: expected q of shape (..., 6), got (2,)
     """
-    q = _one_q(q, "show_arm")
+    q = _one_q(q, "show_arm", arm)
     node = vis[path]
     node.delete()
     draw_arm(node, arm, colour=colour, opacity=opacity, frames=frames)
@@ -315,8 +355,10 @@ def animate_arm(anim, node, q_seq, fingers_seq, frames, arm) -> None:
     """Clips in ``anim`` moving the arm drawn under ``node`` through joints ``q_seq`` (F, 6) and
     finger openings ``fingers_seq`` (F, 2) at animation frame numbers ``frames`` (F,)."""
     T = frame_poses(q_seq, arm)  # (F, 8, 4, 4)
-    for i in range(N_FRAMES):
+    for i in range(n_frames(arm)):
         anim.clips[node[f"frame{i}"].path] = pose_clip(T[:, i], frames)
+    if not has_rig_parts(arm):
+        return
     T_7F = finger_offsets(fingers_seq)  # (F, 2, 4, 4)
     for k, side in enumerate(("finger_left", "finger_right")):
         anim.clips[node[side].path] = pose_clip(T[:, 7] @ T_7F[:, k], frames)
