@@ -38,7 +38,7 @@ from labkit._validate import (
     broadcast_lead,
 )
 from labkit.errors import ConfigurationError, JointLimitError, ShapeError, UnreachableError
-from labkit.kinematics import _kernels, closed_form
+from labkit.kinematics import closed_form
 from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modified
 from labkit.kinematics.serial import SerialArm
 

@@ -1,13 +1,409 @@
-"""Closed-form IK for every arm of the paper's family (placeholder: detection comes next)."""
+r"""Closed-form IK for every arm of the paper's family, found from the arm's own DH table.
+
+The paper's arm (eq. 3) has a shoulder offset :math:`d_1` between the waist axis and the
+perpendicular shoulder axis, two parallel axes (shoulder, elbow) :math:`d_2` apart, an elbow
+offset :math:`d_3` and forearm :math:`d_4` to a spherical wrist whose three axes meet at the
+wrist centre, and no lateral offset. Real arms of that structure (ABB IRB 120, IRB 140, ...)
+are tabled differently: another convention, other joint senses and zero angles, a base height,
+a flange distance. :func:`detect` finds, from the table alone, the lengths
+:math:`d_1 \dots d_4` of the paper's arm :math:`P` and the map
+
+.. math::
+
+    \mathrm{fk}_A\big(s \odot (q - q^*)\big) = B\, \mathrm{fk}_P(q)\, F
+
+(signs :math:`s`, zero shifts :math:`q^*`, constant poses :math:`B, F`) by matching the joint
+axes as lines: with the product-of-exponentials form of FK, two arms whose joint axes agree
+(up to a rigid :math:`B` and each axis' direction) have flange poses related as above. The map
+is then checked on random joints; an arm that does not satisfy it has no closed form here
+(:class:`~labkit.errors.NoClosedFormError`).
+
+IK of the arm is then the paper's eqs. (8)-(26) on :math:`B^{-1} T F^{-1}`, each of the 8
+branches mapped back and **verified by FK** in a compiled kernel: a branch is valid only if the
+arm's own FK reproduces the pose (:data:`VERIFY_TOL`), so no wrong branch is ever flagged valid.
+"""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import prange
+
+from labkit._validate import as_float_array, as_poses
+from labkit.errors import UnreachableError
+from labkit.kinematics import closed_form
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _fk_one, kernel, run_batch
+from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap
+from labkit.kinematics.dh import inverse_transform
+
+__all__ = ["FamilySolver", "detect", "why_not", "paper_arm", "GEOMETRY_TOL", "VERIFY_TOL"]
+
+#: Tolerance (m, or cosine) of the geometric tests on the joint axes and of the map's check.
+GEOMETRY_TOL = 1e-9
+#: A branch is valid if the arm's FK reproduces the pose to this (max abs entry of the 3 x 4
+#: part, m and unitless), scaled by ``max(1, reach)``.
+VERIFY_TOL = 1e-8
+#: Random joint vectors on which the map is checked when an arm is detected.
+CHECK_SAMPLES = 16
+_BIG = 1e9  # "no limits" for the paper arm's kernel
+
+
+def paper_arm(d1, d2, d3, d4, name="paper"):
+    """The paper's arm (eq. 3) with lengths ``d1..d4`` as a SerialArm (no tool, no limits)."""
+    from labkit.kinematics.serial import SerialArm
+
+    h = math.pi / 2
+    rows = [
+        dict(a=0.0, alpha=0.0, d=0.0),
+        dict(a=d1, alpha=h, d=0.0),
+        dict(a=d2, alpha=0.0, d=0.0),
+        dict(a=d3, alpha=h, d=d4, offset=math.pi),
+        dict(a=0.0, alpha=h, d=0.0, offset=math.pi),
+        dict(a=0.0, alpha=h, d=0.0),
+    ]
+    return SerialArm.from_dh(rows, name=name)
+
+
+def _axes(arm, q):
+    """Joint axis lines (points (6, 3), unit directions (6, 3)) at joints q, in the world."""
+    F = arm.fk_all(q)
+    idx = np.arange(arm.n) + (0 if arm.convention == "standard" else 1)
+    return F[idx, :3, 3], F[idx, :3, 2]
+
+
+def _closest(p1, u1, p2, u2):
+    """Closest points of two lines and their distance (any point on parallel lines)."""
+    w = p1 - p2
+    b = float(u1 @ u2)
+    den = 1.0 - b * b
+    if den < GEOMETRY_TOL:
+        t1 = 0.0
+        t2 = float(u2 @ w)
+    else:
+        d, e = float(u1 @ w), float(u2 @ w)
+        t1 = (b * e - d) / den
+        t2 = (e - b * d) / den
+    c1, c2 = p1 + t1 * u1, p2 + t2 * u2
+    return c1, c2, float(np.linalg.norm(c1 - c2))
+
+
+def _rot(u, th):
+    K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * (K @ K)
+
+
+def _angle_about(u, v0, vt):
+    return math.atan2(float(u @ np.cross(v0, vt)), float(v0 @ vt))
+
+
+def _same_line(p, u, pt, ut, tol):
+    return abs(abs(float(u @ ut)) - 1.0) < tol and np.linalg.norm(np.cross(p - pt, ut)) < tol
+
+
+class _NotFamily(Exception):
+    pass
+
+
+def _identify(arm):
+    """(d, s, q_star, B, F) of the map in the module docstring, or _NotFamily(reason)."""
+    if arm.n != 6 or any(t != "R" for t in arm.joint_types):
+        raise _NotFamily("the paper's family has 6 revolute joints")
+    tol = GEOMETRY_TOL * max(1.0, arm.max_reach)
+    p, u = _axes(arm, np.zeros(6))
+    if abs(u[0] @ u[1]) > GEOMETRY_TOL or abs(u[2] @ u[3]) > GEOMETRY_TOL:
+        raise _NotFamily("axes 1-2 and 3-4 are not perpendicular")
+    if np.linalg.norm(np.cross(u[1], u[2])) > GEOMETRY_TOL:
+        raise _NotFamily("axes 2 and 3 are not parallel")
+    c4, c5, gap45 = _closest(p[3], u[3], p[4], u[4])
+    W = c4
+    if gap45 > tol or np.linalg.norm(np.cross(W - p[5], u[5])) > tol:
+        raise _NotFamily("the wrist is not spherical (axes 4, 5, 6 do not meet in one point)")
+    d1 = _closest(p[0], u[0], p[1], u[1])[2]
+    d2 = _closest(p[1], u[1], p[2], u[2])[2]
+    f3, f4, d3 = _closest(p[2], u[2], p[3], u[3])
+    d4 = float(np.linalg.norm(W - f4))
+    if d2 <= tol or math.hypot(d3, d4) <= tol:
+        raise _NotFamily("the arm has no elbow (d2 or the forearm is 0)")
+    # the elbow offset may turn either way (a mirror of the paper's elbow: d3 < 0 in eq. 13)
+    reason = "no match"
+    for d3s in (d3, -d3) if d3 > tol else (d3,):
+        try:
+            return _match(arm, p, u, W, (d1, d2, d3s, d4), tol)
+        except _NotFamily as exc:
+            reason = str(exc)
+    raise _NotFamily(reason)
+
+
+def _match(arm, p, u, W, d, tol):
+    """The map onto the paper's arm with lengths ``d`` (module docstring), or _NotFamily."""
+    d1, d2, d3, d4 = d
+    P = paper_arm(d1, d2, d3, d4)
+    pP, uP = _axes(P, np.zeros(6))
+    # B from axes 1 and 2 (joint 1's sense fixes s1 = +1)
+    s = np.ones(6)
+    found = None
+    for s2 in (1.0, -1.0):
+        a1, b1, _ = _closest(p[0], u[0], p[1], s2 * u[1])
+        a1P, b1P, _ = _closest(pP[0], uP[0], pP[1], uP[1])
+        if d1 > tol:
+            xA, xP = (b1 - a1) / d1, (b1P - a1P) / d1
+        else:
+            xA, xP = np.cross(u[0], s2 * u[1]), np.cross(uP[0], uP[1])
+            xA, xP = xA / np.linalg.norm(xA), xP / np.linalg.norm(xP)
+        KA, KP = np.eye(4), np.eye(4)
+        KA[:3, :3] = np.column_stack([xA, np.cross(u[0], xA), u[0]])
+        KA[:3, 3] = a1
+        KP[:3, :3] = np.column_stack([xP, np.cross(uP[0], xP), uP[0]])
+        KP[:3, 3] = a1P
+        B = KA @ inverse_transform(KP)
+        if np.abs(B[:3, :3] @ uP[1] - s2 * u[1]).max() < GEOMETRY_TOL * 10:
+            found = (s2, B)
+            break
+    if found is None:
+        raise _NotFamily("axes 1 and 2 do not match the paper's shoulder")
+    s[1], B = found
+    Bi = inverse_transform(B)
+    # targets in P's coordinates
+    pt = (Bi[:3, :3] @ p.T).T + Bi[:3, 3]
+    ut = (Bi[:3, :3] @ u.T).T
+    Wt = Bi[:3, :3] @ W + Bi[:3, 3]
+    q_star = np.zeros(6)
+    for j in range(1, 5):  # turn joint j+1 (0-based j) so that P's axis j+1 meets A's
+        pq, uq = _axes(P, q_star)
+        WP = P.fk_all(q_star)[4, :3, 3]
+        ax_p, ax_u = pq[j], uq[j]
+        p0, u0 = pq[j + 1], uq[j + 1]
+        c_ax, c_ln, dist = _closest(ax_p, ax_u, p0, u0)
+        cands = []
+        if dist > tol:
+            ct_ax, ct_ln, _ = _closest(ax_p, ax_u, pt[j + 1], ut[j + 1])
+            v0, vt = c_ln - c_ax, ct_ln - ct_ax
+            v0, vt = v0 - (v0 @ ax_u) * ax_u, vt - (vt @ ax_u) * ax_u
+            cands.append(_angle_about(ax_u, v0, vt))
+        else:
+            v0 = u0 - (u0 @ ax_u) * ax_u
+            for sg in (1.0, -1.0):
+                vt = sg * ut[j + 1] - (sg * ut[j + 1] @ ax_u) * ax_u
+                cands.append(_angle_about(ax_u, v0, vt))
+        ok = False
+        for th in cands:
+            R = _rot(ax_u, th)
+            p1 = R @ (p0 - ax_p) + ax_p
+            u1 = R @ u0
+            W1 = R @ (WP - ax_p) + ax_p
+            if not _same_line(p1, u1, pt[j + 1], ut[j + 1], tol * 10):
+                continue
+            if j == 2 and np.linalg.norm(W1 - Wt) > tol * 10:
+                continue
+            q_star[j] = th
+            s[j + 1] = 1.0 if u1 @ ut[j + 1] > 0 else -1.0
+            ok = True
+            break
+        if not ok:
+            raise _NotFamily(f"axis {j + 2} does not match the paper's arm")
+    F = inverse_transform(P.fk(q_star)) @ Bi @ arm.fk(np.zeros(6))
+    rng = np.random.default_rng(0)
+    qP = rng.uniform(-math.pi, math.pi, size=(CHECK_SAMPLES, 6))
+    lhs = arm.fk(s * (qP - q_star))
+    rhs = B @ P.fk(qP) @ F
+    if np.abs(lhs - rhs).max() > VERIFY_TOL * max(1.0, arm.max_reach):
+        raise _NotFamily("its FK does not match the paper's arm (a lateral offset?)")
+    return (d1, d2, d3, d4), s, q_star, B, F
+
+
+@kernel()
+def _map_verify_one(
+    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within, Tw
+):
+    for b in range(N_BRANCHES):
+        for j in range(6):
+            q[b, j] = _wrap(s[j] * (qP[b, j] - q_star[j]))
+        ok = validP[b]
+        if ok:
+            _fk_one(q[b], a, ca, sa, dc, thc, jt, std, base, base, False, Tw)
+            for r in range(3):
+                for c in range(4):
+                    if abs(Tw[r, c] - T[r, c]) > tol:
+                        ok = False
+        valid[b] = ok
+        inside = ok
+        for j in range(6):
+            x = q[b, j]
+            if x < lo[j] and x + 2.0 * math.pi <= hi[j] + LIMIT_TOL:
+                x += 2.0 * math.pi
+            elif x > hi[j] and x - 2.0 * math.pi >= lo[j] - LIMIT_TOL:
+                x -= 2.0 * math.pi
+            q[b, j] = x
+            if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
+                inside = False
+        within[b] = inside
+        if not ok:
+            for j in range(6):
+                q[b, j] = 0.0
+
+
+@kernel(parallel=True)
+def _map_verify_parallel(
+    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within
+):
+    for i in prange(T.shape[0]):
+        Tw = np.empty((4, 4))
+        _map_verify_one(
+            T[i],
+            qP[i],
+            validP[i],
+            s,
+            q_star,
+            lo,
+            hi,
+            a,
+            ca,
+            sa,
+            dc,
+            thc,
+            jt,
+            std,
+            base,
+            tol,
+            q[i],
+            valid[i],
+            within[i],
+            Tw,
+        )
+
+
+@kernel()
+def _map_verify_serial(
+    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within
+):
+    Tw = np.empty((4, 4))
+    for i in range(T.shape[0]):
+        _map_verify_one(
+            T[i],
+            qP[i],
+            validP[i],
+            s,
+            q_star,
+            lo,
+            hi,
+            a,
+            ca,
+            sa,
+            dc,
+            thc,
+            jt,
+            std,
+            base,
+            tol,
+            q[i],
+            valid[i],
+            within[i],
+            Tw,
+        )
+
+
+@dataclass(frozen=True)
+class FamilySolver:
+    """The paper's closed form for one arm of its family (see the module docstring).
+
+    Attributes
+    ----------
+    d : tuple of float
+        The paper's :math:`d_1 \\dots d_4` of this arm (m).
+    s, q_star : ndarray, shape (6,)
+        Joint senses and zero shifts: ``q_arm = s * (q_paper - q_star)``.
+    B, F : ndarray, shape (4, 4)
+        ``fk_arm(q_arm) = B @ fk_paper(q_paper) @ F``.
+    """
+
+    arm: object
+    d: tuple
+    s: np.ndarray
+    q_star: np.ndarray
+    B: np.ndarray
+    F: np.ndarray
+
+    def ik(self, T, *, tool: bool = False):
+        """All 8 branches (``IKSolution``) of flange (or tool) pose(s) ``T`` (..., 4, 4)."""
+        from labkit.kinematics.arm import IKSolution
+
+        name = "T_tool" if tool else "T"
+        T_in = as_float_array(T, name, (4, 4), finite=False)
+        arm = self.arm
+        with np.errstate(over="ignore", invalid="ignore"):
+            T_fl = T_in @ inverse_transform(arm.tool) if tool else T_in
+            TP = inverse_transform(self.B) @ T_fl @ inverse_transform(self.F)
+        lead = T_in.shape[:-2]
+        flatP = np.ascontiguousarray(TP.reshape(-1, 4, 4))
+        lo, hi = np.full(6, -_BIG), np.full(6, _BIG)
+        qP, validP, _, err = closed_form.ik_batch(flatP, *self.d, lo, hi)
+        if err.any():
+            as_poses(T_in, name, max_abs=None)  # raises with a precise message
+        flat = np.ascontiguousarray(T_fl.reshape(-1, 4, 4))
+        m = flat.shape[0]
+        q = np.empty((m, N_BRANCHES, 6))
+        valid = np.empty((m, N_BRANCHES), np.bool_)
+        within = np.empty((m, N_BRANCHES), np.bool_)
+        a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
+        tol = VERIFY_TOL * max(1.0, arm.max_reach)
+        args = (self.s, self.q_star, arm.q_min, arm.q_max, a, ca, sa, dc, thc, jt, std, base, tol)
+        if m < PARALLEL_MIN_BATCH:
+            _map_verify_serial(flat, qP, validP, *args, q, valid, within)
+        else:
+            run_batch(
+                _map_verify_parallel,
+                _map_verify_serial,
+                m,
+                lambda i, j: (
+                    flat[i:j],
+                    qP[i:j],
+                    validP[i:j],
+                    *args,
+                    q[i:j],
+                    valid[i:j],
+                    within[i:j],
+                ),
+            )
+        return IKSolution(
+            q.reshape(lead + (8, 6)),
+            valid.reshape(lead + (8,)),
+            within.reshape(lead + (8,)),
+            arm.q_min,
+            arm.q_max,
+        )
+
+    def ik_nearest(self, T, q_ref, *, tool: bool = False):
+        """The valid, within-limits branch nearest ``q_ref``; UnreachableError if none."""
+        sol = self.ik(T, tool=tool)
+        q, found = sol.nearest(q_ref)
+        if not np.all(found):
+            flat = np.ravel(found)
+            i = int(np.argmin(flat))
+            any_valid = np.broadcast_to(sol.valid, found.shape + (8,)).reshape(-1, 8)[i].any()
+            why = (
+                "is within reach but no branch respects the joint limits"
+                if any_valid
+                else "is out of reach (no branch of the closed form reaches it)"
+            )
+            more = f" ({flat.size - int(flat.sum())} of {flat.size} poses)" if flat.size > 1 else ""
+            raise UnreachableError(f"pose {i} {why}{more}; arm {self.arm.name!r}")
+        return q
+
 
 def detect(arm):
-    """The closed-form solver for ``arm`` if its table has the paper's structure, else None."""
-    return None
+    """The :class:`FamilySolver` of ``arm`` if its table has the paper's structure, else None."""
+    try:
+        return FamilySolver(arm, *_identify(arm))
+    except _NotFamily:
+        return None
 
 
 def why_not(arm) -> str:
-    """Why ``arm`` has no closed form, in a few words."""
-    return "its table does not have the paper's structure"
+    """Why ``arm`` has no closed form in the kit, in a few words ('' if it has one)."""
+    try:
+        _identify(arm)
+    except _NotFamily as exc:
+        return str(exc)
+    return ""
