@@ -19,6 +19,7 @@ notebook               checks
 02 DH and FK           check_link_transform, check_fk_seed_arm
 03 closed-form IK      check_theta1, check_theta3, check_wrist_flip
 04 numeric IK          check_central_difference, check_dls_step
+04b your own arm       check_irb120_arm, check_fk_standard
 05 moments             check_centroid, check_orientation
 06 camera              check_project, check_table_point
 07 stereo              check_depth_from_pixels, check_depth_error
@@ -60,6 +61,7 @@ from labkit.checks.experiment import check_table2, check_wilson
 from labkit.checks.ik import check_theta1, check_theta3, check_wrist_flip
 from labkit.checks.moments import check_centroid, check_orientation
 from labkit.checks.numeric import check_central_difference, check_dls_step
+from labkit.checks.own_arm import check_fk_standard, check_irb120_arm
 from labkit.checks.rig import check_grasp_pose, check_quickest_branch
 from labkit.checks.servo import check_adaptive_gain, check_ibvs_velocity, check_interaction_matrix
 from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
@@ -86,6 +88,8 @@ __all__ = [
     "check_wrist_flip",
     "check_central_difference",
     "check_dls_step",
+    "check_irb120_arm",
+    "check_fk_standard",
     "check_centroid",
     "check_orientation",
     "check_project",

@@ -2,6 +2,10 @@
 
 Without ``--export`` it starts the live viewer on 127.0.0.1, prints its address and serves until
 Ctrl-C (or ``--timeout``); with ``--export PATH.html`` it writes a self-contained page and exits.
+
+``--arm`` shows another arm, drawn from its own DH table: a model of
+:mod:`labkit.kinematics.models` (``labkit view --arm puma560``) or a YAML or JSON file with the
+fields of :meth:`labkit.kinematics.SerialArm.from_dh` (``labkit view --arm my_arm.yaml``).
 """
 
 from __future__ import annotations
@@ -25,12 +29,20 @@ def register(sub) -> None:
         "view", help="show the arm in a meshcat 3D scene (live, or exported as HTML)"
     )
     p.add_argument(
+        "--arm",
+        metavar="NAME|FILE",
+        default=None,
+        help="another arm: a model name (puma560, ur5, panda, ...) or a YAML/JSON file with "
+        "SerialArm.from_dh's fields (default: the seed arm)",
+    )
+    p.add_argument(
         "--q",
-        nargs=6,
+        nargs="+",
         type=_cli.finite_float,
         metavar="Q",
         default=None,
-        help=f"six joint values (default {' '.join(map(str, DEFAULT_Q))} rad)",
+        help=f"one value per joint (seed arm: default {' '.join(map(str, DEFAULT_Q))} rad; "
+        "another arm: default the middle of its limits)",
     )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
     p.add_argument(
@@ -40,11 +52,11 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--to",
-        nargs=6,
+        nargs="+",
         type=_cli.finite_float,
         metavar="Q",
         default=None,
-        help="animate a trapezoidal move from Q to these joint values",
+        help="animate a trapezoidal move of the seed arm from Q to these six joint values",
     )
     p.add_argument(
         "--replay",
@@ -76,18 +88,33 @@ def _cmd_view(args) -> int:
         raise ConfigurationError(
             "--replay shows a recorded pick; it cannot be combined with --ik-solutions or --to"
         )
+    if args.arm is not None and (args.replay or args.bench or args.to):
+        raise ConfigurationError(
+            "--arm shows another arm alone: --replay, --bench and --to are the seed arm's rig"
+        )
     recording = load_replay(args.replay) if args.replay else None  # before any viewer starts
     import numpy as np
 
-    from labkit.kinematics import SEED_ARM as arm
+    from labkit.kinematics import SEED_ARM
     from labkit.viz import meshcat_views as mv
     from labkit.viz.static import export_html
 
+    arm = SEED_ARM if args.arm is None else arm_from_spec(args.arm)
     scale = np.radians if args.deg else np.asarray
     if args.q is not None:
+        if len(args.q) != arm.n:
+            raise ConfigurationError(
+                f"argument --q: {arm.name} has {arm.n} joints, got {len(args.q)} values"
+            )
         q = scale(np.asarray(args.q, dtype=float))
-    else:
+    elif arm is SEED_ARM:
         q = np.asarray(DEFAULT_IK_Q if args.ik_solutions else DEFAULT_Q)
+    else:
+        q = (np.asarray(arm.q_min) + np.asarray(arm.q_max)) / 2
+    if args.to is not None and len(args.to) != arm.n:
+        raise ConfigurationError(
+            f"argument --to: {arm.name} has {arm.n} joints, got {len(args.to)} values"
+        )
 
     vis = mv.scene(live=not args.export)
     try:
@@ -102,6 +129,57 @@ def _cmd_view(args) -> int:
             from labkit.viz.server import shutdown_viewer
 
             shutdown_viewer()
+
+
+def arm_from_spec(spec: str):
+    """The arm ``labkit view --arm`` names: a model of :mod:`labkit.kinematics.models` or a YAML
+    or JSON file for :meth:`~labkit.kinematics.SerialArm.from_file`.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        One line: an unknown name (listing the known ones), a missing file, or the file's own
+        problem (a bad row, a bad field).
+
+    Examples
+    --------
+    >>> arm_from_spec("puma560").name
+    'puma560'
+    >>> arm_from_spec("puma")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: unknown arm 'puma': not a model (seed, puma560, ...) and
+    no such file; ...
+    """
+    from pathlib import Path
+
+    from labkit.kinematics import SerialArm, models
+
+    names = tuple(models.names())
+    if spec in names:
+        return models.get(spec)
+    path = Path(spec).expanduser()
+    if path.suffix.lower() in ARM_FILE_SUFFIXES or path.exists():
+        why = _cli.input_file_problem(spec, "a YAML or JSON file with SerialArm.from_dh's fields")
+        if why:
+            raise ConfigurationError(f"argument --arm: {why}")
+        if path.suffix.lower() not in ARM_FILE_SUFFIXES:
+            raise ConfigurationError(
+                f"argument --arm: {spec} is not a .yaml, .yml or .json file; known models: "
+                f"{', '.join(names)}"
+            )
+        try:
+            return SerialArm.from_file(path)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"argument --arm: {spec}: {exc}") from None
+    raise ConfigurationError(
+        f"unknown arm {spec!r}: not a model ({', '.join(names)}) and no such file; pass a model "
+        "name or a .yaml/.json file with SerialArm.from_dh's fields"
+    )
+
+
+#: File endings ``--arm`` reads as an arm description.
+ARM_FILE_SUFFIXES = (".yaml", ".yml", ".json")
 
 
 def load_replay(path) -> dict:
@@ -191,7 +269,7 @@ def _draw(vis, args, q, scale, arm, mv, recording=None) -> str:
             depth=mv.depth_to_plane(T_BC, DEFAULT_LAYOUT.table_z),
         )
     if args.ik_solutions:
-        sol = mv.show_ik_branches(vis, arm.fk(q), frame=True)
+        sol = mv.show_ik_branches(vis, arm.fk(q), arm, frame=True)
         return f"{int(sol.valid.sum())} IK branches ({int(sol.within_limits.sum())} within limits)"
     if args.to is not None:
         from labkit.kinematics import trapezoidal
@@ -199,8 +277,11 @@ def _draw(vis, args, q, scale, arm, mv, recording=None) -> str:
         traj = trapezoidal(q, scale(np.asarray(args.to, dtype=float)))
         mv.animate_trajectory(vis, traj)
         return f"a {traj.duration:.2f} s trapezoidal move"
-    mv.show_arm(vis, q)
-    return "the arm at q = [" + ", ".join(f"{v:.3f}" for v in q) + "] rad"
+    mv.show_arm(vis, q, arm)
+    if args.arm is None:
+        return "the arm at q = [" + ", ".join(f"{v:.3f}" for v in q) + "] rad"
+    mv.fit_view(vis, mv.frame_poses(q, arm)[:, :3, 3], margin=1.6)
+    return f"{arm.name} ({arm.n} joints) at q = [" + ", ".join(f"{v:.3f}" for v in q) + "]"
 
 
 def _serve(vis, args, what: str) -> int:
