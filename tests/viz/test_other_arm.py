@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from labkit.cli import main
 from labkit.errors import ConfigurationError, ShapeError
 from labkit.kinematics import SEED_ARM, SerialArm, models, rot_x, trans
 from labkit.viz import frame_poses, scene_paths, show_arm, static_visualizer
@@ -134,7 +135,7 @@ def test_view_a_model_exports_its_own_arm(tmp_path):
 
 
 @pytest.mark.parametrize("suffix", [".json", ".yaml"])
-def test_view_an_arm_file(tmp_path, suffix):
+def test_view_an_arm_file(tmp_path, suffix, capsys):
     spec = models.get("ur5").to_dict()
     spec["name"] = "my_arm"
     path = tmp_path / f"my_arm{suffix}"
@@ -145,25 +146,30 @@ def test_view_an_arm_file(tmp_path, suffix):
 
         path.write_text(yaml.safe_dump(spec))
     out = tmp_path / "mine.html"
-    run = _view("--arm", str(path), "--export", str(out), cwd=tmp_path)
-    assert run.returncode == 0, run.stderr
-    assert "my_arm (6 joints)" in run.stdout and out.exists()
+    assert main(["view", "--arm", str(path), "--export", str(out)]) == 0
+    assert "my_arm (6 joints)" in capsys.readouterr().out and out.exists()
+
+
+def test_view_an_unknown_arm_is_one_error_line_in_a_subprocess(tmp_path):
+    run = _view("--arm", "pumaa", "--export", str(tmp_path / "x.html"), cwd=tmp_path)
+    assert run.returncode == 2
+    assert run.stderr.startswith("labkit view: error: unknown arm 'pumaa': not a model (seed, ")
+    assert len(run.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.html").exists()
 
 
 @pytest.mark.parametrize(
     "args, message",
     [
-        (("--arm", "pumaa"), "unknown arm 'pumaa': not a model (seed, puma560, ur5"),
         (("--arm", "missing.yaml"), "argument --arm: no such file: missing.yaml"),
         (("--arm", "bad.json"), "argument --arm: bad.json:"),
         (("--arm", "ur5", "--q", "0", "0"), "argument --q: ur5 has 6 joints, got 2 values"),
         (("--arm", "ur5", "--bench"), "--arm shows another arm alone"),
     ],
 )
-def test_view_bad_arm_is_one_error_line(tmp_path, args, message):
+def test_view_bad_arm_is_one_error_line(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
     (tmp_path / "bad.json").write_text(json.dumps({"rows": [{"a": 0.1, "alpha": "x", "d": 0}]}))
-    run = _view(*args, "--export", str(tmp_path / "x.html"), cwd=tmp_path)
-    assert run.returncode == 2
-    lines = run.stderr.strip().splitlines()
+    assert main(["view", *args, "--export", str(tmp_path / "x.html")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("labkit view: error: ") and message in lines[0]
     assert not (tmp_path / "x.html").exists()
