@@ -165,6 +165,13 @@ CASES: list[tuple[str, int]] = [
     ("view --timeout 1e9", 2),
     ("view --timeout abc", 2),
     ("view --timeout ''", 2),
+    # view: arms that are not
+    ("view --arm nosucharm --export {CWD}/x.html", 2),
+    ("view --arm '' --export {CWD}/x.html", 2),
+    ("view --arm {DIR} --export {CWD}/x.html", 2),
+    ("view --arm {GARBAGE} --export {CWD}/x.html", 2),
+    ("view --arm {CWD}/missing.yaml --export {CWD}/x.html", 2),
+    ("view --arm ur5 --q 0 0 --export {CWD}/x.html", 2),
     # view: recordings that are not
     ("view --replay {CWD}/missing.npz", 2),
     ("view --replay {EMPTY}", 2),
