@@ -61,7 +61,7 @@ def puma560() -> SerialArm:
 
     Craig's frame 0 is at the shoulder with z pointing down (his :math:`z_1` is the waist axis
     turned by :math:`\alpha_1 = -90` deg onto the shoulder): ``base`` =
-    :math:`D_z(0.6718)\,R_x(\pi)` stands it on the floor 0.6718 m below the shoulder, as the
+    :math:`D_z(0.67183)\,R_x(\pi)` stands it on the floor 0.67183 m below the shoulder, as the
     Robotics Toolbox's (standard-DH) Puma 560 does, whose flange pose this equals with q1 of
     the opposite sign. The lateral offset :math:`d_3` takes it out of the paper's family (no
     closed form in the kit: use ``ik_numeric``). Limits (deg) are the Robotics Toolbox's:
@@ -82,7 +82,7 @@ def puma560() -> SerialArm:
         _r(0.0, -_H, 0.0),
     ]
     lim = np.radians([[-160, 160], [-45, 225], [-225, 45], [-110, 170], [-100, 100], [-266, 266]])
-    base = trans(z=0.6718) @ rot_x(math.pi)
+    base = trans(z=0.67183) @ rot_x(math.pi)
     return SerialArm.from_dh(
         rows, convention="modified", base=base, q_min=lim[:, 0], q_max=lim[:, 1], name="puma560"
     )

@@ -226,8 +226,9 @@ def _step_wrap(q, dq, jt, out):
 
 @kernel()
 def _refine_nearest(
-    q, q_ref, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi, tol_pos, tol_rot, iters
-):
+    q, q_ref, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi, tol_pos, tol_rot, iters,
+    need_within,
+):  # fmt: skip
     """Redundant arms: move a solution ``q`` (in place) along the self-motion manifold towards
     ``q_ref``, keeping the pose. Each step is the minimum-distance step of the linearised
     constraint (a Gauss-Newton / SQP step),
@@ -236,8 +237,9 @@ def _refine_nearest(
 
     its null-space part capped at :data:`NULL_STEP_MAX` rad; a step is kept only if it brings
     ``q`` closer to ``q_ref``, the pose error back within tolerance after up to
-    :data:`CORRECT_ITERS` Newton corrections, and the joints within limits. Returns True if
-    ``q`` changed."""
+    :data:`CORRECT_ITERS` Newton corrections, and (with ``need_within``) the joints within
+    limits; without ``need_within`` (a solution outside the limits) it stops as soon as the
+    joints are within them. Returns True if ``q`` changed."""
     n = q.shape[0]
     T = np.empty((4, 4))
     Z = np.empty((n, 3))
@@ -320,11 +322,13 @@ def _refine_nearest(
         for j in range(n):
             w_ = _wrap(q_ref[j] - qn[j]) if jt[j] == 0 else q_ref[j] - qn[j]
             dist_n += w_ * w_
-        if dist_n >= dist or not _within(qn, lo, hi, jt):
+        if dist_n >= dist or (need_within and not _within(qn, lo, hi, jt)):
             break
         for j in range(n):
             q[j] = _wrap(qn[j]) if jt[j] == 0 else qn[j]
         changed = True
+        if not need_within and _within(q, lo, hi, jt):
+            break
     return changed
 
 
@@ -383,6 +387,9 @@ def _lm_pose(
     e = np.empty(6)
     e_new = np.empty(6)
     q_new = np.empty(n)
+    mid = np.empty(n)
+    for j in range(n):
+        mid[j] = 0.5 * (lo[j] + hi[j])
     best_E = best_E_all[i]
     best_pos, best_rot = info[0], info[1]
     total_iters = int(info[2])
@@ -413,28 +420,22 @@ def _lm_pose(
                 for j in range(n):
                     q_out[j] = q[j]
             if ep <= tol_pos and er <= tol_rot:
-                if _shift_into_limits(q, lo, hi, jt):
+                inside = _shift_into_limits(q, lo, hi, jt)
+                if not inside and n > 6:  # redundant: slide along the self-motion into limits
+                    _refine_nearest(
+                        q, mid, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi,
+                        tol_pos, tol_rot, REFINE_ITERS, False,
+                    )  # fmt: skip
+                    inside = _shift_into_limits(q, lo, hi, jt)
+                    _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
+                    ep, er = _pose_error(T, Rt, pt, e)
+                    inside = inside and ep <= tol_pos and er <= tol_rot
+                if inside:
                     if refine_iters > 0:
                         _refine_nearest(
-                            q,
-                            q_ref[i],
-                            Rt,
-                            pt,
-                            a,
-                            ca,
-                            sa,
-                            dc,
-                            thc,
-                            jt,
-                            std,
-                            base,
-                            tool,
-                            lo,
-                            hi,
-                            tol_pos,
-                            tol_rot,
-                            refine_iters,
-                        )
+                            q, q_ref[i], Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi,
+                            tol_pos, tol_rot, refine_iters, True,
+                        )  # fmt: skip
                         _shift_into_limits(q, lo, hi, jt)
                         _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
                         ep, er = _pose_error(T, Rt, pt, e)
