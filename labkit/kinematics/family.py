@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import prange
@@ -47,7 +48,7 @@ GEOMETRY_TOL = 1e-9
 VERIFY_TOL = 1e-8
 #: Random joint vectors on which the map is checked when an arm is detected.
 CHECK_SAMPLES = 16
-_BIG = 1e9  # "no limits" for the paper arm's kernel
+_NO_LIMITS = (np.full(6, -1e9), np.full(6, 1e9))  # the paper arm's kernel runs without limits
 
 
 def paper_arm(d1, d2, d3, d4, name="paper"):
@@ -213,19 +214,69 @@ def _match(arm, p, u, W, d, tol):
     return (d1, d2, d3, d4), s, q_star, B, F
 
 
+@kernel(inline="always")
+def _matmul4(A, B, C):
+    # C <- A @ B for 4 x 4 arrays (C distinct from A and B)
+    for r in range(4):
+        for c in range(4):
+            C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c] + A[r, 3] * B[3, c]
+
+
 @kernel()
-def _map_verify_one(
-    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within, Tw
+def _family_one(
+    T,
+    use_tool,
+    tool_inv,
+    B_inv,
+    F_inv,
+    d1,
+    d2,
+    d3,
+    d4,
+    s,
+    q_star,
+    lo,
+    hi,
+    a,
+    ca,
+    sa,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
+    tol,
+    q,
+    valid,
+    within,
+    qP,
+    validP,
+    withinP,
+    S,
 ):
+    """One pose: the flange pose ``T [@ tool^-1]``, the paper arm's pose ``B^-1 T F^-1``, its 8
+    branches (eqs. 8-26), each mapped to the arm's joints and kept valid only if the arm's FK
+    reproduces the pose. Returns the rigid-transform check of ``T`` (0 good)."""
+    err = closed_form._rigid_error(T)
+    Tf, M, TP, Tw = S[0], S[1], S[2], S[3]
+    if use_tool:
+        _matmul4(T, tool_inv, Tf)
+    else:
+        for r in range(4):
+            for c in range(4):
+                Tf[r, c] = T[r, c]
+    _matmul4(B_inv, Tf, M)
+    _matmul4(M, F_inv, TP)
+    closed_form._ik_one(TP, d1, d2, d3, d4, _NO_LIMITS[0], _NO_LIMITS[1], qP, validP, withinP)
     for b in range(N_BRANCHES):
         for j in range(6):
             q[b, j] = _wrap(s[j] * (qP[b, j] - q_star[j]))
-        ok = validP[b]
+        ok = validP[b] and err == 0
         if ok:
             _fk_one(q[b], a, ca, sa, dc, thc, jt, std, base, base, False, Tw)
             for r in range(3):
                 for c in range(4):
-                    if abs(Tw[r, c] - T[r, c]) > tol:
+                    if not abs(Tw[r, c] - Tf[r, c]) <= tol:
                         ok = False
         valid[b] = ok
         inside = ok
@@ -242,18 +293,53 @@ def _map_verify_one(
         if not ok:
             for j in range(6):
                 q[b, j] = 0.0
+    return err
 
 
 @kernel(parallel=True)
-def _map_verify_parallel(
-    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within
+def _family_parallel(
+    T,
+    use_tool,
+    tool_inv,
+    B_inv,
+    F_inv,
+    d1,
+    d2,
+    d3,
+    d4,
+    s,
+    q_star,
+    lo,
+    hi,
+    a,
+    ca,
+    sa,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
+    tol,
+    q,
+    valid,
+    within,
+    err,
 ):
     for i in prange(T.shape[0]):
-        Tw = np.empty((4, 4))
-        _map_verify_one(
+        qP = np.empty((N_BRANCHES, 6))
+        vP = np.empty(N_BRANCHES, np.bool_)
+        wP = np.empty(N_BRANCHES, np.bool_)
+        S = np.empty((4, 4, 4))
+        err[i] = _family_one(
             T[i],
-            qP[i],
-            validP[i],
+            use_tool,
+            tool_inv,
+            B_inv,
+            F_inv,
+            d1,
+            d2,
+            d3,
+            d4,
             s,
             q_star,
             lo,
@@ -270,20 +356,57 @@ def _map_verify_parallel(
             q[i],
             valid[i],
             within[i],
-            Tw,
+            qP,
+            vP,
+            wP,
+            S,
         )
 
 
 @kernel()
-def _map_verify_serial(
-    T, qP, validP, s, q_star, lo, hi, a, ca, sa, dc, thc, jt, std, base, tol, q, valid, within
+def _family_serial(
+    T,
+    use_tool,
+    tool_inv,
+    B_inv,
+    F_inv,
+    d1,
+    d2,
+    d3,
+    d4,
+    s,
+    q_star,
+    lo,
+    hi,
+    a,
+    ca,
+    sa,
+    dc,
+    thc,
+    jt,
+    std,
+    base,
+    tol,
+    q,
+    valid,
+    within,
+    err,
 ):
-    Tw = np.empty((4, 4))
+    qP = np.empty((N_BRANCHES, 6))
+    vP = np.empty(N_BRANCHES, np.bool_)
+    wP = np.empty(N_BRANCHES, np.bool_)
+    S = np.empty((4, 4, 4))
     for i in range(T.shape[0]):
-        _map_verify_one(
+        err[i] = _family_one(
             T[i],
-            qP[i],
-            validP[i],
+            use_tool,
+            tool_inv,
+            B_inv,
+            F_inv,
+            d1,
+            d2,
+            d3,
+            d4,
             s,
             q_star,
             lo,
@@ -300,7 +423,10 @@ def _map_verify_serial(
             q[i],
             valid[i],
             within[i],
-            Tw,
+            qP,
+            vP,
+            wP,
+            S,
         )
 
 
@@ -325,6 +451,14 @@ class FamilySolver:
     B: np.ndarray
     F: np.ndarray
 
+    @cached_property
+    def _inverses(self):
+        return (
+            inverse_transform(self.B),
+            inverse_transform(self.F),
+            inverse_transform(self.arm.tool),
+        )
+
     def ik(self, T, *, tool: bool = False):
         """All 8 branches (``IKSolution``) of flange (or tool) pose(s) ``T`` (..., 4, 4)."""
         from labkit.kinematics.arm import IKSolution
@@ -332,40 +466,47 @@ class FamilySolver:
         name = "T_tool" if tool else "T"
         T_in = as_float_array(T, name, (4, 4), finite=False)
         arm = self.arm
-        with np.errstate(over="ignore", invalid="ignore"):
-            T_fl = T_in @ inverse_transform(arm.tool) if tool else T_in
-            TP = inverse_transform(self.B) @ T_fl @ inverse_transform(self.F)
+        B_inv, F_inv, tool_inv = self._inverses
         lead = T_in.shape[:-2]
-        flatP = np.ascontiguousarray(TP.reshape(-1, 4, 4))
-        lo, hi = np.full(6, -_BIG), np.full(6, _BIG)
-        qP, validP, _, err = closed_form.ik_batch(flatP, *self.d, lo, hi)
-        if err.any():
-            as_poses(T_in, name, max_abs=None)  # raises with a precise message
-        flat = np.ascontiguousarray(T_fl.reshape(-1, 4, 4))
+        flat = np.ascontiguousarray(T_in.reshape(-1, 4, 4))
         m = flat.shape[0]
         q = np.empty((m, N_BRANCHES, 6))
         valid = np.empty((m, N_BRANCHES), np.bool_)
         within = np.empty((m, N_BRANCHES), np.bool_)
+        err = np.empty(m, np.int8)
         a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
         tol = VERIFY_TOL * max(1.0, arm.max_reach)
-        args = (self.s, self.q_star, arm.q_min, arm.q_max, a, ca, sa, dc, thc, jt, std, base, tol)
+        args = (
+            bool(tool),
+            tool_inv,
+            B_inv,
+            F_inv,
+            *self.d,
+            self.s,
+            self.q_star,
+            arm.q_min,
+            arm.q_max,
+            a,
+            ca,
+            sa,
+            dc,
+            thc,
+            jt,
+            std,
+            base,
+            tol,
+        )
         if m < PARALLEL_MIN_BATCH:
-            _map_verify_serial(flat, qP, validP, *args, q, valid, within)
+            _family_serial(flat, *args, q, valid, within, err)
         else:
             run_batch(
-                _map_verify_parallel,
-                _map_verify_serial,
+                _family_parallel,
+                _family_serial,
                 m,
-                lambda i, j: (
-                    flat[i:j],
-                    qP[i:j],
-                    validP[i:j],
-                    *args,
-                    q[i:j],
-                    valid[i:j],
-                    within[i:j],
-                ),
+                lambda i, j: (flat[i:j], *args, q[i:j], valid[i:j], within[i:j], err[i:j]),
             )
+        if err.any():
+            as_poses(T_in, name, max_abs=None)  # raises with a precise message
         return IKSolution(
             q.reshape(lead + (8, 6)),
             valid.reshape(lead + (8,)),

@@ -130,3 +130,15 @@ def test_seed_arm_keeps_its_own_closed_form_and_agrees():
     a, b = SEED_ARM.ik(T), seed.ik(T)
     np.testing.assert_array_equal(a.valid, b.valid)
     np.testing.assert_allclose(wrap_angle(a.q - b.q)[a.valid], 0.0, atol=1e-12)
+
+
+def test_bad_poses_raise_typed_errors():
+    from labkit.errors import NonFiniteError, NotARotationError, ShapeError
+
+    arm = models.get("irb140")
+    with pytest.raises(NotARotationError):
+        arm.ik(2 * np.eye(4))
+    with pytest.raises(NonFiniteError):
+        arm.ik(np.full((4, 4), np.nan))
+    with pytest.raises(ShapeError):
+        arm.ik(np.eye(3))

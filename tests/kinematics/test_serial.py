@@ -358,7 +358,7 @@ def test_kernels_cache_outside_the_package():
         _kernels._fk_batch_serial,
         numeric._lm_batch_parallel,
         closed_form._ik_batch_serial,
-        family._map_verify_serial,
+        family._family_serial,
     ):
         path = disp._cache._cache_path
         assert os.path.commonpath([path, _kernels.CACHE_DIR]) == _kernels.CACHE_DIR

@@ -1,0 +1,144 @@
+"""SerialArm speed and success on real arms, beside the Robotics Toolbox for Python, one run.
+
+    python benchmarks/serial_arm.py            # full run (a few minutes on a busy machine)
+    python benchmarks/serial_arm.py --quick    # smaller samples
+
+Prints, for labkit and (if installed) the Robotics Toolbox 1.5 on the same arms and joints:
+FK and Jacobian of the 7R Panda (batched poses/s), numeric IK on the Puma 560, UR5 and Panda
+(success within 1e-9 m and 1e-9 rad on 10^4 random reachable poses, batched solves/s, one pose
+per call), and closed-form IK (seed arm and IRB 140: batched poses/s, one pose per call). The
+toolbox's ``ik_LM`` gets ``tool=np.eye(4)`` (1.5 applies the tool twice otherwise) and
+``tol=1e-18`` (its residual 0.5 |e|^2, i.e. about 1e-9 per component). No assertions: figures
+only; the machine is shared, so compare the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from labkit.kinematics import SEED_ARM, models
+from labkit.kinematics.rotations import angle_between
+
+TOL = 1e-9
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def per_call(fn, args, repeat: int = 3) -> float:
+    return best_of(lambda: [fn(a) for a in args], repeat) / len(args)
+
+
+def ok(T_a, T_b):
+    pos = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
+    return (pos <= TOL) & (angle_between(T_a[..., :3, :3], T_b[..., :3, :3]) <= TOL)
+
+
+def toolbox():
+    try:
+        import roboticstoolbox as rtb
+    except ImportError:
+        return None
+    return rtb
+
+
+def rtb_model(rtb, name):
+    return {"puma560": rtb.models.DH.Puma560, "ur5": rtb.models.DH.UR5,
+            "panda": rtb.models.DH.Panda, "irb140": rtb.models.DH.IRB140}[name]()
+
+
+def rtb_joints(name, q):
+    """labkit joints -> the toolbox model's joints (the Puma's q1 turns the other way)."""
+    return q * np.array([-1.0, 1, 1, 1, 1, 1]) if name == "puma560" else q
+
+
+def row(label, ours, peer, unit, goal=""):
+    ratio = f"{ours / peer:.1f}x" if isinstance(peer, float) and peer > 0 else ""
+    if unit == "us":  # smaller is better
+        ratio = f"{peer / ours:.1f}x" if isinstance(peer, float) and ours > 0 else ""
+    fmt = (lambda v: f"{v:,.0f}") if unit != "us" and unit != "%" else (lambda v: f"{v:.2f}")
+    p = fmt(peer) if isinstance(peer, float) else peer
+    print(f"| {label} | {fmt(ours)} | {p} | {ratio} | {goal} |")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller samples")
+    args = ap.parse_args(argv)
+    n_fk = 100_000 if args.quick else 1_000_000
+    n_ik = 2_000 if args.quick else 10_000
+    n_peer = 100 if args.quick else 300
+    rtb = toolbox()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"# {platform.machine()}, {os.cpu_count()} cores, load average {load:.1f}; "
+          f"Robotics Toolbox {rtb.__version__ if rtb else 'not installed'}")
+    print("| figure | labkit | Robotics Toolbox | ratio | goal |")
+    print("|---|---:|---:|---:|---:|")
+
+    panda = models.get("panda")
+    q = panda.random_joints(n_fk, seed=1)
+    panda.fk(q[:1000]), panda.jacobian(q[:1000])  # compile / load the kernels
+    t = best_of(lambda: panda.fk(q), 3)
+    rp = rtb_model(rtb, "panda") if rtb else None
+    peer = "n/a"
+    if rp is not None:
+        qs = q[:2000]
+        peer = len(qs) / best_of(lambda: rp.fkine(qs), 2)
+    row("FK, Panda 7R, batched (poses/s)", n_fk / t, peer, "/s", ">= 5,000,000")
+    t = best_of(lambda: panda.jacobian(q), 3)
+    peer = 1.0 / per_call(rp.jacob0, q[:2000], 1) if rp is not None else "n/a"
+    row("Jacobian, Panda 7R, batched (/s)", n_fk / t, peer, "/s", ">= 2,000,000")
+
+    for name in ("puma560", "ur5", "panda"):
+        arm = models.get(name)
+        qj = arm.random_joints(n_ik, seed=7)
+        T = arm.fk(qj)
+        arm.ik_numeric(T[:600], seed=1), arm.ik_numeric(T[0], seed=1)
+        t0 = time.perf_counter()
+        res = arm.ik_numeric(T, seed=1)
+        t_batch = time.perf_counter() - t0
+        good = ok(arm.fk(res.q), T) & arm.within_limits(res.q)
+        one = per_call(lambda x: arm.ik_numeric(x, seed=1), T[:200], 2) * 1e6
+        peer_rate, peer_one, peer_succ = "n/a", "n/a", "n/a"
+        if rtb is not None:
+            r = rtb_model(rtb, name)
+            qr = rtb_joints(name, qj[:n_peer])
+            Tr = [r.fkine(x) for x in qr]
+            t0 = time.perf_counter()
+            sols = [r.ik_LM(x, tool=np.eye(4), tol=1e-18, joint_limits=True) for x in Tr]
+            dt = time.perf_counter() - t0
+            Tq = np.array([r.fkine(s.q).A for s in sols])
+            peer_succ = 100.0 * float(ok(Tq, np.array([x.A for x in Tr])).mean())
+            peer_rate = n_peer / dt
+            peer_one = dt / n_peer * 1e6
+        row(f"numeric IK {name}: success within 1e-9 m, 1e-9 rad (%)", 100.0 * good.mean(),
+            peer_succ, "%", ">= 99.9")
+        row(f"numeric IK {name}: batched (solves/s)", n_ik / t_batch, peer_rate, "/s",
+            ">= 20,000")
+        row(f"numeric IK {name}: one pose per call (us)", one, peer_one, "us", "<= 100")
+
+    for arm in (SEED_ARM, models.get("irb140")):
+        qj = arm.random_joints(n_ik * 10, seed=3)
+        T = arm.fk(qj)
+        arm.ik(T[:1000]), arm.ik(T[0])
+        t = best_of(lambda: arm.ik(T), 3)
+        one = per_call(arm.ik, T[:500], 3) * 1e6
+        peer = "n/a (numeric only)"
+        row(f"closed-form IK {arm.name}, 8 branches, batched (poses/s)", len(T) / t, peer, "/s",
+            ">= 2,000,000")
+        row(f"closed-form IK {arm.name}, one pose (us)", one, peer, "us", "<= 20")
+
+
+if __name__ == "__main__":
+    main()
