@@ -223,6 +223,44 @@ def dls_gradient(J, e, lam):
     return J.T @ e
 
 
+# -- 04b -----------------------------------------------------------------------------------------
+def _irb120(change, convention="standard"):
+    from labkit.checks.own_arm import irb120_rows
+    from labkit.kinematics import SerialArm
+
+    rows = irb120_rows()
+    for r in rows:
+        change(r)
+    return SerialArm.from_dh(rows, convention=convention)
+
+
+def irb120_modified():
+    return _irb120(lambda r: None, convention="modified")
+
+
+def irb120_no_offset():
+    return _irb120(lambda r: r.update(offset=0.0))
+
+
+def irb120_degrees():
+    return _irb120(lambda r: r.update(alpha=np.degrees(r["alpha"]), offset=np.degrees(r["offset"])))
+
+
+def _fk_table(rows, q, link, offsets=True):
+    T = np.eye(4)
+    for r, qi in zip(rows, q):
+        T = T @ link(r["a"], r["alpha"], r["d"], qi + (r["offset"] if offsets else 0.0))
+    return T
+
+
+def fk_standard_as_modified(rows, q):
+    return _fk_table(rows, q, link_transform_modified)
+
+
+def fk_standard_no_offset(rows, q):
+    return _fk_table(rows, q, link_transform_standard, offsets=False)
+
+
 # -- 05 ------------------------------------------------------------------------------------------
 def centroid_swapped(f):
     f = np.asarray(f, float)
@@ -531,6 +569,11 @@ WRONG = [
     ("check_dls_step", dls_undamped, "no damping"),
     ("check_dls_step", dls_lam_not_squared, "the damping enters squared"),
     ("check_dls_step", dls_gradient, "gradient (Jacobian-transpose) step"),
+    ("check_irb120_arm", irb120_modified, "this is the modified (Craig) convention"),
+    ("check_irb120_arm", irb120_no_offset, "the joint offset is missing"),
+    ("check_irb120_arm", irb120_degrees, "the angles are in degrees"),
+    ("check_fk_standard", fk_standard_as_modified, "this is the modified (Craig) link transform"),
+    ("check_fk_standard", fk_standard_no_offset, "the offsets are missing"),
     ("check_centroid", centroid_swapped, "x and y swapped: M10 is the sum of x = column index"),
     ("check_centroid", centroid_from_one, "pixel coordinates start at 0"),
     ("check_centroid", centroid_binary, "each pixel's mass"),
