@@ -9,7 +9,9 @@ FK and Jacobian of the 7R Panda (batched poses/s), numeric IK on the Puma 560, U
 per call), and closed-form IK (seed arm and IRB 140: batched poses/s, one pose per call). The
 toolbox's ``ik_LM`` gets ``tool=np.eye(4)`` (1.5 applies the tool twice otherwise) and
 ``tol=1e-18`` (its residual 0.5 |e|^2, i.e. about 1e-9 per component). No assertions: figures
-only; the machine is shared, so compare the ratios.
+only; the machine is shared, so compare the ratios. The "per CPU-second" column divides the
+work by the process's CPU time (times 2 for the batched, two-core figures; per call for the
+single-pose ones): what the code does on an idle 2-core machine, whatever the load.
 """
 
 from __future__ import annotations
@@ -27,13 +29,20 @@ from labkit.kinematics.rotations import angle_between
 TOL = 1e-9
 
 
+#: CPU seconds of the process (all threads) over the last best_of's best call: on a shared
+#: machine wall time measures the load, CPU time the code.
+LAST_CPU = [float("nan")]
+
+
 def best_of(fn, repeat: int) -> float:
-    times = []
+    """Smallest wall time of ``repeat`` calls; its CPU time goes to LAST_CPU."""
+    best = (float("inf"), float("nan"))
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+        best = min(best, (time.perf_counter() - t, time.process_time() - c))
+    LAST_CPU[0] = best[1]
+    return best[0]
 
 
 def per_call(fn, args, repeat: int = 3) -> float:
@@ -54,8 +63,12 @@ def toolbox():
 
 
 def rtb_model(rtb, name):
-    return {"puma560": rtb.models.DH.Puma560, "ur5": rtb.models.DH.UR5,
-            "panda": rtb.models.DH.Panda, "irb140": rtb.models.DH.IRB140}[name]()
+    return {
+        "puma560": rtb.models.DH.Puma560,
+        "ur5": rtb.models.DH.UR5,
+        "panda": rtb.models.DH.Panda,
+        "irb140": rtb.models.DH.IRB140,
+    }[name]()
 
 
 def rtb_joints(name, q):
@@ -63,13 +76,14 @@ def rtb_joints(name, q):
     return q * np.array([-1.0, 1, 1, 1, 1, 1]) if name == "puma560" else q
 
 
-def row(label, ours, peer, unit, goal=""):
+def row(label, ours, peer, unit, goal="", cpu=None):
     ratio = f"{ours / peer:.1f}x" if isinstance(peer, float) and peer > 0 else ""
     if unit == "us":  # smaller is better
         ratio = f"{peer / ours:.1f}x" if isinstance(peer, float) and ours > 0 else ""
     fmt = (lambda v: f"{v:,.0f}") if unit != "us" and unit != "%" else (lambda v: f"{v:.2f}")
     p = fmt(peer) if isinstance(peer, float) else peer
-    print(f"| {label} | {fmt(ours)} | {p} | {ratio} | {goal} |")
+    c = fmt(cpu) if cpu is not None else ""
+    print(f"| {label} | {fmt(ours)} | {c} | {p} | {ratio} | {goal} |")
 
 
 def main(argv=None) -> None:
@@ -81,10 +95,12 @@ def main(argv=None) -> None:
     n_peer = 100 if args.quick else 300
     rtb = toolbox()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"# {platform.machine()}, {os.cpu_count()} cores, load average {load:.1f}; "
-          f"Robotics Toolbox {rtb.__version__ if rtb else 'not installed'}")
-    print("| figure | labkit | Robotics Toolbox | ratio | goal |")
-    print("|---|---:|---:|---:|---:|")
+    print(
+        f"# {platform.machine()}, {os.cpu_count()} cores, load average {load:.1f}; "
+        f"Robotics Toolbox {rtb.__version__ if rtb else 'not installed'}"
+    )
+    print("| figure | labkit | labkit per CPU-second | Robotics Toolbox | ratio | goal |")
+    print("|---|---:|---:|---:|---:|---:|")
 
     panda = models.get("panda")
     q = panda.random_joints(n_fk, seed=1)
@@ -95,21 +111,35 @@ def main(argv=None) -> None:
     if rp is not None:
         qs = q[:2000]
         peer = len(qs) / best_of(lambda: rp.fkine(qs), 2)
-    row("FK, Panda 7R, batched (poses/s)", n_fk / t, peer, "/s", ">= 5,000,000")
+    row(
+        "FK, Panda 7R, batched (poses/s)",
+        n_fk / t,
+        peer,
+        "/s",
+        ">= 5,000,000",
+        2 * n_fk / LAST_CPU[0],
+    )
     t = best_of(lambda: panda.jacobian(q), 3)
+    cpu = LAST_CPU[0]
     peer = 1.0 / per_call(rp.jacob0, q[:2000], 1) if rp is not None else "n/a"
-    row("Jacobian, Panda 7R, batched (/s)", n_fk / t, peer, "/s", ">= 2,000,000")
+    row("Jacobian, Panda 7R, batched (/s)", n_fk / t, peer, "/s", ">= 2,000,000", 2 * n_fk / cpu)
 
     for name in ("puma560", "ur5", "panda"):
         arm = models.get(name)
         qj = arm.random_joints(n_ik, seed=7)
         T = arm.fk(qj)
         arm.ik_numeric(T[:600], seed=1), arm.ik_numeric(T[0], seed=1)
-        t0 = time.perf_counter()
-        res = arm.ik_numeric(T, seed=1)
-        t_batch = time.perf_counter() - t0
+        res = None
+
+        def solve():
+            nonlocal res
+            res = arm.ik_numeric(T, seed=1)
+
+        t_batch = best_of(solve, 1)
+        cpu_batch = LAST_CPU[0]
         good = ok(arm.fk(res.q), T) & arm.within_limits(res.q)
         one = per_call(lambda x: arm.ik_numeric(x, seed=1), T[:200], 2) * 1e6
+        one_cpu = LAST_CPU[0] / 200 * 1e6
         peer_rate, peer_one, peer_succ = "n/a", "n/a", "n/a"
         if rtb is not None:
             r = rtb_model(rtb, name)
@@ -122,22 +152,41 @@ def main(argv=None) -> None:
             peer_succ = 100.0 * float(ok(Tq, np.array([x.A for x in Tr])).mean())
             peer_rate = n_peer / dt
             peer_one = dt / n_peer * 1e6
-        row(f"numeric IK {name}: success within 1e-9 m, 1e-9 rad (%)", 100.0 * good.mean(),
-            peer_succ, "%", ">= 99.9")
-        row(f"numeric IK {name}: batched (solves/s)", n_ik / t_batch, peer_rate, "/s",
-            ">= 20,000")
-        row(f"numeric IK {name}: one pose per call (us)", one, peer_one, "us", "<= 100")
+        row(
+            f"numeric IK {name}: success within 1e-9 m, 1e-9 rad (%)",
+            100.0 * good.mean(),
+            peer_succ,
+            "%",
+            ">= 99.9",
+        )
+        row(
+            f"numeric IK {name}: batched (solves/s)",
+            n_ik / t_batch,
+            peer_rate,
+            "/s",
+            ">= 20,000",
+            2 * n_ik / cpu_batch,
+        )
+        row(f"numeric IK {name}: one pose per call (us)", one, peer_one, "us", "<= 100", one_cpu)
 
     for arm in (SEED_ARM, models.get("irb140")):
         qj = arm.random_joints(n_ik * 10, seed=3)
         T = arm.fk(qj)
         arm.ik(T[:1000]), arm.ik(T[0])
         t = best_of(lambda: arm.ik(T), 3)
+        cpu = LAST_CPU[0]
         one = per_call(arm.ik, T[:500], 3) * 1e6
+        one_cpu = LAST_CPU[0] / 500 * 1e6
         peer = "n/a (numeric only)"
-        row(f"closed-form IK {arm.name}, 8 branches, batched (poses/s)", len(T) / t, peer, "/s",
-            ">= 2,000,000")
-        row(f"closed-form IK {arm.name}, one pose (us)", one, peer, "us", "<= 20")
+        row(
+            f"closed-form IK {arm.name}, 8 branches, batched (poses/s)",
+            len(T) / t,
+            peer,
+            "/s",
+            ">= 2,000,000",
+            2 * len(T) / cpu,
+        )
+        row(f"closed-form IK {arm.name}, one pose (us)", one, peer, "us", "<= 20", one_cpu)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from numba import prange
 from labkit._validate import (
     as_count,
     as_flag,
+    as_float_array,
     as_joints,
     as_poses,
     as_scalar,
@@ -45,7 +46,7 @@ from labkit._validate import (
 )
 from labkit.errors import UnreachableError
 from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel, kernel
-from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, REACH_TOL, _wrap
+from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, REACH_TOL, _rigid_error, _wrap
 from labkit.kinematics.dh import inverse_transform
 from labkit.kinematics.rotations import NEAR_PI, SMALL_ANGLE, angle_between
 
@@ -154,6 +155,16 @@ def _pose_error(T, Rt, pt, e):
     return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), math.sqrt(
         e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
     )
+
+
+@kernel()
+def _all_rigid(T):
+    """True if every pose of ``T`` (N, 4, 4) is a finite rigid transform (the compiled twin of
+    :func:`labkit._validate.as_poses`' check, which then words the error)."""
+    for i in range(T.shape[0]):
+        if _rigid_error(T[i]) != 0:
+            return False
+    return True
 
 
 @kernel()
@@ -433,8 +444,8 @@ def _lm_pose(
                 if inside:
                     if refine_iters > 0:
                         _refine_nearest(
-                            q, q_ref[i], Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi,
-                            tol_pos, tol_rot, refine_iters, True,
+                            q, q_ref[min(i, q_ref.shape[0] - 1)], Rt, pt, a, ca, sa, dc, thc,
+                            jt, std, base, tool, lo, hi, tol_pos, tol_rot, refine_iters, True,
                         )  # fmt: skip
                         _shift_into_limits(q, lo, hi, jt)
                         _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
@@ -713,7 +724,9 @@ def ik_numeric(
     nj = arm.n
     nearest = nj > 6 if nearest is None else as_flag(nearest, "nearest")
     name = "T_tool" if tool else "T"
-    T = as_poses(T, name, max_abs=None)  # far poses are reported below, not refused
+    T = as_float_array(T, name, (4, 4), finite=False)  # far poses are reported below
+    if not _all_rigid(np.ascontiguousarray(T.reshape(-1, 4, 4))):
+        as_poses(T, name, max_abs=None)  # raises with a precise message
     if tool:
         with np.errstate(over="ignore", invalid="ignore"):
             T = T @ inverse_transform(arm.tool)  # eq. (8)'s step for any tool
@@ -739,7 +752,7 @@ def ik_numeric(
         q_ref = q_init
     else:
         q_init = np.zeros((n, nj))
-        q_ref = np.ascontiguousarray(np.broadcast_to((arm.q_min + arm.q_max) / 2, (n, nj)))
+        q_ref = ((arm.q_min + arm.q_max) / 2).reshape(1, nj)  # one row serves every pose
     w = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
     a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
