@@ -42,6 +42,11 @@ def _number(x):
     return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
 
 
+def _is_serial_arm(value) -> bool:
+    mod = sys.modules.get("labkit.kinematics")
+    return mod is not None and isinstance(value, mod.SerialArm)
+
+
 def _encode(value, depth=0):
     if value is None:
         return {"t": "none"}
@@ -57,6 +62,12 @@ def _encode(value, depth=0):
         flat = value.astype(np.float64).ravel().tolist() if value.dtype.kind == "f" else None
         data = [_number(x) for x in flat] if flat is not None else value.ravel().tolist()
         return {"t": "array", "dtype": value.dtype.str, "shape": list(value.shape), "v": data}
+    if _is_serial_arm(value) and depth < MAX_DEPTH:
+        # an arm is sent as its table (SerialArm.to_dict), rebuilt by the grader from the data
+        try:
+            return {"t": "serial_arm", "v": _encode(value.to_dict(), depth + 1)}
+        except Exception:  # a broken arm: opaque, below
+            pass
     if isinstance(value, (list, tuple)) and depth < MAX_DEPTH:
         kind = "list" if isinstance(value, list) else "tuple"
         return {"t": kind, "v": [_encode(x, depth + 1) for x in value]}

@@ -317,6 +317,10 @@ def _decode(enc, depth: int = 0):
                     key = repr(key)
                 out[key] = _decode(x, depth + 1)
             return out
+        if t == "serial_arm":
+            from labkit.kinematics import SerialArm
+
+            return SerialArm.from_dict(_decode(v, depth + 1))
         if t == "object":
             name = re.sub(r"\W", "", str(enc.get("type", "object")))[:60] or "object"
             return type(name, (_Opaque,), {})(str(enc.get("repr", ""))[:300])

@@ -214,3 +214,15 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
         assert status == 2, (what, err)
         lines = err.splitlines()
         assert len(lines) == 1 and words in lines[0] and "Traceback" not in err, (what, lines)
+
+
+def test_an_arm_is_sent_as_its_table_and_rebuilt_by_the_grader():
+    from labkit.kinematics import SerialArm, models
+
+    arm = models.get("irb120")
+    back = _decode(json.loads(json.dumps(_probe._encode(arm))))
+    assert isinstance(back, SerialArm) and back.to_dict() == arm.to_dict()
+    q = arm.random_joints(3, seed=1)
+    assert np.allclose(back.fk(q), arm.fk(q))
+    bad = {"t": "serial_arm", "v": {"t": "dict", "v": [[{"t": "str", "v": "rows"}, {"t": "none"}]]}}
+    assert "undecodable" in repr(_decode(bad))  # a broken table is an opaque answer, not a crash
