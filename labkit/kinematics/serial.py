@@ -161,9 +161,14 @@ def _row_from(i: int, row) -> DHRow:
             raise ConfigurationError(f"{where}: {k} must be a number, got {v!r}")
         v = float(v)
         if not math.isfinite(v) or abs(v) > MAX_LENGTH:
+            unit = (
+                f" (lengths are in metres: {v:g} mm is {v / 1000:g} m, divide by 1000)"
+                if k in ("a", "d") and math.isfinite(v)
+                else ""
+            )
             raise ConfigurationError(
                 f"{where}: {k} must be a finite number within +-{MAX_LENGTH:g} (m or rad), "
-                f"got {v!r}"
+                f"got {v!r}{unit}"
             )
         vals[k] = v
     if joint == "R" and vals["theta"] != 0.0:

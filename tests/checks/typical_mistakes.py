@@ -1152,3 +1152,121 @@ def table2_completed_all(records):
 def table2_wrong_leg(records):
     ok = [r for r in records if r["success"]]
     return len(ok), len(ok) / len(records), np.mean([r["target_to_station_s"] for r in ok])
+
+
+# -- 04b your own arm: the IRB 120's table, standard-DH forward kinematics -----------------------
+def _irb120(mm=1.0, deg=False, offset=True, swap_row=None, alpha_sign=1.0, alpha_row=None):
+    """The IRB 120's data sheet as a student types it (lengths in m unless ``mm``)."""
+    h = 90.0 if deg else np.pi / 2
+    rows = [
+        dict(a=0.0, alpha=-h, d=290 * mm, offset=0.0),
+        dict(a=270 * mm, alpha=0.0, d=0.0, offset=-h if offset else 0.0),
+        dict(a=70 * mm, alpha=-h, d=0.0, offset=0.0),
+        dict(a=0.0, alpha=h, d=302 * mm, offset=0.0),
+        dict(a=0.0, alpha=-h, d=0.0, offset=0.0),
+        dict(a=0.0, alpha=0.0, d=72 * mm, offset=0.0),
+    ]
+    for k, r in enumerate(rows):
+        if alpha_row is None or k == alpha_row:
+            r["alpha"] *= alpha_sign
+    if swap_row is not None:
+        r = rows[swap_row]
+        r["a"], r["d"] = r["d"], r["a"]
+    return rows
+
+
+def _from_dh(rows, convention="standard"):
+    from labkit.kinematics import SerialArm
+
+    return SerialArm.from_dh(rows, convention=convention, name="irb120")
+
+
+@typical("check_irb120_arm", "standard for modified DH", "modified")
+def irb120_in_modified_dh():
+    return _from_dh(_irb120(mm=1e-3), convention="modified")
+
+
+@typical("check_irb120_arm", "degrees for radians", "degrees")
+def irb120_angles_in_degrees():
+    return _from_dh(_irb120(mm=1e-3, deg=True))
+
+
+@typical("check_irb120_arm", "units", "mm", "1000")
+def irb120_lengths_in_mm():
+    return _from_dh(_irb120(mm=1.0))
+
+
+@typical("check_irb120_arm", "missing offset", "offset")
+def irb120_without_offset():
+    return _from_dh(_irb120(mm=1e-3, offset=False))
+
+
+@typical("check_irb120_arm", "swapped parameters", "swapped")
+def irb120_forearm_in_a():
+    return _from_dh(_irb120(mm=1e-3, swap_row=3))
+
+
+@typical("check_irb120_arm", "sign slip", "alpha", "sign")
+def irb120_one_twist_flipped():
+    return _from_dh(_irb120(mm=1e-3, alpha_sign=-1.0, alpha_row=2))
+
+
+def _std_link(a, alpha, d, theta):
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0, sa, ca, d],
+            [0, 0, 0, 1.0],
+        ]
+    )
+
+
+@typical("check_fk_standard", "standard for modified DH", "modified")
+def fk_standard_with_craigs_link(rows, q):
+    T = np.eye(4)
+    for r, qi in zip(rows, q):
+        th = qi + r.get("offset", 0.0)
+        ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(r["alpha"]), np.sin(r["alpha"])
+        T = T @ np.array(
+            [
+                [ct, -st, 0, r["a"]],
+                [st * ca, ct * ca, -sa, -sa * r["d"]],
+                [st * sa, ct * sa, ca, ca * r["d"]],
+                [0, 0, 0, 1.0],
+            ]
+        )
+    return T
+
+
+@typical("check_fk_standard", "missing offset", "offset")
+def fk_standard_ignores_offsets(rows, q):
+    T = np.eye(4)
+    for r, qi in zip(rows, q):
+        T = T @ _std_link(r["a"], r["alpha"], r["d"], qi)
+    return T
+
+
+@typical("check_fk_standard", "wrong order", "order")
+def fk_standard_multiplied_backwards(rows, q):
+    T = np.eye(4)
+    for r, qi in zip(rows, q):
+        T = _std_link(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0)) @ T
+    return T
+
+
+@typical("check_fk_standard", "forgotten return", "return")
+def fk_standard_without_return(rows, q):
+    T = np.eye(4)
+    for r, qi in zip(rows, q):
+        T = T @ _std_link(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0))
+
+
+@typical("check_fk_standard", "in place", "in place")
+def fk_standard_folds_offsets_into_q(rows, q):
+    T = np.eye(4)
+    for i, r in enumerate(rows):
+        q[i] += r.get("offset", 0.0)
+        T = T @ _std_link(r["a"], r["alpha"], r["d"], q[i])
+    return T
