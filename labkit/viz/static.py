@@ -24,6 +24,7 @@ Examples
 from __future__ import annotations
 
 import base64
+import gzip
 import html as html_lib
 from pathlib import Path
 
@@ -36,6 +37,7 @@ __all__ = [
     "export_html",
     "scene_paths",
     "html_cell",
+    "UNTRUSTED_NOTE",
     "chromium_path",
     "screenshot_html",
     "CHROMIUM_FLAGS",
@@ -54,7 +56,24 @@ def _viewer_js() -> str:
     return _VIEWER_JS
 
 
+def _viewer_js_gz64() -> str:
+    """The viewer bundle gzipped and base64-encoded, once (about 290 kB instead of 850 kB): what
+    every page carries and unpacks with the browser's own ``DecompressionStream``."""
+    global _VIEWER_JS_GZ64
+    if _VIEWER_JS_GZ64 is None:
+        raw = _viewer_js().encode("utf-8")
+        # mtime=0: the same bundle gives the same bytes, so a saved notebook does not change
+        _VIEWER_JS_GZ64 = base64.b64encode(gzip.compress(raw, GZIP_LEVEL, mtime=0)).decode()
+    return _VIEWER_JS_GZ64
+
+
 _VIEWER_JS: str | None = None
+_VIEWER_JS_GZ64: str | None = None
+#: gzip level of the embedded viewer bundle (9: smallest; it is compressed once per process).
+GZIP_LEVEL = 9
+#: The attribute the page sets on ``<body>`` once every command is applied ("ready"), or to the
+#: error's text when the page could not run: what a test (or a curious student) can look at.
+READY_ATTRIBUTE = "data-labkit-scene"
 
 _PAGE = """<!DOCTYPE html>
 <html>
@@ -65,19 +84,39 @@ overflow: hidden; }}</style>
 <body>
 <div id="meshcat-pane"></div>
 <script>
-{viewer_js}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 (function () {{
   var commands = [
 {commands}
   ];
-  for (var k = 0; k < commands.length; k++) {{
-    var s = atob(commands[k]), b = new Uint8Array(s.length);
+  var viewerGz = "{viewer_gz}";
+  function bytes(b64) {{
+    var s = atob(b64), b = new Uint8Array(s.length);
     for (var i = 0; i < s.length; i++) b[i] = s.charCodeAt(i);
-    viewer.handle_command_bytearray(b);
+    return b;
   }}
+  function fail(why) {{
+    document.body.setAttribute("{ready}", "error: " + why);
+    document.getElementById("meshcat-pane").textContent =
+      "labkit: this 3D view cannot be shown here (" + why + ")";
+  }}
+  function show() {{
+    var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+    window.viewer = viewer;
+    for (var k = 0; k < commands.length; k++) viewer.handle_command_bytearray(bytes(commands[k]));
+    document.body.setAttribute("{ready}", "ready");
+  }}
+  if (typeof DecompressionStream === "undefined") {{
+    fail("the browser has no DecompressionStream; use a current Chromium, Firefox or Safari");
+    return;
+  }}
+  var stream = new Blob([bytes(viewerGz)]).stream()
+    .pipeThrough(new DecompressionStream("gzip"));
+  new Response(stream).text().then(function (js) {{
+    var script = document.createElement("script");
+    script.textContent = js;  // the meshcat viewer and three.js, defining MeshCat
+    document.head.appendChild(script);
+    show();
+  }}).catch(function (e) {{ fail(String(e)); }});
 }})();
 </script>
 </body>
@@ -109,7 +148,9 @@ def html_from_tree(tree, title: str = "labkit scene") -> str:
     tree.
     """
     cmds = ",\n".join(f'    "{base64.b64encode(b).decode("ascii")}"' for b in _blobs(tree))
-    return _PAGE.format(title=html_lib.escape(title), viewer_js=_viewer_js(), commands=cmds)
+    return _PAGE.format(
+        title=html_lib.escape(title), viewer_gz=_viewer_js_gz64(), commands=cmds, ready=READY_ATTRIBUTE
+    )
 
 
 class StaticWindow:
@@ -225,16 +266,40 @@ def export_html(vis, path, title: str = "labkit scene") -> Path:
     return path
 
 
+#: What a view's output says where its scene cannot be shown: JupyterLab strips the iframe from
+#: the outputs of a notebook it does not trust (one executed elsewhere, or downloaded).
+UNTRUSTED_NOTE = (
+    "labkit 3D view: this notebook is not trusted, so JupyterLab hides its views. Run the cell "
+    "again, or trust the notebook (command palette: Trust Notebook; or jupyter trust FILE)."
+)
+
+
 def html_cell(vis, height: int = 480):
-    """The scene as an IPython ``HTML`` object: an iframe whose page is the self-contained scene."""
+    """The scene as an IPython ``HTML`` object: an iframe whose page is the self-contained scene.
+
+    The page (:func:`html_from_tree`) sits in the iframe's ``srcdoc``: the output holds the whole
+    scene as it is now, so each view keeps its own scene, and a saved notebook shows it with no
+    kernel and no network. Behind the iframe lies :data:`UNTRUSTED_NOTE`, which is all that is
+    left of the output where JupyterLab does not trust the notebook.
+
+    >>> from labkit.viz._meshcat import g
+    >>> vis = static_visualizer()
+    >>> vis["box"].set_object(g.Box([0.1, 0.1, 0.1]))
+    >>> cell = html_cell(vis, height=300).data
+    >>> cell.count("<iframe srcdoc="), "height: 300px" in cell, "not trusted" in cell
+    (1, True, True)
+    """
     from IPython.display import HTML
 
     tree = getattr(vis.window, "tree", None)
     page = html_from_tree(tree) if tree is not None else vis.static_html()
     srcdoc = page.replace("&", "&amp;").replace('"', "&quot;")
     return HTML(
-        f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
-        f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+        f'<div class="labkit-scene" style="position: relative; height: {int(height)}px; '
+        'width: 100%; overflow: hidden; resize: both">'
+        f'<p style="margin: 1em">{html_lib.escape(UNTRUSTED_NOTE)}</p>'
+        f'<iframe srcdoc="{srcdoc}" title="labkit 3D view" style="position: absolute; top: 0; '
+        'left: 0; width: 100%; height: 100%; border: none"></iframe></div>'
     )
 
 

@@ -323,7 +323,24 @@ def test_scene_choice_follows_labkit_viewer(monkeypatch):
     with pytest.raises(ConfigurationError, match="LABKIT_VIEWER"):
         live_possible()
     monkeypatch.delenv("LABKIT_VIEWER")
-    assert live_possible() is False  # under pytest: no browser will come
+    assert live_possible() is False
+
+
+def test_a_notebook_kernel_draws_static_scenes_unless_asked(monkeypatch):
+    """In a Jupyter kernel on a laptop (no CI, no hub, not under pytest) the default is still the
+    static scene: a browser that reaches only the Jupyter server must see every view."""
+    import sys
+    import types
+
+    for var in ("LABKIT_VIEWER", "CI", "PYTEST_CURRENT_TEST", "JUPYTERHUB_API_URL"):
+        monkeypatch.delenv(var, raising=False)
+    kernel_shell = types.SimpleNamespace(kernel=object())
+    monkeypatch.setitem(
+        sys.modules, "IPython", types.SimpleNamespace(get_ipython=lambda: kernel_shell)
+    )
+    assert live_possible() is False and type(scene().window).__name__ == "StaticWindow"
+    monkeypatch.setenv("LABKIT_VIEWER", "live")
+    assert live_possible() is True
 
 
 def test_display_inlines_a_static_scene_as_an_iframe():
@@ -333,9 +350,31 @@ def test_display_inlines_a_static_scene_as_an_iframe():
     show_arm(vis, np.zeros(6), frames=False)
     html = display(vis, height=300).data
     assert html.count("<iframe srcdoc=") == 1 and "height: 300px" in html
-    assert (
-        "MeshCat.Viewer" in html and '"' not in html.split('srcdoc="', 1)[1].split('" style', 1)[0]
-    )
+    srcdoc = html.split('srcdoc="', 1)[1].split('" title=', 1)[0]
+    assert '"' not in srcdoc and "MeshCat.Viewer" in srcdoc
+    # the attribute's text unescaped is the whole page, with the scene's commands
+    import html as html_lib
+
+    page = html_lib.unescape(srcdoc)
+    assert page == vis.static_html()
+    assert "/meshcat/arm/frame3/link3_0" in {c["path"] for c in commands_in(page)}
+
+
+def test_two_views_of_one_scene_keep_what_each_showed():
+    """A view is a copy of the scene when it was shown: drawing on afterwards changes only the
+    next view (the old live viewer showed the last scene in both)."""
+    from labkit.viz import display
+
+    vis = static_visualizer()
+    show_arm(vis, np.zeros(6), frames=False)
+    first = display(vis).data
+    show_ik_branches(vis, SEED_ARM.fk(np.array(DEFAULT_IK_Q)), labels=False)
+    second = display(vis).data
+    paths = [
+        {c["path"] for c in commands_in(__import__("html").unescape(h))} for h in (first, second)
+    ]
+    assert not any(p.startswith("/meshcat/ik/") for p in paths[0])
+    assert any(p.startswith("/meshcat/ik/b7") for p in paths[1])
 
 
 def test_fit_view_rejects_points_it_cannot_frame():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import gzip
 import re
 
 import numpy as np
@@ -12,7 +13,7 @@ import umsgpack
 from labkit.kinematics import SEED_ARM
 from labkit.viz import export_html, scene_paths, show_arm, static_visualizer
 from labkit.viz._meshcat import g
-from labkit.viz.static import StaticWindow
+from labkit.viz.static import StaticWindow, _viewer_js
 
 
 def commands_in(html: str) -> list[dict]:
@@ -56,7 +57,10 @@ def test_export_is_self_contained():
     html = vis.static_html()
     head = html.split("<script>", 1)[0]
     assert "<script src" not in html and "<link" not in head and "http" not in head
-    assert "MeshCat.Viewer" in html and len(html) > 500_000  # three.js and the viewer are inline
+    # the viewer (three.js included) travels inside the page, gzipped: the bundle meshcat ships
+    (packed,) = re.findall(r'var viewerGz = "([A-Za-z0-9+/=]+)";', html)
+    assert gzip.decompress(base64.b64decode(packed)).decode() == _viewer_js()
+    assert "new MeshCat.Viewer(" in html and len(_viewer_js()) > 500_000
 
 
 def test_static_tree_follows_meshcats_server_rules():

@@ -9,7 +9,6 @@ helpers below them (a drawn line, an animation clip of poses, resampling at
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 
@@ -29,6 +28,7 @@ __all__ = [
     "DEFAULT_EYE",
     "DEFAULT_TARGET",
     "MAX_ANIMATION_FRAMES",
+    "VIEWER_ENV",
 ]
 
 #: Frames per second of exported animations.
@@ -41,6 +41,10 @@ DEFAULT_EYE = (1.0, -0.85, 0.45)
 DEFAULT_TARGET = (0.18, 0.05, -0.1)
 #: meshcat's view camera: vertical field of view (deg), three.js's PerspectiveCamera default there.
 VIEW_FOV_DEG = 75.0
+#: The environment variable that picks the viewer of :func:`scene`: ``static`` (default) or ``live``.
+VIEWER_ENV = "LABKIT_VIEWER"
+#: Its values ("" is unset: static).
+VIEWER_CHOICES = ("", "static", "live")
 #: Colour of drawn paths (the tool's trace).
 PATH_COLOUR = 0xD62728
 
@@ -151,28 +155,26 @@ def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarr
 
 
 def live_possible() -> bool:
-    """Whether a live viewer makes sense here: in an IPython kernel whose browser can reach it.
+    """Whether :func:`scene` draws into the live viewer: only when asked, with ``LABKIT_VIEWER=live``.
 
-    ``LABKIT_VIEWER=live`` or ``=static`` decides; otherwise a live viewer is used in a Jupyter
-    kernel unless under tests or CI, on a JupyterHub or Colab (where the browser cannot reach
-    127.0.0.1).
+    By default (``LABKIT_VIEWER`` unset, or ``static``) every view is a static scene embedded in
+    the notebook's output, which works wherever the notebook's page works: a browser that reaches
+    only the Jupyter server (JupyterHub, a remote server, an SSH tunnel to one port, Binder), two
+    views in one notebook each showing its own scene, and a saved notebook reopened without its
+    kernel. The live viewer (a meshcat server on 127.0.0.1 in the kernel's machine) needs a
+    browser on that machine; ``labkit view`` uses it.
+
+    >>> import os
+    >>> os.environ.get(VIEWER_ENV) is None and not live_possible()
+    True
     """
-    choice = os.environ.get("LABKIT_VIEWER", "").strip().lower()
-    if choice in ("live", "static"):
-        return choice == "live"
-    if choice:
-        raise ConfigurationError(f"LABKIT_VIEWER must be 'live' or 'static', got {choice!r}")
-    env = os.environ
-    if (
-        "PYTEST_CURRENT_TEST" in env
-        or env.get("CI")
-        or "JUPYTERHUB_API_URL" in env
-        or "COLAB_RELEASE_TAG" in env
-    ):
-        return False
-    ipy = sys.modules.get("IPython")
-    shell = ipy.get_ipython() if ipy is not None else None
-    return shell is not None and hasattr(shell, "kernel")
+    choice = os.environ.get(VIEWER_ENV, "").strip().lower()
+    if choice not in VIEWER_CHOICES:
+        raise ConfigurationError(
+            f"{VIEWER_ENV} must be 'static' (the default: scenes embedded in the notebook) or "
+            f"'live' (a meshcat server on 127.0.0.1), got {choice!r}"
+        )
+    return choice == "live"
 
 
 def scene(live: bool | None = None, view: bool = True):
@@ -181,7 +183,9 @@ def scene(live: bool | None = None, view: bool = True):
     Parameters
     ----------
     live : bool, optional
-        Default :func:`live_possible`.
+        True: the kernel's live viewer (:func:`labkit.viz.viewer`, a meshcat server on
+        127.0.0.1); False: a static scene that :func:`display` embeds in the notebook. Default
+        :func:`live_possible`: static unless ``LABKIT_VIEWER=live``.
     view : bool
         Point the view camera at the arm's workspace (:func:`set_view`).
 
@@ -208,8 +212,11 @@ def scene(live: bool | None = None, view: bool = True):
 
 
 def display(vis, height: int = 480):
-    """Show ``vis`` in a notebook cell: the live viewer in an iframe, or the static page inline.
+    """Show ``vis`` in a notebook cell: the static scene embedded in the output, or the live viewer.
 
+    A static scene is copied into the output as it is now (:func:`labkit.viz.html_cell`), so the
+    view keeps it when ``vis`` is drawn again, and a saved notebook shows it without a kernel. A
+    live viewer's cell is an iframe on its server (127.0.0.1), showing whatever was drawn last.
     Make it the last expression of the cell.
     """
     from labkit.viz.static import html_cell
