@@ -148,8 +148,9 @@ def html_from_tree(tree, title: str = "labkit scene") -> str:
     tree.
     """
     cmds = ",\n".join(f'    "{base64.b64encode(b).decode("ascii")}"' for b in _blobs(tree))
+    title = html_lib.escape(title)
     return _PAGE.format(
-        title=html_lib.escape(title), viewer_gz=_viewer_js_gz64(), commands=cmds, ready=READY_ATTRIBUTE
+        title=title, viewer_gz=_viewer_js_gz64(), commands=cmds, ready=READY_ATTRIBUTE
     )
 
 

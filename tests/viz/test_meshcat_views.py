@@ -61,7 +61,7 @@ def _view_camera(cmds) -> tuple[np.ndarray, np.ndarray]:
     sits under /Cameras/default (at the target) in a y-up frame, where base (x, y, z) is
     (x, z, -y)."""
     target = transform_of(cmds, "/Cameras/default")[:3, 3]
-    (p,) = [
+    *_, p = [  # the page applies them in order: the last one counts
         c["value"]
         for c in cmds
         if c["type"] == "set_property"
@@ -79,9 +79,34 @@ def _ik_views(n_random: int = 12, seed: int = 5):
     return [np.array(DEFAULT_IK_Q), *full]
 
 
+#: The notebook's picture of a view: JupyterLab's output width and display()'s height (px).
+PICTURE = (900, 480)
+#: Least distance (px) between two labels' text in that picture.
+MIN_LABEL_GAP_PX = 4.0
+
+
+def _pixels(points, eye, target, picture=PICTURE) -> np.ndarray:
+    """Pixel coordinates (N, 2; x right, y down) of base-frame ``points`` in meshcat's view camera
+    (three.js PerspectiveCamera, vertical field of view VIEW_FOV_DEG, up = base z), by a look-at
+    matrix and a perspective divide."""
+    from labkit.viz.meshcat_views.scene import VIEW_FOV_DEG
+
+    z = np.subtract(eye, target) / np.linalg.norm(np.subtract(eye, target))  # camera looks down -z
+    x = np.cross([0.0, 0.0, 1.0], z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])  # rows: the camera's axes in the base frame
+    pc = (np.asarray(points) - eye) @ R.T
+    assert (pc[:, 2] < 0).all(), "a point is behind the camera"
+    f = picture[1] / 2 / np.tan(np.radians(VIEW_FOV_DEG) / 2)  # px per unit of x / depth
+    return np.stack(
+        [picture[0] / 2 + f * pc[:, 0] / -pc[:, 2], picture[1] / 2 - f * pc[:, 1] / -pc[:, 2]], 1
+    )
+
+
 @pytest.mark.parametrize("k", range(13))
-def test_ghost_labels_are_apart_above_their_elbows_and_in_view(k):
-    from labkit.viz.meshcat_views.arm import LABEL_HEIGHT, LABEL_TEXT_HEIGHT
+def test_ghost_labels_do_not_overlap_in_the_view_and_sit_above_their_elbows(k):
+    from labkit.viz.meshcat_views.labels import LABEL_SIZE, TEXT_ABOVE, TEXT_BELOW
     from labkit.viz.meshcat_views.scene import VIEW_FOV_DEG
 
     q = _ik_views()[k]
@@ -94,22 +119,28 @@ def test_ghost_labels_are_apart_above_their_elbows_and_in_view(k):
     assert len(ghosts) == 8
     at = np.array([transform_of(cmds, f"/meshcat/ik/{n}/label")[:3, 3] for n in ghosts])
     elbows = np.array([transform_of(cmds, f"/meshcat/ik/{n}/frame3")[:3, 3] for n in ghosts])
-    # above its own elbow, the text clear of it
+    # straight above its own elbow, the text clear of it
     np.testing.assert_allclose(at[:, :2], elbows[:, :2], atol=1e-12)
-    assert (at[:, 2] - LABEL_TEXT_HEIGHT / 2 > elbows[:, 2]).all()
-    # apart: any two lines of text are at different heights, so seen from the side none overlap
-    dz = np.abs(at[:, None, 2] - at[None, :, 2]) + np.eye(8)
-    assert dz.min() >= LABEL_TEXT_HEIGHT
-    # in view: every label's ends, top and bottom inside the fitted view's field of view
+    assert (at[:, 2] - TEXT_BELOW * LABEL_SIZE > elbows[:, 2]).all()
+    # each label's text (the sprite's width, its band of text in height) as pixels of the view
     eye, target = _view_camera(cmds)
-    axis = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(axis, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    ends = [LABEL_HEIGHT / 2 * right, -LABEL_HEIGHT / 2 * right]
-    ends += [[0.0, 0.0, LABEL_TEXT_HEIGHT / 2], [0.0, 0.0, -LABEL_TEXT_HEIGHT / 2]]
-    rays = (at[:, None, :] + np.array(ends)).reshape(-1, 3) - eye
-    angle = np.degrees(np.arccos(rays @ axis / np.linalg.norm(rays, axis=1)))
-    assert angle.max() < VIEW_FOV_DEG / 2
+    centre = _pixels(at, eye, target)
+    depth = (at - eye) @ ((target - eye) / np.linalg.norm(target - eye))
+    px_per_m = PICTURE[1] / 2 / np.tan(np.radians(VIEW_FOV_DEG) / 2) / depth
+    left, right = centre[:, 0] - LABEL_SIZE / 2 * px_per_m, centre[:, 0] + LABEL_SIZE / 2 * px_per_m
+    top, bottom = (
+        centre[:, 1] - TEXT_ABOVE * LABEL_SIZE * px_per_m,
+        centre[:, 1] + (TEXT_BELOW * LABEL_SIZE * px_per_m),
+    )
+    # apart: every two boxes at least MIN_LABEL_GAP_PX apart, across or up
+    across = np.maximum(left[:, None] - right[None, :], left[None, :] - right[:, None])
+    up = np.maximum(top[:, None] - bottom[None, :], top[None, :] - bottom[:, None])
+    gap = np.maximum(across, up) + 1e9 * np.eye(8)
+    i, j = np.unravel_index(np.argmin(gap), gap.shape)
+    assert gap.min() >= MIN_LABEL_GAP_PX, f"{ghosts[i]} and {ghosts[j]}: {gap.min():.1f} px"
+    # in view: inside the picture
+    assert left.min() > 0 and right.max() < PICTURE[0] and top.min() > 0
+    assert bottom.max() < PICTURE[1]
 
 
 def test_only_within_limits_drops_branches_outside_the_limits():

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from labkit._validate import as_float_array, as_joints, as_poses
-from labkit.errors import ShapeError
+from labkit.errors import ConfigurationError, ShapeError
 from labkit.kinematics.dh import trans
 from labkit.viz._meshcat import g, meshcat
 from labkit.viz.geometry import (
@@ -22,10 +22,15 @@ from labkit.viz.geometry import (
     material,
     text_label,
 )
+from labkit.viz.meshcat_views.labels import (
+    LABEL_LIFT,
+    LABEL_SIZE,
+    label_extents,
+    label_positions,
+    labels_apart,
+)
 from labkit.viz.meshcat_views.scene import (
     ANIMATION_FPS,
-    DEFAULT_EYE,
-    DEFAULT_TARGET,
     arm_or_default,
     draw_line,
     fit_view,
@@ -43,7 +48,6 @@ __all__ = [
     "animate_trajectory",
     "BRANCH_COLOURS",
     "LABEL_HEIGHT",
-    "LABEL_TEXT_HEIGHT",
     "LABEL_LIFT",
     "label_positions",
 ]
@@ -52,13 +56,12 @@ __all__ = [
 BRANCH_COLOURS = (0x1F77B4, 0xFF7F0E, 0x2CA02C, 0xD62728, 0x9467BD, 0x8C564B, 0xE377C2, 0x17BECF)
 #: Opacity of ghost arms.
 GHOST_OPACITY = 0.35
-#: Size (m) of a label's square sprite, centred on its position; meshcat's text fills its width.
-LABEL_HEIGHT = 0.3
-#: Height (m) of a label's line of text: about a tenth of the sprite.
-LABEL_TEXT_HEIGHT = LABEL_HEIGHT / 10
-#: Labels sit at least this far (m) above their ghost's elbow and this far apart in height, more
-#: than a line of text, so that seen from the side no two overlap.
-LABEL_LIFT = 0.04
+#: Size (m) of a label's square sprite (:data:`labkit.viz.meshcat_views.labels.LABEL_SIZE`).
+LABEL_HEIGHT = LABEL_SIZE
+#: How far back :func:`show_ik_branches` steps from what it frames (1: just fits).
+FIT_MARGIN = 1.3
+#: Most rounds of placing the labels and fitting the view to them.
+LAYOUT_PASSES = 6
 
 
 def frame_poses(q, arm=None) -> np.ndarray:
@@ -201,8 +204,10 @@ def show_ik_branches(
     """Every closed-form IK branch of flange pose ``T_06`` (eqs. 8-26) as a labelled ghost arm.
 
     Branch ``b`` is drawn under ``vis[path]["b<b>_<label>"]`` in :data:`BRANCH_COLOURS` ``[b]``,
-    labelled with :data:`labkit.kinematics.BRANCH_LABELS` above its elbow
-    (:func:`label_positions`); a branch outside the joint limits gets "(limits)" after its label.
+    labelled with :data:`labkit.kinematics.BRANCH_LABELS` above its elbow, placed so that the
+    view sees no two labels overlap (:func:`~labkit.viz.meshcat_views.labels.label_positions`, for
+    the fitted view with ``frame``, else the default view); a branch outside the joint limits gets
+    "(limits)" after its label.
     The target pose gets a triad.
 
     Parameters
@@ -249,7 +254,7 @@ def show_ik_branches(
     P = frame_poses(sol.q[drawn], arm)[
         :, :, :3, 3
     ]  # (drawn, 8, 3): the frame origins of each drawn branch
-    at = label_positions(P[:, 3])
+    at = _place_labels(vis, P, labels, frame)
     for k, b in enumerate(drawn):
         name = sol.labels[b] + ("" if sol.within_limits[b] else " (limits)")
         node = root[f"b{b}_" + sol.labels[b].replace("/", "_").replace("+", "p").replace("-", "m")]
@@ -265,50 +270,36 @@ def show_ik_branches(
         if labels:
             node["label"].set_object(text_label(name, height=LABEL_HEIGHT))
             node["label"].set_transform(trans(*at[k]))
-    if frame and drawn.size:
-        points = P.reshape(-1, 3)
-        fit_view(
-            vis, np.concatenate([points, _label_extents(at)]) if labels else points, margin=1.3
-        )
     return sol
 
 
-def label_positions(elbows) -> np.ndarray:
-    """Where the labels of ghosts whose elbows are at ``elbows`` (n, 3) go, shape (n, 3).
+def _place_labels(vis, P, labels: bool, frame: bool):
+    """Label positions above the elbows ``P[:, 3]`` that the view sees apart
+    (:func:`~labkit.viz.meshcat_views.labels.label_positions`); with ``frame`` the view is aimed
+    (:func:`fit_view`) at the ghosts ``P`` (drawn, 8, 3) and those labels.
 
-    Each label is :data:`LABEL_LIFT` above its elbow, and raised further where needed so that
-    any two labels are at least :data:`LABEL_LIFT` apart in height: wrist pairs share an elbow,
-    front and back elbows can coincide, and the two elbows of a pose near the edge of the
-    workspace nearly do.
-
-    >>> label_positions([[0.0, 0.0, 0.1], [0.0, 0.0, 0.1], [0.3, 0.0, 0.5]]).round(2)
-    array([[0.  , 0.  , 0.14],
-           [0.  , 0.  , 0.18],
-           [0.3 , 0.  , 0.54]])
+    Fitting the view to the labels moves the camera, which moves the labels' boxes: the two are
+    redone until the labels are apart in the fitted view (a few passes).
     """
-    at = np.array(elbows, dtype=np.float64).reshape(-1, 3)
-    at[:, 2] += LABEL_LIFT
-    order = np.argsort(at[:, 2], kind="stable")
-    for below, k in zip(order[:-1], order[1:]):  # at most 8 labels, lowest first
-        at[k, 2] = max(at[k, 2], at[below, 2] + LABEL_LIFT)
-    return at
-
-
-def _label_extents(at) -> np.ndarray:
-    """The ends and the top and bottom of labels at ``at`` (n, 3), as the default view sees them
-    (the text runs along the view's horizontal), for :func:`fit_view`."""
-    d = np.subtract(DEFAULT_EYE, DEFAULT_TARGET)
-    right = np.cross(d, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    offsets = np.array(
-        [
-            LABEL_HEIGHT / 2 * right,
-            -LABEL_HEIGHT / 2 * right,
-            [0.0, 0.0, LABEL_TEXT_HEIGHT / 2],
-            [0.0, 0.0, -LABEL_TEXT_HEIGHT / 2],
-        ]
-    )
-    return (at[:, None, :] + offsets).reshape(-1, 3)
+    points, elbows = P.reshape(-1, 3), P[:, 3]
+    if not frame or not points.size:
+        return label_positions(elbows)
+    if not labels:
+        fit_view(vis, points, margin=FIT_MARGIN)
+        return elbows
+    at, margin = elbows + [0.0, 0.0, LABEL_LIFT], FIT_MARGIN
+    # the labels' corners depend on the view's direction only, which fit_view keeps
+    eye, target = fit_view(vis, np.concatenate([points, label_extents(at)]), margin=margin)
+    for _ in range(LAYOUT_PASSES):
+        try:
+            at = label_positions(elbows, eye, target)
+        except ConfigurationError:  # too close to stack them: step back and try again
+            margin *= 1.5
+        extents = label_extents(at, eye, target)
+        eye, target = fit_view(vis, np.concatenate([points, extents]), margin=margin)
+        if labels_apart(at, eye, target).all():
+            return at
+    return label_positions(elbows, eye, target)  # apart in the view shown, if not quite framed
 
 
 def animate_arm(anim, node, q_seq, fingers_seq, frames, arm) -> None:

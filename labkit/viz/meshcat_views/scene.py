@@ -41,7 +41,7 @@ DEFAULT_EYE = (1.0, -0.85, 0.45)
 DEFAULT_TARGET = (0.18, 0.05, -0.1)
 #: meshcat's view camera: vertical field of view (deg), three.js's PerspectiveCamera default there.
 VIEW_FOV_DEG = 75.0
-#: The environment variable that picks the viewer of :func:`scene`: ``static`` (default) or ``live``.
+#: The environment variable that picks :func:`scene`'s viewer: ``static`` (default) or ``live``.
 VIEWER_ENV = "LABKIT_VIEWER"
 #: Its values ("" is unset: static).
 VIEWER_CHOICES = ("", "static", "live")
@@ -155,7 +155,7 @@ def fit_view(vis, points, direction=None, margin: float = 1.1) -> tuple[np.ndarr
 
 
 def live_possible() -> bool:
-    """Whether :func:`scene` draws into the live viewer: only when asked, with ``LABKIT_VIEWER=live``.
+    """Whether :func:`scene` draws into the live viewer: only if asked (``LABKIT_VIEWER=live``).
 
     By default (``LABKIT_VIEWER`` unset, or ``static``) every view is a static scene embedded in
     the notebook's output, which works wherever the notebook's page works: a browser that reaches
