@@ -11,7 +11,9 @@ kernel's machine's 127.0.0.1, where a live meshcat server would listen. Here:
 - the test drives Chromium over its DevTools pipe (``--remote-debugging-pipe``: no port to open),
   runs a notebook with two different views, and checks in screenshots that both rendered (WebGL
   drew them: not blank, the arm's orange where the arm is) and that they differ; then it saves
-  the notebook, shuts every kernel down, opens the notebook afresh and checks again.
+  the notebook, shuts every kernel down, closes it, opens it again from the server's file and
+  checks again (JupyterLab starts a fresh kernel for it, which runs nothing: what shows is the
+  saved output).
 
 Chromium is Debian's package (``.ci/run`` installs it), ``unshare`` is util-linux's. Without them,
 or where namespaces are not allowed, the test is skipped with the reason, except in CI (``CI``
@@ -374,14 +376,14 @@ def test_two_views_render_and_differ_for_a_browser_that_reaches_only_jupyter(tmp
             f"{PANEL}.sessionContext.session.kernel.connectionStatus === 'connected'",
             "the notebook's kernel",
         )
-        page.js("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        page.js("window.jupyterapp.commands.execute('notebook:run-all-cells').then(() => true)")
         live = page.views(2)
         _check_views(live, "with its kernel")
 
         # saved, every kernel shut down, opened afresh: the views are still there
-        page.js("window.jupyterapp.commands.execute('docmanager:save')")
+        page.js("window.jupyterapp.commands.execute('docmanager:save').then(() => true)")
         page.wait_for(f"!{PANEL}.context.model.dirty", "the notebook saved")
-        page.js("window.jupyterapp.serviceManager.sessions.shutdownAll()")
+        page.js("window.jupyterapp.serviceManager.sessions.shutdownAll().then(() => true)")
         page.wait_for(
             "window.jupyterapp.serviceManager.kernels.running().next().done === true",
             "every kernel to shut down",
@@ -394,9 +396,11 @@ def test_two_views_render_and_differ_for_a_browser_that_reaches_only_jupyter(tmp
             if "text/html" in o.get("data", {})
         ]
         assert len(sizes) == 2, f"the saved notebook holds {len(sizes)} views"
-        page.navigate("about:blank")
-        assert not page.navigate(f"{base}/lab/tree/{NOTEBOOK}?token={token}")
-        _open_notebook(page)
+        page.js(f"{PANEL}.dispose()")  # closed: its outputs are gone from the page
+        page.wait_for(f"!{PANEL} && !document.querySelector('.labkit-scene')", "it closed")
+        reopen = f"window.jupyterapp.commands.execute('docmanager:open', {{path: '{NOTEBOOK}'}})"
+        page.js(reopen + ".then(() => true)")
+        _open_notebook(page)  # from the file on the server
         reopened = page.views(2)
         _check_views(reopened, "reopened after its kernel was shut down")
         print(f"view sizes in the saved notebook: {[f'{s / 1e3:.0f} kB' for s in sizes]}")
