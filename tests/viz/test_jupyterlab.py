@@ -412,9 +412,9 @@ def test_two_views_render_and_differ_for_a_browser_that_reaches_only_jupyter(tmp
         _end(server)  # SIGTERM: the server shuts its kernels down first
         decoy.shutdown()
         decoy.server_close()
-    left = _processes_mentioning(str(tmp_path))
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
+        left = _processes_mentioning(str(tmp_path))  # its kernels name its runtime dir
+        for pid in left:
+            os.kill(pid, signal.SIGKILL)
     assert not left, f"processes of the test outlived it: {left}"
 
 
