@@ -8,6 +8,8 @@ a notebook whose browser cannot reach the kernel, with no process to start or to
 
 The page applies the commands in order, synchronously (meshcat's own export wraps each in a
 ``fetch`` of a data URL, which can complete out of order), and fetches nothing: it works offline.
+It carries the commands and meshcat's viewer (three.js included) gzipped, and unpacks them with
+the browser's ``DecompressionStream``: about 290 kB for the viewer, whatever the scene.
 
 Examples
 --------
@@ -26,6 +28,8 @@ from __future__ import annotations
 import base64
 import gzip
 import html as html_lib
+import re
+import struct
 from pathlib import Path
 
 import umsgpack
@@ -34,6 +38,7 @@ __all__ = [
     "StaticWindow",
     "static_visualizer",
     "html_from_tree",
+    "commands_from_page",
     "export_html",
     "scene_paths",
     "html_cell",
@@ -85,37 +90,38 @@ overflow: hidden; }}</style>
 <div id="meshcat-pane"></div>
 <script>
 (function () {{
-  var commands = [
-{commands}
-  ];
+  var sceneGz = "{scene_gz}";
   var viewerGz = "{viewer_gz}";
-  function bytes(b64) {{
+  function unzip(b64) {{
     var s = atob(b64), b = new Uint8Array(s.length);
     for (var i = 0; i < s.length; i++) b[i] = s.charCodeAt(i);
-    return b;
+    return new Response(new Blob([b]).stream().pipeThrough(new DecompressionStream("gzip")));
   }}
   function fail(why) {{
     document.body.setAttribute("{ready}", "error: " + why);
     document.getElementById("meshcat-pane").textContent =
       "labkit: this 3D view cannot be shown here (" + why + ")";
   }}
-  function show() {{
+  function show(scene) {{
     var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
     window.viewer = viewer;
-    for (var k = 0; k < commands.length; k++) viewer.handle_command_bytearray(bytes(commands[k]));
+    var at = new DataView(scene.buffer);
+    for (var k = 0; k < scene.length; ) {{  // each command: its length (4 bytes), its msgpack
+      var n = at.getUint32(k);
+      viewer.handle_command_bytearray(scene.slice(k + 4, k + 4 + n));
+      k += 4 + n;
+    }}
     document.body.setAttribute("{ready}", "ready");
   }}
   if (typeof DecompressionStream === "undefined") {{
     fail("the browser has no DecompressionStream; use a current Chromium, Firefox or Safari");
     return;
   }}
-  var stream = new Blob([bytes(viewerGz)]).stream()
-    .pipeThrough(new DecompressionStream("gzip"));
-  new Response(stream).text().then(function (js) {{
+  Promise.all([unzip(viewerGz).text(), unzip(sceneGz).arrayBuffer()]).then(function (got) {{
     var script = document.createElement("script");
-    script.textContent = js;  // the meshcat viewer and three.js, defining MeshCat
+    script.textContent = got[0];  // the meshcat viewer and three.js, defining MeshCat
     document.head.appendChild(script);
-    show();
+    show(new Uint8Array(got[1]));
   }}).catch(function (e) {{ fail(String(e)); }});
 }})();
 </script>
@@ -147,11 +153,31 @@ def html_from_tree(tree, title: str = "labkit scene") -> str:
     """A self-contained HTML page (three.js inline, no network) that rebuilds a meshcat scene
     tree.
     """
-    cmds = ",\n".join(f'    "{base64.b64encode(b).decode("ascii")}"' for b in _blobs(tree))
     title = html_lib.escape(title)
     return _PAGE.format(
-        title=title, viewer_gz=_viewer_js_gz64(), commands=cmds, ready=READY_ATTRIBUTE
+        title=title, viewer_gz=_viewer_js_gz64(), scene_gz=scene_gz64(tree), ready=READY_ATTRIBUTE
     )
+
+
+def scene_gz64(tree) -> str:
+    """The commands that rebuild ``tree`` (:func:`_blobs`), each as its length (4 bytes, big
+    endian) and its msgpack bytes, gzipped and base64-encoded: the scene a page carries."""
+    raw = b"".join(struct.pack(">I", len(b)) + b for b in _blobs(tree))
+    return base64.b64encode(gzip.compress(raw, GZIP_LEVEL, mtime=0)).decode("ascii")
+
+
+def commands_from_page(page: str) -> list[bytes]:
+    """The packed commands a page from :func:`html_from_tree` applies, in order (for tests and
+    for reading a saved view back)."""
+    m = re.search(r'var sceneGz = "([A-Za-z0-9+/=]*)";', page)
+    if m is None:
+        raise ValueError("not a labkit scene page: it has no sceneGz")
+    raw, out, k = gzip.decompress(base64.b64decode(m.group(1))), [], 0
+    while k < len(raw):
+        (n,) = struct.unpack_from(">I", raw, k)
+        out.append(raw[k + 4 : k + 4 + n])
+        k += 4 + n
+    return out
 
 
 class StaticWindow:

@@ -13,15 +13,12 @@ import umsgpack
 from labkit.kinematics import SEED_ARM
 from labkit.viz import export_html, scene_paths, show_arm, static_visualizer
 from labkit.viz._meshcat import g
-from labkit.viz.static import StaticWindow, _viewer_js
+from labkit.viz.static import StaticWindow, _viewer_js, commands_from_page
 
 
 def commands_in(html: str) -> list[dict]:
     """The meshcat commands an exported page applies, in order."""
-    block = html.split("var commands = [", 1)[1].split("];", 1)[0]
-    return [
-        umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)
-    ]
+    return [umsgpack.unpackb(b) for b in commands_from_page(html)]
 
 
 def transform_of(cmds, path: str) -> np.ndarray:
