@@ -326,7 +326,7 @@ def html_cell(vis, height: int = 480):
         'width: 100%; overflow: hidden; resize: both">'
         f'<p style="margin: 1em">{html_lib.escape(UNTRUSTED_NOTE)}</p>'
         f'<iframe srcdoc="{srcdoc}" title="labkit 3D view" style="position: absolute; top: 0; '
-        'left: 0; width: 100%; height: 100%; border: none"></iframe></div>'
+        'left: 0; width: 100%; height: 100%; border: none; background: #fff"></iframe></div>'
     )
 
 
