@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import gzip
 import re
 
 import numpy as np
@@ -12,15 +13,12 @@ import umsgpack
 from labkit.kinematics import SEED_ARM
 from labkit.viz import export_html, scene_paths, show_arm, static_visualizer
 from labkit.viz._meshcat import g
-from labkit.viz.static import StaticWindow
+from labkit.viz.static import StaticWindow, _viewer_js, commands_from_page
 
 
 def commands_in(html: str) -> list[dict]:
     """The meshcat commands an exported page applies, in order."""
-    block = html.split("var commands = [", 1)[1].split("];", 1)[0]
-    return [
-        umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)
-    ]
+    return [umsgpack.unpackb(b) for b in commands_from_page(html)]
 
 
 def transform_of(cmds, path: str) -> np.ndarray:
@@ -56,7 +54,10 @@ def test_export_is_self_contained():
     html = vis.static_html()
     head = html.split("<script>", 1)[0]
     assert "<script src" not in html and "<link" not in head and "http" not in head
-    assert "MeshCat.Viewer" in html and len(html) > 500_000  # three.js and the viewer are inline
+    # the viewer (three.js included) travels inside the page, gzipped: the bundle meshcat ships
+    (packed,) = re.findall(r'var viewerGz = "([A-Za-z0-9+/=]+)";', html)
+    assert gzip.decompress(base64.b64decode(packed)).decode() == _viewer_js()
+    assert "new MeshCat.Viewer(" in html and len(_viewer_js()) > 500_000
 
 
 def test_static_tree_follows_meshcats_server_rules():
