@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from labkit.kinematics import SEED_ARM as arm
+from labkit.kinematics.rotations import quat_xyzw_from_matrix
 
 
 def best_of(fn, repeat: int) -> float:
@@ -76,7 +77,7 @@ class PyBulletArm:
 
     def ik(self, T, q_start):
         self.set(q_start)
-        quat = _quat_xyzw(T[:3, :3])
+        quat = quat_xyzw_from_matrix(T[:3, :3]).tolist()
         lo, hi = arm.q_min.tolist(), arm.q_max.tolist()
         return self.p.calculateInverseKinematics(
             self.body,
@@ -93,17 +94,6 @@ class PyBulletArm:
 
     def close(self):
         self.p.disconnect()
-
-
-def _quat_xyzw(R):
-    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2
-    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2
-    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2
-    x = np.copysign(x, R[2, 1] - R[1, 2])
-    y = np.copysign(y, R[0, 2] - R[2, 0])
-    z = np.copysign(z, R[1, 0] - R[0, 1])
-    return [float(x), float(y), float(z), float(w)]
 
 
 def main(argv=None) -> None:

@@ -61,6 +61,7 @@ def test_wheel_carries_the_assets(wheel):
         assert not any(n.endswith((".nbi", ".nbc")) or "__pycache__" in n for n in names)
 
 
+@pytest.mark.slow
 def test_installed_wheel_resolves_its_own_assets(wheel, tmp_path):
     site = tmp_path / "site"
     with zipfile.ZipFile(wheel) as z:

@@ -345,6 +345,7 @@ def test_every_json_flag_has_cheap_arguments():
     assert set(_json_flag_commands()) == set(JSON_ARGS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cmd", sorted(JSON_ARGS))
 def test_json_flag_prints_exactly_one_json_document(cmd, tmp_path):
     args = [a.format(TMP=tmp_path) for a in JSON_ARGS[cmd]]

@@ -24,6 +24,8 @@ import sys
 import numpy as np
 
 from labkit.errors import ConfigurationError
+from labkit.kinematics.dh import pose_from_rotation_translation
+from labkit.kinematics.rotations import matrix_from_quat_xyzw, quat_xyzw_from_matrix
 
 __all__ = [
     "Simulation",
@@ -95,25 +97,19 @@ TIME_STEP = 1.0 / 240.0
 
 
 def pose_from_pos_quat(pos, quat) -> np.ndarray:
-    """4x4 pose from PyBullet's position and (x, y, z, w) quaternion.
+    """4x4 pose from PyBullet's flat position and (x, y, z, w) quaternion (the rotation by
+    :func:`labkit.kinematics.rotations.matrix_from_quat_xyzw`).
 
     >>> import numpy as np
     >>> pose_from_pos_quat([1, 2, 3], [0, 0, 0, 1])[:3, 3]
     array([1., 2., 3.])
     """
-    x, y, z, w = (float(v) for v in quat)
-    T = np.eye(4)
-    T[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    T[:3, 3] = pos
-    return T
+    return pose_from_rotation_translation(matrix_from_quat_xyzw(quat), pos)
 
 
 def pos_quat_from_pose(T) -> tuple[list[float], list[float]]:
-    """PyBullet's (position, (x, y, z, w) quaternion) from a 4x4 pose.
+    """PyBullet's flat (position, (x, y, z, w) quaternion) lists from a 4x4 pose (the quaternion
+    by :func:`labkit.kinematics.rotations.quat_xyzw_from_matrix`, with w >= 0).
 
     >>> import numpy as np
     >>> p, q = pos_quat_from_pose(np.eye(4))
@@ -121,27 +117,7 @@ def pos_quat_from_pose(T) -> tuple[list[float], list[float]]:
     ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
     """
     T = np.asarray(T, dtype=np.float64)
-    R = T[:3, :3]
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        w, x, y, z = (
-            0.25 * s,
-            (R[2, 1] - R[1, 2]) / s,
-            (R[0, 2] - R[2, 0]) / s,
-            (R[1, 0] - R[0, 1]) / s,
-        )
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.empty(3)
-        q[i] = 0.25 * s
-        q[j] = (R[j, i] + R[i, j]) / s
-        q[k] = (R[k, i] + R[i, k]) / s
-        w = (R[k, j] - R[j, k]) / s
-        x, y, z = q
-    return [float(v) for v in T[:3, 3]], [float(x), float(y), float(z), float(w)]
+    return T[:3, 3].tolist(), quat_xyzw_from_matrix(T[:3, :3]).tolist()
 
 
 class Simulation:

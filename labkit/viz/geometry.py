@@ -54,13 +54,14 @@ ARM_COLOURS = (0x5A5C61, 0xED731F, 0xED731F, 0xED731F, 0x262629, 0xED731F, 0x262
 MARKER_COLOUR = 0x1440F2
 #: Labels are drawn after everything else (three.js renderOrder), so ghosts do not veil them.
 LABEL_RENDER_ORDER = 10
-#: A quarter turn about x: takes meshcat's cylinder axis (y) to URDF's (z).
-_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+#: A quarter turn about x, T_UM: takes meshcat's cylinder axis (y) to URDF's (z).
+_T_UM = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 
 
 @dataclass(frozen=True)
 class Part:
-    """One solid of the arm, fixed in DH frame ``frame`` at pose ``T_frame_part``.
+    """One solid of the arm, fixed in DH frame ``frame`` (its link frame L) at pose ``T_LP`` (the
+    part's frame P in L).
 
     ``kind`` is ``"cylinder"`` (``size = (length, radius)``, axis along the part's z),
     ``"box"`` (``size`` = full lengths x, y, z) or ``"sphere"`` (``size = (radius,)``).
@@ -70,7 +71,7 @@ class Part:
     frame: int
     kind: str
     size: tuple
-    T_frame_part: np.ndarray
+    T_LP: np.ndarray
     colour: int
 
     def geometry(self):
@@ -83,23 +84,19 @@ class Part:
 
     def meshcat_pose(self) -> np.ndarray:
         """Pose of the meshcat object in its frame (cylinders turned from z to meshcat's y)."""
-        return (
-            meshcat_from_urdf_cylinder(self.T_frame_part)
-            if self.kind == "cylinder"
-            else self.T_frame_part
-        )
+        return meshcat_from_urdf_cylinder(self.T_LP) if self.kind == "cylinder" else self.T_LP
 
 
-def meshcat_from_urdf_cylinder(T_frame_cyl) -> np.ndarray:
-    """The pose to give a meshcat cylinder (axis y) so it lies like a URDF one (axis z) at
-    ``T_frame_cyl``.
+def meshcat_from_urdf_cylinder(T_AU) -> np.ndarray:
+    """The pose ``T_AM`` to give a meshcat cylinder M (axis y) in a frame A so it lies like a URDF
+    cylinder U (axis z) at ``T_AU``: ``T_AM = T_AU @ T_UM``, a quarter turn about x.
 
     >>> import numpy as np
     >>> T = meshcat_from_urdf_cylinder(np.eye(4))
     >>> (T[:3, :3] @ [0.0, 1.0, 0.0]).round(12) + 0.0
     array([0., 0., 1.])
     """
-    return np.asarray(T_frame_cyl, dtype=np.float64) @ _Y_TO_Z
+    return np.asarray(T_AU, dtype=np.float64) @ _T_UM
 
 
 def _pose(xyz, rpy) -> np.ndarray:
@@ -153,10 +150,10 @@ def arm_parts(arm, pedestal: bool = True, hand: bool = True) -> list[Part]:
             Part("palm", 7, "box", tuple(2 * np.array(PALM_HALF)), trans(z=-PALM_BEHIND_TCP), c)
         )
         stalk = MARKER_IN_TOOL[0] - PALM_HALF[0]
-        T_stalk = trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
+        T_7S = trans(PALM_HALF[0] + stalk / 2, 0.0, MARKER_IN_TOOL[2]) @ _pose(
             [0, 0, 0], [0, math.pi / 2, 0]
         )
-        out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_stalk, c))
+        out.append(Part("marker_stalk", 7, "cylinder", (stalk, 0.004), T_7S, c))
         out.append(
             Part("marker", 7, "sphere", (MARKER_RADIUS,), trans(*MARKER_IN_TOOL), MARKER_COLOUR)
         )

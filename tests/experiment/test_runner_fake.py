@@ -45,6 +45,7 @@ def expected(i: int, seed: int = SMALL["seed"]) -> dict:
 
 
 # -- trials that raise -----------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_trial_that_raises_is_recorded_with_its_traceback(tmp_path, monkeypatch, workers):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "4")
@@ -80,6 +81,7 @@ def test_an_error_result_from_the_rig_is_recorded_as_it_came(tmp_path, monkeypat
     assert (s["errors"], s["trials"]) == (2, N - 2)
 
 
+@pytest.mark.slow
 def test_trials_that_raised_run_once_more_on_the_next_run(tmp_path, monkeypatch, log):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "3,7")
     go(tmp_path)
@@ -99,6 +101,7 @@ def test_trials_that_raised_run_once_more_on_the_next_run(tmp_path, monkeypatch,
     assert len(ran(log)) == N + 4  # nothing left to run
 
 
+@pytest.mark.slow
 def test_the_cli_finishes_the_other_trials_and_exits_1(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "0,5,9")
     monkeypatch.setattr("labkit.experiment.runner.bench_rig", fake_rig)

@@ -38,10 +38,10 @@ BOARD = synthetic.checkerboard_view(
     lv.intrinsics_matrix(250.0, 250.0, 159.5, 119.5), T_CB, image_size=(320, 240)
 )
 assert lv.find_checkerboard(BOARD) is not None
-T_BG = np.tile(np.eye(4), (8, 1, 1))
-T_BG[:, :3, 3] = RNG.uniform([0.1, -0.2, 0.05], [0.5, 0.2, 0.4], (8, 3))
-P_G = np.array([0.0, 0.0, 0.05])
-MARKER_UV = CAM.project_from_base(T_BG[:, :3, 3] + P_G, T_BC)
+T_07 = np.tile(np.eye(4), (8, 1, 1))
+T_07[:, :3, 3] = RNG.uniform([0.1, -0.2, 0.05], [0.5, 0.2, 0.4], (8, 3))
+P_7 = np.array([0.0, 0.0, 0.05])
+MARKER_UV = CAM.project_from_base(T_07[:, :3, 3] + P_7, T_BC)
 TS = template.train_templates(
     {k: [synthetic.shape_mask(k, angle=a) for a in (0.0, 0.7)] for k in ("pepper", "disc")}
 )
@@ -118,7 +118,7 @@ SPECS = [
         (TABLE_UV, TABLE_XY),
         {},
     ),
-    ("calibrate_eye_to_hand", lv.calibrate_eye_to_hand, (T_BG, MARKER_UV, P_G, CAM), {}),
+    ("calibrate_eye_to_hand", lv.calibrate_eye_to_hand, (T_07, MARKER_UV, P_7, CAM), {}),
     (
         "calibrate_eye_to_hand_from_poses",
         lv.calibrate_eye_to_hand_from_poses,

@@ -8,6 +8,7 @@ from labkit.kinematics import SEED_ARM as arm
 from labkit.kinematics import rot_x
 
 
+@pytest.mark.slow
 def test_success_rate_on_1e4_random_reachable_poses():
     q = arm.random_joints(10_000, seed=77)
     T = arm.fk(q)

@@ -117,6 +117,7 @@ def test_numeric_ik_refuses_counts_tolerances_and_seeds_out_of_range(kwargs):
         arm.ik_numeric(arm.fk(Q), **kwargs)
 
 
+@pytest.mark.slow
 def test_numeric_ik_broadcasts_q0_against_the_poses_or_says_why_not():
     T = arm.fk(np.stack([Q, Q + 0.1]))
     res = arm.ik_numeric(T[0], q0=np.stack([Q, Q, Q]) + 0.01, seed=0)
@@ -157,6 +158,7 @@ def test_numeric_ik_results_do_not_depend_on_how_the_starts_are_split(monkeypatc
 
 
 # -- threads, forks, Ctrl-C -------------------------------------------------------------------
+@pytest.mark.slow
 def test_batched_calls_from_several_threads_at_once_agree_with_one_thread():
     # in a child: without the kit's lock, numba's workqueue layer aborts the whole process
     proc = _run(
@@ -202,6 +204,7 @@ def test_a_child_forked_after_a_batched_call_can_use_the_kinematics():
     assert "child status 0" in proc.stdout, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_a_fork_pool_after_a_batched_call_finishes():
     proc = _run(
         """
@@ -224,6 +227,7 @@ def test_a_fork_pool_after_a_batched_call_finishes():
     assert "pool True" in proc.stdout, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_a_long_numeric_ik_stops_on_ctrl_c():
     code = f"""
         import sys, time

@@ -307,6 +307,7 @@ def test_cartesian_line_stays_on_the_line(tool):
     )
 
 
+@pytest.mark.slow
 def test_cartesian_line_timing_and_velocities():
     T0 = ARM.fk_tool(Q_FRONT)
     T1 = T0.copy()

@@ -4,9 +4,12 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from tests.notebooks.test_exercises import GOOD, IMPORTS, _student_notebook
 
 
+@pytest.mark.slow
 def test_one_bad_notebook_is_reported_and_the_others_are_graded(tmp_path):
     good = _student_notebook(
         tmp_path / "good.ipynb", [IMPORTS, GOOD, "checks.check_depth_error(depth_error)"]

@@ -40,6 +40,7 @@ def test_layouts_checks_and_views_do_not_import_pybullet():
     assert not _loads_pybullet(PYBULLET_FREE)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world", ["labkit.sim.bench.world", "labkit.sim.greenhouse.world"])
 def test_the_probe_sees_a_world_load_pybullet(world):
     """The probe can fail: a world does import PyBullet."""

@@ -34,12 +34,14 @@ def test_errata_are_exactly_the_known_set(verdicts):
     assert found == set(KNOWN_ERRATA)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(KNOWN_ERRATA))
 def test_each_known_erratum_is_described(verdicts, key):
     assert verdicts[key].note.startswith(KNOWN_ERRATA[key])
     assert verdicts[key].corrected
 
 
+@pytest.mark.slow
 def test_corrections_hold_when_transcribed_back(verdicts):
     recs = by_key()
     for key, v in verdicts.items():
@@ -49,6 +51,7 @@ def test_corrections_hold_when_transcribed_back(verdicts):
         assert check_item(fixed).status == "holds", key
 
 
+@pytest.mark.slow
 def test_every_record_has_a_verdict_and_only_definitions_or_prose_are_unverifiable(verdicts):
     assert len(verdicts) == len(PRINTED)
     for p in PRINTED:
@@ -58,6 +61,7 @@ def test_every_record_has_a_verdict_and_only_definitions_or_prose_are_unverifiab
     assert set(p.eq for p in PRINTED) == {str(i) for i in range(1, 27)}
 
 
+@pytest.mark.slow
 def test_the_theta6_caveat_is_a_note_not_an_erratum(verdicts):
     v = verdicts["20:theta6"]
     assert v.status == "holds" and "sin(theta5) > 0" in v.note
@@ -107,6 +111,7 @@ def test_verdicts_are_the_same_on_every_run(verdicts):
     assert [v.to_dict() for v in again] == [verdicts[p.key].to_dict() for p in PRINTED]
 
 
+@pytest.mark.slow
 def test_summary_counts(verdicts):
     counts = summary(verdicts.values())
     assert counts["erratum"] == len(KNOWN_ERRATA)

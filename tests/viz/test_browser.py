@@ -49,6 +49,7 @@ def _orange(img: np.ndarray) -> np.ndarray:
     return (r > 120) & (r - b > 90) & (g > 0.25 * r) & (g < 0.8 * r)
 
 
+@pytest.mark.slow
 def test_exported_arm_is_drawn_by_a_real_browser(chromium, tmp_path, q_reach):
     empty = scene(live=False)
     arm = scene(live=False)

@@ -163,11 +163,13 @@ def calibration_poses(layout, n: int, seed: int) -> np.ndarray:
         [np.stack([c, s, o], -1), np.stack([s, -c, o], -1), np.stack([o, o, o - 1], -1)], -1
     )
     e_x, e_y = np.eye(3)[0], np.eye(3)[1]
-    R = R_down @ matrix_from_rotvec(pitch[:, None] * e_y) @ matrix_from_rotvec(roll[:, None] * e_x)
-    T = np.tile(np.eye(4), (n, 1, 1))
-    T[:, :3, :3] = R
-    T[:, :3, 3] = np.stack([x, y, z], -1)
-    return T
+    R_07 = (
+        R_down @ matrix_from_rotvec(pitch[:, None] * e_y) @ matrix_from_rotvec(roll[:, None] * e_x)
+    )
+    T_07 = np.tile(np.eye(4), (n, 1, 1))
+    T_07[:, :3, :3] = R_07
+    T_07[:, :3, 3] = np.stack([x, y, z], -1)
+    return T_07
 
 
 def self_calibrate(
@@ -208,19 +210,19 @@ def self_calibrate(
     ctrl = ArmController(io) if arm is None else ArmController(io, arm)
     t_sim, t_wall = io.time, time.perf_counter()
     candidates = calibration_poses(layout, max_pose_attempts(n_poses), seed)
-    T_BG, pixels, outcomes = [], [], []
+    T_07_views, pixels, outcomes = [], [], []
     belief = None  # T_BC from the views so far
-    for T in candidates:
+    for T_07_try in candidates:
         if len(pixels) == n_poses:
             break
-        outcome = _show_marker(ctrl, io, camera, T, belief, T_BG, pixels)
+        outcome = _show_marker(ctrl, io, camera, T_07_try, belief, T_07_views, pixels)
         outcomes.append(outcome)
         if outcome == PoseOutcome.SEEN and len(pixels) >= MIN_EYE_TO_HAND_POINTS:
-            belief = _first_calibration(T_BG, pixels, camera, belief)
+            belief = _first_calibration(T_07_views, pixels, camera, belief)
     ctrl.move_joints(layout.home)
     if len(pixels) < n_poses:
         raise CalibrationError(_shortfall_message(layout, candidates, outcomes, n_poses))
-    cal = calibrate_eye_to_hand(np.array(T_BG), np.array(pixels), MARKER_IN_TOOL, camera)
+    cal = calibrate_eye_to_hand(np.array(T_07_views), np.array(pixels), MARKER_IN_TOOL, camera)
     return CalibrationRun(
         cal,
         n_poses,
@@ -231,7 +233,7 @@ def self_calibrate(
     )
 
 
-def _show_marker(ctrl, io, camera, T_07, belief, T_BG: list, pixels: list) -> PoseOutcome:
+def _show_marker(ctrl, io, camera, T_07, belief, T_07_views: list, pixels: list) -> PoseOutcome:
     """Try one candidate pose; on a view, append the pose (FK of the readings) and the pixel."""
     try:
         q = ctrl.joints_for(T_07)
@@ -245,15 +247,17 @@ def _show_marker(ctrl, io, camera, T_07, belief, T_BG: list, pixels: list) -> Po
     uv = marker_pixel(io.capture(), MARKER_HSV, rgb=True)
     if uv is None:
         return PoseOutcome.NOT_SEEN
-    T_BG.append(ctrl.tool_pose())  # FK of the joint readings, not the commanded pose
+    T_07_views.append(ctrl.tool_pose())  # FK of the joint readings, not the commanded pose
     pixels.append(uv)
     return PoseOutcome.SEEN
 
 
-def _first_calibration(T_BG, pixels, camera, previous):
+def _first_calibration(T_07_views, pixels, camera, previous):
     """``T_BC`` from the views so far (the controller's belief while it plans the next poses)."""
     try:
-        return calibrate_eye_to_hand(np.array(T_BG), np.array(pixels), MARKER_IN_TOOL, camera).T_BC
+        return calibrate_eye_to_hand(
+            np.array(T_07_views), np.array(pixels), MARKER_IN_TOOL, camera
+        ).T_BC
     except CalibrationError:  # degenerate so far (the markers on a line): keep the old belief
         return previous
 

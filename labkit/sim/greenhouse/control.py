@@ -86,6 +86,8 @@ class GreenhouseFailure(str, Enum):
 SERVO_GAIN = 1.0
 #: Longest gantry move (m) per look: the loop saturates, as a real one would.
 MAX_STEP = 0.08
+#: Steps shorter than this (m) are taken whole (guards the saturation's division).
+_TINY_STEP = 1e-12
 CONVERGED_PX = 1.5
 CONVERGED_DEPTH = 0.003
 MAX_LOOKS = 10
@@ -396,28 +398,23 @@ class GreenhouseCoordinator(StateMachine):
         return det.position + np.array([0.0, -ROUGH_STEM_ABOVE_CENTRE, 0.0])
 
     def _track(self, rep, det, stem_G, axes):
-        """The visual feedback loop on one pepper; returns the stem estimate and the axes."""
+        """The visual feedback loop on one pepper; returns the stem estimate and the axes.
+
+        Each look: measure the image error (:meth:`_image_error`), decide whether the loop has
+        converged (:meth:`_converged`), the stem is hidden too long or out of reach
+        (:meth:`_check_reach`), and where to go (:meth:`_servo_goal`, :meth:`_look_around_goal`),
+        then command the move and look again (:meth:`_look_again`).
+        """
         lost = unclean = 0
-        L = self.layout
         for _ in range(MAX_LOOKS):
-            if det is not None:
-                e = self.feature(self.stem_estimate(det)) - np.r_[self.uv_star, self.Z_star]
+            if det is None:
+                goal = self._look_around_goal(stem_G, lost)
+            else:
+                e = self._image_error(det)
                 rep.errors.append(e.tolist())
-                if (
-                    det.clean
-                    and np.all(np.abs(e[:2]) < CONVERGED_PX)
-                    and abs(e[2]) < CONVERGED_DEPTH
-                ):
-                    return stem_G, axes
                 want = self.axes_for_stem(stem_G)
-                edge = np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
-                if (
-                    det.clean
-                    and not L.in_range(want)
-                    and L.in_range(want, margin=REACH_MARGIN)
-                    and np.all(np.abs(edge - axes) < CONVERGED_AT_EDGE)
-                ):
-                    return stem_G, axes  # at the end of the range, the stem just beyond it
+                if self._converged(det, e, want, axes):
+                    return stem_G, axes
                 if not det.clean:
                     unclean += 1
                     if unclean > MAX_UNCLEAN_LOOKS:
@@ -425,49 +422,12 @@ class GreenhouseCoordinator(StateMachine):
                             GreenhouseFailure.OCCLUDED,
                             f"the {det.colour} pepper's stem stayed hidden: {det.occlusion}",
                         )
-                    e[2] = (
-                        0.0  # a region cut by the border or a leaf: centre it first, hold the depth
-                    )
-                step = -SERVO_GAIN * R_GC @ (self.G @ e)
-                goal = axes + step * min(1.0, MAX_STEP / max(float(np.linalg.norm(step)), 1e-12))
-                if det.clean and not L.in_range(want):
-                    # the image goal lies beyond the range: go to the range's end nearest the stem
-                    # (in metres: at the end of the range the pixel goal no longer applies), then
-                    # cut there (within REACH_MARGIN) or give up (beyond it)
-                    goal = axes + (edge - axes) * min(
-                        1.0, MAX_STEP / max(float(np.linalg.norm(edge - axes)), 1e-12)
-                    )
-            else:
-                # lost (a leaf in front of one camera, say): look from beside the last estimate,
-                # alternately to either side, instead of taking the same picture again
-                side = LOOK_AROUND * (1.0 if lost % 2 else -1.0)
-                goal = self.axes_for_stem(stem_G) + np.array([0.0, side, 0.0])
-                goal = np.clip(goal, L.ranges[:, 0], L.ranges[:, 1])
-            if det is not None and det.clean:  # (want and edge as computed for this look above)
-                # beyond reach: certain if far beyond, or if seen from as close as the range allows
-                # (stereo depth is coarse from afar: 3-5 mm per pixel at 0.2-0.25 m)
-                if not L.in_range(want, margin=APPROACH_MARGIN) or (
-                    not L.in_range(want, margin=REACH_MARGIN)
-                    and np.all(np.abs(edge - axes) < 2 * CONVERGED_AT_EDGE)
-                ):
-                    raise Abort(
-                        GreenhouseFailure.UNREACHABLE,
-                        f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
-                        "mm, outside the working range",
-                    )
+                goal = self._servo_goal(det, e, want, axes)
+                self._check_reach(det, want, axes)
             # a guessed stem, or one seen from afar just beyond reach: get as close as the range
             # allows and look again
             rough = det is None or not det.clean
-            self._check(self.gantry.move_to(goal), "the visual feedback")
-            dets, axes = self._look()
-            rep.looks += 1
-            found = self._associate(
-                dets,
-                stem_G,
-                axes,
-                rep.target.colour,
-                ROUGH_ASSOCIATION_RADIUS if rough else ASSOCIATION_RADIUS,
-            )
+            found, axes = self._look_again(rep, goal, stem_G, rough)
             if found is None:
                 lost += 1
                 if lost > MAX_LOST_LOOKS:
@@ -484,6 +444,77 @@ class GreenhouseCoordinator(StateMachine):
             f"the visual feedback did not converge in {MAX_LOOKS} looks "
             f"(last error {np.round(rep.errors[-1], 4).tolist() if rep.errors else None})",
         )
+
+    # -- the visual feedback, one concept each: measure, decide, command -------------------------
+    def _image_error(self, det) -> np.ndarray:
+        """Measure: the feature error :math:`s - s^*` (pixels, pixels, metres) of the stem."""
+        return self.feature(self.stem_estimate(det)) - np.r_[self.uv_star, self.Z_star]
+
+    def _range_end(self, want) -> np.ndarray:
+        """The axes within the working range nearest ``want`` (``want`` itself if in range)."""
+        L = self.layout
+        return np.clip(want, L.ranges[:, 0], L.ranges[:, 1])
+
+    def _converged(self, det, e, want, axes) -> bool:
+        """Decide: is the blade on the stem? In the image (:data:`CONVERGED_PX`,
+        :data:`CONVERGED_DEPTH`), or at the end of the range with the stem just beyond it
+        (within :data:`REACH_MARGIN`). Only a stem seen whole counts."""
+        L = self.layout
+        if not det.clean:
+            return False
+        if np.all(np.abs(e[:2]) < CONVERGED_PX) and abs(e[2]) < CONVERGED_DEPTH:
+            return True
+        return bool(
+            not L.in_range(want)
+            and L.in_range(want, margin=REACH_MARGIN)
+            and np.all(np.abs(self._range_end(want) - axes) < CONVERGED_AT_EDGE)
+        )
+
+    def _servo_goal(self, det, e, want, axes) -> np.ndarray:
+        r"""Decide: the next axes by the direct mapping :math:`-\lambda R_{GC} G (s - s^*)`,
+        saturated at :data:`MAX_STEP`. A stem cut by the border or a leaf is centred first at the
+        same depth; a stem seen whole beyond the range is approached in metres, towards the range's
+        end nearest it (there the pixel goal no longer applies)."""
+        if det.clean and not self.layout.in_range(want):
+            return _saturated_step(axes, self._range_end(want) - axes)
+        if not det.clean:
+            e = np.r_[e[:2], 0.0]  # a region cut by the border or a leaf: hold the depth
+        return _saturated_step(axes, -SERVO_GAIN * R_GC @ (self.G @ e))
+
+    def _look_around_goal(self, stem_G, lost: int) -> np.ndarray:
+        """Decide, the pepper lost (a leaf in front of one camera, say): look from beside the last
+        estimate, alternately to either side, instead of taking the same picture again."""
+        L = self.layout
+        side = LOOK_AROUND * (1.0 if lost % 2 else -1.0)
+        goal = self.axes_for_stem(stem_G) + np.array([0.0, side, 0.0])
+        return np.clip(goal, L.ranges[:, 0], L.ranges[:, 1])
+
+    def _check_reach(self, det, want, axes) -> None:
+        """Decide: give up on a stem seen whole that is certainly beyond reach -- far beyond, or
+        beyond :data:`REACH_MARGIN` seen from as close as the range allows (stereo depth is coarse
+        from afar: 3-5 mm per pixel at 0.2-0.25 m)."""
+        L = self.layout
+        if not det.clean:
+            return
+        if not L.in_range(want, margin=APPROACH_MARGIN) or (
+            not L.in_range(want, margin=REACH_MARGIN)
+            and np.all(np.abs(self._range_end(want) - axes) < 2 * CONVERGED_AT_EDGE)
+        ):
+            raise Abort(
+                GreenhouseFailure.UNREACHABLE,
+                f"the stem needs axes {np.round(1000 * want).astype(int).tolist()} "
+                "mm, outside the working range",
+            )
+
+    def _look_again(self, rep, goal, stem_G, rough: bool):
+        """Command: move the gantry to ``goal``, look, and find the tracked pepper again (within
+        :data:`ROUGH_ASSOCIATION_RADIUS` of a guessed stem); returns the detection (None if lost)
+        and the axes."""
+        self._check(self.gantry.move_to(goal), "the visual feedback")
+        dets, axes = self._look()
+        rep.looks += 1
+        radius = ROUGH_ASSOCIATION_RADIUS if rough else ASSOCIATION_RADIUS
+        return self._associate(dets, stem_G, axes, rep.target.colour, radius), axes
 
     def _associate(self, dets, stem_G, axes, colour=None, radius=ASSOCIATION_RADIUS):
         """The detection of the tracked pepper: its colour, its stem nearest the estimate (in y, z:
@@ -530,6 +561,11 @@ class _LoadCell:
         s = np.convolve(w, np.ones(k) / k, mode="valid")
         if s.min() - self.baseline > MIN_PEPPER_WEIGHT and s.max() - s.min() < WEIGHT_STEADY:
             self.arrived = self.io.time  # confirmed now (it has been steady for WEIGHT_WINDOW)
+
+
+def _saturated_step(axes, step) -> np.ndarray:
+    """``axes + step``, the step shortened to :data:`MAX_STEP` if longer (the loop saturates)."""
+    return axes + step * min(1.0, MAX_STEP / max(float(np.linalg.norm(step)), _TINY_STEP))
 
 
 def _check_detections(dets) -> None:

@@ -53,14 +53,14 @@ def calibrate(bench, n_poses, seed, layout=DEFAULT_LAYOUT):
     return self_calibrate(io, layout.datasheet_camera(), layout, n_poses, seed=seed)
 
 
-def pose_error(T_BC, T_true):
-    mm = 1000 * np.linalg.norm(T_BC[:3, 3] - T_true[:3, 3])
-    return mm, np.degrees(angle_between(T_BC[:3, :3], T_true[:3, :3]))
+def pose_error(T_BC, T_BC_true):
+    mm = 1000 * np.linalg.norm(T_BC[:3, 3] - T_BC_true[:3, 3])
+    return mm, np.degrees(angle_between(T_BC[:3, :3], T_BC_true[:3, :3]))
 
 
 def check_setups(bench, n_poses, seeds):
     """Calibrate for every seed: what went wrong (empty if every one set up) and the errors."""
-    T_true = bench[0].true_T_BC()
+    T_BC_true = bench[0].true_T_BC()
     problems, errors = [], []
     for seed in seeds:
         try:
@@ -69,7 +69,7 @@ def check_setups(bench, n_poses, seeds):
             problems.append((seed, str(exc)))
             continue
         seen = run.outcomes.count(PoseOutcome.SEEN)
-        mm, deg = pose_error(run.T_BC, T_true)
+        mm, deg = pose_error(run.T_BC, T_BC_true)
         errors.append((mm, deg))
         if not (run.n_seen == seen == n_poses and run.n_tried <= max_pose_attempts(n_poses)):
             problems.append((seed, f"{run.n_seen} views ({seen} seen) in {run.n_tried} poses"))

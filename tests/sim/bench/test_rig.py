@@ -31,10 +31,10 @@ def test_rig_urdf_frames_equal_fk():
         for q in SEED_ARM.random_joints(20, seed=3):
             for j, v in zip(w.arm_joints, q):
                 p.resetJointState(w.robot, j, float(v))
-            T_tool = T_BW @ w.sim.link_pose(w.robot, w.tool_link)
-            T_6 = T_BW @ w.sim.link_pose(w.robot, w.arm_joints[5])
-            np.testing.assert_allclose(T_tool, SEED_ARM.fk_tool(q), atol=2e-6)
-            np.testing.assert_allclose(T_6, SEED_ARM.fk(q), atol=2e-6)
+            T_07 = T_BW @ w.sim.link_pose(w.robot, w.tool_link)
+            T_06 = T_BW @ w.sim.link_pose(w.robot, w.arm_joints[5])
+            np.testing.assert_allclose(T_07, SEED_ARM.fk_tool(q), atol=2e-6)
+            np.testing.assert_allclose(T_06, SEED_ARM.fk(q), atol=2e-6)
     finally:
         w.close()
 
