@@ -139,6 +139,7 @@ def test_a_failed_set_up_leaves_no_configuration_behind(tmp_path, monkeypatch, l
 
 
 # -- resuming --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_only_the_damaged_trial_runs_again(tmp_path, log, capsys):
     ref = tmp_path / "ref"
     go(ref)
@@ -180,6 +181,7 @@ def test_only_trials_of_this_run_are_counted(tmp_path, log, capsys):
     assert capsys.readouterr().err.count("warning:") == 4
 
 
+@pytest.mark.slow
 def test_damaged_side_files_are_rebuilt(tmp_path, log, capsys):
     s0 = go(tmp_path)
     setups = json.loads((tmp_path / "setups.json").read_text())
@@ -193,6 +195,7 @@ def test_damaged_side_files_are_rebuilt(tmp_path, log, capsys):
     assert {**s, "wall_s": 0} == {**s0, "wall_s": 0}
 
 
+@pytest.mark.slow
 def test_table1_groups_are_their_own_files(tmp_path, log):
     s = go(tmp_path, table1_trials=3, table1_budgets=(6, 10))
     assert len(records(tmp_path)) == N
@@ -202,6 +205,7 @@ def test_table1_groups_are_their_own_files(tmp_path, log):
     assert s["table1"][0]["T_BC_error_mm"] == pytest.approx(10 / 6)
 
 
+@pytest.mark.slow
 def test_run_returns_the_records_it_wrote(tmp_path, monkeypatch):
     monkeypatch.setattr("labkit.experiment.runner.bench_rig", fake_rig)
     summary, recs = run(trials=4, seed=2, out=tmp_path, calibration_poses=10, template_views=2)

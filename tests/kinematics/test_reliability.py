@@ -184,6 +184,7 @@ def test_batched_calls_from_several_threads_at_once_agree_with_one_thread():
     assert "agree True" in proc.stdout, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_a_child_forked_after_a_batched_call_can_use_the_kinematics():
     proc = _run(
         """
