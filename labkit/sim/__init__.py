@@ -15,8 +15,9 @@ A short tour
 :mod:`labkit.sim.client`
     The one PyBullet client per rig (:class:`~labkit.sim.client.Simulation`), PyBullet's quirks
     wrapped once (its C banners kept off stdout: :func:`~labkit.sim.client.quiet_c_output`),
-    the I/O base every rig's controller talks through (:class:`~labkit.sim.client.SimIO`), pose
-    and quaternion helpers.
+    the I/O base every rig's controller talks through (:class:`~labkit.sim.client.SimIO`), and
+    PyBullet's flat (position, quaternion) tuples turned into poses and back (the rotation maths
+    itself lives in :mod:`labkit.kinematics.rotations`).
 :mod:`labkit.sim.bench`
     Section 4.1's bench: the arm on a table, a fixed camera, produce and a bin
     (:class:`~labkit.sim.bench.BenchRig`); its pybullet-free :mod:`~labkit.sim.bench.layout`,
