@@ -45,6 +45,7 @@ def expected(i: int, seed: int = SMALL["seed"]) -> dict:
 
 
 # -- trials that raise -----------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_trial_that_raises_is_recorded_with_its_traceback(tmp_path, monkeypatch, workers):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "4")
@@ -80,6 +81,7 @@ def test_an_error_result_from_the_rig_is_recorded_as_it_came(tmp_path, monkeypat
     assert (s["errors"], s["trials"]) == (2, N - 2)
 
 
+@pytest.mark.slow
 def test_trials_that_raised_run_once_more_on_the_next_run(tmp_path, monkeypatch, log):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "3,7")
     go(tmp_path)
@@ -99,6 +101,7 @@ def test_trials_that_raised_run_once_more_on_the_next_run(tmp_path, monkeypatch,
     assert len(ran(log)) == N + 4  # nothing left to run
 
 
+@pytest.mark.slow
 def test_the_cli_finishes_the_other_trials_and_exits_1(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("FAKE_RIG_RAISE_ON", "0,5,9")
     monkeypatch.setattr("labkit.experiment.runner.bench_rig", fake_rig)
@@ -136,6 +139,7 @@ def test_a_failed_set_up_leaves_no_configuration_behind(tmp_path, monkeypatch, l
 
 
 # -- resuming --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_only_the_damaged_trial_runs_again(tmp_path, log, capsys):
     ref = tmp_path / "ref"
     go(ref)
@@ -177,6 +181,7 @@ def test_only_trials_of_this_run_are_counted(tmp_path, log, capsys):
     assert capsys.readouterr().err.count("warning:") == 4
 
 
+@pytest.mark.slow
 def test_damaged_side_files_are_rebuilt(tmp_path, log, capsys):
     s0 = go(tmp_path)
     setups = json.loads((tmp_path / "setups.json").read_text())
@@ -190,6 +195,7 @@ def test_damaged_side_files_are_rebuilt(tmp_path, log, capsys):
     assert {**s, "wall_s": 0} == {**s0, "wall_s": 0}
 
 
+@pytest.mark.slow
 def test_table1_groups_are_their_own_files(tmp_path, log):
     s = go(tmp_path, table1_trials=3, table1_budgets=(6, 10))
     assert len(records(tmp_path)) == N
@@ -199,6 +205,7 @@ def test_table1_groups_are_their_own_files(tmp_path, log):
     assert s["table1"][0]["T_BC_error_mm"] == pytest.approx(10 / 6)
 
 
+@pytest.mark.slow
 def test_run_returns_the_records_it_wrote(tmp_path, monkeypatch):
     monkeypatch.setattr("labkit.experiment.runner.bench_rig", fake_rig)
     summary, recs = run(trials=4, seed=2, out=tmp_path, calibration_poses=10, template_views=2)
