@@ -42,7 +42,7 @@ def _ends_and_centres(arm, q) -> np.ndarray:
     T = frame_poses(q, arm)
     pts = []
     for p in arm_parts(arm):
-        T_w = T[p.frame] @ p.T_frame_part
+        T_w = T[p.frame] @ p.T_LP
         half = p.size[0] / 2
         for z in (-half, 0.0, half):
             pts.append((T_w @ [0.0, 0.0, z, 1.0])[:3])
