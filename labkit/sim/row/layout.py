@@ -1,0 +1,369 @@
+"""What the mobile platform's controller, the scorer and the views know of the greenhouse rows
+(no PyBullet).
+
+:class:`RowLayout` is the greenhouse's drawing: ``n_rows`` rows of pepper plants along x, each a
+gutter on the floor with a rockwool block and a plant every ``plant_spacing``, steel posts in the
+row line, two heating pipes beside each gutter, concrete paths between the rows and along the
+outside ones, a headland at each end (the near one, 2 m deep, holds the robot's dock and the
+clutter), and a plinth wall around it all. :func:`sample_row_scene` draws one seeded greenhouse
+from it: the greenhouse scenario's plants (:func:`labkit.sim.greenhouse.layout.sample_scene`, ripe
+red and yellow peppers and unripe green ones, turned to face a path), a crate and a trolley in the
+near headland, and optionally people walking. Everything solid is a :class:`Solid` (a box or an
+upright cylinder); the world (:mod:`labkit.sim.row.world`) builds them and the scorer rasterises
+the ones the lidar's plane cuts (:func:`true_occupancy`).
+
+Frames. World W: the floor is ``z = 0``, x along the rows (away from the near headland; the rows
+start at ``x = 0``), y across them (row ``i`` on ``y = i * row_pitch``), z up. The robot's map
+frame is W: its dock's pose in W is on the greenhouse's drawing (:attr:`RowScene.dock`).
+
+>>> s = sample_row_scene(0, RowLayout(n_rows=2, row_length=3.0))
+>>> s == sample_row_scene(0, RowLayout(n_rows=2, row_length=3.0)), len(s.plants)
+(True, 12)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from labkit._validate import as_seed
+from labkit.errors import ConfigurationError
+from labkit.mobile.lidar import DEFAULT_LIDAR
+from labkit.sim.greenhouse.layout import HangingPepper, Leaf, sample_scene
+
+__all__ = [
+    "RowLayout",
+    "DEFAULT_ROWS",
+    "Solid",
+    "RowPlant",
+    "Person",
+    "RowScene",
+    "sample_row_scene",
+    "survey_route",
+    "true_occupancy",
+    "RIPE_COLOURS",
+]
+
+#: Pepper colours that are ripe (green ones are unripe and stay on the plant).
+RIPE_COLOURS = ("red", "yellow")
+#: Colours (RGBA) and lidar reflectivities of the greenhouse's materials.
+CONCRETE = ((0.62, 0.61, 0.58, 1.0), 0.5)
+ROCKWOOL = ((0.80, 0.74, 0.55, 1.0), 0.6)
+GUTTER = ((0.85, 0.85, 0.87, 1.0), 0.7)
+STEEL = ((0.55, 0.57, 0.60, 1.0), 0.4)
+PIPE = ((0.80, 0.80, 0.82, 1.0), 0.6)
+CRATE = ((0.08, 0.08, 0.09, 1.0), 0.05)  # black plastic: the lidar's dark surface
+#: A person's clothes: reflectivity drawn from this range (dark ones drop returns).
+CLOTHES_REFLECTIVITY = (0.04, 0.6)
+
+
+@dataclass(frozen=True)
+class RowLayout:
+    """The greenhouse's drawing (metres). See the module docstring for the frame."""
+
+    n_rows: int = 3
+    row_length: float = 6.0
+    row_pitch: float = 1.6
+    plant_spacing: float = 0.5
+    #: Gutter (below the lidar's plane) and the rockwool block of each plant (cut by it).
+    gutter_width: float = 0.30
+    gutter_height: float = 0.18
+    block_size: float = 0.15
+    block_top: float = 0.32
+    #: Plants' main stems rise from the block's top to this height.
+    stem_top: float = 1.6
+    #: Steel posts in the row line, every ``post_spacing`` from the row's start.
+    post_spacing: float = 3.0
+    post_size: float = 0.10
+    post_height: float = 3.0
+    #: Heating pipes: two per row, this far from the row's axis, at this height, of this radius.
+    pipe_offset: float = 0.22
+    pipe_height: float = 0.10
+    pipe_radius: float = 0.025
+    #: Headland depths: the near one (dock, clutter) and the far one (to cross between paths).
+    headland: float = 2.0
+    far_headland: float = 1.2
+    wall_thickness: float = 0.10
+    wall_height: float = 0.6
+
+    def __post_init__(self):
+        if self.n_rows < 1 or self.row_length < self.plant_spacing:
+            raise ConfigurationError(
+                f"a greenhouse needs at least one row at least one plant long, got "
+                f"{self.n_rows} rows of {self.row_length} m"
+            )
+
+    def row_y(self, i) -> np.ndarray:
+        return np.asarray(i, dtype=np.float64) * self.row_pitch
+
+    @property
+    def path_y(self) -> np.ndarray:
+        """Centre lines of the ``n_rows + 1`` paths (the outside ones included)."""
+        return (np.arange(self.n_rows + 1) - 0.5) * self.row_pitch
+
+    @property
+    def interior(self) -> tuple[float, float, float, float]:
+        """``(x0, y0, x1, y1)``: the inner faces of the plinth wall."""
+        half = 0.5 * self.gutter_width
+        return (
+            -self.headland,
+            -self.row_pitch + half,
+            self.row_length + self.far_headland,
+            self.n_rows * self.row_pitch - half,
+        )
+
+    @property
+    def plant_x(self) -> np.ndarray:
+        n = int(np.floor(self.row_length / self.plant_spacing + 1e-9))
+        return (np.arange(n) + 0.5) * self.plant_spacing
+
+    @property
+    def post_x(self) -> np.ndarray:
+        return np.arange(0.0, self.row_length + 1e-9, self.post_spacing)
+
+
+DEFAULT_ROWS = RowLayout()
+
+
+@dataclass(frozen=True)
+class Solid:
+    """Something solid: a box (``size`` = half extents x, y) or an upright cylinder (``size`` =
+    (radius, radius)), from ``z0`` to ``z1``, turned by ``yaw`` about z.
+
+    ``kind`` names it (``wall``, ``block``, ``post``, ``pipe``, ``crate``, ``trolley`` ...);
+    ``reflectivity`` is what the lidar sees of its surface.
+    """
+
+    kind: str
+    shape: str
+    centre: tuple[float, float]
+    size: tuple[float, float]
+    z0: float
+    z1: float
+    yaw: float = 0.0
+    rgba: tuple[float, float, float, float] = CONCRETE[0]
+    reflectivity: float = 0.5
+    #: Lying cylinders (the pipes) run along x: ``size`` is then (half length, radius).
+    lying: bool = False
+
+    def cuts(self, z: float) -> bool:
+        """Does the horizontal plane at height ``z`` cut it?"""
+        return self.z0 <= z <= self.z1
+
+
+@dataclass(frozen=True)
+class RowPlant:
+    """A pepper plant in a row: its main stem at ``(x, y)``, its peppers facing the path on
+    ``side`` (+1: the path at larger y), in world coordinates."""
+
+    row: int
+    x: float
+    y: float
+    side: int
+    peppers: tuple[HangingPepper, ...]
+    leaves: tuple[Leaf, ...]
+
+    @property
+    def ripe(self) -> tuple[bool, ...]:
+        return tuple(p.colour in RIPE_COLOURS for p in self.peppers)
+
+
+@dataclass(frozen=True)
+class Person:
+    """Someone walking to and fro between ``a`` and ``b`` at ``speed`` (m/s), starting at the
+    share ``phase`` of the way; a cylinder of ``radius`` and ``height``."""
+
+    a: tuple[float, float]
+    b: tuple[float, float]
+    speed: float
+    phase: float
+    reflectivity: float
+    radius: float = 0.22
+    height: float = 1.75
+
+    def position(self, t: float) -> np.ndarray:
+        """Where the person is at time ``t`` (s)."""
+        a, b = np.asarray(self.a), np.asarray(self.b)
+        length = float(np.linalg.norm(b - a))
+        s = (self.phase * length + self.speed * float(t)) % (2.0 * length)
+        u = (s if s <= length else 2.0 * length - s) / length
+        return a + u * (b - a)
+
+
+@dataclass(frozen=True)
+class RowScene:
+    """One seeded greenhouse: its drawing, everything solid, the plants and the people."""
+
+    layout: RowLayout
+    seed: int
+    solids: tuple[Solid, ...]
+    plants: tuple[RowPlant, ...]
+    people: tuple[Person, ...]
+    #: The robot's dock in W: (x, y, theta), at the near end of the first path.
+    dock: tuple[float, float, float]
+
+    @property
+    def n_ripe(self) -> int:
+        return sum(sum(p.ripe) for p in self.plants)
+
+
+def _box(kind, cx, cy, hx, hy, z0, z1, material, yaw=0.0) -> Solid:
+    rgba, refl = material
+    return Solid(kind, "box", (float(cx), float(cy)), (float(hx), float(hy)), z0, z1, yaw, rgba, refl)
+
+
+def _fixed_solids(L: RowLayout) -> list[Solid]:
+    out = []
+    x0, y0, x1, y1 = L.interior
+    t = L.wall_thickness
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    hx, hy = 0.5 * (x1 - x0) + t, 0.5 * (y1 - y0)
+    out += [
+        _box("wall", cx, y0 - 0.5 * t, hx, 0.5 * t, 0.0, L.wall_height, CONCRETE),
+        _box("wall", cx, y1 + 0.5 * t, hx, 0.5 * t, 0.0, L.wall_height, CONCRETE),
+        _box("wall", x0 - 0.5 * t, cy, 0.5 * t, hy, 0.0, L.wall_height, CONCRETE),
+        _box("wall", x1 + 0.5 * t, cy, 0.5 * t, hy, 0.0, L.wall_height, CONCRETE),
+    ]
+    half_len = 0.5 * L.row_length
+    for i in range(L.n_rows):
+        y = float(L.row_y(i))
+        out.append(
+            _box("gutter", half_len, y, half_len, 0.5 * L.gutter_width, 0.0, L.gutter_height, GUTTER)
+        )
+        b = 0.5 * L.block_size
+        out += [
+            _box("block", x, y, b, b, L.gutter_height, L.block_top, ROCKWOOL) for x in L.plant_x
+        ]
+        p = 0.5 * L.post_size
+        out += [_box("post", x, y, p, p, 0.0, L.post_height, STEEL) for x in L.post_x]
+        for side in (-1.0, 1.0):
+            z = L.pipe_height
+            out.append(
+                Solid(
+                    "pipe", "cylinder", (half_len, y + side * L.pipe_offset),
+                    (half_len, L.pipe_radius), z - L.pipe_radius, z + L.pipe_radius,
+                    0.0, PIPE[0], PIPE[1], lying=True,
+                )
+            )  # fmt: skip
+    return out
+
+
+def _plant(seed: int, row: int, k: int, x: float, y: float, rng) -> RowPlant:
+    """A greenhouse-scenario plant at ``(x, y)``, its peppers turned towards one path."""
+    plant_seed = int(np.random.SeedSequence([seed, 7, row, k]).generate_state(1)[0])
+    gs = sample_scene(plant_seed)
+    side = int(rng.choice([-1, 1]))
+    d = np.array([0.0, -side, 0.0])  # the gantry's depth axis: from the path towards the plant
+    left = np.cross([0.0, 0.0, 1.0], d)
+    base = np.array([x, y, 0.0])
+
+    def place(p):
+        o = np.asarray(p, dtype=np.float64) - [gs.plant_x, 0.0, 0.0]
+        return tuple(float(v) for v in base + o[0] * d + o[1] * left + [0.0, 0.0, o[2]])
+
+    heading = float(np.arctan2(d[1], d[0]))
+    peppers = tuple(replace(p, branch=place(p.branch)) for p in gs.peppers)
+    leaves = tuple(replace(lf, centre=place(lf.centre), yaw=lf.yaw + heading) for lf in gs.leaves)
+    return RowPlant(row, float(x), float(y), side, peppers, leaves)
+
+
+def _clutter(L: RowLayout, rng) -> list[Solid]:
+    """A crate and a trolley against the near headland's back wall, apart, seeded."""
+    x0, y0, _, y1 = L.interior
+    crate_h = (0.25, 0.18)  # half extents: along y, along x
+    trolley_h = (0.40, 0.17)
+    for _ in range(100):
+        yc = float(rng.uniform(y0 + 0.35, y1 - 0.35))
+        yt = float(rng.uniform(y0 + 0.5, y1 - 0.5))
+        if abs(yc - yt) > crate_h[0] + trolley_h[0] + 0.2:
+            break
+    else:  # pragma: no cover - a greenhouse this narrow has no room for both
+        raise ConfigurationError("the near headland is too narrow for a crate and a trolley")
+    gap = 0.05
+    out = [
+        _box("crate", x0 + gap + crate_h[1], yc, crate_h[1], crate_h[0], 0.0, 0.32, CRATE,
+             yaw=float(rng.uniform(-0.1, 0.1))),
+    ]  # fmt: skip
+    tx = x0 + gap + trolley_h[1]
+    for sx in (-1.0, 1.0):
+        for sy in (-1.0, 1.0):
+            out.append(
+                Solid(
+                    "trolley", "cylinder",
+                    (tx + sx * (trolley_h[1] - 0.02), yt + sy * (trolley_h[0] - 0.02)),
+                    (0.015, 0.015), 0.0, 0.8, 0.0, STEEL[0], STEEL[1],
+                )
+            )  # fmt: skip
+    out.append(_box("trolley", tx, yt, trolley_h[1], trolley_h[0], 0.8, 0.84, STEEL))
+    return out
+
+
+def sample_row_scene(seed: int, layout: RowLayout = DEFAULT_ROWS, people: int = 0) -> RowScene:
+    """A seeded greenhouse of ``layout``: plants, clutter and ``people`` walking along the far
+    headland (the same seed and arguments give the same scene)."""
+    s = as_seed(seed)
+    if people < 0:
+        raise ConfigurationError(f"people must be >= 0, got {people}")
+    rng = np.random.default_rng([s, 211])
+    L = layout
+    solids = _fixed_solids(L)
+    plants = tuple(
+        _plant(s, i, k, x, float(L.row_y(i)), rng)
+        for i in range(L.n_rows)
+        for k, x in enumerate(L.plant_x)
+    )
+    solids += _clutter(L, rng)
+    x0, y0, x1, y1 = L.interior
+    walkers = []
+    for _ in range(people):
+        x = x1 - 0.5 * L.far_headland + float(rng.uniform(-0.2, 0.2))
+        walkers.append(
+            Person(
+                (x, y0 + 0.4), (x, y1 - 0.4), float(rng.uniform(0.5, 1.2)),
+                float(rng.uniform(0, 1)), float(rng.uniform(*CLOTHES_REFLECTIVITY)),
+            )
+        )  # fmt: skip
+    dock = (-0.5 * L.headland, float(L.path_y[0]), 0.0)
+    return RowScene(L, s, tuple(solids), plants, tuple(walkers), dock)
+
+
+def survey_route(layout: RowLayout = DEFAULT_ROWS) -> np.ndarray:
+    """Waypoints ``(K, 2)`` of the mapping drive: from the dock down the first path, across the
+    far headland, back up the next path, and so on through every path (a serpentine)."""
+    L = layout
+    near, far = -0.5 * L.headland, L.row_length + 0.5 * L.far_headland
+    pts = []
+    for i, y in enumerate(L.path_y):
+        ends = (near, far) if i % 2 == 0 else (far, near)
+        pts += [(ends[0], y), (ends[1], y)]
+    return np.asarray(pts[1:], dtype=np.float64)  # the first is the dock itself
+
+
+def true_occupancy(
+    scene: RowScene, origin, shape, resolution: float = 0.05, z: float = DEFAULT_LIDAR.height,
+    t: float | None = None,
+) -> np.ndarray:  # fmt: skip
+    """The ground truth of a map: which cells ``(H, W)`` have their centre inside something solid
+    that the plane at height ``z`` (the lidar's) cuts; people count where they stand at time
+    ``t`` (not at all if ``t`` is None). Scoring only: the robot never sees it.
+    """
+    h, w = int(shape[0]), int(shape[1])
+    x = origin[0] + (np.arange(w) + 0.5) * resolution
+    y = origin[1] + (np.arange(h) + 0.5) * resolution
+    X, Y = np.meshgrid(x, y)
+    occ = np.zeros((h, w), dtype=bool)
+    solids = [s for s in scene.solids if s.cuts(z)]
+    if t is not None:
+        for p in scene.people:
+            c = p.position(t)
+            solids.append(Solid("person", "cylinder", tuple(c), (p.radius, p.radius), 0.0, p.height))
+    for s in solids:
+        dx, dy = X - s.centre[0], Y - s.centre[1]
+        if s.shape == "box" or s.lying:
+            c, sn = np.cos(s.yaw), np.sin(s.yaw)
+            u, v = c * dx + sn * dy, -sn * dx + c * dy
+            occ |= (np.abs(u) <= s.size[0]) & (np.abs(v) <= s.size[1])
+        else:
+            occ |= dx * dx + dy * dy <= s.size[0] ** 2
+    return occ
