@@ -151,24 +151,29 @@ class LogOddsGrid:
         """``p(occupied)`` per cell, :math:`1 - 1 / (1 + e^l)`."""
         return 1.0 - 1.0 / (1.0 + np.exp(self.log_odds))
 
-    def _inside(self, cells) -> np.ndarray:
+    def _flat(self, cells) -> np.ndarray:
+        """Flat indices of the cells ``(..., 2)`` inside the grid."""
         c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         h, w = self.shape
         ok = (c[:, 0] >= 0) & (c[:, 0] < h) & (c[:, 1] >= 0) & (c[:, 1] < w)
-        return c[ok]
+        return c[ok, 0] * w + c[ok, 1]
 
     def update_cells(self, hits, free) -> None:
         """Add :data:`L_OCC` once to each hit cell and :data:`L_FREE` once to each free cell that
         was not also hit (cells ``(row, column)``; those outside the grid are ignored)."""
-        h, w = self.shape
-        hit_idx = np.unique(self._inside(hits) @ np.array([w, 1]))
-        free_idx = np.setdiff1d(np.unique(self._inside(free) @ np.array([w, 1])), hit_idx)
         flat = self.log_odds.reshape(-1)
-        flat[hit_idx] += L_OCC
-        flat[free_idx] += L_FREE
+        is_hit = np.zeros(flat.shape, dtype=bool)
+        is_hit[self._flat(hits)] = True
+        is_free = np.zeros(flat.shape, dtype=bool)
+        is_free[self._flat(free)] = True
+        is_free &= ~is_hit
+        flat[is_hit] += L_OCC
+        flat[is_free] += L_FREE
         np.clip(flat, -L_CLAMP, L_CLAMP, out=flat)
 
-    def insert_scan(self, pose_WL, ranges, angles, max_range: float = 8.0) -> None:
+    def insert_scan(
+        self, pose_WL, ranges, angles, max_range: float = 8.0, behind: float = 0.0
+    ) -> None:
         """Lay one scan into the grid from the lidar's pose ``pose_WL`` (x, y, theta).
 
         Each return nearer than ``max_range`` marks its end cell hit and the cells along the
@@ -185,14 +190,17 @@ class LogOddsGrid:
             return
         d = np.stack([np.cos(a), np.sin(a)], axis=-1)
         o = np.asarray(pose_WL[:2], dtype=np.float64)
-        ends = o + r[:, None] * d
+        ends = o + (r + behind)[:, None] * d
         step = self.resolution / 3.0
-        t = np.arange(0.0, float(r.max()), step)
-        along = t[None, :] < (r[:, None] - 0.5 * self.resolution)
-        pts = o + t[None, :, None] * d[:, None, :]
+        # samples t = 0, step, 2 step, ... < r - res / 2 along each beam, all beams in one array
+        n = np.ceil(np.maximum(r - 0.5 * self.resolution, 0.0) / step).astype(np.int64)
+        beam = np.repeat(np.arange(len(r)), n)
+        first = np.cumsum(n) - n
+        t = (np.arange(int(n.sum())) - first[beam]) * step
+        pts = o + t[:, None] * d[beam]
         self.update_cells(
             hits=_cells_of(ends, self.origin, self.resolution),
-            free=_cells_of(pts[along], self.origin, self.resolution),
+            free=_cells_of(pts, self.origin, self.resolution),
         )
 
     def to_map(self, occupied_thresh: float = OCCUPIED_THRESH, free_thresh: float = FREE_THRESH):

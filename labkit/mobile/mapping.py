@@ -49,6 +49,9 @@ __all__ = ["scan_normals", "ScanMatcher", "Mapper"]
 #: Beams either side used for a return's normal, and the farthest they may be apart (m).
 NORMAL_SPAN = 2
 NORMAL_MAX_GAP = 0.15
+#: The grid marks the cell this far (m) behind a return as hit, one sigma of the lidar's noise
+#: (see :meth:`Mapper.grid`).
+HIT_BEHIND = DEFAULT_LIDAR.sigma
 
 
 def scan_normals(ranges, angles) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +60,8 @@ def scan_normals(ranges, angles) -> tuple[np.ndarray, np.ndarray]:
     out of both."""
     r = np.asarray(ranges, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
-    p = np.stack([r * np.cos(a), r * np.sin(a)], axis=-1)
+    r0 = np.where(np.isfinite(r), r, 0.0)
+    p = np.stack([r0 * np.cos(a), r0 * np.sin(a)], axis=-1)
     k = NORMAL_SPAN
     prev, nxt = np.roll(p, k, axis=0), np.roll(p, -k, axis=0)
     ok = np.isfinite(r) & np.isfinite(np.roll(r, k)) & np.isfinite(np.roll(r, -k))
@@ -84,11 +88,17 @@ class ScanMatcher:
         Pairs farther apart than this (m) are dropped.
     huber : float
         Residual (m) beyond which a pair's weight falls off.
+
+    sigma : float
+        Spread of a pair's residual (m): the lidar's noise and the map's (weighs the pairs
+        against the odometry's prior).
     """
 
-    def __init__(self, max_iterations: int = 20, max_pair_distance: float = 0.25, huber=0.03):
+    def __init__(
+        self, max_iterations: int = 20, max_pair_distance: float = 0.25, huber=0.03, sigma=0.02
+    ):
         self.max_iterations, self.max_pair = int(max_iterations), float(max_pair_distance)
-        self.huber = float(huber)
+        self.huber, self.sigma = float(huber), float(sigma)
         self.tree: cKDTree | None = None
         self.map_points = np.zeros((0, 2))
         self.map_normals = np.zeros((0, 2))
@@ -124,6 +134,7 @@ class ScanMatcher:
             )
             a = np.abs(res)
             w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12))
+            w /= self.sigma**2
             dprior = pose - np.asarray(pose_pred)
             dprior[2] = wrap_angle(dprior[2])
             H = (J * w[:, None]).T @ J + np.diag(w_prior)
@@ -226,11 +237,16 @@ class Mapper:
         """The map's points so far (map frame, ``(M, 2)``)."""
         return self._pts
 
-    def grid(self, resolution: float = 0.05, margin: float = 0.3, bounds=None) -> LogOddsGrid:
+    def grid(
+        self, resolution: float = 0.05, margin: float = 0.3, bounds=None, behind: float = HIT_BEHIND
+    ) -> LogOddsGrid:
         """The log-odds grid of every scan from its estimated pose.
 
         ``bounds`` ``(x0, y0, x1, y1)`` fixes the grid's extent; by default it covers the map's
-        points plus ``margin``.
+        points plus ``margin``. A return marks the cell ``behind`` metres beyond it hit: the
+        surface lies at the return give or take the lidar's noise, and solid behind it; taken
+        at the return itself, every return that fell short of a surface lying on a cell's edge
+        would mark the free cell in front of it.
         """
         if not self.poses:
             raise ConfigurationError("no scan yet: drive first, then build the grid")
@@ -243,5 +259,5 @@ class Mapper:
         shape = tuple(np.ceil((hi - lo) / resolution).astype(int)[::-1])
         g = LogOddsGrid(origin=lo, shape=shape, resolution=resolution)
         for pose, r in zip(self.poses, self.scans):
-            g.insert_scan(compose(pose, self.mount), r, self.lidar.angles, self.max_range)
+            g.insert_scan(compose(pose, self.mount), r, self.lidar.angles, self.max_range, behind)
         return g

@@ -14,7 +14,10 @@ the ones the lidar's plane cuts (:func:`true_occupancy`).
 
 Frames. World W: the floor is ``z = 0``, x along the rows (away from the near headland; the rows
 start at ``x = 0``), y across them (row ``i`` on ``y = i * row_pitch``), z up. The robot's map
-frame is W: its dock's pose in W is on the greenhouse's drawing (:attr:`RowScene.dock`).
+frame M is its pose at the dock when it starts mapping: the drawing puts the dock at
+:attr:`RowLayout.dock`, the real one stands a few centimetres and a fraction of a degree off it
+(:attr:`RowScene.dock`, seeded; the scorer uses it as ``pose_WM``). So the map's cells do not
+line up with the walls by construction, as they would not in a real greenhouse.
 
 >>> s = sample_row_scene(0, RowLayout(n_rows=2, row_length=3.0))
 >>> s == sample_row_scene(0, RowLayout(n_rows=2, row_length=3.0)), len(s.plants)
@@ -30,6 +33,7 @@ import numpy as np
 from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.mobile.lidar import DEFAULT_LIDAR
+from labkit.mobile.se2 import inverse, points_to
 from labkit.sim.greenhouse.layout import HangingPepper, Leaf, sample_scene
 
 __all__ = [
@@ -42,6 +46,7 @@ __all__ = [
     "sample_row_scene",
     "survey_route",
     "true_occupancy",
+    "in_dock_frame",
     "RIPE_COLOURS",
 ]
 
@@ -54,6 +59,10 @@ GUTTER = ((0.85, 0.85, 0.87, 1.0), 0.7)
 STEEL = ((0.55, 0.57, 0.60, 1.0), 0.4)
 PIPE = ((0.80, 0.80, 0.82, 1.0), 0.6)
 CRATE = ((0.08, 0.08, 0.09, 1.0), 0.05)  # black plastic: the lidar's dark surface
+#: How far the real dock stands from the drawing's (m, m, rad; uniform, each way).
+DOCK_ERROR = (0.04, 0.04, 0.015)
+#: Points per cell side at which :func:`true_occupancy` samples a cell.
+TRUTH_SUBSAMPLES = 4
 #: A person's clothes: reflectivity drawn from this range (dark ones drop returns).
 CLOTHES_REFLECTIVITY = (0.04, 0.6)
 
@@ -93,6 +102,11 @@ class RowLayout:
                 f"a greenhouse needs at least one row at least one plant long, got "
                 f"{self.n_rows} rows of {self.row_length} m"
             )
+
+    @property
+    def dock(self) -> tuple[float, float, float]:
+        """The dock on the drawing, ``(x, y, theta)`` in W: the near end of the first path."""
+        return (-0.5 * self.headland, float(self.path_y[0]), 0.0)
 
     def row_y(self, i) -> np.ndarray:
         return np.asarray(i, dtype=np.float64) * self.row_pitch
@@ -200,7 +214,8 @@ class RowScene:
     solids: tuple[Solid, ...]
     plants: tuple[RowPlant, ...]
     people: tuple[Person, ...]
-    #: The robot's dock in W: (x, y, theta), at the near end of the first path.
+    #: The real dock in W, ``(x, y, theta)``: the drawing's (:attr:`RowLayout.dock`) plus the
+    #: builder's error. The map frame M is the base's pose there (``pose_WM``).
     dock: tuple[float, float, float]
 
     @property
@@ -324,13 +339,15 @@ def sample_row_scene(seed: int, layout: RowLayout = DEFAULT_ROWS, people: int = 
                 float(rng.uniform(0, 1)), float(rng.uniform(*CLOTHES_REFLECTIVITY)),
             )
         )  # fmt: skip
-    dock = (-0.5 * L.headland, float(L.path_y[0]), 0.0)
+    e = rng.uniform(-1.0, 1.0, size=3) * DOCK_ERROR
+    dock = tuple(float(v) for v in np.asarray(L.dock) + e)
     return RowScene(L, s, tuple(solids), plants, tuple(walkers), dock)
 
 
 def survey_route(layout: RowLayout = DEFAULT_ROWS) -> np.ndarray:
-    """Waypoints ``(K, 2)`` of the mapping drive: from the dock down the first path, across the
-    far headland, back up the next path, and so on through every path (a serpentine)."""
+    """Waypoints ``(K, 2)`` of the mapping drive in W, from the drawing: from the dock down the
+    first path, across the far headland, back up the next path, and so on through every path
+    (a serpentine). :func:`in_dock_frame` turns them into the map frame."""
     L = layout
     near, far = -0.5 * L.headland, L.row_length + 0.5 * L.far_headland
     pts = []
@@ -340,19 +357,31 @@ def survey_route(layout: RowLayout = DEFAULT_ROWS) -> np.ndarray:
     return np.asarray(pts[1:], dtype=np.float64)  # the first is the dock itself
 
 
+def in_dock_frame(points_W, layout: RowLayout = DEFAULT_ROWS) -> np.ndarray:
+    """Points of the drawing ``(..., 2)`` in the frame of the drawing's dock: where the robot,
+    which takes its dock for the drawing's, believes they are in its map frame."""
+    return points_to(inverse(layout.dock), points_W)
+
+
 def true_occupancy(
     scene: RowScene, origin, shape, resolution: float = 0.05, z: float = DEFAULT_LIDAR.height,
-    t: float | None = None,
+    t: float | None = None, pose_WM=None,
 ) -> np.ndarray:  # fmt: skip
-    """The ground truth of a map: which cells ``(H, W)`` have their centre inside something solid
-    that the plane at height ``z`` (the lidar's) cuts; people count where they stand at time
-    ``t`` (not at all if ``t`` is None). Scoring only: the robot never sees it.
+    """The ground truth of a map: which cells ``(H, W)`` something solid overlaps in the plane at
+    height ``z`` (the lidar's); people count where they stand at time ``t`` (not at all if ``t``
+    is None). The grid lies in frame M, at ``pose_WM`` in W (default: the scene's real dock,
+    the map frame of :mod:`.runs`). A cell counts if any of :data:`TRUTH_SUBSAMPLES` x :data:`TRUTH_SUBSAMPLES` points
+    spread over it lies inside (so a trolley's 3 cm leg marks its cell). Scoring only: the robot
+    never sees it.
     """
     h, w = int(shape[0]), int(shape[1])
-    x = origin[0] + (np.arange(w) + 0.5) * resolution
-    y = origin[1] + (np.arange(h) + 0.5) * resolution
-    X, Y = np.meshgrid(x, y)
-    occ = np.zeros((h, w), dtype=bool)
+    k = TRUTH_SUBSAMPLES
+    sub = (np.arange(k) + 0.5) / k * resolution
+    x = origin[0] + (np.arange(w)[:, None] * resolution + sub[None, :]).reshape(-1)
+    y = origin[1] + (np.arange(h)[:, None] * resolution + sub[None, :]).reshape(-1)
+    XY = points_to(scene.dock if pose_WM is None else pose_WM, np.stack(np.meshgrid(x, y), -1))
+    X, Y = XY[..., 0], XY[..., 1]
+    occ = np.zeros(X.shape, dtype=bool)
     solids = [s for s in scene.solids if s.cuts(z)]
     if t is not None:
         for p in scene.people:
@@ -366,4 +395,4 @@ def true_occupancy(
             occ |= (np.abs(u) <= s.size[0]) & (np.abs(v) <= s.size[1])
         else:
             occ |= dx * dx + dy * dy <= s.size[0] ** 2
-    return occ
+    return occ.reshape(h, k, w, k).any(axis=(1, 3))
