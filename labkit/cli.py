@@ -40,6 +40,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "run a visual servo law from N random starts and print the statistics",
     ),
     "pick": ("labkit.sim.cli", "run one pick trial on the simulated rig (section 4.1's bench)"),
+    "map": (
+        "labkit.sim.row.cli",
+        "drive the greenhouse rows and write a ROS map (map.pgm/yaml)",
+    ),
+    "localise": ("labkit.sim.row.cli", "localise with a particle filter in a saved map"),
     "experiment": (
         "labkit.experiment.cli",
         "the 200-trial picking experiment: Tables 1 and 2 in simulation",

@@ -4,6 +4,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -308,6 +309,8 @@ def test_input_files_must_exist_and_hold_something(tmp_path):
 
 # -- --json prints one JSON document -------------------------------------------------------------
 #: Cheap arguments for every command with a ``--json`` flag (found by introspection below).
+#: A small saved map (`labkit map --seed 0 --rows 1 --length 1`), for `labkit localise`.
+MOBILE_MAP = Path(__file__).parent / "mobile" / "data" / "map_1x1"
 JSON_ARGS = {
     "arm": [],
     "ik": ["0.3", "0.6", "1.9", "0.4", "-0.7", "1.1"],
@@ -327,6 +330,8 @@ JSON_ARGS = {
         "--out",
         "{TMP}/experiment",
     ],  # fmt: skip
+    "map": ["--rows", "1", "--length", "1", "--out", "{TMP}/map"],
+    "localise": ["--map", str(MOBILE_MAP), "--particles", "50"],
 }
 
 

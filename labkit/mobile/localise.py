@@ -27,8 +27,12 @@ Each particle is a guess of the base's pose in the map, ``(x, y, theta)``. Every
 Recovery from a wrong guess (augmented MCL, table 8.3): short- and long-term averages of the
 scans' likelihood, :math:`w_\text{fast}` and :math:`w_\text{slow}`; when the fit suddenly gets
 worse than it usually is, a share :math:`\max(0, 1 - w_\text{fast}/w_\text{slow})` of the
-particles is thrown anew over the map's free cells. :meth:`ParticleFilter.init_global` starts
-with no guess at all.
+particles is thrown anew. Thrown uniformly over the map (the textbook's way) they land too
+sparsely to find a base in a greenhouse (500 particles over 70 m^2 and every heading: about one
+per square metre and radian), so they are drawn where the *current scan* fits
+(:meth:`ParticleFilter.global_candidates`: the scan scored from every pose of a coarse lattice
+over the free cells, the best kept; sensor resetting, Lenser & Veloso 2000). The same search
+starts a filter with no guess at all (:meth:`ParticleFilter.init_global`).
 
 References
 ----------
@@ -62,6 +66,16 @@ __all__ = [
 EDT_CHUNK_ROWS = 32
 #: Effective sample size, as a share of the particles, below which the filter resamples.
 RESAMPLE_SHARE = 0.5
+#: Recovery: the share of new particles below which none are thrown (a small dip of the fit is
+#: noise, not a loss).
+RESET_SHARE = 0.3
+#: The global search's lattice (m, rad), beams, poses scored at once, and particles per
+#: candidate kept.
+GLOBAL_STEP_M = 0.10
+GLOBAL_TURN_RAD = float(np.radians(5.0))
+GLOBAL_BEAMS = 45
+GLOBAL_CHUNK = 20000
+GLOBAL_KEEP_PER = 5
 
 
 def distance_transform(occupied, resolution: float = 1.0) -> np.ndarray:
@@ -131,7 +145,7 @@ class LikelihoodField:
     def __init__(
         self,
         m: OccupancyMap,
-        sigma_hit: float = 0.04,
+        sigma_hit: float = 0.03,
         z_hit: float = 0.9,
         z_rand: float = 0.1,
         max_distance: float = 1.0,
@@ -281,9 +295,46 @@ class ParticleFilter:
         xy = pts[i] + self.rng.uniform(-0.5 * res, 0.5 * res, size=(k, 2))
         return np.column_stack([xy, self.rng.uniform(-np.pi, np.pi, size=k)])
 
-    def init_global(self) -> None:
-        """No guess: particles uniform over the map's free cells and every heading."""
-        self.particles = self._random_poses(self.n)
+    def global_candidates(
+        self, ranges, k: int, step: float = GLOBAL_STEP_M, turn: float = GLOBAL_TURN_RAD
+    ) -> np.ndarray:
+        """The ``k`` poses ``(k, 3)`` of a lattice over the free cells (``step`` metres,
+        ``turn`` radians) from which the scan ``ranges`` fits the map best."""
+        pts_B = self._beam_points(ranges)[:: max(1, self.beams // GLOBAL_BEAMS)]
+        m = self.field.map
+        cells = np.argwhere(m.free)
+        s = max(1, int(round(step / m.resolution)))
+        cells = cells[(cells[:, 0] % s == 0) & (cells[:, 1] % s == 0)]
+        if not len(cells) or not len(pts_B):
+            raise ConfigurationError("no free cell or no return to search the map with")
+        xy = np.asarray(m.origin) + (cells[:, ::-1] + 0.5) * m.resolution
+        th = np.arange(-np.pi, np.pi, turn)
+        poses = np.column_stack([np.repeat(xy, len(th), axis=0), np.tile(th, len(xy))])
+        ll = np.concatenate(
+            [
+                self.field.log_likelihood(points_to(poses[i : i + GLOBAL_CHUNK], pts_B))
+                for i in range(0, len(poses), GLOBAL_CHUNK)
+            ]
+        )
+        best = np.argsort(-ll, kind="stable")[:k]
+        return poses[best]
+
+    def _around(self, candidates, k: int) -> np.ndarray:
+        """``k`` particles spread about ``candidates`` (half a lattice step and turn)."""
+        c = candidates[self.rng.integers(len(candidates), size=k)]
+        spread = np.array([0.5 * GLOBAL_STEP_M, 0.5 * GLOBAL_STEP_M, 0.5 * GLOBAL_TURN_RAD])
+        p = c + spread * self.rng.standard_normal((k, 3))
+        p[:, 2] = wrap_angle(p[:, 2])
+        return p
+
+    def init_global(self, ranges=None) -> None:
+        """No guess: particles where the scan ``ranges`` fits (:meth:`global_candidates`), or
+        uniform over the free cells and every heading if no scan is given."""
+        if ranges is None:
+            self.particles = self._random_poses(self.n)
+        else:
+            cand = self.global_candidates(ranges, max(1, self.n // GLOBAL_KEEP_PER))
+            self.particles = self._around(cand, self.n)
         self.weights = np.full(self.n, 1.0 / self.n)
 
     # -- the filter -------------------------------------------------------------------------
@@ -318,6 +369,7 @@ class ParticleFilter:
         logw -= logw.max()
         w = np.exp(logw)
         self.weights = w / w.sum()
+        self._last_ranges = ranges
         w_avg = float(np.mean(np.exp(ll / len(pts_B))))  # geometric mean per beam
         if self.w_slow == 0.0:
             self.w_slow = self.w_fast = w_avg
@@ -331,9 +383,11 @@ class ParticleFilter:
         keep = low_variance_resample(self.weights, self.rng)
         self.particles = self.particles[keep]
         share = max(0.0, 1.0 - self.w_fast / self.w_slow) if self.alpha_fast > 0 else 0.0
-        k = int(self.rng.binomial(self.n, share)) if share > 0 else 0
+        k = int(self.rng.binomial(self.n, share)) if share > RESET_SHARE else 0
         if k:
-            self.particles[self.rng.choice(self.n, k, replace=False)] = self._random_poses(k)
+            cand = self.global_candidates(self._last_ranges, max(1, k // GLOBAL_KEEP_PER))
+            self.particles[self.rng.choice(self.n, k, replace=False)] = self._around(cand, k)
+            self.w_fast = self.w_slow  # one reset per loss, not one per scan
         self.injected = k
         self.weights = np.full(self.n, 1.0 / self.n)
 

@@ -18,10 +18,11 @@ The truth (poses, occupancy) is read only after each scan has been used, for the
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.drive import WaypointFollower
@@ -137,6 +138,7 @@ def run_mapping(
         first = world.scan()  # a scan at the dock before moving
         mapper.update(np.zeros(3), first.ranges)
         truth_poses = [relative(scene.dock, world.pose)]  # the truth in M, scoring only
+        odo_poses = [odo.pose.copy()]  # dead reckoning from the dock: also in M
         limit = WAYPOINT_TIMEOUT_S * len(follow.waypoints)
         while not follow.done and io.time < limit:
             scan = io.drive(*follow.command(belief))
@@ -146,6 +148,7 @@ def run_mapping(
                 odo_at_scan = odo_now.copy()
                 belief = pose
                 truth_poses.append(relative(scene.dock, world.pose))  # scoring only
+                odo_poses.append(odo_now.copy())
             else:
                 belief = compose(mapper.pose, relative(odo_at_scan, odo_now))
         grid = mapper.grid(resolution, bounds=_bounds(layout))
@@ -155,12 +158,13 @@ def run_mapping(
         est = np.asarray(mapper.poses)
         tru = np.asarray(truth_poses)
         err = np.linalg.norm(est[:, :2] - tru[:, :2], axis=1)
+        odo_err = np.linalg.norm(np.asarray(odo_poses)[:, :2] - tru[:, :2], axis=1)
         return MappingResult(
             seed=scene.seed,
             iou=map_iou(m, truth, interior),
             trajectory_rmse_m=float(np.sqrt(np.mean(err**2))),
             trajectory_max_m=float(err.max()),
-            odometry_rmse_m=float("nan"),
+            odometry_rmse_m=float(np.sqrt(np.mean(odo_err**2))),
             scans=len(est),
             distance_m=world.distance,
             sim_time_s=io.time,
@@ -196,6 +200,7 @@ class LocalisationResult:
     spread is below :data:`CONVERGED_SPREAD_M`); ``errors_m`` has every scan's."""
 
     seed: int
+    scene_seed: int
     particles: int
     rmse_m: float
     max_error_m: float
@@ -210,9 +215,7 @@ class LocalisationResult:
     errors_m: np.ndarray = field(repr=False)
 
     def summary(self) -> dict:
-        d = asdict(self)
-        d.pop("errors_m")
-        return d
+        return {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "errors_m"}
 
 
 #: Scans the filter takes standing still at the start of the localisation drive.
@@ -222,17 +225,18 @@ CONVERGED_SPREAD_M = 0.05
 
 
 def run_localisation(
-    seed: int,
     m: OccupancyMap,
+    scene_seed: int,
+    seed: int = 0,
     layout: RowLayout = DEFAULT_ROWS,
     path: int = 1,
     particles: int = 500,
     guess_error=(0.3, -0.2, 0.15),
     global_start: bool = False,
     cruise: float = 0.4,
-    pf_seed: int | None = None,
 ) -> LocalisationResult:
-    """Drive down path ``path`` and back in the greenhouse of ``seed``, localising in ``m``.
+    """Drive down path ``path`` and back in the greenhouse of ``scene_seed`` (the one ``m`` was
+    made in), localising in ``m``; ``seed`` seeds the drive's wheels, lidar and particles.
 
     The base starts at the near end of the path; the filter starts about a guess ``guess_error``
     (dx, dy, dtheta) away from the truth (or, with ``global_start``, with no guess at all).
@@ -242,16 +246,17 @@ def run_localisation(
     if not 0 <= path <= layout.n_rows:
         raise ConfigurationError(f"path must be in [0, {layout.n_rows}], got {path}")
     t0 = time.perf_counter()
-    scene = sample_row_scene(seed, layout)
+    scene = sample_row_scene(scene_seed, layout)
     y = float(layout.path_y[path])
     start_W = (-0.5 * layout.headland, y, 0.0)
     far = layout.row_length + 0.3 * layout.far_headland
     route = in_dock_frame([(0.0, y), (far, y), (0.0, y), (start_W[0], y)], layout)
-    with RowWorld(scene, start=start_W, noise_seed=seed + 1000) as world:
+    noise_seed = int(np.random.SeedSequence([as_seed(seed), 3]).generate_state(1)[0])
+    with RowWorld(scene, start=start_W, noise_seed=noise_seed) as world:
         io = RowIO(world)
         odo = _Odometry(io)
         field_ = LikelihoodField(m)
-        pf = ParticleFilter(field_, n=particles, seed=seed if pf_seed is None else pf_seed)
+        pf = ParticleFilter(field_, n=particles, seed=noise_seed)
         start_M = relative(scene.dock, world.pose)  # the truth in M: scoring and the guess only
         if global_start:
             pf.init_global()
@@ -290,7 +295,8 @@ def run_localisation(
         after = e[scored]
         head = np.asarray(heading)[scored]
         return LocalisationResult(
-            seed=scene.seed,
+            seed=as_seed(seed),
+            scene_seed=scene.seed,
             particles=particles,
             rmse_m=float(np.sqrt(np.mean(after**2))) if len(after) else float("inf"),
             max_error_m=float(after.max()) if len(after) else float("inf"),

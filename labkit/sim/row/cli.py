@@ -1,0 +1,135 @@
+"""``labkit map`` and ``labkit localise``: the mobile platform's mapping and localisation drives.
+
+Options are checked before the simulator starts (:mod:`labkit._cli`). ``labkit map`` writes
+``map.pgm`` and ``map.yaml`` (ROS map_server's format) and ``greenhouse.json`` (the seed and
+the size of the greenhouse it was made in) into ``--out``; ``labkit localise --map DIR`` drives
+in that same greenhouse and localises in that map. ``--json`` prints exactly one JSON document
+on stdout.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from labkit._cli import count, float_in, input_dir, output_dir, seed
+
+#: Most rows and the longest rows the command line builds (the drive grows with both).
+MAX_ROWS = 8
+MAX_ROW_LENGTH_M = 30.0
+#: Most particles the command line runs.
+MAX_PARTICLES = 20000
+#: The file beside the map that names its greenhouse.
+GREENHOUSE_FILE = "greenhouse.json"
+
+
+def _greenhouse_options(p) -> None:
+    p.add_argument(
+        "--rows",
+        type=count(1, MAX_ROWS, what="rows", bound_name="labkit.sim.row.cli.MAX_ROWS"),
+        default=3,
+        help="rows of pepper plants (default 3)",
+    )
+    p.add_argument(
+        "--length",
+        type=float_in(1.0, MAX_ROW_LENGTH_M, unit="m"),
+        default=6.0,
+        help="length of each row in metres (default 6)",
+    )
+
+
+def register(sub) -> None:
+    p = sub.add_parser("map", help="drive the greenhouse rows and write a ROS map (map.pgm/yaml)")
+    p.add_argument("--seed", type=seed, default=0, help="greenhouse seed (same seed, same map)")
+    p.add_argument("--out", type=output_dir, required=True, help="directory for the map files")
+    _greenhouse_options(p)
+    p.add_argument("--json", action="store_true", help="print the result as one JSON document")
+    p.set_defaults(func=_cmd_map)
+
+    p = sub.add_parser("localise", help="localise with a particle filter in a saved map")
+    p.add_argument(
+        "--map",
+        type=input_dir("a map written by `labkit map`"),
+        required=True,
+        help="directory holding map.yaml, map.pgm and greenhouse.json",
+    )
+    p.add_argument("--seed", type=seed, default=0, help="seed of the drive's noise and particles")
+    p.add_argument(
+        "--particles",
+        type=count(10, MAX_PARTICLES, what="particles", bound_name="labkit.sim.row.cli.MAX_PARTICLES"),
+        default=500,
+        help="particles (default 500)",
+    )
+    p.add_argument("--path", type=count(0, MAX_ROWS, what="path index"), default=1,
+                   help="the path to drive down and back (0: beside the first row)")  # fmt: skip
+    p.add_argument(
+        "--global", dest="global_start", action="store_true",
+        help="start with no guess of the pose (particles over the whole map)",
+    )  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print the result as one JSON document")
+    p.set_defaults(func=_cmd_localise)
+
+
+def _cmd_map(args) -> int:
+    from labkit.mobile.grid import save_map
+    from labkit.sim.row.layout import RowLayout
+    from labkit.sim.row.runs import run_mapping
+
+    layout = RowLayout(n_rows=args.rows, row_length=args.length)
+    res = run_mapping(args.seed, layout)
+    out = Path(args.out)
+    pgm, yaml = save_map(res.map, out)
+    (out / GREENHOUSE_FILE).write_text(
+        json.dumps({"seed": args.seed, "rows": args.rows, "length": args.length}) + "\n"
+    )
+    summary = dict(res.summary(), map_yaml=str(yaml), map_pgm=str(pgm))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"map of greenhouse seed {res.seed} ({args.rows} rows of {args.length:g} m): "
+            f"IoU {res.iou:.3f} against the true occupancy (5 cm cells)\n"
+            f"  trajectory RMSE {100 * res.trajectory_rmse_m:.1f} cm (max "
+            f"{100 * res.trajectory_max_m:.1f} cm; odometry alone "
+            f"{100 * res.odometry_rmse_m:.1f} cm) over {res.distance_m:.1f} m, {res.scans} scans\n"
+            f"  {res.sim_time_s:.1f} s simulated in {res.wall_time_s:.1f} s\n"
+            f"  wrote {yaml} and {pgm}"
+        )
+    return 0
+
+
+def _cmd_localise(args) -> int:
+    from labkit.errors import ConfigurationError
+    from labkit.mobile.grid import load_map
+    from labkit.sim.row.layout import RowLayout
+    from labkit.sim.row.runs import run_localisation
+
+    where = Path(args.map) / GREENHOUSE_FILE
+    try:
+        meta = json.loads(where.read_text())
+        scene_seed, rows, length = int(meta["seed"]), int(meta["rows"]), float(meta["length"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigurationError(
+            f"cannot read {where} ({type(exc).__name__}); write the map with `labkit map --out "
+            f"{args.map}`"
+        ) from None
+    layout = RowLayout(n_rows=rows, row_length=length)
+    if args.path > rows:
+        raise ConfigurationError(f"--path must be in [0, {rows}] for a map of {rows} rows")
+    m = load_map(args.map)
+    res = run_localisation(
+        m, scene_seed, args.seed, layout, path=args.path, particles=args.particles,
+        global_start=args.global_start,
+    )  # fmt: skip
+    if args.json:
+        print(json.dumps(res.summary()))
+    else:
+        print(
+            f"localised along path {args.path} of greenhouse seed {scene_seed} with "
+            f"{res.particles} particles: RMSE {100 * res.rmse_m:.1f} cm, max "
+            f"{100 * res.max_error_m:.1f} cm, heading RMSE {res.heading_rmse_deg:.2f} deg\n"
+            f"  sure of itself after {res.converged_after_s:.1f} s; one update "
+            f"{res.update_ms:.1f} ms (median); {res.distance_m:.1f} m in {res.sim_time_s:.1f} s "
+            f"simulated, {res.wall_time_s:.1f} s wall"
+        )
+    return 0
