@@ -189,17 +189,22 @@ class LikelihoodField:
 class MotionNoise:
     """Noise of the odometry motion model, in the robot frame (1 sigma per unit of motion).
 
+    Wider than the wheels' real error (slip of about half a percent): a filter that trusts
+    its odometry too much cannot follow the drift between two corrections, and its particles,
+    all in one place after resampling, lag behind the base (on the 1 m test greenhouse, a third
+    of these values gave a 7 cm RMSE on one seed of three, these 3 to 4 mm on all three).
+
     For an increment ``(dx, dy, dtheta)`` seen from the robot: ``sigma_x = a_xx |dx| + a_xt
     |dtheta|``, ``sigma_y = a_yx |dx| + a_yy |dy|`` (sideways slip), ``sigma_theta = a_tt
     |dtheta| + a_tx |dx|`` (+ small floors, so a standing base keeps a little spread).
     """
 
-    a_xx: float = 0.03
+    a_xx: float = 0.09
     a_xt: float = 0.005
-    a_yx: float = 0.01
+    a_yx: float = 0.03
     a_yy: float = 0.03
-    a_tt: float = 0.03
-    a_tx: float = 0.01
+    a_tt: float = 0.09
+    a_tx: float = 0.03
     floor_xy: float = 2e-4
     floor_theta: float = 2e-4
 

@@ -281,7 +281,7 @@ def run_localisation(
             odo_at_scan = odo_now.copy()
             belief, cov = pf.estimate()
             truth = relative(scene.dock, world.pose)  # scoring only
-            in_row.append(0.0 <= world.pose[0] <= layout.row_length)
+            in_row.append(0.0 <= world.pose[0] <= layout.row_length)  # scoring only
             errors.append(float(np.hypot(*(belief[:2] - truth[:2]))))
             heading.append(float(np.degrees(abs(wrap_angle(belief[2] - truth[2])))))
             spread.append(float(np.sqrt(max(cov[0, 0], cov[1, 1]))))
