@@ -102,7 +102,11 @@ class Scan:
 
 
 def measure(
-    true_ranges, cos_incidence, reflectivity, rng: np.random.Generator, spec: LidarSpec = DEFAULT_LIDAR
+    true_ranges,
+    cos_incidence,
+    reflectivity,
+    rng: np.random.Generator,
+    spec: LidarSpec = DEFAULT_LIDAR,
 ) -> np.ndarray:
     """What the scanner reports for beams whose true ranges are ``true_ranges`` (``inf``: nothing
     hit within ``r_max``).

@@ -140,9 +140,7 @@ def twist_from_wheel_speeds(v_left, v_right, track: float) -> tuple[np.ndarray, 
     return increment_from_wheels(v_left, v_right, track)
 
 
-def dead_reckoning(
-    start, ticks, spec: DiffDriveSpec = DEFAULT_BASE
-) -> np.ndarray:
+def dead_reckoning(start, ticks, spec: DiffDriveSpec = DEFAULT_BASE) -> np.ndarray:
     """Every pose of a drive from its encoder increments ``(T, 2)``: ``(T + 1, 3)`` from ``start``.
 
     A loop over time is the nature of dead reckoning (each pose depends on the last); it is

@@ -19,7 +19,9 @@ def test_rays_in_a_square_room_reach_its_walls():
 
 
 def test_a_circle_is_hit_on_its_near_side_and_misses_are_inf():
-    r, cos = cast_rays([[0.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]], circles=[[3.0, 0.0, 0.5]])
+    r, cos = cast_rays(
+        [[0.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]], circles=[[3.0, 0.0, 0.5]]
+    )
     assert np.isclose(r[0], 2.5) and np.isclose(cos[0], 1.0)
     assert r[1] == np.inf and cos[1] == 0.0
     # a grazing ray: tangent to the circle at y = 0.5, cos -> 0

@@ -55,7 +55,9 @@ def test_low_variance_resampling_keeps_each_particle_floor_or_ceil_of_n_w():
 def test_low_variance_resampling_is_unbiased():
     rng = np.random.default_rng(1)
     w = np.array([0.013, 0.2, 0.087, 0.7])
-    mean = np.mean([np.bincount(low_variance_resample(w, rng), minlength=4) for _ in range(4000)], 0)
+    mean = np.mean(
+        [np.bincount(low_variance_resample(w, rng), minlength=4) for _ in range(4000)], 0
+    )
     np.testing.assert_allclose(mean / 4, w, atol=0.01)
 
 

@@ -39,7 +39,9 @@ def test_inverse_and_relative_round_trip():
 
 def test_points_to_by_hand_and_per_particle():
     pose = np.array([1.0, 2.0, np.pi / 2])
-    np.testing.assert_allclose(points_to(pose, [[1.0, 0.0], [0.0, 1.0]]), [[1, 3], [0, 2]], atol=1e-12)
+    np.testing.assert_allclose(
+        points_to(pose, [[1.0, 0.0], [0.0, 1.0]]), [[1, 3], [0, 2]], atol=1e-12
+    )
     many = points_to(np.array([pose, [0, 0, 0.0]]), np.array([[1.0, 0.0]]))
     assert many.shape == (2, 1, 2)
     np.testing.assert_allclose(many[:, 0], [[1, 3], [1, 0]], atol=1e-12)

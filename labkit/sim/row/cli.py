@@ -56,7 +56,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed, default=0, help="seed of the drive's noise and particles")
     p.add_argument(
         "--particles",
-        type=count(10, MAX_PARTICLES, what="particles", bound_name="labkit.sim.row.cli.MAX_PARTICLES"),
+        type=count(
+            10, MAX_PARTICLES, what="particles", bound_name="labkit.sim.row.cli.MAX_PARTICLES"
+        ),
         default=500,
         help="particles (default 500)",
     )

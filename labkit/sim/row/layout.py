@@ -225,7 +225,9 @@ class RowScene:
 
 def _box(kind, cx, cy, hx, hy, z0, z1, material, yaw=0.0) -> Solid:
     rgba, refl = material
-    return Solid(kind, "box", (float(cx), float(cy)), (float(hx), float(hy)), z0, z1, yaw, rgba, refl)
+    return Solid(
+        kind, "box", (float(cx), float(cy)), (float(hx), float(hy)), z0, z1, yaw, rgba, refl
+    )
 
 
 def _fixed_solids(L: RowLayout) -> list[Solid]:
@@ -244,7 +246,9 @@ def _fixed_solids(L: RowLayout) -> list[Solid]:
     for i in range(L.n_rows):
         y = float(L.row_y(i))
         out.append(
-            _box("gutter", half_len, y, half_len, 0.5 * L.gutter_width, 0.0, L.gutter_height, GUTTER)
+            _box(
+                "gutter", half_len, y, half_len, 0.5 * L.gutter_width, 0.0, L.gutter_height, GUTTER
+            )
         )
         b = 0.5 * L.block_size
         out += [
@@ -370,9 +374,9 @@ def true_occupancy(
     """The ground truth of a map: which cells ``(H, W)`` something solid overlaps in the plane at
     height ``z`` (the lidar's); people count where they stand at time ``t`` (not at all if ``t``
     is None). The grid lies in frame M, at ``pose_WM`` in W (default: the scene's real dock,
-    the map frame of :mod:`.runs`). A cell counts if any of :data:`TRUTH_SUBSAMPLES` x :data:`TRUTH_SUBSAMPLES` points
-    spread over it lies inside (so a trolley's 3 cm leg marks its cell). Scoring only: the robot
-    never sees it.
+    the map frame of :mod:`.runs`). A cell counts if any of the :data:`TRUTH_SUBSAMPLES`
+    squared points spread over it lies inside (so a trolley's 3 cm leg marks its cell).
+    Scoring only: the robot never sees it.
     """
     h, w = int(shape[0]), int(shape[1])
     k = TRUTH_SUBSAMPLES
@@ -386,7 +390,9 @@ def true_occupancy(
     if t is not None:
         for p in scene.people:
             c = p.position(t)
-            solids.append(Solid("person", "cylinder", tuple(c), (p.radius, p.radius), 0.0, p.height))
+            solids.append(
+                Solid("person", "cylinder", tuple(c), (p.radius, p.radius), 0.0, p.height)
+            )
     for s in solids:
         dx, dy = X - s.centre[0], Y - s.centre[1]
         if s.shape == "box" or s.lying:

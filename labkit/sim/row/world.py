@@ -112,7 +112,9 @@ class RowWorld:
         self.rng = np.random.default_rng([seed, 401])
         self.lidar_rng = np.random.default_rng([seed, 402])
         W = self.wheels
-        self.true_radius = self.base.wheel_radius * (1.0 + W.radius_sd * self.rng.standard_normal(2))
+        self.true_radius = self.base.wheel_radius * (
+            1.0 + W.radius_sd * self.rng.standard_normal(2)
+        )
         self.true_track = self.base.track * (1.0 + W.track_sd * float(self.rng.standard_normal()))
         self.slip = np.full(2, W.slip_mean)
         self.pose = np.asarray(self.scene.dock if self.start is None else self.start, float).copy()
@@ -325,9 +327,7 @@ class RowWorld:
         self.wheel_angle += turn
         ground = turn * self.true_radius * (1.0 - slip)
         before = self.pose[:2].copy()
-        self.pose = integrate(
-            self.pose, ground[0], ground[1], DiffDriveSpec(track=self.true_track)
-        )
+        self.pose = integrate(self.pose, ground[0], ground[1], DiffDriveSpec(track=self.true_track))
         self.distance += float(np.linalg.norm(self.pose[:2] - before))
         self.time += dt
 

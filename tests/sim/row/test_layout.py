@@ -32,7 +32,15 @@ def test_layout_and_mobile_algorithms_do_not_load_pybullet():
 def test_same_seed_same_scene_and_seeds_differ():
     a, b, c = sample_row_scene(3, SMALL), sample_row_scene(3, SMALL), sample_row_scene(4, SMALL)
     assert a == b and a != c
-    assert {s.kind for s in a.solids} >= {"wall", "gutter", "block", "post", "pipe", "crate", "trolley"}
+    assert {s.kind for s in a.solids} >= {
+        "wall",
+        "gutter",
+        "block",
+        "post",
+        "pipe",
+        "crate",
+        "trolley",
+    }
 
 
 def test_rows_hold_the_greenhouse_plants_with_ripe_and_unripe_peppers():
