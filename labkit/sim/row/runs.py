@@ -258,8 +258,8 @@ def run_localisation(
         field_ = LikelihoodField(m)
         pf = ParticleFilter(field_, n=particles, seed=noise_seed)
         start_M = relative(scene.dock, world.pose)  # the truth in M: scoring and the guess only
-        if global_start:
-            pf.init_global()
+        if global_start:  # where the first scan fits (a lattice search over the free cells)
+            pf.init_global(world.scan().ranges)
         else:
             pf.init_gaussian(start_M + np.asarray(guess_error), (0.2, 0.2, 0.1))
         follow = WaypointFollower(route, cruise=cruise)
