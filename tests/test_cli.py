@@ -309,6 +309,8 @@ def test_input_files_must_exist_and_hold_something(tmp_path):
 
 # -- --json prints one JSON document -------------------------------------------------------------
 #: Cheap arguments for every command with a ``--json`` flag (found by introspection below).
+#: A small saved map (`labkit map --seed 0 --rows 1 --length 1`), for `labkit localise`.
+MOBILE_MAP = Path(__file__).parent / "mobile" / "data" / "map_1x1"
 JSON_ARGS = {
     "arm": [],
     "grade": [
@@ -335,6 +337,8 @@ JSON_ARGS = {
         "--out",
         "{TMP}/experiment",
     ],  # fmt: skip
+    "map": ["--rows", "1", "--length", "1", "--out", "{TMP}/map"],
+    "localise": ["--map", str(MOBILE_MAP), "--particles", "50"],
 }
 
 
