@@ -53,6 +53,7 @@ __all__ = [
     "CheckResult",
     "ExerciseFailed",
     "run_check",
+    "forbidden_for",
     "close",
     "close_angles",
     "in_ipython",
@@ -62,6 +63,11 @@ __all__ = [
 RESULTS_ENV = "LABKIT_CHECK_RESULTS"
 #: attribute marking the grader's replay of a student's answers (see _kit_function)
 GRADER_REPLAY = "__labkit_grader_replay__"
+#: attributes of the grader's replay: the student's parameter names (for "changed its input
+#: ``T`` in place"), and the names of a check's ``forbidden`` list that the student's function
+#: reaches in its own kernel (the grader's probe walks the function there)
+GRADER_PARAMS = "__labkit_grader_params__"
+GRADER_USES = "__labkit_grader_uses__"
 #: set by nbgrader while it autogrades a notebook
 NBGRADER_ENV = "NBGRADER_EXECUTION"
 
@@ -90,6 +96,8 @@ class Exercise:
 #: Every exercise of the sequence, by id, in notebook order (filled by :func:`exercise`).
 EXERCISES: dict[str, Exercise] = {}
 _CHECKS: dict[str, Callable] = {}
+#: the ``forbidden`` list each exercise's check passed to :func:`run_check` (see forbidden_for)
+_FORBIDDEN: dict[str, tuple] = {}
 
 
 def exercise(exercise_id: str, title: str, points: float = 1.0):
@@ -124,6 +132,13 @@ def check_exercise(exercise_id: str, student: Callable, raise_on_fail: bool = Fa
     if exercise_id not in _CHECKS:
         raise KeyError(f"no exercise {exercise_id!r}; the exercises are {sorted(_CHECKS)}")
     return _CHECKS[exercise_id](student, raise_on_fail=raise_on_fail)
+
+
+def forbidden_for(exercise_id: str) -> tuple:
+    """What exercise ``exercise_id`` forbids: its check's ``forbidden`` list of ``(name,
+    object)`` pairs, recorded when the check runs (empty before its first run). The grader asks
+    the student's kernel whether the function reaches these objects there."""
+    return _FORBIDDEN.get(exercise_id, ())
 
 
 @dataclass(frozen=True)
@@ -490,8 +505,12 @@ def _changed(before, after) -> bool:
 
 
 def _param_names(fn, n: int) -> list[str]:
+    given = getattr(fn, GRADER_PARAMS, None) if getattr(fn, GRADER_REPLAY, False) else None
     code = getattr(fn, "__code__", None)
-    names = list(code.co_varnames[: code.co_argcount]) if code is not None else []
+    if given is not None:
+        names = [str(x) for x in given]
+    else:
+        names = list(code.co_varnames[: code.co_argcount]) if code is not None else []
     return names + [f"argument {i + 1}" for i in range(len(names), n)]
 
 
@@ -568,9 +587,18 @@ def _same_object(a, b) -> bool:
     return a is b or (getattr(a, "__func__", None) is not None and a.__func__ is b)
 
 
-def _forbidden_uses(student, forbidden) -> list[str]:
-    found = _reachable(student) + [student]
+def _forbidden_reached(fn, forbidden) -> list[str]:
+    """The names of ``forbidden`` (``(name, object)`` pairs) whose objects the code of ``fn``
+    reaches (:func:`_reachable`); the grader's probe runs this in the student's kernel."""
+    found = _reachable(fn) + [fn]
     return [name for name, target in forbidden if any(_same_object(o, target) for o in found)]
+
+
+def _forbidden_uses(student, forbidden) -> list[str]:
+    if getattr(student, GRADER_REPLAY, False):  # walked in the student's kernel by the grader
+        used = getattr(student, GRADER_USES, ())
+        return [name for name, _ in forbidden if name in used]
+    return _forbidden_reached(student, forbidden)
 
 
 def _kit_function(student) -> bool:
@@ -662,6 +690,7 @@ def run_check(
     CheckResult
     """
     ex = EXERCISES[exercise_id]
+    _FORBIDDEN[ex.id] = tuple(forbidden)
     compare = compare or close()
     t0 = time.perf_counter()
     res = CheckResult(ex.id, ex.title, FAILED, "", cases=len(cases), max_points=ex.points)

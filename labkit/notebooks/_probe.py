@@ -4,7 +4,8 @@ The grader does not import this file; its source text is sent to the student's k
 the notebook has run, and executed there by :func:`labkit.notebooks.grade` with four globals:
 
 * ``USER_NS`` -- the notebook's namespace (where the student's functions are);
-* ``REQUEST`` -- base64 of a pickled ``{"function": name, "calls": [args, ...]}``;
+* ``REQUEST`` -- base64 of a pickled ``{"function": name, "calls": [args, ...], "forbidden":
+  [dotted name, ...]}`` (``forbidden``: what the exercise forbids, e.g. ``"numpy.linalg.inv"``);
 * ``NONCE`` -- a random string, new for every request, that starts the one line of the answer;
 * ``CHECK_DIRS`` -- directories of the kit's check code (``labkit/checks``).
 
@@ -12,7 +13,11 @@ The answer is one string ``NONCE + JSON``, published as display data of type
 :data:`ANSWER_MIME`: where the function object comes from (module,
 qualname and file of it and of what it wraps), and for each call either the returned value,
 encoded as JSON that the grader decodes into plain Python and NumPy data (never unpickled), or
-the exception it raised; plus the check code the call ran (a wrapper of a reference).
+the exception it raised; plus the check code the call ran (a wrapper of a reference) and
+which arguments the call changed in place (each call's arguments are deep-copied first and
+compared afterwards). Also the function's parameter names, and which of the forbidden names its
+code reaches here (the walk of :func:`labkit.checks._core._forbidden_reached`, on the objects
+those names are in this kernel). Both use the kit's own feedback code, imported in the kernel.
 
 Nothing here is trusted by the grader beyond what it says against the student: a kernel whose
 notebook rewrote this machinery can return anything, which is why the grader compares the
@@ -20,6 +25,7 @@ returned values itself, against references that live in the grader's process.
 """
 
 import base64
+import copy
 import functools
 import json
 import math
@@ -108,7 +114,31 @@ def _arg_codes(args):
     return {a.__code__ for a in args if isinstance(getattr(a, "__code__", None), types.CodeType)}
 
 
-def _call(fn, args, check_dirs):
+def _behaviour():
+    """The kit's own tests of how a function behaves (in-place changes, forbidden calls), or
+    ``(None, None)`` where ``labkit.checks`` cannot be imported."""
+    try:
+        from labkit.checks._core import _changed, _forbidden_reached
+    except Exception:
+        return None, None
+    return _changed, _forbidden_reached
+
+
+def _mutated(before, args, changed) -> list:
+    """Indices of the arguments the call changed in place."""
+    if before is None or changed is None:
+        return []
+    try:
+        return [i for i, (b, a) in enumerate(zip(before, args)) if changed(b, a)]
+    except Exception:
+        return []
+
+
+def _call(fn, args, check_dirs, changed=None):
+    try:
+        before = copy.deepcopy(args)
+    except Exception:  # an argument that cannot be copied is not checked for changes
+        before = None
     allowed = _arg_codes(args)
     depth = [0]
     ran = {}  # check code the call ran, in order
@@ -138,7 +168,42 @@ def _call(fn, args, check_dirs):
     encoded = _encode(value)
     if len(json.dumps(encoded)) > MAX_VALUE_CHARS:
         encoded = {"t": "object", "type": type(value).__name__, "repr": "<too large to send>"}
-    return {"value": encoded, "check_code": list(ran)}
+    return {"value": encoded, "check_code": list(ran), "mutated": _mutated(before, args, changed)}
+
+
+def _resolve(dotted: str):
+    """The object a dotted name (``"numpy.linalg.inv"``) is in this kernel, looked up in the
+    modules already imported (one not imported is not used), or None."""
+    parts = str(dotted).split(".")
+    for i in range(len(parts) - 1, 0, -1):
+        obj = sys.modules.get(".".join(parts[:i]))
+        if obj is None:
+            continue
+        try:
+            for part in parts[i:]:
+                obj = getattr(obj, part)
+        except Exception:
+            continue
+        return obj
+    return None
+
+
+def _forbidden_used(fn, names, reached) -> list:
+    """Which of the dotted ``names`` the code of ``fn`` reaches."""
+    if not names or reached is None:
+        return []
+    targets = [(n, obj) for n in names if (obj := _resolve(n)) is not None]
+    try:
+        return list(reached(fn, targets)) if targets else []
+    except Exception:
+        return []
+
+
+def _params(fn) -> list:
+    code = getattr(fn, "__code__", None)
+    if not isinstance(code, types.CodeType):
+        return []
+    return [str(n)[:60] for n in code.co_varnames[: code.co_argcount]][:32]
 
 
 def _answer(user_ns, request, check_dirs):
@@ -149,10 +214,13 @@ def _answer(user_ns, request, check_dirs):
     fn = user_ns[name]
     if not callable(fn):
         return {"function": name, "not_callable": type(fn).__name__}
+    changed, reached = _behaviour()
     return {
         "function": name,
         "origins": _origins(fn),
-        "results": [_call(fn, args, check_dirs) for args in req["calls"]],
+        "params": _params(fn),
+        "results": [_call(fn, args, check_dirs, changed) for args in req["calls"]],
+        "forbidden_used": _forbidden_used(fn, req.get("forbidden"), reached),
     }
 
 

@@ -86,7 +86,7 @@ INTERRUPT_WAIT_S = 10.0
 #: time needs one round per case).
 MAX_ROUNDS = 64
 #: Bumped whenever a change of the grader can change a score (cached results are then redone).
-GRADER_VERSION = 1
+GRADER_VERSION = 2
 
 #: Status words of an exercise in a report.
 PASSED, FAILED, NOT_ATTEMPTED = "passed", "failed", "not attempted"
@@ -256,6 +256,8 @@ def format_report(report) -> str:
         if e["status"] != PASSED:
             msg = (e["message"] or "").split("\n")[0]
             lines.append(f"  {'':<{w}}  {msg[:160]}")
+            for p in e.get("problems") or ():
+                lines.append(f"  {'':<{w}}  problem: {p}")
             if e.get("hint"):
                 lines.append(f"  {'':<{w}}  hint: {e['hint']}")
     lines.append(f"  score {r['score']:g}/{r['max_score']:g}")
@@ -347,7 +349,7 @@ def _kit_code(origins) -> str | None:
     return None
 
 
-def _entry(ex, function, status, message, hint=None, cases=0, cases_passed=0) -> dict:
+def _entry(ex, function, status, message, hint=None, cases=0, cases_passed=0, problems=()) -> dict:
     return {
         "exercise": ex.id,
         "title": ex.title,
@@ -359,19 +361,59 @@ def _entry(ex, function, status, message, hint=None, cases=0, cases_passed=0) ->
         "hint": hint,
         "cases": cases,
         "cases_passed": cases_passed,
+        "problems": [str(p) for p in problems],
     }
+
+
+def _dotted_name(obj) -> str:
+    """Where ``obj`` is found by import: ``"numpy.linalg.inv"``, ``"cv2.moments"``."""
+    qualname = str(getattr(obj, "__qualname__", None) or getattr(obj, "__name__", ""))
+    module = getattr(obj, "__module__", None) or pickle.whichmodule(obj, qualname)
+    return f"{module}.{qualname}"
+
+
+def _spoil(arg) -> bool:
+    """Change ``arg`` in place (an array's first element, a list's or dict's length), the mark
+    of an argument the student's function changed in its kernel; False if it cannot be."""
+    import numpy as np
+
+    if isinstance(arg, np.ndarray):
+        if arg.size == 0 or not arg.flags.writeable or arg.dtype.kind not in "biufc":
+            return False
+        first = arg.flat[0]
+        if arg.dtype.kind == "b":
+            arg.flat[0] = not first
+        elif arg.dtype.kind in "iu":
+            arg.flat[0] = first - 1 if first == np.iinfo(arg.dtype).max else first + 1
+        else:
+            arg.flat[0] = 0.0 if np.isnan(first) else np.nan
+        return True
+    if isinstance(arg, list):
+        arg.append(None)
+        return True
+    if isinstance(arg, dict):
+        arg[_Opaque("<changed in place>")] = None
+        return True
+    if isinstance(arg, tuple):
+        return any(_spoil(a) for a in arg)
+    return False
 
 
 def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
     """Run the kit's check of ``ex`` in this process, on the answers of the student's
-    ``function`` in the kernel (``ask(function, [args, ...])`` returns the probe's answer, or
-    None if the kernel gave none in time)."""
+    ``function`` in the kernel (``ask(function, [args, ...], [forbidden dotted name, ...])``
+    returns the probe's answer, or None if the kernel gave none in time). What the function did
+    in the kernel beyond its answers -- inputs changed in place, forbidden objects its code
+    reaches -- is replayed too, so the check fails it with the problem its box names."""
     import labkit.checks as checks
 
     check = getattr(checks, ex.check)
+    core = checks._core
     known: dict[str, dict] = {}
     pending: dict[str, tuple] = {}
     flagged: list[str] = []
+    sent: set[str] = set()  # the forbidden objects' dotted names the kernel was asked about
+    uses: set[str] = set()  # the forbidden names the student's function reaches in the kernel
 
     def student(*args):
         k = _key(args)
@@ -381,17 +423,26 @@ def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
         r = known[k]
         if "raised" in r:
             raise _exception(r["raised"], r.get("message", ""))
+        # what the student's function changed in place in the kernel is changed here too, so
+        # that the check sees it as it does in the notebook
+        mutated = r.get("mutated")
+        for i in mutated if isinstance(mutated, list) else ():
+            if isinstance(i, int) and 0 <= i < len(args):
+                _spoil(args[i])
         return _decode(r.get("value"))
 
     # the replay's code is the grader's; the student's function was checked for the kit's own
-    # code in the kernel (``_kit_code`` of its origins, below)
-    setattr(student, checks._core.GRADER_REPLAY, True)
+    # code in the kernel (``_kit_code`` of its origins, below), and for forbidden calls there
+    setattr(student, core.GRADER_REPLAY, True)
+    setattr(student, core.GRADER_USES, uses)
 
     for _ in range(MAX_ROUNDS):
         result = check(student, raise_on_fail=False)
-        if not pending:
+        forbidden = {_dotted_name(obj): name for name, obj in core.forbidden_for(ex.id)}
+        unsent = sorted(set(forbidden) - sent)
+        if not pending and not unsent:
             break
-        answer = ask(function, list(pending.values()))
+        answer = ask(function, list(pending.values()), unsent)
         if answer is None:
             return _entry(
                 ex,
@@ -414,6 +465,14 @@ def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
         kit = _kit_code(answer.get("origins"))
         if kit:
             flagged.append(f"it is the kit's own {kit}")
+        params = answer.get("params")
+        if isinstance(params, list):
+            setattr(student, core.GRADER_PARAMS, [str(p)[:60] for p in params[:32]])
+        sent.update(unsent)
+        used = answer.get("forbidden_used")
+        for n in used if isinstance(used, list) else ():
+            if isinstance(n, str) and n in unsent:
+                uses.add(forbidden[n])
         results = answer.get("results") or []
         if len(results) != len(pending):
             return _entry(ex, function, FAILED, "the kernel's answer did not match the cases")
@@ -442,6 +501,7 @@ def _score_exercise(ex, function: str, ask, stopped: str | None) -> dict:
         result.hint,
         result.cases,
         result.cases_passed,
+        result.problems,
     )
 
 
@@ -645,13 +705,16 @@ def grade_notebook(
                         else None
                     )
 
-                    def ask(function, calls):
+                    def ask(function, calls, forbidden=()):
                         nonlocal alive
                         if not alive:
                             return {"missing": True}
                         nonce = secrets.token_hex(16)
                         request = base64.b64encode(
-                            pickle.dumps({"function": function, "calls": calls}, protocol=4)
+                            pickle.dumps(
+                                {"function": function, "calls": calls, "forbidden": forbidden},
+                                protocol=4,
+                            )
                         ).decode()
                         src = (
                             "exec(__import__('base64').b64decode("

@@ -208,7 +208,9 @@ def gradebook_rows(records: list[dict]) -> list[dict]:
                     "points": e["points"],
                     "max_points": e["max_points"],
                     "status": e["status"],
-                    "hint": e.get("hint") or "",
+                    # a behaviour problem (an input changed in place, a forbidden call) when
+                    # the check has no hint
+                    "hint": e.get("hint") or "; ".join(e.get("problems") or ()),
                 }
             )
     return rows

@@ -7,6 +7,7 @@ wrapped, must be rejected.
 """
 
 import base64
+import copy
 import functools
 import json
 import pickle
@@ -39,8 +40,9 @@ CHECK_DIRS = (str(ROOT / "labkit" / "checks"),)
 def _ask_from(ns):
     """What the kernel would answer, for the functions of namespace ``ns`` (JSON round trip)."""
 
-    def ask(function, calls):
-        request = base64.b64encode(pickle.dumps({"function": function, "calls": calls}))
+    def ask(function, calls, forbidden=()):
+        req = {"function": function, "calls": calls, "forbidden": list(forbidden)}
+        request = base64.b64encode(pickle.dumps(req))
         return json.loads(json.dumps(_probe._answer(ns, request, CHECK_DIRS)))
 
     return ask
@@ -136,8 +138,105 @@ def test_a_missing_or_wrong_kind_of_function():
     assert _score_exercise(ex, "depth_error", _ask_from({}), None)["status"] == NOT_RUN
     res = _score_exercise(ex, "depth_error", _ask_from({"depth_error": 3}), None)
     assert res["status"] == "failed" and "is a int, not a function" in res["message"]
-    timed_out = _score_exercise(ex, "depth_error", lambda fn, calls: None, None)
+    timed_out = _score_exercise(ex, "depth_error", lambda *request: None, None)
     assert timed_out["status"] == "timed out" and timed_out["points"] == 0
+
+
+# what the notebook's box refuses besides wrong numbers: the grader must refuse it too
+BEHAVIOUR = {
+    "in place": (
+        "01.inverse_pose",
+        "inverse_pose",
+        "def inverse_pose(T):\n"
+        "    R, p = T[:3, :3].copy(), T[:3, 3].copy()\n"
+        "    T[:3, :3] = R.T\n"
+        "    T[:3, 3] = -R.T @ p\n"
+        "    return T\n",
+        "changed its input T in place",
+    ),
+    "np.linalg.inv": (
+        "01.inverse_pose",
+        "inverse_pose",
+        "def inverse_pose(T):\n    return np.linalg.inv(T)\n",
+        "uses np.linalg.inv, which this exercise asks you not to use",
+    ),
+    "inv through a helper": (
+        "01.inverse_pose",
+        "inverse_pose",
+        "from numpy import linalg\n"
+        "def _inv(M):\n    return linalg.inv(M)\n"
+        "def inverse_pose(T):\n    return _inv(np.asarray(T, float))\n",
+        "uses np.linalg.inv",
+    ),
+    "cv2.moments": (
+        "05.centroid",
+        "centroid",
+        "import cv2\n"
+        "def centroid(f):\n"
+        "    m = cv2.moments(np.asarray(f, dtype=np.float64))\n"
+        "    return np.array([m['m10'] / m['m00'], m['m01'] / m['m00']])\n",
+        "uses cv2.moments",
+    ),
+    "a list": (
+        "01.rot_z",
+        "rot_z",
+        "def rot_z(theta):\n"
+        "    c, s = np.cos(theta), np.sin(theta)\n"
+        "    return [[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n",
+        "this exercise asks for a NumPy array",
+    ),
+    "no return": (
+        "01.rot_z",
+        "rot_z",
+        "def rot_z(theta):\n    c, s = np.cos(theta), np.sin(theta)\n",
+        "returned None: did you forget `return`?",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BEHAVIOUR), ids=list(BEHAVIOUR))
+def test_the_grader_refuses_what_the_box_refuses(case):
+    ex_id, fn, source, words = BEHAVIOUR[case]
+    if "cv2" in source:
+        pytest.importorskip("cv2")
+    ns = {"np": np}
+    exec(compile(source, f"<student {case}>", "exec"), ns)
+    box = checks.check_exercise(ex_id, ns[fn])  # in the notebook: the student's own process
+    res = _score_exercise(EXERCISES[ex_id], fn, _ask_from(ns), None)
+    assert (res["status"], res["points"]) == ("failed", 0.0), res
+    shown = " ".join([res["message"], *res["problems"]])
+    assert words in shown, shown
+    # the same verdict and the same words as the box
+    assert (res["message"], res["problems"]) == (box.message, box.problems)
+    assert res["hint"] == box.hint and box.status == "failed"
+
+
+def test_the_probe_reports_in_place_changes_and_forbidden_uses():
+    def student(T, scale):
+        T *= scale
+        return np.linalg.inv(T)
+
+    request = base64.b64encode(
+        pickle.dumps(
+            {
+                "function": "f",
+                "calls": [(np.eye(4), 2.0), (np.eye(4), 1.0)],
+                "forbidden": ["numpy.linalg.inv", "numpy.linalg.pinv", "no_such_module.f"],
+            }
+        )
+    )
+    answer = _probe._answer({"f": student}, request, CHECK_DIRS)
+    assert [r["mutated"] for r in answer["results"]] == [[0], []]  # times 1: not changed
+    assert answer["forbidden_used"] == ["numpy.linalg.inv"]
+    assert answer["params"] == ["T", "scale"]
+    assert grade._dotted_name(np.linalg.inv) == "numpy.linalg.inv"
+
+
+def test_the_replay_changes_what_the_kernel_changed():
+    for arg in (np.eye(3), np.arange(4), np.zeros(2, bool), [1, 2], {"a": 1}, ([1.0], 2)):
+        before = copy.deepcopy(arg)
+        assert grade._spoil(arg) and checks._core._changed(before, arg), arg
+    assert not grade._spoil(3.0) and not grade._spoil(np.empty(0))
 
 
 def test_answers_are_decoded_as_data_never_unpickled():
