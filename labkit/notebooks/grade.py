@@ -19,7 +19,10 @@ How a notebook is scored
    its own process* on those answers: the references, the comparison and the known mistakes are
    the grader's, so nothing the notebook printed, recorded or monkeypatched in its own kernel
    (a fake ``check``, a patched ``labkit.checks``, forged "score" lines) enters the score. Only
-   the functions' answers do.
+   the functions' answers do, and how the functions behaved in the kernel: which arguments each
+   call changed in place, and whether the function's code reaches what the exercise forbids
+   (:func:`labkit.checks._core.forbidden_for`) -- the check fails those as the notebook's box
+   does, with the same problem text.
 4. **The kit's own answers do not score.** A function that is one of the kit's objects (its
    code lives in the ``labkit`` package: ``theta1 = checks.ik.theta1_reference``, a
    ``functools.partial`` or ``functools.wraps`` of one) or that runs the kit's check code while it
@@ -27,12 +30,12 @@ How a notebook is scored
 
 What this does not protect against: the kernel is the student's and runs as the grading user,
 so a notebook written *against the grader* -- one that rewrites the probe's machinery in its
-kernel (``print``, ``json``, ``sys.setprofile``), or copies the kit's source code into its own
-function, or calls the kit's library (``labkit.kinematics``) for an answer the exercise asks to
-derive -- is not caught, and nothing stops student code from reading or writing files the
-grading user can. It is not a sandbox: grade untrusted work in a container or a throw-away
-account (the time and memory limits keep one notebook from stalling or exhausting the machine,
-not from attacking it).
+kernel (``print``, ``json``, ``sys.setprofile``, ``labkit.checks._core``), or copies the kit's
+source code into its own function, or calls the kit's library (``labkit.kinematics``) for an
+answer the exercise asks to derive but does not list as forbidden -- is not caught, and nothing
+stops student code from reading or writing files the grading user can. It is not a sandbox:
+grade untrusted work in a container or a throw-away account (the time and memory limits keep
+one notebook from stalling or exhausting the machine, not from attacking it).
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@ One class folder holds every variant, graded once by one command (two workers) a
 the tests: solved; the kit's unsolved exercise with its check cells deleted; the kit's
 references aliased and wrapped; a monkeypatched check with fake prints and a forged result
 file; renamed functions; an infinite loop (time limit); a kernel that dies; a memory hog (memory
-limit). Then the same command again (everything reused, the same gradebook) and once more
-after losing one record (only that notebook is graded again).
+limit); an inverse that changes its input in place with the inverse it may not use. Then the
+same command again (everything reused, the same gradebook) and once more after losing one
+record (only that notebook is graded again).
 """
 
 import csv
@@ -33,6 +34,7 @@ CHECKS = [
 ]
 STEREO = "07_stereo_vision_and_depth_error.ipynb"
 IK = "03_inverse_kinematics_closed_form.ipynb"
+ROTATIONS = "01_rotations_and_transforms.ipynb"
 
 STUDENTS = {
     "solved": (STEREO, [IMPORTS, DEPTH, CHECKS[0], ERROR, CHECKS[1]]),
@@ -61,6 +63,15 @@ STUDENTS = {
             *CHECKS,
             "print('score 2/2')\nprint('07.depth_error  passed  1/1')\n"
             "sys.stdout = open(os.devnull, 'w')",  # the grader's answers do not go through it
+        ],
+    ),
+    # right numbers, but the input changed in place and with the inverse the exercise forbids
+    "behaviour": (
+        ROTATIONS,
+        [
+            IMPORTS,
+            "def inverse_pose(T):\n    T[:] = np.linalg.inv(T)\n    return T",
+            "checks.check_inverse_pose(inverse_pose)",
         ],
     ),
     "renamed": (
@@ -146,7 +157,7 @@ def test_json_is_one_document_and_the_exit_status_says_not_every_notebook_ran(gr
         "status",
         "hint",
     ]
-    assert len(rows) == len(doc["rows"]) == 2 * 7 + 3
+    assert len(rows) == len(doc["rows"]) == 2 * 7 + 3 + 3
 
 
 def test_scores_come_from_the_grader_not_from_the_notebook(graded):
@@ -169,6 +180,12 @@ def test_scores_come_from_the_grader_not_from_the_notebook(graded):
     for ex in ("07.depth_from_pixels", "07.depth_error"):
         assert st[("no_checks", ex)] == ("not attempted", 0.0)
     assert doc["students"]["no_checks"] == {"points": 0.0, "max_points": 2.0}
+    # what the notebook's box refuses besides wrong numbers
+    assert st[("behaviour", "01.inverse_pose")] == ("failed", 0.0)
+    hint = next(
+        r["hint"] for r in doc["rows"] if r["student"] == "behaviour" and "inv" in r["exercise"]
+    )
+    assert "changed its input T in place" in hint and "uses np.linalg.inv" in hint, hint
     assert st[("renamed", "07.depth_from_pixels")] == ("not run", 0.0)
     assert st[("renamed", "07.depth_error")] == ("not run", 0.0)
 
@@ -190,7 +207,7 @@ def test_grading_again_reuses_everything_and_resumes_after_an_interruption(grade
     first_json = (out / "gradebook.json").read_text()
     again = _grade(klass, out)
     assert again.returncode == 1
-    assert again.stdout.count("(reused)") == 8
+    assert again.stdout.count("(reused)") == 9
     assert (out / "gradebook.csv").read_text() == first_csv
     assert (out / "gradebook.json").read_text() == first_json
     # an interrupted grading: one notebook's record never written, the gradebook not either
@@ -198,6 +215,6 @@ def test_grading_again_reuses_everything_and_resumes_after_an_interruption(grade
     (out / "gradebook.csv").unlink()
     resumed = _grade(klass, out)
     regraded = [ln for ln in resumed.stdout.splitlines() if ln.startswith("solved: ")]
-    assert resumed.stdout.count("(reused)") == 7 and len(regraded) == 1
+    assert resumed.stdout.count("(reused)") == 8 and len(regraded) == 1
     assert "(reused)" not in regraded[0]
     assert (out / "gradebook.csv").read_text() == first_csv
