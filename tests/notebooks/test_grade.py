@@ -232,6 +232,29 @@ def test_the_probe_reports_in_place_changes_and_forbidden_uses():
     assert grade._dotted_name(np.linalg.inv) == "numpy.linalg.inv"
 
 
+@pytest.mark.parametrize("ex_id", sorted(EXERCISES))
+def test_every_forbidden_object_is_found_again_by_its_dotted_name(ex_id):
+    checks.check_exercise(ex_id, lambda *args: None)  # the check records what it forbids
+    for name, obj in checks._core.forbidden_for(ex_id):
+        found = _probe._resolve(grade._dotted_name(obj))
+        assert found is obj or getattr(found, "__func__", None) is obj, (name, obj)
+
+
+def test_a_kernel_naming_what_it_was_not_asked_about_changes_nothing():
+    def inverse_pose(T):
+        return np.linalg.inv(T)
+
+    honest = _ask_from({"inverse_pose": inverse_pose})
+
+    def ask(function, calls, forbidden=()):
+        answer = honest(function, calls, ())
+        answer["forbidden_used"] = ["builtins.len", 3, ["numpy.linalg.inv"], None]
+        return answer
+
+    res = _score_exercise(EXERCISES["01.inverse_pose"], "inverse_pose", ask, None)
+    assert res["status"] == "passed" and not res["problems"], res
+
+
 def test_the_replay_changes_what_the_kernel_changed():
     for arg in (np.eye(3), np.arange(4), np.zeros(2, bool), [1, 2], {"a": 1}, ([1.0], 2)):
         before = copy.deepcopy(arg)
