@@ -37,7 +37,9 @@ def _flip(r):
 
 def test_the_irb120_passes_as_an_arm_or_its_rows():
     assert checks.check_irb120_arm(_arm(), raise_on_fail=False).passed
-    assert checks.check_irb120_arm(irb120_rows, raise_on_fail=False).passed
+    # a function returning the rows (the kit's own irb120_rows handed in is refused as the kit's)
+    assert checks.check_irb120_arm(lambda: irb120_rows(), raise_on_fail=False).passed
+    assert not checks.check_irb120_arm(irb120_rows, raise_on_fail=False).passed
 
 
 @pytest.mark.parametrize(
