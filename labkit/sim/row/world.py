@@ -49,6 +49,9 @@ __all__ = ["WheelModel", "RowWorld", "RowIO", "CONTROL_DT"]
 CONTROL_DT = 0.02
 #: Leaves are thin discs (m).
 LEAF_THICKNESS = 0.005
+#: Shapes PyBullet puts in one compound body (``createCollisionShapeArray`` silently drops the
+#: rest: its MAX_COMPOUND_COLLISION_SHAPES); the world splits larger groups.
+MAX_COMPOUND_SHAPES = 16
 #: Floor colour (concrete paths).
 FLOOR_RGBA = (0.58, 0.57, 0.54, 1.0)
 
@@ -137,9 +140,11 @@ class RowWorld:
         )  # fmt: skip
         self.reflectivity: dict[int, float] = {}
         kinds = dict.fromkeys(s.kind for s in self.scene.solids)
-        for kind in kinds:  # one compound body per kind: PyBullet's rays test a compound's own
+        for kind in kinds:  # compound bodies per kind: PyBullet's rays test a compound's own
             group = [s for s in self.scene.solids if s.kind == kind]  # tree, fast (not so 300
-            self.reflectivity[self._compound(group)] = group[0].reflectivity  # separate bodies)
+            for k in range(0, len(group), MAX_COMPOUND_SHAPES):  # separate bodies)
+                part = group[k : k + MAX_COMPOUND_SHAPES]
+                self.reflectivity[self._compound(part)] = part[0].reflectivity
             for s in group:
                 self._visual(s)
         for plant in self.scene.plants:
@@ -182,7 +187,12 @@ class RowWorld:
         return [0.0, 0.0, 0.0], s.size[0], s.z1 - s.z0
 
     def _compound(self, group) -> int:
-        """One static body whose collision shape holds every solid of ``group``."""
+        """One static body whose collision shape holds every solid of ``group`` (at most
+        :data:`MAX_COMPOUND_SHAPES`)."""
+        if len(group) > MAX_COMPOUND_SHAPES:
+            raise ConfigurationError(
+                f"a compound holds at most {MAX_COMPOUND_SHAPES} shapes, got {len(group)}: split it"
+            )
         p = self.sim.p
         ext = [self._extent(s) for s in group]
         place = [self._placement(s) for s in group]

@@ -47,6 +47,19 @@ def test_batched_rays_agree_with_the_numpy_caster(world, pose):
     assert np.percentile(np.abs(cos[far] - ref_cos[far]), 90) < 0.02
 
 
+def test_every_block_of_a_long_row_is_solid():
+    """More blocks than one PyBullet compound holds (16): the far ones stop the rays too."""
+    scene = sample_row_scene(0, RowLayout(n_rows=1, row_length=9.5))
+    assert sum(s.kind == "block" for s in scene.solids) > 16
+    with RowWorld(scene) as w:
+        pose = np.array([8.0, -0.8, np.pi / 2])  # in the path, facing the row's far blocks
+        r, _, _ = w.cast(pose)
+        ref, _ = _numpy_truth(scene, pose, w.lidar)
+    hit = np.isfinite(ref) & (ref < 1.0)  # the blocks and posts in front
+    assert hit.sum() > 50
+    assert np.median(np.abs(r[hit] - ref[hit])) < 1e-9
+
+
 def test_dark_crate_drops_returns(world):
     """Facing the black crate from the dock's side, many of its beams come back empty."""
     crate = next(s for s in world.scene.solids if s.kind == "crate")
