@@ -43,12 +43,14 @@ separable form of the distance transform.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from labkit._validate import as_seed
 from labkit.errors import ConfigurationError, ShapeError
+from labkit.kinematics._kernels import kernel
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.grid import OccupancyMap
 from labkit.mobile.lidar import DEFAULT_LIDAR, LidarSpec
@@ -183,6 +185,48 @@ class LikelihoodField:
         d = self.distance_at(points)
         p = self.z_hit * np.exp(-0.5 * (d / self.sigma_hit) ** 2) + self.z_rand
         return np.log(p).sum(axis=-1)
+
+    def log_likelihood_of_poses(self, poses, points_B) -> np.ndarray:
+        """:meth:`log_likelihood` of the end points ``points_B`` ``(N, 2)`` (base frame) seen from
+        each pose ``(P, 3)``: one compiled loop (:func:`_pose_log_likelihoods`), no ``(P, N)``
+        temporaries; the particle filter's weight step. Equal to
+        ``log_likelihood(points_to(poses, points_B))`` to rounding."""
+        P = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+        Q = np.ascontiguousarray(points_B, dtype=np.float64).reshape(-1, 2)
+        m = self.map
+        return _pose_log_likelihoods(
+            P, Q, self.distance, m.origin[0], m.origin[1], m.resolution,
+            self.sigma_hit, self.z_hit, self.z_rand, self.max_distance,
+        )  # fmt: skip
+
+
+@kernel()
+def _pose_log_likelihoods(poses, pts, D, ox, oy, res, sigma, z_hit, z_rand, d_max):
+    """Per pose, the sum over the points of :math:`\\log(z_\\text{hit} e^{-d^2 / 2\\sigma^2}
+    + z_\\text{rand})`, ``d`` bilinear in ``D`` between cell centres (``d_max`` off the map),
+    as :meth:`LikelihoodField.distance_at`."""
+    h, w = D.shape
+    out = np.empty(poses.shape[0])
+    inv2s2 = 0.5 / (sigma * sigma)
+    for k in range(poses.shape[0]):
+        x, y, t = poses[k, 0], poses[k, 1], poses[k, 2]
+        c, s = math.cos(t), math.sin(t)
+        total = 0.0
+        for i in range(pts.shape[0]):
+            px, py = pts[i, 0], pts[i, 1]
+            u = (x + c * px - s * py - ox) / res - 0.5
+            v = (y + s * px + c * py - oy) / res - 0.5
+            if u >= 0.0 and u < w - 1 and v >= 0.0 and v < h - 1:
+                u0, v0 = int(math.floor(u)), int(math.floor(v))
+                fu, fv = u - u0, v - v0
+                d = (D[v0, u0] * (1 - fu) + D[v0, u0 + 1] * fu) * (1 - fv) + (
+                    D[v0 + 1, u0] * (1 - fu) + D[v0 + 1, u0 + 1] * fu
+                ) * fv
+            else:
+                d = d_max
+            total += math.log(z_hit * math.exp(-inv2s2 * d * d) + z_rand)
+        out[k] = total
+    return out
 
 
 @dataclass(frozen=True)
@@ -369,7 +413,7 @@ class ParticleFilter:
         self.injected = 0
         if not len(pts_B):
             return
-        ll = self.field.log_likelihood(points_to(self.particles, pts_B))
+        ll = self.field.log_likelihood_of_poses(self.particles, pts_B)
         logw = np.log(self.weights) + ll
         logw -= logw.max()
         w = np.exp(logw)

@@ -52,6 +52,8 @@ LEAF_THICKNESS = 0.005
 #: Shapes PyBullet puts in one compound body (``createCollisionShapeArray`` silently drops the
 #: rest: its MAX_COMPOUND_COLLISION_SHAPES); the world splits larger groups.
 MAX_COMPOUND_SHAPES = 16
+#: Bullet's threads for the lidar's batched rays (0: every core).
+RAY_THREADS = 0
 #: Floor colour (concrete paths).
 FLOOR_RGBA = (0.58, 0.57, 0.54, 1.0)
 
@@ -168,6 +170,8 @@ class RowWorld:
         for body, r in self.reflectivity.items():
             self._refl[body] = r
         self._ray_test = self.sim.bind(pybullet.rayTestBatch)
+        a = self.lidar.angles  # the beams' unit directions in the lidar frame, once
+        self._beams_L = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
         self._place_robot()
 
     @staticmethod
@@ -351,15 +355,16 @@ class RowWorld:
         """True pose of the lidar in W, ``(x, y, theta)``."""
         return compose(self.pose, [*self.lidar.mount, 0.0])
 
-    def cast(self, pose_WL=None, num_threads: int = 1):
+    def cast(self, pose_WL=None, num_threads: int = RAY_THREADS):
         """True ranges (``inf``: nothing within ``r_max``), ``|cos|`` of the incidence and the
         surface's reflectivity of every beam, from ``pose_WL`` (default: the lidar's pose now),
-        with one ``rayTestBatch``."""
+        with one ``rayTestBatch`` (``num_threads``: Bullet's threads, 0 for every core; each
+        ray's result is the same on any number)."""
         S = self.lidar
         pose = self.lidar_pose() if pose_WL is None else np.asarray(pose_WL, float)
         self._place_people()
-        a = S.angles + pose[2]
-        d = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        d = self._beams_L @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         o = np.array([pose[0], pose[1], S.height])
         hits = self._ray_test(
             np.broadcast_to(o, d.shape).tolist(), (o + S.r_max * d).tolist(),
