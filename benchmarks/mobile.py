@@ -19,14 +19,25 @@ import time
 
 import numpy as np
 
+#: Mean CPU time per call (ms) of the last :func:`_timed`.
+LAST_CPU_MS = 0.0
 
-def _timed(fn, repeats: int) -> tuple[float, float]:
-    """Median and minimum wall time of ``fn()`` in milliseconds."""
-    out = []
+
+def _timed(fn, repeats: int, setup=None) -> tuple[float, float]:
+    """Median and minimum wall time of ``fn()`` in milliseconds (``setup()`` before each, not
+    timed); :data:`LAST_CPU_MS` holds the mean CPU time of the process per call (all threads:
+    the machine may be loaded by others, the CPU time less so)."""
+    global LAST_CPU_MS
+    out, cpu = [], []
     for _ in range(repeats):
+        if setup is not None:
+            setup()
+        c = time.process_time()
         t = time.perf_counter()
         fn()
         out.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    LAST_CPU_MS = 1e3 * float(np.mean(cpu))
     return 1e3 * float(np.median(out)), 1e3 * float(np.min(out))
 
 
@@ -39,10 +50,13 @@ def scan_timing(repeats: int = 200) -> None:
         spec = w.lidar
         pose = np.array([2.0, 0.8, 0.3])
         med, low = _timed(lambda: w.cast(pose), repeats)
-        print(f"lidar scan ({spec.n_beams} beams, rayTestBatch, 1 thread): {med:.2f} ms median, "
-              f"{low:.2f} ms min (goal <= 2 ms)")  # fmt: skip
+        print(f"lidar scan ({spec.n_beams} beams, rayTestBatch, every core): {med:.2f} ms median, "
+              f"{low:.2f} ms min, CPU {LAST_CPU_MS:.2f} ms (goal <= 2 ms)")  # fmt: skip
         med, low = _timed(lambda: w.scan(), repeats)
-        print(f"  with the sensor model (noise, dropouts): {med:.2f} ms median, {low:.2f} ms min")
+        print(
+            f"  with the sensor model (noise, dropouts): {med:.2f} ms median, {low:.2f} ms min, "
+            f"CPU {LAST_CPU_MS:.2f} ms"
+        )
         cut = [s for s in w.scene.solids if s.cuts(spec.height)]
         boxes = [s for s in cut if s.shape == "box"]
         segs = segments_of_boxes(
@@ -71,11 +85,17 @@ def pf_timing(repeats: int = 200, n: int = 500) -> None:
         ranges = w.scan().ranges
     field = LikelihoodField(m)
     pf = ParticleFilter(field, n=n, seed=0)
-    pf.init_gaussian([0.0, 0.0, 0.0], (0.05, 0.05, 0.02))
     delta = np.array([0.04, 0.0, 0.005])
-    med, low = _timed(lambda: pf.update(delta, ranges), repeats)
+
+    def fresh():  # each update from particles about the truth: the same scan again and again
+        pf.init_gaussian([0.0, 0.0, 0.0], (0.05, 0.05, 0.02))  # would lose the filter, whose
+        pf.w_slow = pf.w_fast = 0.0  # recovery (a global search) is not the update timed here
+
+    fresh()
+    pf.update(delta, ranges)  # the compiled weight step loads from numba's cache once
+    med, low = _timed(lambda: pf.update(delta, ranges), repeats, setup=fresh)
     print(f"particle-filter update ({n} particles, {pf.beams} beams): {med:.2f} ms median, "
-          f"{low:.2f} ms min (goal <= 5 ms)")  # fmt: skip
+          f"{low:.2f} ms min, CPU {LAST_CPU_MS:.2f} ms (goal <= 5 ms)")  # fmt: skip
 
     pts_B = pf._beam_points(ranges)
 
