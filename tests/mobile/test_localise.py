@@ -94,6 +94,18 @@ def test_the_likelihood_is_best_at_the_true_pose(room):
     assert np.argmax(ll) == 0
 
 
+def test_compiled_weights_equal_numpys_on_and_off_the_map(room):
+    """The filter's compiled weight step against the numpy likelihood of the moved points."""
+    from labkit.mobile.se2 import points_to
+
+    field = LikelihoodField(room)
+    rng = np.random.default_rng(4)
+    poses = np.column_stack([rng.uniform(-1, 7, (300, 2)), rng.uniform(-np.pi, np.pi, 300)])
+    pts = rng.uniform(-3, 3, (60, 2))  # many land off the map: max_distance there
+    ref = field.log_likelihood(points_to(poses, pts))
+    assert np.allclose(field.log_likelihood_of_poses(poses, pts), ref, rtol=0, atol=1e-9)
+
+
 def _drive(pf, room_spec, truth, steps, rng):
     errors = []
     for k in range(steps):
