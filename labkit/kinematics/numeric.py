@@ -35,6 +35,7 @@ import numpy as np
 from numba import prange
 
 from labkit._validate import (
+    MAX_ABS,
     as_count,
     as_flag,
     as_float_array,
@@ -640,6 +641,27 @@ def _lm_batch_serial(
         )
 
 
+#: Weights of the pose error (position, rotation) in E.
+_WEIGHTS = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
+_WEIGHTS.setflags(write=False)
+#: Below this magnitude a coordinate's square cannot overflow (the sum of three neither).
+_SAFE_SQUARE = 1e150
+
+
+def _count(x, name: str, maximum: int) -> int:
+    """:func:`as_count` from 1 to ``maximum``, with a fast path for a plain int."""
+    if type(x) is int and 1 <= x <= maximum:
+        return x
+    return as_count(x, name, maximum, minimum=1)
+
+
+def _positive(x, name: str) -> float:
+    """:func:`as_scalar` ``> 0``, with a fast path for a plain float in range."""
+    if type(x) is float and 0.0 < x <= MAX_ABS:
+        return x
+    return as_scalar(x, name, above=0.0)
+
+
 def _norm3(v) -> np.ndarray:
     """Euclidean norm over the last axis without overflow of the squares (inf only if the norm
     itself exceeds the largest float)."""
@@ -715,45 +737,55 @@ def ik_numeric(
     >>> bool(arm.ik_numeric(far, max_starts=2).success)
     False
     """
-    max_starts = as_count(max_starts, "max_starts", MAX_STARTS, minimum=1)
-    iters_per_start = as_count(iters_per_start, "iters_per_start", MAX_ITERS_PER_START, minimum=1)
-    tol_pos = as_scalar(tol_pos, "tol_pos", above=0.0)
-    tol_rot = as_scalar(tol_rot, "tol_rot", above=0.0)
-    seed = as_seed(seed)
-    tool = as_flag(tool, "tool")
+    max_starts = _count(max_starts, "max_starts", MAX_STARTS)
+    iters_per_start = _count(iters_per_start, "iters_per_start", MAX_ITERS_PER_START)
+    tol_pos = _positive(tol_pos, "tol_pos")
+    tol_rot = _positive(tol_rot, "tol_rot")
+    seed = seed if type(seed) is int and seed >= 0 else as_seed(seed)
+    tool = tool if tool is False or tool is True else as_flag(tool, "tool")
     nj = arm.n
-    nearest = nj > 6 if nearest is None else as_flag(nearest, "nearest")
+    if nearest is None:
+        nearest = nj > 6
+    elif nearest is not False and nearest is not True:
+        nearest = as_flag(nearest, "nearest")
     name = "T_tool" if tool else "T"
     T = as_float_array(T, name, (4, 4), finite=False)  # far poses are reported below
-    if not _all_rigid(np.ascontiguousarray(T.reshape(-1, 4, 4))):
+    Tf = T.reshape(-1, 4, 4)
+    if not Tf.flags.c_contiguous:
+        Tf = np.ascontiguousarray(Tf)
+    if not _all_rigid(Tf):
         as_poses(T, name, max_abs=None)  # raises with a precise message
     if tool:
         with np.errstate(over="ignore", invalid="ignore"):
             T = T @ inverse_transform(arm.tool)  # eq. (8)'s step for any tool
+        Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
     lead = T.shape[:-2]
-    Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
     n = Tf.shape[0]
-    with np.errstate(over="ignore", invalid="ignore"):
-        dist = _norm3(Tf[:, :3, 3] - arm.base[:3, 3])
-    if not np.isfinite(dist).all():
-        i = int(np.argmin(np.isfinite(dist)))
-        raise UnreachableError(
-            f"{name}[{i}]'s position is too large to represent as a distance (its norm "
-            f"overflows); the arm reaches {arm.max_reach:.3g} m from its base"
-        )
+    dp = Tf[:, :3, 3] - arm.base[:3, 3]
+    if np.abs(dp).max(initial=0.0) < _SAFE_SQUARE:  # the squares cannot overflow
+        dist = np.sqrt(np.einsum("ij,ij->i", dp, dp))
+    else:
+        with np.errstate(over="ignore", invalid="ignore"):
+            dist = _norm3(dp)
+        if not np.isfinite(dist).all():
+            i = int(np.argmin(np.isfinite(dist)))
+            raise UnreachableError(
+                f"{name}[{i}]'s position is too large to represent as a distance (its norm "
+                f"overflows); the arm reaches {arm.max_reach:.3g} m from its base"
+            )
     has_init = q0 is not None
     if has_init:
         q0 = as_joints(q0, nj, name="q0")
-        lead = broadcast_lead(lead, q0.shape[:-1], name, "q0")
-        Tf = np.ascontiguousarray(np.broadcast_to(T, lead + (4, 4)).reshape(-1, 4, 4))
-        dist = np.broadcast_to(dist.reshape(T.shape[:-2]), lead).ravel()
-        n = Tf.shape[0]
+        if q0.shape[:-1] != lead:
+            lead = broadcast_lead(lead, q0.shape[:-1], name, "q0")
+            Tf = np.ascontiguousarray(np.broadcast_to(T, lead + (4, 4)).reshape(-1, 4, 4))
+            dist = np.broadcast_to(dist.reshape(T.shape[:-2]), lead).ravel()
+            n = Tf.shape[0]
         q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (nj,)).reshape(-1, nj))
         q_ref = q_init
     else:
         q_init = np.zeros((n, nj))
-        q_ref = ((arm.q_min + arm.q_max) / 2).reshape(1, nj)  # one row serves every pose
-    w = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
+        q_ref = arm._ik_mid  # one row serves every pose
     a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
     best_E = np.full(n, np.inf)
@@ -771,6 +803,9 @@ def ik_numeric(
         info[far, 0] = _norm3(Tf[far, :3, 3] - T_far[:, :3, 3])
         info[far, 1] = angle_between(Tf[far, :3, :3], T_far[:, :3, :3])
         status[far] = 2
+        active = np.flatnonzero(status == 0)
+    else:
+        active = np.arange(n)
     args = (
         Tf,
         q_init,
@@ -786,7 +821,7 @@ def ik_numeric(
         base,
         arm.q_min,
         arm.q_max,
-        w,
+        _WEIGHTS,
         seed & 0xFFFFFFFF,
         max_starts,
         iters_per_start,
@@ -800,11 +835,12 @@ def ik_numeric(
         info,
         status,
     )
-    active = np.flatnonzero(status == 0)
     while active.size:
         idx = active[:STARTS_PER_CALL]
         n_new = max(1, STARTS_PER_CALL // idx.size)
         call_kernel(_lm_batch_parallel, _lm_batch_serial, idx.size, idx, n_new, *args)
+        if idx.size == active.size and n_new >= max_starts:
+            break  # every pose of this call solved or ran out of starts
         active = np.flatnonzero(status == 0)
     pos_err, rot_err = info[:, 0], info[:, 1]
     success = (pos_err <= tol_pos) & (rot_err <= tol_rot)

@@ -210,6 +210,13 @@ def _limits(v, name: str, n: int, default: np.ndarray) -> np.ndarray:
     return arr
 
 
+def _numeric():
+    """:mod:`labkit.kinematics.numeric`, imported on first use (it imports this module)."""
+    from labkit.kinematics import numeric
+
+    return numeric
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
@@ -441,6 +448,11 @@ class SerialArm:
             total += math.hypot(r.a, d)
         return total
 
+    @cached_property
+    def _ik_mid(self) -> np.ndarray:
+        """The limits' centre as one row (1, n): numeric IK's reference without ``q0``."""
+        return _frozen(((self.q_min + self.q_max) / 2).reshape(1, self.n))
+
     def _q(self, q, name: str = "q") -> np.ndarray:
         return as_float_array(q, name, (self.n,))
 
@@ -538,9 +550,7 @@ class SerialArm:
         """Numeric IK (Levenberg-Marquardt with restarts; for a redundant arm the solution
         nearest ``q0`` or the limits' centre); see :func:`labkit.kinematics.numeric.ik_numeric`.
         """
-        from labkit.kinematics.numeric import ik_numeric
-
-        return ik_numeric(self, T, q0, tool=tool, seed=seed, **kwargs)
+        return _numeric().ik_numeric(self, T, q0, tool=tool, seed=seed, **kwargs)
 
     @cached_property
     def closed_form(self):
