@@ -162,32 +162,34 @@ class Arm(SerialArm):
             try:
                 v = as_scalar(getattr(self, k), k, minimum=0.0, maximum=MAX_LENGTH)
             except ConfigurationError:
-                raise JointLimitError(
+                raise ConfigurationError(
                     f"{k} must be a length from 0 to {MAX_LENGTH:g} m, got {getattr(self, k)!r}"
                 ) from None
             object.__setattr__(self, k, v)
         if self.d2 <= 0 or np.hypot(self.d3, self.d4) <= 0:
-            raise JointLimitError("d2 and hypot(d3, d4) must be > 0 for the arm to have an elbow")
+            raise ConfigurationError(
+                "d2 and hypot(d3, d4) must be > 0 for the arm to have an elbow"
+            )
         for k in ("q_min", "q_max", "v_max", "a_max"):
             try:
                 v = np.array(getattr(self, k), dtype=np.float64)
             except (TypeError, ValueError):
                 v = None
             if v is None or v.shape != (6,) or not np.isfinite(v).all():
-                raise JointLimitError(f"{k} must be 6 finite numbers, got {getattr(self, k)!r}")
+                raise ConfigurationError(f"{k} must be 6 finite numbers, got {getattr(self, k)!r}")
             if k in ("q_min", "q_max") and np.any(np.abs(v) > MAX_JOINT_ANGLE):
-                raise JointLimitError(
+                raise ConfigurationError(
                     f"{k} must lie within +-{MAX_JOINT_ANGLE:g} rad (a few turns), got {v!r}"
                 )
             v.setflags(write=False)
             object.__setattr__(self, k, v)
         if np.any(self.q_min >= self.q_max):
             j = int(np.argmax(self.q_min >= self.q_max))
-            raise JointLimitError(
+            raise ConfigurationError(
                 f"joint {j + 1}: q_min {self.q_min[j]} must be below q_max {self.q_max[j]}"
             )
         if np.any(self.v_max <= 0) or np.any(self.a_max <= 0):
-            raise JointLimitError("v_max and a_max must be positive for every joint")
+            raise ConfigurationError("v_max and a_max must be positive for every joint")
         t = self.dh
         rows = [
             {"a": a, "alpha": al, "d": d, "offset": o}

@@ -363,3 +363,25 @@ def test_kernels_cache_outside_the_package():
         path = disp._cache._cache_path
         assert os.path.commonpath([path, _kernels.CACHE_DIR]) == _kernels.CACHE_DIR
         assert not path.startswith(pkg)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("d1", -0.1, "d1 must be a length"),
+        ("d3", float("nan"), "d3 must be a length"),
+        ("d2", 0.0, "d2 and hypot"),
+        ("q_min", [0.0] * 5, "q_min must be 6 finite numbers"),
+        ("v_max", [0.0] * 6, "v_max and a_max must be positive"),
+    ],
+)
+def test_arm_bad_field_is_a_configuration_error_naming_it(field, value, match):
+    """Arm's own fields are configuration, not joint values: ConfigurationError, never
+    JointLimitError (issue 14)."""
+    import dataclasses
+
+    from labkit.errors import JointLimitError
+
+    with pytest.raises(ConfigurationError, match=match) as info:
+        dataclasses.replace(SEED_ARM, **{field: value})
+    assert not isinstance(info.value, JointLimitError)
