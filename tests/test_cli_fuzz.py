@@ -86,6 +86,12 @@ CASES: list[tuple[str, int]] = [
     ("urdf --out /sys/x.urdf", 2),
     ("urdf --out /proc/x.urdf", 2),
     ("urdf extra", 2),
+    ("urdf --arm", 2),
+    ("urdf --arm nosucharm --out {CWD}/x.urdf", 2),
+    ("urdf --arm '' --out {CWD}/x.urdf", 2),
+    ("urdf --arm {DIR} --out {CWD}/x.urdf", 2),
+    ("urdf --arm {GARBAGE} --out {CWD}/x.urdf", 2),
+    ("urdf --arm {CWD}/missing.yaml --out {CWD}/x.urdf", 2),
     # paper-check
     ("paper-check --markdown", 2),
     ("paper-check --markdown ''", 2),

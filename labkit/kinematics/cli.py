@@ -7,6 +7,7 @@ numba): each command function imports what it runs.
 from __future__ import annotations
 
 import json
+import re
 
 from labkit import _cli
 
@@ -38,13 +39,22 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_ik)
 
-    p = sub.add_parser("urdf", help="write the seed arm's URDF, generated from its DH table")
+    p = sub.add_parser(
+        "urdf", help="write an arm's URDF (the seed arm's by default), generated from its DH table"
+    )
+    p.add_argument(
+        "--arm",
+        metavar="NAME|FILE",
+        default=None,
+        help="another arm: a model name (puma560, ur5, panda, ...) or a YAML/JSON file with "
+        "SerialArm.from_dh's fields (default: the seed arm)",
+    )
     p.add_argument(
         "--out",
-        default=DEFAULT_URDF_OUT,
         type=_cli.output_file(),
         metavar="PATH",
-        help=f"output path (default: ./{DEFAULT_URDF_OUT}; "
+        default=None,
+        help=f"output path (default: ./{DEFAULT_URDF_OUT}, or ./<arm name>.urdf with --arm; "
         "--out assets/arm/seed_arm.urdf regenerates the committed file)",
     )
     p.set_defaults(func=_cmd_urdf)
@@ -157,8 +167,19 @@ def _cmd_ik(args) -> int:
 
 
 def _cmd_urdf(args) -> int:
-    from labkit.kinematics.urdf import write_seed_arm_urdf
+    if args.arm is None:
+        from labkit.kinematics.urdf import write_seed_arm_urdf
 
-    path = write_seed_arm_urdf(args.out)
-    print(f"wrote {path}")
+        path = write_seed_arm_urdf(args.out or DEFAULT_URDF_OUT)
+        print(f"wrote {path}")
+        return 0
+    from pathlib import Path
+
+    from labkit.kinematics.models import from_spec
+    from labkit.kinematics.urdf import urdf_from_arm
+
+    arm = from_spec(args.arm, "--arm")
+    path = Path(args.out or re.sub(r"[^A-Za-z0-9_.-]+", "_", arm.name).strip(".") + ".urdf")
+    path.write_text(urdf_from_arm(arm), encoding="utf-8")
+    print(f"wrote {path} ({arm.name}, {arm.n} joints)")
     return 0

@@ -36,7 +36,17 @@ from labkit.errors import ConfigurationError
 from labkit.kinematics.dh import rot_x, rot_z, trans
 from labkit.kinematics.serial import SerialArm
 
-__all__ = ["names", "get", "puma560", "ur5", "panda", "irb120", "irb140"]
+__all__ = [
+    "names",
+    "get",
+    "from_spec",
+    "ARM_FILE_SUFFIXES",
+    "puma560",
+    "ur5",
+    "panda",
+    "irb120",
+    "irb140",
+]
 
 _H = math.pi / 2
 
@@ -233,3 +243,61 @@ def get(name: str) -> SerialArm:
     if key not in _CACHE:
         _CACHE[key] = _REGISTRY[key]()
     return _CACHE[key]
+
+
+#: File endings :func:`from_spec` reads as an arm description.
+ARM_FILE_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+def from_spec(spec: str, option: str = "--arm") -> SerialArm:
+    """The arm a command line's ``--arm NAME|FILE`` names (``labkit view``, ``labkit urdf``): a
+    model of :func:`names` or a YAML or JSON file for :meth:`SerialArm.from_file`.
+
+    Parameters
+    ----------
+    spec : str
+        A model name or the path of a ``.yaml``/``.yml``/``.json`` file.
+    option : str
+        The option named in the error messages.
+
+    Raises
+    ------
+    labkit.errors.ConfigurationError
+        One line: an unknown name (listing the known ones), a missing file, or the file's own
+        problem (a bad row, a bad field).
+
+    Examples
+    --------
+    >>> from_spec("puma560").name
+    'puma560'
+    >>> from_spec("puma")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    labkit.errors.ConfigurationError: unknown arm 'puma': not a model (seed, puma560, ...) and
+    no such file; ...
+    """
+    from pathlib import Path
+
+    from labkit import _cli
+
+    known = names()
+    if spec in known:
+        return get(spec)
+    path = Path(spec).expanduser()
+    if path.suffix.lower() in ARM_FILE_SUFFIXES or path.exists():
+        why = _cli.input_file_problem(spec, "a YAML or JSON file with SerialArm.from_dh's fields")
+        if why:
+            raise ConfigurationError(f"argument {option}: {why}")
+        if path.suffix.lower() not in ARM_FILE_SUFFIXES:
+            raise ConfigurationError(
+                f"argument {option}: {spec} is not a .yaml, .yml or .json file; known models: "
+                f"{', '.join(known)}"
+            )
+        try:
+            return SerialArm.from_file(path)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"argument {option}: {spec}: {exc}") from None
+    raise ConfigurationError(
+        f"unknown arm {spec!r}: not a model ({', '.join(known)}) and no such file; pass a model "
+        "name or a .yaml/.json file with SerialArm.from_dh's fields"
+    )

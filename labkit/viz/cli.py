@@ -132,53 +132,18 @@ def _cmd_view(args) -> int:
 
 
 def arm_from_spec(spec: str):
-    """The arm ``labkit view --arm`` names: a model of :mod:`labkit.kinematics.models` or a YAML
-    or JSON file for :meth:`~labkit.kinematics.SerialArm.from_file`.
+    """The arm ``labkit view --arm`` names: :func:`labkit.kinematics.models.from_spec` (its one
+    home, shared with ``labkit urdf --arm``).
 
-    Raises
-    ------
-    labkit.errors.ConfigurationError
-        One line: an unknown name (listing the known ones), a missing file, or the file's own
-        problem (a bad row, a bad field).
-
-    Examples
-    --------
     >>> arm_from_spec("puma560").name
     'puma560'
-    >>> arm_from_spec("puma")  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    labkit.errors.ConfigurationError: unknown arm 'puma': not a model (seed, puma560, ...) and
-    no such file; ...
     """
-    from pathlib import Path
+    from labkit.kinematics.models import from_spec
 
-    from labkit.kinematics import SerialArm, models
-
-    names = tuple(models.names())
-    if spec in names:
-        return models.get(spec)
-    path = Path(spec).expanduser()
-    if path.suffix.lower() in ARM_FILE_SUFFIXES or path.exists():
-        why = _cli.input_file_problem(spec, "a YAML or JSON file with SerialArm.from_dh's fields")
-        if why:
-            raise ConfigurationError(f"argument --arm: {why}")
-        if path.suffix.lower() not in ARM_FILE_SUFFIXES:
-            raise ConfigurationError(
-                f"argument --arm: {spec} is not a .yaml, .yml or .json file; known models: "
-                f"{', '.join(names)}"
-            )
-        try:
-            return SerialArm.from_file(path)
-        except ConfigurationError as exc:
-            raise ConfigurationError(f"argument --arm: {spec}: {exc}") from None
-    raise ConfigurationError(
-        f"unknown arm {spec!r}: not a model ({', '.join(names)}) and no such file; pass a model "
-        "name or a .yaml/.json file with SerialArm.from_dh's fields"
-    )
+    return from_spec(spec, "--arm")
 
 
-#: File endings ``--arm`` reads as an arm description.
+#: File endings ``--arm`` reads as an arm description (see :func:`arm_from_spec`).
 ARM_FILE_SUFFIXES = (".yaml", ".yml", ".json")
 
 

@@ -173,3 +173,29 @@ def test_masses_positive_and_deterministic():
     assert text == urdf_from_arm(arm)
     masses = [float(m.get("value")) for m in ET.fromstring(text).iter("mass")]
     assert min(masses) > 0 and 2.0 < sum(masses) < 60.0
+
+
+def test_cli_urdf_arm_writes_the_models_and_a_files_urdf(tmp_path, monkeypatch, capsys):
+    """``labkit urdf --arm NAME|FILE`` writes urdf_from_arm of that arm; a bad --arm is a usage
+    error (exit 2) naming the option."""
+    import json
+
+    from labkit.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["urdf", "--arm", "ur5"]) == 0
+    assert (tmp_path / "ur5.urdf").read_text(encoding="utf-8") == urdf_from_arm(models.get("ur5"))
+    arm = SerialArm.from_dh(
+        [dict(a=0.0, alpha=0.0, d=0.2), dict(a=0.3, alpha=0.0, d=0.0, joint="P")],
+        name="my arm",
+    )
+    spec = tmp_path / "my_arm.json"
+    spec.write_text(json.dumps(arm.to_dict()), encoding="utf-8")
+    out = tmp_path / "out.urdf"
+    assert main(["urdf", "--arm", str(spec), "--out", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert text == urdf_from_arm(arm)
+    assert 'type="prismatic"' in text
+    capsys.readouterr()
+    assert main(["urdf", "--arm", str(tmp_path / "missing.yaml")]) == 2
+    assert "argument --arm" in capsys.readouterr().err
