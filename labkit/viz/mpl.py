@@ -10,38 +10,41 @@ __all__ = ["joint_positions", "plot_arm", "plot_ik_branches", "plot_trajectory",
 
 
 def joint_positions(q, arm=None) -> np.ndarray:
-    """Origins of DH frames 0..6 and the tool frame 7 for joints ``q`` (..., 6); shape (..., 8, 3).
+    """Origins of DH frames 0..n and of the tool frame for joints ``q`` (..., n) of any
+    :class:`~labkit.kinematics.SerialArm` (the seed arm by default), from ``arm.fk_all`` and
+    ``arm.fk_tool``; shape (..., n + 2, 3).
 
-    Frames 4, 5 and 6 share the wrist centre (the paper's remark after eq. 2), so the drawing has
-    a kink at the elbow offset d3 and a straight tool.
+    For the seed arm frames 4, 5 and 6 share the wrist centre (the paper's remark after eq. 2), so
+    the drawing has a kink at the elbow offset d3 and a straight tool.
 
     >>> import numpy as np
-    >>> from labkit.kinematics import SEED_ARM
+    >>> from labkit.kinematics import SEED_ARM, models
     >>> P = joint_positions(np.zeros(6))
     >>> P.shape, bool(np.allclose(P[6], SEED_ARM.fk(np.zeros(6))[:3, 3]))
     ((8, 3), True)
+    >>> joint_positions(np.zeros(7), models.get("panda")).shape
+    (9, 3)
     """
     from labkit.kinematics import SEED_ARM
 
     arm = SEED_ARM if arm is None else arm
-    q = as_joints(q)
-    Ts = arm.dh.link_transforms(q)
-    T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
-    out = [T[..., :3, 3]]
-    for A in Ts:
-        T = T @ A
-        out.append(T[..., :3, 3])
-    return np.stack(out, axis=-2)
+    q = as_joints(q, arm.n)
+    frames = arm.fk_all(q)[..., :3, 3]
+    tool = arm.fk_tool(q)[..., None, :3, 3]
+    return np.concatenate([frames, tool], axis=-2)
 
 
 def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, alpha: float = 1.0):
-    """Draw the arm at joints ``q`` (6,) as a 3D line drawing; returns the Axes.
+    """Draw any serial arm at joints ``q`` (n,) as a 3D line through its DH frame origins
+    (:func:`joint_positions`, from ``arm.fk_all``); returns the Axes.
 
     Parameters
     ----------
-    q : array_like, shape (6,)
+    q : array_like, shape (n,)
     ax : mpl_toolkits.mplot3d.Axes3D, optional
         Drawn into a new figure if omitted.
+    arm : labkit.kinematics.SerialArm, optional
+        The seed arm by default; any other arm is drawn from its own table.
     frames : bool
         Draw the tool frame's axes (x red, y green, z blue).
 
@@ -53,15 +56,14 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
     >>> len(ax.lines) >= 1
     True
     """
+    from labkit.errors import ShapeError
     from labkit.kinematics import SEED_ARM
 
     arm = SEED_ARM if arm is None else arm
-    q = as_joints(q)
-    if q.shape != (6,):
-        from labkit.errors import ShapeError
-
+    q = as_joints(q, arm.n)
+    if q.shape != (arm.n,):
         raise ShapeError(
-            f"plot_arm draws one configuration: expected q of shape (6,), got {q.shape}"
+            f"plot_arm draws one configuration: expected q of shape ({arm.n},), got {q.shape}"
         )
     ax = _axes3d(ax)
     P = joint_positions(q, arm)
@@ -72,10 +74,14 @@ def plot_arm(q, ax=None, arm=None, color="C0", label=None, frames: bool = True, 
         for k, c in enumerate("rgb"):
             e = T[:3, 3] + s * T[:3, k]
             ax.plot(*np.stack([T[:3, 3], e]).T, color=c, lw=2, alpha=alpha)
-    lim = sum(arm.reach[1:]) + arm.d5
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
-    ax.set_zlim(-lim, lim)
+    if hasattr(arm, "reach") and hasattr(arm, "d5"):  # the seed arm's family: its old box
+        centre, lim = np.zeros(3), sum(arm.reach[1:]) + arm.d5
+    else:  # any arm: a cube around frame 0 holding everything the arm can reach
+        centre = arm.base[:3, 3]
+        lim = arm.max_reach + float(np.linalg.norm(arm.tool[:3, 3]))
+    ax.set_xlim(centre[0] - lim, centre[0] + lim)
+    ax.set_ylim(centre[1] - lim, centre[1] + lim)
+    ax.set_zlim(centre[2] - lim, centre[2] + lim)
     ax.set_xlabel("x0 / m")
     ax.set_ylabel("y0 / m")
     ax.set_zlabel("z0 / m")
@@ -215,7 +221,7 @@ def plot_trajectory(traj, ax=None, arm=None, n_poses: int = 5):
     arm = SEED_ARM if arm is None else arm
     _, q = trajectory_arrays(traj, "plot_trajectory")
     ax = _axes3d(ax)
-    P = joint_positions(q, arm)[:, 7]
+    P = joint_positions(q, arm)[:, -1]
     ax.plot(P[:, 0], P[:, 1], P[:, 2], color="C3", lw=1.5, label="tool path")
     picks = np.unique(np.linspace(0, len(q) - 1, max(int(n_poses), 2)).round().astype(int))
     for k, i in enumerate(picks):

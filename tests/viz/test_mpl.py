@@ -44,6 +44,24 @@ def test_plot_arm_draws_the_frame_origins(q_reach):
     plt.close("all")
 
 
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_plot_arm_draws_any_arm_from_fk_all(name):
+    """Another arm is drawn from its own table: frame origins of fk_all, then the tool."""
+    from labkit.kinematics import models
+
+    arm = models.get(name)
+    q = arm.random_joints(seed=4)
+    ax = plot_arm(q, arm=arm)
+    xs, ys, zs = ax.lines[0].get_data_3d()
+    P = np.column_stack([xs, ys, zs])
+    assert P.shape == (arm.n + 2, 3)
+    assert np.allclose(P[:-1], arm.fk_all(q)[:, :3, 3])
+    assert np.allclose(P[-1], arm.fk_tool(q)[:3, 3])
+    with pytest.raises(ShapeError):
+        plot_arm(np.zeros(6) if arm.n != 6 else np.zeros(7), arm=arm)
+    plt.close("all")
+
+
 def test_ik_branches_one_line_each_ending_on_the_target():
     T_06 = SEED_ARM.fk(np.array(DEFAULT_IK_Q))
     ax, sol = plot_ik_branches(T_06)
