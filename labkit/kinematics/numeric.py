@@ -70,8 +70,10 @@ STARTS_PER_CALL = 4096
 #: Redundant arms (n > 6): null-space steps towards ``q0`` (or the limits' centre) after a
 #: solution is found (:func:`_refine_nearest`); their largest size (rad), the size below which
 #: they stop, the Newton corrections back onto the pose per step, and the damping of J J^T.
+#: A 1 rad cap (0.3 before) lets the linearised step go most of the way in one step: the
+#: corrections still bring the pose back within tolerance, and fewer steps cut the cost.
 REFINE_ITERS = 40
-NULL_STEP_MAX = 0.3
+NULL_STEP_MAX = 1.0
 NULL_STOP = 1e-10
 CORRECT_ITERS = 8
 NULL_DAMPING = 1e-12
