@@ -70,10 +70,8 @@ STARTS_PER_CALL = 4096
 #: Redundant arms (n > 6): null-space steps towards ``q0`` (or the limits' centre) after a
 #: solution is found (:func:`_refine_nearest`); their largest size (rad), the size below which
 #: they stop, the Newton corrections back onto the pose per step, and the damping of J J^T.
-#: A 1 rad cap (0.3 before) lets the linearised step go most of the way in one step: the
-#: corrections still bring the pose back within tolerance, and fewer steps cut the cost.
 REFINE_ITERS = 40
-NULL_STEP_MAX = 1.0
+NULL_STEP_MAX = 0.3
 NULL_STOP = 1e-10
 CORRECT_ITERS = 8
 NULL_DAMPING = 1e-12
@@ -158,6 +156,23 @@ def _pose_error(T, Rt, pt, e):
     return math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]), math.sqrt(
         e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
     )
+
+
+@kernel()
+def _far_targets(T, base, limit, far):
+    """far[i] <- the origin of ``T[i]`` lies farther than ``limit`` from ``base``'s; returns how
+    many do, or ``-1 - i`` if pose ``i``'s distance overflows (the compiled twin of
+    :func:`_norm3`: ``math.hypot`` overflows only when the distance itself does)."""
+    count = 0
+    for i in range(T.shape[0]):
+        d = math.hypot(
+            math.hypot(T[i, 0, 3] - base[0, 3], T[i, 1, 3] - base[1, 3]), T[i, 2, 3] - base[2, 3]
+        )
+        if not math.isfinite(d):
+            return -1 - i
+        far[i] = d > limit
+        count += far[i]
+    return count
 
 
 @kernel()
@@ -646,8 +661,6 @@ def _lm_batch_serial(
 #: Weights of the pose error (position, rotation) in E.
 _WEIGHTS = np.array([1.0, 1.0, 1.0, ROT_WEIGHT, ROT_WEIGHT, ROT_WEIGHT])
 _WEIGHTS.setflags(write=False)
-#: Below this magnitude a coordinate's square cannot overflow (the sum of three neither).
-_SAFE_SQUARE = 1e150
 
 
 def _count(x, name: str, maximum: int) -> int:
@@ -763,40 +776,38 @@ def ik_numeric(
         Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
     lead = T.shape[:-2]
     n = Tf.shape[0]
-    dp = Tf[:, :3, 3] - arm.base[:3, 3]
-    if np.abs(dp).max(initial=0.0) < _SAFE_SQUARE:  # the squares cannot overflow
-        dist = np.sqrt(np.einsum("ij,ij->i", dp, dp))
-    else:
-        with np.errstate(over="ignore", invalid="ignore"):
-            dist = _norm3(dp)
-        if not np.isfinite(dist).all():
-            i = int(np.argmin(np.isfinite(dist)))
-            raise UnreachableError(
-                f"{name}[{i}]'s position is too large to represent as a distance (its norm "
-                f"overflows); the arm reaches {arm.max_reach:.3g} m from its base"
-            )
+    far = np.empty(n, np.bool_)
+    n_far = _far_targets(Tf, arm.base, arm.max_reach * (1.0 + REACH_TOL), far)
+    if n_far < 0:
+        raise UnreachableError(
+            f"{name}[{-1 - n_far}]'s position is too large to represent as a distance (its norm "
+            f"overflows); the arm reaches {arm.max_reach:.3g} m from its base"
+        )
     has_init = q0 is not None
     if has_init:
         q0 = as_joints(q0, nj, name="q0")
-        if q0.shape[:-1] != lead:
+        if q0.shape[:-1] == lead:
+            q_init = np.ascontiguousarray(q0.reshape(-1, nj))
+        else:
             lead = broadcast_lead(lead, q0.shape[:-1], name, "q0")
             Tf = np.ascontiguousarray(np.broadcast_to(T, lead + (4, 4)).reshape(-1, 4, 4))
-            dist = np.broadcast_to(dist.reshape(T.shape[:-2]), lead).ravel()
+            far = np.broadcast_to(far.reshape(T.shape[:-2]), lead).ravel()
+            n_far = int(far.sum())
             n = Tf.shape[0]
-        q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (nj,)).reshape(-1, nj))
+            q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (nj,)).reshape(-1, nj))
         q_ref = q_init
     else:
         q_init = np.zeros((n, nj))
         q_ref = arm._ik_mid  # one row serves every pose
     a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
-    best_E = np.full(n, np.inf)
+    best_E = np.empty(n)
+    best_E.fill(np.inf)
     q_out = np.empty((n, nj))
     q_cur = np.zeros((n, nj))
     info = np.zeros((n, 4))
     status = np.zeros(n, np.int8)
-    far = dist > arm.max_reach * (1.0 + REACH_TOL)
-    if far.any():  # no joints reach it: not iterated, q0 (clipped) or mid-range reported
+    if n_far:  # no joints reach it: not iterated, q0 (clipped) or mid-range reported
         q_far = np.clip(
             q_init[far] if has_init else (arm.q_min + arm.q_max) / 2, arm.q_min, arm.q_max
         )
