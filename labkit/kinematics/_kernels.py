@@ -327,14 +327,23 @@ def _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, J, 
             J[3, j], J[4, j], J[5, j] = wx, wy, wz
 
 
+#: Rows per block of the parallel Jacobian: each block allocates its scratch once (three small
+#: allocations per pose cost about as much as a 7R Jacobian).
+JACOBIAN_BLOCK = 256
+
+
 @kernel(parallel=True)
 def _jacobian_batch_parallel(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out):
     n = a.shape[0]
-    for i in prange(q.shape[0]):
+    rows = q.shape[0]
+    for b in prange((rows + JACOBIAN_BLOCK - 1) // JACOBIAN_BLOCK):
         T = np.empty((4, 4))
         Z = np.empty((n, 3))
         O = np.empty((n, 3))
-        _jacobian_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out[i], T, Z, O)
+        for i in range(b * JACOBIAN_BLOCK, min(rows, (b + 1) * JACOBIAN_BLOCK)):
+            _jacobian_one(
+                q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, out[i], T, Z, O
+            )
 
 
 @kernel()
