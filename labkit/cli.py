@@ -30,7 +30,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "arm": ("labkit.kinematics.cli", "print the seed arm's DH table (eq. 3) and its limits"),
     "fk": ("labkit.kinematics.cli", "forward kinematics of one joint vector (eqs. 5-7)"),
     "ik": ("labkit.kinematics.cli", "all 8 closed-form IK branches (eqs. 8-26) of the pose of Q"),
-    "urdf": ("labkit.kinematics.cli", "write the seed arm's URDF, generated from its DH table"),
+    "urdf": (
+        "labkit.kinematics.cli",
+        "write an arm's URDF from its DH table (default: the seed arm)",
+    ),
     "paper-check": (
         "labkit.symbolic.cli",
         "check the paper's printed eqs. 1-26 against the sympy derivation",

@@ -39,9 +39,7 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_ik)
 
-    p = sub.add_parser(
-        "urdf", help="write an arm's URDF (the seed arm's by default), generated from its DH table"
-    )
+    p = sub.add_parser("urdf", help="write an arm's URDF from its DH table (default: the seed arm)")
     p.add_argument(
         "--arm",
         metavar="NAME|FILE",
