@@ -27,6 +27,7 @@ __all__ = [
     "JointLimitError",
     "TrajectoryError",
     "TrajectoryTooFastError",
+    "NoPathError",
     "InvalidImageError",
     "CalibrationError",
     "ConfigurationError",
@@ -89,6 +90,10 @@ class TrajectoryTooFastError(TrajectoryError):
 
     def __reduce__(self):  # picklable across worker processes
         return (type(self), (str(self), self.slowdown))
+
+
+class NoPathError(TrajectoryError):
+    """A mobile base's goal that no collision-free path on the costmap reaches."""
 
 
 class InvalidImageError(LabkitError):
