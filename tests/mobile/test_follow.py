@@ -1,0 +1,113 @@
+"""Regulated pure pursuit on analytic paths, integrated with the odometry's exact arcs."""
+
+import numpy as np
+import pytest
+
+from labkit.errors import ConfigurationError, ShapeError
+from labkit.kinematics.rotations import wrap_angle
+from labkit.mobile.costmap import build_costmap
+from labkit.mobile.follow import PursuitParams, RegulatedPurePursuit, carrot_point
+from labkit.mobile.grid import FREE, OCCUPIED, OccupancyMap
+from labkit.mobile.odometry import DEFAULT_BASE, integrate, wheel_speeds_from_twist
+
+DT = 0.02
+#: The picking's stop tolerance (m, rad).
+STOP = (0.02, np.radians(2.0))
+
+
+def drive(f, pose, seconds=60.0):
+    """Run the follower on a perfectly known pose; the twists ``(T, 2)`` and the last pose."""
+    pose = np.asarray(pose, dtype=np.float64)
+    twists = []
+    for _ in range(int(seconds / DT)):
+        v, w = f.command(pose, DT)
+        twists.append((v, w))
+        vl, vr = wheel_speeds_from_twist(v, w, DEFAULT_BASE.track)
+        pose = integrate(pose, vl * DT, vr * DT, DEFAULT_BASE)
+        if f.done:
+            break
+    return pose, np.asarray(twists)
+
+
+def circle(R, sign=1.0, n=2000, arc=np.pi):
+    t = np.linspace(0.0, arc, n)
+    return np.column_stack([R * np.sin(t), sign * (R - R * np.cos(t))])
+
+
+def test_straight_line_stops_within_the_picking_tolerance():
+    path = np.array([[0.0, 0.0], [3.0, 0.0]])
+    pose, tw = drive(RegulatedPurePursuit(path), [0.0, 0.12, 0.05])
+    assert np.hypot(*(pose[:2] - path[-1])) <= STOP[0]
+    assert abs(wrap_angle(pose[2])) <= STOP[1]
+    assert tw[:, 0].max() == pytest.approx(PursuitParams().desired_linear_vel)
+
+
+def test_stop_heading_by_rotating_in_place():
+    path = np.array([[0.0, 0.0], [2.0, 0.0]])
+    f = RegulatedPurePursuit(path, goal_heading=np.pi / 2)
+    pose, tw = drive(f, [0.0, 0.0, 0.0])
+    assert f.done
+    assert np.hypot(*(pose[:2] - path[-1])) <= STOP[0]
+    assert abs(wrap_angle(pose[2] - np.pi / 2)) <= STOP[1]
+    turning = np.abs(tw[:, 1]) > 0.05
+    assert np.all(np.abs(tw[turning, 0]) < 1e-9)  # the final turn is on the spot
+
+
+@pytest.mark.parametrize("R", [1.0, 2.5])
+def test_on_a_circle_the_curvature_is_one_over_r(R):
+    f = RegulatedPurePursuit(circle(R))
+    f.phase = "track"
+    for t in (0.3, 0.8, 1.5):
+        pose = [R * np.sin(t), R - R * np.cos(t), t]
+        f.segment = 0
+        carrot, _ = carrot_point(f.path, pose, 0.6)
+        assert np.hypot(*(carrot - pose[:2])) == pytest.approx(0.6, abs=1e-9)
+        v, w = f.command(pose, DT)
+        assert w / v == pytest.approx(1.0 / R, rel=2e-3)
+
+
+def test_left_turn_positive_right_turn_negative():
+    for sign in (1.0, -1.0):
+        _, tw = drive(RegulatedPurePursuit(circle(2.0, sign)), [0.0, 0.0, 0.0], seconds=3.0)
+        moving = tw[:, 0] > 0.05
+        assert np.all(np.sign(tw[moving, 1]) == sign)
+
+
+def test_follows_a_circle_and_keeps_the_limits():
+    R = 2.0
+    path = circle(R, n=1000, arc=0.5 * np.pi)
+    pose, tw = drive(RegulatedPurePursuit(path), [0.0, 0.0, 0.0])
+    assert np.hypot(*(pose[:2] - path[-1])) <= STOP[0]
+    S = DEFAULT_BASE
+    assert np.abs(tw[:, 0]).max() <= S.v_max + 1e-12
+    assert np.abs(tw[:, 1]).max() <= S.w_max + 1e-12
+    acc = np.abs(np.diff(np.vstack([[0.0, 0.0], tw]), axis=0)) / DT
+    assert acc[:, 0].max() <= S.a_max + 1e-9 and acc[:, 1].max() <= S.alpha_max + 1e-9
+
+
+def test_tight_curves_and_obstacles_slow_it_down():
+    P = PursuitParams()
+    tight = RegulatedPurePursuit(circle(0.5))
+    wide = RegulatedPurePursuit(circle(5.0))
+    for f in (tight, wide):
+        f.phase, f.twist = "track", np.array([P.desired_linear_vel, 0.0])
+    v_tight, _ = tight.command([0.0, 0.0, 0.0], DT)
+    v_wide, _ = wide.command([0.0, 0.0, 0.0], DT)
+    assert v_tight < v_wide
+    s = np.full((40, 200), FREE, np.int8)
+    s[:, 0] = OCCUPIED
+    s[0], s[-1] = OCCUPIED, OCCUPIED
+    cm = build_costmap(OccupancyMap(s, 0.05, (0.0, -1.0)), inflation_radius=0.6)
+    path = np.array([[0.4, 0.0], [9.0, 0.0]])
+    near = RegulatedPurePursuit(path, costmap=cm)
+    far = RegulatedPurePursuit(path + [3.0, 0.0], costmap=cm)
+    for f in (near, far):
+        f.phase, f.twist = "track", np.array([P.desired_linear_vel, 0.0])
+    assert near.command([0.4, 0.0, 0.0], DT)[0] < far.command([3.4, 0.0, 0.0], DT)[0]
+
+
+def test_bad_inputs():
+    with pytest.raises(ShapeError):
+        RegulatedPurePursuit(np.zeros((1, 2)))
+    with pytest.raises(ConfigurationError, match="v_max"):
+        RegulatedPurePursuit([[0, 0], [1, 0]], params=PursuitParams(desired_linear_vel=5.0))
