@@ -11,6 +11,10 @@ control and safety come next), each written by the kit to teach it, none tied to
 :mod:`.localise`       Monte Carlo localisation: distance transform, likelihood field, particle
                        filter with low-variance resampling and recovery
 :mod:`.drive`          the survey drives' waypoint follower
+:mod:`.costmap`        Nav2's inflated costmap from a map and the base's footprint
+:mod:`.plan`           A* on the costmap; the picking stops along a row
+:mod:`.follow`         regulated pure pursuit, stopping at a stop's pose
+:mod:`.safety`         the protective field sized from speed and braking
 =====================  ==========================================================================
 
 The simulated greenhouse they run in is :mod:`labkit.sim.row`. Names load on first use.
@@ -42,6 +46,17 @@ _EXPORTS = {
     "ParticleFilter": "localise",
     "low_variance_resample": "localise",
     "WaypointFollower": "drive",
+    "Costmap": "costmap",
+    "build_costmap": "costmap",
+    "astar": "plan",
+    "Plan": "plan",
+    "WorkingWindow": "plan",
+    "picking_stops": "plan",
+    "RegulatedPurePursuit": "follow",
+    "PursuitParams": "follow",
+    "SafetyParams": "safety",
+    "SafetyMonitor": "safety",
+    "protective_length": "safety",
 }
 __all__ = list(_EXPORTS)
 

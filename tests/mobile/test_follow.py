@@ -15,17 +15,21 @@ DT = 0.02
 STOP = (0.02, np.radians(2.0))
 
 
-def drive(f, pose, seconds=60.0):
-    """Run the follower on a perfectly known pose; the twists ``(T, 2)`` and the last pose."""
+def drive(f, pose, seconds=60.0, trace=False):
+    """Run the follower on a perfectly known pose; the last pose and the twists ``(T, 2)``
+    (and the pose each was commanded from, if ``trace``)."""
     pose = np.asarray(pose, dtype=np.float64)
-    twists = []
+    twists, poses = [], []
     for _ in range(int(seconds / DT)):
+        poses.append(pose)
         v, w = f.command(pose, DT)
         twists.append((v, w))
         vl, vr = wheel_speeds_from_twist(v, w, DEFAULT_BASE.track)
         pose = integrate(pose, vl * DT, vr * DT, DEFAULT_BASE)
         if f.done:
             break
+    if trace:
+        return pose, np.asarray(twists), np.asarray(poses)
     return pose, np.asarray(twists)
 
 
@@ -36,7 +40,13 @@ def circle(R, sign=1.0, n=2000, arc=np.pi):
 
 def test_straight_line_stops_within_the_picking_tolerance():
     path = np.array([[0.0, 0.0], [3.0, 0.0]])
-    pose, tw = drive(RegulatedPurePursuit(path), [0.0, 0.12, 0.05])
+    pose, tw, poses = drive(RegulatedPurePursuit(path), [0.0, 0.12, 0.05], trace=True)
+    P = PursuitParams()
+    s = np.hypot(*(path[-1] - poses[:, :2]).T)
+    near = (s < P.approach_dist) & (tw[:, 0] > 0)  # the approach: slowed as s / approach_dist
+    assert near.sum() > 10
+    assert np.all(tw[near, 0] <= np.maximum(P.desired_linear_vel * s[near] / P.approach_dist,
+                                            P.min_approach_speed) + 1e-9)  # fmt: skip
     assert np.hypot(*(pose[:2] - path[-1])) <= STOP[0]
     assert abs(wrap_angle(pose[2])) <= STOP[1]
     assert tw[:, 0].max() == pytest.approx(PursuitParams().desired_linear_vel)

@@ -8,6 +8,7 @@ from scipy.sparse.csgraph import dijkstra
 from labkit.errors import NoPathError
 from labkit.mobile.costmap import INSCRIBED, build_costmap
 from labkit.mobile.grid import FREE, OCCUPIED, OccupancyMap
+from labkit.mobile.odometry import DiffDriveSpec
 from labkit.mobile.plan import (
     COST_WEIGHT,
     WorkingWindow,
@@ -90,13 +91,13 @@ def test_stops_cover_every_reachable_pepper():
     rng = np.random.default_rng(7)
     win = WorkingWindow()
     path = np.array([[0.0, 0.0], [6.0, 0.0]])
-    n = 60
+    n = 200
     peppers = np.column_stack(
-        [rng.uniform(-0.3, 6.3, n), rng.uniform(0.40, 0.70, n), rng.uniform(0.75, 1.03, n)]
+        [rng.uniform(-0.3, 6.3, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.78, 1.0, n)]
     )
     route = picking_stops(path, peppers, win)
     reach = route.stop_of >= 0
-    assert reach.sum() > 5 and (~reach).sum() > 0
+    assert reach.sum() > 50 and (~reach).sum() > 0
     np.testing.assert_array_equal(route.unreachable, np.flatnonzero(~reach))
     assert np.all(np.diff(route.s) > 0)
     # each reachable pepper is in its stop's window, even with the stop 2 cm and 2 degrees off
@@ -135,3 +136,13 @@ def test_greedy_stop_count_is_minimal():
             best = k
             break
     assert len(route.stops) == best
+
+
+def test_no_diagonal_step_between_two_blocked_cells():
+    s = np.full((3, 3), FREE, np.int8)
+    s[0, 1] = s[1, 0] = OCCUPIED
+    s[0, 2] = s[2, 0] = OCCUPIED  # the only way from (0, 0) to (1, 1) is a cut corner
+    tiny = DiffDriveSpec(length=0.01, width=0.01)
+    cm = build_costmap(OccupancyMap(s, 0.1, (0.0, 0.0)), tiny, inflation_radius=0.01)
+    with pytest.raises(NoPathError):
+        astar(cm, (0.05, 0.05), (0.15, 0.15))
