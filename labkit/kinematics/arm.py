@@ -34,10 +34,9 @@ from labkit._validate import (
     as_joints,
     as_poses,
     as_scalar,
-    as_seed,
     broadcast_lead,
 )
-from labkit.errors import ConfigurationError, JointLimitError, ShapeError, UnreachableError
+from labkit.errors import ConfigurationError, ShapeError, UnreachableError
 from labkit.kinematics import closed_form
 from labkit.kinematics.dh import DHTable, inverse_transform, link_transform_modified
 from labkit.kinematics.serial import SerialArm
@@ -460,20 +459,8 @@ class Arm(SerialArm):
         ...
         labkit.errors.ConfigurationError: n must be a whole number from 0 to 10000000, got -1
         """
-        n = as_count(n, "n")
-        rng = (
-            seed if isinstance(seed, np.random.Generator) else np.random.default_rng(as_seed(seed))
-        )
-        margin = as_scalar(margin, "margin", minimum=0.0)
-        half = (self.q_max - self.q_min) / 2.0
-        if np.any(margin > half):
-            j = int(np.argmax(margin > half))
-            raise JointLimitError(
-                f"margin {float(margin):.4g} rad is more than half of joint {j + 1}'s range "
-                f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}] rad; "
-                f"use a margin of at most {float(np.min(half)):.4g} rad"
-            )
-        return rng.uniform(self.q_min + margin, self.q_max - margin, size=(n, 6))
+        # the seed arm's signature (n required, seed positional); the sampling is SerialArm's
+        return super().random_joints(as_count(n, "n"), seed=seed, margin=margin)
 
 
 def _as_pose_fast(T, name: str = "T_06") -> np.ndarray:

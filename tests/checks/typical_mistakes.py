@@ -1211,18 +1211,6 @@ def irb120_one_twist_flipped():
     return _from_dh(_irb120(mm=1e-3, alpha_sign=-1.0, alpha_row=2))
 
 
-def _std_link(a, alpha, d, theta):
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0, sa, ca, d],
-            [0, 0, 0, 1.0],
-        ]
-    )
-
-
 @typical("check_fk_standard", "standard for modified DH", "modified")
 def fk_standard_with_craigs_link(rows, q):
     T = np.eye(4)
@@ -1244,7 +1232,7 @@ def fk_standard_with_craigs_link(rows, q):
 def fk_standard_ignores_offsets(rows, q):
     T = np.eye(4)
     for r, qi in zip(rows, q):
-        T = T @ _std_link(r["a"], r["alpha"], r["d"], qi)
+        T = T @ link_std(r["a"], r["alpha"], r["d"], qi)
     return T
 
 
@@ -1252,7 +1240,7 @@ def fk_standard_ignores_offsets(rows, q):
 def fk_standard_multiplied_backwards(rows, q):
     T = np.eye(4)
     for r, qi in zip(rows, q):
-        T = _std_link(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0)) @ T
+        T = link_std(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0)) @ T
     return T
 
 
@@ -1260,7 +1248,7 @@ def fk_standard_multiplied_backwards(rows, q):
 def fk_standard_without_return(rows, q):
     T = np.eye(4)
     for r, qi in zip(rows, q):
-        T = T @ _std_link(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0))
+        T = T @ link_std(r["a"], r["alpha"], r["d"], qi + r.get("offset", 0.0))
 
 
 @typical("check_fk_standard", "in place", "in place")
@@ -1268,5 +1256,5 @@ def fk_standard_folds_offsets_into_q(rows, q):
     T = np.eye(4)
     for i, r in enumerate(rows):
         q[i] += r.get("offset", 0.0)
-        T = T @ _std_link(r["a"], r["alpha"], r["d"], q[i])
+        T = T @ link_std(r["a"], r["alpha"], r["d"], q[i])
     return T
