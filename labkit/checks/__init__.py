@@ -28,6 +28,8 @@ notebook               checks
 07 stereo              check_depth_from_pixels, check_depth_error
 08 visual servoing     check_interaction_matrix, check_ibvs_velocity, check_adaptive_gain
 09 the picking rig     check_grasp_pose, check_quickest_branch
+09b the mobile base    check_motion_model, check_log_odds_update, check_resample
+09c harvesting a row   check_curvature, check_stopping_distance
 10 the experiment      check_wilson, check_table2
 =====================  =========================================================
 
@@ -63,10 +65,12 @@ from labkit.checks.camera import check_project, check_table_point
 from labkit.checks.dh import check_fk_seed_arm, check_link_transform
 from labkit.checks.experiment import check_table2, check_wilson
 from labkit.checks.ik import check_theta1, check_theta3, check_wrist_flip
+from labkit.checks.mobile_base import check_log_odds_update, check_motion_model, check_resample
 from labkit.checks.moments import check_centroid, check_orientation
 from labkit.checks.numeric import check_central_difference, check_dls_step
 from labkit.checks.own_arm import check_fk_standard, check_irb120_arm
 from labkit.checks.rig import check_grasp_pose, check_quickest_branch
+from labkit.checks.row_harvest import check_curvature, check_stopping_distance
 from labkit.checks.servo import check_adaptive_gain, check_ibvs_velocity, check_interaction_matrix
 from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
 from labkit.checks.tour import check_compose, check_tool_point_at_zero
@@ -106,6 +110,11 @@ __all__ = [
     "check_adaptive_gain",
     "check_grasp_pose",
     "check_quickest_branch",
+    "check_motion_model",
+    "check_log_odds_update",
+    "check_resample",
+    "check_curvature",
+    "check_stopping_distance",
     "check_wilson",
     "check_table2",
     "check_compose",

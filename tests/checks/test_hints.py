@@ -13,6 +13,7 @@ import pytest
 from labkit import checks
 from labkit.kinematics import SEED_ARM, link_transform_modified, link_transform_standard
 from labkit.vision import moments
+from tests.checks import typical_mistakes as tm
 
 
 # -- 01 ------------------------------------------------------------------------------------------
@@ -627,6 +628,19 @@ WRONG = [
         branch_sum_of_times,
         "the move takes the largest |dq_j| / v_j, not their sum",
     ),
+    ("check_motion_model", tm.move_noise_in_world_frame, "the noise is added in the world frame"),
+    ("check_motion_model", tm.move_unrotated, "the increment is in the robot frame"),
+    ("check_motion_model", tm.move_with_new_heading, "the heading *before* the move"),
+    ("check_log_odds_update", tm.log_odds_adds_probabilities, "you added probabilities"),
+    ("check_log_odds_update", tm.log_odds_no_prior, "the prior is forgotten"),
+    ("check_resample", tm.resample_keeps_weights, "the weights are kept after resampling"),
+    ("check_resample", tm.resample_unnormalised, "normalise the weights before the cumulative"),
+    ("check_resample", tm.resample_without_offset, "the pointers start at the random offset r"),
+    ("check_curvature", tm.curvature_wrong_sign, "the curvature has the wrong sign"),
+    ("check_curvature", tm.curvature_in_map_frame, "the carrot is in the map frame"),
+    ("check_curvature", tm.curvature_not_rotated, "moved to the base but not turned"),
+    ("check_stopping_distance", tm.field_no_reaction, "the reaction time is forgotten"),
+    ("check_stopping_distance", tm.field_no_two, "is v^2 / (2 a), not v^2 / a"),
 ]
 
 

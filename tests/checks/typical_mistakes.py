@@ -1258,3 +1258,202 @@ def fk_standard_folds_offsets_into_q(rows, q):
         q[i] += r.get("offset", 0.0)
         T = T @ link_std(r["a"], r["alpha"], r["d"], q[i])
     return T
+
+
+# -- 09b motion model, log odds, resampling -----------------------------------------------------
+@typical("check_motion_model", "wrong frames", "world frame")
+def move_noise_in_world_frame(particles, delta, eps):
+    p = np.array(particles, dtype=float)
+    c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+    x = p[:, 0] + c * delta[0] - s * delta[1] + eps[:, 0]
+    y = p[:, 1] + s * delta[0] + c * delta[1] + eps[:, 1]
+    th = p[:, 2] + delta[2] + eps[:, 2]
+    return np.column_stack([x, y, (th + np.pi) % (2 * np.pi) - np.pi])
+
+
+@typical("check_motion_model", "wrong frames", "robot frame")
+def move_unrotated(particles, delta, eps):
+    out = particles + delta + eps
+    out[:, 2] = np.arctan2(np.sin(out[:, 2]), np.cos(out[:, 2]))
+    return out
+
+
+@typical("check_motion_model", "wrong heading", "before")
+def move_with_new_heading(particles, delta, eps):
+    d = delta + eps
+    th = particles[:, 2] + d[:, 2]
+    x = particles[:, 0] + np.cos(th) * d[:, 0] - np.sin(th) * d[:, 1]
+    y = particles[:, 1] + np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1]
+    return np.column_stack([x, y, np.arctan2(np.sin(th), np.cos(th))])
+
+
+@typical("check_motion_model", "sign slip", "wrong way")
+def move_rotated_backwards(particles, delta, eps):
+    d = delta + eps
+    th = particles[:, 2]
+    x = particles[:, 0] + np.cos(th) * d[:, 0] + np.sin(th) * d[:, 1]
+    y = particles[:, 1] - np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1]
+    return np.column_stack([x, y, th + d[:, 2]])
+
+
+@typical("check_motion_model", "in place", "in place")
+def move_in_place(particles, delta, eps):
+    d = delta + eps
+    th = particles[:, 2].copy()
+    particles[:, 0] += np.cos(th) * d[:, 0] - np.sin(th) * d[:, 1]
+    particles[:, 1] += np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1]
+    particles[:, 2] = th + d[:, 2]
+    return particles
+
+
+@typical("check_log_odds_update", "probabilities for log odds", "added probabilities")
+def log_odds_adds_probabilities(l, p_z, p0):
+    return l + p_z - p0
+
+
+@typical("check_log_odds_update", "forgotten prior", "prior is forgotten")
+def log_odds_no_prior(l, p_z, p0):
+    return l + np.log(p_z / (1 - p_z))
+
+
+@typical("check_log_odds_update", "sign slip", "wrong sign")
+def log_odds_prior_added(l, p_z, p0):
+    return l + np.log(p_z / (1 - p_z)) + np.log(p0 / (1 - p0))
+
+
+@typical("check_log_odds_update", "wrong formula", "not the log odds")
+def log_odds_log_p(l, p_z, p0):
+    return l + np.log(p_z) - np.log(p0)
+
+
+@typical("check_log_odds_update", "in place", "in place")
+def log_odds_in_place(l, p_z, p0):
+    l += np.log(p_z / (1 - p_z)) - np.log(p0 / (1 - p0))
+    return l
+
+
+def _lvr_indices(weights, r, normalise=True, offset=True):
+    w = np.asarray(weights, dtype=float)
+    n = len(w)
+    if normalise:
+        w = w / w.sum()
+    out, c, i = [], w[0], 0
+    for m in range(n):
+        u = (r if offset else 0.0) + m / n
+        while u > c and i < n - 1:
+            i += 1
+            c += w[i]
+        out.append(i)
+    return np.array(out)
+
+
+@typical("check_resample", "kept weights", "weights are kept")
+def resample_keeps_weights(particles, weights, r):
+    i = _lvr_indices(weights, r)
+    return particles[i], weights[i] / weights[i].sum()
+
+
+@typical("check_resample", "kept weights", "weights are kept")
+def resample_returns_old_weights(particles, weights, r):
+    i = _lvr_indices(weights, r)
+    return particles[i], weights
+
+
+@typical("check_resample", "wrong cumulative sum", "normalise the weights")
+def resample_unnormalised(particles, weights, r):
+    i = _lvr_indices(weights, r, normalise=False)
+    return particles[i], np.full(len(weights), 1 / len(weights))
+
+
+@typical("check_resample", "missing offset", "random offset")
+def resample_without_offset(particles, weights, r):
+    i = _lvr_indices(weights, r, offset=False)
+    return particles[i], np.full(len(weights), 1 / len(weights))
+
+
+@typical("check_resample", "weights of one", "1/n")
+def resample_weights_one(particles, weights, r):
+    i = _lvr_indices(weights, r)
+    return particles[i], np.ones(len(weights))
+
+
+@typical("check_resample", "in place", "in place")
+def resample_normalises_in_place(particles, weights, r):
+    weights /= weights.sum()
+    i = _lvr_indices(weights, r)
+    return particles[i], np.full(len(weights), 1 / len(weights))
+
+
+# -- 09c curvature, stopping distance -----------------------------------------------------------
+def _carrot_in_base(pose, carrot):
+    dx, dy = carrot[0] - pose[0], carrot[1] - pose[1]
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+@typical("check_curvature", "sign slip", "wrong sign")
+def curvature_wrong_sign(pose, carrot):
+    x, y = _carrot_in_base(pose, carrot)
+    return -2 * y / (x**2 + y**2)
+
+
+@typical("check_curvature", "wrong frames", "map frame")
+def curvature_in_map_frame(pose, carrot):
+    return 2 * carrot[1] / (carrot[0] ** 2 + carrot[1] ** 2)
+
+
+@typical("check_curvature", "wrong frames", "not turned")
+def curvature_not_rotated(pose, carrot):
+    dx, dy = carrot[0] - pose[0], carrot[1] - pose[1]
+    return 2 * dy / (dx**2 + dy**2)
+
+
+@typical("check_curvature", "transposed rotation", "wrong way")
+def curvature_rotated_wrong_way(pose, carrot):
+    dx, dy = carrot[0] - pose[0], carrot[1] - pose[1]
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    y = s * dx + c * dy
+    x = c * dx - s * dy
+    return 2 * y / (x**2 + y**2)
+
+
+@typical("check_curvature", "wrong formula", "not by L")
+def curvature_over_L(pose, carrot):
+    x, y = _carrot_in_base(pose, carrot)
+    return 2 * y / math.hypot(x, y)
+
+
+@typical("check_curvature", "forgot return", "forget `return`")
+def curvature_no_return(pose, carrot):
+    x, y = _carrot_in_base(pose, carrot)
+    kappa = 2 * y / (x**2 + y**2)  # noqa: F841
+
+
+@typical("check_stopping_distance", "forgotten reaction time", "reaction time")
+def field_no_reaction(v, reaction_time, brake_decel, margin):
+    return v**2 / (2 * brake_decel) + margin
+
+
+@typical("check_stopping_distance", "missing factor 2", "not v^2 / a")
+def field_no_two(v, reaction_time, brake_decel, margin):
+    return abs(v) * reaction_time + v**2 / brake_decel + margin
+
+
+@typical("check_stopping_distance", "missing square", "square of the speed")
+def field_no_square(v, reaction_time, brake_decel, margin):
+    return abs(v) * reaction_time + abs(v) / (2 * brake_decel) + margin
+
+
+@typical("check_stopping_distance", "missing margin", "margin")
+def field_no_margin(v, reaction_time, brake_decel, margin):
+    return abs(v) * reaction_time + v**2 / (2 * brake_decel)
+
+
+@typical("check_stopping_distance", "sign slip", "|v|")
+def field_signed_speed(v, reaction_time, brake_decel, margin):
+    return v * reaction_time + v**2 / (2 * brake_decel) + margin
+
+
+@typical("check_stopping_distance", "operator precedence", "precedence")
+def field_precedence(v, reaction_time, brake_decel, margin):
+    return abs(v) * reaction_time + v**2 / 2 * brake_decel + margin
