@@ -342,7 +342,6 @@ def _right_particles(got, particles, weights, r) -> bool:
 def check_resample(resample_student, raise_on_fail: bool | None = None):
     """Check ``resample_student(particles, weights, r) -> (particles, weights)`` on unnormalised
     weights with some zeros."""
-    n_of = lambda w: len(w)  # noqa: E731
     mistakes = [
         Mistake(
             "the weights are kept after resampling: the copies *are* the evidence (a likely "
@@ -357,7 +356,7 @@ def check_resample(resample_student, raise_on_fail: bool | None = None):
             test=lambda got, exp, p, w, r: (
                 _right_particles(got, p, w, r)
                 and np.allclose(np.asarray(got)[:, 3], np.asarray(got)[0, 3])
-                and not np.isclose(np.asarray(got)[0, 3], 1.0 / n_of(w))
+                and not np.isclose(np.asarray(got)[0, 3], 1.0 / len(w))
             ),
         ),
         Mistake(
