@@ -21,7 +21,12 @@ Argument types (``type=`` callables for :meth:`argparse.ArgumentParser.add_argum
 ``output_dir``              a directory path that can be written (checked before any work)
 ``input_file(...)``         an existing, readable, non-empty file
 ``input_dir(...)``          an existing directory
+``scheduler_address``       a Dask scheduler's address (``tcp://10.0.0.5:8786``, ``host:8786``)
+``cluster``                 a Dask cluster this command starts: ``local:N`` (N workers here)
 ==========================  =====================================================================
+
+:func:`add_where_arguments` adds the three options that say where work runs (``--workers``,
+``--scheduler``, ``--cluster``; at most one of them) to any command that runs many tasks.
 
 Examples
 --------
@@ -74,6 +79,13 @@ __all__ = [
     "input_dir",
     "require_output_dir",
     "require_output_file",
+    "scheduler_address",
+    "scheduler_address_problem",
+    "cluster",
+    "cluster_problem",
+    "add_where_arguments",
+    "SCHEDULER_SCHEMES",
+    "DEFAULT_SCHEDULER_PORT",
 ]
 
 #: Most worker processes a command may start: four per core (64 if the core count is unknown).
@@ -481,3 +493,134 @@ def require_output_file(path, option: str) -> None:
     why = output_file_problem(str(path))
     if why:
         raise ConfigurationError(f"argument {option}: {why}")
+
+
+# -- where work runs ------------------------------------------------------------------------------
+#: Transports a Dask scheduler address may name (``distributed.comm``'s registry).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+#: The port ``dask scheduler`` listens on unless told otherwise.
+DEFAULT_SCHEDULER_PORT = 8786
+_ADDRESS = re.compile(
+    r"^(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^:/\s\[\]]+)(?::(?P<port>[^/\s]*))?/?$"
+)
+
+
+def scheduler_address_problem(text) -> str | None:
+    """Why ``text`` is not a Dask scheduler address, or None.
+
+    >>> scheduler_address_problem("tcp://10.0.0.5:8786") is None
+    True
+    >>> scheduler_address_problem("tcp://10.0.0.5:87860")
+    'port 87860 of tcp://10.0.0.5:87860 is not in 1..65535'
+    """
+    if not isinstance(text, str) or not text.strip():
+        return f"expected a Dask scheduler address such as tcp://10.0.0.5:{DEFAULT_SCHEDULER_PORT}"
+    m = _ADDRESS.match(text.strip())
+    if m is None:
+        return (
+            f"{text!r} is not a Dask scheduler address; give one such as "
+            f"tcp://10.0.0.5:{DEFAULT_SCHEDULER_PORT} (what `dask scheduler` prints)"
+        )
+    scheme = (m["scheme"] or "tcp").lower()
+    if scheme not in SCHEDULER_SCHEMES:
+        return f"{text!r}: {scheme}:// is not a Dask transport; use one of " + ", ".join(
+            f"{s}://" for s in SCHEDULER_SCHEMES
+        )
+    port = m["port"]
+    if scheme != "inproc" and port is not None:
+        if not port.isdigit() or not 1 <= int(port) <= 65535:
+            return f"port {port} of {text} is not in 1..65535"
+    return None
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler's address, normalised: ``tcp://`` when no transport is named, the
+    default port (:data:`DEFAULT_SCHEDULER_PORT`) when none is given.
+
+    >>> scheduler_address("10.0.0.5")
+    'tcp://10.0.0.5:8786'
+    >>> scheduler_address("http://10.0.0.5:8787")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: 'http://10.0.0.5:8787': http:// is not a Dask transport; use ...
+    """
+    why = scheduler_address_problem(text)
+    if why:
+        raise argparse.ArgumentTypeError(why)
+    m = _ADDRESS.match(text.strip())
+    scheme = (m["scheme"] or "tcp").lower()
+    if scheme == "inproc":
+        return text.strip()
+    port = m["port"] or str(DEFAULT_SCHEDULER_PORT)
+    return f"{scheme}://{m['host']}:{port}"
+
+
+def cluster_problem(text) -> str | None:
+    """Why ``text`` is not a cluster this command can start (``local:N``), or None.
+
+    >>> cluster_problem("local:0")
+    "expected local:N with N workers in 1..., got 'local:0'"
+    """
+    example = "local:2 (a Dask LocalCluster of 2 worker processes on this machine)"
+    if not isinstance(text, str):
+        return f"expected a cluster such as {example}"
+    kind, sep, n = text.strip().partition(":")
+    if kind != "local" or not sep:
+        return (
+            f"{text!r} is not a cluster labkit can start; give {example}, or --scheduler ADDRESS "
+            "for a running one (a SLURM cluster: see the README, dask-jobqueue)"
+        )
+    if not _INTEGER.match(n) or not 1 <= int(n) <= MAX_WORKERS:
+        return f"expected local:N with N workers in 1..{MAX_WORKERS}, got {text!r}"
+    return None
+
+
+def cluster(text: str) -> int:
+    """``local:N``: the number of workers of a Dask ``LocalCluster`` the command starts.
+
+    >>> cluster("local:2")
+    2
+    >>> cluster("slurm:4")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: 'slurm:4' is not a cluster labkit can start; give local:2 ...
+    """
+    why = cluster_problem(text)
+    if why:
+        raise argparse.ArgumentTypeError(why)
+    return int(text.strip().partition(":")[2])
+
+
+def add_where_arguments(
+    parser,
+    *,
+    workers_help: str,
+    max_workers: int = MAX_WORKERS,
+    bound_name: str = "labkit._cli.MAX_WORKERS",
+) -> None:
+    """Add ``--workers N`` (at most ``max_workers``, a constant named ``bound_name``),
+    ``--scheduler ADDRESS`` and ``--cluster local:N`` -- at most one of them -- to ``parser``
+    (a parser or an argument group); :func:`labkit.executor.where_from_args` reads them back.
+    """
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument(
+        "--workers",
+        type=count(1, max_workers, what="workers", bound_name=bound_name),
+        default=None,
+        metavar="N",
+        help=workers_help,
+    )
+    g.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        metavar="ADDRESS",
+        help="run on a running Dask scheduler's workers (e.g. tcp://10.0.0.5:8786)",
+    )
+    g.add_argument(
+        "--cluster",
+        type=cluster,
+        default=None,
+        metavar="local:N",
+        help="start a Dask LocalCluster of N worker processes here for this run",
+    )

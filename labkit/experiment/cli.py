@@ -12,7 +12,7 @@ import sys
 
 from labkit._cli import (
     MAX_TRIALS,
-    MAX_WORKERS,
+    add_where_arguments,
     count,
     finite_float,
     integer,
@@ -30,7 +30,6 @@ EXIT_TRIALS_RAISED = 1
 MAX_CALIBRATION_POSES = 1000
 
 _trials = count(1, MAX_TRIALS, what="trials", cost=trial_cost, bound_name="labkit._cli.MAX_TRIALS")
-_workers = count(1, MAX_WORKERS, what="workers", bound_name="labkit._cli.MAX_WORKERS")
 
 
 def _flag(spec) -> str:
@@ -63,9 +62,7 @@ def register(sub) -> None:
     p.add_argument("--scenario", choices=["bench"], default="bench")
     p.add_argument("--trials", type=_trials, default=200, help="trials of Table 2's run")
     p.add_argument("--seed", type=seed, default=0, help="experiment seed (scenes, faults)")
-    p.add_argument(
-        "--workers", type=_workers, default=None, help="worker processes (default: one per core)"
-    )
+    add_where_arguments(p, workers_help="worker processes of this machine (default: one per core)")
     p.add_argument(
         "--out", type=output_dir, default="runs/experiment", help="results directory (resumable)"
     )
@@ -110,13 +107,14 @@ def register(sub) -> None:
     p.add_argument("--trials", type=_trials, default=40, help="trials per point")
     p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--loop", choices=["open", "closed", "both"], default="both")
-    p.add_argument("--workers", type=_workers, default=None)
+    add_where_arguments(p, workers_help="worker processes of this machine (default: one per core)")
     p.add_argument("--out", type=output_dir, default=None, help="default runs/sweep_<fault>")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_cmd_sweep)
 
 
 def _cmd_experiment(args) -> int:
+    from labkit.executor import where_from_args
     from labkit.experiment.config import ExperimentConfig
     from labkit.experiment.report import _f, errors_line
     from labkit.experiment.runner import run_experiment
@@ -131,7 +129,9 @@ def _cmd_experiment(args) -> int:
         faults=_faults(args),
     )
     try:
-        s = run_experiment(cfg, args.out, workers=args.workers, progress=not args.no_progress)
+        s = run_experiment(
+            cfg, args.out, progress=not args.no_progress, where=where_from_args(args)
+        )
     except KeyboardInterrupt:
         print(
             f"\ninterrupted: finished trials are kept in {args.out}; run the same command again "
@@ -175,6 +175,7 @@ def _cmd_experiment(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    from labkit.executor import where_from_args
     from labkit.experiment.sweep import run_sweep
 
     loops = ("open", "closed") if args.loop == "both" else (args.loop,)
@@ -188,8 +189,8 @@ def _cmd_sweep(args) -> int:
             trials=args.trials,
             seed=args.seed,
             loops=loops,
-            workers=args.workers,
             progress=not args.no_progress,
+            where=where_from_args(args),
         )
     except KeyboardInterrupt:
         print(

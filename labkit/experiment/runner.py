@@ -22,20 +22,17 @@ result, and a transient one -- a worker out of memory -- does not stay in the re
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
-import pickle
-import signal
+import contextlib
+import threading
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from functools import partial
-from multiprocessing import util as mp_util
 from pathlib import Path
 
 import numpy as np
 
 from labkit.errors import ConfigurationError
+from labkit.executor import Executor, Where, WorkerDied
 from labkit.experiment.config import ExperimentConfig, _count, trial_seed, with_faults
 from labkit.experiment.report import write_report
 from labkit.experiment.stats import PAPER, summarise
@@ -75,38 +72,33 @@ def bench_rig(*, setup=None, calibration_poses, template_views, setup_seed, faul
     )
 
 
-# -- the worker side -------------------------------------------------------------------------------
-_FACTORY = [bench_rig]
+# -- the worker side ------------------------------------------------------------------------------
+#: (shared token, group, thread) -> rig, in each worker process: one world per thread (a Dask
+#: worker may run several threads), built on the worker's first trial of that group.
 _RIGS: dict = {}
-_GROUPS: dict = {}
 
 
-def _init_worker(factory) -> None:
-    """Initialise a pool worker: its rig factory, and its rigs closed when it exits."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    _FACTORY[0] = factory
-    # run when the worker leaves normally (the pool is shut down, not terminated): each rig
-    # removes its temporary directory and disconnects from PyBullet
-    mp_util.Finalize(None, _close_rigs, exitpriority=10)
-
-
-def _groups(path: str) -> dict:
-    if path not in _GROUPS:
-        with open(path, "rb") as fh:
-            _GROUPS[path] = pickle.load(fh)
-    return _GROUPS[path]
-
-
-def _rig(path: str, group: str):
-    key = (path, group)
+def _rig(shared: dict, token: str, group: str):
+    thread = threading.get_ident()
+    key = (token, group, thread)
     if key not in _RIGS:
-        g = _groups(path)[group]
-        _RIGS[key] = _FACTORY[0](setup=g["setup"], closed_loop=g["closed_loop"], **g["inputs"])
+        # this thread's rigs of earlier runs (the points of a sweep before this one) are done
+        for old in [k for k in _RIGS if k[2] == thread and k[0] != token]:
+            _RIGS.pop(old).close()
+        g = shared[group]
+        _RIGS[key] = g["factory"](setup=g["setup"], closed_loop=g["closed_loop"], **g["inputs"])
     return _RIGS[key]
 
 
-def _error_record(i: int, seed: int, exc: BaseException, wall_s: float) -> dict:
-    """The record of a trial whose code raised: ``failure == "error"`` with the traceback."""
+def _release_rigs(token: str) -> None:
+    """Close this worker's rigs of one run (each removes its temporary directory and
+    disconnects from PyBullet): the run let go of its set-ups, or the worker is exiting."""
+    for key in [k for k in _RIGS if k[0] == token]:
+        _RIGS.pop(key).close()
+
+
+def _error_record(i: int, seed: int, detail: str, tb: str, wall_s: float) -> dict:
+    """The record of a trial whose code raised or whose worker died: ``failure == "error"``."""
     return dict(
         trial=i,
         seed=seed,
@@ -114,22 +106,29 @@ def _error_record(i: int, seed: int, exc: BaseException, wall_s: float) -> dict:
         failure=ERROR,
         move_to_target_s=None,
         target_to_station_s=None,
-        detail=f"{type(exc).__name__}: {exc}"[:500],
+        detail=detail[:500],
         n_detections=0,
         target_kind=None,
         position_error_mm=None,
         sim_time_s=0.0,
         wall_time_s=wall_s,
-        traceback="".join(traceback.format_exception(exc)),
+        traceback=tb,
     )
 
 
-def _run_task(task):
+def _died_record(i: int, seed: int, died: WorkerDied) -> dict:
+    """The record of a trial that killed its workers (a crash no Python code could catch):
+    ``error``, with the reason where a traceback would be."""
+    detail = f"{type(died).__name__}: {died.reason}"
+    return _error_record(i, seed, detail, f"(no Python traceback) {detail}\n", 0.0)
+
+
+def _run_task(shared: dict, task):
     """Run one trial; whatever its code raises becomes an error record, not a lost worker."""
-    path, group, i, seed = task
+    token, group, i, seed = task
     t0 = time.perf_counter()
     try:
-        rec = _rig(path, group).run_trial(seed, trial=i).to_json()
+        rec = _rig(shared, token, group).run_trial(seed, trial=i).to_json()
         rec.pop("states", None)
         why = check_record(rec)
         if why is None and (rec["trial"], rec["seed"]) != (i, seed):
@@ -137,22 +136,20 @@ def _run_task(task):
         if why is not None:
             raise RuntimeError(f"run_trial returned a record that is not valid: {why}")
     except Exception as exc:  # a kit bug: recorded, and the other trials go on
-        rec = _error_record(i, seed, exc, time.perf_counter() - t0)
+        detail = f"{type(exc).__name__}: {exc}"
+        tb = "".join(traceback.format_exception(exc))
+        rec = _error_record(i, seed, detail, tb, time.perf_counter() - t0)
     return group, rec
 
 
-def _compute_setup(inputs: dict):
-    rig = _FACTORY[0](setup=None, closed_loop=False, **inputs)
+def _compute_setup(job):
+    """A rig's set-up (calibration, templates), in a worker: computed once per group."""
+    factory, inputs = job
+    rig = factory(setup=None, closed_loop=False, **inputs)
     try:
         return rig.setup_result
     finally:
         rig.close()
-
-
-def _close_rigs() -> None:
-    while _RIGS:
-        _RIGS.popitem()[1].close()
-    _GROUPS.clear()
 
 
 def _setup_json(s) -> dict:
@@ -168,12 +165,6 @@ def _setup_json(s) -> dict:
     )
 
 
-def _completed(pool: ProcessPoolExecutor, work: list):
-    futures = [pool.submit(_run_task, w) for w in work]
-    for f in as_completed(futures):
-        yield f.result()
-
-
 # -- the driver ------------------------------------------------------------------------------------
 def run_experiment(
     config: ExperimentConfig,
@@ -181,6 +172,7 @@ def run_experiment(
     workers: int | None = None,
     progress: bool = True,
     rig_factory=None,
+    where: Where | None = None,
 ) -> dict:
     """Run (or resume) the experiment into directory ``out``; returns the summary (also written).
 
@@ -191,28 +183,60 @@ def run_experiment(
         Results directory; created if needed. One that holds records must hold them for the
         same configuration, and only one run may use it at a time.
     workers : int, optional
-        Worker processes (default: the number of cores). ``1`` runs in this process.
+        Worker processes of the kit's own pool (default: the number of cores). ``1`` runs in
+        this process. The same as ``where=Where(workers=...)``.
     progress : bool
-        Show a progress bar (tqdm) on stderr.
+        Show a progress bar (tqdm) on stderr (and the Dask dashboard's address, when up).
     rig_factory : callable, optional
         Makes the rigs (default :func:`bench_rig`); see there.
+    where : labkit.executor.Where or labkit.executor.Executor, optional
+        Where the trials run: the kit's pool, a Dask ``LocalCluster`` or a running scheduler's
+        workers (an open :class:`~labkit.executor.Executor` is used and left open, so that
+        several experiments share its workers). The records and the summary are the same
+        wherever they ran.
 
     Returns
     -------
     dict
         The summary (``summary.json``): Table 2's counts over the trials that ran to a result,
-        ``errors`` (trials whose code raised), Table 1's rows, the failures.
+        ``errors`` (trials whose code raised or that killed their workers), Table 1's rows, the
+        failures.
     """
-    return _run(config, out, workers, progress, rig_factory)[0]
+    return _run(config, out, workers, progress, rig_factory, where)[0]
 
 
-def _run(config, out, workers=None, progress=True, rig_factory=None) -> tuple[dict, dict]:
+def _where(workers, where) -> Where | Executor:
+    if where is None:
+        return Where(workers=None if workers is None else _count("workers", workers, 1))
+    if not isinstance(where, (Where, Executor)):
+        raise ConfigurationError(
+            f"where must be a labkit.executor.Where or Executor, got {type(where).__name__}"
+        )
+    if workers is not None:
+        raise ConfigurationError("give workers or where, not both (Where(workers=N) is both)")
+    return where
+
+
+@contextlib.contextmanager
+def _executor(where: Where | Executor, tasks: int):
+    """An executor for ``tasks`` tasks: ``where`` itself if it is one (the caller's, left
+    open: a sweep's points share one), else a new one closed at the end."""
+    if isinstance(where, Executor):
+        yield where
+        return
+    with Executor(where, tasks=tasks) as ex:
+        yield ex
+
+
+def _run(
+    config, out, workers=None, progress=True, rig_factory=None, where=None
+) -> tuple[dict, dict]:
     """:func:`run_experiment`, also returning the records (group -> records sorted by trial)."""
     from tqdm import tqdm
 
     if not isinstance(config, ExperimentConfig):
         raise ConfigurationError(f"config must be an ExperimentConfig, got {type(config).__name__}")
-    workers = _count("workers", workers if workers is not None else os.cpu_count() or 1, 1)
+    where = _where(workers, where)
     factory = rig_factory or bench_rig
     out = Path(out)
     t0 = time.perf_counter()
@@ -245,36 +269,29 @@ def _run(config, out, workers=None, progress=True, rig_factory=None) -> tuple[di
         busy = {g for g, _, _ in tasks}
         need = [g for g in groups if g in busy or g not in setups]
         if need:
-            n_proc = min(workers, max(len(need), len(tasks)))
-            pool = None
-            if n_proc > 1:  # a fresh interpreter per worker: no PyBullet state is shared
-                pool = ProcessPoolExecutor(
-                    n_proc,
-                    mp_context=mp.get_context("spawn"),
-                    initializer=_init_worker,
-                    initargs=(factory,),
-                )
-            else:
-                _FACTORY[0] = factory
-            groups_path = out / ".setups.pkl"
-            try:
-                args = [inputs[g] for g in need]
-                results = list((pool.map if pool else map)(_compute_setup, args))
+            with _executor(where, max(len(need), len(tasks))) as ex:
+                results = ex.map(_compute_setup, [(factory, inputs[g]) for g in need], name="setup")
                 for g, s in zip(need, results):
+                    if isinstance(s, WorkerDied):
+                        raise RuntimeError(f"the set-up of {g} could not run: {s.reason}")
                     setups[g] = dict(inputs=inputs[g], **_setup_json(s))
                 store.write_setups({g: setups[g] for g in groups})
                 if tasks:
-                    with open(groups_path, "wb") as fh:
-                        pickle.dump(
-                            {
-                                g: dict(setup=s, inputs=inputs[g], closed_loop=config.closed_loop)
-                                for g, s in zip(need, results)
-                                if g in busy
-                            },
-                            fh,
-                        )
-                    work = [(str(groups_path), g, i, sd) for g, i, sd in tasks]
-                    stream = _completed(pool, work) if pool else map(_run_task, work)
+                    # each set-up computed once, shipped once to every worker (not per trial)
+                    ref = ex.share(
+                        {
+                            g: dict(
+                                setup=s,
+                                inputs=inputs[g],
+                                closed_loop=config.closed_loop,
+                                factory=factory,
+                            )
+                            for g, s in zip(need, results)
+                            if g in busy
+                        },
+                        release=_release_rigs,
+                    )
+                    work = [(ref.token, g, i, sd) for g, i, sd in tasks]
                     bar = tqdm(
                         total=len(tasks),
                         desc="trials",
@@ -283,19 +300,18 @@ def _run(config, out, workers=None, progress=True, rig_factory=None) -> tuple[di
                         smoothing=0.1,
                     )
                     try:
-                        for g, rec in stream:
+                        for k, res in ex.as_completed(_run_task, work, ref, name="trial"):
+                            if isinstance(res, WorkerDied):
+                                g, i, sd = tasks[k]
+                                res = g, _died_record(i, sd, res)
+                            g, rec = res
                             store.append(g, rec)
                             done[g][rec["trial"]] = rec
                             bar.update(1)
                     finally:
                         bar.close()
+                        ex.unshare(ref)
                     store.finish()
-            finally:
-                if pool is not None:  # let running trials end, so each worker closes its rigs
-                    pool.shutdown(wait=True, cancel_futures=True)
-                _close_rigs()
-                _FACTORY[0] = bench_rig
-                groups_path.unlink(missing_ok=True)
         records = {g: [done[g][i] for i in sorted(done[g])] for g in groups}
         summary = summarise(config, records, setups, time.perf_counter() - t0)
         store.write_summary(summary)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from labkit.errors import ConfigurationError
 from labkit.experiment.config import ExperimentConfig, fault_spec, flag_name, is_count, with_faults
-from labkit.experiment.runner import run_experiment
+from labkit.experiment.runner import _executor, _where, run_experiment
 
 __all__ = ["run_sweep", "plot_sweep", "write_sweep_report"]
 
@@ -22,6 +22,7 @@ def run_sweep(
     loops=("open",),
     workers=None,
     progress: bool = True,
+    where=None,
 ) -> dict:
     """Run one experiment per (loop, level) into ``out/<loop>_<level>/`` (each resumable) and
     write ``sweep.json``, ``sweep.png`` and ``report.md``.
@@ -35,6 +36,9 @@ def run_sweep(
         Its levels (default: the registry's).
     out : path
         The sweep's directory (default ``runs/sweep_<flag>``).
+    workers, where
+        Where the trials run (:func:`~labkit.experiment.runner.run_experiment`); every point
+        runs on the same workers (one pool or one Dask cluster for the whole sweep).
     """
     spec = fault_spec(fault)
     levels = list(spec.levels if levels is None else levels)
@@ -56,27 +60,31 @@ def run_sweep(
         for level in levels
     ]
     rows = []
-    for loop, level, cfg in points:
-        value = int(level) if is_count(spec) else float(level)
-        s = run_experiment(cfg, out / f"{loop}_{float(level)}", workers=workers, progress=progress)
-        rows.append(
-            dict(
-                loop=loop,
-                level=value,
-                trials=s["trials"],
-                completed=s["completed"],
-                success_rate=s["success_rate"],
-                wilson_95=s["wilson_95"],
-                failures=s["failures"],
-                errors=s["errors"],
-            )
-        )
+    with _executor(_where(workers, where), sum(c.trials for _, _, c in points)) as ex:
+        for loop, level, cfg in points:
+            s = run_experiment(cfg, out / f"{loop}_{float(level)}", progress=progress, where=ex)
+            rows.append(_row(spec, loop, level, s))
     result = dict(fault=flag_name(spec), field=spec.name, label=spec.label, rows=rows)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     plot_sweep(result, out / "sweep.png")
     write_sweep_report(result, out / "report.md", trials=trials, seed=seed)
     return result
+
+
+def _row(spec, loop: str, level, s: dict) -> dict:
+    """A point's row of ``sweep.json``, from its experiment's summary."""
+    value = int(level) if is_count(spec) else float(level)
+    return dict(
+        loop=loop,
+        level=value,
+        trials=s["trials"],
+        completed=s["completed"],
+        success_rate=s["success_rate"],
+        wilson_95=s["wilson_95"],
+        failures=s["failures"],
+        errors=s["errors"],
+    )
 
 
 def write_sweep_report(result: dict, path, trials: int, seed: int) -> None:

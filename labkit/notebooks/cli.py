@@ -85,12 +85,11 @@ def register(sub) -> None:
         metavar="MB",
         help="address-space limit of each kernel, MiB; 0 for none (default 4096)",
     )
-    g.add_argument(
-        "--workers",
-        type=_cli.count(1, MAX_WORKERS, what="workers", bound_name="MAX_WORKERS"),
-        default=None,
-        metavar="N",
-        help="notebooks graded at once (default: the number of CPUs, at most 4)",
+    _cli.add_where_arguments(
+        g,
+        workers_help="notebooks graded at once here (default: the number of CPUs, at most 4)",
+        max_workers=MAX_WORKERS,
+        bound_name="MAX_WORKERS",
     )
     g.add_argument(
         "--notebook",
@@ -170,7 +169,11 @@ def _cmd_grade(args) -> int:
 
     timeout = DEFAULT_TIMEOUT_S if args.timeout is None else args.timeout
     memory = DEFAULT_MEMORY_MB if args.memory is None else args.memory
-    workers = args.workers or max(1, min(4, os.cpu_count() or 1))
+    from labkit.executor import Where, where_from_args
+
+    where = where_from_args(args)
+    if where.kind == "pool" and where.workers is None:
+        where = Where(workers=max(1, min(4, os.cpu_count() or 1)))
     if args.notebook is not None and args.notebook not in kit_notebooks():
         raise ConfigurationError(
             f"argument --notebook: {args.notebook!r} is none of the kit's exercise notebooks "
@@ -206,7 +209,11 @@ def _cmd_grade(args) -> int:
             who = f"{rec['student']}: " if rec["student"] else ""
             print(who + format_report(rec["report"]) + ("  (reused)" if reused else ""), flush=True)
 
-    records = grade_submissions(subs, out, timeout, memory, workers, progress) if subs else []
+    records = (
+        grade_submissions(subs, out, timeout, memory, progress=progress, where=where)
+        if subs
+        else []
+    )
     records = [r | {"settings": None, "sha256": None} for r in bad] + records
     graded = [r["report"] for r in records if "report" in r]
     score = sum(r["score"] for r in graded)

@@ -20,13 +20,13 @@ import csv
 import hashlib
 import io
 import json
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from labkit.errors import ConfigurationError, LabkitError
+from labkit.executor import Executor, Where, WorkerDied
 from labkit.notebooks import grade as _grade
 
 __all__ = [
@@ -97,8 +97,28 @@ def _settings(timeout: float, memory_mb: int) -> dict:
     return {"grader": _grade.GRADER_VERSION, "timeout": timeout, "memory_mb": memory_mb}
 
 
-def _grade_one(path: str, key: str | None, timeout: float, memory_mb: int) -> dict:
-    """One notebook, in a worker: the report as a dict, or ``{"error": one line}``."""
+def _grade_one(job) -> dict:
+    """One notebook, in a worker: the report as a dict, or ``{"error": one line}``.
+
+    ``job`` is ``(path, key, timeout, memory_mb, content)``; with ``content`` (the notebook's
+    bytes, for a worker on another machine) the notebook is graded from a copy of them under
+    its own file name, and the report names ``path`` all the same.
+    """
+    path, key, timeout, memory_mb, content = job
+    if content is None:
+        return _grade_file(path, key, timeout, memory_mb)
+    with tempfile.TemporaryDirectory(prefix="labkit-submission-") as tmp:
+        copy = Path(tmp) / Path(path).name
+        copy.write_bytes(content)
+        rep = _grade_file(str(copy), key, timeout, memory_mb)
+    if "error" in rep:
+        rep["error"] = rep["error"].replace(str(copy), path)
+    else:
+        rep["notebook"] = path
+    return rep
+
+
+def _grade_file(path: str, key: str | None, timeout: float, memory_mb: int) -> dict:
     try:
         rep = _grade.grade_notebook(path, timeout=timeout, memory_mb=memory_mb, notebook=key)
     except LabkitError as exc:
@@ -122,8 +142,10 @@ def grade_submissions(
     memory_mb: int = _grade.DEFAULT_MEMORY_MB,
     workers: int = 1,
     progress=None,
+    where: Where | None = None,
 ) -> list[dict]:
-    """Grade ``subs`` (``workers`` at a time), reusing and writing records under ``out``.
+    """Grade ``subs`` (``workers`` at a time, or where ``where`` says: a Dask cluster),
+    reusing and writing records under ``out``.
 
     Returns one record per submission, in the order of ``subs``: ``{"student", "path",
     "sha256", "settings", "report"}`` with ``report`` a :class:`GradeReport` dict, or ``"error"``
@@ -165,19 +187,25 @@ def grade_submissions(
         if progress:
             progress(rec, False)
 
-    if workers <= 1 or len(todo) <= 1:
-        for i, sub, base in todo:
-            done(i, sub, base, _grade_one(str(sub.path), sub.key, timeout, memory_mb))
-    else:
-        # spawn, not fork: the grader has numpy (and maybe numba's OpenMP) loaded
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {
-                pool.submit(_grade_one, str(sub.path), sub.key, timeout, memory_mb): (i, sub, base)
-                for i, sub, base in todo
-            }
-            for fut in as_completed(futures):
-                done(*futures[fut], fut.result())
+    if not todo:
+        return [records[i] for i in range(len(subs))]
+    where = where if where is not None else Where(workers=max(1, workers))
+    # a Dask worker may be on another machine: it gets the notebook's bytes, not its path
+    jobs = [
+        (
+            str(sub.path),
+            sub.key,
+            timeout,
+            memory_mb,
+            sub.path.read_bytes() if where.uses_dask else None,
+        )
+        for _, sub, _ in todo
+    ]
+    with Executor(where, tasks=len(todo)) as ex:
+        for k, result in ex.as_completed(_grade_one, jobs, name="notebook"):
+            if isinstance(result, WorkerDied):
+                result = {"error": f"grading it crashed its workers: {result.reason}"}
+            done(*todo[k], result)
     return [records[i] for i in range(len(subs))]
 
 
