@@ -72,11 +72,9 @@ def _death_reason(exc) -> str:
 def _scheduler_facts(dask_scheduler) -> tuple[int, float, bool]:
     """The scheduler's ``allowed-failures`` and ``worker-saturation``, and whether it can draw
     its dashboard (bokeh)."""
-    import dask
-
     return (
         int(dask_scheduler.allowed_failures),
-        float(dask.config.get("distributed.scheduler.worker-saturation")),
+        float(dask_scheduler.WORKER_SATURATION),
         importlib.util.find_spec("bokeh") is not None,
     )
 
