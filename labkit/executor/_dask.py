@@ -153,16 +153,16 @@ class DaskSide:
         index = {f.key: i for i, f in enumerate(futures)}
         pending = set(futures)
         try:
-            for f in _dask_completed(futures):
+            # results come with their completion (gathered in batches, not one round trip each)
+            done = _dask_completed(futures, with_results=True, raise_errors=False)
+            for f, result in done:
                 pending.discard(f)
-                i = index[f.key]
                 if f.status == "error":
                     exc = f.exception()
                     if not isinstance(exc, KilledWorker):
                         raise exc
-                    yield i, WorkerDied(_death_reason(exc))
-                else:
-                    yield i, f.result()
+                    result = WorkerDied(_death_reason(exc))
+                yield index[f.key], result
                 f.release()
         finally:
             if pending:
