@@ -46,6 +46,8 @@ sys.path.insert(0, str(_HERE.parent))  # tests.executor.processes
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
 
+#: Seconds the idle cluster's CPU is measured over.
+IDLE_S = 10.0
 #: Empty tasks timed on the scheduler.
 EMPTY_TASKS = 2000
 #: Points and trials of the sweep the model is asked about (7 faults x 5 levels x 2 loops).
@@ -187,6 +189,13 @@ def main(argv=None) -> None:
                 return [q for p in procs for q in _tree(p.pid)]
 
             print(f"scheduler and 2 workers up in {t_up:.1f} s (once per lab session)")
+            c0 = _cpu(pids())
+            time.sleep(IDLE_S)
+            idle = (_cpu(pids()) - c0) / IDLE_S
+            print(
+                f"idle: the scheduler, 2 nannies and 2 workers use {idle:.3f} CPU-s per second "
+                "of wall time between them (heartbeats, monitors), whatever the work"
+            )
             t_trial = None
             if not args.no_experiment:
                 print(f"\n1. the experiment: {n_trials} trials, {len(cfg.groups)} set-ups")
@@ -194,8 +203,10 @@ def main(argv=None) -> None:
                 wd, cd = run_dask(cfg, tmp / "dask", address, pids)
                 print(f"   kit's pool, 2 processes : {wl:6.1f} s wall, {cl:6.1f} CPU-s")
                 print(f"   dask, 2 worker processes: {wd:6.1f} s wall, {cd:6.1f} CPU-s")
+                print(f"   dask less its idle rate x its wall time: {cd - idle * wd:6.1f} CPU-s")
                 print(
-                    f"   dask / pool: wall {wd / wl:.3f}, CPU {cd / cl:.3f} "
+                    f"   dask / pool: wall {wd / wl:.3f}, CPU {cd / cl:.3f}, CPU less idle "
+                    f"{(cd - idle * wd) / cl:.3f} "
                     f"(goal: wall within 1.10); same records and summary: "
                     f"{same_results(tmp / 'local', tmp / 'dask')}"
                 )

@@ -3,9 +3,15 @@ resumable, and the same whatever the number of workers.
 
 Each trial ``i`` of an experiment with seed ``S`` lays the scene of seed
 :func:`~labkit.experiment.config.trial_seed` ``(S, i)``: trial seeds do not depend on the order
-in which trials run, so one worker and two give the same trials. The rigs' set-ups (calibration
-with the gripper's marker, template training) are computed first, once each, in the worker pool,
-and handed to every worker.
+in which trials run, so one worker and two give the same trials, and so do the kit's pool, a
+Dask ``LocalCluster`` and a Dask scheduler's workers on other machines (``where``, see
+:mod:`labkit.executor`). The rigs' set-ups (calibration with the gripper's marker, template
+training) are computed first, once each, on a worker, and shipped once to every worker (not with
+each trial); each worker builds its rig from them on its first trial.
+
+A trial that kills its Dask worker (a crash in C code, the out-of-memory killer) runs again on
+another; one that kills a second worker is recorded as ``error`` with the reason
+(:class:`labkit.executor.WorkerDied`) and the run goes on.
 
 Records go to the results directory (:class:`~labkit.experiment.store.ResultsStore`) one line
 per trial as it finishes. Run the same command again after an interruption (Ctrl-C, a kill, a

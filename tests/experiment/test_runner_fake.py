@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from labkit.cli import main
+from labkit.errors import ConfigurationError
 from labkit.experiment import run
 from labkit.experiment.config import ExperimentConfig, trial_seed
 from labkit.experiment.runner import run_experiment
@@ -210,3 +211,30 @@ def test_run_returns_the_records_it_wrote(tmp_path, monkeypatch):
     monkeypatch.setattr("labkit.experiment.runner.bench_rig", fake_rig)
     summary, recs = run(trials=4, seed=2, out=tmp_path, calibration_poses=10, template_views=2)
     assert recs == [expected(i) for i in range(4)] and summary["recorded"] == 4
+
+
+# -- where the trials run ----------------------------------------------------------------------
+@pytest.mark.slow
+def test_a_local_cluster_gives_the_pools_records_and_the_trials_that_raised(tmp_path, monkeypatch):
+    """A Dask LocalCluster of one worker (a process of its own) records what this process
+    records, the trial that raised included, with Table 1's groups."""
+    from labkit.executor import Executor, Where
+
+    monkeypatch.setenv("FAKE_RIG_RAISE_ON", "3")
+    here = go(tmp_path / "here", table1_trials=2)
+    cfg = ExperimentConfig(**{**SMALL, "table1_trials": 2})
+    with Executor(Where(cluster=1), say=lambda line: None) as ex:
+        there = run_experiment(
+            cfg, tmp_path / "there", progress=False, rig_factory=fake_rig, where=ex
+        )
+        with pytest.raises(ConfigurationError, match="workers or where"):
+            run_experiment(cfg, tmp_path / "x", workers=2, where=ex)
+    assert {**here, "wall_s": 0} == {**there, "wall_s": 0} and there["errors"] == 1
+    for name in ("trials.jsonl", "table1/poses_06.jsonl"):
+        mine, theirs = (
+            sorted(load_trials(tmp_path / d / name), key=lambda r: r["trial"])
+            for d in ("here", "there")
+        )
+        for a, b in zip(mine, theirs, strict=True):
+            a.pop("wall_time_s"), b.pop("wall_time_s")
+            assert a == b
