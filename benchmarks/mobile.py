@@ -41,22 +41,42 @@ def _timed(fn, repeats: int, setup=None) -> tuple[float, float]:
     return 1e3 * float(np.median(out)), 1e3 * float(np.min(out))
 
 
-def scan_timing(repeats: int = 200) -> None:
+def _load() -> str:
+    import os
+
+    return "load average " + ", ".join(f"{v:.1f}" for v in os.getloadavg())
+
+
+def scan_timing(repeats: int = 500) -> None:
     from labkit.mobile.lidar import cast_rays, segments_of_boxes
     from labkit.sim.row.layout import sample_row_scene
-    from labkit.sim.row.world import RowWorld
+    from labkit.sim.row.world import RAY_THREADS, RowWorld
 
     with RowWorld(sample_row_scene(0)) as w:
         spec = w.lidar
         pose = np.array([2.0, 0.8, 0.3])
-        med, low = _timed(lambda: w.cast(pose), repeats)
-        print(f"lidar scan ({spec.n_beams} beams, rayTestBatch, every core): {med:.2f} ms median, "
-              f"{low:.2f} ms min, CPU {LAST_CPU_MS:.2f} ms (goal <= 2 ms)")  # fmt: skip
+        print(f"({_load()}; {RAY_THREADS} ray threads)")
+        for label, th in ((f"{RAY_THREADS} threads", None), ("1 thread", 1), ("Bullet's 0", 0)):
+            med, low = _timed(lambda: w.cast(pose, num_threads=th), repeats)
+            print(f"lidar scan ({spec.n_beams} beams, rayTestBatch, {label}): {med:.2f} ms median, "
+                  f"{low:.2f} ms min, CPU {LAST_CPU_MS:.2f} ms = {1e3 / LAST_CPU_MS:.0f} scans "
+                  f"per CPU second (goal <= 2 ms)")  # fmt: skip
         med, low = _timed(lambda: w.scan(), repeats)
         print(
             f"  with the sensor model (noise, dropouts): {med:.2f} ms median, {low:.2f} ms min, "
             f"CPU {LAST_CPU_MS:.2f} ms"
         )
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        d3 = w._beams_L @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        o3 = np.array([pose[0], pose[1], spec.height])
+        starts, ends = [o3.tolist()] * len(d3), (o3 + spec.r_max * d3).tolist()
+        cast_cpu = {}
+        for label, th in ((f"{RAY_THREADS} threads", None), ("1 thread", 1)):
+            n_th = RAY_THREADS if th is None else th
+            med, low = _timed(lambda: w._ray_test(starts, ends, numThreads=n_th), repeats)
+            cast_cpu[label] = LAST_CPU_MS
+            print(f"  peer: rayTestBatch alone, {label}: {med:.2f} ms median, {low:.2f} ms min, "
+                  f"CPU {LAST_CPU_MS:.2f} ms")  # fmt: skip
         cut = [s for s in w.scene.solids if s.cuts(spec.height)]
         boxes = [s for s in cut if s.shape == "box"]
         segs = segments_of_boxes(
@@ -69,6 +89,7 @@ def scan_timing(repeats: int = 200) -> None:
         med, low = _timed(lambda: cast_rays(o, d, segs, circles, spec.r_max), max(5, repeats // 10))
         print(f"  peer: numpy caster, {len(segs)} sides + {len(circles)} circles: {med:.2f} ms "
               f"median, {low:.2f} ms min")  # fmt: skip
+        print(f"({_load()})")
 
 
 def pf_timing(repeats: int = 200, n: int = 500) -> None:
@@ -113,6 +134,22 @@ def pf_timing(repeats: int = 200, n: int = 500) -> None:
             logw[k] = total
         return logw
 
+    pf_cpu = LAST_CPU_MS
+    from labkit.mobile.se2 import points_to
+
+    def weights_numpy():  # the peer in the same run: the weight step in plain numpy
+        return field.log_likelihood(points_to(pf.particles, pts_B))
+
+    def weights_compiled():
+        return field.log_likelihood_of_poses(pf.particles, pts_B)
+
+    np.testing.assert_allclose(weights_numpy(), weights_compiled(), rtol=1e-9, atol=1e-9)
+    med, low = _timed(weights_compiled, repeats)
+    print(f"  its weight step, compiled: {med:.2f} ms median, {low:.2f} ms min, CPU "
+          f"{LAST_CPU_MS:.2f} ms")  # fmt: skip
+    med, low = _timed(weights_numpy, repeats)
+    print(f"  peer: the weight step in plain numpy: {med:.2f} ms median, {low:.2f} ms min, CPU "
+          f"{LAST_CPU_MS:.2f} ms; updates per CPU second {1e3 / pf_cpu:.0f}")  # fmt: skip
     med, low = _timed(loop, 2)
     print(f"  peer: the weights in a Python loop over particles and beams: {med:.0f} ms")
 
@@ -123,7 +160,8 @@ def drives(seeds: int, rows: int, length: float, particles: int) -> None:
 
     layout = RowLayout(n_rows=rows, row_length=length)
     print(
-        f"\n{rows} rows of {length:g} m; seed: IoU, trajectory RMSE / max (odometry alone);"
+        f"\n{rows} rows of {length:g} m ({_load()}); seed: IoU, trajectory RMSE / max (online,"
+        " odometry alone);"
         f" localisation along path 1 ({particles} particles): RMSE / max, heading RMSE"
     )
     iou, traj, loc, worst = [], [], [], []
@@ -136,7 +174,8 @@ def drives(seeds: int, rows: int, length: float, particles: int) -> None:
         worst.append(res.max_error_m)
         print(
             f"  seed {seed}: IoU {r.iou:.3f}, trajectory {100 * r.trajectory_rmse_m:.1f} / "
-            f"{100 * r.trajectory_max_m:.1f} cm ({100 * r.odometry_rmse_m:.1f} cm), "
+            f"{100 * r.trajectory_max_m:.1f} cm (online {100 * r.online_rmse_m:.1f} cm, odometry "
+            f"{100 * r.odometry_rmse_m:.1f} cm), "
             f"{r.distance_m:.0f} m in {r.wall_time_s:.0f} s; localisation "
             f"{100 * res.rmse_m:.1f} / {100 * res.max_error_m:.1f} cm, "
             f"{res.heading_rmse_deg:.2f} deg, update {res.update_ms:.1f} ms"

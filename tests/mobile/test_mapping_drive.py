@@ -7,7 +7,7 @@ from labkit.errors import ConfigurationError, ShapeError
 from labkit.mobile.drive import WaypointFollower
 from labkit.mobile.grid import OCCUPIED
 from labkit.mobile.lidar import LidarSpec
-from labkit.mobile.mapping import Mapper, ScanMatcher, scan_normals
+from labkit.mobile.mapping import Mapper, ScanMatcher, averaged_map, scan_normals, smooth_poses
 from labkit.mobile.odometry import DiffDriveSpec, integrate, wheel_speeds_from_twist
 from labkit.mobile.se2 import compose, points_to, relative
 
@@ -92,3 +92,63 @@ def test_the_follower_reaches_every_waypoint():
 def test_relative_is_what_the_odometry_reports():
     a, b = np.array([1.0, 1.0, 0.5]), np.array([1.5, 1.2, 0.7])
     np.testing.assert_allclose(compose(a, relative(a, b)), b, atol=1e-12)
+
+
+def test_the_averaged_map_lies_on_the_wall_not_across_its_band():
+    """Returns off a wall with the lidar's noise: the averaged map's points sit on the wall
+    (each square's mean alone would spread over the noise's band) with normals across it."""
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0.0, 3.0, 20000)
+    wall = np.column_stack([x, 0.5 + 0.015 * rng.standard_normal(len(x))])
+
+    def spread(neighbours):
+        pts, nrm = averaged_map(wall, neighbours=neighbours)
+        mid = (pts[:, 0] > 0.3) & (pts[:, 0] < 2.7)
+        return np.sqrt(np.mean((pts[mid, 1] - 0.5) ** 2)), np.abs(nrm[mid, 1]).min()
+
+    means_alone, _ = spread(1)  # one neighbour: each square's mean, not moved
+    on_wall, normal_y = spread(16)
+    assert on_wall < 0.3 * means_alone and on_wall < 0.3 * 0.015
+    assert normal_y > 0.9
+
+
+def test_smoothing_takes_the_jitter_out_of_the_matches():
+    """Matches with 3 mm and 0.06 degree of independent noise along a gentle arc, odometry
+    exact: the pose graph is several times nearer the truth than the matches; the fixed first
+    pose stays."""
+    rng = np.random.default_rng(2)
+    truth = [np.zeros(3)]
+    for _ in range(300):
+        truth.append(compose(truth[-1], [0.04, 0.0, 0.002]))
+    truth = np.asarray(truth)
+    deltas = np.vstack([np.zeros(3), relative(truth[:-1], truth[1:])])
+    z = truth + rng.normal(0.0, [0.003, 0.003, 0.001], truth.shape)
+    z[0] = truth[0]
+    x = smooth_poses(z, deltas, fixed=1)
+    err = lambda p: np.sqrt(np.mean(np.sum((p[:, :2] - truth[:, :2]) ** 2, axis=1)))  # noqa: E731
+    assert err(x) < 0.4 * err(z)
+    np.testing.assert_array_equal(x[0], truth[0])
+
+
+def test_refining_the_room_survey_keeps_the_dock_and_gets_nearer_the_truth():
+    """Five scans standing at the start, then a drive whose odometry over-reads by 3 %: the
+    standing scans are taken at the start pose, and the refined poses are nearer the truth
+    than the online ones."""
+    spec = LidarSpec()
+    rng = np.random.default_rng(3)
+    start = np.array([1.0, 2.2, 0.0])
+    mapper = Mapper(start, spec)
+    for _ in range(5):
+        mapper.update(np.zeros(3), room_ranges(start, spec, rng))
+    truth, poses = start.copy(), [start] * 5
+    for k in range(60):
+        delta = np.array([0.05, 0.0, 0.03 * np.sin(k / 6)])
+        truth = compose(truth, delta)
+        poses.append(truth)
+        mapper.update(delta * [1.03, 1.0, 1.0], room_ranges(truth, spec, rng))
+    assert mapper.docked == 5
+    online = np.asarray(mapper.poses)
+    refined = mapper.refine(passes=2)
+    np.testing.assert_array_equal(refined[:5], [start] * 5)
+    err = lambda p: np.sqrt(np.mean(np.sum((p[:, :2] - np.asarray(poses)[:, :2]) ** 2, 1)))  # noqa: E731
+    assert err(refined) < err(online)

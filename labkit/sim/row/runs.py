@@ -45,6 +45,8 @@ __all__ = ["MappingResult", "LocalisationResult", "run_mapping", "run_localisati
 
 #: The map's cells (m): the issue's 5 cm.
 MAP_RESOLUTION = 0.05
+#: Scans the mapping drive takes standing at the dock before it moves (they anchor the map).
+DOCK_SCANS = 20
 #: A drive gives up after this much simulated time (s) per waypoint.
 WAYPOINT_TIMEOUT_S = 60.0
 
@@ -63,6 +65,14 @@ class _Odometry:
         self.last = now
         self.pose = integrate(self.pose, dl, dr, self.io.base)
         return self.pose
+
+
+def _standing_scan(io: RowIO):
+    """The next scan with the base commanded to stand still."""
+    scan = None
+    while scan is None:
+        scan = io.drive(0.0, 0.0)
+    return scan
 
 
 def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
@@ -93,13 +103,19 @@ def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
 
 @dataclass
 class MappingResult:
-    """The mapping drive's outcome (``map`` is not in :meth:`summary`)."""
+    """The mapping drive's outcome (``map`` is not in :meth:`summary`).
+
+    ``trajectory_rmse_m`` and ``trajectory_max_m`` score the poses the map was laid from (after
+    :meth:`~labkit.mobile.mapping.Mapper.refine`), ``online_rmse_m`` those the drive steered
+    on, ``odometry_rmse_m`` dead reckoning alone.
+    """
 
     seed: int
     iou: float
     trajectory_rmse_m: float
     trajectory_max_m: float
     odometry_rmse_m: float
+    online_rmse_m: float
     scans: int
     distance_m: float
     sim_time_s: float
@@ -135,10 +151,11 @@ def run_mapping(
         follow = WaypointFollower(in_dock_frame(survey_route(layout), layout), cruise=cruise)
         belief = np.zeros(3)
         odo_at_scan = odo.pose.copy()
-        first = world.scan()  # a scan at the dock before moving
-        mapper.update(np.zeros(3), first.ranges)
-        truth_poses = [relative(scene.dock, world.pose)]  # the truth in M, scoring only
-        odo_poses = [odo.pose.copy()]  # dead reckoning from the dock: also in M
+        truth_poses, odo_poses = [], []
+        for _ in range(DOCK_SCANS):  # scans standing at the dock, where the robot knows its pose
+            mapper.update(np.zeros(3), _standing_scan(io).ranges)
+            truth_poses.append(relative(scene.dock, world.pose))  # the truth in M, scoring only
+            odo_poses.append(odo.update().copy())  # dead reckoning from the dock: also in M
         limit = WAYPOINT_TIMEOUT_S * len(follow.waypoints)
         while not follow.done and io.time < limit:
             scan = io.drive(*follow.command(belief))
@@ -151,6 +168,8 @@ def run_mapping(
                 odo_poses.append(odo_now.copy())
             else:
                 belief = compose(mapper.pose, relative(odo_at_scan, odo_now))
+        online = np.asarray(mapper.poses)
+        mapper.refine()
         grid = mapper.grid(resolution, bounds=_bounds(layout))
         m = grid.to_map()
         truth = true_occupancy(scene, m.origin, m.shape, m.resolution, io.lidar.height)
@@ -159,12 +178,14 @@ def run_mapping(
         tru = np.asarray(truth_poses)
         err = np.linalg.norm(est[:, :2] - tru[:, :2], axis=1)
         odo_err = np.linalg.norm(np.asarray(odo_poses)[:, :2] - tru[:, :2], axis=1)
+        online_err = np.linalg.norm(online[:, :2] - tru[:, :2], axis=1)
         return MappingResult(
             seed=scene.seed,
             iou=map_iou(m, truth, interior),
             trajectory_rmse_m=float(np.sqrt(np.mean(err**2))),
             trajectory_max_m=float(err.max()),
             odometry_rmse_m=float(np.sqrt(np.mean(odo_err**2))),
+            online_rmse_m=float(np.sqrt(np.mean(online_err**2))),
             scans=len(est),
             distance_m=world.distance,
             sim_time_s=io.time,

@@ -30,6 +30,7 @@ The scan is taken at one instant (no motion distortion; a real scanner's 0.1 s s
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,8 +53,8 @@ LEAF_THICKNESS = 0.005
 #: Shapes PyBullet puts in one compound body (``createCollisionShapeArray`` silently drops the
 #: rest: its MAX_COMPOUND_COLLISION_SHAPES); the world splits larger groups.
 MAX_COMPOUND_SHAPES = 16
-#: Bullet's threads for the lidar's batched rays (0: every core).
-RAY_THREADS = 0
+#: Bullet's threads for the lidar's batched rays: one per core this process may use.
+RAY_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 #: Floor colour (concrete paths).
 FLOOR_RGBA = (0.58, 0.57, 0.54, 1.0)
 
@@ -355,24 +356,31 @@ class RowWorld:
         """True pose of the lidar in W, ``(x, y, theta)``."""
         return compose(self.pose, [*self.lidar.mount, 0.0])
 
-    def cast(self, pose_WL=None, num_threads: int = RAY_THREADS):
+    def cast(self, pose_WL=None, num_threads: int | None = None):
         """True ranges (``inf``: nothing within ``r_max``), ``|cos|`` of the incidence and the
         surface's reflectivity of every beam, from ``pose_WL`` (default: the lidar's pose now),
-        with one ``rayTestBatch`` (``num_threads``: Bullet's threads, 0 for every core; each
-        ray's result is the same on any number)."""
+        with one ``rayTestBatch``.
+
+        ``num_threads``: Bullet's threads (default :data:`RAY_THREADS`, one per core this process
+        may use; each ray's result is the same on any number). Bullet's own 0 (let Bullet choose)
+        was slower on two cores: 2.5 ms against 1.5 ms with 2 threads (the minimum over 500
+        scans; ``benchmarks/mobile.py``). The rays' starts are one list repeated (one origin)
+        and the results are unpacked by iterators, so Python's share is about 0.3 ms.
+        """
         S = self.lidar
         pose = self.lidar_pose() if pose_WL is None else np.asarray(pose_WL, float)
         self._place_people()
         c, s = np.cos(pose[2]), np.sin(pose[2])
         d = self._beams_L @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         o = np.array([pose[0], pose[1], S.height])
+        n = len(d)
         hits = self._ray_test(
-            np.broadcast_to(o, d.shape).tolist(), (o + S.r_max * d).tolist(),
-            numThreads=num_threads,
+            [o.tolist()] * n, (o + S.r_max * d).tolist(),
+            numThreads=RAY_THREADS if num_threads is None else int(num_threads),
         )  # fmt: skip
-        uid = np.fromiter((h[0] for h in hits), dtype=np.int64, count=len(hits))
-        frac = np.fromiter((h[2] for h in hits), dtype=np.float64, count=len(hits))
-        nz = np.fromiter((c for h in hits for c in h[4][:2]), dtype=np.float64, count=2 * len(hits))
+        uid = np.fromiter((h[0] for h in hits), dtype=np.int64, count=n)
+        frac = np.fromiter((h[2] for h in hits), dtype=np.float64, count=n)
+        nz = np.fromiter((c for h in hits for c in h[4][:2]), dtype=np.float64, count=2 * n)
         hit = uid >= 0
         r = np.where(hit, frac * S.r_max, np.inf)
         cos = np.abs(np.einsum("nk,nk->n", d[:, :2], nz.reshape(-1, 2)))
