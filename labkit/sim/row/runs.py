@@ -26,7 +26,7 @@ from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.drive import WaypointFollower
-from labkit.mobile.grid import OccupancyMap
+from labkit.mobile.grid import UNKNOWN, OccupancyMap
 from labkit.mobile.localise import LikelihoodField, ParticleFilter
 from labkit.mobile.mapping import Mapper
 from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
@@ -75,14 +75,19 @@ def _standing_scan(io: RowIO):
     return scan
 
 
-def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
+def map_iou(m: OccupancyMap, truth: np.ndarray, interior, observed_only: bool = False) -> float:
     """IoU of the map's occupied cells with the true occupancy, where a lidar can tell.
 
     Compared over the cells inside the greenhouse's wall (``interior``: the corners ``(4, 2)``
     of its inner faces in the map's frame, counter-clockwise; grown by one cell so the wall's
     inner face counts), leaving out the *inside* of solids (a true occupied cell whose four
     neighbours are all occupied: no beam ever reaches it, so no map can know it).
-    ``|map & truth| / |map | truth|``.
+    ``|map & truth| / |map | truth|``: the occupied class's IoU, a cell the map left unknown
+    counting as not occupied (the issue's figure).
+
+    ``observed_only`` also leaves out the cells the map left unknown (the far side of the
+    crate against the wall, a post's side no path faces): the map's accuracy where it has
+    seen, a second figure beside the first, never instead of it.
     """
     occ = m.occupied
     if occ.shape != truth.shape:
@@ -96,6 +101,8 @@ def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
     t = np.pad(truth, 1, constant_values=False)
     hidden = truth & t[:-2, 1:-1] & t[2:, 1:-1] & t[1:-1, :-2] & t[1:-1, 2:]
     keep = inside & ~hidden
+    if observed_only:
+        keep &= m.state != UNKNOWN
     a, b = occ & keep, truth & keep
     union = int(np.sum(a | b))
     return float(np.sum(a & b) / union) if union else 1.0
@@ -105,13 +112,15 @@ def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
 class MappingResult:
     """The mapping drive's outcome (``map`` is not in :meth:`summary`).
 
-    ``trajectory_rmse_m`` and ``trajectory_max_m`` score the poses the map was laid from (after
-    :meth:`~labkit.mobile.mapping.Mapper.refine`), ``online_rmse_m`` those the drive steered
-    on, ``odometry_rmse_m`` dead reckoning alone.
+    ``iou`` is :func:`map_iou`'s figure, ``iou_observed`` the same over the cells the map
+    knows. ``trajectory_rmse_m`` and ``trajectory_max_m`` score the poses the map was laid
+    from (after :meth:`~labkit.mobile.mapping.Mapper.refine`), ``online_rmse_m`` those the
+    drive steered on, ``odometry_rmse_m`` dead reckoning alone.
     """
 
     seed: int
     iou: float
+    iou_observed: float
     trajectory_rmse_m: float
     trajectory_max_m: float
     odometry_rmse_m: float
@@ -182,6 +191,7 @@ def run_mapping(
         return MappingResult(
             seed=scene.seed,
             iou=map_iou(m, truth, interior),
+            iou_observed=map_iou(m, truth, interior, observed_only=True),
             trajectory_rmse_m=float(np.sqrt(np.mean(err**2))),
             trajectory_max_m=float(err.max()),
             odometry_rmse_m=float(np.sqrt(np.mean(odo_err**2))),

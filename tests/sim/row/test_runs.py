@@ -61,7 +61,7 @@ def test_the_drives_see_the_world_only_through_the_io():
 
 
 def test_map_iou_leaves_out_what_no_beam_reaches():
-    from labkit.mobile.grid import FREE, OCCUPIED, OccupancyMap
+    from labkit.mobile.grid import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 
     truth = np.zeros((6, 6), bool)
     truth[1:5, 1:5] = True  # a 4 x 4 block: its 2 x 2 inside is hidden
@@ -72,3 +72,7 @@ def test_map_iou_leaves_out_what_no_beam_reaches():
     assert runs.map_iou(m, truth, room) == 1.0
     state[0, 0] = OCCUPIED
     assert runs.map_iou(OccupancyMap(state, 1.0, (0.0, 0.0)), truth, room) == pytest.approx(12 / 13)
+    state[1, 1] = UNKNOWN  # a true cell the map never saw: a miss, unless only the seen count
+    m = OccupancyMap(state, 1.0, (0.0, 0.0))
+    assert runs.map_iou(m, truth, room) == pytest.approx(11 / 13)
+    assert runs.map_iou(m, truth, room, observed_only=True) == pytest.approx(11 / 12)
