@@ -158,17 +158,17 @@ class LogOddsGrid:
         ok = (c[:, 0] >= 0) & (c[:, 0] < h) & (c[:, 1] >= 0) & (c[:, 1] < w)
         return c[ok, 0] * w + c[ok, 1]
 
-    def update_cells(self, hits, free, l_occ: float = L_OCC, l_free: float = L_FREE) -> None:
-        """Add ``l_occ`` once to each hit cell and ``l_free`` once to each free cell that was
-        not also hit (cells ``(row, column)``; those outside the grid are ignored)."""
+    def update_cells(self, hits, free) -> None:
+        """Add :data:`L_OCC` once to each hit cell and :data:`L_FREE` once to each free cell that
+        was not also hit (cells ``(row, column)``; those outside the grid are ignored)."""
         flat = self.log_odds.reshape(-1)
         is_hit = np.zeros(flat.shape, dtype=bool)
         is_hit[self._flat(hits)] = True
         is_free = np.zeros(flat.shape, dtype=bool)
         is_free[self._flat(free)] = True
         is_free &= ~is_hit
-        flat[is_hit] += l_occ
-        flat[is_free] += l_free
+        flat[is_hit] += L_OCC
+        flat[is_free] += L_FREE
         np.clip(flat, -L_CLAMP, L_CLAMP, out=flat)
 
     def insert_scan(
