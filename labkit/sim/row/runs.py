@@ -26,7 +26,7 @@ from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.drive import WaypointFollower
-from labkit.mobile.grid import OccupancyMap
+from labkit.mobile.grid import UNKNOWN, OccupancyMap
 from labkit.mobile.localise import LikelihoodField, ParticleFilter
 from labkit.mobile.mapping import Mapper
 from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
@@ -45,6 +45,8 @@ __all__ = ["MappingResult", "LocalisationResult", "run_mapping", "run_localisati
 
 #: The map's cells (m): the issue's 5 cm.
 MAP_RESOLUTION = 0.05
+#: Scans the mapping drive takes standing at the dock before it moves (they anchor the map).
+DOCK_SCANS = 20
 #: A drive gives up after this much simulated time (s) per waypoint.
 WAYPOINT_TIMEOUT_S = 60.0
 
@@ -65,14 +67,27 @@ class _Odometry:
         return self.pose
 
 
-def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
+def _standing_scan(io: RowIO):
+    """The next scan with the base commanded to stand still."""
+    scan = None
+    while scan is None:
+        scan = io.drive(0.0, 0.0)
+    return scan
+
+
+def map_iou(m: OccupancyMap, truth: np.ndarray, interior, observed_only: bool = False) -> float:
     """IoU of the map's occupied cells with the true occupancy, where a lidar can tell.
 
     Compared over the cells inside the greenhouse's wall (``interior``: the corners ``(4, 2)``
     of its inner faces in the map's frame, counter-clockwise; grown by one cell so the wall's
     inner face counts), leaving out the *inside* of solids (a true occupied cell whose four
     neighbours are all occupied: no beam ever reaches it, so no map can know it).
-    ``|map & truth| / |map | truth|``.
+    ``|map & truth| / |map | truth|``: the occupied class's IoU, a cell the map left unknown
+    counting as not occupied (the issue's figure).
+
+    ``observed_only`` also leaves out the cells the map left unknown (the far side of the
+    crate against the wall, a post's side no path faces): the map's accuracy where it has
+    seen, a second figure beside the first, never instead of it.
     """
     occ = m.occupied
     if occ.shape != truth.shape:
@@ -86,6 +101,8 @@ def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
     t = np.pad(truth, 1, constant_values=False)
     hidden = truth & t[:-2, 1:-1] & t[2:, 1:-1] & t[1:-1, :-2] & t[1:-1, 2:]
     keep = inside & ~hidden
+    if observed_only:
+        keep &= m.state != UNKNOWN
     a, b = occ & keep, truth & keep
     union = int(np.sum(a | b))
     return float(np.sum(a & b) / union) if union else 1.0
@@ -93,13 +110,21 @@ def map_iou(m: OccupancyMap, truth: np.ndarray, interior) -> float:
 
 @dataclass
 class MappingResult:
-    """The mapping drive's outcome (``map`` is not in :meth:`summary`)."""
+    """The mapping drive's outcome (``map`` is not in :meth:`summary`).
+
+    ``iou`` is :func:`map_iou`'s figure, ``iou_observed`` the same over the cells the map
+    knows. ``trajectory_rmse_m`` and ``trajectory_max_m`` score the poses the map was laid
+    from (after :meth:`~labkit.mobile.mapping.Mapper.refine`), ``online_rmse_m`` those the
+    drive steered on, ``odometry_rmse_m`` dead reckoning alone.
+    """
 
     seed: int
     iou: float
+    iou_observed: float
     trajectory_rmse_m: float
     trajectory_max_m: float
     odometry_rmse_m: float
+    online_rmse_m: float
     scans: int
     distance_m: float
     sim_time_s: float
@@ -135,10 +160,11 @@ def run_mapping(
         follow = WaypointFollower(in_dock_frame(survey_route(layout), layout), cruise=cruise)
         belief = np.zeros(3)
         odo_at_scan = odo.pose.copy()
-        first = world.scan()  # a scan at the dock before moving
-        mapper.update(np.zeros(3), first.ranges)
-        truth_poses = [relative(scene.dock, world.pose)]  # the truth in M, scoring only
-        odo_poses = [odo.pose.copy()]  # dead reckoning from the dock: also in M
+        truth_poses, odo_poses = [], []
+        for _ in range(DOCK_SCANS):  # scans standing at the dock, where the robot knows its pose
+            mapper.update(np.zeros(3), _standing_scan(io).ranges)
+            truth_poses.append(relative(scene.dock, world.pose))  # the truth in M, scoring only
+            odo_poses.append(odo.update().copy())  # dead reckoning from the dock: also in M
         limit = WAYPOINT_TIMEOUT_S * len(follow.waypoints)
         while not follow.done and io.time < limit:
             scan = io.drive(*follow.command(belief))
@@ -151,6 +177,8 @@ def run_mapping(
                 odo_poses.append(odo_now.copy())
             else:
                 belief = compose(mapper.pose, relative(odo_at_scan, odo_now))
+        online = np.asarray(mapper.poses)
+        mapper.refine()
         grid = mapper.grid(resolution, bounds=_bounds(layout))
         m = grid.to_map()
         truth = true_occupancy(scene, m.origin, m.shape, m.resolution, io.lidar.height)
@@ -159,12 +187,15 @@ def run_mapping(
         tru = np.asarray(truth_poses)
         err = np.linalg.norm(est[:, :2] - tru[:, :2], axis=1)
         odo_err = np.linalg.norm(np.asarray(odo_poses)[:, :2] - tru[:, :2], axis=1)
+        online_err = np.linalg.norm(online[:, :2] - tru[:, :2], axis=1)
         return MappingResult(
             seed=scene.seed,
             iou=map_iou(m, truth, interior),
+            iou_observed=map_iou(m, truth, interior, observed_only=True),
             trajectory_rmse_m=float(np.sqrt(np.mean(err**2))),
             trajectory_max_m=float(err.max()),
             odometry_rmse_m=float(np.sqrt(np.mean(odo_err**2))),
+            online_rmse_m=float(np.sqrt(np.mean(online_err**2))),
             scans=len(est),
             distance_m=world.distance,
             sim_time_s=io.time,
