@@ -180,15 +180,22 @@ def astar(
 
 @dataclass(frozen=True)
 class WorkingWindow:
-    """The arm's working window with the wheels still (section 3.2), in the base frame B.
+    """The arm's working window with the wheels still (section 3.2), in the base frame B: the
+    stem points (where the pruner cuts) the blade reaches at the end of its 80 mm stroke.
 
-    ``size`` = (horizontal along x, vertical along z, depth along y) in metres;
-    ``centre_B`` = its centre (x, y, z): the gantry works on the base's left (+y) side, as
-    :mod:`labkit.sim.row.world` draws it, reaching past the side of the 550 mm base.
+    ``size`` = (horizontal along x, vertical along z, depth along y) in metres: section 3.2's
+    230 x 180 x 180 mm. ``centre_B`` = its centre (x, y, z), from the greenhouse scenario's
+    gantry (:class:`labkit.sim.greenhouse.layout.GreenhouseLayout`) mounted on the base's left
+    (+y) side as :mod:`labkit.sim.row.world` draws it: the gantry frame's origin 0.30 m left of
+    the base's centre line (its cameras just past the 550 mm base's side), the blade reaching
+    depths 0.16-0.34 m from it (0.30 + 0.25 = 0.55 m in B) and heights 0.87-1.05 m (0.96 m).
+    The paper gives the window's size, not where it sits on its 1000 x 550 x 1400 mm robot: the
+    centre is the kit's assumption (:func:`labkit.sim.row.picking.window_from_greenhouse`
+    derives it, and a test holds the two equal).
     """
 
     size: tuple[float, float, float] = (0.23, 0.18, 0.18)
-    centre_B: tuple[float, float, float] = (0.0, 0.55, 0.89)
+    centre_B: tuple[float, float, float] = (0.0, 0.55, 0.96)
 
     def holds(self, points_B) -> np.ndarray:
         """Which points ``(..., 3)`` in the base frame lie inside the window."""

@@ -43,10 +43,19 @@ from labkit.errors import ConfigurationError
 from labkit.mobile.lidar import Scan
 from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec
 
-__all__ = ["SafetyParams", "protective_length", "field_box", "intrusions", "SafetyMonitor"]
+__all__ = [
+    "SafetyParams",
+    "protective_length",
+    "field_box",
+    "intrusions",
+    "turn_intrusions",
+    "SafetyMonitor",
+]
 
 #: Slack (s) on comparing clock readings (sums of scan periods are not exact in binary).
 TIME_EPS = 1e-9
+#: Below this forward speed (m/s) a command is a turn on the spot.
+TURN_SPEED_EPS = 1e-6
 
 
 @dataclass(frozen=True)
@@ -105,12 +114,30 @@ def intrusions(
     return ok & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
 
 
+def turn_intrusions(
+    scan: Scan, spec: DiffDriveSpec = DEFAULT_BASE, params: SafetyParams = SafetyParams()
+) -> np.ndarray:
+    """Which beams return from the ring a turn on the spot sweeps: outside the footprint, within
+    its circumscribed radius plus ``side_margin`` of the base's centre (bool, per beam)."""
+    r = np.asarray(scan.ranges, dtype=np.float64)
+    a = scan.spec.angles
+    mx, my = scan.spec.mount
+    ok = np.isfinite(r)
+    rr = np.where(ok, r, 0.0)
+    x, y = mx + rr * np.cos(a), my + rr * np.sin(a)
+    hl, hw = 0.5 * spec.length, 0.5 * spec.width
+    inside = (np.abs(x) <= hl) & (np.abs(y) <= hw)
+    return ok & ~inside & (np.hypot(x, y) <= np.hypot(hl, hw) + params.side_margin)
+
+
 class SafetyMonitor:
     """Stop when a return enters the field; resume when it has been clear for ``hold_time``.
 
     Call :meth:`update` with every scan and the speed the base is moving (or about to move) at;
     :attr:`stopped` says whether the controller must command zero, and :attr:`stops` counts
-    how many times it stopped.
+    how many times it stopped. While stopped, a turn on the spot is still allowed if nothing is
+    in the ring it sweeps (:func:`turn_intrusions`, :attr:`turn_clear`): a base facing a post
+    at the edge of its field can still turn away from it.
     """
 
     def __init__(self, spec: DiffDriveSpec = DEFAULT_BASE, params: SafetyParams = SafetyParams()):
@@ -118,10 +145,12 @@ class SafetyMonitor:
         self.stopped = False
         self.stops = 0
         self.clear_since: float | None = None
+        self.turn_clear = True
 
     def update(self, scan: Scan, v: float) -> bool:
         """Take one scan at speed ``v``; returns :attr:`stopped`."""
         hit = bool(intrusions(scan, v, self.spec, self.params).any())
+        self.turn_clear = not bool(turn_intrusions(scan, self.spec, self.params).any())
         t = float(scan.time)
         if hit:
             if not self.stopped:
@@ -137,5 +166,10 @@ class SafetyMonitor:
         return self.stopped
 
     def limit(self, v: float, w: float) -> tuple[float, float]:
-        """The twist to command: zero while stopped, else ``(v, w)``."""
-        return (0.0, 0.0) if self.stopped else (v, w)
+        """The twist to command: ``(v, w)``, or while stopped zero (a turn on the spot, ``v``
+        zero, when :attr:`turn_clear`)."""
+        if not self.stopped:
+            return (v, w)
+        if abs(v) <= TURN_SPEED_EPS and self.turn_clear:
+            return (0.0, w)
+        return (0.0, 0.0)

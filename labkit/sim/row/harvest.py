@@ -1,0 +1,636 @@
+r"""Harvesting a row: the coordinator that drives, stops, picks and moves on (issue 15's last
+step; section 1.2's mobile platform process and section 3.2's picking at a stop).
+
+The robot starts at its dock with a map (built by the mapping drive,
+:func:`~labkit.sim.row.runs.run_mapping`, or loaded) and localises in it with the particle
+filter (:class:`~labkit.mobile.localise.ParticleFilter`) from the dock. For each row it harvests
+both sides, one path each, the gantry on the base's left: down path ``r`` (heading +x), across
+the far headland, back up path ``r + 1`` (heading -x). Along a side it drives the *working line*
+(:data:`WORK_OFFSET` from the row's axis, so the stems lie in the window's depth) and
+
+1. looks with the gantry's cameras every :data:`LOOK_EVERY` metres while driving (the gantry
+   home, the stroke retracted: stowed), turning each ripe pepper seen into a stem point in the
+   map frame through its belief of the base's pose;
+2. plans the stops ahead with :func:`~labkit.mobile.plan.picking_stops` from those sensed
+   points (never from the truth), replanning after every look;
+3. drives to the first stop with :class:`~labkit.mobile.follow.RegulatedPurePursuit` (stopping
+   within :data:`~labkit.mobile.plan.STOP_TOLERANCE`), waits until the encoders say the wheels
+   are still, and hands over to the greenhouse picking pipeline
+   (:class:`~labkit.sim.row.picking.RowPicker`), which takes every ripe pepper in reach;
+4. moves on to the next stop, and at the side's end goes round to the next side along an A*
+   path on the inflated costmap (:func:`~labkit.mobile.plan.astar`).
+
+Safety runs under all of it: every scan goes to a :class:`~labkit.mobile.safety.SafetyMonitor`,
+whose protective field (sized from the speed and the braking) stops the base when anything is in
+it and lets it resume once the field has been clear for its hold time.
+
+The coordinator (:class:`RowCoordinator`) is a :class:`labkit.sim.task.StateMachine` and talks to
+three interfaces only: the base's I/O (:class:`~labkit.sim.row.world.RowIO`: twist, encoders,
+lidar, clock), the picker (``look()`` -> stem points in the base frame, ``pick(stop)`` -> the
+attempts' outcomes) and the map. :func:`run_row` builds the world, runs it, and scores it from
+the truth only (see :class:`RowResult`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+import numpy as np
+
+from labkit._validate import as_seed
+from labkit.errors import ConfigurationError, NoPathError
+from labkit.kinematics.rotations import wrap_angle
+from labkit.mobile.costmap import INSCRIBED, Costmap, build_costmap
+from labkit.mobile.follow import PursuitParams, RegulatedPurePursuit
+from labkit.mobile.localise import LikelihoodField, ParticleFilter
+from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
+from labkit.mobile.plan import DEFAULT_WINDOW, astar, picking_stops
+from labkit.mobile.safety import SafetyMonitor
+from labkit.mobile.se2 import compose, inverse, points_to, relative
+from labkit.sim.row.layout import RowLayout, in_dock_frame
+from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
+
+__all__ = [
+    "RowState",
+    "RowFailure",
+    "RowReport",
+    "RowCoordinator",
+    "Localiser",
+    "side_lines",
+    "WORK_OFFSET",
+    "LOOK_EVERY",
+]
+
+#: The working line's distance (m) from the row's axis: the base's centre there puts the stems
+#: (about 5 cm in front of the plants' main stems) at the window's depth centre (0.55 m).
+WORK_OFFSET = 0.60
+#: The working line starts and ends this far (m) beyond the row's near and far ends (clear of
+#: the end posts by more than the base's circumscribed radius at the near end, where the
+#: headland is deep, and by its inscribed radius at the far end).
+LINE_START = 0.75
+LINE_BEYOND = 0.45
+#: A transit's goal is reached within this distance (m) and heading (rad): the working line
+#: that follows lines the base up.
+TRANSIT_XY_TOLERANCE = 0.05
+TRANSIT_YAW_TOLERANCE = float(np.radians(3.0))
+#: Look with the cameras every this much travel (m) along a side.
+LOOK_EVERY = 0.10
+#: Two sensed stems closer than this (m) are the same pepper.
+MERGE_RADIUS = 0.04
+#: Speed along a side (m/s) and in transit.
+ROW_SPEED = 0.3
+TRANSIT_SPEED = 0.4
+#: A stop this close (m) ahead counts as reached; a stop that needs braking harder than this
+#: share of the datasheet's deceleration is dropped (it is planned again from the next look).
+REACHED = 0.01
+#: The wheels are still when the encoders have not moved for this many ticks.
+STILL_TICKS = 3
+#: Particles, and scans the filter takes at the dock before moving.
+PARTICLES = 500
+SETTLE_SCANS = 10
+#: Budget (simulated s) per metre of row and per row side, for the whole task.
+TIMEOUT_PER_SIDE_S = 900.0
+#: A drive gives up after this long (simulated s) without reaching its goal.
+DRIVE_TIMEOUT_S = 240.0
+
+
+class RowState(str, Enum):
+    LOCALISE = "localise"
+    TRANSIT = "transit"
+    SIDE = "side"
+    STOP = "stop"
+    PICK = "pick"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class RowFailure(str, Enum):
+    """Why a row harvest stopped short. ``unreachable``: a goal off the costmap's free space
+    (:class:`~labkit.errors.NoPathError` is not physical in :mod:`labkit.sim.task`'s sense, so
+    the coordinator turns it into this); ``timeout``: a drive or the task overran; ``error``: a
+    bug."""
+
+    UNREACHABLE = "unreachable"
+    TIMEOUT = "timeout"
+    ERROR = ERROR
+
+
+@dataclass
+class RowReport(TaskReport):
+    """What the row coordinator did (besides :class:`~labkit.sim.task.TaskReport`'s fields).
+
+    Attributes
+    ----------
+    stops : list of (x, y, theta)
+        The stops it picked at, in the map frame, as it believed them.
+    picks : list
+        The picker's outcome of every pick attempt, in order.
+    sensed : int
+        Distinct ripe stems it sensed.
+    looks : int
+    """
+
+    stops: list = field(default_factory=list)
+    picks: list = field(default_factory=list)
+    sensed: int = 0
+    looks: int = 0
+
+
+class Localiser:
+    """Odometry between scans and the particle filter on every scan: the base's belief of its
+    pose in the map frame M at every tick."""
+
+    def __init__(self, io, m, start_M=(0.0, 0.0, 0.0), particles: int = PARTICLES, seed=0):
+        self.io = io
+        self.pf = ParticleFilter(LikelihoodField(m), n=particles, seed=seed)
+        self.pf.init_gaussian(np.asarray(start_M, dtype=np.float64), (0.03, 0.03, 0.01))
+        self.last = io.encoders()
+        self.odo = np.zeros(3)
+        self.odo_at_scan = self.odo.copy()
+        self.at_scan, _ = self.pf.estimate()
+        self.belief = self.at_scan.copy()
+
+    def tick(self, scan=None) -> np.ndarray:
+        """Add the encoders' increments; with a scan, update the filter. Returns the belief."""
+        now = self.io.encoders()
+        dl, dr = wheel_travel_from_ticks(now - self.last, self.io.base)
+        self.last = now
+        self.odo = integrate(self.odo, dl, dr, self.io.base)
+        if scan is not None:
+            self.pf.update(relative(self.odo_at_scan, self.odo), scan.ranges)
+            self.odo_at_scan = self.odo.copy()
+            self.at_scan, _ = self.pf.estimate()
+            self.belief = self.at_scan.copy()
+        else:
+            self.belief = compose(self.at_scan, relative(self.odo_at_scan, self.odo))
+        return self.belief
+
+
+def side_lines(layout: RowLayout, row: int) -> list[tuple[np.ndarray, float]]:
+    """The two working lines of row ``row`` in the drawing's frame W: ``[(ends (2, 2),
+    heading), ...]``, the path below it heading +x, then the path above it heading -x (the
+    gantry, on the base's left, faces the row both times)."""
+    y = float(layout.row_y(row))
+    x0, x1 = -LINE_START, layout.row_length + LINE_BEYOND
+    return [
+        (np.array([[x0, y - WORK_OFFSET], [x1, y - WORK_OFFSET]]), 0.0),
+        (np.array([[x1, y + WORK_OFFSET], [x0, y + WORK_OFFSET]]), float(np.pi)),
+    ]
+
+
+class RowCoordinator(StateMachine):
+    """Harvest the rows (:meth:`run`, from :class:`labkit.sim.task.StateMachine`).
+
+    Parameters
+    ----------
+    io : RowIO
+        The base's I/O (or anything with ``drive``, ``encoders``, ``time``, ``dt``, ``base``).
+    localiser : Localiser
+    costmap : Costmap
+    picker : object
+        ``look() -> (N, 3)`` stem points of the ripe peppers in view, base frame;
+        ``pick(stop: int) -> list`` the attempts at this stop (each with ``success``).
+    layout : RowLayout
+        The greenhouse's drawing (where the rows are; the robot is told that much).
+    rows : sequence of int
+        The rows to harvest, in order.
+    safety : SafetyMonitor, optional
+    on_scan : callable, optional
+        ``on_scan(scan, belief)`` after every scan (the recorder).
+    """
+
+    State = RowState
+    Failure = RowFailure
+    Report = RowReport
+
+    def __init__(
+        self, io, localiser: Localiser, costmap: Costmap, picker, layout: RowLayout,
+        rows=(0,), safety: SafetyMonitor | None = None, on_scan=None,
+    ):  # fmt: skip
+        self.io, self.loc, self.cm, self.picker = io, localiser, costmap, picker
+        self.layout, self.rows = layout, tuple(int(r) for r in rows)
+        self.safety = safety if safety is not None else SafetyMonitor(io.base)
+        self.on_scan = on_scan
+        self.timeout_s = TIMEOUT_PER_SIDE_S * 2 * len(self.rows)
+        self.twist = np.zeros(2)
+
+    # -- driving ---------------------------------------------------------------------------
+    def _tick(self, v: float, w: float):
+        """One control tick: the safety monitor's limit on the command, the base, the belief."""
+        v, w = self.safety.limit(v, w)
+        scan = self.io.drive(v, w)
+        self.twist = np.array([v, w])
+        belief = self.loc.tick(scan)
+        if scan is not None:
+            self.safety.update(scan, v)
+            if self.on_scan is not None:
+                self.on_scan(scan, belief)
+        return belief
+
+    def _follower(self, path, heading, speed, transit=False) -> RegulatedPurePursuit:
+        params = PursuitParams(desired_linear_vel=speed)
+        if transit:
+            params = replace(
+                params, xy_tolerance=TRANSIT_XY_TOLERANCE, yaw_tolerance=TRANSIT_YAW_TOLERANCE
+            )
+        f = RegulatedPurePursuit(path, heading, self.io.base, params, self.cm)
+        f.twist = self.twist.copy()
+        return f
+
+    def _drive(self, follower: RegulatedPurePursuit, during=None) -> None:
+        """Follow until done (the safety monitor may hold it); ``during(belief)`` each tick may
+        return a new follower (a replanned goal)."""
+        t0 = self.io.time
+        belief = self.loc.belief
+        while not follower.done:
+            if self.io.time - t0 > DRIVE_TIMEOUT_S:
+                raise Abort(RowFailure.TIMEOUT, f"a drive took over {DRIVE_TIMEOUT_S} s")
+            v, w = follower.command(belief, self.io.dt)
+            held = self.safety.limit(v, w)
+            if held != (v, w):  # held by the safety field: resume from what the base does
+                follower.twist = np.asarray(held, dtype=np.float64)
+            belief = self._tick(*held)
+            if during is not None:
+                new = during(belief)
+                if new is not None:
+                    follower = new
+
+    def _still(self) -> None:
+        """Command zero until the encoders have not moved for :data:`STILL_TICKS` ticks."""
+        still, last = 0, self.io.encoders()
+        for _ in range(int(5.0 / self.io.dt)):
+            self._tick(0.0, 0.0)
+            now = self.io.encoders()
+            still = still + 1 if np.array_equal(now, last) else 0
+            last = now
+            if still >= STILL_TICKS:
+                return
+        raise Abort(RowFailure.TIMEOUT, "the wheels did not come to rest in 5 s")
+
+    def _goto(self, goal_xy, heading: float) -> None:
+        """An A* path on the costmap from the belief to ``goal_xy``, followed to ``heading``."""
+        self._enter(RowState.TRANSIT)
+        start = self.loc.belief[:2]
+        try:
+            plan = astar(self.cm, start, goal_xy)
+        except NoPathError as exc:
+            raise Abort(RowFailure.UNREACHABLE, str(exc)) from None
+        if plan.length < REACHED:
+            return
+        self._drive(self._follower(plan.path, heading, TRANSIT_SPEED, transit=True))
+
+    # -- a side of a row ---------------------------------------------------------------------
+    def _check_line(self, line) -> None:
+        pts = line[0] + np.linspace(0.0, 1.0, 50)[:, None] * (line[1] - line[0])
+        cost = self.cm.cost_at(pts)
+        if np.any(cost >= INSCRIBED):
+            raise Abort(
+                RowFailure.UNREACHABLE,
+                f"the working line from {np.round(line[0], 2).tolist()} to "
+                f"{np.round(line[1], 2).tolist()} m runs within the base's inscribed radius of "
+                "an obstacle on the map",
+            )
+
+    def _along(self, line, belief) -> float:
+        e = line[1] - line[0]
+        return float((np.asarray(belief[:2]) - line[0]) @ e / np.linalg.norm(e))
+
+    def _side(self, rep: RowReport, line, heading: float) -> None:
+        """Drive one working line, looking, planning the stops ahead, stopping, picking."""
+        self._enter(RowState.SIDE)
+        self._check_line(line)
+        length = float(np.linalg.norm(line[1] - line[0]))
+        u = (line[1] - line[0]) / length
+        sensed: list[np.ndarray] = []  # stem points in M, not yet served
+        counts: list[int] = []
+        served: list[np.ndarray] = []
+        # the goal along the line (m), whether it is a stop, the stems it serves, the next look
+        goal = {"s": length, "stop": False, "serves": [], "look": -np.inf}
+
+        def point(s):
+            return line[0] + s * u
+
+        def plan(belief) -> None:
+            """Set the goal: the first stop ahead for the sensed stems, else the line's end."""
+            s_now = max(self._along(line, belief), 0.0)
+            goal.update(s=length, stop=False, serves=[])
+            if not sensed or s_now >= length - REACHED:
+                return
+            route = picking_stops(np.array([point(s_now), line[1]]), np.asarray(sensed))
+            if len(route.s):
+                goal.update(
+                    s=s_now + float(route.s[0]), stop=True,
+                    serves=[int(k) for k in np.flatnonzero(route.stop_of == 0)],
+                )  # fmt: skip
+
+        def look(belief) -> None:
+            pts_B = self.picker.look()
+            rep.looks += 1
+            goal["look"] = self._along(line, belief) + LOOK_EVERY
+            pts_M = np.column_stack([points_to(belief, pts_B[:, :2]), pts_B[:, 2]])
+            for q in pts_M:
+                if any(np.linalg.norm(q - o) < MERGE_RADIUS for o in served):
+                    continue
+                near = [k for k, o in enumerate(sensed) if np.linalg.norm(q - o) < MERGE_RADIUS]
+                if near:  # the same pepper seen again: a running mean
+                    k = near[0]
+                    counts[k] += 1
+                    sensed[k] = sensed[k] + (q - sensed[k]) / counts[k]
+                else:
+                    sensed.append(q)
+                    counts.append(1)
+                    rep.sensed += 1
+
+        def follower(belief):
+            s_now = self._along(line, belief)
+            return self._follower(np.array([point(s_now), point(goal["s"])]), heading, ROW_SPEED)
+
+        def during(belief):
+            """Each tick: look every LOOK_EVERY metres and replan; a nearer stop replaces the
+            goal if the base can brake for it (at 80 % of its deceleration)."""
+            if self._along(line, belief) < goal["look"]:
+                return None
+            before = dict(goal)
+            look(belief)
+            plan(belief)
+            s_now = self._along(line, belief)
+            v = abs(self.twist[0])
+            brake = v * v / (2.0 * 0.8 * self.io.base.a_max)
+            if goal["s"] >= before["s"] - REACHED or goal["s"] - s_now < brake + REACHED:
+                goal.update(s=before["s"], stop=before["stop"], serves=before["serves"])
+                return None
+            return follower(belief)
+
+        while True:
+            belief = self.loc.belief
+            look(belief)
+            plan(belief)
+            if goal["s"] - self._along(line, belief) > REACHED:
+                self._drive(follower(belief), during)
+            if not goal["stop"]:
+                return  # the line's end
+            self._enter(RowState.STOP)
+            self._still()
+            belief = self.loc.belief
+            rep.stops.append(belief.tolist())
+            self._enter(RowState.PICK)
+            rep.picks += list(self.picker.pick(len(rep.stops) - 1))
+            s_here = self._along(line, belief)
+            done = set(goal["serves"])
+            keep = [
+                k for k, q in enumerate(sensed)
+                if k not in done and not self._served(belief, q)
+                and self._along(line, q) >= s_here - REACHED
+            ]  # fmt: skip
+            served.extend(q for k, q in enumerate(sensed) if k not in keep)
+            sensed[:] = [sensed[k] for k in keep]
+            counts[:] = [counts[k] for k in keep]
+
+    def _served(self, belief, q) -> bool:
+        """Did the window hold stem ``q`` (M) at the stop ``belief``, as the robot believes?"""
+        p = np.r_[points_to(inverse(belief), q[:2]), q[2]]
+        return bool(DEFAULT_WINDOW.holds(p))
+
+    # -- the task ----------------------------------------------------------------------------
+    def _run(self, rep: RowReport) -> None:
+        self._enter(RowState.LOCALISE)
+        for _ in range(SETTLE_SCANS):  # scans standing at the dock
+            for _ in range(self.io.ticks_per_scan):
+                self._tick(0.0, 0.0)
+        for r in self.rows:
+            for ends_W, heading_W in side_lines(self.layout, r):
+                ends = in_dock_frame(ends_W, self.layout)
+                heading = float(wrap_angle(heading_W - self.layout.dock[2]))
+                self._goto(ends[0], heading)
+                self._side(rep, ends, heading)
+        # the last side ends in the near headland, clear of the dock (whose wall and clutter
+        # leave no room to turn the 1 m base within its protective field): the task ends there
+
+
+# -- the run, scored ---------------------------------------------------------------------------
+class _PickerIO:
+    """The controller's side of the picker: ``look()`` and ``pick(stop)``. It hands the
+    :class:`~labkit.sim.row.picking.RowPicker` the base's true pose (the world is the truth; the
+    controller gets only the cameras' stem points and the picks' outcomes), refuses to pick
+    while the base moves, and lets the picks' simulated time pass in the row's world."""
+
+    def __init__(self, world, picker):
+        self.world, self.picker = world, picker
+        #: The base's true pose at every stop it picked at (scoring only).
+        self.true_stops: list[np.ndarray] = []
+
+    def look(self) -> np.ndarray:
+        return self.picker.look(self.world.pose.copy())
+
+    def pick(self, stop: int) -> list:
+        if np.any(np.abs(self.world.twist) > 1e-9):
+            raise ConfigurationError(
+                f"asked to pick at stop {stop} while the base moves (twist "
+                f"{np.round(self.world.twist, 3).tolist()}); stop the wheels first"
+            )
+        self.true_stops.append(self.world.pose.copy())
+        attempts = self.picker.pick_here(self.world.pose.copy(), stop)
+        self.world.wait(sum(a.sim_time_s for a in attempts))
+        return attempts
+
+
+@dataclass
+class RowResult:
+    """A scored row harvest (:func:`run_row`). Everything here comes from the truth except
+    ``completed``, ``failure`` and ``detail`` (the coordinator's own report).
+
+    ``ripe`` counts the ripe peppers of the harvested rows; ``reachable`` those whose true cut
+    point lay in the working window (:data:`~labkit.mobile.plan.DEFAULT_WINDOW`) at some stop
+    the base really stood at; ``harvested`` those that reached the tray; ``failures`` the
+    failed pick attempts by the scorer's cause; ``collisions`` the contacts (PyBullet's closest
+    points) that began between the base's footprint and anything solid (plants, posts, clutter,
+    walls, people), with ``collided_with`` naming them; ``safety_stops`` how often the
+    protective field stopped the base; the localisation errors are over every scan of the run
+    (belief against the true pose, in the map frame).
+    """
+
+    seed: int
+    rows: int
+    people: int
+    ripe: int
+    reachable: int
+    harvested: int
+    harvest_rate: float
+    failures: dict
+    pick_attempts: int
+    stops: int
+    sensed: int
+    looks: int
+    collisions: int
+    collided_with: dict
+    safety_stops: int
+    localisation_rmse_m: float
+    max_localisation_error_m: float
+    distance_m: float
+    sim_time_s: float
+    wall_time_s: float
+    cpu_time_s: float
+    real_time_factor: float
+    real_time_factor_cpu: float
+    map_iou: float | None
+    mapping_wall_time_s: float
+    completed: bool
+    failure: str | None
+    detail: str
+    errors_m: np.ndarray = field(repr=False, default=None)
+
+    def to_json(self) -> dict:
+        """The result as one JSON-able dict (the ``labkit row --json`` document)."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "errors_m"}
+        return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in out.items()}
+
+
+#: Beams of a scan and particles per scan kept in a recording.
+RECORD_BEAM_STRIDE = 4
+RECORD_PARTICLES = 100
+
+
+def run_row(
+    seed: int,
+    *,
+    rows: int = 1,
+    people: int = 0,
+    record=None,
+    length: float = 6.0,
+    map=None,  # noqa: A002 - the map the robot is given (default: it maps first)
+    particles: int = PARTICLES,
+) -> RowResult:
+    """Harvest ``rows`` rows of the greenhouse of ``seed`` with ``people`` walking; score it.
+
+    Parameters
+    ----------
+    seed : int
+        The greenhouse (its plants, clutter, people) and the run's noise.
+    rows : int
+        Rows of the greenhouse, all harvested (both sides of each).
+    people : int
+        People walking to and fro across the far headland.
+    record : str or Path, optional
+        Write a recording (``.npz``) that ``labkit view --replay`` plays.
+    length : float
+        Length of each row (m).
+    map : OccupancyMap, optional
+        The robot's map (its frame: the base at the dock). Default: the mapping drive
+        (:func:`~labkit.sim.row.runs.run_mapping`) builds it first (its time is
+        ``mapping_wall_time_s``, not in ``sim_time_s``).
+    particles : int
+
+    Returns
+    -------
+    RowResult
+    """
+    from labkit.sim.row.harvest_world import HarvestWorld
+    from labkit.sim.row.layout import sample_row_scene
+    from labkit.sim.row.picking import RowPicker
+    from labkit.sim.row.world import RowIO
+
+    s = as_seed(seed)
+    if rows < 1 or people < 0:
+        raise ConfigurationError(f"rows must be >= 1 and people >= 0, got {rows} and {people}")
+    layout = RowLayout(n_rows=int(rows), row_length=float(length))
+    map_iou, t_map = None, 0.0
+    if map is None:
+        from labkit.sim.row.runs import run_mapping
+
+        t = time.perf_counter()
+        mres = run_mapping(s, layout)
+        map, map_iou, t_map = mres.map, float(mres.iou), time.perf_counter() - t
+    t0, c0 = time.perf_counter(), time.process_time()
+    scene = sample_row_scene(s, layout, people=int(people))
+    noise_seed = int(np.random.SeedSequence([s, 15]).generate_state(1)[0])
+    world = HarvestWorld(scene, noise_seed=noise_seed)
+    picker = RowPicker(scene)
+    try:
+        io = RowIO(world)
+        bridge = _PickerIO(world, picker)
+        loc = Localiser(io, map, particles=particles, seed=noise_seed)
+        touching: dict = {}
+        collided: Counter = Counter()
+        errors: list[float] = []
+        rec = None  # the recorder: below
+
+        def contacts() -> None:  # every tick (scoring only)
+            now = world.contacts()
+            for body, kind in now.items():
+                if body not in touching:
+                    collided[kind] += 1
+            touching.clear()
+            touching.update(now)
+
+        def on_scan(scan, belief) -> None:  # scoring (and recording) only
+            truth = relative(scene.dock, world.pose)
+            errors.append(float(np.hypot(*(belief[:2] - truth[:2]))))
+            if rec is not None:
+                rec.scan(world, scan, belief, loc.pf.particles)
+
+        io.tick_hooks.append(contacts)
+        co = RowCoordinator(
+            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)), on_scan=on_scan
+        )
+        rep = co.run()
+        # -- scoring from the truth ----------------------------------------------------------
+        ripe = [
+            (i, k)
+            for i, p in enumerate(scene.plants)
+            for k, r in enumerate(p.ripe)
+            if r
+        ]  # fmt: skip
+        reachable = set()
+        if ripe and bridge.true_stops:
+            from labkit.sim.row.picking import cut_point
+
+            cuts = np.array([cut_point(scene.plants[i].peppers[k]) for i, k in ripe])
+            for pose in bridge.true_stops:
+                q = np.column_stack([points_to(inverse(pose), cuts[:, :2]), cuts[:, 2]])
+                reachable |= {ripe[j] for j in np.flatnonzero(DEFAULT_WINDOW.holds(q))}
+        tried = [a for a in picker.attempts if a.attempted]
+        fails = Counter(a.failure for a in tried if not a.success)
+        e = np.asarray(errors)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        result = RowResult(
+            seed=s,
+            rows=int(rows),
+            people=int(people),
+            ripe=len(ripe),
+            reachable=len(reachable),
+            harvested=len(picker.harvested),
+            harvest_rate=float(len(picker.harvested & reachable) / len(reachable))
+            if reachable
+            else 1.0,
+            failures=dict(sorted(fails.items())),
+            pick_attempts=len(tried),
+            stops=len(bridge.true_stops),
+            sensed=rep.sensed,
+            looks=rep.looks,
+            collisions=int(sum(collided.values())),
+            collided_with=dict(sorted(collided.items())),
+            safety_stops=co.safety.stops,
+            localisation_rmse_m=float(np.sqrt(np.mean(e**2))) if len(e) else float("inf"),
+            max_localisation_error_m=float(e.max()) if len(e) else float("inf"),
+            distance_m=float(world.distance),
+            sim_time_s=float(world.time),
+            wall_time_s=wall,
+            cpu_time_s=cpu,
+            real_time_factor=float(world.time / wall) if wall > 0 else float("inf"),
+            real_time_factor_cpu=float(world.time / cpu) if cpu > 0 else float("inf"),
+            map_iou=map_iou,
+            mapping_wall_time_s=t_map,
+            completed=bool(rep.success),
+            failure=None if rep.failure is None else str(rep.failure.value),
+            detail=rep.detail,
+            errors_m=e,
+        )
+        if rec is not None:
+            rec.save(record, scene, map, bridge, picker, result)
+        return result
+    finally:
+        picker.close()
+        world.close()

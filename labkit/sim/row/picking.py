@@ -1,0 +1,291 @@
+r"""Picking at a stop: the greenhouse scenario's pipeline on the row's plants.
+
+The row's base carries the greenhouse scenario's gantry, cameras and pruner (section 3.2) on its
+left side. At a stop the picking physics is the greenhouse scenario's, not a shortcut: for the
+plant in front of the gantry, a :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` is built
+from the *true* pose of that plant relative to the base (the world is the truth), its
+:class:`~labkit.sim.greenhouse.control.GreenhouseCoordinator` picks with its stereo vision on its
+cameras (it sees nothing else), and :func:`labkit.sim.task.score` scores each pick from that
+world's truth. Between stops the gantry is home and the stroke retracted (stowed).
+
+Frames. The gantry frame G (:mod:`labkit.sim.greenhouse.layout`: x the depth, towards the plant;
+y to the left seen from the gantry; z up) sits on the base's left side: G's x is the base's +y,
+G's y the base's -x, at :data:`GANTRY_B` in the base frame B (the cameras' plane over the base's
+left edge, as :mod:`labkit.sim.row.world` draws the robot). Each greenhouse world is the gantry
+frame shifted sideways so that the plant's main stem stands at y = 0, as that world builds it
+(its ``gantry_origin`` moved by the same amount): exact for the peppers, leaves and stem of that
+plant, whatever the base's heading error. Neighbouring plants (0.5 m away) are out of the
+cameras' view from the gantry's range and are left out of it.
+
+The working window (:data:`labkit.mobile.plan.DEFAULT_WINDOW`) follows from these numbers: the
+blade point at the end of its 80 mm stroke reaches stems at gantry-frame depth
+:math:`0.16 \ldots 0.34` m, sideways :math:`\pm 0.115` m and height :math:`0.87 \ldots 1.05` m
+(:class:`~labkit.sim.greenhouse.layout.GreenhouseLayout`), i.e. in B a 230 x 180 x 180 mm box
+about :math:`(0, 0.30 + 0.25, 0.96)` m (:func:`window_from_greenhouse`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from labkit.mobile.plan import WorkingWindow
+from labkit.mobile.se2 import inverse, points_to
+from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE, GreenhouseLayout, GreenhouseScene
+from labkit.sim.greenhouse.layout import HangingPepper as _HP
+from labkit.sim.row.layout import RIPE_COLOURS
+from labkit.sim.task import Truth, score
+
+__all__ = [
+    "GANTRY_B",
+    "window_from_greenhouse",
+    "gantry_from_base",
+    "base_from_gantry",
+    "cut_point",
+    "PickAttempt",
+    "RowPicker",
+]
+
+#: The gantry frame's origin (floor level under the carriage's reference point) in the base
+#: frame B: on the base's centre line along x, 0.30 m to the left (the cameras' plane just past
+#: the 550 mm base's left edge).
+GANTRY_B = (0.0, 0.30, 0.0)
+#: Plants whose main stem is within this distance (m) of the gantry's centre line along the row
+#: are in front of it (the cameras see about +-0.23 m at the peppers' depth).
+IN_FRONT = 0.30
+#: Picks tried at one plant per stop, and failures in a row after which the stop gives up.
+MAX_PICKS = 6
+MAX_FAILURES = 2
+#: The pepper settles this long after the world is built (s), as in the greenhouse rig.
+SETTLE_S = 0.3
+#: Failures that mean "nothing (more) to pick here" rather than a failed pick.
+NOTHING_HERE = ("not_detected",)
+
+
+def window_from_greenhouse(
+    layout: GreenhouseLayout = DEFAULT_GREENHOUSE, gantry_B=GANTRY_B
+) -> WorkingWindow:
+    """The working window in the base frame (stem points the blade can cut, stroke out): the
+    greenhouse gantry's axis ranges moved by the blade's offset, in B."""
+    r = layout.ranges + (np.asarray(layout.gantry_origin) + layout.blade_extended)[:, None]
+    depth, side, up = r  # G's x, y, z ranges
+    size = (side[1] - side[0], up[1] - up[0], depth[1] - depth[0])
+    centre = (
+        gantry_B[0] - 0.5 * (side[0] + side[1]),
+        gantry_B[1] + 0.5 * (depth[0] + depth[1]),
+        0.5 * (up[0] + up[1]),
+    )
+    return WorkingWindow(tuple(float(v) for v in size), tuple(float(v) for v in centre))
+
+
+def gantry_from_base(points_B, gantry_B=GANTRY_B) -> np.ndarray:
+    """Points ``(..., 3)`` in B, in the gantry's floor frame F (x depth = B's y, y = -B's x, z
+    up from the floor; the gantry frame G of the greenhouse scenario is F raised to its
+    ``gantry_origin``)."""
+    p = np.asarray(points_B, dtype=np.float64)
+    g = np.asarray(gantry_B, dtype=np.float64)
+    return np.stack([p[..., 1] - g[1], -(p[..., 0] - g[0]), p[..., 2] - g[2]], axis=-1)
+
+
+def base_from_gantry(points_G, gantry_B=GANTRY_B) -> np.ndarray:
+    """Inverse of :func:`gantry_from_base`."""
+    p = np.asarray(points_G, dtype=np.float64)
+    g = np.asarray(gantry_B, dtype=np.float64)
+    return np.stack([g[0] - p[..., 1], g[1] + p[..., 0], p[..., 2] + g[2]], axis=-1)
+
+
+def cut_point(hp: _HP) -> np.ndarray:
+    """The middle of a pepper's peduncle (where the pruner cuts), in the pepper's frame."""
+    b = np.asarray(hp.branch, dtype=np.float64)
+    return b - [0.0, 0.0, 0.5 * hp.peduncle]
+
+
+def _in_base(pose_WB, points_W) -> np.ndarray:
+    q = np.asarray(points_W, dtype=np.float64).reshape(-1, 3)
+    return np.column_stack([points_to(inverse(pose_WB), q[:, :2]), q[:, 2]])
+
+
+@dataclass(frozen=True)
+class PickAttempt:
+    """One run of the greenhouse coordinator at a stop, scored from the truth.
+
+    ``pepper`` is the row's ``(plant, pepper)`` index of the pepper that reached the tray (None if
+    none did); ``failure`` the scorer's failure (None on success); ``sim_time_s`` the pick's
+    simulated time; ``stop`` the stop's index."""
+
+    stop: int
+    plant: int
+    success: bool
+    failure: str | None
+    pepper: tuple[int, int] | None
+    sim_time_s: float
+    detail: str = ""
+    #: Did the gantry go for a pepper (False: nothing seen, or nothing in reach, here)?
+    attempted: bool = True
+
+
+class RowPicker:
+    """The greenhouse scenario's picking pipeline, on the row's plants (see the module).
+
+    One :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` (one PyBullet client) rebuilt for
+    each plant at each stop; the vision is the greenhouse rig's, calibrated once by its set-up
+    (:meth:`~labkit.sim.greenhouse.rig.GreenhouseRig.setup`) and then looking for ripe colours
+    only (:data:`~labkit.sim.row.layout.RIPE_COLOURS`: green peppers stay on the plant).
+
+    Parameters
+    ----------
+    scene : RowScene
+        The row's truth (the plants, their peppers).
+    layout : GreenhouseLayout
+        The gantry's datasheet (the controller's; the world's copy has its origin moved).
+    """
+
+    def __init__(self, scene, layout: GreenhouseLayout = DEFAULT_GREENHOUSE):
+        from labkit.sim.greenhouse.rig import GreenhouseRig
+        from labkit.sim.greenhouse.vision import StereoVision
+        from labkit.sim.greenhouse.world import GreenhouseIO
+
+        self.scene, self.layout = scene, layout
+        self.rig = GreenhouseRig(layout, calibrate=False)
+        full = _calibrated_offsets(self.rig)
+        self.vision = StereoVision(layout.datasheet_camera(), layout.baseline, RIPE_COLOURS)
+        for c in RIPE_COLOURS:
+            self.vision.offsets[c] = full[0][c].copy()
+            self.vision.stem_offsets[c] = full[1][c].copy()
+        self.world = self.rig.world
+        self.io = GreenhouseIO(self.world)
+        #: Row peppers ``(plant, pepper)`` no longer on their plant (cut; harvested or dropped).
+        self.taken: set[tuple[int, int]] = set()
+        #: Row peppers that reached the tray.
+        self.harvested: set[tuple[int, int]] = set()
+        self.attempts: list[PickAttempt] = []
+
+    # -- the truth side: which plant is in front, and its greenhouse world ---------------------
+    def plants_in_front(self, pose_WB) -> list[int]:
+        """Plants whose stem is within :data:`IN_FRONT` of the gantry's centre line, on the
+        gantry's side (truth: which world to build)."""
+        xy = np.array([[p.x, p.y] for p in self.scene.plants]).reshape(-1, 2)
+        g = gantry_from_base(_in_base(pose_WB, np.column_stack([xy, np.zeros(len(xy))])))
+        ok = (np.abs(g[:, 1]) <= IN_FRONT) & (g[:, 0] > 0.0) & (g[:, 0] < 1.0)
+        return [int(i) for i in np.flatnonzero(ok)]
+
+    def _build(self, plant: int, pose_WB) -> list[int]:
+        """Build plant ``plant``'s greenhouse world seen from the base at ``pose_WB`` (truth);
+        returns the row indices of the peppers hung in it, in the world's order."""
+        P = self.scene.plants[plant]
+        stem_G = gantry_from_base(_in_base(pose_WB, [P.x, P.y, 0.0]))[0]
+        shift = np.array([0.0, -stem_G[1], 0.0])  # the greenhouse world: the stem at y = 0
+        keep = [k for k in range(len(P.peppers)) if (plant, k) not in self.taken]
+        heading_G = float(pose_WB[2]) + 0.5 * np.pi  # G's x axis in W
+
+        def to_world(points_W):
+            return gantry_from_base(_in_base(pose_WB, points_W)) + shift
+
+        peppers = tuple(
+            replace(P.peppers[k], branch=tuple(float(v) for v in to_world(P.peppers[k].branch)[0]))
+            for k in keep
+        )
+        leaves = tuple(
+            replace(
+                lf,
+                centre=tuple(float(v) for v in to_world(lf.centre)[0]),
+                yaw=float(lf.yaw - heading_G),
+            )
+            for lf in P.leaves
+        )
+        scene = GreenhouseScene(float(stem_G[0]), peppers, leaves)
+        g0 = np.asarray(self.layout.gantry_origin, dtype=np.float64) + shift
+        self.world.layout = replace(self.layout, gantry_origin=tuple(float(v) for v in g0))
+        self.world.reset(scene)
+        self.io.wait(SETTLE_S)
+        return keep
+
+    # -- what the controller gets: detections, and picks -------------------------------------
+    def look(self, pose_WB) -> np.ndarray:
+        """One look with the cameras from the gantry's home pose, the base at ``pose_WB``
+        (truth, to build the world): the stem points ``(N, 3)`` of the ripe peppers seen, in the
+        base frame B (what the controller gets)."""
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+
+        co = GreenhouseCoordinator(self.io, self.vision, self.layout)
+        out = []
+        for plant in self.plants_in_front(pose_WB):
+            self._build(plant, pose_WB)
+            dets = self.vision.detect(*self.io.capture_pair())
+            axes = self.io.axes()
+            g0 = np.asarray(self.layout.gantry_origin, dtype=np.float64)  # G is 0.8 m up
+            for d in dets:
+                stem_G = co.gantry_from_camera(co.stem_estimate(d), axes)
+                out.append(base_from_gantry(stem_G + g0))
+        return np.asarray(out, dtype=np.float64).reshape(-1, 3)
+
+    def pick_here(self, pose_WB, stop: int) -> list[PickAttempt]:
+        """Pick every ripe pepper the pipeline can take at this stop (the base standing at
+        ``pose_WB``, truth), each pick scored from its world's truth; returns the attempts."""
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+
+        out = []
+        for plant in self.plants_in_front(pose_WB):
+            failures = 0
+            for _ in range(MAX_PICKS):
+                keep = self._build(plant, pose_WB)
+                if not any(self.scene.plants[plant].ripe[k] for k in keep):
+                    break  # (truth: no ripe pepper left to simulate)
+                t0 = self.io.time
+                rep = GreenhouseCoordinator(self.io, self.vision, self.layout).run()
+                self.io.wait(SETTLE_S)
+                truth = self._truth(plant, keep)
+                outcome = score(truth, rep)
+                for i in truth.taken:
+                    self.taken.add((plant, keep[i]))
+                pepper = None
+                if outcome.success:
+                    pepper = (plant, keep[next(iter(truth.delivered))])
+                    self.harvested.add(pepper)
+                # nothing seen, or nothing in reach: nothing (more) for this stop
+                attempted = outcome.success or rep.t_motion_start is not None
+                out.append(
+                    PickAttempt(
+                        stop, plant, outcome.success, outcome.failure, pepper,
+                        self.io.time - t0 + SETTLE_S, rep.detail, attempted,
+                    )
+                )  # fmt: skip
+                if not attempted:
+                    break
+                failures = 0 if outcome.success else failures + 1
+                if failures >= MAX_FAILURES:
+                    break
+        self.attempts += out
+        return out
+
+    def _truth(self, plant: int, keep: list[int]) -> Truth:
+        """The scorer's view of one pick: peppers in the tray, the ripe ones (targets), the
+        ones cut from the plant (the greenhouse world's indices)."""
+        w = self.world
+        ripe = self.scene.plants[plant].ripe
+        n = len(w.peppers)
+        return Truth(
+            delivered=[i for i in range(n) if w.in_tray(i)],
+            targets=[i for i in range(n) if ripe[keep[i]]],
+            taken=[i for i, p in enumerate(w.peppers) if p.stem is None],
+        )
+
+    def close(self) -> None:
+        self.rig.close()
+
+
+#: The greenhouse rig's set-up, once per process and layout (it is deterministic: 5 s of wall
+#: time each run otherwise).
+_OFFSETS: dict = {}
+
+
+def _calibrated_offsets(rig) -> tuple[dict, dict]:
+    key = rig.layout
+    if key not in _OFFSETS:
+        rig.setup()
+        _OFFSETS[key] = (
+            {c: v.copy() for c, v in rig.vision.offsets.items()},
+            {c: v.copy() for c, v in rig.vision.stem_offsets.items()},
+        )
+    return _OFFSETS[key]
