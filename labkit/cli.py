@@ -48,6 +48,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "drive the greenhouse rows and write a ROS map (map.pgm/yaml)",
     ),
     "localise": ("labkit.sim.row.cli", "localise with a particle filter in a saved map"),
+    "row": ("labkit.sim.row.cli", "harvest the greenhouse rows: drive, stop, pick, move on"),
     "experiment": (
         "labkit.experiment.cli",
         "the 200-trial picking experiment: Tables 1 and 2 in simulation",

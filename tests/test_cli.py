@@ -339,6 +339,7 @@ JSON_ARGS = {
     ],  # fmt: skip
     "map": ["--rows", "1", "--length", "1", "--out", "{TMP}/map"],
     "localise": ["--map", str(MOBILE_MAP), "--particles", "50"],
+    "row": ["--length", "1"],
 }
 
 

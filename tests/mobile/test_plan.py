@@ -93,7 +93,7 @@ def test_stops_cover_every_reachable_pepper():
     path = np.array([[0.0, 0.0], [6.0, 0.0]])
     n = 200
     peppers = np.column_stack(
-        [rng.uniform(-0.3, 6.3, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.78, 1.0, n)]
+        [rng.uniform(-0.3, 6.3, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.07, n)]
     )
     route = picking_stops(path, peppers, win)
     reach = route.stop_of >= 0
@@ -121,7 +121,7 @@ def test_greedy_stop_count_is_minimal():
     win = WorkingWindow()
     path = np.array([[0.0, 0.0], [2.0, 0.0]])
     xs = np.array([0.30, 0.38, 0.50, 0.71, 0.80, 1.12, 1.20, 1.55])
-    peppers = np.column_stack([xs, np.full(len(xs), 0.55), np.full(len(xs), 0.89)])
+    peppers = np.column_stack([xs, np.full(len(xs), 0.55), np.full(len(xs), 0.96)])
     route = picking_stops(path, peppers, win)
     assert np.all(route.stop_of >= 0)
     half = 0.5 * 0.23 - 0.02 - np.hypot(0.115, 0.64) * np.radians(2)

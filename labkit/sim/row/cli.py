@@ -1,10 +1,13 @@
-"""``labkit map`` and ``labkit localise``: the mobile platform's mapping and localisation drives.
+"""``labkit map``, ``labkit localise`` and ``labkit row``: the mobile platform's mapping and
+localisation drives, and the row harvest.
 
 Options are checked before the simulator starts (:mod:`labkit._cli`). ``labkit map`` writes
 ``map.pgm`` and ``map.yaml`` (ROS map_server's format) and ``greenhouse.json`` (the seed and
 the size of the greenhouse it was made in) into ``--out``; ``labkit localise --map DIR`` drives
-in that same greenhouse and localises in that map. ``--json`` prints exactly one JSON document
-on stdout.
+in that same greenhouse and localises in that map. ``labkit row`` maps the greenhouse (or takes
+``--map DIR`` of the same seed and size), then harvests its rows
+(:func:`labkit.sim.row.harvest.run_row`). ``--json`` prints exactly one JSON document on
+stdout.
 """
 
 from __future__ import annotations
@@ -12,13 +15,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from labkit._cli import count, float_in, input_dir, output_dir, seed
+from labkit._cli import count, float_in, input_dir, output_dir, output_file, seed
 
 #: Most rows and the longest rows the command line builds (the drive grows with both).
 MAX_ROWS = 8
 MAX_ROW_LENGTH_M = 30.0
 #: Most particles the command line runs.
 MAX_PARTICLES = 20000
+#: Most people walking that the command line puts in the greenhouse.
+MAX_PEOPLE = 8
 #: The file beside the map that names its greenhouse.
 GREENHOUSE_FILE = "greenhouse.json"
 
@@ -70,6 +75,40 @@ def register(sub) -> None:
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the result as one JSON document")
     p.set_defaults(func=_cmd_localise)
+
+    p = sub.add_parser("row", help="harvest the greenhouse rows: drive, stop, pick, move on")
+    p.add_argument("--seed", type=seed, default=0, help="greenhouse seed (and the run's noise)")
+    p.add_argument(
+        "--rows",
+        type=count(1, MAX_ROWS, what="rows", bound_name="labkit.sim.row.cli.MAX_ROWS"),
+        default=1,
+        help="rows of pepper plants, all harvested (default 1)",
+    )
+    p.add_argument(
+        "--length",
+        type=float_in(1.0, MAX_ROW_LENGTH_M, unit="m"),
+        default=6.0,
+        help="length of each row in metres (default 6)",
+    )
+    p.add_argument(
+        "--people",
+        type=count(0, MAX_PEOPLE, what="people", bound_name="labkit.sim.row.cli.MAX_PEOPLE"),
+        default=0,
+        help="people walking across the far headland (default 0)",
+    )
+    p.add_argument(
+        "--map",
+        type=input_dir("a map written by `labkit map`"),
+        default=None,
+        help="use this map (from `labkit map` of the same seed, rows and length) instead of "
+        "mapping first",
+    )
+    p.add_argument(
+        "--record", type=output_file(".npz"), default=None,
+        help="write a recording (.npz) that `labkit view --replay` plays",
+    )  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print the result as one JSON document")
+    p.set_defaults(func=_cmd_row)
 
 
 def _cmd_map(args) -> int:
@@ -134,4 +173,53 @@ def _cmd_localise(args) -> int:
             f"{res.update_ms:.1f} ms (median); {res.distance_m:.1f} m in {res.sim_time_s:.1f} s "
             f"simulated, {res.wall_time_s:.1f} s wall"
         )
+    return 0
+
+
+def _cmd_row(args) -> int:
+    from labkit.errors import ConfigurationError
+    from labkit.mobile.grid import load_map
+    from labkit.sim.row.harvest import run_row
+
+    m = None
+    if args.map is not None:
+        where = Path(args.map) / GREENHOUSE_FILE
+        try:
+            meta = json.loads(where.read_text())
+            made = (int(meta["seed"]), int(meta["rows"]), float(meta["length"]))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ConfigurationError(
+                f"cannot read {where} ({type(exc).__name__}); write the map with `labkit map "
+                f"--out {args.map}`"
+            ) from None
+        if made != (args.seed, args.rows, args.length):
+            raise ConfigurationError(
+                f"the map in {args.map} was made in greenhouse seed {made[0]} ({made[1]} rows of "
+                f"{made[2]:g} m), not seed {args.seed} ({args.rows} rows of {args.length:g} m); "
+                "pass the same --seed, --rows and --length, or leave out --map"
+            )
+        m = load_map(args.map)
+    res = run_row(
+        args.seed, rows=args.rows, people=args.people, record=args.record, length=args.length,
+        map=m,
+    )  # fmt: skip
+    if args.json:
+        print(json.dumps(res.to_json()))
+    else:
+        fails = ", ".join(f"{k} {v}" for k, v in res.failures.items()) or "none"
+        print(
+            f"harvested greenhouse seed {res.seed} ({res.rows} row(s) of {args.length:g} m, "
+            f"{res.people} people walking): {res.harvested} of {res.reachable} reachable ripe "
+            f"peppers ({100 * res.harvest_rate:.0f} %; {res.ripe} ripe in all)\n"
+            f"  {res.stops} stops, {res.pick_attempts} picks tried, failed picks: {fails}\n"
+            f"  collisions {res.collisions}, safety stops {res.safety_stops}; localisation RMSE "
+            f"{100 * res.localisation_rmse_m:.1f} cm (max "
+            f"{100 * res.max_localisation_error_m:.1f} cm)\n"
+            f"  {res.distance_m:.1f} m in {res.sim_time_s:.0f} s simulated, "
+            f"{res.wall_time_s:.0f} s wall ({res.real_time_factor:.1f}x real time; "
+            f"{res.real_time_factor_cpu:.1f}x per CPU-second)"
+            + ("" if res.completed else f"\n  stopped short: {res.failure}: {res.detail}")
+        )
+        if args.record:
+            print(f"  recorded to {args.record}")
     return 0

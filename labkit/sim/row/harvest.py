@@ -88,6 +88,9 @@ TRANSIT_SPEED = 0.4
 REACHED = 0.01
 #: The wheels are still when the encoders have not moved for this many ticks.
 STILL_TICKS = 3
+#: Returns landing farther than this (m) from the map's obstacles are left out of the filter's
+#: update (something that is not on the map; Thrun et al. 6.3's unexplained "short" returns).
+UNMAPPED_M = 0.3
 #: Particles, and scans the filter takes at the dock before moving.
 PARTICLES = 500
 SETTLE_SCANS = 10
@@ -153,14 +156,29 @@ class Localiser:
         self.at_scan, _ = self.pf.estimate()
         self.belief = self.at_scan.copy()
 
+    def mapped(self, scan, pose) -> np.ndarray:
+        """The scan's ranges less the returns that land, from the predicted ``pose``, more than
+        :data:`UNMAPPED_M` from anything on the map (people, a trolley pushed in: the
+        likelihood field would take them for a misfit of the pose)."""
+        r = np.array(scan.ranges, dtype=np.float64)
+        ok = np.isfinite(r)
+        a = scan.spec.angles[ok]
+        ends_B = np.column_stack([r[ok] * np.cos(a), r[ok] * np.sin(a)]) + scan.spec.mount
+        far = self.pf.field.distance_at(points_to(pose, ends_B)) > UNMAPPED_M
+        idx = np.flatnonzero(ok)[far]
+        r[idx] = np.inf
+        return r
+
     def tick(self, scan=None) -> np.ndarray:
-        """Add the encoders' increments; with a scan, update the filter. Returns the belief."""
+        """Add the encoders' increments; with a scan, update the filter (on the returns the
+        map explains, :meth:`mapped`). Returns the belief."""
         now = self.io.encoders()
         dl, dr = wheel_travel_from_ticks(now - self.last, self.io.base)
         self.last = now
         self.odo = integrate(self.odo, dl, dr, self.io.base)
         if scan is not None:
-            self.pf.update(relative(self.odo_at_scan, self.odo), scan.ranges)
+            pred = compose(self.at_scan, relative(self.odo_at_scan, self.odo))
+            self.pf.update(relative(self.odo_at_scan, self.odo), self.mapped(scan, pred))
             self.odo_at_scan = self.odo.copy()
             self.at_scan, _ = self.pf.estimate()
             self.belief = self.at_scan.copy()

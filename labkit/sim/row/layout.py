@@ -333,6 +333,8 @@ def sample_row_scene(seed: int, layout: RowLayout = DEFAULT_ROWS, people: int = 
         for k, x in enumerate(L.plant_x)
     )
     solids += _clutter(L, rng)
+    e = rng.uniform(-1.0, 1.0, size=3) * DOCK_ERROR  # before the people: the same dock with any
+    dock = tuple(float(v) for v in np.asarray(L.dock) + e)  # number of them (one map frame)
     x0, y0, x1, y1 = L.interior
     walkers = []
     for _ in range(people):
@@ -343,8 +345,6 @@ def sample_row_scene(seed: int, layout: RowLayout = DEFAULT_ROWS, people: int = 
                 float(rng.uniform(0, 1)), float(rng.uniform(*CLOTHES_REFLECTIVITY)),
             )
         )  # fmt: skip
-    e = rng.uniform(-1.0, 1.0, size=3) * DOCK_ERROR
-    dock = tuple(float(v) for v in np.asarray(L.dock) + e)
     return RowScene(L, s, tuple(solids), plants, tuple(walkers), dock)
 
 

@@ -99,3 +99,10 @@ def test_bad_layouts_are_refused():
         RowLayout(n_rows=0)
     with pytest.raises(ConfigurationError):
         sample_row_scene(0, people=-1)
+
+
+def test_people_do_not_move_the_dock_or_anything_solid():
+    """The map is made without people and used with them: one map frame (the dock) either way
+    (the dock used to be drawn after the people, 5 cm off with two of them)."""
+    a, b = sample_row_scene(3, SMALL), sample_row_scene(3, SMALL, people=2)
+    assert a.dock == b.dock and a.solids == b.solids and a.plants == b.plants

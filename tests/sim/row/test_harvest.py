@@ -1,0 +1,157 @@
+"""The row coordinator's decisions, with fakes for the base, the localisation and the picker
+(no PyBullet): where it stops, that it picks only standing still, and that it stops for what
+enters its protective field."""
+
+import numpy as np
+import pytest
+
+from labkit.mobile.costmap import build_costmap
+from labkit.mobile.grid import FREE, OccupancyMap
+from labkit.mobile.lidar import DEFAULT_LIDAR, Scan
+from labkit.mobile.odometry import DEFAULT_BASE, integrate
+from labkit.mobile.plan import DEFAULT_WINDOW, peppers_in_base
+from labkit.mobile.se2 import inverse, points_to
+from labkit.sim.row.harvest import RowCoordinator, side_lines
+from labkit.sim.row.layout import RowLayout, in_dock_frame
+from labkit.sim.row.picking import GANTRY_B, gantry_from_base, window_from_greenhouse
+
+LAYOUT = RowLayout(n_rows=1, row_length=1.0)
+
+
+class FakeIO:
+    """A perfect base in the map frame: the twist is what it does; a scan every 5 ticks, empty
+    unless ``obstacle(t)`` puts a return ahead."""
+
+    dt = 0.02
+    ticks_per_scan = 5
+    base = DEFAULT_BASE
+    lidar = DEFAULT_LIDAR
+
+    def __init__(self, obstacle=None):
+        self.pose = np.zeros(3)
+        self.time = 0.0
+        self.ticks = 0
+        self.twist = np.zeros(2)
+        self.wheels = np.zeros(2)
+        self.obstacle = obstacle
+        self.log = []  # (time, v, w)
+
+    def encoders(self):
+        return np.floor(self.wheels / (2 * np.pi * self.base.wheel_radius) * 4096).astype(int)
+
+    def drive(self, v, w):
+        self.twist = np.array([v, w])
+        self.log.append((self.time, v, w))
+        dl = (v - 0.5 * self.base.track * w) * self.dt
+        dr = (v + 0.5 * self.base.track * w) * self.dt
+        self.pose = integrate(self.pose, dl, dr, self.base)
+        self.wheels += (dl, dr)
+        self.time += self.dt
+        self.ticks += 1
+        if self.ticks % self.ticks_per_scan:
+            return None
+        r = np.full(self.lidar.n_beams, np.inf)
+        if self.obstacle is not None and self.obstacle(self.time):
+            r[np.argmin(np.abs(self.lidar.angles))] = 0.5 * self.base.length + 0.1  # dead ahead
+        return Scan(r, self.time, self.lidar)
+
+
+class FakeLocaliser:
+    """Knows the pose exactly."""
+
+    def __init__(self, io):
+        self.io = io
+        self.belief = io.pose.copy()
+
+    def tick(self, scan=None):
+        self.belief = self.io.pose.copy()
+        return self.belief
+
+
+class FakePicker:
+    """Sees the stems within the cameras' view (the gantry's side, +-0.2 m along the row) and
+    records the base's state at every pick."""
+
+    def __init__(self, io, stems_M):
+        self.io, self.stems = io, np.asarray(stems_M, float)
+        self.picks = []
+
+    def look(self):
+        q = peppers_in_base(self.io.pose, self.stems)
+        g = gantry_from_base(q)
+        return q[(np.abs(g[:, 1]) < 0.2) & (g[:, 0] > 0) & (g[:, 0] < 0.6)]
+
+    def pick(self, stop):
+        self.picks.append((self.io.pose.copy(), self.io.twist.copy(), self.io.log[-3:]))
+        return []
+
+
+def free_costmap():
+    x0, y0, x1, y1 = LAYOUT.interior
+    corners = in_dock_frame([[x0, y0], [x1, y1]], LAYOUT)
+    res = 0.05
+    w = int(np.ceil((corners[1, 0] - corners[0, 0]) / res))
+    h = int(np.ceil((corners[1, 1] - corners[0, 1]) / res))
+    return build_costmap(OccupancyMap(np.full((h, w), FREE, np.int8), res, tuple(corners[0])))
+
+
+def stems_of_side_a(xs):
+    """Stems in M that the first side's working line brings into the window (5 cm in front of
+    the row's axis, at the window's height)."""
+    W = np.column_stack([xs, np.full(len(xs), -0.05)])
+    return np.column_stack([in_dock_frame(W, LAYOUT), np.full(len(xs), 0.96)])
+
+
+def run(stems, obstacle=None):
+    io = FakeIO(obstacle)
+    picker = FakePicker(io, stems)
+    co = RowCoordinator(io, FakeLocaliser(io), free_costmap(), picker, LAYOUT)
+    rep = co.run()
+    return io, picker, co, rep
+
+
+def test_the_window_is_the_greenhouse_gantrys_reach():
+    w = window_from_greenhouse()
+    np.testing.assert_allclose(w.size, DEFAULT_WINDOW.size, atol=1e-12)
+    np.testing.assert_allclose(w.centre_B, DEFAULT_WINDOW.centre_B, atol=1e-12)
+    assert GANTRY_B[1] + 0.16 == pytest.approx(DEFAULT_WINDOW.centre_B[1] - 0.09)
+
+
+def test_side_lines_face_the_row_with_the_gantry():
+    """Both sides' headings put the row on the base's left, at the window's depth."""
+    for ends, heading in side_lines(LAYOUT, 0):
+        stem = np.array([[0.5, -0.05]]) if heading == 0.0 else np.array([[0.5, 0.05]])
+        b = points_to(inverse([*ends[0], heading]), stem)[0]
+        assert b[1] == pytest.approx(DEFAULT_WINDOW.centre_B[1], abs=1e-9)
+
+
+@pytest.mark.slow
+def test_every_seen_stem_is_in_the_window_at_a_stop_and_picks_are_standing_still():
+    stems = stems_of_side_a(np.array([0.12, 0.30, 0.55, 0.62, 0.90]))
+    io, picker, co, rep = run(stems)
+    assert rep.success, rep.detail
+    assert picker.picks, "it never stopped to pick"
+    held = np.zeros(len(stems), bool)
+    for pose, twist, last in picker.picks:
+        held |= DEFAULT_WINDOW.holds(peppers_in_base(pose, stems))
+        assert np.all(twist == 0.0)  # the last command before the pick was zero ...
+        assert all(v == 0.0 and w == 0.0 for _, v, w in last)  # ... for a few ticks
+    assert held.all(), np.flatnonzero(~held)
+    assert len(picker.picks) < len(stems)  # near stems share a stop
+
+
+def test_nothing_seen_no_stop():
+    io, picker, co, rep = run(np.zeros((0, 3)))
+    assert rep.success and picker.picks == []
+    assert rep.looks > 5  # it kept looking along both sides
+
+
+def test_an_intrusion_stops_the_base_until_the_field_clears():
+    blocked = (3.0, 6.0)
+    io, picker, co, rep = run(np.zeros((0, 3)), obstacle=lambda t: blocked[0] <= t < blocked[1])
+    assert rep.success and co.safety.stops >= 1
+    log = np.array(io.log)
+    during = log[(log[:, 0] > blocked[0] + 0.12) & (log[:, 0] < blocked[1])]
+    assert len(during) and np.all(during[:, 1] == 0.0)  # no forward command while blocked
+    after = log[log[:, 0] > blocked[1] + co.safety.params.hold_time + 0.1]
+    assert np.any(after[:, 1] > 0.0)  # and it went on
