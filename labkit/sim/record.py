@@ -28,6 +28,7 @@ RECORD_RATE_HZ = 30.0
 SCENARIO_CHANNELS: dict[str, tuple[str, ...]] = {
     "bench": ("q", "fingers"),
     "greenhouse": ("axes", "stroke"),
+    "row": ("pose", "belief", "scan", "particles", "people"),  # labkit.sim.row.record
 }
 
 

@@ -62,7 +62,8 @@ def register(sub) -> None:
         "--replay",
         metavar="PATH",
         type=_cli.input_file("a labkit recording; " + RECORDING_HINT),
-        help="replay a recorded pick (`labkit pick --record PATH`)",
+        help="replay a recorded pick (`labkit pick --record PATH`) or row harvest "
+        "(`labkit row --record PATH`)",
     )
     p.add_argument("--bench", action="store_true", help="draw the table, bin and camera of the rig")
     p.add_argument(
@@ -207,16 +208,21 @@ def _draw(vis, args, q, scale, arm, mv, recording=None) -> str:
     import numpy as np
 
     if args.replay:
-        greenhouse = recording.get("scenario", "bench") == "greenhouse"
+        scenario = recording.get("scenario", "bench")
         try:
-            if greenhouse:
+            if scenario == "greenhouse":
                 _, anim = mv.show_greenhouse_replay(recording, vis)
+            elif scenario == "row":
+                _, anim = mv.show_row_replay(recording, vis)
             else:
                 anim = mv.replay(vis, recording)
         except LabkitError as exc:  # the arrays' shapes and values, checked by the replay
             raise ConfigurationError(f"not a labkit recording: {args.replay}: {exc}") from None
+        if scenario == "row":  # snapshot clips hold a few keyframes: count the last frame
+            n = max(max(c.tracks["position"].frames) + 1 for c in anim.clips.values())
+            return f"the recorded row harvest {args.replay} ({n} frames)"
         n = max(len(c.tracks["position"].frames) for c in anim.clips.values())
-        where = "greenhouse " if greenhouse else ""
+        where = "greenhouse " if scenario == "greenhouse" else ""
         return f"the recorded {where}pick {args.replay} ({n} frames)"
     if args.bench:
         from labkit.sim.bench.layout import DEFAULT_LAYOUT, TRUE_CAMERA_EYE, TRUE_CAMERA_TARGET

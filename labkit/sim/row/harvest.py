@@ -439,6 +439,8 @@ class _PickerIO:
         self.world, self.picker = world, picker
         #: The base's true pose at every stop it picked at (scoring only).
         self.true_stops: list[np.ndarray] = []
+        #: ``(time, attempt)`` of every pick attempt (the recording).
+        self.events: list = []
 
     def look(self) -> np.ndarray:
         return self.picker.look(self.world.pose.copy())
@@ -451,7 +453,11 @@ class _PickerIO:
             )
         self.true_stops.append(self.world.pose.copy())
         attempts = self.picker.pick_here(self.world.pose.copy(), stop)
-        self.world.wait(sum(a.sim_time_s for a in attempts))
+        t = self.world.time
+        for a in attempts:
+            t += a.sim_time_s
+            self.events.append((t, a))
+        self.world.wait(t - self.world.time)
         return attempts
 
 
@@ -504,11 +510,6 @@ class RowResult:
         """The result as one JSON-able dict (the ``labkit row --json`` document)."""
         out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "errors_m"}
         return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in out.items()}
-
-
-#: Beams of a scan and particles per scan kept in a recording.
-RECORD_BEAM_STRIDE = 4
-RECORD_PARTICLES = 100
 
 
 def run_row(
@@ -573,7 +574,11 @@ def run_row(
         touching: dict = {}
         collided: Counter = Counter()
         errors: list[float] = []
-        rec = None  # the recorder: below
+        rec = None
+        if record is not None:
+            from labkit.sim.row.record import RowRecorder
+
+            rec = RowRecorder()
 
         def contacts() -> None:  # every tick (scoring only)
             now = world.contacts()
@@ -587,7 +592,7 @@ def run_row(
             truth = relative(scene.dock, world.pose)
             errors.append(float(np.hypot(*(belief[:2] - truth[:2]))))
             if rec is not None:
-                rec.scan(world, scan, belief, loc.pf.particles)
+                rec.scan(world, scan, belief, loc.pf.particles, picker)
 
         io.tick_hooks.append(contacts)
         co = RowCoordinator(
@@ -647,7 +652,7 @@ def run_row(
             errors_m=e,
         )
         if rec is not None:
-            rec.save(record, scene, map, bridge, picker, result)
+            rec.save(record, world, bridge, result)
         return result
     finally:
         picker.close()

@@ -55,6 +55,9 @@ class HarvestWorld(RowWorld):
             [p.position(self.time) for p in self.scene.people], dtype=np.float64
         ).reshape(-1, 2)
         self.waited = np.zeros(len(self.scene.people))
+        self.rounding = np.zeros(len(self.scene.people), dtype=bool)
+        #: Each person's own walking time along their lane (it stops while they wait).
+        self.clocks = np.full(len(self.scene.people), float(self.time))
         for body in self.people_bodies:
             self.kind_of[body] = "person"
         B = self.base
@@ -95,7 +98,8 @@ class HarvestWorld(RowWorld):
         return np.linalg.norm(np.maximum(np.abs(p) - half, 0.0), axis=-1)
 
     def step_people(self, dt: float = CONTROL_DT) -> None:
-        """Walk everyone on to the clock's time along their lanes (:meth:`Person.position`).
+        """Walk everyone on by ``dt`` along their lanes (:meth:`Person.position` of their own
+        walking time, which stands still while they wait).
 
         People watch the base but do not jump out of its way: a step that would bring someone
         closer than they are and within :data:`PERSON_CLEARANCE` of the footprint is not taken
@@ -106,7 +110,17 @@ class HarvestWorld(RowWorld):
         """
         half = np.array([0.5 * self.base.length, 0.5 * self.base.width])
         for k, person in enumerate(self.scene.people):
-            lane = person.position(self.time)
+            lane = person.position(self.clocks[k] + dt)
+            if self.rounding[k]:  # walking round the base until the lane is clear of it
+                c = self._round(person, lane, half)
+                self.rounding[k] = not np.array_equal(c, lane)
+                self.clocks[k] += dt
+                if self.rounding[k]:
+                    self.offsets[k] = c - lane
+                    self.positions[k] = c
+                    continue  # else: back to the lane from the detour, drifting (below)
+                lane = person.position(self.clocks[k])
+                self.clocks[k] -= dt
             off = self.offsets[k]
             n = float(np.linalg.norm(off))
             if n > 0.0:
@@ -118,21 +132,27 @@ class HarvestWorld(RowWorld):
                 self.waited[k] = 0.0
             elif self.waited[k] < PERSON_PATIENCE:  # wait where they are
                 self.waited[k] += dt
-                c = self.positions[k].copy()
-            else:  # walk round the base at the clearance
-                need = PERSON_CLEARANCE + person.radius
-                p = points_to(inverse(self.pose), c)
-                q = np.clip(p, -half, half)
-                d = float(np.linalg.norm(p - q))
-                if d > 1e-9:
-                    out = q + (p - q) * (need / d)
-                else:  # on the footprint: out through the nearest side
-                    j = int(np.argmin(half - np.abs(p)))
-                    out = p.copy()
-                    out[j] = np.copysign(half[j] + need, p[j] if p[j] else 1.0)
-                c = compose_point(self.pose, out)
+                continue
+            else:  # walk round the base at the clearance, past its side
+                self.waited[k] = 0.0
+                self.rounding[k] = True
+                c = self._round(person, lane, half)
+            self.clocks[k] += dt
             self.offsets[k] = c - lane
             self.positions[k] = c
+
+    def _round(self, person, lane, half) -> np.ndarray:
+        """Where ``person``, walking round the base, stands for lane point ``lane``: out to the
+        clearance across their walking direction (past the base's side), along it as they go."""
+        need = PERSON_CLEARANCE + person.radius
+        p = points_to(inverse(self.pose), lane)
+        if float(np.linalg.norm(p - np.clip(p, -half, half))) >= need:
+            return lane
+        d = points_to(inverse([0.0, 0.0, self.pose[2]]), np.subtract(person.b, person.a))
+        j = int(np.argmin(np.abs(d)))  # the base's axis most across the walk
+        out = p.copy()
+        out[j] = np.copysign(half[j] + need, p[j] if abs(p[j]) > 1e-9 else 1.0)
+        return compose_point(self.pose, out)
 
     def step_base(self, v_cmd: float, w_cmd: float, dt: float = CONTROL_DT) -> None:
         """The base's tick (:meth:`RowWorld.step_base`), and everyone walks on."""

@@ -9,6 +9,8 @@ r"""meshcat 3D views, one module per thing drawn: the arm, the camera, the bench
 * :mod:`~labkit.viz.meshcat_views.replay` -- a recorded pick, animated (:func:`replay`);
 * :mod:`~labkit.viz.meshcat_views.greenhouse` -- a recorded greenhouse pick, animated
   (:func:`show_greenhouse_replay`);
+* :mod:`~labkit.viz.meshcat_views.row` -- a recorded row harvest, animated
+  (:func:`show_row_replay`);
 * :mod:`~labkit.viz.meshcat_views.scene` -- the Visualizer (:func:`scene`, :func:`display`), the
   view camera (:func:`set_view`, :func:`fit_view`) and the plumbing the views share.
 
@@ -47,6 +49,7 @@ from labkit.viz.meshcat_views.bench import show_bench, show_produce
 from labkit.viz.meshcat_views.camera import depth_to_plane, show_camera
 from labkit.viz.meshcat_views.greenhouse import show_greenhouse_replay
 from labkit.viz.meshcat_views.replay import replay
+from labkit.viz.meshcat_views.row import show_row_replay
 from labkit.viz.meshcat_views.scene import (
     ANIMATION_FPS,
     DEFAULT_EYE,
@@ -70,6 +73,7 @@ __all__ = [
     "show_produce",
     "replay",
     "show_greenhouse_replay",
+    "show_row_replay",
     "set_view",
     "fit_view",
     "scene",
