@@ -78,7 +78,10 @@ def main() -> None:
 
 def summarise(runs, seeds, a, load0, wall) -> None:
     reach = sum(r["reachable"] for r in runs)
-    got = sum(r["harvested"] for r in runs)
+    # harvested among the reachable (harvest_rate = |harvested & reachable| / |reachable|); the
+    # pipeline also takes a few just outside the window (its reach has a margin)
+    got = sum(round(r["harvest_rate"] * r["reachable"]) for r in runs)
+    beyond = sum(r["harvested"] for r in runs) - got
     fails = Counter()
     for r in runs:
         fails.update(r["failures"])
@@ -94,7 +97,8 @@ def summarise(runs, seeds, a, load0, wall) -> None:
     )
     print(
         f"  harvested {got} of {reach} reachable ripe peppers: {100 * got / max(reach, 1):.1f} % "
-        f"(goal >= 90 %); {sum(r['ripe'] for r in runs)} ripe in all; runs completed "
+        f"(goal >= 90 %), and {beyond} more just outside the window; "
+        f"{sum(r['ripe'] for r in runs)} ripe in all; runs completed "
         f"{sum(r['completed'] for r in runs)}/{len(runs)}"
     )
     print(f"  failed picks by cause: {dict(sorted(fails.items()))}")

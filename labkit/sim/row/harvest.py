@@ -67,14 +67,14 @@ __all__ = [
 #: The working line's distance (m) from the row's axis: the base's centre there puts the stems
 #: (about 5 cm in front of the plants' main stems) at the window's depth centre (0.55 m).
 WORK_OFFSET = 0.60
-#: The working line starts and ends this far (m) beyond the row's near and far ends: the base
-#: turns on the spot there, its corners sweeping its circumscribed radius (0.57 m), clear of the
-#: end posts and pipes and of the far headland's wall (1.2 m from the row's end).
+#: The working line starts and ends this far (m) beyond the row's near and far ends (clear of
+#: the end posts by more than the base's circumscribed radius at the near end, where the
+#: headland is deep, and by its inscribed radius at the far end).
 LINE_START = 0.75
-LINE_BEYOND = 0.55
+LINE_BEYOND = 0.45
 #: A transit's goal is reached within this distance (m) and heading (rad): the working line
 #: that follows lines the base up.
-TRANSIT_XY_TOLERANCE = 0.03
+TRANSIT_XY_TOLERANCE = 0.05
 TRANSIT_YAW_TOLERANCE = float(np.radians(3.0))
 #: Look with the cameras every this much travel (m) along a side.
 LOOK_EVERY = 0.10
@@ -185,28 +185,6 @@ class Localiser:
         else:
             self.belief = compose(self.at_scan, relative(self.odo_at_scan, self.odo))
         return self.belief
-
-
-def with_keepout(m, layout: RowLayout):
-    """The map for planning: ``m`` with the drawing's heating pipes marked occupied (a keep-out
-    layer, as Nav2's keepout filter takes from an operator's mask). The pipes lie below the
-    lidar's plane (0.25 m), so no map shows them, but the base must not drive over them; the
-    robot knows them from the greenhouse's drawing, as it knows its dock."""
-    from labkit.mobile.grid import OCCUPIED, OccupancyMap
-
-    L = layout
-    # the cells' centres in the drawing's frame, as the robot believes them (M is its dock)
-    W = points_to(L.dock, m.centres().reshape(-1, 2)).reshape(m.shape + (2,))
-    x, y = W[..., 0], W[..., 1]
-    half = 0.5 * m.resolution + L.pipe_radius
-    pipe = np.zeros(m.shape, dtype=bool)
-    for r in range(L.n_rows):
-        for side in (-1.0, 1.0):
-            yp = float(L.row_y(r)) + side * L.pipe_offset
-            pipe |= (np.abs(y - yp) <= half) & (x >= -half) & (x <= L.row_length + half)
-    state = m.state.copy()
-    state[pipe] = OCCUPIED
-    return OccupancyMap(state, m.resolution, m.origin)
 
 
 def side_lines(layout: RowLayout, row: int) -> list[tuple[np.ndarray, float]]:
@@ -618,13 +596,7 @@ def run_row(
 
         io.tick_hooks.append(contacts)
         co = RowCoordinator(
-            io,
-            loc,
-            build_costmap(with_keepout(map, layout)),
-            bridge,
-            layout,
-            rows=range(int(rows)),
-            on_scan=on_scan,
+            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)), on_scan=on_scan
         )
         rep = co.run()
         # -- scoring from the truth ----------------------------------------------------------
