@@ -8,6 +8,12 @@
                        and :class:`RowIO` (the controller's only window: wheels, encoders, lidar)
 :mod:`.runs`           the mapping drive (:func:`run_mapping`) and the localisation drive
                        (:func:`run_localisation`), scored against the truth
+:mod:`.harvest`        the row harvest: :class:`RowCoordinator` (drive, look, plan the stops,
+                       stop, pick, move on) and :func:`run_row` (scored: :class:`RowResult`)
+:mod:`.harvest_world`  :class:`HarvestWorld`: people who walk round the base, the footprint's
+                       contacts (the truth side of the harvest)
+:mod:`.picking`        :class:`RowPicker`: the greenhouse scenario's picking pipeline at a stop
+:mod:`.record`         :class:`RowRecorder`: ``labkit row --record`` for ``labkit view --replay``
 =====================  ==========================================================================
 
 Names load on first use, so importing this package does not start PyBullet.
@@ -29,6 +35,12 @@ _EXPORTS = {
     "run_localisation": "runs",
     "MappingResult": "runs",
     "LocalisationResult": "runs",
+    "run_row": "harvest",
+    "RowResult": "harvest",
+    "RowCoordinator": "harvest",
+    "HarvestWorld": "harvest_world",
+    "RowPicker": "picking",
+    "RowRecorder": "record",
 }
 __all__ = list(_EXPORTS)
 

@@ -1,0 +1,64 @@
+"""``labkit row``'s output and its --map check, with the harvest replaced by a known result (the
+real run is tests/test_cli.py's slow --json test and test_row_run.py)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from labkit.cli import main
+from labkit.sim.row import harvest
+from labkit.sim.row.harvest import RowResult
+
+
+def _result(**kw) -> RowResult:
+    base = dict(
+        seed=4, rows=1, people=2, ripe=9, reachable=8, harvested=7, harvest_rate=0.875,
+        failures={"occluded": 1}, pick_attempts=8, stops=6, sensed=9, looks=40, collisions=0,
+        collided_with={}, safety_stops=3, localisation_rmse_m=0.0123,
+        max_localisation_error_m=0.031, distance_m=9.5, sim_time_s=200.0, wall_time_s=40.0,
+        cpu_time_s=25.0, real_time_factor=5.0, real_time_factor_cpu=8.0, map_iou=0.8,
+        mapping_wall_time_s=7.0, completed=True, failure=None, detail="",
+        errors_m=np.array([0.01, 0.02]),
+    )  # fmt: skip
+    base.update(kw)
+    return RowResult(**base)
+
+
+@pytest.fixture
+def fake_run(monkeypatch):
+    calls = []
+
+    def run_row(seed, **kw):
+        calls.append((seed, kw))
+        return _result(seed=seed)
+
+    monkeypatch.setattr(harvest, "run_row", run_row)
+    return calls
+
+
+def test_the_summary_names_the_figures(fake_run, capsys):
+    assert main(["row", "--seed", "4", "--length", "2", "--people", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "7 of 8 reachable ripe peppers (88 %; 9 ripe in all)" in out
+    assert "occluded 1" in out and "collisions 0, safety stops 3" in out
+    assert "RMSE 1.2 cm (max 3.1 cm)" in out
+    assert fake_run == [(4, dict(rows=1, people=2, record=None, length=2.0, map=None))]
+
+
+def test_json_is_one_document_with_the_issues_keys(fake_run, capsys):
+    assert main(["row", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for k in ("ripe", "reachable", "harvested", "failures", "collisions", "safety_stops",
+              "localisation_rmse_m", "max_localisation_error_m", "distance_m", "sim_time_s",
+              "wall_time_s"):  # fmt: skip
+        assert k in doc
+    assert "errors_m" not in doc
+
+
+def test_a_map_of_another_greenhouse_is_refused(fake_run, tmp_path, capsys):
+    (tmp_path / "greenhouse.json").write_text(json.dumps({"seed": 3, "rows": 1, "length": 6.0}))
+    assert main(["row", "--seed", "4", "--map", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "seed 3" in err and "not seed 4" in err and len(err.strip().splitlines()) == 1
+    assert fake_run == []
