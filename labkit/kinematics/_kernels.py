@@ -207,13 +207,69 @@ def _mul_right(T, M):
             T[r, c] = t0 * M[0, c] + t1 * M[1, c] + t2 * M[2, c] + t3 * M[3, c]
 
 
+@kernel(inline="always")
+def _chain(q, a, ca, sa, dc, thc, jt, std, base, T, Z, O, store):
+    """T <- base @ A_1(q_1) ... A_n(q_n), the chain product of eq. (5), and with ``store``
+    each joint's axis Z[j] and a point on it O[j] (see :func:`_jacobian_one`).
+
+    The running pose lives in twelve local scalars (the columns mixed as in the module
+    docstring), so the product never round-trips through memory: one pass serves both FK and
+    the Jacobian."""
+    x0, x1, x2, x3 = base[0, 0], base[0, 1], base[0, 2], base[0, 3]
+    y0, y1, y2, y3 = base[1, 0], base[1, 1], base[1, 2], base[1, 3]
+    z0, z1, z2, z3 = base[2, 0], base[2, 1], base[2, 2], base[2, 3]
+    for j in range(a.shape[0]):
+        if store and std:  # standard DH: joint j turns about z of frame j-1
+            Z[j, 0], Z[j, 1], Z[j, 2] = x2, y2, z2
+            O[j, 0], O[j, 1], O[j, 2] = x3, y3, z3
+        if jt[j] == 0:
+            th = q[j] + thc[j]
+            d = dc[j]
+        else:
+            th = thc[j]
+            d = q[j] + dc[j]
+        ct, st = math.cos(th), math.sin(th)
+        c, s, l = ca[j], sa[j], a[j]
+        if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
+            n0 = ct * x0 + st * x1
+            v = ct * x1 - st * x0
+            x3 = l * n0 + d * x2 + x3
+            x0, x1, x2 = n0, c * v + s * x2, c * x2 - s * v
+            n0 = ct * y0 + st * y1
+            v = ct * y1 - st * y0
+            y3 = l * n0 + d * y2 + y3
+            y0, y1, y2 = n0, c * v + s * y2, c * y2 - s * v
+            n0 = ct * z0 + st * z1
+            v = ct * z1 - st * z0
+            z3 = l * n0 + d * z2 + z3
+            z0, z1, z2 = n0, c * v + s * z2, c * z2 - s * v
+        else:  # Rx(alpha) Dx(a) Rz(theta) Dz(d), eq. (2)
+            u = c * x1 + s * x2
+            n2 = c * x2 - s * x1
+            x3 = l * x0 + d * n2 + x3
+            x0, x1, x2 = ct * x0 + st * u, ct * u - st * x0, n2
+            u = c * y1 + s * y2
+            n2 = c * y2 - s * y1
+            y3 = l * y0 + d * n2 + y3
+            y0, y1, y2 = ct * y0 + st * u, ct * u - st * y0, n2
+            u = c * z1 + s * z2
+            n2 = c * z2 - s * z1
+            z3 = l * z0 + d * n2 + z3
+            z0, z1, z2 = ct * z0 + st * u, ct * u - st * z0, n2
+        if store and not std:  # modified DH: joint j turns about z of frame j
+            Z[j, 0], Z[j, 1], Z[j, 2] = x2, y2, z2
+            O[j, 0], O[j, 1], O[j, 2] = x3, y3, z3
+    T[0, 0], T[0, 1], T[0, 2], T[0, 3] = x0, x1, x2, x3
+    T[1, 0], T[1, 1], T[1, 2], T[1, 3] = y0, y1, y2, y3
+    T[2, 0], T[2, 1], T[2, 2], T[2, 3] = z0, z1, z2, z3
+    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
 @kernel()
 def _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, T):
     """T <- base @ A_1(q_1) ... A_n(q_n) [@ tool]: the chain product of eq. (5) (eq. 7 with
     the tool), each link eq. (2) or its standard twin."""
-    _set(T, base)
-    for j in range(a.shape[0]):
-        _link_j(T, j, q, a, ca, sa, dc, thc, jt, std)
+    _chain(q, a, ca, sa, dc, thc, jt, std, base, T, T, T, False)
     if use_tool:
         _mul_right(T, tool)
 
@@ -281,30 +337,12 @@ def fk_all_batch(q, kin, use_tool, out):
     )
 
 
-@kernel()
-def _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, J, T, Z, O):
-    """J (6, n) <- the geometric Jacobian at q; T (4, 4), Z and O (n, 3) are scratch.
-
-    Joint j moves about (R) or along (P) the axis z_j through o_j: z and origin of DH frame j
-    in the modified convention (after link j), of frame j-1 in the standard one (before it).
-    Column j is ``(z_j x (p - o_j), z_j)`` for R, ``(z_j, 0)`` for P, ``p`` the flange (or tool)
-    origin; with ``end`` both halves are rotated into the flange (tool) frame."""
-    _set(T, base)
-    n = a.shape[0]
-    for j in range(n):
-        if std:
-            for r in range(3):
-                Z[j, r] = T[r, 2]
-                O[j, r] = T[r, 3]
-        _link_j(T, j, q, a, ca, sa, dc, thc, jt, std)
-        if not std:
-            for r in range(3):
-                Z[j, r] = T[r, 2]
-                O[j, r] = T[r, 3]
-    if use_tool:
-        _mul_right(T, tool)
+@kernel(inline="always")
+def _jacobian_from(T, Z, O, jt, end, J):
+    """J (6, n) <- the geometric Jacobian from the axes Z, points O (n, 3) and the end pose T
+    (see :func:`_jacobian_one`)."""
     px, py, pz = T[0, 3], T[1, 3], T[2, 3]
-    for j in range(n):
+    for j in range(J.shape[1]):
         zx, zy, zz = Z[j, 0], Z[j, 1], Z[j, 2]
         if jt[j] == 0:
             rx, ry, rz = px - O[j, 0], py - O[j, 1], pz - O[j, 2]
@@ -325,6 +363,20 @@ def _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, J, 
         else:
             J[0, j], J[1, j], J[2, j] = vx, vy, vz
             J[3, j], J[4, j], J[5, j] = wx, wy, wz
+
+
+@kernel()
+def _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, end, J, T, Z, O):
+    """J (6, n) <- the geometric Jacobian at q; T (4, 4), Z and O (n, 3) are scratch.
+
+    Joint j moves about (R) or along (P) the axis z_j through o_j: z and origin of DH frame j
+    in the modified convention (after link j), of frame j-1 in the standard one (before it).
+    Column j is ``(z_j x (p - o_j), z_j)`` for R, ``(z_j, 0)`` for P, ``p`` the flange (or tool)
+    origin; with ``end`` both halves are rotated into the flange (tool) frame."""
+    _chain(q, a, ca, sa, dc, thc, jt, std, base, T, Z, O, True)
+    if use_tool:
+        _mul_right(T, tool)
+    _jacobian_from(T, Z, O, jt, end, J)
 
 
 #: Rows per block of the parallel Jacobian: each block allocates its scratch once (three small
