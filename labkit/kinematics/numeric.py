@@ -46,7 +46,7 @@ from labkit._validate import (
     broadcast_lead,
 )
 from labkit.errors import UnreachableError
-from labkit.kinematics._kernels import _fk_one, _jacobian_one, call_kernel, kernel
+from labkit.kinematics._kernels import _chain, _jacobian_from, call_kernel, kernel
 from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, REACH_TOL, _rigid_error, _wrap
 from labkit.kinematics.dh import inverse_transform
 from labkit.kinematics.rotations import NEAR_PI, SMALL_ANGLE, angle_between
@@ -67,14 +67,18 @@ MAX_ITERS_PER_START = 10_000
 #: Starts per kernel call, summed over the poses of the call: the unit of work between two
 #: chances for Ctrl-C (about 4096 x 25 iterations, a few tens of milliseconds).
 STARTS_PER_CALL = 4096
-#: Redundant arms (n > 6): null-space steps towards ``q0`` (or the limits' centre) after a
-#: solution is found (:func:`_refine_nearest`); their largest size (rad), the size below which
-#: they stop, the Newton corrections back onto the pose per step, and the damping of J J^T.
+#: Redundant arms (n > 6): once the pose is solved, at most this many steps slide the joints
+#: along the self-motion manifold towards ``q0`` (or the limits' centre) (:func:`_lm_pose`);
+#: the largest pull of one step (rad), the null-space step size (rad) at which the slide
+#: stops, the largest pose error E a slide step may leave (the next step corrects it) and the
+#: fraction of the pull below which a slide whose steps keep failing stops.
 REFINE_ITERS = 40
 NULL_STEP_MAX = 0.3
-NULL_STOP = 1e-10
-CORRECT_ITERS = 8
+NULL_STOP = 1e-9
+NULL_E_MAX = 1e-4
+NULL_MERIT = 10.0
 NULL_DAMPING = 1e-12
+NULL_BETA_MIN = 1.0 / 64.0
 
 
 @dataclass(frozen=True)
@@ -219,146 +223,55 @@ def _shift_into_limits(q, lo, hi, jt):
     return ok
 
 
-@kernel()
-def _solve_spd(H, g, x, L):
-    """x <- H^-1 g for a symmetric positive-definite m x m H (Cholesky); False if not SPD."""
-    m = g.shape[0]
+@kernel(inline="always")
+def _cholesky(A, L, dinv, m):
+    """L <- the lower Cholesky factor of the symmetric m x m A (only its lower triangle is read),
+    dinv <- 1 / diag(L); False if A is not positive definite. Hand-written for the small fixed
+    sizes of IK (m <= 6 here), where a LAPACK call costs more than the arithmetic."""
     for i in range(m):
         for j in range(i + 1):
-            s = H[i, j]
+            s = A[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             if i == j:
-                if s <= 0.0:
+                if not s > 0.0:
                     return False
                 L[i, i] = math.sqrt(s)
+                dinv[i] = 1.0 / L[i, i]
             else:
-                L[i, j] = s / L[j, j]
+                L[i, j] = s * dinv[j]
+    return True
+
+
+@kernel(inline="always")
+def _cholesky_solve(L, dinv, b, x, m):
+    """x <- A^-1 b from :func:`_cholesky`'s factor (x may be b)."""
     for i in range(m):
-        s = g[i]
+        s = b[i]
         for k in range(i):
             s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s * dinv[i]
     for i in range(m - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, m):
             s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return True
+        x[i] = s * dinv[i]
 
 
-@kernel()
+@kernel(inline="always")
 def _step_wrap(q, dq, jt, out):
     for j in range(q.shape[0]):
         out[j] = _wrap(q[j] + dq[j]) if jt[j] == 0 else q[j] + dq[j]
 
 
-@kernel()
-def _refine_nearest(
-    q, q_ref, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi, tol_pos, tol_rot, iters,
-    need_within,
-):  # fmt: skip
-    """Redundant arms: move a solution ``q`` (in place) along the self-motion manifold towards
-    ``q_ref``, keeping the pose. Each step is the minimum-distance step of the linearised
-    constraint (a Gauss-Newton / SQP step),
-
-        dq = J^+ e + (I - J^+ J) (q_ref - q),   J^+ = J^T (J J^T)^-1,
-
-    its null-space part capped at :data:`NULL_STEP_MAX` rad; a step is kept only if it brings
-    ``q`` closer to ``q_ref``, the pose error back within tolerance after up to
-    :data:`CORRECT_ITERS` Newton corrections, and (with ``need_within``) the joints within
-    limits; without ``need_within`` (a solution outside the limits) it stops as soon as the
-    joints are within them. Returns True if ``q`` changed."""
-    n = q.shape[0]
-    T = np.empty((4, 4))
-    Z = np.empty((n, 3))
-    O = np.empty((n, 3))
-    J = np.empty((6, n))
-    A = np.empty((6, 6))
-    L = np.zeros((6, 6))
-    e = np.empty(6)
-    r = np.empty(6)
-    y = np.empty(6)
-    z = np.empty(n)
-    dq = np.empty(n)
-    qn = np.empty(n)
-    changed = False
-    for it in range(iters):
-        dist = 0.0
-        for j in range(n):
-            z[j] = _wrap(q_ref[j] - q[j]) if jt[j] == 0 else q_ref[j] - q[j]
-            dist += z[j] * z[j]
-        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-        _pose_error(T, Rt, pt, e)
-        _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
-        for i in range(6):
-            for k in range(i + 1):
-                s = 0.0
-                for j in range(n):
-                    s += J[i, j] * J[k, j]
-                A[i, k] = s
-                A[k, i] = s
-            A[i, i] += NULL_DAMPING
-            s = 0.0
-            for j in range(n):
-                s += J[i, j] * z[j]
-            r[i] = s
-        if not _solve_spd(A, r, y, L):
-            break
-        # null-space part N z = z - J^T (J J^T)^-1 J z
-        nz = 0.0
-        for j in range(n):
-            s = z[j]
-            for i in range(6):
-                s -= J[i, j] * y[i]
-            dq[j] = s
-            nz += s * s
-        nz = math.sqrt(nz)
-        if nz < NULL_STOP:
-            break
-        scale = 1.0 if nz <= NULL_STEP_MAX else NULL_STEP_MAX / nz
-        for j in range(n):
-            dq[j] *= scale
-        for j in range(n):
-            qn[j] = q[j] + dq[j]
-        # Newton corrections back onto the pose (minimum-norm steps)
-        ok = False
-        for c in range(CORRECT_ITERS):
-            _fk_one(qn, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-            ep, er = _pose_error(T, Rt, pt, e)
-            if ep <= tol_pos and er <= tol_rot:
-                ok = True
-                break
-            _jacobian_one(qn, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
-            for i in range(6):
-                for k in range(i + 1):
-                    s = 0.0
-                    for j in range(n):
-                        s += J[i, j] * J[k, j]
-                    A[i, k] = s
-                    A[k, i] = s
-                A[i, i] += NULL_DAMPING
-            if not _solve_spd(A, e, y, L):
-                break
-            for j in range(n):
-                s = 0.0
-                for i in range(6):
-                    s += J[i, j] * y[i]
-                qn[j] += s
-        if not ok:
-            break
-        dist_n = 0.0
-        for j in range(n):
-            w_ = _wrap(q_ref[j] - qn[j]) if jt[j] == 0 else q_ref[j] - qn[j]
-            dist_n += w_ * w_
-        if dist_n >= dist or (need_within and not _within(qn, lo, hi, jt)):
-            break
-        for j in range(n):
-            q[j] = _wrap(qn[j]) if jt[j] == 0 else qn[j]
-        changed = True
-        if not need_within and _within(q, lo, hi, jt):
-            break
-    return changed
+@kernel(inline="always")
+def _wrapped_diff(q_ref, q, jt, z):
+    """z <- q_ref - q (revolute differences wrapped into (-pi, pi]); returns |z|."""
+    dist = 0.0
+    for j in range(q.shape[0]):
+        z[j] = _wrap(q_ref[j] - q[j]) if jt[j] == 0 else q_ref[j] - q[j]
+        dist += z[j] * z[j]
+    return math.sqrt(dist)
 
 
 @kernel()
@@ -368,7 +281,7 @@ def _lm_pose(
     Tt,
     q_init,
     has_init,
-    q_ref,
+    q_ref_all,
     a,
     ca,
     sa,
@@ -393,30 +306,64 @@ def _lm_pose(
     info_all,
     status,
 ):
-    """Up to ``n_new`` more starts of pose ``i``; its state between calls is ``rng[i]`` (the
+    r"""Up to ``n_new`` more starts of pose ``i``; its state between calls is ``rng[i]`` (the
     random stream), ``best_E_all[i]``, ``q_out_all[i]`` (best within limits), ``q_cur_all[i]``
     (last iterate), ``info_all[i]`` = (pos err, rot err, iterations, starts) and ``status[i]``
     (0 running, 1 solved, 2 out of starts). The result depends only on the pose, ``seed`` and
-    ``i``, never on how the starts are split between calls."""
+    ``i``, never on how the starts are split between calls.
+
+    Each iteration evaluates the chain once (:func:`_chain`: pose and joint axes together) at
+    the trial joints; an accepted trial's axes give the next Jacobian without another pass.
+    With :math:`J_w = W^{1/2} J`, :math:`e_w = W^{1/2} e` the step is
+
+    .. math::
+
+        \Delta q = z + J_w^T (J_w J_w^T + \lambda I)^{-1} (e_w - J_w z)
+
+    (the push-through form of the module docstring's step, a 6 x 6 system for n >= 6; the
+    n x n normal equations for n < 6). ``z = 0`` while the task converges. A redundant arm
+    (n > 6) then keeps iterating with ``z`` the wrapped step towards the reference joints
+    (``q0``, or the limits' centre), capped at :data:`NULL_STEP_MAX` rad: with
+    :math:`\lambda \to 0` the step is :math:`J^+ e + (I - J^+ J) z`, the Gauss-Newton (SQP)
+    step of "nearest ``q_ref`` subject to the pose", which both keeps the pose and slides along
+    the self-motion manifold. Such a step is kept only if it brings the joints nearer the
+    reference, keeps the pose error below :data:`NULL_E_MAX` and, for a solution within limits,
+    stays within them (else its pull is halved); the slide ends when its null-space part is
+    below :data:`NULL_STOP` rad, after ``refine_iters`` steps, or (for a solution outside the
+    limits, sliding towards the centre) once the joints are within limits; a few plain steps
+    then bring the pose error back within tolerance."""
     n = a.shape[0]
+    m = 6 if n >= 6 else n  # size of the linear system
+    dual = n >= 6
     Rt = Tt[i, :3, :3]
     pt = Tt[i, :3, 3]
     q_out = q_out_all[i]
     q = q_cur_all[i]
     info = info_all[i]
-    tool = np.eye(4)
-    T = np.empty((4, 4))
-    Z = np.empty((n, 3))
-    O = np.empty((n, 3))
+    q_ref = q_ref_all[min(i, q_ref_all.shape[0] - 1)]
+    Tc = np.empty((4, 4))
+    Tn = np.empty((4, 4))
+    Zc = np.empty((n, 3))
+    Oc = np.empty((n, 3))
+    Zn = np.empty((n, 3))
+    On = np.empty((n, 3))
     J = np.empty((6, n))
-    H = np.empty((n, n))
-    L = np.zeros((n, n))
-    g = np.empty(n)
-    dq = np.empty(n)
+    A = np.empty((m, m))
+    L = np.zeros((m, m))
+    dinv = np.empty(m)
+    rhs = np.empty(m)
+    y = np.empty(m)
     e = np.empty(6)
-    e_new = np.empty(6)
-    q_new = np.empty(n)
+    e_n = np.empty(6)
+    z = np.empty(n)
+    nz = np.empty(n)
+    dq = np.empty(n)
+    q_n = np.empty(n)
+    q_s = np.empty(n)
     mid = np.empty(n)
+    sw = np.empty(6)
+    for k in range(6):
+        sw[k] = math.sqrt(w[k])
     for j in range(n):
         mid[j] = 0.5 * (lo[j] + hi[j])
     best_E = best_E_all[i]
@@ -437,76 +384,156 @@ def _lm_pose(
             else:
                 state, r = _splitmix64(state)
                 q[j] = lo[j] + (hi[j] - lo[j]) * ((r >> np.uint64(11)) * (1.0 / 9007199254740992.0))
-        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-        ep, er = _pose_error(T, Rt, pt, e)
+        _chain(q, a, ca, sa, dc, thc, jt, std, base, Tc, Zc, Oc, True)
+        ep, er = _pose_error(Tc, Rt, pt, e)
         E = 0.0
         for k in range(6):
             E += 0.5 * w[k] * e[k] * e[k]
         lam = 1.0
-        for it in range(iters_per_start + 1):
-            if E < best_E and _within(q, lo, hi, jt):
+        mode = 0  # 0: solve the task; 1: slide towards ref; 2: back onto the pose after a slide
+        task_it = 0
+        slide_it = 0
+        slide_max = 0
+        beta = 1.0
+        nearest = False  # sliding towards q_ref (else towards the centre, into the limits)
+        keep_inside = False
+        ref = mid
+        dist = 0.0
+        while True:
+            if mode == 0 and E < best_E and _within(q, lo, hi, jt):
                 best_E, best_pos, best_rot = E, ep, er
                 for j in range(n):
                     q_out[j] = q[j]
-            if ep <= tol_pos and er <= tol_rot:
-                inside = _shift_into_limits(q, lo, hi, jt)
-                if not inside and n > 6:  # redundant: slide along the self-motion into limits
-                    _refine_nearest(
-                        q, mid, Rt, pt, a, ca, sa, dc, thc, jt, std, base, tool, lo, hi,
-                        tol_pos, tol_rot, REFINE_ITERS, False,
-                    )  # fmt: skip
-                    inside = _shift_into_limits(q, lo, hi, jt)
-                    _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-                    ep, er = _pose_error(T, Rt, pt, e)
-                    inside = inside and ep <= tol_pos and er <= tol_rot
-                if inside:
-                    if refine_iters > 0:
-                        _refine_nearest(
-                            q, q_ref[min(i, q_ref.shape[0] - 1)], Rt, pt, a, ca, sa, dc, thc,
-                            jt, std, base, tool, lo, hi, tol_pos, tol_rot, refine_iters, True,
-                        )  # fmt: skip
-                        _shift_into_limits(q, lo, hi, jt)
-                        _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-                        ep, er = _pose_error(T, Rt, pt, e)
+            if mode != 1 and ep <= tol_pos and er <= tol_rot:
+                for j in range(n):
+                    q_s[j] = q[j]
+                inside = _shift_into_limits(q_s, lo, hi, jt)
+                if mode == 0 and n > 6 and (refine_iters > 0 or not inside):
+                    mode = 1  # redundant: slide along the self-motion manifold
+                    nearest = refine_iters > 0
+                    keep_inside = inside
+                    slide_max = refine_iters if nearest else REFINE_ITERS
+                    ref = q_ref if nearest else mid
+                    beta = 1.0
+                    lam = 1e-3
+                    task_it = 0  # the polish after the slide has a budget of its own
+                elif inside:
                     for j in range(n):
-                        q_out[j] = q[j]
+                        q_out[j] = q_s[j]
                     info[0], info[1], info[2], info[3] = ep, er, total_iters, starts
                     status[i] = 1
                     return
-                break  # solved, but on a branch outside the limits: try another start
-            if it == iters_per_start:
+                else:
+                    break  # solved, but on a branch outside the limits: try another start
+            if mode == 1 and slide_it >= slide_max:
+                mode = 2
+                continue
+            if mode != 1 and task_it >= iters_per_start:
                 break
-            total_iters += 1
-            _jacobian_one(q, a, ca, sa, dc, thc, jt, std, base, tool, False, False, J, T, Z, O)
-            damp = lam * E + BIAS_DAMPING
-            for r_ in range(n):
-                s = 0.0
+            # the Jacobian at q from its chain pass, weighted: Jw = W^1/2 J
+            _jacobian_from(Tc, Zc, Oc, jt, False, J)
+            for k in range(6):
+                for j in range(n):
+                    J[k, j] *= sw[k]
+            damp = lam * E + BIAS_DAMPING if mode != 1 else NULL_DAMPING
+            if mode == 1:
+                dist = _wrapped_diff(ref, q, jt, z)
+            if dual:  # A = Jw Jw^T + damp I (6 x 6)
+                for r_ in range(6):
+                    for c_ in range(r_ + 1):
+                        s = 0.0
+                        for j in range(n):
+                            s += J[r_, j] * J[c_, j]
+                        A[r_, c_] = s
+                    A[r_, r_] += damp
+            else:  # A = Jw^T Jw + damp I (n x n)
+                for r_ in range(n):
+                    for c_ in range(r_ + 1):
+                        s = 0.0
+                        for k in range(6):
+                            s += J[k, r_] * J[k, c_]
+                        A[r_, c_] = s
+                    A[r_, r_] += damp
+            if not _cholesky(A, L, dinv, m):
+                lam *= 10.0
+                if mode == 1:
+                    mode = 2
+                continue
+            if dual:
                 for k in range(6):
-                    s += J[k, r_] * w[k] * e[k]
-                g[r_] = s
-                for c_ in range(r_ + 1):
+                    rhs[k] = sw[k] * e[k]
+                _cholesky_solve(L, dinv, rhs, y, 6)
+                for j in range(n):
                     s = 0.0
                     for k in range(6):
-                        s += J[k, r_] * w[k] * J[k, c_]
-                    H[r_, c_] = s
-                    H[c_, r_] = s
-                H[r_, r_] += damp
-            if not _solve_spd(H, g, dq, L):
-                lam *= 10.0
-                continue
-            _step_wrap(q, dq, jt, q_new)
-            _fk_one(q_new, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-            ep_n, er_n = _pose_error(T, Rt, pt, e_new)
+                        s += J[k, j] * y[k]
+                    dq[j] = s
+                if mode == 1:  # null-space part (I - Jw^T A^-1 Jw) z
+                    for k in range(6):
+                        s = 0.0
+                        for j in range(n):
+                            s += J[k, j] * z[j]
+                        rhs[k] = s
+                    _cholesky_solve(L, dinv, rhs, y, 6)
+                    nn = 0.0
+                    for j in range(n):
+                        s = z[j]
+                        for k in range(6):
+                            s -= J[k, j] * y[k]
+                        nz[j] = s
+                        nn += s * s
+                    nn = math.sqrt(nn)
+                    if nn < NULL_STOP:
+                        mode = 2  # at the nearest point: only the pose is left to polish
+                    else:
+                        cap = beta * (1.0 if nn <= NULL_STEP_MAX else NULL_STEP_MAX / nn)
+                        for j in range(n):
+                            dq[j] += cap * nz[j]
+            else:
+                for r_ in range(n):
+                    s = 0.0
+                    for k in range(6):
+                        s += J[k, r_] * sw[k] * e[k]
+                    rhs[r_] = s
+                _cholesky_solve(L, dinv, rhs, dq, n)
+            total_iters += 1
+            if mode == 1:
+                slide_it += 1
+            else:
+                task_it += 1
+            _step_wrap(q, dq, jt, q_n)
+            _chain(q_n, a, ca, sa, dc, thc, jt, std, base, Tn, Zn, On, True)
+            ep_n, er_n = _pose_error(Tn, Rt, pt, e_n)
             E_n = 0.0
             for k in range(6):
-                E_n += 0.5 * w[k] * e_new[k] * e_new[k]
-            if E_n < E:
+                E_n += 0.5 * w[k] * e_n[k] * e_n[k]
+            if mode == 1:  # the merit: distance to ref + NULL_MERIT x the weighted pose error
+                take = E_n <= max(E, NULL_E_MAX)
+                if take:
+                    take = _wrapped_diff(ref, q_n, jt, nz) + NULL_MERIT * math.sqrt(
+                        2.0 * E_n
+                    ) < dist + NULL_MERIT * math.sqrt(2.0 * E)
+                if take and keep_inside:
+                    take = _within(q_n, lo, hi, jt)
+            else:
+                take = E_n < E
+            if take:
                 for j in range(n):
-                    q[j] = q_new[j]
-                for k in range(6):
-                    e[k] = e_new[k]
+                    q[j] = q_n[j]
+                Tc, Tn = Tn, Tc
+                Zc, Zn = Zn, Zc
+                Oc, On = On, Oc
+                e, e_n = e_n, e
                 E, ep, er = E_n, ep_n, er_n
                 lam = max(lam * 0.1, 1e-3)
+                if mode == 1:
+                    beta = min(1.0, 2.0 * beta)
+                if mode == 1 and not nearest and _within(q, lo, hi, jt):
+                    mode = 2  # slid into the limits
+            elif mode == 1:
+                beta *= 0.5
+                if beta < NULL_BETA_MIN:
+                    mode = 2
             else:
                 lam *= 10.0
                 if lam > 1e8:
@@ -520,8 +547,8 @@ def _lm_pose(
     if best_E == np.inf:  # no start stayed within limits: report the last iterate, clipped
         for j in range(n):
             q_out[j] = min(max(q[j], lo[j]), hi[j])
-        _fk_one(q_out, a, ca, sa, dc, thc, jt, std, base, tool, False, T)
-        info[0], info[1] = _pose_error(T, Rt, pt, e)
+        _chain(q_out, a, ca, sa, dc, thc, jt, std, base, Tc, Zc, Oc, False)
+        info[0], info[1] = _pose_error(Tc, Rt, pt, e)
     else:
         _shift_into_limits(q_out, lo, hi, jt)
 
@@ -718,8 +745,9 @@ def ik_numeric(
         Success tolerances (m, rad), finite and > 0.
     nearest : bool, optional
         Move each solution along the self-motion manifold to the one nearest ``q0`` (the
-        limits' centre without ``q0``): :func:`_refine_nearest`. Default: on for redundant arms
-        (more than 6 joints), off otherwise (a non-redundant arm has isolated solutions).
+        limits' centre without ``q0``), inside the LM loop as :func:`_lm_pose` describes.
+        Default: on for redundant arms (more than 6 joints); no effect on an arm of at most 6
+        joints (its solutions are isolated).
 
     Returns
     -------
