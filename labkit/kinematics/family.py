@@ -35,8 +35,8 @@ from numba import prange
 from labkit._validate import as_float_array, as_poses
 from labkit.errors import UnreachableError
 from labkit.kinematics import closed_form
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _fk_one, kernel, run_batch
-from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _chain, kernel, run_batch
+from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap_once
 from labkit.kinematics.dh import inverse_transform
 
 __all__ = ["FamilySolver", "detect", "why_not", "paper_arm", "GEOMETRY_TOL", "VERIFY_TOL"]
@@ -223,57 +223,35 @@ def _matmul4(A, B, C):
 
 
 @kernel()
-def _family_one(
-    T,
-    use_tool,
-    tool_inv,
-    B_inv,
-    F_inv,
-    d1,
-    d2,
-    d3,
-    d4,
-    s,
-    q_star,
-    lo,
-    hi,
-    a,
-    ca,
-    sa,
-    dc,
-    thc,
-    jt,
-    std,
-    base,
-    tol,
-    q,
-    valid,
-    within,
-    qP,
-    validP,
-    withinP,
-    S,
-):
+def _family_one(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, qP, validP, withinP, S):
     """One pose: the flange pose ``T [@ tool^-1]``, the paper arm's pose ``B^-1 T F^-1``, its 8
     branches (eqs. 8-26), each mapped to the arm's joints and kept valid only if the arm's FK
-    reproduces the pose. Returns the rigid-transform check of ``T`` (0 good)."""
+    reproduces the pose. Returns the rigid-transform check of ``T`` (0 good).
+
+    The constants come packed (fewer arguments: each costs time at every call from Python):
+    ``M = (tool^-1, B^-1, F^-1)``, ``P = (s, q*, q_min, q_max)``, ``K = (a, cos alpha,
+    sin alpha, d, theta)`` of the table and ``par = (d1, d2, d3, d4, verify tolerance)``."""
     err = closed_form._rigid_error(T)
-    Tf, M, TP, Tw = S[0], S[1], S[2], S[3]
+    Tf, Mt, TP, Tw = S[0], S[1], S[2], S[3]
     if use_tool:
-        _matmul4(T, tool_inv, Tf)
+        _matmul4(T, M[0], Tf)
     else:
         for r in range(4):
             for c in range(4):
                 Tf[r, c] = T[r, c]
-    _matmul4(B_inv, Tf, M)
-    _matmul4(M, F_inv, TP)
-    closed_form._ik_one(TP, d1, d2, d3, d4, _NO_LIMITS[0], _NO_LIMITS[1], qP, validP, withinP)
+    _matmul4(M[1], Tf, Mt)
+    _matmul4(Mt, M[2], TP)
+    closed_form._ik_one(
+        TP, par[0], par[1], par[2], par[3], _NO_LIMITS[0], _NO_LIMITS[1], qP, validP, withinP
+    )
+    s, q_star, lo, hi = P[0], P[1], P[2], P[3]
+    tol = par[4]
     for b in range(N_BRANCHES):
         for j in range(6):
-            q[b, j] = _wrap(s[j] * (qP[b, j] - q_star[j]))
+            q[b, j] = _wrap_once(s[j] * (qP[b, j] - q_star[j]))  # |.| < 2 pi: no fmod
         ok = validP[b] and err == 0
         if ok:
-            _fk_one(q[b], a, ca, sa, dc, thc, jt, std, base, base, False, Tw)
+            _chain(q[b], K[0], K[1], K[2], K[3], K[4], jt, std, base, Tw, Tw, Tw, False)
             for r in range(3):
                 for c in range(4):
                     if not abs(Tw[r, c] - Tf[r, c]) <= tol:
@@ -297,137 +275,30 @@ def _family_one(
 
 
 @kernel(parallel=True)
-def _family_parallel(
-    T,
-    use_tool,
-    tool_inv,
-    B_inv,
-    F_inv,
-    d1,
-    d2,
-    d3,
-    d4,
-    s,
-    q_star,
-    lo,
-    hi,
-    a,
-    ca,
-    sa,
-    dc,
-    thc,
-    jt,
-    std,
-    base,
-    tol,
-    q,
-    valid,
-    within,
-    err,
-):
+def _family_parallel(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, err):
     for i in prange(T.shape[0]):
         qP = np.empty((N_BRANCHES, 6))
         vP = np.empty(N_BRANCHES, np.bool_)
         wP = np.empty(N_BRANCHES, np.bool_)
         S = np.empty((4, 4, 4))
         err[i] = _family_one(
-            T[i],
-            use_tool,
-            tool_inv,
-            B_inv,
-            F_inv,
-            d1,
-            d2,
-            d3,
-            d4,
-            s,
-            q_star,
-            lo,
-            hi,
-            a,
-            ca,
-            sa,
-            dc,
-            thc,
-            jt,
-            std,
-            base,
-            tol,
-            q[i],
-            valid[i],
-            within[i],
-            qP,
-            vP,
-            wP,
-            S,
+            T[i], use_tool, M, P, K, jt, std, base, par, q[i], valid[i], within[i], qP, vP, wP, S
         )
 
 
 @kernel()
-def _family_serial(
-    T,
-    use_tool,
-    tool_inv,
-    B_inv,
-    F_inv,
-    d1,
-    d2,
-    d3,
-    d4,
-    s,
-    q_star,
-    lo,
-    hi,
-    a,
-    ca,
-    sa,
-    dc,
-    thc,
-    jt,
-    std,
-    base,
-    tol,
-    q,
-    valid,
-    within,
-    err,
-):
+def _family_serial(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, err):
     qP = np.empty((N_BRANCHES, 6))
     vP = np.empty(N_BRANCHES, np.bool_)
     wP = np.empty(N_BRANCHES, np.bool_)
     S = np.empty((4, 4, 4))
+    bad = 0
     for i in range(T.shape[0]):
         err[i] = _family_one(
-            T[i],
-            use_tool,
-            tool_inv,
-            B_inv,
-            F_inv,
-            d1,
-            d2,
-            d3,
-            d4,
-            s,
-            q_star,
-            lo,
-            hi,
-            a,
-            ca,
-            sa,
-            dc,
-            thc,
-            jt,
-            std,
-            base,
-            tol,
-            q[i],
-            valid[i],
-            within[i],
-            qP,
-            vP,
-            wP,
-            S,
+            T[i], use_tool, M, P, K, jt, std, base, par, q[i], valid[i], within[i], qP, vP, wP, S
         )
+        bad += err[i] != 0
+    return bad
 
 
 @dataclass(frozen=True)
@@ -452,12 +323,17 @@ class FamilySolver:
     F: np.ndarray
 
     @cached_property
-    def _inverses(self):
-        return (
-            inverse_transform(self.B),
-            inverse_transform(self.F),
-            inverse_transform(self.arm.tool),
+    def _packed(self):
+        """The kernel's constant arguments, packed once (see :func:`_family_one`)."""
+        arm = self.arm
+        a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
+        M = np.stack(
+            [inverse_transform(arm.tool), inverse_transform(self.B), inverse_transform(self.F)]
         )
+        P = np.stack([self.s, self.q_star, arm.q_min, arm.q_max]).astype(float)
+        K = np.stack([a, ca, sa, dc, thc])
+        par = np.array([*self.d, VERIFY_TOL * max(1.0, arm.max_reach)])
+        return M, P, K, jt, std, base, par
 
     def ik(self, T, *, tool: bool = False):
         """All 8 branches (``IKSolution``) of flange (or tool) pose(s) ``T`` (..., 4, 4)."""
@@ -466,38 +342,18 @@ class FamilySolver:
         name = "T_tool" if tool else "T"
         T_in = as_float_array(T, name, (4, 4), finite=False)
         arm = self.arm
-        B_inv, F_inv, tool_inv = self._inverses
         lead = T_in.shape[:-2]
-        flat = np.ascontiguousarray(T_in.reshape(-1, 4, 4))
+        flat = T_in.reshape(-1, 4, 4)
+        if not flat.flags.c_contiguous:
+            flat = np.ascontiguousarray(flat)
         m = flat.shape[0]
         q = np.empty((m, N_BRANCHES, 6))
         valid = np.empty((m, N_BRANCHES), np.bool_)
         within = np.empty((m, N_BRANCHES), np.bool_)
         err = np.empty(m, np.int8)
-        a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
-        tol = VERIFY_TOL * max(1.0, arm.max_reach)
-        args = (
-            bool(tool),
-            tool_inv,
-            B_inv,
-            F_inv,
-            *self.d,
-            self.s,
-            self.q_star,
-            arm.q_min,
-            arm.q_max,
-            a,
-            ca,
-            sa,
-            dc,
-            thc,
-            jt,
-            std,
-            base,
-            tol,
-        )
-        if m < PARALLEL_MIN_BATCH:
-            _family_serial(flat, *args, q, valid, within, err)
+        args = (bool(tool), *self._packed)
+        if m < PARALLEL_MIN_BATCH:  # one pose: no thread start-up, no numpy reduction
+            bad = _family_serial(flat, *args, q, valid, within, err)
         else:
             run_batch(
                 _family_parallel,
@@ -505,7 +361,8 @@ class FamilySolver:
                 m,
                 lambda i, j: (flat[i:j], *args, q[i:j], valid[i:j], within[i:j], err[i:j]),
             )
-        if err.any():
+            bad = err.any()
+        if bad:
             as_poses(T_in, name, max_abs=None)  # raises with a precise message
         return IKSolution(
             q.reshape(lead + (8, 6)),

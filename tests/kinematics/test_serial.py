@@ -225,6 +225,23 @@ def test_redundant_ik_is_the_solution_nearest_q0():
     assert off.success.all()
 
 
+def test_redundant_ik_without_q0_is_nearer_the_limits_centre_than_plain_lm():
+    arm = models.get("panda")
+    T = arm.fk(arm.random_joints(40, seed=4))
+    mid = (arm.q_min + arm.q_max) / 2
+    res = arm.ik_numeric(T, seed=2)
+    plain = arm.ik_numeric(T, seed=2, nearest=False)
+    assert res.success.all() and plain.success.all()
+    d_res = np.linalg.norm(res.q - mid, axis=-1)
+    d_plain = np.linalg.norm(plain.q - mid, axis=-1)
+    assert (d_res <= d_plain + 1e-9).mean() >= 0.9 and d_res.mean() < d_plain.mean() - 0.1
+    # and it is the nearest point of its self-motion manifold: no null-space pull left
+    J = arm.jacobian(res.q)
+    N = np.eye(7) - np.linalg.pinv(J) @ J
+    pull = np.linalg.norm(np.einsum("nij,nj->ni", N, mid - res.q), axis=-1)
+    assert np.median(pull) < 1e-6
+
+
 def test_random_joints_and_limits():
     arm = models.get("panda")
     assert arm.random_joints(seed=1).shape == (7,)
