@@ -72,7 +72,10 @@ STARTS_PER_CALL = 4096
 #: the largest pull of one step (rad), the null-space step size (rad) at which the slide
 #: stops, the largest pose error E a slide step may leave (the next step corrects it) and the
 #: fraction of the pull below which a slide whose steps keep failing stops.
-REFINE_ITERS = 40
+REFINE_ITERS = 25
+#: Redundant arms: at most this many steps slide a solution outside the limits towards the
+#: limits' centre, until it is within them.
+LIMITS_SLIDE_ITERS = 40
 NULL_STEP_MAX = 0.3
 NULL_STOP = 1e-9
 NULL_E_MAX = 1e-4
@@ -409,10 +412,11 @@ def _lm_pose(
                     q_s[j] = q[j]
                 inside = _shift_into_limits(q_s, lo, hi, jt)
                 if mode == 0 and n > 6 and (refine_iters > 0 or not inside):
-                    mode = 1  # redundant: slide along the self-motion manifold
-                    nearest = refine_iters > 0
+                    mode = 1  # redundant: slide along the self-motion manifold, first (if
+                    # outside) towards the centre into the limits, then towards q_ref
+                    nearest = inside
                     keep_inside = inside
-                    slide_max = refine_iters if nearest else REFINE_ITERS
+                    slide_max = refine_iters if nearest else LIMITS_SLIDE_ITERS
                     ref = q_ref if nearest else mid
                     beta = 1.0
                     lam = 1e-3
@@ -529,7 +533,15 @@ def _lm_pose(
                 if mode == 1:
                     beta = min(1.0, 2.0 * beta)
                 if mode == 1 and not nearest and _within(q, lo, hi, jt):
-                    mode = 2  # slid into the limits
+                    if refine_iters > 0:  # slid into the limits: now towards q_ref, inside
+                        nearest = True
+                        keep_inside = True
+                        ref = q_ref
+                        slide_it = 0
+                        slide_max = refine_iters
+                        beta = 1.0
+                    else:
+                        mode = 2  # slid into the limits
             elif mode == 1:
                 beta *= 0.5
                 if beta < NULL_BETA_MIN:
