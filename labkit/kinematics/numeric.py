@@ -67,19 +67,21 @@ MAX_ITERS_PER_START = 10_000
 #: Starts per kernel call, summed over the poses of the call: the unit of work between two
 #: chances for Ctrl-C (about 4096 x 25 iterations, a few tens of milliseconds).
 STARTS_PER_CALL = 4096
-#: Redundant arms (n > 6): once the pose is solved, at most this many steps slide the joints
-#: along the self-motion manifold towards ``q0`` (or the limits' centre) (:func:`_lm_pose`);
-#: the largest pull of one step (rad), the null-space step size (rad) at which the slide
-#: stops, the largest pose error E a slide step may leave (the next step corrects it) and the
-#: fraction of the pull below which a slide whose steps keep failing stops.
+#: Redundant arms (n > 6), the slide along the self-motion manifold once the pose is solved
+#: (:func:`_lm_pose`): at most REFINE_ITERS steps towards ``q0`` (or the limits' centre), and
+#: for a solution outside the limits first at most LIMITS_SLIDE_ITERS steps towards the
+#: centre until it is within them.
 REFINE_ITERS = 25
-#: Redundant arms: at most this many steps slide a solution outside the limits towards the
-#: limits' centre, until it is within them.
 LIMITS_SLIDE_ITERS = 40
+#: The largest null-space step (rad), the null-space step (rad) at which the slide stops, the
+#: largest pose error E a slide step may leave (the next step corrects it), the weight of the
+#: weighted pose error against the distance in the slide's merit (rad per unit), the damping
+#: of the slide's 6 x 6 system and the fraction of the pull below which a slide whose steps
+#: keep failing stops.
 NULL_STEP_MAX = 0.3
 NULL_STOP = 1e-9
 NULL_E_MAX = 1e-4
-NULL_MERIT = 10.0
+NULL_MERIT = 3.0
 NULL_DAMPING = 1e-12
 NULL_BETA_MIN = 1.0 / 64.0
 
