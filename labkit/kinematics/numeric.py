@@ -460,10 +460,13 @@ def _lm_pose(
                             s += J[k, r_] * J[k, c_]
                         A[r_, c_] = s
                     A[r_, r_] += damp
-            if not _cholesky(A, L, dinv, m):
-                lam *= 10.0
+            if not _cholesky(A, L, dinv, m):  # counts as an iteration: the loop stays bounded
+                total_iters += 1
                 if mode == 1:
                     mode = 2
+                else:
+                    task_it += 1
+                    lam *= 10.0
                 continue
             if dual:
                 for k in range(6):
