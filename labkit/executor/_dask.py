@@ -28,11 +28,28 @@ SCHEDULER_CONFIG = {
     "distributed.scheduler.allowed-failures": WORKER_DEATHS - 1,
     "distributed.scheduler.worker-saturation": 1.0,
 }
+#: Quieter housekeeping for a cluster that runs trials of half a second: the event loop's
+#: tick monitor every 500 ms (Dask's default 20 ms), no statistical profiler in the workers
+#: (10 ms samples), the system and memory monitors every 2 s and 1 s. Measured on 2 idle
+#: workers and their scheduler: 0.165 CPU-s per second of wall time with Dask's defaults,
+#: 0.024 with these, CPU the trials then have.
+QUIET_CONFIG = {
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def config_env(config: dict) -> dict:
+    """``config`` as the environment variables Dask reads (``DASK_A__B_C``)."""
+    return {
+        f"DASK_{k.upper().replace('.', '__').replace('-', '_')}": str(v) for k, v in config.items()
+    }
+
+
 #: The same as environment variables for ``dask scheduler`` (the README's command).
-SCHEDULER_ENV = " ".join(
-    f"DASK_{k.upper().replace('.', '__').replace('-', '_')}={v}"
-    for k, v in SCHEDULER_CONFIG.items()
-)
+SCHEDULER_ENV = " ".join(f"{k}={v}" for k, v in config_env(SCHEDULER_CONFIG).items())
 #: Seconds to wait for a running scheduler to answer before giving up.
 CONNECT_TIMEOUT_S = 10.0
 
@@ -89,7 +106,7 @@ class DaskSide:
         self.cluster = None
         self._plugins: dict[str, str] = {}
         if where.kind == "cluster":
-            with dask.config.set(SCHEDULER_CONFIG):
+            with dask.config.set({**SCHEDULER_CONFIG, **QUIET_CONFIG}):
                 self.cluster = LocalCluster(
                     n_workers=where.cluster,
                     threads_per_worker=1,

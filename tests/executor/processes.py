@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from labkit.executor._dask import SCHEDULER_CONFIG
+from labkit.executor._dask import QUIET_CONFIG, SCHEDULER_CONFIG, config_env
 
 #: Seconds to wait for the scheduler's file and for the workers to join.
 START_TIMEOUT_S = 60.0
@@ -29,8 +29,7 @@ _ROOT = Path(__file__).resolve().parents[2]
 def _env() -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(_ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    for key, value in SCHEDULER_CONFIG.items():  # the README's scheduler settings
-        env["DASK_" + key.upper().replace(".", "__").replace("-", "_")] = str(value)
+    env.update(config_env({**SCHEDULER_CONFIG, **QUIET_CONFIG}))  # the README's settings
     return env
 
 
