@@ -10,22 +10,29 @@ figure depends on the load, so both are printed with the load average).
 
     python benchmarks/row.py                       # 20 runs, 6 m rows, 2 people, 2 workers
     python benchmarks/row.py --runs 4 --length 3   # quicker
+    python benchmarks/row.py --scheduler tcp://10.0.0.5:8786   # on a lab's Dask workers
+
+Where the runs go is :mod:`labkit.executor`'s choice, as for ``labkit experiment``: the kit's
+pool (``--workers N``), a Dask ``LocalCluster`` (``--cluster local:N``) or a running scheduler
+(``--scheduler ADDRESS``); a run that kills two Dask workers is reported, the others go on.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import os
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
+from labkit._cli import add_where_arguments
+from labkit.executor import Executor, WorkerDied, where_from_args
+
 
 def one_run(args) -> dict:
+    """One seeded harvest (a module-level function: the executor ships it to its workers)."""
     seed, length, people = args
     from labkit.sim.row.harvest import run_row
 
@@ -43,13 +50,15 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--length", type=float, default=6.0, help="row length (m)")
     ap.add_argument("--people", type=int, default=2)
-    ap.add_argument("--workers", type=int, default=2)
+    add_where_arguments(ap, workers_help="worker processes of the kit's pool (default 2)")
     ap.add_argument("--out", default=None, help="write every run's JSON here (one per line)")
     ap.add_argument(
         "--summarise", metavar="JSONL", default=None,
         help="print the summary of runs already written with --out (no new runs)",
     )  # fmt: skip
     a = ap.parse_args()
+    if a.workers is None and a.cluster is None and a.scheduler is None:
+        a.workers = 2
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     if a.summarise:
@@ -62,21 +71,36 @@ def main() -> None:
     seeds = list(range(a.first_seed, a.first_seed + a.runs))
     runs = []
     out = open(a.out, "w") if a.out else None  # noqa: SIM115 - one line per run as it ends
-    ctx = mp.get_context("spawn")  # numba's OpenMP threading layer is not fork-safe
-    with ProcessPoolExecutor(max_workers=a.workers, mp_context=ctx) as ex:
-        jobs = [ex.submit(one_run, (s, a.length, a.people)) for s in seeds]
-        for job in as_completed(jobs):
-            r = job.result()
+    died = []
+    with Executor(where_from_args(a), tasks=len(seeds)) as ex:
+        items = [(s, a.length, a.people) for s in seeds]
+        for i, r in ex.as_completed(one_run, items, name="row"):
+            if isinstance(r, WorkerDied):  # reported, not counted as a harvest
+                died.append((seeds[i], r.reason))
+                continue
             runs.append(r)
             if out is not None:
                 out.write(json.dumps(r) + "\n")
                 out.flush()
+    for seed, reason in died:
+        print(f"seed {seed}: no result ({reason})")
     if out is not None:
         out.close()
     summarise(runs, seeds, a, load0, time.perf_counter() - t0)
 
 
+def _where(a) -> str:
+    if getattr(a, "scheduler", None):
+        return f"Dask scheduler {a.scheduler}"
+    if getattr(a, "cluster", None):
+        return f"Dask LocalCluster of {a.cluster}"
+    return f"{a.workers} workers"
+
+
 def summarise(runs, seeds, a, load0, wall) -> None:
+    if not runs:
+        print("row harvest: no run gave a result")
+        return
     reach = sum(r["reachable"] for r in runs)
     # harvested among the reachable (harvest_rate = |harvested & reachable| / |reachable|); the
     # pipeline also takes a few just outside the window (its reach has a margin)
@@ -92,7 +116,7 @@ def summarise(runs, seeds, a, load0, wall) -> None:
     cpu = sum(r["cpu_time_s"] for r in runs)
     print(
         f"row harvest: {len(runs)} runs (seeds {min(seeds)}-{max(seeds)}), 1 row of "
-        f"{a.length:g} m, {a.people} people walking, {a.workers} workers, load average "
+        f"{a.length:g} m, {a.people} people walking, {_where(a)}, load average "
         f"{load0:.1f} -> {os.getloadavg()[0]:.1f}"
     )
     print(

@@ -1,8 +1,8 @@
 """The experiment on Dask: its overhead beside the kit's own pool, and how far it scales.
 
-    python benchmarks/distributed.py              # the 200-trial experiment twice, then the model
-    python benchmarks/distributed.py --trials 40  # a smaller experiment (Table 1 off)
-    python benchmarks/distributed.py --no-experiment   # only the per-task figures and the model
+    python benchmarks/on_dask.py              # the 200-trial experiment twice, then the model
+    python benchmarks/on_dask.py --trials 40  # a smaller experiment (Table 1 off)
+    python benchmarks/on_dask.py --no-experiment   # only the per-task figures and the model
 
 1. Overhead. The default experiment (200 trials and Table 1's 3 x 20: 260 trials, 4 set-ups) runs
    once in the kit's pool of 2 processes and once on a ``dask scheduler`` with 2 ``dask worker``
@@ -37,11 +37,9 @@ import tempfile
 import time
 from pathlib import Path
 
-# run as a script, this file's folder comes first on sys.path and this file would shadow the
-# `distributed` package it measures: take the folder off, put the repository on
+# the repository on the path, for tests.executor.processes (its dask processes)
 _HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-sys.path.insert(0, str(_HERE.parent))  # tests.executor.processes
+sys.path.insert(0, str(_HERE.parent))
 
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
