@@ -28,12 +28,13 @@ MAX_PEOPLE = 8
 GREENHOUSE_FILE = "greenhouse.json"
 
 
-def _greenhouse_options(p) -> None:
+def _greenhouse_options(p, rows: int = 3, rows_help: str = "rows of pepper plants") -> None:
+    """``--rows`` (default ``rows``) and ``--length``: the greenhouse's size, for every command."""
     p.add_argument(
         "--rows",
         type=count(1, MAX_ROWS, what="rows", bound_name="labkit.sim.row.cli.MAX_ROWS"),
-        default=3,
-        help="rows of pepper plants (default 3)",
+        default=rows,
+        help=f"{rows_help} (default {rows})",
     )
     p.add_argument(
         "--length",
@@ -78,18 +79,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("row", help="harvest the greenhouse rows: drive, stop, pick, move on")
     p.add_argument("--seed", type=seed, default=0, help="greenhouse seed (and the run's noise)")
-    p.add_argument(
-        "--rows",
-        type=count(1, MAX_ROWS, what="rows", bound_name="labkit.sim.row.cli.MAX_ROWS"),
-        default=1,
-        help="rows of pepper plants, all harvested (default 1)",
-    )
-    p.add_argument(
-        "--length",
-        type=float_in(1.0, MAX_ROW_LENGTH_M, unit="m"),
-        default=6.0,
-        help="length of each row in metres (default 6)",
-    )
+    _greenhouse_options(p, rows=1, rows_help="rows of pepper plants, all harvested")
     p.add_argument(
         "--people",
         type=count(0, MAX_PEOPLE, what="people", bound_name="labkit.sim.row.cli.MAX_PEOPLE"),
