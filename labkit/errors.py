@@ -36,6 +36,8 @@ __all__ = [
     "OutOfRangeError",
     "DegenerateInputError",
     "NoClosedFormError",
+    "MessageSchemaError",
+    "BusError",
 ]
 
 
@@ -129,3 +131,13 @@ class NoClosedFormError(ConfigurationError):
     """An arm whose DH table has no closed-form IK in the kit (not the paper's structure of a
     shoulder offset, two parallel elbow axes and a spherical wrist): use numeric IK
     (``arm.ik_numeric``) instead."""
+
+
+class MessageSchemaError(LabkitError):
+    """A bus message this labkit cannot read: another schema version, an unknown type, missing
+    or extra fields (:mod:`labkit.bus.messages`). Run every process from the same labkit."""
+
+
+class BusError(LabkitError):
+    """A process on the message bus did not answer in time, or broke the protocol
+    (:mod:`labkit.bus`)."""

@@ -1,0 +1,433 @@
+"""Every key expression and message type on labkit's bus, in one place (schema version 1).
+
+The paper's robot runs three processes bound to their own CPU cores (section 1.2, Fig. 1): the
+arm platform (kinematics, trajectory planning, interpolation), the mobile platform and the
+coordinator. :mod:`labkit.bus.pick` runs them, with the simulator standing in for the hardware
+and its drivers, as separate OS processes that share nothing but the messages below, carried by
+eclipse-zenoh (the middleware of ROS 2's ``rmw_zenoh``). Nothing else crosses a process boundary.
+
+Key expressions (``{p}`` is a process name, one of :data:`PROCESSES`):
+
+=============================  ===================  ==========================================
+key                            message              meaning
+=============================  ===================  ==========================================
+``labkit/alive/{p}``           liveliness token     ``p`` is up, subscribed, and ready
+``labkit/{p}/power``           :class:`Power`       the coordinator powers ``p`` up or down
+``labkit/{p}/state``           :class:`ProcessState` ``p``'s answer to a :class:`Power`
+``labkit/sim/tick``            :class:`Tick`        the lockstep clock: tick ``k``'s readings
+``labkit/{p}/ack``             :class:`TickAck`     ``p`` has answered tick ``k``
+``labkit/{p}/call``            :class:`Call`        a request to ``p`` (``sim``, ``arm``)
+``labkit/{p}/reply``           :class:`Reply`       its answer (same ``seq``)
+``labkit/mobile/status``       :class:`BaseStatus`  the base's brake and motion, every tick
+``labkit/coordinator/done``    :class:`PickDone`    the coordinator's report of the pick
+``labkit/sim/result``          :class:`TrialDone`   the scored trial (for the launcher)
+=============================  ===================  ==========================================
+
+Encoding (:func:`encode`, :func:`decode`) is lossless: a frame is a little-endian ``uint32``
+header length, a JSON header ``{"v": SCHEMA_VERSION, "type": ..., "body": ...}`` and the raw
+bytes of every numpy array in the body, each referenced from the header by index with its dtype
+and shape (``{"__nd__": i, "dtype": "<f8", "shape": [6]}``). Python floats travel as their
+``repr``, which reads back to the same float bit for bit (IEEE 754 round trip; NaN payloads
+apart); tuples, enums and the few value dataclasses of :data:`VALUE_TYPES` (a detection, the
+vision's templates, a move's result, the pick's report) are tagged so they come back as what
+they were. :func:`decode` refuses a frame of another schema version, an unknown type or the
+wrong fields with :class:`labkit.errors.MessageSchemaError`.
+
+>>> import numpy as np
+>>> t = Tick(k=3, t=0.0125, joints=np.arange(6.0), fingers=np.zeros(2))
+>>> u = decode(encode(t))
+>>> u.k, u.t, u.joints.tobytes() == t.joints.tobytes(), u.joints.dtype
+(3, 0.0125, True, dtype('float64'))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import importlib
+import json
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from labkit.errors import MessageSchemaError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "PROCESSES",
+    "key_alive",
+    "key_power",
+    "key_state",
+    "key_ack",
+    "key_call",
+    "key_reply",
+    "KEY_TICK",
+    "KEY_BASE_STATUS",
+    "KEY_PICK_DONE",
+    "KEY_RESULT",
+    "KEY_ALL",
+    "Power",
+    "ProcessState",
+    "Tick",
+    "TickAck",
+    "Call",
+    "Reply",
+    "BaseStatus",
+    "PickDone",
+    "TrialDone",
+    "MESSAGE_TYPES",
+    "VALUE_TYPES",
+    "encode",
+    "decode",
+]
+
+#: The schema of every message below; bump it whenever a message's fields change.
+SCHEMA_VERSION = 1
+
+#: The processes, in the order the coordinator powers them up: the simulator (the hardware and
+#: its drivers) first, then the mobile platform (its brake holds before anything moves), then the
+#: arm; the coordinator itself runs the task.
+PROCESSES = ("sim", "mobile", "arm", "coordinator")
+
+#: Root of every key; ``labkit/**`` matches every message (``labkit bus echo``, traces).
+ROOT = "labkit"
+KEY_ALL = f"{ROOT}/**"
+KEY_TICK = f"{ROOT}/sim/tick"
+KEY_BASE_STATUS = f"{ROOT}/mobile/status"
+KEY_PICK_DONE = f"{ROOT}/coordinator/done"
+KEY_RESULT = f"{ROOT}/sim/result"
+
+
+def _check_process(p: str) -> str:
+    if p not in PROCESSES:
+        raise MessageSchemaError(f"unknown process {p!r}: expected one of {', '.join(PROCESSES)}")
+    return p
+
+
+def key_alive(p: str) -> str:
+    """Liveliness token of process ``p`` (``labkit/alive/arm``); ``labkit/alive/*`` for all."""
+    return f"{ROOT}/alive/{p if p == '*' else _check_process(p)}"
+
+
+def key_power(p: str) -> str:
+    return f"{ROOT}/{_check_process(p)}/power"
+
+
+def key_state(p: str) -> str:
+    return f"{ROOT}/{_check_process(p)}/state"
+
+
+def key_ack(p: str) -> str:
+    return f"{ROOT}/{_check_process(p)}/ack"
+
+
+def key_call(p: str) -> str:
+    return f"{ROOT}/{_check_process(p)}/call"
+
+
+def key_reply(p: str) -> str:
+    return f"{ROOT}/{_check_process(p)}/reply"
+
+
+# -- the messages -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Power:
+    """The coordinator to process ``target``: power up (``on``) or down. ``seq`` counts the
+    coordinator's power commands (a repeated one is answered again, not executed twice)."""
+
+    target: str
+    on: bool
+    seq: int
+
+
+@dataclass(frozen=True)
+class ProcessState:
+    """A process's answer to :class:`Power` ``seq``: it is ``on`` or off now, with what it
+    wants the coordinator to know (``info``: for the simulator ``dt``, the control period (s),
+    and ``vision``, the set-up's :class:`~labkit.sim.bench.perception.VisionSystem`)."""
+
+    process: str
+    on: bool
+    seq: int
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Tick:
+    """The lockstep clock: control tick ``k`` begins at simulated time ``t`` (s) with these
+    readings (the sensors after the physics step that ended tick ``k - 1``). The simulator
+    publishes one and steps only when every process has answered it (:class:`TickAck`)."""
+
+    k: int
+    t: float
+    joints: np.ndarray  # (6,) rad
+    fingers: np.ndarray  # (2,) m
+
+
+#: What a :class:`TickAck` says about tick ``k``.
+IDLE, HOLD, COMMAND, WAIT = "idle", "hold", "command", "wait"
+
+
+@dataclass(frozen=True)
+class TickAck:
+    """Process ``process`` has done its work for tick ``k``.
+
+    ``action`` is one of ``"idle"`` (nothing to add), ``"hold"`` (step, holding the targets: a
+    wait), ``"command"`` (step with the arm's joint targets ``q`` and feed-forward velocities
+    ``qd``) or ``"wait"`` (blocked on call ``seq`` to another process; the tick waits for that
+    one). Exactly one process drives a tick (``hold`` or ``command``); a later ack for the same
+    tick replaces an earlier one. ``seq`` is the call being served or waited on (``-1``: none).
+    """
+
+    process: str
+    k: int
+    action: str
+    seq: int = -1
+    q: np.ndarray | None = None
+    qd: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Call:
+    """A request to a process: operation ``op`` with ``args``, numbered ``seq`` by the caller,
+    made at tick ``k`` (the callee reads the sensors of that tick before it starts).
+
+    Operations of the simulator: ``grip(opening)``, ``capture()`` (an image, or None when the
+    frame is lost). Of the arm (:class:`labkit.sim.bench.coordinator.ArmInterface`):
+    ``joints_for(T_07, q_ref)``, ``joints_along(poses, q_ref)``, ``move_time(q, q_ref)``,
+    ``move_joints(q_goal)``, ``move_line(T_07)``, ``move_to_pose(T_07)``, ``tool_pose()``.
+    """
+
+    op: str
+    seq: int
+    k: int
+    args: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Reply:
+    """The answer to :class:`Call` ``seq``: its ``value``, or the error it raised (the error's
+    class name in :mod:`labkit.errors`, and its message)."""
+
+    seq: int
+    value: object = None
+    error_type: str | None = None
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class BaseStatus:
+    """The mobile platform at tick ``k``: the brake holds, the base is in its stowed (parking)
+    pose and still (its speed, m/s). On the bench the base never moves: its process holds the
+    brake and says so every tick, and the coordinator moves the arm only while it does."""
+
+    k: int
+    brake: bool
+    stowed: bool
+    speed: float
+
+
+@dataclass(frozen=True)
+class PickDone:
+    """The coordinator's report of the pick (:class:`labkit.sim.bench.coordinator.PickReport`),
+    for the simulator's scorer, which alone sees the truth."""
+
+    report: object
+
+
+@dataclass(frozen=True)
+class TrialDone:
+    """The scored trial, :meth:`labkit.sim.task.TrialResult.to_json` (for the launcher)."""
+
+    result: dict
+
+
+#: Message types by name (the header's ``type``).
+MESSAGE_TYPES: dict[str, type] = {
+    c.__name__: c
+    for c in (Power, ProcessState, Tick, TickAck, Call, Reply, BaseStatus, PickDone, TrialDone)
+}
+
+#: The value types a message body may hold (dataclasses and enums, tagged by name), imported
+#: only when a frame needs them (so this module stays free of PyBullet and OpenCV).
+VALUE_TYPES: dict[str, str] = {
+    "Detection": "labkit.sim.bench.perception:Detection",
+    "VisionSystem": "labkit.sim.bench.perception:VisionSystem",
+    "Template": "labkit.vision.template:Template",
+    "TemplateSet": "labkit.vision.template:TemplateSet",
+    "PinholeCamera": "labkit.vision.camera:PinholeCamera",
+    "MoveResult": "labkit.sim.bench.controller:MoveResult",
+    "PickReport": "labkit.sim.bench.coordinator:PickReport",
+    "Failure": "labkit.sim.bench.coordinator:Failure",
+}
+_NAME_OF = {path: name for name, path in VALUE_TYPES.items()}
+
+_HEADER = struct.Struct("<I")
+#: Array dtypes that travel as raw bytes (no object arrays).
+_ARRAY_KINDS = "biufc"
+
+
+def _value_type(name: str):
+    try:
+        module, qual = VALUE_TYPES[name].split(":")
+    except KeyError:
+        raise MessageSchemaError(
+            f"unknown value type {name!r} in a bus message: expected one of "
+            f"{', '.join(VALUE_TYPES)}; run every process from the same labkit"
+        ) from None
+    return getattr(importlib.import_module(module), qual)
+
+
+def _pack(x, blobs: list):
+    """``x`` as JSON-able data, its arrays appended to ``blobs``."""
+    if isinstance(x, enum.Enum):  # before str: the kit's enums are str enums
+        name = _NAME_OF.get(f"{type(x).__module__}:{type(x).__qualname__}")
+        if name is None:
+            raise MessageSchemaError(f"the enum {type(x).__qualname__} is not in VALUE_TYPES")
+        return {"__enum__": name, "value": x.value}
+    if x is None or isinstance(x, (bool, str)):
+        return x
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind not in _ARRAY_KINDS:
+            raise MessageSchemaError(f"an array of dtype {x.dtype} cannot travel on the bus")
+        a = np.ascontiguousarray(x)
+        blobs.append(a.tobytes())
+        return {"__nd__": len(blobs) - 1, "dtype": a.dtype.str, "shape": list(a.shape)}
+    if isinstance(x, tuple):
+        return {"__tuple__": [_pack(v, blobs) for v in x]}
+    if isinstance(x, list):
+        return [_pack(v, blobs) for v in x]
+    if isinstance(x, dict):
+        if not all(isinstance(k, str) for k in x):
+            raise MessageSchemaError("a dict in a bus message must have str keys")
+        return {"__dict__": {k: _pack(v, blobs) for k, v in x.items()}}
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        name = _NAME_OF.get(f"{type(x).__module__}:{type(x).__qualname__}")
+        if name is None:
+            raise MessageSchemaError(
+                f"{type(x).__qualname__} is not a bus value type (labkit.bus.messages.VALUE_TYPES)"
+            )
+        fields = {f.name: _pack(getattr(x, f.name), blobs) for f in dataclasses.fields(x) if f.init}
+        return {"__dc__": name, "fields": fields}
+    raise MessageSchemaError(f"a {type(x).__qualname__} cannot travel on the bus")
+
+
+def _unpack(x, arrays: list):
+    if isinstance(x, list):
+        return [_unpack(v, arrays) for v in x]
+    if not isinstance(x, dict):
+        return x
+    if "__nd__" in x:
+        return arrays[x["__nd__"]]
+    if "__tuple__" in x:
+        return tuple(_unpack(v, arrays) for v in x["__tuple__"])
+    if "__dict__" in x:
+        return {k: _unpack(v, arrays) for k, v in x["__dict__"].items()}
+    if "__enum__" in x:
+        return _value_type(x["__enum__"])(x["value"])
+    if "__dc__" in x:
+        cls = _value_type(x["__dc__"])
+        return _build(cls, {k: _unpack(v, arrays) for k, v in x["fields"].items()})
+    raise MessageSchemaError(f"a bus message holds an untagged object {sorted(x)}")
+
+
+def _build(cls, kwargs: dict):
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    if set(kwargs) != names:
+        raise MessageSchemaError(
+            f"a {cls.__name__} on the bus has fields {sorted(kwargs)}, expected {sorted(names)}; "
+            "run every process from the same labkit"
+        )
+    return cls(**kwargs)
+
+
+def encode(msg) -> bytes:
+    """One message as a frame of bytes (see the module's docstring for the layout).
+
+    Raises :class:`labkit.errors.MessageSchemaError` for a message type not in
+    :data:`MESSAGE_TYPES` or a value that cannot travel.
+    """
+    name = type(msg).__name__
+    if MESSAGE_TYPES.get(name) is not type(msg):
+        raise MessageSchemaError(f"{name} is not a bus message type (labkit.bus.messages)")
+    blobs: list[bytes] = []
+    body = {f.name: _pack(getattr(msg, f.name), blobs) for f in dataclasses.fields(msg)}
+    head = {"v": SCHEMA_VERSION, "type": name, "body": body, "sizes": [len(b) for b in blobs]}
+    h = json.dumps(head, separators=(",", ":")).encode()
+    return b"".join([_HEADER.pack(len(h)), h, *blobs])
+
+
+def header(frame: bytes) -> dict:
+    """The JSON header of a frame (its version, type and body with arrays as references), for
+    tools that print messages (``labkit bus echo``) without building them."""
+    frame = bytes(frame)
+    if len(frame) < _HEADER.size:
+        raise MessageSchemaError(f"a bus frame of {len(frame)} bytes is too short for a header")
+    (n,) = _HEADER.unpack_from(frame)
+    try:
+        return json.loads(frame[_HEADER.size : _HEADER.size + n])
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MessageSchemaError(f"a bus frame whose header is not JSON ({exc})") from None
+
+
+def decode(frame: bytes):
+    """The message a frame holds (:func:`encode`'s inverse).
+
+    Raises :class:`labkit.errors.MessageSchemaError` if the frame is of another schema version,
+    an unknown type, or does not hold the type's fields.
+
+    >>> decode(encode(Power("arm", True, 1)))
+    Power(target='arm', on=True, seq=1)
+    """
+    frame = bytes(frame)
+    head = header(frame)
+    if head.get("v") != SCHEMA_VERSION:
+        raise MessageSchemaError(
+            f"a bus message of schema version {head.get('v')!r}; this labkit speaks version "
+            f"{SCHEMA_VERSION}: run every process from the same labkit"
+        )
+    cls = MESSAGE_TYPES.get(head.get("type"))
+    if cls is None:
+        raise MessageSchemaError(f"unknown bus message type {head.get('type')!r}")
+    (n,) = _HEADER.unpack_from(frame)
+    offset = _HEADER.size + n
+    arrays = []
+    refs = _array_refs(head["body"])
+    sizes = head.get("sizes", [])
+    if offset + sum(sizes) != len(frame):
+        raise MessageSchemaError(
+            f"a {cls.__name__} frame of {len(frame)} bytes, its header says {offset + sum(sizes)}"
+        )
+    for size, ref in zip(sizes, refs):
+        dtype = np.dtype(ref["dtype"])
+        a = np.frombuffer(frame, dtype=dtype, count=size // dtype.itemsize, offset=offset)
+        arrays.append(a.reshape(ref["shape"]).copy())
+        offset += size
+    body = {k: _unpack(v, arrays) for k, v in head["body"].items()}
+    return _build(cls, body)
+
+
+def _array_refs(x) -> list:
+    """The array references of a header's body, in index order."""
+    out = []
+
+    def walk(v):
+        if isinstance(v, list):
+            for u in v:
+                walk(u)
+        elif isinstance(v, dict):
+            if "__nd__" in v:
+                out.append(v)
+                return
+            for u in v.values():
+                walk(u)
+
+    walk(x)
+    return sorted(out, key=lambda r: r["__nd__"])

@@ -1,0 +1,250 @@
+"""A process's session on the bus: a small stand-in for a ROS 2 node over eclipse-zenoh.
+
+:class:`Node` opens one zenoh session in peer mode on the loopback interface: it listens on its
+own TCP port and connects to every other process's port (a full mesh, so no routing and no
+gossip are needed), with multicast scouting off, so nothing leaves ``127.0.0.1``. It publishes
+and subscribes typed messages (:mod:`labkit.bus.messages`), answers and makes calls (request
+and reply over pub/sub, matched by sequence number), and holds a liveliness token that tells
+the others it is up (zenoh withdraws it when the process dies, however it dies).
+
+Everything a node receives goes into one inbox, read by the process's own thread
+(:meth:`Node.receive`), so a process handles its messages one at a time, in the order they came.
+
+>>> ports = free_ports(2)
+>>> a, b = Node("sim", ports[0], ports[1:]), Node("arm", ports[1], ports[:1])
+>>> b.subscribe(messages.key_power("arm"))
+>>> a.wait_subscribers(messages.key_power("arm"))
+>>> a.put(messages.key_power("arm"), messages.Power("arm", True, 1))
+>>> b.receive(lambda key, msg: isinstance(msg, messages.Power), timeout=5.0)[1]
+Power(target='arm', on=True, seq=1)
+>>> a.close(); b.close()
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import queue
+import socket
+import threading
+import time
+
+import zenoh
+
+from labkit.bus import messages
+from labkit.errors import BusError
+
+__all__ = ["Node", "free_ports", "zenoh_config", "DEFAULT_TIMEOUT_S", "LOOPBACK"]
+
+#: The only interface the bus uses.
+LOOPBACK = "127.0.0.1"
+#: Seconds a :meth:`Node.receive` waits by default before it gives up with a BusError.
+DEFAULT_TIMEOUT_S = 30.0
+#: How often (s) :meth:`Node.wait_subscribers` looks for a matching subscriber.
+_POLL_S = 0.005
+
+
+def free_ports(n: int) -> list[int]:
+    """``n`` distinct TCP ports free on the loopback interface now (the OS picks them)."""
+    socks = []
+    try:
+        for _ in range(n):
+            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            s.bind((LOOPBACK, 0))
+            socks.append(s)
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+def zenoh_config(port: int, peers) -> zenoh.Config:
+    """Peer mode, listening on ``tcp/127.0.0.1:port``, connecting to each port of ``peers``;
+    multicast scouting and gossip off (the mesh is given in full)."""
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("listen/endpoints", json.dumps([f"tcp/{LOOPBACK}:{int(port)}"]))
+    c.insert_json5("connect/endpoints", json.dumps([f"tcp/{LOOPBACK}:{int(p)}" for p in peers]))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("scouting/gossip/enabled", "false")
+    return c
+
+
+class Node:
+    """One process's session on the bus.
+
+    Parameters
+    ----------
+    name : str
+        The process (one of :data:`labkit.bus.messages.PROCESSES`, or any name for a tool such
+        as ``labkit bus echo``).
+    port : int
+        The TCP port this node listens on (127.0.0.1).
+    peers : list of int
+        The other nodes' ports, connected to at once (and retried by zenoh until they listen).
+    """
+
+    def __init__(self, name: str, port: int, peers=()):
+        self.name = name
+        self.session = zenoh.open(zenoh_config(port, peers))
+        self._inbox: queue.Queue = queue.Queue()
+        self._pending: collections.deque = collections.deque()
+        self._pubs: dict = {}
+        self._subs: list = []
+        self._token = None
+        self._alive: set[str] = set()
+        self._alive_lock = threading.Condition()
+        self._alive_sub = None
+        self._seq = 0
+        #: Called with ``(key, frame)`` for every message sent and received (a trace's hook).
+        self.taps: list = []
+
+    # -- publish and subscribe ------------------------------------------------------------------
+    def put(self, key: str, msg) -> None:
+        """Publish ``msg`` (a :mod:`labkit.bus.messages` type) on ``key``, reliably (a full
+        queue blocks the sender rather than dropping the message)."""
+        pub = self._pubs.get(key)
+        if pub is None:
+            pub = self._pubs[key] = self.session.declare_publisher(
+                key,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE,
+                express=True,
+            )
+        frame = messages.encode(msg)
+        for tap in self.taps:
+            tap(key, frame)
+        pub.put(frame)
+
+    def subscribe(self, key: str, callback=None) -> None:
+        """Receive the messages on ``key`` (a key expression; ``*`` and ``**`` match) into the
+        inbox, or hand each ``(key, msg)`` to ``callback`` (called on a zenoh thread)."""
+
+        def on_sample(sample):
+            k = str(sample.key_expr)
+            frame = sample.payload.to_bytes()
+            for tap in self.taps:
+                tap(k, frame)
+            try:
+                item = (k, messages.decode(frame))
+            except Exception as exc:  # noqa: BLE001 - handed to the reader, never lost
+                item = (k, exc)
+            if callback is None:
+                self._inbox.put(item)
+            else:
+                callback(*item)
+
+        self._subs.append(self.session.declare_subscriber(key, on_sample))
+
+    def subscribe_raw(self, key: str, callback) -> None:
+        """Hand every frame on ``key`` undecoded to ``callback(key, frame)`` (tools, traces)."""
+        self._subs.append(
+            self.session.declare_subscriber(
+                key, lambda s: callback(str(s.key_expr), s.payload.to_bytes())
+            )
+        )
+
+    def wait_subscribers(self, key: str, timeout: float = DEFAULT_TIMEOUT_S) -> None:
+        """Block until some node subscribes to ``key`` (a message put before would be lost)."""
+        pub = self._pubs.get(key)
+        if pub is None:
+            pub = self._pubs[key] = self.session.declare_publisher(
+                key,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE,
+                express=True,
+            )
+        deadline = time.monotonic() + timeout
+        while not pub.matching_status.matching:
+            if time.monotonic() > deadline:
+                raise BusError(f"{self.name}: no process subscribed to {key} within {timeout} s")
+            time.sleep(_POLL_S)
+
+    def receive(self, match, timeout: float = DEFAULT_TIMEOUT_S):
+        """The first ``(key, msg)`` in the inbox for which ``match(key, msg)`` is true.
+
+        Messages that do not match stay in the inbox, in order, for a later call. Raises
+        :class:`labkit.errors.BusError` after ``timeout`` seconds, and re-raises a message that
+        could not be decoded (:class:`labkit.errors.MessageSchemaError`).
+        """
+        for i, (k, m) in enumerate(self._pending):
+            if isinstance(m, Exception):
+                del self._pending[i]
+                raise m
+            if match(k, m):
+                del self._pending[i]
+                return k, m
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                k, m = self._inbox.get(timeout=max(left, 0.0))
+            except queue.Empty:
+                raise BusError(
+                    f"{self.name}: no answer within {timeout} s; is every process running?"
+                ) from None
+            if isinstance(m, Exception):
+                raise m
+            if match(k, m):
+                return k, m
+            self._pending.append((k, m))
+
+    def next_seq(self) -> int:
+        """A new sequence number for a call or command from this node (1, 2, ...)."""
+        self._seq += 1
+        return self._seq
+
+    # -- liveliness ------------------------------------------------------------------------------
+    def announce(self) -> None:
+        """Declare this node's liveliness token ``labkit/alive/<name>``: it is ready."""
+        self._token = self.session.liveliness().declare_token(f"{messages.ROOT}/alive/{self.name}")
+
+    def watch_alive(self, on_change=None) -> None:
+        """Follow the liveliness tokens of every process; ``on_change(name, alive)`` is called
+        (on a zenoh thread) when one appears or goes."""
+
+        def on_sample(sample):
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            up = sample.kind == zenoh.SampleKind.PUT
+            with self._alive_lock:
+                (self._alive.add if up else self._alive.discard)(name)
+                self._alive_lock.notify_all()
+            if on_change is not None:
+                on_change(name, up)
+
+        self._alive_sub = self.session.liveliness().declare_subscriber(
+            messages.key_alive("*"), on_sample, history=True
+        )
+
+    def alive(self) -> set[str]:
+        with self._alive_lock:
+            return set(self._alive)
+
+    def wait_alive(self, names, timeout: float = DEFAULT_TIMEOUT_S) -> None:
+        """Block until every process in ``names`` has announced itself (:meth:`watch_alive`
+        first)."""
+        deadline = time.monotonic() + timeout
+        with self._alive_lock:
+            while not set(names) <= self._alive:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    missing = ", ".join(sorted(set(names) - self._alive))
+                    raise BusError(f"{self.name}: {missing} did not come up within {timeout} s")
+                self._alive_lock.wait(left)
+
+    def close(self) -> None:
+        """Withdraw the token and close the session (idempotent)."""
+        if self.session is None:
+            return
+        try:
+            self.session.close()
+        finally:
+            self.session = None
+            self._pubs.clear()
+            self._subs.clear()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

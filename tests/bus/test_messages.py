@@ -1,0 +1,134 @@
+"""labkit.bus.messages: the lossless encoding and the schema check."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from labkit.bus import messages as m
+from labkit.errors import MessageSchemaError
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_arrays_come_back_bit_for_bit():
+    rng = np.random.default_rng(19)
+    q = rng.normal(size=6)
+    q[0] = -0.0  # the sign of zero survives
+    q[1] = 5e-324  # and a subnormal
+    image = rng.integers(0, 256, size=(4, 5, 3), dtype=np.uint8)
+    T = rng.normal(size=(2, 4, 4)).astype(np.float32)
+    msg = m.Reply(seq=7, value={"q": q, "image": image, "T": T, "empty": np.zeros((0, 3))})
+    out = m.decode(m.encode(msg))
+    for key in ("q", "image", "T", "empty"):
+        assert _same_bits(out.value[key], msg.value[key]), key
+    assert out.value["q"].flags.writeable  # a copy, not a view of the frame
+
+
+def test_floats_ints_tuples_and_none_keep_their_types():
+    x = 0.1 + 0.2  # not a short decimal
+    msg = m.Call(op="grip", seq=2, k=40, args={"a": x, "t": (1, 2.5), "l": [1, None], "b": True})
+    out = m.decode(m.encode(msg))
+    assert out == msg
+    assert struct.pack("<d", out.args["a"]) == struct.pack("<d", x)
+    assert isinstance(out.args["t"], tuple) and isinstance(out.args["l"], list)
+    assert type(out.args["b"]) is bool and type(out.k) is int
+
+
+def test_numpy_scalars_travel_as_python_numbers():
+    out = m.decode(
+        m.encode(
+            m.BaseStatus(k=np.int64(3), brake=np.bool_(True), stowed=True, speed=np.float64(0.25))
+        )
+    )
+    assert (type(out.k), type(out.brake), type(out.speed)) == (int, bool, float)
+
+
+def test_value_dataclasses_and_enums():
+    from labkit.sim.bench.controller import MoveResult
+    from labkit.sim.bench.coordinator import Failure, PickReport
+    from labkit.sim.bench.perception import Detection
+
+    det = Detection(
+        "pepper", 0.9, "red", (320.5, 240.25), np.array([0.4, 0.0, -0.3]), 0.3, 0.1, 0.04, 812.0
+    )
+    rep = PickReport(
+        success=False,
+        failure=Failure.UNREACHABLE,
+        detail="no branch",
+        states=[("look", 0.0), ("plan", 0.05)],
+        target=det,
+        t_motion_start=0.1,
+    )
+    out = m.decode(m.encode(m.PickDone(rep))).report
+    assert isinstance(out, PickReport) and out.failure is Failure.UNREACHABLE
+    assert out.states == rep.states and isinstance(out.states[0], tuple)
+    assert out.target.pixel == det.pixel and _same_bits(out.target.position, det.position)
+    res = m.decode(m.encode(m.Reply(1, MoveResult(True, False, 1.25, 0.003)))).value
+    assert res == MoveResult(True, False, 1.25, 0.003)
+
+
+def test_every_message_type_round_trips():
+    samples = [
+        m.Power("arm", True, 1),
+        m.ProcessState("sim", True, 1, {"dt": 1 / 240}),
+        m.Tick(0, 0.0, np.zeros(6), np.full(2, 0.04)),
+        m.TickAck("arm", 5, m.COMMAND, 3, np.ones(6), np.zeros(6)),
+        m.Call("tool_pose", 4, 9),
+        m.Reply(4, None, "UnreachableError", "too far"),
+        m.BaseStatus(9, True, True, 0.0),
+        m.TrialDone({"seed": 1, "success": True}),
+    ]
+    assert {type(s).__name__ for s in samples} | {"PickDone"} == set(m.MESSAGE_TYPES)
+    for s in samples:
+        out = m.decode(m.encode(s))
+        assert type(out) is type(s)
+        assert m.encode(out) == m.encode(s)
+
+
+def _with_header(frame: bytes, **change) -> bytes:
+    (n,) = struct.unpack_from("<I", frame)
+    head = json.loads(frame[4 : 4 + n])
+    head.update(change)
+    h = json.dumps(head).encode()
+    return struct.pack("<I", len(h)) + h + frame[4 + n :]
+
+
+def test_decode_refuses_another_schema_version():
+    frame = m.encode(m.Power("arm", True, 1))
+    assert m.decode(_with_header(frame, v=m.SCHEMA_VERSION)) == m.Power("arm", True, 1)
+    with pytest.raises(MessageSchemaError, match="schema version 99"):
+        m.decode(_with_header(frame, v=99))
+
+
+def test_decode_refuses_unknown_types_and_wrong_fields():
+    frame = m.encode(m.Power("arm", True, 1))
+    with pytest.raises(MessageSchemaError, match="unknown bus message type"):
+        m.decode(_with_header(frame, type="Teleport"))
+    with pytest.raises(MessageSchemaError, match="fields"):
+        m.decode(_with_header(frame, body={"target": "arm", "on": True}))
+    with pytest.raises(MessageSchemaError, match="too short"):
+        m.decode(b"\x01")
+    with pytest.raises(MessageSchemaError, match="bytes"):
+        m.decode(m.encode(m.Tick(0, 0.0, np.zeros(6), np.zeros(2)))[:-8])
+
+
+def test_encode_refuses_what_cannot_travel():
+    with pytest.raises(MessageSchemaError, match="not a bus message"):
+        m.encode(object())
+    with pytest.raises(MessageSchemaError, match="cannot travel"):
+        m.encode(m.Reply(1, {"f": lambda: 0}))
+    with pytest.raises(MessageSchemaError, match="dtype object"):
+        m.encode(m.Reply(1, np.array([None])))
+
+
+def test_keys_name_known_processes_only():
+    assert m.key_call("arm") == "labkit/arm/call"
+    assert m.key_alive("*") == "labkit/alive/*"
+    with pytest.raises(MessageSchemaError, match="unknown process"):
+        m.key_call("gantry")
