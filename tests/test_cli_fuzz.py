@@ -264,6 +264,9 @@ CASES: list[tuple[str, int]] = [
     ("pick --record {DIR}", 2),
     ("pick --record {FILE}/x.npz", 2),
     ("pick --record /sys/x.npz", 2),
+    ("pick --processes=1", 2),
+    ("pick --processes --scenario greenhouse", 2),
+    ("pick --processes --gui", 2),
     # map, localise (labkit.sim.row.cli)
     ("map", 2),
     ("map --out {FILE}", 2),

@@ -134,11 +134,13 @@ def key_reply(p: str) -> str:
 @dataclass(frozen=True)
 class Power:
     """The coordinator to process ``target``: power up (``on``) or down. ``seq`` counts the
-    coordinator's power commands (a repeated one is answered again, not executed twice)."""
+    coordinator's power commands (a repeated one is answered again, not executed twice);
+    ``info`` what the process needs to start (for the arm: ``dt``, the control period, s)."""
 
     target: str
     on: bool
     seq: int
+    info: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -207,10 +209,13 @@ class Call:
 
 @dataclass(frozen=True)
 class Reply:
-    """The answer to :class:`Call` ``seq``: its ``value``, or the error it raised (the error's
-    class name in :mod:`labkit.errors`, and its message)."""
+    """The answer to :class:`Call` ``seq``, made at tick ``k`` (a move ends ticks after it
+    began; the caller reads that tick's sensors before it goes on): its ``value``, or the error
+    it raised (the error's class name in :mod:`labkit.errors`, and its message; ``value`` then
+    holds what the error carries, such as a ``slowdown``)."""
 
     seq: int
+    k: int
     value: object = None
     error_type: str | None = None
     error: str | None = None
@@ -238,9 +243,13 @@ class PickDone:
 
 @dataclass(frozen=True)
 class TrialDone:
-    """The scored trial, :meth:`labkit.sim.task.TrialResult.to_json` (for the launcher)."""
+    """The scored trial, :meth:`labkit.sim.task.TrialResult.to_json`, a summary of the rig's
+    set-up phase and a digest of the world's final state (for the launcher)."""
 
     result: dict
+    setup: dict = field(default_factory=dict)
+    #: :func:`labkit.bus.pick.world_digest` of the world at the end (the bit-for-bit check).
+    world_digest: str = ""
 
 
 #: Message types by name (the header's ``type``).
@@ -384,7 +393,7 @@ def decode(frame: bytes):
     an unknown type, or does not hold the type's fields.
 
     >>> decode(encode(Power("arm", True, 1)))
-    Power(target='arm', on=True, seq=1)
+    Power(target='arm', on=True, seq=1, info={})
     """
     frame = bytes(frame)
     head = header(frame)

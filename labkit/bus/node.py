@@ -16,7 +16,7 @@ Everything a node receives goes into one inbox, read by the process's own thread
 >>> a.wait_subscribers(messages.key_power("arm"))
 >>> a.put(messages.key_power("arm"), messages.Power("arm", True, 1))
 >>> b.receive(lambda key, msg: isinstance(msg, messages.Power), timeout=5.0)[1]
-Power(target='arm', on=True, seq=1)
+Power(target='arm', on=True, seq=1, info={})
 >>> a.close(); b.close()
 """
 

@@ -50,10 +50,19 @@ def register(sub) -> None:
         type=output_file(".npz"),
         help="save the trial (.npz) for `labkit view --replay PATH`",
     )
+    p.add_argument(
+        "--processes",
+        action="store_true",
+        help="run the simulator, the arm, the mobile platform and the coordinator as separate "
+        "processes on a zenoh message bus, on a lockstep clock (the bench only; the same trial "
+        "bit for bit as in one process; see labkit.bus)",
+    )
     p.set_defaults(func=_cmd_pick)
 
 
 def _cmd_pick(args) -> int:
+    if args.processes:
+        return _pick_processes(args)
     if args.scenario == "greenhouse":
         from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
 
@@ -69,6 +78,31 @@ def _cmd_pick(args) -> int:
     head = (
         f"set-up: camera calibrated from {s.markers_seen}/{s.calibration_poses} marker views, "
         f"reprojection {s.reprojection_rms_px:.2f} px rms"
+    )
+    return _report(res, args, [head, *_bench_lines(res)])
+
+
+def _pick_processes(args) -> int:
+    """``--processes``: the pick as separate processes (:func:`labkit.bus.pick.run_pick`)."""
+    from labkit.errors import ConfigurationError
+
+    if args.scenario != "bench":
+        raise ConfigurationError(
+            "--processes runs the bench only for now; drop --scenario greenhouse or --processes"
+        )
+    if args.gui or args.record:
+        raise ConfigurationError(
+            "--processes cannot open PyBullet's window or record yet; drop --gui/--record"
+        )
+    from labkit.bus.pick import run_pick
+    from labkit.sim.task import TrialResult
+
+    result, s = run_pick(args.seed, calibration_poses=args.calibration_poses)
+    res = TrialResult(**result)
+    head = (
+        f"set-up: camera calibrated from {s['markers_seen']}/{s['calibration_poses']} marker "
+        f"views, reprojection {s['reprojection_rms_px']:.2f} px rms; the pick ran as 4 processes "
+        "(sim, mobile, arm, coordinator) on the bus"
     )
     return _report(res, args, [head, *_bench_lines(res)])
 

@@ -23,7 +23,7 @@ def test_arrays_come_back_bit_for_bit():
     q[1] = 5e-324  # and a subnormal
     image = rng.integers(0, 256, size=(4, 5, 3), dtype=np.uint8)
     T = rng.normal(size=(2, 4, 4)).astype(np.float32)
-    msg = m.Reply(seq=7, value={"q": q, "image": image, "T": T, "empty": np.zeros((0, 3))})
+    msg = m.Reply(seq=7, k=0, value={"q": q, "image": image, "T": T, "empty": np.zeros((0, 3))})
     out = m.decode(m.encode(msg))
     for key in ("q", "image", "T", "empty"):
         assert _same_bits(out.value[key], msg.value[key]), key
@@ -69,7 +69,7 @@ def test_value_dataclasses_and_enums():
     assert isinstance(out, PickReport) and out.failure is Failure.UNREACHABLE
     assert out.states == rep.states and isinstance(out.states[0], tuple)
     assert out.target.pixel == det.pixel and _same_bits(out.target.position, det.position)
-    res = m.decode(m.encode(m.Reply(1, MoveResult(True, False, 1.25, 0.003)))).value
+    res = m.decode(m.encode(m.Reply(1, 0, MoveResult(True, False, 1.25, 0.003)))).value
     assert res == MoveResult(True, False, 1.25, 0.003)
 
 
@@ -80,9 +80,9 @@ def test_every_message_type_round_trips():
         m.Tick(0, 0.0, np.zeros(6), np.full(2, 0.04)),
         m.TickAck("arm", 5, m.COMMAND, 3, np.ones(6), np.zeros(6)),
         m.Call("tool_pose", 4, 9),
-        m.Reply(4, None, "UnreachableError", "too far"),
+        m.Reply(4, 9, None, "UnreachableError", "too far"),
         m.BaseStatus(9, True, True, 0.0),
-        m.TrialDone({"seed": 1, "success": True}),
+        m.TrialDone({"seed": 1, "success": True}, {}, "ab12"),
     ]
     assert {type(s).__name__ for s in samples} | {"PickDone"} == set(m.MESSAGE_TYPES)
     for s in samples:
@@ -111,7 +111,7 @@ def test_decode_refuses_unknown_types_and_wrong_fields():
     with pytest.raises(MessageSchemaError, match="unknown bus message type"):
         m.decode(_with_header(frame, type="Teleport"))
     with pytest.raises(MessageSchemaError, match="fields"):
-        m.decode(_with_header(frame, body={"target": "arm", "on": True}))
+        m.decode(_with_header(frame, body={"target": "arm", "on": True, "seq": 1}))
     with pytest.raises(MessageSchemaError, match="too short"):
         m.decode(b"\x01")
     with pytest.raises(MessageSchemaError, match="bytes"):
@@ -122,9 +122,9 @@ def test_encode_refuses_what_cannot_travel():
     with pytest.raises(MessageSchemaError, match="not a bus message"):
         m.encode(object())
     with pytest.raises(MessageSchemaError, match="cannot travel"):
-        m.encode(m.Reply(1, {"f": lambda: 0}))
+        m.encode(m.Reply(1, 0, {"f": lambda: 0}))
     with pytest.raises(MessageSchemaError, match="dtype object"):
-        m.encode(m.Reply(1, np.array([None])))
+        m.encode(m.Reply(1, 0, np.array([None])))
 
 
 def test_keys_name_known_processes_only():

@@ -5,8 +5,8 @@ It talks to two parts through small interfaces, so each can be tested alone and 
 process of its own, as the paper's three do:
 
 - the vision system (:class:`labkit.sim.bench.perception.VisionSystem`): ``targets(image)``;
-- the arm controller (:class:`labkit.sim.bench.controller.ArmController`): ``joints_for``,
-  ``move_joints``, ``move_line``;
+- the arm controller (:class:`ArmInterface`; :class:`labkit.sim.bench.controller.ArmController`
+  in one process, :class:`labkit.bus.pick.ArmProxy` when the arm is a process of its own);
 
 and to the rig's I/O for the camera, the gripper and the clock. The sequence (section 4.1):
 
@@ -47,6 +47,29 @@ class VisionInterface(Protocol):
         self, image, det, yaw: float, opening: float
     ) -> float:  # 0 = fingers clear
         ...
+
+
+class ArmInterface(Protocol):
+    """What the coordinator asks of the arm platform (the paper's arm process, section 1.2):
+    :class:`labkit.sim.bench.controller.ArmController` in one process, or
+    :class:`labkit.bus.pick.ArmProxy`, the same calls over the message bus. Arguments and
+    results are arrays, lists of arrays and :class:`~labkit.sim.bench.controller.MoveResult`
+    (so each call can travel as a message); the planning calls raise
+    :class:`~labkit.errors.UnreachableError` or :class:`~labkit.errors.TrajectoryError`."""
+
+    def joints_for(self, T_07, q_ref=None) -> np.ndarray: ...
+
+    def joints_along(self, poses, q_ref=None, prefer=None) -> list: ...
+
+    def move_time(self, q, q_ref): ...
+
+    def move_joints(self, q_goal): ...
+
+    def move_line(self, T_07): ...
+
+    def move_to_pose(self, T_07): ...
+
+    def tool_pose(self) -> np.ndarray: ...
 
 
 class State(str, Enum):
@@ -152,8 +175,9 @@ class Coordinator(StateMachine):
     vision : VisionInterface
         Usually :class:`labkit.sim.bench.perception.VisionSystem`.
     layout : BenchLayout
-    controller : ArmController, optional
-        The arm controller (default: one on ``io`` with the seed arm's model).
+    controller : ArmInterface, optional
+        The arm controller (default: an :class:`ArmController` on ``io`` with the seed arm's
+        model).
     closed_loop : bool
         Look-then-move (False, the paper's section 4.1) or, after the approach, close the loop on
         the image (:meth:`_servo`): the marker on the gripper is driven to where it must appear
@@ -166,7 +190,7 @@ class Coordinator(StateMachine):
     timeout_s = TASK_TIMEOUT
 
     def __init__(
-        self, io, vision, layout, controller: ArmController | None = None, closed_loop: bool = False
+        self, io, vision, layout, controller: ArmInterface | None = None, closed_loop: bool = False
     ):
         self.io = io
         self.vision = vision

@@ -1,0 +1,227 @@
+"""The lockstep simulated clock: the simulator steps only when every process has answered.
+
+The simulator (:class:`LockstepServer`) publishes :class:`~labkit.bus.messages.Tick` ``k`` (the
+time and the sensors' readings) and waits. Every other process answers it with a
+:class:`~labkit.bus.messages.TickAck`: ``idle`` (nothing to add), ``wait`` (blocked on a call to
+another process), or, for exactly one of them, the one whose code is running the robot now,
+``hold`` (a wait: step holding the targets) or ``command`` (the arm's joint targets). Only then
+does the simulator apply the command, step the physics once and publish tick ``k + 1``. Calls
+that take no time (the camera, the gripper's target, the arm's planning) are served within a
+tick. So the processes see the same readings, at the same simulated times, in the same order as
+the one-process run does, and the trial comes out the same bit for bit, however slow or loaded
+the machine is: time is the simulator's, not the wall clock's.
+
+:class:`BusIO` is the rig's I/O (:class:`labkit.sim.bench.world.RigIO`) as a process other than
+the simulator sees it: the readings of the last tick, ``command`` and ``wait`` that answer ticks,
+and ``grip`` and ``capture`` as calls to the simulator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from labkit import errors
+from labkit.bus import messages as m
+from labkit.errors import BusError
+
+__all__ = ["LockstepServer", "BusIO", "remote_error", "error_reply"]
+
+#: The actions that make the simulator step.
+DRIVERS = (m.HOLD, m.COMMAND)
+
+
+def error_reply(seq: int, k: int, exc: BaseException) -> m.Reply:
+    """The :class:`~labkit.bus.messages.Reply` that carries ``exc`` back to the caller."""
+    extra = {"slowdown": float(exc.slowdown)} if hasattr(exc, "slowdown") else None
+    return m.Reply(seq, k, extra, type(exc).__name__, str(exc))
+
+
+def remote_error(reply: m.Reply) -> BaseException:
+    """The exception a failed call raised in the other process, rebuilt here: the same
+    :mod:`labkit.errors` type and message (so a report's detail reads the same as in one
+    process); anything else (a bug over there) as a :class:`~labkit.errors.BusError`."""
+    cls = getattr(errors, reply.error_type or "", None)
+    if isinstance(cls, type) and issubclass(cls, errors.LabkitError):
+        if cls is errors.TrajectoryTooFastError:
+            return cls(reply.error, (reply.value or {}).get("slowdown", 1.0))
+        return cls(reply.error)
+    return BusError(f"the callee raised {reply.error_type}: {reply.error}")
+
+
+class LockstepServer:
+    """The simulator's side of the clock, over a rig's I/O.
+
+    Parameters
+    ----------
+    node : labkit.bus.node.Node
+        The simulator's node (subscribed by this object to the acks, its calls and ``done``).
+    io : RigIO
+        The simulated rig's I/O (the only thing that steps the physics).
+    participants : sequence of str
+        The processes that must answer every tick.
+    timeout : float
+        Seconds to wait for any one message before giving up (a process that died).
+    """
+
+    def __init__(self, node, io, participants, timeout: float):
+        self.node, self.io = node, io
+        self.participants = frozenset(participants)
+        self.timeout = float(timeout)
+        self.k = 0
+        for p in self.participants:
+            node.subscribe(m.key_ack(p))
+        node.subscribe(m.key_call("sim"))
+        node.subscribe(m.KEY_PICK_DONE)
+
+    def tick_message(self) -> m.Tick:
+        return m.Tick(self.k, self.io.time, self.io.joints(), self.io.fingers())
+
+    def _serve_call(self, call: m.Call) -> None:
+        try:
+            if call.op == "grip":
+                value = self.io.grip(float(call.args["opening"]))
+            elif call.op == "capture":
+                value = self.io.capture()
+            else:
+                raise BusError(f"the simulator has no operation {call.op!r}")
+            reply = m.Reply(call.seq, self.k, value)
+        except Exception as exc:  # noqa: BLE001 - carried back to the caller
+            reply = error_reply(call.seq, self.k, exc)
+        self.node.put(m.key_reply("sim"), reply)
+
+    def _step(self, driver: m.TickAck) -> None:
+        if driver.action == m.COMMAND:
+            self.io.command(driver.q, driver.qd)
+        else:
+            self.io.wait(self.io.dt)  # one tick, holding the targets
+        self.k += 1
+
+    def run(self):
+        """Publish ticks until the coordinator's :class:`~labkit.bus.messages.PickDone`; returns
+        its report."""
+        acks: dict[str, m.TickAck] = {}
+        self.node.put(m.KEY_TICK, self.tick_message())
+        while True:
+            _, msg = self.node.receive(lambda key, msg: True, timeout=self.timeout)
+            if isinstance(msg, m.TickAck):
+                if msg.k != self.k or msg.process not in self.participants:
+                    continue  # an answer to a tick already stepped
+                acks[msg.process] = msg  # a later answer replaces an earlier one
+                if len(acks) < len(self.participants):
+                    continue
+                drivers = [a for a in acks.values() if a.action in DRIVERS]
+                if len(drivers) > 1:
+                    who = ", ".join(a.process for a in drivers)
+                    raise BusError(f"tick {self.k} driven by {who} at once: a protocol bug")
+                if drivers:
+                    self._step(drivers[0])
+                    acks = {}
+                    self.node.put(m.KEY_TICK, self.tick_message())
+            elif isinstance(msg, m.Call):
+                self._serve_call(msg)
+            elif isinstance(msg, m.PickDone):
+                return msg.report
+
+
+class BusIO:
+    """The rig's I/O for a process on the bus: what :class:`labkit.sim.bench.world.RigIO` offers
+    a controller, over the lockstep clock.
+
+    Parameters
+    ----------
+    node : labkit.bus.node.Node
+        This process's node (subscribed here to the ticks and the simulator's replies).
+    dt : float or None
+        The control period (s), from the simulator's power-up answer (set :attr:`dt` once it
+        is known: the subscriptions are made here, before the process announces itself).
+    timeout : float
+        Seconds to wait for a tick or a reply.
+    """
+
+    def __init__(self, node, dt: float | None, timeout: float):
+        self.node = node
+        self.dt = None if dt is None else float(dt)
+        self.timeout = float(timeout)
+        self.tick: m.Tick | None = None
+        #: The call this process is serving (its acks say so), -1 when none.
+        self.serving = -1
+        node.subscribe(m.KEY_TICK)
+        node.subscribe(m.key_reply("sim"))
+
+    # -- the clock ------------------------------------------------------------------------------
+    def next_tick(self) -> m.Tick:
+        """Block until the tick after the last one seen (or the first) arrives."""
+        want = 0 if self.tick is None else self.tick.k + 1
+        _, self.tick = self.node.receive(
+            lambda key, msg: isinstance(msg, m.Tick) and msg.k == want, timeout=self.timeout
+        )
+        return self.tick
+
+    def reach_tick(self, k: int) -> None:
+        """Block until tick ``k`` has been seen (a call made at tick ``k`` starts there)."""
+        while self.tick is None or self.tick.k < k:
+            self.next_tick()
+
+    def ack(self, action: str, seq: int = -1, q=None, qd=None) -> None:
+        self.node.put(
+            m.key_ack(self.node.name), m.TickAck(self.node.name, self.tick.k, action, seq, q, qd)
+        )
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds, from the last tick."""
+        return self.tick.t
+
+    # -- readings -------------------------------------------------------------------------------
+    def joints(self) -> np.ndarray:
+        return self.tick.joints.copy()
+
+    def fingers(self) -> np.ndarray:
+        return self.tick.fingers.copy()
+
+    # -- what takes time ------------------------------------------------------------------------
+    def command(self, q, qd=None) -> None:
+        """Send the arm's joint targets for this tick and wait for the next one."""
+        q = np.asarray(q, dtype=np.float64)
+        qd = None if qd is None else np.asarray(qd, dtype=np.float64)
+        self.ack(m.COMMAND, self.serving, q, qd)
+        self.next_tick()
+
+    def wait(self, seconds: float) -> None:
+        """Hold the targets for ``seconds`` of simulated time (whole ticks, as RigIO does)."""
+        for _ in range(int(round(seconds / self.dt))):
+            self.ack(m.HOLD, self.serving)
+            self.next_tick()
+
+    # -- calls to the simulator (no time passes) ------------------------------------------------
+    def call(self, process: str, op: str, **args):
+        """Call ``op`` on ``process`` at this tick; while it runs, answer each tick with
+        ``wait``. Returns its value (raises what it raised, :func:`remote_error`)."""
+        seq = self.node.next_seq()
+        self.node.put(m.key_call(process), m.Call(op, seq, self.tick.k, args))
+        self.ack(m.WAIT, seq)
+        want = m.key_reply(process)
+        while True:
+            key, msg = self.node.receive(
+                lambda key, msg: (
+                    (isinstance(msg, m.Reply) and key == want and msg.seq == seq)
+                    or (isinstance(msg, m.Tick) and msg.k == self.tick.k + 1)
+                ),
+                timeout=self.timeout,
+            )
+            if isinstance(msg, m.Tick):
+                self.tick = msg
+                self.ack(m.WAIT, seq)
+                continue
+            self.reach_tick(msg.k)  # the readings where the callee finished
+            if msg.error_type is not None:
+                raise remote_error(msg)
+            return msg.value
+
+    def grip(self, opening: float) -> None:
+        """Set the fingers' target opening (m); takes effect at the next step."""
+        self.call("sim", "grip", opening=float(opening))
+
+    def capture(self) -> np.ndarray | None:
+        """A picture from the fixed camera; ``None`` if the frame was lost."""
+        return self.call("sim", "capture")

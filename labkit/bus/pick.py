@@ -1,0 +1,485 @@
+"""``labkit pick --processes``: the bench's pick as the paper's separate processes (section 1.2).
+
+Four OS processes, each started as ``python -m labkit.bus.pick ROLE ...`` in its own process
+group, pinned to its own CPU core where the machine has enough (:func:`pin`), sharing nothing
+but the messages of :mod:`labkit.bus.messages`:
+
+``sim``
+    The simulator, standing in for the hardware and its drivers (sensors and actuators): the
+    PyBullet bench (:class:`labkit.sim.bench.rig.BenchRig`), its set-up phase (the camera's
+    calibration and the templates, done before power-up), the lockstep clock
+    (:class:`labkit.bus.lockstep.LockstepServer`) and, after the pick, the scorer (it alone sees
+    the ground truth).
+``mobile``
+    The mobile platform. On the bench the base does not move: its process holds the brake,
+    and every tick reports the base braked, in its stowed pose and still
+    (:class:`~labkit.bus.messages.BaseStatus`). It stands where the row harvest's platform
+    (mapping, localisation, motion control) will run.
+``arm``
+    The arm platform: kinematics, IK, trajectory planning and interpolation
+    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), streaming joint
+    targets to the simulator tick by tick.
+``coordinator``
+    Powers the others up in order as each announces itself (simulator, mobile platform, arm),
+    runs the pick (:class:`labkit.sim.bench.coordinator.Coordinator`, with the vision system; its
+    arm is an :class:`ArmProxy`), moves the arm only while the base reports itself braked and
+    stowed, and powers everything down.
+
+:func:`run_pick` is the launcher (like ``ros2 launch``): it starts the four, waits for the
+scored trial and for every process to end, and kills whatever is left (children also die with
+the launcher: ``PR_SET_PDEATHSIG``). The same seed gives the same trial, bit for bit, as
+``labkit pick`` in one process (:mod:`labkit.bus.lockstep` says why).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from labkit.bus import messages as m
+from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
+from labkit.bus.node import Node, free_ports
+from labkit.errors import BusError, ConfigurationError, LabkitError
+
+__all__ = [
+    "run_pick",
+    "world_digest",
+    "ArmProxy",
+    "pin",
+    "CORE_SLOT",
+    "LAUNCH_TIMEOUT_S",
+    "STEP_TIMEOUT_S",
+]
+
+#: Which core each process asks for, by slot (slot mod the cores this process may use): with
+#: two cores the simulator shares one with the mobile platform, the arm one with the coordinator.
+CORE_SLOT = {"sim": 0, "arm": 1, "mobile": 2, "coordinator": 3}
+#: Seconds any process waits for one message before it gives up (a peer died or hangs).
+STEP_TIMEOUT_S = 60.0
+#: Seconds the launcher waits for the whole trial (the set-up phase included).
+LAUNCH_TIMEOUT_S = 300.0
+#: Seconds the launcher gives the processes to end after the trial, before it kills them.
+EXIT_TIMEOUT_S = 20.0
+#: The processes that answer the simulator's ticks.
+PARTICIPANTS = ("mobile", "arm", "coordinator")
+#: The launcher's node name (it only listens for the result).
+LAUNCHER = "launcher"
+_PR_SET_PDEATHSIG = 1
+
+
+def pin(role: str) -> int:
+    """Bind this process to one core (as the paper binds each module to its CPU); returns it."""
+    cpus = sorted(os.sched_getaffinity(0))
+    cpu = cpus[CORE_SLOT[role] % len(cpus)]
+    os.sched_setaffinity(0, {cpu})
+    return cpu
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to kill this process when the launcher dies (no orphans, however it ends)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def _node(role: str, ports: list[int]) -> Node:
+    names = [*m.PROCESSES, LAUNCHER]
+    i = names.index(role)
+    return Node(role, ports[i], [p for j, p in enumerate(ports) if j != i])
+
+
+def _is(kind, **fields):
+    return lambda key, msg: (
+        isinstance(msg, kind) and all(getattr(msg, f) == v for f, v in fields.items())
+    )
+
+
+def _answer_power(node: Node, role: str, timeout: float, on: bool, info=None) -> m.Power:
+    _, pw = node.receive(_is(m.Power, target=role, on=on), timeout=timeout)
+    node.put(m.key_state(role), m.ProcessState(role, on, pw.seq, info or {}))
+    return pw
+
+
+# -- the simulator --------------------------------------------------------------------------------
+def world_digest(world) -> str:
+    """SHA-256 of the bench's physical state: the arm's and fingers' readings and every item's
+    pose, as raw float64 bytes. Two runs with the same digest ended in the same state, bit for
+    bit (the JSON's times and scores are much coarser: they count ticks)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(np.asarray(world.joint_readings(), dtype=np.float64).tobytes())
+    h.update(np.asarray(world.finger_readings(), dtype=np.float64).tobytes())
+    for it in world.items:
+        h.update(np.asarray(world.sim.body_pose(it.body), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+class _RemoteCoordinator:
+    """What :meth:`BenchRig.run_trial` calls the coordinator: here, the lockstep clock serving
+    the coordinator process until it reports the pick."""
+
+    def __init__(self, server: LockstepServer):
+        self.server = server
+
+    def run(self):
+        return self.server.run()
+
+
+def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
+    from labkit.sim.bench.rig import BenchRig
+
+    node = _node("sim", ports)
+    try:
+        node.subscribe(m.key_power("sim"))
+        with BenchRig(calibration_poses=calibration_poses) as rig:
+            server = LockstepServer(node, rig.io, PARTICIPANTS, timeout)
+            node.watch_alive()
+            node.announce()
+            _answer_power(node, "sim", timeout, True, {"dt": rig.io.dt, "vision": rig.vision})
+            node.receive(_is(m.Call, op="start"), timeout=timeout)
+            node.wait_alive(PARTICIPANTS, timeout=timeout)  # their subscriptions have arrived
+            res = rig.run_trial(
+                seed, coordinator=lambda io, vision, layout: _RemoteCoordinator(server)
+            )
+            s = rig.setup_result
+            setup = {
+                "markers_seen": s.markers_seen,
+                "calibration_poses": s.calibration_poses,
+                "reprojection_rms_px": s.reprojection_rms_px,
+            }
+            node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
+            node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), setup, world_digest(rig.world)))
+            _answer_power(node, "sim", timeout, False)
+    finally:
+        node.close()
+
+
+# -- the mobile platform --------------------------------------------------------------------------
+def mobile_main(ports, timeout: float) -> None:
+    node = _node("mobile", ports)
+    try:
+        node.subscribe(m.key_power("mobile"))
+        node.subscribe(m.KEY_TICK)
+        node.announce()
+        # the bench's base is bolted down: the brake holds and the base stays in its parking pose
+        _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
+        while True:
+            _, msg = node.receive(
+                lambda key, msg: isinstance(msg, m.Tick) or _is(m.Power, on=False)(key, msg),
+                timeout=timeout,
+            )
+            if isinstance(msg, m.Power):
+                node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
+                return
+            node.put(m.KEY_BASE_STATUS, m.BaseStatus(msg.k, True, True, 0.0))
+            node.put(m.key_ack("mobile"), m.TickAck("mobile", msg.k, m.IDLE))
+    finally:
+        node.close()
+
+
+# -- the arm platform -----------------------------------------------------------------------------
+#: The arm's operations on the bus (:class:`ArmProxy` calls them) and their arguments.
+ARM_OPS = {
+    "joints_for": ("T_07", "q_ref"),
+    "joints_along": ("poses", "q_ref"),
+    "move_time": ("q", "q_ref"),
+    "move_joints": ("q_goal",),
+    "move_line": ("T_07",),
+    "move_to_pose": ("T_07",),
+    "tool_pose": (),
+}
+
+
+def _arm_serve(ctrl, call: m.Call):
+    if call.op not in ARM_OPS or set(call.args) != set(ARM_OPS[call.op]):
+        raise BusError(f"the arm has no operation {call.op}({', '.join(sorted(call.args))})")
+    return getattr(ctrl, call.op)(**call.args)
+
+
+def arm_main(ports, timeout: float) -> None:
+    from labkit.sim.bench.controller import ArmController
+
+    node = _node("arm", ports)
+    try:
+        node.subscribe(m.key_power("arm"))
+        node.subscribe(m.key_call("arm"))
+        io = BusIO(node, None, timeout)
+        node.announce()
+        _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
+        io.dt = float(pw.info["dt"])
+        ctrl = ArmController(io)
+        node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
+        while True:
+            want = 0 if io.tick is None else io.tick.k + 1
+            _, msg = node.receive(
+                lambda key, msg: (
+                    (isinstance(msg, m.Tick) and msg.k == want)
+                    or isinstance(msg, m.Call)
+                    or _is(m.Power, on=False)(key, msg)
+                ),
+                timeout=timeout,
+            )
+            if isinstance(msg, m.Power):
+                node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
+                return
+            if isinstance(msg, m.Tick):
+                io.tick = msg
+                io.ack(m.IDLE)
+                continue
+            io.reach_tick(msg.k)
+            io.serving = msg.seq
+            try:
+                value = _arm_serve(ctrl, msg)
+                reply = m.Reply(msg.seq, io.tick.k, value)  # the tick where it ended
+            except Exception as exc:  # noqa: BLE001 - carried back to the coordinator
+                reply = error_reply(msg.seq, io.tick.k, exc)
+            io.serving = -1
+            node.put(m.key_reply("arm"), reply)
+            io.ack(m.IDLE)
+    finally:
+        node.close()
+
+
+# -- the coordinator ------------------------------------------------------------------------------
+class ArmProxy:
+    """The arm process, as the coordinator sees it (:class:`labkit.sim.bench.coordinator.
+    ArmInterface`): each method is a call over the bus. Moves are refused unless the mobile
+    platform's latest status says the base is braked, stowed and still (the arm never moves
+    while the base does).
+
+    Parameters
+    ----------
+    io : labkit.bus.lockstep.BusIO
+    base : _BaseWatch
+        The mobile platform's status, as it arrives.
+    """
+
+    def __init__(self, io: BusIO, base):
+        self.io, self.base = io, base
+
+    def _call(self, op: str, **args):
+        return self.io.call("arm", op, **args)
+
+    @staticmethod
+    def _arr(x):
+        return None if x is None else np.asarray(x, dtype=np.float64)
+
+    def joints_for(self, T_07, q_ref=None) -> np.ndarray:
+        return self._call("joints_for", T_07=self._arr(T_07), q_ref=self._arr(q_ref))
+
+    def joints_along(self, poses, q_ref=None, prefer=None) -> list:
+        if prefer is not None:
+            raise ConfigurationError(
+                "a preference function cannot travel on the bus: run the closed loop in one "
+                "process (labkit pick without --processes)"
+            )
+        return self._call(
+            "joints_along", poses=[self._arr(T) for T in poses], q_ref=self._arr(q_ref)
+        )
+
+    def move_time(self, q, q_ref):
+        return self._call("move_time", q=self._arr(q), q_ref=self._arr(q_ref))
+
+    def tool_pose(self) -> np.ndarray:
+        return self._call("tool_pose")
+
+    def move_joints(self, q_goal):
+        self.base.require_parked(self.io.tick.k)
+        return self._call("move_joints", q_goal=self._arr(q_goal))
+
+    def move_line(self, T_07):
+        self.base.require_parked(self.io.tick.k)
+        return self._call("move_line", T_07=self._arr(T_07))
+
+    def move_to_pose(self, T_07):
+        self.base.require_parked(self.io.tick.k)
+        return self._call("move_to_pose", T_07=self._arr(T_07))
+
+
+class _BaseWatch:
+    """The mobile platform's latest :class:`~labkit.bus.messages.BaseStatus` (kept by a
+    subscription callback, so thousands of them never queue in the inbox)."""
+
+    def __init__(self, node: Node, timeout: float):
+        self.timeout = timeout
+        self.latest: m.BaseStatus | None = None
+        self._cond = threading.Condition()
+        node.subscribe(m.KEY_BASE_STATUS, self._on)
+
+    def _on(self, key, msg) -> None:
+        if isinstance(msg, m.BaseStatus):
+            with self._cond:
+                if self.latest is None or msg.k > self.latest.k:
+                    self.latest = msg
+                self._cond.notify_all()
+
+    def require_parked(self, k: int) -> None:
+        """Block until a status of tick ``k - 1`` or later has arrived; raise
+        :class:`~labkit.errors.BusError` unless it says braked, stowed and still."""
+        with self._cond:
+            ok = self._cond.wait_for(
+                lambda: self.latest is not None and self.latest.k >= k - 1, self.timeout
+            )
+            st = self.latest
+        if not ok:
+            raise BusError(f"no status from the mobile platform for tick {k - 1}")
+        if not (st.brake and st.stowed and st.speed == 0.0):
+            raise BusError(f"the base is not parked at tick {st.k} ({st}): the arm may not move")
+
+
+def coordinator_main(ports, timeout: float) -> None:
+    from labkit.sim.bench.coordinator import Coordinator
+    from labkit.sim.bench.layout import DEFAULT_LAYOUT
+
+    node = _node("coordinator", ports)
+    try:
+        node.subscribe(f"{m.ROOT}/*/state")
+        node.subscribe(m.key_reply("arm"))
+        base = _BaseWatch(node, timeout)
+        io = BusIO(node, None, timeout)
+        node.watch_alive()
+        node.announce()
+        node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
+
+        def power(role: str, on: bool, info=None) -> dict:
+            seq = node.next_seq()
+            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
+            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
+            return st.info
+
+        # power up in order: the drivers, then the base (its brake holds), then the arm
+        sim_info = power("sim", True)
+        mobile_info = power("mobile", True)
+        if not (mobile_info.get("brake") and mobile_info.get("stowed")):
+            raise BusError(f"the mobile platform came up unparked ({mobile_info})")
+        power("arm", True, {"dt": sim_info["dt"]})
+        io.dt = float(sim_info["dt"])
+        node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
+        io.next_tick()
+        coordinator = Coordinator(
+            io, sim_info["vision"], DEFAULT_LAYOUT, controller=ArmProxy(io, base)
+        )
+        report = coordinator.run()
+        node.put(m.KEY_PICK_DONE, m.PickDone(report))
+        # power down in the reverse order: the arm, the base, the drivers (after scoring)
+        for role in ("arm", "mobile", "sim"):
+            power(role, False)
+    finally:
+        node.close()
+
+
+# -- the launcher ---------------------------------------------------------------------------------
+def _tail(path: Path, n: int = 6) -> str:
+    try:
+        lines = path.read_text(errors="replace").strip().splitlines()
+    except OSError:
+        return ""
+    return " | ".join(lines[-n:])
+
+
+def run_pick(
+    seed: int,
+    calibration_poses: int = 16,
+    timeout: float = LAUNCH_TIMEOUT_S,
+    step_timeout: float = STEP_TIMEOUT_S,
+) -> tuple[dict, dict]:
+    """Run one bench pick as four processes; returns the trial
+    (:meth:`labkit.sim.task.TrialResult.to_json`) and the set-up's summary (with the final
+    :func:`world_digest`).
+
+    Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
+    fails or the trial does not end within ``timeout`` seconds. No process outlives the call.
+    """
+    ports = free_ports(len(m.PROCESSES) + 1)
+    procs: dict[str, subprocess.Popen] = {}
+    logs = tempfile.TemporaryDirectory(prefix="labkit-bus-")
+    node = _node(LAUNCHER, ports)
+    try:
+        node.subscribe(m.KEY_RESULT)
+        common = ["--ports", ",".join(map(str, ports)), "--timeout", repr(float(step_timeout))]
+        for role in m.PROCESSES:
+            extra = ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+            with open(Path(logs.name) / f"{role}.log", "wb") as log:
+                procs[role] = subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "labkit.bus.pick",
+                        role,
+                        *common,
+                        *(extra if role == "sim" else []),
+                    ],
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,  # the --json document is the launcher's alone
+                    stderr=log,
+                    start_new_session=True,  # its own process group, killed as one
+                )
+        try:
+            _, done = node.receive(_is(m.TrialDone), timeout=timeout)
+        except BusError:
+            dead = [r for r, p in procs.items() if p.poll() not in (None, 0)]
+            why = "; ".join(f"{r}: {_tail(Path(logs.name) / f'{r}.log')}" for r in dead)
+            raise ChildProcessError(
+                f"the pick on the bus did not finish within {timeout:g} s"
+                + (f" ({why})" if why else "")
+            ) from None
+        for role, p in procs.items():
+            try:
+                code = p.wait(EXIT_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                raise ChildProcessError(f"the {role} process did not power down") from None
+            if code != 0:
+                raise ChildProcessError(
+                    f"the {role} process ended with status {code}: "
+                    f"{_tail(Path(logs.name) / f'{role}.log')}"
+                )
+        return done.result, {**done.setup, "world_digest": done.world_digest}
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+        node.close()
+        logs.cleanup()
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
+    ap = argparse.ArgumentParser(prog="python -m labkit.bus.pick")
+    ap.add_argument("role", choices=m.PROCESSES)
+    ap.add_argument("--ports", required=True)
+    ap.add_argument("--timeout", type=float, default=STEP_TIMEOUT_S)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--calibration-poses", type=int, default=16)
+    args = ap.parse_args(argv)
+    _die_with_parent()
+    pin(args.role)
+    ports = [int(p) for p in args.ports.split(",")]
+    if args.role == "sim":
+        sim_main(ports, args.seed, args.calibration_poses, args.timeout)
+    elif args.role == "mobile":
+        mobile_main(ports, args.timeout)
+    elif args.role == "arm":
+        arm_main(ports, args.timeout)
+    else:
+        coordinator_main(ports, args.timeout)
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except LabkitError as exc:
+        print(f"labkit.bus.pick: {exc}", file=sys.stderr)
+        sys.exit(1)
