@@ -23,6 +23,7 @@ Argument types (``type=`` callables for :meth:`argparse.ArgumentParser.add_argum
 ``input_dir(...)``          an existing directory
 ``scheduler_address``       a Dask scheduler's address (``tcp://10.0.0.5:8786``, ``host:8786``)
 ``cluster``                 a Dask cluster this command starts: ``local:N`` (N workers here)
+``fault_at(names, max_s)``  ``PROCESS@SIM_SECONDS``: a process to kill at a simulated time
 ==========================  =====================================================================
 
 :func:`add_where_arguments` adds the three options that say where work runs (``--workers``,
@@ -71,6 +72,7 @@ __all__ = [
     "float_in",
     "integer",
     "count",
+    "fault_at",
     "seed",
     "timeout",
     "output_file",
@@ -288,6 +290,40 @@ def seed(text: str) -> int:
     if not 0 <= n <= MAX_SEED:
         raise argparse.ArgumentTypeError(msg if n < 0 else f"seed must be at most 2**63 - 1: {msg}")
     return n
+
+
+def fault_at(processes, max_s: float):
+    """A ``type=`` callable: ``PROCESS@SIM_SECONDS`` (``arm@2.5``), a process of
+    ``processes`` killed at that simulated time (finite, in ``[0, max_s]``); returns
+    ``(process, seconds)``.
+
+    >>> fault_at(("arm", "mobile"), 30.0)("arm@2.5")
+    ('arm', 2.5)
+    >>> fault_at(("arm", "mobile"), 30.0)("gantry@2")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected PROCESS@SIM_SECONDS (PROCESS: arm, mobile), got 'gantry@2'
+    """
+    names = ", ".join(processes)
+
+    def parse(text: str):
+        what, at, when = str(text).partition("@")
+        if not at or what not in processes:
+            raise argparse.ArgumentTypeError(
+                f"expected PROCESS@SIM_SECONDS (PROCESS: {names}), got {text!r}"
+            )
+        try:
+            t = float(when)
+        except ValueError:
+            t = math.nan
+        if not (math.isfinite(t) and 0.0 <= t <= max_s):
+            raise argparse.ArgumentTypeError(
+                f"expected PROCESS@SIM_SECONDS with SIM_SECONDS a number in [0, {max_s:g}] "
+                f"(simulated s), got {text!r}"
+            )
+        return what, t
+
+    return parse
 
 
 def trial_cost(n: int) -> str:

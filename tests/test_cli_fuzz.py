@@ -267,6 +267,13 @@ CASES: list[tuple[str, int]] = [
     ("pick --processes=1", 2),
     ("pick --processes --scenario greenhouse", 2),
     ("pick --processes --gui", 2),
+    ("pick --kill arm@2", 2),
+    ("pick --processes --kill gantry@2", 2),
+    ("pick --processes --kill arm", 2),
+    ("pick --processes --kill arm@nan", 2),
+    ("pick --processes --kill arm@-1", 2),
+    ("pick --processes --kill arm@1e9", 2),
+    ("pick --processes --kill arm@1 --kill arm@2", 2),
     # map, localise (labkit.sim.row.cli)
     ("map", 2),
     ("map --out {FILE}", 2),

@@ -18,10 +18,14 @@ and ``grip`` and ``capture`` as calls to the simulator.
 
 from __future__ import annotations
 
+import os
+import signal
+
 import numpy as np
 
 from labkit import errors
 from labkit.bus import messages as m
+from labkit.bus.node import ProcessDied
 from labkit.errors import BusError
 
 __all__ = ["LockstepServer", "BusIO", "remote_error", "error_reply"]
@@ -82,6 +86,9 @@ class LockstepServer:
                 value = self.io.grip(float(call.args["opening"]))
             elif call.op == "capture":
                 value = self.io.capture()
+            elif call.op == "tick":
+                t = self.tick_message()
+                value = {"k": t.k, "t": t.t, "joints": t.joints, "fingers": t.fingers}
             else:
                 raise BusError(f"the simulator has no operation {call.op!r}")
             reply = m.Reply(call.seq, self.k, value)
@@ -97,8 +104,8 @@ class LockstepServer:
         self.k += 1
 
     def run(self):
-        """Publish ticks until the coordinator's :class:`~labkit.bus.messages.PickDone`; returns
-        its report."""
+        """Publish ticks until the coordinator's :class:`~labkit.bus.messages.PickDone`, and
+        return it."""
         acks: dict[str, m.TickAck] = {}
         self.node.put(m.KEY_TICK, self.tick_message())
         while True:
@@ -120,7 +127,7 @@ class LockstepServer:
             elif isinstance(msg, m.Call):
                 self._serve_call(msg)
             elif isinstance(msg, m.PickDone):
-                return msg.report
+                return msg
 
 
 class BusIO:
@@ -145,17 +152,43 @@ class BusIO:
         self.tick: m.Tick | None = None
         #: The call this process is serving (its acks say so), -1 when none.
         self.serving = -1
+        #: The calls sent again after their callee died: ``(process, op, seq)``.
+        self.replays: list = []
+        #: ``supervisor(process)``, called when a watched process dies while this one waits
+        #: (:class:`labkit.bus.node.ProcessDied`); it returns once the process is back.
+        self.supervisor = None
+        #: Fault injection: this process kills itself at the first tick at or after this
+        #: simulated time (s), as a crash would (``labkit pick --kill``).
+        self.die_at: float | None = None
         node.subscribe(m.KEY_TICK)
         node.subscribe(m.key_reply("sim"))
 
     # -- the clock ------------------------------------------------------------------------------
+    def set_tick(self, tick: m.Tick) -> None:
+        """Take ``tick`` as the current one (and die here if a fault is due)."""
+        self.tick = tick
+        if self.die_at is not None and tick.t >= self.die_at:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    def _receive(self, match):
+        """:meth:`Node.receive`, handing a death to the supervisor (then waiting on)."""
+        while True:
+            try:
+                return self.node.receive(match, timeout=self.timeout)
+            except ProcessDied as exc:
+                if self.supervisor is None:
+                    raise
+                self.supervisor(exc.process)
+                return None, exc
+
     def next_tick(self) -> m.Tick:
         """Block until the tick after the last one seen (or the first) arrives."""
-        want = 0 if self.tick is None else self.tick.k + 1
-        _, self.tick = self.node.receive(
-            lambda key, msg: isinstance(msg, m.Tick) and msg.k == want, timeout=self.timeout
-        )
-        return self.tick
+        while True:
+            want = 0 if self.tick is None else self.tick.k + 1
+            _, msg = self._receive(lambda key, msg: isinstance(msg, m.Tick) and msg.k == want)
+            if isinstance(msg, m.Tick):
+                self.set_tick(msg)
+                return self.tick
 
     def reach_tick(self, k: int) -> None:
         """Block until tick ``k`` has been seen (a call made at tick ``k`` starts there)."""
@@ -194,23 +227,35 @@ class BusIO:
             self.next_tick()
 
     # -- calls to the simulator (no time passes) ------------------------------------------------
-    def call(self, process: str, op: str, **args):
+    def call(self, process: str, op: str, ack: bool = True, **args):
         """Call ``op`` on ``process`` at this tick; while it runs, answer each tick with
-        ``wait``. Returns its value (raises what it raised, :func:`remote_error`)."""
+        ``wait`` (``ack=False``: send no acks, for the supervisor's own calls). Returns its value
+        (raises what it raised, :func:`remote_error`).
+
+        If ``process`` dies before it answers, the supervisor restarts it and the same call
+        (the same ``seq``) is sent again: every call is idempotent (a move goes to an absolute
+        target, planned from the readings of the moment), so a replay cannot do anything twice.
+        """
         seq = self.node.next_seq()
-        self.node.put(m.key_call(process), m.Call(op, seq, self.tick.k, args))
-        self.ack(m.WAIT, seq)
+        call = m.Call(op, seq, self.tick.k, args)
+        self.node.put(m.key_call(process), call)
+        if ack:
+            self.ack(m.WAIT, seq)
         want = m.key_reply(process)
         while True:
-            key, msg = self.node.receive(
+            key, msg = self._receive(
                 lambda key, msg: (
                     (isinstance(msg, m.Reply) and key == want and msg.seq == seq)
-                    or (isinstance(msg, m.Tick) and msg.k == self.tick.k + 1)
-                ),
-                timeout=self.timeout,
+                    or (ack and isinstance(msg, m.Tick) and msg.k == self.tick.k + 1)
+                )
             )
+            if isinstance(msg, ProcessDied):
+                if msg.process == process:
+                    self.replays.append((process, op, seq))
+                    self.node.put(m.key_call(process), call)  # the replay
+                continue
             if isinstance(msg, m.Tick):
-                self.tick = msg
+                self.set_tick(msg)
                 self.ack(m.WAIT, seq)
                 continue
             self.reach_tick(msg.k)  # the readings where the callee finished

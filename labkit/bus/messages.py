@@ -147,7 +147,9 @@ class Power:
 class ProcessState:
     """A process's answer to :class:`Power` ``seq``: it is ``on`` or off now, with what it
     wants the coordinator to know (``info``: for the simulator ``dt``, the control period (s),
-    and ``vision``, the set-up's :class:`~labkit.sim.bench.perception.VisionSystem`)."""
+    and ``vision``, the set-up's :class:`~labkit.sim.bench.perception.VisionSystem`). A
+    process restarted mid-run is given ``info["tick"]``, the fields of the tick the clock stands
+    at, in its :class:`Power` (it missed that tick's message)."""
 
     process: str
     on: bool
@@ -196,7 +198,9 @@ class Call:
     made at tick ``k`` (the callee reads the sensors of that tick before it starts).
 
     Operations of the simulator: ``grip(opening)``, ``capture()`` (an image, or None when the
-    frame is lost). Of the arm (:class:`labkit.sim.bench.coordinator.ArmInterface`):
+    frame is lost), ``tick()`` (the current tick's fields, for a restarted process), ``start()``
+    (lay the scene and start the clock). Of the arm
+    (:class:`labkit.sim.bench.coordinator.ArmInterface`):
     ``joints_for(T_07, q_ref)``, ``joints_along(poses, q_ref)``, ``move_time(q, q_ref)``,
     ``move_joints(q_goal)``, ``move_line(T_07)``, ``move_to_pose(T_07)``, ``tool_pose()``.
     """
@@ -236,9 +240,11 @@ class BaseStatus:
 @dataclass(frozen=True)
 class PickDone:
     """The coordinator's report of the pick (:class:`labkit.sim.bench.coordinator.PickReport`),
-    for the simulator's scorer, which alone sees the truth."""
+    for the simulator's scorer, which alone sees the truth, with the supervision's ``events``
+    (dicts: a process ``died`` or was ``restarted``, at which tick and simulated time)."""
 
     report: object
+    events: list = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -250,6 +256,8 @@ class TrialDone:
     setup: dict = field(default_factory=dict)
     #: :func:`labkit.bus.pick.world_digest` of the world at the end (the bit-for-bit check).
     world_digest: str = ""
+    #: The supervision's events (:class:`PickDone`).
+    events: list = field(default_factory=list)
 
 
 #: Message types by name (the header's ``type``).

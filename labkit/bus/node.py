@@ -34,7 +34,7 @@ import zenoh
 from labkit.bus import messages
 from labkit.errors import BusError
 
-__all__ = ["Node", "free_ports", "zenoh_config", "DEFAULT_TIMEOUT_S", "LOOPBACK"]
+__all__ = ["Node", "ProcessDied", "free_ports", "zenoh_config", "DEFAULT_TIMEOUT_S", "LOOPBACK"]
 
 #: The only interface the bus uses.
 LOOPBACK = "127.0.0.1"
@@ -70,6 +70,16 @@ def zenoh_config(port: int, peers) -> zenoh.Config:
     return c
 
 
+class ProcessDied(BusError):
+    """A process's liveliness token went: it died (or closed its session). Raised by
+    :meth:`Node.receive` in the process that watches (:meth:`Node.watch_alive` with
+    ``notify=True``), so whatever it was waiting for can be supervised."""
+
+    def __init__(self, process: str):
+        super().__init__(f"the {process} process died")
+        self.process = process
+
+
 class Node:
     """One process's session on the bus.
 
@@ -96,6 +106,8 @@ class Node:
         self._alive_lock = threading.Condition()
         self._alive_sub = None
         self._seq = 0
+        #: Whether a token that goes is reported as :class:`ProcessDied` (``watch_alive``).
+        self.notify_deaths = True
         #: Called with ``(key, frame)`` for every message sent and received (a trace's hook).
         self.taps: list = []
 
@@ -199,9 +211,10 @@ class Node:
         """Declare this node's liveliness token ``labkit/alive/<name>``: it is ready."""
         self._token = self.session.liveliness().declare_token(f"{messages.ROOT}/alive/{self.name}")
 
-    def watch_alive(self, on_change=None) -> None:
+    def watch_alive(self, on_change=None, notify: bool = False) -> None:
         """Follow the liveliness tokens of every process; ``on_change(name, alive)`` is called
-        (on a zenoh thread) when one appears or goes."""
+        (on a zenoh thread) when one appears or goes. With ``notify``, a token that goes puts a
+        :class:`ProcessDied` into the inbox (:meth:`receive` raises it)."""
 
         def on_sample(sample):
             name = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -209,6 +222,8 @@ class Node:
             with self._alive_lock:
                 (self._alive.add if up else self._alive.discard)(name)
                 self._alive_lock.notify_all()
+            if notify and not up and self.notify_deaths:
+                self._inbox.put((str(sample.key_expr), ProcessDied(name)))
             if on_change is not None:
                 on_change(name, up)
 

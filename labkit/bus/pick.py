@@ -42,6 +42,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,7 @@ from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
     "run_pick",
+    "RESTARTABLE",
     "world_digest",
     "ArmProxy",
     "pin",
@@ -74,6 +76,13 @@ EXIT_TIMEOUT_S = 20.0
 PARTICIPANTS = ("mobile", "arm", "coordinator")
 #: The launcher's node name (it only listens for the result).
 LAUNCHER = "launcher"
+#: The processes the launcher restarts when they die, and how often at most in one run. (The
+#: simulator's physics and the coordinator's place in the task are not checkpointed yet: their
+#: death ends the run.)
+RESTARTABLE = ("arm", "mobile")
+MAX_RESTARTS = 1
+#: How often (s) the launcher looks for a dead process while it waits for the trial.
+SUPERVISE_POLL_S = 0.05
 _PR_SET_PDEATHSIG = 1
 
 
@@ -130,9 +139,12 @@ class _RemoteCoordinator:
 
     def __init__(self, server: LockstepServer):
         self.server = server
+        self.events: list = []
 
     def run(self):
-        return self.server.run()
+        done = self.server.run()
+        self.events = done.events
+        return done.report
 
 
 def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
@@ -148,9 +160,8 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             _answer_power(node, "sim", timeout, True, {"dt": rig.io.dt, "vision": rig.vision})
             node.receive(_is(m.Call, op="start"), timeout=timeout)
             node.wait_alive(PARTICIPANTS, timeout=timeout)  # their subscriptions have arrived
-            res = rig.run_trial(
-                seed, coordinator=lambda io, vision, layout: _RemoteCoordinator(server)
-            )
+            remote = _RemoteCoordinator(server)
+            res = rig.run_trial(seed, coordinator=lambda io, vision, layout: remote)
             s = rig.setup_result
             setup = {
                 "markers_seen": s.markers_seen,
@@ -158,21 +169,31 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
                 "reprojection_rms_px": s.reprojection_rms_px,
             }
             node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
-            node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), setup, world_digest(rig.world)))
+            digest = world_digest(rig.world)
+            node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), setup, digest, remote.events))
             _answer_power(node, "sim", timeout, False)
     finally:
         node.close()
 
 
 # -- the mobile platform --------------------------------------------------------------------------
-def mobile_main(ports, timeout: float) -> None:
+def mobile_main(ports, timeout: float, die_at: float | None = None) -> None:
+    import os
+
     node = _node("mobile", ports)
+
+    def answer(k: int) -> None:
+        node.put(m.KEY_BASE_STATUS, m.BaseStatus(k, True, True, 0.0))
+        node.put(m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE))
+
     try:
         node.subscribe(m.key_power("mobile"))
         node.subscribe(m.KEY_TICK)
         node.announce()
         # the bench's base is bolted down: the brake holds and the base stays in its parking pose
-        _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
+        pw = _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
+        if "tick" in pw.info:  # restarted mid-run: answer the tick the clock stands at
+            answer(pw.info["tick"]["k"])
         while True:
             _, msg = node.receive(
                 lambda key, msg: isinstance(msg, m.Tick) or _is(m.Power, on=False)(key, msg),
@@ -181,8 +202,9 @@ def mobile_main(ports, timeout: float) -> None:
             if isinstance(msg, m.Power):
                 node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
                 return
-            node.put(m.KEY_BASE_STATUS, m.BaseStatus(msg.k, True, True, 0.0))
-            node.put(m.key_ack("mobile"), m.TickAck("mobile", msg.k, m.IDLE))
+            if die_at is not None and msg.t >= die_at:  # the injected fault
+                os.kill(os.getpid(), signal.SIGKILL)
+            answer(msg.k)
     finally:
         node.close()
 
@@ -206,7 +228,7 @@ def _arm_serve(ctrl, call: m.Call):
     return getattr(ctrl, call.op)(**call.args)
 
 
-def arm_main(ports, timeout: float) -> None:
+def arm_main(ports, timeout: float, die_at: float | None = None) -> None:
     from labkit.sim.bench.controller import ArmController
 
     node = _node("arm", ports)
@@ -214,11 +236,16 @@ def arm_main(ports, timeout: float) -> None:
         node.subscribe(m.key_power("arm"))
         node.subscribe(m.key_call("arm"))
         io = BusIO(node, None, timeout)
+        io.die_at = die_at
         node.announce()
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
         io.dt = float(pw.info["dt"])
         ctrl = ArmController(io)
+        if "tick" in pw.info:  # restarted mid-run: the state is rebuilt from that tick's readings
+            io.tick = m.Tick(**pw.info["tick"])
         node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
+        if io.tick is not None:
+            io.ack(m.IDLE)
         while True:
             want = 0 if io.tick is None else io.tick.k + 1
             _, msg = node.receive(
@@ -233,7 +260,7 @@ def arm_main(ports, timeout: float) -> None:
                 node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
                 return
             if isinstance(msg, m.Tick):
-                io.tick = msg
+                io.set_tick(msg)
                 io.ack(m.IDLE)
                 continue
             io.reach_tick(msg.k)
@@ -347,15 +374,34 @@ def coordinator_main(ports, timeout: float) -> None:
         node.subscribe(m.key_reply("arm"))
         base = _BaseWatch(node, timeout)
         io = BusIO(node, None, timeout)
-        node.watch_alive()
+        node.watch_alive(notify=True)
         node.announce()
         node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
+        events: list[dict] = []
 
         def power(role: str, on: bool, info=None) -> dict:
             seq = node.next_seq()
             node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
             _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
             return st.info
+
+        def supervise(role: str) -> None:
+            """A process died: the clock stands (it cannot tick without that process's
+            answer), so the world holds still, the arm on its last targets and the base on its
+            brake; wait for the launcher to restart it, power it up at the tick the clock stands
+            at (it rebuilds its state from that tick's readings), and go on."""
+            if role not in RESTARTABLE:
+                raise BusError(
+                    f"the {role} process died; only {' and '.join(RESTARTABLE)} can be restarted"
+                )
+            now = io.call("sim", "tick", ack=False)
+            events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+            node.wait_alive([role], timeout=timeout)
+            info = {"tick": now, **({"dt": io.dt} if role == "arm" else {})}
+            power(role, True, info)
+            events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+
+        io.supervisor = supervise
 
         # power up in order: the drivers, then the base (its brake holds), then the arm
         sim_info = power("sim", True)
@@ -370,7 +416,10 @@ def coordinator_main(ports, timeout: float) -> None:
             io, sim_info["vision"], DEFAULT_LAYOUT, controller=ArmProxy(io, base)
         )
         report = coordinator.run()
-        node.put(m.KEY_PICK_DONE, m.PickDone(report))
+        for process, op, seq in io.replays:
+            events.append({"process": process, "event": "replayed", "op": op, "seq": seq})
+        node.put(m.KEY_PICK_DONE, m.PickDone(report, events))
+        node.notify_deaths = False  # from here on the processes end because they are told to
         # power down in the reverse order: the arm, the base, the drivers (after scoring)
         for role in ("arm", "mobile", "sim"):
             power(role, False)
@@ -390,49 +439,85 @@ def _tail(path: Path, n: int = 6) -> str:
 def run_pick(
     seed: int,
     calibration_poses: int = 16,
+    kill=(),
     timeout: float = LAUNCH_TIMEOUT_S,
     step_timeout: float = STEP_TIMEOUT_S,
 ) -> tuple[dict, dict]:
     """Run one bench pick as four processes; returns the trial
-    (:meth:`labkit.sim.task.TrialResult.to_json`) and the set-up's summary (with the final
-    :func:`world_digest`).
+    (:meth:`labkit.sim.task.TrialResult.to_json`) and what the bus adds: the set-up's summary,
+    the final :func:`world_digest`, ``process_restarts`` and the supervision's ``events``.
+
+    Parameters
+    ----------
+    seed, calibration_poses : int
+        As for ``labkit pick``.
+    kill : sequence of (str, float)
+        Faults to inject: each process named (one of :data:`RESTARTABLE`) kills itself at the
+        first tick at or after that simulated time; the launcher restarts it (as
+        ``ros2 launch``'s ``respawn`` does) and the coordinator brings it back into the run.
+    timeout, step_timeout : float
+        Seconds for the whole trial, and for any one message.
 
     Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
-    fails or the trial does not end within ``timeout`` seconds. No process outlives the call.
+    fails for good or the trial does not end within ``timeout`` seconds. No process outlives
+    the call.
     """
+    die_at = {}
+    for role, t in kill:
+        if role not in RESTARTABLE:
+            raise ConfigurationError(f"cannot kill the {role} process: only {RESTARTABLE}")
+        if role in die_at:
+            raise ConfigurationError(f"the {role} process is killed once per run at most")
+        die_at[role] = float(t)
     ports = free_ports(len(m.PROCESSES) + 1)
     procs: dict[str, subprocess.Popen] = {}
     logs = tempfile.TemporaryDirectory(prefix="labkit-bus-")
+    restarts = dict.fromkeys(m.PROCESSES, 0)
     node = _node(LAUNCHER, ports)
+
+    def log_of(role: str) -> Path:
+        return Path(logs.name) / f"{role}.{restarts[role]}.log"
+
+    def start(role: str, fault: float | None) -> None:
+        args = [sys.executable, "-m", "labkit.bus.pick", role, "--ports", ",".join(map(str, ports))]
+        args += ["--timeout", repr(float(step_timeout))]
+        if role == "sim":
+            args += ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+        if fault is not None:
+            args += ["--die-at", repr(fault)]
+        with open(log_of(role), "wb") as log:
+            procs[role] = subprocess.Popen(
+                args,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,  # the --json document is the launcher's alone
+                stderr=log,
+                start_new_session=True,  # its own process group, killed as one
+            )
+
     try:
         node.subscribe(m.KEY_RESULT)
-        common = ["--ports", ",".join(map(str, ports)), "--timeout", repr(float(step_timeout))]
         for role in m.PROCESSES:
-            extra = ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
-            with open(Path(logs.name) / f"{role}.log", "wb") as log:
-                procs[role] = subprocess.Popen(
-                    [
-                        sys.executable,
-                        "-m",
-                        "labkit.bus.pick",
-                        role,
-                        *common,
-                        *(extra if role == "sim" else []),
-                    ],
-                    stdin=subprocess.DEVNULL,
-                    stdout=subprocess.DEVNULL,  # the --json document is the launcher's alone
-                    stderr=log,
-                    start_new_session=True,  # its own process group, killed as one
+            start(role, die_at.get(role))
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                _, done = node.receive(_is(m.TrialDone), timeout=SUPERVISE_POLL_S)
+                break
+            except BusError:
+                pass
+            for role, p in list(procs.items()):
+                code = p.poll()
+                if code in (None, 0):
+                    continue
+                if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
+                    restarts[role] += 1
+                    start(role, None)  # respawn; the coordinator powers it up again
+                    continue
+                raise ChildProcessError(
+                    f"the {role} process ended with status {code}: {_tail(log_of(role))}"
                 )
-        try:
-            _, done = node.receive(_is(m.TrialDone), timeout=timeout)
-        except BusError:
-            dead = [r for r, p in procs.items() if p.poll() not in (None, 0)]
-            why = "; ".join(f"{r}: {_tail(Path(logs.name) / f'{r}.log')}" for r in dead)
-            raise ChildProcessError(
-                f"the pick on the bus did not finish within {timeout:g} s"
-                + (f" ({why})" if why else "")
-            ) from None
+            if time.monotonic() > deadline:
+                raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
         for role, p in procs.items():
             try:
                 code = p.wait(EXIT_TIMEOUT_S)
@@ -440,10 +525,15 @@ def run_pick(
                 raise ChildProcessError(f"the {role} process did not power down") from None
             if code != 0:
                 raise ChildProcessError(
-                    f"the {role} process ended with status {code}: "
-                    f"{_tail(Path(logs.name) / f'{role}.log')}"
+                    f"the {role} process ended with status {code}: {_tail(log_of(role))}"
                 )
-        return done.result, {**done.setup, "world_digest": done.world_digest}
+        extra = {
+            **done.setup,
+            "world_digest": done.world_digest,
+            "process_restarts": sum(restarts.values()),
+            "events": done.events,
+        }
+        return done.result, extra
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -462,6 +552,7 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=STEP_TIMEOUT_S)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calibration-poses", type=int, default=16)
+    ap.add_argument("--die-at", type=float, default=None)
     args = ap.parse_args(argv)
     _die_with_parent()
     pin(args.role)
@@ -469,9 +560,9 @@ def main(argv=None) -> int:
     if args.role == "sim":
         sim_main(ports, args.seed, args.calibration_poses, args.timeout)
     elif args.role == "mobile":
-        mobile_main(ports, args.timeout)
+        mobile_main(ports, args.timeout, args.die_at)
     elif args.role == "arm":
-        arm_main(ports, args.timeout)
+        arm_main(ports, args.timeout, args.die_at)
     else:
         coordinator_main(ports, args.timeout)
     return 0

@@ -12,11 +12,15 @@ from __future__ import annotations
 import json
 import sys
 
-from labkit._cli import count, output_file, seed
+from labkit._cli import count, fault_at, output_file, seed
 
 #: Fewest and most marker views of the bench's eye-to-hand calibration (it needs 6 seen).
 MIN_CALIBRATION_POSES = 6
 MAX_CALIBRATION_POSES = 200
+#: Processes ``--kill`` may kill (:data:`labkit.bus.pick.RESTARTABLE`), and the latest simulated
+#: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
+KILLABLE = ("arm", "mobile")
+MAX_KILL_S = 30.0
 
 
 def register(sub) -> None:
@@ -57,12 +61,25 @@ def register(sub) -> None:
         "processes on a zenoh message bus, on a lockstep clock (the bench only; the same trial "
         "bit for bit as in one process; see labkit.bus)",
     )
+    p.add_argument(
+        "--kill",
+        metavar="PROCESS@SIM_SECONDS",
+        type=fault_at(KILLABLE, MAX_KILL_S),
+        action="append",
+        default=[],
+        help="with --processes: kill PROCESS (arm or mobile) at that simulated time; it is "
+        "restarted and the pick goes on (repeatable, once per process)",
+    )
     p.set_defaults(func=_cmd_pick)
 
 
 def _cmd_pick(args) -> int:
     if args.processes:
         return _pick_processes(args)
+    if args.kill:
+        from labkit.errors import ConfigurationError
+
+        raise ConfigurationError("--kill needs --processes (in one process there is none to kill)")
     if args.scenario == "greenhouse":
         from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
 
@@ -94,17 +111,32 @@ def _pick_processes(args) -> int:
         raise ConfigurationError(
             "--processes cannot open PyBullet's window or record yet; drop --gui/--record"
         )
+    if len({p for p, _ in args.kill}) < len(args.kill):
+        raise ConfigurationError("--kill names a process twice; kill each one once at most")
     from labkit.bus.pick import run_pick
-    from labkit.sim.task import TrialResult
+    from labkit.sim.task import ERROR, TrialResult
 
-    result, s = run_pick(args.seed, calibration_poses=args.calibration_poses)
+    result, s = run_pick(args.seed, calibration_poses=args.calibration_poses, kill=args.kill)
     res = TrialResult(**result)
-    head = (
-        f"set-up: camera calibrated from {s['markers_seen']}/{s['calibration_poses']} marker "
-        f"views, reprojection {s['reprojection_rms_px']:.2f} px rms; the pick ran as 4 processes "
-        "(sim, mobile, arm, coordinator) on the bus"
-    )
-    return _report(res, args, [head, *_bench_lines(res)])
+    if args.json:
+        out = res.to_json()
+        out.pop("states")
+        out["process_restarts"] = s["process_restarts"]
+        out["bus_events"] = s["events"]
+        print(json.dumps(out))
+    else:
+        head = (
+            f"set-up: camera calibrated from {s['markers_seen']}/{s['calibration_poses']} marker "
+            f"views, reprojection {s['reprojection_rms_px']:.2f} px rms; the pick ran as 4 "
+            "processes (sim, mobile, arm, coordinator) on the bus"
+        )
+        lines = [head, *_bench_lines(res), f"  {s['process_restarts']} process restart(s)"]
+        lines += [f"  {e}" for e in s["events"]]
+        print("\n".join(lines))
+    if res.failure == ERROR:
+        print(f"labkit pick: the trial hit a bug:\n{res.traceback}", file=sys.stderr, end="")
+        return 1
+    return 0
 
 
 def _trial(rig, args, recorder_class):

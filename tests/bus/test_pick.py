@@ -25,16 +25,7 @@ def _run(*extra: str) -> dict:
     )
     assert r.returncode == 0, r.stderr
     (doc,) = r.stdout.splitlines()  # exactly one JSON document: no child's output leaked
-    out = json.loads(doc)
-    out.pop("wall_time_s")
-    return out
-
-
-def test_processes_give_the_in_process_trial_bit_for_bit():
-    one = _run()
-    bus = _run("--processes")
-    assert bus["n_detections"] > 0  # a pick that did something
-    assert bus == one  # floats compared exactly: json's repr round-trips them
+    return json.loads(doc)
 
 
 def test_processes_end_in_the_same_physical_state_bit_for_bit():
@@ -44,6 +35,34 @@ def test_processes_end_in_the_same_physical_state_bit_for_bit():
     with BenchRig(calibration_poses=6) as rig:
         one = rig.run_trial(1).to_json()
         digest = world_digest(rig.world)
-    bus, setup = run_pick(1, calibration_poses=6)
-    assert bus["states"] == one["states"]  # every state at the same time
-    assert setup["world_digest"] == digest  # every joint, finger and pepper to the last bit
+    bus, extra = run_pick(1, calibration_poses=6)
+    assert bus.pop("wall_time_s") > 0 and one.pop("wall_time_s") > 0
+    assert bus["n_detections"] > 0  # a pick that did something
+    assert bus == one  # every field (floats exactly) and every state at the same time
+    assert extra["world_digest"] == digest  # every joint, finger and pepper to the last bit
+    assert (extra["process_restarts"], extra["events"]) == (0, [])
+
+
+def test_a_killed_arm_and_mobile_platform_are_restarted_and_the_pick_goes_on():
+    import math
+
+    from labkit.sim.bench.rig import SETTLE_BEFORE_S
+    from labkit.sim.client import TIME_STEP
+
+    kills = [("arm", 1.0), ("mobile", 3.0)]  # during the approach, during the transport
+    out = _run("--processes", *[a for role, t in kills for a in ("--kill", f"{role}@{t}")])
+    res, bus = out, {"process_restarts": out["process_restarts"], "events": out["bus_events"]}
+    assert res["success"] and res["failure"] is None  # the pepper reached the bin: nothing lost
+    assert res["move_to_target_s"] > 0 and res["target_to_station_s"] > 0
+    assert bus["process_restarts"] == 2
+    ev = bus["events"]
+    for role, t_kill in kills:
+        k_kill = math.ceil((t_kill - SETTLE_BEFORE_S) / TIME_STEP - 1e-9)  # its last tick
+        died = [e for e in ev if e["process"] == role and e["event"] == "died"]
+        back = [e for e in ev if e["process"] == role and e["event"] == "restarted"]
+        assert len(died) == len(back) == 1
+        assert 0 <= died[0]["k"] - k_kill <= 3  # seen within 3 ticks
+        assert back[0]["k"] == died[0]["k"]  # the clock stood while it restarted
+    replays = [e for e in ev if e["event"] == "replayed"]
+    assert [e["process"] for e in replays] == ["arm"]  # the arm's interrupted call, sent once more
+    assert replays[0]["op"].startswith("move_")
