@@ -24,6 +24,7 @@ Argument types (``type=`` callables for :meth:`argparse.ArgumentParser.add_argum
 ``scheduler_address``       a Dask scheduler's address (``tcp://10.0.0.5:8786``, ``host:8786``)
 ``cluster``                 a Dask cluster this command starts: ``local:N`` (N workers here)
 ``fault_at(names, max_s)``  ``PROCESS@SIM_SECONDS``: a process to kill at a simulated time
+``tcp_port(span)``          the first of ``span`` consecutive unprivileged TCP ports
 ==========================  =====================================================================
 
 :func:`add_where_arguments` adds the three options that say where work runs (``--workers``,
@@ -73,6 +74,7 @@ __all__ = [
     "integer",
     "count",
     "fault_at",
+    "tcp_port",
     "seed",
     "timeout",
     "output_file",
@@ -290,6 +292,37 @@ def seed(text: str) -> int:
     if not 0 <= n <= MAX_SEED:
         raise argparse.ArgumentTypeError(msg if n < 0 else f"seed must be at most 2**63 - 1: {msg}")
     return n
+
+
+#: The lowest port a user may name (below it ports are privileged) and the highest.
+MIN_PORT, MAX_PORT = 1024, 65535
+
+
+def tcp_port(span: int = 1):
+    """A ``type=`` callable: the first of ``span`` consecutive unprivileged TCP ports.
+
+    >>> tcp_port(5)("7400")
+    7400
+    >>> tcp_port(5)("65534")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a TCP port in [1024, 65531] (and the next 4), got '65534'
+    """
+    hi = MAX_PORT - span + 1
+    more = f" (and the next {span - 1})" if span > 1 else ""
+
+    def parse(text: str) -> int:
+        try:
+            n = _whole(text, "")
+        except argparse.ArgumentTypeError:
+            n = -1
+        if not MIN_PORT <= n <= hi:
+            raise argparse.ArgumentTypeError(
+                f"expected a TCP port in [{MIN_PORT}, {hi}]{more}, got {text!r}"
+            )
+        return n
+
+    return parse
 
 
 def fault_at(processes, max_s: float):

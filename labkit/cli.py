@@ -43,6 +43,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "run a visual servo law from N random starts and print the statistics",
     ),
     "pick": ("labkit.sim.cli", "run one pick trial on the simulated rig (section 4.1's bench)"),
+    "bus": ("labkit.bus.cli", "watch the processes' message bus: echo a key, draw a trace"),
     "map": (
         "labkit.sim.row.cli",
         "drive the greenhouse rows and write a ROS map (map.pgm/yaml)",

@@ -440,6 +440,8 @@ def run_pick(
     seed: int,
     calibration_poses: int = 16,
     kill=(),
+    trace=None,
+    port: int | None = None,
     timeout: float = LAUNCH_TIMEOUT_S,
     step_timeout: float = STEP_TIMEOUT_S,
 ) -> tuple[dict, dict]:
@@ -455,6 +457,12 @@ def run_pick(
         Faults to inject: each process named (one of :data:`RESTARTABLE`) kills itself at the
         first tick at or after that simulated time; the launcher restarts it (as
         ``ros2 launch``'s ``respawn`` does) and the coordinator brings it back into the run.
+    trace : path, optional
+        Record every message with its tick (JSON lines, :class:`labkit.bus.trace.TraceWriter`).
+    port : int, optional
+        The first of five consecutive TCP ports on 127.0.0.1 for the sim, mobile, arm,
+        coordinator and launcher (so ``labkit bus echo --port PORT`` can listen in); default:
+        ports the OS finds free.
     timeout, step_timeout : float
         Seconds for the whole trial, and for any one message.
 
@@ -469,7 +477,8 @@ def run_pick(
         if role in die_at:
             raise ConfigurationError(f"the {role} process is killed once per run at most")
         die_at[role] = float(t)
-    ports = free_ports(len(m.PROCESSES) + 1)
+    n = len(m.PROCESSES) + 1
+    ports = free_ports(n) if port is None else list(range(int(port), int(port) + n))
     procs: dict[str, subprocess.Popen] = {}
     logs = tempfile.TemporaryDirectory(prefix="labkit-bus-")
     restarts = dict.fromkeys(m.PROCESSES, 0)
@@ -494,7 +503,14 @@ def run_pick(
                 start_new_session=True,  # its own process group, killed as one
             )
 
+    writer = None
     try:
+        if trace is not None:
+            from labkit.bus.trace import TraceWriter
+
+            writer = TraceWriter(trace)
+            node.subscribe_raw(m.KEY_ALL, writer.record)
+            node.watch_alive(writer.liveliness)
         node.subscribe(m.KEY_RESULT)
         for role in m.PROCESSES:
             start(role, die_at.get(role))
@@ -541,6 +557,8 @@ def run_pick(
                     os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
         node.close()
+        if writer is not None:
+            writer.close()
         logs.cleanup()
 
 

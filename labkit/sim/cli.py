@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import sys
 
-from labkit._cli import count, fault_at, output_file, seed
+from labkit._cli import count, fault_at, output_file, seed, tcp_port
 
 #: Fewest and most marker views of the bench's eye-to-hand calibration (it needs 6 seen).
 MIN_CALIBRATION_POSES = 6
@@ -21,6 +21,8 @@ MAX_CALIBRATION_POSES = 200
 #: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
 KILLABLE = ("arm", "mobile")
 MAX_KILL_S = 30.0
+#: Ports a run on the bus takes from --bus-port on (the sim, mobile, arm, coordinator, launcher).
+BUS_PORTS = 5
 
 
 def register(sub) -> None:
@@ -70,16 +72,33 @@ def register(sub) -> None:
         help="with --processes: kill PROCESS (arm or mobile) at that simulated time; it is "
         "restarted and the pick goes on (repeatable, once per process)",
     )
+    p.add_argument(
+        "--trace",
+        metavar="PATH",
+        type=output_file(".jsonl"),
+        help="with --processes: record every message with its tick (JSON lines; "
+        "`labkit bus timeline PATH` draws it)",
+    )
+    p.add_argument(
+        "--bus-port",
+        metavar="PORT",
+        type=tcp_port(BUS_PORTS),
+        help="with --processes: the first of 5 consecutive TCP ports on 127.0.0.1 the processes "
+        "use (default: free ones), for `labkit bus echo KEY --port PORT`",
+    )
     p.set_defaults(func=_cmd_pick)
 
 
 def _cmd_pick(args) -> int:
     if args.processes:
         return _pick_processes(args)
-    if args.kill:
-        from labkit.errors import ConfigurationError
+    for name in ("kill", "trace", "bus_port"):
+        if getattr(args, name):
+            from labkit.errors import ConfigurationError
 
-        raise ConfigurationError("--kill needs --processes (in one process there is none to kill)")
+            raise ConfigurationError(
+                f"--{name.replace('_', '-')} needs --processes (it is about the processes' bus)"
+            )
     if args.scenario == "greenhouse":
         from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
 
@@ -116,7 +135,13 @@ def _pick_processes(args) -> int:
     from labkit.bus.pick import run_pick
     from labkit.sim.task import ERROR, TrialResult
 
-    result, s = run_pick(args.seed, calibration_poses=args.calibration_poses, kill=args.kill)
+    result, s = run_pick(
+        args.seed,
+        calibration_poses=args.calibration_poses,
+        kill=args.kill,
+        trace=args.trace,
+        port=args.bus_port,
+    )
     res = TrialResult(**result)
     if args.json:
         out = res.to_json()
@@ -132,6 +157,8 @@ def _pick_processes(args) -> int:
         )
         lines = [head, *_bench_lines(res), f"  {s['process_restarts']} process restart(s)"]
         lines += [f"  {e}" for e in s["events"]]
+        if args.trace:
+            lines.append(f"  every message recorded to {args.trace}")
         print("\n".join(lines))
     if res.failure == ERROR:
         print(f"labkit pick: the trial hit a bug:\n{res.traceback}", file=sys.stderr, end="")
