@@ -14,7 +14,7 @@ import threading
 
 from labkit.bus import messages as m
 from labkit.bus.node import Node, free_ports
-from labkit.bus.trace import _strip_arrays, sender_of
+from labkit.bus.trace import readable_body, sender_of
 from labkit.errors import ConfigurationError
 
 __all__ = ["echo", "check_key"]
@@ -55,7 +55,7 @@ def echo(key: str, ports, count: int | None = None, timeout: float = 10.0, out=N
             try:
                 head = m.header(frame)
                 row = {"key": k, "type": head.get("type"), "sender": sender_of(k)}
-                row["body"] = _strip_arrays(head.get("body", {}))
+                row["body"] = readable_body(head)
             except Exception as exc:  # noqa: BLE001 - shown, not hidden
                 row = {"key": k, "type": "unreadable", "error": str(exc)}
             print(json.dumps(row, separators=(",", ":")), file=out, flush=True)

@@ -24,9 +24,10 @@ key                            message              meaning
 =============================  ===================  ==========================================
 
 Encoding (:func:`encode`, :func:`decode`) is lossless: a frame is a little-endian ``uint32``
-header length, a JSON header ``{"v": SCHEMA_VERSION, "type": ..., "body": ...}`` and the raw
-bytes of every numpy array in the body, each referenced from the header by index with its dtype
-and shape (``{"__nd__": i, "dtype": "<f8", "shape": [6]}``). Python floats travel as their
+header length, a JSON header ``{"v": SCHEMA_VERSION, "type": ..., "body": ..., "arrays": ...}``
+and the raw bytes of every numpy array in the body, in order: the body refers to an array by
+its index (``{"__nd__": i}``), ``arrays[i]`` gives its dtype, shape and size
+(``{"dtype": "<f8", "shape": [6], "nbytes": 48}``). Python floats travel as their
 ``repr``, which reads back to the same float bit for bit (IEEE 754 round trip; NaN payloads
 apart); tuples, enums and the few value dataclasses of :data:`VALUE_TYPES` (a detection, the
 vision's templates, a move's result, the pick's report) are tagged so they come back as what
@@ -44,6 +45,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import importlib
 import json
 import struct
@@ -315,8 +317,8 @@ def _pack(x, blobs: list):
         if x.dtype.kind not in _ARRAY_KINDS:
             raise MessageSchemaError(f"an array of dtype {x.dtype} cannot travel on the bus")
         a = np.ascontiguousarray(x)
-        blobs.append(a.tobytes())
-        return {"__nd__": len(blobs) - 1, "dtype": a.dtype.str, "shape": list(a.shape)}
+        blobs.append(a)
+        return {"__nd__": len(blobs) - 1}
     if isinstance(x, tuple):
         return {"__tuple__": [_pack(v, blobs) for v in x]}
     if isinstance(x, list):
@@ -355,9 +357,20 @@ def _unpack(x, arrays: list):
     raise MessageSchemaError(f"a bus message holds an untagged object {sorted(x)}")
 
 
+@functools.lru_cache(maxsize=None)
+def _init_fields(cls) -> tuple[str, ...]:
+    """The fields a dataclass is built from, in their declared order."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.init)
+
+
+@functools.lru_cache(maxsize=None)
+def _field_set(cls) -> frozenset:
+    return frozenset(_init_fields(cls))
+
+
 def _build(cls, kwargs: dict):
-    names = {f.name for f in dataclasses.fields(cls) if f.init}
-    if set(kwargs) != names:
+    names = _field_set(cls)
+    if kwargs.keys() != names:
         raise MessageSchemaError(
             f"a {cls.__name__} on the bus has fields {sorted(kwargs)}, expected {sorted(names)}; "
             "run every process from the same labkit"
@@ -374,11 +387,12 @@ def encode(msg) -> bytes:
     name = type(msg).__name__
     if MESSAGE_TYPES.get(name) is not type(msg):
         raise MessageSchemaError(f"{name} is not a bus message type (labkit.bus.messages)")
-    blobs: list[bytes] = []
-    body = {f.name: _pack(getattr(msg, f.name), blobs) for f in dataclasses.fields(msg)}
-    head = {"v": SCHEMA_VERSION, "type": name, "body": body, "sizes": [len(b) for b in blobs]}
+    blobs: list[np.ndarray] = []
+    body = {f: _pack(getattr(msg, f), blobs) for f in _init_fields(type(msg))}
+    arrays = [{"dtype": a.dtype.str, "shape": list(a.shape), "nbytes": a.nbytes} for a in blobs]
+    head = {"v": SCHEMA_VERSION, "type": name, "body": body, "arrays": arrays}
     h = json.dumps(head, separators=(",", ":")).encode()
-    return b"".join([_HEADER.pack(len(h)), h, *blobs])
+    return b"".join([_HEADER.pack(len(h)), h, *(a.tobytes() for a in blobs)])
 
 
 def header(frame: bytes) -> dict:
@@ -389,7 +403,7 @@ def header(frame: bytes) -> dict:
         raise MessageSchemaError(f"a bus frame of {len(frame)} bytes is too short for a header")
     (n,) = _HEADER.unpack_from(frame)
     try:
-        return json.loads(frame[_HEADER.size : _HEADER.size + n])
+        return json.loads(frame[_HEADER.size : _HEADER.size + n].decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MessageSchemaError(f"a bus frame whose header is not JSON ({exc})") from None
 
@@ -415,36 +429,17 @@ def decode(frame: bytes):
         raise MessageSchemaError(f"unknown bus message type {head.get('type')!r}")
     (n,) = _HEADER.unpack_from(frame)
     offset = _HEADER.size + n
-    arrays = []
-    refs = _array_refs(head["body"])
-    sizes = head.get("sizes", [])
-    if offset + sum(sizes) != len(frame):
+    refs = head.get("arrays", [])
+    if offset + sum(r["nbytes"] for r in refs) != len(frame):
         raise MessageSchemaError(
-            f"a {cls.__name__} frame of {len(frame)} bytes, its header says {offset + sum(sizes)}"
+            f"a {cls.__name__} frame of {len(frame)} bytes, its header says "
+            f"{offset + sum(r['nbytes'] for r in refs)}"
         )
-    for size, ref in zip(sizes, refs):
-        dtype = np.dtype(ref["dtype"])
-        a = np.frombuffer(frame, dtype=dtype, count=size // dtype.itemsize, offset=offset)
-        arrays.append(a.reshape(ref["shape"]).copy())
-        offset += size
+    arrays = []
+    for r in refs:
+        dtype = np.dtype(r["dtype"])
+        a = np.frombuffer(frame, dtype=dtype, count=r["nbytes"] // dtype.itemsize, offset=offset)
+        arrays.append(a.reshape(r["shape"]).copy())
+        offset += r["nbytes"]
     body = {k: _unpack(v, arrays) for k, v in head["body"].items()}
     return _build(cls, body)
-
-
-def _array_refs(x) -> list:
-    """The array references of a header's body, in index order."""
-    out = []
-
-    def walk(v):
-        if isinstance(v, list):
-            for u in v:
-                walk(u)
-        elif isinstance(v, dict):
-            if "__nd__" in v:
-                out.append(v)
-                return
-            for u in v.values():
-                walk(u)
-
-    walk(x)
-    return sorted(out, key=lambda r: r["__nd__"])

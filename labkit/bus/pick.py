@@ -1,8 +1,9 @@
 """``labkit pick --processes``: the bench's pick as the paper's separate processes (section 1.2).
 
 Four OS processes, each started as ``python -m labkit.bus.pick ROLE ...`` in its own process
-group, pinned to its own CPU core where the machine has enough (:func:`pin`), sharing nothing
-but the messages of :mod:`labkit.bus.messages`:
+group, pinned to its own CPU core where the machine has four or more (:func:`pin`; with fewer,
+as on the kit's 2-core machine, all four share the cores), sharing nothing but the messages of
+:mod:`labkit.bus.messages`:
 
 ``sim``
     The simulator, standing in for the hardware and its drivers (sensors and actuators): the
@@ -63,8 +64,8 @@ __all__ = [
     "STEP_TIMEOUT_S",
 ]
 
-#: Which core each process asks for, by slot (slot mod the cores this process may use): with
-#: two cores the simulator shares one with the mobile platform, the arm one with the coordinator.
+#: Which of the usable cores each process is bound to, where there are at least four
+#: (:func:`pin`).
 CORE_SLOT = {"sim": 0, "arm": 1, "mobile": 2, "coordinator": 3}
 #: Seconds any process waits for one message before it gives up (a peer died or hangs).
 STEP_TIMEOUT_S = 60.0
@@ -86,10 +87,16 @@ SUPERVISE_POLL_S = 0.05
 _PR_SET_PDEATHSIG = 1
 
 
-def pin(role: str) -> int:
-    """Bind this process to one core (as the paper binds each module to its CPU); returns it."""
+def pin(role: str) -> int | None:
+    """Bind this process to a core of its own (as the paper binds each module to its CPU), where
+    the machine lets this process use at least one core per process; returns the core, or
+    ``None`` where there are fewer (then the processes share the cores the scheduler gives
+    them: on 2 cores, pinning them in pairs made a loaded machine's pick 2.3 times slower,
+    as a pair cannot spill onto the other core while its own is busy)."""
     cpus = sorted(os.sched_getaffinity(0))
-    cpu = cpus[CORE_SLOT[role] % len(cpus)]
+    if len(cpus) < len(CORE_SLOT):
+        return None
+    cpu = cpus[CORE_SLOT[role]]
     os.sched_setaffinity(0, {cpu})
     return cpu
 

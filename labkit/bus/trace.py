@@ -24,7 +24,7 @@ from pathlib import Path
 from labkit.bus import messages as m
 from labkit.errors import ConfigurationError
 
-__all__ = ["TraceWriter", "read_trace", "sender_of", "plot_timeline", "LANES"]
+__all__ = ["TraceWriter", "read_trace", "readable_body", "sender_of", "plot_timeline", "LANES"]
 
 #: The timeline's lanes, top to bottom (the launcher's own lines go in the last).
 LANES = ("coordinator", "arm", "mobile", "sim", "launcher")
@@ -41,24 +41,30 @@ def sender_of(key: str) -> str:
     return "coordinator" if parts[2] in ("call", "power") else parts[1]
 
 
-def _strip_arrays(x):
-    """A header body made readable: an array as its dtype and shape, the encoding's tags
-    (tuples, dicts, enums, value dataclasses) unwrapped."""
-    if isinstance(x, list):
-        return [_strip_arrays(v) for v in x]
-    if isinstance(x, dict):
-        if "__nd__" in x:
-            return {"array": x["dtype"], "shape": x["shape"]}
-        if "__tuple__" in x:
-            return _strip_arrays(x["__tuple__"])
-        if "__dict__" in x:
-            return _strip_arrays(x["__dict__"])
-        if "__enum__" in x:
-            return x["value"]
-        if "__dc__" in x:
-            return {"type": x["__dc__"], **_strip_arrays(x["fields"])}
-        return {k: _strip_arrays(v) for k, v in x.items()}
-    return x
+def readable_body(head: dict) -> dict:
+    """A frame header's body made readable: an array as its dtype and shape, the encoding's
+    tags (tuples, dicts, enums, value dataclasses) unwrapped."""
+    arrays = head.get("arrays", [])
+
+    def strip(x):
+        if isinstance(x, list):
+            return [strip(v) for v in x]
+        if isinstance(x, dict):
+            if "__nd__" in x:
+                a = arrays[x["__nd__"]]
+                return {"array": a["dtype"], "shape": a["shape"]}
+            if "__tuple__" in x:
+                return strip(x["__tuple__"])
+            if "__dict__" in x:
+                return strip(x["__dict__"])
+            if "__enum__" in x:
+                return x["value"]
+            if "__dc__" in x:
+                return {"type": x["__dc__"], **strip(x["fields"])}
+            return {k: strip(v) for k, v in x.items()}
+        return x
+
+    return strip(head.get("body", {}))
 
 
 class TraceWriter:
@@ -101,7 +107,7 @@ class TraceWriter:
                 "sender": sender_of(key),
                 "tick": k if isinstance(k, int) and k >= 0 else self._tick,
                 "bytes": len(frame),
-                "body": _strip_arrays(body),
+                "body": readable_body(head),
             }
         )
 
