@@ -12,11 +12,17 @@ from __future__ import annotations
 import json
 import sys
 
-from labkit._cli import count, output_file, seed
+from labkit._cli import count, fault_at, output_file, seed, tcp_port
 
 #: Fewest and most marker views of the bench's eye-to-hand calibration (it needs 6 seen).
 MIN_CALIBRATION_POSES = 6
 MAX_CALIBRATION_POSES = 200
+#: Processes ``--kill`` may kill (:data:`labkit.bus.pick.RESTARTABLE`), and the latest simulated
+#: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
+KILLABLE = ("arm", "mobile")
+MAX_KILL_S = 30.0
+#: Ports a run on the bus takes from --bus-port on (the sim, mobile, arm, coordinator, launcher).
+BUS_PORTS = 5
 
 
 def register(sub) -> None:
@@ -50,10 +56,49 @@ def register(sub) -> None:
         type=output_file(".npz"),
         help="save the trial (.npz) for `labkit view --replay PATH`",
     )
+    p.add_argument(
+        "--processes",
+        action="store_true",
+        help="run the simulator, the arm, the mobile platform and the coordinator as separate "
+        "processes on a zenoh message bus, on a lockstep clock (the bench only; the same trial "
+        "bit for bit as in one process; see labkit.bus)",
+    )
+    p.add_argument(
+        "--kill",
+        metavar="PROCESS@SIM_SECONDS",
+        type=fault_at(KILLABLE, MAX_KILL_S),
+        action="append",
+        default=[],
+        help="with --processes: kill PROCESS (arm or mobile) at that simulated time; it is "
+        "restarted and the pick goes on (repeatable, once per process)",
+    )
+    p.add_argument(
+        "--trace",
+        metavar="PATH",
+        type=output_file(".jsonl"),
+        help="with --processes: record every message with its tick (JSON lines; "
+        "`labkit bus timeline PATH` draws it)",
+    )
+    p.add_argument(
+        "--bus-port",
+        metavar="PORT",
+        type=tcp_port(BUS_PORTS),
+        help="with --processes: the first of 5 consecutive TCP ports on 127.0.0.1 the processes "
+        "use (default: free ones), for `labkit bus echo KEY --port PORT`",
+    )
     p.set_defaults(func=_cmd_pick)
 
 
 def _cmd_pick(args) -> int:
+    if args.processes:
+        return _pick_processes(args)
+    for name in ("kill", "trace", "bus_port"):
+        if getattr(args, name):
+            from labkit.errors import ConfigurationError
+
+            raise ConfigurationError(
+                f"--{name.replace('_', '-')} needs --processes (it is about the processes' bus)"
+            )
     if args.scenario == "greenhouse":
         from labkit.sim.greenhouse.rig import GreenhouseRecorder, GreenhouseRig
 
@@ -71,6 +116,54 @@ def _cmd_pick(args) -> int:
         f"reprojection {s.reprojection_rms_px:.2f} px rms"
     )
     return _report(res, args, [head, *_bench_lines(res)])
+
+
+def _pick_processes(args) -> int:
+    """``--processes``: the pick as separate processes (:func:`labkit.bus.pick.run_pick`)."""
+    from labkit.errors import ConfigurationError
+
+    if args.scenario != "bench":
+        raise ConfigurationError(
+            "--processes runs the bench only for now; drop --scenario greenhouse or --processes"
+        )
+    if args.gui or args.record:
+        raise ConfigurationError(
+            "--processes cannot open PyBullet's window or record yet; drop --gui/--record"
+        )
+    if len({p for p, _ in args.kill}) < len(args.kill):
+        raise ConfigurationError("--kill names a process twice; kill each one once at most")
+    from labkit.bus.pick import run_pick
+    from labkit.sim.task import ERROR, TrialResult
+
+    result, s = run_pick(
+        args.seed,
+        calibration_poses=args.calibration_poses,
+        kill=args.kill,
+        trace=args.trace,
+        port=args.bus_port,
+    )
+    res = TrialResult(**result)
+    if args.json:
+        out = res.to_json()
+        out.pop("states")
+        out["process_restarts"] = s["process_restarts"]
+        out["bus_events"] = s["events"]
+        print(json.dumps(out))
+    else:
+        head = (
+            f"set-up: camera calibrated from {s['markers_seen']}/{s['calibration_poses']} marker "
+            f"views, reprojection {s['reprojection_rms_px']:.2f} px rms; the pick ran as 4 "
+            "processes (sim, mobile, arm, coordinator) on the bus"
+        )
+        lines = [head, *_bench_lines(res), f"  {s['process_restarts']} process restart(s)"]
+        lines += [f"  {e}" for e in s["events"]]
+        if args.trace:
+            lines.append(f"  every message recorded to {args.trace}")
+        print("\n".join(lines))
+    if res.failure == ERROR:
+        print(f"labkit pick: the trial hit a bug:\n{res.traceback}", file=sys.stderr, end="")
+        return 1
+    return 0
 
 
 def _trial(rig, args, recorder_class):
