@@ -30,6 +30,7 @@ notebook               checks
 09 the picking rig     check_grasp_pose, check_quickest_branch
 09b the mobile base    check_motion_model, check_log_odds_update, check_resample
 09c harvesting a row   check_curvature, check_stopping_distance
+09d robot's software  check_heartbeat_timeout, check_power_up_order, check_process_that_stopped
 10 the experiment      check_wilson, check_table2
 =====================  =========================================================
 
@@ -70,6 +71,11 @@ from labkit.checks.moments import check_centroid, check_orientation
 from labkit.checks.numeric import check_central_difference, check_dls_step
 from labkit.checks.own_arm import check_fk_standard, check_irb120_arm
 from labkit.checks.rig import check_grasp_pose, check_quickest_branch
+from labkit.checks.robots_software import (
+    check_heartbeat_timeout,
+    check_power_up_order,
+    check_process_that_stopped,
+)
 from labkit.checks.row_harvest import check_curvature, check_stopping_distance
 from labkit.checks.servo import check_adaptive_gain, check_ibvs_velocity, check_interaction_matrix
 from labkit.checks.stereo import check_depth_error, check_depth_from_pixels
@@ -115,6 +121,9 @@ __all__ = [
     "check_resample",
     "check_curvature",
     "check_stopping_distance",
+    "check_heartbeat_timeout",
+    "check_power_up_order",
+    "check_process_that_stopped",
     "check_wilson",
     "check_table2",
     "check_compose",

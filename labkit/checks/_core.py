@@ -467,6 +467,8 @@ def _fmt(x) -> str:
 def describe_difference(got, expected) -> str:
     """A one-line account of how ``got`` differs from ``expected``."""
     g, e = _as_answer(got), _as_answer(expected)
+    if g is None and isinstance(expected, (str, list)) and not _same_shape(expected, expected):
+        return f"expected {expected!r}, got {type(got).__name__} {got!r}"[:300]
     if g is None:
         return f"your function returned {type(got).__name__}, expected numbers"
     if g.shape != e.shape:

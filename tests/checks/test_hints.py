@@ -641,6 +641,12 @@ WRONG = [
     ("check_curvature", tm.curvature_not_rotated, "moved to the base but not turned"),
     ("check_stopping_distance", tm.field_no_reaction, "the reaction time is forgotten"),
     ("check_stopping_distance", tm.field_no_two, "is v^2 / (2 a), not v^2 / a"),
+    ("check_heartbeat_timeout", tm.timeout_in_ticks, "ticks taken for seconds"),
+    ("check_heartbeat_timeout", tm.timeout_one_tick, "raises false alarms"),
+    ("check_power_up_order", tm.order_reversed, "this is the power-down order"),
+    ("check_power_up_order", tm.order_arm_first, "the arm is powered up before the simulator"),
+    ("check_process_that_stopped", tm.stopped_first_gone, "a process can hang"),
+    ("check_process_that_stopped", tm.stopped_the_simulator, "the simulator does not stop"),
 ]
 
 

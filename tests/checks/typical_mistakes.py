@@ -1457,3 +1457,113 @@ def field_signed_speed(v, reaction_time, brake_decel, margin):
 @typical("check_stopping_distance", "operator precedence", "precedence")
 def field_precedence(v, reaction_time, brake_decel, margin):
     return abs(v) * reaction_time + v**2 / 2 * brake_decel + margin
+
+
+# -- 09d heartbeat timeout, power-up order, the process that stopped the clock --------------------
+@typical("check_heartbeat_timeout", "units", "ticks taken for seconds")
+def timeout_in_ticks(tick_rate_hz, detect_ticks, jitter_s):
+    return detect_ticks - jitter_s
+
+
+@typical("check_heartbeat_timeout", "units", "rate taken for the period")
+def timeout_rate_as_period(tick_rate_hz, detect_ticks, jitter_s):
+    return detect_ticks * tick_rate_hz - jitter_s
+
+
+@typical("check_heartbeat_timeout", "forgotten term", "jitter is forgotten")
+def timeout_no_jitter(tick_rate_hz, detect_ticks, jitter_s):
+    return detect_ticks / tick_rate_hz
+
+
+@typical("check_heartbeat_timeout", "sign slip", "jitter is added")
+def timeout_plus_jitter(tick_rate_hz, detect_ticks, jitter_s):
+    return detect_ticks / tick_rate_hz + jitter_s
+
+
+@typical("check_heartbeat_timeout", "false alarms", "false alarms")
+def timeout_one_tick(tick_rate_hz, detect_ticks, jitter_s):
+    return 1 / tick_rate_hz - jitter_s  # "a heartbeat every tick, so one tick"
+
+
+@typical("check_heartbeat_timeout", "operator precedence", "seconds already")
+def timeout_precedence(tick_rate_hz, detect_ticks, jitter_s):
+    return (detect_ticks - jitter_s) / tick_rate_hz
+
+
+def _topological(needs, key=None):
+    up, out = set(), []
+    while len(out) < len(needs):
+        ready = [p for p in needs if p not in up and all(q in up for q in needs[p])]
+        out += ready
+        up |= set(ready)
+    return out
+
+
+@typical("check_power_up_order", "reversed order", "power-down order")
+def order_reversed(needs):
+    return _topological(needs)[::-1]
+
+
+@typical("check_power_up_order", "wrong order", "alphabetical")
+def order_alphabetical(needs):
+    return sorted(needs)
+
+
+@typical("check_power_up_order", "wrong order", "the table lists")
+def order_as_listed(needs):
+    return list(needs)
+
+
+@typical("check_power_up_order", "wrong heuristic", "fewer needs")
+def order_by_count(needs):
+    return sorted(needs, key=lambda p: len(needs[p]))
+
+
+@typical("check_power_up_order", "arm before the simulator", "arm is powered up before")
+def order_arm_first(needs):
+    rest = {p: [q for q in qs if q != "arm"] for p, qs in needs.items() if p != "arm"}
+    return ["arm"] + _topological(rest)
+
+
+@typical("check_power_up_order", "missing items", "exactly once")
+def order_only_the_needed(needs):
+    return [p for p in _topological(needs) if needs[p]]  # "sim needs nothing: nothing to do"
+
+
+def _ticks_of(rows):
+    return [r for r in rows if r["type"] == "Tick"]
+
+
+@typical("check_process_that_stopped", "wrong signal", "hang")
+def stopped_first_gone(rows):
+    for r in rows:
+        if r["type"] == "gone":
+            return r["sender"]
+
+
+@typical("check_process_that_stopped", "wrong signal", "power-down")
+def stopped_last_gone(rows):
+    return [r["sender"] for r in rows if r["type"] == "gone"][-1]
+
+
+@typical("check_process_that_stopped", "wrong process", "waits")
+def stopped_the_simulator(rows):
+    ticks = _ticks_of(rows)
+    gaps = [b["wall_s"] - a["wall_s"] for a, b in zip(ticks, ticks[1:])]
+    return ticks[int(np.argmax(gaps))]["sender"] if gaps else "sim"  # the tick came late
+
+
+@typical("check_process_that_stopped", "wrong process", "still working")
+def stopped_last_before_gap(rows):
+    wall = np.array([r["wall_s"] for r in rows])
+    return rows[int(np.argmax(np.diff(wall)))]["sender"]
+
+
+@typical("check_process_that_stopped", "min for max", "answered the tick the clock stood at first")
+def stopped_earliest_answer(rows):
+    ticks = _ticks_of(rows)
+    ends = [t["wall_s"] for t in ticks[1:]] + [rows[-1]["wall_s"]]
+    k = max(zip(ticks, ends), key=lambda te: te[1] - te[0]["wall_s"])[0]["tick"]
+    for r in rows:
+        if r["type"] == "TickAck" and r["tick"] == k:
+            return r["sender"]
