@@ -9,8 +9,9 @@ rights, as in the other scenarios:
     The simulated greenhouse (ground truth): the rows of :func:`~.layout.sample_row_scene`, the
     people walking, the base's true pose and its wheels' true radius, track and slip
     (:class:`WheelModel`), and the lidar's rays (PyBullet's batched ray test,
-    ``rayTestBatch``, against every collision shape; the base itself has none, so the beams
-    leave it freely, as they do through a real scanner's window).
+    ``rayTestBatch``, against every collision shape: the boxes' surfaces as triangle meshes,
+    the cylinders and the people as themselves; the base itself has none, so the beams leave
+    it freely, as they do through a real scanner's window).
 :class:`RowIO`
     The controller's only window: a twist command (forward speed, turn rate) per control tick,
     the wheel encoders' counts, the lidar's scans (10 Hz) and the clock. No pose, no map.
@@ -53,6 +54,9 @@ LEAF_THICKNESS = 0.005
 #: Shapes PyBullet puts in one compound body (``createCollisionShapeArray`` silently drops the
 #: rest: its MAX_COMPOUND_COLLISION_SHAPES); the world splits larger groups.
 MAX_COMPOUND_SHAPES = 16
+#: Boxes in one of the lidar's triangle meshes (well inside PyBullet's limit on a mesh's
+#: vertices; a larger greenhouse gets several meshes per kind).
+MAX_MESH_BOXES = 256
 #: Bullet's threads for the lidar's batched rays: one per core this process may use.
 RAY_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 #: Floor colour (concrete paths).
@@ -80,6 +84,53 @@ class WheelModel:
     slip_sd: float = 0.003
     slip_rho: float = 0.98
     slip_per_accel: float = 0.01
+
+
+#: The 12 triangles of a box's 6 faces, as indices into its 8 corners (corner ``k``: bit 0 the
+#: sign along x, bit 1 along y, bit 2 along z), wound counter-clockwise seen from outside.
+BOX_TRIANGLES = np.array(
+    [[0, 2, 3], [0, 3, 1], [4, 5, 7], [4, 7, 6],  # bottom (-z), top (+z)
+     [0, 1, 5], [0, 5, 4], [2, 6, 7], [2, 7, 3],  # -y, +y
+     [0, 4, 6], [0, 6, 2], [1, 3, 7], [1, 7, 5]],  # -x, +x
+    dtype=np.int64,
+)  # fmt: skip
+
+
+def box_triangles(centres, half_extents, z_ranges, yaws) -> tuple[np.ndarray, np.ndarray]:
+    """The surfaces of boxes as one triangle mesh.
+
+    Parameters
+    ----------
+    centres, half_extents : array_like, (B, 2)
+        Each box's centre and half extents (x, y) in W before its yaw.
+    z_ranges : array_like, (B, 2)
+        Bottom and top of each box.
+    yaws : array_like, (B,)
+        Each box's turn about z.
+
+    Returns
+    -------
+    vertices : ndarray, (8 B, 3)
+    triangles : ndarray, (12 B, 3)
+        Indices into ``vertices``, outward normals by the right-hand rule.
+
+    >>> v, t = box_triangles([[0.0, 0.0]], [[1.0, 0.5]], [[0.0, 2.0]], [0.0])
+    >>> v.shape, t.shape, v.min(axis=0).tolist(), v.max(axis=0).tolist()
+    ((8, 3), (12, 3), [-1.0, -0.5, 0.0], [1.0, 0.5, 2.0])
+    """
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(half_extents, dtype=np.float64).reshape(-1, 2)
+    z = np.asarray(z_ranges, dtype=np.float64).reshape(-1, 2)
+    yaw = np.asarray(yaws, dtype=np.float64).reshape(-1)
+    k = np.arange(8)
+    sx, sy, top = 2.0 * (k & 1) - 1.0, 2.0 * ((k >> 1) & 1) - 1.0, (k >> 2) & 1
+    lx, ly = sx[None] * h[:, :1], sy[None] * h[:, 1:]  # (B, 8)
+    cs, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    vertices = np.stack(
+        [c[:, :1] + cs * lx - sn * ly, c[:, 1:] + sn * lx + cs * ly, z[:, top]], axis=-1
+    ).reshape(-1, 3)
+    triangles = (BOX_TRIANGLES[None] + 8 * np.arange(len(c))[:, None, None]).reshape(-1, 3)
+    return vertices, triangles
 
 
 def _rate_limit(target, current, step):
@@ -143,11 +194,23 @@ class RowWorld:
         )  # fmt: skip
         self.reflectivity: dict[int, float] = {}
         kinds = dict.fromkeys(s.kind for s in self.scene.solids)
-        for kind in kinds:  # compound bodies per kind: PyBullet's rays test a compound's own
-            group = [s for s in self.scene.solids if s.kind == kind]  # tree, fast (not so 300
-            for k in range(0, len(group), MAX_COMPOUND_SHAPES):  # separate bodies)
-                part = group[k : k + MAX_COMPOUND_SHAPES]
-                self.reflectivity[self._compound(part)] = part[0].reflectivity
+        # Per kind: compound bodies (one broadphase entry each, not 300 bodies); the boxes'
+        # compounds serve the contacts only (hidden from the rays by their collision filter),
+        # the rays see the boxes' triangle meshes instead; cylinders serve both.
+        for kind in kinds:
+            group = [s for s in self.scene.solids if s.kind == kind]
+            boxes = [s for s in group if s.shape == "box"]
+            for shapes, seen in ((boxes, False), ([s for s in group if s.shape != "box"], True)):
+                for k in range(0, len(shapes), MAX_COMPOUND_SHAPES):
+                    part = shapes[k : k + MAX_COMPOUND_SHAPES]
+                    body = self._compound(part)
+                    if seen:
+                        self.reflectivity[body] = part[0].reflectivity
+                    else:
+                        self.sim.p.setCollisionFilterGroupMask(body, -1, 0, 0)
+            for k in range(0, len(boxes), MAX_MESH_BOXES):
+                part = boxes[k : k + MAX_MESH_BOXES]
+                self.reflectivity[self._scan_mesh(part)] = part[0].reflectivity
             for s in group:
                 self._visual(s)
         for plant in self.scene.plants:
@@ -208,6 +271,28 @@ class RowWorld:
             lengths=[e[2] for e in ext],
             collisionFramePositions=[q[0] for q in place],
             collisionFrameOrientations=[q[1] for q in place],
+        )  # fmt: skip
+        return p.createMultiBody(0, col, -1, [0, 0, 0])
+
+    def _scan_mesh(self, boxes) -> int:
+        """One static body whose collision shape is the surface of every box of ``boxes`` as
+        one triangle mesh (:func:`box_triangles`), for the lidar's rays only: Bullet casts a
+        ray at a triangle mesh through its bounding-volume tree and an exact ray-triangle test,
+        half the time of its iterative cast at a box primitive (0.61 against 1.22 ms for 720
+        rays at the four walls; the whole scan 1.4 against 3.1 ms), and the ranges agree with
+        the numpy caster to rounding where the box primitives missed by up to millimetres on
+        4 % of the beams. The contacts keep the boxes (:meth:`_compound`, hidden from the rays
+        by their collision filter)."""
+        p = self.sim.p
+        vertices, triangles = box_triangles(
+            [s.centre for s in boxes],
+            [(s.size[0], s.size[1]) for s in boxes],
+            [(s.z0, s.z1) for s in boxes],
+            [s.yaw for s in boxes],
+        )
+        col = p.createCollisionShape(
+            pybullet.GEOM_MESH, vertices=vertices.tolist(), indices=triangles.ravel().tolist(),
+            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
         )  # fmt: skip
         return p.createMultiBody(0, col, -1, [0, 0, 0])
 
@@ -363,9 +448,8 @@ class RowWorld:
 
         ``num_threads``: Bullet's threads (default :data:`RAY_THREADS`, one per core this process
         may use; each ray's result is the same on any number). Bullet's own 0 (let Bullet choose)
-        was slower on two cores: 2.5 ms against 1.5 ms with 2 threads (the minimum over 500
-        scans; ``benchmarks/mobile.py``). The rays' starts are one list repeated (one origin)
-        and the results are unpacked by iterators, so Python's share is about 0.3 ms.
+        was no faster (``benchmarks/mobile.py``). The rays' starts are one list repeated (one
+        origin) and the results are unpacked by iterators, so Python's share is about 0.3 ms.
         """
         S = self.lidar
         pose = self.lidar_pose() if pose_WL is None else np.asarray(pose_WL, float)

@@ -126,3 +126,51 @@ def test_the_controllers_window_has_no_pose():
                           "ticks_per_scan", "time"}  # fmt: skip
         with pytest.raises(ConfigurationError):
             RowIO(w, dt=0.5)
+
+
+def test_box_triangles_close_each_box_facing_out():
+    """Each box's 12 triangles: normals away from its centre, the area its surface's."""
+    from labkit.sim.row.world import box_triangles
+
+    rng = np.random.default_rng(5)
+    c, h = rng.uniform(-3, 3, (6, 2)), rng.uniform(0.02, 1.0, (6, 2))
+    z0 = rng.uniform(0.0, 0.5, 6)
+    z = np.column_stack([z0, z0 + rng.uniform(0.05, 1.0, 6)])
+    v, t = box_triangles(c, h, z, rng.uniform(-np.pi, np.pi, 6))
+    tri = v[t]  # (12 B, 3, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    centre = np.repeat(np.column_stack([c, z.mean(axis=1)]), 12, axis=0)
+    assert np.all(np.einsum("nk,nk->n", n, tri.mean(axis=1) - centre) > 0)
+    area = 0.5 * np.linalg.norm(n, axis=1).reshape(6, 12).sum(axis=1)
+    dz = z[:, 1] - z[:, 0]
+    expected = 8 * h[:, 0] * h[:, 1] + 4 * dz * (h[:, 0] + h[:, 1])
+    np.testing.assert_allclose(area, expected, rtol=1e-12)
+
+
+def test_rays_hit_the_boxes_meshes_exactly(world):
+    """The lidar sees the boxes as triangle meshes: every beam whose first hit is a box's side
+    agrees with the numpy caster to rounding (Bullet's cast at a box primitive missed by up to
+    millimetres on 4 % of such beams)."""
+    rng = np.random.default_rng(1)
+    x0, y0, x1, y1 = world.scene.layout.interior
+    spec = world.lidar
+    cut = [s for s in world.scene.solids if s.cuts(spec.height)]
+    boxes = [s for s in cut if s.shape == "box"]
+    segs = segments_of_boxes(
+        [b.centre for b in boxes], [b.size for b in boxes], [b.yaw for b in boxes]
+    )
+    d_all, n_all = [], 0
+    for _ in range(6):
+        pose = np.array([rng.uniform(x0 + 0.3, x1 - 0.3), rng.choice([-0.8, 0.8]),
+                         rng.uniform(-np.pi, np.pi)])  # fmt: skip
+        r, _, _ = world.cast(pose)
+        full, _ = _numpy_truth(world.scene, pose, spec)
+        a = spec.angles + pose[2]
+        d = np.stack([np.cos(a), np.sin(a)], axis=-1)
+        box_only, _ = cast_rays(np.broadcast_to(pose[:2], d.shape), d, segs, None, spec.r_max)
+        on_box = np.isfinite(full) & (box_only == full)
+        d_all.append(np.abs(r[on_box] - full[on_box]))
+        n_all += on_box.sum()
+    d = np.concatenate(d_all)
+    assert n_all > 3000 and np.all(np.isfinite(d))
+    assert np.mean(d > 1e-9) < 0.002, np.sort(d)[-10:]
