@@ -44,6 +44,7 @@ https://docs.nav2.org/configuration/packages/configuring-regulated-pp.html
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,9 +53,16 @@ from labkit.errors import ConfigurationError, ShapeError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.costmap import Costmap
 from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec
-from labkit.mobile.se2 import inverse, points_to
 
 __all__ = ["PursuitParams", "RegulatedPurePursuit", "carrot_point"]
+
+
+def _in_base(pose, point) -> tuple[float, float]:
+    """A map point ``(2,)`` in the frame of the base at ``pose``, as two floats (the follower's
+    per-tick transform: :func:`~labkit.mobile.se2.points_to` of the inverse pose, in scalars)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = float(point[0]) - pose[0], float(point[1]) - pose[1]
+    return c * dx + s * dy, c * dy - s * dx
 
 
 @dataclass(frozen=True)
@@ -176,11 +184,11 @@ class RegulatedPurePursuit:
 
     def _limit(self, v: float, w: float, dt: float) -> tuple[float, float]:
         S = self.spec
-        v = float(np.clip(v, -S.v_max, S.v_max))
-        w = float(np.clip(w, -S.w_max, S.w_max))
-        v0, w0 = self.twist
-        v = float(np.clip(v, v0 - S.a_max * dt, v0 + S.a_max * dt))
-        w = float(np.clip(w, w0 - S.alpha_max * dt, w0 + S.alpha_max * dt))
+        v = min(max(float(v), -S.v_max), S.v_max)
+        w = min(max(float(w), -S.w_max), S.w_max)
+        v0, w0 = float(self.twist[0]), float(self.twist[1])
+        v = min(max(v, v0 - S.a_max * dt), v0 + S.a_max * dt)
+        w = min(max(w, w0 - S.alpha_max * dt), w0 + S.alpha_max * dt)
         self.twist = np.array([v, w])
         return v, w
 
@@ -197,10 +205,10 @@ class RegulatedPurePursuit:
         pose = np.asarray(pose, dtype=np.float64)
         if self.phase == "done":
             return self._limit(0.0, 0.0, dt)
-        goal = self.path[-1]
-        goal_B = points_to(inverse(pose), goal)
+        q = (float(pose[0]), float(pose[1]), float(pose[2]))
+        goal_B = _in_base(q, self.path[-1])
         if self.phase == "rotate_goal" or (
-            self.phase == "track" and (np.hypot(*goal_B) <= P.xy_tolerance or goal_B[0] <= 0.0)
+            self.phase == "track" and (math.hypot(*goal_B) <= P.xy_tolerance or goal_B[0] <= 0.0)
         ):
             self.phase = "rotate_goal"
             err = float(wrap_angle(self.goal_heading - pose[2]))
@@ -212,12 +220,12 @@ class RegulatedPurePursuit:
                 return self._limit(0.0, 0.0, dt)
             return self._rotate(err, dt)
         self._advance(pose)
-        v_ref = max(abs(self.twist[0]), P.desired_linear_vel)
-        L = float(np.clip(P.lookahead_time * v_ref, P.min_lookahead, P.max_lookahead))
+        v_ref = max(abs(float(self.twist[0])), P.desired_linear_vel)
+        L = min(max(P.lookahead_time * v_ref, P.min_lookahead), P.max_lookahead)
         carrot, _ = carrot_point(self.path, pose, L, self.segment)
-        c_B = points_to(inverse(pose), carrot)
+        c_B = _in_base(q, carrot)
         if self.phase == "start":
-            err = float(np.arctan2(c_B[1], c_B[0]))
+            err = math.atan2(c_B[1], c_B[0])
             if abs(err) > P.rotate_to_heading_min_angle or abs(self.twist[1]) > 1e-9:
                 if abs(err) > 0.5 * P.yaw_tolerance + np.radians(5.0):
                     return self._rotate(err, dt)
@@ -230,10 +238,10 @@ class RegulatedPurePursuit:
             d = float(self.costmap.distance_at(pose[:2]))
             if d < P.cost_scaling_dist:
                 v *= P.cost_scaling_gain * d / P.cost_scaling_dist
-        s = max(float(np.hypot(*goal_B)), 0.0)
+        s = math.hypot(*goal_B)
         if s < P.approach_dist:
             v *= s / P.approach_dist
-        v = min(v, np.sqrt(2.0 * 0.8 * S.a_max * s))
+        v = min(v, math.sqrt(2.0 * 0.8 * S.a_max * s))
         v = max(v, P.min_approach_speed)
         w = kappa * v
         if abs(w) > S.w_max:  # keep the arc: slow down rather than turn less

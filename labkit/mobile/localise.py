@@ -54,7 +54,7 @@ from labkit.kinematics._kernels import kernel
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.grid import OccupancyMap
 from labkit.mobile.lidar import DEFAULT_LIDAR, LidarSpec
-from labkit.mobile.se2 import compose, points_to
+from labkit.mobile.se2 import compose, inverse, points_to
 
 __all__ = [
     "distance_transform",
@@ -62,6 +62,8 @@ __all__ = [
     "MotionNoise",
     "low_variance_resample",
     "ParticleFilter",
+    "UPDATE_MIN_D",
+    "UPDATE_MIN_A",
 ]
 
 #: Rows of the distance transform's second pass done at once (bounds its memory: rows x W x W).
@@ -78,6 +80,11 @@ GLOBAL_TURN_RAD = float(np.radians(5.0))
 GLOBAL_BEAMS = 45
 GLOBAL_CHUNK = 20000
 GLOBAL_KEEP_PER = 5
+#: A gate for :class:`ParticleFilter` (``update_min_d``, ``update_min_a``) on a base that creeps
+#: into its stops (m, rad): half the scans of a row harvest fall under it (the median scan
+#: moves the base 4 mm), and the odometry's drift over 2 cm is a fraction of a millimetre.
+UPDATE_MIN_D = 0.02
+UPDATE_MIN_A = 0.02
 
 
 def distance_transform(occupied, resolution: float = 1.0) -> np.ndarray:
@@ -301,6 +308,14 @@ class ParticleFilter:
         Returns beyond this are not used (m).
     alpha_slow, alpha_fast : float
         Averaging rates of the likelihood for recovery (0 for ``alpha_fast``: no injection).
+    update_min_d, update_min_a : float
+        AMCL's gate (Nav2's names): a scan corrects the filter only once the base has moved
+        this far (m) or turned this much (rad) since the last correction; until then the
+        particles are carried by the odometry alone (:meth:`update`). 0 (the default): every
+        scan corrects. A standing or crawling base sees the same scan again and again, and
+        counting each as new evidence makes the filter overconfident; Nav2's defaults are
+        0.25 m and 0.2 rad, :data:`UPDATE_MIN_D` and :data:`UPDATE_MIN_A` a finer gate for a
+        base that creeps into its stops.
     """
 
     def __init__(
@@ -314,9 +329,21 @@ class ParticleFilter:
         max_range: float = 8.0,
         alpha_slow: float = 0.01,
         alpha_fast: float = 0.2,
+        update_min_d: float = 0.0,
+        update_min_a: float = 0.0,
     ):
         if n < 1 or beams < 1:
             raise ConfigurationError(f"need at least one particle and one beam, got {n}, {beams}")
+        if not (update_min_d >= 0.0 and update_min_a >= 0.0):
+            raise ConfigurationError(
+                f"update_min_d and update_min_a must be >= 0 (0: every scan corrects), got "
+                f"{update_min_d} and {update_min_a}"
+            )
+        self.update_min_d, self.update_min_a = float(update_min_d), float(update_min_a)
+        #: The odometry's motion carried since the last correction (None: none), and the scans
+        #: that did not correct (under the gate).
+        self._carried: np.ndarray | None = None
+        self.gated = 0
         self.field, self.n, self.noise, self.lidar = field, int(n), noise, lidar
         self.beams, self.max_range = int(beams), float(max_range)
         self.alpha_slow, self.alpha_fast = float(alpha_slow), float(alpha_fast)
@@ -440,10 +467,36 @@ class ParticleFilter:
         self.injected = k
         self.weights = np.full(self.n, 1.0 / self.n)
 
-    def update(self, delta, ranges) -> None:
-        """One step: :meth:`predict` by ``delta``, then :meth:`correct` with the scan."""
-        self.predict(delta)
+    def update(self, delta, ranges) -> bool:
+        """One step: :meth:`predict` by ``delta``, then :meth:`correct` with the scan.
+
+        With a gate (``update_min_d`` or ``update_min_a``), a scan taken before the base has
+        moved or turned that much since the last correction does not correct: the particles
+        move by ``delta`` without noise (so :meth:`estimate` follows the odometry). The scan
+        that passes the gate predicts with the noise of the whole motion since the last
+        correction, :math:`x^{[k]} = x_c^{[k]} \\oplus (\\Delta_c + \\varepsilon^{[k]})`, then
+        corrects. Returns whether the scan corrected."""
+        d = np.asarray(delta, dtype=np.float64)
+        if not (self.update_min_d > 0.0 or self.update_min_a > 0.0):
+            self.predict(d)
+            self.correct(ranges)
+            return True
+        if d.shape != (3,):
+            raise ShapeError(f"expected an odometry increment (dx, dy, dtheta), got {d.shape}")
+        moved = d if self._carried is None else compose(self._carried, d)
+        if math.hypot(moved[0], moved[1]) < self.update_min_d and abs(moved[2]) < self.update_min_a:
+            self.particles = compose(self.particles, d)
+            self._carried = moved
+            self.gated += 1
+            return False
+        if self._carried is None:
+            self.predict(d)
+        else:  # the particles stand at x_c + carried: move them on to x_c + noisy(moved)
+            noisy = moved + self.noise.sigmas(moved) * self.rng.standard_normal((self.n, 3))
+            self.particles = compose(self.particles, compose(inverse(self._carried), noisy))
+            self._carried = None
         self.correct(ranges)
+        return True
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """The weighted mean pose (circular mean of the headings) and the particles' covariance

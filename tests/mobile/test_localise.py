@@ -125,6 +125,37 @@ def test_tracks_a_drive_in_the_room(room):
     assert err[-30:].max() < 0.03
 
 
+def test_the_gate_carries_the_particles_and_then_predicts_the_whole_motion(room):
+    """AMCL's gate: scans under update_min_d and update_min_a do not correct and move the
+    particles by the odometry alone; the scan that passes it predicts the whole motion since the
+    last correction, the same (noise off) as one increment of it."""
+    spec = LidarSpec()
+    quiet = MotionNoise(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    field = LikelihoodField(room)
+    gated = ParticleFilter(field, 50, 2, quiet, spec, update_min_d=0.05, update_min_a=0.1)
+    plain = ParticleFilter(field, 50, 2, quiet, spec)
+    for pf in (gated, plain):
+        pf.init_gaussian([2.0, 2.0, 0.4], (0.05, 0.05, 0.02))
+    start, w0 = gated.particles.copy(), gated.weights.copy()
+    truth, steps = np.array([2.0, 2.0, 0.4]), [np.array([0.015, 0.002, 0.01])] * 4
+    total = np.zeros(3)
+    corrected = []
+    for d in steps:  # 1.5 cm each: the fourth passes the 5 cm gate
+        truth, total = compose(truth, d), compose(total, d)
+        corrected.append(gated.update(d, room_ranges(truth, spec)))
+        if not corrected[-1]:
+            np.testing.assert_allclose(gated.particles, compose(start, total), atol=1e-12)
+            assert np.array_equal(gated.weights, w0)
+    assert corrected == [False, False, False, True] and gated.gated == 3
+    assert plain.update(total, room_ranges(truth, spec))
+    np.testing.assert_allclose(gated.particles, plain.particles, atol=1e-12)
+    np.testing.assert_allclose(gated.weights, plain.weights, atol=1e-12)
+    # a turn alone passes it too
+    assert gated.update([0.0, 0.0, 0.12], room_ranges(compose(truth, [0, 0, 0.12]), spec))
+    with pytest.raises(ConfigurationError):
+        ParticleFilter(field, update_min_d=-0.1)
+
+
 @pytest.mark.slow
 def test_recovers_from_a_wrong_guess_by_injection(room):
     """All particles 1.8 m off: the fit collapses, w_fast falls below w_slow, new particles are

@@ -45,7 +45,7 @@ from labkit.errors import ConfigurationError, NoPathError
 from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.costmap import INSCRIBED, Costmap, build_costmap
 from labkit.mobile.follow import PursuitParams, RegulatedPurePursuit
-from labkit.mobile.localise import LikelihoodField, ParticleFilter
+from labkit.mobile.localise import UPDATE_MIN_A, UPDATE_MIN_D, LikelihoodField, ParticleFilter
 from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
 from labkit.mobile.plan import DEFAULT_WINDOW, astar, picking_stops
 from labkit.mobile.safety import SafetyMonitor
@@ -148,7 +148,10 @@ class Localiser:
 
     def __init__(self, io, m, start_M=(0.0, 0.0, 0.0), particles: int = PARTICLES, seed=0):
         self.io = io
-        self.pf = ParticleFilter(LikelihoodField(m), n=particles, seed=seed)
+        self.pf = ParticleFilter(
+            LikelihoodField(m), n=particles, seed=seed,
+            update_min_d=UPDATE_MIN_D, update_min_a=UPDATE_MIN_A,
+        )  # fmt: skip
         self.pf.init_gaussian(np.asarray(start_M, dtype=np.float64), (0.03, 0.03, 0.01))
         self.last = io.encoders()
         self.odo = np.zeros(3)

@@ -19,6 +19,8 @@ and lidar) with three additions, all on the truth side:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from labkit.mobile.se2 import inverse, points_to
@@ -66,6 +68,10 @@ class HarvestWorld(RowWorld):
         )
         self.footprint = self.sim.p.createMultiBody(0, col, -1, [0, 0, 0.5 * B.height])
         self.sim.p.setCollisionFilterGroupMask(self.footprint, -1, 0, 0)
+        bind = self.sim.bind  # the calls of every tick, bound once
+        self._reset_pose = bind(pybullet.resetBasePositionAndOrientation)
+        self._aabb, self._overlapping = bind(pybullet.getAABB), bind(pybullet.getOverlappingObjects)
+        self._closest = bind(pybullet.getClosestPoints)
         self._place_people()
 
     # -- building: remember what each body is -----------------------------------------------
@@ -86,16 +92,25 @@ class HarvestWorld(RowWorld):
         return self.positions.copy()
 
     def _place_people(self) -> None:
+        reset = getattr(self, "_reset_pose", None) or self.sim.p.resetBasePositionAndOrientation
         for person, body, c in zip(self.scene.people, self.people_bodies, self.positions):
-            self.sim.p.resetBasePositionAndOrientation(
-                body, [float(c[0]), float(c[1]), 0.5 * person.height], [0, 0, 0, 1]
-            )
+            reset(body, [float(c[0]), float(c[1]), 0.5 * person.height], [0, 0, 0, 1])
 
     def footprint_distance(self, points_W) -> np.ndarray:
         """Distance (m) from points ``(..., 2)`` in W to the base's footprint now (0 inside)."""
         p = points_to(inverse(self.pose), np.asarray(points_W, dtype=np.float64))
         half = np.array([0.5 * self.base.length, 0.5 * self.base.width])
         return np.linalg.norm(np.maximum(np.abs(p) - half, 0.0), axis=-1)
+
+    def _footprint_distance_of(self, c) -> float:
+        """:meth:`footprint_distance` of one point ``(2,)``, in scalars (every person, every
+        tick)."""
+        x, y, th = self.pose.tolist()
+        cs, sn = math.cos(th), math.sin(th)
+        dx, dy = float(c[0]) - x, float(c[1]) - y
+        u = max(abs(cs * dx + sn * dy) - 0.5 * self.base.length, 0.0)
+        v = max(abs(cs * dy - sn * dx) - 0.5 * self.base.width, 0.0)
+        return math.hypot(u, v)
 
     def step_people(self, dt: float = CONTROL_DT) -> None:
         """Walk everyone on by ``dt`` along their lanes (:meth:`Person.position` of their own
@@ -126,8 +141,8 @@ class HarvestWorld(RowWorld):
             if n > 0.0:
                 off = off * max(0.0, n - person.speed * dt) / n
             c = lane + off
-            d_new = float(self.footprint_distance(c)) - person.radius
-            d_old = float(self.footprint_distance(self.positions[k])) - person.radius
+            d_new = self._footprint_distance_of(c) - person.radius
+            d_old = self._footprint_distance_of(self.positions[k]) - person.radius
             if d_new >= PERSON_CLEARANCE or d_new >= d_old - 1e-9:
                 self.waited[k] = 0.0
             elif self.waited[k] < PERSON_PATIENCE:  # wait where they are
@@ -170,17 +185,16 @@ class HarvestWorld(RowWorld):
     def contacts(self) -> dict[int, str]:
         """What the base's footprint touches now (body id -> kind): PyBullet's
         closest points within :data:`CONTACT_MARGIN` of every body whose box overlaps it."""
-        p = self.sim.p
-        x, y, th = (float(v) for v in self.pose)
-        q = p.getQuaternionFromEuler([0, 0, th])
-        p.resetBasePositionAndOrientation(self.footprint, [x, y, 0.5 * self.base.height], q)
+        x, y, th = self.pose.tolist()
+        q = [0.0, 0.0, math.sin(0.5 * th), math.cos(0.5 * th)]  # about z
+        self._reset_pose(self.footprint, [x, y, 0.5 * self.base.height], q)
         self._place_people()
-        lo, hi = p.getAABB(self.footprint)
+        lo, hi = self._aabb(self.footprint)
         out = {}
-        for body, _ in p.getOverlappingObjects(lo, hi) or ():
+        for body, _ in self._overlapping(lo, hi) or ():
             if body in (self.footprint, self.robot) or body not in self.kind_of:
                 continue
-            if p.getClosestPoints(self.footprint, body, CONTACT_MARGIN):
+            if self._closest(self.footprint, body, CONTACT_MARGIN):
                 out[body] = self.kind_of[body]
         return out
 

@@ -31,6 +31,7 @@ The scan is taken at one instant (no motion distortion; a real scanner's 0.1 s s
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -38,8 +39,9 @@ import numpy as np
 
 from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
+from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.lidar import DEFAULT_LIDAR, LidarSpec, Scan, measure
-from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec, integrate
+from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec
 from labkit.mobile.se2 import compose
 from labkit.sim.client import Simulation, pybullet
 from labkit.sim.greenhouse.layout import PLANT_RGBA
@@ -131,10 +133,6 @@ def box_triangles(centres, half_extents, z_ranges, yaws) -> tuple[np.ndarray, np
     ).reshape(-1, 3)
     triangles = (BOX_TRIANGLES[None] + 8 * np.arange(len(c))[:, None, None]).reshape(-1, 3)
     return vertices, triangles
-
-
-def _rate_limit(target, current, step):
-    return current + np.clip(target - current, -step, step)
 
 
 @dataclass
@@ -408,27 +406,34 @@ class RowWorld:
 
     # -- the base ---------------------------------------------------------------------------
     def step_base(self, v_cmd: float, w_cmd: float, dt: float = CONTROL_DT) -> None:
-        """Move the base one tick under a commanded twist (limits, wheels, slip, true arc)."""
+        """Move the base one tick under a commanded twist (limits, wheels, slip, true arc).
+
+        In scalars (the twist, the arc: :func:`labkit.mobile.odometry.integrate`'s exact arc
+        written out), since numpy's call overhead on 2- and 3-vectors was most of the tick."""
         B, W = self.base, self.wheels
-        target = np.array(
-            [np.clip(v_cmd, -B.v_max, B.v_max), np.clip(w_cmd, -B.w_max, B.w_max)], float
-        )
-        new = _rate_limit(target, self.twist, np.array([B.a_max, B.alpha_max]) * dt)
-        accel = (new - self.twist) / dt
-        self.twist = new
+        v0, w0 = float(self.twist[0]), float(self.twist[1])
+        v = min(max(float(v_cmd), -B.v_max), B.v_max)  # the datasheet's limits, then its
+        w = min(max(float(w_cmd), -B.w_max), B.w_max)  # accelerations
+        v = min(max(v, v0 - B.a_max * dt), v0 + B.a_max * dt)
+        w = min(max(w, w0 - B.alpha_max * dt), w0 + B.alpha_max * dt)
+        self.twist = np.array([v, w])
         # wheel ground speeds the controller asked for (datasheet geometry) -> wheel turning rate
-        v_l, v_r = new[0] - 0.5 * B.track * new[1], new[0] + 0.5 * B.track * new[1]
-        omega = np.array([v_l, v_r]) / B.wheel_radius
-        a_wheel = np.abs(accel[0]) + 0.5 * B.track * np.abs(accel[1])
+        omega = np.array([v - 0.5 * B.track * w, v + 0.5 * B.track * w]) / B.wheel_radius
+        a_wheel = abs(v - v0) / dt + 0.5 * B.track * abs(w - w0) / dt
         self.slip = W.slip_mean + W.slip_rho * (self.slip - W.slip_mean)
         self.slip += W.slip_sd * np.sqrt(1 - W.slip_rho**2) * self.rng.standard_normal(2)
         slip = np.clip(self.slip + W.slip_per_accel * a_wheel, 0.0, 0.5)
         turn = omega * dt
         self.wheel_angle += turn
-        ground = turn * self.true_radius * (1.0 - slip)
-        before = self.pose[:2].copy()
-        self.pose = integrate(self.pose, ground[0], ground[1], DiffDriveSpec(track=self.true_track))
-        self.distance += float(np.linalg.norm(self.pose[:2] - before))
+        g_l, g_r = (turn * self.true_radius * (1.0 - slip)).tolist()
+        ds, dth = 0.5 * (g_l + g_r), (g_r - g_l) / self.true_track
+        half = 0.5 * dth
+        k = ds if half == 0.0 else ds * math.sin(half) / half  # the chord of the arc
+        x, y, th = self.pose.tolist()
+        heading = th + half
+        x1, y1 = x + k * math.cos(heading), y + k * math.sin(heading)
+        self.pose = np.array([x1, y1, float(wrap_angle(th + dth))])
+        self.distance += math.hypot(x1 - x, y1 - y)
         self.time += dt
 
     def encoder_counts(self) -> np.ndarray:
@@ -528,7 +533,8 @@ class RowIO:
         scan that completed in it (every ``ticks_per_scan`` ticks), else None."""
         self._w.step_base(float(v), float(w), self.dt)
         self.ticks += 1
-        self._w._place_robot()
+        if self._w.gui:  # the base's body is visual only (no ray or contact sees it)
+            self._w._place_robot()
         for hook in self.tick_hooks:
             hook()
         if self.ticks % self.ticks_per_scan == 0:
