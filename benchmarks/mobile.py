@@ -77,6 +77,21 @@ def scan_timing(repeats: int = 500) -> None:
             cast_cpu[label] = LAST_CPU_MS
             print(f"  peer: rayTestBatch alone, {label}: {med:.2f} ms median, {low:.2f} ms min, "
                   f"CPU {LAST_CPU_MS:.2f} ms")  # fmt: skip
+        # peer: the same scan with the boxes as Bullet's box primitives (the world before its
+        # triangle meshes): the compounds shown to the rays, the meshes hidden
+        p = w.sim.p
+        for b in w.box_compounds:
+            p.setCollisionFilterGroupMask(b, -1, 1, -1)
+        for b in w.scan_meshes:
+            p.setCollisionFilterGroupMask(b, -1, 0, 0)
+        med, low = _timed(lambda: w.cast(pose), repeats)
+        print(f"  peer: the boxes as Bullet's box primitives (before the meshes), "
+              f"{RAY_THREADS} threads: {med:.2f} ms median, {low:.2f} ms min, CPU "
+              f"{LAST_CPU_MS:.2f} ms")  # fmt: skip
+        for b in w.box_compounds:
+            p.setCollisionFilterGroupMask(b, -1, 0, 0)
+        for b in w.scan_meshes:
+            p.setCollisionFilterGroupMask(b, -1, 1, -1)
         cut = [s for s in w.scene.solids if s.cuts(spec.height)]
         boxes = [s for s in cut if s.shape == "box"]
         segs = segments_of_boxes(

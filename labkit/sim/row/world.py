@@ -34,6 +34,8 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import itemgetter
 
 import numpy as np
 
@@ -61,6 +63,9 @@ MAX_COMPOUND_SHAPES = 16
 MAX_MESH_BOXES = 256
 #: Bullet's threads for the lidar's batched rays: one per core this process may use.
 RAY_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+#: The fields of one ``rayTestBatch`` hit (object id, link, hit fraction, position, normal) the
+#: scan reads, as C-level getters (the unpacking runs without a Python frame per beam).
+_UID, _FRACTION, _NORMAL = itemgetter(0), itemgetter(2), itemgetter(4)
 #: Floor colour (concrete paths).
 FLOOR_RGBA = (0.58, 0.57, 0.54, 1.0)
 
@@ -191,6 +196,10 @@ class RowWorld:
             [0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.005],
         )  # fmt: skip
         self.reflectivity: dict[int, float] = {}
+        #: The boxes' compound bodies (the contacts' shapes, hidden from the rays) and the
+        #: triangle meshes the rays see instead.
+        self.box_compounds: list[int] = []
+        self.scan_meshes: list[int] = []
         kinds = dict.fromkeys(s.kind for s in self.scene.solids)
         # Per kind: compound bodies (one broadphase entry each, not 300 bodies); the boxes'
         # compounds serve the contacts only (hidden from the rays by their collision filter),
@@ -206,9 +215,11 @@ class RowWorld:
                         self.reflectivity[body] = part[0].reflectivity
                     else:
                         self.sim.p.setCollisionFilterGroupMask(body, -1, 0, 0)
+                        self.box_compounds.append(body)
             for k in range(0, len(boxes), MAX_MESH_BOXES):
                 part = boxes[k : k + MAX_MESH_BOXES]
-                self.reflectivity[self._scan_mesh(part)] = part[0].reflectivity
+                self.scan_meshes.append(self._scan_mesh(part))
+                self.reflectivity[self.scan_meshes[-1]] = part[0].reflectivity
             for s in group:
                 self._visual(s)
         for plant in self.scene.plants:
@@ -454,7 +465,8 @@ class RowWorld:
         ``num_threads``: Bullet's threads (default :data:`RAY_THREADS`, one per core this process
         may use; each ray's result is the same on any number). Bullet's own 0 (let Bullet choose)
         was no faster (``benchmarks/mobile.py``). The rays' starts are one list repeated (one
-        origin) and the results are unpacked by iterators, so Python's share is about 0.3 ms.
+        origin) and the results are unpacked by C-level getters, so Python's share is about
+        0.25 ms.
         """
         S = self.lidar
         pose = self.lidar_pose() if pose_WL is None else np.asarray(pose_WL, float)
@@ -467,12 +479,12 @@ class RowWorld:
             [o.tolist()] * n, (o + S.r_max * d).tolist(),
             numThreads=RAY_THREADS if num_threads is None else int(num_threads),
         )  # fmt: skip
-        uid = np.fromiter((h[0] for h in hits), dtype=np.int64, count=n)
-        frac = np.fromiter((h[2] for h in hits), dtype=np.float64, count=n)
-        nz = np.fromiter((c for h in hits for c in h[4][:2]), dtype=np.float64, count=2 * n)
+        uid = np.fromiter(map(_UID, hits), dtype=np.int64, count=n)
+        frac = np.fromiter(map(_FRACTION, hits), dtype=np.float64, count=n)
+        nz = np.fromiter(chain.from_iterable(map(_NORMAL, hits)), dtype=np.float64, count=3 * n)
         hit = uid >= 0
         r = np.where(hit, frac * S.r_max, np.inf)
-        cos = np.abs(np.einsum("nk,nk->n", d[:, :2], nz.reshape(-1, 2)))
+        cos = np.abs(np.einsum("nk,nk->n", d[:, :2], nz.reshape(-1, 3)[:, :2]))
         refl = np.where(hit, self._refl[np.clip(uid, 0, len(self._refl) - 1)], 0.0)
         return r, cos, refl
 
