@@ -9,8 +9,9 @@ rights, as in the other scenarios:
     The simulated greenhouse (ground truth): the rows of :func:`~.layout.sample_row_scene`, the
     people walking, the base's true pose and its wheels' true radius, track and slip
     (:class:`WheelModel`), and the lidar's rays (PyBullet's batched ray test,
-    ``rayTestBatch``, against every collision shape; the base itself has none, so the beams
-    leave it freely, as they do through a real scanner's window).
+    ``rayTestBatch``, against every collision shape: the boxes' surfaces as triangle meshes,
+    the cylinders and the people as themselves; the base itself has none, so the beams leave
+    it freely, as they do through a real scanner's window).
 :class:`RowIO`
     The controller's only window: a twist command (forward speed, turn rate) per control tick,
     the wheel encoders' counts, the lidar's scans (10 Hz) and the clock. No pose, no map.
@@ -30,15 +31,19 @@ The scan is taken at one instant (no motion distortion; a real scanner's 0.1 s s
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import itemgetter
 
 import numpy as np
 
 from labkit._validate import as_seed
 from labkit.errors import ConfigurationError
+from labkit.kinematics.rotations import wrap_angle
 from labkit.mobile.lidar import DEFAULT_LIDAR, LidarSpec, Scan, measure
-from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec, integrate
+from labkit.mobile.odometry import DEFAULT_BASE, DiffDriveSpec
 from labkit.mobile.se2 import compose
 from labkit.sim.client import Simulation, pybullet
 from labkit.sim.greenhouse.layout import PLANT_RGBA
@@ -53,8 +58,14 @@ LEAF_THICKNESS = 0.005
 #: Shapes PyBullet puts in one compound body (``createCollisionShapeArray`` silently drops the
 #: rest: its MAX_COMPOUND_COLLISION_SHAPES); the world splits larger groups.
 MAX_COMPOUND_SHAPES = 16
+#: Boxes in one of the lidar's triangle meshes (well inside PyBullet's limit on a mesh's
+#: vertices; a larger greenhouse gets several meshes per kind).
+MAX_MESH_BOXES = 256
 #: Bullet's threads for the lidar's batched rays: one per core this process may use.
 RAY_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+#: The fields of one ``rayTestBatch`` hit (object id, link, hit fraction, position, normal) the
+#: scan reads, as C-level getters (the unpacking runs without a Python frame per beam).
+_UID, _FRACTION, _NORMAL = itemgetter(0), itemgetter(2), itemgetter(4)
 #: Floor colour (concrete paths).
 FLOOR_RGBA = (0.58, 0.57, 0.54, 1.0)
 
@@ -82,8 +93,51 @@ class WheelModel:
     slip_per_accel: float = 0.01
 
 
-def _rate_limit(target, current, step):
-    return current + np.clip(target - current, -step, step)
+#: The 12 triangles of a box's 6 faces, as indices into its 8 corners (corner ``k``: bit 0 the
+#: sign along x, bit 1 along y, bit 2 along z), wound counter-clockwise seen from outside.
+BOX_TRIANGLES = np.array(
+    [[0, 2, 3], [0, 3, 1], [4, 5, 7], [4, 7, 6],  # bottom (-z), top (+z)
+     [0, 1, 5], [0, 5, 4], [2, 6, 7], [2, 7, 3],  # -y, +y
+     [0, 4, 6], [0, 6, 2], [1, 3, 7], [1, 7, 5]],  # -x, +x
+    dtype=np.int64,
+)  # fmt: skip
+
+
+def box_triangles(centres, half_extents, z_ranges, yaws) -> tuple[np.ndarray, np.ndarray]:
+    """The surfaces of boxes as one triangle mesh.
+
+    Parameters
+    ----------
+    centres, half_extents : array_like, (B, 2)
+        Each box's centre and half extents (x, y) in W before its yaw.
+    z_ranges : array_like, (B, 2)
+        Bottom and top of each box.
+    yaws : array_like, (B,)
+        Each box's turn about z.
+
+    Returns
+    -------
+    vertices : ndarray, (8 B, 3)
+    triangles : ndarray, (12 B, 3)
+        Indices into ``vertices``, outward normals by the right-hand rule.
+
+    >>> v, t = box_triangles([[0.0, 0.0]], [[1.0, 0.5]], [[0.0, 2.0]], [0.0])
+    >>> v.shape, t.shape, v.min(axis=0).tolist(), v.max(axis=0).tolist()
+    ((8, 3), (12, 3), [-1.0, -0.5, 0.0], [1.0, 0.5, 2.0])
+    """
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(half_extents, dtype=np.float64).reshape(-1, 2)
+    z = np.asarray(z_ranges, dtype=np.float64).reshape(-1, 2)
+    yaw = np.asarray(yaws, dtype=np.float64).reshape(-1)
+    k = np.arange(8)
+    sx, sy, top = 2.0 * (k & 1) - 1.0, 2.0 * ((k >> 1) & 1) - 1.0, (k >> 2) & 1
+    lx, ly = sx[None] * h[:, :1], sy[None] * h[:, 1:]  # (B, 8)
+    cs, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    vertices = np.stack(
+        [c[:, :1] + cs * lx - sn * ly, c[:, 1:] + sn * lx + cs * ly, z[:, top]], axis=-1
+    ).reshape(-1, 3)
+    triangles = (BOX_TRIANGLES[None] + 8 * np.arange(len(c))[:, None, None]).reshape(-1, 3)
+    return vertices, triangles
 
 
 @dataclass
@@ -142,12 +196,30 @@ class RowWorld:
             [0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.005],
         )  # fmt: skip
         self.reflectivity: dict[int, float] = {}
+        #: The boxes' compound bodies (the contacts' shapes, hidden from the rays) and the
+        #: triangle meshes the rays see instead.
+        self.box_compounds: list[int] = []
+        self.scan_meshes: list[int] = []
         kinds = dict.fromkeys(s.kind for s in self.scene.solids)
-        for kind in kinds:  # compound bodies per kind: PyBullet's rays test a compound's own
-            group = [s for s in self.scene.solids if s.kind == kind]  # tree, fast (not so 300
-            for k in range(0, len(group), MAX_COMPOUND_SHAPES):  # separate bodies)
-                part = group[k : k + MAX_COMPOUND_SHAPES]
-                self.reflectivity[self._compound(part)] = part[0].reflectivity
+        # Per kind: compound bodies (one broadphase entry each, not 300 bodies); the boxes'
+        # compounds serve the contacts only (hidden from the rays by their collision filter),
+        # the rays see the boxes' triangle meshes instead; cylinders serve both.
+        for kind in kinds:
+            group = [s for s in self.scene.solids if s.kind == kind]
+            boxes = [s for s in group if s.shape == "box"]
+            for shapes, seen in ((boxes, False), ([s for s in group if s.shape != "box"], True)):
+                for k in range(0, len(shapes), MAX_COMPOUND_SHAPES):
+                    part = shapes[k : k + MAX_COMPOUND_SHAPES]
+                    body = self._compound(part)
+                    if seen:
+                        self.reflectivity[body] = part[0].reflectivity
+                    else:
+                        self.sim.p.setCollisionFilterGroupMask(body, -1, 0, 0)
+                        self.box_compounds.append(body)
+            for k in range(0, len(boxes), MAX_MESH_BOXES):
+                part = boxes[k : k + MAX_MESH_BOXES]
+                self.scan_meshes.append(self._scan_mesh(part))
+                self.reflectivity[self.scan_meshes[-1]] = part[0].reflectivity
             for s in group:
                 self._visual(s)
         for plant in self.scene.plants:
@@ -208,6 +280,28 @@ class RowWorld:
             lengths=[e[2] for e in ext],
             collisionFramePositions=[q[0] for q in place],
             collisionFrameOrientations=[q[1] for q in place],
+        )  # fmt: skip
+        return p.createMultiBody(0, col, -1, [0, 0, 0])
+
+    def _scan_mesh(self, boxes) -> int:
+        """One static body whose collision shape is the surface of every box of ``boxes`` as
+        one triangle mesh (:func:`box_triangles`), for the lidar's rays only: Bullet casts a
+        ray at a triangle mesh through its bounding-volume tree and an exact ray-triangle test,
+        half the time of its iterative cast at a box primitive (0.61 against 1.22 ms for 720
+        rays at the four walls; the whole scan 1.4 against 3.1 ms), and the ranges agree with
+        the numpy caster to rounding where the box primitives missed by up to millimetres on
+        4 % of the beams. The contacts keep the boxes (:meth:`_compound`, hidden from the rays
+        by their collision filter)."""
+        p = self.sim.p
+        vertices, triangles = box_triangles(
+            [s.centre for s in boxes],
+            [(s.size[0], s.size[1]) for s in boxes],
+            [(s.z0, s.z1) for s in boxes],
+            [s.yaw for s in boxes],
+        )
+        col = p.createCollisionShape(
+            pybullet.GEOM_MESH, vertices=vertices.tolist(), indices=triangles.ravel().tolist(),
+            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
         )  # fmt: skip
         return p.createMultiBody(0, col, -1, [0, 0, 0])
 
@@ -323,27 +417,34 @@ class RowWorld:
 
     # -- the base ---------------------------------------------------------------------------
     def step_base(self, v_cmd: float, w_cmd: float, dt: float = CONTROL_DT) -> None:
-        """Move the base one tick under a commanded twist (limits, wheels, slip, true arc)."""
+        """Move the base one tick under a commanded twist (limits, wheels, slip, true arc).
+
+        In scalars (the twist, the arc: :func:`labkit.mobile.odometry.integrate`'s exact arc
+        written out), since numpy's call overhead on 2- and 3-vectors was most of the tick."""
         B, W = self.base, self.wheels
-        target = np.array(
-            [np.clip(v_cmd, -B.v_max, B.v_max), np.clip(w_cmd, -B.w_max, B.w_max)], float
-        )
-        new = _rate_limit(target, self.twist, np.array([B.a_max, B.alpha_max]) * dt)
-        accel = (new - self.twist) / dt
-        self.twist = new
+        v0, w0 = float(self.twist[0]), float(self.twist[1])
+        v = min(max(float(v_cmd), -B.v_max), B.v_max)  # the datasheet's limits, then its
+        w = min(max(float(w_cmd), -B.w_max), B.w_max)  # accelerations
+        v = min(max(v, v0 - B.a_max * dt), v0 + B.a_max * dt)
+        w = min(max(w, w0 - B.alpha_max * dt), w0 + B.alpha_max * dt)
+        self.twist = np.array([v, w])
         # wheel ground speeds the controller asked for (datasheet geometry) -> wheel turning rate
-        v_l, v_r = new[0] - 0.5 * B.track * new[1], new[0] + 0.5 * B.track * new[1]
-        omega = np.array([v_l, v_r]) / B.wheel_radius
-        a_wheel = np.abs(accel[0]) + 0.5 * B.track * np.abs(accel[1])
+        omega = np.array([v - 0.5 * B.track * w, v + 0.5 * B.track * w]) / B.wheel_radius
+        a_wheel = abs(v - v0) / dt + 0.5 * B.track * abs(w - w0) / dt
         self.slip = W.slip_mean + W.slip_rho * (self.slip - W.slip_mean)
         self.slip += W.slip_sd * np.sqrt(1 - W.slip_rho**2) * self.rng.standard_normal(2)
         slip = np.clip(self.slip + W.slip_per_accel * a_wheel, 0.0, 0.5)
         turn = omega * dt
         self.wheel_angle += turn
-        ground = turn * self.true_radius * (1.0 - slip)
-        before = self.pose[:2].copy()
-        self.pose = integrate(self.pose, ground[0], ground[1], DiffDriveSpec(track=self.true_track))
-        self.distance += float(np.linalg.norm(self.pose[:2] - before))
+        g_l, g_r = (turn * self.true_radius * (1.0 - slip)).tolist()
+        ds, dth = 0.5 * (g_l + g_r), (g_r - g_l) / self.true_track
+        half = 0.5 * dth
+        k = ds if half == 0.0 else ds * math.sin(half) / half  # the chord of the arc
+        x, y, th = self.pose.tolist()
+        heading = th + half
+        x1, y1 = x + k * math.cos(heading), y + k * math.sin(heading)
+        self.pose = np.array([x1, y1, float(wrap_angle(th + dth))])
+        self.distance += math.hypot(x1 - x, y1 - y)
         self.time += dt
 
     def encoder_counts(self) -> np.ndarray:
@@ -363,9 +464,9 @@ class RowWorld:
 
         ``num_threads``: Bullet's threads (default :data:`RAY_THREADS`, one per core this process
         may use; each ray's result is the same on any number). Bullet's own 0 (let Bullet choose)
-        was slower on two cores: 2.5 ms against 1.5 ms with 2 threads (the minimum over 500
-        scans; ``benchmarks/mobile.py``). The rays' starts are one list repeated (one origin)
-        and the results are unpacked by iterators, so Python's share is about 0.3 ms.
+        was no faster (``benchmarks/mobile.py``). The rays' starts are one list repeated (one
+        origin) and the results are unpacked by C-level getters, so Python's share is about
+        0.25 ms.
         """
         S = self.lidar
         pose = self.lidar_pose() if pose_WL is None else np.asarray(pose_WL, float)
@@ -378,12 +479,12 @@ class RowWorld:
             [o.tolist()] * n, (o + S.r_max * d).tolist(),
             numThreads=RAY_THREADS if num_threads is None else int(num_threads),
         )  # fmt: skip
-        uid = np.fromiter((h[0] for h in hits), dtype=np.int64, count=n)
-        frac = np.fromiter((h[2] for h in hits), dtype=np.float64, count=n)
-        nz = np.fromiter((c for h in hits for c in h[4][:2]), dtype=np.float64, count=2 * n)
+        uid = np.fromiter(map(_UID, hits), dtype=np.int64, count=n)
+        frac = np.fromiter(map(_FRACTION, hits), dtype=np.float64, count=n)
+        nz = np.fromiter(chain.from_iterable(map(_NORMAL, hits)), dtype=np.float64, count=3 * n)
         hit = uid >= 0
         r = np.where(hit, frac * S.r_max, np.inf)
-        cos = np.abs(np.einsum("nk,nk->n", d[:, :2], nz.reshape(-1, 2)))
+        cos = np.abs(np.einsum("nk,nk->n", d[:, :2], nz.reshape(-1, 3)[:, :2]))
         refl = np.where(hit, self._refl[np.clip(uid, 0, len(self._refl) - 1)], 0.0)
         return r, cos, refl
 
@@ -444,7 +545,8 @@ class RowIO:
         scan that completed in it (every ``ticks_per_scan`` ticks), else None."""
         self._w.step_base(float(v), float(w), self.dt)
         self.ticks += 1
-        self._w._place_robot()
+        if self._w.gui:  # the base's body is visual only (no ray or contact sees it)
+            self._w._place_robot()
         for hook in self.tick_hooks:
             hook()
         if self.ticks % self.ticks_per_scan == 0:
