@@ -145,8 +145,26 @@ def _shift_into_limits(q, lo, hi):
     return ok
 
 
-@kernel()
-def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
+@kernel(inline="always")
+def _unit(c, s):
+    # (c, s) scaled to unit length (the cosine and sine of atan2(s, c)); NaN for (0, 0), which
+    # no rigid pose produces, so that an FK check built on it fails rather than passes
+    n = math.hypot(c, s)
+    if n > 0.0:
+        return c / n, s / n
+    return math.nan, math.nan
+
+
+@kernel(inline="always")
+def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
+    """The 8 branches of flange pose ``T`` (eqs. 8-26) into ``q`` (8, 6), ``valid`` (8,) and,
+    with ``shift``, ``within`` (8,) (each angle moved by 2 pi into ``[lo, hi]`` where it fits).
+
+    With ``with_cs``, ``cs`` (8, 12) also receives each branch's ``cos q_j, sin q_j`` at
+    ``cs[b, 2j], cs[b, 2j + 1]``: the unit pair whose atan2 is the returned angle (so the
+    caller's FK of the branch needs no trigonometric function). Both flags are constants at
+    each call site (the function is inlined), so a caller without them pays nothing for them;
+    without ``with_cs``, ``cs`` is never touched (any 2-D float array will do)."""
     # Cosines and sines are taken from the quantities at hand (c1 = px / rho, eq. 15's fractions
     # for c23 and s23, ...) rather than from cos(atan2(...)): same values, a third of the cost.
     r11, r12, r13 = T[0, 0], T[0, 1], T[0, 2]
@@ -164,11 +182,11 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
         return
     phi3 = math.atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
     cphi3, sphi3 = d4 / L, d3 / L
-    phi1 = math.atan2(py, px)  # eq. (11); atan2(0, 0) = 0 on the z0 axis (theta1 then free)
     if rho > 0.0:
+        phi1 = math.atan2(py, px)  # eq. (11)
         cphi1, sphi1 = px / rho, py / rho
-    else:
-        cphi1, sphi1 = 1.0, 0.0
+    else:  # the wrist on the z0 axis: theta1 is free, choose 0 (atan2(0, -0.0) would be pi)
+        phi1, cphi1, sphi1 = 0.0, 1.0, 0.0
     for s in range(2):
         if s == 0:  # eq. (11): theta1 = phi
             th1, c1, s1 = phi1, cphi1, sphi1
@@ -241,7 +259,27 @@ def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
                     q[b, 4] = _wrap_once(-th5)
                     q[b, 5] = _wrap_once(th6 + math.pi)
                 valid[b] = True
-                within[b] = _shift_into_limits(q[b], lo, hi)
+                if shift:
+                    within[b] = _shift_into_limits(q[b], lo, hi)
+            if with_cs:  # the unit pairs of the angles just written (before any 2 pi shift)
+                cu, su = _unit(c23, s23)  # th23 = atan2(s23, c23)
+                c5, s5u = _unit(c5, s5)  # th5 = atan2(s5, c5)
+                c6, s6 = _unit(-nc6, -ns6)  # th6 = atan2(-ns6, -nc6)
+                for w in range(2):
+                    b = b0 + w
+                    f = 1.0 if w == 0 else -1.0  # eq. (25): cos/sin of th4 + pi, -th5, th6 + pi
+                    cs[b, 0], cs[b, 1] = c1, s1
+                    cs[b, 2], cs[b, 3] = cu * c3 + su * s3, su * c3 - cu * s3  # th23 - th3
+                    cs[b, 4], cs[b, 5] = c3, s3
+                    cs[b, 6], cs[b, 7] = f * c4, f * s4
+                    cs[b, 8], cs[b, 9] = c5, f * s5u
+                    cs[b, 10], cs[b, 11] = f * c6, f * s6
+
+
+@kernel()
+def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
+    """The 8 branches of one flange pose, eqs. (8)-(26) (see :func:`_ik_core`)."""
+    _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, q, False, True)
 
 
 @kernel(parallel=True)

@@ -35,7 +35,7 @@ from numba import prange
 from labkit._validate import as_float_array, as_poses
 from labkit.errors import UnreachableError
 from labkit.kinematics import closed_form
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _chain, kernel, run_batch
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, kernel, run_batch
 from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap_once
 from labkit.kinematics.dh import inverse_transform
 
@@ -48,7 +48,6 @@ GEOMETRY_TOL = 1e-9
 VERIFY_TOL = 1e-8
 #: Random joint vectors on which the map is checked when an arm is detected.
 CHECK_SAMPLES = 16
-_NO_LIMITS = (np.full(6, -1e9), np.full(6, 1e9))  # the paper arm's kernel runs without limits
 
 
 def paper_arm(d1, d2, d3, d4, name="paper"):
@@ -214,89 +213,179 @@ def _match(arm, p, u, W, d, tol):
     return (d1, d2, d3, d4), s, q_star, B, F
 
 
+# Packed constants of one arm (FamilySolver._packed), read by the kernels below:
+#   M (4, 4, 4): tool^-1, B^-1, F^-1 and the arm's base pose;
+#   J (6, 10): per joint, the table's a, cos alpha, sin alpha, d, then cos k, sin k of the
+#     constant shift k = offset - s q* (the arm's DH angle is s q_paper + k), s, q*, q_min, q_max;
+#   par (5,): the paper's d1..d4 and the verification tolerance.
+_A, _CA, _SA, _D, _CK, _SK, _S, _QS, _LO, _HI = range(10)
+#: Poses per block of the parallel kernel (each block allocates its scratch once).
+BLOCK = 256
+
+
 @kernel(inline="always")
-def _matmul4(A, B, C):
-    # C <- A @ B for 4 x 4 arrays (C distinct from A and B)
-    for r in range(4):
+def _rigid_mul(A, B, C):
+    # C <- A @ B for rigid 4 x 4 A and B (last rows [0 0 0 1]); C distinct from A and B
+    for r in range(3):
+        a0, a1, a2, a3 = A[r, 0], A[r, 1], A[r, 2], A[r, 3]
         for c in range(4):
-            C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c] + A[r, 3] * B[3, c]
+            C[r, c] = a0 * B[0, c] + a1 * B[1, c] + a2 * B[2, c]
+        C[r, 3] += a3
+    C[3, 0], C[3, 1], C[3, 2], C[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@kernel(inline="always")
+def _link(X, ct, st, l, c, s, d, std):
+    """The running pose ``X`` (12 scalars, rows 0-2) times one DH link of cosine and sine
+    ``ct, st`` of its angle: :func:`labkit.kinematics._kernels._chain`'s column mixing."""
+    x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3 = X
+    if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
+        n0 = ct * x0 + st * x1
+        v = ct * x1 - st * x0
+        x0, x1, x2, x3 = n0, c * v + s * x2, c * x2 - s * v, l * n0 + d * x2 + x3
+        n0 = ct * y0 + st * y1
+        v = ct * y1 - st * y0
+        y0, y1, y2, y3 = n0, c * v + s * y2, c * y2 - s * v, l * n0 + d * y2 + y3
+        n0 = ct * z0 + st * z1
+        v = ct * z1 - st * z0
+        z0, z1, z2, z3 = n0, c * v + s * z2, c * z2 - s * v, l * n0 + d * z2 + z3
+    else:  # Rx(alpha) Dx(a) Rz(theta) Dz(d), eq. (2)
+        u = c * x1 + s * x2
+        n2 = c * x2 - s * x1
+        x0, x1, x2, x3 = ct * x0 + st * u, ct * u - st * x0, n2, l * x0 + d * n2 + x3
+        u = c * y1 + s * y2
+        n2 = c * y2 - s * y1
+        y0, y1, y2, y3 = ct * y0 + st * u, ct * u - st * y0, n2, l * y0 + d * n2 + y3
+        u = c * z1 + s * z2
+        n2 = c * z2 - s * z1
+        z0, z1, z2, z3 = ct * z0 + st * u, ct * u - st * z0, n2, l * z0 + d * n2 + z3
+    return (x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3)
+
+
+@kernel(inline="always")
+def _arm_link(X, J, j, cs, b, std):
+    # X times the arm's link j at the DH angle s_j q_paper + k_j, whose cosine and sine follow
+    # from the paper angle's (cs[b, 2j], cs[b, 2j+1]) by the angle-sum identity
+    cp, sp = cs[b, 2 * j], J[j, _S] * cs[b, 2 * j + 1]
+    ck, sk = J[j, _CK], J[j, _SK]
+    return _link(
+        X, cp * ck - sp * sk, sp * ck + cp * sk, J[j, _A], J[j, _CA], J[j, _SA], J[j, _D], std
+    )
+
+
+@kernel(inline="always")
+def _matches(Y, Tf, tol):
+    # every entry of the 3 x 4 part of the pose Y (12 scalars) within tol of Tf's
+    y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11 = Y
+    return (
+        abs(y0 - Tf[0, 0]) <= tol
+        and abs(y1 - Tf[0, 1]) <= tol
+        and abs(y2 - Tf[0, 2]) <= tol
+        and abs(y3 - Tf[0, 3]) <= tol
+        and abs(y4 - Tf[1, 0]) <= tol
+        and abs(y5 - Tf[1, 1]) <= tol
+        and abs(y6 - Tf[1, 2]) <= tol
+        and abs(y7 - Tf[1, 3]) <= tol
+        and abs(y8 - Tf[2, 0]) <= tol
+        and abs(y9 - Tf[2, 1]) <= tol
+        and abs(y10 - Tf[2, 2]) <= tol
+        and abs(y11 - Tf[2, 3]) <= tol
+    )  # NaN fails every comparison
 
 
 @kernel()
-def _family_one(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, qP, validP, withinP, S):
-    """One pose: the flange pose ``T [@ tool^-1]``, the paper arm's pose ``B^-1 T F^-1``, its 8
-    branches (eqs. 8-26), each mapped to the arm's joints and kept valid only if the arm's FK
-    reproduces the pose. Returns the rigid-transform check of ``T`` (0 good).
+def _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S):
+    """One pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose ``B^-1 Tf F^-1``,
+    its 8 branches (eqs. 8-26), each mapped to the arm's joints ``q = s (q_paper - q*)`` and
+    kept valid only if the arm's FK at ``q`` reproduces ``Tf`` (every entry of the 3 x 4 part
+    within ``par[4]``), then moved by 2 pi into the limits where it fits. Returns the
+    rigid-transform check of ``T`` (0 good); ``cs`` (8, 12) and ``S`` (3, 4, 4) are scratch.
 
-    The constants come packed (fewer arguments: each costs time at every call from Python):
-    ``M = (tool^-1, B^-1, F^-1)``, ``P = (s, q*, q_min, q_max)``, ``K = (a, cos alpha,
-    sin alpha, d, theta)`` of the table and ``par = (d1, d2, d3, d4, verify tolerance)``."""
+    The FK is the arm's own table (convention, lengths, twists, offsets, base) at the returned
+    joints, evaluated without a trigonometric call: each joint's cosine and sine come from the
+    unit pair whose atan2 is the paper angle (``closed_form._ik_core``), turned by the constant
+    shift. The two wrist branches of a shoulder/elbow pair share q1..q3 (eq. 25), so their first
+    three links are multiplied once."""
     err = closed_form._rigid_error(T)
-    Tf, Mt, TP, Tw = S[0], S[1], S[2], S[3]
+    if err != 0:
+        for b in range(N_BRANCHES):
+            valid[b] = False
+            within[b] = False
+            for j in range(6):
+                q[b, j] = 0.0
+        return err
+    Tf, BT, TP = S[0], S[1], S[2]
     if use_tool:
-        _matmul4(T, M[0], Tf)
+        _rigid_mul(T, M[0], Tf)
     else:
         for r in range(4):
             for c in range(4):
                 Tf[r, c] = T[r, c]
-    _matmul4(M[1], Tf, Mt)
-    _matmul4(Mt, M[2], TP)
-    closed_form._ik_one(
-        TP, par[0], par[1], par[2], par[3], _NO_LIMITS[0], _NO_LIMITS[1], qP, validP, withinP
+    _rigid_mul(M[1], Tf, BT)
+    _rigid_mul(BT, M[2], TP)
+    closed_form._ik_core(
+        TP, par[0], par[1], par[2], par[3], par, par, q, valid, within, cs, True, False
     )
-    s, q_star, lo, hi = P[0], P[1], P[2], P[3]
     tol = par[4]
-    for b in range(N_BRANCHES):
-        for j in range(6):
-            q[b, j] = _wrap_once(s[j] * (qP[b, j] - q_star[j]))  # |.| < 2 pi: no fmod
-        ok = validP[b] and err == 0
-        if ok:
-            _chain(q[b], K[0], K[1], K[2], K[3], K[4], jt, std, base, Tw, Tw, Tw, False)
-            for r in range(3):
-                for c in range(4):
-                    if not abs(Tw[r, c] - Tf[r, c]) <= tol:
-                        ok = False
-        valid[b] = ok
-        inside = ok
-        for j in range(6):
-            x = q[b, j]
-            if x < lo[j] and x + 2.0 * math.pi <= hi[j] + LIMIT_TOL:
-                x += 2.0 * math.pi
-            elif x > hi[j] and x - 2.0 * math.pi >= lo[j] - LIMIT_TOL:
-                x -= 2.0 * math.pi
-            q[b, j] = x
-            if x < lo[j] - LIMIT_TOL or x > hi[j] + LIMIT_TOL:
-                inside = False
-        within[b] = inside
-        if not ok:
+    W = M[3]
+    X0 = (W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[1, 0], W[1, 1], W[1, 2], W[1, 3])
+    X0 = X0 + (W[2, 0], W[2, 1], W[2, 2], W[2, 3])
+    for b0 in range(0, N_BRANCHES, 2):
+        X = X0
+        if valid[b0]:  # the links of q1..q3, shared by the pair (b0, b0 + 1)
+            X = _arm_link(X, J, 0, cs, b0, std)
+            X = _arm_link(X, J, 1, cs, b0, std)
+            X = _arm_link(X, J, 2, cs, b0, std)
+        for b in range(b0, b0 + 2):
+            ok = valid[b]
+            if ok:
+                Y = _arm_link(X, J, 3, cs, b, std)
+                Y = _arm_link(Y, J, 4, cs, b, std)
+                Y = _arm_link(Y, J, 5, cs, b, std)
+                ok = _matches(Y, Tf, tol)
+            valid[b] = ok
+            inside = ok
             for j in range(6):
-                q[b, j] = 0.0
+                # |q_paper|, |q*| <= pi: one wrap suffices, no fmod
+                x = _wrap_once(J[j, _S] * (q[b, j] - J[j, _QS])) if ok else 0.0
+                lo, hi = J[j, _LO], J[j, _HI]
+                if x < lo and x + 2.0 * math.pi <= hi + LIMIT_TOL:
+                    x += 2.0 * math.pi
+                elif x > hi and x - 2.0 * math.pi >= lo - LIMIT_TOL:
+                    x -= 2.0 * math.pi
+                q[b, j] = x if ok else 0.0
+                if x < lo - LIMIT_TOL or x > hi + LIMIT_TOL:
+                    inside = False
+            within[b] = inside
     return err
 
 
+@kernel()
+def _family_single(T, use_tool, M, J, par, std, q, valid, within):
+    """:func:`_family_one` of one pose ``T`` (4, 4) into ``q`` (8, 6), ``valid``, ``within``
+    (8,); returns its rigid-transform check (0 good)."""
+    cs = np.empty((N_BRANCHES, 12))
+    S = np.empty((3, 4, 4))
+    return _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S)
+
+
 @kernel(parallel=True)
-def _family_parallel(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, err):
-    for i in prange(T.shape[0]):
-        qP = np.empty((N_BRANCHES, 6))
-        vP = np.empty(N_BRANCHES, np.bool_)
-        wP = np.empty(N_BRANCHES, np.bool_)
-        S = np.empty((4, 4, 4))
-        err[i] = _family_one(
-            T[i], use_tool, M, P, K, jt, std, base, par, q[i], valid[i], within[i], qP, vP, wP, S
-        )
+def _family_parallel(T, use_tool, M, J, par, std, q, valid, within, err):
+    rows = T.shape[0]
+    for blk in prange((rows + BLOCK - 1) // BLOCK):
+        cs = np.empty((N_BRANCHES, 12))
+        S = np.empty((3, 4, 4))
+        for i in range(blk * BLOCK, min(rows, (blk + 1) * BLOCK)):
+            err[i] = _family_one(T[i], use_tool, M, J, par, std, q[i], valid[i], within[i], cs, S)
 
 
 @kernel()
-def _family_serial(T, use_tool, M, P, K, jt, std, base, par, q, valid, within, err):
-    qP = np.empty((N_BRANCHES, 6))
-    vP = np.empty(N_BRANCHES, np.bool_)
-    wP = np.empty(N_BRANCHES, np.bool_)
-    S = np.empty((4, 4, 4))
+def _family_serial(T, use_tool, M, J, par, std, q, valid, within, err):
+    cs = np.empty((N_BRANCHES, 12))
+    S = np.empty((3, 4, 4))
     bad = 0
     for i in range(T.shape[0]):
-        err[i] = _family_one(
-            T[i], use_tool, M, P, K, jt, std, base, par, q[i], valid[i], within[i], qP, vP, wP, S
-        )
+        err[i] = _family_one(T[i], use_tool, M, J, par, std, q[i], valid[i], within[i], cs, S)
         bad += err[i] != 0
     return bad
 
@@ -324,53 +413,69 @@ class FamilySolver:
 
     @cached_property
     def _packed(self):
-        """The kernel's constant arguments, packed once (see :func:`_family_one`)."""
+        """The kernels' constant arguments ``(M, J, par, std)``, packed once (see the layout
+        above :data:`BLOCK`): few arguments, since each costs time at every call from Python."""
         arm = self.arm
-        a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
+        a, ca, sa, dc, thc, _, std, base, _ = arm._kin
         M = np.stack(
-            [inverse_transform(arm.tool), inverse_transform(self.B), inverse_transform(self.F)]
+            [
+                inverse_transform(arm.tool),
+                inverse_transform(self.B),
+                inverse_transform(self.F),
+                np.asarray(base, dtype=float),
+            ]
         )
-        P = np.stack([self.s, self.q_star, arm.q_min, arm.q_max]).astype(float)
-        K = np.stack([a, ca, sa, dc, thc])
+        k = thc - self.s * self.q_star  # the arm's DH angle is s q_paper + k
+        J = np.column_stack(
+            [a, ca, sa, dc, np.cos(k), np.sin(k), self.s, self.q_star, arm.q_min, arm.q_max]
+        )
         par = np.array([*self.d, VERIFY_TOL * max(1.0, arm.max_reach)])
-        return M, P, K, jt, std, base, par
+        for x in (M, J, par):
+            x.setflags(write=False)
+        return np.ascontiguousarray(M), np.ascontiguousarray(J), par, bool(std)
 
     def ik(self, T, *, tool: bool = False):
         """All 8 branches (``IKSolution``) of flange (or tool) pose(s) ``T`` (..., 4, 4)."""
         from labkit.kinematics.arm import IKSolution
 
         name = "T_tool" if tool else "T"
-        T_in = as_float_array(T, name, (4, 4), finite=False)
+        if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape[-2:] == (4, 4)):
+            T = as_float_array(T, name, (4, 4), finite=False)
         arm = self.arm
-        lead = T_in.shape[:-2]
-        flat = T_in.reshape(-1, 4, 4)
-        if not flat.flags.c_contiguous:
-            flat = np.ascontiguousarray(flat)
-        m = flat.shape[0]
-        q = np.empty((m, N_BRANCHES, 6))
-        valid = np.empty((m, N_BRANCHES), np.bool_)
-        within = np.empty((m, N_BRANCHES), np.bool_)
-        err = np.empty(m, np.int8)
-        args = (bool(tool), *self._packed)
-        if m < PARALLEL_MIN_BATCH:  # one pose: no thread start-up, no numpy reduction
-            bad = _family_serial(flat, *args, q, valid, within, err)
+        M, J, par, std = self._packed
+        use_tool = bool(tool)
+        if T.ndim == 2:  # one pose: its own kernel, no reshapes, no thread start-up
+            q = np.empty((N_BRANCHES, 6))
+            valid = np.empty(N_BRANCHES, np.bool_)
+            within = np.empty(N_BRANCHES, np.bool_)
+            bad = _family_single(T, use_tool, M, J, par, std, q, valid, within)
         else:
-            run_batch(
-                _family_parallel,
-                _family_serial,
-                m,
-                lambda i, j: (flat[i:j], *args, q[i:j], valid[i:j], within[i:j], err[i:j]),
-            )
-            bad = err.any()
+            lead = T.shape[:-2]
+            flat = T.reshape(-1, 4, 4)
+            if not flat.flags.c_contiguous:
+                flat = np.ascontiguousarray(flat)
+            m = flat.shape[0]
+            q = np.empty((m, N_BRANCHES, 6))
+            valid = np.empty((m, N_BRANCHES), np.bool_)
+            within = np.empty((m, N_BRANCHES), np.bool_)
+            err = np.empty(m, np.int8)
+            args = (use_tool, M, J, par, std)
+            if m < PARALLEL_MIN_BATCH:  # no thread start-up, no numpy reduction
+                bad = _family_serial(flat, *args, q, valid, within, err)
+            else:
+                run_batch(
+                    _family_parallel,
+                    _family_serial,
+                    m,
+                    lambda i, j: (flat[i:j], *args, q[i:j], valid[i:j], within[i:j], err[i:j]),
+                )
+                bad = err.any()
+            q = q.reshape(lead + (N_BRANCHES, 6))
+            valid = valid.reshape(lead + (N_BRANCHES,))
+            within = within.reshape(lead + (N_BRANCHES,))
         if bad:
-            as_poses(T_in, name, max_abs=None)  # raises with a precise message
-        return IKSolution(
-            q.reshape(lead + (8, 6)),
-            valid.reshape(lead + (8,)),
-            within.reshape(lead + (8,)),
-            arm.q_min,
-            arm.q_max,
-        )
+            as_poses(T, name, max_abs=None)  # raises with a precise message
+        return IKSolution(q, valid, within, arm.q_min, arm.q_max)
 
     def ik_nearest(self, T, q_ref, *, tool: bool = False):
         """The valid, within-limits branch nearest ``q_ref``; UnreachableError if none."""
