@@ -142,3 +142,44 @@ def test_bad_poses_raise_typed_errors():
         arm.ik(np.full((4, 4), np.nan))
     with pytest.raises(ShapeError):
         arm.ik(np.eye(3))
+
+
+def test_the_fk_check_rejects_every_branch_of_a_wrong_map():
+    # the kernel's FK check of each branch is what keeps a wrong branch from being flagged valid:
+    # with the map deliberately off (one joint's zero shift by 1 mrad, B or F by 1 um) the closed
+    # form still returns 8 branches, and the check must reject every one of them
+    import dataclasses
+
+    arm = models.get("irb140")
+    good = detect(arm)
+    q = arm.random_joints(200, seed=5)
+    T = arm.fk(q)
+    assert good.ik(T).valid.any(axis=-1).all()
+    wrong = []
+    for j in range(6):
+        q_star = good.q_star.copy()
+        q_star[j] += 1e-3
+        wrong.append(dataclasses.replace(good, q_star=q_star))
+    for field in ("B", "F"):
+        M = getattr(good, field).copy()
+        M[1, 3] += 1e-6
+        wrong.append(dataclasses.replace(good, **{field: M}))
+    for solver in wrong:
+        for poses in (T, T[0]):  # the batch kernel and the one-pose kernel
+            sol = solver.ik(poses)
+            assert not sol.valid.any() and not sol.within_limits.any()
+            assert (sol.q == 0.0).all()
+
+
+@pytest.mark.parametrize("arm", [SEED_ARM, SerialArm.from_dict(SEED_ARM.to_dict())], ids=str)
+def test_wrist_on_the_first_axis_with_a_negative_zero(arm):
+    # the wrist centre on z0 (theta1 free) given as x = -0.0: atan2(0, -0.0) = pi, so theta1 and
+    # the cosine the other joints are solved with must come from the same choice
+    for x in (0.0, -0.0):
+        T = np.eye(4)
+        T[:3, 3] = [x, 0.0, 0.35]
+        sol = arm.ik(T)
+        assert sol.n_valid == 8
+        np.testing.assert_allclose(
+            arm.fk(sol.q[sol.valid]), np.broadcast_to(T, (8, 4, 4)), atol=1e-9
+        )
