@@ -128,6 +128,14 @@ class IKSolution:
         return np.take_along_axis(cand, np.argmin(d, axis=-1)[..., None], axis=-1)[..., 0]
 
 
+def _solution(q, valid, within, q_min, q_max) -> IKSolution:
+    """``IKSolution(q, valid, within, q_min, q_max)`` without the frozen dataclass's
+    ``__init__`` (one ``object.__setattr__`` per field: a tenth of a one-pose IK call)."""
+    sol = object.__new__(IKSolution)
+    sol.__dict__.update(q=q, valid=valid, within_limits=within, q_min=q_min, q_max=q_max)
+    return sol
+
+
 @dataclass(frozen=True)
 class Arm(SerialArm):
     """A 6R arm with the geometry of the paper's eq. (3): a :class:`SerialArm` (modified DH,
@@ -301,20 +309,28 @@ class Arm(SerialArm):
     def _ik(self, T, T_given, name: str) -> IKSolution:
         """Closed-form IK of flange poses ``T``; a bad pose is reported as ``T_given`` under
         ``name`` (the caller's own input)."""
-        flat = np.ascontiguousarray(T.reshape(-1, 4, 4))
-        q, valid, within, err = closed_form.ik_batch(
-            flat, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max
-        )
-        if err.any():
+        if T.ndim == 2:  # one pose: its own kernel, no reshapes, no numpy reduction
+            q = np.empty((8, 6))
+            flags = np.empty((2, 8), np.bool_)
+            bad = closed_form._ik_single(
+                T, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max, q, flags
+            )
+            valid, within = flags[0], flags[1]
+        else:
+            flat = np.ascontiguousarray(T.reshape(-1, 4, 4))
+            q, valid, within, err = closed_form.ik_batch(
+                flat, self.d1, self.d2, self.d3, self.d4, self.q_min, self.q_max
+            )
+            bad = err.any()
+            lead = T.shape[:-2]
+            q, valid, within = (
+                q.reshape(lead + (8, 6)),
+                valid.reshape(lead + (8,)),
+                within.reshape(lead + (8,)),
+            )
+        if bad:
             as_poses(T_given, name, max_abs=None)  # raises with a precise message
-        lead = T.shape[:-2]
-        return IKSolution(
-            q.reshape(lead + (8, 6)),
-            valid.reshape(lead + (8,)),
-            within.reshape(lead + (8,)),
-            self.q_min,
-            self.q_max,
-        )
+        return _solution(q, valid, within, self.q_min, self.q_max)
 
     def ik_tool(self, T_07) -> IKSolution:
         r"""All closed-form solutions for tool pose(s) :math:`T_{07}`: eq. (8),
@@ -464,5 +480,8 @@ class Arm(SerialArm):
 
 
 def _as_pose_fast(T, name: str = "T_06") -> np.ndarray:
-    """Shape and dtype check only (the IK kernel checks finiteness and rigidity)."""
+    """Shape and dtype check only (the IK kernel checks finiteness and rigidity); a float64
+    array of shape (..., 4, 4) passes as it is."""
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape[-2:] == (4, 4):
+        return T
     return as_float_array(T, name, (4, 4), finite=False)

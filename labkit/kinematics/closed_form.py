@@ -148,10 +148,12 @@ def _shift_into_limits(q, lo, hi):
 @kernel(inline="always")
 def _unit(c, s):
     # (c, s) scaled to unit length (the cosine and sine of atan2(s, c)); NaN for (0, 0), which
-    # no rigid pose produces, so that an FK check built on it fails rather than passes
-    n = math.hypot(c, s)
-    if n > 0.0:
-        return c / n, s / n
+    # no rigid pose produces, so that an FK check built on it fails rather than passes. The
+    # pairs are of order 1 (products of unit quantities): a plain sqrt cannot overflow.
+    n2 = c * c + s * s
+    if n2 > 0.0:
+        r = 1.0 / math.sqrt(n2)
+        return c * r, s * r
     return math.nan, math.nan
 
 
@@ -280,6 +282,15 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
 def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
     """The 8 branches of one flange pose, eqs. (8)-(26) (see :func:`_ik_core`)."""
     _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, q, False, True)
+
+
+@kernel()
+def _ik_single(T, d1, d2, d3, d4, lo, hi, q, flags):
+    """:func:`_ik_one` of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8) (valid,
+    within the limits); returns the rigid-transform check of ``T`` (0 good)."""
+    err = _rigid_error(T)
+    _ik_one(T, d1, d2, d3, d4, lo, hi, q, flags[0], flags[1])
+    return err
 
 
 @kernel(parallel=True)

@@ -32,8 +32,9 @@ from functools import cached_property
 import numpy as np
 from numba import prange
 
-from labkit._validate import as_float_array, as_poses
+from labkit._validate import as_poses
 from labkit.errors import UnreachableError
+from labkit.kinematics import arm as _arm
 from labkit.kinematics import closed_form
 from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, kernel, run_batch
 from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap_once
@@ -215,10 +216,11 @@ def _match(arm, p, u, W, d, tol):
 
 # Packed constants of one arm (FamilySolver._packed), read by the kernels below:
 #   M (4, 4, 4): tool^-1, B^-1, F^-1 and the arm's base pose;
-#   J (6, 10): per joint, the table's a, cos alpha, sin alpha, d, then cos k, sin k of the
-#     constant shift k = offset - s q* (the arm's DH angle is s q_paper + k), s, q*, q_min, q_max;
-#   par (5,): the paper's d1..d4 and the verification tolerance.
+#   J (7, 10): rows 0-5 per joint, the table's a, cos alpha, sin alpha, d, then cos k, sin k of
+#     the constant shift k = offset - s q* (the arm's DH angle is s q_paper + k), s, q*, q_min,
+#     q_max; row 6 the paper's d1..d4 and the verification tolerance (row _PAR).
 _A, _CA, _SA, _D, _CK, _SK, _S, _QS, _LO, _HI = range(10)
+_PAR = 6
 #: Poses per block of the parallel kernel (each block allocates its scratch once).
 BLOCK = 256
 
@@ -294,11 +296,11 @@ def _matches(Y, Tf, tol):
 
 
 @kernel()
-def _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S):
+def _family_one(T, use_tool, M, J, std, q, valid, within, cs, S):
     """One pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose ``B^-1 Tf F^-1``,
     its 8 branches (eqs. 8-26), each mapped to the arm's joints ``q = s (q_paper - q*)`` and
     kept valid only if the arm's FK at ``q`` reproduces ``Tf`` (every entry of the 3 x 4 part
-    within ``par[4]``), then moved by 2 pi into the limits where it fits. Returns the
+    within ``J[_PAR, 4]``), then moved by 2 pi into the limits where it fits. Returns the
     rigid-transform check of ``T`` (0 good); ``cs`` (8, 12) and ``S`` (3, 4, 4) are scratch.
 
     The FK is the arm's own table (convention, lengths, twists, offsets, base) at the returned
@@ -324,9 +326,21 @@ def _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S):
     _rigid_mul(M[1], Tf, BT)
     _rigid_mul(BT, M[2], TP)
     closed_form._ik_core(
-        TP, par[0], par[1], par[2], par[3], par, par, q, valid, within, cs, True, False
+        TP,
+        J[_PAR, 0],
+        J[_PAR, 1],
+        J[_PAR, 2],
+        J[_PAR, 3],
+        M[0, 0],
+        M[0, 0],
+        q,
+        valid,
+        within,
+        cs,
+        True,
+        False,
     )
-    tol = par[4]
+    tol = J[_PAR, 4]
     W = M[3]
     X0 = (W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[1, 0], W[1, 1], W[1, 2], W[1, 3])
     X0 = X0 + (W[2, 0], W[2, 1], W[2, 2], W[2, 3])
@@ -361,31 +375,31 @@ def _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S):
 
 
 @kernel()
-def _family_single(T, use_tool, M, J, par, std, q, valid, within):
-    """:func:`_family_one` of one pose ``T`` (4, 4) into ``q`` (8, 6), ``valid``, ``within``
-    (8,); returns its rigid-transform check (0 good)."""
+def _family_single(T, use_tool, M, J, std, q, flags):
+    """:func:`_family_one` of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8)
+    (valid, within the limits); returns its rigid-transform check (0 good)."""
     cs = np.empty((N_BRANCHES, 12))
     S = np.empty((3, 4, 4))
-    return _family_one(T, use_tool, M, J, par, std, q, valid, within, cs, S)
+    return _family_one(T, use_tool, M, J, std, q, flags[0], flags[1], cs, S)
 
 
 @kernel(parallel=True)
-def _family_parallel(T, use_tool, M, J, par, std, q, valid, within, err):
+def _family_parallel(T, use_tool, M, J, std, q, valid, within, err):
     rows = T.shape[0]
     for blk in prange((rows + BLOCK - 1) // BLOCK):
         cs = np.empty((N_BRANCHES, 12))
         S = np.empty((3, 4, 4))
         for i in range(blk * BLOCK, min(rows, (blk + 1) * BLOCK)):
-            err[i] = _family_one(T[i], use_tool, M, J, par, std, q[i], valid[i], within[i], cs, S)
+            err[i] = _family_one(T[i], use_tool, M, J, std, q[i], valid[i], within[i], cs, S)
 
 
 @kernel()
-def _family_serial(T, use_tool, M, J, par, std, q, valid, within, err):
+def _family_serial(T, use_tool, M, J, std, q, valid, within, err):
     cs = np.empty((N_BRANCHES, 12))
     S = np.empty((3, 4, 4))
     bad = 0
     for i in range(T.shape[0]):
-        err[i] = _family_one(T[i], use_tool, M, J, par, std, q[i], valid[i], within[i], cs, S)
+        err[i] = _family_one(T[i], use_tool, M, J, std, q[i], valid[i], within[i], cs, S)
         bad += err[i] != 0
     return bad
 
@@ -413,8 +427,8 @@ class FamilySolver:
 
     @cached_property
     def _packed(self):
-        """The kernels' constant arguments ``(M, J, par, std)``, packed once (see the layout
-        above :data:`BLOCK`): few arguments, since each costs time at every call from Python."""
+        """The kernels' constant arguments ``(M, J, std)``, packed once (see the layout above
+        :data:`BLOCK`): few arguments, since each costs time at every call from Python."""
         arm = self.arm
         a, ca, sa, dc, thc, _, std, base, _ = arm._kin
         M = np.stack(
@@ -426,29 +440,27 @@ class FamilySolver:
             ]
         )
         k = thc - self.s * self.q_star  # the arm's DH angle is s q_paper + k
-        J = np.column_stack(
+        J = np.zeros((_PAR + 1, 10))
+        J[:_PAR] = np.column_stack(
             [a, ca, sa, dc, np.cos(k), np.sin(k), self.s, self.q_star, arm.q_min, arm.q_max]
         )
-        par = np.array([*self.d, VERIFY_TOL * max(1.0, arm.max_reach)])
-        for x in (M, J, par):
-            x.setflags(write=False)
-        return np.ascontiguousarray(M), np.ascontiguousarray(J), par, bool(std)
+        J[_PAR, :5] = [*self.d, VERIFY_TOL * max(1.0, arm.max_reach)]
+        M, J = np.ascontiguousarray(M), np.ascontiguousarray(J)
+        M.setflags(write=False)
+        J.setflags(write=False)
+        return M, J, bool(std)
 
     def ik(self, T, *, tool: bool = False):
         """All 8 branches (``IKSolution``) of flange (or tool) pose(s) ``T`` (..., 4, 4)."""
-        from labkit.kinematics.arm import IKSolution
-
         name = "T_tool" if tool else "T"
-        if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape[-2:] == (4, 4)):
-            T = as_float_array(T, name, (4, 4), finite=False)
+        T = _arm._as_pose_fast(T, name)
         arm = self.arm
-        M, J, par, std = self._packed
+        M, J, std = self._packed
         use_tool = bool(tool)
         if T.ndim == 2:  # one pose: its own kernel, no reshapes, no thread start-up
             q = np.empty((N_BRANCHES, 6))
-            valid = np.empty(N_BRANCHES, np.bool_)
-            within = np.empty(N_BRANCHES, np.bool_)
-            bad = _family_single(T, use_tool, M, J, par, std, q, valid, within)
+            flags = np.empty((2, N_BRANCHES), np.bool_)
+            bad = _family_single(T, use_tool, M, J, std, q, flags)
         else:
             lead = T.shape[:-2]
             flat = T.reshape(-1, 4, 4)
@@ -456,10 +468,10 @@ class FamilySolver:
                 flat = np.ascontiguousarray(flat)
             m = flat.shape[0]
             q = np.empty((m, N_BRANCHES, 6))
-            valid = np.empty((m, N_BRANCHES), np.bool_)
-            within = np.empty((m, N_BRANCHES), np.bool_)
+            flags = np.empty((2, m, N_BRANCHES), np.bool_)
+            valid, within = flags[0], flags[1]
             err = np.empty(m, np.int8)
-            args = (use_tool, M, J, par, std)
+            args = (use_tool, M, J, std)
             if m < PARALLEL_MIN_BATCH:  # no thread start-up, no numpy reduction
                 bad = _family_serial(flat, *args, q, valid, within, err)
             else:
@@ -471,11 +483,10 @@ class FamilySolver:
                 )
                 bad = err.any()
             q = q.reshape(lead + (N_BRANCHES, 6))
-            valid = valid.reshape(lead + (N_BRANCHES,))
-            within = within.reshape(lead + (N_BRANCHES,))
+            flags = flags.reshape((2,) + lead + (N_BRANCHES,))
         if bad:
             as_poses(T, name, max_abs=None)  # raises with a precise message
-        return IKSolution(q, valid, within, arm.q_min, arm.q_max)
+        return _arm._solution(q, flags[0], flags[1], arm.q_min, arm.q_max)
 
     def ik_nearest(self, T, q_ref, *, tool: bool = False):
         """The valid, within-limits branch nearest ``q_ref``; UnreachableError if none."""
