@@ -6,7 +6,8 @@
 Prints, for labkit and (if installed) the Robotics Toolbox 1.5 on the same arms and joints:
 FK and Jacobian of the 7R Panda (batched poses/s), numeric IK on the Puma 560, UR5 and Panda
 (success within 1e-9 m and 1e-9 rad on 10^4 random reachable poses, batched solves/s, one pose
-per call), and closed-form IK (seed arm and IRB 140: batched poses/s, one pose per call). The
+per call), and closed-form IK (the seed arm on its own kernel and through the family path, the
+IRB 120 and the IRB 140: batched poses/s, one pose per call; ``--closed-form``: only these). The
 toolbox's ``ik_LM`` gets ``tool=np.eye(4)`` (1.5 applies the tool twice otherwise) and
 ``tol=1e-18`` (its residual 0.5 |e|^2, i.e. about 1e-9 per component). No assertions: figures
 only; the machine is shared, so compare the ratios. The "per CPU-second" column divides the
@@ -23,7 +24,7 @@ import time
 
 import numpy as np
 
-from labkit.kinematics import SEED_ARM, models
+from labkit.kinematics import SEED_ARM, SerialArm, models
 from labkit.kinematics.rotations import angle_between
 
 TOL = 1e-9
@@ -89,6 +90,7 @@ def row(label, ours, peer, unit, goal="", cpu=None):
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller samples")
+    ap.add_argument("--closed-form", action="store_true", help="only the closed-form IK rows")
     args = ap.parse_args(argv)
     n_fk = 100_000 if args.quick else 1_000_000
     n_ik = 2_000 if args.quick else 10_000
@@ -102,6 +104,13 @@ def main(argv=None) -> None:
     print("| figure | labkit | labkit per CPU-second | Robotics Toolbox | ratio | goal |")
     print("|---|---:|---:|---:|---:|---:|")
 
+    if not args.closed_form:
+        numeric_rows(rtb, n_fk, n_ik, n_peer)
+    closed_form_rows(n_ik)
+
+
+def numeric_rows(rtb, n_fk, n_ik, n_peer) -> None:
+    """FK and Jacobian of the Panda, numeric IK on the Puma 560, UR5 and Panda."""
     panda = models.get("panda")
     q = panda.random_joints(n_fk, seed=1)
     panda.fk(q[:1000]), panda.jacobian(q[:1000])  # compile / load the kernels
@@ -169,7 +178,12 @@ def main(argv=None) -> None:
         )
         row(f"numeric IK {name}: one pose per call (us)", one, peer_one, "us", "<= 100", one_cpu)
 
-    for arm in (SEED_ARM, models.get("irb140")):
+
+def closed_form_rows(n_ik) -> None:
+    """Closed-form IK, all 8 branches, of the arms of the paper's family."""
+    # the seed arm twice: its own kernel (Arm) and the family path (the same table as a SerialArm)
+    seed_family = SerialArm.from_dict({**SEED_ARM.to_dict(), "name": "seed_family"})
+    for arm in (SEED_ARM, seed_family, models.get("irb120"), models.get("irb140")):
         qj = arm.random_joints(n_ik * 10, seed=3)
         T = arm.fk(qj)
         arm.ik(T[:1000]), arm.ik(T[0])

@@ -19,8 +19,12 @@ is then checked on random joints; an arm that does not satisfy it has no closed 
 (:class:`~labkit.errors.NoClosedFormError`).
 
 IK of the arm is then the paper's eqs. (8)-(26) on :math:`B^{-1} T F^{-1}`, each of the 8
-branches mapped back and **verified by FK** in a compiled kernel: a branch is valid only if the
-arm's own FK reproduces the pose (:data:`VERIFY_TOL`), so no wrong branch is ever flagged valid.
+branches mapped back and **verified by FK**, all in one compiled pass per pose: a branch is
+valid only if the arm's own FK (its table, base and convention) at the returned joints
+reproduces the pose (:data:`VERIFY_TOL`), so no wrong branch is ever flagged valid. The check
+costs no trigonometric call: the closed form knows each angle's cosine and sine (the unit pair
+whose atan2 it returns), the map turns them by the constant shift, and the two wrist branches of
+a shoulder/elbow pair share their first three links.
 """
 
 from __future__ import annotations
