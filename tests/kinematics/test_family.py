@@ -183,3 +183,21 @@ def test_wrist_on_the_first_axis_with_a_negative_zero(arm):
         np.testing.assert_allclose(
             arm.fk(sol.q[sol.valid]), np.broadcast_to(T, (8, 4, 4)), atol=1e-9
         )
+
+
+@pytest.mark.parametrize("arm", [SEED_ARM, models.get("irb140")], ids=lambda a: a.name)
+def test_one_pose_and_batch_paths_agree(arm):
+    # a single pose has its own outer kernel (no reshapes); the per-pose code is the batch's
+    q = arm.random_joints(40, seed=11)
+    T = arm.fk(q)
+    batch = arm.ik(T)
+    for i in range(len(T)):
+        for Ti in (T[i], np.asfortranarray(T[i]), T[i].tolist()):
+            one = arm.ik(Ti)
+            assert one.q.shape == (8, 6) and one.valid.shape == (8,)
+            np.testing.assert_array_equal(one.q, batch.q[i])
+            np.testing.assert_array_equal(one.valid, batch.valid[i])
+            np.testing.assert_array_equal(one.within_limits, batch.within_limits[i])
+    tool = arm.ik_tool(arm.fk_tool(q[0]))
+    assert tool.valid.any()
+    np.testing.assert_allclose(arm.fk_tool(tool.q[tool.valid]) - arm.fk_tool(q[0]), 0.0, atol=1e-9)
