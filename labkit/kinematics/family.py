@@ -299,7 +299,7 @@ def _matches(Y, Tf, tol):
     )  # NaN fails every comparison
 
 
-@kernel()
+@kernel(inline="always")
 def _family_one(T, use_tool, M, J, std, q, valid, within, cs, S):
     """One pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose ``B^-1 Tf F^-1``,
     its 8 branches (eqs. 8-26), each mapped to the arm's joints ``q = s (q_paper - q*)`` and
