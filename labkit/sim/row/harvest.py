@@ -50,7 +50,7 @@ from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
 from labkit.mobile.plan import DEFAULT_WINDOW, astar, picking_stops
 from labkit.mobile.safety import SafetyMonitor
 from labkit.mobile.se2 import compose, inverse, points_to, relative
-from labkit.sim.row.layout import RowLayout, in_dock_frame
+from labkit.sim.row.layout import RowLayout, drawing_in_map
 from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
 
 __all__ = [
@@ -218,6 +218,10 @@ class RowCoordinator(StateMachine):
     safety : SafetyMonitor, optional
     on_scan : callable, optional
         ``on_scan(scan, belief)`` after every scan (the recorder).
+    pose_MW : (3,), optional
+        Where the drawing lies in the map (:func:`~labkit.sim.row.layout.drawing_in_map`);
+        default: where the robot's dock is on the drawing (``inverse(layout.dock)``, which is
+        off by the real dock's error).
     """
 
     State = RowState
@@ -226,9 +230,12 @@ class RowCoordinator(StateMachine):
 
     def __init__(
         self, io, localiser: Localiser, costmap: Costmap, picker, layout: RowLayout,
-        rows=(0,), safety: SafetyMonitor | None = None, on_scan=None,
+        rows=(0,), safety: SafetyMonitor | None = None, on_scan=None, pose_MW=None,
     ):  # fmt: skip
         self.io, self.loc, self.cm, self.picker = io, localiser, costmap, picker
+        self.pose_MW = np.asarray(
+            inverse(layout.dock) if pose_MW is None else pose_MW, dtype=np.float64
+        )
         self.layout, self.rows = layout, tuple(int(r) for r in rows)
         self.safety = safety if safety is not None else SafetyMonitor(io.base)
         self.on_scan = on_scan
@@ -420,8 +427,8 @@ class RowCoordinator(StateMachine):
                 self._tick(0.0, 0.0)
         for r in self.rows:
             for ends_W, heading_W in side_lines(self.layout, r):
-                ends = in_dock_frame(ends_W, self.layout)
-                heading = float(wrap_angle(heading_W - self.layout.dock[2]))
+                ends = points_to(self.pose_MW, ends_W)
+                heading = float(wrap_angle(heading_W + self.pose_MW[2]))
                 self._goto(ends[0], heading)
                 self._side(rep, ends, heading)
         # the last side ends in the near headland, clear of the dock (whose wall and clutter
@@ -596,8 +603,9 @@ def run_row(
 
         io.tick_hooks.append(contacts)
         co = RowCoordinator(
-            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)), on_scan=on_scan
-        )
+            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)),
+            on_scan=on_scan, pose_MW=drawing_in_map(map, layout),
+        )  # fmt: skip
         rep = co.run()
         # -- scoring from the truth ----------------------------------------------------------
         ripe = [

@@ -47,6 +47,8 @@ __all__ = [
     "survey_route",
     "true_occupancy",
     "in_dock_frame",
+    "drawing_outline",
+    "drawing_in_map",
     "RIPE_COLOURS",
 ]
 
@@ -65,6 +67,15 @@ DOCK_ERROR = (0.04, 0.04, 0.015)
 TRUTH_SUBSAMPLES = 4
 #: A person's clothes: reflectivity drawn from this range (dark ones drop returns).
 CLOTHES_REFLECTIVITY = (0.04, 0.6)
+#: :func:`drawing_outline`'s spacing (m) of the points along the solids' faces.
+OUTLINE_SPACING = 0.01
+#: :func:`drawing_in_map`'s gates (m): a map cell pairs with the drawing only within the gate,
+#: shrunk pass by pass (the first covers the dock's error, :data:`DOCK_ERROR`, across the
+#: greenhouse), and the Gauss-Newton steps per gate.
+REGISTRATION_GATES = (0.20, 0.12, 0.08, 0.06)
+REGISTRATION_STEPS = 6
+#: Fewer paired map cells than this and :func:`drawing_in_map` refuses (no drawing in the map).
+MIN_REGISTRATION_PAIRS = 50
 
 
 @dataclass(frozen=True)
@@ -365,6 +376,116 @@ def in_dock_frame(points_W, layout: RowLayout = DEFAULT_ROWS) -> np.ndarray:
     """Points of the drawing ``(..., 2)`` in the frame of the drawing's dock: where the robot,
     which takes its dock for the drawing's, believes they are in its map frame."""
     return points_to(inverse(layout.dock), points_W)
+
+
+def drawing_outline(
+    layout: RowLayout = DEFAULT_ROWS, z: float = DEFAULT_LIDAR.height,
+    spacing: float = OUTLINE_SPACING,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The drawing's fixed solids cut by the plane at height ``z`` (the walls' inner faces, the
+    rockwool blocks, the posts; no clutter, no people: the drawing does not hold them), as
+    points ``(N, 2)`` every ``spacing`` along their faces in W and each face's outward normal
+    ``(N, 2)``: what :func:`drawing_in_map` matches the map against.
+
+    >>> p, n = drawing_outline(RowLayout(n_rows=1, row_length=1.0))
+    >>> p.shape == n.shape, bool(np.allclose(np.linalg.norm(n, axis=1), 1.0))
+    (True, True)
+    """
+    x0, y0, x1, y1 = layout.interior
+    pts, nrm = [], []
+
+    def face(a, b, n):
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        k = max(int(np.ceil(np.linalg.norm(b - a) / spacing)), 1)
+        t = (np.arange(k) + 0.5) / k
+        pts.append(a + t[:, None] * (b - a))
+        nrm.append(np.broadcast_to(np.asarray(n, dtype=np.float64), (k, 2)))
+
+    # the plinth wall: its inner faces only (the lidar never sees the outer ones)
+    face((x0, y0), (x1, y0), (0.0, 1.0))
+    face((x0, y1), (x1, y1), (0.0, -1.0))
+    face((x0, y0), (x0, y1), (1.0, 0.0))
+    face((x1, y0), (x1, y1), (-1.0, 0.0))
+    for s in _fixed_solids(layout):
+        if s.kind == "wall" or s.shape != "box" or not s.cuts(z):
+            continue
+        (cx, cy), (hx, hy) = s.centre, s.size
+        face((cx - hx, cy - hy), (cx + hx, cy - hy), (0.0, -1.0))
+        face((cx - hx, cy + hy), (cx + hx, cy + hy), (0.0, 1.0))
+        face((cx - hx, cy - hy), (cx - hx, cy + hy), (-1.0, 0.0))
+        face((cx + hx, cy - hy), (cx + hx, cy + hy), (1.0, 0.0))
+    return np.concatenate(pts), np.concatenate(nrm)
+
+
+def drawing_in_map(m, layout: RowLayout = DEFAULT_ROWS, guess_MW=None) -> np.ndarray:
+    r"""Where the greenhouse's drawing lies in the robot's map: ``pose_MW`` (x, y, theta), the
+    pose of the drawing's frame W in the map frame M, found by matching the drawing's outline
+    (:func:`drawing_outline`) to the map's occupied cells.
+
+    The robot's map frame is its real dock, a few centimetres and a fraction of a degree off
+    the drawing's (:data:`DOCK_ERROR`); taking one for the other (:func:`in_dock_frame`) puts
+    the working lines up to 8 cm off the rows at their far end. An operator hands the robot the
+    drawing; the robot places it in its own map, as one registers a site plan to a SLAM map:
+    point-to-line ICP (Censi 2008; Chen & Medioni 1991) from ``guess_MW`` (default: the dock
+    on the drawing, ``inverse(layout.dock)``), each occupied cell's centre :math:`m_i` paired
+    with the nearest outline point :math:`p_i` (normal :math:`n_i`) within a gate
+    (:data:`REGISTRATION_GATES`, shrinking), the pose that minimises
+
+    .. math:: \sum_i \big(n_i \cdot (T_{WM}\, m_i - p_i)\big)^2
+
+    by Gauss-Newton steps. The map's clutter (crate, trolley, people) has no outline near it
+    beyond the gate and drops out; cells against the wall pair with the wall.
+
+    Parameters
+    ----------
+    m : OccupancyMap
+        The robot's map (frame M).
+    layout : RowLayout
+        The drawing.
+    guess_MW : (3,), optional
+
+    Returns
+    -------
+    numpy.ndarray
+        ``pose_MW`` (3,).
+
+    Raises
+    ------
+    ConfigurationError
+        If fewer than :data:`MIN_REGISTRATION_PAIRS` map cells lie near the drawing (a map of
+        another greenhouse, or an empty one).
+    """
+    from scipy.spatial import cKDTree
+
+    pts_W, nrm_W = drawing_outline(layout)
+    tree = cKDTree(pts_W)
+    cells_M = m.centres()[m.occupied]
+    T_WM = inverse(layout.dock) if guess_MW is None else np.asarray(guess_MW, dtype=np.float64)
+    T_WM = inverse(T_WM)
+    n_pairs = 0
+    for gate in REGISTRATION_GATES:
+        for _ in range(REGISTRATION_STEPS):
+            q = points_to(T_WM, cells_M)
+            d, k = tree.query(q, distance_upper_bound=gate)
+            ok = np.isfinite(d)
+            n_pairs = int(ok.sum())
+            if n_pairs < MIN_REGISTRATION_PAIRS:
+                raise ConfigurationError(
+                    f"only {n_pairs} of the map's {len(cells_M)} occupied cells lie within "
+                    f"{gate} m of the drawing's solids; is the map of this greenhouse "
+                    f"({layout.n_rows} rows of {layout.row_length} m)?"
+                )
+            p, n, qq = pts_W[k[ok]], nrm_W[k[ok]], q[ok]
+            # residual n . (q - p); a step (dx, dy, dth) turns q about T_WM's origin c by dth
+            # and shifts it by (dx, dy): dq/dth = (-(q_y - c_y), q_x - c_x)
+            c = T_WM[:2]
+            r = np.einsum("ij,ij->i", n, qq - p)
+            J = np.column_stack([n, n[:, 1] * (qq[:, 0] - c[0]) - n[:, 0] * (qq[:, 1] - c[1])])
+            step = np.linalg.lstsq(J, -r, rcond=None)[0]
+            T_WM = np.array([c[0] + step[0], c[1] + step[1], T_WM[2] + step[2]])
+            if np.hypot(*step[:2]) < 1e-5 and abs(step[2]) < 1e-6:
+                break
+    return inverse(T_WM)
 
 
 def true_occupancy(

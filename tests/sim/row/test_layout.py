@@ -10,6 +10,8 @@ from labkit.errors import ConfigurationError
 from labkit.sim.row.layout import (
     DOCK_ERROR,
     RowLayout,
+    drawing_in_map,
+    drawing_outline,
     in_dock_frame,
     sample_row_scene,
     survey_route,
@@ -106,3 +108,51 @@ def test_people_do_not_move_the_dock_or_anything_solid():
     (the dock used to be drawn after the people, 5 cm off with two of them)."""
     a, b = sample_row_scene(3, SMALL), sample_row_scene(3, SMALL, people=2)
     assert a.dock == b.dock and a.solids == b.solids and a.plants == b.plants
+
+
+def _true_map(scene, res=0.05):
+    """A map in the frame of the scene's real dock holding the true occupancy's surface cells
+    (the cells with a free neighbour, which the lidar sees; the crate and the trolley
+    included: the drawing does not have them)."""
+    from labkit.mobile.grid import FREE, OCCUPIED, OccupancyMap
+
+    x0, y0, x1, y1 = scene.layout.interior
+    corners = in_dock_frame([[x0 - 0.3, y0 - 0.3], [x1 + 0.3, y1 + 0.3]], scene.layout)
+    shape = tuple(int(v) for v in np.ceil((corners[1] - corners[0]) / res)[::-1])
+    occ = true_occupancy(scene, tuple(corners[0]), shape, res)
+    inner = occ.copy()
+    inner[1:-1, 1:-1] &= occ[:-2, 1:-1] & occ[2:, 1:-1] & occ[1:-1, :-2] & occ[1:-1, 2:]
+    occ &= ~inner
+    return OccupancyMap(np.where(occ, OCCUPIED, FREE).astype(np.int8), res, tuple(corners[0]))
+
+
+@pytest.mark.parametrize("seed", [2, 7])
+def test_the_drawing_is_found_in_the_map_where_the_real_dock_put_it(seed):
+    """The real dock is off the drawing's (seeds 2 and 7: 3-4 cm, 0.75 degree): the drawing
+    registered to the map lands within 1 cm and 0.1 degree of the truth (pose_MW = the real
+    dock's inverse), where the drawing's dock alone is 3 cm or more off."""
+    from labkit.mobile.se2 import inverse, points_to
+
+    scene = sample_row_scene(seed, SMALL)
+    truth = inverse(scene.dock)
+    found = drawing_in_map(_true_map(scene), SMALL)
+    far = np.array([[SMALL.row_length + 0.45, y] for y in (-0.6, 0.6, 2.2)])  # the turns
+    err = np.linalg.norm(points_to(found, far) - points_to(truth, far), axis=1)
+    naive = np.linalg.norm(points_to(inverse(SMALL.dock), far) - points_to(truth, far), axis=1)
+    assert err.max() < 0.01 and abs(found[2] - truth[2]) < np.radians(0.1)
+    assert naive.min() > 0.03
+
+
+def test_the_outline_lies_on_the_solids_faces_and_an_empty_map_is_refused():
+    from labkit.mobile.grid import FREE, OccupancyMap
+
+    p, n = drawing_outline(SMALL)
+    blocks = [s for s in sample_row_scene(0, SMALL).solids if s.kind == "block"]
+    b = blocks[0]
+    on_b = np.all(np.abs(p - b.centre) <= np.asarray(b.size) + 1e-9, axis=1)
+    # each point on the block lies on its boundary, its normal pointing out of it
+    assert on_b.sum() >= 4 * 15
+    assert np.all(np.einsum("ij,ij->i", p[on_b] - b.centre, n[on_b]) > 0)
+    empty = OccupancyMap(np.full((40, 40), FREE, np.int8), 0.05, (-2.0, -1.0))
+    with pytest.raises(ConfigurationError, match="occupied cells"):
+        drawing_in_map(empty, SMALL)
