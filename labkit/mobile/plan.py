@@ -248,13 +248,20 @@ def picking_stops(
     peppers,
     window: WorkingWindow = DEFAULT_WINDOW,
     tolerance: tuple[float, float] = STOP_TOLERANCE,
+    centred: bool = True,
 ) -> StopRoute:
     """Stops along ``path`` ``(K, 2)`` (the base's heading along it) so that every pepper in
     ``peppers`` ``(N, 3)`` (map frame, as the picker sensed them) that can be in the window at
     some stop is in it at one of them, even when the stop is ``tolerance`` = (m, rad) off.
 
     The path's segments should be straight along the row (a row's path is): the window's
-    interval of each pepper is taken along the segment nearest it.
+    interval of each pepper is taken along the segment nearest it. The stops are the greedy
+    cover of these intervals (sorted by their far ends, a stop at the first uncovered far end
+    covers every interval through it: the fewest stops); with ``centred`` each stop then moves
+    to the middle of the interval its peppers share, so they sit as deep inside the window as
+    that stop allows (a lone pepper at the window's centre) rather than at its edge, where the
+    gantry's reach and the cameras' view of the stem are at their worst. The stops stay in
+    order and as few: the next stop's peppers all begin after this one's far end.
     """
     p = np.asarray(path, dtype=np.float64)
     q = np.asarray(peppers, dtype=np.float64).reshape(-1, 3)
@@ -282,6 +289,8 @@ def picking_stops(
             continue
         s = float(hi[i])
         covered = ok & (stop_of < 0) & (lo <= s) & (hi >= s)
+        if centred:  # the middle of the interval all its peppers share (s is its far end)
+            s = 0.5 * (float(lo[covered].max()) + s)
         stop_of[covered] = len(stops_s)
         stops_s.append(s)
     s_arr = np.asarray(stops_s)

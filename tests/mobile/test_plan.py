@@ -138,6 +138,21 @@ def test_greedy_stop_count_is_minimal():
     assert len(route.stops) == best
 
 
+def test_centred_stops_put_a_lone_pepper_at_the_windows_centre_and_groups_inside():
+    """A lone pepper: its stop puts it at the window's centre along the row (the greedy's far
+    end put it at the shrunk window's edge); a pair 10 cm apart: the stop half-way between."""
+    win = WorkingWindow()
+    path = np.array([[0.0, 0.0], [2.0, 0.0]])
+    lone = np.array([[1.0, win.centre_B[1], win.centre_B[2]]])
+    edge = picking_stops(path, lone, win, centred=False)
+    mid = picking_stops(path, lone, win)
+    assert mid.s[0] == pytest.approx(1.0 - win.centre_B[0], abs=1e-12)
+    assert edge.s[0] > mid.s[0] + 0.05
+    pair = np.array([[0.9, 0.55, 0.96], [1.0, 0.55, 0.96]])
+    route = picking_stops(path, pair, win)
+    assert len(route.s) == 1 and route.s[0] == pytest.approx(0.95, abs=1e-12)
+
+
 def test_no_diagonal_step_between_two_blocked_cells():
     s = np.full((3, 3), FREE, np.int8)
     s[0, 1] = s[1, 0] = OCCUPIED

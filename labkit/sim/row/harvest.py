@@ -94,6 +94,15 @@ UNMAPPED_M = 0.3
 #: Particles, and scans the filter takes at the dock before moving.
 PARTICLES = 500
 SETTLE_SCANS = 10
+#: The greenhouse controller's own failures after which the pepper still hangs on its plant
+#: and another viewpoint may do (leaves hiding the stem, a stem at the edge of the gantry's
+#: reach, a feedback loop that did not settle, a cut that missed): the coordinator moves the
+#: base on by up to :data:`RETRY_SHIFT` along the row, keeping the stop's stems in the window,
+#: and picks once more there.
+RETRY_ON = ("occluded", "unreachable", "timeout", "cut_missed")
+RETRY_SHIFT = 0.06
+#: A shift shorter than this (m) is no new viewpoint: no retry.
+MIN_RETRY_SHIFT = 0.02
 #: Budget (simulated s) per metre of row and per row side, for the whole task.
 TIMEOUT_PER_SIDE_S = 900.0
 #: A drive gives up after this long (simulated s) without reaching its goal.
@@ -134,12 +143,15 @@ class RowReport(TaskReport):
     sensed : int
         Distinct ripe stems it sensed.
     looks : int
+    retries : int
     """
 
     stops: list = field(default_factory=list)
     picks: list = field(default_factory=list)
     sensed: int = 0
     looks: int = 0
+    #: Stops that were a second viewpoint after a failed pick (:data:`RETRY_ON`).
+    retries: int = 0
 
 
 class Localiser:
@@ -402,7 +414,23 @@ class RowCoordinator(StateMachine):
             belief = self.loc.belief
             rep.stops.append(belief.tolist())
             self._enter(RowState.PICK)
-            rep.picks += list(self.picker.pick(len(rep.stops) - 1))
+            attempts = list(self.picker.pick(len(rep.stops) - 1))
+            rep.picks += attempts
+            if any(getattr(a, "reported", None) in RETRY_ON for a in attempts):
+                shift = self._retry_shift(line, belief, [sensed[k] for k in goal["serves"]])
+                if shift >= MIN_RETRY_SHIFT:  # a second viewpoint, the same stems in reach
+                    s_retry = self._along(line, belief) + shift
+                    f = self._follower(np.array([point(s_retry - shift), point(s_retry)]),
+                                       heading, ROW_SPEED)  # fmt: skip
+                    self._enter(RowState.SIDE)
+                    self._drive(f)
+                    self._enter(RowState.STOP)
+                    self._still()
+                    belief = self.loc.belief
+                    rep.stops.append(belief.tolist())
+                    rep.retries += 1
+                    self._enter(RowState.PICK)
+                    rep.picks += list(self.picker.pick(len(rep.stops) - 1))
             s_here = self._along(line, belief)
             done = set(goal["serves"])
             keep = [
@@ -413,6 +441,23 @@ class RowCoordinator(StateMachine):
             served.extend(q for k, q in enumerate(sensed) if k not in keep)
             sensed[:] = [sensed[k] for k in keep]
             counts[:] = [counts[k] for k in keep]
+
+    def _retry_shift(self, line, belief, stems) -> float:
+        """How far (m, up to :data:`RETRY_SHIFT`) the base may move on along ``line`` from
+        ``belief`` with every one of ``stems`` (M) still in the window shrunk by the stop
+        tolerance (:func:`~labkit.mobile.plan.picking_stops`' far end of their shared
+        interval); 0 if none."""
+        if not stems:
+            return 0.0
+        s_now = self._along(line, belief)
+        e = (line[1] - line[0]) / np.linalg.norm(line[1] - line[0])
+        ahead = np.array([line[0] + s_now * e, line[1]])
+        if np.linalg.norm(ahead[1] - ahead[0]) < MIN_RETRY_SHIFT:
+            return 0.0
+        route = picking_stops(ahead, np.asarray(stems), centred=False)
+        if len(route.s) != 1 or np.any(route.stop_of < 0):
+            return 0.0
+        return float(min(RETRY_SHIFT, route.s[0]))
 
     def _served(self, belief, q) -> bool:
         """Did the window hold stem ``q`` (M) at the stop ``belief``, as the robot believes?"""
@@ -511,6 +556,9 @@ class RowResult:
     completed: bool
     failure: str | None
     detail: str
+    #: Second-viewpoint stops after a failed pick (the coordinator's :data:`RETRY_ON`); a pepper
+    #: taken there counts once, as any other.
+    retries: int = 0
     errors_m: np.ndarray = field(repr=False, default=None)
 
     def to_json(self) -> dict:
@@ -657,6 +705,7 @@ def run_row(
             completed=bool(rep.success),
             failure=None if rep.failure is None else str(rep.failure.value),
             detail=rep.detail,
+            retries=rep.retries,
             errors_m=e,
         )
         if rec is not None:

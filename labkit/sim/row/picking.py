@@ -123,6 +123,9 @@ class PickAttempt:
     detail: str = ""
     #: Did the gantry go for a pepper (False: nothing seen, or nothing in reach, here)?
     attempted: bool = True
+    #: The greenhouse controller's own failure (its report, not the scorer's; None when it
+    #: says it succeeded): what the row's coordinator may act on.
+    reported: str | None = None
 
 
 class RowPicker:
@@ -249,6 +252,7 @@ class RowPicker:
                     PickAttempt(
                         stop, plant, outcome.success, outcome.failure, pepper,
                         self.io.time - t0 + SETTLE_S, rep.detail, attempted,
+                        None if rep.success else str(getattr(rep.failure, "value", rep.failure)),
                     )
                 )  # fmt: skip
                 if not attempted:

@@ -2,6 +2,8 @@
 (no PyBullet): where it stops, that it picks only standing still, and that it stops for what
 enters its protective field."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ from labkit.mobile.grid import FREE, OccupancyMap
 from labkit.mobile.lidar import DEFAULT_LIDAR, Scan
 from labkit.mobile.odometry import DEFAULT_BASE, integrate
 from labkit.mobile.plan import DEFAULT_WINDOW, peppers_in_base
-from labkit.mobile.se2 import inverse, points_to
+from labkit.mobile.se2 import compose, inverse, points_to
 from labkit.sim.row.harvest import RowCoordinator, side_lines
 from labkit.sim.row.layout import RowLayout, in_dock_frame
 from labkit.sim.row.picking import GANTRY_B, gantry_from_base, window_from_greenhouse
@@ -102,10 +104,24 @@ def stems_of_side_a(xs):
     return np.column_stack([in_dock_frame(W, LAYOUT), np.full(len(xs), 0.96)])
 
 
-def run(stems, obstacle=None):
+class FailingPicker(FakePicker):
+    """Its first pick at each stem's first stop reports ``failure`` (the greenhouse
+    controller's own word), the next pick succeeds."""
+
+    def __init__(self, io, stems_M, failure):
+        super().__init__(io, stems_M)
+        self.failure, self.failed = failure, False
+
+    def pick(self, stop):
+        super().pick(stop)
+        fail, self.failed = not self.failed, not self.failed
+        return [SimpleNamespace(success=not fail, reported=self.failure if fail else None)]
+
+
+def run(stems, obstacle=None, picker=None, pose_MW=None):
     io = FakeIO(obstacle)
-    picker = FakePicker(io, stems)
-    co = RowCoordinator(io, FakeLocaliser(io), free_costmap(), picker, LAYOUT)
+    picker = FakePicker(io, stems) if picker is None else picker(io, stems)
+    co = RowCoordinator(io, FakeLocaliser(io), free_costmap(), picker, LAYOUT, pose_MW=pose_MW)
     rep = co.run()
     return io, picker, co, rep
 
@@ -155,3 +171,36 @@ def test_an_intrusion_stops_the_base_until_the_field_clears():
     assert len(during) and np.all(during[:, 1] == 0.0)  # no forward command while blocked
     after = log[log[:, 0] > blocked[1] + co.safety.params.hold_time + 0.1]
     assert np.any(after[:, 1] > 0.0)  # and it went on
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("failure", ["occluded", "dropped"])
+def test_a_pick_the_controller_says_failed_is_tried_again_from_a_second_viewpoint(failure):
+    """One stem: the first pick reports occluded, so the base moves on 2-6 cm with the stem
+    still in the window and picks once more, standing still; after a drop (the pepper is
+    gone) it does not."""
+    stems = stems_of_side_a(np.array([0.5]))
+    io, picker, co, rep = run(stems, picker=lambda io, st: FailingPicker(io, st, failure))
+    assert rep.success, rep.detail
+    if failure == "dropped":
+        assert rep.retries == 0 and len(picker.picks) == 1
+        return
+    assert rep.retries == 1 and len(picker.picks) == 2
+    (a, _, _), (b, twist, last) = picker.picks
+    moved = points_to(inverse(a), b[:2][None])[0]
+    assert 0.02 - 0.011 <= moved[0] <= 0.06 + 0.011 and abs(moved[1]) < 0.01
+    assert DEFAULT_WINDOW.holds(peppers_in_base(b, stems)).all()
+    assert np.all(twist == 0.0) and all(v == 0.0 and w == 0.0 for _, v, w in last)
+
+
+def test_the_working_lines_follow_the_drawing_where_it_lies_in_the_map():
+    """A drawing 5 cm to the left in the map: the base drives the line 5 cm to the left."""
+    shift = np.array([0.0, 0.05, 0.0])
+    pose_MW = compose(shift, inverse(LAYOUT.dock))
+    io, picker, co, rep = run(np.zeros((0, 3)), pose_MW=pose_MW)
+    assert rep.success
+    line_M = points_to(pose_MW, side_lines(LAYOUT, 0)[1][0])  # the last side, where it ends
+    assert io.pose[1] == pytest.approx(line_M[1, 1], abs=0.01)
+    assert (
+        abs(io.pose[1] - points_to(inverse(LAYOUT.dock), side_lines(LAYOUT, 0)[1][0])[1, 1]) > 0.04
+    )
