@@ -3,7 +3,10 @@ step; section 1.2's mobile platform process and section 3.2's picking at a stop)
 
 The robot starts at its dock with a map (built by the mapping drive,
 :func:`~labkit.sim.row.runs.run_mapping`, or loaded) and localises in it with the particle
-filter (:class:`~labkit.mobile.localise.ParticleFilter`) from the dock. For each row it harvests
+filter (:class:`~labkit.mobile.localise.ParticleFilter`) from the dock. It is told the
+greenhouse's drawing (where the rows are) and places it in its map
+(:func:`~labkit.sim.row.layout.drawing_in_map`: its dock stands a few centimetres off the
+drawing's, enough to put a working line 8 cm off its row at the far end). For each row it harvests
 both sides, one path each, the gantry on the base's left: down path ``r`` (heading +x), across
 the far headland, back up path ``r + 1`` (heading -x). Along a side it drives the *working line*
 (:data:`WORK_OFFSET` from the row's axis, so the stems lie in the window's depth) and
@@ -16,7 +19,10 @@ the far headland, back up path ``r + 1`` (heading -x). Along a side it drives th
 3. drives to the first stop with :class:`~labkit.mobile.follow.RegulatedPurePursuit` (stopping
    within :data:`~labkit.mobile.plan.STOP_TOLERANCE`), waits until the encoders say the wheels
    are still, and hands over to the greenhouse picking pipeline
-   (:class:`~labkit.sim.row.picking.RowPicker`), which takes every ripe pepper in reach;
+   (:class:`~labkit.sim.row.picking.RowPicker`), which takes every ripe pepper in reach; if
+   the greenhouse controller says a pick failed with the pepper still on its plant
+   (:data:`RETRY_ON`), it moves on up to :data:`RETRY_SHIFT` with the stop's stems still in the
+   window and picks once more from that second viewpoint;
 4. moves on to the next stop, and at the side's end goes round to the next side along an A*
    path on the inflated costmap (:func:`~labkit.mobile.plan.astar`).
 
@@ -86,6 +92,8 @@ TRANSIT_SPEED = 0.4
 #: A stop this close (m) ahead counts as reached; a stop that needs braking harder than this
 #: share of the datasheet's deceleration is dropped (it is planned again from the next look).
 REACHED = 0.01
+#: Stops are planned no nearer than the base brakes for at this share of its deceleration.
+BRAKE_SHARE = 0.8
 #: The wheels are still when the encoders have not moved for this many ticks.
 STILL_TICKS = 3
 #: Returns landing farther than this (m) from the map's obstacles are left out of the filter's
@@ -351,8 +359,10 @@ class RowCoordinator(StateMachine):
             return line[0] + s * u
 
         def plan(belief) -> None:
-            """Set the goal: the first stop ahead for the sensed stems, else the line's end."""
-            s_now = max(self._along(line, belief), 0.0)
+            """Set the goal: the first stop ahead for the sensed stems, else the line's end;
+            no nearer than the base can brake for (the stops are centred: one nearer would be
+            refused by ``during``, and a stem first seen there passed by)."""
+            s_now = max(self._along(line, belief), 0.0) + self._braking()
             goal.update(s=length, stop=False, serves=[])
             if not sensed or s_now >= length - REACHED:
                 return
@@ -394,9 +404,7 @@ class RowCoordinator(StateMachine):
             look(belief)
             plan(belief)
             s_now = self._along(line, belief)
-            v = abs(self.twist[0])
-            brake = v * v / (2.0 * 0.8 * self.io.base.a_max)
-            if goal["s"] >= before["s"] - REACHED or goal["s"] - s_now < brake + REACHED:
+            if goal["s"] >= before["s"] - REACHED or goal["s"] - s_now < self._braking():
                 goal.update(s=before["s"], stop=before["stop"], serves=before["serves"])
                 return None
             return follower(belief)
@@ -441,6 +449,12 @@ class RowCoordinator(StateMachine):
             served.extend(q for k, q in enumerate(sensed) if k not in keep)
             sensed[:] = [sensed[k] for k in keep]
             counts[:] = [counts[k] for k in keep]
+
+    def _braking(self) -> float:
+        """The distance (m) the base needs to stop from its speed at :data:`BRAKE_SHARE` of
+        the datasheet's deceleration, plus :data:`REACHED`."""
+        v = abs(self.twist[0])
+        return v * v / (2.0 * BRAKE_SHARE * self.io.base.a_max) + REACHED
 
     def _retry_shift(self, line, belief, stems) -> float:
         """How far (m, up to :data:`RETRY_SHIFT`) the base may move on along ``line`` from

@@ -156,6 +156,18 @@ def test_every_seen_stem_is_in_the_window_at_a_stop_and_picks_are_standing_still
     assert len(picker.picks) < len(stems)  # near stems share a stop
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("x", [0.62, 0.68, 0.74])
+def test_a_stem_first_seen_while_driving_gets_its_stop(x):
+    """A lone stem that comes into view with the base at speed: its (centred) stop is planned
+    where the base can still brake, not at the window's centre behind the braking distance
+    (where the replanning refused it and the stem was driven past)."""
+    stems = stems_of_side_a(np.array([x]))
+    io, picker, co, rep = run(stems)
+    assert rep.success and len(picker.picks) >= 1
+    assert any(DEFAULT_WINDOW.holds(peppers_in_base(pose, stems))[0] for pose, _, _ in picker.picks)
+
+
 def test_nothing_seen_no_stop():
     io, picker, co, rep = run(np.zeros((0, 3)))
     assert rep.success and picker.picks == []
