@@ -3,7 +3,10 @@ step; section 1.2's mobile platform process and section 3.2's picking at a stop)
 
 The robot starts at its dock with a map (built by the mapping drive,
 :func:`~labkit.sim.row.runs.run_mapping`, or loaded) and localises in it with the particle
-filter (:class:`~labkit.mobile.localise.ParticleFilter`) from the dock. For each row it harvests
+filter (:class:`~labkit.mobile.localise.ParticleFilter`) from the dock. It is told the
+greenhouse's drawing (where the rows are) and places it in its map
+(:func:`~labkit.sim.row.layout.drawing_in_map`: its dock stands a few centimetres off the
+drawing's, enough to put a working line 8 cm off its row at the far end). For each row it harvests
 both sides, one path each, the gantry on the base's left: down path ``r`` (heading +x), across
 the far headland, back up path ``r + 1`` (heading -x). Along a side it drives the *working line*
 (:data:`WORK_OFFSET` from the row's axis, so the stems lie in the window's depth) and
@@ -16,7 +19,10 @@ the far headland, back up path ``r + 1`` (heading -x). Along a side it drives th
 3. drives to the first stop with :class:`~labkit.mobile.follow.RegulatedPurePursuit` (stopping
    within :data:`~labkit.mobile.plan.STOP_TOLERANCE`), waits until the encoders say the wheels
    are still, and hands over to the greenhouse picking pipeline
-   (:class:`~labkit.sim.row.picking.RowPicker`), which takes every ripe pepper in reach;
+   (:class:`~labkit.sim.row.picking.RowPicker`), which takes every ripe pepper in reach; if
+   the greenhouse controller says a pick failed with the pepper still on its plant
+   (:data:`RETRY_ON`), it moves on up to :data:`RETRY_SHIFT` with the stop's stems still in the
+   window and picks once more from that second viewpoint;
 4. moves on to the next stop, and at the side's end goes round to the next side along an A*
    path on the inflated costmap (:func:`~labkit.mobile.plan.astar`).
 
@@ -50,7 +56,7 @@ from labkit.mobile.odometry import integrate, wheel_travel_from_ticks
 from labkit.mobile.plan import DEFAULT_WINDOW, astar, picking_stops
 from labkit.mobile.safety import SafetyMonitor
 from labkit.mobile.se2 import compose, inverse, points_to, relative
-from labkit.sim.row.layout import RowLayout, in_dock_frame
+from labkit.sim.row.layout import RowLayout, drawing_in_map
 from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
 
 __all__ = [
@@ -86,6 +92,8 @@ TRANSIT_SPEED = 0.4
 #: A stop this close (m) ahead counts as reached; a stop that needs braking harder than this
 #: share of the datasheet's deceleration is dropped (it is planned again from the next look).
 REACHED = 0.01
+#: Stops are planned no nearer than the base brakes for at this share of its deceleration.
+BRAKE_SHARE = 0.8
 #: The wheels are still when the encoders have not moved for this many ticks.
 STILL_TICKS = 3
 #: Returns landing farther than this (m) from the map's obstacles are left out of the filter's
@@ -94,6 +102,15 @@ UNMAPPED_M = 0.3
 #: Particles, and scans the filter takes at the dock before moving.
 PARTICLES = 500
 SETTLE_SCANS = 10
+#: The greenhouse controller's own failures after which the pepper still hangs on its plant
+#: and another viewpoint may do (leaves hiding the stem, a stem at the edge of the gantry's
+#: reach, a feedback loop that did not settle, a cut that missed): the coordinator moves the
+#: base on by up to :data:`RETRY_SHIFT` along the row, keeping the stop's stems in the window,
+#: and picks once more there.
+RETRY_ON = ("occluded", "unreachable", "timeout", "cut_missed")
+RETRY_SHIFT = 0.06
+#: A shift shorter than this (m) is no new viewpoint: no retry.
+MIN_RETRY_SHIFT = 0.02
 #: Budget (simulated s) per metre of row and per row side, for the whole task.
 TIMEOUT_PER_SIDE_S = 900.0
 #: A drive gives up after this long (simulated s) without reaching its goal.
@@ -134,12 +151,15 @@ class RowReport(TaskReport):
     sensed : int
         Distinct ripe stems it sensed.
     looks : int
+    retries : int
     """
 
     stops: list = field(default_factory=list)
     picks: list = field(default_factory=list)
     sensed: int = 0
     looks: int = 0
+    #: Stops that were a second viewpoint after a failed pick (:data:`RETRY_ON`).
+    retries: int = 0
 
 
 class Localiser:
@@ -221,6 +241,10 @@ class RowCoordinator(StateMachine):
     safety : SafetyMonitor, optional
     on_scan : callable, optional
         ``on_scan(scan, belief)`` after every scan (the recorder).
+    pose_MW : (3,), optional
+        Where the drawing lies in the map (:func:`~labkit.sim.row.layout.drawing_in_map`);
+        default: where the robot's dock is on the drawing (``inverse(layout.dock)``, which is
+        off by the real dock's error).
     """
 
     State = RowState
@@ -229,9 +253,12 @@ class RowCoordinator(StateMachine):
 
     def __init__(
         self, io, localiser: Localiser, costmap: Costmap, picker, layout: RowLayout,
-        rows=(0,), safety: SafetyMonitor | None = None, on_scan=None,
+        rows=(0,), safety: SafetyMonitor | None = None, on_scan=None, pose_MW=None,
     ):  # fmt: skip
         self.io, self.loc, self.cm, self.picker = io, localiser, costmap, picker
+        self.pose_MW = np.asarray(
+            inverse(layout.dock) if pose_MW is None else pose_MW, dtype=np.float64
+        )
         self.layout, self.rows = layout, tuple(int(r) for r in rows)
         self.safety = safety if safety is not None else SafetyMonitor(io.base)
         self.on_scan = on_scan
@@ -335,8 +362,10 @@ class RowCoordinator(StateMachine):
             return line[0] + s * u
 
         def plan(belief) -> None:
-            """Set the goal: the first stop ahead for the sensed stems, else the line's end."""
-            s_now = max(self._along(line, belief), 0.0)
+            """Set the goal: the first stop ahead for the sensed stems, else the line's end;
+            no nearer than the base can brake for (the stops are centred: one nearer would be
+            refused by ``during``, and a stem first seen there passed by)."""
+            s_now = max(self._along(line, belief), 0.0) + self._braking()
             goal.update(s=length, stop=False, serves=[])
             if not sensed or s_now >= length - REACHED:
                 return
@@ -378,9 +407,7 @@ class RowCoordinator(StateMachine):
             look(belief)
             plan(belief)
             s_now = self._along(line, belief)
-            v = abs(self.twist[0])
-            brake = v * v / (2.0 * 0.8 * self.io.base.a_max)
-            if goal["s"] >= before["s"] - REACHED or goal["s"] - s_now < brake + REACHED:
+            if goal["s"] >= before["s"] - REACHED or goal["s"] - s_now < self._braking():
                 goal.update(s=before["s"], stop=before["stop"], serves=before["serves"])
                 return None
             return follower(belief)
@@ -398,7 +425,23 @@ class RowCoordinator(StateMachine):
             belief = self.loc.belief
             rep.stops.append(belief.tolist())
             self._enter(RowState.PICK)
-            rep.picks += list(self.picker.pick(len(rep.stops) - 1))
+            attempts = list(self.picker.pick(len(rep.stops) - 1))
+            rep.picks += attempts
+            if any(getattr(a, "reported", None) in RETRY_ON for a in attempts):
+                shift = self._retry_shift(line, belief, [sensed[k] for k in goal["serves"]])
+                if shift >= MIN_RETRY_SHIFT:  # a second viewpoint, the same stems in reach
+                    s_retry = self._along(line, belief) + shift
+                    f = self._follower(np.array([point(s_retry - shift), point(s_retry)]),
+                                       heading, ROW_SPEED)  # fmt: skip
+                    self._enter(RowState.SIDE)
+                    self._drive(f)
+                    self._enter(RowState.STOP)
+                    self._still()
+                    belief = self.loc.belief
+                    rep.stops.append(belief.tolist())
+                    rep.retries += 1
+                    self._enter(RowState.PICK)
+                    rep.picks += list(self.picker.pick(len(rep.stops) - 1))
             s_here = self._along(line, belief)
             done = set(goal["serves"])
             keep = [
@@ -409,6 +452,29 @@ class RowCoordinator(StateMachine):
             served.extend(q for k, q in enumerate(sensed) if k not in keep)
             sensed[:] = [sensed[k] for k in keep]
             counts[:] = [counts[k] for k in keep]
+
+    def _braking(self) -> float:
+        """The distance (m) the base needs to stop from its speed at :data:`BRAKE_SHARE` of
+        the datasheet's deceleration, plus :data:`REACHED`."""
+        v = abs(self.twist[0])
+        return v * v / (2.0 * BRAKE_SHARE * self.io.base.a_max) + REACHED
+
+    def _retry_shift(self, line, belief, stems) -> float:
+        """How far (m, up to :data:`RETRY_SHIFT`) the base may move on along ``line`` from
+        ``belief`` with every one of ``stems`` (M) still in the window shrunk by the stop
+        tolerance (:func:`~labkit.mobile.plan.picking_stops`' far end of their shared
+        interval); 0 if none."""
+        if not stems:
+            return 0.0
+        s_now = self._along(line, belief)
+        e = (line[1] - line[0]) / np.linalg.norm(line[1] - line[0])
+        ahead = np.array([line[0] + s_now * e, line[1]])
+        if np.linalg.norm(ahead[1] - ahead[0]) < MIN_RETRY_SHIFT:
+            return 0.0
+        route = picking_stops(ahead, np.asarray(stems), centred=False)
+        if len(route.s) != 1 or np.any(route.stop_of < 0):
+            return 0.0
+        return float(min(RETRY_SHIFT, route.s[0]))
 
     def _served(self, belief, q) -> bool:
         """Did the window hold stem ``q`` (M) at the stop ``belief``, as the robot believes?"""
@@ -423,8 +489,8 @@ class RowCoordinator(StateMachine):
                 self._tick(0.0, 0.0)
         for r in self.rows:
             for ends_W, heading_W in side_lines(self.layout, r):
-                ends = in_dock_frame(ends_W, self.layout)
-                heading = float(wrap_angle(heading_W - self.layout.dock[2]))
+                ends = points_to(self.pose_MW, ends_W)
+                heading = float(wrap_angle(heading_W + self.pose_MW[2]))
                 self._goto(ends[0], heading)
                 self._side(rep, ends, heading)
         # the last side ends in the near headland, clear of the dock (whose wall and clutter
@@ -507,6 +573,9 @@ class RowResult:
     completed: bool
     failure: str | None
     detail: str
+    #: Second-viewpoint stops after a failed pick (the coordinator's :data:`RETRY_ON`); a pepper
+    #: taken there counts once, as any other.
+    retries: int = 0
     errors_m: np.ndarray = field(repr=False, default=None)
 
     def to_json(self) -> dict:
@@ -599,8 +668,9 @@ def run_row(
 
         io.tick_hooks.append(contacts)
         co = RowCoordinator(
-            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)), on_scan=on_scan
-        )
+            io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)),
+            on_scan=on_scan, pose_MW=drawing_in_map(map, layout),
+        )  # fmt: skip
         rep = co.run()
         # -- scoring from the truth ----------------------------------------------------------
         ripe = [
@@ -652,6 +722,7 @@ def run_row(
             completed=bool(rep.success),
             failure=None if rep.failure is None else str(rep.failure.value),
             detail=rep.detail,
+            retries=rep.retries,
             errors_m=e,
         )
         if rec is not None:
