@@ -84,6 +84,16 @@ NULL_E_MAX = 1e-4
 NULL_MERIT = 3.0
 NULL_DAMPING = 1e-12
 NULL_BETA_MIN = 1.0 / 64.0
+#: Bounds on the slide's step length along its pull: each step's length is the secant
+#: (Barzilai-Borwein) estimate ``s / (1 - rho)`` from the last step ``s`` and the ratio ``rho``
+#: of the pull after it to the pull before (the manifold's curvature seen along the pull), so
+#: the slide converges superlinearly instead of at the linear rate of unit steps.
+NULL_ALPHA_MIN = 0.25
+NULL_ALPHA_MAX = 4.0
+#: A start whose pose error E is below NEAR_E after ``iters_per_start`` iterations (nearly
+#: there, converging slowly, as near a singular pose) goes on, up to NEAR_EXTEND times as many.
+NEAR_E = 1e-6
+NEAR_EXTEND = 4
 
 
 @dataclass(frozen=True)
@@ -333,10 +343,13 @@ def _lm_pose(
     step of "nearest ``q_ref`` subject to the pose", which both keeps the pose and slides along
     the self-motion manifold. Such a step is kept only if it brings the joints nearer the
     reference, keeps the pose error below :data:`NULL_E_MAX` and, for a solution within limits,
-    stays within them (else its pull is halved); the slide ends when its null-space part is
-    below :data:`NULL_STOP` rad, after ``refine_iters`` steps, or (for a solution outside the
+    stays within them (else its pull is halved); each step's length along the pull is the
+    secant estimate of :data:`NULL_ALPHA_MIN`'s comment. The slide ends when its null-space part
+    is below :data:`NULL_STOP` rad, after ``refine_iters`` steps, or (for a solution outside the
     limits, sliding towards the centre) once the joints are within limits; a few plain steps
-    then bring the pose error back within tolerance."""
+    then bring the pose error back within tolerance. Should they fail, the last iterate of the
+    start that solved the pose within limits (where the slide began, or a later one) is the
+    result, rather than a new start."""
     n = a.shape[0]
     m = 6 if n >= 6 else n  # size of the linear system
     dual = n >= 6
@@ -362,6 +375,9 @@ def _lm_pose(
     e_n = np.empty(6)
     z = np.empty(n)
     nz = np.empty(n)
+    nz_prev = np.empty(n)
+    q_sol = np.empty(n)
+    scratch = np.empty(n)
     dq = np.empty(n)
     q_n = np.empty(n)
     q_s = np.empty(n)
@@ -385,7 +401,7 @@ def _lm_pose(
         starts += 1
         for j in range(n):
             if start == 0 and has_init:
-                q[j] = min(max(q_init[i, j], lo[j]), hi[j])
+                q[j] = min(max(q_init[min(i, q_init.shape[0] - 1), j], lo[j]), hi[j])
             else:
                 state, r = _splitmix64(state)
                 q[j] = lo[j] + (hi[j] - lo[j]) * ((r >> np.uint64(11)) * (1.0 / 9007199254740992.0))
@@ -400,8 +416,13 @@ def _lm_pose(
         slide_it = 0
         slide_max = 0
         beta = 1.0
+        alpha = 1.0  # the slide's step length along its pull (secant / Barzilai-Borwein)
+        have_prev = False  # nz_prev holds the pull before the last accepted slide step
+        step_used = 1.0
         nearest = False  # sliding towards q_ref (else towards the centre, into the limits)
         keep_inside = False
+        have_sol = False  # q_sol: a solution within limits met on the way (the slide's start)
+        sol_pos, sol_rot = 0.0, 0.0
         ref = mid
         dist = 0.0
         while True:
@@ -421,21 +442,39 @@ def _lm_pose(
                     slide_max = refine_iters if nearest else LIMITS_SLIDE_ITERS
                     ref = q_ref if nearest else mid
                     beta = 1.0
+                    alpha = 1.0
+                    have_prev = False
                     lam = 1e-3
                     task_it = 0  # the polish after the slide has a budget of its own
+                    if inside:
+                        have_sol = True
+                        sol_pos, sol_rot = ep, er
+                        for j in range(n):
+                            q_sol[j] = q_s[j]
                 elif inside:
                     for j in range(n):
                         q_out[j] = q_s[j]
                     info[0], info[1], info[2], info[3] = ep, er, total_iters, starts
                     status[i] = 1
                     return
+                elif have_sol:
+                    task_it = iters_per_start  # the polish left the limits: q_sol stands
                 else:
                     break  # solved, but on a branch outside the limits: try another start
             if mode == 1 and slide_it >= slide_max:
                 mode = 2
                 continue
-            if mode != 1 and task_it >= iters_per_start:
-                break
+            if mode != 1 and task_it >= iters_per_start and not have_sol:
+                if E > NEAR_E or task_it >= NEAR_EXTEND * iters_per_start:
+                    break  # (a start that is nearly there, converging slowly, goes on)
+            if have_sol and mode == 2 and task_it >= iters_per_start:
+                # the polish after the slide failed: the solution met on the way stands
+                _shift_into_limits(q_sol, lo, hi, jt)
+                for j in range(n):
+                    q_out[j] = q_sol[j]
+                info[0], info[1], info[2], info[3] = sol_pos, sol_rot, total_iters, starts
+                status[i] = 1
+                return
             # the Jacobian at q from its chain pass, weighted: Jw = W^1/2 J
             _jacobian_from(Tc, Zc, Oc, jt, False, J)
             for k in range(6):
@@ -495,7 +534,22 @@ def _lm_pose(
                     if nn < NULL_STOP:
                         mode = 2  # at the nearest point: only the pose is left to polish
                     else:
-                        cap = beta * (1.0 if nn <= NULL_STEP_MAX else NULL_STEP_MAX / nn)
+                        if have_prev and beta == 1.0:  # secant step along the pull
+                            rho = 0.0
+                            pp = 0.0
+                            for j in range(n):
+                                rho += nz[j] * nz_prev[j]
+                                pp += nz_prev[j] * nz_prev[j]
+                            rho /= pp
+                            if rho < 1.0 - step_used / NULL_ALPHA_MAX:
+                                alpha = step_used / (1.0 - rho)
+                            else:
+                                alpha = NULL_ALPHA_MAX
+                            alpha = max(alpha, NULL_ALPHA_MIN)
+                        cap = beta * alpha
+                        if cap * nn > NULL_STEP_MAX:
+                            cap = NULL_STEP_MAX / nn
+                        step_used = cap
                         for j in range(n):
                             dq[j] += cap * nz[j]
             else:
@@ -519,7 +573,7 @@ def _lm_pose(
             if mode == 1:  # the merit: distance to ref + NULL_MERIT x the weighted pose error
                 take = E_n <= max(E, NULL_E_MAX)
                 if take:
-                    take = _wrapped_diff(ref, q_n, jt, nz) + NULL_MERIT * math.sqrt(
+                    take = _wrapped_diff(ref, q_n, jt, scratch) + NULL_MERIT * math.sqrt(
                         2.0 * E_n
                     ) < dist + NULL_MERIT * math.sqrt(2.0 * E)
                 if take and keep_inside:
@@ -537,6 +591,14 @@ def _lm_pose(
                 lam = max(lam * 0.1, 1e-3)
                 if mode == 1:
                     beta = min(1.0, 2.0 * beta)
+                    for j in range(n):
+                        nz_prev[j] = nz[j]
+                    have_prev = True
+                    if keep_inside and ep <= tol_pos and er <= tol_rot:
+                        have_sol = True
+                        sol_pos, sol_rot = ep, er  # nearer ref, on the pose, inside
+                        for j in range(n):
+                            q_sol[j] = q[j]
                 if mode == 1 and not nearest and _within(q, lo, hi, jt):
                     if refine_iters > 0:  # slid into the limits: now towards q_ref, inside
                         nearest = True
@@ -545,6 +607,8 @@ def _lm_pose(
                         slide_it = 0
                         slide_max = refine_iters
                         beta = 1.0
+                        alpha = 1.0
+                        have_prev = False
                     else:
                         mode = 2  # slid into the limits
             elif mode == 1:
@@ -554,6 +618,9 @@ def _lm_pose(
             else:
                 lam *= 10.0
                 if lam > 1e8:
+                    if have_sol:  # stuck in the polish: the solution met on the way stands
+                        task_it = iters_per_start
+                        continue
                     break  # stuck (a local minimum or a joint limit): restart
     rng[i] = state
     best_E_all[i] = best_E
@@ -735,7 +802,7 @@ def ik_numeric(
     *,
     tool: bool = False,
     seed: int = 0,
-    max_starts: int = 40,
+    max_starts: int = 100,
     iters_per_start: int = 25,
     tol_pos: float = TOL_POS,
     tol_rot: float = TOL_ROT,
@@ -750,14 +817,17 @@ def ik_numeric(
     T : array_like, shape (..., 4, 4)
         Target flange poses (tool poses with ``tool=True``), in the arm's world frame.
     q0 : array_like, shape (..., n), optional
-        First guess (broadcast against ``T``); seeded random joints within limits if omitted.
+        First guess (broadcast against ``T``). If omitted: the limits' centre for a redundant arm
+        with ``nearest`` (the reference it slides towards, so the search starts where it should
+        end), else seeded random joints within limits.
     seed : int
-        Seed of the random restarts (and of the first guess when ``q0`` is omitted). Pose ``i``'s
-        random starts depend only on ``(seed, i)``, so results are the same bit for bit whatever
-        the number of threads.
+        Seed of the random restarts (and of a random first guess when ``q0`` is omitted). Pose
+        ``i``'s random starts depend only on ``(seed, i)``, so results are the same bit for bit
+        whatever the number of threads.
     max_starts, iters_per_start : int
         At most ``max_starts`` starts (1 to :data:`MAX_STARTS`) of at most ``iters_per_start``
-        iterations (1 to :data:`MAX_ITERS_PER_START`) each.
+        iterations (1 to :data:`MAX_ITERS_PER_START`) each; a start nearly converged then
+        (pose error below :data:`NEAR_E`) goes on for up to :data:`NEAR_EXTEND` times as many.
     tol_pos, tol_rot : float
         Success tolerances (m, rad), finite and > 0.
     nearest : bool, optional
@@ -842,8 +912,8 @@ def ik_numeric(
             q_init = np.ascontiguousarray(np.broadcast_to(q0, lead + (nj,)).reshape(-1, nj))
         q_ref = q_init
     else:
-        q_init = np.zeros((n, nj))
         q_ref = arm._ik_mid  # one row serves every pose
+        q_init = q_ref  # a redundant arm starts at its reference, the limits' centre
     a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
     best_E = np.empty(n)
@@ -867,7 +937,7 @@ def ik_numeric(
     args = (
         Tf,
         q_init,
-        has_init,
+        has_init or (nearest and nj > 6),
         q_ref,
         a,
         ca,
