@@ -46,7 +46,13 @@ from labkit._validate import (
     broadcast_lead,
 )
 from labkit.errors import UnreachableError
-from labkit.kinematics._kernels import _chain, _jacobian_from, call_kernel, kernel
+from labkit.kinematics._kernels import (
+    PARALLEL_MIN_BATCH,
+    _chain,
+    _jacobian_from,
+    call_kernel,
+    kernel,
+)
 from labkit.kinematics.closed_form import _TWO_PI, LIMIT_TOL, REACH_TOL, _rigid_error, _wrap
 from labkit.kinematics.dh import inverse_transform
 from labkit.kinematics.rotations import NEAR_PI, SMALL_ANGLE, angle_between
@@ -879,7 +885,8 @@ def ik_numeric(
     elif nearest is not False and nearest is not True:
         nearest = as_flag(nearest, "nearest")
     name = "T_tool" if tool else "T"
-    T = as_float_array(T, name, (4, 4), finite=False)  # far poses are reported below
+    if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape[-2:] == (4, 4)):
+        T = as_float_array(T, name, (4, 4), finite=False)  # far poses are reported below
     Tf = T.reshape(-1, 4, 4)
     if not Tf.flags.c_contiguous:
         Tf = np.ascontiguousarray(Tf)
@@ -916,10 +923,9 @@ def ik_numeric(
         q_init = q_ref  # a redundant arm starts at its reference, the limits' centre
     a, ca, sa, dc, thc, jt, std, base, _ = arm._kin
     rng = np.zeros(n, np.uint64)
-    best_E = np.empty(n)
-    best_E.fill(np.inf)
+    best_E = np.full(n, np.inf)
     q_out = np.empty((n, nj))
-    q_cur = np.zeros((n, nj))
+    q_cur = np.empty((n, nj))  # each start sets it before use
     info = np.zeros((n, 4))
     status = np.zeros(n, np.int8)
     if n_far:  # no joints reach it: not iterated, q0 (clipped) or mid-range reported
@@ -966,7 +972,10 @@ def ik_numeric(
     while active.size:
         idx = active[:STARTS_PER_CALL]
         n_new = max(1, STARTS_PER_CALL // idx.size)
-        call_kernel(_lm_batch_parallel, _lm_batch_serial, idx.size, idx, n_new, *args)
+        if idx.size < PARALLEL_MIN_BATCH:  # the one-pose path, without call_kernel's
+            _lm_batch_serial(idx, n_new, *args)
+        else:
+            call_kernel(_lm_batch_parallel, _lm_batch_serial, idx.size, idx, n_new, *args)
         if idx.size == active.size and n_new >= max_starts:
             break  # every pose of this call solved or ran out of starts
         active = np.flatnonzero(status == 0)

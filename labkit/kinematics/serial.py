@@ -217,9 +217,15 @@ def _limits(v, name: str, n: int, default: np.ndarray) -> np.ndarray:
 
 def _numeric():
     """:mod:`labkit.kinematics.numeric`, imported on first use (it imports this module)."""
-    from labkit.kinematics import numeric
+    global _NUMERIC
+    if _NUMERIC is None:
+        from labkit.kinematics import numeric
 
-    return numeric
+        _NUMERIC = numeric
+    return _NUMERIC
+
+
+_NUMERIC = None
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
