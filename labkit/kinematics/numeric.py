@@ -100,6 +100,14 @@ NULL_ALPHA_MAX = 4.0
 #: there, converging slowly, as near a singular pose) goes on, up to NEAR_EXTEND times as many.
 NEAR_E = 1e-6
 NEAR_EXTEND = 4
+#: The damping's factor lambda (damping lambda E + BIAS_DAMPING): its value at each start, its
+#: factor after a kept step (a halving: faster than 0.1, whose near-Gauss-Newton steps far from
+#: the solution were often refused; 14% fewer iterations on the Panda), its floor and its factor
+#: after a refused step.
+LAM_START = 1.0
+LAM_DOWN = 0.5
+LAM_MIN = 1e-3
+LAM_UP = 10.0
 
 
 @dataclass(frozen=True)
@@ -416,7 +424,7 @@ def _lm_pose(
         E = 0.0
         for k in range(6):
             E += 0.5 * w[k] * e[k] * e[k]
-        lam = 1.0
+        lam = LAM_START
         mode = 0  # 0: solve the task; 1: slide towards ref; 2: back onto the pose after a slide
         task_it = 0
         slide_it = 0
@@ -594,7 +602,7 @@ def _lm_pose(
                 Oc, On = On, Oc
                 e, e_n = e_n, e
                 E, ep, er = E_n, ep_n, er_n
-                lam = max(lam * 0.1, 1e-3)
+                lam = max(lam * LAM_DOWN, LAM_MIN)
                 if mode == 1:
                     beta = min(1.0, 2.0 * beta)
                     for j in range(n):
@@ -622,7 +630,7 @@ def _lm_pose(
                 if beta < NULL_BETA_MIN:
                     mode = 2
             else:
-                lam *= 10.0
+                lam *= LAM_UP
                 if lam > 1e8:
                     if have_sol:  # stuck in the polish: the solution met on the way stands
                         task_it = iters_per_start
