@@ -357,8 +357,8 @@ def _lm_pose(
     step of "nearest ``q_ref`` subject to the pose", which both keeps the pose and slides along
     the self-motion manifold. Such a step is kept only if it brings the joints nearer the
     reference, keeps the pose error below :data:`NULL_E_MAX` and, for a solution within limits,
-    stays within them (else its pull is halved); each step's length along the pull is the
-    secant estimate of :data:`NULL_ALPHA_MIN`'s comment. The slide ends when its null-space part
+    stays within them (else its pull is halved); each step's length along the pull is a
+    secant estimate (see :data:`NULL_ALPHA_MIN`). The slide ends when its null-space part
     is below :data:`NULL_STOP` rad, after ``refine_iters`` steps, or (for a solution outside the
     limits, sliding towards the centre) once the joints are within limits; a few plain steps
     then bring the pose error back within tolerance. Should they fail, the last iterate of the
