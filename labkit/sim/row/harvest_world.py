@@ -29,13 +29,8 @@ from labkit.sim.row.world import CONTROL_DT, RowWorld
 
 __all__ = ["HarvestWorld", "PERSON_CLEARANCE", "CONTACT_MARGIN"]
 
-#: A walking person keeps this far (m) from the base's footprint when they can. It keeps them
-#: outside the ring a turn on the spot sweeps (the circumscribed radius plus the safety field's
-#: side margin, 0.375 m past the footprint's long sides): at 0.30 m someone walking round a base
-#: that stood to turn was inside that ring, the base waited for them to leave it and they, pacing
-#: their lane round the standing base, never did (4 of 10 runs of 6 m rows with two people held
-#: at the far headland until the drive's timeout).
-PERSON_CLEARANCE = 0.50
+#: A walking person keeps this far (m) from the base's footprint when they can.
+PERSON_CLEARANCE = 0.30
 #: Seconds a person waits for the base before walking round it.
 PERSON_PATIENCE = 2.0
 #: Two shapes closer than this (m) touch (PyBullet's closest points, distance <= margin).

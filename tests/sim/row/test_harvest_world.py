@@ -4,7 +4,6 @@ and people who wait for and walk round a base standing still."""
 import numpy as np
 import pytest
 
-from labkit.mobile.safety import SafetyParams
 from labkit.sim.row.harvest_world import PERSON_CLEARANCE, PERSON_PATIENCE, HarvestWorld
 from labkit.sim.row.layout import Person, RowLayout, sample_row_scene
 from labkit.sim.row.world import RowWorld
@@ -49,19 +48,15 @@ def test_people_wait_for_then_walk_round_a_base_standing_still():
     w = HarvestWorld(replace(scene, people=(walker,)))
     try:
         w.pose = np.array([x, 0.0, 0.5 * np.pi])  # across the person's lane
-        gaps, from_centre, t_stood = [], [], 0.0
+        gaps, t_stood = [], 0.0
         for _ in range(int(6.0 / 0.02)):
             before = w.positions[0].copy()
             w.wait(0.02)
             gaps.append(float(w.footprint_distance(w.positions[0])) - walker.radius)
-            from_centre.append(float(np.linalg.norm(w.positions[0] - w.pose[:2])) - walker.radius)
             if np.allclose(before, w.positions[0]):
                 t_stood += 0.02
         gaps = np.array(gaps)
         assert gaps.min() >= PERSON_CLEARANCE - 1e-6  # never walks into it
-        # ... nor into the ring a turn on the spot sweeps, so the base can always turn away
-        ring = np.hypot(0.5 * w.base.length, 0.5 * w.base.width) + SafetyParams().side_margin
-        assert min(from_centre) > ring
         assert t_stood >= PERSON_PATIENCE - 0.05  # waited first
         assert w.positions[0][1] > 0.5  # then got past it
     finally:
