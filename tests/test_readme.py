@@ -36,7 +36,7 @@ def _command_table() -> list[tuple[str, str]]:
 
 def _help(command: str, capsys) -> str:
     try:
-        code = labkit_main([command, "--help"])
+        code = labkit_main([*command.split(), "--help"])
     except SystemExit as exc:  # argparse exits after printing the help
         code = exc.code
     assert code in (0, None), f"labkit {command} --help exited with {code}"
@@ -76,6 +76,9 @@ def test_every_command_and_flag_in_the_table_exists(command, text, capsys):
     """Each ``labkit CMD`` is a sub-command, each ``--flag`` it quotes is one of CMD's options, and
     where it lists a flag's choices (``{a,b}`` or ``a|b``) they are CMD's choices."""
     help_text = _help(command, capsys)
+    # a command with sub-commands of its own (``labkit bus echo``): their options count too
+    for sub in sorted(set(re.findall(rf"\blabkit {command} ([a-z][a-z-]*)", text))):
+        help_text += _help(f"{command} {sub}", capsys)
     options = set(re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*)", help_text))
     quoted = re.findall(
         r"(?<![\w-])(--[a-z][a-z0-9-]*)(?:[ =]\{?([a-z]+(?:[|,][a-z]+)+)\}?)?", text
