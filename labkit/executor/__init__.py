@@ -41,6 +41,8 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -168,8 +170,24 @@ def shared(ref: SharedRef):
     return _SHARED[ref.token]
 
 
+#: How often (s) a pool worker checks that the process that started it is still there.
+PARENT_POLL_S = 0.5
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    """A pool worker's watch: end this process once its parent is gone (killed by SIGTERM or
+    SIGKILL, so its pool never shut down); a worker would otherwise finish its task, and an
+    hour-long trial would run on for nobody."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
 def _init_pool_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    threading.Thread(
+        target=_exit_when_orphaned, args=(os.getppid(),), name="labkit-orphan-watch", daemon=True
+    ).start()
 
 
 def _call(fn, ref, item):

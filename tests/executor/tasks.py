@@ -42,3 +42,12 @@ def square(x: int) -> int:
 def note_release(token: str) -> None:
     """A shared value's ``release``: leaves a file named after the token."""
     Path(os.environ["LABKIT_TEST_RELEASED"], token).touch()
+
+
+def write_pid_and_sleep(item: dict) -> int:
+    """Note this worker's pid in ``item["pids"]``, then take far longer than any test."""
+    import time
+
+    (Path(item["pids"]) / f"{os.getpid()}").touch()
+    time.sleep(item.get("sleep", 120.0))
+    return os.getpid()

@@ -1,11 +1,17 @@
 """labkit.executor: one way to run tasks, in this process, the kit's pool or on Dask."""
 
+import contextlib
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from labkit.errors import ConfigurationError
-from labkit.executor import Executor, Where, WorkerDied
+from labkit.executor import PARENT_POLL_S, Executor, Where, WorkerDied
 from tests.executor.tasks import add_offset, note_release, square
 
 
@@ -80,3 +86,48 @@ def test_dask_reruns_a_killed_workers_task_and_gives_up_after_two_deaths(tmp_pat
     assert sorted(out) == [0, 1, 2, 3, 4, 6, 7]
     assert all(out[x][0] == 100 + x for x in out)
     assert all(pid != os.getpid() for _, pid, _ in out.values())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
+def test_the_pools_workers_end_when_their_parent_is_killed(tmp_path, how):
+    """A run killed from outside (SIGTERM from a batch system, SIGKILL) leaves no worker
+    computing on: each notices its parent is gone within a poll or two and exits."""
+    code = (
+        "from labkit.executor import Executor, Where\n"
+        "from tests.executor.tasks import write_pid_and_sleep\n"
+        f"items = [dict(pids={str(tmp_path)!r}, x=i) for i in range(2)]\n"
+        "with Executor(Where(workers=2), tasks=2) as ex:\n"
+        "    ex.map(write_pid_and_sleep, items)\n"
+    )
+    root = Path(__file__).resolve().parents[2]
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while len(list(tmp_path.iterdir())) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        pids = [int(p.name) for p in tmp_path.iterdir()]
+        assert len(pids) == 2, "the workers did not start"
+        parent.send_signal(how)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 10 * PARENT_POLL_S + 5.0
+        alive = pids
+        while alive and time.monotonic() < deadline:
+            time.sleep(0.1)
+            alive = [p for p in pids if _running(p)]
+        assert alive == [], f"workers {alive} outlived their parent"
+    finally:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(parent.pid, signal.SIGKILL)
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (not a zombie)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
