@@ -112,29 +112,24 @@ def key_alive(p: str) -> str:
     return f"{ROOT}/alive/{p if p == '*' else _check_process(p)}"
 
 
-def _key(p: str, topic: str) -> str:
-    """Process ``p``'s key for ``topic`` (``labkit/arm/call``)."""
-    return f"{ROOT}/{_check_process(p)}/{topic}"
-
-
 def key_power(p: str) -> str:
-    return _key(p, "power")
+    return f"{ROOT}/{_check_process(p)}/power"
 
 
 def key_state(p: str) -> str:
-    return _key(p, "state")
+    return f"{ROOT}/{_check_process(p)}/state"
 
 
 def key_ack(p: str) -> str:
-    return _key(p, "ack")
+    return f"{ROOT}/{_check_process(p)}/ack"
 
 
 def key_call(p: str) -> str:
-    return _key(p, "call")
+    return f"{ROOT}/{_check_process(p)}/call"
 
 
 def key_reply(p: str) -> str:
-    return _key(p, "reply")
+    return f"{ROOT}/{_check_process(p)}/reply"
 
 
 # -- the messages -------------------------------------------------------------------------------
