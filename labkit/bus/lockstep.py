@@ -154,9 +154,14 @@ class BusIO:
         self.serving = -1
         #: The calls sent again after their callee died: ``(process, op, seq)``.
         self.replays: list = []
-        #: ``supervisor(process)``, called when a watched process dies while this one waits
-        #: (:class:`labkit.bus.node.ProcessDied`); it returns once the process is back.
+        #: ``supervisor(process, now)``, called when a watched process dies while this one
+        #: waits (:class:`labkit.bus.node.ProcessDied`; ``now`` is the simulator's
+        #: :meth:`clock`, the tick it stands at); it returns once the process is back.
         self.supervisor = None
+        #: Deaths seen and not yet supervised, ``[ProcessDied, now]`` (``now`` once asked;
+        #: :meth:`_receive`).
+        self._deaths: list = []
+        self._asking_clock = False
         #: Fault injection: this process kills itself at the first tick at or after this
         #: simulated time (s), as a crash would (``labkit pick --kill``).
         self.die_at: float | None = None
@@ -170,16 +175,44 @@ class BusIO:
         if self.die_at is not None and tick.t >= self.die_at:
             os.kill(os.getpid(), signal.SIGKILL)
 
+    def clock(self) -> dict:
+        """The tick the simulator stands at now (``k``, ``t``, ``joints``, ``fingers``), asked
+        without answering any tick: this process's own tick is left where it is."""
+        return self.call("sim", "tick", ack=False)
+
     def _receive(self, match):
-        """:meth:`Node.receive`, handing a death to the supervisor (then waiting on)."""
+        """:meth:`Node.receive`, handing a death to the supervisor (then returning
+        ``(None, ProcessDied)``).
+
+        The token of a process that died and the tick it died at come on different
+        connections, so the death can arrive before that tick does. The clock stands at a
+        tick every living process must answer, this one too, and a supervisor that waited
+        for the restart first would leave it unanswered (and the process that stopped the
+        clock would look like this one). So a death seen while the simulator is a tick
+        ahead is kept until this process has taken that tick (and its caller has answered
+        it, at its next wait), and is supervised then.
+        """
         while True:
+            if self._deaths and not self._asking_clock:
+                death = self._deaths[0]
+                if death[1] is None:
+                    self._asking_clock = True  # a death meanwhile waits its turn
+                    try:
+                        death[1] = self.clock()
+                    finally:
+                        self._asking_clock = False
+                exc, now = death
+                if self.tick is not None and self.tick.k >= now["k"]:
+                    self._deaths.pop(0)
+                    self.supervisor(exc.process, now)
+                    return None, exc
+                # else the clock is a tick ahead: take that tick (the caller answers it) first
             try:
                 return self.node.receive(match, timeout=self.timeout)
             except ProcessDied as exc:
                 if self.supervisor is None:
                     raise
-                self.supervisor(exc.process)
-                return None, exc
+                self._deaths.append([exc, None])
 
     def next_tick(self) -> m.Tick:
         """Block until the tick after the last one seen (or the first) arrives."""
@@ -258,7 +291,8 @@ class BusIO:
                 self.set_tick(msg)
                 self.ack(m.WAIT, seq)
                 continue
-            self.reach_tick(msg.k)  # the readings where the callee finished
+            if ack:
+                self.reach_tick(msg.k)  # the readings where the callee finished
             if msg.error_type is not None:
                 raise remote_error(msg)
             return msg.value

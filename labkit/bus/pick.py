@@ -392,7 +392,7 @@ def coordinator_main(ports, timeout: float) -> None:
             _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
             return st.info
 
-        def supervise(role: str) -> None:
+        def supervise(role: str, now: dict) -> None:
             """A process died: the clock stands (it cannot tick without that process's
             answer), so the world holds still, the arm on its last targets and the base on its
             brake; wait for the launcher to restart it, power it up at the tick the clock stands
@@ -401,7 +401,6 @@ def coordinator_main(ports, timeout: float) -> None:
                 raise BusError(
                     f"the {role} process died; only {' and '.join(RESTARTABLE)} can be restarted"
                 )
-            now = io.call("sim", "tick", ack=False)
             events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
             node.wait_alive([role], timeout=timeout)
             info = {"tick": now, **({"dt": io.dt} if role == "arm" else {})}
