@@ -112,24 +112,29 @@ def key_alive(p: str) -> str:
     return f"{ROOT}/alive/{p if p == '*' else _check_process(p)}"
 
 
+def _key(p: str, topic: str) -> str:
+    """Process ``p``'s key for ``topic`` (``labkit/arm/call``)."""
+    return f"{ROOT}/{_check_process(p)}/{topic}"
+
+
 def key_power(p: str) -> str:
-    return f"{ROOT}/{_check_process(p)}/power"
+    return _key(p, "power")
 
 
 def key_state(p: str) -> str:
-    return f"{ROOT}/{_check_process(p)}/state"
+    return _key(p, "state")
 
 
 def key_ack(p: str) -> str:
-    return f"{ROOT}/{_check_process(p)}/ack"
+    return _key(p, "ack")
 
 
 def key_call(p: str) -> str:
-    return f"{ROOT}/{_check_process(p)}/call"
+    return _key(p, "call")
 
 
 def key_reply(p: str) -> str:
-    return f"{ROOT}/{_check_process(p)}/reply"
+    return _key(p, "reply")
 
 
 # -- the messages -------------------------------------------------------------------------------

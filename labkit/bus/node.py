@@ -112,9 +112,9 @@ class Node:
         self.taps: list = []
 
     # -- publish and subscribe ------------------------------------------------------------------
-    def put(self, key: str, msg) -> None:
-        """Publish ``msg`` (a :mod:`labkit.bus.messages` type) on ``key``, reliably (a full
-        queue blocks the sender rather than dropping the message)."""
+    def _publisher(self, key: str):
+        """The one publisher of ``key`` (declared on first use): reliable, and a full queue
+        blocks the sender rather than dropping the message."""
         pub = self._pubs.get(key)
         if pub is None:
             pub = self._pubs[key] = self.session.declare_publisher(
@@ -123,6 +123,12 @@ class Node:
                 reliability=zenoh.Reliability.RELIABLE,
                 express=True,
             )
+        return pub
+
+    def put(self, key: str, msg) -> None:
+        """Publish ``msg`` (a :mod:`labkit.bus.messages` type) on ``key``, reliably (a full
+        queue blocks the sender rather than dropping the message)."""
+        pub = self._publisher(key)
         frame = messages.encode(msg)
         for tap in self.taps:
             tap(key, frame)
@@ -158,14 +164,7 @@ class Node:
 
     def wait_subscribers(self, key: str, timeout: float = DEFAULT_TIMEOUT_S) -> None:
         """Block until some node subscribes to ``key`` (a message put before would be lost)."""
-        pub = self._pubs.get(key)
-        if pub is None:
-            pub = self._pubs[key] = self.session.declare_publisher(
-                key,
-                congestion_control=zenoh.CongestionControl.BLOCK,
-                reliability=zenoh.Reliability.RELIABLE,
-                express=True,
-            )
+        pub = self._publisher(key)
         deadline = time.monotonic() + timeout
         while not pub.matching_status.matching:
             if time.monotonic() > deadline:

@@ -180,14 +180,17 @@ def _apply_link(T, a, ca, sa, d, ct, st, std):
 
 
 @kernel(inline="always")
+def _joint_th_d(j, q, dc, thc, jt):
+    # link j's theta and d at joint value q[j]: q turns a revolute joint, slides a prismatic one
+    if jt[j] == 0:
+        return q[j] + thc[j], dc[j]
+    return thc[j], q[j] + dc[j]
+
+
+@kernel(inline="always")
 def _link_j(T, j, q, a, ca, sa, dc, thc, jt, std):
     # T <- T @ (link j at joint value q[j])
-    if jt[j] == 0:
-        th = q[j] + thc[j]
-        d = dc[j]
-    else:
-        th = thc[j]
-        d = q[j] + dc[j]
+    th, d = _joint_th_d(j, q, dc, thc, jt)
     _apply_link(T, a[j], ca[j], sa[j], d, math.cos(th), math.sin(th), std)
 
 
@@ -222,12 +225,7 @@ def _chain(q, a, ca, sa, dc, thc, jt, std, base, T, Z, O, store):
         if store and std:  # standard DH: joint j turns about z of frame j-1
             Z[j, 0], Z[j, 1], Z[j, 2] = x2, y2, z2
             O[j, 0], O[j, 1], O[j, 2] = x3, y3, z3
-        if jt[j] == 0:
-            th = q[j] + thc[j]
-            d = dc[j]
-        else:
-            th = thc[j]
-            d = q[j] + dc[j]
+        th, d = _joint_th_d(j, q, dc, thc, jt)
         ct, st = math.cos(th), math.sin(th)
         c, s, l = ca[j], sa[j], a[j]
         if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
