@@ -26,6 +26,7 @@ import collections
 import json
 import queue
 import socket
+import sys
 import threading
 import time
 
@@ -252,6 +253,8 @@ class Node:
             return
         try:
             self.session.close()
+        except zenoh.ZError as exc:  # its work is done: a teardown that times out is not a fault
+            print(f"{self.name}: the zenoh session did not close cleanly: {exc}", file=sys.stderr)
         finally:
             self.session = None
             self._pubs.clear()

@@ -71,8 +71,12 @@ CORE_SLOT = {"sim": 0, "arm": 1, "mobile": 2, "coordinator": 3}
 STEP_TIMEOUT_S = 60.0
 #: Seconds the launcher waits for the whole trial (the set-up phase included).
 LAUNCH_TIMEOUT_S = 300.0
-#: Seconds the launcher gives the processes to end after the trial, before it kills them.
+#: Seconds the launcher gives the processes to power down after the trial (each says so with
+#: its last :class:`~labkit.bus.messages.ProcessState`, ``on=False``).
 EXIT_TIMEOUT_S = 20.0
+#: Seconds a process that has powered down may take to close its session and exit, before the
+#: launcher kills it (its work is done; zenoh's teardown can stall on a loaded machine).
+LINGER_S = 5.0
 #: The processes that answer the simulator's ticks.
 PARTICIPANTS = ("mobile", "arm", "coordinator")
 #: The launcher's node name (it only listens for the result).
@@ -429,6 +433,7 @@ def coordinator_main(ports, timeout: float) -> None:
         # power down in the reverse order: the arm, the base, the drivers (after scoring)
         for role in ("arm", "mobile", "sim"):
             power(role, False)
+        node.put(m.key_state("coordinator"), m.ProcessState("coordinator", False, -1))
     finally:
         node.close()
 
@@ -518,6 +523,13 @@ def run_pick(
             node.subscribe_raw(m.KEY_ALL, writer.record)
             node.watch_alive(writer.liveliness)
         node.subscribe(m.KEY_RESULT)
+        powered_off: set[str] = set()
+
+        def on_state(key, msg) -> None:
+            if isinstance(msg, m.ProcessState) and not msg.on:
+                powered_off.add(msg.process)
+
+        node.subscribe(f"{m.ROOT}/*/state", on_state)
         for role in m.PROCESSES:
             start(role, die_at.get(role))
         deadline = time.monotonic() + timeout
@@ -540,15 +552,29 @@ def run_pick(
                 )
             if time.monotonic() > deadline:
                 raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
-        for role, p in procs.items():
-            try:
-                code = p.wait(EXIT_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                raise ChildProcessError(f"the {role} process did not power down") from None
-            if code != 0:
+        # the power-down: each process says it is down (or exits); the first to fail is the cause
+        ends = time.monotonic() + EXIT_TIMEOUT_S
+        while True:
+            codes = {role: p.poll() for role, p in procs.items()}
+            failed = [role for role, code in codes.items() if code not in (None, 0)]
+            if failed:
+                role = failed[0]
                 raise ChildProcessError(
-                    f"the {role} process ended with status {code}: {_tail(log_of(role))}"
+                    f"the {role} process ended with status {codes[role]}: {_tail(log_of(role))}"
                 )
+            up = [role for role, code in codes.items() if code is None and role not in powered_off]
+            if not up:
+                break
+            if time.monotonic() > ends:
+                raise ChildProcessError(
+                    f"the {' and '.join(up)} process did not power down within "
+                    f"{EXIT_TIMEOUT_S:g} s: {_tail(log_of(up[0]))}"
+                )
+            time.sleep(SUPERVISE_POLL_S)
+        ends = time.monotonic() + LINGER_S  # then whatever still closes its session is killed
+        for p in procs.values():
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.wait(max(ends - time.monotonic(), 0.0))
         extra = {
             **done.setup,
             "world_digest": done.world_digest,
@@ -594,7 +620,11 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     try:
-        sys.exit(main())
+        code = main()
     except LabkitError as exc:
         print(f"labkit.bus.pick: {exc}", file=sys.stderr)
-        sys.exit(1)
+        code = 1
+    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
+    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
+    sys.stderr.flush()
+    os._exit(code)
