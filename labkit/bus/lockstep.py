@@ -67,11 +67,14 @@ class LockstepServer:
         Seconds to wait for any one message before giving up (a process that died).
     """
 
-    def __init__(self, node, io, participants, timeout: float):
+    def __init__(self, node, io, participants, timeout: float, info=None):
         self.node, self.io = node, io
         self.participants = frozenset(participants)
         self.timeout = float(timeout)
+        self.info = dict(info or {})
         self.k = 0
+        #: The answers to tick :attr:`k` so far, by process.
+        self.acks: dict[str, m.TickAck] = {}
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
@@ -80,6 +83,11 @@ class LockstepServer:
     def tick_message(self) -> m.Tick:
         return m.Tick(self.k, self.io.time, self.io.joints(), self.io.fingers())
 
+    def tick_fields(self) -> dict:
+        """The tick the clock stands at, as the fields of its :class:`~labkit.bus.messages.Tick`."""
+        t = self.tick_message()
+        return {"k": t.k, "t": t.t, "joints": t.joints, "fingers": t.fingers}
+
     def _serve_call(self, call: m.Call) -> None:
         try:
             if call.op == "grip":
@@ -87,8 +95,13 @@ class LockstepServer:
             elif call.op == "capture":
                 value = self.io.capture()
             elif call.op == "tick":
-                t = self.tick_message()
-                value = {"k": t.k, "t": t.t, "joints": t.joints, "fingers": t.fingers}
+                value = self.tick_fields()
+            elif call.op == "info":
+                value = {
+                    **self.info,
+                    "tick": self.tick_fields(),
+                    "acks": {p: [a.action, a.seq] for p, a in sorted(self.acks.items())},
+                }
             else:
                 raise BusError(f"the simulator has no operation {call.op!r}")
             reply = m.Reply(call.seq, self.k, value)
@@ -106,7 +119,7 @@ class LockstepServer:
     def run(self):
         """Publish ticks until the coordinator's :class:`~labkit.bus.messages.PickDone`, and
         return it."""
-        acks: dict[str, m.TickAck] = {}
+        acks = self.acks
         self.node.put(m.KEY_TICK, self.tick_message())
         while True:
             _, msg = self.node.receive(lambda key, msg: True, timeout=self.timeout)
@@ -122,7 +135,7 @@ class LockstepServer:
                     raise BusError(f"tick {self.k} driven by {who} at once: a protocol bug")
                 if drivers:
                     self._step(drivers[0])
-                    acks = {}
+                    acks.clear()
                     self.node.put(m.KEY_TICK, self.tick_message())
             elif isinstance(msg, m.Call):
                 self._serve_call(msg)
@@ -154,6 +167,9 @@ class BusIO:
         self.serving = -1
         #: The calls sent again after their callee died: ``(process, op, seq)``.
         self.replays: list = []
+        #: ``on_replay(process, op, seq)``, called as each replay is sent (a log that outlives
+        #: this process).
+        self.on_replay = None
         #: ``supervisor(process, now)``, called when a watched process dies while this one
         #: waits (:class:`labkit.bus.node.ProcessDied`; ``now`` is the simulator's
         #: :meth:`clock`, the tick it stands at); it returns once the process is back.
@@ -270,8 +286,16 @@ class BusIO:
         target, planned from the readings of the moment), so a replay cannot do anything twice.
         """
         seq = self.node.next_seq()
-        call = m.Call(op, seq, self.tick.k, args)
+        call = m.Call(op, seq, -1 if self.tick is None else self.tick.k, args)
         self.node.put(m.key_call(process), call)
+        return self.await_reply(process, seq, ack, call)
+
+    def await_reply(self, process: str, seq: int, ack: bool = True, call: m.Call | None = None):
+        """Wait for the :class:`~labkit.bus.messages.Reply` to call ``seq`` on ``process``,
+        answering each tick with ``wait`` meanwhile (unless ``ack`` is false); ``call`` is sent
+        again if ``process`` dies first. Without ``call`` (a call this process took over from
+        its predecessor, :func:`labkit.bus.pick.coordinator_main`), that death is a
+        :class:`~labkit.errors.BusError`."""
         if ack:
             self.ack(m.WAIT, seq)
         want = m.key_reply(process)
@@ -284,7 +308,14 @@ class BusIO:
             )
             if isinstance(msg, ProcessDied):
                 if msg.process == process:
-                    self.replays.append((process, op, seq))
+                    if call is None:
+                        raise BusError(
+                            f"the {process} process died while serving call {seq}, which its "
+                            "caller's predecessor made: it cannot be sent again"
+                        )
+                    self.replays.append((process, call.op, seq))
+                    if self.on_replay is not None:
+                        self.on_replay(process, call.op, seq)
                     self.node.put(m.key_call(process), call)  # the replay
                 continue
             if isinstance(msg, m.Tick):

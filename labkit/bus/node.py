@@ -201,6 +201,10 @@ class Node:
                 return k, m
             self._pending.append((k, m))
 
+    def skip_seq(self, base: int) -> None:
+        """Number this node's next calls from ``base + 1`` on (never back)."""
+        self._seq = max(self._seq, int(base))
+
     def next_seq(self) -> int:
         """A new sequence number for a call or command from this node (1, 2, ...)."""
         self._seq += 1

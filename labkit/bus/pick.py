@@ -24,7 +24,8 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
     Powers the others up in order as each announces itself (simulator, mobile platform, arm),
     runs the pick (:class:`labkit.sim.bench.coordinator.Coordinator`, with the vision system; its
     arm is an :class:`ArmProxy`), moves the arm only while the base reports itself braked and
-    stowed, and powers everything down.
+    stowed, and powers everything down. It supervises the arm and the mobile platform; when it
+    dies itself, its successor takes the pick over (``coordinator_main(resume=True)``).
 
 :func:`run_pick` is the launcher (like ``ros2 launch``): it starts the four, waits for the
 scored trial and for every process to end, and kills whatever is left (children also die with
@@ -37,6 +38,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import json
 import os
 import signal
 import subprocess
@@ -49,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from labkit.bus import messages as m
-from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
+from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
@@ -81,11 +83,13 @@ LINGER_S = 5.0
 PARTICIPANTS = ("mobile", "arm", "coordinator")
 #: The launcher's node name (it only listens for the result).
 LAUNCHER = "launcher"
-#: The processes the launcher restarts when they die, and how often at most in one run. (The
-#: simulator's physics and the coordinator's place in the task are not checkpointed yet: their
-#: death ends the run.)
-RESTARTABLE = ("arm", "mobile")
+#: The processes the launcher restarts when they die, and how often at most in one run: the
+#: paper's three. (The simulator stands for the hardware: its death ends the run.) A restarted
+#: coordinator takes the pick over from the readings (``coordinator_main(resume=True)``).
+RESTARTABLE = ("arm", "mobile", "coordinator")
 MAX_RESTARTS = 1
+#: A restarted coordinator numbers its calls from ``restarts * SEQ_BLOCK`` on.
+SEQ_BLOCK = 1_000_000
 #: How often (s) the launcher looks for a dead process while it waits for the trial.
 SUPERVISE_POLL_S = 0.05
 _PR_SET_PDEATHSIG = 1
@@ -165,7 +169,9 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
     try:
         node.subscribe(m.key_power("sim"))
         with BenchRig(calibration_poses=calibration_poses) as rig:
-            server = LockstepServer(node, rig.io, PARTICIPANTS, timeout)
+            server = LockstepServer(
+                node, rig.io, PARTICIPANTS, timeout, info={"dt": rig.io.dt, "vision": rig.vision}
+            )
             node.watch_alive()
             node.announce()
             _answer_power(node, "sim", timeout, True, {"dt": rig.io.dt, "vision": rig.vision})
@@ -375,20 +381,70 @@ class _BaseWatch:
             raise BusError(f"the base is not parked at tick {st.k} ({st}): the arm may not move")
 
 
-def coordinator_main(ports, timeout: float) -> None:
+class _EventLog(list):
+    """The supervision's events, each also appended to ``path`` as a JSON line as it happens, so
+    a coordinator's successor takes over the events of its predecessor (the paper's processes
+    share "system files", too)."""
+
+    def __init__(self, path=None):
+        super().__init__()
+        self.path = None if path is None else Path(path)
+        if self.path is not None and self.path.exists():
+            for line in self.path.read_text(encoding="utf-8", errors="replace").splitlines():
+                with contextlib.suppress(json.JSONDecodeError):  # a line cut short by a kill
+                    self.append(json.loads(line))
+
+    def add(self, **event) -> None:
+        self.append(event)
+        if self.path is not None:
+            with open(self.path, "a", encoding="utf-8") as f:
+                f.write(json.dumps(event) + "\n")
+
+
+def _standing_clock(io: BusIO, timeout: float) -> dict:
+    """The simulator's ``info`` (its control period, the vision's set-up, the tick the clock
+    stands at and that tick's answers), once every process but the coordinator has answered
+    that tick."""
+    others = set(PARTICIPANTS) - {"coordinator"}
+    deadline = time.monotonic() + timeout
+    while True:
+        info = io.call("sim", "info", ack=False)
+        if others <= set(info["acks"]):
+            return info
+        if time.monotonic() > deadline:
+            missing = ", ".join(sorted(others - set(info["acks"])))
+            raise BusError(f"{missing} did not answer tick {info['tick']['k']} within {timeout} s")
+        time.sleep(SUPERVISE_POLL_S)
+
+
+def coordinator_main(
+    ports,
+    timeout: float,
+    die_at: float | None = None,
+    resume: bool = False,
+    seq_base: int = 0,
+    events_path=None,
+) -> None:
+    """The coordinator. ``resume``: take over from a predecessor that died (the launcher
+    restarted this one): the others are powered up already and the clock stands at the tick it
+    did not answer; finish the move it had asked for, then take the pick over from the
+    readings (:meth:`labkit.sim.bench.coordinator.Coordinator._resume`). ``seq_base``: this
+    process's call numbers start above it (its predecessor's calls may still be answered)."""
     from labkit.sim.bench.coordinator import Coordinator
     from labkit.sim.bench.layout import DEFAULT_LAYOUT
 
     node = _node("coordinator", ports)
+    node.skip_seq(seq_base)
     try:
         node.subscribe(f"{m.ROOT}/*/state")
         node.subscribe(m.key_reply("arm"))
         base = _BaseWatch(node, timeout)
         io = BusIO(node, None, timeout)
+        io.die_at = die_at
         node.watch_alive(notify=True)
         node.announce()
         node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
-        events: list[dict] = []
+        events = _EventLog(events_path)
 
         def power(role: str, on: bool, info=None) -> dict:
             seq = node.next_seq()
@@ -403,32 +459,45 @@ def coordinator_main(ports, timeout: float) -> None:
             at (it rebuilds its state from that tick's readings), and go on."""
             if role not in RESTARTABLE:
                 raise BusError(
-                    f"the {role} process died; only {' and '.join(RESTARTABLE)} can be restarted"
+                    f"the {role} process died: it stands for the hardware, so the run ends"
                 )
-            events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+            events.add(process=role, event="died", k=now["k"], t=now["t"])
             node.wait_alive([role], timeout=timeout)
             info = {"tick": now, **({"dt": io.dt} if role == "arm" else {})}
             power(role, True, info)
-            events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+            events.add(process=role, event="restarted", k=now["k"], t=now["t"])
 
         io.supervisor = supervise
+        io.on_replay = lambda process, op, seq: events.add(
+            process=process, event="replayed", op=op, seq=seq
+        )
 
-        # power up in order: the drivers, then the base (its brake holds), then the arm
-        sim_info = power("sim", True)
-        mobile_info = power("mobile", True)
-        if not (mobile_info.get("brake") and mobile_info.get("stowed")):
-            raise BusError(f"the mobile platform came up unparked ({mobile_info})")
-        power("arm", True, {"dt": sim_info["dt"]})
-        io.dt = float(sim_info["dt"])
-        node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
-        io.next_tick()
+        if resume:
+            info = _standing_clock(io, timeout)
+            io.dt, vision = float(info["dt"]), info["vision"]
+            io.tick = m.Tick(**info["tick"])
+            now = {"k": io.tick.k, "t": io.tick.t}
+            events.add(process="coordinator", event="died", **now)
+            events.add(process="coordinator", event="restarted", **now)
+            action, seq = info["acks"]["arm"]
+            if action in DRIVERS and seq >= 0:  # the arm is in a move its predecessor asked for
+                with contextlib.suppress(LabkitError):  # how it ended, the readings will say
+                    io.await_reply("arm", seq)
+        else:
+            # power up in order: the drivers, then the base (its brake holds), then the arm
+            sim_info = power("sim", True)
+            mobile_info = power("mobile", True)
+            if not (mobile_info.get("brake") and mobile_info.get("stowed")):
+                raise BusError(f"the mobile platform came up unparked ({mobile_info})")
+            power("arm", True, {"dt": sim_info["dt"]})
+            io.dt, vision = float(sim_info["dt"]), sim_info["vision"]
+            node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
+            io.next_tick()
         coordinator = Coordinator(
-            io, sim_info["vision"], DEFAULT_LAYOUT, controller=ArmProxy(io, base)
+            io, vision, DEFAULT_LAYOUT, controller=ArmProxy(io, base), resumed=resume
         )
         report = coordinator.run()
-        for process, op, seq in io.replays:
-            events.append({"process": process, "event": "replayed", "op": op, "seq": seq})
-        node.put(m.KEY_PICK_DONE, m.PickDone(report, events))
+        node.put(m.KEY_PICK_DONE, m.PickDone(report, list(events)))
         node.notify_deaths = False  # from here on the processes end because they are told to
         # power down in the reverse order: the arm, the base, the drivers (after scoring)
         for role in ("arm", "mobile", "sim"):
@@ -503,6 +572,10 @@ def run_pick(
         args += ["--timeout", repr(float(step_timeout))]
         if role == "sim":
             args += ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+        if role == "coordinator":
+            args += ["--events", str(Path(logs.name) / "events.jsonl")]
+            if restarts[role]:
+                args += ["--resume", "--seq-base", str(restarts[role] * SEQ_BLOCK)]
         if fault is not None:
             args += ["--die-at", repr(fault)]
         with open(log_of(role), "wb") as log:
@@ -603,6 +676,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calibration-poses", type=int, default=16)
     ap.add_argument("--die-at", type=float, default=None)
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--seq-base", type=int, default=0)
+    ap.add_argument("--events", default=None)
     args = ap.parse_args(argv)
     _die_with_parent()
     pin(args.role)
@@ -614,7 +690,7 @@ def main(argv=None) -> int:
     elif args.role == "arm":
         arm_main(ports, args.timeout, args.die_at)
     else:
-        coordinator_main(ports, args.timeout)
+        coordinator_main(ports, args.timeout, args.die_at, args.resume, args.seq_base, args.events)
     return 0
 
 

@@ -19,7 +19,7 @@ MIN_CALIBRATION_POSES = 6
 MAX_CALIBRATION_POSES = 200
 #: Processes ``--kill`` may kill (:data:`labkit.bus.pick.RESTARTABLE`), and the latest simulated
 #: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
-KILLABLE = ("arm", "mobile")
+KILLABLE = ("arm", "mobile", "coordinator")
 MAX_KILL_S = 30.0
 #: Ports a run on the bus takes from --bus-port on (the sim, mobile, arm, coordinator, launcher).
 BUS_PORTS = 5
@@ -69,8 +69,8 @@ def register(sub) -> None:
         type=fault_at(KILLABLE, MAX_KILL_S),
         action="append",
         default=[],
-        help="with --processes: kill PROCESS (arm or mobile) at that simulated time; it is "
-        "restarted and the pick goes on (repeatable, once per process)",
+        help="with --processes: kill PROCESS (arm, mobile or coordinator) at that simulated "
+        "time; it is restarted and the pick goes on (repeatable, once per process)",
     )
     p.add_argument(
         "--trace",

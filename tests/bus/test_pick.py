@@ -43,18 +43,29 @@ def test_processes_end_in_the_same_physical_state_bit_for_bit():
     assert (extra["process_restarts"], extra["events"]) == (0, [])
 
 
-def test_a_killed_arm_and_mobile_platform_are_restarted_and_the_pick_goes_on():
+def test_each_of_the_three_processes_killed_once_is_restarted_and_the_pick_goes_on(tmp_path):
     import math
+    from collections import Counter
 
+    from labkit.bus.trace import read_trace
     from labkit.sim.bench.rig import SETTLE_BEFORE_S
     from labkit.sim.client import TIME_STEP
 
-    kills = [("arm", 1.0), ("mobile", 3.0)]  # during the approach, during the transport
-    out = _run("--processes", *[a for role, t in kills for a in ("--kill", f"{role}@{t}")])
+    # the arm during the approach; the coordinator while the arm moves (the move it asked for
+    # goes on, and its successor takes the pick over from the readings); the mobile platform
+    # during the transport
+    kills = [("arm", 1.0), ("coordinator", 2.0), ("mobile", 3.0)]
+    trace = tmp_path / "kills.jsonl"
+    out = _run(
+        "--processes",
+        "--trace",
+        str(trace),
+        *[a for role, t in kills for a in ("--kill", f"{role}@{t}")],
+    )
     res, bus = out, {"process_restarts": out["process_restarts"], "events": out["bus_events"]}
     assert res["success"] and res["failure"] is None  # the pepper reached the bin: nothing lost
-    assert res["move_to_target_s"] > 0 and res["target_to_station_s"] > 0
-    assert bus["process_restarts"] == 2
+    assert res["target_to_station_s"] > 0
+    assert bus["process_restarts"] == 3
     ev = bus["events"]
     for role, t_kill in kills:
         k_kill = math.ceil((t_kill - SETTLE_BEFORE_S) / TIME_STEP - 1e-9)  # its last tick
@@ -66,3 +77,28 @@ def test_a_killed_arm_and_mobile_platform_are_restarted_and_the_pick_goes_on():
     replays = [e for e in ev if e["event"] == "replayed"]
     assert [e["process"] for e in replays] == ["arm"]  # the arm's interrupted call, sent once more
     assert replays[0]["op"].startswith("move_")
+    # every call went out once, but the one replayed (twice); the coordinator's successor
+    # numbered its calls apart from its predecessor's
+    calls = Counter((r["key"], r["body"]["seq"]) for r in read_trace(trace) if r["type"] == "Call")
+    twice = {key_seq for key_seq, n in calls.items() if n > 1}
+    assert twice == {("labkit/arm/call", replays[0]["seq"])} and calls.most_common(1)[0][1] == 2
+
+
+def test_a_coordinator_killed_while_the_arm_carries_the_pepper_is_followed_by_one_that_carries_on(
+    tmp_path,
+):
+    from labkit.bus.pick import SEQ_BLOCK
+    from labkit.bus.trace import read_trace
+
+    trace = tmp_path / "carry.jsonl"
+    out = _run("--processes", "--trace", str(trace), "--kill", "coordinator@3.0")
+    assert out["success"] and out["process_restarts"] == 1
+    ops = [
+        r["body"]["op"]
+        for r in read_trace(trace)
+        if r["type"] == "Call" and r["body"]["seq"] > SEQ_BLOCK  # the successor's calls
+    ]
+    # it read the fingers shut round a pepper away from the bin: it grips again and carries it
+    # on (no new picture, no new approach), then releases over the bin and goes home
+    assert "capture" not in ops and "joints_along" not in ops
+    assert ops.count("grip") >= 2 and ops[-1] == "move_joints"

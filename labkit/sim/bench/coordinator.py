@@ -31,6 +31,7 @@ import numpy as np
 from labkit.errors import NonFiniteError, ShapeError, TrajectoryError, UnreachableError
 from labkit.sim.bench.controller import ArmController, down_pose
 from labkit.sim.bench.gripper import FINGER_MAX_OPENING
+from labkit.sim.bench.layout import GRASP_Z
 from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
 
 __all__ = ["State", "Failure", "PickReport", "Coordinator"]
@@ -137,6 +138,9 @@ MAX_LOOKS = 3
 FRAME_RETRY_S = 0.05
 #: Budget for the whole task (simulated s).
 TASK_TIMEOUT = 30.0
+#: A coordinator taking over (``resumed``) with the tool within this of the lift's height
+#: (m) carries on from there, without a lift of its own.
+RESUME_LIFT_TOL = 0.01
 
 
 @dataclass
@@ -182,6 +186,9 @@ class Coordinator(StateMachine):
         Look-then-move (False, the paper's section 4.1) or, after the approach, close the loop on
         the image (:meth:`_servo`): the marker on the gripper is driven to where it must appear
         when the tool is right above the target, both seen by the same camera.
+    resumed : bool
+        This coordinator takes over a pick its predecessor left mid-way (it died): see
+        :meth:`_resume`.
     """
 
     State = State
@@ -190,13 +197,20 @@ class Coordinator(StateMachine):
     timeout_s = TASK_TIMEOUT
 
     def __init__(
-        self, io, vision, layout, controller: ArmInterface | None = None, closed_loop: bool = False
+        self,
+        io,
+        vision,
+        layout,
+        controller: ArmInterface | None = None,
+        closed_loop: bool = False,
+        resumed: bool = False,
     ):
         self.io = io
         self.vision = vision
         self.layout = layout
         self.controller = controller if controller is not None else ArmController(io)
         self.closed_loop = bool(closed_loop)
+        self.resumed = bool(resumed)
 
     def _recover(self) -> None:
         """Open the hand and go home, whatever happened (best effort)."""
@@ -223,7 +237,10 @@ class Coordinator(StateMachine):
             )
 
     def _run(self, rep: PickReport) -> None:
-        io, L = self.io, self.layout
+        if self.resumed:
+            self._resume(rep)
+            return
+        io = self.io
         self._enter(State.POWER_ON)
         io.grip(FINGER_MAX_OPENING)
         self._enter(State.LOOK)
@@ -277,15 +294,27 @@ class Coordinator(StateMachine):
                 f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them",
             )
         rep.t_grasped = io.time
+        self._carry(rep, T_07_lift, q_release)
+
+    def _carry(self, rep: PickReport, T_07_lift, q_release) -> None:
+        """From the grasp: lift to ``T_07_lift`` (``None``: lifted already), carry to
+        ``q_release`` over the bin, release there and go home."""
+        io = self.io
         self._enter(State.LIFT)
         rep.t_lift_start = io.time
         try:
-            self._move(self.controller.move_line(T_07_lift), "the lift")
+            if T_07_lift is not None:
+                self._move(self.controller.move_line(T_07_lift), "the lift")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"lift: {exc}") from None
         self._enter(State.TRANSPORT)
         self._move(self.controller.move_joints(q_release), "the transport")
         self._enter(State.RELEASE)
+        self._carry_from_release(rep)
+
+    def _carry_from_release(self, rep: PickReport) -> None:
+        """Over the bin: open the hand (nudging a stuck finger), then go home."""
+        io, L = self.io, self.layout
         io.grip(FINGER_MAX_OPENING)
         io.wait(RELEASE_TIME)
         for _ in range(RELEASE_RETRIES):  # a finger that did not open: nudge it shut and open again
@@ -303,6 +332,42 @@ class Coordinator(StateMachine):
         rep.t_released = io.time
         self._enter(State.HOME)
         self._move(self.controller.move_joints(L.home), "the return home")
+
+    def _resume(self, rep: PickReport) -> None:
+        """Take over a pick mid-way, from the readings alone (the predecessor's plan died with
+        it): with the tool over the bin, release there; with the fingers closing or closed on
+        something, grasp again (an idempotent close) and carry it on, lifted straight up to the
+        lift's height, over the bin; otherwise open the hand, go home and pick from the start.
+        """
+        io, L = self.io, self.layout
+        T_07 = np.asarray(self.controller.tool_pose(), dtype=np.float64)
+        if np.abs(T_07[:2, 3] - np.asarray(L.bin_centre)).max() <= L.bin_half:
+            self._enter(State.RELEASE)  # over the bin: open (again), then home
+            self._carry_from_release(rep)
+            return
+        if io.fingers().max() < FINGER_MAX_OPENING - MAX_RELEASE_GAP:  # closing or closed
+            self._enter(State.GRASP)
+            io.grip(0.0)
+            io.wait(GRIP_TIME)
+            gap = float(io.fingers().sum())
+            rep.grasp_opening = gap
+            if gap < MIN_GRASP_GAP:
+                raise Abort(
+                    Failure.GRASP_MISSED,
+                    f"taking over: the fingers closed to a {1000 * gap:.1f} mm gap, nothing "
+                    "held between them",
+                )
+            rep.t_grasped = io.time
+            T_07_lift, q_lift = None, io.joints()
+            if T_07[2, 3] < GRASP_Z + LIFT_HEIGHT - RESUME_LIFT_TOL:  # not lifted yet: straight up
+                T_07_lift = T_07.copy()
+                T_07_lift[2, 3] = GRASP_Z + LIFT_HEIGHT
+                q_lift = self.controller.joints_for(T_07_lift, q_lift)
+            self._carry(rep, T_07_lift, self._release_joints(q_lift))
+            return
+        self._recover()  # open, home: from there the pick starts afresh
+        self.resumed = False
+        self._run(rep)
 
     def _servo(self, rep: PickReport, T_07_grasp) -> np.ndarray:
         """Close the loop on the image at the pre-grasp pose; returns the corrected grasp pose.
@@ -357,7 +422,6 @@ class Coordinator(StateMachine):
         """Joint targets for the whole pick of ``det``, checked before moving: approach, grasp
         and lift on one IK branch, then the release over the bin (raises if any part is out of
         reach)."""
-        L = self.layout
         x, y, z = det.position
         q_now = self.io.joints()
         prefer = None
@@ -395,9 +459,13 @@ class Coordinator(StateMachine):
         if best is None:
             raise UnreachableError(f"the pepper at ({x:.3f}, {y:.3f}) m: {why}")
         _, (q_pre, q_grasp, q_lift), (_, T_07_grasp, T_07_lift) = best
-        # over the bin the pepper's heading does not matter: take the hand turn quickest to reach
-        # from the lift, so the wrist hardly turns while it carries (a spin swings the pepper
-        # crosswise)
+        return q_pre, T_07_grasp, T_07_lift, self._release_joints(q_lift)
+
+    def _release_joints(self, q_lift) -> np.ndarray:
+        """The joints over the bin to carry a pepper to from ``q_lift``. Over the bin the
+        pepper's heading does not matter: the hand turn quickest to reach from the lift, so the
+        wrist hardly turns while it carries (a spin swings the pepper crosswise)."""
+        L = self.layout
         cx, cy = L.bin_centre
         best_rel, why = None, ""
         for yaw in np.linspace(-np.pi, np.pi, RELEASE_YAWS, endpoint=False):
@@ -413,7 +481,7 @@ class Coordinator(StateMachine):
                 best_rel = (cost, q)
         if best_rel is None:
             raise UnreachableError(f"the bin: {why}")
-        return q_pre, T_07_grasp, T_07_lift, best_rel[1]
+        return best_rel[1]
 
 
 def _check_detections(dets) -> None:
