@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 
 import numpy as np
 
@@ -28,10 +29,20 @@ from labkit.bus import messages as m
 from labkit.bus.node import ProcessDied
 from labkit.errors import BusError
 
-__all__ = ["LockstepServer", "BusIO", "remote_error", "error_reply"]
+__all__ = ["LockstepServer", "BusIO", "remote_error", "error_reply", "hang_forever"]
 
 #: The actions that make the simulator step.
 DRIVERS = (m.HOLD, m.COMMAND)
+
+
+def hang_forever() -> None:
+    """The injected hang (``labkit pick --hang``): this thread, the process's main loop, stops
+    for good, as in a deadlock or a driver call that never returns, while the zenoh session's
+    threads go on, so the process's liveliness token stays declared. Only a watchdog that
+    watches the main loop's progress sees it (:class:`labkit.bus.pick.Watchdog`)."""
+    never = threading.Event()
+    while True:
+        never.wait()
 
 
 def error_reply(seq: int, k: int, exc: BaseException) -> m.Reply:
@@ -165,15 +176,20 @@ class BusIO:
         #: Fault injection: this process kills itself at the first tick at or after this
         #: simulated time (s), as a crash would (``labkit pick --kill``).
         self.die_at: float | None = None
+        #: Fault injection: this process's main loop stops for good at the first tick at or
+        #: after this simulated time (s), keeping its token (``labkit pick --hang``).
+        self.hang_at: float | None = None
         node.subscribe(m.KEY_TICK)
         node.subscribe(m.key_reply("sim"))
 
     # -- the clock ------------------------------------------------------------------------------
     def set_tick(self, tick: m.Tick) -> None:
-        """Take ``tick`` as the current one (and die here if a fault is due)."""
+        """Take ``tick`` as the current one (and die or hang here if a fault is due)."""
         self.tick = tick
         if self.die_at is not None and tick.t >= self.die_at:
             os.kill(os.getpid(), signal.SIGKILL)
+        if self.hang_at is not None and tick.t >= self.hang_at:
+            hang_forever()
 
     def clock(self) -> dict:
         """The tick the simulator stands at now (``k``, ``t``, ``joints``, ``fingers``), asked

@@ -1,4 +1,4 @@
-"""Every key expression and message type on labkit's bus, in one place (schema version 1).
+"""Every key expression and message type on labkit's bus, in one place (schema version 2).
 
 The paper's robot runs three processes bound to their own CPU cores (section 1.2, Fig. 1): the
 arm platform (kinematics, trajectory planning, interpolation), the mobile platform and the
@@ -16,6 +16,7 @@ key                            message              meaning
 ``labkit/{p}/state``           :class:`ProcessState` ``p``'s answer to a :class:`Power`
 ``labkit/sim/tick``            :class:`Tick`        the lockstep clock: tick ``k``'s readings
 ``labkit/{p}/ack``             :class:`TickAck`     ``p`` has answered tick ``k``
+``labkit/{p}/heartbeat``       :class:`Heartbeat`   ``p``'s main loop is turning (a watchdog's)
 ``labkit/{p}/call``            :class:`Call`        a request to ``p`` (``sim``, ``arm``)
 ``labkit/{p}/reply``           :class:`Reply`       its answer (same ``seq``)
 ``labkit/mobile/status``       :class:`BaseStatus`  the base's brake and motion, every tick
@@ -64,6 +65,7 @@ __all__ = [
     "key_ack",
     "key_call",
     "key_reply",
+    "key_heartbeat",
     "KEY_TICK",
     "KEY_BASE_STATUS",
     "KEY_PICK_DONE",
@@ -75,6 +77,7 @@ __all__ = [
     "TickAck",
     "Call",
     "Reply",
+    "Heartbeat",
     "BaseStatus",
     "PickDone",
     "TrialDone",
@@ -84,8 +87,9 @@ __all__ = [
     "decode",
 ]
 
-#: The schema of every message below; bump it whenever a message's fields change.
-SCHEMA_VERSION = 1
+#: The schema of every message below; bump it whenever a message's fields change or a message
+#: type is added (2: :class:`Heartbeat`).
+SCHEMA_VERSION = 2
 
 #: The processes, in the order the coordinator powers them up: the simulator (the hardware and
 #: its drivers) first, then the mobile platform (its brake holds before anything moves), then the
@@ -135,6 +139,10 @@ def key_call(p: str) -> str:
 
 def key_reply(p: str) -> str:
     return _key(p, "reply")
+
+
+def key_heartbeat(p: str) -> str:
+    return _key(p, "heartbeat")
 
 
 # -- the messages -------------------------------------------------------------------------------
@@ -233,6 +241,19 @@ class Reply:
 
 
 @dataclass(frozen=True)
+class Heartbeat:
+    """Process ``process``'s main loop has turned ``n`` times (a count from 0 at its start):
+    published by that loop itself (:meth:`labkit.bus.node.Node.beat`, never by a side thread,
+    which would beat on while the loop is stuck), at most every
+    :data:`labkit.bus.node.HEARTBEAT_PERIOD_S` of wall time. A watchdog that sees ``n`` stand
+    while the clock waits for that process calls it hung (:class:`labkit.bus.pick.Watchdog`),
+    as systemd's ``WatchdogSec`` does a service that stops calling ``sd_notify``."""
+
+    process: str
+    n: int
+
+
+@dataclass(frozen=True)
 class BaseStatus:
     """The mobile platform at tick ``k``: the brake holds, the base is in its stowed (parking)
     pose and still (its speed, m/s). On the bench the base never moves: its process holds the
@@ -270,7 +291,18 @@ class TrialDone:
 #: Message types by name (the header's ``type``).
 MESSAGE_TYPES: dict[str, type] = {
     c.__name__: c
-    for c in (Power, ProcessState, Tick, TickAck, Call, Reply, BaseStatus, PickDone, TrialDone)
+    for c in (
+        Power,
+        ProcessState,
+        Tick,
+        TickAck,
+        Call,
+        Reply,
+        Heartbeat,
+        BaseStatus,
+        PickDone,
+        TrialDone,
+    )
 }
 
 #: The value types a message body may hold (dataclasses and enums, tagged by name), imported

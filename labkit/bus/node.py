@@ -34,7 +34,15 @@ import zenoh
 from labkit.bus import messages
 from labkit.errors import BusError
 
-__all__ = ["Node", "ProcessDied", "free_ports", "zenoh_config", "DEFAULT_TIMEOUT_S", "LOOPBACK"]
+__all__ = [
+    "Node",
+    "ProcessDied",
+    "free_ports",
+    "zenoh_config",
+    "DEFAULT_TIMEOUT_S",
+    "HEARTBEAT_PERIOD_S",
+    "LOOPBACK",
+]
 
 #: The only interface the bus uses.
 LOOPBACK = "127.0.0.1"
@@ -42,6 +50,10 @@ LOOPBACK = "127.0.0.1"
 DEFAULT_TIMEOUT_S = 30.0
 #: How often (s) :meth:`Node.wait_subscribers` looks for a matching subscriber.
 _POLL_S = 0.005
+#: Fewest wall-clock seconds between two heartbeats a main loop publishes (it beats whenever it
+#: turns, :meth:`Node.beat`, and publishes one beat a period): a small fraction of any watchdog's
+#: timeout.
+HEARTBEAT_PERIOD_S = 0.25
 
 
 def free_ports(n: int) -> list[int]:
@@ -110,6 +122,11 @@ class Node:
         self.notify_deaths = True
         #: Called with ``(key, frame)`` for every message sent and received (a trace's hook).
         self.taps: list = []
+        #: Whether this node's main loop publishes heartbeats (:meth:`beat`; the processes of
+        #: a run do, tools do not).
+        self.heartbeat = False
+        self._turns = 0
+        self._beat_at = -float("inf")
 
     # -- publish and subscribe ------------------------------------------------------------------
     def _publisher(self, key: str):
@@ -176,8 +193,10 @@ class Node:
 
         Messages that do not match stay in the inbox, in order, for a later call. Raises
         :class:`labkit.errors.BusError` after ``timeout`` seconds, and re-raises a message that
-        could not be decoded (:class:`labkit.errors.MessageSchemaError`).
+        could not be decoded (:class:`labkit.errors.MessageSchemaError`). Each call, and each
+        message it takes, is a turn of the main loop (:meth:`beat`).
         """
+        self.beat()
         for i, (k, m) in enumerate(self._pending):
             if isinstance(m, Exception):
                 del self._pending[i]
@@ -194,11 +213,27 @@ class Node:
                 raise BusError(
                     f"{self.name}: no answer within {timeout} s; is every process running?"
                 ) from None
+            self.beat()
             if isinstance(m, Exception):
                 raise m
             if match(k, m):
                 return k, m
             self._pending.append((k, m))
+
+    def beat(self) -> None:
+        """The main loop has turned once more: count it, and publish the count
+        (:class:`~labkit.bus.messages.Heartbeat` on ``labkit/<name>/heartbeat``) if
+        :data:`HEARTBEAT_PERIOD_S` has passed since the last one. :meth:`receive`, which only
+        the process's own thread calls, beats as it enters and as it takes each message, so a
+        main loop that stops (a deadlock, a call that never returns) stops beating, while the
+        zenoh threads that keep the session and its liveliness token up go on."""
+        if not self.heartbeat:
+            return
+        self._turns += 1
+        now = time.monotonic()
+        if now - self._beat_at >= HEARTBEAT_PERIOD_S:
+            self._beat_at = now
+            self.put(messages.key_heartbeat(self.name), messages.Heartbeat(self.name, self._turns))
 
     def next_seq(self) -> int:
         """A new sequence number for a call or command from this node (1, 2, ...)."""

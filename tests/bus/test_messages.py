@@ -81,6 +81,7 @@ def test_every_message_type_round_trips():
         m.TickAck("arm", 5, m.COMMAND, 3, np.ones(6), np.zeros(6)),
         m.Call("tool_pose", 4, 9),
         m.Reply(4, 9, None, "UnreachableError", "too far"),
+        m.Heartbeat("arm", 17),
         m.BaseStatus(9, True, True, 0.0),
         m.TrialDone({"seed": 1, "success": True}, {}, "ab12"),
     ]
