@@ -573,9 +573,9 @@ class Watchdog:
 
     def waited_on(self) -> set[str]:
         """The watched processes the clock waits for now (the class's rules (1) and (2))."""
-        if self.k is None:
-            return set()
-        answered = {p: a for p, a in self._acks.items() if a[0] >= self.k}
+        if self.k is None or any(a[0] > self.k for a in self._acks.values()):
+            return set()  # no clock yet, or an answer to a tick not seen yet: the clock stepped
+        answered = {p: a for p, a in self._acks.items() if a[0] == self.k}
         unanswered = {p for p in self.participants if p not in answered}
         if unanswered:
             return unanswered & set(self.watched)
@@ -718,7 +718,8 @@ def run_pick(
         then ``restarted``).
     hang_timeout : float
         Seconds a watched process may show no progress while the clock waits for it
-        (:data:`HANG_TIMEOUT_S`); finite, > 0 and below ``step_timeout`` (the others' patience).
+        (:data:`HANG_TIMEOUT_S`); finite, > 0 and at most half ``step_timeout`` (the others'
+        patience: the hung process must be back before they give up).
 
     Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
     fails for good or the trial does not end within ``timeout`` seconds, and
@@ -727,10 +728,11 @@ def run_pick(
     """
     faults = _faults(kill, hang)
     hang_timeout = float(hang_timeout)
-    if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout < float(step_timeout)):
+    if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout <= float(step_timeout) / 2):
         raise ConfigurationError(
-            f"the hang timeout must be a number of seconds > 0 and below the step timeout "
-            f"({float(step_timeout):g} s), got {hang_timeout!r}"
+            f"the hang timeout must be a number of seconds > 0 and at most half the step "
+            f"timeout ({float(step_timeout) / 2:g} s: a hung process is killed and restarted "
+            f"before the others give up waiting), got {hang_timeout!r}"
         )
     n = len(m.PROCESSES) + 1
     ports = free_ports(n) if port is None else list(range(int(port), int(port) + n))

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import sys
 
-from labkit._cli import count, fault_at, output_file, seed, tcp_port
+from labkit._cli import count, fault_at, float_in, output_file, seed, tcp_port
 
 #: Fewest and most marker views of the bench's eye-to-hand calibration (it needs 6 seen).
 MIN_CALIBRATION_POSES = 6
@@ -21,6 +21,11 @@ MAX_CALIBRATION_POSES = 200
 #: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
 KILLABLE = ("arm", "mobile")
 MAX_KILL_S = 30.0
+#: The default and the longest --hang-timeout (s): :data:`labkit.bus.pick.HANG_TIMEOUT_S`, and
+#: half the processes' step timeout (:data:`labkit.bus.pick.STEP_TIMEOUT_S`), so a hung process
+#: is back before the others give up waiting for it.
+HANG_TIMEOUT_S = 20.0
+MAX_HANG_TIMEOUT_S = 30.0
 #: Ports a run on the bus takes from --bus-port on (the sim, mobile, arm, coordinator, launcher).
 BUS_PORTS = 5
 
@@ -73,6 +78,25 @@ def register(sub) -> None:
         "restarted and the pick goes on (repeatable, once per process)",
     )
     p.add_argument(
+        "--hang",
+        metavar="PROCESS@SIM_SECONDS",
+        type=fault_at(KILLABLE, MAX_KILL_S),
+        action="append",
+        default=[],
+        help="with --processes: PROCESS (arm or mobile) stops answering at that simulated time, "
+        "keeping its liveliness token; the watchdog sees it, it is killed and restarted and the "
+        "pick goes on (repeatable, once per process, not one --kill names)",
+    )
+    p.add_argument(
+        "--hang-timeout",
+        metavar="S",
+        type=float_in(0.0, MAX_HANG_TIMEOUT_S, lo_open=True, unit="(wall-clock s)"),
+        default=None,
+        help="with --processes: wall-clock seconds a process may show no progress (no "
+        "heartbeat, answer or CPU time) while the clock waits for it before it is called hung "
+        f"(default {HANG_TIMEOUT_S:g})",
+    )
+    p.add_argument(
         "--trace",
         metavar="PATH",
         type=output_file(".jsonl"),
@@ -92,8 +116,8 @@ def register(sub) -> None:
 def _cmd_pick(args) -> int:
     if args.processes:
         return _pick_processes(args)
-    for name in ("kill", "trace", "bus_port"):
-        if getattr(args, name):
+    for name in ("kill", "hang", "hang_timeout", "trace", "bus_port"):
+        if getattr(args, name) not in (None, []):
             from labkit.errors import ConfigurationError
 
             raise ConfigurationError(
@@ -130,8 +154,11 @@ def _pick_processes(args) -> int:
         raise ConfigurationError(
             "--processes cannot open PyBullet's window or record yet; drop --gui/--record"
         )
-    if len({p for p, _ in args.kill}) < len(args.kill):
-        raise ConfigurationError("--kill names a process twice; kill each one once at most")
+    faulted = [p for p, _ in args.kill + args.hang]
+    if len(set(faulted)) < len(faulted):
+        raise ConfigurationError(
+            "--kill/--hang name a process twice; give each process one fault at most"
+        )
     from labkit.bus.pick import run_pick
     from labkit.sim.task import ERROR, TrialResult
 
@@ -141,6 +168,8 @@ def _pick_processes(args) -> int:
         kill=args.kill,
         trace=args.trace,
         port=args.bus_port,
+        hang=args.hang,
+        hang_timeout=HANG_TIMEOUT_S if args.hang_timeout is None else args.hang_timeout,
     )
     res = TrialResult(**result)
     if args.json:
@@ -148,6 +177,7 @@ def _pick_processes(args) -> int:
         out.pop("states")
         out["process_restarts"] = s["process_restarts"]
         out["bus_events"] = s["events"]
+        out["watchdog"] = s["watchdog"]
         print(json.dumps(out))
     else:
         head = (

@@ -66,3 +66,28 @@ def test_a_killed_arm_and_mobile_platform_are_restarted_and_the_pick_goes_on():
     replays = [e for e in ev if e["event"] == "replayed"]
     assert [e["process"] for e in replays] == ["arm"]  # the arm's interrupted call, sent once more
     assert replays[0]["op"].startswith("move_")
+
+
+def test_a_hung_arm_is_seen_by_the_watchdog_killed_restarted_and_the_pick_goes_on():
+    import math
+
+    from labkit.sim.bench.rig import SETTLE_BEFORE_S
+    from labkit.sim.client import TIME_STEP
+
+    hang_timeout = 3.0  # small, so the test is cheap: a busy process is never hung (CPU time)
+    out = _run("--processes", "--hang", "arm@1.0", "--hang-timeout", str(hang_timeout))
+    assert out["success"] and out["failure"] is None  # the pepper reached the bin: nothing lost
+    assert out["move_to_target_s"] > 0 and out["target_to_station_s"] > 0
+    assert out["process_restarts"] == 1
+    ev = out["bus_events"]
+    k_hang = math.ceil((1.0 - SETTLE_BEFORE_S) / TIME_STEP - 1e-9)  # the tick it stopped at
+    assert [(e["process"], e["event"]) for e in ev] == [
+        ("arm", "hung"),
+        ("arm", "restarted"),
+        ("arm", "replayed"),
+    ]
+    hung, back, replay = ev
+    assert hung["k"] == k_hang and back["k"] == hung["k"]  # the clock stood while it was stuck
+    assert hung["no_progress_s"] >= hang_timeout
+    assert replay["op"].startswith("move_")  # the interrupted call, sent once more
+    assert out["watchdog"]["hang_timeout_s"] == hang_timeout
