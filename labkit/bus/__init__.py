@@ -4,12 +4,13 @@
 :mod:`.messages`       every key expression and message type, the lossless encoding, the schema
                        version (no zenoh, no PyBullet)
 :mod:`.node`           :class:`~labkit.bus.node.Node`: one process's zenoh session (peer mode on
-                       127.0.0.1): put, subscribe, an inbox, liveliness tokens
+                       127.0.0.1): put, subscribe, an inbox, liveliness tokens, heartbeats
 :mod:`.lockstep`       the lockstep clock: the simulator's :class:`~.lockstep.LockstepServer` and
                        the other processes' :class:`~.lockstep.BusIO`
 :mod:`.pick`           ``labkit pick --processes``: the simulator, mobile platform, arm and
-                       coordinator as separate OS processes, supervised (``--kill``), launched
-                       by :func:`~labkit.bus.pick.run_pick`
+                       coordinator as separate OS processes, supervised (a death by its token,
+                       ``--kill``; a hang by the :class:`~labkit.bus.pick.Watchdog`, ``--hang``),
+                       launched by :func:`~labkit.bus.pick.run_pick`
 :mod:`.trace`          traces of every message with its tick, and their timeline
 :mod:`.echo`           ``labkit bus echo KEY``: print a key's messages, like ``ros2 topic echo``
 =====================  ==========================================================================

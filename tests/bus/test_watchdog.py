@@ -153,3 +153,19 @@ def test_the_command_lines_default_and_bound_are_the_launchers():
     assert cli.HANG_TIMEOUT_S == pick.HANG_TIMEOUT_S
     assert cli.MAX_HANG_TIMEOUT_S == pick.STEP_TIMEOUT_S / 2
     assert set(cli.KILLABLE) == set(pick.RESTARTABLE)
+
+
+def test_the_death_the_watchdog_caused_is_told_as_a_hang_and_nothing_else_changes():
+    from labkit.bus.pick import _hung_events
+
+    events = [
+        {"process": "mobile", "event": "died", "k": 9, "t": 0.5},
+        {"process": "mobile", "event": "restarted", "k": 9, "t": 0.5},
+        {"process": "arm", "event": "died", "k": 40, "t": 1.0},
+        {"process": "arm", "event": "restarted", "k": 40, "t": 1.0},
+        {"process": "arm", "event": "replayed", "op": "move_joints", "seq": 7},
+    ]
+    out = _hung_events(events, {"arm": 3.02})
+    assert out[2] == {"process": "arm", "event": "hung", "k": 40, "t": 1.0, "no_progress_s": 3.02}
+    assert out[:2] + out[3:] == events[:2] + events[3:]  # the killed mobile platform still died
+    assert events[2]["event"] == "died"  # the coordinator's list is left as it was
