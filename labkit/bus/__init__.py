@@ -9,8 +9,10 @@
                        the other processes' :class:`~.lockstep.BusIO`
 :mod:`.pick`           ``labkit pick --processes``: the simulator, mobile platform, arm and
                        coordinator as separate OS processes, supervised (a death by its token,
-                       ``--kill``; a hang by the :class:`~labkit.bus.pick.Watchdog`, ``--hang``),
-                       launched by :func:`~labkit.bus.pick.run_pick`
+                       ``--kill``; a hang by the watchdog, ``--hang``), launched by
+                       :func:`~labkit.bus.pick.run_pick`
+:mod:`.watchdog`       :class:`~labkit.bus.watchdog.Watchdog`: a process is hung when the clock
+                       waits for it and it shows no progress (heartbeat, answer, CPU time)
 :mod:`.trace`          traces of every message with its tick, and their timeline
 :mod:`.echo`           ``labkit bus echo KEY``: print a key's messages, like ``ros2 topic echo``
 =====================  ==========================================================================

@@ -39,7 +39,7 @@ def hang_forever() -> None:
     """The injected hang (``labkit pick --hang``): this thread, the process's main loop, stops
     for good, as in a deadlock or a driver call that never returns, while the zenoh session's
     threads go on, so the process's liveliness token stays declared. Only a watchdog that
-    watches the main loop's progress sees it (:class:`labkit.bus.pick.Watchdog`)."""
+    watches the main loop's progress sees it (:class:`labkit.bus.watchdog.Watchdog`)."""
     never = threading.Event()
     while True:
         never.wait()

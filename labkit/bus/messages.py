@@ -246,7 +246,7 @@ class Heartbeat:
     published by that loop itself (:meth:`labkit.bus.node.Node.beat`, never by a side thread,
     which would beat on while the loop is stuck), at most every
     :data:`labkit.bus.node.HEARTBEAT_PERIOD_S` of wall time. A watchdog that sees ``n`` stand
-    while the clock waits for that process calls it hung (:class:`labkit.bus.pick.Watchdog`),
+    while the clock waits for that process calls it hung (:class:`labkit.bus.watchdog.Watchdog`),
     as systemd's ``WatchdogSec`` does a service that stops calling ``sd_notify``."""
 
     process: str

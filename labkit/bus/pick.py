@@ -30,9 +30,10 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
 scored trial and for every process to end, and kills whatever is left (children also die with
 the launcher: ``PR_SET_PDEATHSIG``). It supervises them as well: a process that dies is
 restarted (``respawn``), and a process that hangs, alive and holding its liveliness token while
-its main loop is stuck, is seen by its :class:`Watchdog` (as systemd's ``WatchdogSec`` sees a
-service that stops notifying), killed and restarted the same way. The same seed gives the same
-trial, bit for bit, as ``labkit pick`` in one process (:mod:`labkit.bus.lockstep` says why).
+its main loop is stuck, is seen by a :class:`~labkit.bus.watchdog.Watchdog` (as systemd's
+``WatchdogSec`` sees a service that stops notifying), killed and restarted the same way. The
+same seed gives the same trial, bit for bit, as ``labkit pick`` in one process
+(:mod:`labkit.bus.lockstep` says why).
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
-import itertools
 import math
 import os
 import signal
@@ -54,8 +54,9 @@ from pathlib import Path
 import numpy as np
 
 from labkit.bus import messages as m
-from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
+from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
+from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, Watchdog, main_thread_cpu_s
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
@@ -67,9 +68,6 @@ __all__ = [
     "CORE_SLOT",
     "LAUNCH_TIMEOUT_S",
     "STEP_TIMEOUT_S",
-    "HANG_TIMEOUT_S",
-    "Watchdog",
-    "main_thread_cpu_s",
 ]
 
 #: Which of the usable cores each process is bound to, where there are at least four
@@ -92,13 +90,6 @@ RESTARTABLE = ("arm", "mobile")
 MAX_RESTARTS = 1
 #: How often (s) the launcher looks for a dead or hung process while it waits for the trial.
 SUPERVISE_POLL_S = 0.05
-#: Wall-clock seconds a process may show no progress while the clock waits for it before the
-#: watchdog calls it hung (:class:`Watchdog`). A process that computes is busy, not hung (its
-#: main thread's CPU time grows), so this covers only the honest waits that use no CPU (a page
-#: read from disk, a message in flight on a loaded machine: well under a second); 20 s is 40
-#: times the longest seen (README), and half the processes' own :data:`STEP_TIMEOUT_S`, so the
-#: hung process is killed and restarted before anyone waiting on it gives up.
-HANG_TIMEOUT_S = 20.0
 _PR_SET_PDEATHSIG = 1
 
 
@@ -456,186 +447,6 @@ def coordinator_main(ports, timeout: float) -> None:
         node.close()
 
 
-# -- the watchdog ---------------------------------------------------------------------------------
-def main_thread_cpu_s(pid: int) -> float | None:
-    """CPU seconds (user and system) the main thread of process ``pid`` has used, from Linux's
-    ``/proc/PID/task/PID/stat`` (the main thread's id is the process's); ``None`` where it
-    cannot be read (the process is gone, or no ``/proc``)."""
-    try:
-        text = Path(f"/proc/{pid}/task/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = text.rsplit(")", 1)[1].split()  # after the command's name, which may hold spaces
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-class Watchdog:
-    """Which watched processes hang: the launcher's watchdog (systemd's ``WatchdogSec``, ROS 2's
-    liveliness lease), fed the clock's traffic and fed the time, so it decides the same way
-    however fast the machine is.
-
-    The clock waits for a process when it stands at tick ``k`` and either (1) the process has
-    not answered ``k`` (:class:`~labkit.bus.messages.TickAck`), or (2) every participant has
-    answered ``k``, none of them drives it, and a call to the process is open (made, not yet
-    answered): then the tick waits for that process's reply or its command. While the clock
-    waits for it, a process shows progress by a new heartbeat count (its main loop turned,
-    :class:`~labkit.bus.messages.Heartbeat`), an answer (an ack, a reply) or CPU time used by
-    its main thread (:meth:`busy`: a process that computes, a first plan, a restart's imports,
-    is busy, not hung). One that shows none for ``timeout`` seconds of the clock's waiting is
-    hung (:meth:`hung`). A process the clock does not wait for (it answered, the clock waits on
-    someone else) is never hung, however long it is quiet.
-
-    Parameters
-    ----------
-    watched : sequence of str
-        The processes to watch (the launcher's: :data:`RESTARTABLE`).
-    participants : sequence of str
-        The processes that answer every tick (:data:`PARTICIPANTS`).
-    timeout : float
-        Seconds of no progress while the clock waits (:data:`HANG_TIMEOUT_S`).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> wd = Watchdog(["arm"], ["arm", "mobile"], timeout=5.0)
-    >>> wd.observe(m.KEY_TICK, m.Tick(7, 0.1, np.zeros(6), np.zeros(2)), now=100.0)
-    >>> wd.observe(m.key_ack("mobile"), m.TickAck("mobile", 7, m.IDLE), now=100.0)
-    >>> sorted(wd.waited_on()), wd.hung(now=104.0), wd.hung(now=105.0)
-    (['arm'], [], [('arm', 5.0)])
-    """
-
-    def __init__(self, watched, participants, timeout: float):
-        self.watched = tuple(watched)
-        self.participants = tuple(participants)
-        self.timeout = float(timeout)
-        self.k: int | None = None
-        self._acks: dict[str, tuple[int, str]] = {}  # a process's latest answer: (tick, action)
-        self._called: dict[str, int] = {}  # a process's latest call's seq
-        self._replied: dict[str, int] = {}  # and its latest reply's
-        self._turns: dict[str, int] = {}  # a process's latest heartbeat count
-        self._cpu: dict[str, float] = {}
-        self._heard: dict[str, float] = {}  # when a process last beat or answered
-        self._progress: dict[str, float] = {}  # ... or used CPU time
-        self._since: dict[str, float] = {}  # when the clock began to wait for it
-        self._declared: set[str] = set()
-        #: Longest wait (s) with no progress seen so far, by process; and with no heartbeat or
-        #: answer (CPU time not counted): the figures a timeout is chosen from.
-        self.longest_wait_s = dict.fromkeys(self.watched, 0.0)
-        self.longest_silence_s = dict.fromkeys(self.watched, 0.0)
-
-    @staticmethod
-    def _process_of(key: str) -> str:
-        return key.split("/")[1]  # labkit/<process>/<topic>
-
-    def observe(self, key: str, msg, now: float) -> None:
-        """A message seen on the bus at wall time ``now`` (s): a tick, an ack, a call to or a
-        reply from a watched process, a heartbeat (others are ignored)."""
-        if isinstance(msg, m.Tick):
-            self.k = msg.k if self.k is None else max(self.k, msg.k)
-        elif isinstance(msg, m.TickAck):
-            if msg.k >= self._acks.get(msg.process, (-1, ""))[0]:  # a later one replaces it
-                self._acks[msg.process] = (msg.k, msg.action)
-            self._heard_from(msg.process, now)
-        elif isinstance(msg, m.Call):
-            p = self._process_of(key)
-            self._called[p] = max(self._called.get(p, -1), msg.seq)
-        elif isinstance(msg, m.Reply):
-            p = self._process_of(key)
-            self._replied[p] = max(self._replied.get(p, -1), msg.seq)
-            self._heard_from(p, now)
-        elif isinstance(msg, m.Heartbeat):
-            if msg.n > self._turns.get(msg.process, 0):
-                self._turns[msg.process] = msg.n
-                self._heard_from(msg.process, now)
-        self._update(now)
-
-    def busy(self, process: str, cpu_s: float | None, now: float) -> None:
-        """Process ``process``'s main thread has used ``cpu_s`` CPU seconds by ``now``
-        (:func:`main_thread_cpu_s`; ``None``: unknown, no evidence); more than last time is
-        progress."""
-        if cpu_s is None:
-            return
-        before = self._cpu.get(process)
-        self._cpu[process] = cpu_s
-        if before is not None and cpu_s > before:
-            self._progress[process] = now
-
-    def started(self, process: str, now: float) -> None:
-        """Process ``process`` was (re)started at ``now``: a new main loop, counting from 0."""
-        self._declared.discard(process)
-        self._turns.pop(process, None)
-        self._cpu.pop(process, None)
-        self._heard_from(process, now)
-
-    def _heard_from(self, process: str, now: float) -> None:
-        self._heard[process] = max(self._heard.get(process, now), now)
-        self._progress[process] = max(self._progress.get(process, now), now)
-
-    def waited_on(self) -> set[str]:
-        """The watched processes the clock waits for now (the class's rules (1) and (2))."""
-        if self.k is None or any(a[0] > self.k for a in self._acks.values()):
-            return set()  # no clock yet, or an answer to a tick not seen yet: the clock stepped
-        answered = {p: a for p, a in self._acks.items() if a[0] == self.k}
-        unanswered = {p for p in self.participants if p not in answered}
-        if unanswered:
-            return unanswered & set(self.watched)
-        if any(k == self.k and action in DRIVERS for k, action in answered.values()):
-            return set()  # the simulator steps
-        return {p for p in self.watched if self._called.get(p, -1) > self._replied.get(p, -1)}
-
-    def _update(self, now: float) -> None:
-        waiting = self.waited_on()
-        for p in list(self._since):
-            if p not in waiting:
-                del self._since[p]
-        for p in waiting:
-            self._since.setdefault(p, now)
-
-    def hung(self, now: float) -> list[tuple[str, float]]:
-        """The processes hung at ``now``, each once (until it is :meth:`started` again), with the
-        seconds the clock has waited for it without progress."""
-        self._update(now)
-        out = []
-        for p, since in sorted(self._since.items()):
-            quiet = now - max(since, self._progress.get(p, since))
-            silent = now - max(since, self._heard.get(p, since))
-            self.longest_wait_s[p] = max(self.longest_wait_s[p], quiet)
-            self.longest_silence_s[p] = max(self.longest_silence_s[p], silent)
-            if quiet >= self.timeout and p not in self._declared:
-                self._declared.add(p)
-                out.append((p, quiet))
-        return out
-
-
-class _Feed:
-    """The latest frame on each of some keys, kept by a subscription callback (on a zenoh
-    thread: one assignment, no decoding, so watching costs the run next to nothing) and handed
-    to the launcher's loop, decoded, in the order they came (:meth:`drain`). The watchdog
-    needs no more than each key's latest message: a later tick, ack, call or reply supersedes
-    the earlier one."""
-
-    def __init__(self, node: Node, keys):
-        self._latest: dict[str, tuple[int, float, bytes]] = {}
-        self._drained: dict[str, int] = {}
-        self._count = itertools.count()
-        for key in keys:
-            node.subscribe_raw(key, self._on)
-
-    def _on(self, key: str, frame: bytes) -> None:
-        self._latest[key] = (next(self._count), time.monotonic(), frame)
-
-    def drain(self) -> list[tuple[str, object, float]]:
-        """``(key, message, arrival time)`` of each key's latest frame not drained yet."""
-        new = sorted(
-            (n, key, t, frame)
-            for key, (n, t, frame) in list(self._latest.items())
-            if n > self._drained.get(key, -1)
-        )
-        for n, key, _, _ in new:
-            self._drained[key] = n
-        return [(key, m.decode(frame), t) for _, key, t, frame in new]
-
-
 # -- the launcher ---------------------------------------------------------------------------------
 def _tail(path: Path, n: int = 6) -> str:
     try:
@@ -713,13 +524,14 @@ def run_pick(
     hang : sequence of (str, float)
         Faults to inject: each process named (one of :data:`RESTARTABLE`; not one of ``kill``)
         stops its main loop for good at the first tick at or after that simulated time,
-        keeping its token and session; the :class:`Watchdog` sees it, the launcher kills its
-        process group (SIGKILL) and it is restarted as a dead one is (the events say ``hung``,
-        then ``restarted``).
+        keeping its token and session; the :class:`~labkit.bus.watchdog.Watchdog` sees it,
+        the launcher kills its process group (SIGKILL) and it is restarted as a dead one is
+        (the events say ``hung``, then ``restarted``).
     hang_timeout : float
         Seconds a watched process may show no progress while the clock waits for it
-        (:data:`HANG_TIMEOUT_S`); finite, > 0 and at most half ``step_timeout`` (the others'
-        patience: the hung process must be back before they give up).
+        (:data:`~labkit.bus.watchdog.HANG_TIMEOUT_S`); finite, > 0 and at most half
+        ``step_timeout`` (the others' patience: the hung process must be back before they give
+        up).
 
     Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
     fails for good or the trial does not end within ``timeout`` seconds, and
@@ -783,7 +595,7 @@ def run_pick(
         watched = [m.KEY_TICK, m.KEY_PICK_DONE, *(m.key_ack(p) for p in PARTICIPANTS)]
         for p in RESTARTABLE:
             watched += [m.key_call(p), m.key_reply(p), m.key_heartbeat(p)]
-        feed = _Feed(node, watched)
+        feed = Feed(node, watched)
         finished = False  # the coordinator has reported the pick: the processes power down
         for role in m.PROCESSES:
             start(role, faults.get(role))

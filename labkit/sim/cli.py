@@ -21,7 +21,7 @@ MAX_CALIBRATION_POSES = 200
 #: time it may name (the task's budget, :data:`labkit.sim.bench.coordinator.TASK_TIMEOUT`).
 KILLABLE = ("arm", "mobile")
 MAX_KILL_S = 30.0
-#: The default and the longest --hang-timeout (s): :data:`labkit.bus.pick.HANG_TIMEOUT_S`, and
+#: The default and the longest --hang-timeout (s): :data:`labkit.bus.watchdog.HANG_TIMEOUT_S`, and
 #: half the processes' step timeout (:data:`labkit.bus.pick.STEP_TIMEOUT_S`), so a hung process
 #: is back before the others give up waiting for it.
 HANG_TIMEOUT_S = 20.0

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from labkit.bus import messages as m
-from labkit.bus.pick import PARTICIPANTS, RESTARTABLE, Watchdog, main_thread_cpu_s, run_pick
+from labkit.bus.pick import PARTICIPANTS, RESTARTABLE, run_pick
+from labkit.bus.watchdog import Watchdog, main_thread_cpu_s
 from labkit.errors import ConfigurationError
 
 T = 10.0  # the hang timeout (s)
@@ -147,10 +148,10 @@ def test_run_pick_refuses_a_fault_or_hang_timeout_that_cannot_be_before_it_start
 
 
 def test_the_command_lines_default_and_bound_are_the_launchers():
-    from labkit.bus import pick
+    from labkit.bus import pick, watchdog
     from labkit.sim import cli
 
-    assert cli.HANG_TIMEOUT_S == pick.HANG_TIMEOUT_S
+    assert cli.HANG_TIMEOUT_S == watchdog.HANG_TIMEOUT_S
     assert cli.MAX_HANG_TIMEOUT_S == pick.STEP_TIMEOUT_S / 2
     assert set(cli.KILLABLE) == set(pick.RESTARTABLE)
 
