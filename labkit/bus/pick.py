@@ -552,6 +552,7 @@ def run_pick(
     logs = tempfile.TemporaryDirectory(prefix="labkit-bus-")
     restarts = dict.fromkeys(m.PROCESSES, 0)
     hung: dict[str, float] = {}  # process: seconds without progress when it was killed
+    killed_hung: set[str] = set()  # killed by the watchdog and not restarted since
     node = _node(LAUNCHER, ports)
     watchdog = Watchdog(RESTARTABLE, PARTICIPANTS, hang_timeout)
 
@@ -576,7 +577,7 @@ def run_pick(
         watchdog.started(role, time.monotonic())
 
     def ended(role: str, code: int) -> str:
-        if role in hung:
+        if role in killed_hung:
             return (
                 f"the {role} process hung (no progress for {hung[role]:.1f} s while the clock "
                 f"waited for it) and was killed, after {restarts[role]} restart(s)"
@@ -592,11 +593,12 @@ def run_pick(
             node.subscribe_raw(m.KEY_ALL, writer.record)
             node.watch_alive(writer.liveliness)
         node.subscribe(m.KEY_RESULT)
-        watched = [m.KEY_TICK, m.KEY_PICK_DONE, *(m.key_ack(p) for p in PARTICIPANTS)]
+        watched = [m.KEY_TICK, *(m.key_ack(p) for p in PARTICIPANTS)]
         for p in RESTARTABLE:
             watched += [m.key_call(p), m.key_reply(p), m.key_heartbeat(p)]
         feed = Feed(node, watched)
-        finished = False  # the coordinator has reported the pick: the processes power down
+        reported = threading.Event()  # the coordinator has reported the pick: all power down
+        node.subscribe_raw(m.KEY_PICK_DONE, lambda key, frame: reported.set())
         for role in m.PROCESSES:
             start(role, faults.get(role))
         deadline = time.monotonic() + timeout
@@ -607,16 +609,16 @@ def run_pick(
             except BusError:
                 pass
             for key, msg, t in feed.drain():
-                finished = finished or isinstance(msg, m.PickDone)
                 watchdog.observe(key, msg, t)
             now = time.monotonic()
             for role in RESTARTABLE:
                 if procs[role].poll() is None:
                     watchdog.busy(role, main_thread_cpu_s(procs[role].pid), now)
             for role, quiet in watchdog.hung(now):
-                if finished or procs[role].poll() is not None:
+                if reported.is_set() or procs[role].poll() is not None:
                     continue
                 hung[role] = quiet  # kill it; it is restarted below, as a process that died
+                killed_hung.add(role)
                 with contextlib.suppress(ProcessLookupError, PermissionError):
                     os.killpg(procs[role].pid, signal.SIGKILL)
                 procs[role].wait()
@@ -626,6 +628,7 @@ def run_pick(
                     continue
                 if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
                     restarts[role] += 1
+                    killed_hung.discard(role)
                     start(role, None)  # respawn; the coordinator powers it up again
                     continue
                 raise ChildProcessError(ended(role, code))
