@@ -49,8 +49,8 @@ def main_thread_cpu_s(pid: int) -> float | None:
 
 class Watchdog:
     """Which watched processes hang: the launcher's watchdog (systemd's ``WatchdogSec``, ROS 2's
-    liveliness lease), fed the clock's traffic and fed the time, so it decides the same way
-    however fast the machine is.
+    liveliness lease). It is fed the clock's traffic and the time (it reads no clock), so its
+    rule can be checked message by message.
 
     The clock waits for a process when it stands at tick ``k`` and either (1) the process has
     not answered ``k`` (:class:`~labkit.bus.messages.TickAck`), or (2) every participant has
@@ -66,7 +66,7 @@ class Watchdog:
     Parameters
     ----------
     watched : sequence of str
-        The processes to watch (the launcher's: :data:`RESTARTABLE`).
+        The processes to watch (the launcher's: :data:`labkit.bus.pick.RESTARTABLE`).
     participants : sequence of str
         The processes that answer every tick (:data:`labkit.bus.pick.PARTICIPANTS`).
     timeout : float
