@@ -29,8 +29,12 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
 
 :func:`run_pick` is the launcher (like ``ros2 launch``): it starts the four, waits for the
 scored trial and for every process to end, and kills whatever is left (children also die with
-the launcher: ``PR_SET_PDEATHSIG``). The same seed gives the same trial, bit for bit, as
-``labkit pick`` in one process (:mod:`labkit.bus.lockstep` says why).
+the launcher: ``PR_SET_PDEATHSIG``). It supervises them as well: a process that dies is
+restarted (``respawn``), and a process that hangs, alive and holding its liveliness token while
+its main loop is stuck, is seen by a :class:`~labkit.bus.watchdog.Watchdog` (as systemd's
+``WatchdogSec`` sees a service that stops notifying), killed and restarted the same way. The
+same seed gives the same trial, bit for bit, as ``labkit pick`` in one process
+(:mod:`labkit.bus.lockstep` says why).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import argparse
 import contextlib
 import ctypes
 import json
+import math
 import os
 import signal
 import subprocess
@@ -53,6 +58,7 @@ import numpy as np
 from labkit.bus import messages as m
 from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
+from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, Watchdog, main_thread_cpu_s
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
@@ -90,7 +96,7 @@ RESTARTABLE = ("arm", "mobile", "coordinator")
 MAX_RESTARTS = 1
 #: A restarted coordinator numbers its calls from ``restarts * SEQ_BLOCK`` on.
 SEQ_BLOCK = 1_000_000
-#: How often (s) the launcher looks for a dead process while it waits for the trial.
+#: How often (s) the launcher looks for a dead or hung process while it waits for the trial.
 SUPERVISE_POLL_S = 0.05
 _PR_SET_PDEATHSIG = 1
 
@@ -118,7 +124,9 @@ def _die_with_parent() -> None:
 def _node(role: str, ports: list[int]) -> Node:
     names = [*m.PROCESSES, LAUNCHER]
     i = names.index(role)
-    return Node(role, ports[i], [p for j, p in enumerate(ports) if j != i])
+    node = Node(role, ports[i], [p for j, p in enumerate(ports) if j != i])
+    node.heartbeat = role in m.PROCESSES  # every process's main loop beats; the launcher's not
+    return node
 
 
 def _is(kind, **fields):
@@ -194,8 +202,10 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
 
 
 # -- the mobile platform --------------------------------------------------------------------------
-def mobile_main(ports, timeout: float, die_at: float | None = None) -> None:
-    import os
+def mobile_main(
+    ports, timeout: float, die_at: float | None = None, hang_at: float | None = None
+) -> None:
+    from labkit.bus.lockstep import hang_forever
 
     node = _node("mobile", ports)
 
@@ -219,8 +229,10 @@ def mobile_main(ports, timeout: float, die_at: float | None = None) -> None:
             if isinstance(msg, m.Power):
                 node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
                 return
-            if die_at is not None and msg.t >= die_at:  # the injected fault
+            if die_at is not None and msg.t >= die_at:  # the injected faults
                 os.kill(os.getpid(), signal.SIGKILL)
+            if hang_at is not None and msg.t >= hang_at:
+                hang_forever()
             answer(msg.k)
     finally:
         node.close()
@@ -245,7 +257,9 @@ def _arm_serve(ctrl, call: m.Call):
     return getattr(ctrl, call.op)(**call.args)
 
 
-def arm_main(ports, timeout: float, die_at: float | None = None) -> None:
+def arm_main(
+    ports, timeout: float, die_at: float | None = None, hang_at: float | None = None
+) -> None:
     from labkit.sim.bench.controller import ArmController
 
     node = _node("arm", ports)
@@ -253,7 +267,7 @@ def arm_main(ports, timeout: float, die_at: float | None = None) -> None:
         node.subscribe(m.key_power("arm"))
         node.subscribe(m.key_call("arm"))
         io = BusIO(node, None, timeout)
-        io.die_at = die_at
+        io.die_at, io.hang_at = die_at, hang_at
         node.announce()
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
         io.dt = float(pw.info["dt"])
@@ -424,6 +438,7 @@ def coordinator_main(
     resume: bool = False,
     seq_base: int = 0,
     events_path=None,
+    hang_at: float | None = None,
 ) -> None:
     """The coordinator. ``resume``: take over from a predecessor that died (the launcher
     restarted this one): the others are powered up already and the clock stands at the tick it
@@ -440,7 +455,7 @@ def coordinator_main(
         node.subscribe(m.key_reply("arm"))
         base = _BaseWatch(node, timeout)
         io = BusIO(node, None, timeout)
-        io.die_at = die_at
+        io.die_at, io.hang_at = die_at, hang_at
         node.watch_alive(notify=True)
         node.announce()
         node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
@@ -516,6 +531,38 @@ def _tail(path: Path, n: int = 6) -> str:
     return " | ".join(lines[-n:])
 
 
+def _faults(kill, hang) -> dict[str, tuple[str, float]]:
+    """``{process: (kind, simulated s)}`` from ``run_pick``'s ``kill`` and ``hang``."""
+    faults: dict[str, tuple[str, float]] = {}
+    for kind, spec in (("die", kill), ("hang", hang)):
+        for role, t in spec:
+            if role not in RESTARTABLE:
+                raise ConfigurationError(
+                    f"cannot {'kill' if kind == 'die' else 'hang'} the {role} process: only "
+                    f"{' and '.join(RESTARTABLE)} are restarted"
+                )
+            if role in faults:
+                raise ConfigurationError(
+                    f"the {role} process is given one fault per run at most (--kill or --hang, "
+                    "once)"
+                )
+            faults[role] = (kind, float(t))
+    return faults
+
+
+def _hung_events(events: list, hung: dict) -> list:
+    """The coordinator's events with each death the watchdog caused told as what it was: the
+    coordinator saw the token go; the process had hung (and was killed for it)."""
+    out, told = [], set()
+    for e in events:
+        role = e.get("process")
+        if e.get("event") == "died" and role in hung and role not in told:
+            told.add(role)
+            e = {**e, "event": "hung", "no_progress_s": round(hung[role], 3)}
+        out.append(e)
+    return out
+
+
 def run_pick(
     seed: int,
     calibration_poses: int = 16,
@@ -524,10 +571,14 @@ def run_pick(
     port: int | None = None,
     timeout: float = LAUNCH_TIMEOUT_S,
     step_timeout: float = STEP_TIMEOUT_S,
+    hang=(),
+    hang_timeout: float = HANG_TIMEOUT_S,
 ) -> tuple[dict, dict]:
     """Run one bench pick as four processes; returns the trial
     (:meth:`labkit.sim.task.TrialResult.to_json`) and what the bus adds: the set-up's summary,
-    the final :func:`world_digest`, ``process_restarts`` and the supervision's ``events``.
+    the final :func:`world_digest`, ``process_restarts``, the supervision's ``events`` and the
+    ``watchdog``'s figures (its timeout, and the longest wait it saw with no progress, by
+    process).
 
     Parameters
     ----------
@@ -545,29 +596,45 @@ def run_pick(
         ports the OS finds free.
     timeout, step_timeout : float
         Seconds for the whole trial, and for any one message.
+    hang : sequence of (str, float)
+        Faults to inject: each process named (one of :data:`RESTARTABLE`; not one of ``kill``)
+        stops its main loop for good at the first tick at or after that simulated time,
+        keeping its token and session; the :class:`~labkit.bus.watchdog.Watchdog` sees it,
+        the launcher kills its process group (SIGKILL) and it is restarted as a dead one is
+        (the events say ``hung``, then ``restarted``).
+    hang_timeout : float
+        Seconds a watched process may show no progress while the clock waits for it
+        (:data:`~labkit.bus.watchdog.HANG_TIMEOUT_S`); finite, > 0 and at most half
+        ``step_timeout`` (the others' patience: the hung process must be back before they give
+        up).
 
     Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
-    fails for good or the trial does not end within ``timeout`` seconds. No process outlives
-    the call.
+    fails for good or the trial does not end within ``timeout`` seconds, and
+    :class:`~labkit.errors.ConfigurationError` for a fault or a timeout that cannot be. No
+    process outlives the call.
     """
-    die_at = {}
-    for role, t in kill:
-        if role not in RESTARTABLE:
-            raise ConfigurationError(f"cannot kill the {role} process: only {RESTARTABLE}")
-        if role in die_at:
-            raise ConfigurationError(f"the {role} process is killed once per run at most")
-        die_at[role] = float(t)
+    faults = _faults(kill, hang)
+    hang_timeout = float(hang_timeout)
+    if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout <= float(step_timeout) / 2):
+        raise ConfigurationError(
+            f"the hang timeout must be a number of seconds > 0 and at most half the step "
+            f"timeout ({float(step_timeout) / 2:g} s: a hung process is killed and restarted "
+            f"before the others give up waiting), got {hang_timeout!r}"
+        )
     n = len(m.PROCESSES) + 1
     ports = free_ports(n) if port is None else list(range(int(port), int(port) + n))
     procs: dict[str, subprocess.Popen] = {}
     logs = tempfile.TemporaryDirectory(prefix="labkit-bus-")
     restarts = dict.fromkeys(m.PROCESSES, 0)
+    hung: dict[str, float] = {}  # process: seconds without progress when it was killed
+    killed_hung: set[str] = set()  # killed by the watchdog and not restarted since
     node = _node(LAUNCHER, ports)
+    watchdog = Watchdog(RESTARTABLE, PARTICIPANTS, hang_timeout)
 
     def log_of(role: str) -> Path:
         return Path(logs.name) / f"{role}.{restarts[role]}.log"
 
-    def start(role: str, fault: float | None) -> None:
+    def start(role: str, fault: tuple[str, float] | None) -> None:
         args = [sys.executable, "-m", "labkit.bus.pick", role, "--ports", ",".join(map(str, ports))]
         args += ["--timeout", repr(float(step_timeout))]
         if role == "sim":
@@ -577,7 +644,7 @@ def run_pick(
             if restarts[role]:
                 args += ["--resume", "--seq-base", str(restarts[role] * SEQ_BLOCK)]
         if fault is not None:
-            args += ["--die-at", repr(fault)]
+            args += [f"--{fault[0]}-at", repr(fault[1])]
         with open(log_of(role), "wb") as log:
             procs[role] = subprocess.Popen(
                 args,
@@ -586,6 +653,15 @@ def run_pick(
                 stderr=log,
                 start_new_session=True,  # its own process group, killed as one
             )
+        watchdog.started(role, time.monotonic())
+
+    def ended(role: str, code: int) -> str:
+        if role in killed_hung:
+            return (
+                f"the {role} process hung (no progress for {hung[role]:.1f} s while the clock "
+                f"waited for it) and was killed, after {restarts[role]} restart(s)"
+            )
+        return f"the {role} process ended with status {code}: {_tail(log_of(role))}"
 
     writer = None
     try:
@@ -603,8 +679,14 @@ def run_pick(
                 powered_off.add(msg.process)
 
         node.subscribe(f"{m.ROOT}/*/state", on_state)
+        watched = [m.KEY_TICK, *(m.key_ack(p) for p in PARTICIPANTS)]
+        for p in RESTARTABLE:
+            watched += [m.key_call(p), m.key_reply(p), m.key_heartbeat(p)]
+        feed = Feed(node, watched)
+        reported = threading.Event()  # the coordinator has reported the pick: all power down
+        node.subscribe_raw(m.KEY_PICK_DONE, lambda key, frame: reported.set())
         for role in m.PROCESSES:
-            start(role, die_at.get(role))
+            start(role, faults.get(role))
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -612,17 +694,30 @@ def run_pick(
                 break
             except BusError:
                 pass
+            for key, msg, t in feed.drain():
+                watchdog.observe(key, msg, t)
+            now = time.monotonic()
+            for role in RESTARTABLE:
+                if procs[role].poll() is None:
+                    watchdog.busy(role, main_thread_cpu_s(procs[role].pid), now)
+            for role, quiet in watchdog.hung(now):
+                if reported.is_set() or procs[role].poll() is not None:
+                    continue
+                hung[role] = quiet  # kill it; it is restarted below, as a process that died
+                killed_hung.add(role)
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.killpg(procs[role].pid, signal.SIGKILL)
+                procs[role].wait()
             for role, p in list(procs.items()):
                 code = p.poll()
                 if code in (None, 0):
                     continue
                 if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
                     restarts[role] += 1
+                    killed_hung.discard(role)
                     start(role, None)  # respawn; the coordinator powers it up again
                     continue
-                raise ChildProcessError(
-                    f"the {role} process ended with status {code}: {_tail(log_of(role))}"
-                )
+                raise ChildProcessError(ended(role, code))
             if time.monotonic() > deadline:
                 raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
         # the power-down: each process says it is down (or exits); the first to fail is the cause
@@ -632,9 +727,7 @@ def run_pick(
             failed = [role for role, code in codes.items() if code not in (None, 0)]
             if failed:
                 role = failed[0]
-                raise ChildProcessError(
-                    f"the {role} process ended with status {codes[role]}: {_tail(log_of(role))}"
-                )
+                raise ChildProcessError(ended(failed[0], codes[failed[0]]))
             up = [role for role, code in codes.items() if code is None and role not in powered_off]
             if not up:
                 break
@@ -652,7 +745,14 @@ def run_pick(
             **done.setup,
             "world_digest": done.world_digest,
             "process_restarts": sum(restarts.values()),
-            "events": done.events,
+            "events": _hung_events(done.events, hung),
+            "watchdog": {
+                "hang_timeout_s": hang_timeout,
+                "longest_wait_s": {p: round(s, 3) for p, s in watchdog.longest_wait_s.items()},
+                "longest_silence_s": {
+                    p: round(s, 3) for p, s in watchdog.longest_silence_s.items()
+                },
+            },
         }
         return done.result, extra
     finally:
@@ -679,6 +779,7 @@ def main(argv=None) -> int:
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--seq-base", type=int, default=0)
     ap.add_argument("--events", default=None)
+    ap.add_argument("--hang-at", type=float, default=None)
     args = ap.parse_args(argv)
     _die_with_parent()
     pin(args.role)
@@ -686,11 +787,13 @@ def main(argv=None) -> int:
     if args.role == "sim":
         sim_main(ports, args.seed, args.calibration_poses, args.timeout)
     elif args.role == "mobile":
-        mobile_main(ports, args.timeout, args.die_at)
+        mobile_main(ports, args.timeout, args.die_at, args.hang_at)
     elif args.role == "arm":
-        arm_main(ports, args.timeout, args.die_at)
+        arm_main(ports, args.timeout, args.die_at, args.hang_at)
     else:
-        coordinator_main(ports, args.timeout, args.die_at, args.resume, args.seq_base, args.events)
+        coordinator_main(
+            ports, args.timeout, args.die_at, args.resume, args.seq_base, args.events, args.hang_at
+        )
     return 0
 
 
