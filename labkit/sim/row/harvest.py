@@ -115,6 +115,22 @@ MIN_RETRY_SHIFT = 0.02
 TIMEOUT_PER_SIDE_S = 900.0
 #: A drive gives up after this long (simulated s) without reaching its goal.
 DRIVE_TIMEOUT_S = 240.0
+#: Nav2's progress checker and recoveries: a drive the safety monitor has held (stopped, or
+#: slowed below the command) for :data:`STALL_S` simulated seconds while the base moved less
+#: than :data:`PROGRESS_M` (or turned less than :data:`PROGRESS_RAD`) is stalled; the
+#: coordinator then backs out :data:`BACKUP_M` straight at :data:`BACKUP_SPEED` if the field
+#: behind is clear, else turns :data:`SPIN_RAD` on the spot away from what holds it if the ring
+#: it sweeps is clear, else waits :data:`WAIT_S`; then it plans the drive again from where it
+#: believes it is. After :data:`MAX_RECOVERIES` of them in one drive it gives up (``blocked``).
+STALL_S = 8.0
+PROGRESS_M = 0.05
+PROGRESS_RAD = float(np.radians(10.0))
+BACKUP_M = 0.15
+BACKUP_SPEED = 0.08
+SPIN_RAD = float(np.radians(15.0))
+SPIN_W = 0.3
+WAIT_S = 2.0
+MAX_RECOVERIES = 3
 
 
 class RowState(str, Enum):
@@ -130,10 +146,12 @@ class RowState(str, Enum):
 class RowFailure(str, Enum):
     """Why a row harvest stopped short. ``unreachable``: a goal off the costmap's free space
     (:class:`~labkit.errors.NoPathError` is not physical in :mod:`labkit.sim.task`'s sense, so
-    the coordinator turns it into this); ``timeout``: a drive or the task overran; ``error``: a
+    the coordinator turns it into this); ``blocked``: the safety field held a drive through
+    :data:`MAX_RECOVERIES` recoveries; ``timeout``: a drive or the task overran; ``error``: a
     bug."""
 
     UNREACHABLE = "unreachable"
+    BLOCKED = "blocked"
     TIMEOUT = "timeout"
     ERROR = ERROR
 
@@ -264,6 +282,8 @@ class RowCoordinator(StateMachine):
         self.on_scan = on_scan
         self.timeout_s = TIMEOUT_PER_SIDE_S * 2 * len(self.rows)
         self.twist = np.zeros(2)
+        #: Recoveries run so far (:meth:`_recover`), over the whole task.
+        self.recoveries = 0
 
     # -- driving ---------------------------------------------------------------------------
     def _tick(self, v: float, w: float):
@@ -288,11 +308,17 @@ class RowCoordinator(StateMachine):
         f.twist = self.twist.copy()
         return f
 
-    def _drive(self, follower: RegulatedPurePursuit, during=None) -> None:
+    def _drive(self, follower: RegulatedPurePursuit, during=None, replan=None) -> None:
         """Follow until done (the safety monitor may hold it); ``during(belief)`` each tick may
-        return a new follower (a replanned goal)."""
+        return a new follower (a replanned goal).
+
+        A drive held by the safety monitor for :data:`STALL_S` without progress is stalled: a
+        recovery (:meth:`_recover`), then ``replan(belief)`` gives the follower to go on with
+        (default: the same path from its nearest point). Raises :class:`Abort` (``blocked``)
+        after :data:`MAX_RECOVERIES`, (``timeout``) after :data:`DRIVE_TIMEOUT_S`."""
         t0 = self.io.time
         belief = self.loc.belief
+        mark, held_s, n = belief.copy(), 0.0, 0
         while not follower.done:
             if self.io.time - t0 > DRIVE_TIMEOUT_S:
                 raise Abort(RowFailure.TIMEOUT, f"a drive took over {DRIVE_TIMEOUT_S} s")
@@ -300,11 +326,75 @@ class RowCoordinator(StateMachine):
             held = self.safety.limit(v, w)
             if held != (v, w):  # held by the safety field: resume from what the base does
                 follower.twist = np.asarray(held, dtype=np.float64)
+                held_s += self.io.dt
             belief = self._tick(*held)
+            if (
+                np.hypot(*(belief[:2] - mark[:2])) >= PROGRESS_M
+                or abs(wrap_angle(belief[2] - mark[2])) >= PROGRESS_RAD
+            ):
+                mark, held_s = belief.copy(), 0.0
+            if held_s >= STALL_S:
+                if n >= MAX_RECOVERIES:
+                    raise Abort(
+                        RowFailure.BLOCKED,
+                        f"the safety field held a drive at {np.round(belief[:2], 2).tolist()} "
+                        f"m through {MAX_RECOVERIES} recoveries",
+                    )
+                n += 1
+                belief = self._recover()
+                follower = (replan or self._same_path(follower))(belief)
+                mark, held_s = belief.copy(), 0.0
+                continue
             if during is not None:
                 new = during(belief)
                 if new is not None:
                     follower = new
+
+    def _same_path(self, follower: RegulatedPurePursuit):
+        """The default re-plan: ``follower``'s path on from its point nearest the base."""
+
+        def replan(belief):
+            p = follower.path
+            k = int(np.argmin(np.linalg.norm(p[:-1] - belief[:2], axis=1)))
+            path = np.vstack([belief[:2], p[k + 1 :]])
+            f = RegulatedPurePursuit(
+                path, follower.goal_heading, follower.spec, follower.params, follower.costmap
+            )
+            f.twist = self.twist.copy()
+            return f
+
+        return replan
+
+    def _recover(self) -> np.ndarray:
+        """One Nav2-style recovery from a stall: back out :data:`BACKUP_M` if the field behind
+        is clear, else turn :data:`SPIN_RAD` away from what holds the base if its ring is
+        clear, else wait :data:`WAIT_S`; the safety monitor limits every tick of it. Returns
+        the belief after it, the base braked to rest."""
+        self.recoveries += 1
+        dt, S = self.io.dt, self.io.base
+        start = self.loc.belief.copy()
+        if self.safety.rear_clear:
+            cmd = (-BACKUP_SPEED, 0.0)
+            done = lambda b: np.hypot(*(b[:2] - start[:2])) >= BACKUP_M  # noqa: E731
+            budget = 3.0 * BACKUP_M / BACKUP_SPEED
+        elif self.safety.turn_clear:
+            cmd = (0.0, -(self.safety.side or 1) * SPIN_W)
+            done = lambda b: abs(wrap_angle(b[2] - start[2])) >= SPIN_RAD  # noqa: E731
+            budget = 3.0 * SPIN_RAD / SPIN_W
+        else:
+            cmd, done, budget = (0.0, 0.0), (lambda b: False), WAIT_S
+        v, w, t_end = 0.0, 0.0, self.io.time + budget
+        belief = start
+        while self.io.time < t_end and not done(belief):  # ramped within the base's limits
+            v = min(max(cmd[0], v - S.a_max * dt), v + S.a_max * dt)
+            w = min(max(cmd[1], w - S.alpha_max * dt), w + S.alpha_max * dt)
+            v, w = self.safety.limit(v, w)
+            belief = self._tick(v, w)
+        while abs(v) > 1e-9 or abs(w) > 1e-9:  # brake
+            v = float(np.sign(v)) * max(abs(v) - S.a_max * dt, 0.0)
+            w = float(np.sign(w)) * max(abs(w) - S.alpha_max * dt, 0.0)
+            belief = self._tick(v, w)
+        return belief
 
     def _still(self) -> None:
         """Command zero until the encoders have not moved for :data:`STILL_TICKS` ticks."""
@@ -321,14 +411,24 @@ class RowCoordinator(StateMachine):
     def _goto(self, goal_xy, heading: float) -> None:
         """An A* path on the costmap from the belief to ``goal_xy``, followed to ``heading``."""
         self._enter(RowState.TRANSIT)
-        start = self.loc.belief[:2]
-        try:
-            plan = astar(self.cm, start, goal_xy)
-        except NoPathError as exc:
-            raise Abort(RowFailure.UNREACHABLE, str(exc)) from None
+
+        def plan_from(start):
+            try:
+                return astar(self.cm, start, goal_xy)
+            except NoPathError as exc:
+                raise Abort(RowFailure.UNREACHABLE, str(exc)) from None
+
+        def replan(belief):  # after a recovery: A* again from where the base is
+            path = plan_from(belief[:2]).path
+            if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < REACHED:
+                ahead = np.array([np.cos(heading), np.sin(heading)])
+                path = np.array([belief[:2], belief[:2] + REACHED * ahead])
+            return self._follower(path, heading, TRANSIT_SPEED, transit=True)
+
+        plan = plan_from(self.loc.belief[:2])
         if plan.length < REACHED:
             return
-        self._drive(self._follower(plan.path, heading, TRANSIT_SPEED, transit=True))
+        self._drive(self._follower(plan.path, heading, TRANSIT_SPEED, transit=True), None, replan)
 
     # -- a side of a row ---------------------------------------------------------------------
     def _check_line(self, line) -> None:
@@ -417,7 +517,7 @@ class RowCoordinator(StateMachine):
             look(belief)
             plan(belief)
             if goal["s"] - self._along(line, belief) > REACHED:
-                self._drive(follower(belief), during)
+                self._drive(follower(belief), during, follower)
             if not goal["stop"]:
                 return  # the line's end
             self._enter(RowState.STOP)
@@ -576,6 +676,10 @@ class RowResult:
     #: Second-viewpoint stops after a failed pick (the coordinator's :data:`RETRY_ON`); a pepper
     #: taken there counts once, as any other.
     retries: int = 0
+    #: Recoveries (back out, turn, wait) the coordinator ran when the safety field held a
+    #: drive (:data:`STALL_S`); after :data:`MAX_RECOVERIES` in one drive, ``failure`` is
+    #: ``blocked``.
+    recoveries: int = 0
     errors_m: np.ndarray = field(repr=False, default=None)
 
     def to_json(self) -> dict:
@@ -723,6 +827,7 @@ def run_row(
             failure=None if rep.failure is None else str(rep.failure.value),
             detail=rep.detail,
             retries=rep.retries,
+            recoveries=co.recoveries,
             errors_m=e,
         )
         if rec is not None:

@@ -13,9 +13,11 @@ from labkit.mobile.lidar import DEFAULT_LIDAR, Scan
 from labkit.mobile.odometry import DEFAULT_BASE, integrate
 from labkit.mobile.plan import DEFAULT_WINDOW, peppers_in_base
 from labkit.mobile.se2 import compose, inverse, points_to
-from labkit.sim.row.harvest import RowCoordinator, side_lines
+from labkit.sim.row import harvest
+from labkit.sim.row.harvest import RowCoordinator, RowFailure, side_lines
 from labkit.sim.row.layout import RowLayout, in_dock_frame
 from labkit.sim.row.picking import GANTRY_B, gantry_from_base, window_from_greenhouse
+from labkit.sim.task import Abort
 
 LAYOUT = RowLayout(n_rows=1, row_length=1.0)
 
@@ -216,3 +218,66 @@ def test_the_working_lines_follow_the_drawing_where_it_lies_in_the_map():
     assert (
         abs(io.pose[1] - points_to(inverse(LAYOUT.dock), side_lines(LAYOUT, 0)[1][0])[1, 1]) > 0.04
     )
+
+
+class PostIO(FakeIO):
+    """:class:`FakeIO` with a round post standing in the map frame (``centre``, ``radius``),
+    seen by a lidar with seeded range noise (the scanner's sigma)."""
+
+    def __init__(self, centre, radius=0.02, seed=0):
+        super().__init__()
+        self.centre, self.radius = np.asarray(centre, float), radius
+        self.rng = np.random.default_rng(seed)
+
+    def drive(self, v, w):
+        scan = super().drive(v, w)
+        if scan is None:
+            return None
+        c = points_to(inverse(self.pose), self.centre[None])[0]  # the post in the base frame
+        a = self.lidar.angles
+        u = np.column_stack([np.cos(a), np.sin(a)])
+        along = u @ c
+        miss = along**2 - (c @ c - self.radius**2)
+        r = np.where(miss >= 0, along - np.sqrt(np.maximum(miss, 0.0)), np.inf)
+        r = np.where(
+            (r > 0) & np.isfinite(r), r + self.rng.normal(0, self.lidar.sigma, len(r)), np.inf
+        )
+        return Scan(r, self.time, self.lidar)
+
+
+def drive_past_post(post_B_at_goal, goal_x=2.0, seed=0):
+    """Drive straight from the origin to ``(goal_x, 0)``, heading 0, with a post whose nearest
+    point lies at ``post_B_at_goal`` in the base frame once the base stands at the goal."""
+    x, y = post_B_at_goal
+    io = PostIO([goal_x + x, y + np.sign(y) * 0.02], seed=seed)
+    co = RowCoordinator(io, FakeLocaliser(io), free_costmap(), FakePicker(io, np.zeros((0, 3))),
+                        LAYOUT)  # fmt: skip
+    path = np.array([[0.0, 0.0], [goal_x, 0.0]])
+    return io, co, co._follower(path, 0.0, 0.3)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_post_at_the_fields_edge_does_not_hold_a_base_creeping_into_its_stop(seed, monkeypatch):
+    """The 6 m rows' stall: a post 7.5 cm beside the footprint and 13 cm ahead of its front
+    at the goal (-29 degrees, 0.72 m) sits at the fixed 8 cm field's lateral edge; the range
+    noise flickered it in and out, the field was never clear for its hold time, and the
+    creeping command was cut to nothing until the drive's timeout. The field that shrinks with
+    the speed lets the base reach its goal, slowing down past the post, with no recovery."""
+    monkeypatch.setattr(harvest, "DRIVE_TIMEOUT_S", 60.0)
+    io, co, f = drive_past_post((0.63, -0.35), seed=seed)
+    co._drive(f)
+    assert f.done and io.pose[0] == pytest.approx(2.0, abs=0.02)
+    assert co.recoveries == 0 and io.time < 30.0
+
+
+def test_a_post_on_the_path_ends_the_drive_blocked_after_the_recoveries(monkeypatch):
+    """A post dead ahead of the goal's path: the base slows, stops short of it, backs out and
+    tries again MAX_RECOVERIES times, then gives up with a typed cause (never a hang)."""
+    io, co, f = drive_past_post((-0.5, 0.0))  # 1 m short of the goal, on the path
+    with pytest.raises(Abort) as e:
+        co._drive(f)
+    assert e.value.failure == RowFailure.BLOCKED
+    assert co.recoveries == harvest.MAX_RECOVERIES
+    log = np.array(io.log)
+    assert np.any(log[:, 1] < 0.0)  # it backed out
+    assert io.pose[0] + 0.5 * DEFAULT_BASE.length < 1.5 - 0.02  # never touched the post
