@@ -128,8 +128,12 @@ def summarise(runs, seeds, a, load0, wall) -> None:
     print(f"  failed picks by cause: {dict(sorted(fails.items()))}")
     print(
         f"  collisions {sum(r['collisions'] for r in runs)} (goal 0); safety stops "
-        f"{sum(r['safety_stops'] for r in runs)}"
+        f"{sum(r['safety_stops'] for r in runs)}; recoveries "
+        f"{sum(r.get('recoveries', 0) for r in runs)}"
     )
+    short = sorted((r["seed"], r["failure"], r["detail"]) for r in runs if not r["completed"])
+    for seed, failure, detail in short:
+        print(f"  seed {seed} not completed: {failure}: {detail}")
     print(
         f"  localisation RMSE {100 * np.sqrt(sq / max(n, 1)):.2f} cm over {n} scans "
         f"(goal <= 2 cm; worst run {100 * max(r['localisation_rmse_m'] for r in runs):.2f} cm), "

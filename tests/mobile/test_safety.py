@@ -1,5 +1,7 @@
 """The protective field: its edge, its growth with speed, what it ignores, its hysteresis."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -8,9 +10,11 @@ from labkit.mobile.odometry import DEFAULT_BASE
 from labkit.mobile.safety import (
     SafetyMonitor,
     SafetyParams,
+    clear_speed,
     field_box,
     intrusions,
     protective_length,
+    side_margin,
 )
 
 P = SafetyParams()
@@ -105,3 +109,52 @@ def test_braking_on_an_intrusion_stops_before_contact():
         x += v * dt
         t += dt
     assert x + FRONT < x_wall
+
+
+def test_the_side_margin_shrinks_with_the_speed():
+    """A return 5 cm beside the footprint, just ahead of it: in the field at row speed, out of
+    it at a crawl and standing still (the field set for low speed)."""
+    y = 0.5 * DEFAULT_BASE.width + 0.05
+    s, _ = scan_with([(FRONT + 0.08, -y)])
+    assert side_margin(0.0, P) == P.min_side_margin
+    assert side_margin(-P.side_margin_speed, P) == side_margin(1.0, P) == P.side_margin
+    assert intrusions(s, 0.3).any()
+    assert not intrusions(s, 0.02).any() and not intrusions(s, 0.0).any()
+
+
+def test_clear_speed_is_the_fastest_whose_grown_field_is_clear():
+    far, _ = scan_with(beam_point(0.45))
+    v = clear_speed(far)
+    assert 0.0 < v < DEFAULT_BASE.v_max
+    grown = replace(P, margin=P.margin + P.slowdown_band)
+    assert not intrusions(far, v, params=grown).any()  # clear at v (the band ahead included) ...
+    assert intrusions(far, v + DEFAULT_BASE.v_max / 40, params=grown).any()  # ... not above
+    assert clear_speed(scan_with(beam_point(0.1))[0]) == 0.0
+    assert clear_speed(Scan(np.full(DEFAULT_LIDAR.n_beams, np.inf))) == DEFAULT_BASE.v_max
+    assert clear_speed(scan_with([(-FRONT - 0.1, 0.0)])[0]) == DEFAULT_BASE.v_max  # behind
+
+
+def test_the_monitor_slows_down_keeping_the_arc_and_still_stops_for_an_intrusion():
+    m = SafetyMonitor()
+    far, _ = scan_with(beam_point(0.45))
+    assert not m.update(far, 0.1)
+    v, w = m.limit(0.5, 0.25)
+    assert v == pytest.approx(m.v_clear) and w / v == pytest.approx(0.5)
+    assert m.limit(-0.3, 0.1) == (-0.3, 0.1)  # reversing: the field ahead does not cap it
+    person, _ = scan_with(beam_point(0.2), t=0.1)  # steps into the field at speed
+    assert m.update(person, v) and m.stops == 1
+    assert m.limit(0.05, 0.0) == (0.0, 0.0)
+
+
+def test_a_stopped_base_may_back_out_only_if_the_rear_is_clear():
+    m = SafetyMonitor()
+    front, _ = scan_with(beam_point(0.05))
+    assert m.update(front, 0.0) and m.rear_clear and m.side == 0
+    assert m.limit(-0.3, 0.2) == (-P.reverse_speed, 0.0)  # straight, at reverse_speed at most
+    assert m.limit(0.0, 0.3) == (0.0, 0.0)  # the post at 5 cm is in the ring a turn sweeps
+    both, _ = scan_with([*beam_point(0.05), (-FRONT - 0.05, 0.0)])
+    assert m.update(Scan(both.ranges, 0.1), 0.0) and not m.rear_clear
+    assert m.limit(-0.05, 0.0) == (0.0, 0.0)
+    right, _ = scan_with([(FRONT + 0.05, -0.2)])
+    m.update(Scan(right.ranges, 0.2), 0.0)
+    assert m.side == -1
