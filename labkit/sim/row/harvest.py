@@ -28,7 +28,10 @@ the far headland, back up path ``r + 1`` (heading -x). Along a side it drives th
 
 Safety runs under all of it: every scan goes to a :class:`~labkit.mobile.safety.SafetyMonitor`,
 whose protective field (sized from the speed and the braking) stops the base when anything is in
-it and lets it resume once the field has been clear for its hold time.
+it and lets it resume once the field has been clear for its hold time, and whose slowdown field
+caps the speed before that. A drive the field holds without progress (:data:`STALL_S`) runs
+Nav2-style recoveries (:meth:`RowCoordinator._recover`: back out, turn away, wait; then plan
+again), at most :data:`MAX_RECOVERIES` a drive, and then fails ``blocked``: never a silent hang.
 
 The coordinator (:class:`RowCoordinator`) is a :class:`labkit.sim.task.StateMachine` and talks to
 three interfaces only: the base's I/O (:class:`~labkit.sim.row.world.RowIO`: twist, encoders,
