@@ -25,6 +25,8 @@ distance). On a circle of radius :math:`R`, :math:`y_c = L^2 / (2R)` and :math:`
   the datasheet's acceleration allows in the remaining :math:`s`;
 
 then limited to the base's speed and acceleration (:class:`~labkit.mobile.odometry.DiffDriveSpec`).
+Within the lookahead of the goal the carrot lies on the last segment extended beyond the goal
+(Nav2's ``interpolate_curvature_after_goal``), so a short last drive does not swing the base.
 At the start, and at the goal once within ``xy_tolerance``, the base rotates in place to the
 path's heading and then to the stop's heading, until within ``yaw_tolerance``: a picking stop
 needs about 2 cm and 2 degrees.
@@ -88,6 +90,11 @@ class PursuitParams:
     #: Turn rate per radian of heading error in the final rotation (1/s).
     yaw_gain: float = 2.0
     min_rotate_w: float = 0.05
+    #: Within the lookahead of the goal, steer for a carrot on the path's last segment
+    #: extended beyond the goal (Nav2's ``interpolate_curvature_after_goal``), not for the goal
+    #: itself: a carrot a few centimetres ahead and one to the side would turn the 1 m base by
+    #: tens of degrees (its front corners sweeping as far sideways) on a short last drive.
+    interpolate_curvature_after_goal: bool = True
 
 
 def carrot_point(path, pose, lookahead: float, start: int = 0) -> tuple[np.ndarray, int]:
@@ -199,6 +206,16 @@ class RegulatedPurePursuit:
         w = np.sign(err) * min(abs(w), np.sqrt(2.0 * 0.8 * self.spec.alpha_max * abs(err)))
         return self._limit(0.0, float(w), dt)
 
+    def _after_goal(self, pose, lookahead: float) -> np.ndarray:
+        """The point at ``lookahead`` from the base on the path's last segment extended beyond
+        the goal (the base within ``lookahead`` of the goal)."""
+        u = self.path[-1] - self.path[-2]
+        u = u / np.linalg.norm(u)
+        a = self.path[-1] - np.asarray(pose[:2], dtype=np.float64)
+        b = float(a @ u)
+        t = -b + math.sqrt(max(b * b - (float(a @ a) - lookahead**2), 0.0))
+        return self.path[-1] + t * u
+
     def command(self, pose, dt: float) -> tuple[float, float]:
         """The twist ``(v, w)`` for the next ``dt`` seconds from the believed ``pose``."""
         P, S = self.params, self.spec
@@ -223,6 +240,8 @@ class RegulatedPurePursuit:
         v_ref = max(abs(float(self.twist[0])), P.desired_linear_vel)
         L = min(max(P.lookahead_time * v_ref, P.min_lookahead), P.max_lookahead)
         carrot, _ = carrot_point(self.path, pose, L, self.segment)
+        if P.interpolate_curvature_after_goal and math.hypot(*goal_B) < L:
+            carrot = self._after_goal(pose, L)
         c_B = _in_base(q, carrot)
         if self.phase == "start":
             err = math.atan2(c_B[1], c_B[0])

@@ -121,3 +121,22 @@ def test_bad_inputs():
         RegulatedPurePursuit(np.zeros((1, 2)))
     with pytest.raises(ConfigurationError, match="v_max"):
         RegulatedPurePursuit([[0, 0], [1, 0]], params=PursuitParams(desired_linear_vel=5.0))
+
+
+@pytest.mark.parametrize("length", [0.03, 0.06, 0.2])
+def test_a_short_last_drive_does_not_swing_the_base(length):
+    """A drive of a few centimetres (a second viewpoint) with the base 1 cm off the path: the
+    carrot was the goal itself, and the 1 m base turned 16-28 degrees towards it (its front
+    corner 14-24 cm sideways: a pipe beside a row 8 cm away was hit); steering for the last
+    segment extended beyond the goal keeps the heading within a few degrees."""
+    f = RegulatedPurePursuit(np.array([[0.0, 0.0], [length, 0.0]]), 0.0)
+    pose, worst = np.array([0.0, 0.01, 0.0]), 0.0
+    for _ in range(3000):
+        if f.done:
+            break
+        v, w = f.command(pose, 0.02)
+        half = 0.5 * DEFAULT_BASE.track * w
+        pose = integrate(pose, (v - half) * 0.02, (v + half) * 0.02, DEFAULT_BASE)
+        worst = max(worst, abs(pose[2]))
+    assert f.done and np.hypot(pose[0] - length, pose[1]) < 0.02
+    assert np.degrees(worst) < 4.0
