@@ -263,25 +263,140 @@ def _chain(q, a, ca, sa, dc, thc, jt, std, base, T, Z, O, store):
     T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-@kernel()
-def _fk_one(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, T):
-    """T <- base @ A_1(q_1) ... A_n(q_n) [@ tool]: the chain product of eq. (5) (eq. 7 with
-    the tool), each link eq. (2) or its standard twin."""
-    _chain(q, a, ca, sa, dc, thc, jt, std, base, T, T, T, False)
-    if use_tool:
-        _mul_right(T, tool)
+# fdlibm's (FreeBSD msun) sin and cos kernels on [-pi/4, pi/4] and its Cody-Waite split of
+# pi/2: P1 and P2 have 33 significant bits, so k * P1 and k * P2 are exact for |k| < 2^20.
+_TWO_OVER_PI = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_2T = 2.02226624879595063154e-21
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+#: Largest |angle| (rad) that :func:`sincos_array` reduces itself; beyond it calls libm.
+SINCOS_MAX = 1e5
+
+
+@kernel(inline="always")
+def sincos_array(x, c, s):
+    """``c[i], s[i] <- cos x[i], sin x[i]`` for 1-D arrays (``c``, ``s`` at least as long).
+
+    Branch-free scalar code, so the compiler vectorises the loop (4 angles per AVX2 operation):
+    fdlibm's polynomial kernels on the angle reduced by a multiple ``k`` of pi/2 (three-part
+    Cody-Waite reduction, exact products), then the quadrant ``k mod 4`` by selection. Error
+    within 1 ulp of the true value plus about 1e-22 rad from the reduction (libm's own
+    ``cos``/``sin`` cost about 30 ns a pair here, one angle at a time). The rare angle beyond
+    :data:`SINCOS_MAX` (the reduction's range) goes to libm in a second pass; NaN gives NaN."""
+    m = x.shape[0]
+    big = 0
+    for i in range(m):
+        v = x[i]
+        k = math.floor(v * _TWO_OVER_PI + 0.5)
+        r1 = v - k * _PIO2_1  # exact
+        w = k * _PIO2_2  # exact
+        r = r1 - w
+        y = r - (k * _PIO2_2T - ((r1 - r) - w))
+        z = y * y
+        sp = y + (z * y) * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+        hz = 0.5 * z
+        t = 1.0 - hz
+        pc = _C4 + z * (_C5 + z * _C6)
+        cp = t + (((1.0 - t) - hz) + z * (z * (_C1 + z * (_C2 + z * (_C3 + z * pc)))))
+        quad = k - 4.0 * math.floor(k * 0.25)  # k mod 4: 0, 1, 2, 3
+        odd = quad - 2.0 * math.floor(quad * 0.5) != 0.0
+        ss = cp if odd else sp
+        cc = sp if odd else cp
+        s[i] = -ss if quad >= 2.0 else ss  # sin x = s, c, -s, -c in quadrants 0..3
+        c[i] = -cc if abs(quad - 1.5) < 1.0 else cc  # cos x = c, -s, -c, s
+        big += 0 if abs(v) <= SINCOS_MAX else 1  # NaN too
+    if big:
+        for i in range(m):
+            if not abs(x[i]) <= SINCOS_MAX:
+                c[i], s[i] = math.cos(x[i]), math.sin(x[i])
+
+
+@kernel(inline="always")
+def _link(X, ct, st, l, c, s, d, std):
+    """The running pose ``X`` (12 scalars, rows 0-2) times one DH link of cosine and sine
+    ``ct, st`` of its angle: :func:`_chain`'s column mixing (module docstring)."""
+    x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3 = X
+    if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
+        n0 = ct * x0 + st * x1
+        v = ct * x1 - st * x0
+        x0, x1, x2, x3 = n0, c * v + s * x2, c * x2 - s * v, l * n0 + d * x2 + x3
+        n0 = ct * y0 + st * y1
+        v = ct * y1 - st * y0
+        y0, y1, y2, y3 = n0, c * v + s * y2, c * y2 - s * v, l * n0 + d * y2 + y3
+        n0 = ct * z0 + st * z1
+        v = ct * z1 - st * z0
+        z0, z1, z2, z3 = n0, c * v + s * z2, c * z2 - s * v, l * n0 + d * z2 + z3
+    else:  # Rx(alpha) Dx(a) Rz(theta) Dz(d), eq. (2)
+        u = c * x1 + s * x2
+        n2 = c * x2 - s * x1
+        x0, x1, x2, x3 = ct * x0 + st * u, ct * u - st * x0, n2, l * x0 + d * n2 + x3
+        u = c * y1 + s * y2
+        n2 = c * y2 - s * y1
+        y0, y1, y2, y3 = ct * y0 + st * u, ct * u - st * y0, n2, l * y0 + d * n2 + y3
+        u = c * z1 + s * z2
+        n2 = c * z2 - s * z1
+        z0, z1, z2, z3 = ct * z0 + st * u, ct * u - st * z0, n2, l * z0 + d * n2 + z3
+    return (x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3)
+
+
+#: Poses per block of the FK kernels: the block's joint angles go through one vectorised
+#: :func:`sincos_array` pass, then each pose's chain product reads their cosines and sines.
+FK_BLOCK = 256
+
+
+@kernel(inline="always")
+def _fk_block(q, lo, hi, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out, th, c, s):
+    """``out[i] <- base @ A_1(q_i1) ... A_n(q_in) [@ tool]`` for rows ``lo .. hi-1``: the chain
+    product of eq. (5) (eq. 7 with the tool), each link eq. (2) or its standard twin; ``th``,
+    ``c``, ``s`` (at least ``(hi - lo) n``) are scratch."""
+    n = a.shape[0]
+    m = hi - lo
+    for i in range(m):
+        for j in range(n):
+            th[i * n + j] = q[lo + i, j] + thc[j] if jt[j] == 0 else thc[j]
+    sincos_array(th[: m * n], c, s)
+    X0 = (base[0, 0], base[0, 1], base[0, 2], base[0, 3], base[1, 0], base[1, 1])
+    X0 = X0 + (base[1, 2], base[1, 3], base[2, 0], base[2, 1], base[2, 2], base[2, 3])
+    for i in range(m):
+        X = X0
+        for j in range(n):
+            d = dc[j] if jt[j] == 0 else q[lo + i, j] + dc[j]
+            X = _link(X, c[i * n + j], s[i * n + j], a[j], ca[j], sa[j], d, std)
+        T = out[lo + i]
+        T[0, 0], T[0, 1], T[0, 2], T[0, 3] = X[0], X[1], X[2], X[3]
+        T[1, 0], T[1, 1], T[1, 2], T[1, 3] = X[4], X[5], X[6], X[7]
+        T[2, 0], T[2, 1], T[2, 2], T[2, 3] = X[8], X[9], X[10], X[11]
+        T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+        if use_tool:
+            _mul_right(T, tool)
 
 
 @kernel(parallel=True)
 def _fk_batch_parallel(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
-    for i in prange(q.shape[0]):
-        _fk_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
+    rows, n = q.shape[0], a.shape[0]
+    for b in prange((rows + FK_BLOCK - 1) // FK_BLOCK):
+        th = np.empty(FK_BLOCK * n)
+        c = np.empty(FK_BLOCK * n)
+        s = np.empty(FK_BLOCK * n)
+        lo = b * FK_BLOCK
+        hi = min(rows, lo + FK_BLOCK)
+        _fk_block(q, lo, hi, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out, th, c, s)
 
 
 @kernel()
 def _fk_batch_serial(q, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out):
-    for i in range(q.shape[0]):
-        _fk_one(q[i], a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out[i])
+    rows, n = q.shape[0], a.shape[0]
+    size = min(rows, FK_BLOCK) * n
+    th = np.empty(size)
+    c = np.empty(size)
+    s = np.empty(size)
+    for lo in range(0, rows, FK_BLOCK):
+        hi = min(rows, lo + FK_BLOCK)
+        _fk_block(q, lo, hi, a, ca, sa, dc, thc, jt, std, base, tool, use_tool, out, th, c, s)
 
 
 def fk_batch(q, kin, use_tool, out):
