@@ -315,6 +315,76 @@ def sincos_array(x, c, s):
                 c[i], s[i] = math.cos(x[i]), math.sin(x[i])
 
 
+# atan on |u| <= tan(pi/8): fdlibm's (FreeBSD msun s_atan.c) odd polynomial, within 1 ulp.
+_AT0, _AT1, _AT2 = (
+    3.33333333333329318027e-01,
+    -1.99999999998764832476e-01,
+    1.42857142725034663711e-01,
+)
+_AT3, _AT4, _AT5 = (
+    -1.11111104054623557880e-01,
+    9.09088713343650656196e-02,
+    -7.69187620504482999495e-02,
+)
+_AT6, _AT7, _AT8 = (
+    6.66107313738753120669e-02,
+    -5.83357013379057348645e-02,
+    4.97687799461593236017e-02,
+)
+_AT9, _AT10 = -3.65315727442169155270e-02, 1.62858201153657823623e-02
+_TAN_PI_8 = 0.41421356237309503  # tan(pi / 8)
+#: k pi/4 (k = 0 .. 4) as a double plus the rest.
+_QPI_HI = (0.0, 0.7853981633974483, 1.5707963267948966, 2.356194490192345, 3.141592653589793)
+_QPI_LO = (
+    0.0,
+    3.061616997868383e-17,
+    6.123233995736766e-17,
+    9.184850993605148e-17,
+    1.2246467991473532e-16,
+)
+_H1, _H2, _H3, _H4 = _QPI_HI[1:]
+_L1, _L2, _L3, _L4 = _QPI_LO[1:]
+
+
+@kernel(inline="always")
+def atan2(y, x):
+    """``math.atan2(y, x)`` for finite ``x, y`` (or NaN) as branch-free arithmetic with one
+    division, within 2 ulp of libm's and the same where ``x`` or ``y`` is +-0 (+-0, +-pi/2,
+    +-pi); a few ns where libm's costs about 30 ns, most of a closed-form IK pose's time.
+
+    With ``mn, mx`` the smaller and larger of ``|x|, |y|``, ``atan(mn/mx) = pi/4 + atan(u)``,
+    ``u = (mn - mx)/(mn + mx)``, if ``mn/mx > tan(pi/8)``, else ``atan(u)``, ``u = mn/mx``
+    (fdlibm's polynomial for ``|u| <= 7/16``); the quadrant then makes the angle
+    ``k pi/4 +- atan(u)`` (``k = 0 .. 4``, one rounding), and ``y`` gives its sign."""
+    ax, ay = abs(x), abs(y)
+    steep = ay > ax
+    mn = ax if steep else ay
+    mx = ay if steep else ax
+    big = mn > _TAN_PI_8 * mx
+    num = mn - mx if big else mn
+    den = mn + mx if big else mx
+    u = num / den if den > 0.0 else 0.0
+    z = u * u
+    w = z * z
+    s1 = z * (_AT0 + w * (_AT2 + w * (_AT4 + w * (_AT6 + w * (_AT8 + w * _AT10)))))
+    s2 = w * (_AT1 + w * (_AT3 + w * (_AT5 + w * (_AT7 + w * _AT9))))
+    neg_x = math.copysign(1.0, x) < 0.0  # also x = -0.0: atan2(+-0, -0) = +-pi
+    # x > 0: atan(mn/mx), or pi/2 - it if steep; x < 0: pi - atan(mn/mx), or pi/2 + it
+    plus = steep == neg_x
+    v = u if plus else -u
+    k = 2 if steep else (4 if neg_x else 0)
+    if big:
+        k = k + 1 if plus else k - 1
+    hi = 0.0 if k == 0 else (_H1 if k == 1 else (_H2 if k == 2 else (_H3 if k == 3 else _H4)))
+    lo = 0.0 if k == 0 else (_L1 if k == 1 else (_L2 if k == 2 else (_L3 if k == 3 else _L4)))
+    r = hi - ((v * (s1 + s2) - lo) - v)
+    if mx == 0.0:  # atan2(+-0, +0) = +-0, atan2(+-0, -0) = +-pi
+        r = _H4 if neg_x else 0.0
+    if x != x or y != y:
+        return x + y  # NaN
+    return math.copysign(r, y)
+
+
 @kernel(inline="always")
 def _link(X, ct, st, l, c, s, d, std):
     """The running pose ``X`` (12 scalars, rows 0-2) times one DH link of cosine and sine

@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import prange
 
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, kernel, run_batch
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, atan2, kernel, run_batch
 
 #: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
 #: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
@@ -182,10 +182,10 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
             for j in range(6):
                 q[b, j] = 0.0
         return
-    phi3 = math.atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
+    phi3 = atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
     cphi3, sphi3 = d4 / L, d3 / L
     if rho > 0.0:
-        phi1 = math.atan2(py, px)  # eq. (11)
+        phi1 = atan2(py, px)  # eq. (11)
         cphi1, sphi1 = px / rho, py / rho
     else:  # the wrist on the z0 axis: theta1 is free, choose 0 (atan2(0, -0.0) would be pi)
         phi1, cphi1, sphi1 = 0.0, 1.0, 0.0
@@ -214,7 +214,7 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
                         q[b0 + w, j] = 0.0
                 continue
             ck = root if e == 0 else -root  # cos of (phi + theta3), the +-sqrt of eq. (13)
-            th3 = math.atan2(k, ck) - phi3  # eq. (13)
+            th3 = atan2(k, ck) - phi3  # eq. (13)
             c3 = ck * cphi3 + k * sphi3
             s3 = k * cphi3 - ck * sphi3
             u = d3 + d2 * c3
@@ -224,13 +224,13 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
                 s23 = (B * u + A * v) / AB2  # eq. (15)
             else:  # the wrist centre on joint 2's axis (d2 = L): theta2 is free, choose 0
                 c23, s23 = c3, s3
-            th23 = math.atan2(s23, c23)
+            th23 = atan2(s23, c23)
             th2 = th23 - th3  # eq. (15)
             X = c1 * c23 * r13 + s1 * c23 * r23 + s23 * r33  # eq. (17): c4 s5
             Y = s1 * r13 - c1 * r23  # eq. (17): s4 s5
             n45 = math.sqrt(X * X + Y * Y)  # |s5|
             if n45 > SINGULAR_WRIST_EPS:
-                th4 = math.atan2(Y, X)  # eq. (18)
+                th4 = atan2(Y, X)  # eq. (18)
                 c4, s4 = X / n45, Y / n45
             else:
                 th4, c4, s4 = 0.0, 1.0, 0.0  # singular wrist: theta4 chosen (text after eq. 18)
@@ -238,13 +238,13 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
                 (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33
             )  # eq. (23)
             c5 = c1 * s23 * r13 + s1 * s23 * r23 - c23 * r33  # eq. (23)
-            th5 = math.atan2(s5, c5)  # eq. (24)
+            th5 = atan2(s5, c5)  # eq. (24)
             m1 = c1 * c23 * s4 - s1 * c4  # row 2 of (0T4)^-1, eq. (22)
             m2 = s1 * c23 * s4 + c1 * c4
             m3 = s23 * s4
             ns6 = m1 * r11 + m2 * r21 + m3 * r31  # eq. (21) element (2,1) = -s6
             nc6 = m1 * r12 + m2 * r22 + m3 * r32  # eq. (21) element (2,2) = -c6
-            th6 = math.atan2(-ns6, -nc6)
+            th6 = atan2(-ns6, -nc6)
             th2 = _wrap_once(th2)
             th3 = _wrap_once(th3)
             for w in range(2):

@@ -40,7 +40,7 @@ from labkit._validate import as_poses
 from labkit.errors import UnreachableError
 from labkit.kinematics import arm as _arm
 from labkit.kinematics import closed_form
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, kernel, run_batch
+from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _link, kernel, run_batch
 from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap_once
 from labkit.kinematics.dh import inverse_transform
 
@@ -238,34 +238,6 @@ def _rigid_mul(A, B, C):
             C[r, c] = a0 * B[0, c] + a1 * B[1, c] + a2 * B[2, c]
         C[r, 3] += a3
     C[3, 0], C[3, 1], C[3, 2], C[3, 3] = 0.0, 0.0, 0.0, 1.0
-
-
-@kernel(inline="always")
-def _link(X, ct, st, l, c, s, d, std):
-    """The running pose ``X`` (12 scalars, rows 0-2) times one DH link of cosine and sine
-    ``ct, st`` of its angle: :func:`labkit.kinematics._kernels._chain`'s column mixing."""
-    x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3 = X
-    if std:  # Rz(theta) Dz(d) Dx(a) Rx(alpha)
-        n0 = ct * x0 + st * x1
-        v = ct * x1 - st * x0
-        x0, x1, x2, x3 = n0, c * v + s * x2, c * x2 - s * v, l * n0 + d * x2 + x3
-        n0 = ct * y0 + st * y1
-        v = ct * y1 - st * y0
-        y0, y1, y2, y3 = n0, c * v + s * y2, c * y2 - s * v, l * n0 + d * y2 + y3
-        n0 = ct * z0 + st * z1
-        v = ct * z1 - st * z0
-        z0, z1, z2, z3 = n0, c * v + s * z2, c * z2 - s * v, l * n0 + d * z2 + z3
-    else:  # Rx(alpha) Dx(a) Rz(theta) Dz(d), eq. (2)
-        u = c * x1 + s * x2
-        n2 = c * x2 - s * x1
-        x0, x1, x2, x3 = ct * x0 + st * u, ct * u - st * x0, n2, l * x0 + d * n2 + x3
-        u = c * y1 + s * y2
-        n2 = c * y2 - s * y1
-        y0, y1, y2, y3 = ct * y0 + st * u, ct * u - st * y0, n2, l * y0 + d * n2 + y3
-        u = c * z1 + s * z2
-        n2 = c * z2 - s * z1
-        z0, z1, z2, z3 = ct * z0 + st * u, ct * u - st * z0, n2, l * z0 + d * n2 + z3
-    return (x0, x1, x2, x3, y0, y1, y2, y3, z0, z1, z2, z3)
 
 
 @kernel(inline="always")
