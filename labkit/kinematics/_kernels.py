@@ -1,8 +1,10 @@
 r"""Compiled kernels: forward kinematics, every link frame and the geometric Jacobian of any
 serial chain given as a DH table (modified or standard, revolute or prismatic joints).
 
-Each kernel is scalar code over one pose inside a ``prange`` loop over the batch, compiled by
-numba, so one pose and 10^5 poses take the same code path and both cores share a batch. The
+Each kernel is scalar code over one pose inside a ``prange`` loop over the batch (over blocks of
+:data:`FK_BLOCK` poses for FK, whose joint cosines and sines come first from one vectorised
+:func:`sincos_array` pass), compiled by numba, so one pose and 10^5 poses take the same code
+path and both cores share a batch. The
 readable numpy reference is :meth:`labkit.kinematics.serial.SerialArm.fk_reference`; tests
 hold these kernels to it and to an independent product of DH matrices.
 
@@ -350,7 +352,8 @@ _L1, _L2, _L3, _L4 = _QPI_LO[1:]
 def atan2(y, x):
     """``math.atan2(y, x)`` for finite ``x, y`` (or NaN) as branch-free arithmetic with one
     division, within 2 ulp of libm's and the same where ``x`` or ``y`` is +-0 (+-0, +-pi/2,
-    +-pi); a few ns where libm's costs about 30 ns, most of a closed-form IK pose's time.
+    +-pi); about 5 ns a call in a loop of independent calls where libm's takes 30 (inside the
+    closed-form IK kernel the gain is smaller: about a tenth of a pose's time).
 
     With ``mn, mx`` the smaller and larger of ``|x|, |y|``, ``atan(mn/mx) = pi/4 + atan(u)``,
     ``u = (mn - mx)/(mn + mx)``, if ``mn/mx > tan(pi/8)``, else ``atan(u)``, ``u = mn/mx``
