@@ -382,6 +382,27 @@ def test_kernels_cache_outside_the_package():
         assert not path.startswith(pkg)
 
 
+def test_the_kernel_cache_is_keyed_by_every_kernel_source(tmp_path, monkeypatch):
+    import os
+    import shutil
+
+    import labkit
+    from labkit.kinematics import _kernels
+
+    here = _kernels.sources_fingerprint()
+    assert os.path.basename(_kernels.CACHE_DIR) == "kernels-" + here
+    # a copy of the sources: the same fingerprint; one callee changed: another one
+    root = tmp_path / "labkit"
+    for rel in _kernels.KERNEL_SOURCES:
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(os.path.join(os.path.dirname(labkit.__file__), rel), root / rel)
+    fake = root / "kinematics" / "_kernels.py"
+    monkeypatch.setattr(_kernels, "__file__", str(fake))
+    assert _kernels.sources_fingerprint() == here
+    fake.write_text(fake.read_text() + "\n# a change to a callee\n")
+    assert _kernels.sources_fingerprint() != here
+
+
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
