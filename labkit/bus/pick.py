@@ -539,7 +539,7 @@ def _faults(kill, hang) -> dict[str, tuple[str, float]]:
             if role not in RESTARTABLE:
                 raise ConfigurationError(
                     f"cannot {'kill' if kind == 'die' else 'hang'} the {role} process: only "
-                    f"{' and '.join(RESTARTABLE)} are restarted"
+                    f"{', '.join(RESTARTABLE[:-1])} and {RESTARTABLE[-1]} are restarted"
                 )
             if role in faults:
                 raise ConfigurationError(
@@ -726,7 +726,6 @@ def run_pick(
             codes = {role: p.poll() for role, p in procs.items()}
             failed = [role for role, code in codes.items() if code not in (None, 0)]
             if failed:
-                role = failed[0]
                 raise ChildProcessError(ended(failed[0], codes[failed[0]]))
             up = [role for role, code in codes.items() if code is None and role not in powered_off]
             if not up:

@@ -84,9 +84,8 @@ def register(sub) -> None:
         action="append",
         default=[],
         help="with --processes: PROCESS (arm, mobile or coordinator) stops answering at that "
-        "simulated time, "
-        "keeping its liveliness token; the watchdog sees it, it is killed and restarted and the "
-        "pick goes on (repeatable, once per process, not one --kill names)",
+        "simulated time, keeping its liveliness token; the watchdog sees it, it is killed and "
+        "restarted and the pick goes on (repeatable, once per process, not one --kill names)",
     )
     p.add_argument(
         "--hang-timeout",

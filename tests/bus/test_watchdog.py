@@ -154,7 +154,7 @@ def test_the_command_lines_default_and_bound_are_the_launchers():
 
     assert cli.HANG_TIMEOUT_S == watchdog.HANG_TIMEOUT_S
     assert cli.MAX_HANG_TIMEOUT_S == pick.STEP_TIMEOUT_S / 2
-    assert set(cli.KILLABLE) == set(pick.RESTARTABLE)
+    assert cli.KILLABLE == pick.RESTARTABLE  # --kill/--hang name what the launcher restarts
 
 
 def test_the_death_the_watchdog_caused_is_told_as_a_hang_and_nothing_else_changes():
