@@ -45,6 +45,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from labkit.errors import ConfigurationError, ShapeError
@@ -71,6 +72,8 @@ L_CLAMP = 8.0
 #: ROS map_server's defaults, and the pixel values map_saver writes.
 OCCUPIED_THRESH, FREE_THRESH = 0.65, 0.196
 PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
+#: Fractional bits of the beams' end points when drawn (OpenCV's ``shift``).
+_LINE_SHIFT = 4
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,7 @@ class LogOddsGrid:
         self.origin = (float(origin[0]), float(origin[1]))
         self.resolution = float(resolution)
         self.log_odds = np.zeros(tuple(int(s) for s in shape), dtype=np.float64)
+        self._scratch: np.ndarray | None = None  # the beams of one scan, drawn
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -176,9 +180,11 @@ class LogOddsGrid:
     ) -> None:
         """Lay one scan into the grid from the lidar's pose ``pose_WL`` (x, y, theta).
 
-        Each return nearer than ``max_range`` marks its end cell hit and the cells along the
-        beam, sampled every third of a cell up to half a cell short of the end, free. Beams
-        with no return (``inf``) say nothing: a dropout on a dark surface is not free space.
+        Each return nearer than ``max_range`` marks the cell ``behind`` metres beyond it hit and
+        the cells its beam crosses on the way, up to half a cell short of the return, free (a
+        Bresenham line per beam, :func:`cv2.polylines` at a sixteenth of a cell: each cell it
+        marks is one the beam passes through). Beams with no return (``inf``) say nothing: a
+        dropout on a dark surface is not free space.
         """
         r = np.asarray(ranges, dtype=np.float64)
         a = np.asarray(angles, dtype=np.float64)
@@ -191,25 +197,51 @@ class LogOddsGrid:
         d = np.stack([np.cos(a), np.sin(a)], axis=-1)
         o = np.asarray(pose_WL[:2], dtype=np.float64)
         ends = o + (r + behind)[:, None] * d
-        step = self.resolution / 3.0
-        # samples t = 0, step, 2 step, ... < r - res / 2 along each beam, all beams in one array
-        n = np.ceil(np.maximum(r - 0.5 * self.resolution, 0.0) / step).astype(np.int64)
-        beam = np.repeat(np.arange(len(r)), n)
-        first = np.cumsum(n) - n
-        t = (np.arange(int(n.sum())) - first[beam]) * step
-        pts = o + t[:, None] * d[beam]
-        self.update_cells(
-            hits=_cells_of(ends, self.origin, self.resolution),
-            free=_cells_of(pts, self.origin, self.resolution),
-        )
+        stops = o + np.maximum(r - 0.5 * self.resolution, 0.0)[:, None] * d
+        if self._scratch is None:
+            self._scratch = np.zeros(self.shape, dtype=np.uint8)
+        seg = np.stack([np.broadcast_to(self._pixel(o), stops.shape), self._pixel(stops)], axis=1)
+        cv2.polylines(self._scratch, seg, False, 1, 1, cv2.LINE_8, _LINE_SHIFT)
+        drawn = self._scratch.reshape(-1)
+        hit = np.unique(self._flat(_cells_of(ends, self.origin, self.resolution)))
+        drawn[hit] = 0  # a cell hit in this scan is not also passed
+        passed = np.flatnonzero(drawn)
+        drawn[passed] = 0
+        flat = self.log_odds.reshape(-1)  # as update_cells, touching only this scan's cells
+        flat[passed] = np.maximum(flat[passed] + L_FREE, -L_CLAMP)
+        flat[hit] = np.minimum(flat[hit] + L_OCC, L_CLAMP)
 
-    def to_map(self, occupied_thresh: float = OCCUPIED_THRESH, free_thresh: float = FREE_THRESH):
-        """The three-state :class:`OccupancyMap` (ROS's thresholds on p)."""
-        p = self.probabilities()
-        state = np.full(self.shape, UNKNOWN, dtype=np.int8)
+    def _pixel(self, points) -> np.ndarray:
+        """OpenCV's fixed-point pixel coordinates (x, y) of world points; a pixel's centre is
+        at integer coordinates."""
+        q = (np.asarray(points) - self.origin) / self.resolution - 0.5
+        return np.round(q * (1 << _LINE_SHIFT)).astype(np.int32)
+
+    def to_map(
+        self, occupied_thresh: float = OCCUPIED_THRESH, free_thresh: float = FREE_THRESH,
+        pool: int = 1,
+    ) -> OccupancyMap:  # fmt: skip
+        """The three-state :class:`OccupancyMap` (ROS's thresholds on p).
+
+        With ``pool`` > 1 the map's cells are ``pool`` x ``pool`` of the grid's: a cell is as
+        likely occupied as its most likely occupied sub-cell among those a scan has reached
+        (the truth's own "any part of the cell" rule: a beam through the free part of a cell
+        leaves the sliver of solid it did not cross occupied), unknown if none was reached.
+        """
+        k = int(pool)
+        h, w = self.shape
+        if k < 1 or h % k or w % k:
+            raise ConfigurationError(
+                f"pool must be a positive divisor of the grid's shape {self.shape}, got {pool}; "
+                "build the grid with the shape of the map times pool"
+            )
+        sub = self.log_odds.reshape(h // k, k, w // k, k)
+        seen = np.where(sub != 0.0, sub, -np.inf).max(axis=(1, 3))
+        p = 1.0 - 1.0 / (1.0 + np.exp(seen))
+        state = np.full(seen.shape, UNKNOWN, dtype=np.int8)
         state[p > occupied_thresh] = OCCUPIED
-        state[p < free_thresh] = FREE
-        return OccupancyMap(state, self.resolution, self.origin)
+        state[np.isfinite(seen) & (p < free_thresh)] = FREE
+        return OccupancyMap(state, self.resolution * k, self.origin)
 
 
 def save_map(m: OccupancyMap, directory, name: str = "map") -> tuple[Path, Path]:

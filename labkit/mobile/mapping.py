@@ -24,8 +24,9 @@ wheels and its lidar tell it. Each scan:
    their neighbouring beams, thinned to one point per :attr:`Mapper.voxel`.
 
 At the end, :meth:`Mapper.grid` lays every scan into a :class:`~labkit.mobile.grid.LogOddsGrid`
-from its estimated pose. This is scan-to-map SLAM without loop closure: the error grows slowly
-with the distance driven, it does not jump.
+from its estimated pose, and :meth:`Mapper.map` makes the finished map from a grid of finer
+cells (a cell occupied if any part of it is). This is scan-to-map SLAM without loop closure:
+the error grows slowly with the distance driven, it does not jump.
 
 References
 ----------
@@ -42,7 +43,7 @@ from scipy.spatial import cKDTree
 
 from labkit.errors import ConfigurationError
 from labkit.kinematics.rotations import wrap_angle
-from labkit.mobile.grid import LogOddsGrid
+from labkit.mobile.grid import LogOddsGrid, OccupancyMap
 from labkit.mobile.lidar import DEFAULT_LIDAR, LidarSpec
 from labkit.mobile.se2 import compose, inverse, points_to, relative
 
@@ -54,6 +55,9 @@ NORMAL_MAX_GAP = 0.15
 #: The grid marks the cell this far (m) behind a return as hit, one sigma of the lidar's noise
 #: (see :meth:`Mapper.grid`).
 HIT_BEHIND = DEFAULT_LIDAR.sigma
+#: The finished map's cells are laid as this many sub-cells a side (:meth:`Mapper.map`): 1 cm
+#: under the issue's 5 cm.
+MAP_SUBCELLS = 5
 #: The refinement's averaged map: one mean point per square of this size (m), its normal from
 #: the principal axes of this many nearest mean points; passes over every scan.
 REFINE_VOXEL = 0.02
@@ -431,15 +435,18 @@ class Mapper:
         return self._pts
 
     def grid(
-        self, resolution: float = 0.05, margin: float = 0.3, bounds=None, behind: float = HIT_BEHIND
-    ) -> LogOddsGrid:
+        self, resolution: float = 0.05, margin: float = 0.3, bounds=None,
+        behind: float = HIT_BEHIND, subcells: int = 1,
+    ) -> LogOddsGrid:  # fmt: skip
         """The log-odds grid of every scan from its estimated pose.
 
-        ``bounds`` ``(x0, y0, x1, y1)`` fixes the grid's extent; by default it covers the map's
-        points plus ``margin``. A return marks the cell ``behind`` metres beyond it hit: the
-        surface lies at the return give or take the lidar's noise, and solid behind it; taken
-        at the return itself, every return that fell short of a surface lying on a cell's edge
-        would mark the free cell in front of it.
+        ``bounds`` ``(x0, y0, x1, y1)`` fixes the grid's extent, in whole cells of
+        ``resolution``; by default it covers the map's points plus ``margin``. The grid's own
+        cells are ``subcells`` times finer (``resolution / subcells``, the same extent), so
+        ``grid(...).to_map(pool=subcells)`` is a map at ``resolution``. A return marks the cell
+        ``behind`` metres beyond it hit: the surface lies at the return give or take the
+        lidar's noise, and solid behind it; taken at the return itself, every return that fell
+        short of a surface lying on a cell's edge would mark the free cell in front of it.
         """
         if not self.poses:
             raise ConfigurationError("no scan yet: drive first, then build the grid")
@@ -449,8 +456,28 @@ class Mapper:
         else:
             lo, hi = np.asarray(bounds[:2], float), np.asarray(bounds[2:], float)
         lo = np.floor(lo / resolution) * resolution
-        shape = tuple(np.ceil((hi - lo) / resolution).astype(int)[::-1])
-        g = LogOddsGrid(origin=lo, shape=shape, resolution=resolution)
+        k = int(subcells)
+        if k < 1:
+            raise ConfigurationError(f"subcells must be a positive integer, got {subcells}")
+        shape = tuple(k * np.ceil((hi - lo) / resolution).astype(int)[::-1])
+        g = LogOddsGrid(origin=lo, shape=shape, resolution=resolution / k)
         for pose, r in zip(self.poses, self.scans):
             g.insert_scan(compose(pose, self.mount), r, self.lidar.angles, self.max_range, behind)
         return g
+
+    def map(
+        self, resolution: float = 0.05, margin: float = 0.3, bounds=None,
+        behind: float = HIT_BEHIND, subcells: int = MAP_SUBCELLS,
+    ) -> OccupancyMap:  # fmt: skip
+        """The finished map at ``resolution``: every scan laid into a grid ``subcells`` times
+        finer (:meth:`grid`), each map cell as likely occupied as its most likely occupied
+        sub-cell (:meth:`~labkit.mobile.grid.LogOddsGrid.to_map` with ``pool``).
+
+        Laid at the map's own cells, a beam that passes through the free part of a cell
+        clears the whole cell, and a rockwool block's or a post's face that takes up a few
+        millimetres of a cell is wiped out by the beams that graze past it; in cells a fifth
+        as big each beam clears only what it crosses, and the map keeps the truth's rule (a
+        cell is occupied if any part of it is).
+        """
+        grid = self.grid(resolution, margin, bounds, behind, subcells)
+        return grid.to_map(pool=subcells)

@@ -95,3 +95,50 @@ def test_load_map_says_what_is_missing(tmp_path):
     (tmp_path / "map.pgm").write_bytes(b"P2\n1 1\n255\n0")
     with pytest.raises(ConfigurationError, match="P5"):
         load_map(tmp_path)
+
+
+def test_pooled_map_takes_each_cell_from_its_most_occupied_seen_sub_cell():
+    g = LogOddsGrid((0.0, 0.0), (2, 6), 0.5)
+    f = 4 * L_FREE  # p = 0.16 < 0.196: free
+    g.log_odds[:] = [[f, 0.0, f, f, 0.0, 0.0], [f, f, f, 2 * L_OCC, 0.0, 0.0]]
+    m = g.to_map(pool=2)
+    assert m.resolution == 1.0 and m.origin == (0.0, 0.0)
+    # all seen sub-cells free (one unseen): free; one sub-cell occupied: occupied; none seen
+    assert m.state.tolist() == [[FREE, OCCUPIED, UNKNOWN]]
+    g.log_odds[0, 0] = L_OCC  # p = 0.7 > 0.65: the cell now occupied, whatever the rest say
+    assert g.to_map(pool=2).state[0, 0] == OCCUPIED
+    g.log_odds[0, 0] = 0.5 * L_FREE  # p = 0.45: neither free nor occupied, so not free
+    assert g.to_map(pool=2).state[0, 0] == UNKNOWN
+    assert np.array_equal(g.to_map(pool=1).state, g.to_map().state)
+    with pytest.raises(ConfigurationError, match="divisor"):
+        g.to_map(pool=4)
+
+
+def test_a_beam_through_a_cell_clears_only_the_sub_cells_it_crosses():
+    """Returns end in the top of a 1 m cell, more beams pass through its bottom: laid at 1 m the
+    passes wipe the cell out; laid at 0.2 m and pooled, the returns' sub-cell keeps it."""
+    coarse = LogOddsGrid((0.0, 0.0), (1, 4), 1.0)
+    fine = LogOddsGrid((0.0, 0.0), (5, 20), 0.2)
+    one = np.zeros(1)
+    for g in (coarse, fine):
+        for _ in range(2):  # a return at (2.95, 0.9): cell (0, 2), sub-cell (4, 14)
+            g.insert_scan(np.array([0.1, 0.9, 0.0]), np.array([2.85]), one)
+        for _ in range(8):  # a beam along y = 0.1 through cell (0, 2), ending in cell (0, 3)
+            g.insert_scan(np.array([0.1, 0.1, 0.0]), np.array([3.8]), one)
+    assert coarse.to_map().state[0, 2] == FREE
+    assert fine.log_odds[4, 14] == pytest.approx(2 * L_OCC)
+    assert fine.log_odds[0, 10:15] == pytest.approx(8 * L_FREE)
+    assert fine.to_map(pool=5).occupied.tolist() == [[False, False, True, True]]
+
+
+def test_the_beams_cross_exactly_their_cells():
+    """Along a row's centre line a beam marks that row's cells up to half a cell short of its
+    return (x = 6.3) and the cell ``behind`` it hit, and a diagonal one the cells on the
+    diagonal."""
+    g = LogOddsGrid((0.0, 0.0), (5, 8), 1.0)
+    g.insert_scan(np.array([0.5, 2.5, 0.0]), np.array([5.8]), np.zeros(1), behind=0.8)
+    assert np.flatnonzero(g.log_odds[2] < 0).tolist() == [0, 1, 2, 3, 4, 5]  # to x = 5.8
+    assert g.log_odds[2, 7] == pytest.approx(L_OCC) and np.count_nonzero(g.log_odds) == 7
+    g = LogOddsGrid((0.0, 0.0), (5, 5), 1.0)
+    g.insert_scan(np.array([0.5, 0.5, 0.0]), np.array([4.5 * np.sqrt(2)]), np.array([np.pi / 4]))
+    assert np.array_equal(np.flatnonzero(g.log_odds.ravel()), [0, 6, 12, 18, 24])

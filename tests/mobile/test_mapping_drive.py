@@ -71,6 +71,12 @@ def test_the_mapper_beats_its_odometry_in_the_room():
     m = mapper.grid(0.05, bounds=(-0.3, -0.3, 6.3, 4.3)).to_map()
     i, j = m.cells_of([[4.8 - 0.15 + 0.01, 1.2]])[0]  # just inside the small box's left face
     assert m.state[i, j] == OCCUPIED
+    fine = mapper.map(0.05, bounds=(-0.3, -0.3, 6.3, 4.3))  # laid at 1 cm, pooled to 5 cm
+    assert fine.shape == m.shape and fine.origin == m.origin and fine.resolution == 0.05
+    assert fine.state[i, j] == OCCUPIED
+    assert mapper.grid(0.05, bounds=(-0.3, -0.3, 6.3, 4.3), subcells=5).resolution == 0.01
+    with pytest.raises(ConfigurationError, match="subcells"):
+        mapper.grid(0.05, subcells=0)
 
 
 def test_the_follower_reaches_every_waypoint():
