@@ -61,7 +61,11 @@ MAP_SUBCELLS = 5
 #: The refinement's averaged map: one mean point per square of this size (m), its normal from
 #: the principal axes of this many nearest mean points; passes over every scan.
 REFINE_VOXEL = 0.02
-REFINE_NEIGHBOURS = 16
+#: 8, not 16: fitted through more means, a line rounds the rockwool blocks' and posts' corners
+#: more, and the matches pull the poses towards the map's centre (from the true poses, one
+#: pass shrank the trajectory by 0.05 % with 16, 0.02-0.03 % with 8; the map's IoU on seeds
+#: 0-4 rose from 0.922 to 0.938 on average, seed 3 from 0.881 to 0.903).
+REFINE_NEIGHBOURS = 8
 REFINE_PASSES = 3
 #: The refinement's matches: ICP iterations, and every this-many-th return of a scan.
 REFINE_ITERATIONS = 10
@@ -116,11 +120,19 @@ def averaged_map(points, voxel: float = REFINE_VOXEL, neighbours: int = REFINE_N
     >>> rng = np.random.default_rng(0)
     >>> x = rng.uniform(0.0, 2.0, 8000)  # returns off a wall along y = 0, 1.5 cm of noise
     >>> wall = np.column_stack([x, 0.015 * rng.standard_normal(8000)])
-    >>> p, n = averaged_map(wall)
+    >>> p, n = averaged_map(wall, neighbours=16)
     >>> round(float(np.abs(wall[:, 1]).max()), 3), round(float(np.abs(p[:, 1]).max()), 3)
     (0.06, 0.006)
     >>> bool(np.all(np.abs(n[:, 1]) > 0.98))  # normals along y
     True
+
+    The default :data:`REFINE_NEIGHBOURS` (8) is less steady on a long straight wall (a
+    quarter of the normals tilt by over 18 degrees here), but rounds corners less, and the
+    greenhouse's maps are better for it (see the constant):
+
+    >>> p, n = averaged_map(wall)
+    >>> round(float(np.std(p[:, 1])), 3), round(float(np.mean(np.abs(n[:, 1]) > 0.95)), 2)
+    (0.007, 0.74)
     """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     k = np.floor(p / voxel).astype(np.int64)
