@@ -133,12 +133,30 @@ def test_a_beam_through_a_cell_clears_only_the_sub_cells_it_crosses():
 
 def test_the_beams_cross_exactly_their_cells():
     """Along a row's centre line a beam marks that row's cells up to half a cell short of its
-    return (x = 6.3) and the cell ``behind`` it hit, and a diagonal one the cells on the
-    diagonal."""
+    return (x = 6.3) and the cell ``behind`` it hit; an oblique one an 8-connected path of
+    cells it passes through (Bresenham's), every cell it crosses more than a little."""
     g = LogOddsGrid((0.0, 0.0), (5, 8), 1.0)
     g.insert_scan(np.array([0.5, 2.5, 0.0]), np.array([5.8]), np.zeros(1), behind=0.8)
     assert np.flatnonzero(g.log_odds[2] < 0).tolist() == [0, 1, 2, 3, 4, 5]  # to x = 5.8
     assert g.log_odds[2, 7] == pytest.approx(L_OCC) and np.count_nonzero(g.log_odds) == 7
-    g = LogOddsGrid((0.0, 0.0), (5, 5), 1.0)
-    g.insert_scan(np.array([0.5, 0.5, 0.0]), np.array([4.5 * np.sqrt(2)]), np.array([np.pi / 4]))
-    assert np.array_equal(np.flatnonzero(g.log_odds.ravel()), [0, 6, 12, 18, 24])
+    g = LogOddsGrid((0.0, 0.0), (40, 40), 0.1)
+    o, a = np.array([0.23, 0.41]), 0.5
+    g.insert_scan(np.array([*o, 0.0]), np.array([3.0]), np.array([a]))
+    d = np.array([np.cos(a), np.sin(a)])
+    c = _centres_of(g) - o
+    off = np.abs(c[..., 0] * d[1] - c[..., 1] * d[0])  # the cells' centres' distance to the line
+    along = c @ d
+    on = (along > 0.3) & (along < 2.9)  # OpenCV rounds the start to its pixel
+    crosses = off <= 0.05 * (abs(d[0]) + abs(d[1]))  # the line passes through the square
+    free = g.log_odds < 0
+    assert np.all(crosses[free]) and np.all(free[on & (off < 0.03)])
+    rows, cols = np.nonzero(free)
+    order = np.argsort(along[rows, cols])  # along the beam, each cell a neighbour of the last
+    steps = np.maximum(np.abs(np.diff(rows[order])), np.abs(np.diff(cols[order])))
+    assert len(rows) >= 25 and np.all(steps == 1)
+
+
+def _centres_of(g):
+    from labkit.mobile.grid import OccupancyMap
+
+    return OccupancyMap(np.zeros(g.shape, np.int8), g.resolution, g.origin).centres()
