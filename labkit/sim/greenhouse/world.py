@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from labkit.errors import ConfigurationError
 from labkit.sim.client import SimIO, Simulation, pos_quat_from_pose, pybullet
 from labkit.sim.greenhouse.layout import (
     DEFAULT_GREENHOUSE,
@@ -78,6 +79,18 @@ AXIS_POSITION_GAIN = 0.4
 PEPPER_DAMPING = 0.6
 STEM_MAX_FORCE = 60.0
 SOLVER_ITERATIONS = 30
+#: The backdrop behind the plant: its distance (m) behind the main stem, half-extents (m) and
+#: colour. With :attr:`GreenhouseWorld.paint_backdrop` the renderer paints it (see
+#: :meth:`GreenhouseWorld.render_pair`).
+BACKDROP_BEHIND = 0.25
+BACKDROP_HALF = (0.01, 1.0, 0.9)
+BACKDROP_RGBA = (0.86, 0.87, 0.84, 1.0)
+#: The floor: half-extents, centre (m) and colour.
+FLOOR_HALF = (1.5, 1.5, 0.01)
+FLOOR_POS = (0.3, 0.0, -0.01)
+FLOOR_RGBA = (0.55, 0.52, 0.48, 1.0)
+#: The camera's near and far clipping distances (m) for the tiny renderer.
+RENDER_NEAR, RENDER_FAR = 0.05, 2.0
 
 
 @dataclass
@@ -114,6 +127,10 @@ class GreenhouseWorld:
 
     layout: GreenhouseLayout = DEFAULT_GREENHOUSE
     gui: bool = False
+    #: Paint the backdrop rather than rasterise it (:meth:`render_pair`): the same images bit
+    #: for bit in about half the time. Off by default; it takes effect at the next
+    #: :meth:`reset` (the row scenario's picker turns it on; headless only).
+    paint_backdrop: bool = False
     sim: Simulation = field(init=False)
     peppers: list = field(init=False, default_factory=list)
     #: Functions called after every stereo capture (tests use this to move things behind the
@@ -140,10 +157,19 @@ class GreenhouseWorld:
         self.last_cut = None
         self.scene = scene
         plant_x = 0.42 if scene is None else scene.plant_x
-        self._static_box([1.5, 1.5, 0.01], [0.3, 0.0, -0.01], [0.55, 0.52, 0.48, 1])  # floor
-        self._static_box(
-            [0.01, 1.0, 0.9], [plant_x + 0.25, 0.0, 0.9], [0.86, 0.87, 0.84, 1], collide=False
-        )  # backdrop
+        self._painting = bool(self.paint_backdrop) and not self.gui
+        #: The backdrop's front face (the plane x = this, m) and its colour as the renderer
+        #: shades it (RGB uint8; set when it is painted).
+        self.backdrop_x = plant_x + BACKDROP_BEHIND - BACKDROP_HALF[0]
+        self.backdrop_rgb = None
+        self._floor()
+        self.backdrop = self._static_box(
+            list(BACKDROP_HALF), [plant_x + BACKDROP_BEHIND, 0.0, BACKDROP_HALF[2]],
+            list(BACKDROP_RGBA), collide=False,
+        )  # fmt: skip
+        if self._painting:
+            self.backdrop_rgb = self._shade_backdrop()
+            p.changeVisualShape(self.backdrop, -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])  # not drawn
         self.tray_bounds = (-0.06, plant_x - 0.018, -0.28, 0.28)
         self.tray_floor_z = 0.40
         self.tray = self._make_tray()
@@ -166,6 +192,58 @@ class GreenhouseWorld:
             for leaf in scene.leaves:
                 self._make_leaf(leaf)
         self._apply_commands()
+        self.far_floor = self._far_floor() if self._painting else None
+
+    def _floor(self) -> int:
+        """The floor (it collides). When the backdrop is painted the floor's visual stops at the
+        backdrop's front face; the part behind it is drawn by :meth:`_far_floor`, built last
+        (every other body keeps its id) and hidden while the backdrop is painted."""
+        if not self._painting:
+            return self._static_box(FLOOR_HALF, FLOOR_POS, FLOOR_RGBA)
+        p = self.sim.p
+        col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=FLOOR_HALF)
+        x0 = FLOOR_POS[0] - FLOOR_HALF[0]
+        return p.createMultiBody(0, col, self._floor_visual(x0, self.backdrop_x), FLOOR_POS)
+
+    def _floor_visual(self, x0: float, x1: float) -> int:
+        """The floor's top between ``x0`` and ``x1`` (world x, m), as a visual shape placed
+        relative to the floor body."""
+        return self.sim.p.createVisualShape(
+            pybullet.GEOM_BOX, halfExtents=[0.5 * (x1 - x0), FLOOR_HALF[1], FLOOR_HALF[2]],
+            rgbaColor=list(FLOOR_RGBA), visualFramePosition=[0.5 * (x0 + x1) - FLOOR_POS[0], 0, 0],
+        )  # fmt: skip
+
+    def _far_floor(self) -> int | None:
+        """The floor behind the backdrop (visual only, hidden; see :meth:`_floor`)."""
+        x1 = FLOOR_POS[0] + FLOOR_HALF[0]
+        if x1 <= self.backdrop_x:
+            return None
+        body = self.sim.p.createMultiBody(0, -1, self._floor_visual(self.backdrop_x, x1), FLOOR_POS)
+        self.sim.p.changeVisualShape(body, -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
+        return body
+
+    def _shade_backdrop(self) -> np.ndarray:
+        """The backdrop's colour as the tiny renderer shades it, seen by a camera of the
+        gantry's orientation (:data:`R_GC`): one small picture of its middle, taken before
+        anything else is built. A flat face under PyBullet's directional light is one colour
+        (its normal, the light and the view's orientation set it; tested against full
+        renders)."""
+        size, f = 4, 40.0  # a narrow view: every pixel on the backdrop
+        K = np.array([[f, 0.0, 0.5 * (size - 1)], [0.0, f, 0.5 * (size - 1)], [0.0, 0.0, 1.0]])
+        T_WC = np.eye(4)
+        T_WC[:3, :3] = R_GC
+        T_WC[:3, 3] = [self.backdrop_x - 0.3, 0.0, BACKDROP_HALF[2]]
+        view, proj = pybullet_from_camera(K, T_WC, size, size, near=RENDER_NEAR, far=RENDER_FAR)
+        img = self.sim.p.getCameraImage(
+            size, size, view, proj, renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0,
+        )  # fmt: skip
+        rgb = np.reshape(np.asarray(img[2], dtype=np.uint8), (size * size, 4))[:, :3]
+        if not (rgb == rgb[0]).all():
+            raise ConfigurationError(
+                "the backdrop is not one colour in the tiny renderer; set paint_backdrop=False"
+            )
+        return rgb[0].copy()
 
     def _static_box(self, half, pos, rgba, collide=True) -> int:
         p = self.sim.p
@@ -381,30 +459,89 @@ class GreenhouseWorld:
         return out[0], out[1]
 
     def render_pair(self) -> tuple[np.ndarray, np.ndarray]:
-        """Left and right RGB images (H, W, 3) uint8 (ER_TINY_RENDERER)."""
+        """Left and right RGB images (H, W, 3) uint8 (ER_TINY_RENDERER).
+
+        With :attr:`paint_backdrop` the backdrop is not rasterised: the renderer draws the rest,
+        and every pixel whose depth lies behind the backdrop's front face (nothing drawn, or
+        something hidden behind it) takes the backdrop's colour (:meth:`_shade_backdrop`). A
+        flat face under a directional light is one colour, so the pictures are the full
+        render's bit for bit, at about half the cost (the backdrop fills most of each
+        picture, and the tiny renderer shades it pixel by pixel). A view that the backdrop
+        does not fill is rendered in full.
+        """
+        return tuple(self._render(T_WC) for T_WC in self.camera_poses())
+
+    def _render(self, T_WC) -> np.ndarray:
         cam = self.camera
-        out = []
-        for T_WC in self.camera_poses():
-            view, proj = pybullet_from_camera(
-                cam.K, T_WC, cam.width, cam.height, near=0.05, far=2.0
-            )
-            img = self.sim.p.getCameraImage(
-                cam.width,
-                cam.height,
-                view,
-                proj,
-                renderer=pybullet.ER_TINY_RENDERER,
-                flags=pybullet.ER_NO_SEGMENTATION_MASK,
-                shadow=0,
-            )
-            out.append(
-                np.ascontiguousarray(
-                    np.reshape(np.asarray(img[2], dtype=np.uint8), (cam.height, cam.width, 4))[
-                        ..., :3
-                    ]
-                )
-            )
-        return out[0], out[1]
+        paint = self._painting and self._backdrop_fills(T_WC)
+        if self._painting and not paint:  # rasterise the backdrop and the floor behind it
+            self._show_backdrop(True)
+        view, proj = pybullet_from_camera(
+            cam.K, T_WC, cam.width, cam.height, near=RENDER_NEAR, far=RENDER_FAR
+        )
+        img = self.sim.p.getCameraImage(
+            cam.width,
+            cam.height,
+            view,
+            proj,
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            shadow=0,
+        )
+        rgba = np.reshape(np.array(img[2], dtype=np.uint8), (cam.height, cam.width, 4))
+        if paint:  # one 32-bit word per pixel: the backdrop's RGB and an opaque alpha
+            depth = np.reshape(np.asarray(img[3], dtype=np.float64), (cam.height, cam.width))
+            word = np.array([*self.backdrop_rgb, 255], dtype=np.uint8).view(np.uint32)[0]
+            np.copyto(rgba.view(np.uint32)[..., 0], word, where=self._behind_backdrop(T_WC, depth))
+        elif self._painting:
+            self._show_backdrop(False)
+        return np.ascontiguousarray(rgba[..., :3])
+
+    def _show_backdrop(self, show: bool) -> None:
+        """Draw (or hide) the backdrop and the floor behind it."""
+        p = self.sim.p
+        p.changeVisualShape(
+            self.backdrop, -1, rgbaColor=list(BACKDROP_RGBA) if show else [0.0, 0.0, 0.0, 0.0]
+        )
+        if self.far_floor is not None:
+            rgba = list(FLOOR_RGBA) if show else [0.0, 0.0, 0.0, 0.0]
+            p.changeVisualShape(self.far_floor, -1, rgbaColor=rgba)
+
+    def _pixel_rays(self, T_WC) -> np.ndarray:
+        """The world x component of each pixel's ray ``R_WC K^-1 (u, v, 1)``, ``(H, W)`` (the
+        ray's depth along the optical axis is 1)."""
+        cam = self.camera
+        a, b, c = T_WC[0, :3] @ np.linalg.inv(cam.K)  # x = a u + b v + c
+        u = np.arange(cam.width, dtype=np.float64)
+        v = np.arange(cam.height, dtype=np.float64)
+        return a * u[None, :] + b * v[:, None] + c
+
+    def _backdrop_fills(self, T_WC) -> bool:
+        """Does the backdrop's front face fill this camera's view (between near and far)?"""
+        cam = self.camera
+        Kinv = np.linalg.inv(cam.K)
+        w, h = cam.width - 0.5, cam.height - 0.5
+        corners = Kinv @ np.array([[-0.5, w, -0.5, w], [-0.5, -0.5, h, h], [1.0, 1.0, 1.0, 1.0]])
+        rays = T_WC[:3, :3] @ corners
+        if not np.all(rays[0] > 0.0):
+            return False
+        t = (self.backdrop_x - T_WC[0, 3]) / rays[0]  # depth along the optical axis
+        hit = T_WC[:3, 3][:, None] + t * rays
+        margin = 1e-3
+        return bool(
+            np.all(t > RENDER_NEAR + margin)
+            and np.all(t < RENDER_FAR - margin)
+            and np.all(np.abs(hit[1]) < BACKDROP_HALF[1] - margin)
+            and np.all(hit[2] > margin)
+            and np.all(hit[2] < 2 * BACKDROP_HALF[2] - margin)
+        )
+
+    def _behind_backdrop(self, T_WC, depth) -> np.ndarray:
+        """Pixels ``(H, W)`` bool whose depth (the renderer's buffer, 1 = nothing drawn) lies
+        behind the backdrop's front face: where the full render shows the backdrop."""
+        n, f = RENDER_NEAR, RENDER_FAR
+        z = f * n / (f - (f - n) * depth)  # the depth buffer in metres along the optical axis
+        return z * self._pixel_rays(T_WC) > self.backdrop_x - T_WC[0, 3]
 
     def tray_load(self) -> float:
         """The tray's load cell: the sum of the contact normal forces on it, in kg (over g)."""

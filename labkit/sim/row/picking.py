@@ -151,6 +151,7 @@ class RowPicker:
 
         self.scene, self.layout = scene, layout
         self.rig = GreenhouseRig(layout, calibrate=False)
+        self.rig.world.paint_backdrop = True  # the same pictures, faster (from its next reset)
         full = _calibrated_offsets(self.rig)
         self.vision = StereoVision(layout.datasheet_camera(), layout.baseline, RIPE_COLOURS)
         for c in RIPE_COLOURS:

@@ -220,3 +220,29 @@ def test_a_claimed_cut_the_tray_does_not_show_is_not_delivered(rig):
     r = rig.run_trial(5, coordinator=_ClaimsCut)
     assert r.states[-1][0] == "done"
     assert not r.success and r.failure == "not_delivered"
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_a_painted_backdrop_gives_the_full_render_bit_for_bit(seed):
+    from labkit.sim.greenhouse.layout import sample_scene
+
+    full, painted = GreenhouseWorld(), GreenhouseWorld(paint_backdrop=True)
+    try:
+        scene = sample_scene(seed, L)
+        for axes in ((0.0, 0.0, 0.09), (0.18, -0.1, 0.18)):
+            for w in (full, painted):
+                w.reset(scene, axes=np.array(axes))
+                GreenhouseIO(w).wait(0.1)
+            for a, b in zip(full.render_pair(), painted.render_pair(), strict=True):
+                np.testing.assert_array_equal(a, b)
+        # a view past the backdrop's edge is rendered in full, and the backdrop hidden again
+        T_WC = full.camera_poses()[0]
+        T_WC[1, 3] = 0.95
+        assert not painted._backdrop_fills(T_WC)
+        np.testing.assert_array_equal(full._render(T_WC), painted._render(T_WC))
+        for a, b in zip(full.render_pair(), painted.render_pair(), strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert painted.sim.p.getVisualShapeData(painted.backdrop)[0][7][3] == 0.0
+    finally:
+        full.close()
+        painted.close()
