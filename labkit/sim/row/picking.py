@@ -281,16 +281,92 @@ class RowPicker:
 
 
 #: The greenhouse rig's set-up, once per process and layout (it is deterministic: 5 s of wall
-#: time each run otherwise).
+#: time each run otherwise), and kept on disk between processes (:func:`calibration_path`).
 _OFFSETS: dict = {}
+#: The kit's sources whose code decides the set-up's result (the world, its renderer's
+#: settings, the vision, the rig's reference positions, the produce's sizes and colours).
+CALIBRATION_SOURCES = ("sim/greenhouse", "sim/client.py", "sim/produce.py", "vision")
+
+
+def calibration_key(layout: GreenhouseLayout) -> str:
+    """What the set-up's offsets depend on, hashed (SHA-256, 16 hex digits): the gantry's
+    datasheet (``layout``), the sources of :data:`CALIBRATION_SOURCES` and the versions of
+    PyBullet, OpenCV and numpy. Like a robot's stored calibration file, valid for this rig
+    only: any change to any of them calibrates afresh."""
+    import hashlib
+    from importlib.metadata import version
+    from pathlib import Path
+
+    import cv2
+
+    root = Path(__file__).resolve().parents[2]
+    h = hashlib.sha256(repr(layout).encode())
+    for rel in CALIBRATION_SOURCES:
+        p = root / rel
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
+    h.update(f"{version('pybullet')} {cv2.__version__} {np.__version__}".encode())
+    return h.hexdigest()[:16]
+
+
+def calibration_path(layout: GreenhouseLayout):
+    """Where the set-up of ``layout`` is stored: the kit's per-user cache directory
+    (``$LABKIT_CACHE_DIR``, else the platform's, as for the compiled kernels), then
+    ``greenhouse-setup/<calibration_key>.json``."""
+    import os
+    from pathlib import Path
+
+    from labkit.kinematics._kernels import _user_cache_dir
+
+    root = Path(os.path.dirname(_user_cache_dir()))
+    return root / "greenhouse-setup" / f"{calibration_key(layout)}.json"
+
+
+def _load_offsets(path) -> tuple[dict, dict] | None:
+    import json
+
+    try:
+        doc = json.loads(path.read_text())
+        return tuple(
+            {c: np.asarray(v, dtype=np.float64).reshape(3) for c, v in doc[k].items()}
+            for k in ("offsets", "stem_offsets")
+        )
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None  # none yet, or unreadable: calibrate
+
+
+def _store_offsets(path, offsets: tuple[dict, dict]) -> None:
+    """Write the offsets (float64 exactly, as JSON's shortest repr) atomically: several
+    processes may calibrate at once."""
+    import json
+    import os
+    import tempfile
+
+    doc = {
+        k: {c: [float(x) for x in v] for c, v in d.items()}
+        for k, d in zip(("offsets", "stem_offsets"), offsets)
+    }
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(doc, f)
+        os.replace(tmp, path)
+    except OSError:  # a read-only cache: calibrate every process, as before
+        pass
 
 
 def _calibrated_offsets(rig) -> tuple[dict, dict]:
     key = rig.layout
     if key not in _OFFSETS:
-        rig.setup()
-        _OFFSETS[key] = (
-            {c: v.copy() for c, v in rig.vision.offsets.items()},
-            {c: v.copy() for c, v in rig.vision.stem_offsets.items()},
-        )
+        path = calibration_path(key)
+        stored = _load_offsets(path)
+        if stored is None or not all(c in d for d in stored for c in RIPE_COLOURS):
+            rig.setup()
+            stored = (
+                {c: v.copy() for c, v in rig.vision.offsets.items()},
+                {c: v.copy() for c, v in rig.vision.stem_offsets.items()},
+            )
+            _store_offsets(path, stored)
+        _OFFSETS[key] = stored
     return _OFFSETS[key]
