@@ -45,6 +45,8 @@ __all__ = [
     "cut_point",
     "PickAttempt",
     "RowPicker",
+    "calibration_key",
+    "calibration_path",
 ]
 
 #: The gantry frame's origin (floor level under the carriage's reference point) in the base
@@ -132,9 +134,12 @@ class RowPicker:
     """The greenhouse scenario's picking pipeline, on the row's plants (see the module).
 
     One :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` (one PyBullet client) rebuilt for
-    each plant at each stop; the vision is the greenhouse rig's, calibrated once by its set-up
-    (:meth:`~labkit.sim.greenhouse.rig.GreenhouseRig.setup`) and then looking for ripe colours
-    only (:data:`~labkit.sim.row.layout.RIPE_COLOURS`: green peppers stay on the plant).
+    each plant at each stop, its backdrop painted rather than rasterised (the same pictures,
+    :attr:`~labkit.sim.greenhouse.world.GreenhouseWorld.paint_backdrop`); the vision is the
+    greenhouse rig's, calibrated by its set-up
+    (:meth:`~labkit.sim.greenhouse.rig.GreenhouseRig.setup`) once per rig and kept on disk
+    (:func:`calibration_path`), and then looking for ripe colours only
+    (:data:`~labkit.sim.row.layout.RIPE_COLOURS`: green peppers stay on the plant).
 
     Parameters
     ----------
