@@ -42,7 +42,13 @@ import math
 import numpy as np
 from numba import prange
 
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, atan2, kernel, run_batch
+from labkit.kinematics._kernels import (
+    PARALLEL_MIN_BATCH,
+    atan2,
+    atan2_array,
+    kernel,
+    run_batch,
+)
 
 #: Below this value of :math:`\sqrt{(c_4 s_5)^2 + (s_4 s_5)^2} = |\sin\theta_5|` the wrist is
 #: treated as singular and :math:`\theta_4` is chosen (the text after eq. 18).
@@ -157,18 +163,30 @@ def _unit(c, s):
     return math.nan, math.nan
 
 
-@kernel(inline="always")
-def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
-    """The 8 branches of flange pose ``T`` (eqs. 8-26) into ``q`` (8, 6), ``valid`` (8,) and,
-    with ``shift``, ``within`` (8,) (each angle moved by 2 pi into ``[lo, hi]`` where it fits).
+#: atan2 calls per pose (their arguments are gathered first, then evaluated in one vectorised
+#: pass per block of poses, :func:`labkit.kinematics._kernels.atan2_array`): phi of eq. (11),
+#: then for each shoulder/elbow pair ``p = 2*shoulder + elbow`` (branches ``2p, 2p + 1``)
+#: :math:`\phi + \theta_3` (eq. 13), :math:`\theta_2 + \theta_3` (eq. 15), :math:`\theta_4`
+#: (eq. 18), :math:`\theta_5` (eq. 24) and :math:`\theta_6` (eq. 21), at ``1 + 5p + 0 .. 4``.
+N_ATAN2 = 1 + 5 * (N_BRANCHES // 2)
+#: Poses per block of the batch kernels: a block's atan2 arguments (2 x 21 doubles a pose)
+#: stay in the L1 cache between the passes.
+IK_BLOCK = 64
 
+
+@kernel(inline="always")
+def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, with_cs):
+    """First pass of the closed form of flange pose ``T`` (eqs. 8-26): the arguments of its
+    :data:`N_ATAN2` atan2 calls into ``ys[o:o + 21]``, ``xs[o:o + 21]`` (``(0, 1)``, i.e. the
+    angle 0, where a branch does not exist) and ``valid`` (8,): the branch exists.
+
+    No angle is needed to go on: every cosine and sine is taken from the quantities at hand
+    (c1 = px / rho, eq. 15's fractions for c23 and s23, ...) rather than from cos(atan2(...)).
     With ``with_cs``, ``cs`` (8, 12) also receives each branch's ``cos q_j, sin q_j`` at
     ``cs[b, 2j], cs[b, 2j + 1]``: the unit pair whose atan2 is the returned angle (so the
-    caller's FK of the branch needs no trigonometric function). Both flags are constants at
-    each call site (the function is inlined), so a caller without them pays nothing for them;
-    without ``with_cs``, ``cs`` is never touched (any 2-D float array will do)."""
-    # Cosines and sines are taken from the quantities at hand (c1 = px / rho, eq. 15's fractions
-    # for c23 and s23, ...) rather than from cos(atan2(...)): same values, a third of the cost.
+    caller's FK of the branch needs no trigonometric function). The flag is a constant at each
+    call site (the function is inlined), so a caller without it pays nothing for it; without
+    ``with_cs``, ``cs`` is never touched (any 2-D float array will do)."""
     r11, r12, r13 = T[0, 0], T[0, 1], T[0, 2]
     r21, r22, r23 = T[1, 0], T[1, 1], T[1, 2]
     r31, r32, r33 = T[2, 0], T[2, 1], T[2, 2]
@@ -176,24 +194,23 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
     L = math.sqrt(d3 * d3 + d4 * d4)
     rho = math.hypot(px, py)  # eq. (11); hypot neither overflows nor underflows
     if math.hypot(rho, pz) > (d1 + d2 + L) * (1.0 + REACH_TOL):
-        for b in range(N_BRANCHES):  # beyond the outermost reach: no branch exists
+        for j in range(N_ATAN2):  # beyond the outermost reach: no branch exists
+            ys[o + j], xs[o + j] = 0.0, 1.0
+        for b in range(N_BRANCHES):
             valid[b] = False
-            within[b] = False
-            for j in range(6):
-                q[b, j] = 0.0
         return
-    phi3 = atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
     cphi3, sphi3 = d4 / L, d3 / L
     if rho > 0.0:
-        phi1 = atan2(py, px)  # eq. (11)
+        ys[o], xs[o] = py, px  # eq. (11): phi = atan2(py, px)
         cphi1, sphi1 = px / rho, py / rho
     else:  # the wrist on the z0 axis: theta1 is free, choose 0 (atan2(0, -0.0) would be pi)
-        phi1, cphi1, sphi1 = 0.0, 1.0, 0.0
+        ys[o], xs[o] = 0.0, 1.0
+        cphi1, sphi1 = 1.0, 0.0
     for s in range(2):
         if s == 0:  # eq. (11): theta1 = phi
-            th1, c1, s1 = phi1, cphi1, sphi1
+            c1, s1 = cphi1, sphi1
         else:  # eq. (11): theta1 = phi - pi
-            th1, c1, s1 = _wrap_once(phi1 - math.pi), -cphi1, -sphi1
+            c1, s1 = -cphi1, -sphi1
         A = c1 * px + s1 * py - d1  # eq. (15): a = c1 px + s1 py - d1
         B = pz  # eq. (15): b = pz
         AB2 = A * A + B * B
@@ -206,15 +223,15 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
         root = math.sqrt(1.0 - k * k)
         for e in range(2):
             b0 = 4 * s + 2 * e
+            a0 = o + 1 + 5 * (2 * s + e)
+            valid[b0] = reachable
+            valid[b0 + 1] = reachable
             if not reachable:
-                for w in range(2):
-                    valid[b0 + w] = False
-                    within[b0 + w] = False
-                    for j in range(6):
-                        q[b0 + w, j] = 0.0
+                for j in range(5):
+                    ys[a0 + j], xs[a0 + j] = 0.0, 1.0
                 continue
             ck = root if e == 0 else -root  # cos of (phi + theta3), the +-sqrt of eq. (13)
-            th3 = atan2(k, ck) - phi3  # eq. (13)
+            ys[a0], xs[a0] = k, ck  # eq. (13): theta3 = atan2(k, +-sqrt(1 - k^2)) - phi
             c3 = ck * cphi3 + k * sphi3
             s3 = k * cphi3 - ck * sphi3
             u = d3 + d2 * c3
@@ -224,46 +241,28 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
                 s23 = (B * u + A * v) / AB2  # eq. (15)
             else:  # the wrist centre on joint 2's axis (d2 = L): theta2 is free, choose 0
                 c23, s23 = c3, s3
-            th23 = atan2(s23, c23)
-            th2 = th23 - th3  # eq. (15)
+            ys[a0 + 1], xs[a0 + 1] = s23, c23  # eq. (15): theta2 + theta3
             X = c1 * c23 * r13 + s1 * c23 * r23 + s23 * r33  # eq. (17): c4 s5
             Y = s1 * r13 - c1 * r23  # eq. (17): s4 s5
             n45 = math.sqrt(X * X + Y * Y)  # |s5|
             if n45 > SINGULAR_WRIST_EPS:
-                th4 = atan2(Y, X)  # eq. (18)
+                ys[a0 + 2], xs[a0 + 2] = Y, X  # eq. (18)
                 c4, s4 = X / n45, Y / n45
-            else:
-                th4, c4, s4 = 0.0, 1.0, 0.0  # singular wrist: theta4 chosen (text after eq. 18)
+            else:  # singular wrist: theta4 = 0 chosen (text after eq. 18)
+                ys[a0 + 2], xs[a0 + 2] = 0.0, 1.0
+                c4, s4 = 1.0, 0.0
             s5 = (
                 (c1 * c23 * c4 + s1 * s4) * r13 + (c4 * s1 * c23 - s4 * c1) * r23 + s23 * c4 * r33
             )  # eq. (23)
             c5 = c1 * s23 * r13 + s1 * s23 * r23 - c23 * r33  # eq. (23)
-            th5 = atan2(s5, c5)  # eq. (24)
+            ys[a0 + 3], xs[a0 + 3] = s5, c5  # eq. (24)
             m1 = c1 * c23 * s4 - s1 * c4  # row 2 of (0T4)^-1, eq. (22)
             m2 = s1 * c23 * s4 + c1 * c4
             m3 = s23 * s4
             ns6 = m1 * r11 + m2 * r21 + m3 * r31  # eq. (21) element (2,1) = -s6
             nc6 = m1 * r12 + m2 * r22 + m3 * r32  # eq. (21) element (2,2) = -c6
-            th6 = atan2(-ns6, -nc6)
-            th2 = _wrap_once(th2)
-            th3 = _wrap_once(th3)
-            for w in range(2):
-                b = b0 + w
-                q[b, 0] = th1
-                q[b, 1] = th2
-                q[b, 2] = th3
-                if w == 0:
-                    q[b, 3] = th4
-                    q[b, 4] = th5
-                    q[b, 5] = th6
-                else:  # eq. (25): the wrist flip
-                    q[b, 3] = _wrap_once(th4 + math.pi)
-                    q[b, 4] = _wrap_once(-th5)
-                    q[b, 5] = _wrap_once(th6 + math.pi)
-                valid[b] = True
-                if shift:
-                    within[b] = _shift_into_limits(q[b], lo, hi)
-            if with_cs:  # the unit pairs of the angles just written (before any 2 pi shift)
+            ys[a0 + 4], xs[a0 + 4] = -ns6, -nc6  # theta6 from row 2 of eq. (21)
+            if with_cs:  # the unit pairs of the angles to come (before any 2 pi shift)
                 cu, su = _unit(c23, s23)  # th23 = atan2(s23, c23)
                 c5, s5u = _unit(c5, s5)  # th5 = atan2(s5, c5)
                 c6, s6 = _unit(-nc6, -ns6)  # th6 = atan2(-ns6, -nc6)
@@ -278,33 +277,88 @@ def _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, cs, with_cs, shift):
                     cs[b, 10], cs[b, 11] = f * c6, f * s6
 
 
-@kernel()
-def _ik_one(T, d1, d2, d3, d4, lo, hi, q, valid, within):
-    """The 8 branches of one flange pose, eqs. (8)-(26) (see :func:`_ik_core`)."""
-    _ik_core(T, d1, d2, d3, d4, lo, hi, q, valid, within, q, False, True)
+@kernel(inline="always")
+def _branch_angles(ang, o, b, phi3):
+    """The 6 joint angles of branch ``b`` from the atan2 values ``ang[o:o + 21]`` of
+    :func:`_ik_pairs` (each in (-pi, pi]): theta1 of eq. (11), theta3 of eq. (13), theta2 of
+    eq. (15), theta4-6 of eqs. (18), (24) and (21), the wrist flip of eq. (25) for odd ``b``."""
+    a0 = o + 1 + 5 * (b >> 1)
+    th1 = ang[o] if b < 4 else _wrap_once(ang[o] - math.pi)  # eq. (11)
+    th3 = ang[a0] - phi3  # eq. (13)
+    th2 = _wrap_once(ang[a0 + 1] - th3)  # eq. (15)
+    th3 = _wrap_once(th3)
+    th4, th5, th6 = ang[a0 + 2], ang[a0 + 3], ang[a0 + 4]
+    if b & 1:  # eq. (25): the wrist flip
+        th4 = _wrap_once(th4 + math.pi)
+        th5 = _wrap_once(-th5)
+        th6 = _wrap_once(th6 + math.pi)
+    return th1, th2, th3, th4, th5, th6
+
+
+@kernel(inline="always")
+def _ik_finish(ang, o, phi3, lo, hi, q, valid, within):
+    """Last pass: ``q`` (8, 6) from the atan2 values (:func:`_branch_angles`), each angle
+    moved by 2 pi into ``[lo, hi]`` where it fits, and ``within`` (8,); zeros where the branch
+    does not exist."""
+    for b in range(N_BRANCHES):
+        if valid[b]:
+            th = _branch_angles(ang, o, b, phi3)
+            for j in range(6):
+                q[b, j] = th[j]
+            within[b] = _shift_into_limits(q[b], lo, hi)
+        else:
+            within[b] = False
+            for j in range(6):
+                q[b, j] = 0.0
+
+
+@kernel(inline="always")
+def _ik_rows(T, start, stop, d1, d2, d3, d4, lo, hi, q, valid, within, err, ys, xs):
+    """Poses ``start .. stop-1`` of ``T`` (at most :data:`IK_BLOCK`): the three passes (the
+    atan2 arguments, the vectorised atan2, the branches); ``ys``, ``xs`` are scratch."""
+    phi3 = atan2(d3, d4)  # eq. (13): phi = atan2(d2 d3, d2 d4) = atan2(d3, d4)
+    m = stop - start
+    for i in range(m):
+        err[start + i] = _rigid_error(T[start + i])
+        _ik_pairs(T[start + i], d1, d2, d3, d4, ys, xs, i * N_ATAN2, valid[start + i], ys, False)
+    atan2_array(ys, xs, ys, m * N_ATAN2)
+    for i in range(m):
+        r = start + i
+        _ik_finish(ys, i * N_ATAN2, phi3, lo, hi, q[r], valid[r], within[r])
 
 
 @kernel()
 def _ik_single(T, d1, d2, d3, d4, lo, hi, q, flags):
-    """:func:`_ik_one` of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8) (valid,
-    within the limits); returns the rigid-transform check of ``T`` (0 good)."""
-    err = _rigid_error(T)
-    _ik_one(T, d1, d2, d3, d4, lo, hi, q, flags[0], flags[1])
-    return err
+    """The 8 branches of one flange pose ``T`` (4, 4), eqs. (8)-(26), into ``q`` (8, 6) and
+    ``flags`` (2, 8) (valid, within the limits); returns the rigid-transform check of ``T``
+    (0 good). The per-pose code of the batch kernels, on one pose."""
+    ys = np.empty(N_ATAN2)
+    xs = np.empty(N_ATAN2)
+    _ik_pairs(T, d1, d2, d3, d4, ys, xs, 0, flags[0], ys, False)
+    atan2_array(ys, xs, ys, N_ATAN2)
+    _ik_finish(ys, 0, atan2(d3, d4), lo, hi, q, flags[0], flags[1])
+    return _rigid_error(T)
 
 
 @kernel(parallel=True)
 def _ik_batch_parallel(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
-    for i in prange(T.shape[0]):
-        err[i] = _rigid_error(T[i])
-        _ik_one(T[i], d1, d2, d3, d4, lo, hi, q[i], valid[i], within[i])
+    rows = T.shape[0]
+    for blk in prange((rows + IK_BLOCK - 1) // IK_BLOCK):
+        ys = np.empty(IK_BLOCK * N_ATAN2)
+        xs = np.empty(IK_BLOCK * N_ATAN2)
+        start = blk * IK_BLOCK
+        stop = min(rows, start + IK_BLOCK)
+        _ik_rows(T, start, stop, d1, d2, d3, d4, lo, hi, q, valid, within, err, ys, xs)
 
 
 @kernel()
 def _ik_batch_serial(T, d1, d2, d3, d4, lo, hi, q, valid, within, err):
-    for i in range(T.shape[0]):
-        err[i] = _rigid_error(T[i])
-        _ik_one(T[i], d1, d2, d3, d4, lo, hi, q[i], valid[i], within[i])
+    rows = T.shape[0]
+    ys = np.empty(IK_BLOCK * N_ATAN2)
+    xs = np.empty(IK_BLOCK * N_ATAN2)
+    for start in range(0, rows, IK_BLOCK):
+        stop = min(rows, start + IK_BLOCK)
+        _ik_rows(T, start, stop, d1, d2, d3, d4, lo, hi, q, valid, within, err, ys, xs)
 
 
 def ik_batch(T, d1, d2, d3, d4, lo, hi):

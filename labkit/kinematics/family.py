@@ -40,7 +40,14 @@ from labkit._validate import as_poses
 from labkit.errors import UnreachableError
 from labkit.kinematics import arm as _arm
 from labkit.kinematics import closed_form
-from labkit.kinematics._kernels import PARALLEL_MIN_BATCH, _link, kernel, run_batch
+from labkit.kinematics._kernels import (
+    PARALLEL_MIN_BATCH,
+    _link,
+    atan2,
+    atan2_array,
+    kernel,
+    run_batch,
+)
 from labkit.kinematics.closed_form import LIMIT_TOL, N_BRANCHES, _wrap_once
 from labkit.kinematics.dh import inverse_transform
 
@@ -225,8 +232,10 @@ def _match(arm, p, u, W, d, tol):
 #     q_max; row 6 the paper's d1..d4 and the verification tolerance (row _PAR).
 _A, _CA, _SA, _D, _CK, _SK, _S, _QS, _LO, _HI = range(10)
 _PAR = 6
-#: Poses per block of the parallel kernel (each block allocates its scratch once).
-BLOCK = 256
+#: Poses per block of the batch kernels: each block allocates its scratch once, and its atan2
+#: arguments (2 x 21 doubles a pose) stay in the L1 cache between the passes.
+BLOCK = 64
+_NA = closed_form.N_ATAN2
 
 
 @kernel(inline="always")
@@ -272,25 +281,25 @@ def _matches(Y, Tf, tol):
 
 
 @kernel(inline="always")
-def _family_one(T, use_tool, M, J, std, q, valid, within, cs, S):
-    """One pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose ``B^-1 Tf F^-1``,
-    its 8 branches (eqs. 8-26), each mapped to the arm's joints ``q = s (q_paper - q*)`` and
-    kept valid only if the arm's FK at ``q`` reproduces ``Tf`` (every entry of the 3 x 4 part
-    within ``J[_PAR, 4]``), then moved by 2 pi into the limits where it fits. Returns the
-    rigid-transform check of ``T`` (0 good); ``cs`` (8, 12) and ``S`` (3, 4, 4) are scratch.
+def _family_pairs(T, use_tool, M, J, std, valid, cs, S, ys, xs, o):
+    """First pass for one pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose
+    ``B^-1 Tf F^-1``, the atan2 arguments of its 8 branches (eqs. 8-26,
+    ``closed_form._ik_pairs``) into ``ys[o:o + 21]``, ``xs[o:o + 21]``, each branch kept valid
+    only if the arm's FK at its joints ``q = s (q_paper - q*)`` reproduces ``Tf`` (every entry
+    of the 3 x 4 part within ``J[_PAR, 4]``). Returns the rigid-transform check of ``T``
+    (0 good); ``cs`` (8, 12) and ``S`` (3, 4, 4) are scratch.
 
     The FK is the arm's own table (convention, lengths, twists, offsets, base) at the returned
-    joints, evaluated without a trigonometric call: each joint's cosine and sine come from the
-    unit pair whose atan2 is the paper angle (``closed_form._ik_core``), turned by the constant
-    shift. The two wrist branches of a shoulder/elbow pair share q1..q3 (eq. 25), so their first
-    three links are multiplied once."""
+    joints, evaluated without a trigonometric call and before any angle is known: each joint's
+    cosine and sine come from the unit pair whose atan2 is the paper angle, turned by the
+    constant shift. The two wrist branches of a shoulder/elbow pair share q1..q3 (eq. 25), so
+    their first three links are multiplied once."""
     err = closed_form._rigid_error(T)
     if err != 0:
+        for j in range(closed_form.N_ATAN2):
+            ys[o + j], xs[o + j] = 0.0, 1.0
         for b in range(N_BRANCHES):
             valid[b] = False
-            within[b] = False
-            for j in range(6):
-                q[b, j] = 0.0
         return err
     Tf, BT, TP = S[0], S[1], S[2]
     if use_tool:
@@ -301,62 +310,84 @@ def _family_one(T, use_tool, M, J, std, q, valid, within, cs, S):
                 Tf[r, c] = T[r, c]
     _rigid_mul(M[1], Tf, BT)
     _rigid_mul(BT, M[2], TP)
-    closed_form._ik_core(
-        TP,
-        J[_PAR, 0],
-        J[_PAR, 1],
-        J[_PAR, 2],
-        J[_PAR, 3],
-        M[0, 0],
-        M[0, 0],
-        q,
-        valid,
-        within,
-        cs,
-        True,
-        False,
+    closed_form._ik_pairs(
+        TP, J[_PAR, 0], J[_PAR, 1], J[_PAR, 2], J[_PAR, 3], ys, xs, o, valid, cs, True
     )
     tol = J[_PAR, 4]
     W = M[3]
     X0 = (W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[1, 0], W[1, 1], W[1, 2], W[1, 3])
     X0 = X0 + (W[2, 0], W[2, 1], W[2, 2], W[2, 3])
     for b0 in range(0, N_BRANCHES, 2):
-        X = X0
-        if valid[b0]:  # the links of q1..q3, shared by the pair (b0, b0 + 1)
-            X = _arm_link(X, J, 0, cs, b0, std)
-            X = _arm_link(X, J, 1, cs, b0, std)
-            X = _arm_link(X, J, 2, cs, b0, std)
+        if not valid[b0]:  # valid[b0 + 1] too: the pair exists or not
+            continue
+        # the links of q1..q3, shared by the pair (b0, b0 + 1)
+        X = _arm_link(X0, J, 0, cs, b0, std)
+        X = _arm_link(X, J, 1, cs, b0, std)
+        X = _arm_link(X, J, 2, cs, b0, std)
         for b in range(b0, b0 + 2):
-            ok = valid[b]
-            if ok:
-                Y = _arm_link(X, J, 3, cs, b, std)
-                Y = _arm_link(Y, J, 4, cs, b, std)
-                Y = _arm_link(Y, J, 5, cs, b, std)
-                ok = _matches(Y, Tf, tol)
-            valid[b] = ok
-            inside = ok
-            for j in range(6):
-                # |q_paper|, |q*| <= pi: one wrap suffices, no fmod
-                x = _wrap_once(J[j, _S] * (q[b, j] - J[j, _QS])) if ok else 0.0
-                lo, hi = J[j, _LO], J[j, _HI]
-                if x < lo and x + 2.0 * math.pi <= hi + LIMIT_TOL:
-                    x += 2.0 * math.pi
-                elif x > hi and x - 2.0 * math.pi >= lo - LIMIT_TOL:
-                    x -= 2.0 * math.pi
-                q[b, j] = x if ok else 0.0
-                if x < lo - LIMIT_TOL or x > hi + LIMIT_TOL:
-                    inside = False
-            within[b] = inside
-    return err
+            Y = _arm_link(X, J, 3, cs, b, std)
+            Y = _arm_link(Y, J, 4, cs, b, std)
+            Y = _arm_link(Y, J, 5, cs, b, std)
+            valid[b] = _matches(Y, Tf, tol)
+    return 0
+
+
+@kernel(inline="always")
+def _family_finish(ang, o, phi3, J, q, valid, within):
+    """Last pass for one pose: each valid branch's paper angles from the atan2 values
+    ``ang[o:o + 21]`` (``closed_form._branch_angles``), mapped to the arm's joints
+    ``s (q_paper - q*)`` and moved by 2 pi into the limits where it fits, into ``q`` (8, 6) and
+    ``within`` (8,); zeros where the branch is not valid."""
+    for b in range(N_BRANCHES):
+        ok = valid[b]
+        inside = ok
+        th = closed_form._branch_angles(ang, o, b, phi3)
+        for j in range(6):
+            # |q_paper|, |q*| <= pi: one wrap suffices, no fmod
+            x = _wrap_once(J[j, _S] * (th[j] - J[j, _QS])) if ok else 0.0
+            lo, hi = J[j, _LO], J[j, _HI]
+            if x < lo and x + 2.0 * math.pi <= hi + LIMIT_TOL:
+                x += 2.0 * math.pi
+            elif x > hi and x - 2.0 * math.pi >= lo - LIMIT_TOL:
+                x -= 2.0 * math.pi
+            q[b, j] = x if ok else 0.0
+            if x < lo - LIMIT_TOL or x > hi + LIMIT_TOL:
+                inside = False
+        within[b] = inside
+
+
+@kernel(inline="always")
+def _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs):
+    """Poses ``start .. stop-1`` of ``T`` (at most :data:`BLOCK`): the three passes (the atan2
+    arguments and the FK check, the vectorised atan2, the mapped branches); returns how many
+    poses failed the rigid-transform check."""
+    phi3 = atan2(J[_PAR, 2], J[_PAR, 3])  # eq. (13)
+    m = stop - start
+    bad = 0
+    for i in range(m):
+        r = start + i
+        err[r] = _family_pairs(T[r], use_tool, M, J, std, valid[r], cs, S, ys, xs, i * _NA)
+        bad += err[r] != 0
+    atan2_array(ys, xs, ys, m * _NA)
+    for i in range(m):
+        r = start + i
+        _family_finish(ys, i * _NA, phi3, J, q[r], valid[r], within[r])
+    return bad
 
 
 @kernel()
 def _family_single(T, use_tool, M, J, std, q, flags):
-    """:func:`_family_one` of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8)
-    (valid, within the limits); returns its rigid-transform check (0 good)."""
+    """The 8 branches of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8) (valid,
+    within the limits); returns its rigid-transform check (0 good). The per-pose code of the
+    batch kernels, on one pose."""
     cs = np.empty((N_BRANCHES, 12))
     S = np.empty((3, 4, 4))
-    return _family_one(T, use_tool, M, J, std, q, flags[0], flags[1], cs, S)
+    ys = np.empty(_NA)
+    xs = np.empty(_NA)
+    err = _family_pairs(T, use_tool, M, J, std, flags[0], cs, S, ys, xs, 0)
+    atan2_array(ys, xs, ys, _NA)
+    _family_finish(ys, 0, atan2(J[_PAR, 2], J[_PAR, 3]), J, q, flags[0], flags[1])
+    return err
 
 
 @kernel(parallel=True)
@@ -365,18 +396,26 @@ def _family_parallel(T, use_tool, M, J, std, q, valid, within, err):
     for blk in prange((rows + BLOCK - 1) // BLOCK):
         cs = np.empty((N_BRANCHES, 12))
         S = np.empty((3, 4, 4))
-        for i in range(blk * BLOCK, min(rows, (blk + 1) * BLOCK)):
-            err[i] = _family_one(T[i], use_tool, M, J, std, q[i], valid[i], within[i], cs, S)
+        ys = np.empty(BLOCK * _NA)
+        xs = np.empty(BLOCK * _NA)
+        start = blk * BLOCK
+        stop = min(rows, start + BLOCK)
+        _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs)
 
 
 @kernel()
 def _family_serial(T, use_tool, M, J, std, q, valid, within, err):
+    rows = T.shape[0]
     cs = np.empty((N_BRANCHES, 12))
     S = np.empty((3, 4, 4))
+    ys = np.empty(BLOCK * _NA)
+    xs = np.empty(BLOCK * _NA)
     bad = 0
-    for i in range(T.shape[0]):
-        err[i] = _family_one(T[i], use_tool, M, J, std, q[i], valid[i], within[i], cs, S)
-        bad += err[i] != 0
+    for start in range(0, rows, BLOCK):
+        stop = min(rows, start + BLOCK)
+        bad += _family_rows(
+            T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs
+        )
     return bad
 
 
