@@ -175,18 +175,19 @@ IK_BLOCK = 64
 
 
 @kernel(inline="always")
-def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, with_cs):
+def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, n, l0):
     """First pass of the closed form of flange pose ``T`` (eqs. 8-26): the arguments of its
     :data:`N_ATAN2` atan2 calls into ``ys[o:o + 21]``, ``xs[o:o + 21]`` (``(0, 1)``, i.e. the
     angle 0, where a branch does not exist) and ``valid`` (8,): the branch exists.
 
     No angle is needed to go on: every cosine and sine is taken from the quantities at hand
     (c1 = px / rho, eq. 15's fractions for c23 and s23, ...) rather than from cos(atan2(...)).
-    With ``with_cs``, ``cs`` (8, 12) also receives each branch's ``cos q_j, sin q_j`` at
-    ``cs[b, 2j], cs[b, 2j + 1]``: the unit pair whose atan2 is the returned angle (so the
-    caller's FK of the branch needs no trigonometric function). The flag is a constant at each
-    call site (the function is inlined), so a caller without it pays nothing for it; without
-    ``with_cs``, ``cs`` is never touched (any 2-D float array will do)."""
+    With ``n > 0``, ``cs`` (12 n, lane-major) also receives each branch's ``cos q_j, sin q_j``
+    at ``cs[2j n + l0 + b]``, ``cs[(2j + 1) n + l0 + b]``: the unit pair whose atan2 is the
+    returned angle (so the caller's FK check of the branch needs no trigonometric function;
+    zeros where the branch does not exist). ``n`` is a constant at the seed kernel's call site
+    (the function is inlined), which passes 0 and pays nothing for it; there ``cs`` is never
+    touched (any 1-D float array will do)."""
     r11, r12, r13 = T[0, 0], T[0, 1], T[0, 2]
     r21, r22, r23 = T[1, 0], T[1, 1], T[1, 2]
     r31, r32, r33 = T[2, 0], T[2, 1], T[2, 2]
@@ -198,6 +199,9 @@ def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, with_cs):
             ys[o + j], xs[o + j] = 0.0, 1.0
         for b in range(N_BRANCHES):
             valid[b] = False
+            if n > 0:
+                for j in range(12):
+                    cs[j * n + l0 + b] = 0.0
         return
     cphi3, sphi3 = d4 / L, d3 / L
     if rho > 0.0:
@@ -229,6 +233,10 @@ def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, with_cs):
             if not reachable:
                 for j in range(5):
                     ys[a0 + j], xs[a0 + j] = 0.0, 1.0
+                if n > 0:  # defined values for the caller's FK check of every lane
+                    for j in range(12):
+                        cs[j * n + l0 + b0] = 0.0
+                        cs[j * n + l0 + b0 + 1] = 0.0
                 continue
             ck = root if e == 0 else -root  # cos of (phi + theta3), the +-sqrt of eq. (13)
             ys[a0], xs[a0] = k, ck  # eq. (13): theta3 = atan2(k, +-sqrt(1 - k^2)) - phi
@@ -262,19 +270,19 @@ def _ik_pairs(T, d1, d2, d3, d4, ys, xs, o, valid, cs, with_cs):
             ns6 = m1 * r11 + m2 * r21 + m3 * r31  # eq. (21) element (2,1) = -s6
             nc6 = m1 * r12 + m2 * r22 + m3 * r32  # eq. (21) element (2,2) = -c6
             ys[a0 + 4], xs[a0 + 4] = -ns6, -nc6  # theta6 from row 2 of eq. (21)
-            if with_cs:  # the unit pairs of the angles to come (before any 2 pi shift)
+            if n > 0:  # the unit pairs of the angles to come (before any 2 pi shift)
                 cu, su = _unit(c23, s23)  # th23 = atan2(s23, c23)
                 c5, s5u = _unit(c5, s5)  # th5 = atan2(s5, c5)
                 c6, s6 = _unit(-nc6, -ns6)  # th6 = atan2(-ns6, -nc6)
                 for w in range(2):
-                    b = b0 + w
+                    b = l0 + b0 + w
                     f = 1.0 if w == 0 else -1.0  # eq. (25): cos/sin of th4 + pi, -th5, th6 + pi
-                    cs[b, 0], cs[b, 1] = c1, s1
-                    cs[b, 2], cs[b, 3] = cu * c3 + su * s3, su * c3 - cu * s3  # th23 - th3
-                    cs[b, 4], cs[b, 5] = c3, s3
-                    cs[b, 6], cs[b, 7] = f * c4, f * s4
-                    cs[b, 8], cs[b, 9] = c5, f * s5u
-                    cs[b, 10], cs[b, 11] = f * c6, f * s6
+                    cs[b], cs[n + b] = c1, s1
+                    cs[2 * n + b], cs[3 * n + b] = cu * c3 + su * s3, su * c3 - cu * s3  # th2
+                    cs[4 * n + b], cs[5 * n + b] = c3, s3
+                    cs[6 * n + b], cs[7 * n + b] = f * c4, f * s4
+                    cs[8 * n + b], cs[9 * n + b] = c5, f * s5u
+                    cs[10 * n + b], cs[11 * n + b] = f * c6, f * s6
 
 
 @kernel(inline="always")
@@ -320,7 +328,7 @@ def _ik_rows(T, start, stop, d1, d2, d3, d4, lo, hi, q, valid, within, err, ys, 
     m = stop - start
     for i in range(m):
         err[start + i] = _rigid_error(T[start + i])
-        _ik_pairs(T[start + i], d1, d2, d3, d4, ys, xs, i * N_ATAN2, valid[start + i], ys, False)
+        _ik_pairs(T[start + i], d1, d2, d3, d4, ys, xs, i * N_ATAN2, valid[start + i], ys, 0, 0)
     atan2_array(ys, xs, ys, m * N_ATAN2)
     for i in range(m):
         r = start + i
@@ -334,7 +342,7 @@ def _ik_single(T, d1, d2, d3, d4, lo, hi, q, flags):
     (0 good). The per-pose code of the batch kernels, on one pose."""
     ys = np.empty(N_ATAN2)
     xs = np.empty(N_ATAN2)
-    _ik_pairs(T, d1, d2, d3, d4, ys, xs, 0, flags[0], ys, False)
+    _ik_pairs(T, d1, d2, d3, d4, ys, xs, 0, flags[0], ys, 0, 0)
     atan2_array(ys, xs, ys, N_ATAN2)
     _ik_finish(ys, 0, atan2(d3, d4), lo, hi, q, flags[0], flags[1])
     return _rigid_error(T)

@@ -23,8 +23,9 @@ branches mapped back and **verified by FK**, all in one compiled pass per pose: 
 valid only if the arm's own FK (its table, base and convention) at the returned joints
 reproduces the pose (:data:`VERIFY_TOL`), so no wrong branch is ever flagged valid. The check
 costs no trigonometric call: the closed form knows each angle's cosine and sine (the unit pair
-whose atan2 it returns), the map turns them by the constant shift, and the two wrist branches of
-a shoulder/elbow pair share their first three links.
+whose atan2 it returns) before the angle itself, and the map turns them by the constant shift.
+A block of poses goes through four passes: the closed form's quantities, the FK checks of all
+its branches in one vectorised loop, its atan2 calls in another, the mapped branches.
 """
 
 from __future__ import annotations
@@ -233,8 +234,9 @@ def _match(arm, p, u, W, d, tol):
 _A, _CA, _SA, _D, _CK, _SK, _S, _QS, _LO, _HI = range(10)
 _PAR = 6
 #: Poses per block of the batch kernels: each block allocates its scratch once, and its atan2
-#: arguments (2 x 21 doubles a pose) stay in the L1 cache between the passes.
-BLOCK = 64
+#: arguments (2 x 21 doubles a pose) and FK-check lanes (2 x 96 a pose) stay in the L1 and L2
+#: caches between the passes (64 poses were slower, 16 no faster).
+BLOCK = 32
 _NA = closed_form.N_ATAN2
 
 
@@ -250,56 +252,92 @@ def _rigid_mul(A, B, C):
 
 
 @kernel(inline="always")
-def _arm_link(X, J, j, cs, b, std):
-    # X times the arm's link j at the DH angle s_j q_paper + k_j, whose cosine and sine follow
-    # from the paper angle's (cs[b, 2j], cs[b, 2j+1]) by the angle-sum identity
-    cp, sp = cs[b, 2 * j], J[j, _S] * cs[b, 2 * j + 1]
-    ck, sk = J[j, _CK], J[j, _SK]
-    return _link(
-        X, cp * ck - sp * sk, sp * ck + cp * sk, J[j, _A], J[j, _CA], J[j, _SA], J[j, _D], std
-    )
+def _joint_consts(J, j):
+    # link j's constants: sense, cos and sin of the shift, a, cos and sin alpha, d
+    return J[j, _S], J[j, _CK], J[j, _SK], J[j, _A], J[j, _CA], J[j, _SA], J[j, _D]
 
 
 @kernel(inline="always")
-def _matches(Y, Tf, tol):
-    # every entry of the 3 x 4 part of the pose Y (12 scalars) within tol of Tf's
-    y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11 = Y
-    return (
-        abs(y0 - Tf[0, 0]) <= tol
-        and abs(y1 - Tf[0, 1]) <= tol
-        and abs(y2 - Tf[0, 2]) <= tol
-        and abs(y3 - Tf[0, 3]) <= tol
-        and abs(y4 - Tf[1, 0]) <= tol
-        and abs(y5 - Tf[1, 1]) <= tol
-        and abs(y6 - Tf[1, 2]) <= tol
-        and abs(y7 - Tf[1, 3]) <= tol
-        and abs(y8 - Tf[2, 0]) <= tol
-        and abs(y9 - Tf[2, 1]) <= tol
-        and abs(y10 - Tf[2, 2]) <= tol
-        and abs(y11 - Tf[2, 3]) <= tol
-    )  # NaN fails every comparison
+def _const_link(X, cp, sp, k, std):
+    # X times the arm's link with constants k (_joint_consts) at the DH angle
+    # s q_paper + shift, whose cosine and sine follow from the paper angle's (cp, sp) by the
+    # angle-sum identity
+    sgn, ck, sk, a, ca, sa, d = k
+    sp = sgn * sp
+    return _link(X, cp * ck - sp * sk, sp * ck + cp * sk, a, ca, sa, d, std)
 
 
 @kernel(inline="always")
-def _family_pairs(T, use_tool, M, J, std, valid, cs, S, ys, xs, o):
-    """First pass for one pose: the flange pose ``Tf = T [@ tool^-1]``, the paper arm's pose
-    ``B^-1 Tf F^-1``, the atan2 arguments of its 8 branches (eqs. 8-26,
-    ``closed_form._ik_pairs``) into ``ys[o:o + 21]``, ``xs[o:o + 21]``, each branch kept valid
-    only if the arm's FK at its joints ``q = s (q_paper - q*)`` reproduces ``Tf`` (every entry
-    of the 3 x 4 part within ``J[_PAR, 4]``). Returns the rigid-transform check of ``T``
-    (0 good); ``cs`` (8, 12) and ``S`` (3, 4, 4) are scratch.
+def _fk_lanes(X0, K0, K1, K2, K3, K4, K5, cs, ff, tol, ok, n, std):
+    # ok[l] <- the FK of lane l (cosines and sines cs[2j n + l], cs[(2j + 1) n + l]) from X0
+    # matches the 12 entries ff[k n + l], for l < n: one loop without a jump
+    for l in range(n):
+        Y = _const_link(X0, cs[l], cs[n + l], K0, std)
+        Y = _const_link(Y, cs[2 * n + l], cs[3 * n + l], K1, std)
+        Y = _const_link(Y, cs[4 * n + l], cs[5 * n + l], K2, std)
+        Y = _const_link(Y, cs[6 * n + l], cs[7 * n + l], K3, std)
+        Y = _const_link(Y, cs[8 * n + l], cs[9 * n + l], K4, std)
+        Y = _const_link(Y, cs[10 * n + l], cs[11 * n + l], K5, std)
+        y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11 = Y
+        ok[l] = (
+            (abs(y0 - ff[l]) <= tol)
+            & (abs(y1 - ff[n + l]) <= tol)
+            & (abs(y2 - ff[2 * n + l]) <= tol)
+            & (abs(y3 - ff[3 * n + l]) <= tol)
+            & (abs(y4 - ff[4 * n + l]) <= tol)
+            & (abs(y5 - ff[5 * n + l]) <= tol)
+            & (abs(y6 - ff[6 * n + l]) <= tol)
+            & (abs(y7 - ff[7 * n + l]) <= tol)
+            & (abs(y8 - ff[8 * n + l]) <= tol)
+            & (abs(y9 - ff[9 * n + l]) <= tol)
+            & (abs(y10 - ff[10 * n + l]) <= tol)
+            & (abs(y11 - ff[11 * n + l]) <= tol)
+        )  # NaN fails every comparison
 
-    The FK is the arm's own table (convention, lengths, twists, offsets, base) at the returned
-    joints, evaluated without a trigonometric call and before any angle is known: each joint's
-    cosine and sine come from the unit pair whose atan2 is the paper angle, turned by the
-    constant shift. The two wrist branches of a shoulder/elbow pair share q1..q3 (eq. 25), so
-    their first three links are multiplied once."""
+
+@kernel(inline="always")
+def _fk_checks(M, J, std, cs, ff, ok, n):
+    """``ok[l]`` (n,) <- the arm's FK at the joints of lane ``l`` (branch ``l % 8`` of a
+    block's pose ``l // 8``) reproduces that pose's flange pose: every entry of the 3 x 4 part
+    within the tolerance ``J[_PAR, 4]``, NaN failing. ``cs`` (12 n) holds each lane's joint
+    cosines and sines (``cs[2j n + l]``, ``cs[(2j + 1) n + l]``), ``ff`` (12 n) its pose.
+
+    The FK is the arm's own table (convention, lengths, twists, offsets, base ``M[3]``) at the
+    returned joints, without a trigonometric call: each joint's cosine and sine come from the
+    unit pair whose atan2 is the paper angle, turned by the constant shift. The lanes are
+    independent iterations of one loop without a jump (the convention fixed outside it, the
+    table's constants read before it, the comparisons combined with ``&``), which the compiler
+    vectorises (4 lanes per AVX2 operation): a third of the cost of the scalar products."""
+    W = M[3]
+    X0 = (W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[1, 0], W[1, 1], W[1, 2], W[1, 3])
+    X0 = X0 + (W[2, 0], W[2, 1], W[2, 2], W[2, 3])
+    K0, K1, K2 = _joint_consts(J, 0), _joint_consts(J, 1), _joint_consts(J, 2)
+    K3, K4, K5 = _joint_consts(J, 3), _joint_consts(J, 4), _joint_consts(J, 5)
+    tol = J[_PAR, 4]
+    if std:
+        _fk_lanes(X0, K0, K1, K2, K3, K4, K5, cs, ff, tol, ok, n, True)
+    else:
+        _fk_lanes(X0, K0, K1, K2, K3, K4, K5, cs, ff, tol, ok, n, False)
+
+
+@kernel(inline="always")
+def _family_pairs(T, use_tool, M, J, valid, cs, ff, n, S, ys, xs, i):
+    """First pass for pose ``i`` of a block: the flange pose ``Tf = T [@ tool^-1]``, the paper
+    arm's pose ``B^-1 Tf F^-1`` and its 8 branches (eqs. 8-26, ``closed_form._ik_pairs``):
+    their atan2 arguments into ``ys``, ``xs`` at ``21 i``, ``valid`` (8,) (the branch exists),
+    and for :func:`_fk_checks` the lanes ``8 i + b`` of ``cs`` (each branch's paper-angle
+    cosines and sines) and ``ff`` (``Tf``), of ``n`` lanes a row. Returns the rigid-transform
+    check of ``T`` (0 good); ``S`` (3, 4, 4) is scratch."""
     err = closed_form._rigid_error(T)
+    l0 = 8 * i
     if err != 0:
         for j in range(closed_form.N_ATAN2):
-            ys[o + j], xs[o + j] = 0.0, 1.0
+            ys[_NA * i + j], xs[_NA * i + j] = 0.0, 1.0
         for b in range(N_BRANCHES):
             valid[b] = False
+            for k in range(12):
+                cs[k * n + l0 + b] = 0.0
+                ff[k * n + l0 + b] = 0.0
         return err
     Tf, BT, TP = S[0], S[1], S[2]
     if use_tool:
@@ -311,24 +349,13 @@ def _family_pairs(T, use_tool, M, J, std, valid, cs, S, ys, xs, o):
     _rigid_mul(M[1], Tf, BT)
     _rigid_mul(BT, M[2], TP)
     closed_form._ik_pairs(
-        TP, J[_PAR, 0], J[_PAR, 1], J[_PAR, 2], J[_PAR, 3], ys, xs, o, valid, cs, True
+        TP, J[_PAR, 0], J[_PAR, 1], J[_PAR, 2], J[_PAR, 3], ys, xs, _NA * i, valid, cs, n, l0
     )
-    tol = J[_PAR, 4]
-    W = M[3]
-    X0 = (W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[1, 0], W[1, 1], W[1, 2], W[1, 3])
-    X0 = X0 + (W[2, 0], W[2, 1], W[2, 2], W[2, 3])
-    for b0 in range(0, N_BRANCHES, 2):
-        if not valid[b0]:  # valid[b0 + 1] too: the pair exists or not
-            continue
-        # the links of q1..q3, shared by the pair (b0, b0 + 1)
-        X = _arm_link(X0, J, 0, cs, b0, std)
-        X = _arm_link(X, J, 1, cs, b0, std)
-        X = _arm_link(X, J, 2, cs, b0, std)
-        for b in range(b0, b0 + 2):
-            Y = _arm_link(X, J, 3, cs, b, std)
-            Y = _arm_link(Y, J, 4, cs, b, std)
-            Y = _arm_link(Y, J, 5, cs, b, std)
-            valid[b] = _matches(Y, Tf, tol)
+    for r in range(3):
+        for c in range(4):
+            v = Tf[r, c]
+            for b in range(N_BRANCHES):
+                ff[(4 * r + c) * n + l0 + b] = v
     return 0
 
 
@@ -357,22 +384,41 @@ def _family_finish(ang, o, phi3, J, q, valid, within):
 
 
 @kernel(inline="always")
-def _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs):
-    """Poses ``start .. stop-1`` of ``T`` (at most :data:`BLOCK`): the three passes (the atan2
-    arguments and the FK check, the vectorised atan2, the mapped branches); returns how many
-    poses failed the rigid-transform check."""
+def _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, sc, S):
+    """Poses ``start .. stop-1`` of ``T`` (at most :data:`BLOCK`): the four passes (the atan2
+    arguments, the vectorised FK checks, the vectorised atan2, the mapped branches); returns
+    how many poses failed the rigid-transform check. ``sc`` (:func:`_scratch`) and ``S`` are
+    scratch."""
+    ys, xs, cs, ff, ok = sc
     phi3 = atan2(J[_PAR, 2], J[_PAR, 3])  # eq. (13)
     m = stop - start
+    n = N_BRANCHES * m
     bad = 0
     for i in range(m):
         r = start + i
-        err[r] = _family_pairs(T[r], use_tool, M, J, std, valid[r], cs, S, ys, xs, i * _NA)
+        err[r] = _family_pairs(T[r], use_tool, M, J, valid[r], cs, ff, n, S, ys, xs, i)
         bad += err[r] != 0
+    _fk_checks(M, J, std, cs, ff, ok, n)
     atan2_array(ys, xs, ys, m * _NA)
     for i in range(m):
         r = start + i
+        for b in range(N_BRANCHES):
+            valid[r, b] = valid[r, b] and ok[N_BRANCHES * i + b]
         _family_finish(ys, i * _NA, phi3, J, q[r], valid[r], within[r])
     return bad
+
+
+@kernel(inline="always")
+def _scratch(rows):
+    # the per-block scratch of _family_rows for up to `rows` poses
+    lanes = N_BRANCHES * rows
+    return (
+        np.empty(_NA * rows),
+        np.empty(_NA * rows),
+        np.empty(12 * lanes),
+        np.empty(12 * lanes),
+        np.empty(lanes, np.bool_),
+    )
 
 
 @kernel()
@@ -380,12 +426,13 @@ def _family_single(T, use_tool, M, J, std, q, flags):
     """The 8 branches of one pose ``T`` (4, 4) into ``q`` (8, 6) and ``flags`` (2, 8) (valid,
     within the limits); returns its rigid-transform check (0 good). The per-pose code of the
     batch kernels, on one pose."""
-    cs = np.empty((N_BRANCHES, 12))
+    ys, xs, cs, ff, ok = _scratch(1)
     S = np.empty((3, 4, 4))
-    ys = np.empty(_NA)
-    xs = np.empty(_NA)
-    err = _family_pairs(T, use_tool, M, J, std, flags[0], cs, S, ys, xs, 0)
+    err = _family_pairs(T, use_tool, M, J, flags[0], cs, ff, N_BRANCHES, S, ys, xs, 0)
+    _fk_checks(M, J, std, cs, ff, ok, N_BRANCHES)
     atan2_array(ys, xs, ys, _NA)
+    for b in range(N_BRANCHES):
+        flags[0, b] = flags[0, b] and ok[b]
     _family_finish(ys, 0, atan2(J[_PAR, 2], J[_PAR, 3]), J, q, flags[0], flags[1])
     return err
 
@@ -394,28 +441,22 @@ def _family_single(T, use_tool, M, J, std, q, flags):
 def _family_parallel(T, use_tool, M, J, std, q, valid, within, err):
     rows = T.shape[0]
     for blk in prange((rows + BLOCK - 1) // BLOCK):
-        cs = np.empty((N_BRANCHES, 12))
+        sc = _scratch(BLOCK)
         S = np.empty((3, 4, 4))
-        ys = np.empty(BLOCK * _NA)
-        xs = np.empty(BLOCK * _NA)
         start = blk * BLOCK
         stop = min(rows, start + BLOCK)
-        _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs)
+        _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, sc, S)
 
 
 @kernel()
 def _family_serial(T, use_tool, M, J, std, q, valid, within, err):
     rows = T.shape[0]
-    cs = np.empty((N_BRANCHES, 12))
+    sc = _scratch(BLOCK)
     S = np.empty((3, 4, 4))
-    ys = np.empty(BLOCK * _NA)
-    xs = np.empty(BLOCK * _NA)
     bad = 0
     for start in range(0, rows, BLOCK):
         stop = min(rows, start + BLOCK)
-        bad += _family_rows(
-            T, start, stop, use_tool, M, J, std, q, valid, within, err, cs, S, ys, xs
-        )
+        bad += _family_rows(T, start, stop, use_tool, M, J, std, q, valid, within, err, sc, S)
     return bad
 
 
