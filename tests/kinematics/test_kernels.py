@@ -66,3 +66,25 @@ def test_atan2_within_two_ulp_of_libm_with_its_signed_zeros_and_pi():
     out = np.empty(2)
     _atan2(np.array([np.nan, 1.0]), np.array([1.0, np.nan]), out)
     assert np.isnan(out).all()
+
+
+@kernel()
+def _atan2_array(y, x, out):
+    _kernels.atan2_array(y, x, out, x.shape[0])
+
+
+def test_atan2_array_is_atan2_bit_for_bit_also_in_place():
+    # the closed form's vectorised pass must return exactly what the scalar atan2 returns
+    rng = np.random.default_rng(2)
+    n = 20_000
+    special = np.array([0.0, -0.0, 1.0, -1.0, np.tan(np.pi / 8), 1e-310, np.nan, 3.0, -3.0])
+    ys, xs = np.meshgrid(special, special)
+    y = np.concatenate([rng.normal(size=n) * 10.0 ** rng.integers(-8, 8, n), ys.ravel()])
+    x = np.concatenate([rng.normal(size=n), xs.ravel()])
+    want, got = np.empty_like(x), np.empty_like(x)
+    _atan2(y, x, want)
+    _atan2_array(y, x, got)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    inplace = y.copy()
+    _atan2_array(inplace, x, inplace)
+    assert np.array_equal(inplace.view(np.int64), want.view(np.int64))
