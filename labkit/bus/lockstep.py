@@ -18,6 +18,7 @@ and ``grip`` and ``capture`` as calls to the simulator.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import threading
@@ -29,10 +30,22 @@ from labkit.bus import messages as m
 from labkit.bus.node import ProcessDied
 from labkit.errors import BusError
 
-__all__ = ["LockstepServer", "BusIO", "remote_error", "error_reply", "hang_forever"]
+__all__ = [
+    "LockstepServer",
+    "BusIO",
+    "remote_error",
+    "error_reply",
+    "hang_forever",
+    "DRIVERS",
+    "SUMMARY_TICKS",
+]
 
 #: The actions that make the simulator step.
-DRIVERS = (m.HOLD, m.COMMAND)
+DRIVERS = (m.HOLD, m.COMMAND, m.PLAY)
+#: While the simulator steps on its own (every answer stands), it publishes one tick in this
+#: many (0.1 s at 240 Hz), with nobody to wake: for the trace, ``labkit bus echo`` and the
+#: watchdog's clock.
+SUMMARY_TICKS = 24
 
 
 def hang_forever() -> None:
@@ -66,6 +79,18 @@ def remote_error(reply: m.Reply) -> BaseException:
 class LockstepServer:
     """The simulator's side of the clock, over a rig's I/O.
 
+    Every participant's latest answer stands for the ticks it covers
+    (:func:`~labkit.bus.messages.covers`); a tick every living participant's answer covers, and
+    one of them drives (``hold``, ``command``, ``play``), is stepped at once, with no message
+    (the simulator runs free: a ``play`` segment's targets are applied and its tracking checked
+    here, :class:`labkit.sim.bench.controller.Playback`). At a tick it cannot step, it
+    publishes the :class:`~labkit.bus.messages.Tick`, naming in ``wake`` whoever must answer
+    it, and waits for messages; while it runs free it publishes every :data:`SUMMARY_TICKS`-th
+    tick with nobody to wake. A participant whose liveliness token has gone (the node watches
+    tokens, :meth:`labkit.bus.node.Node.watch_alive`) or that a caller reports dead (the
+    ``tick`` call's ``dead``) has its answer dropped, so the clock stands at once, at the
+    first tick it steps after the token went, until the process is back and answers.
+
     Parameters
     ----------
     node : labkit.bus.node.Node
@@ -84,20 +109,45 @@ class LockstepServer:
         self.timeout = float(timeout)
         self.info = dict(info or {})
         self.k = 0
-        #: The answers to tick :attr:`k` so far, by process.
+        #: Every participant's standing answer (the latest), by process.
         self.acks: dict[str, m.TickAck] = {}
+        #: The ``play`` segment being played (:class:`~labkit.sim.bench.controller.Playback`)
+        #: and the answer that sent it.
+        self._playing = None
+        #: What a stopped segment reports at the tick it stopped (:attr:`Tick.played`).
+        self._played: dict | None = None
+        self._published = -1
+        #: Ticks stepped with no message, and ticks published (figures for the benchmark).
+        self.free_ticks = 0
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
         node.subscribe(m.KEY_PICK_DONE)
 
-    def tick_message(self) -> m.Tick:
-        return m.Tick(self.k, self.io.time, self.io.joints(), self.io.fingers())
+    def tick_message(self, wake=()) -> m.Tick:
+        return m.Tick(
+            self.k, self.io.time, self.io.joints(), self.io.fingers(), tuple(wake), self._played
+        )
 
     def tick_fields(self) -> dict:
         """The tick the clock stands at, as the fields of its :class:`~labkit.bus.messages.Tick`."""
-        t = self.tick_message()
-        return {"k": t.k, "t": t.t, "joints": t.joints, "fingers": t.fingers}
+        return {
+            "k": self.k,
+            "t": self.io.time,
+            "joints": self.io.joints(),
+            "fingers": self.io.fingers(),
+        }
+
+    def _drop(self, process: str) -> None:
+        """``process`` is dead: its answer (and a segment it drives) no longer stands."""
+        self.acks.pop(process, None)
+        if self._playing is not None and self._playing[1].process == process:
+            self._playing = None
+
+    def _standing(self) -> dict[str, m.TickAck]:
+        """The answers that stand for the tick the clock is at, by process."""
+        t = self.io.time
+        return {p: a for p, a in self.acks.items() if m.covers(a, self.k, t)}
 
     def _serve_call(self, call: m.Call) -> None:
         try:
@@ -106,12 +156,14 @@ class LockstepServer:
             elif call.op == "capture":
                 value = self.io.capture()
             elif call.op == "tick":
+                if call.args.get("dead") in self.participants:
+                    self._drop(call.args["dead"])
                 value = self.tick_fields()
             elif call.op == "info":
                 value = {
                     **self.info,
                     "tick": self.tick_fields(),
-                    "acks": {p: [a.action, a.seq] for p, a in sorted(self.acks.items())},
+                    "acks": {p: [a.action, a.seq] for p, a in sorted(self._standing().items())},
                 }
             else:
                 raise BusError(f"the simulator has no operation {call.op!r}")
@@ -120,38 +172,94 @@ class LockstepServer:
             reply = error_reply(call.seq, self.k, exc)
         self.node.put(m.key_reply("sim"), reply)
 
+    def _take(self, ack: m.TickAck) -> None:
+        if ack.k != self.k or ack.process not in self.participants:
+            return  # an answer to a tick already stepped
+        self.acks[ack.process] = ack  # a later answer replaces an earlier one
+        if self._playing is not None and self._playing[1].process == ack.process:
+            self._playing = None  # a new answer ends its segment
+        if ack.action == m.PLAY:
+            from labkit.sim.bench.controller import Playback
+
+            self._playing = (Playback(ack.q, ack.qd, ack.path_tol, ack.goal_tol), ack)
+
+    def _driver(self) -> m.TickAck | None:
+        """The answer that drives the tick the clock is at, if every participant's answer stands
+        for it and one drives; else ``None`` (then the clock waits)."""
+        standing = self._standing()
+        if len(standing) < len(self.participants):
+            return None
+        drivers = [a for a in standing.values() if a.action in DRIVERS]
+        if len(drivers) > 1:
+            who = ", ".join(sorted(a.process for a in drivers))
+            raise BusError(f"tick {self.k} driven by {who} at once: a protocol bug")
+        return drivers[0] if drivers else None
+
     def _step(self, driver: m.TickAck) -> None:
-        if driver.action == m.COMMAND:
+        self._played = None
+        if driver.action == m.PLAY:
+            pb, ack = self._playing
+            self.io.command(*pb.target())
+            if pb.observe(self.io.joints()):
+                # the segment stops: its process is woken at the next tick
+                self.acks[ack.process] = dataclasses.replace(ack, until=self.k)
+                self._playing = None
+                self._played = {
+                    "process": ack.process,
+                    "seq": ack.seq,
+                    "n": pb.n,
+                    "worst": pb.worst,
+                    "last": pb.last,
+                }
+        elif driver.action == m.COMMAND:
             self.io.command(driver.q, driver.qd)
         else:
             self.io.wait(self.io.dt)  # one tick, holding the targets
         self.k += 1
 
+    def _check_alive(self) -> None:
+        if getattr(self.node, "watching_alive", False):
+            alive = self.node.alive()
+            for p in list(self.acks):
+                if p not in alive:
+                    self._drop(p)
+
+    def _handle(self, msg):
+        if isinstance(msg, m.TickAck):
+            self._take(msg)
+        elif isinstance(msg, m.Call):
+            self._serve_call(msg)
+        elif isinstance(msg, m.PickDone):
+            return msg
+        return None
+
     def run(self):
-        """Publish ticks until the coordinator's :class:`~labkit.bus.messages.PickDone`, and
-        return it."""
-        acks = self.acks
-        self.node.put(m.KEY_TICK, self.tick_message())
+        """Step and publish ticks until the coordinator's
+        :class:`~labkit.bus.messages.PickDone`, and return it."""
+        node = self.node
         while True:
-            _, msg = self.node.receive(lambda key, msg: True, timeout=self.timeout)
-            if isinstance(msg, m.TickAck):
-                if msg.k != self.k or msg.process not in self.participants:
-                    continue  # an answer to a tick already stepped
-                acks[msg.process] = msg  # a later answer replaces an earlier one
-                if len(acks) < len(self.participants):
+            self._check_alive()
+            driver = self._driver()
+            if driver is not None:  # every answer stands and one drives: step at once
+                if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
+                    self._publish(())
+                self._step(driver)
+                self.free_ticks += 1
+                if not node.pending():
                     continue
-                drivers = [a for a in acks.values() if a.action in DRIVERS]
-                if len(drivers) > 1:
-                    who = ", ".join(a.process for a in drivers)
-                    raise BusError(f"tick {self.k} driven by {who} at once: a protocol bug")
-                if drivers:
-                    self._step(drivers[0])
-                    acks.clear()
-                    self.node.put(m.KEY_TICK, self.tick_message())
-            elif isinstance(msg, m.Call):
-                self._serve_call(msg)
-            elif isinstance(msg, m.PickDone):
-                return msg
+                _, msg = node.receive(lambda key, msg: True, timeout=self.timeout)
+            else:
+                if self._published < self.k:
+                    wake = sorted(self.participants - set(self._standing()))
+                    self._publish(wake)
+                _, msg = node.receive(lambda key, msg: True, timeout=self.timeout)
+            done = self._handle(msg)
+            if done is not None:
+                return done
+
+    def _publish(self, wake) -> None:
+        self._published = self.k
+        self.node.put(m.KEY_TICK, self.tick_message(wake))
 
 
 class BusIO:
@@ -174,6 +282,10 @@ class BusIO:
         self.dt = None if dt is None else float(dt)
         self.timeout = float(timeout)
         self.tick: m.Tick | None = None
+        #: The latest tick seen (this process may stand on an earlier one).
+        self.latest: m.Tick | None = None
+        #: The last answer this process sent.
+        self.standing: m.TickAck | None = None
         #: The call this process is serving (its acks say so), -1 when none.
         self.serving = -1
         #: The calls sent again after their callee died: ``(process, op, seq)``.
@@ -202,27 +314,53 @@ class BusIO:
     def set_tick(self, tick: m.Tick) -> None:
         """Take ``tick`` as the current one (and die or hang here if a fault is due)."""
         self.tick = tick
+        self._see(tick)
         if self.die_at is not None and tick.t >= self.die_at:
             os.kill(os.getpid(), signal.SIGKILL)
         if self.hang_at is not None and tick.t >= self.hang_at:
             hang_forever()
 
-    def clock(self) -> dict:
+    def _see(self, tick: m.Tick) -> None:
+        if self.latest is None or tick.k >= self.latest.k:
+            self.latest = tick
+
+    def _wakes_me(self, msg) -> bool:
+        """Whether ``msg`` is a tick this process must answer (it names this process in its
+        ``wake``, and it is later than the tick this process stands at)."""
+        return (
+            isinstance(msg, m.Tick)
+            and self.node.name in msg.wake
+            and (self.tick is None or msg.k > self.tick.k)
+        )
+
+    def _covered(self, now: dict) -> bool:
+        """Whether this process has taken the tick ``now`` or its standing answer covers it."""
+        if self.tick is not None and self.tick.k >= now["k"]:
+            return True
+        a = self.standing
+        return a is not None and m.covers(a, now["k"], now["t"])
+
+    def clock(self, dead: str | None = None) -> dict:
         """The tick the simulator stands at now (``k``, ``t``, ``joints``, ``fingers``), asked
-        without answering any tick: this process's own tick is left where it is."""
-        return self.call("sim", "tick", ack=False)
+        without answering any tick: this process's own tick is left where it is. ``dead``: a
+        process this one has seen die, whose answer the simulator drops first (so the clock
+        stands at the tick returned)."""
+        args = {} if dead is None else {"dead": dead}
+        return self.call("sim", "tick", ack=False, **args)
 
     def _receive(self, match):
         """:meth:`Node.receive`, handing a death to the supervisor (then returning
-        ``(None, ProcessDied)``).
+        ``(None, ProcessDied)``); every tick that comes is seen (:attr:`latest`), and returned
+        only if ``match`` takes it.
 
         The token of a process that died and the tick it died at come on different
         connections, so the death can arrive before that tick does. The clock stands at a
-        tick every living process must answer, this one too, and a supervisor that waited
-        for the restart first would leave it unanswered (and the process that stopped the
-        clock would look like this one). So a death seen while the simulator is a tick
-        ahead is kept until this process has taken that tick (and its caller has answered
-        it, at its next wait), and is supervised then.
+        tick every living process must answer (unless its standing answer covers it), this one
+        too, and a supervisor that waited for the restart first would leave it unanswered (and
+        the process that stopped the clock would look like this one). So a death seen while the
+        simulator is a tick ahead of what this process has answered is kept until this process
+        has taken that tick (and its caller has answered it, at its next wait), and is
+        supervised then.
         """
         while True:
             if self._deaths and not self._asking_clock:
@@ -230,40 +368,75 @@ class BusIO:
                 if death[1] is None:
                     self._asking_clock = True  # a death meanwhile waits its turn
                     try:
-                        death[1] = self.clock()
+                        death[1] = self.clock(death[0].process)
                     finally:
                         self._asking_clock = False
                 exc, now = death
-                if self.tick is not None and self.tick.k >= now["k"]:
+                if self._covered(now):
                     self._deaths.pop(0)
                     self.supervisor(exc.process, now)
                     return None, exc
                 # else the clock is a tick ahead: take that tick (the caller answers it) first
+            if self.latest is not None and match(m.KEY_TICK, self.latest):
+                return m.KEY_TICK, self.latest  # seen while the clock was asked
             try:
-                return self.node.receive(match, timeout=self.timeout)
+                key, msg = self.node.receive(
+                    lambda key, msg: isinstance(msg, m.Tick) or match(key, msg),
+                    timeout=self.timeout,
+                )
             except ProcessDied as exc:
                 if self.supervisor is None:
                     raise
                 self._deaths.append([exc, None])
+                continue
+            if isinstance(msg, m.Tick):
+                self._see(msg)
+                if not match(key, msg):
+                    continue
+            return key, msg
 
     def next_tick(self) -> m.Tick:
-        """Block until the tick after the last one seen (or the first) arrives."""
+        """Block until the next tick this process must answer arrives (the one after its
+        answer stops standing: with an answer for one tick, the next tick)."""
         while True:
-            want = 0 if self.tick is None else self.tick.k + 1
-            _, msg = self._receive(lambda key, msg: isinstance(msg, m.Tick) and msg.k == want)
+            if self._wakes_me(self.latest):  # seen already (while a call was waited on)
+                self.set_tick(self.latest)
+                return self.tick
+            _, msg = self._receive(lambda key, msg: self._wakes_me(msg))
             if isinstance(msg, m.Tick):
                 self.set_tick(msg)
                 return self.tick
 
     def reach_tick(self, k: int) -> None:
-        """Block until tick ``k`` has been seen (a call made at tick ``k`` starts there)."""
+        """Block until tick ``k`` has been seen and take it (a call made at tick ``k`` starts
+        there; the simulator publishes every tick anyone acts at)."""
         while self.tick is None or self.tick.k < k:
-            self.next_tick()
+            if self.latest is not None and self.latest.k >= k:
+                self.set_tick(self.latest)
+                return
+            self._receive(lambda key, msg: isinstance(msg, m.Tick) and msg.k >= k)
 
-    def ack(self, action: str, seq: int = -1, q=None, qd=None) -> None:
-        self.node.put(
-            m.key_ack(self.node.name), m.TickAck(self.node.name, self.tick.k, action, seq, q, qd)
+    def ack(
+        self,
+        action: str,
+        seq: int = -1,
+        q=None,
+        qd=None,
+        until: int = -1,
+        path_tol: float | None = None,
+        goal_tol: float | None = None,
+    ) -> None:
+        """Answer the current tick (:class:`~labkit.bus.messages.TickAck`); ``until`` makes it
+        a standing answer (:data:`~labkit.bus.messages.EVENT`: until woken). A fault due
+        (:attr:`die_at`, :attr:`hang_at`) bounds it by time, so this process takes its fault's
+        tick."""
+        faults = [t for t in (self.die_at, self.hang_at) if t is not None]
+        until_t = min(faults) if faults and until > self.tick.k else None
+        ack = m.TickAck(
+            self.node.name, self.tick.k, action, seq, q, qd, until, until_t, path_tol, goal_tol
         )
+        self.standing = ack
+        self.node.put(m.key_ack(self.node.name), ack)
 
     @property
     def time(self) -> float:
@@ -286,10 +459,31 @@ class BusIO:
         self.next_tick()
 
     def wait(self, seconds: float) -> None:
-        """Hold the targets for ``seconds`` of simulated time (whole ticks, as RigIO does)."""
-        for _ in range(int(round(seconds / self.dt))):
-            self.ack(m.HOLD, self.serving)
+        """Hold the targets for ``seconds`` of simulated time (whole ticks, as RigIO does): one
+        standing ``hold`` for all of them; this process is woken at the tick after."""
+        end = self.tick.k + int(round(seconds / self.dt))
+        while self.tick.k < end:
+            self.ack(m.HOLD, self.serving, until=end - 1)
             self.next_tick()
+
+    def play(self, pb):
+        """Play segment ``pb`` (:class:`labkit.sim.bench.controller.Playback`) on the
+        simulator's driver: one standing ``play`` answer carries every target and the
+        tolerances; the simulator steps, checks the tracking each tick with the same code, and
+        wakes this process at the tick after the segment stops; returns ``pb``, its counts
+        filled in from the tick's :attr:`~labkit.bus.messages.Tick.played`."""
+        if len(pb.q) == 0:
+            return pb
+        q = np.asarray(pb.q, dtype=np.float64)
+        qd = None if pb.qd is None else np.asarray(pb.qd, dtype=np.float64)
+        self.ack(m.PLAY, self.serving, q, qd, m.EVENT, pb.path_tol, pb.goal_tol)
+        k0 = self.tick.k
+        tick = self.next_tick()
+        played = tick.played
+        if played is None or played["process"] != self.node.name:
+            raise BusError(f"the segment sent at tick {k0} was stopped at tick {tick.k} unplayed")
+        pb.n, pb.worst, pb.last = played["n"], played["worst"], played["last"]
+        return pb
 
     # -- calls to the simulator (no time passes) ------------------------------------------------
     def call(self, process: str, op: str, ack: bool = True, **args):
@@ -313,15 +507,18 @@ class BusIO:
         its predecessor, :func:`labkit.bus.pick.coordinator_main`), that death is a
         :class:`~labkit.errors.BusError`."""
         if ack:
-            self.ack(m.WAIT, seq)
+            self.ack(m.WAIT, seq, until=m.EVENT)
         want = m.key_reply(process)
         while True:
-            key, msg = self._receive(
-                lambda key, msg: (
-                    (isinstance(msg, m.Reply) and key == want and msg.seq == seq)
-                    or (ack and isinstance(msg, m.Tick) and msg.k == self.tick.k + 1)
+            if ack and self._wakes_me(self.latest):  # seen already (while a call was waited on)
+                key, msg = m.KEY_TICK, self.latest
+            else:
+                key, msg = self._receive(
+                    lambda key, msg: (
+                        (isinstance(msg, m.Reply) and key == want and msg.seq == seq)
+                        or (ack and self._wakes_me(msg))
+                    )
                 )
-            )
             if isinstance(msg, ProcessDied):
                 if msg.process == process:
                     if call is None:
@@ -336,7 +533,7 @@ class BusIO:
                 continue
             if isinstance(msg, m.Tick):
                 self.set_tick(msg)
-                self.ack(m.WAIT, seq)
+                self.ack(m.WAIT, seq, until=m.EVENT)
                 continue
             if ack:
                 self.reach_tick(msg.k)  # the readings where the callee finished

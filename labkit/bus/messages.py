@@ -1,4 +1,4 @@
-"""Every key expression and message type on labkit's bus, in one place (schema version 2).
+"""Every key expression and message type on labkit's bus, in one place (schema version 3).
 
 The paper's robot runs three processes bound to their own CPU cores (section 1.2, Fig. 1): the
 arm platform (kinematics, trajectory planning, interpolation), the mobile platform and the
@@ -71,6 +71,8 @@ __all__ = [
     "KEY_PICK_DONE",
     "KEY_RESULT",
     "KEY_ALL",
+    "EVENT",
+    "covers",
     "Power",
     "ProcessState",
     "Tick",
@@ -88,8 +90,14 @@ __all__ = [
 ]
 
 #: The schema of every message below; bump it whenever a message's fields change or a message
-#: type is added (2: :class:`Heartbeat`).
-SCHEMA_VERSION = 2
+#: type is added (2: :class:`Heartbeat`; 3: a standing answer, :attr:`TickAck.until` and
+#: ``until_t``, the ``play`` action with its tolerances, :attr:`Tick.wake` and
+#: :attr:`Tick.played`, :attr:`BaseStatus.until`).
+SCHEMA_VERSION = 3
+
+#: A :attr:`TickAck.until` (and :attr:`BaseStatus.until`) that stands until an event wakes the
+#: process (a tick that names it in :attr:`Tick.wake`, a call to it, a death, a power command).
+EVENT = 2**62
 
 #: The processes, in the order the coordinator powers them up: the simulator (the hardware and
 #: its drivers) first, then the mobile platform (its brake holds before anything moves), then the
@@ -176,16 +184,28 @@ class ProcessState:
 class Tick:
     """The lockstep clock: control tick ``k`` begins at simulated time ``t`` (s) with these
     readings (the sensors after the physics step that ended tick ``k - 1``). The simulator
-    publishes one and steps only when every process has answered it (:class:`TickAck`)."""
+    steps a tick only when every process has an answer standing for it (:class:`TickAck`,
+    :func:`covers`) and one of them drives it.
+
+    It publishes tick ``k`` when it must wait there, ``wake`` naming the processes whose answers
+    do not stand for ``k`` (they must answer it; with ``until`` left out, every process is
+    woken every tick, as in schema 2), and, while it steps on its own, every
+    :data:`labkit.bus.lockstep.SUMMARY_TICKS`-th tick with ``wake`` empty (a summary for the
+    trace, ``labkit bus echo`` and the watchdog's clock). ``played``: at the tick a ``play``
+    segment stops, ``{"process", "seq", "n", "worst", "last"}``: how many of its targets were
+    played, the largest and the last tracking error (rad) seen
+    (:class:`labkit.sim.bench.controller.Playback`)."""
 
     k: int
     t: float
     joints: np.ndarray  # (6,) rad
     fingers: np.ndarray  # (2,) m
+    wake: tuple = ()
+    played: dict | None = None
 
 
 #: What a :class:`TickAck` says about tick ``k``.
-IDLE, HOLD, COMMAND, WAIT = "idle", "hold", "command", "wait"
+IDLE, HOLD, COMMAND, WAIT, PLAY = "idle", "hold", "command", "wait", "play"
 
 
 @dataclass(frozen=True)
@@ -197,6 +217,17 @@ class TickAck:
     ``qd``) or ``"wait"`` (blocked on call ``seq`` to another process; the tick waits for that
     one). Exactly one process drives a tick (``hold`` or ``command``); a later ack for the same
     tick replaces an earlier one. ``seq`` is the call being served or waited on (``-1``: none).
+
+    A standing answer (schema 3, as a real driver takes a whole trajectory, ros2_control's
+    ``FollowJointTrajectory``): the same answer holds for every tick from ``k`` through
+    ``until`` (``-1``: ``k`` only; :data:`EVENT`: until an event wakes the process), and only
+    while the tick's time is below ``until_t`` (s; ``None``: no such bound; the kit's fault
+    injection wakes a process at its fault's time this way); :func:`covers`. ``"play"`` drives
+    a segment: ``q`` and ``qd`` hold one row of targets per tick from ``k`` on, played by the
+    simulator's driver, which checks the tracking error after each step with the controller's
+    own formula (:class:`labkit.sim.bench.controller.Playback`) and stops at the end, at the
+    first error above ``path_tol`` or at the first at or below ``goal_tol`` (``None``: no such
+    check), waking the process at the next tick (:attr:`Tick.played` says how it went).
     """
 
     process: str
@@ -205,6 +236,26 @@ class TickAck:
     seq: int = -1
     q: np.ndarray | None = None
     qd: np.ndarray | None = None
+    until: int = -1
+    until_t: float | None = None
+    path_tol: float | None = None
+    goal_tol: float | None = None
+
+
+def covers(ack: TickAck, k: int, t: float) -> bool:
+    """Whether answer ``ack`` stands for tick ``k`` at simulated time ``t`` (s): ``ack.k <= k
+    <= max(ack.k, ack.until)`` and ``t < ack.until_t`` (an answer to ``k`` itself stands for it
+    whatever its bounds).
+
+    >>> a = TickAck("arm", 10, IDLE, until=12)
+    >>> [covers(a, k, 0.0) for k in (9, 10, 12, 13)]
+    [False, True, True, False]
+    >>> covers(TickAck("arm", 10, IDLE, until=EVENT, until_t=1.0), 20, 1.0)
+    False
+    """
+    if k == ack.k:
+        return True
+    return ack.k < k <= ack.until and (ack.until_t is None or t < ack.until_t)
 
 
 @dataclass(frozen=True)
@@ -256,13 +307,16 @@ class Heartbeat:
 @dataclass(frozen=True)
 class BaseStatus:
     """The mobile platform at tick ``k``: the brake holds, the base is in its stowed (parking)
-    pose and still (its speed, m/s). On the bench the base never moves: its process holds the
-    brake and says so every tick, and the coordinator moves the arm only while it does."""
+    pose and still (its speed, m/s), and will be through tick ``until`` (``-1``: ``k`` only;
+    :data:`EVENT`: until it says otherwise). On the bench the base never moves: its process
+    holds the brake and says so once for good, and the coordinator moves the arm only while it
+    does."""
 
     k: int
     brake: bool
     stowed: bool
     speed: float
+    until: int = -1
 
 
 @dataclass(frozen=True)

@@ -118,6 +118,8 @@ class Node:
         self._alive: set[str] = set()
         self._alive_lock = threading.Condition()
         self._alive_sub = None
+        #: Whether this node follows the liveliness tokens (:meth:`watch_alive`).
+        self.watching_alive = False
         self._seq = 0
         #: Whether a token that goes is reported as :class:`ProcessDied` (``watch_alive``).
         self.notify_deaths = True
@@ -221,6 +223,10 @@ class Node:
                 return k, m
             self._pending.append((k, m))
 
+    def pending(self) -> bool:
+        """Whether a message waits to be received (a check that never blocks)."""
+        return bool(self._pending) or not self._inbox.empty()
+
     def skip_seq(self, base: int) -> None:
         """Number this node's next calls from ``base + 1`` on (never back)."""
         self._seq = max(self._seq, int(base))
@@ -269,6 +275,7 @@ class Node:
         self._alive_sub = self.session.liveliness().declare_subscriber(
             messages.key_alive("*"), on_sample, history=True
         )
+        self.watching_alive = True
 
     def alive(self) -> set[str]:
         with self._alive_lock:

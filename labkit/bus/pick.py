@@ -208,14 +208,30 @@ def mobile_main(
     from labkit.bus.lockstep import hang_forever
 
     node = _node("mobile", ports)
+    faults = [t for t in (die_at, hang_at) if t is not None]
+    until_t = min(faults) if faults else None
+    last = [-1]
+
+    def status() -> None:
+        node.put(m.KEY_BASE_STATUS, m.BaseStatus(last[0], True, True, 0.0, m.EVENT))
 
     def answer(k: int) -> None:
-        node.put(m.KEY_BASE_STATUS, m.BaseStatus(k, True, True, 0.0))
-        node.put(m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE))
+        # the base is bolted down: braked, stowed and still until further notice, and nothing to
+        # do until an event (a death, a power command) or an injected fault's time wakes it
+        last[0] = k
+        status()
+        node.put(
+            m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE, until=m.EVENT, until_t=until_t)
+        )
 
     try:
         node.subscribe(m.key_power("mobile"))
         node.subscribe(m.KEY_TICK)
+        # the status stands until it changes, so a coordinator that comes up (restarted) is
+        # told it again (a publication has no history for a late subscriber)
+        node.watch_alive(
+            lambda name, up: up and name == "coordinator" and last[0] >= 0 and status()
+        )
         node.announce()
         # the bench's base is bolted down: the brake holds and the base stays in its parking pose
         pw = _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
@@ -229,6 +245,8 @@ def mobile_main(
             if isinstance(msg, m.Power):
                 node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
                 return
+            if "mobile" not in msg.wake or msg.k <= last[0]:
+                continue  # a tick its answer stands for
             if die_at is not None and msg.t >= die_at:  # the injected faults
                 os.kill(os.getpid(), signal.SIGKILL)
             if hang_at is not None and msg.t >= hang_at:
@@ -276,14 +294,12 @@ def arm_main(
             io.tick = m.Tick(**pw.info["tick"])
         node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
         if io.tick is not None:
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
         while True:
-            want = 0 if io.tick is None else io.tick.k + 1
+            # idle until an event: a call, a power command, or a tick that wakes it
             _, msg = node.receive(
                 lambda key, msg: (
-                    (isinstance(msg, m.Tick) and msg.k == want)
-                    or isinstance(msg, m.Call)
-                    or _is(m.Power, on=False)(key, msg)
+                    isinstance(msg, (m.Tick, m.Call)) or _is(m.Power, on=False)(key, msg)
                 ),
                 timeout=timeout,
             )
@@ -291,8 +307,10 @@ def arm_main(
                 node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
                 return
             if isinstance(msg, m.Tick):
-                io.set_tick(msg)
-                io.ack(m.IDLE)
+                io._see(msg)
+                if io._wakes_me(msg):
+                    io.set_tick(msg)
+                    io.ack(m.IDLE, until=m.EVENT)
                 continue
             io.reach_tick(msg.k)
             io.serving = msg.seq
@@ -303,7 +321,7 @@ def arm_main(
                 reply = error_reply(msg.seq, io.tick.k, exc)
             io.serving = -1
             node.put(m.key_reply("arm"), reply)
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
     finally:
         node.close()
 
@@ -382,11 +400,12 @@ class _BaseWatch:
                 self._cond.notify_all()
 
     def require_parked(self, k: int) -> None:
-        """Block until a status of tick ``k - 1`` or later has arrived; raise
+        """Block until a status that holds for tick ``k - 1`` or later has arrived; raise
         :class:`~labkit.errors.BusError` unless it says braked, stowed and still."""
         with self._cond:
             ok = self._cond.wait_for(
-                lambda: self.latest is not None and self.latest.k >= k - 1, self.timeout
+                lambda: self.latest is not None and max(self.latest.k, self.latest.until) >= k - 1,
+                self.timeout,
             )
             st = self.latest
         if not ok:

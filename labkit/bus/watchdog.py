@@ -52,10 +52,16 @@ class Watchdog:
     liveliness lease). It is fed the clock's traffic and the time (it reads no clock), so its
     rule can be checked message by message.
 
-    The clock waits for a process when it stands at tick ``k`` and either (1) the process has
-    not answered ``k`` (:class:`~labkit.bus.messages.TickAck`), or (2) every participant has
-    answered ``k``, none of them drives it, and a call to the process is open (made, not yet
-    answered): then the tick waits for that process's reply or its command. While the clock
+    The clock waits for a process when it stands at tick ``k`` (the latest
+    :class:`~labkit.bus.messages.Tick` seen: the simulator publishes every tick it waits at,
+    and one in :data:`~labkit.bus.lockstep.SUMMARY_TICKS` while it steps on its own) and
+    either (1) the process has no answer that stands for ``k``
+    (:class:`~labkit.bus.messages.TickAck`, :func:`~labkit.bus.messages.covers`: an idle
+    process's answer may stand until an event, a ``play`` segment's until it stops, and the
+    tick names in its ``wake`` whoever's answer stopped standing there), or (2)
+    every participant's answer stands for ``k``, none of them drives it, and a call to the
+    process is open (made, not yet answered): then the tick waits for that process's reply or
+    its command. While the clock
     waits for it, a process shows progress by a new heartbeat count (its main loop turned,
     :class:`~labkit.bus.messages.Heartbeat`), an answer (an ack, a reply) or CPU time used by
     its main thread (:meth:`busy`: a process that computes, a first plan, a restart's imports,
@@ -87,7 +93,9 @@ class Watchdog:
         self.participants = tuple(participants)
         self.timeout = float(timeout)
         self.k: int | None = None
-        self._acks: dict[str, tuple[int, str]] = {}  # a process's latest answer: (tick, action)
+        self.t = 0.0  # the simulated time of tick k
+        self.wake: frozenset = frozenset()  # the processes tick k wakes
+        self._acks: dict[str, m.TickAck] = {}  # a process's latest answer
         self._called: dict[str, int] = {}  # a process's latest call's seq
         self._replied: dict[str, int] = {}  # and its latest reply's
         self._turns: dict[str, int] = {}  # a process's latest heartbeat count
@@ -109,10 +117,12 @@ class Watchdog:
         """A message seen on the bus at wall time ``now`` (s): a tick, an ack, a call to or a
         reply from a watched process, a heartbeat (others are ignored)."""
         if isinstance(msg, m.Tick):
-            self.k = msg.k if self.k is None else max(self.k, msg.k)
+            if self.k is None or msg.k >= self.k:
+                self.k, self.t, self.wake = msg.k, msg.t, frozenset(msg.wake)
         elif isinstance(msg, m.TickAck):
-            if msg.k >= self._acks.get(msg.process, (-1, ""))[0]:  # a later one replaces it
-                self._acks[msg.process] = (msg.k, msg.action)
+            latest = self._acks.get(msg.process)
+            if latest is None or msg.k >= latest.k:  # a later one replaces it
+                self._acks[msg.process] = msg
             self._heard_from(msg.process, now)
         elif isinstance(msg, m.Call):
             p = self._process_of(key)
@@ -151,13 +161,17 @@ class Watchdog:
 
     def waited_on(self) -> set[str]:
         """The watched processes the clock waits for now (the class's rules (1) and (2))."""
-        if self.k is None or any(a[0] > self.k for a in self._acks.values()):
+        if self.k is None or any(a.k > self.k for a in self._acks.values()):
             return set()  # no clock yet, or an answer to a tick not seen yet: the clock stepped
-        answered = {p: a for p, a in self._acks.items() if a[0] == self.k}
+        answered = {
+            p: a
+            for p, a in self._acks.items()
+            if m.covers(a, self.k, self.t) and not (p in self.wake and a.k < self.k)
+        }
         unanswered = {p for p in self.participants if p not in answered}
         if unanswered:
             return unanswered & set(self.watched)
-        if any(k == self.k and action in DRIVERS for k, action in answered.values()):
+        if any(a.action in DRIVERS for a in answered.values()):
             return set()  # the simulator steps
         return {p for p in self.watched if self._called.get(p, -1) > self._replied.get(p, -1)}
 

@@ -1,4 +1,5 @@
-"""BusIO's supervision of a death: the tick the clock stands at is answered first.
+"""BusIO's supervision of a death: the tick the clock stands at is answered first (unless this
+process's standing answer covers it).
 
 A dead process's token and the tick it died at travel on different connections, so the death
 can reach the coordinator before that tick does. Scripted with a node that delivers the
@@ -17,8 +18,8 @@ from labkit.bus.node import ProcessDied
 DT = 1 / 240
 
 
-def _tick(k: int) -> m.Tick:
-    return m.Tick(k, k * DT, np.zeros(6), np.zeros(2))
+def _tick(k: int, wake=()) -> m.Tick:
+    return m.Tick(k, k * DT, np.zeros(6), np.zeros(2), tuple(wake))
 
 
 class ScriptedNode:
@@ -67,10 +68,10 @@ class ScriptedNode:
 
 
 @pytest.mark.parametrize("death_first", [True, False], ids=["death-first", "tick-first"])
-def test_a_death_is_supervised_after_the_tick_the_clock_stands_at_is_answered(death_first):
-    j = 40  # the coordinator has answered tick j; the arm dies on tick j + 1
+def test_a_death_is_supervised_at_once_while_this_process_waits_on_a_standing_answer(death_first):
+    j = 40  # the coordinator waits on its call from tick j on (its answer stands); the arm dies
     dead = [("labkit/alive/arm", ProcessDied("arm"))]
-    tick = [(m.KEY_TICK, _tick(j + 1))]
+    tick = [(m.KEY_TICK, _tick(j + 1))]  # a tick that does not wake the coordinator
     node = ScriptedNode(dead + tick if death_first else tick + dead, clock_k=j + 1)
     io = BusIO(node, DT, timeout=1.0)
     io.tick = _tick(j)
@@ -81,11 +82,33 @@ def test_a_death_is_supervised_after_the_tick_the_clock_stands_at_is_answered(de
 
     io.supervisor = supervisor
     assert io.call("arm", "move_joints", q_goal=np.zeros(6)) == "moved"
-    # supervised once, at the tick the clock stands at, which this process had answered
-    assert seen == [("arm", j + 1, [(j, m.WAIT), (j + 1, m.WAIT)])]
+    # supervised once, at the tick the clock stands at, which the standing answer covers
+    assert seen == [("arm", j + 1, [(j, m.WAIT)])]
+    assert node.sent[1][1].until == m.EVENT
+    clocks = [c for key, c in node.sent if key == m.key_call("sim")]
+    assert [c.args for c in clocks] == [{"dead": "arm"}]  # the clock is told who died
     calls = [c for key, c in node.sent if key == m.key_call("arm")]
     assert len(calls) == 2 and calls[0] == calls[1]  # the same call (same seq) sent again
-    assert io.tick.k == j + 1
+    assert io.tick.k == j + 1  # the reply's tick, taken
+
+
+@pytest.mark.parametrize("death_first", [True, False], ids=["death-first", "tick-first"])
+def test_a_death_is_supervised_after_the_tick_that_wakes_this_process_is_answered(death_first):
+    j = 40  # the coordinator holds through tick j and is woken at j + 1; the mobile dies there
+    dead = [("labkit/alive/mobile", ProcessDied("mobile"))]
+    tick = [(m.KEY_TICK, _tick(j + 1, wake=["coordinator", "mobile"]))]
+    node = ScriptedNode(dead + tick if death_first else tick + dead, clock_k=j + 1)
+    io = BusIO(node, DT, timeout=1.0)
+    io.tick = _tick(j)
+    seen = []
+    io.supervisor = lambda process, now: seen.append((process, now["k"], node.acks()))
+    io.ack(m.HOLD)  # tick j only
+    assert io.next_tick().k == j + 1
+    assert seen == []  # not yet: this process has not answered the tick the clock stands at
+    io.ack(m.HOLD)
+    node.inbox.append((m.KEY_TICK, _tick(j + 2, wake=["coordinator"])))
+    assert io.next_tick().k == j + 2
+    assert seen == [("mobile", j + 1, [(j, m.HOLD), (j + 1, m.HOLD)])]
 
 
 def test_a_death_while_the_clock_waits_on_this_process_is_supervised_at_once():
@@ -96,7 +119,8 @@ def test_a_death_while_the_clock_waits_on_this_process_is_supervised_at_once():
     seen = []
     io.supervisor = lambda process, now: (
         seen.append((process, now["k"])),
-        node.inbox.append((m.KEY_TICK, _tick(j + 1))),  # restarted, it answers: the clock steps
+        # restarted, it answers: the clock steps, and wakes this process
+        node.inbox.append((m.KEY_TICK, _tick(j + 1, wake=["coordinator"]))),
     )
     assert io.next_tick().k == j + 1
     assert seen == [("mobile", j)]

@@ -171,3 +171,28 @@ def test_the_death_the_watchdog_caused_is_told_as_a_hang_and_nothing_else_change
     assert out[2] == {"process": "arm", "event": "hung", "k": 40, "t": 1.0, "no_progress_s": 3.02}
     assert out[:2] + out[3:] == events[:2] + events[3:]  # the killed mobile platform still died
     assert events[2]["event"] == "died"  # the coordinator's list is left as it was
+
+
+def test_standing_answers_wait_for_nobody_until_a_tick_wakes_their_process():
+    wd = _watchdog()
+    wd.observe(m.key_call("arm"), m.Call("move_joints", 7, K - 30), 0.0)
+    wd.observe(m.key_ack("mobile"), m.TickAck("mobile", 0, m.IDLE, until=m.EVENT), 0.0)
+    wd.observe(
+        m.key_ack("coordinator"), m.TickAck("coordinator", K - 30, m.WAIT, 7, until=m.EVENT), 0.0
+    )
+    wd.observe(m.key_ack("arm"), m.TickAck("arm", K - 30, m.PLAY, 7, until=m.EVENT), 0.0)
+    _tick(wd, K, 0.0)  # a summary tick: the simulator plays the arm's segment on its own
+    assert wd.waited_on() == set() and wd.hung(5 * T) == []
+    # the segment stops: the tick wakes the arm, whose answer no longer stands
+    wd.observe(m.KEY_TICK, m.Tick(K + 5, (K + 5) / 240, np.zeros(6), np.zeros(2), ("arm",)), 5 * T)
+    assert wd.waited_on() == {"arm"}
+    assert wd.hung(6 * T) == [("arm", T)]
+    # an answer bounded by a time stops standing at the first tick at or after it
+    wd = _watchdog()
+    wd.observe(m.key_ack("arm"), m.TickAck("arm", 0, m.IDLE, until=m.EVENT, until_t=0.5), 0.0)
+    for p in ("mobile", "coordinator"):
+        wd.observe(m.key_ack(p), m.TickAck(p, 0, m.IDLE, until=m.EVENT), 0.0)
+    wd.observe(m.KEY_TICK, m.Tick(119, 119 / 240, np.zeros(6), np.zeros(2)), 0.0)
+    assert wd.waited_on() == set()
+    wd.observe(m.KEY_TICK, m.Tick(120, 120 / 240, np.zeros(6), np.zeros(2), ("arm",)), 0.0)
+    assert wd.waited_on() == {"arm"}

@@ -17,7 +17,16 @@ from labkit.errors import TrajectoryError, TrajectoryTooFastError, UnreachableEr
 from labkit.kinematics import SEED_ARM
 from labkit.kinematics.trajectory import cartesian_line, trapezoidal
 
-__all__ = ["ArmController", "MoveResult", "TRACKING_LIMIT", "SPEED_SCALE", "down_pose"]
+__all__ = [
+    "ArmController",
+    "MoveResult",
+    "Playback",
+    "play",
+    "tracking_error",
+    "TRACKING_LIMIT",
+    "SPEED_SCALE",
+    "down_pose",
+]
 
 #: Joint tracking error (rad) that counts as a collision.
 TRACKING_LIMIT = 0.12
@@ -47,6 +56,71 @@ class MoveResult:
     collision: bool
     duration: float
     max_tracking_error: float
+
+
+def tracking_error(readings, q) -> float:
+    """The tracking error (rad): the largest joint's distance between the readings and the
+    target, ``max_j |readings_j - q_j|``."""
+    return float(np.abs(readings - q).max())
+
+
+class Playback:
+    """One segment of joint targets, played a tick each, and its tracking check: the one code
+    both the in-process controller (:func:`play`) and the bus's driver in the simulator
+    (:class:`labkit.bus.lockstep.LockstepServer`) run, so both stop at the same tick with the
+    same errors, bit for bit (ros2_control's ``joint_trajectory_controller`` likewise takes the
+    whole trajectory with its path and goal tolerances).
+
+    Parameters
+    ----------
+    q : array (n, 6)
+        The targets, one row a tick (rad).
+    qd : array (n, 6) or None
+        Their feed-forward velocities (rad/s).
+    path_tol, goal_tol : float or None
+        Stop after the first step whose :func:`tracking_error` is above ``path_tol`` (tracking
+        lost), or at or below ``goal_tol`` (settled); ``None``: no such check.
+
+    Examples
+    --------
+    >>> pb = Playback(np.zeros((3, 6)), None, path_tol=0.1)
+    >>> pb.observe(np.full(6, 0.05)), pb.observe(np.full(6, 0.2)), pb.n, pb.worst
+    (False, True, 2, 0.2)
+    """
+
+    def __init__(self, q, qd=None, path_tol: float | None = None, goal_tol: float | None = None):
+        self.q = q
+        self.qd = qd
+        self.path_tol, self.goal_tol = path_tol, goal_tol
+        #: Targets played so far, the largest and the last tracking error seen (rad).
+        self.n, self.worst, self.last = 0, 0.0, None
+
+    def target(self):
+        """The next tick's target and velocity (``None`` without velocities)."""
+        return self.q[self.n], (None if self.qd is None else self.qd[self.n])
+
+    def observe(self, readings) -> bool:
+        """The readings after the step that played :meth:`target`; whether the segment stops."""
+        err = tracking_error(readings, self.q[self.n])
+        self.n += 1
+        self.worst = max(self.worst, err)
+        self.last = err
+        return (
+            self.n == len(self.q)
+            or (self.path_tol is not None and err > self.path_tol)
+            or (self.goal_tol is not None and err <= self.goal_tol)
+        )
+
+
+def play(io, pb: Playback) -> Playback:
+    """Play segment ``pb`` on ``io`` a tick at a time (the in-process driver); returns it, its
+    counts filled in."""
+    if len(pb.q) == 0:
+        return pb
+    while True:
+        io.command(*pb.target())
+        if pb.observe(io.joints()):
+            return pb
 
 
 class ArmController:
@@ -172,17 +246,21 @@ class ArmController:
                 k = max(k / exc.slowdown, MIN_LINE_SPEED)
 
     # -- execution ------------------------------------------------------------------------------
+    def _play(self, pb: Playback) -> Playback:
+        """Play a segment: through the I/O's own driver where it has one (the bus's
+        :meth:`labkit.bus.lockstep.BusIO.play`, one message for the whole segment), else tick by
+        tick here (:func:`play`)."""
+        driver = getattr(self.io, "play", None)
+        return play(self.io, pb) if driver is None else driver(pb)
+
     def execute(self, traj) -> MoveResult:
         """Stream a trajectory to the joint servos; stop at once if tracking is lost."""
         t0 = self.io.time
-        worst = 0.0
-        for q, qd in zip(traj.q, traj.qd):
-            self.io.command(q, qd)
-            err = float(np.abs(self.io.joints() - q).max())
-            worst = max(worst, err)
-            if err > TRACKING_LIMIT:
-                self.io.command(self.io.joints())  # hold where it is
-                return MoveResult(False, True, self.io.time - t0, worst)
+        pb = self._play(Playback(traj.q, traj.qd, path_tol=TRACKING_LIMIT))
+        worst = pb.worst
+        if pb.last is not None and pb.last > TRACKING_LIMIT:
+            self.io.command(self.io.joints())  # hold where it is
+            return MoveResult(False, True, self.io.time - t0, worst)
         settled = self.settle(traj.q[-1])
         worst = max(worst, settled)
         return MoveResult(
@@ -193,13 +271,11 @@ class ArmController:
         """Hold ``q_goal`` until the joints are within :data:`SETTLE_TOL` or the timeout; returns
         the remaining error (rad)."""
         n = int(round(SETTLE_TIMEOUT / self.io.dt))
-        err = float(np.abs(self.io.joints() - q_goal).max())
-        for _ in range(n):
-            if err <= SETTLE_TOL:
-                break
-            self.io.command(q_goal)
-            err = float(np.abs(self.io.joints() - q_goal).max())
-        return err
+        err = tracking_error(self.io.joints(), q_goal)
+        if err <= SETTLE_TOL or n == 0:
+            return err
+        targets = np.repeat(np.asarray(q_goal, dtype=np.float64)[None], n, axis=0)
+        return self._play(Playback(targets, None, goal_tol=SETTLE_TOL)).last
 
     def move_joints(self, q_goal) -> MoveResult:
         return self.execute(self.plan_joints(q_goal))
