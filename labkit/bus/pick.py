@@ -67,6 +67,7 @@ __all__ = [
     "world_digest",
     "ArmProxy",
     "pin",
+    "warm_up",
     "CORE_SLOT",
     "LAUNCH_TIMEOUT_S",
     "STEP_TIMEOUT_S",
@@ -275,6 +276,29 @@ def _arm_serve(ctrl, call: m.Call):
     return getattr(ctrl, call.op)(**call.args)
 
 
+def warm_up(ctrl) -> None:
+    """Run each of the arm's planners once, on a move from the bench's home pose, before the
+    clock starts (a driver's initialisation at power-up): a new process loads its compiled
+    kinematics kernels and first-call caches here (about a second on the kit's machine, which
+    the one-process run pays in its set-up phase), not in the pick's first call. Pure
+    computations on the controller's own model: nothing is read or commanded, so the run's
+    result cannot change."""
+    from labkit.sim.bench.layout import DEFAULT_LAYOUT
+
+    q = np.asarray(DEFAULT_LAYOUT.home, dtype=np.float64)
+    T_07 = ctrl.arm.fk_tool(q)
+    T_down = T_07.copy()
+    T_down[2, 3] -= 0.02
+    for plan in (
+        lambda: ctrl.joints_for(T_down, q),
+        lambda: ctrl.joints_along([T_07, T_down], q),
+        lambda: ctrl.plan_joints(ctrl.joints_for(T_down, q), q),
+        lambda: ctrl.plan_line(T_down, q),
+    ):
+        with contextlib.suppress(LabkitError):  # an infeasible warm-up move warms up all the same
+            plan()
+
+
 def arm_main(
     ports, timeout: float, die_at: float | None = None, hang_at: float | None = None
 ) -> None:
@@ -290,6 +314,7 @@ def arm_main(
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
         io.dt = float(pw.info["dt"])
         ctrl = ArmController(io)
+        warm_up(ctrl)
         if "tick" in pw.info:  # restarted mid-run: the state is rebuilt from that tick's readings
             io.tick = m.Tick(**pw.info["tick"])
         node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
