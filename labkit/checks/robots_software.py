@@ -295,6 +295,8 @@ def check_power_up_order(power_up_order_student, raise_on_fail: bool | None = No
 PARTICIPANTS = ("mobile", "arm", "coordinator")
 #: Wall-clock seconds between messages in a synthetic trace, and a stop's length.
 _MSG_S, _STOP_S = 2e-4, (0.5, 2.5)
+#: A standing answer's ``until``: until an event (labkit.bus.messages.EVENT).
+EVENT = 2**62
 
 
 def _ticks(rows):
@@ -318,22 +320,29 @@ def _first_acks(rows, k):
     return first
 
 
-def _who_held(rows) -> str:
+def _who_held(rows, woken: bool = True) -> str:
     """The process that kept the clock waiting: at the tick the clock stood at longest, the
-    participant (a sender of acks) whose first answer to that tick came last, or never."""
+    participant the tick woke (its ``wake``; with ``woken`` false, any sender of acks, the
+    mistake of forgetting that answers stand) whose first answer to that tick came last, or
+    never."""
     tick = _stop_tick(rows)
     first = _first_acks(rows, tick["tick"])
-    who = sorted({r["sender"] for r in rows if r.get("type") == "TickAck"})
+    wake = (tick.get("body") or {}).get("wake")
+    if woken and wake:
+        who = sorted(wake)
+    else:
+        who = sorted({r["sender"] for r in rows if r.get("type") == "TickAck"})
     return max(who, key=lambda p: first.get(p, np.inf))
 
 
 def process_that_stopped_reference(rows) -> str:
     """Which process stopped the lockstep clock in the trace ``rows``
-    (:func:`labkit.bus.trace.read_trace`): the clock steps only when every participant has
-    answered the tick, so the tick it stood at longest (the widest wall-clock gap to the next
-    Tick, or to the trace's end) is the one some process did not answer, and that process is
-    the one whose first :class:`~labkit.bus.messages.TickAck` of that tick came last (a
-    process that died answers only once it is restarted; one that hangs, late or never)."""
+    (:func:`labkit.bus.trace.read_trace`): the clock steps only when every participant's answer
+    stands for the tick, so the tick it stood at longest (the widest wall-clock gap to the next
+    Tick, or to the trace's end) is one some process did not answer; the Tick names in its
+    ``wake`` the processes that had to answer it (the others' answers stood), and the culprit
+    is the one of them whose first :class:`~labkit.bus.messages.TickAck` of that tick came last
+    (a process that died answers only once it is restarted; one that hangs, late or never)."""
     return _who_held(rows)
 
 
@@ -341,12 +350,15 @@ def stop_trace(case: int, seed: int = SEED + 2) -> list[dict]:
     """The synthetic trace of :func:`check_process_that_stopped`'s case ``case`` (rows as
     :func:`labkit.bus.trace.read_trace` gives them): a lockstep run of the four processes in
     which one participant dies (and is restarted, or not) or hangs for a while, then the
-    power-down."""
+    power-down. The arm and the coordinator answer every tick; the mobile platform's answer
+    stands (``until``) from tick 0 on, so the ticks do not wake it, unless it is the one that
+    stops (its fault's tick wakes it, as the kit's fault injection does)."""
     rng = np.random.default_rng([seed, case])
     culprit = PARTICIPANTS[(case // 3) % len(PARTICIPANTS)]
     how = ("restarted", "hangs", "dies")[case % 3]
     n_ticks = int(rng.integers(30, 60))
     k_stop = int(rng.integers(8, n_ticks - 5))
+    k_mobile = k_stop if culprit == "mobile" else -1
     rows: list[dict] = []
     clock = [0.0]
 
@@ -378,10 +390,11 @@ def stop_trace(case: int, seed: int = SEED + 2) -> list[dict]:
         put("ProcessState", p, -1, f"labkit/{p}/state", {"process": p, "on": True})
     driver = "arm"
     for k in range(n_ticks):
-        put("Tick", "sim", k, "labkit/sim/tick")
+        woken = [p for p in PARTICIPANTS if p != "mobile" or k == 0 or (k == k_stop == k_mobile)]
+        put("Tick", "sim", k, "labkit/sim/tick", {"k": k, "wake": woken})
         if k % 7 == 0:
             put("Call", "coordinator", k, "labkit/arm/call", {"op": "move_joints", "k": k})
-        order = [str(p) for p in rng.permutation(PARTICIPANTS)]
+        order = [str(p) for p in rng.permutation(woken)]
         if k == k_stop:
             order.remove(culprit)
             order.append(culprit)  # its answer is what the clock waits for
@@ -403,6 +416,14 @@ def stop_trace(case: int, seed: int = SEED + 2) -> list[dict]:
                     put("ProcessState", p, k, f"labkit/{p}/state", {"process": p, "on": True})
             if p == "mobile":
                 put("BaseStatus", "mobile", k, "labkit/mobile/status")
+                put(
+                    "TickAck",
+                    p,
+                    k,
+                    f"labkit/{p}/ack",
+                    {"process": p, "k": k, "action": "idle", "until": EVENT},
+                )
+                continue
             ack(p, k, "command" if p == driver else ("wait" if p == "coordinator" else "idle"))
     put("PickDone", "coordinator", n_ticks - 1, "labkit/coordinator/done", {})
     for p in ("arm", "mobile", "sim"):
@@ -480,6 +501,12 @@ def check_process_that_stopped(process_that_stopped_student, raise_on_fail: bool
             "had answered); the one that stopped the clock is the one whose answer to that "
             "tick came last, or never",
             test=lambda got, e, rows: got == _last_before_stop(rows),
+        ),
+        Mistake(
+            "that process had no answer to give: its answer stood (a TickAck with 'until' "
+            "covers many ticks), so the tick did not wake it; look only at the processes the "
+            "Tick names in its 'wake'",
+            test=lambda got, e, rows: got == _who_held(rows, woken=False) != e,
         ),
         Mistake(
             "that process answered the tick the clock stood at first: the clock waits for the "
