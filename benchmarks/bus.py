@@ -6,7 +6,8 @@
 Prints
 
 - the round trip of a tick on zenoh between two processes on 127.0.0.1 (a Tick out, its
-  TickAck back, as the lockstep clock does each tick): p50 and p99 over N pings, and half of it
+  TickAck back, as the lockstep clock does at each tick that wakes a process; the ticks all
+  answers stand for it steps with no message): p50 and p99 over N pings, and half of it
   as the one-way latency (goal: p99 <= 1 ms), with the encode/decode cost of a tick and of a
   camera frame;
 - the same pick run in one process (``BenchRig.run_trial``, the peer) and as four processes on

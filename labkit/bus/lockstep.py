@@ -4,16 +4,38 @@ The simulator (:class:`LockstepServer`) publishes :class:`~labkit.bus.messages.T
 time and the sensors' readings) and waits. Every other process answers it with a
 :class:`~labkit.bus.messages.TickAck`: ``idle`` (nothing to add), ``wait`` (blocked on a call to
 another process), or, for exactly one of them, the one whose code is running the robot now,
-``hold`` (a wait: step holding the targets) or ``command`` (the arm's joint targets). Only then
-does the simulator apply the command, step the physics once and publish tick ``k + 1``. Calls
-that take no time (the camera, the gripper's target, the arm's planning) are served within a
-tick. So the processes see the same readings, at the same simulated times, in the same order as
-the one-process run does, and the trial comes out the same bit for bit, however slow or loaded
-the machine is: time is the simulator's, not the wall clock's.
+``hold`` (a wait: step holding the targets), ``command`` (the arm's joint targets) or ``play``
+(a whole segment of them). Only then does the simulator apply the command, step the physics
+once and go on to tick ``k + 1``. Calls that take no time (the camera, the gripper's target,
+the arm's planning) are served within a tick. So the processes see the same readings, at the
+same simulated times, in the same order as the one-process run does, and the trial comes out
+the same bit for bit, however slow or loaded the machine is: time is the simulator's, not the
+wall clock's.
+
+A round trip through zenoh costs several times a tick of the physics, so most ticks need none
+(schema 3): an answer may *stand* for many ticks (``until``, ``until_t``,
+:func:`~labkit.bus.messages.covers`), as an idle process ("until an event"), a hold ("for 0.3
+s") or a move does. A move is one ``play`` answer carrying its targets, one row a tick, with
+its path or goal tolerance, as real arm drivers take a whole trajectory (ros2_control's
+``joint_trajectory_controller``); the simulator's driver plays it, checks the tracking after
+each step with the in-process controller's own code
+(:class:`labkit.sim.bench.controller.Playback`: the same formula on the same floats, so it
+stops at the same tick) and wakes the arm at the tick after the segment stops, saying how it
+went (:attr:`~labkit.bus.messages.Tick.played`); the arm then does what the one-process
+controller does at that tick. The simulator steps every tick all answers stand for on its own,
+publishes the ticks it must wait at (``wake`` names who must answer) and one in
+:data:`SUMMARY_TICKS` while it runs free (for the trace, ``labkit bus echo`` and the watchdog).
+A process that answers every tick (``until`` left out) is woken every tick, as before.
+
+Supervision while the clock runs free: the simulator checks the participants' liveliness
+tokens before every step and drops the answer of a process whose token has gone (so the clock
+stands at the first tick it would step after that), as it does when a caller reports a death
+(the ``tick`` call's ``dead``); an injected fault bounds its process's answers by its time
+(``until_t``), so the process takes its fault's tick, as in a run that answers every tick.
 
 :class:`BusIO` is the rig's I/O (:class:`labkit.sim.bench.world.RigIO`) as a process other than
-the simulator sees it: the readings of the last tick, ``command`` and ``wait`` that answer ticks,
-and ``grip`` and ``capture`` as calls to the simulator.
+the simulator sees it: the readings of the last tick, ``command``, ``wait`` and ``play`` that
+answer ticks, and ``grip`` and ``capture`` as calls to the simulator.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ key                            message              meaning
 ``labkit/{p}/heartbeat``       :class:`Heartbeat`   ``p``'s main loop is turning (a watchdog's)
 ``labkit/{p}/call``            :class:`Call`        a request to ``p`` (``sim``, ``arm``)
 ``labkit/{p}/reply``           :class:`Reply`       its answer (same ``seq``)
-``labkit/mobile/status``       :class:`BaseStatus`  the base's brake and motion, every tick
+``labkit/mobile/status``       :class:`BaseStatus`  the base's brake and motion, standing
 ``labkit/coordinator/done``    :class:`PickDone`    the coordinator's report of the pick
 ``labkit/sim/result``          :class:`TrialDone`   the scored trial (for the launcher)
 =============================  ===================  ==========================================

@@ -13,13 +13,16 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
     the ground truth).
 ``mobile``
     The mobile platform. On the bench the base does not move: its process holds the brake,
-    and every tick reports the base braked, in its stowed pose and still
-    (:class:`~labkit.bus.messages.BaseStatus`). It stands where the row harvest's platform
-    (mapping, localisation, motion control) will run.
+    and reports the base braked, in its stowed pose and still until further notice
+    (:class:`~labkit.bus.messages.BaseStatus` with ``until``), idle until an event wakes it.
+    It stands where the row harvest's platform (mapping, localisation, motion control) will
+    run.
 ``arm``
     The arm platform: kinematics, IK, trajectory planning and interpolation
-    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), streaming joint
-    targets to the simulator tick by tick.
+    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), handing each
+    move's joint targets to the simulator's driver as one segment
+    (:meth:`labkit.bus.lockstep.BusIO.play`), which wakes it at the segment's end or where
+    tracking is lost.
 ``coordinator``
     Powers the others up in order as each announces itself (simulator, mobile platform, arm),
     runs the pick (:class:`labkit.sim.bench.coordinator.Coordinator`, with the vision system; its
