@@ -139,8 +139,8 @@ class LockstepServer:
         #: What a stopped segment reports at the tick it stopped (:attr:`Tick.played`).
         self._played: dict | None = None
         self._published = -1
-        #: Ticks stepped with no message, and ticks published (figures for the benchmark).
-        self.free_ticks = 0
+        #: Ticks stepped, and ticks stepped unpublished (the free run's; figures for a trace).
+        self.stepped = self.free_ticks = 0
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
@@ -265,8 +265,9 @@ class LockstepServer:
             if driver is not None:  # every answer stands and one drives: step at once
                 if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
                     self._publish(())
+                self.free_ticks += self._published < self.k
+                self.stepped += 1
                 self._step(driver)
-                self.free_ticks += 1
                 if not node.pending():
                     continue
                 _, msg = node.receive(lambda key, msg: True, timeout=self.timeout)

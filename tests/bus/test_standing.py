@@ -99,7 +99,9 @@ def test_a_segment_is_played_without_messages_and_wakes_its_process_at_its_end()
     q = _segment(SUMMARY_TICKS + 6)
     play_ack = m.TickAck("arm", 0, m.PLAY, 7, q, None, m.EVENT, path_tol=0.1)
     node = ScriptedNode([*_stand(0), play_ack], io)
-    LockstepServer(node, io, PARTICIPANTS, timeout=1.0).run()
+    server = LockstepServer(node, io, PARTICIPANTS, timeout=1.0)
+    server.run()
+    assert (server.stepped, server.free_ticks) == (len(q), len(q) - 2)  # ticks 0 and 24 told
     assert [c[2] for c in io.log] == q[:, 0].tolist()  # every target once, in order
     n = len(q)
     played = {"process": "arm", "seq": 7, "n": n, "worst": 0.0, "last": 0.0}
