@@ -13,13 +13,16 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
     the ground truth).
 ``mobile``
     The mobile platform. On the bench the base does not move: its process holds the brake,
-    and every tick reports the base braked, in its stowed pose and still
-    (:class:`~labkit.bus.messages.BaseStatus`). It stands where the row harvest's platform
-    (mapping, localisation, motion control) will run.
+    and reports the base braked, in its stowed pose and still until further notice
+    (:class:`~labkit.bus.messages.BaseStatus` with ``until``), idle until an event wakes it.
+    It stands where the row harvest's platform (mapping, localisation, motion control) will
+    run.
 ``arm``
     The arm platform: kinematics, IK, trajectory planning and interpolation
-    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), streaming joint
-    targets to the simulator tick by tick.
+    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), handing each
+    move's joint targets to the simulator's driver as one segment
+    (:meth:`labkit.bus.lockstep.BusIO.play`), which wakes it at the segment's end or where
+    tracking is lost.
 ``coordinator``
     Powers the others up in order as each announces itself (simulator, mobile platform, arm),
     runs the pick (:class:`labkit.sim.bench.coordinator.Coordinator`, with the vision system; its
@@ -67,6 +70,7 @@ __all__ = [
     "world_digest",
     "ArmProxy",
     "pin",
+    "warm_up",
     "CORE_SLOT",
     "LAUNCH_TIMEOUT_S",
     "STEP_TIMEOUT_S",
@@ -208,14 +212,30 @@ def mobile_main(
     from labkit.bus.lockstep import hang_forever
 
     node = _node("mobile", ports)
+    faults = [t for t in (die_at, hang_at) if t is not None]
+    until_t = min(faults) if faults else None
+    last = [-1]
+
+    def status() -> None:
+        node.put(m.KEY_BASE_STATUS, m.BaseStatus(last[0], True, True, 0.0, m.EVENT))
 
     def answer(k: int) -> None:
-        node.put(m.KEY_BASE_STATUS, m.BaseStatus(k, True, True, 0.0))
-        node.put(m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE))
+        # the base is bolted down: braked, stowed and still until further notice, and nothing to
+        # do until an event (a death, a power command) or an injected fault's time wakes it
+        last[0] = k
+        status()
+        node.put(
+            m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE, until=m.EVENT, until_t=until_t)
+        )
 
     try:
         node.subscribe(m.key_power("mobile"))
         node.subscribe(m.KEY_TICK)
+        # the status stands until it changes, so a coordinator that comes up (restarted) is
+        # told it again (a publication has no history for a late subscriber)
+        node.watch_alive(
+            lambda name, up: up and name == "coordinator" and last[0] >= 0 and status()
+        )
         node.announce()
         # the bench's base is bolted down: the brake holds and the base stays in its parking pose
         pw = _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
@@ -229,6 +249,8 @@ def mobile_main(
             if isinstance(msg, m.Power):
                 node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
                 return
+            if "mobile" not in msg.wake or msg.k <= last[0]:
+                continue  # a tick its answer stands for
             if die_at is not None and msg.t >= die_at:  # the injected faults
                 os.kill(os.getpid(), signal.SIGKILL)
             if hang_at is not None and msg.t >= hang_at:
@@ -257,6 +279,29 @@ def _arm_serve(ctrl, call: m.Call):
     return getattr(ctrl, call.op)(**call.args)
 
 
+def warm_up(ctrl) -> None:
+    """Run each of the arm's planners once, on a move from the bench's home pose, before the
+    clock starts (a driver's initialisation at power-up): a new process loads its compiled
+    kinematics kernels and first-call caches here (about a second on the kit's machine, which
+    the one-process run pays in its set-up phase), not in the pick's first call. Pure
+    computations on the controller's own model: nothing is read or commanded, so the run's
+    result cannot change."""
+    from labkit.sim.bench.layout import DEFAULT_LAYOUT
+
+    q = np.asarray(DEFAULT_LAYOUT.home, dtype=np.float64)
+    T_07 = ctrl.arm.fk_tool(q)
+    T_down = T_07.copy()
+    T_down[2, 3] -= 0.02
+    for plan in (
+        lambda: ctrl.joints_for(T_down, q),
+        lambda: ctrl.joints_along([T_07, T_down], q),
+        lambda: ctrl.plan_joints(ctrl.joints_for(T_down, q), q),
+        lambda: ctrl.plan_line(T_down, q),
+    ):
+        with contextlib.suppress(LabkitError):  # an infeasible warm-up move warms up all the same
+            plan()
+
+
 def arm_main(
     ports, timeout: float, die_at: float | None = None, hang_at: float | None = None
 ) -> None:
@@ -272,18 +317,17 @@ def arm_main(
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
         io.dt = float(pw.info["dt"])
         ctrl = ArmController(io)
+        warm_up(ctrl)
         if "tick" in pw.info:  # restarted mid-run: the state is rebuilt from that tick's readings
             io.tick = m.Tick(**pw.info["tick"])
         node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
         if io.tick is not None:
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
         while True:
-            want = 0 if io.tick is None else io.tick.k + 1
+            # idle until an event: a call, a power command, or a tick that wakes it
             _, msg = node.receive(
                 lambda key, msg: (
-                    (isinstance(msg, m.Tick) and msg.k == want)
-                    or isinstance(msg, m.Call)
-                    or _is(m.Power, on=False)(key, msg)
+                    isinstance(msg, (m.Tick, m.Call)) or _is(m.Power, on=False)(key, msg)
                 ),
                 timeout=timeout,
             )
@@ -291,8 +335,10 @@ def arm_main(
                 node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
                 return
             if isinstance(msg, m.Tick):
-                io.set_tick(msg)
-                io.ack(m.IDLE)
+                io._see(msg)
+                if io._wakes_me(msg):
+                    io.set_tick(msg)
+                    io.ack(m.IDLE, until=m.EVENT)
                 continue
             io.reach_tick(msg.k)
             io.serving = msg.seq
@@ -303,7 +349,7 @@ def arm_main(
                 reply = error_reply(msg.seq, io.tick.k, exc)
             io.serving = -1
             node.put(m.key_reply("arm"), reply)
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
     finally:
         node.close()
 
@@ -382,11 +428,12 @@ class _BaseWatch:
                 self._cond.notify_all()
 
     def require_parked(self, k: int) -> None:
-        """Block until a status of tick ``k - 1`` or later has arrived; raise
+        """Block until a status that holds for tick ``k - 1`` or later has arrived; raise
         :class:`~labkit.errors.BusError` unless it says braked, stowed and still."""
         with self._cond:
             ok = self._cond.wait_for(
-                lambda: self.latest is not None and self.latest.k >= k - 1, self.timeout
+                lambda: self.latest is not None and max(self.latest.k, self.latest.until) >= k - 1,
+                self.timeout,
             )
             st = self.latest
         if not ok:
