@@ -74,6 +74,7 @@ __all__ = [
     "Power",
     "ProcessState",
     "Tick",
+    "RowTick",
     "TickAck",
     "Call",
     "Reply",
@@ -88,8 +89,8 @@ __all__ = [
 ]
 
 #: The schema of every message below; bump it whenever a message's fields change or a message
-#: type is added (2: :class:`Heartbeat`).
-SCHEMA_VERSION = 2
+#: type is added (2: :class:`Heartbeat`; 3: :class:`RowTick`, the row harvest's).
+SCHEMA_VERSION = 3
 
 #: The processes, in the order the coordinator powers them up: the simulator (the hardware and
 #: its drivers) first, then the mobile platform (its brake holds before anything moves), then the
@@ -182,6 +183,21 @@ class Tick:
     t: float
     joints: np.ndarray  # (6,) rad
     fingers: np.ndarray  # (2,) m
+
+
+@dataclass(frozen=True)
+class RowTick(Tick):
+    """The row harvest's lockstep clock (``labkit row --processes``, :mod:`labkit.bus.row`):
+    tick ``k`` at simulated time ``t`` with the base's readings after the step that ended tick
+    ``k - 1``: the wheel ``encoders`` (counts since the start) and the lidar's ``scan`` that
+    completed in that step (its ranges, m, ``inf`` for no return, taken at ``scan_time``), or
+    ``None`` (the lidar sweeps every few ticks). ``joints`` and ``fingers`` are empty: the
+    gantry's readings stay in the picking world. The mobile platform answers it with a
+    ``command`` whose ``q`` is the twist ``(v, w)``."""
+
+    encoders: np.ndarray  # (2,) counts
+    scan: np.ndarray | None = None  # (n_beams,) m
+    scan_time: float = 0.0
 
 
 #: What a :class:`TickAck` says about tick ``k``.
@@ -295,6 +311,7 @@ MESSAGE_TYPES: dict[str, type] = {
         Power,
         ProcessState,
         Tick,
+        RowTick,
         TickAck,
         Call,
         Reply,
@@ -316,6 +333,7 @@ VALUE_TYPES: dict[str, str] = {
     "MoveResult": "labkit.sim.bench.controller:MoveResult",
     "PickReport": "labkit.sim.bench.coordinator:PickReport",
     "Failure": "labkit.sim.bench.coordinator:Failure",
+    "PickAttempt": "labkit.sim.row.picking:PickAttempt",
 }
 _NAME_OF = {path: name for name, path in VALUE_TYPES.items()}
 

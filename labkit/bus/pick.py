@@ -63,6 +63,7 @@ from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
     "run_pick",
+    "launch",
     "RESTARTABLE",
     "world_digest",
     "ArmProxy",
@@ -614,6 +615,47 @@ def run_pick(
     process outlives the call.
     """
     faults = _faults(kill, hang)
+
+    def role_args(role: str, restarted: int, logs: str) -> list[str]:
+        if role == "sim":
+            return ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+        if role == "coordinator":
+            args = ["--events", str(Path(logs) / "events.jsonl")]
+            if restarted:
+                args += ["--resume", "--seq-base", str(restarted * SEQ_BLOCK)]
+            return args
+        return []
+
+    done, bus = launch(
+        "labkit.bus.pick", role_args, faults, trace=trace, port=port, timeout=timeout,
+        step_timeout=step_timeout, hang_timeout=hang_timeout,
+    )  # fmt: skip
+    return done.result, {**done.setup, "world_digest": done.world_digest, **bus}
+
+
+def launch(
+    module: str,
+    role_args,
+    faults: dict,
+    *,
+    restartable=RESTARTABLE,
+    trace=None,
+    port: int | None = None,
+    timeout: float = LAUNCH_TIMEOUT_S,
+    step_timeout: float = STEP_TIMEOUT_S,
+    hang_timeout: float = HANG_TIMEOUT_S,
+    what: str = "the pick",
+) -> tuple[m.TrialDone, dict]:
+    """The launcher that :func:`run_pick` and :func:`labkit.bus.row.run_row_processes` share
+    (like ``ros2 launch``): it starts the four processes as ``python -m MODULE ROLE --ports ...
+    --timeout S`` plus ``role_args(role, restarts, logs_dir)``, supervises them (a process of
+    ``restartable`` that dies or hangs is restarted, at most :data:`MAX_RESTARTS` times; any
+    other death ends the run), waits for the simulator's :class:`~labkit.bus.messages.TrialDone`
+    and the power-down, and kills whatever is left. ``faults`` is :func:`_faults`' answer; the
+    other parameters are :func:`run_pick`'s, ``what`` names the run in errors. Returns the
+    :class:`~labkit.bus.messages.TrialDone` and ``process_restarts``, ``events`` and
+    ``watchdog``."""
+    restartable = tuple(restartable)
     hang_timeout = float(hang_timeout)
     if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout <= float(step_timeout) / 2):
         raise ConfigurationError(
@@ -629,20 +671,15 @@ def run_pick(
     hung: dict[str, float] = {}  # process: seconds without progress when it was killed
     killed_hung: set[str] = set()  # killed by the watchdog and not restarted since
     node = _node(LAUNCHER, ports)
-    watchdog = Watchdog(RESTARTABLE, PARTICIPANTS, hang_timeout)
+    watchdog = Watchdog(restartable, PARTICIPANTS, hang_timeout)
 
     def log_of(role: str) -> Path:
         return Path(logs.name) / f"{role}.{restarts[role]}.log"
 
     def start(role: str, fault: tuple[str, float] | None) -> None:
-        args = [sys.executable, "-m", "labkit.bus.pick", role, "--ports", ",".join(map(str, ports))]
+        args = [sys.executable, "-m", module, role, "--ports", ",".join(map(str, ports))]
         args += ["--timeout", repr(float(step_timeout))]
-        if role == "sim":
-            args += ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
-        if role == "coordinator":
-            args += ["--events", str(Path(logs.name) / "events.jsonl")]
-            if restarts[role]:
-                args += ["--resume", "--seq-base", str(restarts[role] * SEQ_BLOCK)]
+        args += role_args(role, restarts[role], logs.name)
         if fault is not None:
             args += [f"--{fault[0]}-at", repr(fault[1])]
         with open(log_of(role), "wb") as log:
@@ -697,7 +734,7 @@ def run_pick(
             for key, msg, t in feed.drain():
                 watchdog.observe(key, msg, t)
             now = time.monotonic()
-            for role in RESTARTABLE:
+            for role in restartable:
                 if procs[role].poll() is None:
                     watchdog.busy(role, main_thread_cpu_s(procs[role].pid), now)
             for role, quiet in watchdog.hung(now):
@@ -712,14 +749,14 @@ def run_pick(
                 code = p.poll()
                 if code in (None, 0):
                     continue
-                if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
+                if role in restartable and restarts[role] < MAX_RESTARTS:
                     restarts[role] += 1
                     killed_hung.discard(role)
                     start(role, None)  # respawn; the coordinator powers it up again
                     continue
                 raise ChildProcessError(ended(role, code))
             if time.monotonic() > deadline:
-                raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
+                raise ChildProcessError(f"{what} on the bus did not finish within {timeout:g} s")
         # the power-down: each process says it is down (or exits); the first to fail is the cause
         ends = time.monotonic() + EXIT_TIMEOUT_S
         while True:
@@ -741,8 +778,6 @@ def run_pick(
             with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(max(ends - time.monotonic(), 0.0))
         extra = {
-            **done.setup,
-            "world_digest": done.world_digest,
             "process_restarts": sum(restarts.values()),
             "events": _hung_events(done.events, hung),
             "watchdog": {
@@ -753,7 +788,7 @@ def run_pick(
                 },
             },
         }
-        return done.result, extra
+        return done, extra
     finally:
         for p in procs.values():
             if p.poll() is None:

@@ -69,6 +69,8 @@ __all__ = [
     "RowCoordinator",
     "Localiser",
     "side_lines",
+    "row_mission",
+    "HarvestSim",
     "WORK_OFFSET",
     "LOOK_EVERY",
 ]
@@ -243,6 +245,16 @@ def side_lines(layout: RowLayout, row: int) -> list[tuple[np.ndarray, float]]:
     ]
 
 
+def row_mission(rows) -> list[tuple]:
+    """The route of a harvest, as legs for :meth:`RowCoordinator.leg`: settle at the dock, then
+    both sides of each of ``rows`` in order.
+
+    >>> row_mission([0, 1])
+    [('settle',), ('side', 0, 0), ('side', 0, 1), ('side', 1, 0), ('side', 1, 1)]
+    """
+    return [("settle",)] + [("side", int(r), j) for r in rows for j in (0, 1)]
+
+
 class RowCoordinator(StateMachine):
     """Harvest the rows (:meth:`run`, from :class:`labkit.sim.task.StateMachine`).
 
@@ -266,6 +278,11 @@ class RowCoordinator(StateMachine):
         Where the drawing lies in the map (:func:`~labkit.sim.row.layout.drawing_in_map`);
         default: where the robot's dock is on the drawing (``inverse(layout.dock)``, which is
         off by the real dock's error).
+    mission : iterable of tuple, optional
+        The route, leg by leg (:meth:`leg`); default :func:`row_mission` of ``rows``. On the
+        bus (``labkit row --processes``) the mobile platform's coordinator is handed each leg
+        by the coordinator process as it asks for it (:mod:`labkit.bus.row`): the mission is
+        the coordinator's, the driving (this class's) the mobile platform's, one code path.
     """
 
     State = RowState
@@ -275,12 +292,14 @@ class RowCoordinator(StateMachine):
     def __init__(
         self, io, localiser: Localiser, costmap: Costmap, picker, layout: RowLayout,
         rows=(0,), safety: SafetyMonitor | None = None, on_scan=None, pose_MW=None,
+        mission=None,
     ):  # fmt: skip
         self.io, self.loc, self.cm, self.picker = io, localiser, costmap, picker
         self.pose_MW = np.asarray(
             inverse(layout.dock) if pose_MW is None else pose_MW, dtype=np.float64
         )
         self.layout, self.rows = layout, tuple(int(r) for r in rows)
+        self.mission = row_mission(self.rows) if mission is None else mission
         self.safety = safety if safety is not None else SafetyMonitor(io.base)
         self.on_scan = on_scan
         self.timeout_s = TIMEOUT_PER_SIDE_S * 2 * len(self.rows)
@@ -586,18 +605,29 @@ class RowCoordinator(StateMachine):
 
     # -- the task ----------------------------------------------------------------------------
     def _run(self, rep: RowReport) -> None:
-        self._enter(RowState.LOCALISE)
-        for _ in range(SETTLE_SCANS):  # scans standing at the dock
-            for _ in range(self.io.ticks_per_scan):
-                self._tick(0.0, 0.0)
-        for r in self.rows:
-            for ends_W, heading_W in side_lines(self.layout, r):
-                ends = points_to(self.pose_MW, ends_W)
-                heading = float(wrap_angle(heading_W + self.pose_MW[2]))
-                self._goto(ends[0], heading)
-                self._side(rep, ends, heading)
+        for leg in self.mission:  # the route, leg by leg (the coordinator's, on the bus)
+            self.leg(rep, leg)
         # the last side ends in the near headland, clear of the dock (whose wall and clutter
         # leave no room to turn the 1 m base within its protective field): the task ends there
+
+    def leg(self, rep: RowReport, leg) -> None:
+        """Drive one leg of the route (:func:`row_mission`): ``("settle",)``, the scans
+        standing at the dock the filter takes before moving; ``("side", r, j)``, to the start of
+        side ``j`` of row ``r`` (:func:`side_lines`, placed in the map) and along it, stopping
+        and picking."""
+        if leg[0] == "settle":
+            self._enter(RowState.LOCALISE)
+            for _ in range(SETTLE_SCANS):  # scans standing at the dock
+                for _ in range(self.io.ticks_per_scan):
+                    self._tick(0.0, 0.0)
+            return
+        if leg[0] != "side" or len(leg) != 3:
+            raise ConfigurationError(f"no such leg of a route {leg!r}: expected settle or side")
+        ends_W, heading_W = side_lines(self.layout, int(leg[1]))[int(leg[2])]
+        ends = points_to(self.pose_MW, ends_W)
+        heading = float(wrap_angle(heading_W + self.pose_MW[2]))
+        self._goto(ends[0], heading)
+        self._side(rep, ends, heading)
 
 
 # -- the run, scored ---------------------------------------------------------------------------
@@ -691,6 +721,165 @@ class RowResult:
         return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in out.items()}
 
 
+def noise_seed_of(seed: int) -> int:
+    """The run's noise seed (the world's wheels, slip and lidar, and the particle filter's) from
+    the greenhouse's ``seed``."""
+    return int(np.random.SeedSequence([as_seed(seed), 15]).generate_state(1)[0])
+
+
+def localisation_error(belief, truth) -> float:
+    """The localisation error (m) of a ``belief`` (M) against the ``truth`` (the base's true
+    pose relative to its dock, the map's frame): the distance between their positions."""
+    return float(np.hypot(*(np.asarray(belief)[:2] - np.asarray(truth)[:2])))
+
+
+def outcome_of(co: RowCoordinator, rep: RowReport) -> dict:
+    """What the scorer takes from the coordinator's side of a run (:class:`RowResult`'s fields
+    that are not the truth's), as plain data (it travels on the bus, :mod:`labkit.bus.row`)."""
+    return {
+        "sensed": int(rep.sensed),
+        "looks": int(rep.looks),
+        "safety_stops": int(co.safety.stops),
+        "completed": bool(rep.success),
+        "failure": None if rep.failure is None else str(rep.failure.value),
+        "detail": rep.detail,
+        "retries": int(rep.retries),
+        "recoveries": int(co.recoveries),
+    }
+
+
+class HarvestSim:
+    """The row harvest's hardware and scorer: the greenhouse of ``seed`` (its PyBullet world, the
+    base's I/O, the picking world at a stop) and the truth that scores the run. Both
+    :func:`run_row` (one process) and the simulator process of ``labkit row --processes``
+    (:mod:`labkit.bus.row`) use it, so the two score the same run the same way.
+
+    Attributes
+    ----------
+    io : RowIO
+        The base's I/O (the controller's side).
+    bridge : _PickerIO
+        The picker's I/O (``look()``, ``pick(stop)``).
+    """
+
+    def __init__(self, seed: int, layout: RowLayout, people: int = 0):
+        from labkit.sim.row.harvest_world import HarvestWorld
+        from labkit.sim.row.layout import sample_row_scene
+        from labkit.sim.row.picking import RowPicker
+        from labkit.sim.row.world import RowIO
+
+        self.seed, self.layout, self.people = as_seed(seed), layout, int(people)
+        self.scene = sample_row_scene(self.seed, layout, people=self.people)
+        self.noise_seed = noise_seed_of(self.seed)
+        self.world = HarvestWorld(self.scene, noise_seed=self.noise_seed)
+        self.picker = None
+        try:
+            self.picker = RowPicker(self.scene)
+            self.io = RowIO(self.world)
+            self.bridge = _PickerIO(self.world, self.picker)
+        except BaseException:
+            self.close()
+            raise
+        self._touching: dict = {}
+        self.collided: Counter = Counter()
+        self.io.tick_hooks.append(self._contacts)
+
+    def _contacts(self) -> None:  # every tick (scoring only)
+        now = self.world.contacts()
+        for body, kind in now.items():
+            if body not in self._touching:
+                self.collided[kind] += 1
+        self._touching.clear()
+        self._touching.update(now)
+
+    def truth(self) -> np.ndarray:
+        """The base's true pose in the map's frame (relative to its dock): scoring only."""
+        return relative(self.scene.dock, self.world.pose)
+
+    def score(
+        self, outcome: dict, errors, *, wall: float, cpu: float, map_iou, t_map: float
+    ) -> RowResult:
+        """The :class:`RowResult` of the run, from the truth and the coordinator's ``outcome``
+        (:func:`outcome_of`); ``errors`` the localisation error (m) at every scan."""
+        scene, picker, bridge = self.scene, self.picker, self.bridge
+        ripe = [
+            (i, k)
+            for i, p in enumerate(scene.plants)
+            for k, r in enumerate(p.ripe)
+            if r
+        ]  # fmt: skip
+        reachable = set()
+        if ripe and bridge.true_stops:
+            from labkit.sim.row.picking import cut_point
+
+            cuts = np.array([cut_point(scene.plants[i].peppers[k]) for i, k in ripe])
+            for pose in bridge.true_stops:
+                q = np.column_stack([points_to(inverse(pose), cuts[:, :2]), cuts[:, 2]])
+                reachable |= {ripe[j] for j in np.flatnonzero(DEFAULT_WINDOW.holds(q))}
+        tried = [a for a in picker.attempts if a.attempted]
+        fails = Counter(a.failure for a in tried if not a.success)
+        e = np.asarray(errors, dtype=np.float64)
+        world = self.world
+        return RowResult(
+            seed=self.seed,
+            rows=self.layout.n_rows,
+            people=self.people,
+            ripe=len(ripe),
+            reachable=len(reachable),
+            harvested=len(picker.harvested),
+            harvest_rate=float(len(picker.harvested & reachable) / len(reachable))
+            if reachable
+            else 1.0,
+            failures=dict(sorted(fails.items())),
+            pick_attempts=len(tried),
+            stops=len(bridge.true_stops),
+            sensed=outcome["sensed"],
+            looks=outcome["looks"],
+            collisions=int(sum(self.collided.values())),
+            collided_with=dict(sorted(self.collided.items())),
+            safety_stops=outcome["safety_stops"],
+            localisation_rmse_m=float(np.sqrt(np.mean(e**2))) if len(e) else float("inf"),
+            max_localisation_error_m=float(e.max()) if len(e) else float("inf"),
+            distance_m=float(world.distance),
+            sim_time_s=float(world.time),
+            wall_time_s=wall,
+            cpu_time_s=cpu,
+            real_time_factor=float(world.time / wall) if wall > 0 else float("inf"),
+            real_time_factor_cpu=float(world.time / cpu) if cpu > 0 else float("inf"),
+            map_iou=map_iou,
+            mapping_wall_time_s=t_map,
+            completed=outcome["completed"],
+            failure=outcome["failure"],
+            detail=outcome["detail"],
+            retries=outcome["retries"],
+            recoveries=outcome["recoveries"],
+            errors_m=e,
+        )
+
+    def close(self) -> None:
+        if self.picker is not None:
+            self.picker.close()
+        self.world.close()
+
+
+def check_run(rows: int, people: int) -> None:
+    """Refuse a run that cannot be (:class:`~labkit.errors.ConfigurationError`)."""
+    if rows < 1 or people < 0:
+        raise ConfigurationError(f"rows must be >= 1 and people >= 0, got {rows} and {people}")
+
+
+def robot_map(seed: int, layout: RowLayout, map=None):  # noqa: A002 - the robot's map
+    """The robot's map, its IoU against the truth and the mapping's wall time (s): ``map`` as
+    given (``None`` and 0), else the mapping drive's (:func:`~labkit.sim.row.runs.run_mapping`)."""
+    if map is not None:
+        return map, None, 0.0
+    from labkit.sim.row.runs import run_mapping
+
+    t = time.perf_counter()
+    mres = run_mapping(as_seed(seed), layout)
+    return mres.map, float(mres.iou), time.perf_counter() - t
+
+
 def run_row(
     seed: int,
     *,
@@ -725,33 +914,15 @@ def run_row(
     -------
     RowResult
     """
-    from labkit.sim.row.harvest_world import HarvestWorld
-    from labkit.sim.row.layout import sample_row_scene
-    from labkit.sim.row.picking import RowPicker
-    from labkit.sim.row.world import RowIO
-
     s = as_seed(seed)
-    if rows < 1 or people < 0:
-        raise ConfigurationError(f"rows must be >= 1 and people >= 0, got {rows} and {people}")
+    check_run(rows, people)
     layout = RowLayout(n_rows=int(rows), row_length=float(length))
-    map_iou, t_map = None, 0.0
-    if map is None:
-        from labkit.sim.row.runs import run_mapping
-
-        t = time.perf_counter()
-        mres = run_mapping(s, layout)
-        map, map_iou, t_map = mres.map, float(mres.iou), time.perf_counter() - t
+    map, map_iou, t_map = robot_map(s, layout, map)
     t0, c0 = time.perf_counter(), time.process_time()
-    scene = sample_row_scene(s, layout, people=int(people))
-    noise_seed = int(np.random.SeedSequence([s, 15]).generate_state(1)[0])
-    world = HarvestWorld(scene, noise_seed=noise_seed)
-    picker = RowPicker(scene)
+    hw = HarvestSim(s, layout, people)
     try:
-        io = RowIO(world)
-        bridge = _PickerIO(world, picker)
-        loc = Localiser(io, map, particles=particles, seed=noise_seed)
-        touching: dict = {}
-        collided: Counter = Counter()
+        world, picker, io, bridge = hw.world, hw.picker, hw.io, hw.bridge
+        loc = Localiser(io, map, particles=particles, seed=hw.noise_seed)
         errors: list[float] = []
         rec = None
         if record is not None:
@@ -759,83 +930,21 @@ def run_row(
 
             rec = RowRecorder()
 
-        def contacts() -> None:  # every tick (scoring only)
-            now = world.contacts()
-            for body, kind in now.items():
-                if body not in touching:
-                    collided[kind] += 1
-            touching.clear()
-            touching.update(now)
-
         def on_scan(scan, belief) -> None:  # scoring (and recording) only
-            truth = relative(scene.dock, world.pose)
-            errors.append(float(np.hypot(*(belief[:2] - truth[:2]))))
+            errors.append(localisation_error(belief, hw.truth()))
             if rec is not None:
                 rec.scan(world, scan, belief, loc.pf.particles, picker)
 
-        io.tick_hooks.append(contacts)
         co = RowCoordinator(
             io, loc, build_costmap(map), bridge, layout, rows=range(int(rows)),
             on_scan=on_scan, pose_MW=drawing_in_map(map, layout),
         )  # fmt: skip
         rep = co.run()
-        # -- scoring from the truth ----------------------------------------------------------
-        ripe = [
-            (i, k)
-            for i, p in enumerate(scene.plants)
-            for k, r in enumerate(p.ripe)
-            if r
-        ]  # fmt: skip
-        reachable = set()
-        if ripe and bridge.true_stops:
-            from labkit.sim.row.picking import cut_point
-
-            cuts = np.array([cut_point(scene.plants[i].peppers[k]) for i, k in ripe])
-            for pose in bridge.true_stops:
-                q = np.column_stack([points_to(inverse(pose), cuts[:, :2]), cuts[:, 2]])
-                reachable |= {ripe[j] for j in np.flatnonzero(DEFAULT_WINDOW.holds(q))}
-        tried = [a for a in picker.attempts if a.attempted]
-        fails = Counter(a.failure for a in tried if not a.success)
-        e = np.asarray(errors)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        result = RowResult(
-            seed=s,
-            rows=int(rows),
-            people=int(people),
-            ripe=len(ripe),
-            reachable=len(reachable),
-            harvested=len(picker.harvested),
-            harvest_rate=float(len(picker.harvested & reachable) / len(reachable))
-            if reachable
-            else 1.0,
-            failures=dict(sorted(fails.items())),
-            pick_attempts=len(tried),
-            stops=len(bridge.true_stops),
-            sensed=rep.sensed,
-            looks=rep.looks,
-            collisions=int(sum(collided.values())),
-            collided_with=dict(sorted(collided.items())),
-            safety_stops=co.safety.stops,
-            localisation_rmse_m=float(np.sqrt(np.mean(e**2))) if len(e) else float("inf"),
-            max_localisation_error_m=float(e.max()) if len(e) else float("inf"),
-            distance_m=float(world.distance),
-            sim_time_s=float(world.time),
-            wall_time_s=wall,
-            cpu_time_s=cpu,
-            real_time_factor=float(world.time / wall) if wall > 0 else float("inf"),
-            real_time_factor_cpu=float(world.time / cpu) if cpu > 0 else float("inf"),
-            map_iou=map_iou,
-            mapping_wall_time_s=t_map,
-            completed=bool(rep.success),
-            failure=None if rep.failure is None else str(rep.failure.value),
-            detail=rep.detail,
-            retries=rep.retries,
-            recoveries=co.recoveries,
-            errors_m=e,
-        )
+        result = hw.score(outcome_of(co, rep), errors, wall=wall, cpu=cpu, map_iou=map_iou,
+                          t_map=t_map)  # fmt: skip
         if rec is not None:
             rec.save(record, world, bridge, result)
         return result
     finally:
-        picker.close()
-        world.close()
+        hw.close()
