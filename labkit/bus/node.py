@@ -221,6 +221,20 @@ class Node:
                 return k, m
             self._pending.append((k, m))
 
+    def discard(self, match) -> int:
+        """Drop the messages waiting in the inbox for which ``match(key, msg)`` is true (the
+        replies to other processes' calls, which a process that is waiting on none never takes);
+        returns how many."""
+        while True:
+            try:
+                self._pending.append(self._inbox.get_nowait())
+            except queue.Empty:
+                break
+        keep = [(k, x) for k, x in self._pending if isinstance(x, Exception) or not match(k, x)]
+        n = len(self._pending) - len(keep)
+        self._pending = collections.deque(keep)
+        return n
+
     def skip_seq(self, base: int) -> None:
         """Number this node's next calls from ``base + 1`` on (never back)."""
         self._seq = max(self._seq, int(base))

@@ -1,0 +1,552 @@
+"""``labkit row --processes``: the row harvest as the paper's separate processes (section 1.2,
+Fig. 1), on the bus and the lockstep clock of ``labkit pick --processes``
+(:mod:`labkit.bus.pick`, whose launcher, power-up and supervision this module reuses).
+
+Four OS processes, each started as ``python -m labkit.bus.row ROLE ...``, sharing nothing but
+the messages of :mod:`labkit.bus.messages`:
+
+``sim``
+    The simulator, standing in for the hardware and its drivers: the row's PyBullet world (the
+    base, its wheels and encoders, the lidar, the people walking), the picking world at a stop
+    and the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
+    same object the one-process :func:`~labkit.sim.row.harvest.run_row` uses). Its set-up
+    phase, before power-up, is the mapping drive (or the map given), as the bench's is the
+    camera's calibration. Its lockstep clock (:class:`RowServer`) publishes a
+    :class:`~labkit.bus.messages.RowTick` (encoders, and the scan that completed in the step)
+    and steps the base with the twist the mobile platform answers it with.
+``mobile``
+    The mobile platform, doing the driving: the localisation (the particle filter in the map),
+    the planning (A*, the stops), the path following, the safety field and the recoveries,
+    i.e. :class:`~labkit.sim.row.harvest.RowCoordinator` itself, run over the bus's I/O
+    (:class:`BusRowIO`: the same ``drive``, ``encoders``, ``time`` the world's
+    :class:`~labkit.sim.row.world.RowIO` offers), so the same code drives in both modes. It
+    asks the coordinator for each leg of the route and reports each stop it reached (a pick
+    request, which it waits on standing); it publishes a
+    :class:`~labkit.bus.messages.BaseStatus` (braked, speed) every tick.
+``arm``
+    The arm platform, the picking at a stop. **An honest partial**: the greenhouse picking
+    pipeline (:class:`~labkit.sim.row.picking.RowPicker`) runs in the simulator's PyBullet
+    picking world, stems, cameras, gantry and scorer together, and is not split from it yet; so
+    the arm process serves ``look`` and ``pick(stop)`` as one call each to the simulator, made
+    on its behalf. The arm process holds the gantry's state (out of its stowed pose from the
+    start of a pick to its end) and reports it with every pick.
+``coordinator``
+    Powers the others up in order (simulator, mobile platform, arm) and down, holds the route
+    (:func:`~labkit.sim.row.harvest.row_mission`: settle at the dock, then both sides of each
+    row) and hands it out leg by leg, and enforces the coordination rule: a pick goes to the arm
+    only when the base's latest status says braked and still, and the base goes on only once
+    the arm has reported the gantry stowed again (the mobile platform waits on the pick's reply
+    standing: it answers the ticks with ``wait``, and the clock does not step).
+
+The same seed gives the same :class:`~labkit.sim.row.harvest.RowResult` (every field but the
+wall and CPU times and the real-time factors) bit for bit as ``labkit row`` in one process:
+the processes see the same readings in the same order (:mod:`labkit.bus.lockstep`).
+
+Supervision: the launcher sees a process that dies and ends the run with its log's tail
+(:class:`ChildProcessError`); the row's processes are not restarted yet (a restarted mobile
+platform would have to relocalise from its last published belief), so ``labkit row`` refuses
+``--kill`` and ``--hang`` with a one-line error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from labkit.bus import messages as m
+from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
+from labkit.bus.pick import (
+    PARTICIPANTS,
+    STEP_TIMEOUT_S,
+    _answer_power,
+    _BaseWatch,
+    _die_with_parent,
+    _is,
+    _node,
+    launch,
+    pin,
+)
+from labkit.errors import BusError, ConfigurationError, LabkitError
+
+__all__ = ["run_row_processes", "RowServer", "BusRowIO", "row_digest", "ROW_STEP_TIMEOUT_S"]
+
+#: Seconds any row process waits for one message (the simulator's set-up, the mapping drive,
+#: and a pick at a stop take far longer than a bench pick's longest wait).
+ROW_STEP_TIMEOUT_S = max(STEP_TIMEOUT_S, 600.0)
+#: The launcher's budget for a whole run: this much, plus :data:`LAUNCH_S_PER_M` per metre of
+#: row harvested (both sides; the mapping drive included).
+LAUNCH_BASE_S = 600.0
+LAUNCH_S_PER_M = 300.0
+_EMPTY = np.zeros(0)
+#: Each process numbers its calls from its own base (the replies of a key reach every process
+#: that listens to it, and a number must name one call).
+SEQ_BASE = {"coordinator": 0, "mobile": 1_000_000_000, "arm": 2_000_000_000}
+
+
+def _stale(key, msg) -> bool:
+    """A reply waiting in the inbox of a process that is waiting on no call: someone else's."""
+    return isinstance(msg, m.Reply)
+
+
+def row_digest(world) -> str:
+    """SHA-256 of the row world's physical state at the end: the base's true pose, its wheels'
+    turning, the encoders, the distance, the time and the people's positions, as raw float64
+    bytes (two runs with the same digest ended in the same state, bit for bit)."""
+    h = hashlib.sha256()
+    for x in (world.pose, world.wheel_angle, world.encoder_counts(), world.distance, world.time):
+        h.update(np.asarray(x, dtype=np.float64).tobytes())
+    h.update(np.asarray(world.people_positions(), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+# -- the simulator --------------------------------------------------------------------------------
+class RowServer(LockstepServer):
+    """The lockstep clock over the row's world (:class:`~labkit.sim.row.harvest.HarvestSim`):
+    each tick a :class:`~labkit.bus.messages.RowTick`; the mobile platform's ``command`` (its
+    ``q`` the twist ``(v, w)``) steps the base one control tick. Besides the simulator's calls
+    (:class:`~labkit.bus.lockstep.LockstepServer`) it serves the picking world's, made by the arm
+    process: ``look()`` (the ripe stems the gantry's cameras see, base frame) and
+    ``pick(stop)`` (the attempts at this stop and the simulated time after them, the gantry
+    stowed again); the pick's time passes in the world, people walking, the base braked.
+    At every scan it keeps the base's true pose for the scorer (:attr:`truths`)."""
+
+    def __init__(self, node, hw, timeout: float, info=None):
+        super().__init__(node, hw.io, PARTICIPANTS, timeout, info)
+        self.hw = hw
+        self.scan = None
+        #: The base's true pose (map frame) at each tick that brought a scan: scoring only.
+        self.truths: dict[int, np.ndarray] = {}
+
+    def tick_message(self) -> m.RowTick:
+        sc = self.scan
+        return m.RowTick(
+            self.k, self.io.time, _EMPTY, _EMPTY, self.io.encoders(),
+            None if sc is None else sc.ranges, 0.0 if sc is None else float(sc.time),
+        )  # fmt: skip
+
+    def _step(self, driver: m.TickAck) -> None:
+        q = None if driver.q is None else np.asarray(driver.q)
+        if driver.action != m.COMMAND or q is None or q.shape != (2,):
+            raise BusError(
+                f"tick {self.k} was driven by {driver.process} with {driver.action} {q!r}; the "
+                "row's base takes a command with q = (v, w)"
+            )
+        self.scan = self.io.drive(float(q[0]), float(q[1]))
+        self.k += 1
+        if self.scan is not None:
+            self.truths[self.k] = self.hw.truth()
+
+    def _serve_call(self, call: m.Call) -> None:
+        if call.op not in ("look", "pick"):
+            return super()._serve_call(call)
+        try:
+            if call.op == "look":
+                value = self.hw.bridge.look()
+            else:
+                attempts = self.hw.bridge.pick(int(call.args["stop"]))
+                value = {"attempts": attempts, "t": float(self.io.time), "stowed": True}
+            reply = m.Reply(call.seq, self.k, value)
+        except Exception as exc:  # noqa: BLE001 - carried back to the caller
+            reply = error_reply(call.seq, self.k, exc)
+        self.node.put(m.key_reply("sim"), reply)
+        return None
+
+
+def _map_fields(occ) -> dict:
+    return {"state": occ.state, "resolution": float(occ.resolution), "origin": tuple(occ.origin)}
+
+
+def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
+    from labkit.sim.row.harvest import HarvestSim, check_run, localisation_error, robot_map
+    from labkit.sim.row.layout import RowLayout
+
+    node = _node("sim", ports)
+    hw = None
+    try:
+        node.subscribe(m.key_power("sim"))
+        check_run(rows, people)
+        layout = RowLayout(n_rows=int(rows), row_length=float(length))
+        given = None
+        if map_dir is not None:
+            from labkit.mobile.grid import load_map
+
+            given = load_map(map_dir)
+        # the set-up phase: the mapping drive (the robot's map, handed to the mobile platform)
+        occ, map_iou, t_map = robot_map(seed, layout, given)
+        t0, c0 = time.perf_counter(), time.process_time()
+        hw = HarvestSim(seed, layout, people)
+        info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
+        server = RowServer(node, hw, timeout, info={"dt": hw.io.dt})
+        node.watch_alive()
+        node.announce()
+        _answer_power(node, "sim", timeout, True, info)
+        node.receive(_is(m.Call, op="start"), timeout=timeout)
+        node.wait_alive(PARTICIPANTS, timeout=timeout)
+        done = server.run()
+        report = done.report
+        errors = [localisation_error(b, server.truths[int(k)]) for k, b in report["beliefs"]]
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        res = hw.score(report["outcome"], errors, wall=wall, cpu=cpu, map_iou=map_iou,
+                       t_map=t_map)  # fmt: skip
+        node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
+        node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), {}, row_digest(hw.world), done.events))
+        _answer_power(node, "sim", timeout, False)
+    finally:
+        if hw is not None:
+            hw.close()
+        node.close()
+
+
+# -- the mobile platform --------------------------------------------------------------------------
+class BusRowIO(BusIO):
+    """The base's I/O for the mobile platform process: what :class:`labkit.sim.row.world.RowIO`
+    offers its controller (``drive``, ``encoders``, ``time``, ``dt``, ``base``, ``lidar``,
+    ``ticks_per_scan``), over the lockstep clock. ``drive(v, w)`` answers the tick with the
+    twist and returns the next tick's scan (or ``None``); every tick it publishes the base's
+    :class:`~labkit.bus.messages.BaseStatus` (braked: the twist commanded is zero; its speed
+    from the encoders). The base's and the lidar's datasheets are the robot's own
+    (:data:`~labkit.mobile.odometry.DEFAULT_BASE`, :data:`~labkit.mobile.lidar.DEFAULT_LIDAR`).
+    """
+
+    def __init__(self, node, timeout: float):
+        from labkit.mobile.lidar import DEFAULT_LIDAR
+        from labkit.mobile.odometry import DEFAULT_BASE
+
+        super().__init__(node, None, timeout)
+        self.base, self.lidar = DEFAULT_BASE, DEFAULT_LIDAR
+        self.ticks_per_scan = 1
+        #: ``(k, t)``: at tick ``k`` the time is ``t`` already (a pick's time has passed).
+        self._later: tuple[int, float] | None = None
+        self._enc = None
+
+    @property
+    def time(self) -> float:
+        if self._later is not None and self._later[0] == self.tick.k:
+            return self._later[1]
+        return self.tick.t
+
+    def passed(self, t: float) -> None:
+        """The simulated time is ``t`` now at this tick (a call that took time, a pick)."""
+        self._later = (self.tick.k, float(t))
+
+    def encoders(self) -> np.ndarray:
+        return np.array(self.tick.encoders, copy=True)
+
+    def status(self, braked: bool) -> None:
+        from labkit.mobile.odometry import wheel_travel_from_ticks
+
+        now = self.tick.encoders
+        speed = 0.0
+        if self._enc is not None:
+            dl, dr = wheel_travel_from_ticks(now - self._enc, self.base)
+            speed = abs(float(dl + dr)) / 2.0 / self.dt
+        self._enc = np.array(now, copy=True)
+        self.node.put(m.KEY_BASE_STATUS, m.BaseStatus(self.tick.k, braked, True, speed))
+
+    def drive(self, v: float, w: float):
+        from labkit.mobile.lidar import Scan
+
+        self.ack(m.COMMAND, self.serving, np.array([float(v), float(w)]))
+        self.node.discard(_stale)
+        self.next_tick()
+        self.status(v == 0.0 and w == 0.0)
+        if self.tick.scan is None:
+            return None
+        return Scan(np.array(self.tick.scan, copy=True), self.tick.scan_time, self.lidar)
+
+
+class _BusPicker:
+    """The picker, as the mobile platform sees it: ``look()`` a call to the arm process (the
+    gantry's cameras, while it drives, the gantry stowed); ``pick(stop)`` the report of a stop
+    reached, a call to the coordinator, which has the arm pick if the base is parked; the
+    base waits on it standing."""
+
+    def __init__(self, io: BusRowIO):
+        self.io = io
+
+    def look(self) -> np.ndarray:
+        return np.asarray(self.io.call("arm", "look"), dtype=np.float64)
+
+    def pick(self, stop: int) -> list:
+        value = self.io.call("coordinator", "pick", stop=int(stop))
+        if not value.get("stowed"):
+            raise BusError(f"the arm did not report the gantry stowed after stop {stop}")
+        self.io.passed(value["t"])
+        return list(value["attempts"])
+
+
+def _mission(io: BusIO):
+    """The route, leg by leg, as the coordinator hands it out."""
+    while True:
+        leg = io.call("coordinator", "next")
+        if leg is None:
+            return
+        yield tuple(leg)
+
+
+def mobile_main(ports, seed: int, rows: int, length: float, timeout: float) -> None:
+    from labkit.mobile.costmap import build_costmap
+    from labkit.mobile.grid import OccupancyMap
+    from labkit.sim.row.harvest import Localiser, RowCoordinator, noise_seed_of, outcome_of
+    from labkit.sim.row.layout import RowLayout, drawing_in_map
+
+    node = _node("mobile", ports)
+    node.skip_seq(SEQ_BASE["mobile"])
+    try:
+        node.subscribe(m.key_power("mobile"))
+        node.subscribe(m.key_reply("arm"))
+        node.subscribe(m.key_reply("coordinator"))
+        io = BusRowIO(node, timeout)
+        node.announce()
+        _, pw = node.receive(_is(m.Power, target="mobile", on=True), timeout=timeout)
+        io.dt, io.ticks_per_scan = float(pw.info["dt"]), int(pw.info["ticks_per_scan"])
+        occ = OccupancyMap(**pw.info["map"])
+        node.put(m.key_state("mobile"), m.ProcessState("mobile", True, pw.seq, {"brake": True}))
+        io.next_tick()
+        io.status(True)
+        layout = RowLayout(n_rows=int(rows), row_length=float(length))
+        loc = Localiser(io, occ, seed=noise_seed_of(seed))
+        beliefs: list = []
+        co = RowCoordinator(
+            io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
+            on_scan=lambda scan, belief: beliefs.append((io.tick.k, belief.copy())),
+            pose_MW=drawing_in_map(occ, layout), mission=_mission(io),
+        )  # fmt: skip
+        rep = co.run()
+        io.call("coordinator", "done", outcome=outcome_of(co, rep), beliefs=beliefs)
+        _, pw = node.receive(_is(m.Power, target="mobile", on=False), timeout=timeout)
+        node.put(m.key_state("mobile"), m.ProcessState("mobile", False, pw.seq))
+    finally:
+        node.close()
+
+
+# -- the arm platform and the coordinator: serving calls tick by tick -----------------------------
+def _serve(io: BusIO, role: str, serve) -> None:
+    """Answer every tick ``idle`` and serve the calls to ``role`` (``serve(call)`` returns the
+    reply's value, or ``(value, True)`` on the last call) until it says so or a power-down
+    comes. A call made at tick ``k`` is served there (its readings)."""
+    node = io.node
+    if io.tick is not None:
+        io.ack(m.IDLE)
+    while True:
+        want = 0 if io.tick is None else io.tick.k + 1
+        _, msg = node.receive(
+            lambda key, msg: (
+                (isinstance(msg, m.Tick) and msg.k == want)
+                or (isinstance(msg, m.Call) and key == m.key_call(role))
+                or _is(m.Power, target=role, on=False)(key, msg)
+            ),
+            timeout=io.timeout,
+        )
+        if isinstance(msg, m.Power):
+            node.put(m.key_state(role), m.ProcessState(role, False, msg.seq))
+            return
+        if isinstance(msg, m.Tick):
+            io.set_tick(msg)
+            io.ack(m.IDLE)
+            continue
+        node.discard(_stale)
+        io.reach_tick(msg.k)
+        io.serving = msg.seq
+        last = False
+        try:
+            value, last = serve(msg)
+            reply = m.Reply(msg.seq, io.tick.k, value)
+        except Exception as exc:  # noqa: BLE001 - carried back to the caller
+            reply = error_reply(msg.seq, io.tick.k, exc)
+        io.serving = -1
+        node.put(m.key_reply(role), reply)
+        if last:
+            return
+        io.ack(m.IDLE)
+
+
+def arm_main(ports, timeout: float) -> None:
+    node = _node("arm", ports)
+    node.skip_seq(SEQ_BASE["arm"])
+    try:
+        node.subscribe(m.key_power("arm"))
+        node.subscribe(m.key_call("arm"))
+        io = BusIO(node, None, timeout)
+        node.announce()
+        pw = _answer_power(node, "arm", timeout, True, {"stowed": True})
+        io.dt = float(pw.info["dt"])
+        gantry = {"stowed": True}
+
+        def serve(call: m.Call):
+            if call.op == "look":  # the gantry's cameras, the gantry stowed
+                return io.call("sim", "look"), False
+            if call.op == "pick":  # served by the simulator's picking world on the arm's behalf
+                gantry["stowed"] = False
+                value = io.call("sim", "pick", stop=int(call.args["stop"]))
+                gantry["stowed"] = bool(value["stowed"])
+                return {**value, "stowed": gantry["stowed"]}, False
+            raise BusError(f"the row's arm has no operation {call.op!r}")
+
+        _serve(io, "arm", serve)
+    finally:
+        node.close()
+
+
+def coordinator_main(ports, rows: int, timeout: float) -> None:
+    from labkit.sim.row.harvest import row_mission
+
+    node = _node("coordinator", ports)
+    node.skip_seq(SEQ_BASE["coordinator"])
+    try:
+        node.subscribe(f"{m.ROOT}/*/state")
+        node.subscribe(m.key_call("coordinator"))
+        node.subscribe(m.key_reply("arm"))
+        base = _BaseWatch(node, timeout)
+        io = BusIO(node, None, timeout)
+        node.watch_alive(notify=True)
+        node.announce()
+        node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
+
+        def power(role: str, on: bool, info=None) -> dict:
+            seq = node.next_seq()
+            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
+            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
+            return st.info
+
+        # power up in order: the drivers (and the map of their set-up), the base, the arm
+        sim_info = power("sim", True)
+        if not power("mobile", True, sim_info).get("brake"):
+            raise BusError("the mobile platform came up without its brake")
+        if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
+            raise BusError("the arm came up with its gantry out of its stowed pose")
+        io.dt = float(sim_info["dt"])
+        node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
+        io.next_tick()
+        legs = iter(row_mission(range(int(rows))))
+        done: dict = {}
+
+        def serve(call: m.Call):
+            if call.op == "next":  # the route's next leg for the mobile platform
+                leg = next(legs, None)
+                return leg, False
+            if call.op == "pick":  # a stop reached: the arm picks only while the base is parked
+                base.require_parked(io.tick.k)
+                value = io.call("arm", "pick", stop=int(call.args["stop"]))
+                if not value.get("stowed"):
+                    raise BusError("the arm ended a pick with its gantry out: the base must hold")
+                return value, False
+            if call.op == "done":
+                done.update(call.args)
+                return None, True
+            raise BusError(f"the row's coordinator has no operation {call.op!r}")
+
+        _serve(io, "coordinator", serve)
+        node.put(m.KEY_PICK_DONE, m.PickDone(done, []))
+        node.notify_deaths = False  # from here on the processes end because they are told to
+        for role in ("arm", "mobile", "sim"):  # power down in the reverse order
+            power(role, False)
+        node.put(m.key_state("coordinator"), m.ProcessState("coordinator", False, -1))
+    finally:
+        node.close()
+
+
+# -- the launcher ---------------------------------------------------------------------------------
+def run_row_processes(
+    seed: int,
+    *,
+    rows: int = 1,
+    length: float = 6.0,
+    people: int = 0,
+    map_dir=None,
+    trace=None,
+    port: int | None = None,
+    timeout: float | None = None,
+    step_timeout: float = ROW_STEP_TIMEOUT_S,
+) -> tuple[dict, dict]:
+    """Harvest the rows as four processes (:func:`labkit.bus.pick.launch`); returns the
+    :meth:`~labkit.sim.row.harvest.RowResult.to_json` of the run and what the bus adds
+    (``world_digest``: :func:`row_digest`; ``process_restarts``, ``events``, ``watchdog``).
+
+    Parameters
+    ----------
+    seed, rows, length, people
+        As for :func:`labkit.sim.row.harvest.run_row`.
+    map_dir : path, optional
+        A map written by ``labkit map`` (else the simulator's set-up maps first).
+    trace, port
+        As for :func:`labkit.bus.pick.run_pick`.
+    timeout : float, optional
+        Seconds for the whole run (default :data:`LAUNCH_BASE_S` plus :data:`LAUNCH_S_PER_M`
+        per metre of row).
+    step_timeout : float
+        Seconds any process waits for one message.
+
+    Raises :class:`ChildProcessError` if a process fails (none is restarted) or the run does
+    not end in time. No process outlives the call.
+    """
+    if timeout is None:
+        timeout = LAUNCH_BASE_S + LAUNCH_S_PER_M * float(rows) * float(length)
+
+    def role_args(role: str, restarted: int, logs: str) -> list[str]:
+        args = ["--seed", str(int(seed)), "--rows", str(int(rows)), "--length", repr(float(length))]
+        if role == "sim":
+            args += ["--people", str(int(people))]
+            if map_dir is not None:
+                args += ["--map", str(Path(map_dir))]
+        return args
+
+    done, bus = launch(
+        "labkit.bus.row", role_args, {}, restartable=(), trace=trace, port=port,
+        timeout=timeout, step_timeout=step_timeout, what="the row harvest",
+    )  # fmt: skip
+    bus.pop("watchdog")  # nothing is watched: no row process is restarted
+    return done.result, {"world_digest": done.world_digest, **bus}
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.row ROLE --ports P,P,P,P,P ...``."""
+    ap = argparse.ArgumentParser(prog="python -m labkit.bus.row")
+    ap.add_argument("role", choices=m.PROCESSES)
+    ap.add_argument("--ports", required=True)
+    ap.add_argument("--timeout", type=float, default=ROW_STEP_TIMEOUT_S)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rows", type=int, default=1)
+    ap.add_argument("--length", type=float, default=6.0)
+    ap.add_argument("--people", type=int, default=0)
+    ap.add_argument("--map", default=None)
+    args = ap.parse_args(argv)
+    _die_with_parent()
+    pin(args.role)
+    ports = [int(p) for p in args.ports.split(",")]
+    if args.role == "sim":
+        sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
+    elif args.role == "mobile":
+        mobile_main(ports, args.seed, args.rows, args.length, args.timeout)
+    elif args.role == "arm":
+        arm_main(ports, args.timeout)
+    else:
+        coordinator_main(ports, args.rows, args.timeout)
+    return 0
+
+
+def refuse_faults(kill, hang) -> None:
+    """``labkit row --processes`` injects no faults yet: refuse ``--kill``/``--hang``."""
+    if kill or hang:
+        raise ConfigurationError(
+            "labkit row --processes does not restart its processes yet (a restarted mobile "
+            "platform would have to relocalise from its last belief): drop --kill/--hang, or "
+            "use labkit pick --processes to see a process killed and restarted"
+        )
+
+
+if __name__ == "__main__":
+    try:
+        code = main()
+    except LabkitError as exc:
+        print(f"labkit.bus.row: {exc}", file=sys.stderr)
+        code = 1
+    # end here, skipping the interpreter's teardown (eclipse-zenoh/zenoh-python#434)
+    sys.stderr.flush()
+    os._exit(code)
