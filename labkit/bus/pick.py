@@ -801,12 +801,40 @@ def launch(
         logs.cleanup()
 
 
-def main(argv=None) -> int:
-    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
-    ap = argparse.ArgumentParser(prog="python -m labkit.bus.pick")
+def child_parser(module: str, timeout: float) -> argparse.ArgumentParser:
+    """The options every child of :func:`launch` takes: ``python -m MODULE ROLE --ports
+    P,P,P,P,P --timeout S``."""
+    ap = argparse.ArgumentParser(prog=f"python -m {module}")
     ap.add_argument("role", choices=m.PROCESSES)
     ap.add_argument("--ports", required=True)
-    ap.add_argument("--timeout", type=float, default=STEP_TIMEOUT_S)
+    ap.add_argument("--timeout", type=float, default=timeout)
+    return ap
+
+
+def child_start(args) -> list[int]:
+    """A child's first steps: die with the launcher, pin to its core; returns the ports."""
+    _die_with_parent()
+    pin(args.role)
+    return [int(p) for p in args.ports.split(",")]
+
+
+def child_exit(main, module: str) -> None:
+    """Run a child's ``main`` and end the process with its status (a labkit error as one line
+    on stderr and status 1)."""
+    try:
+        code = main()
+    except LabkitError as exc:
+        print(f"{module}: {exc}", file=sys.stderr)
+        code = 1
+    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
+    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
+    ap = child_parser("labkit.bus.pick", STEP_TIMEOUT_S)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calibration-poses", type=int, default=16)
     ap.add_argument("--die-at", type=float, default=None)
@@ -815,9 +843,7 @@ def main(argv=None) -> int:
     ap.add_argument("--events", default=None)
     ap.add_argument("--hang-at", type=float, default=None)
     args = ap.parse_args(argv)
-    _die_with_parent()
-    pin(args.role)
-    ports = [int(p) for p in args.ports.split(",")]
+    ports = child_start(args)
     if args.role == "sim":
         sim_main(ports, args.seed, args.calibration_poses, args.timeout)
     elif args.role == "mobile":
@@ -832,12 +858,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        code = main()
-    except LabkitError as exc:
-        print(f"labkit.bus.pick: {exc}", file=sys.stderr)
-        code = 1
-    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
-    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
-    sys.stderr.flush()
-    os._exit(code)
+    child_exit(main, "labkit.bus.pick")

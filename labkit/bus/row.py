@@ -50,10 +50,7 @@ platform would have to relocalise from its last published belief), so ``labkit r
 
 from __future__ import annotations
 
-import argparse
 import hashlib
-import os
-import sys
 import time
 from pathlib import Path
 
@@ -66,15 +63,24 @@ from labkit.bus.pick import (
     STEP_TIMEOUT_S,
     _answer_power,
     _BaseWatch,
-    _die_with_parent,
     _is,
     _node,
+    child_exit,
+    child_parser,
+    child_start,
     launch,
-    pin,
 )
-from labkit.errors import BusError, ConfigurationError, LabkitError
+from labkit.errors import BusError, ConfigurationError
 
-__all__ = ["run_row_processes", "RowServer", "BusRowIO", "row_digest", "ROW_STEP_TIMEOUT_S"]
+__all__ = [
+    "run_row_processes",
+    "RowServer",
+    "BusRowIO",
+    "CoordinatorCalls",
+    "row_digest",
+    "refuse_faults",
+    "ROW_STEP_TIMEOUT_S",
+]
 
 #: Seconds any row process waits for one message (the simulator's set-up, the mapping drive,
 #: and a pick at a stop take far longer than a bench pick's longest wait).
@@ -394,6 +400,45 @@ def arm_main(ports, timeout: float) -> None:
         node.close()
 
 
+class CoordinatorCalls:
+    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next()``, the
+    route's next leg (``None`` at its end); ``pick(stop)``, a stop reached: the arm picks only
+    if the base's latest status says braked and still (:class:`~labkit.errors.BusError`
+    otherwise, and the arm is not called), and the reply goes back (the base goes on) only if
+    the arm reports the gantry stowed again; ``done(outcome, beliefs)``, the run's end.
+
+    Parameters
+    ----------
+    mission : iterable of tuple
+        The route (:func:`~labkit.sim.row.harvest.row_mission`).
+    base : object
+        ``require_parked(k)`` (:class:`labkit.bus.pick._BaseWatch`).
+    io : BusIO
+        The coordinator's I/O (its ``call`` to the arm, its ``tick``).
+    """
+
+    def __init__(self, mission, base, io):
+        self.legs = iter(mission)
+        self.base, self.io = base, io
+        #: The mobile platform's ``done`` call's arguments, once it has made it.
+        self.done: dict = {}
+
+    def serve(self, call: m.Call):
+        """The value of ``call`` and whether it was the last (:func:`_serve`)."""
+        if call.op == "next":
+            return next(self.legs, None), False
+        if call.op == "pick":
+            self.base.require_parked(self.io.tick.k)
+            value = self.io.call("arm", "pick", stop=int(call.args["stop"]))
+            if not value.get("stowed"):
+                raise BusError("the arm ended a pick with its gantry out: the base must hold")
+            return value, False
+        if call.op == "done":
+            self.done = dict(call.args)
+            return None, True
+        raise BusError(f"the row's coordinator has no operation {call.op!r}")
+
+
 def coordinator_main(ports, rows: int, timeout: float) -> None:
     from labkit.sim.row.harvest import row_mission
 
@@ -424,26 +469,9 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
         io.dt = float(sim_info["dt"])
         node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
         io.next_tick()
-        legs = iter(row_mission(range(int(rows))))
-        done: dict = {}
-
-        def serve(call: m.Call):
-            if call.op == "next":  # the route's next leg for the mobile platform
-                leg = next(legs, None)
-                return leg, False
-            if call.op == "pick":  # a stop reached: the arm picks only while the base is parked
-                base.require_parked(io.tick.k)
-                value = io.call("arm", "pick", stop=int(call.args["stop"]))
-                if not value.get("stowed"):
-                    raise BusError("the arm ended a pick with its gantry out: the base must hold")
-                return value, False
-            if call.op == "done":
-                done.update(call.args)
-                return None, True
-            raise BusError(f"the row's coordinator has no operation {call.op!r}")
-
-        _serve(io, "coordinator", serve)
-        node.put(m.KEY_PICK_DONE, m.PickDone(done, []))
+        calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
+        _serve(io, "coordinator", calls.serve)
+        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, []))
         node.notify_deaths = False  # from here on the processes end because they are told to
         for role in ("arm", "mobile", "sim"):  # power down in the reverse order
             power(role, False)
@@ -507,19 +535,14 @@ def run_row_processes(
 
 def main(argv=None) -> int:
     """A child's entry point: ``python -m labkit.bus.row ROLE --ports P,P,P,P,P ...``."""
-    ap = argparse.ArgumentParser(prog="python -m labkit.bus.row")
-    ap.add_argument("role", choices=m.PROCESSES)
-    ap.add_argument("--ports", required=True)
-    ap.add_argument("--timeout", type=float, default=ROW_STEP_TIMEOUT_S)
+    ap = child_parser("labkit.bus.row", ROW_STEP_TIMEOUT_S)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rows", type=int, default=1)
     ap.add_argument("--length", type=float, default=6.0)
     ap.add_argument("--people", type=int, default=0)
     ap.add_argument("--map", default=None)
     args = ap.parse_args(argv)
-    _die_with_parent()
-    pin(args.role)
-    ports = [int(p) for p in args.ports.split(",")]
+    ports = child_start(args)
     if args.role == "sim":
         sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
     elif args.role == "mobile":
@@ -542,11 +565,4 @@ def refuse_faults(kill, hang) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        code = main()
-    except LabkitError as exc:
-        print(f"labkit.bus.row: {exc}", file=sys.stderr)
-        code = 1
-    # end here, skipping the interpreter's teardown (eclipse-zenoh/zenoh-python#434)
-    sys.stderr.flush()
-    os._exit(code)
+    child_exit(main, "labkit.bus.row")

@@ -98,7 +98,7 @@ class TraceWriter:
             return
         body = head.get("body", {})
         k = body.get("k")
-        if head.get("type") == "Tick" and isinstance(k, int):
+        if head.get("type") in ("Tick", "RowTick") and isinstance(k, int):
             self._tick = max(self._tick, k)
         self._write(
             {
@@ -153,6 +153,7 @@ def read_trace(path) -> list[dict]:
 #: Marker of each message type on the timeline (others: a dot).
 _MARKERS = {
     "Tick": "|",
+    "RowTick": "|",
     "TickAck": ".",
     "Call": ">",
     "Reply": "<",

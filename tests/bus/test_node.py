@@ -59,3 +59,20 @@ def test_liveliness_token_comes_and_goes(pair):
     assert "arm" not in a.alive()
     with pytest.raises(BusError, match="arm did not come up"):
         a.wait_alive(["arm"], timeout=0.05)
+
+
+def test_discard_drops_only_what_matches_and_keeps_the_order(pair):
+    a, b = pair
+    b.subscribe("labkit/**")
+    a.wait_subscribers(m.key_reply("sim"), timeout=10)
+    a.put(m.key_reply("sim"), m.Reply(7, 0, "someone else's"))
+    a.put(m.key_power("arm"), m.Power("arm", True, 1))
+    a.put(m.key_reply("sim"), m.Reply(8, 0, "someone else's too"))
+    a.put(m.key_power("arm"), m.Power("arm", False, 2))
+    _, last = b.receive(lambda key, msg: isinstance(msg, m.Power) and not msg.on, timeout=10)
+    assert last.seq == 2  # the others wait in the inbox
+    assert b.discard(lambda key, msg: isinstance(msg, m.Reply)) == 2
+    _, first = b.receive(lambda key, msg: True, timeout=10)
+    assert first == m.Power("arm", True, 1)
+    with pytest.raises(BusError):
+        b.receive(lambda key, msg: isinstance(msg, m.Reply), timeout=0.2)

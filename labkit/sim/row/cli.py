@@ -15,7 +15,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from labkit._cli import count, float_in, input_dir, output_dir, output_file, seed
+from labkit._cli import (
+    count,
+    fault_at,
+    float_in,
+    input_dir,
+    output_dir,
+    output_file,
+    seed,
+    tcp_port,
+)
 
 #: Most rows and the longest rows the command line builds (the drive grows with both).
 MAX_ROWS = 8
@@ -26,6 +35,11 @@ MAX_PARTICLES = 20000
 MAX_PEOPLE = 8
 #: The file beside the map that names its greenhouse.
 GREENHOUSE_FILE = "greenhouse.json"
+#: ``--kill``'s processes and latest simulated time (s) (a long harvest's budget), and the
+#: ports a run on the bus takes from ``--bus-port`` on (as ``labkit pick``'s).
+KILLABLE = ("arm", "mobile", "coordinator")
+MAX_KILL_S = 3600.0
+BUS_PORTS = 5
 
 
 def _greenhouse_options(p, rows: int = 3, rows_help: str = "rows of pepper plants") -> None:
@@ -98,6 +112,29 @@ def register(sub) -> None:
         help="write a recording (.npz) that `labkit view --replay` plays",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the result as one JSON document")
+    p.add_argument(
+        "--processes",
+        action="store_true",
+        help="run the simulator, the mobile platform, the arm and the coordinator as separate "
+        "processes on a zenoh message bus, on a lockstep clock (the same result bit for bit as "
+        "in one process; see labkit.bus.row)",
+    )
+    p.add_argument(
+        "--trace", metavar="PATH", type=output_file(".jsonl"), default=None,
+        help="with --processes: record every message with its tick (JSON lines; "
+        "`labkit bus timeline PATH` draws it)",
+    )  # fmt: skip
+    p.add_argument(
+        "--bus-port", metavar="PORT", type=tcp_port(BUS_PORTS), default=None,
+        help="with --processes: the first of 5 consecutive TCP ports on 127.0.0.1 the processes "
+        "use (default: free ones), for `labkit bus echo KEY --port PORT`",
+    )  # fmt: skip
+    p.add_argument(
+        "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
+        action="append", default=[],
+        help="with --processes: kill PROCESS (arm, mobile or coordinator) at that simulated "
+        "time; not yet for the row (its processes are not restarted): refused",
+    )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 
 
@@ -188,13 +225,26 @@ def _cmd_row(args) -> int:
                 f"{made[2]:g} m), not seed {args.seed} ({args.rows} rows of {args.length:g} m); "
                 "pass the same --seed, --rows and --length, or leave out --map"
             )
-        m = load_map(args.map)
-    res = run_row(
-        args.seed, rows=args.rows, people=args.people, record=args.record, length=args.length,
-        map=m,
-    )  # fmt: skip
+        m = load_map(args.map) if not args.processes else None
+    bus = None
+    if args.processes:
+        res, bus = _row_processes(args)
+    else:
+        for name in ("kill", "trace", "bus_port"):
+            if getattr(args, name) not in (None, []):
+                raise ConfigurationError(
+                    f"--{name.replace('_', '-')} needs --processes (it is about the processes' bus)"
+                )
+        res = run_row(
+            args.seed, rows=args.rows, people=args.people, record=args.record,
+            length=args.length, map=m,
+        )  # fmt: skip
     if args.json:
-        print(json.dumps(res.to_json()))
+        out = res.to_json()
+        if bus is not None:
+            out["process_restarts"] = bus["process_restarts"]
+            out["bus_events"] = bus["events"]
+        print(json.dumps(out))
     else:
         fails = ", ".join(f"{k} {v}" for k, v in res.failures.items()) or "none"
         print(
@@ -213,4 +263,30 @@ def _cmd_row(args) -> int:
         )
         if args.record:
             print(f"  recorded to {args.record}")
+        if bus is not None:
+            print(
+                "  ran as 4 processes (sim, mobile, arm, coordinator) on the bus; "
+                f"{bus['process_restarts']} process restart(s)"
+                + (f"; every message recorded to {args.trace}" if args.trace else "")
+            )
     return 0
+
+
+def _row_processes(args):
+    """``--processes``: the harvest as separate processes (:mod:`labkit.bus.row`)."""
+    from labkit.errors import ConfigurationError
+    from labkit.sim.row.harvest import RowResult
+
+    if args.record:
+        raise ConfigurationError(
+            "--processes cannot record the harvest yet (the belief's particles stay in the "
+            "mobile platform's process); drop --record or --processes"
+        )
+    from labkit.bus.row import refuse_faults, run_row_processes
+
+    refuse_faults(args.kill, ())
+    out, bus = run_row_processes(
+        args.seed, rows=args.rows, length=args.length, people=args.people, map_dir=args.map,
+        trace=args.trace, port=args.bus_port,
+    )  # fmt: skip
+    return RowResult(**out), bus

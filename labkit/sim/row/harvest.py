@@ -833,11 +833,8 @@ class HarvestSim:
             failures=dict(sorted(fails.items())),
             pick_attempts=len(tried),
             stops=len(bridge.true_stops),
-            sensed=outcome["sensed"],
-            looks=outcome["looks"],
             collisions=int(sum(self.collided.values())),
             collided_with=dict(sorted(self.collided.items())),
-            safety_stops=outcome["safety_stops"],
             localisation_rmse_m=float(np.sqrt(np.mean(e**2))) if len(e) else float("inf"),
             max_localisation_error_m=float(e.max()) if len(e) else float("inf"),
             distance_m=float(world.distance),
@@ -848,12 +845,8 @@ class HarvestSim:
             real_time_factor_cpu=float(world.time / cpu) if cpu > 0 else float("inf"),
             map_iou=map_iou,
             mapping_wall_time_s=t_map,
-            completed=outcome["completed"],
-            failure=outcome["failure"],
-            detail=outcome["detail"],
-            retries=outcome["retries"],
-            recoveries=outcome["recoveries"],
             errors_m=e,
+            **outcome,
         )
 
     def close(self) -> None:

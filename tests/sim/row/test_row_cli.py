@@ -62,3 +62,47 @@ def test_a_map_of_another_greenhouse_is_refused(fake_run, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "seed 3" in err and "not seed 4" in err and len(err.strip().splitlines()) == 1
     assert fake_run == []
+
+
+@pytest.fixture
+def fake_bus(monkeypatch):
+    from labkit.bus import row as bus_row
+
+    calls = []
+
+    def run_row_processes(seed, **kw):
+        calls.append((seed, kw))
+        out = _result(seed=seed).to_json()
+        return out, {"world_digest": "0" * 64, "process_restarts": 0, "events": []}
+
+    monkeypatch.setattr(bus_row, "run_row_processes", run_row_processes)
+    return calls
+
+
+def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_path):
+    trace = tmp_path / "t.jsonl"
+    assert main(["row", "--seed", "4", "--processes", "--json", "--trace", str(trace)]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["harvested"] == 7 and (doc["process_restarts"], doc["bus_events"]) == (0, [])
+    assert fake_run == [] and len(fake_bus) == 1
+    assert fake_bus[0][1]["trace"] == str(trace) and fake_bus[0][1]["map_dir"] is None
+    assert main(["row", "--seed", "4", "--processes"]) == 0
+    assert "ran as 4 processes" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["--kill", "mobile@3"], "--kill needs --processes"),
+        (["--trace", "t.jsonl"], "--trace needs --processes"),
+        (["--processes", "--kill", "mobile@3"], "does not restart"),
+        (["--processes", "--record", "r.npz"], "cannot record"),
+    ],
+)
+def test_bad_combinations_are_one_line_each(fake_run, fake_bus, capsys, monkeypatch, tmp_path,
+                                            argv, says):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert main(["row", *argv]) == 2
+    err = capsys.readouterr().err
+    assert says in err and len(err.strip().splitlines()) == 1
+    assert fake_run == [] and fake_bus == []

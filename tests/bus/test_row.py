@@ -1,0 +1,192 @@
+"""labkit row --processes: the row harvest as four processes on the bus (labkit.bus.row)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from labkit.bus import messages as m
+from labkit.bus.row import BusRowIO, CoordinatorCalls, _BusPicker, refuse_faults
+from labkit.errors import BusError, ConfigurationError
+
+#: Seconds the end-to-end run may take before the test calls it hung (it takes about 20).
+RUN_TIMEOUT_S = 300
+#: The figures that are the wall clock's, not the run's.
+WALL = ("wall_time_s", "cpu_time_s", "real_time_factor", "real_time_factor_cpu")
+
+
+class _Node:
+    """A node that hands out the ticks it is given and records what is put."""
+
+    name = "mobile"
+
+    def __init__(self, ticks=()):
+        self.ticks, self.sent = list(ticks), []
+
+    def subscribe(self, key, callback=None):
+        pass
+
+    def put(self, key, msg):
+        self.sent.append((key, msg))
+
+    def receive(self, match, timeout):
+        msg = self.ticks.pop(0)
+        assert match(m.KEY_TICK, msg)
+        return m.KEY_TICK, msg
+
+    def discard(self, match):
+        return 0
+
+
+def _tick(k, encoders, scan=None, t=None):
+    enc = np.asarray(encoders, dtype=np.int64)
+    return m.RowTick(k, k * 0.02 if t is None else t, np.zeros(0), np.zeros(0), enc, scan, 0.1)
+
+
+def _io(ticks):
+    io = BusRowIO(_Node(ticks), timeout=1.0)
+    io.dt = 0.02
+    return io
+
+
+def test_the_bus_io_drives_a_tick_with_the_twist_and_reports_the_base():
+    scan = np.full(720, 3.0)
+    io = _io([_tick(0, [0, 0]), _tick(1, [0, 0]), _tick(2, [40, 40], scan)])
+    io.next_tick()
+    assert io.drive(0.0, 0.0) is None  # no scan completed in that step
+    got = io.drive(0.25, 0.0)
+    assert got.ranges.tobytes() == scan.tobytes() and got.time == 0.1
+    acks = [msg for key, msg in io.node.sent if isinstance(msg, m.TickAck)]
+    assert [(a.k, a.action, a.q.tolist()) for a in acks] == [
+        (0, m.COMMAND, [0.0, 0.0]),
+        (1, m.COMMAND, [0.25, 0.0]),
+    ]
+    status = [msg for key, msg in io.node.sent if isinstance(msg, m.BaseStatus)]
+    assert status[-2].brake and status[-2].speed == 0.0  # braked and still
+    assert not status[-1].brake and status[-1].speed > 0.0  # commanded, and the wheels turned
+    assert io.encoders().tolist() == [40, 40]
+
+
+def test_the_bus_io_s_time_moves_on_by_a_pick_until_the_next_tick():
+    io = _io([_tick(0, [0, 0]), _tick(1, [0, 0], t=30.02)])
+    io.next_tick()
+    io.passed(30.0)  # a pick took 30 s of simulated time at tick 0
+    assert io.time == 30.0
+    io.drive(0.0, 0.0)
+    assert io.time == 30.02  # the tick's own time from then on
+
+
+class _Base:
+    def __init__(self, parked: bool):
+        self.parked, self.asked = parked, []
+
+    def require_parked(self, k):
+        self.asked.append(k)
+        if not self.parked:
+            raise BusError(f"the base is not parked at tick {k}")
+
+
+class _CoordIO:
+    def __init__(self, stowed=True):
+        self.tick = _tick(5, [0, 0])
+        self.stowed, self.calls = stowed, []
+
+    def call(self, process, op, **args):
+        self.calls.append((process, op, args))
+        return {"attempts": ["a"], "t": 12.5, "stowed": self.stowed}
+
+
+def _call(op, **args):
+    return m.Call(op, 1, 5, args)
+
+
+def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked():
+    io, base = _CoordIO(), _Base(parked=False)
+    calls = CoordinatorCalls([("settle",), ("side", 0, 0)], base, io)
+    assert calls.serve(_call("next")) == (("settle",), False)
+    with pytest.raises(BusError, match="not parked"):
+        calls.serve(_call("pick", stop=0))
+    assert io.calls == [] and base.asked == [5]  # the arm was never asked
+    base.parked = True
+    value, last = calls.serve(_call("pick", stop=0))
+    assert io.calls == [("arm", "pick", {"stop": 0})] and value["stowed"] and not last
+    assert calls.serve(_call("next")) == (("side", 0, 0), False)
+    assert calls.serve(_call("next")) == (None, False)  # the route's end
+    assert calls.serve(_call("done", outcome={"looks": 3})) == (None, True)
+    assert calls.done == {"outcome": {"looks": 3}}
+    with pytest.raises(BusError, match="no operation"):
+        calls.serve(_call("dance"))
+
+
+def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
+    calls = CoordinatorCalls([], _Base(parked=True), _CoordIO(stowed=False))
+    with pytest.raises(BusError, match="gantry out"):
+        calls.serve(_call("pick", stop=2))
+
+    class _Mobile:
+        def __init__(self, stowed):
+            self.stowed, self.later = stowed, None
+
+        def call(self, process, op, **args):
+            assert (process, op) == ("coordinator", "pick")
+            return {"attempts": ["a", "b"], "t": 40.0, "stowed": self.stowed}
+
+        def passed(self, t):
+            self.later = t
+
+    ok = _Mobile(True)
+    assert _BusPicker(ok).pick(3) == ["a", "b"] and ok.later == 40.0
+    with pytest.raises(BusError, match="stowed"):
+        _BusPicker(_Mobile(False)).pick(3)
+
+
+def test_faults_are_refused_for_the_row():
+    refuse_faults([], ())
+    with pytest.raises(ConfigurationError, match="does not restart"):
+        refuse_faults([("mobile", 3.0)], ())
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path):
+    from labkit.bus.trace import read_trace
+    from labkit.sim.row.harvest import run_row
+
+    one = run_row(1, length=1.0).to_json()
+    trace = tmp_path / "row.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    (doc,) = r.stdout.splitlines()  # exactly one JSON document: no child's output leaked
+    bus = json.loads(doc)
+    assert (bus.pop("process_restarts"), bus.pop("bus_events")) == (0, [])
+    for k in (*WALL, "mapping_wall_time_s"):
+        assert bus.pop(k) > 0 and one.pop(k) > 0
+    assert one["completed"] and one["stops"] >= 1 and one["harvested"] >= 1  # it did something
+    assert bus == one  # every figure, floats exactly: harvest, failures, errors, distance, time
+    rows = read_trace(trace)
+    assert {r["sender"] for r in rows} >= {"sim", "mobile", "arm", "coordinator"}
+    drivers = {r["sender"] for r in rows if r["type"] == "TickAck" and r["body"]["action"] != "idle"
+               and r["body"]["action"] != "wait"}  # fmt: skip
+    assert drivers == {"mobile"}  # the mobile platform alone drives the clock
+    picks = [i for i, r in enumerate(rows) if r["key"] == "labkit/arm/call"
+             and r["body"]["op"] == "pick"]  # fmt: skip
+    assert len(picks) == one["stops"]
+    for i in picks:
+        k, seq = rows[i]["tick"], rows[i]["body"]["seq"]
+        (end,) = [j for j, r in enumerate(rows) if r["key"] == "labkit/arm/reply"
+                  and r["body"]["seq"] == seq]  # fmt: skip
+        status = [r["body"] for r in rows[:i] if r["type"] == "BaseStatus"]
+        assert status[-1]["k"] == k and status[-1]["brake"] and status[-1]["speed"] == 0.0
+        during = rows[i:end]  # the clock stood and nothing drove while the arm picked
+        assert not [r for r in during if r["type"] == "RowTick"]
+        assert not [
+            r for r in during if r["type"] == "TickAck" and r["body"]["action"] == "command"
+        ]
