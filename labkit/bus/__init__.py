@@ -11,6 +11,10 @@
                        coordinator as separate OS processes, supervised (a death by its token,
                        ``--kill``; a hang by the watchdog, ``--hang``), launched by
                        :func:`~labkit.bus.pick.run_pick`
+:mod:`.row`            ``labkit row --processes``: the row harvest as the same four processes (the
+                       mobile platform drives: :class:`~labkit.sim.row.harvest.RowCoordinator`
+                       over :class:`~.row.BusRowIO`), launched by
+                       :func:`~labkit.bus.row.run_row_processes`
 :mod:`.watchdog`       :class:`~labkit.bus.watchdog.Watchdog`: a process is hung when the clock
                        waits for it and it shows no progress (heartbeat, answer, CPU time)
 :mod:`.trace`          traces of every message with its tick, and their timeline

@@ -645,6 +645,7 @@ def launch(
     step_timeout: float = STEP_TIMEOUT_S,
     hang_timeout: float = HANG_TIMEOUT_S,
     what: str = "the pick",
+    exit_timeout: float = EXIT_TIMEOUT_S,
 ) -> tuple[m.TrialDone, dict]:
     """The launcher that :func:`run_pick` and :func:`labkit.bus.row.run_row_processes` share
     (like ``ros2 launch``): it starts the four processes as ``python -m MODULE ROLE --ports ...
@@ -652,7 +653,8 @@ def launch(
     ``restartable`` that dies or hangs is restarted, at most :data:`MAX_RESTARTS` times; any
     other death ends the run), waits for the simulator's :class:`~labkit.bus.messages.TrialDone`
     and the power-down, and kills whatever is left. ``faults`` is :func:`_faults`' answer; the
-    other parameters are :func:`run_pick`'s, ``what`` names the run in errors. Returns the
+    other parameters are :func:`run_pick`'s, ``what`` names the run in errors, and
+    ``exit_timeout`` is the seconds the power-down may take. Returns the
     :class:`~labkit.bus.messages.TrialDone` and ``process_restarts``, ``events`` and
     ``watchdog``."""
     restartable = tuple(restartable)
@@ -758,7 +760,7 @@ def launch(
             if time.monotonic() > deadline:
                 raise ChildProcessError(f"{what} on the bus did not finish within {timeout:g} s")
         # the power-down: each process says it is down (or exits); the first to fail is the cause
-        ends = time.monotonic() + EXIT_TIMEOUT_S
+        ends = time.monotonic() + exit_timeout
         while True:
             codes = {role: p.poll() for role, p in procs.items()}
             failed = [role for role, code in codes.items() if code not in (None, 0)]
@@ -770,7 +772,7 @@ def launch(
             if time.monotonic() > ends:
                 raise ChildProcessError(
                     f"the {' and '.join(up)} process did not power down within "
-                    f"{EXIT_TIMEOUT_S:g} s: {_tail(log_of(up[0]))}"
+                    f"{exit_timeout:g} s: {_tail(log_of(up[0]))}"
                 )
             time.sleep(SUPERVISE_POLL_S)
         ends = time.monotonic() + LINGER_S  # then whatever still closes its session is killed

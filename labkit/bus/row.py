@@ -89,6 +89,9 @@ ROW_STEP_TIMEOUT_S = max(STEP_TIMEOUT_S, 600.0)
 #: row harvested (both sides; the mapping drive included).
 LAUNCH_BASE_S = 600.0
 LAUNCH_S_PER_M = 300.0
+#: Seconds the power-down may take (the launcher's trace, on a loaded machine, may still be
+#: working through the run's messages, each process's last ones behind them).
+EXIT_TIMEOUT_S = 90.0
 _EMPTY = np.zeros(0)
 #: Each process numbers its calls from its own base (the replies of a key reach every process
 #: that listens to it, and a number must name one call).
@@ -528,6 +531,7 @@ def run_row_processes(
     done, bus = launch(
         "labkit.bus.row", role_args, {}, restartable=(), trace=trace, port=port,
         timeout=timeout, step_timeout=step_timeout, what="the row harvest",
+        exit_timeout=EXIT_TIMEOUT_S,
     )  # fmt: skip
     bus.pop("watchdog")  # nothing is watched: no row process is restarted
     return done.result, {"world_digest": done.world_digest, **bus}

@@ -36,8 +36,11 @@ again), at most :data:`MAX_RECOVERIES` a drive, and then fails ``blocked``: neve
 The coordinator (:class:`RowCoordinator`) is a :class:`labkit.sim.task.StateMachine` and talks to
 three interfaces only: the base's I/O (:class:`~labkit.sim.row.world.RowIO`: twist, encoders,
 lidar, clock), the picker (``look()`` -> stem points in the base frame, ``pick(stop)`` -> the
-attempts' outcomes) and the map. :func:`run_row` builds the world, runs it, and scores it from
-the truth only (see :class:`RowResult`).
+attempts' outcomes) and the map; it drives the route (:func:`row_mission`) leg by leg
+(:meth:`RowCoordinator.leg`). :func:`run_row` builds the world (:class:`HarvestSim`, the
+hardware and the scorer), runs it, and scores it from the truth only (see :class:`RowResult`).
+``labkit row --processes`` (:mod:`labkit.bus.row`) runs the same class in the mobile platform's
+process, over the bus, with the route handed out by the coordinator's process.
 """
 
 from __future__ import annotations
