@@ -4,12 +4,13 @@ harvest in one process (the peer, measured in the same run).
     python benchmarks/row_bus.py                 # seed 1, one row of 2 m
     python benchmarks/row_bus.py --length 1      # a shorter row
 
-The map is built once by the mapping drive and given to both (so neither's figure holds the
-mapping). Prints, for each: the harvest's wall seconds (``RowResult.wall_time_s``: the world's
-set-up to the end of the drive, in the simulator process for the bus), the whole call's wall
-seconds, and the CPU seconds (the bus's: the sum of its four processes and the launcher); the
-lockstep's overhead in % of the one-process harvest's wall time and per simulated second; and
-whether the two results agree bit for bit (every field but the wall clock's).
+The map is built once by the mapping drive, saved, and read back by both (so neither's
+figure holds the mapping). Prints, for each: the harvest's wall seconds
+(``RowResult.wall_time_s``: the world's set-up to the end of the drive, in the simulator
+process for the bus), the whole call's wall seconds, and the CPU seconds (the bus's: the sum of
+its four processes and the launcher); the lockstep's overhead in % of the one-process harvest's
+wall time and per simulated second; and whether the two results agree bit for bit (every field
+but the wall clock's).
 
 No assertions: figures only. The machine is shared: compare the ratios of the same run, and the
 CPU seconds.
@@ -40,7 +41,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from labkit.bus.row import run_row_processes
-    from labkit.mobile.grid import save_map
+    from labkit.mobile.grid import load_map, save_map
     from labkit.sim.row.harvest import run_row
     from labkit.sim.row.layout import RowLayout
     from labkit.sim.row.runs import run_mapping
@@ -49,6 +50,7 @@ def main() -> None:
     occ = run_mapping(args.seed, layout).map
     with tempfile.TemporaryDirectory() as d:
         save_map(occ, Path(d))
+        occ = load_map(d)  # as the simulator process reads it (the files round the origin)
         t, c = time.perf_counter(), time.process_time()
         one = run_row(args.seed, length=args.length, map=occ).to_json()
         one_wall, one_cpu = time.perf_counter() - t, time.process_time() - c

@@ -14,8 +14,8 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
 ``mobile``
     The mobile platform. On the bench the base does not move: its process holds the brake,
     and every tick reports the base braked, in its stowed pose and still
-    (:class:`~labkit.bus.messages.BaseStatus`). It stands where the row harvest's platform
-    (mapping, localisation, motion control) will run.
+    (:class:`~labkit.bus.messages.BaseStatus`). In the row harvest on the bus
+    (:mod:`labkit.bus.row`) the same process does the driving.
 ``arm``
     The arm platform: kinematics, IK, trajectory planning and interpolation
     (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), streaming joint
