@@ -78,6 +78,8 @@ def test_every_message_type_round_trips():
         m.Power("arm", True, 1),
         m.ProcessState("sim", True, 1, {"dt": 1 / 240}),
         m.Tick(0, 0.0, np.zeros(6), np.full(2, 0.04)),
+        m.RowTick(3, 0.06, np.zeros(0), np.zeros(0), np.array([4, 5]), np.full(720, np.inf), 0.1),
+        m.RowTick(4, 0.08, np.zeros(0), np.zeros(0), np.array([4, 6])),  # no scan this tick
         m.TickAck("arm", 5, m.COMMAND, 3, np.ones(6), np.zeros(6)),
         m.Call("tool_pose", 4, 9),
         m.Reply(4, 9, None, "UnreachableError", "too far"),
@@ -133,3 +135,12 @@ def test_keys_name_known_processes_only():
     assert m.key_alive("*") == "labkit/alive/*"
     with pytest.raises(MessageSchemaError, match="unknown process"):
         m.key_call("gantry")
+
+
+def test_a_row_pick_s_attempts_travel_as_themselves():
+    from labkit.sim.row.picking import PickAttempt
+
+    a = PickAttempt(2, 5, False, "occluded", None, 12.5, "leaves", True, "occluded")
+    b = PickAttempt(2, 6, True, None, (6, 1), 9.25)
+    out = m.decode(m.encode(m.Reply(1, 0, {"attempts": [a, b], "t": 40.0}))).value
+    assert out["attempts"] == [a, b] and isinstance(out["attempts"][1].pepper, tuple)
