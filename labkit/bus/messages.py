@@ -273,12 +273,16 @@ class Heartbeat:
 class BaseStatus:
     """The mobile platform at tick ``k``: the brake holds, the base is in its stowed (parking)
     pose and still (its speed, m/s). On the bench the base never moves: its process holds the
-    brake and says so every tick, and the coordinator moves the arm only while it does."""
+    brake and says so every tick, and the coordinator moves the arm only while it does. In the row
+    harvest (:mod:`labkit.bus.row`) ``pose`` is the platform's belief of its pose in the map
+    frame, ``(x, y, theta)``, at a tick whose scan updated it (``None`` otherwise): what the
+    scorer measures the localisation by, and what a restarted platform relocalises from."""
 
     k: int
     brake: bool
     stowed: bool
     speed: float
+    pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

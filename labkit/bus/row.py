@@ -50,7 +50,9 @@ platform would have to relocalise from its last published belief), so ``labkit r
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import threading
 import time
 from pathlib import Path
 
@@ -58,11 +60,13 @@ import numpy as np
 
 from labkit.bus import messages as m
 from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
+from labkit.bus.node import ProcessDied
 from labkit.bus.pick import (
     PARTICIPANTS,
     STEP_TIMEOUT_S,
     _answer_power,
     _BaseWatch,
+    _faults,
     _is,
     _node,
     child_exit,
@@ -96,6 +100,8 @@ _EMPTY = np.zeros(0)
 #: Each process numbers its calls from its own base (the replies of a key reach every process
 #: that listens to it, and a number must name one call).
 SEQ_BASE = {"coordinator": 0, "mobile": 1_000_000_000, "arm": 2_000_000_000}
+#: A restarted mobile platform numbers its calls this far above its base.
+RESTART_SEQ = 500_000_000
 
 
 def _stale(key, msg) -> bool:
@@ -131,6 +137,34 @@ class RowServer(LockstepServer):
         self.scan = None
         #: The base's true pose (map frame) at each tick that brought a scan: scoring only.
         self.truths: dict[int, np.ndarray] = {}
+        #: The mobile platform's belief at each tick whose scan updated it (its statuses'
+        #: ``pose``; a restarted platform's replaces its predecessor's for the same tick).
+        self.beliefs: dict[int, np.ndarray] = {}
+        self._cond = threading.Condition()
+        node.subscribe(m.KEY_BASE_STATUS, self._on_status)
+
+    def _on_status(self, key, msg) -> None:
+        if isinstance(msg, m.BaseStatus) and msg.pose is not None:
+            with self._cond:
+                self.beliefs[int(msg.k)] = np.asarray(msg.pose, dtype=np.float64)
+                self._cond.notify_all()
+
+    def errors(self, last_k: int) -> list[float]:
+        """The localisation error (m) at every scan the platform took, in order (once its
+        belief of tick ``last_k``, its last, has arrived): scoring only."""
+        from labkit.sim.row.harvest import localisation_error
+
+        with self._cond:
+            if not self._cond.wait_for(lambda: last_k in self.beliefs, self.timeout):
+                raise BusError(f"the mobile platform's belief of tick {last_k} never arrived")
+            beliefs = dict(self.beliefs)
+        return [localisation_error(beliefs[k], self.truths[k]) for k in sorted(beliefs)]
+
+    def tick_fields(self) -> dict:
+        """The tick the clock stands at, every field of its :class:`~labkit.bus.messages.RowTick`
+        (for a restarted mobile platform)."""
+        t = self.tick_message()
+        return {f.name: getattr(t, f.name) for f in dataclasses.fields(t)}
 
     def tick_message(self) -> m.RowTick:
         sc = self.scan
@@ -172,7 +206,7 @@ def _map_fields(occ) -> dict:
 
 
 def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
-    from labkit.sim.row.harvest import HarvestSim, check_run, localisation_error, robot_map
+    from labkit.sim.row.harvest import HarvestSim, check_run, robot_map
     from labkit.sim.row.layout import RowLayout
 
     node = _node("sim", ports)
@@ -199,7 +233,7 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         node.wait_alive(PARTICIPANTS, timeout=timeout)
         done = server.run()
         report = done.report
-        errors = [localisation_error(b, server.truths[int(k)]) for k, b in report["beliefs"]]
+        errors = server.errors(int(report["last_scan_k"]))
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         res = hw.score(report["outcome"], errors, wall=wall, cpu=cpu, map_iou=map_iou,
                        t_map=t_map)  # fmt: skip
@@ -233,6 +267,7 @@ class BusRowIO(BusIO):
         #: ``(k, t)``: at tick ``k`` the time is ``t`` already (a pick's time has passed).
         self._later: tuple[int, float] | None = None
         self._enc = None
+        self._status = m.BaseStatus(-1, False, True, 0.0)
 
     @property
     def time(self) -> float:
@@ -256,7 +291,17 @@ class BusRowIO(BusIO):
             dl, dr = wheel_travel_from_ticks(now - self._enc, self.base)
             speed = abs(float(dl + dr)) / 2.0 / self.dt
         self._enc = np.array(now, copy=True)
-        self.node.put(m.KEY_BASE_STATUS, m.BaseStatus(self.tick.k, braked, True, speed))
+        self._status = m.BaseStatus(self.tick.k, braked, True, speed)
+        self.node.put(m.KEY_BASE_STATUS, self._status)
+
+    def belief(self, pose) -> None:
+        """Publish the belief ``pose`` (map frame) of this tick, which a scan updated: a second
+        status of the tick, with its ``pose``."""
+        last = self._status
+        self.node.put(
+            m.KEY_BASE_STATUS,
+            m.BaseStatus(self.tick.k, last.brake, True, last.speed, np.array(pose, copy=True)),
+        )
 
     def drive(self, v: float, w: float):
         from labkit.mobile.lidar import Scan
@@ -290,16 +335,19 @@ class _BusPicker:
         return list(value["attempts"])
 
 
-def _mission(io: BusIO):
-    """The route, leg by leg, as the coordinator hands it out."""
+def _mission(io: BusIO, so_far):
+    """The route, leg by leg, as the coordinator hands it out (each ask says ``so_far()``, the
+    counts of the run so far, which a restarted platform's coordinator carries over)."""
     while True:
-        leg = io.call("coordinator", "next")
+        leg = io.call("coordinator", "next", outcome=so_far())
         if leg is None:
             return
         yield tuple(leg)
 
 
-def mobile_main(ports, seed: int, rows: int, length: float, timeout: float) -> None:
+def mobile_main(
+    ports, seed: int, rows: int, length: float, timeout: float, die_at: float | None = None
+) -> None:
     from labkit.mobile.costmap import build_costmap
     from labkit.mobile.grid import OccupancyMap
     from labkit.sim.row.harvest import Localiser, RowCoordinator, noise_seed_of, outcome_of
@@ -312,23 +360,35 @@ def mobile_main(ports, seed: int, rows: int, length: float, timeout: float) -> N
         node.subscribe(m.key_reply("arm"))
         node.subscribe(m.key_reply("coordinator"))
         io = BusRowIO(node, timeout)
+        io.die_at = die_at
         node.announce()
         _, pw = node.receive(_is(m.Power, target="mobile", on=True), timeout=timeout)
         io.dt, io.ticks_per_scan = float(pw.info["dt"]), int(pw.info["ticks_per_scan"])
         occ = OccupancyMap(**pw.info["map"])
         node.put(m.key_state("mobile"), m.ProcessState("mobile", True, pw.seq, {"brake": True}))
-        io.next_tick()
-        io.status(True)
+        start = np.zeros(3)
+        if "tick" in pw.info:  # restarted mid-run: at the tick the clock stands at, from the
+            io.tick = m.RowTick(**pw.info["tick"])  # last belief its predecessor published
+            node.skip_seq(SEQ_BASE["mobile"] + RESTART_SEQ)  # numbered apart from its predecessor
+            start = np.asarray(pw.info["belief"], dtype=np.float64)
+        else:
+            io.next_tick()
+            io.status(True)
         layout = RowLayout(n_rows=int(rows), row_length=float(length))
-        loc = Localiser(io, occ, seed=noise_seed_of(seed))
-        beliefs: list = []
+        loc = Localiser(io, occ, start_M=start, seed=noise_seed_of(seed))
+        last = {"k": -1}
+
+        def on_scan(scan, belief) -> None:
+            io.belief(belief)
+            last["k"] = io.tick.k
+
         co = RowCoordinator(
             io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
-            on_scan=lambda scan, belief: beliefs.append((io.tick.k, belief.copy())),
-            pose_MW=drawing_in_map(occ, layout), mission=_mission(io),
+            on_scan=on_scan, pose_MW=drawing_in_map(occ, layout),
         )  # fmt: skip
+        co.mission = _mission(io, lambda: outcome_of(co, co.report))
         rep = co.run()
-        io.call("coordinator", "done", outcome=outcome_of(co, rep), beliefs=beliefs)
+        io.call("coordinator", "done", outcome=outcome_of(co, rep), last_scan_k=last["k"])
         _, pw = node.receive(_is(m.Power, target="mobile", on=False), timeout=timeout)
         node.put(m.key_state("mobile"), m.ProcessState("mobile", False, pw.seq))
     finally:
@@ -345,14 +405,15 @@ def _serve(io: BusIO, role: str, serve) -> None:
         io.ack(m.IDLE)
     while True:
         want = 0 if io.tick is None else io.tick.k + 1
-        _, msg = node.receive(
+        _, msg = io._receive(
             lambda key, msg: (
                 (isinstance(msg, m.Tick) and msg.k == want)
                 or (isinstance(msg, m.Call) and key == m.key_call(role))
                 or _is(m.Power, target=role, on=False)(key, msg)
-            ),
-            timeout=io.timeout,
+            )
         )
+        if isinstance(msg, ProcessDied):  # supervised (io.supervisor): the run goes on
+            continue
         if isinstance(msg, m.Power):
             node.put(m.key_state(role), m.ProcessState(role, False, msg.seq))
             return
@@ -403,12 +464,20 @@ def arm_main(ports, timeout: float) -> None:
         node.close()
 
 
+#: The counts of a run (:func:`~labkit.sim.row.harvest.outcome_of`) that a restarted mobile
+#: platform's successor carries on from its predecessor's.
+COUNTS = ("sensed", "looks", "safety_stops", "retries", "recoveries")
+
+
 class CoordinatorCalls:
-    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next()``, the
-    route's next leg (``None`` at its end); ``pick(stop)``, a stop reached: the arm picks only
-    if the base's latest status says braked and still (:class:`~labkit.errors.BusError`
-    otherwise, and the arm is not called), and the reply goes back (the base goes on) only if
-    the arm reports the gantry stowed again; ``done(outcome, beliefs)``, the run's end.
+    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next(outcome)``,
+    the route's next leg (``None`` at its end; ``outcome`` the platform's counts so far);
+    ``pick(stop)``, a stop reached: the arm picks only if the base's latest status says braked
+    and still (:class:`~labkit.errors.BusError` otherwise, and the arm is not called), and the
+    reply goes back (the base goes on) only if the arm reports the gantry stowed again;
+    ``done(outcome, last_scan_k)``, the run's end. After :meth:`restart` (the mobile platform
+    died and was restarted) the next ``next`` hands out the leg in progress again, and the
+    final outcome adds the predecessor's counts as it last reported them.
 
     Parameters
     ----------
@@ -425,11 +494,26 @@ class CoordinatorCalls:
         self.base, self.io = base, io
         #: The mobile platform's ``done`` call's arguments, once it has made it.
         self.done: dict = {}
+        self.leg = None
+        self._again = False
+        self._so_far: dict = {}
+        self._carried = dict.fromkeys(COUNTS, 0)
+
+    def restart(self) -> None:
+        """The mobile platform was restarted: its leg is handed out again, its counts kept."""
+        self._again = self.leg is not None
+        for k in COUNTS:
+            self._carried[k] += int(self._so_far.get(k, 0))
+        self._so_far = {}
 
     def serve(self, call: m.Call):
         """The value of ``call`` and whether it was the last (:func:`_serve`)."""
         if call.op == "next":
-            return next(self.legs, None), False
+            self._so_far = dict(call.args.get("outcome") or {})
+            if not self._again:
+                self.leg = next(self.legs, None)
+            self._again = False
+            return self.leg, False
         if call.op == "pick":
             self.base.require_parked(self.io.tick.k)
             value = self.io.call("arm", "pick", stop=int(call.args["stop"]))
@@ -438,8 +522,27 @@ class CoordinatorCalls:
             return value, False
         if call.op == "done":
             self.done = dict(call.args)
+            out = dict(self.done.get("outcome") or {})
+            for k in COUNTS:
+                if k in out:
+                    out[k] = int(out[k]) + self._carried[k]
+            self.done["outcome"] = out
             return None, True
         raise BusError(f"the row's coordinator has no operation {call.op!r}")
+
+
+class _RowBaseWatch(_BaseWatch):
+    """:class:`labkit.bus.pick._BaseWatch`, which also keeps the platform's last published
+    belief (a status with a ``pose``): what a restarted platform relocalises from."""
+
+    def __init__(self, node, timeout: float):
+        self.belief: np.ndarray | None = None
+        super().__init__(node, timeout)
+
+    def _on(self, key, msg) -> None:
+        if isinstance(msg, m.BaseStatus) and msg.pose is not None:
+            self.belief = np.asarray(msg.pose, dtype=np.float64)
+        super()._on(key, msg)
 
 
 def coordinator_main(ports, rows: int, timeout: float) -> None:
@@ -451,17 +554,35 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
         node.subscribe(f"{m.ROOT}/*/state")
         node.subscribe(m.key_call("coordinator"))
         node.subscribe(m.key_reply("arm"))
-        base = _BaseWatch(node, timeout)
+        base = _RowBaseWatch(node, timeout)
         io = BusIO(node, None, timeout)
         node.watch_alive(notify=True)
         node.announce()
         node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
+        events: list = []
 
         def power(role: str, on: bool, info=None) -> dict:
             seq = node.next_seq()
             node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
             _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
             return st.info
+
+        def supervise(role: str, now: dict) -> None:
+            """The mobile platform died: the clock stands (the base on its last command, the
+            arm as it is); wait for the launcher to restart it, power it up at the tick the
+            clock stands at with its last published belief, and hand it the leg it was in."""
+            if role != "mobile":
+                raise BusError(
+                    f"the {role} process died: only the mobile platform is restarted in the row "
+                    "harvest, so the run ends"
+                )
+            if base.belief is None:
+                raise BusError("the mobile platform died before it published a belief")
+            events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+            node.wait_alive([role], timeout=timeout)
+            calls.restart()
+            power(role, True, {**sim_info, "tick": now, "belief": base.belief})
+            events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
 
         # power up in order: the drivers (and the map of their set-up), the base, the arm
         sim_info = power("sim", True)
@@ -470,11 +591,12 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
         if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
             raise BusError("the arm came up with its gantry out of its stowed pose")
         io.dt = float(sim_info["dt"])
+        calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
+        io.supervisor = supervise
         node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
         io.next_tick()
-        calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
         _serve(io, "coordinator", calls.serve)
-        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, []))
+        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, events))
         node.notify_deaths = False  # from here on the processes end because they are told to
         for role in ("arm", "mobile", "sim"):  # power down in the reverse order
             power(role, False)
@@ -495,6 +617,7 @@ def run_row_processes(
     port: int | None = None,
     timeout: float | None = None,
     step_timeout: float = ROW_STEP_TIMEOUT_S,
+    kill=(),
 ) -> tuple[dict, dict]:
     """Harvest the rows as four processes (:func:`labkit.bus.pick.launch`); returns the
     :meth:`~labkit.sim.row.harvest.RowResult.to_json` of the run and what the bus adds
@@ -513,10 +636,15 @@ def run_row_processes(
         per metre of row).
     step_timeout : float
         Seconds any process waits for one message.
+    kill : sequence of (str, float)
+        Faults to inject (:func:`refuse_faults`: the mobile platform only): it kills itself at
+        the first tick at or after that simulated time, the launcher restarts it, and it
+        relocalises from its last published belief and takes up the leg it was in.
 
-    Raises :class:`ChildProcessError` if a process fails (none is restarted) or the run does
-    not end in time. No process outlives the call.
+    Raises :class:`ChildProcessError` if a process fails (only the mobile platform is
+    restarted, once) or the run does not end in time. No process outlives the call.
     """
+    refuse_faults(kill, ())
     if timeout is None:
         timeout = LAUNCH_BASE_S + LAUNCH_S_PER_M * float(rows) * float(length)
 
@@ -529,11 +657,11 @@ def run_row_processes(
         return args
 
     done, bus = launch(
-        "labkit.bus.row", role_args, {}, restartable=(), trace=trace, port=port,
+        "labkit.bus.row", role_args, _faults(kill, ()), restartable=RESTARTABLE, trace=trace,
+        port=port,
         timeout=timeout, step_timeout=step_timeout, what="the row harvest",
         exit_timeout=EXIT_TIMEOUT_S,
     )  # fmt: skip
-    bus.pop("watchdog")  # nothing is watched: no row process is restarted
     return done.result, {"world_digest": done.world_digest, **bus}
 
 
@@ -545,12 +673,13 @@ def main(argv=None) -> int:
     ap.add_argument("--length", type=float, default=6.0)
     ap.add_argument("--people", type=int, default=0)
     ap.add_argument("--map", default=None)
+    ap.add_argument("--die-at", type=float, default=None)
     args = ap.parse_args(argv)
     ports = child_start(args)
     if args.role == "sim":
         sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
     elif args.role == "mobile":
-        mobile_main(ports, args.seed, args.rows, args.length, args.timeout)
+        mobile_main(ports, args.seed, args.rows, args.length, args.timeout, args.die_at)
     elif args.role == "arm":
         arm_main(ports, args.timeout)
     else:
@@ -558,13 +687,25 @@ def main(argv=None) -> int:
     return 0
 
 
+#: The row's processes the launcher restarts (and ``--kill`` may kill).
+RESTARTABLE = ("mobile",)
+
+
 def refuse_faults(kill, hang) -> None:
-    """``labkit row --processes`` injects no faults yet: refuse ``--kill``/``--hang``."""
-    if kill or hang:
+    """Refuse the faults the row cannot take yet (:class:`~labkit.errors.ConfigurationError`):
+    a kill of the arm or the coordinator (only the mobile platform is restarted), and any
+    hang."""
+    if hang:
         raise ConfigurationError(
-            "labkit row --processes does not restart its processes yet (a restarted mobile "
-            "platform would have to relocalise from its last belief): drop --kill/--hang, or "
-            "use labkit pick --processes to see a process killed and restarted"
+            "labkit row --processes does not inject hangs yet: drop --hang, or use labkit pick "
+            "--processes --hang to see the watchdog"
+        )
+    other = sorted({p for p, _ in kill if p not in RESTARTABLE})
+    if other:
+        raise ConfigurationError(
+            f"labkit row --processes restarts only the mobile platform, not the "
+            f"{' or '.join(other)} process: kill mobile@T, or use labkit pick --processes to "
+            "see the arm and the coordinator restarted"
         )
 
 

@@ -122,6 +122,20 @@ def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked
         calls.serve(_call("dance"))
 
 
+def test_a_restarted_platform_is_handed_its_leg_again_and_its_counts_carry_on():
+    calls = CoordinatorCalls([("settle",), ("side", 0, 0), ("side", 0, 1)], _Base(True), _CoordIO())
+    calls.serve(_call("next", outcome={"looks": 0}))
+    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}))[0] == ("side", 0, 0)
+    calls.serve(_call("pick", stop=0))
+    calls.restart()  # died in the side: its counts as it last reported them are kept
+    assert calls.serve(_call("next", outcome={"looks": 0}))[0] == ("side", 0, 0)  # again
+    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}))[0] == ("side", 0, 1)
+    calls.restart()
+    calls.serve(_call("next", outcome={"looks": 0}))
+    calls.serve(_call("done", outcome={"looks": 5, "sensed": 1, "completed": True}))
+    assert calls.done["outcome"] == {"looks": 12, "sensed": 3, "completed": True}
+
+
 def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
     calls = CoordinatorCalls([], _Base(parked=True), _CoordIO(stowed=False))
     with pytest.raises(BusError, match="gantry out"):
@@ -144,10 +158,12 @@ def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
         _BusPicker(_Mobile(False)).pick(3)
 
 
-def test_faults_are_refused_for_the_row():
-    refuse_faults([], ())
-    with pytest.raises(ConfigurationError, match="does not restart"):
-        refuse_faults([("mobile", 3.0)], ())
+def test_the_row_takes_a_kill_of_the_mobile_platform_only():
+    refuse_faults([("mobile", 3.0)], ())
+    with pytest.raises(ConfigurationError, match="only the mobile platform, not the arm"):
+        refuse_faults([("mobile", 3.0), ("arm", 1.0)], ())
+    with pytest.raises(ConfigurationError, match="hangs"):
+        refuse_faults([], [("mobile", 3.0)])
 
 
 @pytest.mark.slow
@@ -190,3 +206,35 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path):
         assert not [
             r for r in during if r["type"] == "TickAck" and r["body"]["action"] == "command"
         ]
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(tmp_path):
+    import math
+
+    from labkit.bus.trace import read_trace
+    from labkit.sim.row.world import CONTROL_DT
+
+    t_kill = 20.0  # along the first side, between two looks
+    trace = tmp_path / "kill.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace), "--kill", f"mobile@{t_kill}"],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["completed"] and out["harvested"] >= 1 and out["collisions"] == 0
+    assert out["process_restarts"] == 1
+    died, back = out["bus_events"]
+    assert (died["process"], died["event"], back["event"]) == ("mobile", "died", "restarted")
+    assert 0 <= died["k"] - math.floor(t_kill / CONTROL_DT) <= 3  # seen within 3 ticks
+    assert back["k"] == died["k"]  # the clock stood while it restarted
+    assert out["max_localisation_error_m"] < 0.05  # relocalised from its last belief
+    rows = read_trace(trace)
+    ticks = [r["body"]["k"] for r in rows if r["type"] == "RowTick"]
+    assert len(ticks) == len(set(ticks))  # every tick stepped once: no command twice, none lost
+    picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/arm/call"
+             and r["body"]["op"] == "pick"]  # fmt: skip
+    assert len(picks) == len(set(picks)) == out["stops"]  # every pick asked once

@@ -132,8 +132,9 @@ def register(sub) -> None:
     p.add_argument(
         "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
         action="append", default=[],
-        help="with --processes: kill PROCESS (arm, mobile or coordinator) at that simulated "
-        "time; not yet for the row (its processes are not restarted): refused",
+        help="with --processes: kill the mobile platform (mobile) at that simulated time; it is "
+        "restarted, relocalises from its last published belief and takes its leg up again (the "
+        "arm and the coordinator are not restarted in the row: refused)",
     )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 
@@ -284,9 +285,9 @@ def _row_processes(args):
         )
     from labkit.bus.row import refuse_faults, run_row_processes
 
-    refuse_faults(args.kill, ())
+    refuse_faults(args.kill, ())  # before anything starts
     out, bus = run_row_processes(
         args.seed, rows=args.rows, length=args.length, people=args.people, map_dir=args.map,
-        trace=args.trace, port=args.bus_port,
+        trace=args.trace, port=args.bus_port, kill=args.kill,
     )  # fmt: skip
     return RowResult(**out), bus

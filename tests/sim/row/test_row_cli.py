@@ -86,6 +86,7 @@ def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_pat
     assert doc["harvested"] == 7 and (doc["process_restarts"], doc["bus_events"]) == (0, [])
     assert fake_run == [] and len(fake_bus) == 1
     assert fake_bus[0][1]["trace"] == str(trace) and fake_bus[0][1]["map_dir"] is None
+    assert fake_bus[0][1]["kill"] == []
     assert main(["row", "--seed", "4", "--processes"]) == 0
     assert "ran as 4 processes" in capsys.readouterr().out
 
@@ -95,7 +96,7 @@ def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_pat
     [
         (["--kill", "mobile@3"], "--kill needs --processes"),
         (["--trace", "t.jsonl"], "--trace needs --processes"),
-        (["--processes", "--kill", "mobile@3"], "does not restart"),
+        (["--processes", "--kill", "arm@3"], "restarts only the mobile platform"),
         (["--processes", "--record", "r.npz"], "cannot record"),
     ],
 )
