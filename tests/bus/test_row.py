@@ -166,24 +166,38 @@ def test_the_row_takes_a_kill_of_the_mobile_platform_only():
         refuse_faults([], [("mobile", 3.0)])
 
 
+@pytest.fixture(scope="module")
+def row_map(tmp_path_factory):
+    """The map of greenhouse seed 1's one 1 m row, as ``labkit map`` writes it (built once)."""
+    from labkit.mobile.grid import save_map
+    from labkit.sim.row.layout import RowLayout
+    from labkit.sim.row.runs import run_mapping
+
+    d = tmp_path_factory.mktemp("map")
+    save_map(run_mapping(1, RowLayout(n_rows=1, row_length=1.0)).map, d)
+    (d / "greenhouse.json").write_text(json.dumps({"seed": 1, "rows": 1, "length": 1.0}))
+    return d
+
+
 @pytest.mark.slow
 @pytest.mark.sim
-def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path):
+def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path, row_map):
     from labkit.bus.trace import read_trace
+    from labkit.mobile.grid import load_map
     from labkit.sim.row.harvest import run_row
 
-    one = run_row(1, length=1.0).to_json()
+    one = run_row(1, length=1.0, map=load_map(row_map)).to_json()
     trace = tmp_path / "row.jsonl"
     r = subprocess.run(
         [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
-         "--json", "--trace", str(trace)],
+         "--json", "--trace", str(trace), "--map", str(row_map)],
         capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     (doc,) = r.stdout.splitlines()  # exactly one JSON document: no child's output leaked
     bus = json.loads(doc)
     assert (bus.pop("process_restarts"), bus.pop("bus_events")) == (0, [])
-    for k in (*WALL, "mapping_wall_time_s"):
+    for k in WALL:
         assert bus.pop(k) > 0 and one.pop(k) > 0
     assert one["completed"] and one["stops"] >= 1 and one["harvested"] >= 1  # it did something
     assert bus == one  # every figure, floats exactly: harvest, failures, errors, distance, time
@@ -210,7 +224,9 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.sim
-def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(tmp_path):
+def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(
+    tmp_path, row_map
+):
     import math
 
     from labkit.bus.trace import read_trace
@@ -220,7 +236,7 @@ def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_
     trace = tmp_path / "kill.jsonl"
     r = subprocess.run(
         [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
-         "--json", "--trace", str(trace), "--kill", f"mobile@{t_kill}"],
+         "--json", "--trace", str(trace), "--kill", f"mobile@{t_kill}", "--map", str(row_map)],
         capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
