@@ -42,10 +42,16 @@ The same seed gives the same :class:`~labkit.sim.row.harvest.RowResult` (every f
 wall and CPU times and the real-time factors) bit for bit as ``labkit row`` in one process:
 the processes see the same readings in the same order (:mod:`labkit.bus.lockstep`).
 
-Supervision: the launcher sees a process that dies and ends the run with its log's tail
-(:class:`ChildProcessError`); the row's processes are not restarted yet (a restarted mobile
-platform would have to relocalise from its last published belief), so ``labkit row`` refuses
-``--kill`` and ``--hang`` with a one-line error.
+Supervision: the mobile platform is restarted (``--kill mobile@T``): the coordinator sees its
+liveliness token go while the clock stands (it cannot tick without the platform's answer, so the
+base holds its last command and the world waits), the launcher restarts it, and the coordinator
+powers it up at the tick the clock stands at with the last belief it published (its
+:class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the new platform relocalises from
+there, is handed the leg it was in again (it drives back to the side's start and along it once
+more; a pepper already in the tray is not there to pick twice) and its predecessor's counts
+carry on. The simulator, the arm and the coordinator are not restarted in the row: their death
+ends the run with the log's tail (:class:`ChildProcessError`), and ``labkit row`` refuses
+``--kill arm@T`` and ``--kill coordinator@T`` with one line.
 """
 
 from __future__ import annotations
