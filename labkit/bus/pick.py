@@ -136,6 +136,15 @@ def _is(kind, **fields):
     )
 
 
+def request_power(node: Node, role: str, on: bool, info, timeout: float) -> dict:
+    """The coordinator's side of a power command: tell ``role`` to power up (``on``, with
+    ``info``) or down, and return the ``info`` of its answer."""
+    seq = node.next_seq()
+    node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
+    _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
+    return st.info
+
+
 def _answer_power(node: Node, role: str, timeout: float, on: bool, info=None) -> m.Power:
     _, pw = node.receive(_is(m.Power, target=role, on=on), timeout=timeout)
     node.put(m.key_state(role), m.ProcessState(role, on, pw.seq, info or {}))
@@ -463,10 +472,7 @@ def coordinator_main(
         events = _EventLog(events_path)
 
         def power(role: str, on: bool, info=None) -> dict:
-            seq = node.next_seq()
-            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
-            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
-            return st.info
+            return request_power(node, role, on, info, timeout)
 
         def supervise(role: str, now: dict) -> None:
             """A process died: the clock stands (it cannot tick without that process's

@@ -79,6 +79,7 @@ from labkit.bus.pick import (
     child_parser,
     child_start,
     launch,
+    request_power,
 )
 from labkit.errors import BusError, ConfigurationError
 
@@ -568,10 +569,7 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
         events: list = []
 
         def power(role: str, on: bool, info=None) -> dict:
-            seq = node.next_seq()
-            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
-            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
-            return st.info
+            return request_power(node, role, on, info, timeout)
 
         def supervise(role: str, now: dict) -> None:
             """The mobile platform died: the clock stands (the base on its last command, the
