@@ -76,6 +76,7 @@ __all__ = [
     "Power",
     "ProcessState",
     "Tick",
+    "RowTick",
     "TickAck",
     "Call",
     "Reply",
@@ -92,8 +93,9 @@ __all__ = [
 #: The schema of every message below; bump it whenever a message's fields change or a message
 #: type is added (2: :class:`Heartbeat`; 3: a standing answer, :attr:`TickAck.until` and
 #: ``until_t``, the ``play`` action with its tolerances, :attr:`Tick.wake` and
-#: :attr:`Tick.played`, :attr:`BaseStatus.until`).
-SCHEMA_VERSION = 3
+#: :attr:`Tick.played`, :attr:`BaseStatus.until`; 4: :class:`RowTick`, the row harvest's, and
+#: :attr:`BaseStatus.pose`).
+SCHEMA_VERSION = 4
 
 #: A :attr:`TickAck.until` (and :attr:`BaseStatus.until`) that stands until an event wakes the
 #: process (a tick that names it in :attr:`Tick.wake`, a call to it, a death, a power command).
@@ -204,6 +206,21 @@ class Tick:
     played: dict | None = None
 
 
+@dataclass(frozen=True)
+class RowTick(Tick):
+    """The row harvest's lockstep clock (``labkit row --processes``, :mod:`labkit.bus.row`):
+    tick ``k`` at simulated time ``t`` with the base's readings after the step that ended tick
+    ``k - 1``: the wheel ``encoders`` (counts since the start) and the lidar's ``scan`` that
+    completed in that step (its ranges, m, ``inf`` for no return, taken at ``scan_time``), or
+    ``None`` (the lidar sweeps every few ticks). ``joints`` and ``fingers`` are empty: the
+    gantry's readings stay in the picking world. The mobile platform answers it with a
+    ``command`` whose ``q`` is the twist ``(v, w)``."""
+
+    encoders: np.ndarray  # (2,) counts
+    scan: np.ndarray | None = None  # (n_beams,) m
+    scan_time: float = 0.0
+
+
 #: What a :class:`TickAck` says about tick ``k``.
 IDLE, HOLD, COMMAND, WAIT, PLAY = "idle", "hold", "command", "wait", "play"
 
@@ -310,13 +327,17 @@ class BaseStatus:
     pose and still (its speed, m/s), and will be through tick ``until`` (``-1``: ``k`` only;
     :data:`EVENT`: until it says otherwise). On the bench the base never moves: its process
     holds the brake and says so once for good, and the coordinator moves the arm only while it
-    does."""
+    does. In the row harvest (:mod:`labkit.bus.row`) ``pose`` is the platform's belief of its
+    pose in the map frame, ``(x, y, theta)``, at a tick whose scan updated it (``None``
+    otherwise): what the scorer measures the localisation by, and what a restarted platform
+    relocalises from."""
 
     k: int
     brake: bool
     stowed: bool
     speed: float
     until: int = -1
+    pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -349,6 +370,7 @@ MESSAGE_TYPES: dict[str, type] = {
         Power,
         ProcessState,
         Tick,
+        RowTick,
         TickAck,
         Call,
         Reply,
@@ -370,6 +392,7 @@ VALUE_TYPES: dict[str, str] = {
     "MoveResult": "labkit.sim.bench.controller:MoveResult",
     "PickReport": "labkit.sim.bench.coordinator:PickReport",
     "Failure": "labkit.sim.bench.coordinator:Failure",
+    "PickAttempt": "labkit.sim.row.picking:PickAttempt",
 }
 _NAME_OF = {path: name for name, path in VALUE_TYPES.items()}
 

@@ -15,8 +15,7 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
     The mobile platform. On the bench the base does not move: its process holds the brake,
     and reports the base braked, in its stowed pose and still until further notice
     (:class:`~labkit.bus.messages.BaseStatus` with ``until``), idle until an event wakes it.
-    It stands where the row harvest's platform (mapping, localisation, motion control) will
-    run.
+    In the row harvest on the bus (:mod:`labkit.bus.row`) the same process does the driving.
 ``arm``
     The arm platform: kinematics, IK, trajectory planning and interpolation
     (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), handing each
@@ -66,6 +65,7 @@ from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
     "run_pick",
+    "launch",
     "RESTARTABLE",
     "world_digest",
     "ArmProxy",
@@ -137,6 +137,15 @@ def _is(kind, **fields):
     return lambda key, msg: (
         isinstance(msg, kind) and all(getattr(msg, f) == v for f, v in fields.items())
     )
+
+
+def request_power(node: Node, role: str, on: bool, info, timeout: float) -> dict:
+    """The coordinator's side of a power command: tell ``role`` to power up (``on``, with
+    ``info``) or down, and return the ``info`` of its answer."""
+    seq = node.next_seq()
+    node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
+    _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
+    return st.info
 
 
 def _answer_power(node: Node, role: str, timeout: float, on: bool, info=None) -> m.Power:
@@ -509,10 +518,7 @@ def coordinator_main(
         events = _EventLog(events_path)
 
         def power(role: str, on: bool, info=None) -> dict:
-            seq = node.next_seq()
-            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
-            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
-            return st.info
+            return request_power(node, role, on, info, timeout)
 
         def supervise(role: str, now: dict) -> None:
             """A process died: the clock stands (it cannot tick without that process's
@@ -661,6 +667,49 @@ def run_pick(
     process outlives the call.
     """
     faults = _faults(kill, hang)
+
+    def role_args(role: str, restarted: int, logs: str) -> list[str]:
+        if role == "sim":
+            return ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+        if role == "coordinator":
+            args = ["--events", str(Path(logs) / "events.jsonl")]
+            if restarted:
+                args += ["--resume", "--seq-base", str(restarted * SEQ_BLOCK)]
+            return args
+        return []
+
+    done, bus = launch(
+        "labkit.bus.pick", role_args, faults, trace=trace, port=port, timeout=timeout,
+        step_timeout=step_timeout, hang_timeout=hang_timeout,
+    )  # fmt: skip
+    return done.result, {**done.setup, "world_digest": done.world_digest, **bus}
+
+
+def launch(
+    module: str,
+    role_args,
+    faults: dict,
+    *,
+    restartable=RESTARTABLE,
+    trace=None,
+    port: int | None = None,
+    timeout: float = LAUNCH_TIMEOUT_S,
+    step_timeout: float = STEP_TIMEOUT_S,
+    hang_timeout: float = HANG_TIMEOUT_S,
+    what: str = "the pick",
+    exit_timeout: float = EXIT_TIMEOUT_S,
+) -> tuple[m.TrialDone, dict]:
+    """The launcher that :func:`run_pick` and :func:`labkit.bus.row.run_row_processes` share
+    (like ``ros2 launch``): it starts the four processes as ``python -m MODULE ROLE --ports ...
+    --timeout S`` plus ``role_args(role, restarts, logs_dir)``, supervises them (a process of
+    ``restartable`` that dies or hangs is restarted, at most :data:`MAX_RESTARTS` times; any
+    other death ends the run), waits for the simulator's :class:`~labkit.bus.messages.TrialDone`
+    and the power-down, and kills whatever is left. ``faults`` is :func:`_faults`' answer; the
+    other parameters are :func:`run_pick`'s, ``what`` names the run in errors, and
+    ``exit_timeout`` is the seconds the power-down may take. Returns the
+    :class:`~labkit.bus.messages.TrialDone` and ``process_restarts``, ``events`` and
+    ``watchdog``."""
+    restartable = tuple(restartable)
     hang_timeout = float(hang_timeout)
     if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout <= float(step_timeout) / 2):
         raise ConfigurationError(
@@ -676,20 +725,15 @@ def run_pick(
     hung: dict[str, float] = {}  # process: seconds without progress when it was killed
     killed_hung: set[str] = set()  # killed by the watchdog and not restarted since
     node = _node(LAUNCHER, ports)
-    watchdog = Watchdog(RESTARTABLE, PARTICIPANTS, hang_timeout)
+    watchdog = Watchdog(restartable, PARTICIPANTS, hang_timeout)
 
     def log_of(role: str) -> Path:
         return Path(logs.name) / f"{role}.{restarts[role]}.log"
 
     def start(role: str, fault: tuple[str, float] | None) -> None:
-        args = [sys.executable, "-m", "labkit.bus.pick", role, "--ports", ",".join(map(str, ports))]
+        args = [sys.executable, "-m", module, role, "--ports", ",".join(map(str, ports))]
         args += ["--timeout", repr(float(step_timeout))]
-        if role == "sim":
-            args += ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
-        if role == "coordinator":
-            args += ["--events", str(Path(logs.name) / "events.jsonl")]
-            if restarts[role]:
-                args += ["--resume", "--seq-base", str(restarts[role] * SEQ_BLOCK)]
+        args += role_args(role, restarts[role], logs.name)
         if fault is not None:
             args += [f"--{fault[0]}-at", repr(fault[1])]
         with open(log_of(role), "wb") as log:
@@ -744,7 +788,7 @@ def run_pick(
             for key, msg, t in feed.drain():
                 watchdog.observe(key, msg, t)
             now = time.monotonic()
-            for role in RESTARTABLE:
+            for role in restartable:
                 if procs[role].poll() is None:
                     watchdog.busy(role, main_thread_cpu_s(procs[role].pid), now)
             for role, quiet in watchdog.hung(now):
@@ -759,16 +803,16 @@ def run_pick(
                 code = p.poll()
                 if code in (None, 0):
                     continue
-                if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
+                if role in restartable and restarts[role] < MAX_RESTARTS:
                     restarts[role] += 1
                     killed_hung.discard(role)
                     start(role, None)  # respawn; the coordinator powers it up again
                     continue
                 raise ChildProcessError(ended(role, code))
             if time.monotonic() > deadline:
-                raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
+                raise ChildProcessError(f"{what} on the bus did not finish within {timeout:g} s")
         # the power-down: each process says it is down (or exits); the first to fail is the cause
-        ends = time.monotonic() + EXIT_TIMEOUT_S
+        ends = time.monotonic() + exit_timeout
         while True:
             codes = {role: p.poll() for role, p in procs.items()}
             failed = [role for role, code in codes.items() if code not in (None, 0)]
@@ -780,7 +824,7 @@ def run_pick(
             if time.monotonic() > ends:
                 raise ChildProcessError(
                     f"the {' and '.join(up)} process did not power down within "
-                    f"{EXIT_TIMEOUT_S:g} s: {_tail(log_of(up[0]))}"
+                    f"{exit_timeout:g} s: {_tail(log_of(up[0]))}"
                 )
             time.sleep(SUPERVISE_POLL_S)
         ends = time.monotonic() + LINGER_S  # then whatever still closes its session is killed
@@ -788,8 +832,6 @@ def run_pick(
             with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(max(ends - time.monotonic(), 0.0))
         extra = {
-            **done.setup,
-            "world_digest": done.world_digest,
             "process_restarts": sum(restarts.values()),
             "events": _hung_events(done.events, hung),
             "watchdog": {
@@ -800,7 +842,7 @@ def run_pick(
                 },
             },
         }
-        return done.result, extra
+        return done, extra
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -813,12 +855,40 @@ def run_pick(
         logs.cleanup()
 
 
-def main(argv=None) -> int:
-    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
-    ap = argparse.ArgumentParser(prog="python -m labkit.bus.pick")
+def child_parser(module: str, timeout: float) -> argparse.ArgumentParser:
+    """The options every child of :func:`launch` takes: ``python -m MODULE ROLE --ports
+    P,P,P,P,P --timeout S``."""
+    ap = argparse.ArgumentParser(prog=f"python -m {module}")
     ap.add_argument("role", choices=m.PROCESSES)
     ap.add_argument("--ports", required=True)
-    ap.add_argument("--timeout", type=float, default=STEP_TIMEOUT_S)
+    ap.add_argument("--timeout", type=float, default=timeout)
+    return ap
+
+
+def child_start(args) -> list[int]:
+    """A child's first steps: die with the launcher, pin to its core; returns the ports."""
+    _die_with_parent()
+    pin(args.role)
+    return [int(p) for p in args.ports.split(",")]
+
+
+def child_exit(main, module: str) -> None:
+    """Run a child's ``main`` and end the process with its status (a labkit error as one line
+    on stderr and status 1)."""
+    try:
+        code = main()
+    except LabkitError as exc:
+        print(f"{module}: {exc}", file=sys.stderr)
+        code = 1
+    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
+    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
+    ap = child_parser("labkit.bus.pick", STEP_TIMEOUT_S)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calibration-poses", type=int, default=16)
     ap.add_argument("--die-at", type=float, default=None)
@@ -827,9 +897,7 @@ def main(argv=None) -> int:
     ap.add_argument("--events", default=None)
     ap.add_argument("--hang-at", type=float, default=None)
     args = ap.parse_args(argv)
-    _die_with_parent()
-    pin(args.role)
-    ports = [int(p) for p in args.ports.split(",")]
+    ports = child_start(args)
     if args.role == "sim":
         sim_main(ports, args.seed, args.calibration_poses, args.timeout)
     elif args.role == "mobile":
@@ -844,12 +912,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        code = main()
-    except LabkitError as exc:
-        print(f"labkit.bus.pick: {exc}", file=sys.stderr)
-        code = 1
-    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
-    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
-    sys.stderr.flush()
-    os._exit(code)
+    child_exit(main, "labkit.bus.pick")

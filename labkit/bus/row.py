@@ -1,0 +1,717 @@
+"""``labkit row --processes``: the row harvest as the paper's separate processes (section 1.2,
+Fig. 1), on the bus and the lockstep clock of ``labkit pick --processes``
+(:mod:`labkit.bus.pick`, whose launcher, power-up and supervision this module reuses).
+
+Four OS processes, each started as ``python -m labkit.bus.row ROLE ...``, sharing nothing but
+the messages of :mod:`labkit.bus.messages`:
+
+``sim``
+    The simulator, standing in for the hardware and its drivers: the row's PyBullet world (the
+    base, its wheels and encoders, the lidar, the people walking), the picking world at a stop
+    and the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
+    same object the one-process :func:`~labkit.sim.row.harvest.run_row` uses). Its set-up
+    phase, before power-up, is the mapping drive (or the map given), as the bench's is the
+    camera's calibration. Its lockstep clock (:class:`RowServer`) publishes a
+    :class:`~labkit.bus.messages.RowTick` (encoders, and the scan that completed in the step)
+    and steps the base with the twist the mobile platform answers it with.
+``mobile``
+    The mobile platform, doing the driving: the localisation (the particle filter in the map),
+    the planning (A*, the stops), the path following, the safety field and the recoveries,
+    i.e. :class:`~labkit.sim.row.harvest.RowCoordinator` itself, run over the bus's I/O
+    (:class:`BusRowIO`: the same ``drive``, ``encoders``, ``time`` the world's
+    :class:`~labkit.sim.row.world.RowIO` offers), so the same code drives in both modes. It
+    asks the coordinator for each leg of the route and reports each stop it reached (a pick
+    request, which it waits on standing); it publishes a
+    :class:`~labkit.bus.messages.BaseStatus` (braked, speed) every tick.
+``arm``
+    The arm platform, the picking at a stop. **An honest partial**: the greenhouse picking
+    pipeline (:class:`~labkit.sim.row.picking.RowPicker`) runs in the simulator's PyBullet
+    picking world, stems, cameras, gantry and scorer together, and is not split from it yet; so
+    the arm process serves ``look`` and ``pick(stop)`` as one call each to the simulator, made
+    on its behalf. The arm process holds the gantry's state (out of its stowed pose from the
+    start of a pick to its end) and reports it with every pick.
+``coordinator``
+    Powers the others up in order (simulator, mobile platform, arm) and down, holds the route
+    (:func:`~labkit.sim.row.harvest.row_mission`: settle at the dock, then both sides of each
+    row) and hands it out leg by leg, and enforces the coordination rule: a pick goes to the arm
+    only when the base's latest status says braked and still, and the base goes on only once
+    the arm has reported the gantry stowed again (the mobile platform waits on the pick's reply
+    standing: it answers the ticks with ``wait``, and the clock does not step).
+
+The same seed gives the same :class:`~labkit.sim.row.harvest.RowResult` (every field but the
+wall and CPU times and the real-time factors) bit for bit as ``labkit row`` in one process:
+the processes see the same readings in the same order (:mod:`labkit.bus.lockstep`).
+
+Supervision: the mobile platform is restarted (``--kill mobile@T``): the coordinator sees its
+liveliness token go while the clock stands (it cannot tick without the platform's answer, so the
+base holds its last command and the world waits), the launcher restarts it, and the coordinator
+powers it up at the tick the clock stands at with the last belief it published (its
+:class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the new platform relocalises from
+there, is handed the leg it was in again (it drives back to the side's start and along it once
+more; a pepper already in the tray is not there to pick twice) and its predecessor's counts
+carry on. The simulator, the arm and the coordinator are not restarted in the row: their death
+ends the run with the log's tail (:class:`ChildProcessError`), and ``labkit row`` refuses
+``--kill arm@T`` and ``--kill coordinator@T`` with one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from labkit.bus import messages as m
+from labkit.bus.lockstep import BusIO, LockstepServer, error_reply
+from labkit.bus.node import ProcessDied
+from labkit.bus.pick import (
+    PARTICIPANTS,
+    STEP_TIMEOUT_S,
+    _answer_power,
+    _BaseWatch,
+    _faults,
+    _is,
+    _node,
+    child_exit,
+    child_parser,
+    child_start,
+    launch,
+    request_power,
+)
+from labkit.errors import BusError, ConfigurationError
+
+__all__ = [
+    "run_row_processes",
+    "RowServer",
+    "BusRowIO",
+    "CoordinatorCalls",
+    "row_digest",
+    "refuse_faults",
+    "ROW_STEP_TIMEOUT_S",
+]
+
+#: Seconds any row process waits for one message (the simulator's set-up, the mapping drive,
+#: and a pick at a stop take far longer than a bench pick's longest wait).
+ROW_STEP_TIMEOUT_S = max(STEP_TIMEOUT_S, 600.0)
+#: The launcher's budget for a whole run: this much, plus :data:`LAUNCH_S_PER_M` per metre of
+#: row harvested (both sides; the mapping drive included).
+LAUNCH_BASE_S = 600.0
+LAUNCH_S_PER_M = 300.0
+#: Seconds the power-down may take (the launcher's trace, on a loaded machine, may still be
+#: working through the run's messages, each process's last ones behind them).
+EXIT_TIMEOUT_S = 90.0
+_EMPTY = np.zeros(0)
+#: Each process numbers its calls from its own base (the replies of a key reach every process
+#: that listens to it, and a number must name one call).
+SEQ_BASE = {"coordinator": 0, "mobile": 1_000_000_000, "arm": 2_000_000_000}
+#: A restarted mobile platform numbers its calls this far above its base.
+RESTART_SEQ = 500_000_000
+
+
+def _stale(key, msg) -> bool:
+    """A reply waiting in the inbox of a process that is waiting on no call: someone else's."""
+    return isinstance(msg, m.Reply)
+
+
+def row_digest(world) -> str:
+    """SHA-256 of the row world's physical state at the end: the base's true pose, its wheels'
+    turning, the encoders, the distance, the time and the people's positions, as raw float64
+    bytes (two runs with the same digest ended in the same state, bit for bit)."""
+    h = hashlib.sha256()
+    for x in (world.pose, world.wheel_angle, world.encoder_counts(), world.distance, world.time):
+        h.update(np.asarray(x, dtype=np.float64).tobytes())
+    h.update(np.asarray(world.people_positions(), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+# -- the simulator --------------------------------------------------------------------------------
+class RowServer(LockstepServer):
+    """The lockstep clock over the row's world (:class:`~labkit.sim.row.harvest.HarvestSim`):
+    each tick a :class:`~labkit.bus.messages.RowTick`; the mobile platform's ``command`` (its
+    ``q`` the twist ``(v, w)``) steps the base one control tick. Besides the simulator's calls
+    (:class:`~labkit.bus.lockstep.LockstepServer`) it serves the picking world's, made by the arm
+    process: ``look()`` (the ripe stems the gantry's cameras see, base frame) and
+    ``pick(stop)`` (the attempts at this stop and the simulated time after them, the gantry
+    stowed again); the pick's time passes in the world, people walking, the base braked.
+    At every scan it keeps the base's true pose for the scorer (:attr:`truths`)."""
+
+    def __init__(self, node, hw, timeout: float, info=None):
+        super().__init__(node, hw.io, PARTICIPANTS, timeout, info)
+        self.hw = hw
+        self.scan = None
+        #: The base's true pose (map frame) at each tick that brought a scan: scoring only.
+        self.truths: dict[int, np.ndarray] = {}
+        #: The mobile platform's belief at each tick whose scan updated it (its statuses'
+        #: ``pose``; a restarted platform's replaces its predecessor's for the same tick).
+        self.beliefs: dict[int, np.ndarray] = {}
+        self._cond = threading.Condition()
+        node.subscribe(m.KEY_BASE_STATUS, self._on_status)
+
+    def _on_status(self, key, msg) -> None:
+        if isinstance(msg, m.BaseStatus) and msg.pose is not None:
+            with self._cond:
+                self.beliefs[int(msg.k)] = np.asarray(msg.pose, dtype=np.float64)
+                self._cond.notify_all()
+
+    def errors(self, last_k: int) -> list[float]:
+        """The localisation error (m) at every scan the platform took, in order (once its
+        belief of tick ``last_k``, its last, has arrived): scoring only."""
+        from labkit.sim.row.harvest import localisation_error
+
+        with self._cond:
+            if not self._cond.wait_for(lambda: last_k in self.beliefs, self.timeout):
+                raise BusError(f"the mobile platform's belief of tick {last_k} never arrived")
+            beliefs = dict(self.beliefs)
+        return [localisation_error(beliefs[k], self.truths[k]) for k in sorted(beliefs)]
+
+    def tick_fields(self) -> dict:
+        """The tick the clock stands at, every field of its :class:`~labkit.bus.messages.RowTick`
+        (for a restarted mobile platform)."""
+        t = self.tick_message()
+        return {f.name: getattr(t, f.name) for f in dataclasses.fields(t)}
+
+    def tick_message(self) -> m.RowTick:
+        sc = self.scan
+        return m.RowTick(
+            self.k, self.io.time, _EMPTY, _EMPTY, self.io.encoders(),
+            None if sc is None else sc.ranges, 0.0 if sc is None else float(sc.time),
+        )  # fmt: skip
+
+    def _step(self, driver: m.TickAck) -> None:
+        q = None if driver.q is None else np.asarray(driver.q)
+        if driver.action != m.COMMAND or q is None or q.shape != (2,):
+            raise BusError(
+                f"tick {self.k} was driven by {driver.process} with {driver.action} {q!r}; the "
+                "row's base takes a command with q = (v, w)"
+            )
+        self.scan = self.io.drive(float(q[0]), float(q[1]))
+        self.k += 1
+        if self.scan is not None:
+            self.truths[self.k] = self.hw.truth()
+
+    def _serve_call(self, call: m.Call) -> None:
+        if call.op not in ("look", "pick"):
+            return super()._serve_call(call)
+        try:
+            if call.op == "look":
+                value = self.hw.bridge.look()
+            else:
+                attempts = self.hw.bridge.pick(int(call.args["stop"]))
+                value = {"attempts": attempts, "t": float(self.io.time), "stowed": True}
+            reply = m.Reply(call.seq, self.k, value)
+        except Exception as exc:  # noqa: BLE001 - carried back to the caller
+            reply = error_reply(call.seq, self.k, exc)
+        self.node.put(m.key_reply("sim"), reply)
+        return None
+
+
+def _map_fields(occ) -> dict:
+    return {"state": occ.state, "resolution": float(occ.resolution), "origin": tuple(occ.origin)}
+
+
+def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
+    from labkit.sim.row.harvest import HarvestSim, check_run, robot_map
+    from labkit.sim.row.layout import RowLayout
+
+    node = _node("sim", ports)
+    hw = None
+    try:
+        node.subscribe(m.key_power("sim"))
+        check_run(rows, people)
+        layout = RowLayout(n_rows=int(rows), row_length=float(length))
+        given = None
+        if map_dir is not None:
+            from labkit.mobile.grid import load_map
+
+            given = load_map(map_dir)
+        # the set-up phase: the mapping drive (the robot's map, handed to the mobile platform)
+        occ, map_iou, t_map = robot_map(seed, layout, given)
+        t0, c0 = time.perf_counter(), time.process_time()
+        hw = HarvestSim(seed, layout, people)
+        info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
+        server = RowServer(node, hw, timeout, info={"dt": hw.io.dt})
+        node.watch_alive()
+        node.announce()
+        _answer_power(node, "sim", timeout, True, info)
+        node.receive(_is(m.Call, op="start"), timeout=timeout)
+        node.wait_alive(PARTICIPANTS, timeout=timeout)
+        done = server.run()
+        report = done.report
+        errors = server.errors(int(report["last_scan_k"]))
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        res = hw.score(report["outcome"], errors, wall=wall, cpu=cpu, map_iou=map_iou,
+                       t_map=t_map)  # fmt: skip
+        node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
+        node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), {}, row_digest(hw.world), done.events))
+        _answer_power(node, "sim", timeout, False)
+    finally:
+        if hw is not None:
+            hw.close()
+        node.close()
+
+
+# -- the mobile platform --------------------------------------------------------------------------
+class BusRowIO(BusIO):
+    """The base's I/O for the mobile platform process: what :class:`labkit.sim.row.world.RowIO`
+    offers its controller (``drive``, ``encoders``, ``time``, ``dt``, ``base``, ``lidar``,
+    ``ticks_per_scan``), over the lockstep clock. ``drive(v, w)`` answers the tick with the
+    twist and returns the next tick's scan (or ``None``); every tick it publishes the base's
+    :class:`~labkit.bus.messages.BaseStatus` (braked: the twist commanded is zero; its speed
+    from the encoders). The base's and the lidar's datasheets are the robot's own
+    (:data:`~labkit.mobile.odometry.DEFAULT_BASE`, :data:`~labkit.mobile.lidar.DEFAULT_LIDAR`).
+    """
+
+    def __init__(self, node, timeout: float):
+        from labkit.mobile.lidar import DEFAULT_LIDAR
+        from labkit.mobile.odometry import DEFAULT_BASE
+
+        super().__init__(node, None, timeout)
+        self.base, self.lidar = DEFAULT_BASE, DEFAULT_LIDAR
+        self.ticks_per_scan = 1
+        #: ``(k, t)``: at tick ``k`` the time is ``t`` already (a pick's time has passed).
+        self._later: tuple[int, float] | None = None
+        self._enc = None
+        self._status = m.BaseStatus(-1, False, True, 0.0)
+
+    @property
+    def time(self) -> float:
+        if self._later is not None and self._later[0] == self.tick.k:
+            return self._later[1]
+        return self.tick.t
+
+    def passed(self, t: float) -> None:
+        """The simulated time is ``t`` now at this tick (a call that took time, a pick)."""
+        self._later = (self.tick.k, float(t))
+
+    def encoders(self) -> np.ndarray:
+        return np.array(self.tick.encoders, copy=True)
+
+    def status(self, braked: bool) -> None:
+        from labkit.mobile.odometry import wheel_travel_from_ticks
+
+        now = self.tick.encoders
+        speed = 0.0
+        if self._enc is not None:
+            dl, dr = wheel_travel_from_ticks(now - self._enc, self.base)
+            speed = abs(float(dl + dr)) / 2.0 / self.dt
+        self._enc = np.array(now, copy=True)
+        self._status = m.BaseStatus(self.tick.k, braked, True, speed)
+        self.node.put(m.KEY_BASE_STATUS, self._status)
+
+    def belief(self, pose) -> None:
+        """Publish the belief ``pose`` (map frame) of this tick, which a scan updated: a second
+        status of the tick, with its ``pose``."""
+        last = self._status
+        self.node.put(
+            m.KEY_BASE_STATUS,
+            m.BaseStatus(self.tick.k, last.brake, True, last.speed, np.array(pose, copy=True)),
+        )
+
+    def drive(self, v: float, w: float):
+        from labkit.mobile.lidar import Scan
+
+        self.ack(m.COMMAND, self.serving, np.array([float(v), float(w)]))
+        self.node.discard(_stale)
+        self.next_tick()
+        self.status(v == 0.0 and w == 0.0)
+        if self.tick.scan is None:
+            return None
+        return Scan(np.array(self.tick.scan, copy=True), self.tick.scan_time, self.lidar)
+
+
+class _BusPicker:
+    """The picker, as the mobile platform sees it: ``look()`` a call to the arm process (the
+    gantry's cameras, while it drives, the gantry stowed); ``pick(stop)`` the report of a stop
+    reached, a call to the coordinator, which has the arm pick if the base is parked; the
+    base waits on it standing."""
+
+    def __init__(self, io: BusRowIO):
+        self.io = io
+
+    def look(self) -> np.ndarray:
+        return np.asarray(self.io.call("arm", "look"), dtype=np.float64)
+
+    def pick(self, stop: int) -> list:
+        value = self.io.call("coordinator", "pick", stop=int(stop))
+        if not value.get("stowed"):
+            raise BusError(f"the arm did not report the gantry stowed after stop {stop}")
+        self.io.passed(value["t"])
+        return list(value["attempts"])
+
+
+def _mission(io: BusIO, so_far):
+    """The route, leg by leg, as the coordinator hands it out (each ask says ``so_far()``, the
+    counts of the run so far, which a restarted platform's coordinator carries over)."""
+    while True:
+        leg = io.call("coordinator", "next", outcome=so_far())
+        if leg is None:
+            return
+        yield tuple(leg)
+
+
+def mobile_main(
+    ports, seed: int, rows: int, length: float, timeout: float, die_at: float | None = None
+) -> None:
+    from labkit.mobile.costmap import build_costmap
+    from labkit.mobile.grid import OccupancyMap
+    from labkit.sim.row.harvest import Localiser, RowCoordinator, noise_seed_of, outcome_of
+    from labkit.sim.row.layout import RowLayout, drawing_in_map
+
+    node = _node("mobile", ports)
+    node.skip_seq(SEQ_BASE["mobile"])
+    try:
+        node.subscribe(m.key_power("mobile"))
+        node.subscribe(m.key_reply("arm"))
+        node.subscribe(m.key_reply("coordinator"))
+        io = BusRowIO(node, timeout)
+        io.die_at = die_at
+        node.announce()
+        _, pw = node.receive(_is(m.Power, target="mobile", on=True), timeout=timeout)
+        io.dt, io.ticks_per_scan = float(pw.info["dt"]), int(pw.info["ticks_per_scan"])
+        occ = OccupancyMap(**pw.info["map"])
+        node.put(m.key_state("mobile"), m.ProcessState("mobile", True, pw.seq, {"brake": True}))
+        start = np.zeros(3)
+        if "tick" in pw.info:  # restarted mid-run: at the tick the clock stands at, from the
+            io.tick = m.RowTick(**pw.info["tick"])  # last belief its predecessor published
+            node.skip_seq(SEQ_BASE["mobile"] + RESTART_SEQ)  # numbered apart from its predecessor
+            start = np.asarray(pw.info["belief"], dtype=np.float64)
+        else:
+            io.next_tick()
+            io.status(True)
+        layout = RowLayout(n_rows=int(rows), row_length=float(length))
+        loc = Localiser(io, occ, start_M=start, seed=noise_seed_of(seed))
+        last = {"k": -1}
+
+        def on_scan(scan, belief) -> None:
+            io.belief(belief)
+            last["k"] = io.tick.k
+
+        co = RowCoordinator(
+            io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
+            on_scan=on_scan, pose_MW=drawing_in_map(occ, layout),
+        )  # fmt: skip
+        co.mission = _mission(io, lambda: outcome_of(co, co.report))
+        rep = co.run()
+        io.call("coordinator", "done", outcome=outcome_of(co, rep), last_scan_k=last["k"])
+        _, pw = node.receive(_is(m.Power, target="mobile", on=False), timeout=timeout)
+        node.put(m.key_state("mobile"), m.ProcessState("mobile", False, pw.seq))
+    finally:
+        node.close()
+
+
+# -- the arm platform and the coordinator: serving calls tick by tick -----------------------------
+def _serve(io: BusIO, role: str, serve) -> None:
+    """Answer every tick ``idle`` and serve the calls to ``role`` (``serve(call)`` returns the
+    reply's value, or ``(value, True)`` on the last call) until it says so or a power-down
+    comes. A call made at tick ``k`` is served there (its readings)."""
+    node = io.node
+    if io.tick is not None:
+        io.ack(m.IDLE)
+    while True:
+        want = 0 if io.tick is None else io.tick.k + 1
+        _, msg = io._receive(
+            lambda key, msg: (
+                (isinstance(msg, m.Tick) and msg.k == want)
+                or (isinstance(msg, m.Call) and key == m.key_call(role))
+                or _is(m.Power, target=role, on=False)(key, msg)
+            )
+        )
+        if isinstance(msg, ProcessDied):  # supervised (io.supervisor): the run goes on
+            continue
+        if isinstance(msg, m.Power):
+            node.put(m.key_state(role), m.ProcessState(role, False, msg.seq))
+            return
+        if isinstance(msg, m.Tick):
+            io.set_tick(msg)
+            io.ack(m.IDLE)
+            continue
+        node.discard(_stale)
+        io.reach_tick(msg.k)
+        io.serving = msg.seq
+        last = False
+        try:
+            value, last = serve(msg)
+            reply = m.Reply(msg.seq, io.tick.k, value)
+        except Exception as exc:  # noqa: BLE001 - carried back to the caller
+            reply = error_reply(msg.seq, io.tick.k, exc)
+        io.serving = -1
+        node.put(m.key_reply(role), reply)
+        if last:
+            return
+        io.ack(m.IDLE)
+
+
+def arm_main(ports, timeout: float) -> None:
+    node = _node("arm", ports)
+    node.skip_seq(SEQ_BASE["arm"])
+    try:
+        node.subscribe(m.key_power("arm"))
+        node.subscribe(m.key_call("arm"))
+        io = BusIO(node, None, timeout)
+        node.announce()
+        pw = _answer_power(node, "arm", timeout, True, {"stowed": True})
+        io.dt = float(pw.info["dt"])
+        gantry = {"stowed": True}
+
+        def serve(call: m.Call):
+            if call.op == "look":  # the gantry's cameras, the gantry stowed
+                return io.call("sim", "look"), False
+            if call.op == "pick":  # served by the simulator's picking world on the arm's behalf
+                gantry["stowed"] = False
+                value = io.call("sim", "pick", stop=int(call.args["stop"]))
+                gantry["stowed"] = bool(value["stowed"])
+                return {**value, "stowed": gantry["stowed"]}, False
+            raise BusError(f"the row's arm has no operation {call.op!r}")
+
+        _serve(io, "arm", serve)
+    finally:
+        node.close()
+
+
+#: The counts of a run (:func:`~labkit.sim.row.harvest.outcome_of`) that a restarted mobile
+#: platform's successor carries on from its predecessor's.
+COUNTS = ("sensed", "looks", "safety_stops", "retries", "recoveries")
+
+
+class CoordinatorCalls:
+    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next(outcome)``,
+    the route's next leg (``None`` at its end; ``outcome`` the platform's counts so far);
+    ``pick(stop)``, a stop reached: the arm picks only if the base's latest status says braked
+    and still (:class:`~labkit.errors.BusError` otherwise, and the arm is not called), and the
+    reply goes back (the base goes on) only if the arm reports the gantry stowed again;
+    ``done(outcome, last_scan_k)``, the run's end. After :meth:`restart` (the mobile platform
+    died and was restarted) the next ``next`` hands out the leg in progress again, and the
+    final outcome adds the predecessor's counts as it last reported them.
+
+    Parameters
+    ----------
+    mission : iterable of tuple
+        The route (:func:`~labkit.sim.row.harvest.row_mission`).
+    base : object
+        ``require_parked(k)`` (:class:`labkit.bus.pick._BaseWatch`).
+    io : BusIO
+        The coordinator's I/O (its ``call`` to the arm, its ``tick``).
+    """
+
+    def __init__(self, mission, base, io):
+        self.legs = iter(mission)
+        self.base, self.io = base, io
+        #: The mobile platform's ``done`` call's arguments, once it has made it.
+        self.done: dict = {}
+        self.leg = None
+        self._again = False
+        self._so_far: dict = {}
+        self._carried = dict.fromkeys(COUNTS, 0)
+
+    def restart(self) -> None:
+        """The mobile platform was restarted: its leg is handed out again, its counts kept."""
+        self._again = self.leg is not None
+        for k in COUNTS:
+            self._carried[k] += int(self._so_far.get(k, 0))
+        self._so_far = {}
+
+    def serve(self, call: m.Call):
+        """The value of ``call`` and whether it was the last (:func:`_serve`)."""
+        if call.op == "next":
+            self._so_far = dict(call.args.get("outcome") or {})
+            if not self._again:
+                self.leg = next(self.legs, None)
+            self._again = False
+            return self.leg, False
+        if call.op == "pick":
+            self.base.require_parked(self.io.tick.k)
+            value = self.io.call("arm", "pick", stop=int(call.args["stop"]))
+            if not value.get("stowed"):
+                raise BusError("the arm ended a pick with its gantry out: the base must hold")
+            return value, False
+        if call.op == "done":
+            self.done = dict(call.args)
+            out = dict(self.done.get("outcome") or {})
+            for k in COUNTS:
+                if k in out:
+                    out[k] = int(out[k]) + self._carried[k]
+            self.done["outcome"] = out
+            return None, True
+        raise BusError(f"the row's coordinator has no operation {call.op!r}")
+
+
+class _RowBaseWatch(_BaseWatch):
+    """:class:`labkit.bus.pick._BaseWatch`, which also keeps the platform's last published
+    belief (a status with a ``pose``): what a restarted platform relocalises from."""
+
+    def __init__(self, node, timeout: float):
+        self.belief: np.ndarray | None = None
+        super().__init__(node, timeout)
+
+    def _on(self, key, msg) -> None:
+        if isinstance(msg, m.BaseStatus) and msg.pose is not None:
+            self.belief = np.asarray(msg.pose, dtype=np.float64)
+        super()._on(key, msg)
+
+
+def coordinator_main(ports, rows: int, timeout: float) -> None:
+    from labkit.sim.row.harvest import row_mission
+
+    node = _node("coordinator", ports)
+    node.skip_seq(SEQ_BASE["coordinator"])
+    try:
+        node.subscribe(f"{m.ROOT}/*/state")
+        node.subscribe(m.key_call("coordinator"))
+        node.subscribe(m.key_reply("arm"))
+        base = _RowBaseWatch(node, timeout)
+        io = BusIO(node, None, timeout)
+        node.watch_alive(notify=True)
+        node.announce()
+        node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
+        events: list = []
+
+        def power(role: str, on: bool, info=None) -> dict:
+            return request_power(node, role, on, info, timeout)
+
+        def supervise(role: str, now: dict) -> None:
+            """The mobile platform died: the clock stands (the base on its last command, the
+            arm as it is); wait for the launcher to restart it, power it up at the tick the
+            clock stands at with its last published belief, and hand it the leg it was in."""
+            if role != "mobile":
+                raise BusError(
+                    f"the {role} process died: only the mobile platform is restarted in the row "
+                    "harvest, so the run ends"
+                )
+            if base.belief is None:
+                raise BusError("the mobile platform died before it published a belief")
+            events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+            node.wait_alive([role], timeout=timeout)
+            calls.restart()
+            power(role, True, {**sim_info, "tick": now, "belief": base.belief})
+            events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+
+        # power up in order: the drivers (and the map of their set-up), the base, the arm
+        sim_info = power("sim", True)
+        if not power("mobile", True, sim_info).get("brake"):
+            raise BusError("the mobile platform came up without its brake")
+        if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
+            raise BusError("the arm came up with its gantry out of its stowed pose")
+        io.dt = float(sim_info["dt"])
+        calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
+        io.supervisor = supervise
+        node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
+        io.next_tick()
+        _serve(io, "coordinator", calls.serve)
+        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, events))
+        node.notify_deaths = False  # from here on the processes end because they are told to
+        for role in ("arm", "mobile", "sim"):  # power down in the reverse order
+            power(role, False)
+        node.put(m.key_state("coordinator"), m.ProcessState("coordinator", False, -1))
+    finally:
+        node.close()
+
+
+# -- the launcher ---------------------------------------------------------------------------------
+def run_row_processes(
+    seed: int,
+    *,
+    rows: int = 1,
+    length: float = 6.0,
+    people: int = 0,
+    map_dir=None,
+    trace=None,
+    port: int | None = None,
+    timeout: float | None = None,
+    step_timeout: float = ROW_STEP_TIMEOUT_S,
+    kill=(),
+) -> tuple[dict, dict]:
+    """Harvest the rows as four processes (:func:`labkit.bus.pick.launch`); returns the
+    :meth:`~labkit.sim.row.harvest.RowResult.to_json` of the run and what the bus adds
+    (``world_digest``: :func:`row_digest`; ``process_restarts``, ``events``, ``watchdog``).
+
+    Parameters
+    ----------
+    seed, rows, length, people
+        As for :func:`labkit.sim.row.harvest.run_row`.
+    map_dir : path, optional
+        A map written by ``labkit map`` (else the simulator's set-up maps first).
+    trace, port
+        As for :func:`labkit.bus.pick.run_pick`.
+    timeout : float, optional
+        Seconds for the whole run (default :data:`LAUNCH_BASE_S` plus :data:`LAUNCH_S_PER_M`
+        per metre of row).
+    step_timeout : float
+        Seconds any process waits for one message.
+    kill : sequence of (str, float)
+        Faults to inject (:func:`refuse_faults`: the mobile platform only): it kills itself at
+        the first tick at or after that simulated time, the launcher restarts it, and it
+        relocalises from its last published belief and takes up the leg it was in.
+
+    Raises :class:`ChildProcessError` if a process fails (only the mobile platform is
+    restarted, once) or the run does not end in time. No process outlives the call.
+    """
+    refuse_faults(kill, ())
+    if timeout is None:
+        timeout = LAUNCH_BASE_S + LAUNCH_S_PER_M * float(rows) * float(length)
+
+    def role_args(role: str, restarted: int, logs: str) -> list[str]:
+        args = ["--seed", str(int(seed)), "--rows", str(int(rows)), "--length", repr(float(length))]
+        if role == "sim":
+            args += ["--people", str(int(people))]
+            if map_dir is not None:
+                args += ["--map", str(Path(map_dir))]
+        return args
+
+    done, bus = launch(
+        "labkit.bus.row", role_args, _faults(kill, ()), restartable=RESTARTABLE, trace=trace,
+        port=port,
+        timeout=timeout, step_timeout=step_timeout, what="the row harvest",
+        exit_timeout=EXIT_TIMEOUT_S,
+    )  # fmt: skip
+    return done.result, {"world_digest": done.world_digest, **bus}
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.row ROLE --ports P,P,P,P,P ...``."""
+    ap = child_parser("labkit.bus.row", ROW_STEP_TIMEOUT_S)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rows", type=int, default=1)
+    ap.add_argument("--length", type=float, default=6.0)
+    ap.add_argument("--people", type=int, default=0)
+    ap.add_argument("--map", default=None)
+    ap.add_argument("--die-at", type=float, default=None)
+    args = ap.parse_args(argv)
+    ports = child_start(args)
+    if args.role == "sim":
+        sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
+    elif args.role == "mobile":
+        mobile_main(ports, args.seed, args.rows, args.length, args.timeout, args.die_at)
+    elif args.role == "arm":
+        arm_main(ports, args.timeout)
+    else:
+        coordinator_main(ports, args.rows, args.timeout)
+    return 0
+
+
+#: The row's processes the launcher restarts (and ``--kill`` may kill).
+RESTARTABLE = ("mobile",)
+
+
+def refuse_faults(kill, hang) -> None:
+    """Refuse the faults the row cannot take yet (:class:`~labkit.errors.ConfigurationError`):
+    a kill of the arm or the coordinator (only the mobile platform is restarted), and any
+    hang."""
+    if hang:
+        raise ConfigurationError(
+            "labkit row --processes does not inject hangs yet: drop --hang, or use labkit pick "
+            "--processes --hang to see the watchdog"
+        )
+    other = sorted({p for p, _ in kill if p not in RESTARTABLE})
+    if other:
+        raise ConfigurationError(
+            f"labkit row --processes restarts only the mobile platform, not the "
+            f"{' or '.join(other)} process: kill mobile@T, or use labkit pick --processes to "
+            "see the arm and the coordinator restarted"
+        )
+
+
+if __name__ == "__main__":
+    child_exit(main, "labkit.bus.row")
