@@ -206,7 +206,7 @@ class Tick:
     played: dict | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RowTick(Tick):
     """The row harvest's lockstep clock (``labkit row --processes``, :mod:`labkit.bus.row`):
     tick ``k`` at simulated time ``t`` with the base's readings after the step that ended tick
@@ -214,7 +214,8 @@ class RowTick(Tick):
     completed in that step (its ranges, m, ``inf`` for no return, taken at ``scan_time``), or
     ``None`` (the lidar sweeps every few ticks). ``joints`` and ``fingers`` are empty: the
     gantry's readings stay in the picking world. The mobile platform answers it with a
-    ``command`` whose ``q`` is the twist ``(v, w)``."""
+    ``command`` whose ``q`` is the twist ``(v, w)``. Its own fields are keyword-only (they follow
+    :class:`Tick`'s defaulted ones)."""
 
     encoders: np.ndarray  # (2,) counts
     scan: np.ndarray | None = None  # (n_beams,) m

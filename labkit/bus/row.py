@@ -176,8 +176,8 @@ class RowServer(LockstepServer):
     def tick_message(self) -> m.RowTick:
         sc = self.scan
         return m.RowTick(
-            self.k, self.io.time, _EMPTY, _EMPTY, self.io.encoders(),
-            None if sc is None else sc.ranges, 0.0 if sc is None else float(sc.time),
+            self.k, self.io.time, _EMPTY, _EMPTY, encoders=self.io.encoders(),
+            scan=None if sc is None else sc.ranges, scan_time=0.0 if sc is None else float(sc.time),
         )  # fmt: skip
 
     def _step(self, driver: m.TickAck) -> None:

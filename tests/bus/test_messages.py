@@ -78,8 +78,17 @@ def test_every_message_type_round_trips():
         m.Power("arm", True, 1),
         m.ProcessState("sim", True, 1, {"dt": 1 / 240}),
         m.Tick(0, 0.0, np.zeros(6), np.full(2, 0.04)),
-        m.RowTick(3, 0.06, np.zeros(0), np.zeros(0), np.array([4, 5]), np.full(720, np.inf), 0.1),
-        m.RowTick(4, 0.08, np.zeros(0), np.zeros(0), np.array([4, 6])),  # no scan this tick
+        m.RowTick(
+            3,
+            0.06,
+            np.zeros(0),
+            np.zeros(0),
+            encoders=np.array([4, 5]),
+            scan=np.full(720, np.inf),
+            scan_time=0.1,
+        ),  # fmt: skip
+        # no scan this tick:
+        m.RowTick(4, 0.08, np.zeros(0), np.zeros(0), encoders=np.array([4, 6])),
         m.TickAck("arm", 5, m.COMMAND, 3, np.ones(6), np.zeros(6)),
         m.Call("tool_pose", 4, 9),
         m.Reply(4, 9, None, "UnreachableError", "too far"),

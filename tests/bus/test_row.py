@@ -44,7 +44,8 @@ class _Node:
 
 def _tick(k, encoders, scan=None, t=None):
     enc = np.asarray(encoders, dtype=np.int64)
-    return m.RowTick(k, k * 0.02 if t is None else t, np.zeros(0), np.zeros(0), enc, scan, 0.1)
+    t = k * 0.02 if t is None else t
+    return m.RowTick(k, t, np.zeros(0), np.zeros(0), encoders=enc, scan=scan, scan_time=0.1)
 
 
 def _io(ticks):
