@@ -173,10 +173,10 @@ class RowServer(LockstepServer):
         t = self.tick_message()
         return {f.name: getattr(t, f.name) for f in dataclasses.fields(t)}
 
-    def tick_message(self) -> m.RowTick:
+    def tick_message(self, wake=()) -> m.RowTick:
         sc = self.scan
         return m.RowTick(
-            self.k, self.io.time, _EMPTY, _EMPTY, encoders=self.io.encoders(),
+            self.k, self.io.time, _EMPTY, _EMPTY, tuple(wake), encoders=self.io.encoders(),
             scan=None if sc is None else sc.ranges, scan_time=0.0 if sc is None else float(sc.time),
         )  # fmt: skip
 
@@ -307,7 +307,7 @@ class BusRowIO(BusIO):
         last = self._status
         self.node.put(
             m.KEY_BASE_STATUS,
-            m.BaseStatus(self.tick.k, last.brake, True, last.speed, np.array(pose, copy=True)),
+            m.BaseStatus(self.tick.k, last.brake, True, last.speed, pose=np.array(pose, copy=True)),
         )
 
     def drive(self, v: float, w: float):
@@ -404,17 +404,21 @@ def mobile_main(
 
 # -- the arm platform and the coordinator: serving calls tick by tick -----------------------------
 def _serve(io: BusIO, role: str, serve) -> None:
-    """Answer every tick ``idle`` and serve the calls to ``role`` (``serve(call)`` returns the
+    """Stand ``idle`` until an event and serve the calls to ``role`` (``serve(call)`` returns the
     reply's value, or ``(value, True)`` on the last call) until it says so or a power-down
-    comes. A call made at tick ``k`` is served there (its readings)."""
+    comes, as the pick's idle processes do (:func:`labkit.bus.pick.arm_main`): one answer
+    stands for every tick (:data:`~labkit.bus.messages.EVENT`), so the clock wakes only the
+    mobile platform, and this process answers again only at a tick that names it in ``wake``
+    (the first one, or the one after a restart of its peer) and after each call. A call made at
+    tick ``k`` is served there (its readings); a death is handed to the supervisor
+    (:attr:`BusIO.supervisor`, through :meth:`BusIO._receive`)."""
     node = io.node
     if io.tick is not None:
-        io.ack(m.IDLE)
+        io.ack(m.IDLE, until=m.EVENT)
     while True:
-        want = 0 if io.tick is None else io.tick.k + 1
         _, msg = io._receive(
             lambda key, msg: (
-                (isinstance(msg, m.Tick) and msg.k == want)
+                io._wakes_me(msg)
                 or (isinstance(msg, m.Call) and key == m.key_call(role))
                 or _is(m.Power, target=role, on=False)(key, msg)
             )
@@ -424,9 +428,9 @@ def _serve(io: BusIO, role: str, serve) -> None:
         if isinstance(msg, m.Power):
             node.put(m.key_state(role), m.ProcessState(role, False, msg.seq))
             return
-        if isinstance(msg, m.Tick):
+        if isinstance(msg, m.Tick):  # woken: this process's answer does not stand for it
             io.set_tick(msg)
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
             continue
         node.discard(_stale)
         io.reach_tick(msg.k)
@@ -441,7 +445,7 @@ def _serve(io: BusIO, role: str, serve) -> None:
         node.put(m.key_reply(role), reply)
         if last:
             return
-        io.ack(m.IDLE)
+        io.ack(m.IDLE, until=m.EVENT)
 
 
 def arm_main(ports, timeout: float) -> None:

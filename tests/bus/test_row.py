@@ -45,7 +45,8 @@ class _Node:
 def _tick(k, encoders, scan=None, t=None):
     enc = np.asarray(encoders, dtype=np.int64)
     t = k * 0.02 if t is None else t
-    return m.RowTick(k, t, np.zeros(0), np.zeros(0), encoders=enc, scan=scan, scan_time=0.1)
+    wake = ("mobile",)  # the clock waits for the mobile platform's answer
+    return m.RowTick(k, t, np.zeros(0), np.zeros(0), wake, encoders=enc, scan=scan, scan_time=0.1)
 
 
 def _io(ticks):
