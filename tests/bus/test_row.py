@@ -73,6 +73,16 @@ def test_the_bus_io_drives_a_tick_with_the_twist_and_reports_the_base():
     assert io.encoders().tolist() == [40, 40]
 
 
+def test_the_bus_io_publishes_its_belief_as_the_status_s_pose():
+    io = _io([_tick(0, [0, 0])])
+    io.next_tick()
+    io.status(True)
+    io.belief(np.array([1.0, 2.0, 0.5]))
+    st = io.node.sent[-1][1]
+    assert isinstance(st, m.BaseStatus) and (st.k, st.until) == (0, -1)  # for this tick only
+    assert st.pose.tolist() == [1.0, 2.0, 0.5] and st.brake
+
+
 def test_the_bus_io_s_time_moves_on_by_a_pick_until_the_next_tick():
     io = _io([_tick(0, [0, 0]), _tick(1, [0, 0], t=30.02)])
     io.next_tick()
@@ -80,6 +90,18 @@ def test_the_bus_io_s_time_moves_on_by_a_pick_until_the_next_tick():
     assert io.time == 30.0
     io.drive(0.0, 0.0)
     assert io.time == 30.02  # the tick's own time from then on
+
+
+def test_the_clock_keeps_a_power_down_that_comes_ahead_of_the_coordinator_s_report():
+    from types import SimpleNamespace
+
+    from labkit.bus.row import RowServer
+
+    server = RowServer(_Node(), SimpleNamespace(io=SimpleNamespace()), timeout=1.0)
+    off = m.Power("sim", False, 10)
+    assert server._handle(off) is None and server.power_down == off  # answered after the result
+    done = m.PickDone({}, [])
+    assert server._handle(done) == done
 
 
 class _Base:
@@ -208,6 +230,11 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path, 
     drivers = {r["sender"] for r in rows if r["type"] == "TickAck" and r["body"]["action"] != "idle"
                and r["body"]["action"] != "wait"}  # fmt: skip
     assert drivers == {"mobile"}  # the mobile platform alone drives the clock
+    for who in ("arm", "coordinator"):  # they stand idle until an event: woken at tick 0 only
+        acks = [r["body"] for r in rows if r["type"] == "TickAck" and r["sender"] == who]
+        assert acks and all(a["until"] == m.EVENT for a in acks)
+        woken = [r["tick"] for r in rows if r["type"] == "RowTick" and who in r["body"]["wake"]]
+        assert woken == [0]
     picks = [i for i, r in enumerate(rows) if r["key"] == "labkit/arm/call"
              and r["body"]["op"] == "pick"]  # fmt: skip
     assert len(picks) == one["stops"]
