@@ -40,7 +40,10 @@ the messages of :mod:`labkit.bus.messages`:
 
 The same seed gives the same :class:`~labkit.sim.row.harvest.RowResult` (every field but the
 wall and CPU times and the real-time factors) bit for bit as ``labkit row`` in one process:
-the processes see the same readings in the same order (:mod:`labkit.bus.lockstep`).
+the processes see the same readings in the same order (:mod:`labkit.bus.lockstep`). The arm and
+the coordinator answer the clock with a standing ``idle`` until an event (a call to them, a
+death, a power command; :func:`_serve`), so each tick wakes the mobile platform alone, which
+answers it with its twist (or, waiting parked on a pick, with a standing ``wait``).
 
 Supervision: the mobile platform is restarted (``--kill mobile@T``): the coordinator sees its
 liveliness token go while the clock stands (it cannot tick without the platform's answer, so the
