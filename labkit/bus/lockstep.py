@@ -139,6 +139,8 @@ class LockstepServer:
         #: What a stopped segment reports at the tick it stopped (:attr:`Tick.played`).
         self._played: dict | None = None
         self._published = -1
+        #: The coordinator's power-down, if this loop took it before the report (:meth:`run`).
+        self.power_down: m.Power | None = None
         #: Ticks stepped, and ticks stepped unpublished (the free run's; figures for a trace).
         self.stepped = self.free_ticks = 0
         for p in self.participants:
@@ -253,6 +255,10 @@ class LockstepServer:
             self._serve_call(msg)
         elif isinstance(msg, m.PickDone):
             return msg
+        elif isinstance(msg, m.Power) and not msg.on:
+            # the power-down, come ahead of the coordinator's report (the two keys' publishers
+            # keep no common order): kept, and answered after the result (power_down)
+            self.power_down = msg
         return None
 
     def run(self):

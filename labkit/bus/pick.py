@@ -154,6 +154,16 @@ def _answer_power(node: Node, role: str, timeout: float, on: bool, info=None) ->
     return pw
 
 
+def power_down_sim(node: Node, server: LockstepServer, timeout: float) -> None:
+    """The simulator's answer to the power-down, after the result: to the one its clock's loop
+    took already (:attr:`LockstepServer.power_down`), else to the one it waits for."""
+    pw = server.power_down
+    if pw is None:
+        _answer_power(node, "sim", timeout, False)
+    else:
+        node.put(m.key_state("sim"), m.ProcessState("sim", False, pw.seq))
+
+
 # -- the simulator --------------------------------------------------------------------------------
 def world_digest(world) -> str:
     """SHA-256 of the bench's physical state: the arm's and fingers' readings and every item's
@@ -209,7 +219,7 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
             digest = world_digest(rig.world)
             node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), setup, digest, remote.events))
-            _answer_power(node, "sim", timeout, False)
+            power_down_sim(node, server, timeout)
     finally:
         node.close()
 

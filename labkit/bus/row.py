@@ -82,6 +82,7 @@ from labkit.bus.pick import (
     child_parser,
     child_start,
     launch,
+    power_down_sim,
     request_power,
 )
 from labkit.errors import BusError, ConfigurationError
@@ -150,8 +151,6 @@ class RowServer(LockstepServer):
         #: The mobile platform's belief at each tick whose scan updated it (its statuses'
         #: ``pose``; a restarted platform's replaces its predecessor's for the same tick).
         self.beliefs: dict[int, np.ndarray] = {}
-        #: The coordinator's power-down, if it reached the clock's loop (:meth:`run`) first.
-        self.power_down: m.Power | None = None
         self._cond = threading.Condition()
         node.subscribe(m.KEY_BASE_STATUS, self._on_status)
 
@@ -196,14 +195,6 @@ class RowServer(LockstepServer):
         self.k += 1
         if self.scan is not None:
             self.truths[self.k] = self.hw.truth()
-
-    def _handle(self, msg):
-        if (
-            isinstance(msg, m.Power) and not msg.on
-        ):  # the power-down, come ahead of the coordinator's report
-            self.power_down = msg  # (their keys' publishers do not keep one order): kept
-            return None
-        return super()._handle(msg)
 
     def _serve_call(self, call: m.Call) -> None:
         if call.op not in ("look", "pick"):
@@ -259,11 +250,7 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
                        t_map=t_map)  # fmt: skip
         node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
         node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), {}, row_digest(hw.world), done.events))
-        pw = server.power_down
-        if pw is None:
-            _answer_power(node, "sim", timeout, False)
-        else:  # it came while the clock ran: answered now, after the result
-            node.put(m.key_state("sim"), m.ProcessState("sim", False, pw.seq))
+        power_down_sim(node, server, timeout)
     finally:
         if hw is not None:
             hw.close()
