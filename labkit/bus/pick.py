@@ -13,13 +13,15 @@ as on the kit's 2-core machine, all four share the cores), sharing nothing but t
     the ground truth).
 ``mobile``
     The mobile platform. On the bench the base does not move: its process holds the brake,
-    and every tick reports the base braked, in its stowed pose and still
-    (:class:`~labkit.bus.messages.BaseStatus`). It stands where the row harvest's platform
-    (mapping, localisation, motion control) will run.
+    and reports the base braked, in its stowed pose and still until further notice
+    (:class:`~labkit.bus.messages.BaseStatus` with ``until``), idle until an event wakes it.
+    In the row harvest on the bus (:mod:`labkit.bus.row`) the same process does the driving.
 ``arm``
     The arm platform: kinematics, IK, trajectory planning and interpolation
-    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), streaming joint
-    targets to the simulator tick by tick.
+    (:class:`labkit.sim.bench.controller.ArmController` over the bus's I/O), handing each
+    move's joint targets to the simulator's driver as one segment
+    (:meth:`labkit.bus.lockstep.BusIO.play`), which wakes it at the segment's end or where
+    tracking is lost.
 ``coordinator``
     Powers the others up in order as each announces itself (simulator, mobile platform, arm),
     runs the pick (:class:`labkit.sim.bench.coordinator.Coordinator`, with the vision system; its
@@ -63,10 +65,12 @@ from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
     "run_pick",
+    "launch",
     "RESTARTABLE",
     "world_digest",
     "ArmProxy",
     "pin",
+    "warm_up",
     "CORE_SLOT",
     "LAUNCH_TIMEOUT_S",
     "STEP_TIMEOUT_S",
@@ -135,10 +139,29 @@ def _is(kind, **fields):
     )
 
 
+def request_power(node: Node, role: str, on: bool, info, timeout: float) -> dict:
+    """The coordinator's side of a power command: tell ``role`` to power up (``on``, with
+    ``info``) or down, and return the ``info`` of its answer."""
+    seq = node.next_seq()
+    node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
+    _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
+    return st.info
+
+
 def _answer_power(node: Node, role: str, timeout: float, on: bool, info=None) -> m.Power:
     _, pw = node.receive(_is(m.Power, target=role, on=on), timeout=timeout)
     node.put(m.key_state(role), m.ProcessState(role, on, pw.seq, info or {}))
     return pw
+
+
+def power_down_sim(node: Node, server: LockstepServer, timeout: float) -> None:
+    """The simulator's answer to the power-down, after the result: to the one its clock's loop
+    took already (:attr:`LockstepServer.power_down`), else to the one it waits for."""
+    pw = server.power_down
+    if pw is None:
+        _answer_power(node, "sim", timeout, False)
+    else:
+        node.put(m.key_state("sim"), m.ProcessState("sim", False, pw.seq))
 
 
 # -- the simulator --------------------------------------------------------------------------------
@@ -196,7 +219,7 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
             digest = world_digest(rig.world)
             node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), setup, digest, remote.events))
-            _answer_power(node, "sim", timeout, False)
+            power_down_sim(node, server, timeout)
     finally:
         node.close()
 
@@ -208,14 +231,30 @@ def mobile_main(
     from labkit.bus.lockstep import hang_forever
 
     node = _node("mobile", ports)
+    faults = [t for t in (die_at, hang_at) if t is not None]
+    until_t = min(faults) if faults else None
+    last = [-1]
+
+    def status() -> None:
+        node.put(m.KEY_BASE_STATUS, m.BaseStatus(last[0], True, True, 0.0, m.EVENT))
 
     def answer(k: int) -> None:
-        node.put(m.KEY_BASE_STATUS, m.BaseStatus(k, True, True, 0.0))
-        node.put(m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE))
+        # the base is bolted down: braked, stowed and still until further notice, and nothing to
+        # do until an event (a death, a power command) or an injected fault's time wakes it
+        last[0] = k
+        status()
+        node.put(
+            m.key_ack("mobile"), m.TickAck("mobile", k, m.IDLE, until=m.EVENT, until_t=until_t)
+        )
 
     try:
         node.subscribe(m.key_power("mobile"))
         node.subscribe(m.KEY_TICK)
+        # the status stands until it changes, so a coordinator that comes up (restarted) is
+        # told it again (a publication has no history for a late subscriber)
+        node.watch_alive(
+            lambda name, up: up and name == "coordinator" and last[0] >= 0 and status()
+        )
         node.announce()
         # the bench's base is bolted down: the brake holds and the base stays in its parking pose
         pw = _answer_power(node, "mobile", timeout, True, {"brake": True, "stowed": True})
@@ -229,6 +268,8 @@ def mobile_main(
             if isinstance(msg, m.Power):
                 node.put(m.key_state("mobile"), m.ProcessState("mobile", False, msg.seq))
                 return
+            if "mobile" not in msg.wake or msg.k <= last[0]:
+                continue  # a tick its answer stands for
             if die_at is not None and msg.t >= die_at:  # the injected faults
                 os.kill(os.getpid(), signal.SIGKILL)
             if hang_at is not None and msg.t >= hang_at:
@@ -257,6 +298,29 @@ def _arm_serve(ctrl, call: m.Call):
     return getattr(ctrl, call.op)(**call.args)
 
 
+def warm_up(ctrl) -> None:
+    """Run each of the arm's planners once, on a move from the bench's home pose, before the
+    clock starts (a driver's initialisation at power-up): a new process loads its compiled
+    kinematics kernels and first-call caches here (about a second on the kit's machine, which
+    the one-process run pays in its set-up phase), not in the pick's first call. Pure
+    computations on the controller's own model: nothing is read or commanded, so the run's
+    result cannot change."""
+    from labkit.sim.bench.layout import DEFAULT_LAYOUT
+
+    q = np.asarray(DEFAULT_LAYOUT.home, dtype=np.float64)
+    T_07 = ctrl.arm.fk_tool(q)
+    T_down = T_07.copy()
+    T_down[2, 3] -= 0.02
+    for plan in (
+        lambda: ctrl.joints_for(T_down, q),
+        lambda: ctrl.joints_along([T_07, T_down], q),
+        lambda: ctrl.plan_joints(ctrl.joints_for(T_down, q), q),
+        lambda: ctrl.plan_line(T_down, q),
+    ):
+        with contextlib.suppress(LabkitError):  # an infeasible warm-up move warms up all the same
+            plan()
+
+
 def arm_main(
     ports, timeout: float, die_at: float | None = None, hang_at: float | None = None
 ) -> None:
@@ -272,18 +336,17 @@ def arm_main(
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
         io.dt = float(pw.info["dt"])
         ctrl = ArmController(io)
+        warm_up(ctrl)
         if "tick" in pw.info:  # restarted mid-run: the state is rebuilt from that tick's readings
             io.tick = m.Tick(**pw.info["tick"])
         node.put(m.key_state("arm"), m.ProcessState("arm", True, pw.seq))
         if io.tick is not None:
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
         while True:
-            want = 0 if io.tick is None else io.tick.k + 1
+            # idle until an event: a call, a power command, or a tick that wakes it
             _, msg = node.receive(
                 lambda key, msg: (
-                    (isinstance(msg, m.Tick) and msg.k == want)
-                    or isinstance(msg, m.Call)
-                    or _is(m.Power, on=False)(key, msg)
+                    isinstance(msg, (m.Tick, m.Call)) or _is(m.Power, on=False)(key, msg)
                 ),
                 timeout=timeout,
             )
@@ -291,8 +354,10 @@ def arm_main(
                 node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
                 return
             if isinstance(msg, m.Tick):
-                io.set_tick(msg)
-                io.ack(m.IDLE)
+                io._see(msg)
+                if io._wakes_me(msg):
+                    io.set_tick(msg)
+                    io.ack(m.IDLE, until=m.EVENT)
                 continue
             io.reach_tick(msg.k)
             io.serving = msg.seq
@@ -303,7 +368,7 @@ def arm_main(
                 reply = error_reply(msg.seq, io.tick.k, exc)
             io.serving = -1
             node.put(m.key_reply("arm"), reply)
-            io.ack(m.IDLE)
+            io.ack(m.IDLE, until=m.EVENT)
     finally:
         node.close()
 
@@ -382,11 +447,12 @@ class _BaseWatch:
                 self._cond.notify_all()
 
     def require_parked(self, k: int) -> None:
-        """Block until a status of tick ``k - 1`` or later has arrived; raise
+        """Block until a status that holds for tick ``k - 1`` or later has arrived; raise
         :class:`~labkit.errors.BusError` unless it says braked, stowed and still."""
         with self._cond:
             ok = self._cond.wait_for(
-                lambda: self.latest is not None and self.latest.k >= k - 1, self.timeout
+                lambda: self.latest is not None and max(self.latest.k, self.latest.until) >= k - 1,
+                self.timeout,
             )
             st = self.latest
         if not ok:
@@ -462,10 +528,7 @@ def coordinator_main(
         events = _EventLog(events_path)
 
         def power(role: str, on: bool, info=None) -> dict:
-            seq = node.next_seq()
-            node.put(m.key_power(role), m.Power(role, on, seq, info or {}))
-            _, st = node.receive(_is(m.ProcessState, process=role, seq=seq), timeout=timeout)
-            return st.info
+            return request_power(node, role, on, info, timeout)
 
         def supervise(role: str, now: dict) -> None:
             """A process died: the clock stands (it cannot tick without that process's
@@ -614,6 +677,49 @@ def run_pick(
     process outlives the call.
     """
     faults = _faults(kill, hang)
+
+    def role_args(role: str, restarted: int, logs: str) -> list[str]:
+        if role == "sim":
+            return ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+        if role == "coordinator":
+            args = ["--events", str(Path(logs) / "events.jsonl")]
+            if restarted:
+                args += ["--resume", "--seq-base", str(restarted * SEQ_BLOCK)]
+            return args
+        return []
+
+    done, bus = launch(
+        "labkit.bus.pick", role_args, faults, trace=trace, port=port, timeout=timeout,
+        step_timeout=step_timeout, hang_timeout=hang_timeout,
+    )  # fmt: skip
+    return done.result, {**done.setup, "world_digest": done.world_digest, **bus}
+
+
+def launch(
+    module: str,
+    role_args,
+    faults: dict,
+    *,
+    restartable=RESTARTABLE,
+    trace=None,
+    port: int | None = None,
+    timeout: float = LAUNCH_TIMEOUT_S,
+    step_timeout: float = STEP_TIMEOUT_S,
+    hang_timeout: float = HANG_TIMEOUT_S,
+    what: str = "the pick",
+    exit_timeout: float = EXIT_TIMEOUT_S,
+) -> tuple[m.TrialDone, dict]:
+    """The launcher that :func:`run_pick` and :func:`labkit.bus.row.run_row_processes` share
+    (like ``ros2 launch``): it starts the four processes as ``python -m MODULE ROLE --ports ...
+    --timeout S`` plus ``role_args(role, restarts, logs_dir)``, supervises them (a process of
+    ``restartable`` that dies or hangs is restarted, at most :data:`MAX_RESTARTS` times; any
+    other death ends the run), waits for the simulator's :class:`~labkit.bus.messages.TrialDone`
+    and the power-down, and kills whatever is left. ``faults`` is :func:`_faults`' answer; the
+    other parameters are :func:`run_pick`'s, ``what`` names the run in errors, and
+    ``exit_timeout`` is the seconds the power-down may take. Returns the
+    :class:`~labkit.bus.messages.TrialDone` and ``process_restarts``, ``events`` and
+    ``watchdog``."""
+    restartable = tuple(restartable)
     hang_timeout = float(hang_timeout)
     if not (math.isfinite(hang_timeout) and 0.0 < hang_timeout <= float(step_timeout) / 2):
         raise ConfigurationError(
@@ -629,20 +735,15 @@ def run_pick(
     hung: dict[str, float] = {}  # process: seconds without progress when it was killed
     killed_hung: set[str] = set()  # killed by the watchdog and not restarted since
     node = _node(LAUNCHER, ports)
-    watchdog = Watchdog(RESTARTABLE, PARTICIPANTS, hang_timeout)
+    watchdog = Watchdog(restartable, PARTICIPANTS, hang_timeout)
 
     def log_of(role: str) -> Path:
         return Path(logs.name) / f"{role}.{restarts[role]}.log"
 
     def start(role: str, fault: tuple[str, float] | None) -> None:
-        args = [sys.executable, "-m", "labkit.bus.pick", role, "--ports", ",".join(map(str, ports))]
+        args = [sys.executable, "-m", module, role, "--ports", ",".join(map(str, ports))]
         args += ["--timeout", repr(float(step_timeout))]
-        if role == "sim":
-            args += ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
-        if role == "coordinator":
-            args += ["--events", str(Path(logs.name) / "events.jsonl")]
-            if restarts[role]:
-                args += ["--resume", "--seq-base", str(restarts[role] * SEQ_BLOCK)]
+        args += role_args(role, restarts[role], logs.name)
         if fault is not None:
             args += [f"--{fault[0]}-at", repr(fault[1])]
         with open(log_of(role), "wb") as log:
@@ -697,7 +798,7 @@ def run_pick(
             for key, msg, t in feed.drain():
                 watchdog.observe(key, msg, t)
             now = time.monotonic()
-            for role in RESTARTABLE:
+            for role in restartable:
                 if procs[role].poll() is None:
                     watchdog.busy(role, main_thread_cpu_s(procs[role].pid), now)
             for role, quiet in watchdog.hung(now):
@@ -712,16 +813,16 @@ def run_pick(
                 code = p.poll()
                 if code in (None, 0):
                     continue
-                if role in RESTARTABLE and restarts[role] < MAX_RESTARTS:
+                if role in restartable and restarts[role] < MAX_RESTARTS:
                     restarts[role] += 1
                     killed_hung.discard(role)
                     start(role, None)  # respawn; the coordinator powers it up again
                     continue
                 raise ChildProcessError(ended(role, code))
             if time.monotonic() > deadline:
-                raise ChildProcessError(f"the pick on the bus did not finish within {timeout:g} s")
+                raise ChildProcessError(f"{what} on the bus did not finish within {timeout:g} s")
         # the power-down: each process says it is down (or exits); the first to fail is the cause
-        ends = time.monotonic() + EXIT_TIMEOUT_S
+        ends = time.monotonic() + exit_timeout
         while True:
             codes = {role: p.poll() for role, p in procs.items()}
             failed = [role for role, code in codes.items() if code not in (None, 0)]
@@ -733,7 +834,7 @@ def run_pick(
             if time.monotonic() > ends:
                 raise ChildProcessError(
                     f"the {' and '.join(up)} process did not power down within "
-                    f"{EXIT_TIMEOUT_S:g} s: {_tail(log_of(up[0]))}"
+                    f"{exit_timeout:g} s: {_tail(log_of(up[0]))}"
                 )
             time.sleep(SUPERVISE_POLL_S)
         ends = time.monotonic() + LINGER_S  # then whatever still closes its session is killed
@@ -741,8 +842,6 @@ def run_pick(
             with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(max(ends - time.monotonic(), 0.0))
         extra = {
-            **done.setup,
-            "world_digest": done.world_digest,
             "process_restarts": sum(restarts.values()),
             "events": _hung_events(done.events, hung),
             "watchdog": {
@@ -753,7 +852,7 @@ def run_pick(
                 },
             },
         }
-        return done.result, extra
+        return done, extra
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -766,12 +865,40 @@ def run_pick(
         logs.cleanup()
 
 
-def main(argv=None) -> int:
-    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
-    ap = argparse.ArgumentParser(prog="python -m labkit.bus.pick")
+def child_parser(module: str, timeout: float) -> argparse.ArgumentParser:
+    """The options every child of :func:`launch` takes: ``python -m MODULE ROLE --ports
+    P,P,P,P,P --timeout S``."""
+    ap = argparse.ArgumentParser(prog=f"python -m {module}")
     ap.add_argument("role", choices=m.PROCESSES)
     ap.add_argument("--ports", required=True)
-    ap.add_argument("--timeout", type=float, default=STEP_TIMEOUT_S)
+    ap.add_argument("--timeout", type=float, default=timeout)
+    return ap
+
+
+def child_start(args) -> list[int]:
+    """A child's first steps: die with the launcher, pin to its core; returns the ports."""
+    _die_with_parent()
+    pin(args.role)
+    return [int(p) for p in args.ports.split(",")]
+
+
+def child_exit(main, module: str) -> None:
+    """Run a child's ``main`` and end the process with its status (a labkit error as one line
+    on stderr and status 1)."""
+    try:
+        code = main()
+    except LabkitError as exc:
+        print(f"{module}: {exc}", file=sys.stderr)
+        code = 1
+    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
+    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def main(argv=None) -> int:
+    """A child's entry point: ``python -m labkit.bus.pick ROLE --ports P,P,P,P,P ...``."""
+    ap = child_parser("labkit.bus.pick", STEP_TIMEOUT_S)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calibration-poses", type=int, default=16)
     ap.add_argument("--die-at", type=float, default=None)
@@ -780,9 +907,7 @@ def main(argv=None) -> int:
     ap.add_argument("--events", default=None)
     ap.add_argument("--hang-at", type=float, default=None)
     args = ap.parse_args(argv)
-    _die_with_parent()
-    pin(args.role)
-    ports = [int(p) for p in args.ports.split(",")]
+    ports = child_start(args)
     if args.role == "sim":
         sim_main(ports, args.seed, args.calibration_poses, args.timeout)
     elif args.role == "mobile":
@@ -797,12 +922,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        code = main()
-    except LabkitError as exc:
-        print(f"labkit.bus.pick: {exc}", file=sys.stderr)
-        code = 1
-    # the session is closed: end here, skipping the interpreter's teardown, where the zenoh
-    # binding's threads can deadlock (eclipse-zenoh/zenoh-python#434)
-    sys.stderr.flush()
-    os._exit(code)
+    child_exit(main, "labkit.bus.pick")
