@@ -226,7 +226,9 @@ def _cmd_row(args) -> int:
                 f"{made[2]:g} m), not seed {args.seed} ({args.rows} rows of {args.length:g} m); "
                 "pass the same --seed, --rows and --length, or leave out --map"
             )
-        m = load_map(args.map) if not args.processes else None
+        # read here, before any process starts (a damaged file is one line, status 2); the
+        # bus's simulator reads the same files again
+        m = load_map(args.map)
     bus = None
     if args.processes:
         res, bus = _row_processes(args)

@@ -107,3 +107,16 @@ def test_bad_combinations_are_one_line_each(fake_run, fake_bus, capsys, monkeypa
     err = capsys.readouterr().err
     assert says in err and len(err.strip().splitlines()) == 1
     assert fake_run == [] and fake_bus == []
+
+
+def test_a_damaged_map_is_one_line_before_any_process_starts(fake_bus, tmp_path, capsys):
+    (tmp_path / "greenhouse.json").write_text(json.dumps({"seed": 4, "rows": 1, "length": 6.0}))
+    (tmp_path / "map.yaml").write_text(
+        "image: map.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    (tmp_path / "map.pgm").write_bytes(b"garbage")
+    assert main(["row", "--seed", "4", "--map", str(tmp_path), "--processes"]) == 2
+    err = capsys.readouterr().err
+    assert "map.pgm" in err and len(err.strip().splitlines()) == 1
+    assert fake_bus == []
