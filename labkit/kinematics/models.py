@@ -296,7 +296,7 @@ def from_spec(spec: str, option: str = "--arm") -> SerialArm:
         try:
             return SerialArm.from_file(path)
         except ConfigurationError as exc:
-            raise ConfigurationError(f"argument {option}: {spec}: {exc}") from None
+            raise ConfigurationError(f"argument {option}: {exc}") from None  # names the file
     raise ConfigurationError(
         f"unknown arm {spec!r}: not a model ({', '.join(known)}) and no such file; pass a model "
         "name or a .yaml/.json file with SerialArm.from_dh's fields"
