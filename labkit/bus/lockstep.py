@@ -80,10 +80,11 @@ def hang_forever() -> None:
         never.wait()
 
 
-def error_reply(seq: int, k: int, exc: BaseException) -> m.Reply:
-    """The :class:`~labkit.bus.messages.Reply` that carries ``exc`` back to the caller."""
+def error_reply(seq: int, k: int, exc: BaseException, tick: m.Tick | None = None) -> m.Reply:
+    """The :class:`~labkit.bus.messages.Reply` that carries ``exc`` back to the caller (made at
+    ``tick``, :attr:`~labkit.bus.messages.Reply.tick`)."""
     extra = {"slowdown": float(exc.slowdown)} if hasattr(exc, "slowdown") else None
-    return m.Reply(seq, k, extra, type(exc).__name__, str(exc))
+    return m.Reply(seq, k, extra, type(exc).__name__, str(exc), tick)
 
 
 def remote_error(reply: m.Reply) -> BaseException:
@@ -288,7 +289,7 @@ class LockstepServer:
 
     def _publish(self, wake) -> None:
         self._published = self.k
-        self.node.put(m.KEY_TICK, self.tick_message(wake))
+        self.node.put(m.key_tick(wake), self.tick_message(wake))
 
 
 class BusIO:
@@ -336,7 +337,7 @@ class BusIO:
         #: Fault injection: this process's main loop stops for good at the first tick at or
         #: after this simulated time (s), keeping its token (``labkit pick --hang``).
         self.hang_at: float | None = None
-        node.subscribe(m.KEY_TICK)
+        node.subscribe(m.key_ticks_for(node.name))  # only the ticks that wake this process
         node.subscribe(m.key_reply("sim"))
 
     # -- the clock ------------------------------------------------------------------------------
@@ -352,6 +353,14 @@ class BusIO:
     def _see(self, tick: m.Tick) -> None:
         if self.latest is None or tick.k >= self.latest.k:
             self.latest = tick
+
+    def see(self, msg) -> None:
+        """Take note of the tick ``msg`` is or carries (a call's or a reply's
+        :attr:`~labkit.bus.messages.Call.tick`: the ticks that do not wake this process reach
+        it only that way)."""
+        tick = msg if isinstance(msg, m.Tick) else getattr(msg, "tick", None)
+        if tick is not None:
+            self._see(tick)
 
     def _wakes_me(self, msg) -> bool:
         """Whether ``msg`` is a tick this process must answer (it names this process in its
@@ -418,10 +427,9 @@ class BusIO:
                     raise
                 self._deaths.append([exc, None])
                 continue
-            if isinstance(msg, m.Tick):
-                self._see(msg)
-                if not match(key, msg):
-                    continue
+            self.see(msg)
+            if isinstance(msg, m.Tick) and not match(key, msg):
+                continue
             return key, msg
 
     def next_tick(self) -> m.Tick:
@@ -466,6 +474,20 @@ class BusIO:
         )
         self.standing = ack
         self.node.put(m.key_ack(self.node.name), ack)
+
+    def idle(self) -> None:
+        """Answer the current tick ``idle`` until an event, unless this process's standing
+        answer is that already and stands for it (after a call that took no time: the
+        simulator holds that answer, so a new one would only cost a message)."""
+        a = self.standing
+        if not (
+            a is not None
+            and a.action == m.IDLE
+            and a.until == m.EVENT
+            and a.k <= self.tick.k
+            and m.covers(a, self.tick.k, self.tick.t)
+        ):
+            self.ack(m.IDLE, until=m.EVENT)
 
     @property
     def time(self) -> float:
@@ -525,7 +547,7 @@ class BusIO:
         target, planned from the readings of the moment), so a replay cannot do anything twice.
         """
         seq = self.node.next_seq()
-        call = m.Call(op, seq, -1 if self.tick is None else self.tick.k, args)
+        call = m.Call(op, seq, -1 if self.tick is None else self.tick.k, args, self.tick)
         self.node.put(m.key_call(process), call)
         return self.await_reply(process, seq, ack, call)
 

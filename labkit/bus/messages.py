@@ -1,4 +1,4 @@
-"""Every key expression and message type on labkit's bus, in one place (schema version 3).
+"""Every key expression and message type on labkit's bus, in one place (schema version 5).
 
 The paper's robot runs three processes bound to their own CPU cores (section 1.2, Fig. 1): the
 arm platform (kinematics, trajectory planning, interpolation), the mobile platform and the
@@ -14,7 +14,9 @@ key                            message              meaning
 ``labkit/alive/{p}``           liveliness token     ``p`` is up, subscribed, and ready
 ``labkit/{p}/power``           :class:`Power`       the coordinator powers ``p`` up or down
 ``labkit/{p}/state``           :class:`ProcessState` ``p``'s answer to a :class:`Power`
-``labkit/sim/tick``            :class:`Tick`        the lockstep clock: tick ``k``'s readings
+``labkit/sim/tick/{p}/...``    :class:`Tick`        the lockstep clock: tick ``k``'s readings,
+                                                    on a key naming whom it wakes (:func:`key_tick`)
+``labkit/sim/tick``            :class:`Tick`        a tick that wakes nobody (a summary)
 ``labkit/{p}/ack``             :class:`TickAck`     ``p`` has answered tick ``k``
 ``labkit/{p}/heartbeat``       :class:`Heartbeat`   ``p``'s main loop is turning (a watchdog's)
 ``labkit/{p}/call``            :class:`Call`        a request to ``p`` (``sim``, ``arm``)
@@ -49,6 +51,7 @@ import enum
 import functools
 import importlib
 import json
+import math
 import struct
 from dataclasses import dataclass, field
 
@@ -67,6 +70,9 @@ __all__ = [
     "key_reply",
     "key_heartbeat",
     "KEY_TICK",
+    "KEY_TICKS",
+    "key_tick",
+    "key_ticks_for",
     "KEY_BASE_STATUS",
     "KEY_PICK_DONE",
     "KEY_RESULT",
@@ -94,8 +100,9 @@ __all__ = [
 #: type is added (2: :class:`Heartbeat`; 3: a standing answer, :attr:`TickAck.until` and
 #: ``until_t``, the ``play`` action with its tolerances, :attr:`Tick.wake` and
 #: :attr:`Tick.played`, :attr:`BaseStatus.until`; 4: :class:`RowTick`, the row harvest's, and
-#: :attr:`BaseStatus.pose`).
-SCHEMA_VERSION = 4
+#: :attr:`BaseStatus.pose`; 5: a tick's key names whom it wakes, :func:`key_tick`, and
+#: :attr:`Call.tick` and :attr:`Reply.tick` carry the tick they were made at).
+SCHEMA_VERSION = 5
 
 #: A :attr:`TickAck.until` (and :attr:`BaseStatus.until`) that stands until an event wakes the
 #: process (a tick that names it in :attr:`Tick.wake`, a call to it, a death, a power command).
@@ -109,7 +116,11 @@ PROCESSES = ("sim", "mobile", "arm", "coordinator")
 #: Root of every key; ``labkit/**`` matches every message (``labkit bus echo``, traces).
 ROOT = "labkit"
 KEY_ALL = f"{ROOT}/**"
+#: A tick that wakes nobody (the free run's summary, :data:`labkit.bus.lockstep.SUMMARY_TICKS`);
+#: a tick that wakes processes goes on :func:`key_tick`, a key below this one.
 KEY_TICK = f"{ROOT}/sim/tick"
+#: Every tick, whomever it wakes (the launcher's watchdog, traces, ``labkit bus echo``).
+KEY_TICKS = f"{KEY_TICK}/**"
 KEY_BASE_STATUS = f"{ROOT}/mobile/status"
 KEY_PICK_DONE = f"{ROOT}/coordinator/done"
 KEY_RESULT = f"{ROOT}/sim/result"
@@ -153,6 +164,27 @@ def key_reply(p: str) -> str:
 
 def key_heartbeat(p: str) -> str:
     return _key(p, "heartbeat")
+
+
+def key_tick(wake=()) -> str:
+    """The key of a tick that wakes the processes ``wake``: one chunk per process, in the order
+    of :data:`PROCESSES`, below :data:`KEY_TICK` (which alone is a tick that wakes nobody), so
+    each process subscribes to the ticks that wake it (:func:`key_ticks_for`) and no other
+    tick wakes its thread (schema 5).
+
+    >>> key_tick(("coordinator", "arm")), key_tick(())
+    ('labkit/sim/tick/arm/coordinator', 'labkit/sim/tick')
+    """
+    names = set(wake)
+    for p in names:
+        _check_process(p)
+    return "/".join([KEY_TICK, *(p for p in PROCESSES if p in names)])
+
+
+def key_ticks_for(p: str) -> str:
+    """The key expression of every tick that wakes process ``p``
+    (``labkit/sim/tick/**/arm/**``)."""
+    return f"{KEY_TICK}/**/{_check_process(p)}/**"
 
 
 # -- the messages -------------------------------------------------------------------------------
@@ -287,12 +319,17 @@ class Call:
     (:class:`labkit.sim.bench.coordinator.ArmInterface`):
     ``joints_for(T_07, q_ref)``, ``joints_along(poses, q_ref)``, ``move_time(q, q_ref)``,
     ``move_joints(q_goal)``, ``move_line(T_07)``, ``move_to_pose(T_07)``, ``tool_pose()``.
+
+    ``tick``: the caller's tick ``k`` itself (schema 5; ``None`` for a call made before the clock
+    started): a tick goes only to the processes it wakes (:func:`key_tick`), so the callee takes
+    its readings from here.
     """
 
     op: str
     seq: int
     k: int
     args: dict = field(default_factory=dict)
+    tick: Tick | None = None
 
 
 @dataclass(frozen=True)
@@ -307,6 +344,9 @@ class Reply:
     value: object = None
     error_type: str | None = None
     error: str | None = None
+    #: The callee's tick ``k`` (schema 5; ``None``: the caller has it already, the reply came at
+    #: the call's tick): a move ends at a tick that woke the callee only.
+    tick: Tick | None = None
 
 
 @dataclass(frozen=True)
@@ -394,6 +434,8 @@ VALUE_TYPES: dict[str, str] = {
     "PickReport": "labkit.sim.bench.coordinator:PickReport",
     "Failure": "labkit.sim.bench.coordinator:Failure",
     "PickAttempt": "labkit.sim.row.picking:PickAttempt",
+    "Tick": "labkit.bus.messages:Tick",
+    "RowTick": "labkit.bus.messages:RowTick",
 }
 _NAME_OF = {path: name for name, path in VALUE_TYPES.items()}
 
@@ -493,8 +535,202 @@ def _build(cls, kwargs: dict):
     return cls(**kwargs)
 
 
+# -- the binary frames of the clock's messages (schema 5) -----------------------------------------
+#: The first four bytes of a binary frame (a JSON header's length is never this).
+_BINARY = 0xFFFFFFFF
+_B_HEAD = struct.Struct("<IBB")  # the mark, the schema version, the type's number
+_Q, _D, _U8 = struct.Struct("<q"), struct.Struct("<d"), struct.Struct("<B")
+#: The clock's message types that travel as binary frames, by number.
+BINARY_TYPES: dict[int, type] = {1: Tick, 2: RowTick, 3: TickAck, 4: BaseStatus, 5: Heartbeat}
+_BINARY_NUMBER = {cls: n for n, cls in BINARY_TYPES.items()}
+_ACTIONS = (IDLE, HOLD, COMMAND, WAIT, PLAY)
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+class _NotBinary(Exception):
+    """A message of a binary type whose fields are not the plain ones (a ``played`` dict, a
+    process or action unknown, a value of another type): it travels as a JSON frame."""
+
+
+def _w_int(out: list, x) -> None:
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
+        raise _NotBinary
+    if not _INT64[0] <= int(x) <= _INT64[1]:
+        raise _NotBinary
+    out.append(_Q.pack(int(x)))
+
+
+def _w_float(out: list, x) -> None:
+    if not isinstance(x, (float, np.floating)) or isinstance(x, np.longdouble):
+        raise _NotBinary
+    out.append(_D.pack(float(x)))
+
+
+def _w_opt_float(out: list, x) -> None:
+    out.append(b"\x00" if x is None else b"\x01")
+    if x is not None:
+        _w_float(out, x)
+
+
+def _w_bool(out: list, x) -> None:
+    if not isinstance(x, (bool, np.bool_)):
+        raise _NotBinary
+    out.append(b"\x01" if x else b"\x00")
+
+
+def _w_name(out: list, x, names) -> None:
+    if not isinstance(x, str) or x not in names:
+        raise _NotBinary
+    out.append(_U8.pack(names.index(x)))
+
+
+def _w_array(out: list, x) -> None:
+    """``None``, or an array as its dtype (``<f8``), shape and raw bytes."""
+    if x is None:
+        out.append(b"\x00")
+        return
+    if not isinstance(x, np.ndarray) or x.dtype.kind not in _ARRAY_KINDS:
+        raise _NotBinary
+    a = np.ascontiguousarray(x)
+    dt = a.dtype.str.encode()
+    out += [b"\x01", _U8.pack(len(dt)), dt, _U8.pack(a.ndim)]
+    out += [_Q.pack(n) for n in a.shape]
+    out.append(a.tobytes())
+
+
+def _encode_binary(msg) -> bytes:
+    cls = type(msg)
+    out = [_B_HEAD.pack(_BINARY, SCHEMA_VERSION, _BINARY_NUMBER[cls])]
+    if cls is Tick or cls is RowTick:
+        if msg.played is not None or not isinstance(msg.wake, tuple):
+            raise _NotBinary
+        _w_int(out, msg.k)
+        _w_float(out, msg.t)
+        _w_array(out, msg.joints)
+        _w_array(out, msg.fingers)
+        out.append(_U8.pack(len(msg.wake)))
+        for p in msg.wake:
+            _w_name(out, p, PROCESSES)
+        if cls is RowTick:
+            _w_array(out, msg.encoders)
+            _w_array(out, msg.scan)
+            _w_float(out, msg.scan_time)
+    elif cls is TickAck:
+        _w_name(out, msg.process, PROCESSES)
+        _w_int(out, msg.k)
+        _w_name(out, msg.action, _ACTIONS)
+        _w_int(out, msg.seq)
+        _w_array(out, msg.q)
+        _w_array(out, msg.qd)
+        _w_int(out, msg.until)
+        for x in (msg.until_t, msg.path_tol, msg.goal_tol):
+            _w_opt_float(out, x)
+    elif cls is BaseStatus:
+        _w_int(out, msg.k)
+        _w_bool(out, msg.brake)
+        _w_bool(out, msg.stowed)
+        _w_float(out, msg.speed)
+        _w_int(out, msg.until)
+        _w_array(out, msg.pose)
+    else:  # Heartbeat
+        _w_name(out, msg.process, PROCESSES)
+        _w_int(out, msg.n)
+    return b"".join(out)
+
+
+#: dtypes by their code in a frame (``b"<f8"``), as read.
+_DTYPES: dict[bytes, np.dtype] = {}
+
+
+class _Reader:
+    """Reads a binary frame's fields in order (:func:`_encode_binary`'s inverse)."""
+
+    def __init__(self, frame: bytes):
+        self.frame, self.at = frame, _B_HEAD.size
+
+    def _take(self, st: struct.Struct):
+        (x,) = st.unpack_from(self.frame, self.at)
+        self.at += st.size
+        return x
+
+    def int(self) -> int:
+        return self._take(_Q)
+
+    def float(self) -> float:
+        return self._take(_D)
+
+    def flag(self) -> bool:
+        x = self._take(_U8)
+        if x > 1:
+            raise MessageSchemaError(f"a binary bus frame holds a flag of {x}")
+        return bool(x)
+
+    def opt_float(self) -> float | None:
+        return self.float() if self.flag() else None
+
+    def name(self, names) -> str:
+        i = self._take(_U8)
+        if i >= len(names):
+            raise MessageSchemaError(f"a binary bus frame names #{i} of {len(names)}")
+        return names[i]
+
+    def array(self) -> np.ndarray | None:
+        if not self.flag():
+            return None
+        n = self._take(_U8)
+        code = self.frame[self.at : self.at + n]
+        self.at += n
+        dt = _DTYPES.get(code)
+        if dt is None:
+            dt = _DTYPES[code] = np.dtype(code.decode())
+        shape = tuple(self.int() for _ in range(self._take(_U8)))
+        count = math.prod(shape)
+        if dt.kind not in _ARRAY_KINDS or min(shape, default=0) < 0:
+            raise MessageSchemaError(f"a binary bus frame holds an array of {dt} {shape}")
+        a = np.frombuffer(self.frame, dtype=dt, count=count, offset=self.at).reshape(shape)
+        self.at += count * dt.itemsize
+        return a.copy()
+
+
+def _decode_binary(frame: bytes):
+    _, version, number = _B_HEAD.unpack_from(frame)
+    if version != SCHEMA_VERSION:
+        raise MessageSchemaError(
+            f"a bus message of schema version {version!r}; this labkit speaks version "
+            f"{SCHEMA_VERSION}: run every process from the same labkit"
+        )
+    cls = BINARY_TYPES.get(number)
+    if cls is None:
+        raise MessageSchemaError(f"unknown binary bus message type #{number}")
+    r = _Reader(frame)
+    if cls is Tick or cls is RowTick:
+        k, t, joints, fingers = r.int(), r.float(), r.array(), r.array()
+        wake = tuple(r.name(PROCESSES) for _ in range(r._take(_U8)))
+        if cls is Tick:
+            msg = Tick(k, t, joints, fingers, wake)
+        else:
+            msg = RowTick(k, t, joints, fingers, wake, encoders=r.array(), scan=r.array(),
+                          scan_time=r.float())  # fmt: skip
+    elif cls is TickAck:
+        msg = TickAck(
+            r.name(PROCESSES), r.int(), r.name(_ACTIONS), r.int(), r.array(), r.array(),
+            r.int(), r.opt_float(), r.opt_float(), r.opt_float(),
+        )  # fmt: skip
+    elif cls is BaseStatus:
+        msg = BaseStatus(r.int(), r.flag(), r.flag(), r.float(), r.int(), r.array())
+    else:
+        msg = Heartbeat(r.name(PROCESSES), r.int())
+    if r.at != len(frame):
+        raise MessageSchemaError(
+            f"a {cls.__name__} frame of {len(frame)} bytes, its fields take {r.at}"
+        )
+    return msg
+
+
 def encode(msg) -> bytes:
-    """One message as a frame of bytes (see the module's docstring for the layout).
+    """One message as a frame of bytes (see the module's docstring for the layout): the
+    clock's messages (:data:`BINARY_TYPES`) with plain fields as a binary frame, any other as
+    a JSON one.
 
     Raises :class:`labkit.errors.MessageSchemaError` for a message type not in
     :data:`MESSAGE_TYPES` or a value that cannot travel.
@@ -502,6 +738,11 @@ def encode(msg) -> bytes:
     name = type(msg).__name__
     if MESSAGE_TYPES.get(name) is not type(msg):
         raise MessageSchemaError(f"{name} is not a bus message type (labkit.bus.messages)")
+    if type(msg) in _BINARY_NUMBER:
+        try:
+            return _encode_binary(msg)
+        except _NotBinary:
+            pass  # a field out of the plain kinds: the JSON frame says it all
     blobs: list[np.ndarray] = []
     body = {f: _pack(getattr(msg, f), blobs) for f in _init_fields(type(msg))}
     arrays = [{"dtype": a.dtype.str, "shape": list(a.shape), "nbytes": a.nbytes} for a in blobs]
@@ -510,12 +751,26 @@ def encode(msg) -> bytes:
     return b"".join([_HEADER.pack(len(h)), h, *(a.tobytes() for a in blobs)])
 
 
+def _json_head(msg) -> dict:
+    blobs: list[np.ndarray] = []
+    body = {f: _pack(getattr(msg, f), blobs) for f in _init_fields(type(msg))}
+    arrays = [{"dtype": a.dtype.str, "shape": list(a.shape), "nbytes": a.nbytes} for a in blobs]
+    return {"v": SCHEMA_VERSION, "type": type(msg).__name__, "body": body, "arrays": arrays}
+
+
+def _is_binary(frame: bytes) -> bool:
+    return len(frame) >= _B_HEAD.size and _HEADER.unpack_from(frame)[0] == _BINARY
+
+
 def header(frame: bytes) -> dict:
     """The JSON header of a frame (its version, type and body with arrays as references), for
-    tools that print messages (``labkit bus echo``) without building them."""
+    tools that print messages (``labkit bus echo``) without building them; a binary frame's
+    is the header its JSON frame would have."""
     frame = bytes(frame)
     if len(frame) < _HEADER.size:
         raise MessageSchemaError(f"a bus frame of {len(frame)} bytes is too short for a header")
+    if _is_binary(frame):
+        return _json_head(decode(frame))
     (n,) = _HEADER.unpack_from(frame)
     try:
         return json.loads(frame[_HEADER.size : _HEADER.size + n].decode())
@@ -533,6 +788,15 @@ def decode(frame: bytes):
     Power(target='arm', on=True, seq=1, info={})
     """
     frame = bytes(frame)
+    if _is_binary(frame):
+        try:
+            return _decode_binary(frame)
+        except MessageSchemaError:
+            raise
+        except (struct.error, ValueError, TypeError, UnicodeDecodeError) as exc:
+            raise MessageSchemaError(
+                f"a binary bus frame of {len(frame)} bytes that cannot be read ({exc})"
+            ) from None
     head = header(frame)
     if head.get("v") != SCHEMA_VERSION:
         raise MessageSchemaError(

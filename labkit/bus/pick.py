@@ -44,6 +44,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import dataclasses
 import json
 import math
 import os
@@ -249,7 +250,7 @@ def mobile_main(
 
     try:
         node.subscribe(m.key_power("mobile"))
-        node.subscribe(m.KEY_TICK)
+        node.subscribe(m.key_ticks_for("mobile"))  # the ticks that wake it
         # the status stands until it changes, so a coordinator that comes up (restarted) is
         # told it again (a publication has no history for a late subscriber)
         node.watch_alive(
@@ -353,8 +354,8 @@ def arm_main(
             if isinstance(msg, m.Power):
                 node.put(m.key_state("arm"), m.ProcessState("arm", False, msg.seq))
                 return
+            io.see(msg)  # a tick, or the tick a call was made at
             if isinstance(msg, m.Tick):
-                io._see(msg)
                 if io._wakes_me(msg):
                     io.set_tick(msg)
                     io.ack(m.IDLE, until=m.EVENT)
@@ -366,9 +367,11 @@ def arm_main(
                 reply = m.Reply(msg.seq, io.tick.k, value)  # the tick where it ended
             except Exception as exc:  # noqa: BLE001 - carried back to the coordinator
                 reply = error_reply(msg.seq, io.tick.k, exc)
+            if io.tick.k != msg.k:  # a move: it ended at a tick that woke the arm alone
+                reply = dataclasses.replace(reply, tick=io.tick)
             io.serving = -1
             node.put(m.key_reply("arm"), reply)
-            io.ack(m.IDLE, until=m.EVENT)
+            io.idle()  # (after a call that took no time, its idle answer stands still)
     finally:
         node.close()
 
@@ -780,7 +783,7 @@ def launch(
                 powered_off.add(msg.process)
 
         node.subscribe(f"{m.ROOT}/*/state", on_state)
-        watched = [m.KEY_TICK, *(m.key_ack(p) for p in PARTICIPANTS)]
+        watched = [m.KEY_TICKS, *(m.key_ack(p) for p in PARTICIPANTS)]
         for p in RESTARTABLE:
             watched += [m.key_call(p), m.key_reply(p), m.key_heartbeat(p)]
         feed = Feed(node, watched)
