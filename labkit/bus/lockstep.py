@@ -144,6 +144,7 @@ class LockstepServer:
         self.power_down: m.Power | None = None
         #: Ticks stepped, and ticks stepped unpublished (the free run's; figures for a trace).
         self.stepped = self.free_ticks = 0
+        self._alive_seen = None
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
@@ -244,10 +245,39 @@ class LockstepServer:
 
     def _check_alive(self) -> None:
         if getattr(self.node, "watching_alive", False):
+            changes = getattr(self.node, "alive_changes", None)
+            if changes is not None and changes == self._alive_seen:
+                return  # no token came or went since the last look
+            self._alive_seen = changes
             alive = self.node.alive()
             for p in list(self.acks):
                 if p not in alive:
                     self._drop(p)
+
+    def _run_free(self, driver: m.TickAck) -> None:
+        """Step with ``driver`` while every answer stands (from the tick the clock is at, where
+        :meth:`_driver` found them all standing), as long as no message waits and no token
+        goes: the answers' bounds are read once (:func:`~labkit.bus.messages.covers`: every
+        answer stands for the next tick while it is at or below its ``until`` and the time is
+        below its ``until_t``), not per tick."""
+        node, io = self.node, self.io
+        last_k = min(max(a.k, a.until) for a in self.acks.values())
+        t_end = min((a.until_t for a in self.acks.values() if a.until_t is not None),
+                    default=float("inf"))  # fmt: skip
+        n = len(self.acks)
+        while True:
+            if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
+                self._publish(())
+            self.free_ticks += self._published < self.k
+            self.stepped += 1
+            self._step(driver)
+            if self._played is not None or node.pending():
+                return  # a segment stopped (its process is woken), or a message came
+            if self.k > last_k or io.time >= t_end:
+                return  # an answer no longer stands
+            self._check_alive()
+            if len(self.acks) != n:
+                return  # a process died: its answer was dropped
 
     def _handle(self, msg):
         if isinstance(msg, m.TickAck):
@@ -270,11 +300,7 @@ class LockstepServer:
             self._check_alive()
             driver = self._driver()
             if driver is not None:  # every answer stands and one drives: step at once
-                if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
-                    self._publish(())
-                self.free_ticks += self._published < self.k
-                self.stepped += 1
-                self._step(driver)
+                self._run_free(driver)
                 if not node.pending():
                     continue
                 _, msg = node.receive(lambda key, msg: True, timeout=self.timeout)

@@ -94,6 +94,8 @@ __all__ = [
     "VALUE_TYPES",
     "encode",
     "decode",
+    "load_value_types",
+    "BINARY_TYPES",
 ]
 
 #: The schema of every message below; bump it whenever a message's fields change or a message
@@ -453,6 +455,14 @@ def _value_type(name: str):
             f"{', '.join(VALUE_TYPES)}; run every process from the same labkit"
         ) from None
     return getattr(importlib.import_module(module), qual)
+
+
+def load_value_types(*names: str) -> None:
+    """Import the modules of the value types ``names`` (:data:`VALUE_TYPES`) now: a process
+    calls it at power-up for the types it will be sent, so decoding the first one does not
+    import its module (PyBullet's picking world: most of a second) while the clock waits."""
+    for name in names:
+        _value_type(name)
 
 
 def _pack(x, blobs: list):

@@ -120,6 +120,9 @@ class Node:
         self._alive_sub = None
         #: Whether this node follows the liveliness tokens (:meth:`watch_alive`).
         self.watching_alive = False
+        #: How many times a token has come or gone (so a loop that checks them every step
+        #: reads :meth:`alive` only when this count moves).
+        self.alive_changes = 0
         self._seq = 0
         #: Whether a token that goes is reported as :class:`ProcessDied` (``watch_alive``).
         self.notify_deaths = True
@@ -280,6 +283,7 @@ class Node:
             up = sample.kind == zenoh.SampleKind.PUT
             with self._alive_lock:
                 (self._alive.add if up else self._alive.discard)(name)
+                self.alive_changes += 1
                 self._alive_lock.notify_all()
             if notify and not up and self.notify_deaths:
                 self._inbox.put((str(sample.key_expr), ProcessDied(name)))

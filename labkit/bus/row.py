@@ -688,6 +688,8 @@ def main(argv=None) -> int:
     ap.add_argument("--die-at", type=float, default=None)
     args = ap.parse_args(argv)
     ports = child_start(args)
+    if args.role != "sim":  # a pick's reply holds its attempts: their module is imported at
+        m.load_value_types("PickAttempt")  # start-up, not at the first stop, clock waiting
     if args.role == "sim":
         sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
     elif args.role == "mobile":
