@@ -11,9 +11,11 @@ Prints
   as the one-way latency (goal: p99 <= 1 ms), with the encode/decode cost of a tick and of a
   camera frame;
 - the same pick run in one process (``BenchRig.run_trial``, the peer) and as four processes on
-  the bus (``labkit.bus.pick.run_pick``), in the same run: the trial's wall time (the set-up
-  phase apart), the lockstep's overhead in % of the one-process trial (goal <= 30 %), per tick,
-  and the whole run's wall and CPU seconds (the children's CPU for the bus).
+  the bus (``labkit.bus.pick.run_pick``), in the same run: the trial's wall time, the lockstep's
+  overhead in % of the one-process trial (goal <= 30 %), per tick, and the whole run's wall and
+  CPU seconds (the children's CPU for the bus). Both trial times are the same span,
+  ``run_trial``'s (the scene laid, settled, picked, settled, scored: in the bus run inside the
+  simulator process); neither holds process start-up, the set-up phase or the power-up.
 
 No assertions: figures only. The machine is shared: compare the ratios measured in the same
 run, and the CPU seconds (what the code does, whatever the load).
@@ -41,7 +43,7 @@ me, peer = int(sys.argv[1]), int(sys.argv[2])
 node = Node("arm", me, [peer])
 def on_tick(key, msg):
     node.put(m.key_ack("arm"), m.TickAck("arm", msg.k, m.IDLE))
-node.subscribe(m.KEY_TICK, on_tick)
+node.subscribe(m.key_ticks_for("arm"), on_tick)  # the ticks that wake it
 node.announce()
 sys.stdin.read()  # until the benchmark closes the pipe
 node.close()
@@ -58,12 +60,13 @@ def latency(n: int) -> dict:
         node.watch_alive()
         node.subscribe(m.key_ack("arm"))
         node.wait_alive(["arm"], timeout=60)
-        node.wait_subscribers(m.KEY_TICK, timeout=60)
+        key = m.key_tick(("arm",))  # a tick that wakes the arm
+        node.wait_subscribers(key, timeout=60)
         q, f = np.zeros(6), np.zeros(2)
         rtt = np.empty(n)
         for k in range(-100, n):  # 100 warm-up pings
             t = time.perf_counter()
-            node.put(m.KEY_TICK, m.Tick(k, k / 240, q, f))
+            node.put(key, m.Tick(k, k / 240, q, f, ("arm",)))
             node.receive(lambda key, msg, k=k: msg.k == k, timeout=10)
             if k >= 0:
                 rtt[k] = time.perf_counter() - t
@@ -75,10 +78,17 @@ def latency(n: int) -> dict:
 
 
 def codec() -> dict:
-    tick = m.Tick(7, 1.0, np.zeros(6), np.zeros(2))
+    tick = m.Tick(7, 1.0, np.zeros(6), np.zeros(2), ("arm",))
+    ack = m.TickAck("mobile", 7, m.COMMAND, -1, np.array([0.25, 0.0]))
+    call = m.Call("joints_for", 3, 7, {"T_07": np.eye(4), "q_ref": np.zeros(6)}, tick)
     image = m.Reply(3, 7, np.zeros((480, 640, 3), np.uint8))
     out = {}
-    for name, msg, reps in (("tick", tick, 20000), ("image", image, 200)):
+    for name, msg, reps in (
+        ("tick (binary frame)", tick, 20000),
+        ("tick ack (binary frame)", ack, 20000),
+        ("call (JSON frame)", call, 5000),
+        ("image", image, 200),
+    ):
         frame = m.encode(msg)
         t = time.perf_counter()
         for _ in range(reps):

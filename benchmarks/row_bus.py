@@ -5,7 +5,11 @@ harvest in one process (the peer, measured in the same run).
     python benchmarks/row_bus.py --length 1      # a shorter row
 
 The map is built once by the mapping drive, saved, and read back by both (so neither's
-figure holds the mapping). Prints, for each: the harvest's wall seconds
+figure holds the mapping). The harvest's wall seconds are the same span in both, from the
+world's set-up to the end of the drive, with one difference: the bus's holds the power-up
+handshake (the simulator's answer to its power command, the mobile platform's and the arm's,
+the start call: tens of milliseconds), which the one process has no need of; neither holds
+process start-up. Prints, for each: the harvest's wall seconds
 (``RowResult.wall_time_s``: the world's set-up to the end of the drive, in the simulator
 process for the bus), the whole call's wall seconds, and the CPU seconds (the bus's: the sum of
 its four processes and the launcher); the lockstep's overhead in % of the one-process harvest's

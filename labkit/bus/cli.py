@@ -20,7 +20,7 @@ def register(sub) -> None:
     p = sub.add_parser("bus", help="watch the processes' message bus: echo a key, draw a trace")
     bus = p.add_subparsers(dest="bus_command", metavar="SUBCOMMAND")
     e = bus.add_parser("echo", help="print the messages on a key expression (like ros2 topic echo)")
-    e.add_argument("key", help="a key expression: labkit/sim/tick, labkit/arm/*, labkit/**")
+    e.add_argument("key", help="a key expression: labkit/sim/tick/**, labkit/arm/*, labkit/**")
     e.add_argument(
         "--port",
         type=tcp_port(RUN_PORTS),

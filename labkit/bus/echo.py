@@ -33,7 +33,7 @@ def check_key(key: str) -> str:
     except Exception as exc:  # noqa: BLE001 - zenoh's error type is its own
         raise ConfigurationError(
             f"{key!r} is not a key expression ({str(exc).split(' at /')[0]}); "
-            "try labkit/** or labkit/sim/tick"
+            "try labkit/** or labkit/sim/tick/**"
         ) from None
     return key
 
