@@ -153,3 +153,95 @@ def test_a_row_pick_s_attempts_travel_as_themselves():
     b = PickAttempt(2, 6, True, None, (6, 1), 9.25)
     out = m.decode(m.encode(m.Reply(1, 0, {"attempts": [a, b], "t": 40.0}))).value
     assert out["attempts"] == [a, b] and isinstance(out["attempts"][1].pepper, tuple)
+
+
+def _same(a, b) -> bool:
+    """Two messages equal field by field, arrays bit for bit (dtype and shape too)."""
+    if type(a) is not type(b):
+        return False
+    for f in a.__dataclass_fields__:
+        x, y = getattr(a, f), getattr(b, f)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if not (isinstance(x, np.ndarray) and isinstance(y, np.ndarray) and _same_bits(x, y)):
+                return False
+        elif x != y or type(x) is not type(y):
+            return False
+    return True
+
+
+def test_the_clock_s_messages_travel_as_binary_frames_bit_for_bit():
+    q = np.array([-0.0, 5e-324, 0.1 + 0.2, np.inf, -1.5, 2.0])
+    samples = [
+        m.Tick(3, 0.1 + 0.2, q, np.full(2, 0.04), ("coordinator", "arm")),  # the order kept
+        m.RowTick(
+            4,
+            0.08,
+            np.zeros(0),
+            np.zeros(0),
+            ("mobile",),
+            encoders=np.array([4, -6]),
+            scan=np.full(720, np.inf),
+            scan_time=0.1,
+        ),  # fmt: skip
+        m.RowTick(5, 0.1, np.zeros(0), np.zeros(0), encoders=np.array([4, 6], dtype=np.int32)),
+        m.TickAck("arm", 5, m.PLAY, 3, np.ones((7, 6)), None, m.EVENT, 1.25, 0.01, None),
+        m.TickAck("mobile", 6, m.COMMAND, -1, np.array([0.25, -0.0])),
+        m.BaseStatus(9, False, True, 0.125, -1, np.array([1.0, 2.0, 0.5])),
+        m.BaseStatus(9, True, True, 0.0, m.EVENT),
+        m.Heartbeat("coordinator", 2**40),
+    ]
+    for s in samples:
+        frame = m.encode(s)
+        assert frame[:4] == b"\xff\xff\xff\xff", s  # binary
+        out = m.decode(frame)
+        assert _same(out, s), (out, s)
+        assert out.wake == s.wake if isinstance(s, m.Tick) else True
+        assert m.header(frame)["type"] == type(s).__name__  # tools read it as a JSON frame's
+
+
+def test_a_clock_message_with_fields_out_of_the_plain_kinds_travels_as_json():
+    played = {"process": "arm", "seq": 3, "n": 10, "worst": 0.01, "last": 0.002}
+    for s in (
+        m.Tick(3, 0.5, np.zeros(6), np.zeros(2), ("arm",), played),
+        m.TickAck("launcher", 5, m.IDLE),  # not one of the processes
+        m.Tick(4, 0.5, np.zeros(6), np.zeros(2), ["arm"]),  # a list, not a tuple
+    ):
+        frame = m.encode(s)
+        assert frame[:4] != b"\xff\xff\xff\xff", s
+        assert _same(m.decode(frame), s)
+
+
+def test_a_binary_frame_of_another_version_or_cut_short_is_refused():
+    frame = m.encode(m.Tick(0, 0.0, np.zeros(6), np.zeros(2)))
+    with pytest.raises(MessageSchemaError, match="version 4"):
+        m.decode(frame[:4] + bytes([4]) + frame[5:])
+    with pytest.raises(MessageSchemaError, match="type #99"):
+        m.decode(frame[:5] + bytes([99]) + frame[6:])
+    for cut in (frame[:-1], frame + b"\x00"):
+        with pytest.raises(MessageSchemaError, match="bytes"):
+            m.decode(cut)
+
+
+def test_a_tick_s_key_names_whom_it_wakes_and_reaches_no_one_else():
+    import zenoh
+
+    key = m.key_tick(("coordinator", "arm"))
+    assert key == "labkit/sim/tick/arm/coordinator" and m.key_tick(()) == m.KEY_TICK
+
+    def reaches(sub: str, k: str) -> bool:
+        return zenoh.KeyExpr(sub).intersects(zenoh.KeyExpr(k))
+
+    assert reaches(m.key_ticks_for("arm"), key) and reaches(m.key_ticks_for("coordinator"), key)
+    assert not reaches(m.key_ticks_for("mobile"), key)
+    assert not reaches(m.key_ticks_for("arm"), m.KEY_TICK)  # a summary wakes nobody
+    assert all(reaches(m.KEY_TICKS, k) for k in (key, m.KEY_TICK))  # the launcher sees all
+    with pytest.raises(MessageSchemaError):
+        m.key_tick(("gripper",))
+
+
+def test_a_call_and_a_reply_carry_their_tick():
+    tick = m.RowTick(4, 0.08, np.zeros(0), np.zeros(0), ("mobile",), encoders=np.array([4, 6]))
+    out = m.decode(m.encode(m.Call("pick", 3, 4, {"stop": 2}, tick)))
+    assert _same(out.tick, tick)
+    out = m.decode(m.encode(m.Reply(3, 9, None, tick=m.Tick(9, 0.5, np.ones(6), np.zeros(2)))))
+    assert out.tick.k == 9 and out.tick.joints.tolist() == [1.0] * 6

@@ -157,3 +157,72 @@ def test_an_answer_bounded_by_a_time_wakes_its_process_at_the_first_tick_at_or_a
     )
     LockstepServer(node, io, PARTICIPANTS, timeout=1.0).run()
     assert io.steps == 10 and node.ticks()[-1] == (10, ["mobile"], None)
+
+
+class CountingNode(ScriptedNode):
+    """A ScriptedNode that counts its tokens' changes, as a zenoh Node does
+    (:attr:`labkit.bus.node.Node.alive_changes`): the clock reads :meth:`alive` only when the
+    count moves."""
+
+    @property
+    def alive_changes(self):
+        return len(set(PARTICIPANTS) - self.alive())
+
+
+def test_a_token_that_goes_during_a_free_run_stands_the_clock_at_the_next_tick():
+    io = TrackingIO()
+    script = [*_stand(0), m.TickAck("arm", 0, m.HOLD, until=100)]
+    node = CountingNode(script, io, dies=lambda steps: {"mobile"} if steps >= 7 else set())
+    LockstepServer(node, io, PARTICIPANTS, timeout=1.0).run()
+    assert io.steps == 7 and node.ticks()[-1] == (7, ["mobile"], None)
+
+
+class CallNode:
+    """What BusIO uses of a Node, for a process that is sent no tick (only what it puts is
+    recorded; a receive would be a tick it waits for in vain)."""
+
+    name = "arm"
+
+    def __init__(self):
+        self.sent: list = []
+
+    def subscribe(self, key, callback=None):
+        pass
+
+    def put(self, key, msg):
+        self.sent.append((key, msg))
+
+    def receive(self, match, timeout):
+        raise AssertionError("the callee waited for a tick its call carried")
+
+
+def test_a_callee_takes_the_tick_its_call_was_made_at_from_the_call():
+    from labkit.bus.lockstep import BusIO
+
+    io = BusIO(CallNode(), DT, timeout=1.0)
+    tick = m.Tick(7, 7 * DT, np.arange(6.0), np.zeros(2), ("coordinator",))
+    call = m.Call("tool_pose", 3, 7, {}, tick)
+    io.see(call)
+    io.reach_tick(call.k)
+    assert io.tick.k == 7 and io.joints().tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_an_idle_answer_that_stands_is_not_sent_again_but_one_after_a_move_is():
+    from labkit.bus.lockstep import BusIO
+
+    io = BusIO(CallNode(), DT, timeout=1.0)
+    io.tick = m.Tick(7, 7 * DT, np.zeros(6), np.zeros(2), ("arm",))
+
+    def acks():
+        return [msg for _, msg in io.node.sent if isinstance(msg, m.TickAck)]
+
+    io.idle()
+    io.idle()  # a call that took no time: the answer stands
+    assert [(a.k, a.action, a.until) for a in acks()] == [(7, m.IDLE, m.EVENT)]
+    io.tick = m.Tick(9, 9 * DT, np.zeros(6), np.zeros(2), ())
+    io.idle()  # it stands for tick 9, too
+    assert len(acks()) == 1
+    io.ack(m.PLAY, 3, _segment(4), None, m.EVENT, 0.1, None)  # a move's segment
+    io.tick = m.Tick(13, 13 * DT, np.zeros(6), np.zeros(2), ("arm",))
+    io.idle()  # after it, idle is said again
+    assert [(a.k, a.action) for a in acks()][1:] == [(9, m.PLAY), (13, m.IDLE)]
