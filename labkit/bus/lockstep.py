@@ -25,6 +25,10 @@ went (:attr:`~labkit.bus.messages.Tick.played`); the arm then does what the one-
 controller does at that tick. The simulator steps every tick all answers stand for on its own,
 publishes the ticks it must wait at (``wake`` names who must answer) and one in
 :data:`SUMMARY_TICKS` while it runs free (for the trace, ``labkit bus echo`` and the watchdog).
+A tick goes on a key that names whom it wakes (:func:`~labkit.bus.messages.key_tick`, schema
+5), so no other process's thread is woken by it; a call carries the caller's tick and a reply
+made at a later tick the callee's (:attr:`~labkit.bus.messages.Call.tick`), so a process that
+serves a call reads the readings it was made at without having been sent that tick.
 A process that answers every tick (``until`` left out) is woken every tick, as before.
 
 Supervision while the clock runs free: the simulator checks the participants' liveliness

@@ -37,6 +37,19 @@ vision's templates, a move's result, the pick's report) are tagged so they come 
 they were. :func:`decode` refuses a frame of another schema version, an unknown type or the
 wrong fields with :class:`labkit.errors.MessageSchemaError`.
 
+The clock's messages, sent every tick that wakes a process (:data:`BINARY_TYPES`:
+:class:`Tick`, :class:`RowTick`, :class:`TickAck`, :class:`BaseStatus`, :class:`Heartbeat`),
+travel as binary frames (schema 5), as a ROS 2 message travels in CDR rather than as text: the
+``uint32`` ``0xFFFFFFFF`` (never a JSON header's length), a ``uint8`` schema version, a
+``uint8`` type number, then the fields in their declared order: integers as ``int64``, floats
+as IEEE ``float64`` (their bits), flags as one byte, a process or an action as its index in
+:data:`PROCESSES` or the actions, ``wake`` as a count and indices (its order kept), an optional
+float or array as a presence byte first, an array as its dtype string, its shape (``int64``
+each) and its raw bytes. A message of these types whose fields are not of those kinds (a
+``played`` dict, a process not of :data:`PROCESSES`) travels as a JSON frame; either way the
+decoded message is the one encoded, bit for bit (:func:`header` gives a binary frame's header
+as its JSON frame would have it).
+
 >>> import numpy as np
 >>> t = Tick(k=3, t=0.0125, joints=np.arange(6.0), fingers=np.zeros(2))
 >>> u = decode(encode(t))
