@@ -2,6 +2,7 @@
 
     python benchmarks/bus.py            # 5000 pings, seeds 1 and 2
     python benchmarks/bus.py --quick    # 1000 pings, seed 1
+    python benchmarks/bus.py --repeat 3 # each pair 3 times, and the fastest of each
 
 Prints
 
@@ -103,7 +104,7 @@ def children_cpu() -> float:
 
 
 def lockstep(seeds, poses: int) -> list[dict]:
-    from labkit.bus.pick import run_pick
+    from labkit.bus.pick import run_pick, world_digest
     from labkit.sim.bench.rig import BenchRig
     from labkit.sim.client import TIME_STEP
 
@@ -112,6 +113,7 @@ def lockstep(seeds, poses: int) -> list[dict]:
         w, c = time.perf_counter(), time.process_time()
         with BenchRig(calibration_poses=poses) as rig:
             one = rig.run_trial(seed)
+            digest = world_digest(rig.world)
         one_wall, one_cpu = time.perf_counter() - w, time.process_time() - c
         w, c = time.perf_counter(), children_cpu()
         bus, _ = run_pick(seed, calibration_poses=poses)
@@ -120,7 +122,9 @@ def lockstep(seeds, poses: int) -> list[dict]:
         rows.append(
             dict(
                 seed=seed,
-                same=bus["success"] == one.success and bus["sim_time_s"] == one.sim_time_s,
+                same=bus["success"] == one.success
+                and bus["sim_time_s"] == one.sim_time_s
+                and bus["world_digest"] == digest,  # the final state, bit for bit
                 one_trial=one.wall_time_s,
                 bus_trial=bus["wall_time_s"],
                 ticks=ticks,
@@ -137,6 +141,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--poses", type=int, default=6, help="calibration views (the set-up)")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="run each seed's pair this many times (then the "
+        "overhead of the fastest of each, as timeit takes the best: a loaded machine's waits "
+        "only ever add)",
+    )  # fmt: skip
     args = ap.parse_args()
     n, seeds = (1000, [1]) if args.quick else (5000, [1, 2])
     load = os.getloadavg()[0]
@@ -149,7 +158,8 @@ def main() -> None:
     )
     for name, (s, size) in codec().items():
         print(f"encode+decode of a {name} ({size} bytes): {1e6 * s:.1f} us")
-    for r in lockstep(seeds, args.poses):
+    rows = [r for _ in range(max(args.repeat, 1)) for r in lockstep(seeds, args.poses)]
+    for r in rows:
         over = r["bus_trial"] / r["one_trial"] - 1.0
         per_tick = (r["bus_trial"] - r["one_trial"]) / max(r["ticks"], 1)
         print(
@@ -160,6 +170,15 @@ def main() -> None:
             f"{r['bus_wall']:.1f} s wall / {r['bus_cpu']:.1f} CPU-s as 4 processes "
             f"(ratio {r['bus_cpu'] / r['one_cpu']:.2f} in CPU)"
         )
+    if args.repeat > 1:
+        for seed in seeds:
+            mine = [r for r in rows if r["seed"] == seed]
+            one, bus = min(r["one_trial"] for r in mine), min(r["bus_trial"] for r in mine)
+            print(
+                f"seed {seed}, the fastest of {len(mine)}: {one:.3f} s in one process, {bus:.3f} "
+                f"s on the bus: lockstep overhead {100 * (bus / one - 1):.0f} %, "
+                f"{1e3 * (bus - one) / max(mine[0]['ticks'], 1):.3f} ms a tick"
+            )
 
 
 if __name__ == "__main__":
