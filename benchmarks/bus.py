@@ -116,7 +116,7 @@ def lockstep(seeds, poses: int) -> list[dict]:
             digest = world_digest(rig.world)
         one_wall, one_cpu = time.perf_counter() - w, time.process_time() - c
         w, c = time.perf_counter(), children_cpu()
-        bus, _ = run_pick(seed, calibration_poses=poses)
+        bus, extra = run_pick(seed, calibration_poses=poses)
         bus_wall, bus_cpu = time.perf_counter() - w, children_cpu() - c
         ticks = int(round(bus["sim_time_s"] / TIME_STEP))
         rows.append(
@@ -124,7 +124,7 @@ def lockstep(seeds, poses: int) -> list[dict]:
                 seed=seed,
                 same=bus["success"] == one.success
                 and bus["sim_time_s"] == one.sim_time_s
-                and bus["world_digest"] == digest,  # the final state, bit for bit
+                and extra["world_digest"] == digest,  # the final state, bit for bit
                 one_trial=one.wall_time_s,
                 bus_trial=bus["wall_time_s"],
                 ticks=ticks,
