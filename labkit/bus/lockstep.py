@@ -25,6 +25,10 @@ went (:attr:`~labkit.bus.messages.Tick.played`); the arm then does what the one-
 controller does at that tick. The simulator steps every tick all answers stand for on its own,
 publishes the ticks it must wait at (``wake`` names who must answer) and one in
 :data:`SUMMARY_TICKS` while it runs free (for the trace, ``labkit bus echo`` and the watchdog).
+A tick goes on a key that names whom it wakes (:func:`~labkit.bus.messages.key_tick`, schema
+5), so no other process's thread is woken by it; a call carries the caller's tick and a reply
+made at a later tick the callee's (:attr:`~labkit.bus.messages.Call.tick`), so a process that
+serves a call reads the readings it was made at without having been sent that tick.
 A process that answers every tick (``until`` left out) is woken every tick, as before.
 
 Supervision while the clock runs free: the simulator checks the participants' liveliness
@@ -80,10 +84,11 @@ def hang_forever() -> None:
         never.wait()
 
 
-def error_reply(seq: int, k: int, exc: BaseException) -> m.Reply:
-    """The :class:`~labkit.bus.messages.Reply` that carries ``exc`` back to the caller."""
+def error_reply(seq: int, k: int, exc: BaseException, tick: m.Tick | None = None) -> m.Reply:
+    """The :class:`~labkit.bus.messages.Reply` that carries ``exc`` back to the caller (made at
+    ``tick``, :attr:`~labkit.bus.messages.Reply.tick`)."""
     extra = {"slowdown": float(exc.slowdown)} if hasattr(exc, "slowdown") else None
-    return m.Reply(seq, k, extra, type(exc).__name__, str(exc))
+    return m.Reply(seq, k, extra, type(exc).__name__, str(exc), tick)
 
 
 def remote_error(reply: m.Reply) -> BaseException:
@@ -143,6 +148,7 @@ class LockstepServer:
         self.power_down: m.Power | None = None
         #: Ticks stepped, and ticks stepped unpublished (the free run's; figures for a trace).
         self.stepped = self.free_ticks = 0
+        self._alive_seen = None
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
@@ -243,10 +249,39 @@ class LockstepServer:
 
     def _check_alive(self) -> None:
         if getattr(self.node, "watching_alive", False):
+            changes = getattr(self.node, "alive_changes", None)
+            if changes is not None and changes == self._alive_seen:
+                return  # no token came or went since the last look
+            self._alive_seen = changes
             alive = self.node.alive()
             for p in list(self.acks):
                 if p not in alive:
                     self._drop(p)
+
+    def _run_free(self, driver: m.TickAck) -> None:
+        """Step with ``driver`` while every answer stands (from the tick the clock is at, where
+        :meth:`_driver` found them all standing), as long as no message waits and no token
+        goes: the answers' bounds are read once (:func:`~labkit.bus.messages.covers`: every
+        answer stands for the next tick while it is at or below its ``until`` and the time is
+        below its ``until_t``), not per tick."""
+        node, io = self.node, self.io
+        last_k = min(max(a.k, a.until) for a in self.acks.values())
+        t_end = min((a.until_t for a in self.acks.values() if a.until_t is not None),
+                    default=float("inf"))  # fmt: skip
+        n = len(self.acks)
+        while True:
+            if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
+                self._publish(())
+            self.free_ticks += self._published < self.k
+            self.stepped += 1
+            self._step(driver)
+            if self._played is not None or node.pending():
+                return  # a segment stopped (its process is woken), or a message came
+            if self.k > last_k or io.time >= t_end:
+                return  # an answer no longer stands
+            self._check_alive()
+            if len(self.acks) != n:
+                return  # a process died: its answer was dropped
 
     def _handle(self, msg):
         if isinstance(msg, m.TickAck):
@@ -269,11 +304,7 @@ class LockstepServer:
             self._check_alive()
             driver = self._driver()
             if driver is not None:  # every answer stands and one drives: step at once
-                if self.k % SUMMARY_TICKS == 0 and self._published < self.k:
-                    self._publish(())
-                self.free_ticks += self._published < self.k
-                self.stepped += 1
-                self._step(driver)
+                self._run_free(driver)
                 if not node.pending():
                     continue
                 _, msg = node.receive(lambda key, msg: True, timeout=self.timeout)
@@ -288,7 +319,7 @@ class LockstepServer:
 
     def _publish(self, wake) -> None:
         self._published = self.k
-        self.node.put(m.KEY_TICK, self.tick_message(wake))
+        self.node.put(m.key_tick(wake), self.tick_message(wake))
 
 
 class BusIO:
@@ -336,7 +367,7 @@ class BusIO:
         #: Fault injection: this process's main loop stops for good at the first tick at or
         #: after this simulated time (s), keeping its token (``labkit pick --hang``).
         self.hang_at: float | None = None
-        node.subscribe(m.KEY_TICK)
+        node.subscribe(m.key_ticks_for(node.name))  # only the ticks that wake this process
         node.subscribe(m.key_reply("sim"))
 
     # -- the clock ------------------------------------------------------------------------------
@@ -352,6 +383,14 @@ class BusIO:
     def _see(self, tick: m.Tick) -> None:
         if self.latest is None or tick.k >= self.latest.k:
             self.latest = tick
+
+    def see(self, msg) -> None:
+        """Take note of the tick ``msg`` is or carries (a call's or a reply's
+        :attr:`~labkit.bus.messages.Call.tick`: the ticks that do not wake this process reach
+        it only that way)."""
+        tick = msg if isinstance(msg, m.Tick) else getattr(msg, "tick", None)
+        if tick is not None:
+            self._see(tick)
 
     def _wakes_me(self, msg) -> bool:
         """Whether ``msg`` is a tick this process must answer (it names this process in its
@@ -418,10 +457,9 @@ class BusIO:
                     raise
                 self._deaths.append([exc, None])
                 continue
-            if isinstance(msg, m.Tick):
-                self._see(msg)
-                if not match(key, msg):
-                    continue
+            self.see(msg)
+            if isinstance(msg, m.Tick) and not match(key, msg):
+                continue
             return key, msg
 
     def next_tick(self) -> m.Tick:
@@ -466,6 +504,20 @@ class BusIO:
         )
         self.standing = ack
         self.node.put(m.key_ack(self.node.name), ack)
+
+    def idle(self) -> None:
+        """Answer the current tick ``idle`` until an event, unless this process's standing
+        answer is that already and stands for it (after a call that took no time: the
+        simulator holds that answer, so a new one would only cost a message)."""
+        a = self.standing
+        if not (
+            a is not None
+            and a.action == m.IDLE
+            and a.until == m.EVENT
+            and a.k <= self.tick.k
+            and m.covers(a, self.tick.k, self.tick.t)
+        ):
+            self.ack(m.IDLE, until=m.EVENT)
 
     @property
     def time(self) -> float:
@@ -525,7 +577,7 @@ class BusIO:
         target, planned from the readings of the moment), so a replay cannot do anything twice.
         """
         seq = self.node.next_seq()
-        call = m.Call(op, seq, -1 if self.tick is None else self.tick.k, args)
+        call = m.Call(op, seq, -1 if self.tick is None else self.tick.k, args, self.tick)
         self.node.put(m.key_call(process), call)
         return self.await_reply(process, seq, ack, call)
 
