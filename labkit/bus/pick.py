@@ -60,7 +60,7 @@ import numpy as np
 from labkit.bus import messages as m
 from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
-from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, Watchdog, main_thread_cpu_s
+from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, StepLog, Watchdog, main_thread_cpu_s
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
@@ -203,6 +203,7 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             server = LockstepServer(
                 node, rig.io, PARTICIPANTS, timeout, info={"dt": rig.io.dt, "vision": rig.vision}
             )
+            steps = StepLog.attach(server)  # a benchmark's measurement only
             node.watch_alive()
             node.announce()
             _answer_power(node, "sim", timeout, True, {"dt": rig.io.dt, "vision": rig.vision})
@@ -210,6 +211,8 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             node.wait_alive(PARTICIPANTS, timeout=timeout)  # their subscriptions have arrived
             remote = _RemoteCoordinator(server)
             res = rig.run_trial(seed, coordinator=lambda io, vision, layout: remote)
+            if steps is not None:
+                steps.save()
             s = rig.setup_result
             setup = {
                 "markers_seen": s.markers_seen,

@@ -85,6 +85,7 @@ from labkit.bus.pick import (
     power_down_sim,
     request_power,
 )
+from labkit.bus.watchdog import StepLog
 from labkit.errors import BusError, ConfigurationError
 
 __all__ = [
@@ -237,12 +238,15 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         hw = HarvestSim(seed, layout, people)
         info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
         server = RowServer(node, hw, timeout, info={"dt": hw.io.dt})
+        steps = StepLog.attach(server)  # a benchmark's measurement only
         node.watch_alive()
         node.announce()
         _answer_power(node, "sim", timeout, True, info)
         node.receive(_is(m.Call, op="start"), timeout=timeout)
         node.wait_alive(PARTICIPANTS, timeout=timeout)
         done = server.run()
+        if steps is not None:
+            steps.save()
         report = done.report
         errors = server.errors(int(report["last_scan_k"]))
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0

@@ -23,7 +23,14 @@ from labkit.bus import messages as m
 from labkit.bus.lockstep import DRIVERS
 from labkit.bus.node import Node
 
-__all__ = ["HANG_TIMEOUT_S", "Watchdog", "Feed", "main_thread_cpu_s"]
+__all__ = [
+    "HANG_TIMEOUT_S",
+    "Watchdog",
+    "Feed",
+    "main_thread_cpu_s",
+    "StepLog",
+    "STEP_LOG_ENV",
+]
 
 #: Wall-clock seconds a process may show no progress while the clock waits for it before the
 #: watchdog calls it hung (:class:`Watchdog`). A process that computes is busy, not hung (its
@@ -226,3 +233,52 @@ class Feed:
         for n, key, _, _ in new:
             self._drained[key] = n
         return [(key, m.decode(frame), t) for _, key, t, frame in new]
+
+
+#: The environment variable that makes the simulator keep a :class:`StepLog` (its path: the
+#: ``.npz`` written at the run's end, and ``PATH.started`` written at the clock's first step):
+#: for ``benchmarks/bus_kill.py``, which maps an outside kill's wall moment to the tick.
+STEP_LOG_ENV = "LABKIT_BUS_STEP_LOG"
+
+
+class StepLog:
+    """The wall moment (``time.monotonic_ns``, the machine's clock every process shares) of each
+    tick the simulator steps, and of each participant's answer it drops (a death it saw):
+    measurement only, kept when :data:`STEP_LOG_ENV` is set (:meth:`attach`), so an outside
+    kill's moment can be told as the tick the clock was at. It wraps the server's ``_step`` and
+    ``_drop`` (nothing else changes: the run steps the same ticks, in the same order)."""
+
+    def __init__(self, server, path):
+        self.path = Path(path)
+        self.steps: list[tuple[int, int]] = []  # (ns, the tick stepped)
+        self.drops: list[tuple[int, int, str]] = []  # (ns, the tick the clock stands at, who)
+        step, drop = server._step, server._drop
+
+        def _step(driver):
+            if not self.steps:
+                self.path.with_suffix(".started").write_text(str(os.getpid()))
+            step(driver)
+            self.steps.append((time.monotonic_ns(), server.k))
+
+        def _drop(process):
+            if process in server.acks:  # a standing answer dropped: the death seen here
+                self.drops.append((time.monotonic_ns(), server.k, process))
+            drop(process)
+
+        server._step, server._drop = _step, _drop
+
+    @classmethod
+    def attach(cls, server) -> StepLog | None:
+        """A log on ``server`` if :data:`STEP_LOG_ENV` names a path, else ``None``."""
+        path = os.environ.get(STEP_LOG_ENV)
+        return None if not path else cls(server, path)
+
+    def save(self) -> None:
+        """Write ``steps`` (N, 2: ns, k) and ``drops`` (ns, k; ``who``) to the path."""
+        import numpy as np
+
+        steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, 2)
+        drops = np.asarray([d[:2] for d in self.drops], dtype=np.int64).reshape(-1, 2)
+        who = np.asarray([d[2] for d in self.drops], dtype=str)
+        with open(self.path, "wb") as f:
+            np.savez(f, steps=steps, drops=drops, who=who)
