@@ -105,6 +105,7 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
     if not mine:
         return {**out, "killed": True, "error": box.get("error", "no drop of its answer")}
     ns_seen, k_seen = int(drops[mine[0], 0]), int(drops[mine[0], 1])
+    went = [int(t) for t, g in zip(z["tokens"], z["gone"]) if g == role and t >= t_kill]
     after = steps[steps[:, 0] > t_kill]
     free = bool(len(after) and after[0, 1] == k_kill + 1 and after[0, 0] - t_kill < 2e6)
     resumed = steps[steps[:, 0] > ns_seen]
@@ -113,6 +114,7 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
         k_at_kill=k_kill,
         ticks_to_seen=k_seen - k_kill,
         ms_to_seen=round((ns_seen - t_kill) / 1e6, 3),
+        ms_to_token_gone=round((went[0] - t_kill) / 1e6, 3) if went else None,
         free_running=free,
         clock_stood_s=round((resumed[0, 0] - ns_seen) / 1e9, 3) if len(resumed) else None,
     )
@@ -169,11 +171,14 @@ def main() -> None:
         ticks = np.array([r["ticks_to_seen"] for r in seen])
         ms = np.array([r["ms_to_seen"] for r in seen])
         free = [r for r in seen if r["free_running"]]
+        tok = np.array([r["ms_to_token_gone"] for r in seen if r["ms_to_token_gone"] is not None])
         summary.update(
             ticks={"max": int(ticks.max()), "p95": float(np.percentile(ticks, 95)),
                    "median": float(np.median(ticks))},
             ms={"max": float(ms.max()), "p95": round(float(np.percentile(ms, 95)), 3),
                 "median": round(float(np.median(ms)), 3)},
+            ms_token_gone={"max": float(tok.max()), "p95": round(float(np.percentile(tok, 95)), 3),
+                           "median": round(float(np.median(tok)), 3)} if len(tok) else None,
             free_running_at_kill=len(free),
             within_3_ticks=int((ticks <= 3).sum()),
             completed=sum(bool(r.get("completed")) for r in seen),

@@ -60,7 +60,13 @@ import numpy as np
 from labkit.bus import messages as m
 from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
-from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, StepLog, Watchdog, main_thread_cpu_s
+from labkit.bus.watchdog import (
+    HANG_TIMEOUT_S,
+    Feed,
+    StepLog,
+    Watchdog,
+    main_thread_cpu_s,
+)
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [
@@ -204,7 +210,7 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
                 node, rig.io, PARTICIPANTS, timeout, info={"dt": rig.io.dt, "vision": rig.vision}
             )
             steps = StepLog.attach(server)  # a benchmark's measurement only
-            node.watch_alive()
+            node.watch_alive(None if steps is None else steps.token)
             node.announce()
             _answer_power(node, "sim", timeout, True, {"dt": rig.io.dt, "vision": rig.vision})
             node.receive(_is(m.Call, op="start"), timeout=timeout)

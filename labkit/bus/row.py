@@ -52,9 +52,15 @@ powers it up at the tick the clock stands at with the last belief it published (
 :class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the new platform relocalises from
 there, is handed the leg it was in again (it drives back to the side's start and along it once
 more; a pepper already in the tray is not there to pick twice) and its predecessor's counts
-carry on. The simulator, the arm and the coordinator are not restarted in the row: their death
-ends the run with the log's tail (:class:`ChildProcessError`), and ``labkit row`` refuses
-``--kill arm@T`` and ``--kill coordinator@T`` with one line.
+carry on. The coordinator is restarted too (``--kill coordinator@T``): the simulator drops its
+standing answer (the clock stands), the launcher restarts it and the new one takes over from
+the others (:func:`coordinator_main` with ``resume``): the tick and the map from the simulator,
+the base's status and belief (the platform publishes them again when the new coordinator's
+token comes up), its place in the route from the platform's next ask (the platform holds it;
+a call it made to the dead coordinator is sent again, the same call) and the gantry's from the
+arm (the pick asked for that call is not made twice). The simulator and the arm are not
+restarted in the row: their death ends the run with the log's tail
+(:class:`ChildProcessError`), and ``labkit row`` refuses ``--kill arm@T`` with one line.
 """
 
 from __future__ import annotations
@@ -75,9 +81,11 @@ from labkit.bus.pick import (
     STEP_TIMEOUT_S,
     _answer_power,
     _BaseWatch,
+    _EventLog,
     _faults,
     _is,
     _node,
+    _standing_clock,
     child_exit,
     child_parser,
     child_start,
@@ -237,9 +245,9 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         t0, c0 = time.perf_counter(), time.process_time()
         hw = HarvestSim(seed, layout, people)
         info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
-        server = RowServer(node, hw, timeout, info={"dt": hw.io.dt})
+        server = RowServer(node, hw, timeout, info=info)  # also a resumed coordinator's
         steps = StepLog.attach(server)  # a benchmark's measurement only
-        node.watch_alive()
+        node.watch_alive(None if steps is None else steps.token)
         node.announce()
         _answer_power(node, "sim", timeout, True, info)
         node.receive(_is(m.Call, op="start"), timeout=timeout)
@@ -283,6 +291,7 @@ class BusRowIO(BusIO):
         self._later: tuple[int, float] | None = None
         self._enc = None
         self._status = m.BaseStatus(-1, False, True, 0.0)
+        self._belief: m.BaseStatus | None = None
 
     @property
     def time(self) -> float:
@@ -313,10 +322,17 @@ class BusRowIO(BusIO):
         """Publish the belief ``pose`` (map frame) of this tick, which a scan updated: a second
         status of the tick, with its ``pose``."""
         last = self._status
-        self.node.put(
-            m.KEY_BASE_STATUS,
-            m.BaseStatus(self.tick.k, last.brake, True, last.speed, pose=np.array(pose, copy=True)),
+        self._belief = m.BaseStatus(
+            self.tick.k, last.brake, True, last.speed, pose=np.array(pose, copy=True)
         )
+        self.node.put(m.KEY_BASE_STATUS, self._belief)
+
+    def republish(self) -> None:
+        """Publish the last status and belief again (for a coordinator that came up late: a
+        publication has no history)."""
+        for st in (self._status, self._belief):
+            if st is not None and st.k >= 0:
+                self.node.put(m.KEY_BASE_STATUS, st)
 
     def drive(self, v: float, w: float):
         from labkit.mobile.lidar import Scan
@@ -350,14 +366,29 @@ class _BusPicker:
         return list(value["attempts"])
 
 
-def _mission(io: BusIO, so_far):
-    """The route, leg by leg, as the coordinator hands it out (each ask says ``so_far()``, the
-    counts of the run so far, which a restarted platform's coordinator carries over)."""
+def _mission(io: BusIO, so_far, first: int = 0):
+    """The route, leg by leg, as the coordinator hands it out: each ask names the leg's index
+    (from ``first``: a restarted platform asks for the leg it was in again) and says
+    ``so_far()``, the counts of the run so far, which a restarted platform's coordinator
+    carries over. The platform holds its place in the route, so a restarted coordinator
+    takes it from the asks."""
+    i = int(first)
     while True:
-        leg = io.call("coordinator", "next", outcome=so_far())
+        leg = io.call("coordinator", "next", outcome=so_far(), leg=i)
         if leg is None:
             return
+        i += 1
         yield tuple(leg)
+
+
+def _wait_back(node, role: str, timeout: float) -> None:
+    """The mobile platform's supervisor (:attr:`BusIO.supervisor`): a peer it calls died while
+    it waited (the clock stands); wait until the launcher has restarted it (its token is
+    back), then the call is sent again (:meth:`BusIO.await_reply`). The simulator's death
+    ends the run."""
+    if role == "sim":
+        raise BusError("the simulator died: it stands for the hardware, so the run ends")
+    node.wait_alive([role], timeout=timeout)
 
 
 def mobile_main(
@@ -376,6 +407,12 @@ def mobile_main(
         node.subscribe(m.key_reply("coordinator"))
         io = BusRowIO(node, timeout)
         io.die_at = die_at
+        # a coordinator that comes up (restarted) is told the last status and belief again; a
+        # peer that dies while this process waits on it is waited for and called again
+        node.watch_alive(
+            lambda name, up: up and name == "coordinator" and io.republish(), notify=True
+        )
+        io.supervisor = lambda role, now: _wait_back(node, role, timeout)
         node.announce()
         _, pw = node.receive(_is(m.Power, target="mobile", on=True), timeout=timeout)
         io.dt, io.ticks_per_scan = float(pw.info["dt"]), int(pw.info["ticks_per_scan"])
@@ -401,8 +438,9 @@ def mobile_main(
             io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
             on_scan=on_scan, pose_MW=drawing_in_map(occ, layout),
         )  # fmt: skip
-        co.mission = _mission(io, lambda: outcome_of(co, co.report))
+        co.mission = _mission(io, lambda: outcome_of(co, co.report), pw.info.get("leg", 0))
         rep = co.run()
+        node.notify_deaths = False  # from here on the processes end because they are told to
         io.call("coordinator", "done", outcome=outcome_of(co, rep), last_scan_k=last["k"])
         _, pw = node.receive(_is(m.Power, target="mobile", on=False), timeout=timeout)
         node.put(m.key_state("mobile"), m.ProcessState("mobile", False, pw.seq))
@@ -467,15 +505,22 @@ def arm_main(ports, timeout: float) -> None:
         pw = _answer_power(node, "arm", timeout, True, {"stowed": True})
         io.dt = float(pw.info["dt"])
         gantry = {"stowed": True}
+        picked: dict[int, dict] = {}  # the platform's ask: its pick's reply (asked again: it)
 
         def serve(call: m.Call):
             if call.op == "look":  # the gantry's cameras, the gantry stowed
                 return io.call("sim", "look"), False
             if call.op == "pick":  # served by the simulator's picking world on the arm's behalf
+                ask = call.args.get("ask")
+                if ask is not None and ask in picked:  # asked again by a restarted coordinator
+                    return picked[ask], False  # for the same ask of the platform: done already
                 gantry["stowed"] = False
                 value = io.call("sim", "pick", stop=int(call.args["stop"]))
                 gantry["stowed"] = bool(value["stowed"])
-                return {**value, "stowed": gantry["stowed"]}, False
+                reply = {**value, "stowed": gantry["stowed"]}
+                if ask is not None:
+                    picked[ask] = reply
+                return reply, False
             raise BusError(f"the row's arm has no operation {call.op!r}")
 
         _serve(io, "arm", serve)
@@ -489,14 +534,16 @@ COUNTS = ("sensed", "looks", "safety_stops", "retries", "recoveries")
 
 
 class CoordinatorCalls:
-    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next(outcome)``,
-    the route's next leg (``None`` at its end; ``outcome`` the platform's counts so far);
+    """What the row's coordinator serves the mobile platform (:meth:`serve`): ``next(outcome,
+    leg)``, the route's leg number ``leg`` (``None`` past its end; ``outcome`` the platform's
+    counts so far: the platform holds its place in the route, so a restarted coordinator
+    takes it up from the next ask, and an ask sent again after its death gets the same leg);
     ``pick(stop)``, a stop reached: the arm picks only if the base's latest status says braked
     and still (:class:`~labkit.errors.BusError` otherwise, and the arm is not called), and the
     reply goes back (the base goes on) only if the arm reports the gantry stowed again;
     ``done(outcome, last_scan_k)``, the run's end. After :meth:`restart` (the mobile platform
-    died and was restarted) the next ``next`` hands out the leg in progress again, and the
-    final outcome adds the predecessor's counts as it last reported them.
+    died and was restarted, and is handed :attr:`leg_index`, the leg it was in, to ask for
+    again) the final outcome adds the predecessor's counts as it last reported them.
 
     Parameters
     ----------
@@ -509,18 +556,19 @@ class CoordinatorCalls:
     """
 
     def __init__(self, mission, base, io):
-        self.legs = iter(mission)
+        self.legs = [tuple(leg) for leg in mission]
         self.base, self.io = base, io
         #: The mobile platform's ``done`` call's arguments, once it has made it.
         self.done: dict = {}
+        #: The leg last handed out, and its number (the one a restarted platform asks for).
         self.leg = None
-        self._again = False
+        self.leg_index = 0
         self._so_far: dict = {}
         self._carried = dict.fromkeys(COUNTS, 0)
 
     def restart(self) -> None:
-        """The mobile platform was restarted: its leg is handed out again, its counts kept."""
-        self._again = self.leg is not None
+        """The mobile platform was restarted: its counts so far are kept (it asks for its leg,
+        :attr:`leg_index`, again)."""
         for k in COUNTS:
             self._carried[k] += int(self._so_far.get(k, 0))
         self._so_far = {}
@@ -529,13 +577,17 @@ class CoordinatorCalls:
         """The value of ``call`` and whether it was the last (:func:`_serve`)."""
         if call.op == "next":
             self._so_far = dict(call.args.get("outcome") or {})
-            if not self._again:
-                self.leg = next(self.legs, None)
-            self._again = False
+            i = int(call.args["leg"])
+            if not 0 <= i <= len(self.legs):
+                raise BusError(f"the route has {len(self.legs)} legs: there is no leg {i}")
+            self.leg_index = i
+            self.leg = self.legs[i] if i < len(self.legs) else None
             return self.leg, False
         if call.op == "pick":
             self.base.require_parked(self.io.tick.k)
-            value = self.io.call("arm", "pick", stop=int(call.args["stop"]))
+            # ``ask``: the platform's call, the same when it is sent again to a restarted
+            # coordinator, so the arm picks once for it (its gantry's state)
+            value = self.io.call("arm", "pick", stop=int(call.args["stop"]), ask=int(call.seq))
             if not value.get("stowed"):
                 raise BusError("the arm ended a pick with its gantry out: the base must hold")
             return value, False
@@ -564,21 +616,33 @@ class _RowBaseWatch(_BaseWatch):
         super()._on(key, msg)
 
 
-def coordinator_main(ports, rows: int, timeout: float) -> None:
+def coordinator_main(
+    ports, rows: int, timeout: float, die_at=None, resume: bool = False, events_path=None
+) -> None:
+    """The row's coordinator. ``resume``: take over from a predecessor that died (the launcher
+    restarted this one): the others are powered up and the clock stands at the tick its
+    predecessor did not answer; its state is rebuilt from the others: the simulator's
+    ``info`` (the tick, the map a restarted platform is given), the base's status and belief
+    (the platform publishes them again when this process's token comes up), the route's
+    place from the platform's next ask (:class:`CoordinatorCalls`; a call to the dead one is
+    sent again, :meth:`BusIO.await_reply`), the gantry's from the arm (a pick of a stop it
+    has picked returns that pick: nothing is picked twice) and the events from the log its
+    predecessor appended to (:class:`labkit.bus.pick._EventLog`)."""
     from labkit.sim.row.harvest import row_mission
 
     node = _node("coordinator", ports)
-    node.skip_seq(SEQ_BASE["coordinator"])
+    node.skip_seq(SEQ_BASE["coordinator"] + (RESTART_SEQ if resume else 0))
     try:
         node.subscribe(f"{m.ROOT}/*/state")
         node.subscribe(m.key_call("coordinator"))
         node.subscribe(m.key_reply("arm"))
         base = _RowBaseWatch(node, timeout)
         io = BusIO(node, None, timeout)
+        io.die_at = die_at
         node.watch_alive(notify=True)
         node.announce()
         node.wait_alive(("sim", "mobile", "arm"), timeout=timeout)
-        events: list = []
+        events = _EventLog(events_path)
 
         def power(role: str, on: bool, info=None) -> dict:
             return request_power(node, role, on, info, timeout)
@@ -589,30 +653,41 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
             clock stands at with its last published belief, and hand it the leg it was in."""
             if role != "mobile":
                 raise BusError(
-                    f"the {role} process died: only the mobile platform is restarted in the row "
-                    "harvest, so the run ends"
+                    f"the {role} process died: only the mobile platform and the coordinator "
+                    "are restarted in the row harvest, so the run ends"
                 )
             if base.belief is None:
                 raise BusError("the mobile platform died before it published a belief")
-            events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+            events.add(process=role, event="died", k=now["k"], t=now["t"])
             node.wait_alive([role], timeout=timeout)
             calls.restart()
-            power(role, True, {**sim_info, "tick": now, "belief": base.belief})
-            events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+            info = {**sim_info, "tick": now, "belief": base.belief, "leg": calls.leg_index}
+            power(role, True, info)
+            events.add(process=role, event="restarted", k=now["k"], t=now["t"])
 
-        # power up in order: the drivers (and the map of their set-up), the base, the arm
-        sim_info = power("sim", True)
-        if not power("mobile", True, sim_info).get("brake"):
-            raise BusError("the mobile platform came up without its brake")
-        if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
-            raise BusError("the arm came up with its gantry out of its stowed pose")
-        io.dt = float(sim_info["dt"])
+        if resume:
+            info = _standing_clock(io, timeout)
+            sim_info = {k: info[k] for k in ("dt", "ticks_per_scan", "map")}
+            io.dt = float(info["dt"])
+            io.tick = m.RowTick(**info["tick"])
+            now = {"k": io.tick.k, "t": io.tick.t}
+            events.add(process="coordinator", event="died", **now)
+            events.add(process="coordinator", event="restarted", **now)
+        else:
+            # power up in order: the drivers (and the map of their set-up), the base, the arm
+            sim_info = power("sim", True)
+            if not power("mobile", True, sim_info).get("brake"):
+                raise BusError("the mobile platform came up without its brake")
+            if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
+                raise BusError("the arm came up with its gantry out of its stowed pose")
+            io.dt = float(sim_info["dt"])
         calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
         io.supervisor = supervise
-        node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
-        io.next_tick()
+        if not resume:
+            node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
+            io.next_tick()
         _serve(io, "coordinator", calls.serve)
-        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, events))
+        node.put(m.KEY_PICK_DONE, m.PickDone(calls.done, list(events)))
         node.notify_deaths = False  # from here on the processes end because they are told to
         for role in ("arm", "mobile", "sim"):  # power down in the reverse order
             power(role, False)
@@ -653,12 +728,15 @@ def run_row_processes(
     step_timeout : float
         Seconds any process waits for one message.
     kill : sequence of (str, float)
-        Faults to inject (:func:`refuse_faults`: the mobile platform only): it kills itself at
-        the first tick at or after that simulated time, the launcher restarts it, and it
-        relocalises from its last published belief and takes up the leg it was in.
+        Faults to inject (:func:`refuse_faults`: the mobile platform or the coordinator): it
+        kills itself at the first tick at or after that simulated time and the launcher
+        restarts it; a mobile platform relocalises from its last published belief and takes
+        up the leg it was in, a coordinator rebuilds its state from the others
+        (:func:`coordinator_main`, ``resume``).
 
-    Raises :class:`ChildProcessError` if a process fails (only the mobile platform is
-    restarted, once) or the run does not end in time. No process outlives the call.
+    Raises :class:`ChildProcessError` if a process fails (only the mobile platform and the
+    coordinator are restarted, once each) or the run does not end in time. No process
+    outlives the call.
     """
     refuse_faults(kill, ())
     if timeout is None:
@@ -666,6 +744,8 @@ def run_row_processes(
 
     def role_args(role: str, restarted: int, logs: str) -> list[str]:
         args = ["--seed", str(int(seed)), "--rows", str(int(rows)), "--length", repr(float(length))]
+        if role == "coordinator":
+            args += ["--events", str(Path(logs) / "events.jsonl")] + ["--resume"] * bool(restarted)
         if role == "sim":
             args += ["--people", str(int(people))]
             if map_dir is not None:
@@ -690,6 +770,8 @@ def main(argv=None) -> int:
     ap.add_argument("--people", type=int, default=0)
     ap.add_argument("--map", default=None)
     ap.add_argument("--die-at", type=float, default=None)
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--events", default=None)
     args = ap.parse_args(argv)
     ports = child_start(args)
     if args.role == "sim":
@@ -699,18 +781,18 @@ def main(argv=None) -> int:
     elif args.role == "arm":
         arm_main(ports, args.timeout)
     else:
-        coordinator_main(ports, args.rows, args.timeout)
+        coordinator_main(ports, args.rows, args.timeout, args.die_at, args.resume, args.events)
     return 0
 
 
 #: The row's processes the launcher restarts (and ``--kill`` may kill).
-RESTARTABLE = ("mobile",)
+RESTARTABLE = ("mobile", "coordinator")
 
 
 def refuse_faults(kill, hang) -> None:
     """Refuse the faults the row cannot take yet (:class:`~labkit.errors.ConfigurationError`):
-    a kill of the arm or the coordinator (only the mobile platform is restarted), and any
-    hang."""
+    a kill of a process the row does not restart (:data:`RESTARTABLE`: the mobile platform and
+    the coordinator), and any hang."""
     if hang:
         raise ConfigurationError(
             "labkit row --processes does not inject hangs yet: drop --hang, or use labkit pick "
@@ -719,9 +801,9 @@ def refuse_faults(kill, hang) -> None:
     other = sorted({p for p, _ in kill if p not in RESTARTABLE})
     if other:
         raise ConfigurationError(
-            f"labkit row --processes restarts only the mobile platform, not the "
-            f"{' or '.join(other)} process: kill mobile@T, or use labkit pick --processes to "
-            "see the arm and the coordinator restarted"
+            f"labkit row --processes restarts only the mobile platform and the coordinator, "
+            f"not the {' or '.join(other)} process: kill mobile@T or coordinator@T, or use "
+            "labkit pick --processes to see the arm restarted"
         )
 
 

@@ -252,6 +252,7 @@ class StepLog:
         self.path = Path(path)
         self.steps: list[tuple[int, int]] = []  # (ns, the tick stepped)
         self.drops: list[tuple[int, int, str]] = []  # (ns, the tick the clock stands at, who)
+        self.tokens: list[tuple[int, str]] = []  # (ns, who): a liveliness token went
         step, drop = server._step, server._drop
 
         def _step(driver):
@@ -267,6 +268,11 @@ class StepLog:
 
         server._step, server._drop = _step, _drop
 
+    def token(self, name: str, up: bool) -> None:
+        """A liveliness callback (``on_change``): keep the moment a token went."""
+        if not up:
+            self.tokens.append((time.monotonic_ns(), name))
+
     @classmethod
     def attach(cls, server) -> StepLog | None:
         """A log on ``server`` if :data:`STEP_LOG_ENV` names a path, else ``None``."""
@@ -274,11 +280,14 @@ class StepLog:
         return None if not path else cls(server, path)
 
     def save(self) -> None:
-        """Write ``steps`` (N, 2: ns, k) and ``drops`` (ns, k; ``who``) to the path."""
+        """Write ``steps`` (N, 2: ns, k), ``drops`` (ns, k; ``who``) and ``tokens`` (ns;
+        ``gone``) to the path."""
         import numpy as np
 
         steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, 2)
         drops = np.asarray([d[:2] for d in self.drops], dtype=np.int64).reshape(-1, 2)
         who = np.asarray([d[2] for d in self.drops], dtype=str)
+        tokens = np.asarray([t[0] for t in self.tokens], dtype=np.int64)
+        gone = np.asarray([t[1] for t in self.tokens], dtype=str)
         with open(self.path, "wb") as f:
-            np.savez(f, steps=steps, drops=drops, who=who)
+            np.savez(f, steps=steps, drops=drops, who=who, tokens=tokens, gone=gone)

@@ -124,22 +124,25 @@ class _CoordIO:
         return {"attempts": ["a"], "t": 12.5, "stowed": self.stowed}
 
 
-def _call(op, **args):
-    return m.Call(op, 1, 5, args)
+def _call(op, seq=1, **args):
+    return m.Call(op, seq, 5, args)
 
 
 def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked():
     io, base = _CoordIO(), _Base(parked=False)
     calls = CoordinatorCalls([("settle",), ("side", 0, 0)], base, io)
-    assert calls.serve(_call("next")) == (("settle",), False)
+    assert calls.serve(_call("next", leg=0)) == (("settle",), False)
     with pytest.raises(BusError, match="not parked"):
-        calls.serve(_call("pick", stop=0))
+        calls.serve(_call("pick", seq=7, stop=0))
     assert io.calls == [] and base.asked == [5]  # the arm was never asked
     base.parked = True
-    value, last = calls.serve(_call("pick", stop=0))
-    assert io.calls == [("arm", "pick", {"stop": 0})] and value["stowed"] and not last
-    assert calls.serve(_call("next")) == (("side", 0, 0), False)
-    assert calls.serve(_call("next")) == (None, False)  # the route's end
+    value, last = calls.serve(_call("pick", seq=7, stop=0))
+    # the arm is told the platform's call: asked again (a restarted coordinator), it is one pick
+    assert io.calls == [("arm", "pick", {"stop": 0, "ask": 7})] and value["stowed"] and not last
+    assert calls.serve(_call("next", leg=1)) == (("side", 0, 0), False)
+    assert calls.serve(_call("next", leg=2)) == (None, False)  # the route's end
+    with pytest.raises(BusError, match="no leg 3"):
+        calls.serve(_call("next", leg=3))
     assert calls.serve(_call("done", outcome={"looks": 3})) == (None, True)
     assert calls.done == {"outcome": {"looks": 3}}
     with pytest.raises(BusError, match="no operation"):
@@ -148,16 +151,29 @@ def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked
 
 def test_a_restarted_platform_is_handed_its_leg_again_and_its_counts_carry_on():
     calls = CoordinatorCalls([("settle",), ("side", 0, 0), ("side", 0, 1)], _Base(True), _CoordIO())
-    calls.serve(_call("next", outcome={"looks": 0}))
-    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}))[0] == ("side", 0, 0)
+    calls.serve(_call("next", outcome={"looks": 0}, leg=0))
+    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}, leg=1))[0] == ("side", 0, 0)
     calls.serve(_call("pick", stop=0))
     calls.restart()  # died in the side: its counts as it last reported them are kept
-    assert calls.serve(_call("next", outcome={"looks": 0}))[0] == ("side", 0, 0)  # again
-    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}))[0] == ("side", 0, 1)
+    assert calls.leg_index == 1  # the leg it is handed at power-up, to ask for again
+    assert calls.serve(_call("next", outcome={"looks": 0}, leg=1))[0] == ("side", 0, 0)  # again
+    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}, leg=2))[0] == ("side", 0, 1)
     calls.restart()
-    calls.serve(_call("next", outcome={"looks": 0}))
+    calls.serve(_call("next", outcome={"looks": 0}, leg=2))
     calls.serve(_call("done", outcome={"looks": 5, "sensed": 1, "completed": True}))
     assert calls.done["outcome"] == {"looks": 12, "sensed": 3, "completed": True}
+
+
+def test_a_restarted_coordinator_takes_the_route_up_from_the_platform_s_ask():
+    legs = [("settle",), ("side", 0, 0), ("side", 0, 1)]
+    first = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    first.serve(_call("next", leg=0))
+    first.serve(_call("next", leg=1))
+    # the coordinator dies; its successor knows nothing of the route but the platform's asks
+    successor = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    assert successor.serve(_call("next", leg=1))[0] == ("side", 0, 0)  # the ask sent again
+    assert successor.serve(_call("next", leg=2))[0] == ("side", 0, 1)
+    assert successor.leg_index == 2
 
 
 def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
@@ -182,9 +198,9 @@ def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
         _BusPicker(_Mobile(False)).pick(3)
 
 
-def test_the_row_takes_a_kill_of_the_mobile_platform_only():
-    refuse_faults([("mobile", 3.0)], ())
-    with pytest.raises(ConfigurationError, match="only the mobile platform, not the arm"):
+def test_the_row_takes_a_kill_of_the_mobile_platform_and_of_the_coordinator_only():
+    refuse_faults([("mobile", 3.0), ("coordinator", 5.0)], ())
+    with pytest.raises(ConfigurationError, match="and the coordinator, not the arm"):
         refuse_faults([("mobile", 3.0), ("arm", 1.0)], ())
     with pytest.raises(ConfigurationError, match="hangs"):
         refuse_faults([], [("mobile", 3.0)])

@@ -132,9 +132,10 @@ def register(sub) -> None:
     p.add_argument(
         "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
         action="append", default=[],
-        help="with --processes: kill the mobile platform (mobile) at that simulated time; it is "
-        "restarted, relocalises from its last published belief and takes its leg up again (the "
-        "arm and the coordinator are not restarted in the row: refused)",
+        help="with --processes: kill the mobile platform (mobile) or the coordinator at that "
+        "simulated time; it is restarted (the platform relocalises from its last published "
+        "belief and takes its leg up again; the coordinator rebuilds its state from the others) "
+        "and the harvest goes on (the arm is not restarted in the row: refused)",
     )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 
