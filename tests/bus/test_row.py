@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -272,8 +273,6 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path, 
 def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(
     tmp_path, row_map
 ):
-    import math
-
     from labkit.bus.trace import read_trace
     from labkit.sim.row.world import CONTROL_DT
 
@@ -299,3 +298,46 @@ def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_
     picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/arm/call"
              and r["body"]["op"] == "pick"]  # fmt: skip
     assert len(picks) == len(set(picks)) == out["stops"]  # every pick asked once
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_a_killed_coordinator_is_restarted_rebuilds_its_state_and_the_harvest_is_the_same(
+    tmp_path, row_map
+):
+    from labkit.bus.trace import read_trace
+    from labkit.mobile.grid import load_map
+    from labkit.sim.row.harvest import run_row
+    from labkit.sim.row.world import CONTROL_DT
+
+    t_kill = 20.0  # along the first side, between two looks
+    trace = tmp_path / "kill.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace), "--kill", f"coordinator@{t_kill}", "--map",
+         str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    bus = json.loads(r.stdout)
+    assert bus.pop("process_restarts") == 1
+    died, back = bus.pop("bus_events")
+    assert (died["process"], died["event"], back["event"]) == ("coordinator", "died", "restarted")
+    assert died["k"] == back["k"]  # the clock stood while it restarted
+    assert 0 <= died["k"] - math.floor(t_kill / CONTROL_DT) <= 1  # at the tick it died at
+    # the coordinator stands idle while the base drives: its successor took the run up where it
+    # was, so the harvest is the one-process run's, every figure
+    one = run_row(1, length=1.0, map=load_map(row_map)).to_json()
+    for k in WALL:
+        assert bus.pop(k) > 0 and one.pop(k) > 0
+    assert one["completed"] and one["harvested"] >= 1
+    assert bus == one
+    rows = read_trace(trace)
+    ticks = [r["body"]["k"] for r in rows if r["type"] == "RowTick"]
+    assert len(ticks) == len(set(ticks))  # every tick stepped once: no command twice, none lost
+    picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/sim/call"
+             and r["body"]["op"] == "pick"]  # fmt: skip
+    assert len(picks) == len(set(picks)) == one["stops"]  # every stop picked once
+    legs = [r["body"]["args"]["leg"] for r in rows if r["key"] == "labkit/coordinator/call"
+            and r["body"]["op"] == "next"]  # fmt: skip
+    assert legs == list(range(len(legs)))  # each leg asked for once, in order
