@@ -199,8 +199,12 @@ class _RemoteCoordinator:
         return done.report
 
 
-def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
+def sim_main(ports, seed: int, calibration_poses: int, timeout: float, record=None) -> None:
+    """The simulator. ``record``: write the recording (``.npz``) of the pick there, as
+    ``labkit pick --record`` does in one process (the simulator owns the world, so its
+    :class:`labkit.sim.record.Recorder` sees each step as the one-process run's does)."""
     from labkit.sim.bench.rig import BenchRig
+    from labkit.sim.record import Recorder
 
     node = _node("sim", ports)
     try:
@@ -216,7 +220,10 @@ def sim_main(ports, seed: int, calibration_poses: int, timeout: float) -> None:
             node.receive(_is(m.Call, op="start"), timeout=timeout)
             node.wait_alive(PARTICIPANTS, timeout=timeout)  # their subscriptions have arrived
             remote = _RemoteCoordinator(server)
-            res = rig.run_trial(seed, coordinator=lambda io, vision, layout: remote)
+            rec = None if record is None else Recorder()
+            res = rig.run_trial(seed, recorder=rec, coordinator=lambda io, vision, layout: remote)
+            if rec is not None:
+                rec.save(record, res)
             if steps is not None:
                 steps.save()
             s = rig.setup_result
@@ -645,6 +652,7 @@ def run_pick(
     step_timeout: float = STEP_TIMEOUT_S,
     hang=(),
     hang_timeout: float = HANG_TIMEOUT_S,
+    record=None,
 ) -> tuple[dict, dict]:
     """Run one bench pick as four processes; returns the trial
     (:meth:`labkit.sim.task.TrialResult.to_json`) and what the bus adds: the set-up's summary,
@@ -679,6 +687,9 @@ def run_pick(
         (:data:`~labkit.bus.watchdog.HANG_TIMEOUT_S`); finite, > 0 and at most half
         ``step_timeout`` (the others' patience: the hung process must be back before they give
         up).
+    record : path, optional
+        Write the pick's recording (``.npz``, ``labkit view --replay``) there: the simulator
+        process writes it (:func:`sim_main`), the same as the one-process run's.
 
     Raises :class:`ChildProcessError` (with the end of the failed process's log) if a process
     fails for good or the trial does not end within ``timeout`` seconds, and
@@ -689,7 +700,8 @@ def run_pick(
 
     def role_args(role: str, restarted: int, logs: str) -> list[str]:
         if role == "sim":
-            return ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+            args = ["--seed", str(seed), "--calibration-poses", str(calibration_poses)]
+            return args + ([] if record is None else ["--record", str(Path(record).resolve())])
         if role == "coordinator":
             args = ["--events", str(Path(logs) / "events.jsonl")]
             if restarted:
@@ -915,10 +927,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seq-base", type=int, default=0)
     ap.add_argument("--events", default=None)
     ap.add_argument("--hang-at", type=float, default=None)
+    ap.add_argument("--record", default=None)
     args = ap.parse_args(argv)
     ports = child_start(args)
     if args.role == "sim":
-        sim_main(ports, args.seed, args.calibration_poses, args.timeout)
+        sim_main(ports, args.seed, args.calibration_poses, args.timeout, args.record)
     elif args.role == "mobile":
         mobile_main(ports, args.timeout, args.die_at, args.hang_at)
     elif args.role == "arm":

@@ -150,10 +150,8 @@ def _pick_processes(args) -> int:
         raise ConfigurationError(
             "--processes runs the bench only for now; drop --scenario greenhouse or --processes"
         )
-    if args.gui or args.record:
-        raise ConfigurationError(
-            "--processes cannot open PyBullet's window or record yet; drop --gui/--record"
-        )
+    if args.gui:
+        raise ConfigurationError("--processes cannot open PyBullet's window yet; drop --gui")
     faulted = [p for p, _ in args.kill + args.hang]
     if len(set(faulted)) < len(faulted):
         raise ConfigurationError(
@@ -170,6 +168,7 @@ def _pick_processes(args) -> int:
         port=args.bus_port,
         hang=args.hang,
         hang_timeout=HANG_TIMEOUT_S if args.hang_timeout is None else args.hang_timeout,
+        record=args.record,
     )
     res = TrialResult(**result)
     if args.json:
@@ -189,6 +188,8 @@ def _pick_processes(args) -> int:
         lines += [f"  {e}" for e in s["events"]]
         if args.trace:
             lines.append(f"  every message recorded to {args.trace}")
+        if args.record:
+            lines.append(f"  recorded to {args.record} (by the simulator process)")
         print("\n".join(lines))
     if res.failure == ERROR:
         print(f"labkit pick: the trial hit a bug:\n{res.traceback}", file=sys.stderr, end="")

@@ -127,3 +127,25 @@ def test_a_hung_arm_is_seen_by_the_watchdog_killed_restarted_and_the_pick_goes_o
     assert hung["no_progress_s"] >= hang_timeout
     assert replay["op"].startswith("move_")  # the interrupted call, sent once more
     assert out["watchdog"]["hang_timeout_s"] == hang_timeout
+
+
+def test_the_simulator_process_records_the_pick_as_the_one_process_run_does(tmp_path):
+    import numpy as np
+
+    from labkit.sim.record import load_recording
+
+    one, bus = tmp_path / "one.npz", tmp_path / "bus.npz"
+    _run("--record", str(one))
+    out = _run("--processes", "--record", str(bus))
+    assert out["process_restarts"] == 0
+    a, b = np.load(one), np.load(bus)
+    assert sorted(a.files) == sorted(b.files) and len(a["t"]) > 10
+    for f in a.files:
+        if f != "meta":
+            assert a[f].dtype == b[f].dtype and a[f].tobytes() == b[f].tobytes(), f
+    ma, mb = json.loads(str(a["meta"])), json.loads(str(b["meta"]))
+    ra, rb = ma.pop("result"), mb.pop("result")
+    assert ma == mb  # the scene, the items
+    assert ra.pop("wall_time_s") > 0 and rb.pop("wall_time_s") > 0  # the only timestamp
+    assert ra == rb
+    load_recording(bus)  # labkit view --replay reads it
