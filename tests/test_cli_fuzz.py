@@ -267,6 +267,7 @@ CASES: list[tuple[str, int]] = [
     ("pick --processes=1", 2),
     ("pick --processes --scenario greenhouse", 2),
     ("pick --processes --gui", 2),
+    ("pick --processes --record {FILE}/x.npz", 2),
     ("pick --kill arm@2", 2),
     ("pick --processes --kill gantry@2", 2),
     ("pick --processes --kill arm", 2),
@@ -347,7 +348,8 @@ CASES: list[tuple[str, int]] = [
     ("row --processes --kill gantry@2", 2),
     ("row --processes --kill mobile@nan", 2),
     ("row --processes --kill arm@3", 2),
-    ("row --processes --record {CWD}/r.npz", 2),
+    ("row --processes --record /sys/r.npz", 2),
+    ("row --processes --kill coordinator@nan", 2),
     ("row --processes --bus-port 1", 2),
     ("row --processes --trace /sys/t.jsonl", 2),
     # experiment (labkit.experiment.cli)

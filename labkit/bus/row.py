@@ -161,6 +161,11 @@ class RowServer(LockstepServer):
         #: ``pose``; a restarted platform's replaces its predecessor's for the same tick).
         self.beliefs: dict[int, np.ndarray] = {}
         self._cond = threading.Condition()
+        #: Recording (``labkit row --processes --record``): the world's part of a frame at
+        #: each tick that brought a scan, and the particles the platform kept at it
+        #: (:class:`~labkit.sim.row.record.RowRecorder`); ``None`` when not recording.
+        self.frames: dict[int, dict] | None = None
+        self.particles: dict[int, np.ndarray] = {}
         node.subscribe(m.KEY_BASE_STATUS, self._on_status)
 
     def _on_status(self, key, msg) -> None:
@@ -179,6 +184,23 @@ class RowServer(LockstepServer):
                 raise BusError(f"the mobile platform's belief of tick {last_k} never arrived")
             beliefs = dict(self.beliefs)
         return [localisation_error(beliefs[k], self.truths[k]) for k in sorted(beliefs)]
+
+    def recording(self, last_k: int):
+        """The run's :class:`~labkit.sim.row.record.RowRecorder`, its frames as the
+        one-process run's: every :data:`~labkit.sim.row.record.RECORD_EVERY_SCANS`-th scan the
+        platform took (its beliefs), each the world at that scan's tick and the platform's
+        belief and particles there (once the particles of tick ``last_k`` have arrived)."""
+        from labkit.sim.row.record import RECORD_EVERY_SCANS, RowRecorder
+
+        with self._cond:
+            if not self._cond.wait_for(lambda: last_k in self.particles, self.timeout):
+                raise BusError(f"the mobile platform's particles of tick {last_k} never arrived")
+            beliefs, particles = dict(self.beliefs), dict(self.particles)
+        rec = RowRecorder()
+        for n, k in enumerate(sorted(beliefs)):
+            if n % RECORD_EVERY_SCANS == 0:
+                rec.add(self.frames[k], beliefs[k], particles[k])
+        return rec
 
     def tick_fields(self) -> dict:
         """The tick the clock stands at, every field of its :class:`~labkit.bus.messages.RowTick`
@@ -204,8 +226,19 @@ class RowServer(LockstepServer):
         self.k += 1
         if self.scan is not None:
             self.truths[self.k] = self.hw.truth()
+            if self.frames is not None:
+                from labkit.sim.row.record import RowRecorder
+
+                self.frames[self.k] = RowRecorder.world_frame(
+                    self.hw.world, self.scan, self.hw.picker
+                )
 
     def _serve_call(self, call: m.Call) -> None:
+        if call.op == "particles":  # the platform's, for the recording: kept, not answered
+            with self._cond:
+                self.particles[int(call.args["k"])] = np.asarray(call.args["particles"])
+                self._cond.notify_all()
+            return None
         if call.op not in ("look", "pick"):
             return super()._serve_call(call)
         try:
@@ -225,7 +258,9 @@ def _map_fields(occ) -> dict:
     return {"state": occ.state, "resolution": float(occ.resolution), "origin": tuple(occ.origin)}
 
 
-def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
+def sim_main(ports, seed, rows, length, people, map_dir, timeout, record=None) -> None:
+    """The simulator. ``record``: write the harvest's recording (``.npz``) there, as
+    ``labkit row --record`` does in one process (:meth:`RowServer.recording`)."""
     from labkit.sim.row.harvest import HarvestSim, check_run, robot_map
     from labkit.sim.row.layout import RowLayout
 
@@ -245,8 +280,11 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         t0, c0 = time.perf_counter(), time.process_time()
         hw = HarvestSim(seed, layout, people)
         info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
+        info["record"] = record is not None  # the platform sends its particles
         server = RowServer(node, hw, timeout, info=info)  # also a resumed coordinator's
         steps = StepLog.attach(server)  # a benchmark's measurement only
+        if record is not None:
+            server.frames = {}
         node.watch_alive(None if steps is None else steps.token)
         node.announce()
         _answer_power(node, "sim", timeout, True, info)
@@ -260,6 +298,8 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         res = hw.score(report["outcome"], errors, wall=wall, cpu=cpu, map_iou=map_iou,
                        t_map=t_map)  # fmt: skip
+        if record is not None:
+            server.recording(int(report["last_scan_k"])).save(record, hw.world, hw.bridge, res)
         node.wait_subscribers(m.KEY_RESULT, timeout=timeout)
         node.put(m.KEY_RESULT, m.TrialDone(res.to_json(), {}, row_digest(hw.world), done.events))
         power_down_sim(node, server, timeout)
@@ -398,6 +438,7 @@ def mobile_main(
     from labkit.mobile.grid import OccupancyMap
     from labkit.sim.row.harvest import Localiser, RowCoordinator, noise_seed_of, outcome_of
     from labkit.sim.row.layout import RowLayout, drawing_in_map
+    from labkit.sim.row.record import kept_particles
 
     node = _node("mobile", ports)
     node.skip_seq(SEQ_BASE["mobile"])
@@ -433,6 +474,9 @@ def mobile_main(
         def on_scan(scan, belief) -> None:
             io.belief(belief)
             last["k"] = io.tick.k
+            if pw.info.get("record"):  # the particles a recording's frame keeps, to the sim
+                args = {"k": io.tick.k, "particles": kept_particles(loc.pf.particles)}
+                node.put(m.key_call("sim"), m.Call("particles", node.next_seq(), io.tick.k, args))
 
         co = RowCoordinator(
             io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
@@ -667,7 +711,7 @@ def coordinator_main(
 
         if resume:
             info = _standing_clock(io, timeout)
-            sim_info = {k: info[k] for k in ("dt", "ticks_per_scan", "map")}
+            sim_info = {k: info[k] for k in ("dt", "ticks_per_scan", "map", "record")}
             io.dt = float(info["dt"])
             io.tick = m.RowTick(**info["tick"])
             now = {"k": io.tick.k, "t": io.tick.t}
@@ -709,6 +753,7 @@ def run_row_processes(
     timeout: float | None = None,
     step_timeout: float = ROW_STEP_TIMEOUT_S,
     kill=(),
+    record=None,
 ) -> tuple[dict, dict]:
     """Harvest the rows as four processes (:func:`labkit.bus.pick.launch`); returns the
     :meth:`~labkit.sim.row.harvest.RowResult.to_json` of the run and what the bus adds
@@ -734,6 +779,10 @@ def run_row_processes(
         up the leg it was in, a coordinator rebuilds its state from the others
         (:func:`coordinator_main`, ``resume``).
 
+    record : path, optional
+        Write the harvest's recording (``.npz``, ``labkit view --replay``) there: the
+        simulator process writes it, the same as the one-process run's.
+
     Raises :class:`ChildProcessError` if a process fails (only the mobile platform and the
     coordinator are restarted, once each) or the run does not end in time. No process
     outlives the call.
@@ -750,6 +799,8 @@ def run_row_processes(
             args += ["--people", str(int(people))]
             if map_dir is not None:
                 args += ["--map", str(Path(map_dir))]
+            if record is not None:
+                args += ["--record", str(Path(record).resolve())]
         return args
 
     done, bus = launch(
@@ -772,10 +823,14 @@ def main(argv=None) -> int:
     ap.add_argument("--die-at", type=float, default=None)
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--events", default=None)
+    ap.add_argument("--record", default=None)
     args = ap.parse_args(argv)
     ports = child_start(args)
     if args.role == "sim":
-        sim_main(ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout)
+        sim_main(
+            ports, args.seed, args.rows, args.length, args.people, args.map, args.timeout,
+            args.record,
+        )  # fmt: skip
     elif args.role == "mobile":
         mobile_main(ports, args.seed, args.rows, args.length, args.timeout, args.die_at)
     elif args.role == "arm":

@@ -341,3 +341,30 @@ def test_a_killed_coordinator_is_restarted_rebuilds_its_state_and_the_harvest_is
     legs = [r["body"]["args"]["leg"] for r in rows if r["key"] == "labkit/coordinator/call"
             and r["body"]["op"] == "next"]  # fmt: skip
     assert legs == list(range(len(legs)))  # each leg asked for once, in order
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_simulator_process_records_the_harvest_as_the_one_process_run_does(tmp_path, row_map):
+    from labkit.sim.record import load_recording
+
+    paths = {mode: tmp_path / f"{mode}.npz" for mode in ("one", "bus")}
+    for mode, extra in (("one", []), ("bus", ["--processes"])):
+        r = subprocess.run(
+            [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--json",
+             "--map", str(row_map), "--record", str(paths[mode]), *extra],
+            capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    a, b = np.load(paths["one"]), np.load(paths["bus"])
+    assert sorted(a.files) == sorted(b.files) and len(a["t"]) > 10
+    for f in a.files:  # the world's frames (the sim's) and the belief and particles (the base's)
+        if f != "meta":
+            assert a[f].dtype == b[f].dtype and a[f].tobytes() == b[f].tobytes(), f
+    ma, mb = json.loads(str(a["meta"])), json.loads(str(b["meta"]))
+    ra, rb = ma.pop("result"), mb.pop("result")
+    assert ma == mb  # the scene, the picks, the stops
+    for k in WALL:  # the only timestamps
+        assert ra.pop(k) > 0 and rb.pop(k) > 0
+    assert ra == rb
+    load_recording(paths["bus"])  # labkit view --replay reads it

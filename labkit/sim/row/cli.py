@@ -278,19 +278,12 @@ def _cmd_row(args) -> int:
 
 def _row_processes(args):
     """``--processes``: the harvest as separate processes (:mod:`labkit.bus.row`)."""
-    from labkit.errors import ConfigurationError
-    from labkit.sim.row.harvest import RowResult
-
-    if args.record:
-        raise ConfigurationError(
-            "--processes cannot record the harvest yet (the belief's particles stay in the "
-            "mobile platform's process); drop --record or --processes"
-        )
     from labkit.bus.row import refuse_faults, run_row_processes
+    from labkit.sim.row.harvest import RowResult
 
     refuse_faults(args.kill, ())  # before anything starts
     out, bus = run_row_processes(
         args.seed, rows=args.rows, length=args.length, people=args.people, map_dir=args.map,
-        trace=args.trace, port=args.bus_port, kill=args.kill,
+        trace=args.trace, port=args.bus_port, kill=args.kill, record=args.record,
     )  # fmt: skip
     return RowResult(**out), bus

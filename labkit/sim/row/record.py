@@ -29,13 +29,26 @@ import numpy as np
 
 from labkit.mobile.se2 import compose
 
-__all__ = ["RowRecorder", "RECORD_EVERY_SCANS", "RECORD_BEAM_STRIDE", "RECORD_PARTICLES"]
+__all__ = [
+    "RowRecorder",
+    "kept_particles",
+    "RECORD_EVERY_SCANS",
+    "RECORD_BEAM_STRIDE",
+    "RECORD_PARTICLES",
+]
 
 #: A frame every this many scans (the lidar's 10 Hz: 5 frames per simulated second).
 RECORD_EVERY_SCANS = 2
 #: Every this many beams of a scan, and this many particles, are kept.
 RECORD_BEAM_STRIDE = 4
 RECORD_PARTICLES = 100
+
+
+def kept_particles(particles_M) -> np.ndarray:
+    """The :data:`RECORD_PARTICLES` particles a frame keeps, evenly through the filter's."""
+    particles_M = np.asarray(particles_M)
+    k = np.linspace(0, len(particles_M) - 1, RECORD_PARTICLES).round().astype(np.int64)
+    return particles_M[k]
 
 
 class RowRecorder:
@@ -53,7 +66,12 @@ class RowRecorder:
         self._n += 1
         if (self._n - 1) % RECORD_EVERY_SCANS:
             return
-        dock = world.scene.dock
+        self.add(self.world_frame(world, scan, picker), belief_M, kept_particles(particles_M))
+
+    @staticmethod
+    def world_frame(world, scan, picker) -> dict:
+        """What a frame shows of the world at a scan (the simulator's part: the base's true
+        pose, the scan's end points, the people, the peppers hanging), in W."""
         a = scan.spec.angles[::RECORD_BEAM_STRIDE]
         r = np.asarray(scan.ranges[::RECORD_BEAM_STRIDE], dtype=np.float64)
         lidar = world.lidar_pose()
@@ -61,20 +79,31 @@ class RowRecorder:
         ok = np.isfinite(r)
         c, s = np.cos(lidar[2] + a[ok]), np.sin(lidar[2] + a[ok])
         ends[ok] = lidar[:2] + r[ok, None] * np.column_stack([c, s])
-        k = np.linspace(0, len(particles_M) - 1, RECORD_PARTICLES).round().astype(np.int64)
-        self.t.append(float(world.time))
-        self.pose.append(np.asarray(world.pose, dtype=np.float64).copy())
-        self.belief.append(compose(dock, belief_M))
-        self.scan_points.append(ends)
-        self.particles.append(compose(dock, np.asarray(particles_M)[k]))
-        self.people.append(world.people_positions())
-        self.items.append(
-            [
-                0 if (i, j) in picker.taken else 1
-                for i, p in enumerate(world.scene.plants)
-                for j in range(len(p.peppers))
-            ]
+        items = [
+            0 if (i, j) in picker.taken else 1
+            for i, p in enumerate(world.scene.plants)
+            for j in range(len(p.peppers))
+        ]
+        return dict(
+            t=float(world.time),
+            pose=np.asarray(world.pose, dtype=np.float64).copy(),
+            dock=world.scene.dock,
+            scan=ends,
+            people=world.people_positions(),
+            items=items,
         )
+
+    def add(self, frame: dict, belief_M, particles_M) -> None:
+        """A frame: the world's part (:meth:`world_frame`) and the robot's (its belief and the
+        particles kept, :func:`kept_particles`, in the map frame M)."""
+        dock = frame["dock"]
+        self.t.append(frame["t"])
+        self.pose.append(frame["pose"])
+        self.belief.append(compose(dock, belief_M))
+        self.scan_points.append(frame["scan"])
+        self.particles.append(compose(dock, np.asarray(particles_M)))
+        self.people.append(frame["people"])
+        self.items.append(frame["items"])
 
     def save(self, path, world, bridge, result) -> Path:
         """Write the recording (:func:`labkit.sim.record.load_recording` reads it); ``bridge``
