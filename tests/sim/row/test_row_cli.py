@@ -86,9 +86,17 @@ def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_pat
     assert doc["harvested"] == 7 and (doc["process_restarts"], doc["bus_events"]) == (0, [])
     assert fake_run == [] and len(fake_bus) == 1
     assert fake_bus[0][1]["trace"] == str(trace) and fake_bus[0][1]["map_dir"] is None
-    assert fake_bus[0][1]["kill"] == []
+    assert fake_bus[0][1]["kill"] == [] and fake_bus[0][1]["record"] is None
     assert main(["row", "--seed", "4", "--processes"]) == 0
     assert "ran as 4 processes" in capsys.readouterr().out
+
+
+def test_processes_record_and_kill_the_coordinator_as_asked(fake_run, fake_bus, tmp_path):
+    rec = tmp_path / "r.npz"
+    argv = ["row", "--processes", "--record", str(rec), "--kill", "coordinator@3"]
+    assert main(argv) == 0
+    assert fake_run == [] and fake_bus[0][1]["record"] == str(rec)  # the simulator records
+    assert fake_bus[0][1]["kill"] == [("coordinator", 3.0)]
 
 
 @pytest.mark.parametrize(
@@ -97,7 +105,6 @@ def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_pat
         (["--kill", "mobile@3"], "--kill needs --processes"),
         (["--trace", "t.jsonl"], "--trace needs --processes"),
         (["--processes", "--kill", "arm@3"], "restarts only the mobile platform"),
-        (["--processes", "--record", "r.npz"], "cannot record"),
     ],
 )
 def test_bad_combinations_are_one_line_each(fake_run, fake_bus, capsys, monkeypatch, tmp_path,
