@@ -102,18 +102,26 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
     before = steps[steps[:, 0] <= t_kill]
     k_kill = int(before[-1, 1]) if len(before) else int(steps[0, 1]) - 1
     mine = [i for i in range(len(drops)) if who[i] == role and drops[i, 0] >= t_kill]
-    if not mine:
+    if mine:
+        ns_seen, k_seen = int(drops[mine[0], 0]), int(drops[mine[0], 1])
+    elif "out" in box:
+        # the clock was waiting (in a receive, no step) until the successor came up: the death
+        # is seen by the successor, at the tick the clock stood at (its "died" event)
+        died = [e for e in box["out"][1]["events"] if (e["process"], e["event"]) == (role, "died")]
+        if not died:
+            return {**out, "killed": True, "error": "no drop of its answer and no death event"}
+        ns_seen, k_seen = None, int(died[0]["k"])
+    else:
         return {**out, "killed": True, "error": box.get("error", "no drop of its answer")}
-    ns_seen, k_seen = int(drops[mine[0], 0]), int(drops[mine[0], 1])
     went = [int(t) for t, g in zip(z["tokens"], z["gone"]) if g == role and t >= t_kill]
     after = steps[steps[:, 0] > t_kill]
     free = bool(len(after) and after[0, 1] == k_kill + 1 and after[0, 0] - t_kill < 2e6)
-    resumed = steps[steps[:, 0] > ns_seen]
+    resumed = steps[steps[:, 0] > (t_kill if ns_seen is None else ns_seen)]
     out.update(
         killed=True,
         k_at_kill=k_kill,
         ticks_to_seen=k_seen - k_kill,
-        ms_to_seen=round((ns_seen - t_kill) / 1e6, 3),
+        ms_to_seen=None if ns_seen is None else round((ns_seen - t_kill) / 1e6, 3),
         ms_to_token_gone=round((went[0] - t_kill) / 1e6, 3) if went else None,
         free_running=free,
         clock_stood_s=round((resumed[0, 0] - ns_seen) / 1e9, 3) if len(resumed) else None,
@@ -125,15 +133,51 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
     ticks = [r["body"]["k"] for r in rows if r["type"] in ("Tick", "RowTick")]
     calls = [(r["key"], r["body"]["seq"], r["body"]["op"]) for r in rows if r["type"] == "Call"]
     replays = {(e["process"], e["seq"]) for e in bus["events"] if e["event"] == "replayed"}
-    picks = [c for c in calls if c[2] == "pick" and c[0].endswith("/arm/call")]
+    if scenario == "row":  # a call sent again to a restarted coordinator is the same call
+        calls = sorted(set(calls))
+    # each stop picked once in the world (the row's picks are the simulator's picking world's)
+    picks = [
+        (r["body"]["args"].get("stop"), r["body"]["seq"])
+        for r in rows
+        if r["type"] == "Call"
+        and r["body"]["op"] == "pick"
+        and r["key"].endswith("/sim/call" if scenario == "row" else "/arm/call")
+    ]
+    if scenario == "row":
+        picks = [stop for stop, _ in picks]
     out.update(
         completed=bool(res.get("success", res.get("completed"))),
+        failure=res.get("failure"),
         process_restarts=bus["process_restarts"],
         events=[(e["process"], e["event"], e.get("k")) for e in bus["events"]],
         ticks_once=len(ticks) == len(set(ticks)),
         calls_once=len(calls) - len(replays) == len(set(calls)) and len(picks) == len(set(picks)),
     )
     return out
+
+
+def _dist(x) -> dict | None:
+    x = np.asarray([v for v in x if v is not None], dtype=np.float64)
+    if not len(x):
+        return None
+    return {"max": round(float(x.max()), 3), "p95": round(float(np.percentile(x, 95)), 3),
+            "median": round(float(np.median(x)), 3)}  # fmt: skip
+
+
+def _figures(rs) -> dict:
+    """The distribution of ticks and of wall ms to the death seen, and the counts."""
+    seen = [r for r in rs if "ticks_to_seen" in r]
+    return {
+        "kills_seen": len(seen),
+        "not_measured": len(rs) - len(seen),
+        "ticks": _dist([r["ticks_to_seen"] for r in seen]),
+        "ms_token_gone": _dist([r["ms_to_token_gone"] for r in seen]),
+        "ms_answer_dropped": _dist([r["ms_to_seen"] for r in seen if r["free_running"]]),
+        "free_running_at_kill": sum(r["free_running"] for r in seen),
+        "within_3_ticks": sum(r["ticks_to_seen"] <= 3 for r in seen),
+        "completed": sum(bool(r.get("completed")) for r in seen),
+        "nothing_twice": sum(bool(r.get("ticks_once") and r.get("calls_once")) for r in seen),
+    }
 
 
 def main() -> None:
@@ -165,25 +209,12 @@ def main() -> None:
                     r = one_kill(scenario, role, delay, args.seed, map_dir, tmp)
                     print(json.dumps(r), flush=True)
                     results.append(r)
-    seen = [r for r in results if "ticks_to_seen" in r]
-    summary = {"load_1min": [round(load0, 2), round(os.getloadavg()[0], 2)], "kills": len(seen)}
-    if seen:
-        ticks = np.array([r["ticks_to_seen"] for r in seen])
-        ms = np.array([r["ms_to_seen"] for r in seen])
-        free = [r for r in seen if r["free_running"]]
-        tok = np.array([r["ms_to_token_gone"] for r in seen if r["ms_to_token_gone"] is not None])
-        summary.update(
-            ticks={"max": int(ticks.max()), "p95": float(np.percentile(ticks, 95)),
-                   "median": float(np.median(ticks))},
-            ms={"max": float(ms.max()), "p95": round(float(np.percentile(ms, 95)), 3),
-                "median": round(float(np.median(ms)), 3)},
-            ms_token_gone={"max": float(tok.max()), "p95": round(float(np.percentile(tok, 95)), 3),
-                           "median": round(float(np.median(tok)), 3)} if len(tok) else None,
-            free_running_at_kill=len(free),
-            within_3_ticks=int((ticks <= 3).sum()),
-            completed=sum(bool(r.get("completed")) for r in seen),
-            nothing_twice=sum(bool(r.get("ticks_once") and r.get("calls_once")) for r in seen),
-        )  # fmt: skip
+    summary = {"load_1min": [round(load0, 2), round(os.getloadavg()[0], 2)]}
+    groups = {"all": results}
+    for r in results:
+        groups.setdefault(f"{r['scenario']} {r['role']}", []).append(r)
+    for name, rs in groups.items():
+        summary[name] = _figures(rs)
     print(json.dumps(summary, indent=1))
 
 
