@@ -116,7 +116,8 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
     went = [int(t) for t, g in zip(z["tokens"], z["gone"]) if g == role and t >= t_kill]
     after = steps[steps[:, 0] > t_kill]
     free = bool(len(after) and after[0, 1] == k_kill + 1 and after[0, 0] - t_kill < 2e6)
-    resumed = steps[steps[:, 0] > (t_kill if ns_seen is None else ns_seen)]
+    t_seen = t_kill if ns_seen is None else ns_seen
+    resumed = steps[steps[:, 0] > t_seen]
     out.update(
         killed=True,
         k_at_kill=k_kill,
@@ -124,7 +125,7 @@ def one_kill(scenario: str, role: str, delay: float, seed: int, map_dir, tmp: Pa
         ms_to_seen=None if ns_seen is None else round((ns_seen - t_kill) / 1e6, 3),
         ms_to_token_gone=round((went[0] - t_kill) / 1e6, 3) if went else None,
         free_running=free,
-        clock_stood_s=round((resumed[0, 0] - ns_seen) / 1e9, 3) if len(resumed) else None,
+        clock_stood_s=round((resumed[0, 0] - t_seen) / 1e9, 3) if len(resumed) else None,
     )
     if "error" in box:
         return {**out, "completed": False, "error": box["error"]}
