@@ -60,13 +60,7 @@ import numpy as np
 from labkit.bus import messages as m
 from labkit.bus.lockstep import DRIVERS, BusIO, LockstepServer, error_reply
 from labkit.bus.node import Node, free_ports
-from labkit.bus.watchdog import (
-    HANG_TIMEOUT_S,
-    Feed,
-    StepLog,
-    Watchdog,
-    main_thread_cpu_s,
-)
+from labkit.bus.watchdog import HANG_TIMEOUT_S, Feed, StepLog, Watchdog, main_thread_cpu_s
 from labkit.errors import BusError, ConfigurationError, LabkitError
 
 __all__ = [

@@ -196,3 +196,35 @@ def test_standing_answers_wait_for_nobody_until_a_tick_wakes_their_process():
     assert wd.waited_on() == set()
     wd.observe(m.KEY_TICK, m.Tick(120, 120 / 240, np.zeros(6), np.zeros(2), ("arm",)), 0.0)
     assert wd.waited_on() == {"arm"}
+
+
+def test_the_step_log_tells_each_step_and_each_dropped_answer_by_the_wall_clock(
+    tmp_path, monkeypatch
+):
+    from types import SimpleNamespace
+
+    from labkit.bus.watchdog import STEP_LOG_ENV, StepLog
+
+    def step(driver):
+        server.k += 1
+
+    server = SimpleNamespace(k=0, acks={"arm": object()})
+    server._step, server._drop = step, lambda p: server.acks.pop(p, None)
+    monkeypatch.delenv(STEP_LOG_ENV, raising=False)
+    assert StepLog.attach(server) is None  # kept only for a benchmark
+    path = tmp_path / "steps.npz"
+    monkeypatch.setenv(STEP_LOG_ENV, str(path))
+    log = StepLog.attach(server)
+    server._step(None)
+    assert path.with_suffix(".started").exists()  # the clock's first step
+    server._step(None)
+    server._drop("arm")
+    server._drop("arm")  # dropped already: not a death seen again
+    log.token("arm", False)
+    log.token("arm", True)
+    log.save()
+    z = np.load(path)
+    assert z["steps"][:, 1].tolist() == [1, 2] and np.all(np.diff(z["steps"][:, 0]) >= 0)
+    assert z["drops"][:, 1].tolist() == [2] and z["who"].tolist() == ["arm"]
+    assert z["drops"][0, 0] >= z["steps"][-1, 0]
+    assert z["gone"].tolist() == ["arm"] and len(z["tokens"]) == 1
