@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -124,22 +125,25 @@ class _CoordIO:
         return {"attempts": ["a"], "t": 12.5, "stowed": self.stowed}
 
 
-def _call(op, **args):
-    return m.Call(op, 1, 5, args)
+def _call(op, seq=1, **args):
+    return m.Call(op, seq, 5, args)
 
 
 def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked():
     io, base = _CoordIO(), _Base(parked=False)
     calls = CoordinatorCalls([("settle",), ("side", 0, 0)], base, io)
-    assert calls.serve(_call("next")) == (("settle",), False)
+    assert calls.serve(_call("next", leg=0)) == (("settle",), False)
     with pytest.raises(BusError, match="not parked"):
-        calls.serve(_call("pick", stop=0))
+        calls.serve(_call("pick", seq=7, stop=0))
     assert io.calls == [] and base.asked == [5]  # the arm was never asked
     base.parked = True
-    value, last = calls.serve(_call("pick", stop=0))
-    assert io.calls == [("arm", "pick", {"stop": 0})] and value["stowed"] and not last
-    assert calls.serve(_call("next")) == (("side", 0, 0), False)
-    assert calls.serve(_call("next")) == (None, False)  # the route's end
+    value, last = calls.serve(_call("pick", seq=7, stop=0))
+    # the arm is told the platform's call: asked again (a restarted coordinator), it is one pick
+    assert io.calls == [("arm", "pick", {"stop": 0, "ask": 7})] and value["stowed"] and not last
+    assert calls.serve(_call("next", leg=1)) == (("side", 0, 0), False)
+    assert calls.serve(_call("next", leg=2)) == (None, False)  # the route's end
+    with pytest.raises(BusError, match="no leg 3"):
+        calls.serve(_call("next", leg=3))
     assert calls.serve(_call("done", outcome={"looks": 3})) == (None, True)
     assert calls.done == {"outcome": {"looks": 3}}
     with pytest.raises(BusError, match="no operation"):
@@ -148,16 +152,29 @@ def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked
 
 def test_a_restarted_platform_is_handed_its_leg_again_and_its_counts_carry_on():
     calls = CoordinatorCalls([("settle",), ("side", 0, 0), ("side", 0, 1)], _Base(True), _CoordIO())
-    calls.serve(_call("next", outcome={"looks": 0}))
-    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}))[0] == ("side", 0, 0)
+    calls.serve(_call("next", outcome={"looks": 0}, leg=0))
+    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}, leg=1))[0] == ("side", 0, 0)
     calls.serve(_call("pick", stop=0))
     calls.restart()  # died in the side: its counts as it last reported them are kept
-    assert calls.serve(_call("next", outcome={"looks": 0}))[0] == ("side", 0, 0)  # again
-    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}))[0] == ("side", 0, 1)
+    assert calls.leg_index == 1  # the leg it is handed at power-up, to ask for again
+    assert calls.serve(_call("next", outcome={"looks": 0}, leg=1))[0] == ("side", 0, 0)  # again
+    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}, leg=2))[0] == ("side", 0, 1)
     calls.restart()
-    calls.serve(_call("next", outcome={"looks": 0}))
+    calls.serve(_call("next", outcome={"looks": 0}, leg=2))
     calls.serve(_call("done", outcome={"looks": 5, "sensed": 1, "completed": True}))
     assert calls.done["outcome"] == {"looks": 12, "sensed": 3, "completed": True}
+
+
+def test_a_restarted_coordinator_takes_the_route_up_from_the_platform_s_ask():
+    legs = [("settle",), ("side", 0, 0), ("side", 0, 1)]
+    first = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    first.serve(_call("next", leg=0))
+    first.serve(_call("next", leg=1))
+    # the coordinator dies; its successor knows nothing of the route but the platform's asks
+    successor = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    assert successor.serve(_call("next", leg=1))[0] == ("side", 0, 0)  # the ask sent again
+    assert successor.serve(_call("next", leg=2))[0] == ("side", 0, 1)
+    assert successor.leg_index == 2
 
 
 def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
@@ -182,9 +199,9 @@ def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
         _BusPicker(_Mobile(False)).pick(3)
 
 
-def test_the_row_takes_a_kill_of_the_mobile_platform_only():
-    refuse_faults([("mobile", 3.0)], ())
-    with pytest.raises(ConfigurationError, match="only the mobile platform, not the arm"):
+def test_the_row_takes_a_kill_of_the_mobile_platform_and_of_the_coordinator_only():
+    refuse_faults([("mobile", 3.0), ("coordinator", 5.0)], ())
+    with pytest.raises(ConfigurationError, match="and the coordinator, not the arm"):
         refuse_faults([("mobile", 3.0), ("arm", 1.0)], ())
     with pytest.raises(ConfigurationError, match="hangs"):
         refuse_faults([], [("mobile", 3.0)])
@@ -256,8 +273,6 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path, 
 def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(
     tmp_path, row_map
 ):
-    import math
-
     from labkit.bus.trace import read_trace
     from labkit.sim.row.world import CONTROL_DT
 
@@ -283,3 +298,73 @@ def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_
     picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/arm/call"
              and r["body"]["op"] == "pick"]  # fmt: skip
     assert len(picks) == len(set(picks)) == out["stops"]  # every pick asked once
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_a_killed_coordinator_is_restarted_rebuilds_its_state_and_the_harvest_is_the_same(
+    tmp_path, row_map
+):
+    from labkit.bus.trace import read_trace
+    from labkit.mobile.grid import load_map
+    from labkit.sim.row.harvest import run_row
+    from labkit.sim.row.world import CONTROL_DT
+
+    t_kill = 20.0  # along the first side, between two looks
+    trace = tmp_path / "kill.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace), "--kill", f"coordinator@{t_kill}", "--map",
+         str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    bus = json.loads(r.stdout)
+    assert bus.pop("process_restarts") == 1
+    died, back = bus.pop("bus_events")
+    assert (died["process"], died["event"], back["event"]) == ("coordinator", "died", "restarted")
+    assert died["k"] == back["k"]  # the clock stood while it restarted
+    assert 0 <= died["k"] - math.floor(t_kill / CONTROL_DT) <= 1  # at the tick it died at
+    # the coordinator stands idle while the base drives: its successor took the run up where it
+    # was, so the harvest is the one-process run's, every figure
+    one = run_row(1, length=1.0, map=load_map(row_map)).to_json()
+    for k in WALL:
+        assert bus.pop(k) > 0 and one.pop(k) > 0
+    assert one["completed"] and one["harvested"] >= 1
+    assert bus == one
+    rows = read_trace(trace)
+    ticks = [r["body"]["k"] for r in rows if r["type"] == "RowTick"]
+    assert len(ticks) == len(set(ticks))  # every tick stepped once: no command twice, none lost
+    picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/sim/call"
+             and r["body"]["op"] == "pick"]  # fmt: skip
+    assert len(picks) == len(set(picks)) == one["stops"]  # every stop picked once
+    legs = [r["body"]["args"]["leg"] for r in rows if r["key"] == "labkit/coordinator/call"
+            and r["body"]["op"] == "next"]  # fmt: skip
+    assert legs == list(range(len(legs)))  # each leg asked for once, in order
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_simulator_process_records_the_harvest_as_the_one_process_run_does(tmp_path, row_map):
+    from labkit.sim.record import load_recording
+
+    paths = {mode: tmp_path / f"{mode}.npz" for mode in ("one", "bus")}
+    for mode, extra in (("one", []), ("bus", ["--processes"])):
+        r = subprocess.run(
+            [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--json",
+             "--map", str(row_map), "--record", str(paths[mode]), *extra],
+            capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    a, b = np.load(paths["one"]), np.load(paths["bus"])
+    assert sorted(a.files) == sorted(b.files) and len(a["t"]) > 10
+    for f in a.files:  # the world's frames (the sim's) and the belief and particles (the base's)
+        if f != "meta":
+            assert a[f].dtype == b[f].dtype and a[f].tobytes() == b[f].tobytes(), f
+    ma, mb = json.loads(str(a["meta"])), json.loads(str(b["meta"]))
+    ra, rb = ma.pop("result"), mb.pop("result")
+    assert ma == mb  # the scene, the picks, the stops
+    for k in WALL:  # the only timestamps
+        assert ra.pop(k) > 0 and rb.pop(k) > 0
+    assert ra == rb
+    load_recording(paths["bus"])  # labkit view --replay reads it

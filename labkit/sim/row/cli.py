@@ -132,9 +132,10 @@ def register(sub) -> None:
     p.add_argument(
         "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
         action="append", default=[],
-        help="with --processes: kill the mobile platform (mobile) at that simulated time; it is "
-        "restarted, relocalises from its last published belief and takes its leg up again (the "
-        "arm and the coordinator are not restarted in the row: refused)",
+        help="with --processes: kill the mobile platform (mobile) or the coordinator at that "
+        "simulated time; it is restarted (the platform relocalises from its last published "
+        "belief and takes its leg up again; the coordinator rebuilds its state from the others) "
+        "and the harvest goes on (the arm is not restarted in the row: refused)",
     )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 
@@ -277,19 +278,12 @@ def _cmd_row(args) -> int:
 
 def _row_processes(args):
     """``--processes``: the harvest as separate processes (:mod:`labkit.bus.row`)."""
-    from labkit.errors import ConfigurationError
-    from labkit.sim.row.harvest import RowResult
-
-    if args.record:
-        raise ConfigurationError(
-            "--processes cannot record the harvest yet (the belief's particles stay in the "
-            "mobile platform's process); drop --record or --processes"
-        )
     from labkit.bus.row import refuse_faults, run_row_processes
+    from labkit.sim.row.harvest import RowResult
 
     refuse_faults(args.kill, ())  # before anything starts
     out, bus = run_row_processes(
         args.seed, rows=args.rows, length=args.length, people=args.people, map_dir=args.map,
-        trace=args.trace, port=args.bus_port, kill=args.kill,
+        trace=args.trace, port=args.bus_port, kill=args.kill, record=args.record,
     )  # fmt: skip
     return RowResult(**out), bus
