@@ -84,6 +84,8 @@ __all__ = [
     "BaseStatus",
     "PickDone",
     "TrialDone",
+    "StereoFrame",
+    "GantryReading",
     "MESSAGE_TYPES",
     "VALUE_TYPES",
     "encode",
@@ -94,8 +96,9 @@ __all__ = [
 #: type is added (2: :class:`Heartbeat`; 3: a standing answer, :attr:`TickAck.until` and
 #: ``until_t``, the ``play`` action with its tolerances, :attr:`Tick.wake` and
 #: :attr:`Tick.played`, :attr:`BaseStatus.until`; 4: :class:`RowTick`, the row harvest's, and
-#: :attr:`BaseStatus.pose`).
-SCHEMA_VERSION = 4
+#: :attr:`BaseStatus.pose`; 5: the picking world's values, :class:`StereoFrame`,
+#: :class:`GantryReading` and :class:`~labkit.sim.row.picking.PickSummary`).
+SCHEMA_VERSION = 5
 
 #: A :attr:`TickAck.until` (and :attr:`BaseStatus.until`) that stands until an event wakes the
 #: process (a tick that names it in :attr:`Tick.wake`, a call to it, a death, a power command).
@@ -364,6 +367,33 @@ class TrialDone:
     events: list = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class StereoFrame:
+    """One picture of each of the gantry's two cameras (:mod:`labkit.sim.greenhouse.rig`),
+    taken at the same instant, and the axis readings they were taken at: what the picking
+    world's cameras answer the arm's ``gantry_capture`` and ``look_frames`` calls with
+    (:mod:`labkit.bus.row`). ``left`` and ``right`` are ``(H, W, 3)`` RGB ``uint8``, as the
+    renderer gives them, travelling as their raw bytes; ``axes`` is ``(3,)`` float64 (m)."""
+
+    left: np.ndarray
+    right: np.ndarray
+    axes: np.ndarray
+
+
+@dataclass(frozen=True)
+class GantryReading:
+    """The gantry's sensors in the picking world after a command or a wait (the greenhouse
+    robot's :class:`~labkit.sim.greenhouse.world.GreenhouseIO` readings, as the arm process
+    of ``labkit row --processes`` gets them): the picking world's time ``t`` (s), the three
+    axis readings ``axes`` (m; x depth, y horizontal, z vertical), the stroke (m; 0
+    retracted) and the tray's load cell (kg, unfiltered)."""
+
+    t: float
+    axes: np.ndarray
+    stroke: float
+    tray: float
+
+
 #: Message types by name (the header's ``type``).
 MESSAGE_TYPES: dict[str, type] = {
     c.__name__: c
@@ -394,6 +424,9 @@ VALUE_TYPES: dict[str, str] = {
     "PickReport": "labkit.sim.bench.coordinator:PickReport",
     "Failure": "labkit.sim.bench.coordinator:Failure",
     "PickAttempt": "labkit.sim.row.picking:PickAttempt",
+    "PickSummary": "labkit.sim.row.picking:PickSummary",
+    "StereoFrame": "labkit.bus.messages:StereoFrame",
+    "GantryReading": "labkit.bus.messages:GantryReading",
 }
 _NAME_OF = {path: name for name, path in VALUE_TYPES.items()}
 

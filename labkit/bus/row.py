@@ -61,6 +61,8 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -145,6 +147,8 @@ class RowServer(LockstepServer):
     def __init__(self, node, hw, timeout: float, info=None):
         super().__init__(node, hw.io, PARTICIPANTS, timeout, info)
         self.hw = hw
+        #: The picking world's side of the arm's calls (:data:`PICKING_OPS`).
+        self.picking = PickingService(hw)
         self.scan = None
         #: The base's true pose (map frame) at each tick that brought a scan: scoring only.
         self.truths: dict[int, np.ndarray] = {}
@@ -197,19 +201,120 @@ class RowServer(LockstepServer):
             self.truths[self.k] = self.hw.truth()
 
     def _serve_call(self, call: m.Call) -> None:
-        if call.op not in ("look", "pick"):
+        if call.op not in PICKING_OPS:
             return super()._serve_call(call)
         try:
-            if call.op == "look":
-                value = self.hw.bridge.look()
-            else:
-                attempts = self.hw.bridge.pick(int(call.args["stop"]))
-                value = {"attempts": attempts, "t": float(self.io.time), "stowed": True}
-            reply = m.Reply(call.seq, self.k, value)
+            reply = m.Reply(call.seq, self.k, self.picking.serve(call.op, call.args))
         except Exception as exc:  # noqa: BLE001 - carried back to the caller
             reply = error_reply(call.seq, self.k, exc)
         self.node.put(m.key_reply("sim"), reply)
         return None
+
+
+#: The picking world's operations the simulator serves the arm process (:class:`PickingService`).
+PICKING_OPS = (
+    "look_frames", "stop", "attempt",
+    "gantry_read", "gantry_command", "gantry_wait", "gantry_cutter", "gantry_capture",
+)  # fmt: skip
+
+
+class PickingService:
+    """The picking world at a stop, as the simulator serves it to the arm process: the
+    hardware and its drivers (the gantry's cameras, axes, stroke, pruner and the tray's load
+    cell in the per-stop :class:`~labkit.sim.greenhouse.world.GreenhouseWorld`, built from the
+    truth) and the scorer, never the vision or the control
+    (:class:`~labkit.sim.row.picking.GantryPicker`, in the arm). The operations:
+
+    ``look_frames()``
+        The cameras' look from the gantry's home pose, one
+        :class:`~labkit.bus.messages.StereoFrame` per plant in front
+        (:meth:`~labkit.sim.row.picking.RowPicker.look_frames`).
+    ``stop(stop, call)``
+        The stop's picks begin (the base must stand still), for the coordinator's pick call
+        ``call``: the first pick's world is built (``{"state": "attempt", "resumed": False,
+        "reading": GantryReading}``), or there is nothing to pick (``{"state": "done",
+        "attempts": [...], "t": row time}``, the stop's time passed in the row's world). Asked
+        again for the same ``call`` (a restarted arm), it answers where the stop stands:
+        the pick in progress (``resumed`` true if the gantry was commanded in it: the new arm
+        must stow it and report the pick interrupted) or the stop's end again.
+    ``attempt(summary)``
+        The pick's :class:`~labkit.sim.row.picking.PickSummary`: scored from the truth, and the
+        next pick's world built (the same answers as ``stop``).
+    ``gantry_command(axes, stroke)``, ``gantry_wait(seconds)``, ``gantry_cutter(close)``,
+    ``gantry_read()``
+        One control tick with these set points, or ``seconds`` of them held, or the pruner
+        closed or opened, or nothing: the :class:`~labkit.bus.messages.GantryReading` after it.
+    ``gantry_capture()``
+        A :class:`~labkit.bus.messages.StereoFrame` from the gantry's cameras where they are.
+
+    The picking world keeps its own clock (its physics at 240 Hz); the row's clock stands
+    while the arm works at a stop, and the stop's time passes in the row's world at its end,
+    as in one process (:meth:`~labkit.sim.row.harvest._PickerIO.end`).
+    """
+
+    def __init__(self, hw):
+        self.hw = hw
+        #: The stop in progress: ``(call, stop, picks generator)``.
+        self._stop = None
+        #: The answer of every stop done, by the coordinator's pick call (for a replay).
+        self._done: dict[int, dict] = {}
+        #: Whether the gantry was commanded since the pick in progress was set up.
+        self.touched = False
+
+    @property
+    def _io(self):
+        return self.hw.picker.io
+
+    def reading(self) -> m.GantryReading:
+        io = self._io
+        return m.GantryReading(float(io.time), io.axes(), float(io.stroke()), io.tray_weight())
+
+    def _advance(self, summary=None) -> dict:
+        call, stop, picks = self._stop
+        try:
+            picks.send(summary)
+        except StopIteration as done:
+            self._stop = None
+            attempts = self.hw.bridge.end(done.value)
+            self._done[call] = {"state": "done", "attempts": attempts, "t": float(self.hw.io.time)}
+            return self._done[call]
+        self.touched = False
+        return {"state": "attempt", "resumed": False, "reading": self.reading()}
+
+    def serve(self, op: str, args: dict):
+        """The value of operation ``op`` (:data:`PICKING_OPS`) with ``args``."""
+        io = self._io
+        if op == "look_frames":
+            frames = self.hw.picker.look_frames(self.hw.world.pose.copy())
+            return [m.StereoFrame(left, right, axes) for left, right, axes in frames]
+        if op == "stop":
+            call, stop = int(args["call"]), int(args["stop"])
+            if call in self._done:
+                return self._done[call]
+            if self._stop is not None:
+                if self._stop[0] != call:
+                    raise BusError(
+                        f"asked to pick at stop {stop} while stop {self._stop[1]} is in progress"
+                    )
+                return {"state": "attempt", "resumed": self.touched, "reading": self.reading()}
+            pose = self.hw.bridge.begin(stop)
+            self._stop = (call, stop, self.hw.picker.stop_picks(pose, stop))
+            return self._advance()
+        if op == "attempt":
+            if self._stop is None:
+                raise BusError("a pick's summary came with no pick in progress")
+            return self._advance(args["summary"])
+        if op == "gantry_capture":
+            left, right = io.capture_pair()
+            return m.StereoFrame(left, right, io.axes())
+        self.touched = True
+        if op == "gantry_command":
+            io.command_axes(args["axes"], args["stroke"])
+        elif op == "gantry_wait":
+            io.wait(float(args["seconds"]))
+        elif op == "gantry_cutter":
+            io.cutter(bool(args["close"]))
+        return self.reading()
 
 
 def _map_fields(occ) -> dict:
@@ -236,6 +341,9 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout) -> None:
         t0, c0 = time.perf_counter(), time.process_time()
         hw = HarvestSim(seed, layout, people)
         info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
+        # the gantry's control period and its cameras' calibration (the set-up's result, for
+        # the arm: a fact of the rig, as a robot's stored calibration file is)
+        info["picking"] = {"dt": hw.picker.io.dt, "calibration": hw.picker.calibration}
         server = RowServer(node, hw, timeout, info={"dt": hw.io.dt})
         node.watch_alive()
         node.announce()
@@ -452,7 +560,101 @@ def _serve(io: BusIO, role: str, serve) -> None:
         io.ack(m.IDLE, until=m.EVENT)
 
 
-def arm_main(ports, timeout: float) -> None:
+class BusGantryIO:
+    """The greenhouse robot's I/O (:class:`~labkit.sim.greenhouse.world.GreenhouseIO`: the
+    stereo pair, the axis and stroke readings, the set points, the pruner, the tray's load
+    cell, the clock) for the arm process, over calls to the simulator's picking world
+    (:class:`PickingService`): each control tick is one call (``gantry_command``) that
+    answers with the sensors after it (:class:`~labkit.bus.messages.GantryReading`), which
+    the readings give until the next; a capture is one call, its pictures as raw bytes
+    (:class:`~labkit.bus.messages.StereoFrame`). The readings travel exactly (float64), so
+    the controller takes the same decisions at the same ticks as on the world's own I/O.
+
+    Parameters
+    ----------
+    io : BusIO
+        The arm process's I/O on the bus (its calls).
+    dt : float
+        The gantry's control period (s), from the arm's power-up.
+    die_at : float, optional
+        Fault injection (``--kill arm@T``): the process kills itself at its first gantry call
+        at or after ``T`` on the pick's clock (the row's time at the stop, :attr:`t0`, plus
+        the gantry's ticks commanded since, :attr:`ticks`).
+    """
+
+    def __init__(self, io: BusIO, dt: float, die_at: float | None = None):
+        self.bus, self.dt, self.die_at = io, float(dt), die_at
+        self.reading: m.GantryReading | None = None
+        self.t0, self.ticks = 0.0, 0
+
+    def _call(self, op: str, **args):
+        if self.die_at is not None and self.t0 + self.ticks * self.dt >= self.die_at:
+            os.kill(os.getpid(), signal.SIGKILL)  # the injected fault, as a crash would
+        return self.bus.call("sim", op, ack=False, **args)
+
+    def _read(self, op: str, **args) -> None:
+        self.reading = self._call(op, **args)
+
+    @property
+    def time(self) -> float:
+        return self.reading.t
+
+    def axes(self) -> np.ndarray:
+        return np.array(self.reading.axes, dtype=np.float64, copy=True)
+
+    def stroke(self) -> float:
+        return self.reading.stroke
+
+    def tray_weight(self) -> float:
+        return self.reading.tray
+
+    def capture_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        frame = self._call("gantry_capture")
+        return frame.left, frame.right
+
+    def command_axes(self, axes, stroke: float | None = None) -> None:
+        self.ticks += 1
+        stroke = None if stroke is None else float(stroke)
+        self._read("gantry_command", axes=np.asarray(axes, dtype=np.float64), stroke=stroke)
+
+    def cutter(self, close: bool) -> None:
+        self._read("gantry_cutter", close=bool(close))
+
+    def wait(self, seconds: float) -> None:
+        self.ticks += int(round(seconds / self.dt))
+        self._read("gantry_wait", seconds=float(seconds))
+
+
+def arm_pick(io: BusIO, gantry: BusGantryIO, control, call: m.Call) -> dict:
+    """Serve the coordinator's ``pick(stop)`` ``call``: the stop's picks, each run by
+    ``control`` (:class:`~labkit.sim.row.picking.GantryPicker`) on ``gantry``, the picking
+    world (the simulator) setting up each pick and scoring it. A pick the simulator reports
+    ``resumed`` (this process is the restarted arm, and its predecessor died in it) is not
+    run again: the gantry is stowed from its readings and the pick reported
+    :data:`~labkit.sim.row.picking.INTERRUPTED`; the stop's other picks go on."""
+    from labkit.sim.row.picking import INTERRUPTED, PickSummary
+
+    gantry.t0, gantry.ticks = float(io.tick.t), 0
+    value = io.call("sim", "stop", stop=int(call.args["stop"]), call=int(call.seq))
+    while value["state"] == "attempt":
+        gantry.reading = value["reading"]
+        if value["resumed"]:
+            t = gantry.time
+            control.stow(gantry)
+            summary = PickSummary(
+                False, INTERRUPTED, t, "the arm's process died in this pick; its successor "
+                "stowed the gantry from its readings",
+            )  # fmt: skip
+        else:
+            summary = control.pick(gantry)
+        value = gantry._call("attempt", summary=summary)
+    return {"attempts": value["attempts"], "t": value["t"], "stowed": True}
+
+
+def arm_main(ports, timeout: float, die_at: float | None = None) -> None:
+    from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE
+    from labkit.sim.row.picking import GantryPicker
+
     node = _node("arm", ports)
     node.skip_seq(SEQ_BASE["arm"])
     try:
@@ -462,16 +664,20 @@ def arm_main(ports, timeout: float) -> None:
         node.announce()
         pw = _answer_power(node, "arm", timeout, True, {"stowed": True})
         io.dt = float(pw.info["dt"])
-        gantry = {"stowed": True}
+        if "tick" in pw.info:  # restarted mid-run: at the tick the clock stands at
+            io.tick = m.RowTick(**pw.info["tick"])
+            node.skip_seq(SEQ_BASE["arm"] + RESTART_SEQ)  # numbered apart from its predecessor
+        # the gantry's vision and controller: its datasheet and the rig's calibration
+        picking = pw.info["picking"]
+        control = GantryPicker(DEFAULT_GREENHOUSE, picking["calibration"])
+        gantry = BusGantryIO(io, picking["dt"], die_at)
 
         def serve(call: m.Call):
             if call.op == "look":  # the gantry's cameras, the gantry stowed
-                return io.call("sim", "look"), False
-            if call.op == "pick":  # served by the simulator's picking world on the arm's behalf
-                gantry["stowed"] = False
-                value = io.call("sim", "pick", stop=int(call.args["stop"]))
-                gantry["stowed"] = bool(value["stowed"])
-                return {**value, "stowed": gantry["stowed"]}, False
+                frames = io.call("sim", "look_frames")
+                return control.stems(gantry, [(f.left, f.right, f.axes) for f in frames]), False
+            if call.op == "pick":
+                return arm_pick(io, gantry, control, call), False
             raise BusError(f"the row's arm has no operation {call.op!r}")
 
         _serve(io, "arm", serve)
@@ -583,10 +789,16 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
             """The mobile platform died: the clock stands (the base on its last command, the
             arm as it is); wait for the launcher to restart it, power it up at the tick the
             clock stands at with its last published belief, and hand it the leg it was in."""
+            if role == "arm":  # its pick, if it was in one, is sent again to its successor
+                events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+                node.wait_alive([role], timeout=timeout)
+                power(role, True, {**arm_info, "tick": now})
+                events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+                return
             if role != "mobile":
                 raise BusError(
-                    f"the {role} process died: only the mobile platform is restarted in the row "
-                    "harvest, so the run ends"
+                    f"the {role} process died: only the mobile platform and the arm are "
+                    "restarted in the row harvest, so the run ends"
                 )
             if base.belief is None:
                 raise BusError("the mobile platform died before it published a belief")
@@ -600,7 +812,8 @@ def coordinator_main(ports, rows: int, timeout: float) -> None:
         sim_info = power("sim", True)
         if not power("mobile", True, sim_info).get("brake"):
             raise BusError("the mobile platform came up without its brake")
-        if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
+        arm_info = {"dt": sim_info["dt"], "picking": sim_info["picking"]}
+        if not power("arm", True, arm_info).get("stowed"):
             raise BusError("the arm came up with its gantry out of its stowed pose")
         io.dt = float(sim_info["dt"])
         calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
@@ -693,19 +906,19 @@ def main(argv=None) -> int:
     elif args.role == "mobile":
         mobile_main(ports, args.seed, args.rows, args.length, args.timeout, args.die_at)
     elif args.role == "arm":
-        arm_main(ports, args.timeout)
+        arm_main(ports, args.timeout, args.die_at)
     else:
         coordinator_main(ports, args.rows, args.timeout)
     return 0
 
 
 #: The row's processes the launcher restarts (and ``--kill`` may kill).
-RESTARTABLE = ("mobile",)
+RESTARTABLE = ("mobile", "arm")
 
 
 def refuse_faults(kill, hang) -> None:
     """Refuse the faults the row cannot take yet (:class:`~labkit.errors.ConfigurationError`):
-    a kill of the arm or the coordinator (only the mobile platform is restarted), and any
+    a kill of the coordinator (only the mobile platform and the arm are restarted), and any
     hang."""
     if hang:
         raise ConfigurationError(
@@ -715,9 +928,9 @@ def refuse_faults(kill, hang) -> None:
     other = sorted({p for p, _ in kill if p not in RESTARTABLE})
     if other:
         raise ConfigurationError(
-            f"labkit row --processes restarts only the mobile platform, not the "
-            f"{' or '.join(other)} process: kill mobile@T, or use labkit pick --processes to "
-            "see the arm and the coordinator restarted"
+            f"labkit row --processes restarts only the mobile platform and the arm, not the "
+            f"{' or '.join(other)} process: kill mobile@T or arm@T, or use labkit pick "
+            "--processes to see the coordinator restarted"
         )
 
 

@@ -651,13 +651,21 @@ class _PickerIO:
         return self.picker.look(self.world.pose.copy())
 
     def pick(self, stop: int) -> list:
+        return self.end(self.picker.pick_here(self.begin(stop), stop))
+
+    def begin(self, stop: int) -> np.ndarray:
+        """A pick at ``stop`` starts: the base must stand still; its true pose is kept (and
+        returned) for the picking world and the scorer."""
         if np.any(np.abs(self.world.twist) > 1e-9):
             raise ConfigurationError(
                 f"asked to pick at stop {stop} while the base moves (twist "
                 f"{np.round(self.world.twist, 3).tolist()}); stop the wheels first"
             )
         self.true_stops.append(self.world.pose.copy())
-        attempts = self.picker.pick_here(self.world.pose.copy(), stop)
+        return self.world.pose.copy()
+
+    def end(self, attempts) -> list:
+        """The stop's picks are done: their simulated time passes in the row's world."""
         t = self.world.time
         for a in attempts:
             t += a.sim_time_s

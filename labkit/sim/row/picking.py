@@ -44,6 +44,10 @@ __all__ = [
     "base_from_gantry",
     "cut_point",
     "PickAttempt",
+    "PickSummary",
+    "INTERRUPTED",
+    "picking_vision",
+    "GantryPicker",
     "RowPicker",
     "calibration_key",
     "calibration_path",
@@ -130,16 +134,108 @@ class PickAttempt:
     reported: str | None = None
 
 
+@dataclass(frozen=True)
+class PickSummary:
+    """What the stop's loop (:meth:`RowPicker.stop_picks`) needs of a pick's report
+    (:class:`~labkit.sim.greenhouse.control.GreenhouseReport`): the controller's own verdict,
+    whether the gantry went for a pepper (``t_motion_start``, None if it did not) and its
+    detail. The scorer reads ``success`` and ``failure`` only (:func:`labkit.sim.task.score`).
+    ``failure`` :data:`INTERRUPTED`: the arm's process died in this pick and its successor
+    stowed the gantry (the scorer then counts a pepper its predecessor put in the tray)."""
+
+    success: bool
+    failure: str | None
+    t_motion_start: float | None
+    detail: str = ""
+
+    @classmethod
+    def of(cls, rep) -> PickSummary:
+        """The summary of a :class:`~labkit.sim.greenhouse.control.GreenhouseReport`."""
+        failure = None if rep.failure is None else str(getattr(rep.failure, "value", rep.failure))
+        return cls(bool(rep.success), failure, rep.t_motion_start, str(rep.detail))
+
+
+#: The failure of a pick the arm's process did not live to finish (:class:`PickSummary`).
+INTERRUPTED = "interrupted"
+
+
+def picking_vision(layout: GreenhouseLayout, calibration):
+    """The gantry's stereo vision: the greenhouse rig's, looking for ripe colours only
+    (:data:`~labkit.sim.row.layout.RIPE_COLOURS`), with the set-up's offsets ``calibration``
+    (``(offsets, stem_offsets)``, by colour: :meth:`RowPicker.calibration`)."""
+    from labkit.sim.greenhouse.vision import StereoVision
+
+    vision = StereoVision(layout.datasheet_camera(), layout.baseline, RIPE_COLOURS)
+    for c in RIPE_COLOURS:
+        vision.offsets[c] = np.asarray(calibration[0][c], dtype=np.float64).copy()
+        vision.stem_offsets[c] = np.asarray(calibration[1][c], dtype=np.float64).copy()
+    return vision
+
+
+class GantryPicker:
+    """The sensing and control side of the picking at a stop: the gantry's stereo vision
+    (:func:`picking_vision`) and the greenhouse controller
+    (:class:`~labkit.sim.greenhouse.control.GreenhouseCoordinator`, with its gantry
+    controller), over any greenhouse I/O (the world's
+    :class:`~labkit.sim.greenhouse.world.GreenhouseIO` in one process; the bus's in the arm
+    process of ``labkit row --processes``, :mod:`labkit.bus.row`). It knows the gantry's
+    datasheet and its calibration, never the world.
+
+    Parameters
+    ----------
+    layout : GreenhouseLayout
+        The gantry's datasheet.
+    calibration : tuple of dict
+        The set-up's ``(offsets, stem_offsets)`` by colour.
+    """
+
+    def __init__(self, layout: GreenhouseLayout, calibration):
+        self.layout = layout
+        self.vision = picking_vision(layout, calibration)
+
+    def stems(self, io, frames) -> np.ndarray:
+        """The stem points ``(N, 3)`` of the ripe peppers seen, in the base frame B, from one
+        look per plant in front: ``frames`` a sequence of ``(left, right, axes)`` (the two
+        pictures and the axis readings they were taken at, the gantry home)."""
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+
+        co = GreenhouseCoordinator(io, self.vision, self.layout)
+        g0 = np.asarray(self.layout.gantry_origin, dtype=np.float64)  # G is 0.8 m up
+        out = []
+        for left, right, axes in frames:
+            for d in self.vision.detect(left, right):
+                stem_G = co.gantry_from_camera(co.stem_estimate(d), axes)
+                out.append(base_from_gantry(stem_G + g0))
+        return np.asarray(out, dtype=np.float64).reshape(-1, 3)
+
+    def pick(self, io) -> PickSummary:
+        """One greenhouse pick with the cameras and gantry of ``io``; its summary."""
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+
+        return PickSummary.of(GreenhouseCoordinator(io, self.vision, self.layout).run())
+
+    def stow(self, io) -> None:
+        """Stow the gantry from wherever it is (a restarted arm, from its readings): the
+        pruner open, the stroke retracted, the carriage home
+        (:meth:`~labkit.sim.greenhouse.control.GreenhouseCoordinator._recover`)."""
+        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+
+        GreenhouseCoordinator(io, self.vision, self.layout)._recover()
+
+
 class RowPicker:
     """The greenhouse scenario's picking pipeline, on the row's plants (see the module).
 
-    One :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` (one PyBullet client) rebuilt for
-    each plant at each stop, its backdrop painted rather than rasterised (the same pictures,
-    :attr:`~labkit.sim.greenhouse.world.GreenhouseWorld.paint_backdrop`); the vision is the
-    greenhouse rig's, calibrated by its set-up
-    (:meth:`~labkit.sim.greenhouse.rig.GreenhouseRig.setup`) once per rig and kept on disk
-    (:func:`calibration_path`), and then looking for ripe colours only
+    The world's side: one :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` (one PyBullet
+    client) rebuilt for each plant at each stop, its backdrop painted rather than rasterised
+    (the same pictures, :attr:`~labkit.sim.greenhouse.world.GreenhouseWorld.paint_backdrop`),
+    and the scorer (:meth:`look_frames`, :meth:`stop_picks`). The control side is a
+    :class:`GantryPicker` (:attr:`control`): the greenhouse rig's vision, calibrated by its
+    set-up (:meth:`~labkit.sim.greenhouse.rig.GreenhouseRig.setup`) once per rig and kept on
+    disk (:func:`calibration_path`), looking for ripe colours only
     (:data:`~labkit.sim.row.layout.RIPE_COLOURS`: green peppers stay on the plant).
+    :meth:`look` and :meth:`pick_here` run the two together in one process; ``labkit row
+    --processes`` runs the control side in the arm process (:mod:`labkit.bus.row`).
 
     Parameters
     ----------
@@ -151,17 +247,16 @@ class RowPicker:
 
     def __init__(self, scene, layout: GreenhouseLayout = DEFAULT_GREENHOUSE):
         from labkit.sim.greenhouse.rig import GreenhouseRig
-        from labkit.sim.greenhouse.vision import StereoVision
         from labkit.sim.greenhouse.world import GreenhouseIO
 
         self.scene, self.layout = scene, layout
         self.rig = GreenhouseRig(layout, calibrate=False)
         self.rig.world.paint_backdrop = True  # the same pictures, faster (from its next reset)
+        #: The set-up's ``(offsets, stem_offsets)`` for the ripe colours: the rig's calibration.
         full = _calibrated_offsets(self.rig)
-        self.vision = StereoVision(layout.datasheet_camera(), layout.baseline, RIPE_COLOURS)
-        for c in RIPE_COLOURS:
-            self.vision.offsets[c] = full[0][c].copy()
-            self.vision.stem_offsets[c] = full[1][c].copy()
+        self.calibration = tuple({c: d[c].copy() for c in RIPE_COLOURS} for d in full)
+        self.control = GantryPicker(layout, self.calibration)
+        self.vision = self.control.vision
         self.world = self.rig.world
         self.io = GreenhouseIO(self.world)
         #: Row peppers ``(plant, pepper)`` no longer on their plant (cut; harvested or dropped).
@@ -210,30 +305,42 @@ class RowPicker:
         self.io.wait(SETTLE_S)
         return keep
 
-    # -- what the controller gets: detections, and picks -------------------------------------
+    # -- what the controller gets: pictures, and picks ----------------------------------------
+    def look_frames(self, pose_WB) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """One look with the cameras from the gantry's home pose, the base at ``pose_WB``
+        (truth, to build the world): for each plant in front, ``(left, right, axes)``, its
+        two pictures and the axis readings (the cameras' side of :meth:`look`)."""
+        out = []
+        for plant in self.plants_in_front(pose_WB):
+            self._build(plant, pose_WB)
+            left, right = self.io.capture_pair()
+            out.append((left, right, self.io.axes()))
+        return out
+
     def look(self, pose_WB) -> np.ndarray:
         """One look with the cameras from the gantry's home pose, the base at ``pose_WB``
         (truth, to build the world): the stem points ``(N, 3)`` of the ripe peppers seen, in the
         base frame B (what the controller gets)."""
-        from labkit.sim.greenhouse.control import GreenhouseCoordinator
-
-        co = GreenhouseCoordinator(self.io, self.vision, self.layout)
-        out = []
-        for plant in self.plants_in_front(pose_WB):
-            self._build(plant, pose_WB)
-            dets = self.vision.detect(*self.io.capture_pair())
-            axes = self.io.axes()
-            g0 = np.asarray(self.layout.gantry_origin, dtype=np.float64)  # G is 0.8 m up
-            for d in dets:
-                stem_G = co.gantry_from_camera(co.stem_estimate(d), axes)
-                out.append(base_from_gantry(stem_G + g0))
-        return np.asarray(out, dtype=np.float64).reshape(-1, 3)
+        return self.control.stems(self.io, self.look_frames(pose_WB))
 
     def pick_here(self, pose_WB, stop: int) -> list[PickAttempt]:
         """Pick every ripe pepper the pipeline can take at this stop (the base standing at
-        ``pose_WB``, truth), each pick scored from its world's truth; returns the attempts."""
-        from labkit.sim.greenhouse.control import GreenhouseCoordinator
+        ``pose_WB``, truth), each pick scored from its world's truth; returns the attempts
+        (:meth:`stop_picks`, each pick run by :attr:`control` on the world's I/O)."""
+        picks = self.stop_picks(pose_WB, stop)
+        try:
+            next(picks)
+            while True:
+                picks.send(self.control.pick(self.io))
+        except StopIteration as done:
+            return done.value
 
+    def stop_picks(self, pose_WB, stop: int):
+        """The stop's picks, world side (a generator): for each plant in front, up to
+        :data:`MAX_PICKS` picks (:data:`MAX_FAILURES` in a row end it), each in the plant's
+        world built afresh from the truth. It yields (``None``) when the world is ready for a
+        pick and takes the pick's :class:`PickSummary` back (``send``); it scores each from
+        its world's truth, and returns the attempts (:class:`PickAttempt`)."""
         out = []
         for plant in self.plants_in_front(pose_WB):
             failures = 0
@@ -242,10 +349,12 @@ class RowPicker:
                 if not any(self.scene.plants[plant].ripe[k] for k in keep):
                     break  # (truth: no ripe pepper left to simulate)
                 t0 = self.io.time
-                rep = GreenhouseCoordinator(self.io, self.vision, self.layout).run()
+                rep = yield
                 self.io.wait(SETTLE_S)
                 truth = self._truth(plant, keep)
                 outcome = score(truth, rep)
+                if rep.failure == INTERRUPTED and truth.delivered:  # in the tray all the same
+                    outcome = score(truth, replace(rep, success=True, failure=None))
                 for i in truth.taken:
                     self.taken.add((plant, keep[i]))
                 pepper = None
@@ -258,7 +367,7 @@ class RowPicker:
                     PickAttempt(
                         stop, plant, outcome.success, outcome.failure, pepper,
                         self.io.time - t0 + SETTLE_S, rep.detail, attempted,
-                        None if rep.success else str(getattr(rep.failure, "value", rep.failure)),
+                        None if rep.success else rep.failure,
                     )
                 )  # fmt: skip
                 if not attempted:
