@@ -346,7 +346,7 @@ CASES: list[tuple[str, int]] = [
     ("row --trace {CWD}/t.jsonl", 2),
     ("row --processes --kill gantry@2", 2),
     ("row --processes --kill mobile@nan", 2),
-    ("row --processes --kill arm@3", 2),
+    ("row --processes --kill coordinator@3", 2),
     ("row --processes --record {CWD}/r.npz", 2),
     ("row --processes --bus-port 1", 2),
     ("row --processes --trace /sys/t.jsonl", 2),

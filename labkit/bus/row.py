@@ -8,12 +8,17 @@ the messages of :mod:`labkit.bus.messages`:
 ``sim``
     The simulator, standing in for the hardware and its drivers: the row's PyBullet world (the
     base, its wheels and encoders, the lidar, the people walking), the picking world at a stop
-    and the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
+    (the gantry's cameras, axes, stroke, pruner and the tray's load cell, in a
+    :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` built per plant from the truth) and
+    the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
     same object the one-process :func:`~labkit.sim.row.harvest.run_row` uses). Its set-up
-    phase, before power-up, is the mapping drive (or the map given), as the bench's is the
-    camera's calibration. Its lockstep clock (:class:`RowServer`) publishes a
+    phase, before power-up, is the mapping drive (or the map given) and the gantry cameras'
+    calibration (read from its cache file, :func:`~labkit.sim.row.picking.calibration_path`),
+    as the bench's is the camera's calibration; their results are handed out at power-up.
+    Its lockstep clock (:class:`RowServer`) publishes a
     :class:`~labkit.bus.messages.RowTick` (encoders, and the scan that completed in the step)
-    and steps the base with the twist the mobile platform answers it with.
+    and steps the base with the twist the mobile platform answers it with; it serves the
+    picking world to the arm (:class:`PickingService`).
 ``mobile``
     The mobile platform, doing the driving: the localisation (the particle filter in the map),
     the planning (A*, the stops), the path following, the safety field and the recoveries,
@@ -24,12 +29,21 @@ the messages of :mod:`labkit.bus.messages`:
     request, which it waits on standing); it publishes a
     :class:`~labkit.bus.messages.BaseStatus` (braked, speed) every tick.
 ``arm``
-    The arm platform, the picking at a stop. **An honest partial**: the greenhouse picking
-    pipeline (:class:`~labkit.sim.row.picking.RowPicker`) runs in the simulator's PyBullet
-    picking world, stems, cameras, gantry and scorer together, and is not split from it yet; so
-    the arm process serves ``look`` and ``pick(stop)`` as one call each to the simulator, made
-    on its behalf. The arm process holds the gantry's state (out of its stowed pose from the
-    start of a pick to its end) and reports it with every pick.
+    The arm platform, the picking at a stop: the gantry's stereo vision, its calibration (the
+    simulator's set-up result, in the arm's power-up), the visual servoing, the gantry's
+    trajectories and the cut (:class:`~labkit.sim.row.picking.GantryPicker`: the greenhouse
+    scenario's :class:`~labkit.sim.greenhouse.control.GreenhouseCoordinator` and its
+    :class:`~labkit.sim.greenhouse.control.GantryController`), run over the bus's greenhouse
+    I/O (:class:`BusGantryIO`: the same ``capture_pair``, ``axes``, ``command_axes``,
+    ``cutter``, ``wait`` the world's :class:`~labkit.sim.greenhouse.world.GreenhouseIO`
+    offers), so the same code picks in both modes. It serves ``look`` to the mobile platform
+    (the pictures, :class:`~labkit.bus.messages.StereoFrame`, come from the simulator; the
+    stems seen go back) and ``pick(stop)`` to the coordinator: the simulator sets up each pick
+    of the stop and scores it (``stop``, ``attempt``), the arm runs it, one call per control
+    tick of the gantry (``gantry_command``, answered with the
+    :class:`~labkit.bus.messages.GantryReading` after it). The picking world has its own clock
+    (the gantry's 240 Hz); the row's clock stands while the arm works at a stop, and the
+    stop's time passes in the row's world at its end, as in one process.
 ``coordinator``
     Powers the others up in order (simulator, mobile platform, arm) and down, holds the route
     (:func:`~labkit.sim.row.harvest.row_mission`: settle at the dock, then both sides of each
@@ -45,16 +59,24 @@ the coordinator answer the clock with a standing ``idle`` until an event (a call
 death, a power command; :func:`_serve`), so each tick wakes the mobile platform alone, which
 answers it with its twist (or, waiting parked on a pick, with a standing ``wait``).
 
-Supervision: the mobile platform is restarted (``--kill mobile@T``): the coordinator sees its
-liveliness token go while the clock stands (it cannot tick without the platform's answer, so the
-base holds its last command and the world waits), the launcher restarts it, and the coordinator
-powers it up at the tick the clock stands at with the last belief it published (its
-:class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the new platform relocalises from
-there, is handed the leg it was in again (it drives back to the side's start and along it once
-more; a pepper already in the tray is not there to pick twice) and its predecessor's counts
-carry on. The simulator, the arm and the coordinator are not restarted in the row: their death
-ends the run with the log's tail (:class:`ChildProcessError`), and ``labkit row`` refuses
-``--kill arm@T`` and ``--kill coordinator@T`` with one line.
+Supervision: the mobile platform and the arm are restarted. ``--kill mobile@T``: the
+coordinator sees its liveliness token go while the clock stands (it cannot tick without the
+platform's answer, so the base holds its last command and the world waits), the launcher
+restarts it, and the coordinator powers it up at the tick the clock stands at with the last
+belief it published (its :class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the
+new platform relocalises from there, is handed the leg it was in again (it drives back to the
+side's start and along it once more; a pepper already in the tray is not there to pick twice)
+and its predecessor's counts carry on. ``--kill arm@T``: the arm kills itself at its first
+gantry call at or after ``T`` on the pick's clock (the stop's row time plus the gantry's ticks
+since; its work is at the stops), the base braked and the clock standing; the coordinator
+powers up its successor at that tick and sends it the pick it was in again (the same call);
+the new arm asks the simulator where the stop stands (:class:`PickingService`: the pick in
+progress, keyed by the coordinator's call), stows the gantry from its readings (pruner open,
+stroke in, carriage home), reports that pick :data:`~labkit.sim.row.picking.INTERRUPTED`
+(scored from the truth: a pepper its predecessor put in the tray counts, once) and runs the
+stop's remaining picks. The simulator and the coordinator are not restarted in the row: their
+death ends the run with the log's tail (:class:`ChildProcessError`), and ``labkit row``
+refuses ``--kill coordinator@T`` with one line.
 """
 
 from __future__ import annotations
@@ -92,7 +114,11 @@ from labkit.errors import BusError, ConfigurationError
 __all__ = [
     "run_row_processes",
     "RowServer",
+    "PickingService",
+    "PICKING_OPS",
     "BusRowIO",
+    "BusGantryIO",
+    "arm_pick",
     "CoordinatorCalls",
     "row_digest",
     "refuse_faults",
@@ -139,10 +165,9 @@ class RowServer(LockstepServer):
     each tick a :class:`~labkit.bus.messages.RowTick`; the mobile platform's ``command`` (its
     ``q`` the twist ``(v, w)``) steps the base one control tick. Besides the simulator's calls
     (:class:`~labkit.bus.lockstep.LockstepServer`) it serves the picking world's, made by the arm
-    process: ``look()`` (the ripe stems the gantry's cameras see, base frame) and
-    ``pick(stop)`` (the attempts at this stop and the simulated time after them, the gantry
-    stowed again); the pick's time passes in the world, people walking, the base braked.
-    At every scan it keeps the base's true pose for the scorer (:attr:`truths`)."""
+    process (:data:`PICKING_OPS`, :class:`PickingService`), while the clock stands; a stop's
+    time passes in the world at its end, people walking, the base braked. At every scan it
+    keeps the base's true pose for the scorer (:attr:`truths`)."""
 
     def __init__(self, node, hw, timeout: float, info=None):
         super().__init__(node, hw.io, PARTICIPANTS, timeout, info)
@@ -613,16 +638,16 @@ class BusGantryIO:
         return frame.left, frame.right
 
     def command_axes(self, axes, stroke: float | None = None) -> None:
-        self.ticks += 1
         stroke = None if stroke is None else float(stroke)
         self._read("gantry_command", axes=np.asarray(axes, dtype=np.float64), stroke=stroke)
+        self.ticks += 1
 
     def cutter(self, close: bool) -> None:
         self._read("gantry_cutter", close=bool(close))
 
     def wait(self, seconds: float) -> None:
-        self.ticks += int(round(seconds / self.dt))
         self._read("gantry_wait", seconds=float(seconds))
+        self.ticks += int(round(seconds / self.dt))
 
 
 def arm_pick(io: BusIO, gantry: BusGantryIO, control, call: m.Call) -> dict:
@@ -862,12 +887,14 @@ def run_row_processes(
     step_timeout : float
         Seconds any process waits for one message.
     kill : sequence of (str, float)
-        Faults to inject (:func:`refuse_faults`: the mobile platform only): it kills itself at
-        the first tick at or after that simulated time, the launcher restarts it, and it
-        relocalises from its last published belief and takes up the leg it was in.
+        Faults to inject (:func:`refuse_faults`: the mobile platform and the arm): the mobile
+        platform kills itself at the first tick at or after that simulated time, the arm at
+        its first gantry call at or after it in a pick; the launcher restarts it, and it takes
+        up its work from the readings (the module says how).
 
-    Raises :class:`ChildProcessError` if a process fails (only the mobile platform is
-    restarted, once) or the run does not end in time. No process outlives the call.
+    Raises :class:`ChildProcessError` if a process fails (only the mobile platform and the
+    arm are restarted, once each) or the run does not end in time. No process outlives the
+    call.
     """
     refuse_faults(kill, ())
     if timeout is None:

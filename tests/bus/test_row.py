@@ -182,12 +182,150 @@ def test_the_base_goes_on_only_once_the_gantry_is_stowed_again():
         _BusPicker(_Mobile(False)).pick(3)
 
 
-def test_the_row_takes_a_kill_of_the_mobile_platform_only():
-    refuse_faults([("mobile", 3.0)], ())
-    with pytest.raises(ConfigurationError, match="only the mobile platform, not the arm"):
-        refuse_faults([("mobile", 3.0), ("arm", 1.0)], ())
+def test_the_row_takes_a_kill_of_the_mobile_platform_and_of_the_arm_only():
+    refuse_faults([("mobile", 3.0), ("arm", 1.0)], ())
+    with pytest.raises(ConfigurationError, match="not the coordinator"):
+        refuse_faults([("arm", 1.0), ("coordinator", 2.0)], ())
     with pytest.raises(ConfigurationError, match="hangs"):
         refuse_faults([], [("mobile", 3.0)])
+
+
+class _SimCalls:
+    """The arm's BusIO as the gantry's I/O uses it: records each call to the simulator and
+    answers it with the next reading."""
+
+    def __init__(self, answers):
+        self.answers, self.calls = list(answers), []
+        self.tick = _tick(7, [0, 0], t=30.0)
+
+    def call(self, process, op, ack=True, **args):
+        self.calls.append((process, op, ack, args))
+        return self.answers.pop(0)
+
+
+def _reading(t, x=0.1, tray=0.0):
+    return m.GantryReading(t, np.array([x, 0.0, 0.05]), 0.0, tray)
+
+
+def test_the_gantry_s_io_is_one_call_a_control_tick_and_reads_what_it_answered():
+    from labkit.bus.row import BusGantryIO
+
+    left, right = np.zeros((2, 3, 3), np.uint8), np.ones((2, 3, 3), np.uint8)
+    bus = _SimCalls([_reading(0.01, 0.11, 0.2), m.StereoFrame(left, right, np.zeros(3)),
+                     _reading(0.5, 0.12)])  # fmt: skip
+    io = BusGantryIO(bus, dt=1 / 240)
+    io.command_axes([0.11, 0.0, 0.05], 0.02)
+    assert (io.time, io.stroke(), io.tray_weight()) == (0.01, 0.0, 0.2)
+    ax = io.axes()
+    ax[0] = 9.0  # a copy: the reading stays
+    assert io.axes()[0] == 0.11 and len(bus.calls) == 1  # readings need no call
+    got = io.capture_pair()
+    assert got[0] is left and got[1] is right and io.time == 0.01  # no time passed
+    io.wait(0.25)
+    assert io.time == 0.5 and io.ticks == 1 + 60
+    (_, op, ack, args), *_ = bus.calls
+    assert (op, ack, args["stroke"]) == ("gantry_command", False, 0.02)  # no acks: the clock stands
+    assert [c[1] for c in bus.calls] == ["gantry_command", "gantry_capture", "gantry_wait"]
+
+
+def test_the_killed_arm_dies_at_its_first_gantry_tick_on_the_pick_s_clock(monkeypatch):
+    import os
+
+    from labkit.bus.row import BusGantryIO
+
+    killed = []
+    monkeypatch.setattr(os, "kill", lambda pid, sig: killed.append(pid))
+    bus = _SimCalls([_reading(k / 240) for k in range(4)])
+    io = BusGantryIO(bus, dt=0.5, die_at=31.0)
+    io.t0 = 30.0  # the stop's time on the row's clock
+    io.command_axes(np.zeros(3))  # at 30.0: alive
+    io.command_axes(np.zeros(3))  # at 30.5
+    assert killed == []
+    io.command_axes(np.zeros(3))  # at 31.0: due
+    assert killed == [os.getpid()]
+
+
+class _Picks:
+    """A picking world's stand-in: two picks at a stop, the summaries kept."""
+
+    def __init__(self):
+        from types import SimpleNamespace
+
+        self.summaries, self.commanded = [], []
+        self.io = SimpleNamespace(
+            time=0.0, axes=lambda: np.zeros(3), stroke=lambda: 0.0, tray_weight=lambda: 0.0,
+            command_axes=lambda axes, stroke: self.commanded.append(axes),
+        )  # fmt: skip
+
+    def stop_picks(self, pose, stop):
+        for _ in range(2):
+            self.summaries.append((yield))
+        return ["a1", "a2"]
+
+
+class _Hw:
+    def __init__(self):
+        from types import SimpleNamespace
+
+        self.picker = _Picks()
+        self.world = SimpleNamespace(pose=np.zeros(3))
+        self.io = SimpleNamespace(time=42.0)
+        self.begun = []
+        self.bridge = SimpleNamespace(begin=self.begun.append, end=lambda attempts: attempts)
+
+
+def test_the_picking_world_hands_a_restarted_arm_the_pick_it_was_in_and_the_stop_once():
+    from labkit.bus.row import PickingService
+
+    hw = _Hw()
+    sim = PickingService(hw)
+    first = sim.serve("stop", {"stop": 3, "call": 9})
+    assert first["state"] == "attempt" and not first["resumed"] and hw.begun == [3]
+    again = sim.serve("stop", {"stop": 3, "call": 9})  # a restarted arm, nothing commanded yet
+    assert again["state"] == "attempt" and not again["resumed"]
+    sim.serve("gantry_command", {"axes": np.ones(3), "stroke": None})
+    again = sim.serve("stop", {"stop": 3, "call": 9})  # died with the gantry out: stow it
+    assert again["resumed"] and hw.begun == [3]  # the stop began once
+    with pytest.raises(BusError, match="in progress"):
+        sim.serve("stop", {"stop": 4, "call": 10})
+    assert not sim.serve("attempt", {"summary": "s1"})["resumed"]
+    done = sim.serve("attempt", {"summary": "s2"})
+    assert done == {"state": "done", "attempts": ["a1", "a2"], "t": 42.0}
+    assert hw.picker.summaries == ["s1", "s2"]
+    assert sim.serve("stop", {"stop": 3, "call": 9}) == done  # a replay after the stop's end
+    assert hw.begun == [3] and hw.picker.summaries == ["s1", "s2"]  # nothing picked twice
+    with pytest.raises(BusError, match="no pick in progress"):
+        sim.serve("attempt", {"summary": "s3"})
+
+
+def test_a_restarted_arm_stows_the_gantry_and_reports_the_pick_interrupted():
+    from labkit.bus.row import BusGantryIO, arm_pick
+    from labkit.sim.row.picking import INTERRUPTED, PickSummary
+
+    class _Control:
+        def __init__(self):
+            self.did = []
+
+        def stow(self, io):
+            self.did.append(("stow", io.time))
+
+        def pick(self, io):
+            self.did.append(("pick", io.time))
+            return PickSummary(True, None, 0.3)
+
+    bus = _SimCalls([
+        {"state": "attempt", "resumed": True, "reading": _reading(1.5)},
+        {"state": "attempt", "resumed": False, "reading": _reading(0.0)},
+        {"state": "done", "attempts": ["x", "y"], "t": 40.0},
+    ])  # fmt: skip
+    control = _Control()
+    value = arm_pick(bus, BusGantryIO(bus, 1 / 240), control, m.Call("pick", 5, 7, {"stop": 2}))
+    assert value == {"attempts": ["x", "y"], "t": 40.0, "stowed": True}
+    assert control.did == [("stow", 1.5), ("pick", 0.0)]  # the next pick goes on afresh
+    stop, first, second = bus.calls
+    assert stop[1:] == ("stop", True, {"stop": 2, "call": 5})  # keyed by the coordinator's call
+    assert first[3]["summary"].failure == INTERRUPTED and first[3]["summary"].t_motion_start == 1.5
+    assert second[3]["summary"].success
 
 
 @pytest.fixture(scope="module")
@@ -283,3 +421,40 @@ def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_
     picks = [r["body"]["seq"] for r in rows if r["key"] == "labkit/arm/call"
              and r["body"]["op"] == "pick"]  # fmt: skip
     assert len(picks) == len(set(picks)) == out["stops"]  # every pick asked once
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_a_killed_arm_is_restarted_in_its_pick_stows_and_the_stop_s_picks_go_on(tmp_path, row_map):
+    from labkit.bus.trace import read_trace
+
+    t_kill = 38.8  # a second into the pick at the first stop (tick 1890, 37.8 s): tracking
+    trace = tmp_path / "kill.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace), "--kill", f"arm@{t_kill}", "--map", str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["completed"] and out["collisions"] == 0 and out["process_restarts"] == 1
+    died, back = out["bus_events"]
+    assert (died["process"], died["event"], back["event"]) == ("arm", "died", "restarted")
+    assert back["k"] == died["k"]  # the clock stood while it restarted
+    rows = read_trace(trace)
+    (pick,) = [r["body"] for r in rows if r["key"] == "labkit/coordinator/call"
+               and r["body"]["op"] == "pick"]  # fmt: skip
+    to_arm = [r["body"]["seq"] for r in rows if r["key"] == "labkit/arm/call"
+              and r["body"]["op"] == "pick"]  # fmt: skip
+    assert len(to_arm) == 2 and len(set(to_arm)) == 1  # the same pick, sent again to the new arm
+    stops = [r["body"]["args"]["call"] for r in rows if r["key"] == "labkit/sim/call"
+             and r["body"]["op"] == "stop"]  # fmt: skip
+    assert stops == to_arm  # the new arm asked the picking world where the stop stood
+    summaries = [r["body"]["args"]["summary"] for r in rows if r["key"] == "labkit/sim/call"
+                 and r["body"]["op"] == "attempt"]  # fmt: skip
+    assert summaries[0]["failure"] == "interrupted"  # stowed by the successor
+    assert summaries[1]["success"]  # and the stop's picks went on: the pepper was taken
+    assert out["failures"] == {"interrupted": 1} and out["pick_attempts"] == len(summaries)
+    assert out["harvested"] == sum(s["success"] for s in summaries) == 1  # counted once
+    ticks = [r["body"]["k"] for r in rows if r["type"] == "RowTick"]
+    assert len(ticks) == len(set(ticks))  # every tick stepped once

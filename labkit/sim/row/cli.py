@@ -132,9 +132,11 @@ def register(sub) -> None:
     p.add_argument(
         "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
         action="append", default=[],
-        help="with --processes: kill the mobile platform (mobile) at that simulated time; it is "
-        "restarted, relocalises from its last published belief and takes its leg up again (the "
-        "arm and the coordinator are not restarted in the row: refused)",
+        help="with --processes: kill the mobile platform (mobile) at that simulated time, or "
+        "the arm (arm) at its first gantry tick at or after it in a pick; it is restarted and "
+        "takes its work up from the readings (the mobile platform relocalises from its last "
+        "published belief and drives its leg again; the arm stows the gantry and the stop's "
+        "picks go on). The coordinator is not restarted in the row: refused",
     )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 

@@ -8,6 +8,15 @@ from the *true* pose of that plant relative to the base (the world is the truth)
 cameras (it sees nothing else), and :func:`labkit.sim.task.score` scores each pick from that
 world's truth. Between stops the gantry is home and the stroke retracted (stowed).
 
+Two sides. The world's, :class:`RowPicker` (the truth, the per-plant world, its cameras and
+physics, the scorer: :meth:`~RowPicker.look_frames` and the stop's loop
+:meth:`~RowPicker.stop_picks`), and the robot's, :class:`GantryPicker` (the vision with the
+set-up's calibration, the greenhouse coordinator and its gantry controller), which sees only
+pictures and readings through a greenhouse I/O. In one process (``labkit row``) the two run
+together on the world's own I/O (:meth:`RowPicker.look`, :meth:`RowPicker.pick_here`); in
+``labkit row --processes`` the robot's side runs in the arm process over the bus
+(:mod:`labkit.bus.row`), with the same results bit for bit.
+
 Frames. The gantry frame G (:mod:`labkit.sim.greenhouse.layout`: x the depth, towards the plant;
 y to the left seen from the gantry; z up) sits on the base's left side: G's x is the base's +y,
 G's y the base's -x, at :data:`GANTRY_B` in the base frame B (the cameras' plane over the base's

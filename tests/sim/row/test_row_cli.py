@@ -96,7 +96,7 @@ def test_processes_run_on_the_bus_and_say_so(fake_run, fake_bus, capsys, tmp_pat
     [
         (["--kill", "mobile@3"], "--kill needs --processes"),
         (["--trace", "t.jsonl"], "--trace needs --processes"),
-        (["--processes", "--kill", "arm@3"], "restarts only the mobile platform"),
+        (["--processes", "--kill", "coordinator@3"], "only the mobile platform and the arm"),
         (["--processes", "--record", "r.npz"], "cannot record"),
     ],
 )
