@@ -239,7 +239,8 @@ class RowServer(LockstepServer):
 #: The picking world's operations the simulator serves the arm process (:class:`PickingService`).
 PICKING_OPS = (
     "look_frames", "stop", "attempt",
-    "gantry_read", "gantry_command", "gantry_wait", "gantry_cutter", "gantry_capture",
+    "gantry_read", "gantry_command", "gantry_play", "gantry_wait", "gantry_cutter",
+    "gantry_capture",
 )  # fmt: skip
 
 
@@ -269,6 +270,11 @@ class PickingService:
     ``gantry_read()``
         One control tick with these set points, or ``seconds`` of them held, or the pruner
         closed or opened, or nothing: the :class:`~labkit.bus.messages.GantryReading` after it.
+    ``gantry_play(segment, targets, goal, settle, monitor)``
+        A move's set points played by the gantry's driver, one a tick, then the goal held
+        until it settles (:meth:`_play`): ``{"worst", "n", "reading"}`` (the worst tracking
+        error, the ticks played, the sensors after), and with ``monitor`` the sensors after
+        every tick (``ticks``: the times, axes, strokes and tray loads, as arrays).
     ``gantry_capture()``
         A :class:`~labkit.bus.messages.StereoFrame` from the gantry's cameras where they are.
 
@@ -306,6 +312,44 @@ class PickingService:
         self.touched = False
         return {"state": "attempt", "resumed": False, "reading": self.reading()}
 
+    def _play(self, io, args: dict) -> dict:
+        """The gantry's driver plays a segment (``gantry_play``): each set point commanded for
+        one control tick, then the goal held until it settles
+        (:func:`~labkit.sim.greenhouse.control.play_segment`, the controller's own code), the
+        tracking error measured as the controller measures it (the axes', or the stroke's
+        with the axes held)."""
+        from labkit.sim.greenhouse.control import play_segment
+
+        seg, n, ticks = args["segment"], [0], []
+        if seg["kind"] == "axes":
+            stroke = seg["stroke"]
+
+            def set_point(q):
+                n[0] += 1
+                io.command_axes(q, stroke)
+                return float(np.max(np.abs(io.axes() - q)))
+        else:
+            hold = np.asarray(seg["hold"], dtype=np.float64)
+
+            def set_point(q):
+                n[0] += 1
+                io.command_axes(hold, float(q[0]))
+                return abs(io.stroke() - float(q[0]))
+
+        def monitor() -> None:
+            ticks.append((io.time, io.axes(), io.stroke(), io.tray_weight()))
+
+        on_tick = monitor if args["monitor"] else None
+        worst = play_segment(args["targets"], args["goal"], set_point, int(args["settle"]), on_tick)
+        value = {"worst": float(worst), "n": n[0], "reading": self.reading()}
+        if on_tick is not None:
+            t, axes, stroke, tray = zip(*ticks) if ticks else ((), (), (), ())
+            value["ticks"] = (
+                np.asarray(t, dtype=np.float64), np.asarray(axes, dtype=np.float64).reshape(-1, 3),
+                np.asarray(stroke, dtype=np.float64), np.asarray(tray, dtype=np.float64),
+            )  # fmt: skip
+        return value
+
     def serve(self, op: str, args: dict):
         """The value of operation ``op`` (:data:`PICKING_OPS`) with ``args``."""
         io = self._io
@@ -333,6 +377,8 @@ class PickingService:
             left, right = io.capture_pair()
             return m.StereoFrame(left, right, io.axes())
         self.touched = True
+        if op == "gantry_play":
+            return self._play(io, args)
         if op == "gantry_command":
             io.command_axes(args["axes"], args["stroke"])
         elif op == "gantry_wait":
@@ -648,6 +694,28 @@ class BusGantryIO:
     def wait(self, seconds: float) -> None:
         self._read("gantry_wait", seconds=float(seconds))
         self.ticks += int(round(seconds / self.dt))
+
+    def play_gantry(self, segment: dict, targets, goal, settle_ticks: int, on_tick=None) -> float:
+        """Play a move's set points on the simulator's driver, as one call (``gantry_play``:
+        :func:`~labkit.sim.greenhouse.control.play_segment` there, the same code on the same
+        floats); returns the worst tracking error. With ``on_tick`` (the load cell's monitor,
+        which only reads) the sensors after every tick come back too, and it is run on each
+        in turn, as it would have been during the move."""
+        value = self._call(
+            "gantry_play", segment=segment, targets=np.asarray(targets, dtype=np.float64),
+            goal=np.asarray(goal, dtype=np.float64), settle=int(settle_ticks),
+            monitor=on_tick is not None,
+        )  # fmt: skip
+        if on_tick is not None:
+            t, axes, stroke, tray = value["ticks"]
+            for i in range(len(t)):
+                self.reading = m.GantryReading(
+                    float(t[i]), axes[i], float(stroke[i]), float(tray[i])
+                )
+                on_tick()
+        self.reading = value["reading"]
+        self.ticks += int(value["n"])
+        return float(value["worst"])
 
 
 def arm_pick(io: BusIO, gantry: BusGantryIO, control, call: m.Call) -> dict:

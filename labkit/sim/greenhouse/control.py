@@ -48,6 +48,7 @@ __all__ = [
     "GreenhouseReport",
     "GantryController",
     "GantryMove",
+    "play_segment",
     "GreenhouseCoordinator",
 ]
 
@@ -184,25 +185,23 @@ class GantryController:
         #: Called after every tick of a move (the coordinator's load-cell monitor).
         self.on_tick = None
 
-    def _stream(self, q0, q1, v, a, set_point) -> GantryMove:
+    def _stream(self, q0, q1, v, a, set_point, segment=None) -> GantryMove:
+        """Stream a trapezoidal move from ``q0`` to ``q1`` and settle (:func:`play_segment`).
+        An I/O that plays segments itself (``io.play_gantry``: a driver that takes a whole
+        trajectory, as the bus's does) is handed the set points and ``segment`` (what each
+        set point commands) instead, with the same result."""
         t0 = self.io.time
-        worst = 0.0
+        goal = np.atleast_1d(q1)
+        targets = np.zeros((0, goal.size))
         if np.max(np.abs(np.asarray(q1) - np.asarray(q0))) > 1e-9:
-            traj = trapezoidal(np.atleast_1d(q0), np.atleast_1d(q1), v, a, rate=self.rate)
-            for q in traj.q[1:]:
-                err = set_point(q)
-                worst = max(worst, err)
-                if self.on_tick is not None:
-                    self.on_tick()
-        q1 = np.atleast_1d(q1)
-        for _ in range(int(SETTLE_TIMEOUT * self.rate)):  # settle
-            err = set_point(q1)
-            worst = max(worst, err) if err > SETTLE_TOL else worst
-            if self.on_tick is not None:
-                self.on_tick()
-            if err < SETTLE_TOL:
-                break
-        limit = AXIS_TRACKING_LIMIT if q1.size == 3 else STROKE_TRACKING_LIMIT
+            targets = trapezoidal(np.atleast_1d(q0), goal, v, a, rate=self.rate).q[1:]
+        settle = int(SETTLE_TIMEOUT * self.rate)
+        play = getattr(self.io, "play_gantry", None)
+        if play is not None and segment is not None:
+            worst = play(segment, targets, goal, settle, self.on_tick)
+        else:
+            worst = play_segment(targets, goal, set_point, settle, self.on_tick)
+        limit = AXIS_TRACKING_LIMIT if goal.size == 3 else STROKE_TRACKING_LIMIT
         return GantryMove(worst < limit, self.io.time - t0, worst)
 
     def move_to(self, axes) -> GantryMove:
@@ -216,7 +215,8 @@ class GantryController:
             io.command_axes(q, self.stroke_cmd)
             return float(np.max(np.abs(io.axes() - q)))
 
-        return self._stream(io.axes(), goal, L.axis_v_max, L.axis_a_max, set_point)
+        segment = {"kind": "axes", "stroke": self.stroke_cmd}
+        return self._stream(io.axes(), goal, L.axis_v_max, L.axis_a_max, set_point, segment)
 
     def stroke_to(self, s: float) -> GantryMove:
         """Move the pruner along its stroke (0 = retracted, ``layout.stroke`` = fully out)."""
@@ -231,9 +231,35 @@ class GantryController:
             io.command_axes(hold, self.stroke_cmd)
             return abs(io.stroke() - float(q[0]))
 
-        return self._stream(
-            np.array([io.stroke()]), np.array([s]), L.stroke_v_max, L.stroke_a_max, set_point
-        )
+        move = self._stream(
+            np.array([io.stroke()]), np.array([s]), L.stroke_v_max, L.stroke_a_max, set_point,
+            {"kind": "stroke", "hold": hold},
+        )  # fmt: skip
+        self.stroke_cmd = float(s)  # the last set point (the settling's, at least one tick)
+        return move
+
+
+def play_segment(targets, goal, set_point, settle_ticks: int, on_tick=None) -> float:
+    """Play a move's set points, one a control tick (``set_point(q)`` commands ``q``, steps
+    and returns the tracking error), then hold ``goal`` until the error is below
+    :data:`SETTLE_TOL` or ``settle_ticks`` have passed; ``on_tick()`` (a monitor that only
+    reads) after every tick. Returns the worst tracking error (the settling's counts only above
+    :data:`SETTLE_TOL`). The one home of the gantry's segment playing: the controller's own
+    streaming and the bus simulator's driver (:mod:`labkit.bus.row`) both run it."""
+    worst = 0.0
+    for q in targets:
+        err = set_point(q)
+        worst = max(worst, err)
+        if on_tick is not None:
+            on_tick()
+    for _ in range(settle_ticks):  # settle
+        err = set_point(goal)
+        worst = max(worst, err) if err > SETTLE_TOL else worst
+        if on_tick is not None:
+            on_tick()
+        if err < SETTLE_TOL:
+            break
+    return worst
 
 
 class GreenhouseCoordinator(StateMachine):
