@@ -39,9 +39,12 @@ the messages of :mod:`labkit.bus.messages`:
     offers), so the same code picks in both modes. It serves ``look`` to the mobile platform
     (the pictures, :class:`~labkit.bus.messages.StereoFrame`, come from the simulator; the
     stems seen go back) and ``pick(stop)`` to the coordinator: the simulator sets up each pick
-    of the stop and scores it (``stop``, ``attempt``), the arm runs it, one call per control
-    tick of the gantry (``gantry_command``, answered with the
-    :class:`~labkit.bus.messages.GantryReading` after it). The picking world has its own clock
+    of the stop and scores it (``stop``, ``attempt``), the arm runs it: each of the gantry
+    controller's moves (a trapezoidal trajectory, planned in the arm) is one segment the
+    simulator's driver plays and settles (``gantry_play``, as the pick's arm hands its moves
+    to the driver, :meth:`labkit.bus.lockstep.BusIO.play`), every other control tick one call,
+    each answered with the :class:`~labkit.bus.messages.GantryReading` after it (after every
+    tick of a segment, too, while the load cell is watched). The picking world has its own clock
     (the gantry's 240 Hz); the row's clock stands while the arm works at a stop, and the
     stop's time passes in the row's world at its end, as in one process.
 ``coordinator``
@@ -635,9 +638,11 @@ class BusGantryIO:
     """The greenhouse robot's I/O (:class:`~labkit.sim.greenhouse.world.GreenhouseIO`: the
     stereo pair, the axis and stroke readings, the set points, the pruner, the tray's load
     cell, the clock) for the arm process, over calls to the simulator's picking world
-    (:class:`PickingService`): each control tick is one call (``gantry_command``) that
-    answers with the sensors after it (:class:`~labkit.bus.messages.GantryReading`), which
-    the readings give until the next; a capture is one call, its pictures as raw bytes
+    (:class:`PickingService`): a move of the gantry controller is one segment played by the
+    simulator's driver (:meth:`play_gantry`), any other control tick or wait one call
+    (``gantry_command``, ``gantry_wait``), each answered with the sensors after it
+    (:class:`~labkit.bus.messages.GantryReading`), which the readings give until the next;
+    a capture is one call, its pictures as raw bytes
     (:class:`~labkit.bus.messages.StereoFrame`). The readings travel exactly (float64), so
     the controller takes the same decisions at the same ticks as on the world's own I/O.
 

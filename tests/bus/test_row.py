@@ -458,3 +458,66 @@ def test_a_killed_arm_is_restarted_in_its_pick_stows_and_the_stop_s_picks_go_on(
     assert out["harvested"] == sum(s["success"] for s in summaries) == 1  # counted once
     ticks = [r["body"]["k"] for r in rows if r["type"] == "RowTick"]
     assert len(ticks) == len(set(ticks))  # every tick stepped once
+
+
+class _Gantry:
+    """A greenhouse I/O's stand-in: axes and stroke that lag their set points, a load cell."""
+
+    dt = 1 / 240
+
+    def __init__(self):
+        self.time, self._axes, self._stroke, self.log = 0.0, np.zeros(3), 0.0, []
+
+    def axes(self):
+        return self._axes.copy()
+
+    def stroke(self):
+        return self._stroke
+
+    def tray_weight(self):
+        return 0.1 * self.time
+
+    def command_axes(self, axes, stroke=None):
+        axes = np.asarray(axes, dtype=np.float64)
+        self.log.append((axes.tolist(), stroke))
+        self._axes = self._axes + 0.5 * (axes - self._axes)
+        if stroke is not None:
+            self._stroke += 0.5 * (stroke - self._stroke)
+        self.time += self.dt
+
+
+def test_a_move_played_by_the_simulator_s_driver_is_the_controller_s_own_tick_for_tick():
+    from types import SimpleNamespace
+
+    from labkit.bus.row import BusGantryIO, PickingService
+    from labkit.sim.greenhouse.control import GantryController
+    from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE
+
+    here = _Gantry()  # the controller on the world's own I/O (one process)
+    ctrl = GantryController(here, DEFAULT_GREENHOUSE)
+    seen_here = []
+    ctrl.on_tick = lambda: seen_here.append((here.time, here.tray_weight()))
+    moves = [ctrl.move_to([0.05, 0.02, 0.03]), ctrl.stroke_to(0.04)]
+
+    world = _Gantry()  # the same world behind the simulator's driver
+    sim = PickingService(SimpleNamespace(picker=SimpleNamespace(io=world)))
+
+    class _Bus:
+        calls = []
+
+        def call(self, process, op, ack=True, **args):
+            self.calls.append(op)
+            return sim.serve(op, args)
+
+    bus = _Bus()
+    io = BusGantryIO(bus, _Gantry.dt)
+    io.reading = sim.reading()
+    remote = GantryController(io, DEFAULT_GREENHOUSE)
+    seen = []
+    remote.on_tick = lambda: seen.append((io.time, io.tray_weight()))
+    got = [remote.move_to([0.05, 0.02, 0.03]), remote.stroke_to(0.04)]
+    assert got == moves  # the same worst tracking error and duration, bit for bit
+    assert world.log == here.log and seen == seen_here  # every set point, every monitor tick
+    assert bus.calls == ["gantry_play", "gantry_play"] and io.ticks == len(here.log)
+    assert remote.stroke_cmd == ctrl.stroke_cmd == 0.04
+    np.testing.assert_array_equal(io.axes(), here.axes())
