@@ -347,7 +347,6 @@ CASES: list[tuple[str, int]] = [
     ("row --trace {CWD}/t.jsonl", 2),
     ("row --processes --kill gantry@2", 2),
     ("row --processes --kill mobile@nan", 2),
-    ("row --processes --kill arm@3", 2),
     ("row --processes --record /sys/r.npz", 2),
     ("row --processes --kill coordinator@nan", 2),
     ("row --processes --bus-port 1", 2),

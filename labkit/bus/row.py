@@ -8,12 +8,17 @@ the messages of :mod:`labkit.bus.messages`:
 ``sim``
     The simulator, standing in for the hardware and its drivers: the row's PyBullet world (the
     base, its wheels and encoders, the lidar, the people walking), the picking world at a stop
-    and the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
+    (the gantry's cameras, axes, stroke, pruner and the tray's load cell, in a
+    :class:`~labkit.sim.greenhouse.world.GreenhouseWorld` built per plant from the truth) and
+    the scorer, which alone sees the truth (:class:`~labkit.sim.row.harvest.HarvestSim`, the
     same object the one-process :func:`~labkit.sim.row.harvest.run_row` uses). Its set-up
-    phase, before power-up, is the mapping drive (or the map given), as the bench's is the
-    camera's calibration. Its lockstep clock (:class:`RowServer`) publishes a
+    phase, before power-up, is the mapping drive (or the map given) and the gantry cameras'
+    calibration (read from its cache file, :func:`~labkit.sim.row.picking.calibration_path`),
+    as the bench's is the camera's calibration; their results are handed out at power-up.
+    Its lockstep clock (:class:`RowServer`) publishes a
     :class:`~labkit.bus.messages.RowTick` (encoders, and the scan that completed in the step)
-    and steps the base with the twist the mobile platform answers it with.
+    and steps the base with the twist the mobile platform answers it with; it serves the
+    picking world to the arm (:class:`PickingService`).
 ``mobile``
     The mobile platform, doing the driving: the localisation (the particle filter in the map),
     the planning (A*, the stops), the path following, the safety field and the recoveries,
@@ -24,12 +29,24 @@ the messages of :mod:`labkit.bus.messages`:
     request, which it waits on standing); it publishes a
     :class:`~labkit.bus.messages.BaseStatus` (braked, speed) every tick.
 ``arm``
-    The arm platform, the picking at a stop. **An honest partial**: the greenhouse picking
-    pipeline (:class:`~labkit.sim.row.picking.RowPicker`) runs in the simulator's PyBullet
-    picking world, stems, cameras, gantry and scorer together, and is not split from it yet; so
-    the arm process serves ``look`` and ``pick(stop)`` as one call each to the simulator, made
-    on its behalf. The arm process holds the gantry's state (out of its stowed pose from the
-    start of a pick to its end) and reports it with every pick.
+    The arm platform, the picking at a stop: the gantry's stereo vision, its calibration (the
+    simulator's set-up result, in the arm's power-up), the visual servoing, the gantry's
+    trajectories and the cut (:class:`~labkit.sim.row.picking.GantryPicker`: the greenhouse
+    scenario's :class:`~labkit.sim.greenhouse.control.GreenhouseCoordinator` and its
+    :class:`~labkit.sim.greenhouse.control.GantryController`), run over the bus's greenhouse
+    I/O (:class:`BusGantryIO`: the same ``capture_pair``, ``axes``, ``command_axes``,
+    ``cutter``, ``wait`` the world's :class:`~labkit.sim.greenhouse.world.GreenhouseIO`
+    offers), so the same code picks in both modes. It serves ``look`` to the mobile platform
+    (the pictures, :class:`~labkit.bus.messages.StereoFrame`, come from the simulator; the
+    stems seen go back) and ``pick(stop)`` to the coordinator: the simulator sets up each pick
+    of the stop and scores it (``stop``, ``attempt``), the arm runs it: each of the gantry
+    controller's moves (a trapezoidal trajectory, planned in the arm) is one segment the
+    simulator's driver plays and settles (``gantry_play``, as the pick's arm hands its moves
+    to the driver, :meth:`labkit.bus.lockstep.BusIO.play`), every other control tick one call,
+    each answered with the :class:`~labkit.bus.messages.GantryReading` after it (after every
+    tick of a segment, too, while the load cell is watched). The picking world has its own clock
+    (the gantry's 240 Hz); the row's clock stands while the arm works at a stop, and the
+    stop's time passes in the row's world at its end, as in one process.
 ``coordinator``
     Powers the others up in order (simulator, mobile platform, arm) and down, holds the route
     (:func:`~labkit.sim.row.harvest.row_mission`: settle at the dock, then both sides of each
@@ -45,28 +62,38 @@ the coordinator answer the clock with a standing ``idle`` until an event (a call
 death, a power command; :func:`_serve`), so each tick wakes the mobile platform alone, which
 answers it with its twist (or, waiting parked on a pick, with a standing ``wait``).
 
-Supervision: the mobile platform is restarted (``--kill mobile@T``): the coordinator sees its
-liveliness token go while the clock stands (it cannot tick without the platform's answer, so the
-base holds its last command and the world waits), the launcher restarts it, and the coordinator
-powers it up at the tick the clock stands at with the last belief it published (its
-:class:`~labkit.bus.messages.BaseStatus` ``pose``, every scan): the new platform relocalises from
-there, is handed the leg it was in again (it drives back to the side's start and along it once
-more; a pepper already in the tray is not there to pick twice) and its predecessor's counts
-carry on. The coordinator is restarted too (``--kill coordinator@T``): the simulator drops its
-standing answer (the clock stands), the launcher restarts it and the new one takes over from
-the others (:func:`coordinator_main` with ``resume``): the tick and the map from the simulator,
-the base's status and belief (the platform publishes them again when the new coordinator's
-token comes up), its place in the route from the platform's next ask (the platform holds it;
-a call it made to the dead coordinator is sent again, the same call) and the gantry's from the
-arm (the pick asked for that call is not made twice). The simulator and the arm are not
-restarted in the row: their death ends the run with the log's tail
-(:class:`ChildProcessError`), and ``labkit row`` refuses ``--kill arm@T`` with one line.
+Supervision: the mobile platform, the arm and the coordinator are restarted.
+``--kill mobile@T``: the coordinator sees its liveliness token go while the clock stands (it
+cannot tick without the platform's answer, so the base holds its last command and the world
+waits), the launcher restarts it, and the coordinator powers it up at the tick the clock stands
+at with the last belief it published (its :class:`~labkit.bus.messages.BaseStatus` ``pose``,
+every scan): the new platform relocalises from there, is handed the leg it was in again (it
+drives back to the side's start and along it once more; a pepper already in the tray is not
+there to pick twice) and its predecessor's counts carry on. ``--kill arm@T``: the arm kills
+itself at its first gantry call at or after ``T`` on the pick's clock (the stop's row time plus
+the gantry's ticks since; its work is at the stops), the base braked and the clock standing; the
+coordinator powers up its successor at that tick and sends it the pick it was in again (the same
+call); the new arm asks the simulator where the stop stands (:class:`PickingService`: the pick
+in progress, keyed by the coordinator's call), stows the gantry from its readings (pruner open,
+stroke in, carriage home), reports that pick :data:`~labkit.sim.row.picking.INTERRUPTED`
+(scored from the truth: a pepper its predecessor put in the tray counts, once) and runs the
+stop's remaining picks. ``--kill coordinator@T``: the simulator drops its standing answer (the
+clock stands), the launcher restarts it and the new one takes over from the others
+(:func:`coordinator_main` with ``resume``): the tick, the map and the picking set-up from the
+simulator, the base's status and belief (the platform publishes them again when the new
+coordinator's token comes up), its place in the route from the platform's next ask (the
+platform holds it; a call it made to the dead coordinator is sent again, the same call) and the
+gantry's from the arm (the pick asked for that ask of the platform is not made twice). The
+simulator is not restarted: its death ends the run with the log's tail
+(:class:`ChildProcessError`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -99,7 +126,11 @@ from labkit.errors import BusError, ConfigurationError
 __all__ = [
     "run_row_processes",
     "RowServer",
+    "PickingService",
+    "PICKING_OPS",
     "BusRowIO",
+    "BusGantryIO",
+    "arm_pick",
     "CoordinatorCalls",
     "row_digest",
     "refuse_faults",
@@ -146,14 +177,15 @@ class RowServer(LockstepServer):
     each tick a :class:`~labkit.bus.messages.RowTick`; the mobile platform's ``command`` (its
     ``q`` the twist ``(v, w)``) steps the base one control tick. Besides the simulator's calls
     (:class:`~labkit.bus.lockstep.LockstepServer`) it serves the picking world's, made by the arm
-    process: ``look()`` (the ripe stems the gantry's cameras see, base frame) and
-    ``pick(stop)`` (the attempts at this stop and the simulated time after them, the gantry
-    stowed again); the pick's time passes in the world, people walking, the base braked.
-    At every scan it keeps the base's true pose for the scorer (:attr:`truths`)."""
+    process (:data:`PICKING_OPS`, :class:`PickingService`), while the clock stands; a stop's
+    time passes in the world at its end, people walking, the base braked. At every scan it
+    keeps the base's true pose for the scorer (:attr:`truths`)."""
 
     def __init__(self, node, hw, timeout: float, info=None):
         super().__init__(node, hw.io, PARTICIPANTS, timeout, info)
         self.hw = hw
+        #: The picking world's side of the arm's calls (:data:`PICKING_OPS`).
+        self.picking = PickingService(hw)
         self.scan = None
         #: The base's true pose (map frame) at each tick that brought a scan: scoring only.
         self.truths: dict[int, np.ndarray] = {}
@@ -239,19 +271,166 @@ class RowServer(LockstepServer):
                 self.particles[int(call.args["k"])] = np.asarray(call.args["particles"])
                 self._cond.notify_all()
             return None
-        if call.op not in ("look", "pick"):
+        if call.op not in PICKING_OPS:
             return super()._serve_call(call)
         try:
-            if call.op == "look":
-                value = self.hw.bridge.look()
-            else:
-                attempts = self.hw.bridge.pick(int(call.args["stop"]))
-                value = {"attempts": attempts, "t": float(self.io.time), "stowed": True}
-            reply = m.Reply(call.seq, self.k, value)
+            reply = m.Reply(call.seq, self.k, self.picking.serve(call.op, call.args))
         except Exception as exc:  # noqa: BLE001 - carried back to the caller
             reply = error_reply(call.seq, self.k, exc)
         self.node.put(m.key_reply("sim"), reply)
         return None
+
+
+#: The picking world's operations the simulator serves the arm process (:class:`PickingService`).
+PICKING_OPS = (
+    "look_frames", "stop", "attempt",
+    "gantry_read", "gantry_command", "gantry_play", "gantry_wait", "gantry_cutter",
+    "gantry_capture",
+)  # fmt: skip
+
+
+class PickingService:
+    """The picking world at a stop, as the simulator serves it to the arm process: the
+    hardware and its drivers (the gantry's cameras, axes, stroke, pruner and the tray's load
+    cell in the per-stop :class:`~labkit.sim.greenhouse.world.GreenhouseWorld`, built from the
+    truth) and the scorer, never the vision or the control
+    (:class:`~labkit.sim.row.picking.GantryPicker`, in the arm). The operations:
+
+    ``look_frames()``
+        The cameras' look from the gantry's home pose, one
+        :class:`~labkit.bus.messages.StereoFrame` per plant in front
+        (:meth:`~labkit.sim.row.picking.RowPicker.look_frames`).
+    ``stop(stop, call)``
+        The stop's picks begin (the base must stand still), for the coordinator's pick call
+        ``call``: the first pick's world is built (``{"state": "attempt", "resumed": False,
+        "reading": GantryReading}``), or there is nothing to pick (``{"state": "done",
+        "attempts": [...], "t": row time}``, the stop's time passed in the row's world). Asked
+        again for the same ``call`` (a restarted arm), it answers where the stop stands:
+        the pick in progress (``resumed`` true if the gantry was commanded in it: the new arm
+        must stow it and report the pick interrupted) or the stop's end again.
+    ``attempt(summary)``
+        The pick's :class:`~labkit.sim.row.picking.PickSummary`: scored from the truth, and the
+        next pick's world built (the same answers as ``stop``).
+    ``gantry_command(axes, stroke)``, ``gantry_wait(seconds)``, ``gantry_cutter(close)``,
+    ``gantry_read()``
+        One control tick with these set points, or ``seconds`` of them held, or the pruner
+        closed or opened, or nothing: the :class:`~labkit.bus.messages.GantryReading` after it.
+    ``gantry_play(segment, targets, goal, settle, monitor)``
+        A move's set points played by the gantry's driver, one a tick, then the goal held
+        until it settles (:meth:`_play`): ``{"worst", "n", "reading"}`` (the worst tracking
+        error, the ticks played, the sensors after), and with ``monitor`` the sensors after
+        every tick (``ticks``: the times, axes, strokes and tray loads, as arrays).
+    ``gantry_capture()``
+        A :class:`~labkit.bus.messages.StereoFrame` from the gantry's cameras where they are.
+
+    The picking world keeps its own clock (its physics at 240 Hz); the row's clock stands
+    while the arm works at a stop, and the stop's time passes in the row's world at its end,
+    as in one process (:meth:`~labkit.sim.row.harvest._PickerIO.end`).
+    """
+
+    def __init__(self, hw):
+        self.hw = hw
+        #: The stop in progress: ``(call, stop, picks generator)``.
+        self._stop = None
+        #: The answer of every stop done, by the coordinator's pick call (for a replay).
+        self._done: dict[int, dict] = {}
+        #: Whether the gantry was commanded since the pick in progress was set up.
+        self.touched = False
+
+    @property
+    def _io(self):
+        return self.hw.picker.io
+
+    def reading(self) -> m.GantryReading:
+        io = self._io
+        return m.GantryReading(float(io.time), io.axes(), float(io.stroke()), io.tray_weight())
+
+    def _advance(self, summary=None) -> dict:
+        call, stop, picks = self._stop
+        try:
+            picks.send(summary)
+        except StopIteration as done:
+            self._stop = None
+            attempts = self.hw.bridge.end(done.value)
+            self._done[call] = {"state": "done", "attempts": attempts, "t": float(self.hw.io.time)}
+            return self._done[call]
+        self.touched = False
+        return {"state": "attempt", "resumed": False, "reading": self.reading()}
+
+    def _play(self, io, args: dict) -> dict:
+        """The gantry's driver plays a segment (``gantry_play``): each set point commanded for
+        one control tick, then the goal held until it settles
+        (:func:`~labkit.sim.greenhouse.control.play_segment`, the controller's own code), the
+        tracking error measured as the controller measures it (the axes', or the stroke's
+        with the axes held)."""
+        from labkit.sim.greenhouse.control import play_segment
+
+        seg, n, ticks = args["segment"], [0], []
+        if seg["kind"] == "axes":
+            stroke = seg["stroke"]
+
+            def set_point(q):
+                n[0] += 1
+                io.command_axes(q, stroke)
+                return float(np.max(np.abs(io.axes() - q)))
+        else:
+            hold = np.asarray(seg["hold"], dtype=np.float64)
+
+            def set_point(q):
+                n[0] += 1
+                io.command_axes(hold, float(q[0]))
+                return abs(io.stroke() - float(q[0]))
+
+        def monitor() -> None:
+            ticks.append((io.time, io.axes(), io.stroke(), io.tray_weight()))
+
+        on_tick = monitor if args["monitor"] else None
+        worst = play_segment(args["targets"], args["goal"], set_point, int(args["settle"]), on_tick)
+        value = {"worst": float(worst), "n": n[0], "reading": self.reading()}
+        if on_tick is not None:
+            t, axes, stroke, tray = zip(*ticks) if ticks else ((), (), (), ())
+            value["ticks"] = (
+                np.asarray(t, dtype=np.float64), np.asarray(axes, dtype=np.float64).reshape(-1, 3),
+                np.asarray(stroke, dtype=np.float64), np.asarray(tray, dtype=np.float64),
+            )  # fmt: skip
+        return value
+
+    def serve(self, op: str, args: dict):
+        """The value of operation ``op`` (:data:`PICKING_OPS`) with ``args``."""
+        io = self._io
+        if op == "look_frames":
+            frames = self.hw.picker.look_frames(self.hw.world.pose.copy())
+            return [m.StereoFrame(left, right, axes) for left, right, axes in frames]
+        if op == "stop":
+            call, stop = int(args["call"]), int(args["stop"])
+            if call in self._done:
+                return self._done[call]
+            if self._stop is not None:
+                if self._stop[0] != call:
+                    raise BusError(
+                        f"asked to pick at stop {stop} while stop {self._stop[1]} is in progress"
+                    )
+                return {"state": "attempt", "resumed": self.touched, "reading": self.reading()}
+            pose = self.hw.bridge.begin(stop)
+            self._stop = (call, stop, self.hw.picker.stop_picks(pose, stop))
+            return self._advance()
+        if op == "attempt":
+            if self._stop is None:
+                raise BusError("a pick's summary came with no pick in progress")
+            return self._advance(args["summary"])
+        if op == "gantry_capture":
+            left, right = io.capture_pair()
+            return m.StereoFrame(left, right, io.axes())
+        self.touched = True
+        if op == "gantry_play":
+            return self._play(io, args)
+        if op == "gantry_command":
+            io.command_axes(args["axes"], args["stroke"])
+        elif op == "gantry_wait":
+            io.wait(float(args["seconds"]))
+        elif op == "gantry_cutter":
+            io.cutter(bool(args["close"]))
+        return self.reading()
 
 
 def _map_fields(occ) -> dict:
@@ -281,6 +460,9 @@ def sim_main(ports, seed, rows, length, people, map_dir, timeout, record=None) -
         hw = HarvestSim(seed, layout, people)
         info = {"dt": hw.io.dt, "ticks_per_scan": hw.io.ticks_per_scan, "map": _map_fields(occ)}
         info["record"] = record is not None  # the platform sends its particles
+        # the gantry's control period and its cameras' calibration (the set-up's result, for
+        # the arm: a fact of the rig, as a robot's stored calibration file is)
+        info["picking"] = {"dt": hw.picker.io.dt, "calibration": hw.picker.calibration}
         server = RowServer(node, hw, timeout, info=info)  # also a resumed coordinator's
         steps = StepLog.attach(server)  # a benchmark's measurement only
         if record is not None:
@@ -538,7 +720,125 @@ def _serve(io: BusIO, role: str, serve) -> None:
         io.ack(m.IDLE, until=m.EVENT)
 
 
-def arm_main(ports, timeout: float) -> None:
+class BusGantryIO:
+    """The greenhouse robot's I/O (:class:`~labkit.sim.greenhouse.world.GreenhouseIO`: the
+    stereo pair, the axis and stroke readings, the set points, the pruner, the tray's load
+    cell, the clock) for the arm process, over calls to the simulator's picking world
+    (:class:`PickingService`): a move of the gantry controller is one segment played by the
+    simulator's driver (:meth:`play_gantry`), any other control tick or wait one call
+    (``gantry_command``, ``gantry_wait``), each answered with the sensors after it
+    (:class:`~labkit.bus.messages.GantryReading`), which the readings give until the next;
+    a capture is one call, its pictures as raw bytes
+    (:class:`~labkit.bus.messages.StereoFrame`). The readings travel exactly (float64), so
+    the controller takes the same decisions at the same ticks as on the world's own I/O.
+
+    Parameters
+    ----------
+    io : BusIO
+        The arm process's I/O on the bus (its calls).
+    dt : float
+        The gantry's control period (s), from the arm's power-up.
+    die_at : float, optional
+        Fault injection (``--kill arm@T``): the process kills itself at its first gantry call
+        at or after ``T`` on the pick's clock (the row's time at the stop, :attr:`t0`, plus
+        the gantry's ticks commanded since, :attr:`ticks`).
+    """
+
+    def __init__(self, io: BusIO, dt: float, die_at: float | None = None):
+        self.bus, self.dt, self.die_at = io, float(dt), die_at
+        self.reading: m.GantryReading | None = None
+        self.t0, self.ticks = 0.0, 0
+
+    def _call(self, op: str, **args):
+        if self.die_at is not None and self.t0 + self.ticks * self.dt >= self.die_at:
+            os.kill(os.getpid(), signal.SIGKILL)  # the injected fault, as a crash would
+        return self.bus.call("sim", op, ack=False, **args)
+
+    def _read(self, op: str, **args) -> None:
+        self.reading = self._call(op, **args)
+
+    @property
+    def time(self) -> float:
+        return self.reading.t
+
+    def axes(self) -> np.ndarray:
+        return np.array(self.reading.axes, dtype=np.float64, copy=True)
+
+    def stroke(self) -> float:
+        return self.reading.stroke
+
+    def tray_weight(self) -> float:
+        return self.reading.tray
+
+    def capture_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        frame = self._call("gantry_capture")
+        return frame.left, frame.right
+
+    def command_axes(self, axes, stroke: float | None = None) -> None:
+        stroke = None if stroke is None else float(stroke)
+        self._read("gantry_command", axes=np.asarray(axes, dtype=np.float64), stroke=stroke)
+        self.ticks += 1
+
+    def cutter(self, close: bool) -> None:
+        self._read("gantry_cutter", close=bool(close))
+
+    def wait(self, seconds: float) -> None:
+        self._read("gantry_wait", seconds=float(seconds))
+        self.ticks += int(round(seconds / self.dt))
+
+    def play_gantry(self, segment: dict, targets, goal, settle_ticks: int, on_tick=None) -> float:
+        """Play a move's set points on the simulator's driver, as one call (``gantry_play``:
+        :func:`~labkit.sim.greenhouse.control.play_segment` there, the same code on the same
+        floats); returns the worst tracking error. With ``on_tick`` (the load cell's monitor,
+        which only reads) the sensors after every tick come back too, and it is run on each
+        in turn, as it would have been during the move."""
+        value = self._call(
+            "gantry_play", segment=segment, targets=np.asarray(targets, dtype=np.float64),
+            goal=np.asarray(goal, dtype=np.float64), settle=int(settle_ticks),
+            monitor=on_tick is not None,
+        )  # fmt: skip
+        if on_tick is not None:
+            t, axes, stroke, tray = value["ticks"]
+            for i in range(len(t)):
+                self.reading = m.GantryReading(
+                    float(t[i]), axes[i], float(stroke[i]), float(tray[i])
+                )
+                on_tick()
+        self.reading = value["reading"]
+        self.ticks += int(value["n"])
+        return float(value["worst"])
+
+
+def arm_pick(io: BusIO, gantry: BusGantryIO, control, call: m.Call) -> dict:
+    """Serve the coordinator's ``pick(stop)`` ``call``: the stop's picks, each run by
+    ``control`` (:class:`~labkit.sim.row.picking.GantryPicker`) on ``gantry``, the picking
+    world (the simulator) setting up each pick and scoring it. A pick the simulator reports
+    ``resumed`` (this process is the restarted arm, and its predecessor died in it) is not
+    run again: the gantry is stowed from its readings and the pick reported
+    :data:`~labkit.sim.row.picking.INTERRUPTED`; the stop's other picks go on."""
+    from labkit.sim.row.picking import INTERRUPTED, PickSummary
+
+    gantry.t0, gantry.ticks = float(io.tick.t), 0
+    value = io.call("sim", "stop", stop=int(call.args["stop"]), call=int(call.seq))
+    while value["state"] == "attempt":
+        gantry.reading = value["reading"]
+        if value["resumed"]:
+            t = gantry.time
+            control.stow(gantry)
+            summary = PickSummary(
+                False, INTERRUPTED, t, "the arm's process died in this pick; its successor "
+                "stowed the gantry from its readings",
+            )  # fmt: skip
+        else:
+            summary = control.pick(gantry)
+        value = gantry._call("attempt", summary=summary)
+    return {"attempts": value["attempts"], "t": value["t"], "stowed": True}
+
+
+def arm_main(ports, timeout: float, die_at: float | None = None) -> None:
+    from labkit.sim.greenhouse.layout import DEFAULT_GREENHOUSE
+    from labkit.sim.row.picking import GantryPicker
+
     node = _node("arm", ports)
     node.skip_seq(SEQ_BASE["arm"])
     try:
@@ -548,20 +848,24 @@ def arm_main(ports, timeout: float) -> None:
         node.announce()
         pw = _answer_power(node, "arm", timeout, True, {"stowed": True})
         io.dt = float(pw.info["dt"])
-        gantry = {"stowed": True}
+        if "tick" in pw.info:  # restarted mid-run: at the tick the clock stands at
+            io.tick = m.RowTick(**pw.info["tick"])
+            node.skip_seq(SEQ_BASE["arm"] + RESTART_SEQ)  # numbered apart from its predecessor
+        # the gantry's vision and controller: its datasheet and the rig's calibration
+        picking = pw.info["picking"]
+        control = GantryPicker(DEFAULT_GREENHOUSE, picking["calibration"])
+        gantry = BusGantryIO(io, picking["dt"], die_at)
         picked: dict[int, dict] = {}  # the platform's ask: its pick's reply (asked again: it)
 
         def serve(call: m.Call):
             if call.op == "look":  # the gantry's cameras, the gantry stowed
-                return io.call("sim", "look"), False
-            if call.op == "pick":  # served by the simulator's picking world on the arm's behalf
+                frames = io.call("sim", "look_frames")
+                return control.stems(gantry, [(f.left, f.right, f.axes) for f in frames]), False
+            if call.op == "pick":
                 ask = call.args.get("ask")
                 if ask is not None and ask in picked:  # asked again by a restarted coordinator
                     return picked[ask], False  # for the same ask of the platform: done already
-                gantry["stowed"] = False
-                value = io.call("sim", "pick", stop=int(call.args["stop"]))
-                gantry["stowed"] = bool(value["stowed"])
-                reply = {**value, "stowed": gantry["stowed"]}
+                reply = arm_pick(io, gantry, control, call)
                 if ask is not None:
                     picked[ask] = reply
                 return reply, False
@@ -695,10 +999,16 @@ def coordinator_main(
             """The mobile platform died: the clock stands (the base on its last command, the
             arm as it is); wait for the launcher to restart it, power it up at the tick the
             clock stands at with its last published belief, and hand it the leg it was in."""
+            if role == "arm":  # its pick, if it was in one, is sent again to its successor
+                events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
+                node.wait_alive([role], timeout=timeout)
+                power(role, True, {**arm_info, "tick": now})
+                events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
+                return
             if role != "mobile":
                 raise BusError(
-                    f"the {role} process died: only the mobile platform and the coordinator "
-                    "are restarted in the row harvest, so the run ends"
+                    f"the {role} process died: only the mobile platform, the arm and the "
+                    "coordinator are restarted in the row harvest, so the run ends"
                 )
             if base.belief is None:
                 raise BusError("the mobile platform died before it published a belief")
@@ -711,7 +1021,8 @@ def coordinator_main(
 
         if resume:
             info = _standing_clock(io, timeout)
-            sim_info = {k: info[k] for k in ("dt", "ticks_per_scan", "map", "record")}
+            keep = ("dt", "ticks_per_scan", "map", "record", "picking")
+            sim_info = {k: info[k] for k in keep}
             io.dt = float(info["dt"])
             io.tick = m.RowTick(**info["tick"])
             now = {"k": io.tick.k, "t": io.tick.t}
@@ -722,7 +1033,9 @@ def coordinator_main(
             sim_info = power("sim", True)
             if not power("mobile", True, sim_info).get("brake"):
                 raise BusError("the mobile platform came up without its brake")
-            if not power("arm", True, {"dt": sim_info["dt"]}).get("stowed"):
+        arm_info = {"dt": sim_info["dt"], "picking": sim_info["picking"]}
+        if not resume:
+            if not power("arm", True, arm_info).get("stowed"):
                 raise BusError("the arm came up with its gantry out of its stowed pose")
             io.dt = float(sim_info["dt"])
         calls = CoordinatorCalls(row_mission(range(int(rows))), base, io)
@@ -773,19 +1086,19 @@ def run_row_processes(
     step_timeout : float
         Seconds any process waits for one message.
     kill : sequence of (str, float)
-        Faults to inject (:func:`refuse_faults`: the mobile platform or the coordinator): it
-        kills itself at the first tick at or after that simulated time and the launcher
-        restarts it; a mobile platform relocalises from its last published belief and takes
-        up the leg it was in, a coordinator rebuilds its state from the others
-        (:func:`coordinator_main`, ``resume``).
+        Faults to inject (:func:`refuse_faults`: the mobile platform, the arm or the
+        coordinator): the mobile platform and the coordinator kill themselves at the first tick
+        at or after that simulated time, the arm at its first gantry call at or after it in a
+        pick; the launcher restarts it, and it takes up its work from the readings and the
+        others (the module says how).
 
     record : path, optional
         Write the harvest's recording (``.npz``, ``labkit view --replay``) there: the
         simulator process writes it, the same as the one-process run's.
 
-    Raises :class:`ChildProcessError` if a process fails (only the mobile platform and the
-    coordinator are restarted, once each) or the run does not end in time. No process
-    outlives the call.
+    Raises :class:`ChildProcessError` if a process fails (the mobile platform, the arm and the
+    coordinator are restarted, once each; the simulator is not) or the run does not end in
+    time. No process outlives the call.
     """
     refuse_faults(kill, ())
     if timeout is None:
@@ -836,20 +1149,20 @@ def main(argv=None) -> int:
     elif args.role == "mobile":
         mobile_main(ports, args.seed, args.rows, args.length, args.timeout, args.die_at)
     elif args.role == "arm":
-        arm_main(ports, args.timeout)
+        arm_main(ports, args.timeout, args.die_at)
     else:
         coordinator_main(ports, args.rows, args.timeout, args.die_at, args.resume, args.events)
     return 0
 
 
 #: The row's processes the launcher restarts (and ``--kill`` may kill).
-RESTARTABLE = ("mobile", "coordinator")
+RESTARTABLE = ("mobile", "arm", "coordinator")
 
 
 def refuse_faults(kill, hang) -> None:
     """Refuse the faults the row cannot take yet (:class:`~labkit.errors.ConfigurationError`):
-    a kill of a process the row does not restart (:data:`RESTARTABLE`: the mobile platform and
-    the coordinator), and any hang."""
+    a kill of a process the row does not restart (:data:`RESTARTABLE`: the mobile platform,
+    the arm and the coordinator), and any hang."""
     if hang:
         raise ConfigurationError(
             "labkit row --processes does not inject hangs yet: drop --hang, or use labkit pick "
@@ -858,9 +1171,8 @@ def refuse_faults(kill, hang) -> None:
     other = sorted({p for p, _ in kill if p not in RESTARTABLE})
     if other:
         raise ConfigurationError(
-            f"labkit row --processes restarts only the mobile platform and the coordinator, "
-            f"not the {' or '.join(other)} process: kill mobile@T or coordinator@T, or use "
-            "labkit pick --processes to see the arm restarted"
+            f"labkit row --processes restarts only the mobile platform, the arm and the "
+            f"coordinator, not the {' or '.join(other)} process"
         )
 
 

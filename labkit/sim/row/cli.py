@@ -133,9 +133,11 @@ def register(sub) -> None:
         "--kill", metavar="PROCESS@SIM_SECONDS", type=fault_at(KILLABLE, MAX_KILL_S),
         action="append", default=[],
         help="with --processes: kill the mobile platform (mobile) or the coordinator at that "
-        "simulated time; it is restarted (the platform relocalises from its last published "
-        "belief and takes its leg up again; the coordinator rebuilds its state from the others) "
-        "and the harvest goes on (the arm is not restarted in the row: refused)",
+        "simulated time, or the arm (arm) at its first gantry tick at or after it in a pick; it "
+        "is restarted and takes its work up from the readings and the others (the mobile "
+        "platform relocalises from its last published belief and drives its leg again; the arm "
+        "stows the gantry and the stop's picks go on; the coordinator rebuilds its state from "
+        "the others) and the harvest goes on",
     )  # fmt: skip
     p.set_defaults(func=_cmd_row)
 

@@ -104,7 +104,6 @@ def test_processes_record_and_kill_the_coordinator_as_asked(fake_run, fake_bus, 
     [
         (["--kill", "mobile@3"], "--kill needs --processes"),
         (["--trace", "t.jsonl"], "--trace needs --processes"),
-        (["--processes", "--kill", "arm@3"], "restarts only the mobile platform"),
     ],
 )
 def test_bad_combinations_are_one_line_each(fake_run, fake_bus, capsys, monkeypatch, tmp_path,
