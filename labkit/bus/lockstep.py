@@ -143,6 +143,9 @@ class LockstepServer:
         self.power_down: m.Power | None = None
         #: Ticks stepped, and ticks stepped unpublished (the free run's; figures for a trace).
         self.stepped = self.free_ticks = 0
+        #: The gripper driver's targets as ``[k, t, opening]``, in the order set (the ``info``
+        #: call's ``grips``: a coordinator taking over reads what its predecessor commanded).
+        self.grips: list[list] = []
         for p in self.participants:
             node.subscribe(m.key_ack(p))
         node.subscribe(m.key_call("sim"))
@@ -177,6 +180,7 @@ class LockstepServer:
         try:
             if call.op == "grip":
                 value = self.io.grip(float(call.args["opening"]))
+                self.grips.append([self.k, self.io.time, float(call.args["opening"])])
             elif call.op == "capture":
                 value = self.io.capture()
             elif call.op == "tick":
@@ -188,6 +192,7 @@ class LockstepServer:
                     **self.info,
                     "tick": self.tick_fields(),
                     "acks": {p: [a.action, a.seq] for p, a in sorted(self._standing().items())},
+                    "grips": [list(g) for g in self.grips],
                 }
             else:
                 raise BusError(f"the simulator has no operation {call.op!r}")

@@ -563,6 +563,7 @@ def coordinator_main(
         if resume:
             info = _standing_clock(io, timeout)
             io.dt, vision = float(info["dt"]), info["vision"]
+            grips = info["grips"]  # what the gripper was told: the phase, with the readings
             io.tick = m.Tick(**info["tick"])
             now = {"k": io.tick.k, "t": io.tick.t}
             events.add(process="coordinator", event="died", **now)
@@ -572,6 +573,7 @@ def coordinator_main(
                 with contextlib.suppress(LabkitError):  # how it ended, the readings will say
                     io.await_reply("arm", seq)
         else:
+            grips = None
             # power up in order: the drivers, then the base (its brake holds), then the arm
             sim_info = power("sim", True)
             mobile_info = power("mobile", True)
@@ -582,7 +584,7 @@ def coordinator_main(
             node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
             io.next_tick()
         coordinator = Coordinator(
-            io, vision, DEFAULT_LAYOUT, controller=ArmProxy(io, base), resumed=resume
+            io, vision, DEFAULT_LAYOUT, controller=ArmProxy(io, base), resumed=resume, grips=grips
         )
         report = coordinator.run()
         node.put(m.KEY_PICK_DONE, m.PickDone(report, list(events)))

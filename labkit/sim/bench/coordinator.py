@@ -189,6 +189,9 @@ class Coordinator(StateMachine):
     resumed : bool
         This coordinator takes over a pick its predecessor left mid-way (it died): see
         :meth:`_resume`.
+    grips : sequence of (k, t, opening), optional
+        With ``resumed``: the gripper's targets since the trial began, in order (the gripper
+        driver's history, :attr:`labkit.bus.lockstep.LockstepServer.grips`).
     """
 
     State = State
@@ -204,6 +207,7 @@ class Coordinator(StateMachine):
         controller: ArmInterface | None = None,
         closed_loop: bool = False,
         resumed: bool = False,
+        grips=None,
     ):
         self.io = io
         self.vision = vision
@@ -211,6 +215,8 @@ class Coordinator(StateMachine):
         self.controller = controller if controller is not None else ArmController(io)
         self.closed_loop = bool(closed_loop)
         self.resumed = bool(resumed)
+        self.grips = None if grips is None else [tuple(g) for g in grips]
+        self._opened = False  # the hand was opened already (a takeover starting afresh)
 
     def _recover(self) -> None:
         """Open the hand and go home, whatever happened (best effort)."""
@@ -242,7 +248,8 @@ class Coordinator(StateMachine):
             return
         io = self.io
         self._enter(State.POWER_ON)
-        io.grip(FINGER_MAX_OPENING)
+        if not self._opened:
+            io.grip(FINGER_MAX_OPENING)
         self._enter(State.LOOK)
         image = self._look("the picture of the table")
         self._enter(State.DETECT)
@@ -283,6 +290,11 @@ class Coordinator(StateMachine):
             self._move(self.controller.move_line(T_07_grasp), "the descent")
         except (UnreachableError, TrajectoryError) as exc:
             raise Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
+        self._grasp(rep)
+        self._carry(rep, T_07_lift, q_release)
+
+    def _grasp(self, rep: PickReport) -> None:
+        io = self.io
         self._enter(State.GRASP)
         io.grip(0.0)
         io.wait(GRIP_TIME)
@@ -294,7 +306,6 @@ class Coordinator(StateMachine):
                 f"the fingers closed to a {1000 * gap:.1f} mm gap: nothing is held between them",
             )
         rep.t_grasped = io.time
-        self._carry(rep, T_07_lift, q_release)
 
     def _carry(self, rep: PickReport, T_07_lift, q_release) -> None:
         """From the grasp: lift to ``T_07_lift`` (``None``: lifted already), carry to
@@ -312,11 +323,15 @@ class Coordinator(StateMachine):
         self._enter(State.RELEASE)
         self._carry_from_release(rep)
 
-    def _carry_from_release(self, rep: PickReport) -> None:
-        """Over the bin: open the hand (nudging a stuck finger), then go home."""
+    def _carry_from_release(self, rep: PickReport, opened: float | None = None) -> None:
+        """Over the bin: open the hand (nudging a stuck finger), then go home. ``opened``: the
+        simulated time the hand was told to open already (a takeover): it waits out the rest."""
         io, L = self.io, self.layout
-        io.grip(FINGER_MAX_OPENING)
-        io.wait(RELEASE_TIME)
+        if opened is None:
+            io.grip(FINGER_MAX_OPENING)
+            io.wait(RELEASE_TIME)
+        else:
+            io.wait(max(0.0, opened + _ticks(RELEASE_TIME, io.dt) - io.time))
         for _ in range(RELEASE_RETRIES):  # a finger that did not open: nudge it shut and open again
             if io.fingers().min() >= FINGER_MAX_OPENING - MAX_RELEASE_GAP:
                 break
@@ -334,21 +349,54 @@ class Coordinator(StateMachine):
         self._move(self.controller.move_joints(L.home), "the return home")
 
     def _resume(self, rep: PickReport) -> None:
-        """Take over a pick mid-way, from the readings alone (the predecessor's plan died with
-        it): with the tool over the bin, release there; with the fingers closing or closed on
-        something, grasp again (an idempotent close) and carry it on, lifted straight up to the
-        lift's height, over the bin; otherwise open the hand, go home and pick from the start.
+        """Take over a pick mid-way, from the readings and the gripper driver's history alone
+        (the predecessor's plan died with it; ``grips`` is what the gripper was told, in order).
+
+        The phase is told by what the gripper was told and where the tool is: the hand closed
+        and opened again since (released): over the bin, finish the release, else go home;
+        closed and not opened: finish the grasp and carry it on, lifted straight up to the
+        lift's height, over the bin; never closed, the tool pointing down at the approach's or
+        the grasp's height: descend straight down and grasp there; otherwise go home and pick
+        from the start. A target the predecessor set is never set again (nothing is commanded
+        twice). Without a history (``grips`` is ``None``) the fingers' readings stand for it.
         """
         io, L = self.io, self.layout
         T_07 = np.asarray(self.controller.tool_pose(), dtype=np.float64)
-        if np.abs(T_07[:2, 3] - np.asarray(L.bin_centre)).max() <= L.bin_half:
-            self._enter(State.RELEASE)  # over the bin: open (again), then home
-            self._carry_from_release(rep)
-            return
-        if io.fingers().max() < FINGER_MAX_OPENING - MAX_RELEASE_GAP:  # closing or closed
+        over_bin = np.abs(T_07[:2, 3] - np.asarray(L.bin_centre)).max() <= L.bin_half
+        grips = None if self.grips is None else [(float(t), float(o)) for _, t, o in self.grips]
+        if grips is None:  # the readings alone
+            closed = io.fingers().max() < FINGER_MAX_OPENING - MAX_RELEASE_GAP
+            released, opened = (not closed), None
+            if over_bin:
+                self._enter(State.RELEASE)  # over the bin: open (again), then home
+                self._carry_from_release(rep)
+                return
+        else:
+            first_close = next((i for i, (_, o) in enumerate(grips) if o <= 0.0), None)
+            closed = first_close is not None and grips[-1][1] < FINGER_MAX_OPENING
+            released = first_close is not None and any(
+                o >= FINGER_MAX_OPENING for _, o in grips[first_close + 1 :]
+            )
+            opened = grips[-1][0] if grips and grips[-1][1] >= FINGER_MAX_OPENING else None
+            if first_close is not None:
+                rep.t_grasped = rep.t_lift_start = grips[first_close][0] + _ticks(GRIP_TIME, io.dt)
+            if released and over_bin:
+                self._enter(State.RELEASE)  # over the bin, opening or open: finish the release
+                self._carry_from_release(rep, opened)
+                return
+            if released:  # released, on the way home
+                if opened is not None:
+                    rep.t_released = opened + _ticks(RELEASE_TIME, io.dt)
+                self._enter(State.HOME)
+                self._move(self.controller.move_joints(L.home), "the return home")
+                return
+        if closed and not (grips is None and released):  # closing or closed on something
             self._enter(State.GRASP)
-            io.grip(0.0)
-            io.wait(GRIP_TIME)
+            if grips is None:
+                io.grip(0.0)
+                io.wait(GRIP_TIME)
+            else:  # the rest of the fingers' time to close
+                io.wait(max(0.0, grips[-1][0] + _ticks(GRIP_TIME, io.dt) - io.time))
             gap = float(io.fingers().sum())
             rep.grasp_opening = gap
             if gap < MIN_GRASP_GAP:
@@ -357,17 +405,43 @@ class Coordinator(StateMachine):
                     f"taking over: the fingers closed to a {1000 * gap:.1f} mm gap, nothing "
                     "held between them",
                 )
-            rep.t_grasped = io.time
-            T_07_lift, q_lift = None, io.joints()
-            if T_07[2, 3] < GRASP_Z + LIFT_HEIGHT - RESUME_LIFT_TOL:  # not lifted yet: straight up
-                T_07_lift = T_07.copy()
-                T_07_lift[2, 3] = GRASP_Z + LIFT_HEIGHT
-                q_lift = self.controller.joints_for(T_07_lift, q_lift)
-            self._carry(rep, T_07_lift, self._release_joints(q_lift))
+            rep.t_grasped = io.time if grips is None else rep.t_grasped
+            self._lift_and_carry(rep, T_07)
             return
-        self._recover()  # open, home: from there the pick starts afresh
+        if grips is not None and first_close is None and _points_down(T_07):
+            z = float(T_07[2, 3])
+            if abs(z - (GRASP_Z + APPROACH_HEIGHT)) <= RESUME_LIFT_TOL or (
+                abs(z - GRASP_Z) <= RESUME_LIFT_TOL
+            ):  # at the pre-grasp pose or the grasp: straight down, and grasp
+                self._enter(State.DESCEND)
+                T_07_grasp = T_07.copy()
+                T_07_grasp[2, 3] = GRASP_Z
+                if abs(z - GRASP_Z) > RESUME_LIFT_TOL:
+                    try:
+                        self._move(self.controller.move_line(T_07_grasp), "the descent")
+                    except (UnreachableError, TrajectoryError) as exc:
+                        raise Abort(Failure.UNREACHABLE, f"descent: {exc}") from None
+                self._grasp(rep)
+                self._lift_and_carry(rep, np.asarray(self.controller.tool_pose()))
+                return
+        if grips is None or opened is None or not np.allclose(io.joints(), L.home, atol=1e-3):
+            if grips is None or opened is None:
+                self._recover()  # open, home: from there the pick starts afresh
+            else:  # open already: home
+                self.controller.move_joints(L.home)
         self.resumed = False
+        self._opened = opened is not None
         self._run(rep)
+
+    def _lift_and_carry(self, rep: PickReport, T_07) -> None:
+        """Held at ``T_07``: up to the lift's height, unless there already, then carry it on."""
+        io = self.io
+        T_07_lift, q_lift = None, io.joints()
+        if T_07[2, 3] < GRASP_Z + LIFT_HEIGHT - RESUME_LIFT_TOL:  # not lifted yet: straight up
+            T_07_lift = T_07.copy()
+            T_07_lift[2, 3] = GRASP_Z + LIFT_HEIGHT
+            q_lift = self.controller.joints_for(T_07_lift, q_lift)
+        self._carry(rep, T_07_lift, self._release_joints(q_lift))
 
     def _servo(self, rep: PickReport, T_07_grasp) -> np.ndarray:
         """Close the loop on the image at the pre-grasp pose; returns the corrected grasp pose.
@@ -482,6 +556,16 @@ class Coordinator(StateMachine):
         if best_rel is None:
             raise UnreachableError(f"the bin: {why}")
         return best_rel[1]
+
+
+def _ticks(seconds: float, dt: float) -> float:
+    """``seconds`` as the whole ticks a wait of that long holds (as ``RigIO.wait`` counts)."""
+    return int(round(seconds / dt)) * dt
+
+
+def _points_down(T_07, tol: float = 0.05) -> bool:
+    """The tool's z axis points straight down, to within ``tol`` (the cosine's shortfall)."""
+    return float(-np.asarray(T_07)[2, 2]) >= 1.0 - tol
 
 
 def _check_detections(dets) -> None:
