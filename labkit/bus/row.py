@@ -482,10 +482,18 @@ def mobile_main(
             io, loc, build_costmap(occ), _BusPicker(io), layout, rows=range(int(rows)),
             on_scan=on_scan, pose_MW=drawing_in_map(occ, layout),
         )  # fmt: skip
-        co.mission = _mission(io, lambda: outcome_of(co, co.report), pw.info.get("leg", 0))
+        # a restarted platform's counts go on from its predecessor's (given at power-up), so
+        # every outcome it reports is the run's so far, whichever coordinator hears it
+        carried = {k: int(v) for k, v in (pw.info.get("carried") or {}).items() if k in COUNTS}
+
+        def counts(rep) -> dict:
+            out = outcome_of(co, rep)
+            return {**out, **{k: int(out[k]) + n for k, n in carried.items()}}
+
+        co.mission = _mission(io, lambda: counts(co.report), pw.info.get("leg", 0))
         rep = co.run()
         node.notify_deaths = False  # from here on the processes end because they are told to
-        io.call("coordinator", "done", outcome=outcome_of(co, rep), last_scan_k=last["k"])
+        io.call("coordinator", "done", outcome=counts(rep), last_scan_k=last["k"])
         _, pw = node.receive(_is(m.Power, target="mobile", on=False), timeout=timeout)
         node.put(m.key_state("mobile"), m.ProcessState("mobile", False, pw.seq))
     finally:
@@ -587,7 +595,9 @@ class CoordinatorCalls:
     reply goes back (the base goes on) only if the arm reports the gantry stowed again;
     ``done(outcome, last_scan_k)``, the run's end. After :meth:`restart` (the mobile platform
     died and was restarted, and is handed :attr:`leg_index`, the leg it was in, to ask for
-    again) the final outcome adds the predecessor's counts as it last reported them.
+    again) the predecessor's counts as it last reported them are handed to the new platform
+    (:meth:`restart`'s answer, its power-up's ``carried``), which reports the run's counts from
+    there on: they live in the platform, so a coordinator restarted later still has them.
 
     Parameters
     ----------
@@ -608,14 +618,14 @@ class CoordinatorCalls:
         self.leg = None
         self.leg_index = 0
         self._so_far: dict = {}
-        self._carried = dict.fromkeys(COUNTS, 0)
 
-    def restart(self) -> None:
-        """The mobile platform was restarted: its counts so far are kept (it asks for its leg,
-        :attr:`leg_index`, again)."""
-        for k in COUNTS:
-            self._carried[k] += int(self._so_far.get(k, 0))
+    def restart(self) -> dict:
+        """The mobile platform was restarted: returns its counts so far (its predecessor's
+        last report, which includes what that one carried), for the new platform to go on
+        from (it asks for its leg, :attr:`leg_index`, again)."""
+        carried = {k: int(self._so_far.get(k, 0)) for k in COUNTS}
         self._so_far = {}
+        return carried
 
     def serve(self, call: m.Call):
         """The value of ``call`` and whether it was the last (:func:`_serve`)."""
@@ -636,12 +646,7 @@ class CoordinatorCalls:
                 raise BusError("the arm ended a pick with its gantry out: the base must hold")
             return value, False
         if call.op == "done":
-            self.done = dict(call.args)
-            out = dict(self.done.get("outcome") or {})
-            for k in COUNTS:
-                if k in out:
-                    out[k] = int(out[k]) + self._carried[k]
-            self.done["outcome"] = out
+            self.done = dict(call.args)  # the platform's counts: the run's (restart)
             return None, True
         raise BusError(f"the row's coordinator has no operation {call.op!r}")
 
@@ -704,8 +709,9 @@ def coordinator_main(
                 raise BusError("the mobile platform died before it published a belief")
             events.add(process=role, event="died", k=now["k"], t=now["t"])
             node.wait_alive([role], timeout=timeout)
-            calls.restart()
+            carried = calls.restart()
             info = {**sim_info, "tick": now, "belief": base.belief, "leg": calls.leg_index}
+            info["carried"] = carried
             power(role, True, info)
             events.add(process=role, event="restarted", k=now["k"], t=now["t"])
 

@@ -17,6 +17,9 @@ from labkit.errors import BusError, ConfigurationError
 #: Seconds the end-to-end run may take before the test calls it hung (it takes about 20).
 RUN_TIMEOUT_S = 300
 #: The figures that are the wall clock's, not the run's.
+#: The two kills of the combined test: the platform along the first side, then the coordinator
+#: after the platform's restart, before the run's end.
+T_MOBILE, T_COORDINATOR = 20.0, 30.0
 WALL = ("wall_time_s", "cpu_time_s", "real_time_factor", "real_time_factor_cpu")
 
 
@@ -153,16 +156,30 @@ def test_the_coordinator_hands_out_the_route_and_picks_only_with_the_base_parked
 def test_a_restarted_platform_is_handed_its_leg_again_and_its_counts_carry_on():
     calls = CoordinatorCalls([("settle",), ("side", 0, 0), ("side", 0, 1)], _Base(True), _CoordIO())
     calls.serve(_call("next", outcome={"looks": 0}, leg=0))
-    assert calls.serve(_call("next", outcome={"looks": 0, "sensed": 0}, leg=1))[0] == ("side", 0, 0)
+    assert calls.serve(_call("next", outcome={"looks": 4, "sensed": 1}, leg=1))[0] == ("side", 0, 0)
     calls.serve(_call("pick", stop=0))
-    calls.restart()  # died in the side: its counts as it last reported them are kept
+    # died in the side: its counts as it last reported them go to the new platform (power-up)
+    carried = calls.restart()
+    assert carried == {"sensed": 1, "looks": 4, "safety_stops": 0, "retries": 0, "recoveries": 0}
     assert calls.leg_index == 1  # the leg it is handed at power-up, to ask for again
-    assert calls.serve(_call("next", outcome={"looks": 0}, leg=1))[0] == ("side", 0, 0)  # again
-    assert calls.serve(_call("next", outcome={"looks": 7, "sensed": 2}, leg=2))[0] == ("side", 0, 1)
-    calls.restart()
-    calls.serve(_call("next", outcome={"looks": 0}, leg=2))
-    calls.serve(_call("done", outcome={"looks": 5, "sensed": 1, "completed": True}))
-    assert calls.done["outcome"] == {"looks": 12, "sensed": 3, "completed": True}
+    assert calls.serve(_call("next", outcome={"looks": 4}, leg=1))[0] == ("side", 0, 0)  # again
+    # the new platform reports the run's counts (its own and what it carries): taken as they are
+    calls.serve(_call("done", outcome={"looks": 9, "sensed": 3, "completed": True}))
+    assert calls.done["outcome"] == {"looks": 9, "sensed": 3, "completed": True}
+
+
+def test_the_counts_carried_to_a_restarted_platform_outlive_the_coordinator():
+    legs = [("settle",), ("side", 0, 0), ("side", 0, 1)]
+    first = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    first.serve(_call("next", outcome={"looks": 0}, leg=0))
+    first.serve(_call("next", outcome={"looks": 4, "sensed": 1}, leg=1))
+    carried = first.restart()  # the platform dies; its successor is handed these
+    # then the coordinator dies: its successor knows only what the (new) platform reports,
+    # which includes what it carries
+    successor = CoordinatorCalls(legs, _Base(True), _CoordIO())
+    successor.serve(_call("next", outcome={"looks": carried["looks"] + 2}, leg=2))
+    successor.serve(_call("done", outcome={"looks": carried["looks"] + 3, "completed": True}))
+    assert successor.done["outcome"]["looks"] == 7
 
 
 def test_a_restarted_coordinator_takes_the_route_up_from_the_platform_s_ask():
@@ -341,6 +358,32 @@ def test_a_killed_coordinator_is_restarted_rebuilds_its_state_and_the_harvest_is
     legs = [r["body"]["args"]["leg"] for r in rows if r["key"] == "labkit/coordinator/call"
             and r["body"]["op"] == "next"]  # fmt: skip
     assert legs == list(range(len(legs)))  # each leg asked for once, in order
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_counts_survive_a_restarted_platform_and_then_a_restarted_coordinator(row_map):
+    from labkit.bus.row import COUNTS
+    from labkit.mobile.grid import load_map
+    from labkit.sim.row.harvest import run_row
+
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--kill", f"mobile@{T_MOBILE}", "--kill", f"coordinator@{T_COORDINATOR}",
+         "--map", str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    bus = json.loads(r.stdout)
+    assert bus["process_restarts"] == 2
+    assert [(e["process"], e["event"]) for e in bus["bus_events"]] == [
+        ("mobile", "died"), ("mobile", "restarted"),
+        ("coordinator", "died"), ("coordinator", "restarted"),
+    ]  # fmt: skip
+    one = run_row(1, length=1.0, map=load_map(row_map)).to_json()
+    assert one["looks"] > 0 and one["sensed"] > 0  # counts to lose
+    assert {k: bus[k] for k in COUNTS} == {k: one[k] for k in COUNTS}
+    assert bus["completed"] and bus["harvested"] == one["harvested"]
 
 
 @pytest.mark.slow
