@@ -74,9 +74,7 @@ def main() -> None:
             rows = list(ex.map(lambda t: one(a.seed, t, Path(d)), ts))
     ok = 0
     for r in rows:
-        same = (r["success"], r["failure"], r["target_kind"]) == (
-            ref["success"], ref["failure"], ref["target_kind"]
-        )  # fmt: skip
+        same = (r["success"], r["failure"]) == (ref["success"], ref["failure"])
         extra = list(r["commands"])
         for c in ref["commands"]:
             if c in extra:

@@ -98,10 +98,42 @@ def test_a_coordinator_killed_while_the_arm_carries_the_pepper_is_followed_by_on
         for r in read_trace(trace)
         if r["type"] == "Call" and r["body"]["seq"] > SEQ_BLOCK  # the successor's calls
     ]
-    # it read the fingers shut round a pepper away from the bin: it grips again and carries it
-    # on (no new picture, no new approach), then releases over the bin and goes home
+    # the gripper was told to close and not to open since, and the fingers hold a pepper away
+    # from the bin: it carries it on (no new picture, no new approach, no second close), then
+    # releases it over the bin and goes home
     assert "capture" not in ops and "joints_along" not in ops
-    assert ops.count("grip") >= 2 and ops[-1] == "move_joints"
+    assert ops.count("grip") == 1 and ops[-1] == "move_joints"
+
+
+#: The pick's commands (the gripper's targets and the arm's moves), each once, in order.
+PICK_COMMANDS = ["grip 0.060", "move_joints", "move_line", "grip 0.000", "move_line",
+                 "move_joints", "grip 0.060", "move_joints"]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "t_kill",
+    [1.0, 2.5, 4.7],  # the approach's end (it descends), the grasp's wait, the way home
+)
+def test_a_coordinator_killed_at_any_phase_is_followed_by_one_that_commands_nothing_twice(
+    tmp_path, t_kill
+):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "pick_takeover", Path(__file__).parents[2] / "benchmarks" / "pick_takeover.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    trace = tmp_path / "takeover.jsonl"
+    out = _run("--processes", "--trace", str(trace), "--kill", f"coordinator@{t_kill}")
+    assert out["process_restarts"] == 1 and [e["event"] for e in out["bus_events"]] == [
+        "died", "restarted",
+    ]  # fmt: skip
+    assert out["success"] and out["failure"] is None  # as the unkilled run: delivered
+    # every command the unkilled run sends, once each, none more (the successor went on from
+    # what the gripper was told and where the tool is)
+    assert bench.commands(trace) == PICK_COMMANDS
 
 
 def test_a_hung_arm_is_seen_by_the_watchdog_killed_restarted_and_the_pick_goes_on():

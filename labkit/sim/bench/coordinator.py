@@ -29,7 +29,7 @@ from typing import Protocol
 import numpy as np
 
 from labkit.errors import NonFiniteError, ShapeError, TrajectoryError, UnreachableError
-from labkit.sim.bench.controller import ArmController, down_pose
+from labkit.sim.bench.controller import SETTLE_TOL, ArmController, down_pose
 from labkit.sim.bench.gripper import FINGER_MAX_OPENING
 from labkit.sim.bench.layout import GRASP_Z
 from labkit.sim.task import ERROR, Abort, StateMachine, TaskReport
@@ -384,11 +384,16 @@ class Coordinator(StateMachine):
                 self._enter(State.RELEASE)  # over the bin, opening or open: finish the release
                 self._carry_from_release(rep, opened)
                 return
-            if released:  # released, on the way home
+            if released:  # released, on the way home or there
                 if opened is not None:
                     rep.t_released = opened + _ticks(RELEASE_TIME, io.dt)
                 self._enter(State.HOME)
-                self._move(self.controller.move_joints(L.home), "the return home")
+                if not _at(io.joints(), L.home):
+                    self._move(self.controller.move_joints(L.home), "the return home")
+                return
+            if closed and over_bin:  # carried over the bin: release it there
+                self._enter(State.RELEASE)
+                self._carry_from_release(rep)
                 return
         if closed and not (grips is None and released):  # closing or closed on something
             self._enter(State.GRASP)
@@ -424,7 +429,7 @@ class Coordinator(StateMachine):
                 self._grasp(rep)
                 self._lift_and_carry(rep, np.asarray(self.controller.tool_pose()))
                 return
-        if grips is None or opened is None or not np.allclose(io.joints(), L.home, atol=1e-3):
+        if grips is None or opened is None or not _at(io.joints(), L.home):
             if grips is None or opened is None:
                 self._recover()  # open, home: from there the pick starts afresh
             else:  # open already: home
@@ -561,6 +566,11 @@ class Coordinator(StateMachine):
 def _ticks(seconds: float, dt: float) -> float:
     """``seconds`` as the whole ticks a wait of that long holds (as ``RigIO.wait`` counts)."""
     return int(round(seconds / dt)) * dt
+
+
+def _at(q, q_goal, tol: float = 2 * SETTLE_TOL) -> bool:
+    """The joints ``q`` are at ``q_goal``, to within ``tol`` (rad) each."""
+    return bool(np.allclose(np.asarray(q), np.asarray(q_goal), atol=tol))
 
 
 def _points_down(T_07, tol: float = 0.05) -> bool:
