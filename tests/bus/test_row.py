@@ -285,21 +285,26 @@ def test_the_row_as_four_processes_is_the_one_process_run_bit_for_bit(tmp_path, 
         ]
 
 
+@pytest.fixture(scope="module")
+def mobile_killed(tmp_path_factory, row_map):
+    """``labkit row --processes --kill mobile@T_MOBILE``: its JSON and its trace (run once)."""
+    trace = tmp_path_factory.mktemp("kill") / "kill.jsonl"
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--trace", str(trace), "--kill", f"mobile@{T_MOBILE}", "--map", str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    return r, trace
+
+
 @pytest.mark.slow
 @pytest.mark.sim
-def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(
-    tmp_path, row_map
-):
+def test_a_killed_mobile_platform_is_restarted_relocalises_and_the_harvest_goes_on(mobile_killed):
     from labkit.bus.trace import read_trace
     from labkit.sim.row.world import CONTROL_DT
 
-    t_kill = 20.0  # along the first side, between two looks
-    trace = tmp_path / "kill.jsonl"
-    r = subprocess.run(
-        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
-         "--json", "--trace", str(trace), "--kill", f"mobile@{t_kill}", "--map", str(row_map)],
-        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
-    )  # fmt: skip
+    t_kill = T_MOBILE  # along the first side, between two looks
+    r, trace = mobile_killed
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["completed"] and out["harvested"] >= 1 and out["collisions"] == 0
@@ -362,7 +367,9 @@ def test_a_killed_coordinator_is_restarted_rebuilds_its_state_and_the_harvest_is
 
 @pytest.mark.slow
 @pytest.mark.sim
-def test_the_counts_survive_a_restarted_platform_and_then_a_restarted_coordinator(row_map):
+def test_the_counts_survive_a_restarted_platform_and_then_a_restarted_coordinator(
+    row_map, mobile_killed
+):
     from labkit.bus.row import COUNTS
     from labkit.mobile.grid import load_map
     from labkit.sim.row.harvest import run_row
@@ -380,9 +387,18 @@ def test_the_counts_survive_a_restarted_platform_and_then_a_restarted_coordinato
         ("mobile", "died"), ("mobile", "restarted"),
         ("coordinator", "died"), ("coordinator", "restarted"),
     ]  # fmt: skip
+    # the platform's counts, carried over its restart, outlive the coordinator's: the same as
+    # with the platform's restart alone
+    mobile = json.loads(mobile_killed[0].stdout)
+    assert {k: bus[k] for k in COUNTS} == {k: mobile[k] for k in COUNTS}
+    # and the one-process run's, but for the looks the new platform took again on the leg it
+    # drove once more (it starts it from where it is: a real look, counted)
     one = run_row(1, length=1.0, map=load_map(row_map)).to_json()
     assert one["looks"] > 0 and one["sensed"] > 0  # counts to lose
-    assert {k: bus[k] for k in COUNTS} == {k: one[k] for k in COUNTS}
+    assert {k: bus[k] for k in COUNTS if k != "looks"} == {
+        k: one[k] for k in COUNTS if k != "looks"
+    }
+    assert one["looks"] <= bus["looks"] <= one["looks"] + 2
     assert bus["completed"] and bus["harvested"] == one["harvested"]
 
 
