@@ -435,7 +435,7 @@ class Coordinator(StateMachine):
             else:  # open already: home
                 self.controller.move_joints(L.home)
         self.resumed = False
-        self._opened = opened is not None
+        self._opened = True  # opened at power-on or just now: not told again
         self._run(rep)
 
     def _lift_and_carry(self, rep: PickReport, T_07) -> None:
