@@ -519,7 +519,8 @@ def coordinator_main(
     """The coordinator. ``resume``: take over from a predecessor that died (the launcher
     restarted this one): the others are powered up already and the clock stands at the tick it
     did not answer; finish the move it had asked for, then take the pick over from the
-    readings (:meth:`labkit.sim.bench.coordinator.Coordinator._resume`). ``seq_base``: this
+    readings and what the gripper was told (the simulator's ``info``, ``grips``:
+    :meth:`labkit.sim.bench.coordinator.Coordinator._resume`). ``seq_base``: this
     process's call numbers start above it (its predecessor's calls may still be answered)."""
     from labkit.sim.bench.coordinator import Coordinator
     from labkit.sim.bench.layout import DEFAULT_LAYOUT
