@@ -522,7 +522,8 @@ def coordinator_main(
     """The coordinator. ``resume``: take over from a predecessor that died (the launcher
     restarted this one): the others are powered up already and the clock stands at the tick it
     did not answer; finish the move it had asked for, then take the pick over from the
-    readings (:meth:`labkit.sim.bench.coordinator.Coordinator._resume`). ``seq_base``: this
+    readings and what the gripper was told (the simulator's ``info``, ``grips``:
+    :meth:`labkit.sim.bench.coordinator.Coordinator._resume`). ``seq_base``: this
     process's call numbers start above it (its predecessor's calls may still be answered)."""
     from labkit.sim.bench.coordinator import Coordinator
     from labkit.sim.bench.layout import DEFAULT_LAYOUT
@@ -566,6 +567,7 @@ def coordinator_main(
         if resume:
             info = _standing_clock(io, timeout)
             io.dt, vision = float(info["dt"]), info["vision"]
+            grips = info["grips"]  # what the gripper was told: the phase, with the readings
             io.tick = m.Tick(**info["tick"])
             now = {"k": io.tick.k, "t": io.tick.t}
             events.add(process="coordinator", event="died", **now)
@@ -575,6 +577,7 @@ def coordinator_main(
                 with contextlib.suppress(LabkitError):  # how it ended, the readings will say
                     io.await_reply("arm", seq)
         else:
+            grips = None
             # power up in order: the drivers, then the base (its brake holds), then the arm
             sim_info = power("sim", True)
             mobile_info = power("mobile", True)
@@ -585,7 +588,7 @@ def coordinator_main(
             node.put(m.key_call("sim"), m.Call("start", node.next_seq(), -1))
             io.next_tick()
         coordinator = Coordinator(
-            io, vision, DEFAULT_LAYOUT, controller=ArmProxy(io, base), resumed=resume
+            io, vision, DEFAULT_LAYOUT, controller=ArmProxy(io, base), resumed=resume, grips=grips
         )
         report = coordinator.run()
         node.put(m.KEY_PICK_DONE, m.PickDone(report, list(events)))
