@@ -340,9 +340,13 @@ class BusIO:
         is known: the subscriptions are made here, before the process announces itself).
     timeout : float
         Seconds to wait for a tick or a reply.
+    calls_sim : bool
+        Whether this process calls the simulator (``grip``, ``capture``, :meth:`clock`): only
+        then is it subscribed to the simulator's replies (the camera's frames are large, and a
+        process that never calls would copy and decode each one for nothing).
     """
 
-    def __init__(self, node, dt: float | None, timeout: float):
+    def __init__(self, node, dt: float | None, timeout: float, calls_sim: bool = True):
         self.node = node
         self.dt = None if dt is None else float(dt)
         self.timeout = float(timeout)
@@ -373,7 +377,8 @@ class BusIO:
         #: after this simulated time (s), keeping its token (``labkit pick --hang``).
         self.hang_at: float | None = None
         node.subscribe(m.key_ticks_for(node.name))  # only the ticks that wake this process
-        node.subscribe(m.key_reply("sim"))
+        if calls_sim:
+            node.subscribe(m.key_reply("sim"))
 
     # -- the clock ------------------------------------------------------------------------------
     def set_tick(self, tick: m.Tick) -> None:
@@ -593,7 +598,7 @@ class BusIO:
         its predecessor, :func:`labkit.bus.pick.coordinator_main`), that death is a
         :class:`~labkit.errors.BusError`."""
         if ack:
-            self.ack(m.WAIT, seq, until=m.EVENT)
+            self._wait(seq)
         want = m.key_reply(process)
         while True:
             if ack and self._wakes_me(self.latest):  # seen already (while a call was waited on)
@@ -626,6 +631,15 @@ class BusIO:
             if msg.error_type is not None:
                 raise remote_error(msg)
             return msg.value
+
+    def _wait(self, seq: int) -> None:
+        """Answer the current tick ``wait`` (on call ``seq``) until an event, unless this
+        process's standing answer is a ``wait`` until an event at this very tick already (a
+        call made after another at the same tick, none of them taking time): the simulator
+        holds that one, and a new one would say the same but for the call's number."""
+        a = self.standing
+        if not (a is not None and a.action == m.WAIT and a.until == m.EVENT and a.k == self.tick.k):
+            self.ack(m.WAIT, seq, until=m.EVENT)
 
     def grip(self, opening: float) -> None:
         """Set the fingers' target opening (m); takes effect at the next step."""

@@ -292,6 +292,9 @@ def mobile_main(
 
 # -- the arm platform -----------------------------------------------------------------------------
 #: The arm's operations on the bus (:class:`ArmProxy` calls them) and their arguments.
+#: An operation ending in :data:`TIMED` answers ``{"q": ..., "move_time": ...}``: the joints of
+#: the operation without it and the move time from ``q_ref`` to (the first of) them.
+TIMED = "_timed"
 ARM_OPS = {
     "joints_for": ("T_07", "q_ref"),
     "joints_along": ("poses", "q_ref"),
@@ -300,12 +303,22 @@ ARM_OPS = {
     "move_line": ("T_07",),
     "move_to_pose": ("T_07",),
     "tool_pose": (),
+    # the same joints, with the move time from q_ref to them (ArmProxy.move_time's next call)
+    "joints_for_timed": ("T_07", "q_ref"),
+    "joints_along_timed": ("poses", "q_ref"),
 }
 
 
 def _arm_serve(ctrl, call: m.Call):
     if call.op not in ARM_OPS or set(call.args) != set(ARM_OPS[call.op]):
         raise BusError(f"the arm has no operation {call.op}({', '.join(sorted(call.args))})")
+    if call.op.endswith(TIMED):
+        # a search's joints, and the move time to them that the search asks for next (the
+        # coordinator's candidate loops call move_time on each answer): one round trip for two
+        q_ref = call.args["q_ref"]
+        value = getattr(ctrl, call.op.removesuffix(TIMED))(**call.args)
+        first = value if call.op == "joints_for_timed" else value[0]
+        return {"q": value, "move_time": None if q_ref is None else ctrl.move_time(first, q_ref)}
     return getattr(ctrl, call.op)(**call.args)
 
 
@@ -341,7 +354,7 @@ def arm_main(
     try:
         node.subscribe(m.key_power("arm"))
         node.subscribe(m.key_call("arm"))
-        io = BusIO(node, None, timeout)
+        io = BusIO(node, None, timeout, calls_sim=False)  # the coordinator grips and captures
         io.die_at, io.hang_at = die_at, hang_at
         node.announce()
         _, pw = node.receive(_is(m.Power, target="arm", on=True), timeout=timeout)
@@ -402,6 +415,9 @@ class ArmProxy:
 
     def __init__(self, io: BusIO, base):
         self.io, self.base = io, base
+        #: The move time the arm sent with the last joints it found (``*_timed``), by the
+        #: ``(q, q_ref)`` it is for: :meth:`move_time` of those answers here, with no call.
+        self._timed: dict = {}
 
     def _call(self, op: str, **args):
         return self.io.call("arm", op, **args)
@@ -410,8 +426,23 @@ class ArmProxy:
     def _arr(x):
         return None if x is None else np.asarray(x, dtype=np.float64)
 
+    @staticmethod
+    def _pair(q, q_ref) -> tuple:
+        return tuple((a.shape, a.tobytes()) for a in (q, q_ref))
+
+    def _timed_call(self, op: str, first, **args):
+        """Call ``op`` + :data:`TIMED` and keep the move time it sends; returns the joints."""
+        self._timed.clear()
+        out = self._call(op + TIMED, **args)
+        if out["move_time"] is not None:
+            q = self._arr(first(out["q"]))
+            self._timed[self._pair(q, args["q_ref"])] = out["move_time"]
+        return out["q"]
+
     def joints_for(self, T_07, q_ref=None) -> np.ndarray:
-        return self._call("joints_for", T_07=self._arr(T_07), q_ref=self._arr(q_ref))
+        return self._timed_call(
+            "joints_for", lambda q: q, T_07=self._arr(T_07), q_ref=self._arr(q_ref)
+        )
 
     def joints_along(self, poses, q_ref=None, prefer=None) -> list:
         if prefer is not None:
@@ -419,12 +450,20 @@ class ArmProxy:
                 "a preference function cannot travel on the bus: run the closed loop in one "
                 "process (labkit pick without --processes)"
             )
-        return self._call(
-            "joints_along", poses=[self._arr(T) for T in poses], q_ref=self._arr(q_ref)
+        return self._timed_call(
+            "joints_along",
+            lambda qs: qs[0],
+            poses=[self._arr(T) for T in poses],
+            q_ref=self._arr(q_ref),
         )
 
     def move_time(self, q, q_ref):
-        return self._call("move_time", q=self._arr(q), q_ref=self._arr(q_ref))
+        """The arm's move time from ``q_ref`` to ``q``: the one it sent with the joints ``q``
+        (the same computation in the arm process, so the same float), else a call."""
+        q, q_ref = self._arr(q), self._arr(q_ref)
+        if q_ref is not None and self._pair(q, q_ref) in self._timed:
+            return self._timed[self._pair(q, q_ref)]
+        return self._call("move_time", q=q, q_ref=q_ref)
 
     def tool_pose(self) -> np.ndarray:
         return self._call("tool_pose")

@@ -226,3 +226,56 @@ def test_an_idle_answer_that_stands_is_not_sent_again_but_one_after_a_move_is():
     io.tick = m.Tick(13, 13 * DT, np.zeros(6), np.zeros(2), ("arm",))
     io.idle()  # after it, idle is said again
     assert [(a.k, a.action) for a in acks()][1:] == [(9, m.PLAY), (13, m.IDLE)]
+
+
+class ReplyingNode(CallNode):
+    """A CallNode whose every call is answered at once (a call that takes no time)."""
+
+    name = "coordinator"
+
+    def receive(self, match, timeout):
+        call = [msg for _, msg in self.sent if isinstance(msg, m.Call)][-1]
+        reply = m.Reply(call.seq, call.k, None)
+        assert match(m.key_reply("sim"), reply)
+        return m.key_reply("sim"), reply
+
+    def next_seq(self):
+        return len(self.sent) + 1
+
+
+def test_a_wait_that_stands_at_its_tick_is_not_sent_again_for_the_next_call():
+    from labkit.bus.lockstep import BusIO
+
+    io = BusIO(ReplyingNode(), DT, timeout=1.0)
+    io.tick = m.Tick(7, 7 * DT, np.zeros(6), np.zeros(2), ("coordinator",))
+
+    def acks():
+        return [(msg.k, msg.action) for _, msg in io.node.sent if isinstance(msg, m.TickAck)]
+
+    io.grip(0.05)
+    io.grip(0.02)  # the same tick: the first call's wait stands for it
+    assert acks() == [(7, m.WAIT)]
+    assert [msg.op for _, msg in io.node.sent if isinstance(msg, m.Call)] == ["grip", "grip"]
+    io.ack(m.HOLD, -1, until=7)
+    io.tick = m.Tick(8, 8 * DT, np.zeros(6), np.zeros(2), ("coordinator",))
+    io.grip(0.05)  # a later tick: said again
+    assert acks() == [(7, m.WAIT), (7, m.HOLD), (8, m.WAIT)]
+
+
+class SubscribingNode(CallNode):
+    def __init__(self):
+        super().__init__()
+        self.keys: list = []
+
+    def subscribe(self, key, callback=None):
+        self.keys.append(key)
+
+
+def test_a_process_that_never_calls_the_simulator_is_not_sent_its_replies():
+    from labkit.bus.lockstep import BusIO
+
+    caller, callee = SubscribingNode(), SubscribingNode()
+    BusIO(caller, DT, timeout=1.0)
+    BusIO(callee, DT, timeout=1.0, calls_sim=False)  # the arm: its camera frames go elsewhere
+    assert m.key_reply("sim") in caller.keys and m.key_reply("sim") not in callee.keys
+    assert m.key_ticks_for("arm") in callee.keys
