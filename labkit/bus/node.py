@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import collections
 import json
+import os
 import queue
 import socket
 import sys
@@ -57,18 +58,56 @@ _POLL_S = 0.005
 HEARTBEAT_PERIOD_S = 0.25
 
 
-def free_ports(n: int) -> list[int]:
-    """``n`` distinct TCP ports free on the loopback interface now (the OS picks them)."""
-    socks = []
+#: Where :func:`free_ports` looks when the system's ephemeral range cannot be read: Linux's
+#: default ``ip_local_port_range`` starts at 32768, and the ports below it from here on are
+#: neither well-known nor handed out to outgoing connections.
+PORT_FLOOR, EPHEMERAL_FALLBACK = 20000, 32768
+
+
+def _ephemeral_low() -> int:
+    """The first port the kernel hands out to outgoing connections (Linux's
+    ``ip_local_port_range``; :data:`EPHEMERAL_FALLBACK` elsewhere)."""
     try:
-        for _ in range(n):
-            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-            s.bind((LOOPBACK, 0))
-            socks.append(s)
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+        with open("/proc/sys/net/ipv4/ip_local_port_range", encoding="ascii") as fh:
+            return int(fh.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return EPHEMERAL_FALLBACK
+
+
+def free_ports(n: int) -> list[int]:
+    """``n`` distinct TCP ports free on the loopback interface now, **below the kernel's
+    ephemeral range**: a port the OS picked with ``bind(0)`` is an ephemeral one, which any
+    outgoing connection (this run's or another's) may take as its local port once it is free
+    again, e.g. while a killed process is restarted, and the restarted process then cannot listen
+    on it ("Address already in use"). Ports below the range are only ever taken by a ``bind``.
+    The search starts at an offset from this process's id (no random draw), so runs started side
+    by side in other processes probe other ports, and goes on from where this process's last
+    search ended, so runs started side by side in one process (threads) get distinct ports."""
+    low = _ephemeral_low()
+    lo = PORT_FLOOR if low - PORT_FLOOR > 4 * n else 1024
+    span = max(low - lo, n)
+    ports: list[int] = []
+    with _PORTS_LOCK:
+        if _PORTS_CURSOR[0] is None:
+            _PORTS_CURSOR[0] = os.getpid() * 7919 % span
+        start = _PORTS_CURSOR[0]
+        for i in range(span):
+            port = lo + (start + i) % span
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+                try:
+                    s.bind((LOOPBACK, port))
+                except OSError:
+                    continue
+            ports.append(port)
+            if len(ports) == n:
+                _PORTS_CURSOR[0] = (start + i + 1) % span
+                return ports
+    raise BusError(f"no {n} free TCP ports on {LOOPBACK} below {low}: close other servers")
+
+
+#: :func:`free_ports`'s place in its search (per process), and its lock.
+_PORTS_CURSOR: list = [None]
+_PORTS_LOCK = threading.Lock()
 
 
 def zenoh_config(port: int, peers) -> zenoh.Config:

@@ -127,3 +127,11 @@ def test_two_drivers_at_once_are_a_protocol_error(bus):
         io.ack(m.HOLD)
     t.join(20)
     assert isinstance(out[0], BusError) and "driven by" in str(out[0])
+
+
+def test_free_ports_are_below_the_ephemeral_range_and_distinct_from_call_to_call():
+    from labkit.bus.node import _ephemeral_low
+
+    a, b = free_ports(5), free_ports(5)
+    assert len(set(a + b)) == 10  # two runs started side by side in one process
+    assert all(1024 <= p < _ephemeral_low() for p in a + b)  # no outgoing connection takes them
