@@ -1001,27 +1001,26 @@ def coordinator_main(
             return request_power(node, role, on, info, timeout)
 
         def supervise(role: str, now: dict) -> None:
-            """The mobile platform died: the clock stands (the base on its last command, the
-            arm as it is); wait for the launcher to restart it, power it up at the tick the
-            clock stands at with its last published belief, and hand it the leg it was in."""
-            if role == "arm":  # its pick, if it was in one, is sent again to its successor
-                events.append({"process": role, "event": "died", "k": now["k"], "t": now["t"]})
-                node.wait_alive([role], timeout=timeout)
-                power(role, True, {**arm_info, "tick": now})
-                events.append({"process": role, "event": "restarted", "k": now["k"], "t": now["t"]})
-                return
-            if role != "mobile":
+            """The mobile platform or the arm died: the clock stands (the base on its last
+            command, the gantry as it is); wait for the launcher to restart it and power it up
+            at the tick the clock stands at: the platform with its last published belief and
+            the leg it was in, the arm with its set-up (its pick, if it was in one, is sent
+            again to its successor). The events go in the log file a successor reads."""
+            if role not in ("mobile", "arm"):
                 raise BusError(
                     f"the {role} process died: only the mobile platform, the arm and the "
                     "coordinator are restarted in the row harvest, so the run ends"
                 )
-            if base.belief is None:
+            if role == "mobile" and base.belief is None:
                 raise BusError("the mobile platform died before it published a belief")
             events.add(process=role, event="died", k=now["k"], t=now["t"])
             node.wait_alive([role], timeout=timeout)
-            carried = calls.restart()
-            info = {**sim_info, "tick": now, "belief": base.belief, "leg": calls.leg_index}
-            info["carried"] = carried
+            if role == "arm":
+                info = {**arm_info, "tick": now}
+            else:
+                carried = calls.restart()
+                info = {**sim_info, "tick": now, "belief": base.belief, "leg": calls.leg_index}
+                info["carried"] = carried
             power(role, True, info)
             events.add(process=role, event="restarted", k=now["k"], t=now["t"])
 

@@ -604,6 +604,23 @@ def test_a_killed_arm_is_restarted_in_its_pick_stows_and_the_stop_s_picks_go_on(
     assert len(ticks) == len(set(ticks))  # every tick stepped once
 
 
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_arm_s_restart_outlives_a_later_coordinator_death_in_the_events(tmp_path, row_map):
+    r = subprocess.run(
+        [sys.executable, "-m", "labkit", "row", "--seed", "1", "--length", "1", "--processes",
+         "--json", "--kill", "arm@38.8", "--kill", "coordinator@45", "--map", str(row_map)],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["completed"] and out["process_restarts"] == 2
+    seen = [(e["process"], e["event"]) for e in out["bus_events"]]
+    # the arm's events, logged by the first coordinator, reach the report its successor makes
+    assert seen == [("arm", "died"), ("arm", "restarted"),
+                    ("coordinator", "died"), ("coordinator", "restarted")]  # fmt: skip
+
+
 class _Gantry:
     """A greenhouse I/O's stand-in: axes and stroke that lag their set points, a load cell."""
 
